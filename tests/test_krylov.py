@@ -93,13 +93,17 @@ def test_krylov_matches_modal_with_floppy_parts(floppy_network):
     assert k.info.floppy_force_fraction < 1e-9
     np.testing.assert_allclose(k.G_storage_w, m.G_storage_w, rtol=1e-8)
     np.testing.assert_allclose(k.G_loss_w, m.G_loss_w, rtol=1e-8)
-    # the non-affinity uses the whole field: absolute accuracy only between the relaxation rates,
-    # node by node above the fastest (refined there)
+    # the non-affinity uses the whole field: where the high-frequency series serves
+    # (w zeta >= 1.2 lambda_max) node by node to round-off; between the relaxation rates only
+    # as well as the subspace's absolute accuracy (the deep nodes' tiny amplitudes; measured
+    # 1.6e-3 just below 1.2 lambda_max, 4e-5 below lambda_max / 5: docs/solvers.md)
     dG = np.abs(k.nonaffinity_w - m.nonaffinity_w)
-    assert dG.max() < 1e-4
-    high = omega >= 3 * krylov.gershgorin_bound(assemble_hessian(net))
-    assert k.info.extra["refined"] == high.sum() > 0
-    assert dG[high].max() < 1e-12
+    lam_max = krylov.largest_eigenvalue(assemble_hessian(net))
+    series = omega >= krylov.SERIES_RATIO * lam_max * (1 + 1e-6)
+    assert k.info.extra["series"] == series.sum() > 0
+    assert dG[series].max() < 1e-12
+    assert dG.max() < 5e-3
+    assert dG[omega < lam_max / 5].max() < 1e-4
 
 
 def test_krylov_warns_when_the_drive_has_floppy_modes(flowing_network):

@@ -154,7 +154,7 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
         U_wd, info, basis = modal.solve(H, drive.f_d, omega_w, drag=drag, floppy_tol=floppy_tol, basis=basis)
     elif name == "krylov":
         U_wd, info = krylov.solve(H, drive.f_d, omega_w, drag=drag, rtol=rtol, read_d=drive.r_d,
-                                  floppy_tol=floppy_tol, refine=nonaffinity, progress=progress)
+                                  floppy_tol=floppy_tol, progress=progress)
     else:
         U_wd, info = direct.solve(H, drive.f_d, omega_w, drag=drag, progress=progress)
     timings["solve"] = time.perf_counter() - t

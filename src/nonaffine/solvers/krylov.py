@@ -43,8 +43,12 @@ from .base import SolveInfo
 from .modal import NEGLIGIBLE_FLOPPY_FORCE  # below it ||P_floppy f|| / ||f|| is round-off
 
 DEFAULT_FLOPPY_TOL = 1e-10
-POLE_RATIO = 1e3  # spacing of the initial poles; each covers about three decades of w zeta
-SAFETY = 0.3  # stop when the change is below SAFETY * rtol (measured error / change: 0.1-0.5)
+POLE_RATIO = 1e4  # each initial pole serves up to four decades of w zeta (measured: fewer
+# factorisations and more solves per pole are the cheaper trade; one solve is ~1/40 of a factorisation)
+SAFETY = 0.5  # stop when the error estimate is below SAFETY * rtol
+RHO_MAX = 0.9  # the contraction per step assumed at most (error estimate <= 9 x the change)
+SERIES_RATIO = 1.2  # the high-frequency series serves w zeta >= SERIES_RATIO lambda_max
+SERIES_TOL = 1e-20  # its last term, relative to |f| (with the 1 / (w zeta) the amplitudes get)
 N_POLY = 5  # H^i [f, r], i = 1..N_POLY: the high-frequency expansion to (lambda / w zeta)^5
 
 
@@ -63,13 +67,30 @@ def gershgorin_bound(H) -> float:
     return float(abs(H).sum(axis=1).max())
 
 
-def initial_poles(omega_w, drag: float, lambda_bound: float, ratio: float = POLE_RATIO) -> np.ndarray:
-    """Geometrically spaced real poles across the swept w zeta, clipped to (0, lambda_max]."""
+def largest_eigenvalue(H, *, tol: float = 1e-8) -> float:
+    """lambda_max of the symmetric H by Lanczos (a few dozen matrix-vector products)."""
+    n = H.shape[0]
+    if n <= 2:
+        return float(np.linalg.eigvalsh(H.toarray() if sp.issparse(H) else H).max())
+    v0 = np.random.default_rng(0).standard_normal(n)
+    return float(spla.eigsh(H, k=1, which="LA", tol=tol, v0=v0, return_eigenvectors=False)[0])
+
+
+def initial_poles(omega_w, drag: float, lambda_top: float, ratio: float = POLE_RATIO,
+                  floor: float = 1e-14) -> np.ndarray:
+    """Real poles for the swept w zeta, clipped to [floor lambda_top, lambda_top]: the band cut
+    into log-intervals of at most ``ratio``, a pole at each one's geometric centre (the solver
+    passes its floppy threshold as ``floor``: slower modes count as floppy). A pole at the top
+    of the band as well (the stiff modes) cost one more factorisation for no fewer solves
+    (measured at 50,000 dof)."""
     wz = np.asarray(omega_w, float) * drag
-    hi = min(wz.max(), lambda_bound)
-    lo = min(max(wz.min(), lambda_bound * 1e-14), hi)
-    n = max(1, int(np.ceil(np.log(hi / lo) / np.log(ratio) + 1e-9)) + 1)
-    return np.geomspace(lo, hi, n) if n > 1 else np.array([hi])
+    hi = min(wz.max(), lambda_top)
+    lo = min(max(wz.min(), lambda_top * floor), hi)
+    n = int(np.ceil(np.log(hi / lo) / np.log(ratio) - 1e-9))
+    if n <= 0:
+        return np.array([hi])
+    edges = np.geomspace(lo, hi, n + 1)
+    return np.sqrt(edges[:-1] * edges[1:])
 
 
 class _Basis:
@@ -175,34 +196,64 @@ class _Projection:
         return np.sqrt(np.sum(np.abs(er) ** 2, axis=1) + np.sum(np.abs(inside) ** 2, axis=1) + outside2)
 
 
-def refine_high_frequencies(H, f_d, omega_w, drag, U_wd, lam_bound, *, ratio: float = 3.0):
-    """Richardson refinement U <- U - R / (i w zeta) where w zeta >= ratio lambda_bound (in place).
+def high_frequency_series(H, f_d, omega_w, drag, lam_top, *, chunk: int = 32,
+                          max_terms: int = 400):
+    """U_wd at w zeta > lam_top >= lambda_max by the Neumann series
 
-    ``lambda_bound`` bounds lambda_max (Gershgorin).
+        U = (H + i w zeta)^-1 f = (1 / (i w zeta)) sum_k (i q B)^k f,   B = H / lam_top,
+        q = lam_top / (w zeta) < 1,
 
-    Its error contracts by q = lambda_max / (w zeta) <= 1 / ratio per step, node by node as much
-    as on the whole, which gives the small amplitudes deep inside the network at high w (which
-    the per-node non-affinity weighs as much as the large ones) their own relative accuracy; the
-    subspace only gives them an absolute accuracy relative to max |U|. Each frequency takes
-    log(eps) / log(q) steps. Returns the indices of the frequencies refined.
+    so Re U = (1 / w zeta) sum_{k odd} (-1)^((k-1)/2) q^k B^k f and
+    -Im U = (1 / w zeta) sum_{k even} (-1)^(k/2) q^k B^k f: the small in-phase part is a sum, not
+    a difference. The vectors B^k f (||B|| <= 1, no overflow) are made once for all these
+    frequencies, one sparse product each, and summed in chunks of ``chunk`` terms by dense
+    products, until the next term of the slowest frequency, q_max^k ||B^k f||, is below
+    SERIES_TOL ||f|| (they fall as (lambda_max / w zeta)^k).
+
+    Node by node, B^k f vanishes at nodes more than k bonds from the driven ones, so a node d
+    bonds deep, which moves ~q^d, is summed from its own leading term: every node gets its own
+    relative accuracy (the per-node non-affinity weighs the tiny deep amplitudes as much as the
+    large ones; a subspace gives them only an absolute accuracy relative to max |U|).
+
+    Returns (U_wd, number of terms).
     """
     wz_w = np.asarray(omega_w, float) * drag
-    hi = np.flatnonzero(wz_w >= ratio * lam_bound)
-    if hi.size == 0:
-        return hi
-    # from the subspace's ~1e-6 max|U| to 1e-19 max|U|: nodes down to the 1e-12 max|U| that the
-    # non-affinity keeps get 1e-7 of their own size
-    steps = int(np.ceil(np.log(1e-13) / np.log(lam_bound / wz_w[hi].min())))
-    wz = wz_w[hi][None, :]
-    Ur, Ui = np.ascontiguousarray(U_wd.real[hi].T), np.ascontiguousarray(U_wd.imag[hi].T)
-    f = f_d[:, None]
-    for _ in range(steps):
-        Rr = H @ Ur - wz * Ui - f  # (H + i wz) U - f, real and imaginary parts
-        Ri = H @ Ui + wz * Ur
-        Ur -= Ri / wz  # U -= R / (i wz)
-        Ui += Rr / wz
-    U_wd[hi] = (Ur + 1j * Ui).T
-    return hi
+    f_d = np.asarray(f_d, float)
+    Ur = np.zeros((wz_w.size, f_d.size))
+    Ui = np.zeros((wz_w.size, f_d.size))
+    if wz_w.size == 0:
+        return Ur + 0j, 0
+    q_w = lam_top / wz_w
+    q_max = float(q_w.max())
+    if not q_max < 1:
+        raise ValueError("the high-frequency series needs w zeta > lambda_max")
+    Hs = H / lam_top
+    b = f_d.copy()
+    stop = SERIES_TOL * (np.linalg.norm(f_d) or 1.0)
+    k_done, done = 0, False
+    while not done and k_done < max_terms:
+        rows = []
+        while len(rows) < chunk:
+            with np.errstate(under="ignore"):
+                if q_max ** (k_done + len(rows)) * np.linalg.norm(b) <= stop:
+                    done = True
+                    break
+            rows.append(b)
+            b = Hs @ b
+        if not rows:
+            break
+        k = np.arange(k_done, k_done + len(rows))
+        B_kd = np.array(rows)
+        with np.errstate(under="ignore"):
+            c_wk = q_w[:, None] ** k[None, :] / wz_w[:, None]
+        sign_k = np.where(k % 4 < 2, 1.0, -1.0)  # (-1)^floor(k/2)
+        odd = k % 2 == 1
+        Ur += (c_wk * np.where(odd, sign_k, 0.0)[None, :]) @ B_kd
+        Ui -= (c_wk * np.where(odd, 0.0, sign_k)[None, :]) @ B_kd
+        k_done += len(rows)
+    U_wd = np.empty(Ur.shape, complex)
+    U_wd.real, U_wd.imag = Ur, Ui
+    return U_wd, k_done
 
 
 def true_residuals(H, f_d, omega_w, drag, U_wd) -> np.ndarray:
@@ -217,8 +268,8 @@ def true_residuals(H, f_d, omega_w, drag, U_wd) -> np.ndarray:
 
 def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
           floppy_tol: float = DEFAULT_FLOPPY_TOL, poles=None, pole_ratio: float = POLE_RATIO,
-          max_power: int = 12, max_poles: int = 12, max_dim: int = 600, refine: bool = True,
-          progress: bool = False):
+          max_power: int = 30, max_poles: int = 12, max_dim: int = 600,
+          series_ratio: float | None = SERIES_RATIO, progress: bool = False):
     """U_wd for all frequencies from one rational Krylov subspace. Returns (U_wd, SolveInfo).
 
     Parameters
@@ -233,20 +284,24 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
     read_d : (2N,) float or None, the strain read-out r (gamma* = r . U)
     poles : sequence of float or None, initial real poles (default: geometric across w zeta)
     max_power, max_poles, max_dim : limits of the growth; SolverError when rtol is not met.
-    refine : refine the whole field node by node where w zeta >= 3 lambda_max (for the
-        non-affinity; the moduli do not need it)
+    series_ratio : frequencies with w zeta >= series_ratio lambda_max (Lanczos) are served
+        by the high-frequency series instead (:func:`high_frequency_series`: exact node by node,
+        a few dozen sparse products for all of them); None: the subspace serves every frequency.
 
     The returned SolveInfo has ``error_estimate`` the largest relative change of G' or G''
-    between the last two subspaces; ``extra`` holds ``residual`` (the largest relative residual
-    ||(H + i w zeta) U - f|| / ||f|| of the returned U), ``residual_w`` per frequency,
-    ``error_w`` (the estimate per frequency), ``poles``, ``dim``, ``history`` (the estimate
-    after each growth step) and ``refined`` (how many frequencies, w zeta >= 3 times the
-    Gershgorin bound of lambda_max, were refined node by node, see
-    :func:`refine_high_frequencies`). ``n_floppy`` counts the floppy Ritz values, the floppy
-    modes the subspace reaches (not all of H's: :mod:`.partial` counts those);
-    ``floppy_force_fraction`` is the drive's share on them, and above 1e-9 a RuntimeWarning says
-    the network flows (then the floppy parts are kept, u'' = f_a / (w zeta), as in the modal
-    route; below it they are round-off and dropped).
+    between the last two subspaces (the series' truncation, ~1e-19, where it serves);
+    ``extra`` holds ``residual`` (the largest relative residual ||(H + i w zeta) U - f|| / ||f||
+    of the returned U), ``residual_w`` per frequency, ``error_w`` (the estimate per frequency),
+    ``poles``, ``powers`` (solves per pole), ``dim``, ``history`` (the estimate after each
+    growth step) and ``series`` (how many frequencies the series served). ``n_floppy`` counts
+    the floppy Ritz values, the floppy modes the subspace reaches (not all of H's:
+    :mod:`.partial` counts those); ``floppy_force_fraction`` is the drive's share on them, and
+    above 1e-9 a RuntimeWarning says the network flows (then the floppy parts are kept,
+    u'' = f_a / (w zeta), as in the modal route; below it they are round-off and dropped).
+
+    Growth: at each step every pole gets one more power (growing only the poles nearest to the
+    unconverged frequencies was cheaper but stalled unseen: 1.5e-5 against an estimate of 1e-8,
+    tests); when every pole has had ``max_power`` powers, a new pole at the worst frequency.
 
     The guarantee covers G' and G'' (the strain read-out). The whole field U is as accurate as
     ``residual`` says, absolutely; the per-node non-affinity between the slowest and the fastest
@@ -262,7 +317,17 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
         raise SolverError(f"rtol must be positive, got {rtol}")
     norm_f = np.linalg.norm(f_d) or 1.0
     lam_bound = gershgorin_bound(H)
-    poles = [float(s) for s in (initial_poles(omega_w, drag, lam_bound, pole_ratio) if poles is None else poles)]
+    wz_w = omega_w * drag
+    # the subspace leaves to the series the frequencies above series_ratio times the Gershgorin
+    # bound; at the end the series takes over down to series_ratio times the sharper Ritz bound
+    series_w = (wz_w >= series_ratio * lam_bound) if series_ratio is not None \
+        else np.zeros(omega_w.size, bool)
+    lam_top = lam_bound
+    loop_w = ~series_w  # the frequencies the subspace's stopping test watches
+    omega_sub = omega_w[loop_w] if loop_w.any() else omega_w[:1]
+    if poles is None:
+        poles = initial_poles(omega_sub, drag, lam_top, pole_ratio, floor=floppy_tol)
+    poles = [float(s) for s in poles]
     if min(poles) <= 0:
         raise SolverError(f"poles must be positive (H + s must be definite), got {min(poles)}")
     eye = sp.identity(n, format="csc")
@@ -286,50 +351,79 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
         # the next power acts on the new directions (same span as (H + s)^-(j+1) [f, r])
         last[k] = new if new.shape[1] else Y / np.linalg.norm(Y, axis=0)
         powers[k] += 1
+        return new.shape[1]
 
     for s in poles:
         add_pole(s)
+    target = SAFETY * rtol
     prev, history, invariant = None, [], False
-    err_w = np.full(omega_w.size, np.inf)
+    est_s = np.full(omega_sub.size, np.inf)  # the error estimate per frequency
+    change_s = np.full(omega_sub.size, np.nan)  # the change of the step before
     while True:
         proj = _Projection(basis, f_d, r_d, floppy_tol)
         drop_floppy = proj.floppy_force(norm_f) < NEGLIGIBLE_FLOPPY_FORCE
-        C_wj = proj.coefficients(omega_w, drag, drop_floppy)
-        G1, G2 = _moduli_shape(C_wj @ proj.r_j)
+        C_sj = proj.coefficients(omega_sub, drag, drop_floppy)
+        G1, G2 = _moduli_shape(C_sj @ proj.r_j)
         if prev is not None:
             with np.errstate(divide="ignore", invalid="ignore"):
-                err_w = np.maximum(np.abs(G1 - prev[0]) / np.abs(G1), np.abs(G2 - prev[1]) / np.abs(G2))
-            err_w = np.where(np.isfinite(err_w), err_w, np.inf)
-            history.append(float(err_w.max()))
+                ch = np.maximum(np.abs(G1 - prev[0]) / np.abs(G1), np.abs(G2 - prev[1]) / np.abs(G2))
+                ch = np.where(np.isfinite(ch), ch, np.inf)
+                # geometric convergence at rate rho: the error left is rho / (1 - rho) times the
+                # change; rho from the last two changes, at least 1/2, at most RHO_MAX
+                rho = np.clip(ch / change_s, 0.5, RHO_MAX)
+                rho = np.where(np.isfinite(rho), rho, RHO_MAX)
+            est_s = ch * rho / (1 - rho)
+            change_s = ch
+            history.append(float(est_s.max()))
             if progress:
-                print(f"krylov: dim {basis.m}, poles {len(lus)}, change {err_w.max():.2e}", file=sys.stderr)
-            if err_w.max() <= SAFETY * rtol:
+                print(f"krylov: dim {basis.m}, poles {len(lus)}, estimate {est_s.max():.2e}", file=sys.stderr)
+            if est_s.max() <= target:
                 break
             if basis.m >= max_dim:
                 raise SolverError(f"krylov: rtol {rtol:g} not met with {basis.m} vectors and "
-                                  f"{len(lus)} poles (largest change {err_w.max():.2e})")
+                                  f"{len(lus)} poles (largest error estimate {est_s.max():.2e})")
+        first = prev is None
         prev = (G1, G2)
-        if prev is not None and history and min(powers) >= max_power and len(lus) < max_poles:
-            worst = int(np.argmax(err_w))
-            s = max(omega_w[worst] * drag, 1e-14 * lam_bound)
+        if not first and min(powers) >= max_power and len(lus) < max_poles:
+            # every pole has had its powers: a new one at the worst frequency
+            worst = int(np.argmax(est_s))
+            s = max(omega_sub[worst] * drag, floppy_tol * lam_top)
             poles.append(s)
             add_pole(s)
-        else:
-            m_before = basis.m
-            for k in range(len(lus)):
-                grow(k)
-            if basis.m == m_before:  # every direction deflated: the subspace is invariant, U exact
-                invariant = True
-                err_w = np.full(omega_w.size, 10 * np.finfo(float).eps)  # round-off only
-                break
-    U_wd = proj.displacements(C_wj)
-    res_w = proj.residual_norms(C_wj, omega_w, drag, f_d) / norm_f
-    refined = np.empty(0, int)
-    if refine:
+            change_s[:] = np.nan  # a new pole: a new sequence
+            continue
+        added = sum(grow(k) for k in range(len(lus)))
+        if not added:  # every direction deflated: the subspace is invariant, U exact
+            invariant = True
+            est_s = np.full(omega_sub.size, 10 * np.finfo(float).eps)  # round-off only
+            break
+    n_terms = 0
+    if series_ratio is not None and lam_bound > 0:
+        # lambda_max <= theta_max + ||H w - theta_max w|| (the top Ritz pair, one product)
+        w_top = basis.active @ proj.Q[:, -1]
+        lam_ritz = proj.theta_j[-1] + np.linalg.norm(H @ w_top - proj.theta_j[-1] * w_top)
+        lam_top = min(lam_bound, float(lam_ritz) * (1 + 1e-8))
+        series_w = wz_w >= series_ratio * lam_top
+    U_wd = np.empty((omega_w.size, n), complex)
+    res_w = np.empty(omega_w.size)
+    sub_w = ~series_w
+    if series_w.any():
         Hr = H.tocsr()  # symmetric: CSR products are the faster ones
-        refined = refine_high_frequencies(Hr, f_d, omega_w, drag, U_wd, lam_bound)
-        if refined.size:
-            res_w[refined] = true_residuals(Hr, f_d, omega_w[refined], drag, U_wd[refined]) / norm_f
+        U_wd[series_w], n_terms = high_frequency_series(Hr, f_d, omega_w[series_w], drag, lam_top)
+        res_w[series_w] = true_residuals(Hr, f_d, omega_w[series_w], drag, U_wd[series_w]) / norm_f
+        # a guard: the series converges only above lambda_max; where it did not, the subspace
+        bad = np.flatnonzero(series_w)[res_w[series_w] > 1e-12]
+        if bad.size and not np.all(wz_w[bad] >= series_ratio * lam_bound):
+            series_w[bad[wz_w[bad] < series_ratio * lam_bound]] = False
+            sub_w = ~series_w
+    if sub_w.any():
+        C_sj = proj.coefficients(omega_w[sub_w], drag, drop_floppy)
+        U_wd[sub_w] = proj.displacements(C_sj)
+        res_w[sub_w] = proj.residual_norms(C_sj, omega_w[sub_w], drag, f_d) / norm_f
+    err_w = np.full(omega_w.size, SERIES_TOL)
+    if loop_w.any():
+        err_w[loop_w] = est_s
+    err_w[series_w] = SERIES_TOL
     floppy_frac = proj.floppy_force(norm_f)
     if not drop_floppy:
         warnings.warn(f"the drive has a share {floppy_frac:.2e} on floppy modes: the network flows "
@@ -338,7 +432,8 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
                      n_floppy=int(proj.floppy_j.sum()), floppy_tol=floppy_tol,
                      floppy_force_fraction=floppy_frac, seconds=time.perf_counter() - t0,
                      extra=dict(residual=float(res_w.max()), residual_w=res_w, error_w=err_w,
-                                poles=poles, dim=basis.m, history=history, invariant=invariant,
-                                refined=int(refined.size),
+                                poles=poles, powers=list(powers), dim=basis.m, history=history,
+                                invariant=invariant, series=int(series_w.sum()),
+                                series_terms=n_terms, lambda_top=lam_top,
                                 factorization="real symmetric-mode LU of H + s, one per pole"))
     return U_wd, info

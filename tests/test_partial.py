@@ -1,4 +1,4 @@
-"""Partial modes by shift-invert Lanczos against the dense decomposition."""
+"""Partial modes by the shift-invert block Krylov method against the dense decomposition."""
 
 import numpy as np
 import pytest
@@ -58,3 +58,20 @@ def test_bad_requests_raise(floppy_network):
         partial.slowest_modes(H, 0)
     with pytest.raises(SolverError):
         partial.slowest_modes(H, H.shape[0])
+
+
+def test_block_krylov_many_modes_with_a_small_block_and_its_limit():
+    """A quarter of the spectrum (200 modes of 1,100 dof): every pair, and the error when the
+    basis may not grow far enough."""
+    net = diluted_triangular(24, 24, 0.72, kappa=1e-3, seed=2, prune=True, intact_boundary=True)
+    H = assemble_hessian(net)
+    dense = modal.decompose(H)
+    nf = dense.n_floppy
+    pm = partial.slowest_modes(H, 200, block=5)
+    np.testing.assert_allclose(pm.lambda_a[nf:], dense.lambda_a[nf:nf + 200], rtol=1e-9)
+    assert pm.residual < 1e-10 and pm.basis_dim >= 200
+    lam_max = dense.lambda_a[-1]
+    lu = partial.factorize_spd((H + 1e-7 * lam_max * partial.sp.identity(H.shape[0])).tocsc())
+    F = partial.floppy_space(H, lu.solve, lam_max)
+    with pytest.raises(SolverError, match="not converged"):
+        partial.block_krylov_slowest(H, lu.solve, 200, F, res_tol=1e-11 * lam_max, block=5, max_dim=300)

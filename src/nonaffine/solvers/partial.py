@@ -1,12 +1,12 @@
-"""Partial modes: the slowest K eigenpairs of H by shift-invert Lanczos (ARPACK ``eigsh``).
+"""Partial modes: the slowest K eigenpairs of H by a shift-invert block Krylov method.
 
 H - sigma I is factorised once, with a slightly negative shift sigma = -shift_rel lambda_max, so
-that it is positive definite even with floppy modes (exact zero eigenvalues), and the Lanczos
-iteration runs on (H - sigma)^-1, whose largest eigenvalues are H's smallest. Floppy modes
-(|lambda| <= floppy_tol lambda_max, as in the modal route) are found first, all at once, by block
-inverse iteration with the same factors; they are counted, returned with lambda = 0, and
-projected out of the Lanczos operator. Memory is the
-factor plus the (2N, ~2K) Lanczos basis, never (2N)^2.
+that it is positive definite even with floppy modes (exact zero eigenvalues), and the Krylov
+space is built with (H - sigma)^-1, whose largest eigenvalues are H's smallest; Rayleigh-Ritz
+with H gives the pairs (:func:`block_krylov_slowest`). Floppy modes (|lambda| <= floppy_tol
+lambda_max, as in the modal route) are found first, all at once, by block inverse iteration
+with the same factors; they are counted, returned with lambda = 0, and projected out of the
+Krylov space. Memory is the factor plus the (2N, ~5K) basis and H times it, never (2N)^2.
 
 Letters: d degree of freedom (2N), a mode.
 """
@@ -19,13 +19,16 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
 from .krylov import factorize_spd, largest_eigenvalue
 
 DEFAULT_FLOPPY_TOL = 1e-10
 DEFAULT_SHIFT_REL = 1e-7
+DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
+DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
+# larger blocks need a larger basis: 200 modes took 1,128 vectors at 24, 1,008 at 8)
+CHECK_GROWTH = 1.15  # check the Ritz pairs each time the basis has grown by 15 %
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,7 @@ class PartialModes:
     shift : float             sigma used (negative)
     residual : float          largest ||H h - lambda h|| / lambda_max over the returned pairs
     seconds : float
+    basis_dim : int           size of the Krylov basis built
     """
 
     lambda_a: np.ndarray
@@ -54,6 +58,7 @@ class PartialModes:
     shift: float
     residual: float
     seconds: float
+    basis_dim: int = 0
 
     @property
     def n_floppy(self) -> int:
@@ -103,20 +108,88 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float = DEFAULT_FLOPPY
         near = ~floppy & (theta <= 1e4 * thresh)
         if (n_f == previous and np.all(res[floppy] <= thresh)
                 and np.all(res[near] <= 1e-2 * theta[near])):
-            return Z[:, floppy]
+            # two more steps on the floppy block alone: the rest shrinks by
+            # -sigma / (lambda_1 - sigma) per step, so that the slow modes found on the
+            # complement are not limited by the threshold's 1e-10 leak
+            Zf = Z[:, floppy]
+            for _ in range(2 if n_f else 0):
+                Zf = np.linalg.qr(solve(np.asfortranarray(Zf)))[0]
+            return Zf
         previous = n_f
         X = Z
     raise SolverError(f"floppy space not converged in {max_iter} block iterations")
 
 
+def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DEFAULT_BLOCK,
+                         seed: int = 1, max_dim: int | None = None):
+    """The k smallest eigenpairs of H on the complement of the floppy space F, from the block
+    Krylov space of the shift-inverted operator ``solve`` = (H - sigma)^-1, by Rayleigh-Ritz
+    with H itself. Returns (theta (k,), X (n, k), residual norms (k,), basis size).
+
+    No restarts: the basis grows by blocks of ``block`` solves (one multi-column triangular
+    solve each, 2.5x cheaper per column than one at a time), kept orthonormal by block
+    Gram-Schmidt twice (matrix products, not ARPACK's vector-by-vector restarts, which took 80 %
+    of its 140 s for 200 modes at 50,000 dof; this takes 71 s there), and T = V^T H V is grown
+    with it. From 2k vectors on, each time the basis has grown by 15 %, the lowest k Ritz pairs
+    are checked: done when every residual ||H x - theta x|| is at most ``res_tol``. Memory: the
+    basis and H times it, 2 x 2N x max_dim (max_dim = 6k by default).
+    """
+    n = H.shape[0]
+    n_free = n - F.shape[1]
+    max_dim = min(n_free, max(6 * k, k + 20 * block)) if max_dim is None else min(max_dim, n_free)
+    cap = max_dim + block  # allocated once: growing by copies cost 10 % of the run
+    V = np.empty((n, cap), order="F")
+    HV = np.empty((n, cap), order="F")
+    T = np.empty((cap, cap))
+    m = 0
+
+    def deflate(X):
+        return X - F @ (F.T @ X) if F.shape[1] else X
+
+    def add(X):
+        nonlocal m
+        norm0 = max(float(np.linalg.norm(X, axis=0).max()), np.finfo(float).tiny)
+        for _ in range(2):
+            X = deflate(X)  # in each pass: round-off must not bring floppy directions back
+            if m:
+                X -= V[:, :m] @ (V[:, :m].T @ X)
+            Q, R = np.linalg.qr(X)
+            X = Q[:, np.abs(np.diag(R)) > 1e-10 * norm0]
+            norm0 = 1.0
+        b = min(X.shape[1], max_dim - m)
+        X = X[:, :b]
+        V[:, m:m + b] = X
+        HV[:, m:m + b] = H @ X
+        T[:m + b, m:m + b] = V[:, :m + b].T @ HV[:, m:m + b]
+        T[m:m + b, :m] = T[:m, m:m + b].T
+        m += b
+        return X
+
+    X = add(np.random.default_rng(seed).standard_normal((n, min(block, n_free))))
+    next_check = min(max(2 * k, k + 2 * block), max_dim)
+    while True:
+        X = add(solve(np.asfortranarray(X)))
+        if m >= next_check or X.shape[1] == 0 or m >= max_dim:
+            theta, Y = np.linalg.eigh(0.5 * (T[:m, :m] + T[:m, :m].T))
+            Yk = Y[:, :k]
+            Xk = V[:, :m] @ Yk
+            res = np.linalg.norm(HV[:, :m] @ Yk - Xk * theta[None, :k], axis=0)
+            if res.max() <= res_tol or X.shape[1] == 0 or m >= max_dim:
+                if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
+                    raise SolverError(f"slowest modes: not converged with {m} vectors (largest "
+                                      f"residual {res.max():.1e}, wanted {res_tol:.1e})")
+                return theta[:k], Xk, res, m
+            next_check = min(max(int(CHECK_GROWTH * m), m + block), max_dim)
+
+
 def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
-                  shift_rel: float = DEFAULT_SHIFT_REL, vectors: bool = True, tol: float = 0.0,
-                  max_floppy: int | None = None) -> PartialModes:
+                  shift_rel: float = DEFAULT_SHIFT_REL, vectors: bool = True, tol: float = DEFAULT_RES_TOL,
+                  max_floppy: int | None = None, block: int = DEFAULT_BLOCK) -> PartialModes:
     """The k slowest non-floppy eigenpairs of H, and every floppy mode.
 
-    The floppy space comes first, by block inverse iteration (:func:`floppy_space`); Lanczos
-    then runs on the shift-inverted operator with the floppy space projected out, where no
-    cluster of equal eigenvalues is left.
+    The floppy space comes first, by block inverse iteration (:func:`floppy_space`); the block
+    Krylov space of the shift-inverted operator (:func:`block_krylov_slowest`) is then built on
+    its complement, where no cluster of equal eigenvalues is left.
 
     Parameters
     ----------
@@ -125,8 +198,10 @@ def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
     floppy_tol : float, |lambda| <= floppy_tol lambda_max is floppy
     shift_rel : float, sigma = -shift_rel lambda_max
     vectors : bool, also return eigenvectors
-    tol : float, ARPACK tolerance (0: machine precision)
+    tol : float, wanted residual ||H h - lambda h|| / lambda_max of every pair. The eigenvalues
+        are Rayleigh quotients, in error by about residual^2 / gap.
     max_floppy : int or None, give up (SolverError) beyond this many floppy modes (default 2N/4)
+    block : int, solves per block
     """
     t0 = time.perf_counter()
     H = sp.csc_matrix(H, dtype=float)
@@ -137,25 +212,14 @@ def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
     F = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy)
     n_floppy = F.shape[1]
     if not 0 < k < n - n_floppy - 2:
-        raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes (ARPACK, {n_floppy} floppy), "
+        raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes ({n_floppy} floppy), "
                           f"got k={k}: use the modal route")
-
-    def deflate(X):
-        return X - F @ (F.T @ X) if n_floppy else X
-
-    def op_solve(X):
-        return deflate(lu.solve(np.asfortranarray(deflate(X))))
-
-    op = spla.LinearOperator((n, n), matvec=op_solve, matmat=op_solve, dtype=float)
-    v0 = deflate(np.random.default_rng(1).standard_normal(n))
-    _, h = spla.eigsh(H, k=k, sigma=sigma, which="LM", OPinv=op, v0=v0, tol=tol,
-                      ncv=min(n - n_floppy - 1, k + max(40, k // 5)))
+    Hr = H.tocsr()
+    _, h, _, dim = block_krylov_slowest(Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block)
     h = np.column_stack([F, h])
     floppy = np.arange(h.shape[1]) < n_floppy
-    # Rayleigh quotients: they square the eigenvector error (ARPACK's is relative to the largest
-    # 1 / (lambda - sigma))
-    Hh = H @ h
-    lam = np.einsum("da,da->a", h, Hh)
+    Hh = Hr @ h
+    lam = np.einsum("da,da->a", h, Hh)  # Rayleigh quotients (h normalised)
     order = np.argsort(lam)
     lam, h, Hh, floppy = lam[order], h[:, order], Hh[:, order], floppy[order]
     if (lam < -floppy_tol * lam_max).any():
@@ -166,4 +230,4 @@ def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
     return PartialModes(lambda_a=np.where(floppy, 0.0, lam), lambda_raw_a=lam,
                         h_da=h if vectors else None, floppy_a=floppy, floppy_tol=floppy_tol,
                         lambda_max=lam_max, shift=sigma, residual=res,
-                        seconds=time.perf_counter() - t0)
+                        seconds=time.perf_counter() - t0, basis_dim=dim)

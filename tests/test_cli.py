@@ -57,6 +57,27 @@ def test_modes_writes_every_mode(data_file, tmp_path):
     assert np.all((data[:, 2] >= 1 / n_nodes - 1e-12) & (data[:, 2] <= 1 + 1e-12))
 
 
+def test_modes_slowest_and_distribution_agree_with_the_dense_route(tmp_path):
+    net = diluted_triangular(16, 16, 0.8, kappa=1e-2, seed=2, prune=True, intact_boundary=True)
+    data = tmp_path / "net.data"
+    write_lammps_data(net, data)
+    full, slow = tmp_path / "full.csv", tmp_path / "slow.csv"
+    dist_full, dist_slow = tmp_path / "df.csv", tmp_path / "ds.csv"
+    assert main(["modes", str(data), "--distribution", str(dist_full), "--out", str(full), "-q"]) == 0
+    assert main(["modes", str(data), "--slowest", "20", "--distribution", str(dist_slow),
+                 "--out", str(slow), "-q"]) == 0
+    f, s = read_csv(full)[2], read_csv(slow)[2]
+    nf = int(s[:, 4].sum())
+    assert nf == int(f[:, 4].sum()) and s.shape[0] == nf + 20
+    np.testing.assert_allclose(s[nf:, 0], f[nf:nf + 20, 0], rtol=1e-9)  # eigenvalues
+    for path in (dist_full, dist_slow):
+        comments, header, d = read_csv(path)
+        assert header == ["tau_lo", "tau_hi", "tau", "fraction_per_decade"]
+        width = np.log10(d[:, 1] / d[:, 0])
+        assert abs(np.sum(d[:, 3] * width) - 1) < 0.02  # every non-floppy mode in some bin
+    assert main(["modes", str(data), "--slowest", "0", "--out", str(slow)]) == 2
+
+
 def test_generate_triangular_round_trips(tmp_path):
     out = tmp_path / "t.data"
     assert main(["generate", "triangular", "--nx", "6", "--ny", "5", "--p", "0.9", "--seed", "3",

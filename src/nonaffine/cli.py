@@ -109,14 +109,36 @@ def cmd_spectra(args) -> int:
 
 
 def cmd_modes(args) -> int:
-    from .api import compute_modes
-    from .outputs import write_modes_csv
+    from .api import compute_modes, compute_slow_modes
+    from .outputs import write_distribution_csv, write_modes_csv
 
     net = _load_network(args)
-    modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol)
+    if args.slowest is not None:
+        if args.slowest < 1:
+            raise InputError(f"--slowest needs K >= 1, got {args.slowest}")
+        from .hessian import assemble_hessian
+        from .solvers import spectral_density
+
+        H = assemble_hessian(net)
+        modes, pm = compute_slow_modes(net, args.slowest, drag=args.drag, floppy_tol=args.floppy_tol, hessian=H)
+        what = f"the {pm.n_modes} slowest modes and {pm.n_floppy} floppy"
+        if args.distribution:
+            dens = spectral_density.relaxation_time_density(H, args.drag, slow=pm)
+            write_distribution_csv(args.distribution, dens.histogram, args.network, [
+                f"all {net.n_dof - pm.n_floppy} non-floppy modes: the {dens.n_exact} slowest exact, the rest by "
+                f"the kernel polynomial method ({dens.moments.mu_k.size} moments, "
+                f"{dens.moments.n_vectors} random vectors)",
+                f"{pm.n_floppy} floppy modes (tau = inf) left out"])
+    else:
+        modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol)
+        what = f"{modes.lambda_a.size} modes, {modes.n_floppy} floppy"
+        if args.distribution:
+            write_distribution_csv(args.distribution, modes.distribution(), args.network, [
+                f"all {modes.lambda_a.size - modes.n_floppy} non-floppy modes, exact (dense decomposition)",
+                f"{modes.n_floppy} floppy modes (tau = inf) left out"])
     write_modes_csv(args.out, modes, args.network)
     if not args.quiet:
-        _stderr(f"{args.out}: {modes.lambda_a.size} modes, {modes.n_floppy} floppy")
+        _stderr(f"{args.out}: {what}" + (f"; distribution in {args.distribution}" if args.distribution else ""))
     return 0
 
 
@@ -170,9 +192,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-q", "--quiet", action="store_true")
     s.set_defaults(func=cmd_spectra)
 
-    m = sub.add_parser("modes", help="every normal mode: eigenvalue, tau, IPR, participation -> CSV")
+    m = sub.add_parser("modes", help="normal modes: eigenvalue, tau, IPR, participation -> CSV")
     _add_network_args(m)
     m.add_argument("--no-vectors", action="store_true", help="eigenvalues only (no IPR)")
+    m.add_argument("--slowest", type=int, metavar="K",
+                   help="only the K slowest modes (and the floppy ones), by shift-invert Krylov: "
+                        "for networks too large for the dense decomposition")
+    m.add_argument("--distribution", metavar="CSV",
+                   help="also the relaxation-time distribution P(log10 tau) of all modes (with "
+                        "--slowest: the slow ones exact, the rest by the kernel polynomial method)")
     m.add_argument("--out", required=True)
     m.add_argument("-q", "--quiet", action="store_true")
     m.set_defaults(func=cmd_modes)

@@ -145,6 +145,17 @@ def write_modes_csv(path, modes, source: str) -> None:
     atomic_write_text(path, format_csv(cols, comments))
 
 
+def write_distribution_csv(path, hist, source: str, notes=()) -> None:
+    """A relaxation-time histogram: bin edges, centre, and the fraction of modes per decade."""
+    cols = {"tau_lo": hist.edges[:-1], "tau_hi": hist.edges[1:], "tau": hist.centres,
+            "fraction_per_decade": hist.values}
+    comments = [f"nonaffine {__version__} relaxation-time distribution of {source}",
+                "units: tau = zeta / eigenvalue in simulation time units; fraction_per_decade: "
+                "fraction of the non-floppy modes per decade of tau (sums to 1 with the log10 bin widths)",
+                *notes]
+    atomic_write_text(path, format_csv(cols, comments))
+
+
 def provenance(scene_text: str, extra: dict) -> dict:
     import h5py
     import scipy

@@ -181,3 +181,12 @@ def test_acceptance_25000_nodes_costs_at_most_5_factorisations():
     assert np.max(np.abs(k.G_storage_w[sel] / d.G_storage_w - 1)) <= 1e-6
     assert np.max(np.abs(k.G_loss_w[sel] / d.G_loss_w - 1)) <= 1e-6
     assert cost <= 5, f"krylov sweep cost {cost:.1f} factorisations"
+
+
+@pytest.mark.parametrize("solver", ["modal", "direct"])
+def test_every_route_takes_rtol_and_the_exact_ones_warn_below_their_round_off(floppy_network, solver):
+    omega = np.logspace(-3, 2, 5)
+    s, _ = compute_spectra(floppy_network, omega, solver=solver, rtol=1e-6)
+    assert s.info.solver == solver and s.info.error_estimate < 1e-6
+    with pytest.warns(RuntimeWarning, match="above the requested rtol"):
+        compute_spectra(floppy_network, omega, solver=solver, rtol=1e-30)

@@ -151,12 +151,13 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
     name = solvers.choose_solver(solver, net.n_dof, rtol=rtol) if basis is None else "modal"
     t = time.perf_counter()
     if name == "modal":
-        U_wd, info, basis = modal.solve(H, drive.f_d, omega_w, drag=drag, floppy_tol=floppy_tol, basis=basis)
+        U_wd, info, basis = modal.solve(H, drive.f_d, omega_w, drag=drag, rtol=rtol, floppy_tol=floppy_tol,
+                                         basis=basis)
     elif name == "krylov":
         U_wd, info = krylov.solve(H, drive.f_d, omega_w, drag=drag, rtol=rtol, read_d=drive.r_d,
                                   floppy_tol=floppy_tol, progress=progress)
     else:
-        U_wd, info = direct.solve(H, drive.f_d, omega_w, drag=drag, progress=progress)
+        U_wd, info = direct.solve(H, drive.f_d, omega_w, drag=drag, rtol=rtol, progress=progress)
     timings["solve"] = time.perf_counter() - t
     gamma_w = obs.complex_strain(drive, U_wd)
     G1, G2 = obs.moduli(drive, gamma_w)

@@ -1,7 +1,8 @@
-"""Shared result type of the solvers."""
+"""Shared result type of the solvers, and their common check of the requested tolerance."""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 
@@ -14,8 +15,9 @@ class SolveInfo:
     solver : str
         The route taken ("modal", "direct", ...).
     error_estimate : float
-        Largest relative residual ||(H + i w zeta) U - f|| / ||f|| over the frequencies (an
-        a-posteriori estimate computed from the returned U), or NaN where not computed.
+        The route's achieved error: for the exact routes (modal, direct) the largest relative
+        residual ||(H + i w zeta) U - f|| / ||f|| over the frequencies, for krylov its estimate
+        of the largest relative error of G' or G'' (see its module).
     n_factorizations : int
         Sparse factorisations performed (0 for the modal route).
     n_floppy : int
@@ -37,3 +39,12 @@ class SolveInfo:
     floppy_force_fraction: float = float("nan")
     seconds: float = 0.0
     extra: dict = field(default_factory=dict)
+
+
+def check_rtol(info: SolveInfo, rtol: float | None) -> SolveInfo:
+    """Warn when a route's achieved error estimate is above the requested ``rtol`` (the exact
+    routes cannot do better than their round-off; krylov raises instead of returning)."""
+    if rtol is not None and info.error_estimate > rtol:
+        warnings.warn(f"{info.solver}: achieved error estimate {info.error_estimate:.1e} is above the "
+                      f"requested rtol {rtol:g}", RuntimeWarning, stacklevel=3)
+    return info

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
-from .base import SolveInfo
+from .base import SolveInfo, check_rtol
 
 SPLIT_BELOW = 1e-6  # recompute a part of U smaller than this fraction of the other (split=True)
 
@@ -41,8 +41,11 @@ def factorize(A):
                      options=dict(SymmetricMode=True))
 
 
-def solve(H, f_d, omega_w, *, drag: float, progress: bool = False, split: bool = True, read_d=None):
+def solve(H, f_d, omega_w, *, drag: float, rtol: float | None = None, progress: bool = False,
+          split: bool = True, read_d=None):
     """U_wd by sparse solves. Returns (U_wd, SolveInfo).
+
+    ``rtol``: exact up to round-off; a RuntimeWarning if the residual is above it.
 
     ``split``: compute the small part of U (see the module docstring) by a second solve;
     which part is small is judged from the read-out ``read_d`` (default f) of U.
@@ -66,7 +69,7 @@ def solve(H, f_d, omega_w, *, drag: float, progress: bool = False, split: bool =
         worst = max(worst, float(np.linalg.norm(A @ U_wd[w] - f) / nf))
     info = SolveInfo(solver="direct", error_estimate=worst, n_factorizations=omega_w.size,
                      seconds=time.perf_counter() - t0)
-    return U_wd, info
+    return U_wd, check_rtol(info, rtol)
 
 
 def _split_parts(H, lu, U, wz, r_d):

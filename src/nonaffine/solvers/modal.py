@@ -20,7 +20,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import SolverError
-from .base import SolveInfo
+from .base import SolveInfo, check_rtol
 
 DEFAULT_FLOPPY_TOL = 1e-10
 NEGLIGIBLE_FLOPPY_FORCE = 1e-9  # ||P_floppy f|| / ||f|| above this: the drive makes the network flow
@@ -87,9 +87,11 @@ def mode_coefficients(basis: ModalBasis, f_a: np.ndarray, omega_w: np.ndarray, d
     return f_a[None, :] * (lam - 1j * wz) / denom
 
 
-def solve(H, f_d, omega_w, *, drag: float, floppy_tol: float = DEFAULT_FLOPPY_TOL,
-          basis: ModalBasis | None = None, refine: bool = True):
+def solve(H, f_d, omega_w, *, drag: float, rtol: float | None = None,
+          floppy_tol: float = DEFAULT_FLOPPY_TOL, basis: ModalBasis | None = None, refine: bool = True):
     """U_wd for all frequencies by the mode sum. Returns (U_wd, SolveInfo, basis).
+
+    ``rtol``: exact up to round-off; a RuntimeWarning if the residual is above it.
 
     With ``refine`` (default) one step of iterative refinement follows, the modal operator
     applied to the sparse residual: it brings the absolute error of nodes whose amplitude is
@@ -117,7 +119,7 @@ def solve(H, f_d, omega_w, *, drag: float, floppy_tol: float = DEFAULT_FLOPPY_TO
     info = SolveInfo(solver="modal", error_estimate=err, n_factorizations=0,
                      n_floppy=basis.n_floppy, floppy_tol=basis.floppy_tol,
                      floppy_force_fraction=floppy_frac, seconds=time.perf_counter() - t0)
-    return U_wd, info, basis
+    return U_wd, check_rtol(info, rtol), basis
 
 
 def _apply_modal(basis: ModalBasis, R_wd, omega_w, drag):

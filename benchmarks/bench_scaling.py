@@ -191,6 +191,7 @@ def plot(rows, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     N = np.array([r["dof"] for r in rows], float)
     series = {"one complex LU (unit)": [r["t_lu"] for r in rows],
@@ -211,6 +212,7 @@ def plot(rows, path):
         a = np.polyfit(np.log(x), np.log(y), 1)[0] if x.size > 1 else float("nan")
         fits["modal"] = a
         ax.loglog(x, y, "s--", label=f"modal (dense): N^{a:.2f}")
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # no overlapping minor labels
     ax.set_xlabel("degrees of freedom N")
     ax.set_ylabel("wall time [s]")
     ax.legend(fontsize=7)

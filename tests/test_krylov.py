@@ -181,3 +181,25 @@ def test_every_route_takes_rtol_and_the_exact_ones_warn_below_their_round_off(fl
     assert s.info.solver == solver and s.info.error_estimate < 1e-6
     with pytest.warns(RuntimeWarning, match="above the requested rtol"):
         compute_spectra(floppy_network, omega, solver=solver, rtol=1e-30)
+
+
+def test_high_frequency_series_is_exact_node_by_node_and_the_guard_catches_divergence(medium):
+    """The series against direct solves above lambda_max, every node to its own relative
+    accuracy; and a too-small lambda_top (the series diverges) is caught by the solver's guard."""
+    net, H, d = medium
+    lam_max = krylov.largest_eigenvalue(H)
+    omega = lam_max * np.array([1.3, 10.0, 1e4])
+    U, terms = krylov.high_frequency_series(H.tocsr(), d.f_d, omega, 1.0, lam_max * (1 + 1e-8))
+    U_ref, _ = direct.solve(H, d.f_d, omega, drag=1.0)
+    big = np.abs(U_ref) > 1e-10 * np.abs(U_ref).max(axis=1, keepdims=True)
+    assert np.max(np.abs(U.real - U_ref.real)[big] / np.abs(U_ref)[big]) < 1e-8
+    assert 30 < terms <= 400
+    # the in-phase part, 1e-4 of |U| at the top frequency, to its own relative accuracy
+    g = U @ d.r_d
+    g_ref = U_ref @ d.r_d
+    np.testing.assert_allclose(g.real, g_ref.real, rtol=1e-9)
+    with np.errstate(over="ignore", invalid="ignore"):
+        w_low = np.array([0.8 * lam_max])  # below lambda_max, with lambda_top under-estimated
+        U_bad, _ = krylov.high_frequency_series(H.tocsr(), d.f_d, w_low, 1.0, 0.5 * lam_max)
+        R = H @ U_bad[0] + 1j * w_low[0] * U_bad[0] - d.f_d
+    assert not np.linalg.norm(R) <= 1e-12 * np.linalg.norm(d.f_d)  # diverged: the guard's case

@@ -1,10 +1,10 @@
 """The Krylov route: every frequency from one rational Krylov subspace (shift-invert, real poles).
 
-A handful of real poles s_k > 0 (so H + s_k is positive definite even with floppy modes) are
-factorised once each, by a real sparse LU in symmetric mode (cheaper than the complex
+A few real poles s_k > 0 (so H + s_k is positive definite even with floppy modes) are
+factorised once each, by a real sparse LU in symmetric mode (about 0.6 of the complex
 factorisation of H + i w zeta that the direct route needs per frequency). The subspace
 
-    V = span{ (H + s_k)^-j [f, r],  H^i [f, r] }     j = 1..p_k, i = 0..q
+    V = span{ (H + s_k)^-j [f, r],  H^i [f, r] }     j = 1..p_k, i = 0..N_POLY
 
 (f the force, r the read-out, both in the block so that the strain r . U converges as fast as U)
 is built with block Gram-Schmidt, twice (full reorthogonalisation), and deflation of dependent
@@ -13,16 +13,28 @@ vectors. H is projected to T = V^T H V = Q Theta Q^T (small and dense), and for 
     U(w) = V Q (Theta + i w zeta)^-1 Q^T V^T f,
 
 with the in-phase and out-of-phase parts written mode by mode as in the modal route, so neither
-is a difference of nearly equal numbers at any w. The polynomial vectors H^i f carry the high-w
-asymptotics (the small G' there), the lowest pole the static limit. Ritz values at or below
-``floppy_tol`` theta_max are floppy: treated as exactly zero like the modal route does.
+is a difference of nearly equal numbers at any w. Ritz values at or below ``floppy_tol``
+theta_max are floppy: treated as exactly zero like the modal route does.
 
-Error estimate and stopping: the basis grows (one more power per pole; a new pole at the worst
-frequency when every pole has had ``max_power`` powers) until G' and G'' each change by less than
-``SAFETY * rtol`` relative, at every frequency, between two successive subspaces. Convergence is
-geometric, so the change over-estimates the error of the earlier subspace, and the returned
-solution is the later one; ``error_estimate`` is that change (tests check it against direct). The true residual ||(H + i w zeta) U - f|| / ||f|| is computed for every frequency
-(one sparse product for the whole sweep) and reported too; tests check both against ``direct``.
+Poles: the swept band (clipped to [floppy_tol, 1] lambda_max) cut into log-intervals of at most
+four decades, one pole at each centre: two poles for 1e-7..1e3 at lambda_max ~ 6. A solve with
+the factors costs ~1/40 of a factorisation, so each pole gets up to ``max_power`` = 30 powers
+before a new pole is placed at the worst frequency.
+
+Error estimate and stopping: every pole gets one more power per step until the error estimate
+of G' and of G'' is below ``SAFETY * rtol`` at every frequency. The estimate is the change
+between two successive subspaces corrected for slow convergence: with the contraction rho
+(the ratio of the last two changes, clipped to [1/2, RHO_MAX]) the error left is
+rho / (1 - rho) times the change. The returned solution is the later subspace's; tests check
+the estimate against ``direct``. The true residual ||(H + i w zeta) U - f|| / ||f|| is
+computed for every frequency (without forming it) and reported too.
+
+Above the spectrum, w zeta >= SERIES_RATIO lambda_max, the Neumann series
+(:func:`high_frequency_series`) replaces the subspace: exact to round-off node by node, which the
+per-node non-affinity needs (the subspace gives the tiny deep amplitudes only an absolute
+accuracy), and a few dozen sparse products for all those frequencies together. lambda_max is
+bounded by the Gershgorin bound for the subspace's stopping test and by the top Ritz pair at the
+end; a guard falls back to the subspace where the series' residual is not round-off.
 
 Letters: d degree of freedom (2N), m basis vector, j Ritz pair, w frequency, k pole.
 """
@@ -409,10 +421,11 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
     sub_w = ~series_w
     if series_w.any():
         Hr = H.tocsr()  # symmetric: CSR products are the faster ones
-        U_wd[series_w], n_terms = high_frequency_series(Hr, f_d, omega_w[series_w], drag, lam_top)
-        res_w[series_w] = true_residuals(Hr, f_d, omega_w[series_w], drag, U_wd[series_w]) / norm_f
+        with np.errstate(over="ignore", invalid="ignore"):
+            U_wd[series_w], n_terms = high_frequency_series(Hr, f_d, omega_w[series_w], drag, lam_top)
+            res_w[series_w] = true_residuals(Hr, f_d, omega_w[series_w], drag, U_wd[series_w]) / norm_f
         # a guard: the series converges only above lambda_max; where it did not, the subspace
-        bad = np.flatnonzero(series_w)[res_w[series_w] > 1e-12]
+        bad = np.flatnonzero(series_w)[~(res_w[series_w] <= 1e-12)]
         if bad.size and not np.all(wz_w[bad] >= series_ratio * lam_bound):
             series_w[bad[wz_w[bad] < series_ratio * lam_bound]] = False
             sub_w = ~series_w

@@ -136,6 +136,43 @@ def test_scene_computes_only_what_outputs_need(tmp_path, monkeypatch):
     assert not (tmp_path / "modes.csv").exists()
 
 
+def test_scene_slowest_modes_never_decomposes_densely_and_matches_it(tmp_path, monkeypatch):
+    """[solver] slowest_modes = K: the K slowest modes by shift-invert Krylov, the distribution
+    by KPM with them exact; against the dense run of the same scene."""
+    from nonaffine.run import run_scene
+    from nonaffine.scene import parse_scene
+    from nonaffine.solvers import modal
+
+    text = """
+        [network]
+        nx = 20
+        ny = 20
+        p = 0.8
+        prune = true
+        intact_boundary = true
+        [solver]
+        name = "krylov"
+        [frequencies]
+        n = 9
+        [outputs]
+        figures = ["relaxation", "ipr"]
+    """
+    dense = run_scene(parse_scene(text), tmp_path / "dense")
+    monkeypatch.setattr(modal, "decompose", lambda *a, **k: (_ for _ in ()).throw(AssertionError("dense")))
+    slow = run_scene(parse_scene(text.replace('name = "krylov"', 'name = "krylov"\n        slowest_modes = 30')),
+                     tmp_path / "slow")
+    nf = dense.modes.n_floppy
+    assert slow.modes.n_floppy == nf and slow.modes.lambda_a.size == nf + 30
+    np.testing.assert_allclose(slow.modes.lambda_a[nf:], dense.modes.lambda_a[nf:nf + 30], rtol=1e-9)
+    for name in ("modes.csv", "results.h5", "relaxation_times.png", "ipr_vs_tau.png"):
+        assert (tmp_path / "slow" / name).exists()
+    d_dense = read_results_h5(tmp_path / "dense" / "results.h5")["relaxation_time_distribution"]
+    d_slow = read_results_h5(tmp_path / "slow" / "results.h5")["relaxation_time_distribution"]
+    np.testing.assert_allclose(d_slow["edges"], d_dense["edges"], rtol=1e-6)  # same bins
+    width = np.diff(np.log10(d_dense["edges"]))
+    assert 0.5 * np.sum(np.abs(d_dense["values"] - d_slow["values"]) * width) < 0.05  # KPM
+
+
 def test_console_script_runs():
     r = subprocess.run([sys.executable, "-m", "nonaffine.cli", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and "nonaffine" in r.stdout

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import observables as obs
-from .api import Modes, Spectra, compute_modes, compute_spectra
+from .api import Modes, Spectra, compute_modes, compute_slow_modes, compute_spectra
 from .generators import diluted_triangular
 from .hessian import assemble_hessian
 from .errors import NetworkError, SceneError
@@ -21,6 +21,7 @@ from .network import Network
 from .outputs import ExperimentalUnits, provenance, write_modes_csv, write_results_h5, write_spectra_csv
 from .scene import Scene
 from .solvers import choose_solver, modal
+from .solvers.spectral_density import relaxation_time_density
 
 
 def _say(report, msg):
@@ -101,7 +102,10 @@ def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> 
     solver = choose_solver(scene.solver.name, net.n_dof, rtol=rtol)
     o = scene.outputs
     basis = None
-    if solver == "modal" or scene.needs_vectors:
+    slow_k = scene.solver.slowest_modes if scene.needs_modes else 0
+    if slow_k:
+        pass  # the K slowest modes by shift-invert Krylov, after the spectra
+    elif solver == "modal" or scene.needs_vectors:
         _say(report, f"eigen-decomposition of the {net.n_dof} x {net.n_dof} Hessian (dense, with vectors)")
         t = time.perf_counter()
         basis = modal.decompose(H, floppy_tol=scene.solver.floppy_tol, vectors=True)
@@ -129,6 +133,14 @@ def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> 
         spectra = _drop_last(spectra)
     fit = spectra.fit()
     modes = compute_modes(net, drag=drag, basis=basis) if basis is not None else None
+    dist = None
+    if slow_k:
+        _say(report, f"the {slow_k} slowest modes by shift-invert block Krylov, the relaxation-time "
+                     "distribution by KPM")
+        t = time.perf_counter()
+        modes, pm = compute_slow_modes(net, slow_k, drag=drag, floppy_tol=scene.solver.floppy_tol, hessian=H)
+        dist = relaxation_time_density(H, drag, slow=pm, n_bins=o.relaxation_bins).histogram
+        timings["slow_modes"] = time.perf_counter() - t
     if spectra.info.floppy_force_fraction > 1e-6:
         _say(report, f"warning: {spectra.info.floppy_force_fraction:.2e} of the drive acts on floppy modes: "
                      "the network flows (G' -> 0 as omega -> 0)")
@@ -136,7 +148,7 @@ def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> 
         _say(report, f"warning: n_top = {spectra.drive.n_top} != n_bottom = {spectra.drive.n_bottom}: "
                      "the drive has a net force and the network drifts (set drive.balance = true)")
     files = _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, timings, solver,
-                           rigidity)
+                           rigidity, dist)
     timings["total"] = time.perf_counter() - t_all
     _say(report, f"wrote {len(files)} files to {out_dir} in {timings['total']:.1f} s")
     return RunResult(net, spectra, modes, fit, files, timings)
@@ -152,7 +164,8 @@ def _drop_last(s: Spectra) -> Spectra:
 
 
 def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, timings, solver,
-                   rigidity=None):
+                   rigidity=None, dist=None):
+    """``dist``: the relaxation-time distribution when ``modes`` are not all of them (KPM)."""
     from . import plotting
 
     o, files = scene.outputs, []
@@ -160,9 +173,9 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
     units = ExperimentalUnits(u.young_modulus, u.bead_radius, u.viscosity) if u.experimental else None
     source = scene.source
     out_dir.mkdir(parents=True, exist_ok=True)
-    dist = ipr_binned = None
+    ipr_binned = None
     if modes is not None and np.isfinite(modes.tau_a).any():
-        dist = modes.distribution(o.relaxation_bins)
+        dist = modes.distribution(o.relaxation_bins) if dist is None else dist
         if modes.ipr_a is not None:
             ipr_binned = obs.binned_mean(modes.tau_a, modes.ipr_a, dist.edges)
     if o.spectra:

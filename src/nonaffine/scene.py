@@ -49,6 +49,9 @@ errors naming the key.
     name = "auto"             # "auto" | "modal" | "direct"                            [auto]
     floppy_tol = 1e-10        # floppy if lambda <= floppy_tol * lambda_max            [1e-10]
     rtol = 1e-6               # requested relative accuracy of G', G'' (auto picks the route) [1e-6]
+    slowest_modes = 0         # 0: modes by the dense decomposition (up to 20,000 dof); K > 0: [0]
+                              # the K slowest by shift-invert Krylov and the relaxation-time
+                              # distribution by KPM with them exact (paper-size networks)
 
     [outputs]
     spectra = true            # spectra.csv                                            [true]
@@ -147,6 +150,7 @@ class SolverSpec:
     name: str = "auto"
     floppy_tol: float = 1e-10
     rtol: float = 1e-6
+    slowest_modes: int = 0
 
 
 @dataclass(frozen=True)
@@ -290,6 +294,8 @@ def _validate(scene: Scene) -> Scene:
     for fig in out.figures:
         if fig not in FIGURES:
             raise SceneError(p, "outputs.figures", f"unknown figure {fig!r} (known: {', '.join(FIGURES)})")
+    if so.slowest_modes < 0:
+        raise SceneError(p, "solver.slowest_modes", f"must be >= 0, got {so.slowest_modes}")
     if out.relaxation_bins < 1:
         raise SceneError(p, "outputs.relaxation_bins", "must be at least 1")
     e = scene.ensemble

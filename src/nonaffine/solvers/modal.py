@@ -60,7 +60,8 @@ def decompose(H, *, floppy_tol: float = DEFAULT_FLOPPY_TOL, vectors: bool = True
         gb = (3 if vectors else 1) * 8 * n * n / 1e9
         raise SolverError(
             f"a dense eigen-decomposition of {n} degrees of freedom needs about {gb:.0f} GB "
-            f"(limit {MAX_DENSE_DOF} dof): use a sparse solver and ask for no mode outputs")
+            f"(limit {MAX_DENSE_DOF} dof): use a sparse solver, and for modes the slowest K "
+            "(scene [solver] slowest_modes = K, or nonaffine modes --slowest K)")
     A = H.toarray() if hasattr(H, "toarray") else np.asarray(H, dtype=float)
     A = 0.5 * (A + A.T)
     if vectors:

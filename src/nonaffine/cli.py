@@ -102,8 +102,10 @@ def cmd_spectra(args) -> int:
     write_spectra_csv(args.out, spectra, args.network, units)
     if not args.quiet:
         i = spectra.info
+        floppy = (f"drive share on floppy modes {i.floppy_force_fraction:.1e}" if i.solver == "krylov"
+                  else f"{i.n_floppy} floppy modes (drive share {i.floppy_force_fraction:.1e})")
         _stderr(f"{args.out}: {spectra.omega_w.size} frequencies, solver {i.solver}, "
-                f"error estimate {i.error_estimate:.1e}, {i.n_floppy} floppy modes")
+                f"error estimate {i.error_estimate:.1e}, {floppy}")
     return 0
 
 

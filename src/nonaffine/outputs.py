@@ -99,6 +99,14 @@ def spectra_columns(spectra, units: ExperimentalUnits | None = None) -> dict[str
     return cols
 
 
+def floppy_count_text(info) -> str:
+    """The floppy count as far as the route knows it: all of H's (modal), or only those the
+    drive's Krylov subspace reaches (krylov; the whole count is `nonaffine modes --slowest`'s)."""
+    if info.solver == "krylov":
+        return f"n_floppy_reached = {info.n_floppy} (floppy modes in the drive's subspace, not all of H's)"
+    return f"n_floppy = {info.n_floppy}"
+
+
 def spectra_comments(spectra, source: str, units: ExperimentalUnits | None = None, *,
                      rtol: float | None = None, extra=()) -> list[str]:
     s, i = spectra, spectra.info
@@ -111,7 +119,7 @@ def spectra_comments(spectra, source: str, units: ExperimentalUnits | None = Non
              f"G_aff = {s.G_aff!r}",
              f"solver = {i.solver}; error_estimate = {i.error_estimate:.3e}"
              + (f" (requested rtol = {rtol:g})" if rtol is not None else "") + "; "
-             f"n_factorizations = {i.n_factorizations}; n_floppy = {i.n_floppy}; "
+             f"n_factorizations = {i.n_factorizations}; {floppy_count_text(i)}; "
              f"floppy_tol = {i.floppy_tol:g}; floppy_force_fraction = {i.floppy_force_fraction:.3e}"]
     lines.extend(extra)
     if units is not None:

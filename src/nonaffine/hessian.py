@@ -44,6 +44,7 @@ def assemble_hessian(net: Network, r_nc=None, *, terms=TERMS, bending_scale: flo
     """
     r = _positions(net, r_nc)
     rows, cols, vals = [], [], []
+    itype = np.int32 if net.n_dof < 2**31 - 1 else np.int64  # half the index traffic
     for term in terms:
         idx_gm = term.nodes(net)
         if idx_gm.size == 0:
@@ -52,9 +53,10 @@ def assemble_hessian(net: Network, r_nc=None, *, terms=TERMS, bending_scale: flo
         if term.NAME == "bend" and bending_scale != 1.0:
             H_gkk = H_gkk * bending_scale
         m = idx_gm.shape[1]
-        dof_gk = (2 * idx_gm[:, :, None] + np.arange(2)).reshape(-1, 2 * m)
-        rows.append(np.repeat(dof_gk, 2 * m, axis=1).reshape(-1))
-        cols.append(np.tile(dof_gk, (1, 2 * m)).reshape(-1))
+        dof_gk = (2 * idx_gm[:, :, None] + np.arange(2)).reshape(-1, 2 * m).astype(itype)
+        shape = (dof_gk.shape[0], 2 * m, 2 * m)
+        rows.append(np.broadcast_to(dof_gk[:, :, None], shape).reshape(-1))
+        cols.append(np.broadcast_to(dof_gk[:, None, :], shape).reshape(-1))
         vals.append(H_gkk.reshape(-1))
     n = net.n_dof
     if not rows:

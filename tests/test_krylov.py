@@ -203,3 +203,18 @@ def test_high_frequency_series_is_exact_node_by_node_and_the_guard_catches_diver
         U_bad, _ = krylov.high_frequency_series(H.tocsr(), d.f_d, w_low, 1.0, 0.5 * lam_max)
         R = H @ U_bad[0] + 1j * w_low[0] * U_bad[0] - d.f_d
     assert not np.linalg.norm(R) <= 1e-12 * np.linalg.norm(d.f_d)  # diverged: the guard's case
+
+
+def test_series_guard_falls_back_to_the_subspace_where_the_series_diverges(medium, monkeypatch):
+    """A top Ritz pair that under-estimates lambda_max (forced here to 0.8 of it) lets the
+    series try frequencies below lambda_max, where it diverges: the guard must keep the
+    subspace's solution there, and the moduli stay right."""
+    net, H, d = medium
+    lam_max = krylov.largest_eigenvalue(H)
+    monkeypatch.setattr(krylov, "ritz_lambda_max", lambda *a: 0.8 * lam_max)
+    omega = lam_max * np.array([0.5, 0.97, 0.99, 1.05, 1.3, 3.0])  # series tried from 0.96
+    U, info = krylov.solve(H, d.f_d, omega, drag=1.0, rtol=1e-6, read_d=d.r_d)
+    assert info.extra["series"] == 3  # 1.05, 1.3 and 3 lambda_max: the two below fell back
+    U_ref, _ = direct.solve(H, d.f_d, omega, drag=1.0)
+    assert rel_err(U, U_ref, d.r_d).max() <= 1e-6
+    assert np.all(np.isfinite(U))

@@ -148,6 +148,12 @@ class _Basis:
         return self.V[:, :self.m]
 
 
+def ritz_lambda_max(H, w_top, theta_top) -> float:
+    """lambda_max from the top Ritz pair: theta + ||H w - theta w|| (some eigenvalue lies within
+    the residual of theta; that it is the largest is what the series' guard checks)."""
+    return float(theta_top + np.linalg.norm(H @ w_top - theta_top * w_top)) * (1 + 1e-8)
+
+
 def _moduli_shape(gamma_w):
     """(G', G'') up to the common factor sigma: gamma' / |gamma|^2, gamma'' / |gamma|^2."""
     g1, g2 = gamma_w.real, -gamma_w.imag
@@ -411,11 +417,8 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
             break
     n_terms = 0
     if series_ratio is not None and lam_bound > 0:
-        # lambda_max <= theta_max + ||H w - theta_max w|| (the top Ritz pair, one product)
-        w_top = basis.active @ proj.Q[:, -1]
-        lam_ritz = proj.theta_j[-1] + np.linalg.norm(H @ w_top - proj.theta_j[-1] * w_top)
-        lam_top = min(lam_bound, float(lam_ritz) * (1 + 1e-8))
-        series_w = wz_w >= series_ratio * lam_top
+        lam_top = min(lam_bound, ritz_lambda_max(H, basis.active @ proj.Q[:, -1], proj.theta_j[-1]))
+        series_w = (wz_w >= series_ratio * lam_top) & (wz_w > lam_top)
     U_wd = np.empty((omega_w.size, n), complex)
     res_w = np.empty(omega_w.size)
     sub_w = ~series_w

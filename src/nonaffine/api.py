@@ -108,14 +108,14 @@ def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
 
 
 def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: float = modal.DEFAULT_FLOPPY_TOL,
-                       hessian=None) -> tuple[Modes, partial.PartialModes]:
-    """The k slowest non-floppy modes (and all floppy ones) by shift-invert Lanczos: relaxation
+                       hessian=None, progress: bool = False) -> tuple[Modes, partial.PartialModes]:
+    """The k slowest non-floppy modes (and all floppy ones) by shift-invert block Krylov: relaxation
     times and IPR at sizes where the dense decomposition does not fit. ``Modes.distribution``
     is then the distribution of these modes only; the full one is
     :func:`solvers.spectral_density.relaxation_time_density`."""
     drag = check_positive("drag", drag)
     H = assemble_hessian(net) if hessian is None else hessian
-    pm = partial.slowest_modes(H, int(k), floppy_tol=floppy_tol, vectors=True)
+    pm = partial.slowest_modes(H, int(k), floppy_tol=floppy_tol, vectors=True, progress=progress)
     ipr = obs.inverse_participation(pm.h_da)
     modes = Modes(lambda_a=pm.lambda_a, tau_a=obs.relaxation_times(pm.lambda_a, drag), ipr_a=ipr,
                   participation_a=obs.participation_ratio(ipr, net.n_nodes), floppy_a=pm.floppy_a,

@@ -121,7 +121,8 @@ def cmd_modes(args) -> int:
         from .solvers import spectral_density
 
         H = assemble_hessian(net)
-        modes, pm = compute_slow_modes(net, args.slowest, drag=args.drag, floppy_tol=args.floppy_tol, hessian=H)
+        modes, pm = compute_slow_modes(net, args.slowest, drag=args.drag, floppy_tol=args.floppy_tol, hessian=H,
+                                       progress=not args.quiet and sys.stderr.isatty())
         what = f"the {pm.n_modes} slowest modes and {pm.n_floppy} floppy"
         if args.distribution:
             dens = spectral_density.relaxation_time_density(H, args.drag, slow=pm)

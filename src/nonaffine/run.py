@@ -138,7 +138,8 @@ def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> 
         _say(report, f"the {slow_k} slowest modes by shift-invert block Krylov, the relaxation-time "
                      "distribution by KPM")
         t = time.perf_counter()
-        modes, pm = compute_slow_modes(net, slow_k, drag=drag, floppy_tol=scene.solver.floppy_tol, hessian=H)
+        modes, pm = compute_slow_modes(net, slow_k, drag=drag, floppy_tol=scene.solver.floppy_tol, hessian=H,
+                                       progress=progress)
         dist = relaxation_time_density(H, drag, slow=pm, n_bins=o.relaxation_bins).histogram
         timings["slow_modes"] = time.perf_counter() - t
     if spectra.info.floppy_force_fraction > 1e-6:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from tqdm.auto import tqdm
 
 from ..errors import SolverError
 from .krylov import factorize_spd, largest_eigenvalue
@@ -121,7 +122,7 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float = DEFAULT_FLOPPY
 
 
 def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DEFAULT_BLOCK,
-                         seed: int = 1, max_dim: int | None = None):
+                         seed: int = 1, max_dim: int | None = None, progress: bool = False):
     """The k smallest eigenpairs of H on the complement of the floppy space F, from the block
     Krylov space of the shift-inverted operator ``solve`` = (H - sigma)^-1, by Rayleigh-Ritz
     with H itself. Returns (theta (k,), X (n, k), residual norms (k,), basis size).
@@ -167,14 +168,19 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
 
     X = add(np.random.default_rng(seed).standard_normal((n, min(block, n_free))))
     next_check = min(max(2 * k, k + 2 * block), max_dim)
+    # the basis typically ends near 5k vectors: the bar's total is a guess, its count is exact
+    bar = tqdm(total=min(5 * k, max_dim), desc=f"{k} slowest modes: Krylov basis", unit="vec",
+               disable=not progress)
     while True:
         X = add(solve(np.asfortranarray(X)))
+        bar.update(X.shape[1])
         if m >= next_check or X.shape[1] == 0 or m >= max_dim:
             theta, Y = np.linalg.eigh(0.5 * (T[:m, :m] + T[:m, :m].T))
             Yk = Y[:, :k]
             Xk = V[:, :m] @ Yk
             res = np.linalg.norm(HV[:, :m] @ Yk - Xk * theta[None, :k], axis=0)
             if res.max() <= res_tol or X.shape[1] == 0 or m >= max_dim:
+                bar.close()
                 if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
                     raise SolverError(f"slowest modes: not converged with {m} vectors (largest "
                                       f"residual {res.max():.1e}, wanted {res_tol:.1e})")
@@ -184,7 +190,8 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
 
 def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
                   shift_rel: float = DEFAULT_SHIFT_REL, vectors: bool = True, tol: float = DEFAULT_RES_TOL,
-                  max_floppy: int | None = None, block: int = DEFAULT_BLOCK) -> PartialModes:
+                  max_floppy: int | None = None, block: int = DEFAULT_BLOCK,
+                  progress: bool = False) -> PartialModes:
     """The k slowest non-floppy eigenpairs of H, and every floppy mode.
 
     The floppy space comes first, by block inverse iteration (:func:`floppy_space`); the block
@@ -202,6 +209,7 @@ def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
         are Rayleigh quotients, in error by about residual^2 / gap.
     max_floppy : int or None, give up (SolverError) beyond this many floppy modes (default 2N/4)
     block : int, solves per block
+    progress : bool, a progress bar of the Krylov basis (stderr)
     """
     t0 = time.perf_counter()
     H = sp.csc_matrix(H, dtype=float)
@@ -215,7 +223,8 @@ def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
         raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes ({n_floppy} floppy), "
                           f"got k={k}: use the modal route")
     Hr = H.tocsr()
-    _, h, _, dim = block_krylov_slowest(Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block)
+    _, h, _, dim = block_krylov_slowest(Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block,
+                                        progress=progress)
     h = np.column_stack([F, h])
     floppy = np.arange(h.shape[1]) < n_floppy
     Hh = Hr @ h

@@ -16,13 +16,13 @@ boundary rows; the sweep is n_omega frequencies from 1e-7 to 1e3 (simulation uni
 - direct: the same call on n_ref of the frequencies (every n_omega / n_ref-th); the full sweep's
   time is that times n_omega / n_ref (marked "~"); krylov's error is measured against it;
 - modal (up to 7,000 dof): the dense reference, all frequencies; krylov's error against it too;
-- partial: the slowest ``--modes`` modes by shift-invert Lanczos;
+- partial: the slowest ``--modes`` modes by shift-invert block Krylov;
 - density: the KPM relaxation-time distribution with those modes exact, and (up to 6,000 dof)
   its total-variation distance from the exact histogram (dense eigh, up to 7,000 dof).
 
 Peak memory: the rise of the process's resident-set high-water mark over the stage (Linux
 VmHWM, reset through /proc/self/clear_refs before each stage), so C allocations (SuperLU,
-ARPACK, LAPACK) count. Errors: max over frequencies of |G/G_ref - 1| for G' and G'' each.
+LAPACK) count. Errors: max over frequencies of |G/G_ref - 1| for G' and G'' each.
 
 Set OPENBLAS_NUM_THREADS=1 on a shared machine: with two threads on a loaded two-core machine a
 small dense product took 200 times longer (thread spinning) and the complex factorisations 5-10.

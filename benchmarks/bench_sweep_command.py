@@ -16,7 +16,7 @@ written as a LAMMPS data file by `nonaffine generate triangular`):
   the ratio is given for the medians and for the best runs;
 - error: G' and G'' of the CSV against the direct route (one complex solve per frequency) at
   ``--n-ref`` of the frequencies, max relative error;
-- with ``--modes K``: the K slowest modes (shift-invert Lanczos) and the KPM relaxation-time
+- with ``--modes K``: the K slowest modes (shift-invert block Krylov) and the KPM relaxation-time
   distribution, timed once.
 
 Set OPENBLAS_NUM_THREADS=1 on a shared two-core machine (docs/solvers.md says why).

@@ -11,7 +11,7 @@ itself, so it applies to any network, whatever made it.
 Algorithm (:func:`rigid_part`), repeated until only trivial modes are left:
 
 1. The floppy subspace F of H: dense ``eigh`` up to ``DENSE_MAX_DOF`` degrees of freedom,
-   shift-invert Lanczos with a slightly negative shift above (:mod:`nonaffine.solvers.partial`).
+   shift-invert block Krylov with a slightly negative shift above (:mod:`nonaffine.solvers.partial`).
 2. The trivial modes: the rigid translations in x and y (not the rotation: a network that does
    not wrap around the periodic box turns under the shear couple, so it is not rigid).
 3. For each basis vector of F the motion of node i relative to the bulk is

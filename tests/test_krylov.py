@@ -11,7 +11,7 @@ from nonaffine.drive import shear_drive
 from nonaffine.errors import InputError, SolverError
 from nonaffine.generators import diluted_triangular
 from nonaffine.hessian import assemble_hessian
-from nonaffine.solvers import direct, krylov
+from nonaffine.solvers import direct, krylov, partial
 
 OMEGA = np.logspace(-7, 3, 100)
 
@@ -97,7 +97,7 @@ def test_krylov_matches_modal_with_floppy_parts(floppy_network):
     # as well as the subspace's absolute accuracy (the deep nodes' tiny amplitudes; measured
     # 1.6e-3 just below 1.2 lambda_max, 4e-5 below lambda_max / 5: docs/solvers.md)
     dG = np.abs(k.nonaffinity_w - m.nonaffinity_w)
-    lam_max = krylov.largest_eigenvalue(assemble_hessian(net))
+    lam_max = partial.largest_eigenvalue(assemble_hessian(net))
     series = omega >= krylov.SERIES_RATIO * lam_max * (1 + 1e-6)
     assert k.info.extra["series"] == series.sum() > 0
     assert dG[series].max() < 1e-12
@@ -187,7 +187,7 @@ def test_high_frequency_series_is_exact_node_by_node_and_the_guard_catches_diver
     """The series against direct solves above lambda_max, every node to its own relative
     accuracy; and a too-small lambda_top (the series diverges) is caught by the solver's guard."""
     net, H, d = medium
-    lam_max = krylov.largest_eigenvalue(H)
+    lam_max = partial.largest_eigenvalue(H)
     omega = lam_max * np.array([1.3, 10.0, 1e4])
     U, terms = krylov.high_frequency_series(H.tocsr(), d.f_d, omega, 1.0, lam_max * (1 + 1e-8))
     U_ref, _ = direct.solve(H, d.f_d, omega, drag=1.0)
@@ -210,7 +210,7 @@ def test_series_guard_falls_back_to_the_subspace_where_the_series_diverges(mediu
     series try frequencies below lambda_max, where it diverges: the guard must keep the
     subspace's solution there, and the moduli stay right."""
     net, H, d = medium
-    lam_max = krylov.largest_eigenvalue(H)
+    lam_max = partial.largest_eigenvalue(H)
     monkeypatch.setattr(krylov, "ritz_lambda_max", lambda *a: 0.8 * lam_max)
     omega = lam_max * np.array([0.5, 0.97, 0.99, 1.05, 1.3, 3.0])  # series tried from 0.96
     U, info = krylov.solve(H, d.f_d, omega, drag=1.0, rtol=1e-6, read_d=d.r_d)

@@ -102,15 +102,13 @@ def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> 
     solver = choose_solver(scene.solver.name, net.n_dof, rtol=rtol)
     o = scene.outputs
     basis = None
-    slow_k = scene.solver.slowest_modes if scene.needs_modes else 0
-    if slow_k:
-        pass  # the K slowest modes by shift-invert Krylov, after the spectra
-    elif solver == "modal" or scene.needs_vectors:
+    slow_k = scene.solver.slowest_modes if scene.needs_modes else 0  # then after the spectra
+    if not slow_k and (solver == "modal" or scene.needs_vectors):
         _say(report, f"eigen-decomposition of the {net.n_dof} x {net.n_dof} Hessian (dense, with vectors)")
         t = time.perf_counter()
         basis = modal.decompose(H, floppy_tol=scene.solver.floppy_tol, vectors=True)
         timings["eigen"] = time.perf_counter() - t
-    elif scene.needs_modes:
+    elif not slow_k and scene.needs_modes:
         _say(report, f"eigenvalues of the {net.n_dof} x {net.n_dof} Hessian (dense, no vectors)")
         t = time.perf_counter()
         basis = modal.decompose(H, floppy_tol=scene.solver.floppy_tol, vectors=False)

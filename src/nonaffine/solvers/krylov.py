@@ -79,15 +79,6 @@ def gershgorin_bound(H) -> float:
     return float(abs(H).sum(axis=1).max())
 
 
-def largest_eigenvalue(H, *, tol: float = 1e-8) -> float:
-    """lambda_max of the symmetric H by Lanczos (a few dozen matrix-vector products)."""
-    n = H.shape[0]
-    if n <= 2:
-        return float(np.linalg.eigvalsh(H.toarray() if sp.issparse(H) else H).max())
-    v0 = np.random.default_rng(0).standard_normal(n)
-    return float(spla.eigsh(H, k=1, which="LA", tol=tol, v0=v0, return_eigenvectors=False)[0])
-
-
 def initial_poles(omega_w, drag: float, lambda_top: float, ratio: float = POLE_RATIO,
                   floor: float = 1e-14) -> np.ndarray:
     """Real poles for the swept w zeta, clipped to [floor lambda_top, lambda_top]: the band cut
@@ -300,14 +291,17 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
         Requested relative accuracy of G' and G'' (each, at every frequency), read out through
         ``read_d`` (default: the compliance f . U).
     read_d : (2N,) float or None, the strain read-out r (gamma* = r . U)
-    poles : sequence of float or None, initial real poles (default: geometric across w zeta)
+    poles : sequence of float or None, initial real poles (default: :func:`initial_poles`, one at
+        the centre of each log-interval of at most ``pole_ratio`` across the swept w zeta)
     max_power, max_poles, max_dim : limits of the growth; SolverError when rtol is not met.
-    series_ratio : frequencies with w zeta >= series_ratio lambda_max (Lanczos) are served
+    series_ratio : frequencies with w zeta >= series_ratio lambda_max (the top Ritz pair's bound,
+        :func:`ritz_lambda_max`) are served
         by the high-frequency series instead (:func:`high_frequency_series`: exact node by node,
         a few dozen sparse products for all of them); None: the subspace serves every frequency.
 
-    The returned SolveInfo has ``error_estimate`` the largest relative change of G' or G''
-    between the last two subspaces (the series' truncation, ~1e-19, where it serves);
+    The returned SolveInfo has ``error_estimate`` the largest estimated relative error of G' or
+    G'' (the change between the last two subspaces times rho / (1 - rho); SERIES_TOL where the
+    series serves);
     ``extra`` holds ``residual`` (the largest relative residual ||(H + i w zeta) U - f|| / ||f||
     of the returned U), ``residual_w`` per frequency, ``error_w`` (the estimate per frequency),
     ``poles``, ``powers`` (solves per pole), ``dim``, ``history`` (the estimate after each

@@ -19,10 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
 from ..errors import SolverError
-from .krylov import factorize_spd, largest_eigenvalue
+from .krylov import factorize_spd
 
 DEFAULT_FLOPPY_TOL = 1e-10
 DEFAULT_SHIFT_REL = 1e-7
@@ -69,6 +70,15 @@ class PartialModes:
     def n_modes(self) -> int:
         """Non-floppy modes returned (the K asked for, unless H has fewer)."""
         return int((~self.floppy_a).sum())
+
+
+def largest_eigenvalue(H, *, tol: float = 1e-8) -> float:
+    """lambda_max of the symmetric H by Lanczos (a few dozen matrix-vector products)."""
+    n = H.shape[0]
+    if n <= 2:
+        return float(np.linalg.eigvalsh(H.toarray() if sp.issparse(H) else H).max())
+    v0 = np.random.default_rng(0).standard_normal(n)
+    return float(spla.eigsh(H, k=1, which="LA", tol=tol, v0=v0, return_eigenvectors=False)[0])
 
 
 def floppy_space(H, solve, lam_max: float, *, floppy_tol: float = DEFAULT_FLOPPY_TOL, block: int = 32,

@@ -128,7 +128,9 @@ def test_non_consecutive_atom_ids(tmp_path):
     net = diluted_triangular(8, 6, 0.9, kappa=0.2, seed=5)
     net = replace(net, atom_id_n=3 * np.arange(net.n_nodes) + 7)
     with network_session(net) as s:
-        assert np.array_equal(s.atom_id_n, net.atom_id_n)
+        # LAMMPS sees IDs 1..N in the network's node order (renumbered on the way in)
+        assert np.array_equal(s.atom_id_n, np.arange(1, net.n_nodes + 1))
+        assert np.allclose(s.positions(), net.r_nc, rtol=0, atol=1e-12)
         H, _ = colored_hessian(s, net)
     H_ref = assemble_hessian(net)
     assert abs(H - H_ref).max() <= 1e-8 * abs(H_ref).max()

@@ -260,7 +260,13 @@ class Crossval:
 
     @property
     def passed(self) -> bool:
+        """No route FAILed or raised (see :attr:`n_compared` for whether any was compared)."""
         return all(r.status in ("ok", "skipped") for r in self.rows)
+
+    @property
+    def n_compared(self) -> int:
+        """Routes other than ``analytic`` that ran and were compared with it ('ok' or 'FAIL')."""
+        return sum(r.route != "analytic" and r.status in ("ok", "FAIL") for r in self.rows)
 
     def row(self, route: str) -> CrossvalRow:
         return next(r for r in self.rows if r.route == route)

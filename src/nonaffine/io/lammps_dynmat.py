@@ -158,6 +158,32 @@ def write_dynmat(H, path, *, masses=None) -> None:
         D.reshape(3 * n, 3 * n).tofile(tmp)
 
 
+def check_dynmat_ids(net, path) -> None:
+    """Refuse a LAMMPS dynamical matrix for a network whose atom IDs are not 1..N.
+
+    ``dynamical_matrix`` indexes rows and columns as if the atom IDs were 1..N, and its file
+    carries no IDs: with gaps (every pruned network) or another numbering, its rows do not
+    belong to the atoms they seem to (relative error 1.0, measured). ``nonaffine hessian
+    --source lammps`` renumbers on the way in; a matrix made outside nonaffine cannot be
+    mapped back.
+
+    Raises
+    ------
+    DynmatError
+        The IDs of ``net`` (ascending, ``net.atom_id_n``) are not exactly 1..N.
+    """
+    ids = np.asarray(net.atom_id_n)
+    if np.array_equal(ids, np.arange(1, ids.size + 1)):
+        return
+    what = f"IDs {ids.min()}..{ids.max()} for {ids.size} atoms" if ids.size else "no atoms"
+    raise DynmatError(
+        path, None, f"a LAMMPS dynamical matrix is indexed as if the atom IDs were 1..N, but "
+        f"the network has {what}: renumber the data file first (LAMMPS: read_data, then "
+        "reset_atoms id, then write_data; run the deck and this command on that file), or let "
+        "nonaffine make the matrix (nonaffine hessian --source lammps --out H.npz, then "
+        "--hessian H.npz), which renumbers itself")
+
+
 def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
     """The Hessian of ``net`` from a file: a LAMMPS dynamical matrix (binary, text or gzip),
     or a ``.npz`` of ``scipy.sparse.save_npz``.
@@ -166,10 +192,15 @@ def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
     mass weighting undone using ``net.mass_n``; symmetrised, (H + H^T) / 2, unless asked not to
     (finite differences leave an asymmetry of about 1e-10 relative).
 
+    A LAMMPS dynamical matrix carries no atom IDs and is indexed as if they were 1..N: it is
+    refused for a network with other IDs (:func:`check_dynmat_ids`); an ``.npz`` written by
+    ``nonaffine hessian`` is in node order and fits any IDs.
+
     Raises
     ------
     DynmatError
-        Missing, unreadable, truncated, or sized for a different network.
+        Missing, unreadable, truncated, sized for a different network, or a dynamical matrix
+        for a network whose atom IDs are not 1..N.
     """
     path = Path(path)
     if not path.is_file():
@@ -184,6 +215,7 @@ def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
             raise DynmatError(path, None, f"holds a {H.shape[0]} x {H.shape[1]} matrix, but the "
                               f"network needs {2 * n} x {2 * n} ({n} nodes)")
     else:
+        check_dynmat_ids(net, path)
         H = read_dynmat(path, n, masses=net.mass_n)
     if symmetrize:
         H = ((H + H.T) * 0.5).tocsr()

@@ -257,7 +257,8 @@ def cmd_hessian(args) -> int:
 
 # ------------------------------------------------------------------------------- crossval
 def cmd_crossval(args) -> int:
-    """Print the cross-validation table; exit 1 if any route exceeds its tolerance or fails."""
+    """Print the cross-validation table; exit 1 if any route exceeds its tolerance or fails,
+    or if no route was compared with analytic at all (all skipped: a pass would be empty)."""
     from ..routes import ROUTES, crossval
 
     routes = [r.strip() for r in args.routes.split(",") if r.strip()]
@@ -275,6 +276,12 @@ def cmd_crossval(args) -> int:
          f"triplets; Hessian routes against analytic (relative max-norm error)", cv.rank)
     _say(cv.format(), cv.rank)
     failed = [r.route for r in cv.rows if r.status in ("FAIL", "error")]
-    _say("crossval: all routes agree" if not failed else
-         f"crossval: FAILED: {', '.join(failed)}", cv.rank)
+    if failed:
+        _say(f"crossval: FAILED: {', '.join(failed)}", cv.rank)
+    elif cv.n_compared == 0:  # every route other than analytic was skipped or not asked for
+        _say("crossval: FAILED: nothing was compared with the analytic Hessian (every other "
+             "route was skipped or not asked for)", cv.rank)
+        return 1
+    else:
+        _say("crossval: all routes agree", cv.rank)
     return 0 if not failed else 1

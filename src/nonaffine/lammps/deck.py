@@ -10,13 +10,12 @@ from __future__ import annotations
 import os
 import re
 import subprocess
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from .library import clean_lammps_message, find_executable
-from .paths import potentials_dir
+from .paths import SafeDir, is_verbatim, potentials_dir
 from .session import LammpsRunError
 
 
@@ -103,15 +102,50 @@ def _first_error(text: str) -> str | None:
     return None
 
 
+def _safe_variables(variables: dict, safe: SafeDir, cwd) -> tuple[dict, list]:
+    """``variables`` with every file name LAMMPS would misread replaced by a plain one.
+
+    A :class:`~pathlib.Path` value whose name is not verbatim (:func:`.paths.is_verbatim`) is
+    linked into ``safe`` when it exists (an input) or written there and moved afterwards (an
+    output; the list of (written, destination) pairs is returned). Any other value must be
+    verbatim already: a ``$``, ``#``, quote or blank would be LAMMPS syntax, so it is refused.
+    """
+    out, moves = {}, []
+    for k, v in variables.items():
+        if isinstance(v, os.PathLike):
+            p = Path(v)
+            if is_verbatim(p):
+                out[k] = str(p)
+                continue
+            p = (Path(cwd) if cwd is not None else Path.cwd()) / p
+            if p.exists():
+                out[k] = str(safe.input(p, f"var_{k}{''.join(p.suffixes[-1:])}"))
+            else:
+                w = safe.output(f"out_{k}")
+                out[k] = str(w)
+                moves.append((w, p))
+            continue
+        text = str(v)
+        if not is_verbatim(text):
+            raise LammpsRunError(f"LAMMPS variable {k} = {text!r} would be read as LAMMPS "
+                                 "syntax (blank, quote, '#' or '$'); pass file names as Path")
+        out[k] = text
+    return out, moves
+
+
 def run_deck(deck, variables: dict, *, nprocs: int = 1, cwd=None,
              timeout: float | None = None) -> DeckResult:
     """Run ``lmp -in deck -var ...`` (under ``mpiexec -n nprocs`` if nprocs > 1).
 
-    ``variables`` gains ``pot`` (the shared include files) unless given. The log goes to a
-    temporary file that is removed afterwards.
+    ``variables`` gains ``pot`` (the shared include files) unless given. File names are passed
+    as :class:`~pathlib.Path` values: any name works (blanks, quotes, ``#``, ``$``), as LAMMPS
+    only ever sees plain names (:func:`_safe_variables`). The log goes to a temporary file that
+    is removed afterwards.
     """
-    variables = {"pot": str(potentials_dir()), **variables}
-    with tempfile.TemporaryDirectory(prefix="nonaffine-deck-") as tmp:
+    with SafeDir(prefix="nonaffine-deck-") as safe:
+        variables = {"pot": potentials_dir(), **variables}
+        variables, moves = _safe_variables(variables, safe, cwd)
+        tmp = safe.path
         log = Path(tmp) / "log.lammps"
         cmd = lammps_command(deck, variables, nprocs=nprocs)
         cmd[cmd.index("-in"):cmd.index("-in")] = ["-log", str(log)]
@@ -140,4 +174,7 @@ def run_deck(deck, variables: dict, *, nprocs: int = 1, cwd=None,
             err = _first_error(output) or (output.strip().splitlines() or ["no output"])[-1]
             raise LammpsRunError(f"LAMMPS failed running {Path(deck).name} "
                                  f"(exit status {proc.returncode}): {err}")
+        for written, dest in moves:
+            if written.exists():
+                SafeDir.deliver(written, dest)
     return DeckResult(output=output, seconds=seconds, nprocs=nprocs, peak_rss_bytes=rss)

@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import scipy.sparse as sp
 
 from ..errors import InputError, LammpsError
@@ -70,11 +71,13 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
         MPI ranks for the deck runner (``mpiexec -n nprocs lmp``).
     delta : float, optional
         Displacement; default 1e-5 times the median bond length.
+
+    Atom IDs other than 1..N (gaps, any numbering) are renumbered 1..N in ascending order on
+    the way in (``dynamical_matrix`` indexes rows as if IDs were 1..N), so the matrix comes
+    back in ``net``'s node order.
     """
     check_dense_size(net, max_bytes)
     if delta is None:
-        import numpy as np
-
         delta = DEFAULT_DELTA * (float(np.median(net.bond_lengths())) if net.n_bonds else 1.0)
     if runner == "python" and nprocs != 1:
         raise InputError("the in-process dynamical matrix runs serially; use runner='deck' "
@@ -90,11 +93,19 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
                                       "run the deck with mpiexec instead (runner='deck')")
                 s.dynamical_matrix(out, delta=delta)
         elif runner == "deck":
+            from .renumber import ids_are_consecutive, renumber_data_file
+
             if data is None:
+                from dataclasses import replace
+
                 from ..io.lammps_data import write_lammps_data
 
                 data = Path(tmp) / "network.data"
-                write_lammps_data(box_holding_nodes(net), data)
+                write_lammps_data(replace(box_holding_nodes(net),
+                                          atom_id_n=np.arange(1, net.n_nodes + 1)), data)
+            elif not ids_are_consecutive(net.atom_id_n):
+                # dynamical_matrix indexes atoms as if their IDs were 1..N (renumber.py)
+                data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
             variables = {"data": Path(data).resolve(), "out": out, "minimize": "no",
                          "delta": repr(float(delta)), "cut": repr(cutoff_for(net))}
             if coeffs is not None:

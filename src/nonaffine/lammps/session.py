@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import DataFileError, LammpsError
 from .library import clean_lammps_message, new_lammps
-from .paths import potentials_dir
+from .paths import SafeDir, is_verbatim, potentials_dir
 
 #: Bond and angle styles that the shared settings can run (CONVENTIONS.md, LAMMPS mapping).
 ANGLE_STYLES = ("cosine", "harmonic")
@@ -148,20 +148,28 @@ class LammpsSession:
         if not self.data.is_file():
             raise DataFileError(self.data, None, "no such data file")
         st = data_file_styles(self.data) if styles is None else dict(styles)
-        variables = {"pot": str(potentials_dir()), **{k: str(v) for k, v in st.items()}}
-        if cut is not None:
-            variables["cut"] = repr(float(cut))
-        if coeffs is not None:
-            variables["coeffs"] = str(Path(coeffs).resolve())
-        args = ["-nocite", "-screen", "none", "-log", "none" if log is None else str(log)]
-        for k, v in variables.items():
-            args += ["-var", k, v]
-        self.lmp = new_lammps(args)
-        self.n_force_calls = 0
+        self.lmp = None
+        # every file name LAMMPS sees is verbatim (no blank, quote, '#', '$'): odd names are
+        # linked into a private folder (paths.SafeDir), never parsed as LAMMPS syntax
+        self._safe = SafeDir()
         try:
+            variables = {"pot": str(self._safe.input(potentials_dir(), "potentials")),
+                         **{k: str(v) for k, v in st.items()}}
+            bad = [f"{k} = {v!r}" for k, v in variables.items() if not is_verbatim(v)]
+            if bad:
+                raise LammpsError(f"LAMMPS settings must be plain words: {', '.join(bad)}")
+            if cut is not None:
+                variables["cut"] = repr(float(cut))
+            if coeffs is not None:
+                variables["coeffs"] = str(self._safe.input(Path(coeffs), "coeffs.lmp"))
+            args = ["-nocite", "-screen", "none", "-log", "none" if log is None else str(log)]
+            for k, v in variables.items():
+                args += ["-var", k, v]
+            self.lmp = new_lammps(args)
+            self.n_force_calls = 0
             pot = variables["pot"]
             self.command(f"include {pot}/fibre_styles.lmp")
-            self.command(f"read_data {self._quote(self.data.resolve())}")
+            self.command(f"read_data {self._safe.input(self.data, 'input.data')}")
             self.command(f"include {pot}/fibre_settings.lmp")
             self.command("run 0 post no")
             self._init_ids()
@@ -172,13 +180,6 @@ class LammpsSession:
             raise
 
     # ---------------------------------------------------------------------------------------
-    @staticmethod
-    def _quote(path) -> str:
-        s = str(path)
-        if any(c.isspace() for c in s) or '"' in s:
-            return '"""' + s + '"""'
-        return s
-
     def command(self, cmd: str) -> None:
         """Run one LAMMPS command; a LAMMPS error becomes :class:`LammpsRunError`."""
         try:
@@ -263,23 +264,64 @@ class LammpsSession:
             fmax=float(self.lmp.get_thermo("fmax")), iterations=iters, r_nc=self.positions(),
         )
 
-    def write_data(self, path) -> None:
-        """``write_data`` to ``path`` atomically (a temporary file beside it, then rename)."""
-        path = Path(path)
-        tmp = path.parent / f".{path.name}.lammps.tmp"
+    def _written(self, path, name: str):
+        """Where LAMMPS writes ``path``: beside it if its name is verbatim, else in the safe
+        folder; then :meth:`_deliver` moves it into place as a whole file (rank 0)."""
+        path = Path(path).absolute()
+        if is_verbatim(path):
+            return path.parent / f".{path.name}.lammps.tmp"
+        return self._safe.output(name)
+
+    def _deliver(self, written: Path, path) -> None:
         try:
-            self.command(f"write_data {self._quote(tmp.resolve())}")
             if self.rank == 0:
-                os.replace(tmp, path)
+                if written.parent == self._safe.path:
+                    SafeDir.deliver(written, path)
+                else:
+                    os.replace(written, path)
         finally:
             if self.rank == 0:
                 with contextlib.suppress(FileNotFoundError):
-                    os.unlink(tmp)
+                    os.unlink(written)
+
+    def write_data(self, path) -> None:
+        """``write_data`` to ``path`` as a whole file (any file name; see :class:`SafeDir`)."""
+        tmp = self._written(path, "written.data")
+        try:
+            self.command(f"write_data {tmp}")
+        except BaseException:
+            self._deliver_failed(tmp)
+            raise
+        self._deliver(tmp, path)
+
+    def _deliver_failed(self, tmp: Path) -> None:
+        if self.rank == 0:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
 
     def dynamical_matrix(self, path, *, delta: float = 1e-5, binary: str = "yes") -> None:
-        """Run ``dynamical_matrix all regular delta`` and write it to ``path``."""
-        self.command(f"dynamical_matrix all regular {delta!r} file {self._quote(path)} "
-                     f"binary {binary}")
+        """Run ``dynamical_matrix all regular delta`` and write it to ``path``.
+
+        LAMMPS indexes the matrix as if the atom IDs were 1..N (:mod:`.renumber`): refused
+        for other IDs (:func:`network_session` renumbers them on the way in).
+        """
+        if not np.array_equal(self.atom_id_n, np.arange(1, self.n_atoms + 1)):
+            raise LammpsError("LAMMPS dynamical_matrix needs atom IDs 1..N (it indexes rows "
+                              "by ID); read the network through network_session, which "
+                              "renumbers them")
+        if binary not in ("yes", "no", "gzip"):
+            raise ValueError(f"binary must be yes, no or gzip, not {binary!r}")
+        path = Path(path).absolute()
+        tmp = path if is_verbatim(path) else self._safe.output("dynmat.bin")
+        gz = ".gz" if binary == "gzip" else ""
+        try:
+            self.command(f"dynamical_matrix all regular {float(delta)!r} file {tmp} "
+                         f"binary {binary}")
+        except BaseException:
+            self._deliver_failed(Path(str(tmp) + gz))
+            raise
+        if tmp != path:
+            self._deliver(Path(str(tmp) + gz), Path(str(path) + gz))
 
     # ---------------------------------------------------------------------------------------
     def close(self) -> None:
@@ -288,6 +330,10 @@ class LammpsSession:
             with contextlib.suppress(Exception):
                 lmp.close()
             self.lmp = None
+        safe = getattr(self, "_safe", None)
+        if safe is not None:
+            safe.close()
+            self._safe = None
 
     def __enter__(self):
         return self
@@ -320,23 +366,35 @@ def box_holding_nodes(net):
 def network_session(net, *, data=None, coeffs=None, log=None):
     """A :class:`LammpsSession` for ``net``: LAMMPS reads ``data`` if given (the file ``net``
     was read from, so that LAMMPS sees its own coefficients), else a data file written from
-    ``net`` into a temporary folder. The session's atom IDs are checked against ``net``'s."""
+    ``net`` into a temporary folder.
+
+    LAMMPS always sees atom IDs 1..N, in ``net``'s node order (ascending atom ID): a file with
+    gaps or another numbering is renumbered on the way in (:mod:`.renumber`; ``dynamical_matrix``
+    needs it, and ``atom_modify map`` then stays N long). The session's IDs are therefore
+    1..N, and its arrays (node order) map to ``net``'s nodes one to one."""
+    from dataclasses import replace
+
     from ..io.lammps_data import write_lammps_data
+    from .renumber import ids_are_consecutive, renumber_data_file
 
     with tempfile.TemporaryDirectory(prefix="nonaffine-lmp-") as tmp:
+        n = net.n_nodes
         if data is None:
             data = Path(tmp) / "network.data"
-            write_lammps_data(box_holding_nodes(net), data)
+            write_lammps_data(replace(box_holding_nodes(net), atom_id_n=np.arange(1, n + 1)),
+                              data)
             if net.n_triplets == 0 and coeffs is None:
                 # the writer declares one angle (bond) type even when there are none, and
                 # LAMMPS refuses to run with a type whose coefficients are not set
                 coeffs = Path(tmp) / "empty_types.lmp"
                 coeffs.write_text("angle_coeff * 0.0\n" + ("" if net.n_bonds else
                                                             "bond_coeff * 0.0 1.0\n"))
+        elif not ids_are_consecutive(net.atom_id_n):
+            data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
         with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log) as s:
-            if s.n_atoms != net.n_nodes or not np.array_equal(s.atom_id_n, net.atom_id_n):
+            if s.n_atoms != n or not ids_are_consecutive(s.atom_id_n):
                 raise LammpsError(
                     f"LAMMPS read {s.n_atoms} atoms from {data}, but the network has "
-                    f"{net.n_nodes} nodes (or other atom IDs)"
+                    f"{n} nodes (or other atom IDs)"
                 )
             yield s

@@ -23,7 +23,7 @@ from nonaffine.io.lammps_data import read_lammps_data, write_lammps_data
 from nonaffine.lammps.deck import run_deck
 from nonaffine.lammps.library import find_executable
 from nonaffine.lammps.paths import deck_path
-from nonaffine.lammps.session import box_holding_nodes
+from nonaffine.lammps.session import LammpsRunError, box_holding_nodes
 
 pytestmark = pytest.mark.lammps
 
@@ -157,18 +157,25 @@ def test_crossval_fails_when_nothing_was_compared(files, capsys):
     assert crossval(net, routes=("analytic", "lammps-colored")).n_compared == 1
 
 
-def _deck_dynmat(data, out):
-    run_deck(deck_path("dynmat.lmp"), {"data": data, "out": out, "minimize": "no"})
+def _deck_dynmat(data, out, nprocs=1, **extra):
+    run_deck(deck_path("dynmat.lmp"), {"data": data, "out": out, "minimize": "no", **extra},
+             nprocs=nprocs)
+
+
+def test_the_dynmat_deck_refuses_ids_other_than_1_to_n(files, tmp_path):
+    with pytest.raises(LammpsRunError, match=r"atom IDs are not 1\.\.98.*renumber yes"):
+        _deck_dynmat(files["pruned"], tmp_path / "dynmat.bin")
+    assert not (tmp_path / "dynmat.bin").exists()
 
 
 def test_spectra_refuses_a_deck_matrix_for_ids_other_than_1_to_n(files, tmp_path, capsys):
     dm = tmp_path / "dynmat.bin"
-    _deck_dynmat(files["pruned"], dm)
+    _deck_dynmat(files["pruned"], dm, renumber="yes")  # a matrix for the renumbered atoms
     out = tmp_path / "spectra.csv"
     assert main(["spectra", str(files["pruned"]), "--hessian", str(dm), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("nonaffine: error: "), err
-    assert "1..N" in err[0] and "reset_atoms id" in err[0]
+    assert "1..N" in err[0] and "renumber yes" in err[0] and "reset_atoms id" in err[0]
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dynmat.bin"]
 
@@ -206,6 +213,54 @@ def test_spectra_takes_a_deck_matrix_for_ids_1_to_n_in_any_order(files, tmp_path
     dm = tmp_path / "dynmat.bin"
     _deck_dynmat(shuffled, dm)
     _spectra_match(shuffled, dm, tmp_path)
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+@pytest.mark.parametrize("which", ["pruned", "permuted"])
+def test_the_deck_renumbers_when_asked(files, tmp_path, which, nprocs):
+    """-var renumber yes -var relaxed FILE: the matrix belongs to FILE's atoms (under mpiexec
+    too, where reset_atoms id does not keep the old order)."""
+    dm, ren = tmp_path / "dynmat.bin", tmp_path / "renumbered.data"
+    _deck_dynmat(files[which], dm, nprocs=nprocs, renumber="yes", relaxed=ren)
+    ids = _atom_ids_in_file(ren)
+    assert sorted(ids) == list(range(1, len(ids) + 1))
+    if which == "pruned":  # one rest length: write_data's 6 digits are exact
+        _spectra_match(ren, dm, tmp_path)
+    # the original network in FILE's atom order (minimize no: same positions) has the matrix
+    net, r = read_lammps_data(files[which]), read_lammps_data(ren).r_nc
+    d = r[:, None] - net.r_nc[None]
+    d[..., 0] -= net.box_x * np.round(d[..., 0] / net.box_x)  # write_data wraps x
+    order = np.linalg.norm(d, axis=2).argmin(axis=1)
+    assert np.array_equal(np.sort(order), np.arange(net.n_nodes))
+    dof = np.stack([2 * order, 2 * order + 1], 1).reshape(-1)
+    H_ref = assemble_hessian(net)[dof][:, dof]
+    from nonaffine.io.lammps_dynmat import read_dynmat
+
+    assert _close(read_dynmat(dm, net.n_nodes), H_ref)
+
+
+@pytest.mark.parametrize("which", ["pruned", "permuted"])
+def test_nonaffine_renumber_then_the_deck_then_spectra(files, tmp_path, capsys, which):
+    """The refusal's first advice: nonaffine renumber is exact (only the IDs change, in order),
+    so the deck's matrix and spectra --hessian on the renumbered file agree with analytic."""
+    ren = tmp_path / "renumbered.data"
+    assert main(["renumber", str(files[which]), "--out", str(ren)]) == 0
+    assert "renumbered 1.." in capsys.readouterr().out
+    a, b = read_lammps_data(files[which]), read_lammps_data(ren)
+    assert np.array_equal(b.atom_id_n, np.arange(1, a.n_nodes + 1))
+    for f in ("r_nc", "i_b", "j_b", "k_b", "l0_b", "i_t", "j_t", "k_t", "c_t"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    dm = tmp_path / "dynmat.bin"
+    _deck_dynmat(ren, dm)
+    _spectra_match(ren, dm, tmp_path)
+
+
+def test_renumber_refuses_to_overwrite_its_input(files, tmp_path, capsys):
+    src = tmp_path / "n.data"
+    src.write_text(files["pruned"].read_text())
+    assert main(["renumber", str(src), "--out", str(src)]) == 2
+    assert "is the input file" in capsys.readouterr().err
+    assert src.read_text() == files["pruned"].read_text()
 
 
 def test_the_advised_renumbering_works(files, tmp_path):

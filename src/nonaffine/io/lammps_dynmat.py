@@ -178,10 +178,10 @@ def check_dynmat_ids(net, path) -> None:
     what = f"IDs {ids.min()}..{ids.max()} for {ids.size} atoms" if ids.size else "no atoms"
     raise DynmatError(
         path, None, f"a LAMMPS dynamical matrix is indexed as if the atom IDs were 1..N, but "
-        f"the network has {what}: renumber the data file first (LAMMPS: read_data, then "
-        "reset_atoms id, then write_data; run the deck and this command on that file), or let "
-        "nonaffine make the matrix (nonaffine hessian --source lammps --out H.npz, then "
-        "--hessian H.npz), which renumbers itself")
+        f"the network has {what}: renumber them (nonaffine renumber IN --out OUT), run the "
+        "deck and this command on OUT (or run inputs/dynmat.lmp with -var renumber yes -var "
+        "relaxed OUT; LAMMPS: reset_atoms id), or pass a matrix from nonaffine hessian --source "
+        "lammps --out H.npz, which renumbers by itself")
 
 
 def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:

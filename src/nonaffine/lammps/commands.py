@@ -1,4 +1,4 @@
-"""The ``relax``, ``hessian`` and ``crossval`` subcommands (registered by ``nonaffine.cli``).
+"""The ``relax``, ``hessian``, ``crossval`` and ``renumber`` subcommands (registered by ``nonaffine.cli``).
 
 Each command function takes the parsed arguments and returns an exit status; bad input raises
 :class:`~nonaffine.errors.InputError` and LAMMPS failures :class:`~nonaffine.errors.LammpsError`
@@ -86,6 +86,12 @@ def add_subcommands(subparsers) -> None:
                    help="MPI ranks for the lammps route's deck")
     c.add_argument("--max-nodes", type=int, help="size limit of the dense routes (0: none)")
     c.set_defaults(func=cmd_crossval)
+
+    n = subparsers.add_parser(
+        "renumber", help="atom IDs 1..N in ascending order (for matrices LAMMPS indexes by ID)")
+    n.add_argument("network", help="LAMMPS data file of the network")
+    n.add_argument("--out", required=True, help="the renumbered data file")
+    n.set_defaults(func=cmd_renumber)
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -285,3 +291,24 @@ def cmd_crossval(args) -> int:
     else:
         _say("crossval: all routes agree", cv.rank)
     return 0 if not failed else 1
+
+
+# ------------------------------------------------------------------------------- renumber
+def cmd_renumber(args) -> int:
+    """Write the data file with atom IDs 1..N (the k-th smallest ID becomes k), nothing else
+    changed: LAMMPS ``dynamical_matrix`` run on the result (``inputs/dynmat.lmp``) gives a
+    matrix that ``spectra OUT --hessian`` reads for the same atoms, in the same order."""
+    from ..io.atomic import atomic_path
+    from ..io.lammps_data import read_lammps_data
+    from .renumber import renumber_data_file
+
+    out = _check_out(args.out)
+    src = Path(args.network)
+    net = read_lammps_data(src)  # a file that does not read is refused before anything is written
+    if out.exists() and out.resolve() == src.resolve():
+        raise InputError(f"{out}: is the input file; choose another name for the output")
+    with atomic_path(out) as tmp:
+        renumber_data_file(src, tmp, net.atom_id_n)
+    ids = net.atom_id_n
+    _say(f"{out}: {net.n_nodes} atoms, IDs {ids.min()}..{ids.max()} renumbered 1..{net.n_nodes}")
+    return 0

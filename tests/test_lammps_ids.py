@@ -24,6 +24,7 @@ from nonaffine.lammps.deck import run_deck
 from nonaffine.lammps.library import find_executable
 from nonaffine.lammps.paths import deck_path
 from nonaffine.lammps.session import LammpsRunError, box_holding_nodes
+from nonaffine.routes import hessian_from_route
 
 pytestmark = pytest.mark.lammps
 
@@ -283,3 +284,26 @@ def test_lmp_executable_is_there():
     lmp = find_executable("lmp")
     proc = subprocess.run([lmp, "-h"], capture_output=True, text=True, stdin=subprocess.DEVNULL)
     assert "Large-scale Atomic/Molecular Massively Parallel Simulator" in proc.stdout
+
+
+def test_huge_atom_ids_relax_with_a_hashed_atom_map(tmp_path):
+    """IDs near 1e9: with ``atom_modify map array`` LAMMPS allocated a map of max-ID entries
+    (measured 4.0 GB, 30 s for 30 atoms); ``map yes`` hashes them (0.1 GB, 1 s)."""
+    from dataclasses import replace
+
+    from nonaffine.lammps.session import LammpsSession
+
+    net = jittered(diluted_triangular(6, 5, 0.9, kappa=0.2, seed=1), 0.05, seed=1,
+                   rest_scale=0.1)
+    net = replace(box_holding_nodes(net), atom_id_n=10**9 + 1000 * np.arange(net.n_nodes))
+    data, out = tmp_path / "huge.data", tmp_path / "relaxed.data"
+    write_lammps_data(net, data)
+    with LammpsSession(data) as s:
+        assert s.lmp.extract_global("map_style") == 2  # hash, not array
+        assert np.array_equal(s.atom_id_n, net.atom_id_n)
+    assert main(["relax", str(data), "--out", str(out)]) == 0
+    relaxed = read_lammps_data(out)
+    assert np.array_equal(relaxed.atom_id_n, net.atom_id_n)
+    assert np.abs(gradient(relaxed)).max() < 1e-8 < np.abs(gradient(net)).max()
+    H, _ = hessian_from_route(read_lammps_data(data), "lammps", data=data)
+    assert _close(H, assemble_hessian(read_lammps_data(data)))

@@ -292,20 +292,55 @@ def _client(scheduler, workers):
     return Client(cluster), cluster
 
 
+AGGREGATE_FILES = ("ensemble_members.csv", "ensemble_fits.csv", "ensemble_spectra.csv", "ensemble_relaxation.csv",
+                   "ensemble_moduli.png", "ensemble_nonaffinity.png", "ensemble_relaxation.png",
+                   "ensemble_ipr.png")
+
+
 def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers: int | None = None,
                  serial: bool = False, report=None, progress: bool = False) -> EnsembleRun:
-    """Compute the unfinished members of ``scene`` into ``out_dir``, then aggregate."""
+    """Compute the unfinished members of ``scene`` into ``out_dir``, then aggregate.
+
+    ``out_dir`` is locked for the whole run; members go to ``out_dir/members/`` as they finish
+    (the resumable store), ``scene.toml`` and the aggregates are an output set, committed whole
+    at the end (:class:`nonaffine.outputset.OutputSet`).
+    """
+    from . import __version__
+    from .outputset import OutputSet
+    from .run import scene_inputs
+
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    out_dir = Path(out_dir)
+    prov = {"nonaffine": __version__, "scene_source": scene.source, "command": " ".join(sys.argv),
+            "scene_sha256": hashlib.sha256((scene.text or "").encode()).hexdigest()}
+    with OutputSet(out_dir, "ensemble", prov, planned=("scene.toml", *AGGREGATE_FILES),
+                   inputs=scene_inputs(scene)) as oset:
+        return _run_ensemble(scene, oset, scheduler, workers, serial, report, progress)
+
+
+def _member_store(out_dir: Path) -> Path:
+    """``out_dir/members``, created if missing, without stale temporary files (under the lock)."""
+    from .io.atomic import stale_temporaries
+
+    store = out_dir / "members"
+    if os.path.lexists(store) and not store.is_dir():
+        raise InputError(f"{store}: is a file, not the ensemble's member folder")
+    store.mkdir(exist_ok=True)
+    for p in stale_temporaries(store):
+        p.unlink(missing_ok=True)
+    return store
+
+
+def _run_ensemble(scene, oset, scheduler, workers, serial, report, progress) -> EnsembleRun:
     from .aggregate import write_aggregate
 
     t0 = time.perf_counter()
-    out_dir = Path(out_dir)
+    out_dir = oset.dir
     members = members_of(scene)
-    if workers is not None and workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
+    _member_store(out_dir)
     done = load_finished(scene, out_dir)
     todo = [m for m in members if m.key not in done]
-    out_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out_dir / "scene.toml", scene.text or "# default scene\n")
     say = report or (lambda msg: None)
     say(f"ensemble: {len(members)} members, {len(done)} already finished in {out_dir}, "
         f"{len(todo)} to compute")
@@ -330,11 +365,13 @@ def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers
     finally:
         bar.close()
     results = [done[m.key] for m in members]
-    files = write_aggregate(scene, results, out_dir)
+    atomic_write_text(oset.path("scene.toml"), scene.text or "# default scene\n")
+    staged = write_aggregate(scene, results, oset.staging)
+    files = oset.commit(["scene.toml", *(f.name for f in staged)])
     n_failed = sum(not r.ok for r in results)
     say(f"ensemble: {len(computed)} computed, {len(members) - len(todo)} reused, {n_failed} failed; "
-        f"wrote {len(files)} aggregate files in {time.perf_counter() - t0:.1f} s")
-    return EnsembleRun(results, computed, [k for k in done if k not in computed], files,
+        f"wrote {len(files)} files in {time.perf_counter() - t0:.1f} s")
+    return EnsembleRun(results, computed, [k for k in done if k not in computed], files[1:],
                        time.perf_counter() - t0)
 
 
@@ -377,6 +414,9 @@ def add_ensemble_parser(subparsers):
 
 
 def cli_ensemble(args) -> int:
+    from .outputset import check_cli_paths
+
+    check_cli_paths(args)
     scene = load_scene(args.scene)
     if not scene.text.strip():
         raise SceneError(args.scene, None, "empty scene")

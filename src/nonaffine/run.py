@@ -83,9 +83,49 @@ class RunResult:
     timings: dict = field(default_factory=dict)
 
 
+FIGURE_FILES = {"moduli": "moduli.png", "nonaffinity": "nonaffinity.png", "relaxation": "relaxation_times.png",
+                "ipr": "ipr_vs_tau.png", "network": "network.png"}
+
+
+def planned_files(scene: Scene) -> list[str]:
+    """The names of every file the scene's outputs may write (a superset of those written)."""
+    o = scene.outputs
+    names = ["spectra.csv"] if o.spectra else []
+    names += ["modes.csv"] if o.modes else []
+    names += [FIGURE_FILES[f] for f in o.figures if f in FIGURE_FILES]
+    return names + (["results.h5"] if o.results else [])
+
+
+def scene_inputs(scene: Scene) -> list[str]:
+    """The files a scene reads: the scene file itself, and its network's data and coefficient files."""
+    files = [scene.source] if Path(scene.source).is_file() else []
+    n = scene.network
+    if n.source == "file":
+        files += [str(scene.resolve(x)) for x in (n.path, n.coeffs) if x]
+    return files
+
+
 def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> RunResult:
-    """Run ``scene`` and write its outputs into ``out_dir``. ``report`` receives progress lines."""
+    """Run ``scene`` and write its outputs into ``out_dir``, whole or not at all.
+
+    ``report`` receives progress lines. The folder is checked and locked before any work, the
+    files are staged and committed with a manifest (:class:`nonaffine.outputset.OutputSet`).
+    """
+    import hashlib
+    import sys
+
+    from . import __version__
+    from .outputset import OutputSet
+
     out_dir = Path(out_dir)
+    prov = {"nonaffine": __version__, "scene_source": scene.source, "command": " ".join(sys.argv),
+            "scene_sha256": hashlib.sha256((scene.text or "").encode()).hexdigest()}
+    with OutputSet(out_dir, "run", prov, planned=planned_files(scene), inputs=scene_inputs(scene)) as oset:
+        return _run_scene(scene, oset, report, progress)
+
+
+def _run_scene(scene: Scene, oset, report, progress) -> RunResult:
+    out_dir = oset.dir
     t_all = time.perf_counter()
     timings = {}
     t = time.perf_counter()
@@ -146,8 +186,9 @@ def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> 
     if spectra.drive.net_force != 0 and not spectra.drive.balanced:
         _say(report, f"warning: n_top = {spectra.drive.n_top} != n_bottom = {spectra.drive.n_bottom}: "
                      "the drive has a net force and the network drifts (set drive.balance = true)")
-    files = _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, timings, solver,
-                           rigidity, dist)
+    staged = _write_outputs(scene, oset.staging, net, spectra, modes, fit, U_picture, w_net, timings, solver,
+                            rigidity, dist)
+    files = oset.commit([f.name for f in staged])
     timings["total"] = time.perf_counter() - t_all
     _say(report, f"wrote {len(files)} files to {out_dir} in {timings['total']:.1f} s")
     return RunResult(net, spectra, modes, fit, files, timings)
@@ -171,7 +212,6 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
     u = scene.units
     units = ExperimentalUnits(u.young_modulus, u.bead_radius, u.viscosity) if u.experimental else None
     source = scene.source
-    out_dir.mkdir(parents=True, exist_ok=True)
     ipr_binned = None
     if modes is not None and np.isfinite(modes.tau_a).any():
         dist = modes.distribution(o.relaxation_bins) if dist is None else dist
@@ -186,7 +226,7 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
         write_modes_csv(files[-1], modes, source)
     figs = set(o.figures)
     if "moduli" in figs:
-        files.append(out_dir / "moduli.png")
+        files.append(out_dir / FIGURE_FILES["moduli"])
         plotting.plot_moduli(files[-1], spectra, fit)
     if "nonaffinity" in figs:
         files.append(out_dir / "nonaffinity.png")

@@ -270,6 +270,9 @@ class OutputSet:
     # -- entering ----------------------------------------------------------------------------
     def __enter__(self) -> OutputSet:
         check_output_dir(self.dir)
+        if self.dir.is_dir():  # refuse what can be refused without leaving even a lock file
+            self.old = read_manifest(self.dir)
+            self._check(also=_journal_files(self.dir))
         if not self.dir.exists():
             try:
                 self.dir.mkdir()
@@ -312,8 +315,9 @@ class OutputSet:
         os.pwrite(fd, str(os.getpid()).encode(), 0)
         self._lock_fd = fd
 
-    def _check(self) -> None:
+    def _check(self, also=()) -> None:
         old_files = set(self.old["files"]) if self.old else set()
+        old_files |= set(also)
         for name in self.planned:
             target = self.dir / name
             for i in self.inputs:
@@ -401,6 +405,15 @@ def _apply(out_dir: Path, journal: dict) -> None:
     (out_dir / JOURNAL).unlink()
     shutil.rmtree(staging, ignore_errors=True)
     fsync_dir(out_dir)
+
+
+def _journal_files(out_dir) -> list[str]:
+    """The files an interrupted commit in ``out_dir`` is moving in (checked again under the lock)."""
+    try:
+        files = json.loads((Path(out_dir) / JOURNAL).read_text())["files"]
+        return [f for f in files if isinstance(f, str)]
+    except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
+        return []
 
 
 def recover(out_dir) -> bool:

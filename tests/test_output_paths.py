@@ -254,3 +254,16 @@ def test_atomic_write_replaces_whole_and_cleans_stale_temporaries(tmp_path):
     atomic_write_text(target, "new")
     assert target.read_text() == "new"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["x.txt", alive.name])
+
+
+@pytest.mark.parametrize("out", ["", "file.txt", "nosuch/deeper", "/proc/self/x", "file.txt/x"])
+def test_workflow_bad_out_folder(ws, out):
+    import sys
+
+    wf = Path(__file__).resolve().parent.parent / "workflows" / "fig2_spectra.py"
+    before = _listing(ws)
+    r = subprocess.run([sys.executable, str(wf), "--smoke", "--serial", "--out", out], capture_output=True,
+                       text=True, timeout=300, cwd=ws)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("nonaffine: error: "), r.stderr
+    assert _listing(ws) == before

@@ -24,8 +24,23 @@ PAPER_TIMES = (4**6, 4**7, 4**8, 4**9)
 TAU_SPLIT = 10.0  # simulation time: below, stretching-dominated (fast); above, bending (slow)
 
 
+class _Parser(argparse.ArgumentParser):
+    """Checks ``--out`` before any work: exit 2 and one line if it cannot be an output folder."""
+
+    def parse_args(self, *a, **k):
+        from nonaffine.errors import InputError
+        from nonaffine.outputset import check_output_dir
+
+        args = super().parse_args(*a, **k)
+        try:
+            check_output_dir(args.out)  # created by the workflow if missing (not its parents)
+        except InputError as exc:
+            self.exit(2, f"nonaffine: error: {exc}\n")
+        return args
+
+
 def parser(description: str) -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=description)
+    p = _Parser(description=description)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--quick", action="store_true", help="small lattices, few seeds (minutes here)")
     g.add_argument("--smoke", action="store_true", help="smallest sizes, for the test suite")

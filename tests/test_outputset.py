@@ -268,3 +268,23 @@ def test_ensemble_store_stays_resumable_after_kill(tmp_path, scenes, stage):
     assert sorted(m["files"]) == sorted(p.name for p in d.iterdir()
                                         if p.is_file() and p.name not in (LOCK, MANIFEST))
     assert not (d / JOURNAL).exists() and not any(p.name.startswith(STAGING_PREFIX) for p in d.iterdir())
+
+
+def test_ensemble_folder_of_a_version_before_manifests_resumes(tmp_path, scenes, capsys):
+    """A folder an earlier version wrote (members, aggregates, scene.toml, no manifest) of the same
+    scene is adopted and resumed; one whose scene.toml differs is foreign and refused."""
+    from nonaffine.ensemble import run_ensemble
+    from nonaffine.scene import load_scene
+
+    a, b = scenes
+    d = tmp_path / "old"
+    run_ensemble(load_scene(a), d, serial=True)
+    (d / MANIFEST).unlink()
+    (d / LOCK).unlink()
+    res = run_ensemble(load_scene(a), d, serial=True)
+    assert res.computed == [] and json.loads((d / MANIFEST).read_text())["kind"] == "ensemble"
+    (d / MANIFEST).unlink()
+    (d / "scene.toml").write_text("# edited by hand\n")
+    assert main(["ensemble", str(a), "-o", str(d), "--serial"]) == 2
+    assert "scene.toml: exists and was not written by nonaffine" in capsys.readouterr().err
+    assert (d / "scene.toml").read_text() == "# edited by hand\n"

@@ -14,6 +14,9 @@
   DENSE_MEMBER_MAX_DOF take the sparse route: the spectra by the scene's solver, the histogram
   by KPM with the slowest SLOW_MODES_K modes exact (their IPR only); the kappa = 0 histogram
   there is KPM alone, which puts the floppy modes into the longest bins (known limit).
+- Output folder: ``DIR`` is locked for the whole run and its aggregates (with ``scene.toml``)
+  are an output set committed whole at the end (:mod:`nonaffine.outputset`,
+  docs/output_folders.md); the member store below is not part of the set.
 - Resumable: a finished member is written at once to ``DIR/members/<key>.npz`` (temporary file,
   then rename), with the fingerprint of everything that determines it. A rerun, also after
   kill -9, loads the finished ones and computes only the others. A member file whose fingerprint
@@ -315,8 +318,20 @@ def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers
     prov = {"nonaffine": __version__, "scene_source": scene.source, "command": " ".join(sys.argv),
             "scene_sha256": hashlib.sha256((scene.text or "").encode()).hexdigest()}
     with OutputSet(out_dir, "ensemble", prov, planned=("scene.toml", *AGGREGATE_FILES),
-                   inputs=scene_inputs(scene)) as oset:
+                   inputs=scene_inputs(scene), adopt=lambda d: _legacy_set(d, scene)) as oset:
         return _run_ensemble(scene, oset, scheduler, workers, serial, report, progress)
+
+
+def _legacy_set(out_dir: Path, scene: Scene) -> list[str]:
+    """An ensemble folder of a nonaffine version before manifests, of this very scene (its
+    ``scene.toml`` is the scene's text and it has a member store): its aggregate files."""
+    try:
+        same = (out_dir / "scene.toml").read_text() == (scene.text or "# default scene\n")
+    except (OSError, UnicodeDecodeError):
+        return []
+    if not (same and (out_dir / "members").is_dir()):
+        return []
+    return ["scene.toml", *AGGREGATE_FILES]
 
 
 def _member_store(out_dir: Path) -> Path:

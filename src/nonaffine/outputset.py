@@ -251,9 +251,13 @@ class OutputSet:
         File names (no folders) this run may write: a superset of those it commits.
     inputs : iterable of path
         Files the run reads, which must not be in the set.
+    adopt : callable or None
+        ``adopt(out_dir) -> list of names``, only for a folder without a manifest: the files an
+        earlier nonaffine version (before manifests) wrote there, to be treated as its set.
     """
 
-    def __init__(self, out_dir, kind: str, provenance: dict, planned=(), inputs=()):
+    def __init__(self, out_dir, kind: str, provenance: dict, planned=(), inputs=(), adopt=None):
+        self.adopt = adopt
         self.dir = Path(out_dir)
         self.kind = kind
         self.provenance = dict(provenance)
@@ -271,7 +275,7 @@ class OutputSet:
     def __enter__(self) -> OutputSet:
         check_output_dir(self.dir)
         if self.dir.is_dir():  # refuse what can be refused without leaving even a lock file
-            self.old = read_manifest(self.dir)
+            self._read_old()
             self._check(also=_journal_files(self.dir))
         if not self.dir.exists():
             try:
@@ -286,7 +290,7 @@ class OutputSet:
             self._lock()
             stage_hook("locked")
             recover(self.dir)
-            self.old = read_manifest(self.dir)
+            self._read_old()
             self._check()
             self.staging = self.dir / f"{STAGING_PREFIX}{os.getpid()}"
             self.staging.mkdir()
@@ -294,6 +298,13 @@ class OutputSet:
             self._release(remove_dir=True)
             raise
         return self
+
+    def _read_old(self) -> None:
+        self.old = read_manifest(self.dir)
+        if self.old is None and self.adopt is not None and not (self.dir / JOURNAL).exists():
+            names = [n for n in self.adopt(self.dir) if (self.dir / n).is_file()]
+            if names:
+                self.old = {"files": names, "provenance": {"adopted": "written before manifests"}}
 
     def _lock(self) -> None:
         import fcntl

@@ -267,3 +267,19 @@ def test_workflow_bad_out_folder(ws, out):
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("nonaffine: error: "), r.stderr
     assert _listing(ws) == before
+
+
+def test_work_dir_beside_an_output_cleans_those_of_killed_runs(tmp_path):
+    from nonaffine.outputset import work_dir
+
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    stale = tmp_path / f".nonaffine-relax-{dead.pid}-abc"
+    stale.mkdir()
+    (stale / "relaxed.data").write_text("half")
+    live = tmp_path / f".nonaffine-relax-{os.getpid()}-def"
+    live.mkdir()
+    with work_dir(tmp_path / "out.data", "relax") as tmp:
+        assert Path(tmp).parent == tmp_path and Path(tmp).name.startswith(f".nonaffine-relax-{os.getpid()}-")
+        assert not stale.exists() and live.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [live.name]

@@ -216,6 +216,22 @@ def check_cli_paths(args) -> None:
     check_output_paths(inputs=inputs, outputs=outputs, dirs=[getattr(args, "output", None)])
 
 
+def work_dir(beside, what: str):
+    """A temporary folder ``.nonaffine-<what>-<pid>-*`` beside an output (same file system, so
+    that its result can be renamed into place); those of killed processes are removed first."""
+    import re
+    import tempfile
+
+    from .io.atomic import _pid_alive
+
+    folder = Path(beside).parent
+    for p in folder.glob(f".nonaffine-{what}-*-*"):
+        m = re.match(rf"\.nonaffine-{re.escape(what)}-(\d+)-", p.name)
+        if m and p.is_dir() and not p.is_symlink() and not _pid_alive(int(m.group(1))):
+            shutil.rmtree(p, ignore_errors=True)
+    return tempfile.TemporaryDirectory(prefix=f".nonaffine-{what}-{os.getpid()}-", dir=folder)
+
+
 # ------------------------------------------------------------------------------ output sets
 def read_manifest(out_dir) -> dict | None:
     """The manifest of ``out_dir`` (None if there is none); InputError if it is not ours."""

@@ -12,7 +12,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 from ..cliargs import add_data_file_args, coefficients_from_args
@@ -153,7 +152,9 @@ def cmd_relax(args) -> int:
     net = None
     if args.writer == "nonaffine":
         net, _ = _load(args)
-    with tempfile.TemporaryDirectory(prefix="nonaffine-relax-", dir=out.parent) as tmp:
+    from ..outputset import work_dir
+
+    with work_dir(out, "relax") as tmp:  # beside the output; a killed run's is removed next time
         coeffs = _coeff_include(args, Path(tmp))
         lammps_out = Path(tmp) / "relaxed.data"
         rank = 0

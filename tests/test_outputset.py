@@ -232,7 +232,9 @@ def test_an_input_inside_the_folder_is_refused(tmp_path, scenes, capsys):
 
 def test_damaged_bookkeeping_is_refused(tmp_path, scenes, capsys):
     a, _ = scenes
-    for name, text in ((MANIFEST, "{not json"), (MANIFEST, '{"files": ["../x"]}'), (JOURNAL, "[]")):
+    for name, text in ((MANIFEST, "{not json"), (MANIFEST, '{"files": ["../x"]}'), (JOURNAL, "[]"),
+                       (JOURNAL, '{"staging": ".nonaffine-staging-1", "files": [], "remove": []}'),
+                       (JOURNAL, '{"staging": "../x", "files": [], "remove": [], "manifest": {}}')):
         d = tmp_path / f"d{len(list(tmp_path.iterdir()))}"
         d.mkdir()
         (d / name).write_text(text)
@@ -288,3 +290,21 @@ def test_ensemble_folder_of_a_version_before_manifests_resumes(tmp_path, scenes,
     assert main(["ensemble", str(a), "-o", str(d), "--serial"]) == 2
     assert "scene.toml: exists and was not written by nonaffine" in capsys.readouterr().err
     assert (d / "scene.toml").read_text() == "# edited by hand\n"
+
+
+def test_a_held_lock_is_reported_before_what_the_holder_is_changing(tmp_path, scenes, capsys):
+    import fcntl
+
+    a, _ = scenes
+    d = tmp_path / "out"
+    d.mkdir()
+    (d / "spectra.csv").write_text("mid-commit of another run\n")  # not yet in the manifest
+    fd = os.open(d / LOCK, os.O_RDWR | os.O_CREAT)
+    fcntl.flock(fd, fcntl.LOCK_EX)  # the other run
+    try:
+        assert main(["run", str(a), "-o", str(d)]) == 2
+        assert "another nonaffine run is writing into this folder" in capsys.readouterr().err
+    finally:
+        os.close(fd)
+    assert main(["run", str(a), "-o", str(d)]) == 2  # unlocked: now the foreign file is the problem
+    assert "not written by nonaffine" in capsys.readouterr().err

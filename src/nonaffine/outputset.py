@@ -291,8 +291,13 @@ class OutputSet:
     def __enter__(self) -> OutputSet:
         check_output_dir(self.dir)
         if self.dir.is_dir():  # refuse what can be refused without leaving even a lock file
-            self._read_old()
-            self._check(also=_journal_files(self.dir))
+            try:
+                self._read_old()
+                self._check(also=_journal_files(self.dir))
+            except InputError:
+                if self._held_by_other():  # a run in progress: say that, not what it is changing
+                    self._lock()
+                raise
         if not self.dir.exists():
             try:
                 self.dir.mkdir()
@@ -321,6 +326,21 @@ class OutputSet:
             names = [n for n in self.adopt(self.dir) if (self.dir / n).is_file()]
             if names:
                 self.old = {"files": names, "provenance": {"adopted": "written before manifests"}}
+
+    def _held_by_other(self) -> bool:
+        import fcntl
+
+        try:
+            fd = os.open(self.dir / LOCK, os.O_RDWR)
+        except OSError:
+            return False
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return True
+        finally:
+            os.close(fd)  # closing releases a lock taken here
+        return False
 
     def _lock(self) -> None:
         import fcntl
@@ -454,7 +474,8 @@ def recover(out_dir) -> bool:
     if jp.exists():
         try:
             journal = json.loads(jp.read_text())
-            ok = (isinstance(journal, dict) and str(journal.get("staging", "")).startswith(STAGING_PREFIX)
+            ok = (isinstance(journal, dict) and isinstance(journal.get("manifest"), dict)
+                  and str(journal.get("staging", "")).startswith(STAGING_PREFIX)
                   and "/" not in journal["staging"]
                   and all(isinstance(f, str) and "/" not in f
                           for f in journal.get("files", []) + journal.get("remove", [])))

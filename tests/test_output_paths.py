@@ -283,3 +283,20 @@ def test_work_dir_beside_an_output_cleans_those_of_killed_runs(tmp_path):
         assert Path(tmp).parent == tmp_path and Path(tmp).name.startswith(f".nonaffine-relax-{os.getpid()}-")
         assert not stale.exists() and live.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == [live.name]
+
+
+def test_kill_before_the_rename_keeps_the_old_file_and_a_rerun_cleans(tmp_path):
+    import signal
+    import sys
+
+    out = tmp_path / "net.data"
+    out.write_text("the previous file\n")
+    cmd = [sys.executable, "-m", "nonaffine.cli", "generate", "triangular", "--nx", "4", "--ny", "4",
+           "--out", str(out)]
+    r = subprocess.run(cmd, env=dict(os.environ, NONAFFINE_TEST_KILL_AT="file-written"), capture_output=True)
+    assert r.returncode == -signal.SIGKILL
+    assert out.read_text() == "the previous file\n"  # whole old file
+    assert len(list(tmp_path.glob(".net.data.nonaffine-*.tmp"))) == 1  # the killed run's temporary file
+    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    assert out.read_text().startswith("LAMMPS data file written by nonaffine")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["net.data"]  # the rerun removed it

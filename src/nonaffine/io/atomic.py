@@ -89,6 +89,8 @@ def atomic_path(path):
     try:
         yield Path(tmp)
         _fsync_file(tmp)
+        if os.environ.get("NONAFFINE_TEST_KILL_AT") == "file-written":  # tests: kill -9 here
+            os.kill(os.getpid(), 9)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -458,6 +458,9 @@ def main(argv=None) -> int:
     except NonaffineError as exc:
         print(f"nonaffine: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # the members finished so far stay stored; the aggregates untouched
+        print("nonaffine: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

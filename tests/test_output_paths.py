@@ -186,7 +186,7 @@ def test_two_outputs_on_one_file(ws, capsys, monkeypatch):
     os.link(ws / "d.csv", ws / "d-hard.csv")
     for other in ("d.csv", "./d.csv", "sub/../d.csv", "d-link.csv", "d-hard.csv", str(ws / "d.csv")):
         _refused(["modes", "net.data", "--out", "d.csv", "--distribution", other], capsys, ws, monkeypatch,
-                 "two outputs on the same file")
+                 f"d.csv and {other}: two outputs on the same file")
     assert (ws / "d.csv").read_text() == "old\n"
 
 

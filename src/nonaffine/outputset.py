@@ -196,7 +196,9 @@ def check_output_paths(inputs=(), outputs=(), dirs=()) -> None:
         Folders the command writes a set of files into (``run -o``, ``ensemble -o``).
     """
     inputs = [str(i) for i in inputs if i]
-    outs = [check_output_file(o) for o in outputs if o is not None]
+    outs = [str(o) for o in outputs if o is not None]  # as spelled, for the messages
+    for o in outs:
+        check_output_file(o)
     for d in dirs:
         if d is not None:
             check_output_dir(d)

@@ -25,7 +25,7 @@ def test_relaxation_distribution_counts_and_peak():
     assert np.sum(h.values * width) == pytest.approx(1.0)  # fractions of the 40 finite modes
     k = int(np.argmax(h.values))
     assert h.edges[k] <= 1e-2 <= h.edges[k + 1]
-    assert obs.main_peak(h) == h.centres[k]
+    assert k == 0 and obs.main_peak(h) is None  # the highest bin is the band edge: no interior peak
 
 
 def test_fit_recovers_plateau_power_law_and_threshold():

@@ -102,7 +102,7 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
             fit_cols.setdefault(k, []).append(v)
         if not ok:
             continue
-        curve = group_curves(ok, units)
+        curve = {**group_curves(ok, units), "n_failed": len(members) - len(ok)}
         curves.append(((xi, mcs), curve))
         nw, nb = curve["omega"].size, curve["tau"].size
         for k, v in {"xi": np.full(nw, xi), "mcs": np.full(nw, mcs), **{
@@ -119,7 +119,8 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
     files.append(out_dir / "ensemble_fits.csv")
     atomic_write_text(files[-1], format_csv(fit_cols, _header(scene, "fit numbers", units) + [
         "G0, Gamma0: G', Gamma at the lowest swept frequency; delta, omega_star: power-law fit of "
-        "the rise (observables.fit_spectrum); tau_m: main peak of the relaxation histogram"]))
+        "the rise (observables.fit_spectrum); tau_m: interior maximum of the relaxation-time density "
+        "(observables.main_peak), NaN where a member's density has none (no interior peak)"]))
     if curves:
         cat = lambda d: {k: np.concatenate(v) for k, v in d.items()}  # noqa: E731
         files.append(out_dir / "ensemble_spectra.csv")
@@ -159,4 +160,5 @@ def group_curves(ok, units) -> dict:
                     ("G_storage_Pa", GPa), ("relaxation", rel), ("relaxation_kappa0", rel0),
                     ("ipr", ipr), ("participation", pr)):
         c[f"{name}_mean"], c[f"{name}_std"] = _mean_std(a)
+        c[f"{name}_members"] = a  # (n_members, n_points), for quantile bands in the figures
     return c

@@ -46,7 +46,7 @@ from .errors import InputError, NonaffineError, SceneError
 from .io.atomic import atomic_path, atomic_write_text
 from .scene import Scene, load_scene
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: tau_m is the interior maximum (observables.main_peak), NaN where none
 
 
 # ------------------------------------------------------------------------------------ members
@@ -157,6 +157,10 @@ class MemberResult:
         return cls(**kw)
 
 
+def _nan_if_none(x) -> float:
+    return float("nan") if x is None else float(x)
+
+
 def _counts_per_decade(tau_a, edges, n_modes) -> np.ndarray:
     counts, _ = np.histogram(tau_a[np.isfinite(tau_a)], bins=edges)
     return counts / max(n_modes, 1) / np.diff(np.log10(edges))
@@ -225,7 +229,7 @@ def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
         ok=True, n_nodes=net.n_nodes, n_bonds=net.n_bonds, n_top=int(net.top_n.size),
         n_bottom=int(net.bottom_n.size), G_aff=spectra.G_aff, G0=fit.G0, Gamma0=fit.Gamma0,
         omega_star=fit.omega_star, delta=fit.delta, plateau_variation=fit.plateau_variation,
-        tau_m=obs.main_peak(hist) if relax.any() else float("nan"),
+        tau_m=_nan_if_none(obs.main_peak(hist)) if relax.any() else float("nan"),
         floppy_force_fraction=spectra.info.floppy_force_fraction,
         error_estimate=spectra.info.error_estimate, solver=spectra.info.solver,
         rigid_summary=rigid.summary() if rigid is not None else "",

@@ -130,9 +130,55 @@ def binned_mean(x_a: np.ndarray, y_a: np.ndarray, edges: np.ndarray) -> Histogra
     return Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), mean, "mean in bin")
 
 
-def main_peak(hist: Histogram) -> float:
-    """tau_m: the centre of the highest bin of the relaxation-time distribution."""
-    return float(hist.centres[int(np.argmax(hist.values))])
+PEAK_RISE = 0.2  # a peak stands at least 20 % above the density on each side of it
+
+
+def main_peak(hist: Histogram, *, rise: float = PEAK_RISE) -> float | None:
+    """tau_m: the dominant interior maximum of the density in log tau, or None where there is none.
+
+    The density (``hist.values``, per decade of tau) is read over its support, the bins from the
+    first to the last non-empty one. Its two edge bins may be only partly covered by the modes
+    (common bins of an ensemble), so they never count as evidence of a rise. tau_m is the centre
+    of the highest bin ``k`` when
+
+    - ``k`` is not an edge bin and its value is at least that of either edge bin (so a maximum at
+      the band edge, a monotonically falling or rising density, gives None), and
+    - the density rises into ``k``: some bin strictly between the fast edge and ``k`` lies below
+      ``values[k] / (1 + rise)``, and falls after it: some bin strictly between ``k`` and the slow
+      edge lies below that too (a plateau gives None).
+
+    With one fast and one slow peak this is the fast peak when it is the higher one (the
+    paper's case); a slow peak that rises above a falling band edge is returned as the dominant
+    interior maximum. The result depends on the binning: a peak narrower than two bins is not
+    resolved and gives None.
+
+    Parameters
+    ----------
+    hist : Histogram
+        Density in log10 tau, ``values`` (n,) >= 0 on log bins ``edges`` (n+1,), tau in time units.
+    rise : float
+        Relative height the peak must have above a bin on each side (default 0.2).
+
+    Returns
+    -------
+    float or None
+        tau_m in the time units of ``hist.edges``; None where the density has no interior maximum.
+    """
+    v = np.asarray(hist.values, float)
+    idx = np.flatnonzero(np.isfinite(v) & (v > 0))
+    if idx.size < 5:
+        return None
+    i0, i1 = int(idx[0]), int(idx[-1])
+    inner = np.where(np.isfinite(v[i0 + 1:i1]), v[i0 + 1:i1], -np.inf)
+    k = i0 + 1 + int(np.argmax(inner))
+    top = v[k]
+    if top < v[i0] or top < v[i1]:
+        return None
+    fast, slow = v[i0 + 1:k], v[k + 1:i1]
+    low = top / (1.0 + rise)
+    if not (fast.size and slow.size and np.nanmin(fast) < low and np.nanmin(slow) < low):
+        return None
+    return float(hist.centres[k])
 
 
 # ------------------------------------------------------------------------------ derived fits

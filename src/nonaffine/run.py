@@ -162,6 +162,14 @@ def _drop_last(s: Spectra) -> Spectra:
                    U_wd=None)
 
 
+def _tau_m(dist):
+    """tau_m for results.h5: the interior maximum, or the words where there is none."""
+    if dist is None:
+        return "no relaxation-time distribution"
+    tau_m = obs.main_peak(dist)
+    return tau_m if tau_m is not None else "no interior peak"
+
+
 def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, timings, solver,
                    rigidity=None, dist=None):
     """``dist``: the relaxation-time distribution when ``modes`` are not all of them (KPM)."""
@@ -187,23 +195,24 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
     figs = set(o.figures)
     if "moduli" in figs:
         files.append(out_dir / "moduli.png")
-        plotting.plot_moduli(files[-1], spectra, fit)
+        plotting.plot_moduli(files[-1], spectra, fit, units=units)
     if "nonaffinity" in figs:
         files.append(out_dir / "nonaffinity.png")
-        plotting.plot_nonaffinity(files[-1], spectra)
+        plotting.plot_nonaffinity(files[-1], spectra, units=units, n_nodes=net.n_nodes)
     if "relaxation" in figs and dist is not None:
         files.append(out_dir / "relaxation_times.png")
-        plotting.plot_relaxation(files[-1], dist, obs.main_peak(dist))
+        plotting.plot_relaxation(files[-1], dist, obs.main_peak(dist), units=units,
+                                 n_floppy=modes.n_floppy if modes is not None else None)
     if "ipr" in figs and ipr_binned is not None:
         files.append(out_dir / "ipr_vs_tau.png")
-        plotting.plot_ipr(files[-1], modes, ipr_binned)
+        plotting.plot_ipr(files[-1], modes, ipr_binned, units=units)
     if "network" in figs and U_picture is not None:
         files.append(out_dir / "network.png")
         plotting.plot_network(files[-1], net, U_picture, w_net)
     if o.results:
         files.append(out_dir / "results.h5")
         extra = {"solver": solver, "seed": scene.network.seed, "source": source,
-                 "timings": timings, "tau_m": obs.main_peak(dist) if dist is not None else float("nan"),
+                 "timings": timings, "tau_m": _tau_m(dist),
                  "rtol": scene.solver.rtol,
                  "rigid_part": rigidity.summary() if rigidity is not None else "not asked for"}
         write_results_h5(files[-1], spectra=spectra, modes=modes, fit=fit, network=net,

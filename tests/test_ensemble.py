@@ -179,7 +179,7 @@ def test_large_network_route_matches_dense(monkeypatch):
     dlog = np.diff(np.log10(dense.tau_edges_e))
     assert (sparse.relaxation_b * dlog).sum() == pytest.approx((dense.relaxation_b * dlog).sum(), abs=0.01)
     assert np.abs(sparse.relaxation_b - dense.relaxation_b).max() < 0.05 * dense.relaxation_b.max()
-    assert sparse.tau_m == dense.tau_m
+    np.testing.assert_equal(sparse.tau_m, dense.tau_m)  # equal, or both NaN (no interior peak)
 
 
 def test_existing_scheduler(tmp_path):

@@ -225,7 +225,7 @@ def test_ensemble_figures_quantile_bands_and_member_counts(figs):
     labels = [ln.get_label() for ln in ax.get_lines()]
     assert any(r"$\xi$ = 10" in s and "4^{6}" in s and "5 of 7, 2 failed" in s for s in labels)
     m = curves[0][1]["G_storage_over_G_aff_members"]
-    line = [ln for ln in ax.get_lines() if ln.get_label().startswith("$G'$")][0]
+    line = [ln for ln in ax.get_lines() if ln.get_label().startswith(r"$\xi$")][0]
     np.testing.assert_allclose(line.get_ydata(), np.nanmedian(m, axis=0))
     assert "4" in [t.get_text() for t in ax.texts]  # 4 of 5 members at the lowest points
     for fn in (plotting.plot_ensemble_nonaffinity, plotting.plot_ensemble_relaxation, plotting.plot_ensemble_ipr):

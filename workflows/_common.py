@@ -92,8 +92,33 @@ def curves_by_group(results):
     for key, members in groups(results).items():
         ok = [r for r in members if r.ok]
         if ok:
-            out[key] = group_curves(ok, UNITS)
+            out[key] = {**group_curves(ok, UNITS), "n_failed": len(members) - len(ok)}
     return out
+
+
+def quantiles(v) -> tuple[float, float, float]:
+    """(16 %, 50 %, 84 %) of the finite values of ``v``: a spread that stays positive on log axes."""
+    v = np.asarray(v, float)
+    v = v[np.isfinite(v)]
+    return tuple(float(x) for x in np.percentile(v, [16, 50, 84])) if v.size else (np.nan,) * 3
+
+
+def asym_err(cols, name):
+    """Median and (lower, upper) error bars from the ``{name}_q16/_q50/_q84`` columns."""
+    mid = cols[f"{name}_q50"]
+    return mid, np.vstack([mid - cols[f"{name}_q16"], cols[f"{name}_q84"] - mid])
+
+
+def panel(ax, letter, title):
+    """Panel letter in bold at the top left, outside the axes, and the panel's title."""
+    ax.set_title(title, fontsize=9)
+    ax.text(-0.12, 1.04, f"({letter})", transform=ax.transAxes, fontweight="bold", fontsize=10, va="bottom")
+
+
+def age_label(mcs) -> str:
+    from nonaffine.plotting import time_label
+
+    return time_label(mcs)
 
 
 def write_csv(path, columns: dict, comments: list[str]) -> Path:

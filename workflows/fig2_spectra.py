@@ -4,7 +4,7 @@
 the uniform-strip control (a perfect triangular strip of the same height: G* = mu x coth x);
 (b) Gamma(w); (c) the relaxation-time distribution with and without bending (kappa = 0);
 (d) localisation against tau (IPR, and PR = 1/(N IPR), high for delocalised modes).
-Error bars: standard deviation over the seeds.
+Figures: the median over the seeds and the 16-84 % quantile band of the members (the CSVs keep mean and std).
 
     python workflows/fig2_spectra.py --quick      # 40 x 40, 6 seeds (about a minute here)
     python workflows/fig2_spectra.py              # the paper's 256 x 256, 25 seeds (not run here)
@@ -51,9 +51,14 @@ def main(argv=None) -> int:
     return 0
 
 
+def _nanmean(v) -> float:
+    v = np.asarray(v, float)
+    return float(v[np.isfinite(v)].mean()) if np.isfinite(v).any() else float("nan")
+
+
 def _summary_rows(curves, results):
     rows = {k: [] for k in ("xi", "mcs", "n_members", "n_failed", "G0_over_G_aff", "G0_over_G_aff_std",
-                            "omega_star_rad_per_s", "delta", "Gamma0", "tau_m_s", "slow_fraction",
+                            "omega_star_rad_per_s", "delta", "Gamma0", "tau_m_s", "n_with_tau_m", "slow_fraction",
                             "slow_fraction_kappa0", "fast_fraction", "fast_fraction_kappa0",
                             "participation_slow", "participation_fast")}
     for (xi, mcs), c in curves.items():
@@ -71,7 +76,8 @@ def _summary_rows(curves, results):
                 "G0_over_G_aff_std": np.std([r.G0 / r.G_aff for r in ok]),
                 "omega_star_rad_per_s": np.nanmean([r.omega_star for r in ok]) / C.UNITS.time_unit,
                 "delta": np.nanmean([r.delta for r in ok]), "Gamma0": np.mean([r.Gamma0 for r in ok]),
-                "tau_m_s": np.mean([r.tau_m for r in ok]) * C.UNITS.time_unit,
+                "tau_m_s": _nanmean([r.tau_m for r in ok]) * C.UNITS.time_unit,
+                "n_with_tau_m": int(np.isfinite([r.tau_m for r in ok]).sum()),
                 "slow_fraction": frac(c["relaxation_mean"], slow),
                 "slow_fraction_kappa0": frac(c["relaxation_kappa0_mean"], slow),
                 "fast_fraction": frac(c["relaxation_mean"], fast),
@@ -114,39 +120,46 @@ def _write_csvs(out, curves, strip, results, L):
     return C.write_csv(out / "fig2_summary.csv", _summary_rows(curves, results), head + [
         f"slow: tau > {C.TAU_SPLIT:g} (simulation) = {C.TAU_SPLIT * C.UNITS.time_unit:.3g} s; fractions "
         "of all 2N modes; participation_*: mode-weighted mean PR in the slow / fast range",
-        "omega_star, delta: mean over members of fit_spectrum; tau_m: main peak (common bins)"])
+        "omega_star, delta: mean over members of fit_spectrum; tau_m: interior maximum of the density "
+        "(observables.main_peak, common bins), mean over the n_with_tau_m members that have one "
+        "(NaN: no member has an interior peak)"])
 
 
 def _plot(path, curves, strip):
+    from nonaffine.plotting import band
+
     fig, ax = C.figure(2, 2, figsize=(10, 8))
     (a, b), (c, d) = ax
     for i, ((xi, mcs), cv) in enumerate(curves.items()):
-        col, lab = f"C{i}", f"t = 4^{int(round(np.log(mcs) / np.log(4)))} MCS (n={cv['n_members']})"
+        nf = cv.get("n_failed", 0)
+        col = f"C{i}"
+        lab = f"{C.age_label(mcs)} (n = {cv['n_members']}" + (f" of {cv['n_members'] + nf})" if nf else ")")
         w = cv["omega_rad_per_s"]
-        a.errorbar(w, cv["G_storage_over_G_aff_mean"], cv["G_storage_over_G_aff_std"], fmt="o-", ms=3,
-                   color=col, capsize=1.5, label=f"G' {lab}")
-        a.errorbar(w, cv["G_loss_over_G_aff_mean"], cv["G_loss_over_G_aff_std"], fmt="s--", ms=3,
-                   mfc="none", color=col, capsize=1.5, label="G''")
-        b.errorbar(w, cv["nonaffinity_mean"], cv["nonaffinity_std"], fmt="o-", ms=3, color=col,
-                   capsize=1.5, label=lab)
+        band(a, w, cv, "G_storage_over_G_aff", col, ms=3, label=f"$G'$, {lab}")
+        band(a, w, cv, "G_loss_over_G_aff", col, fmt="s--", ms=3, mfc="none", fill=False, label="$G''$")
+        band(b, w, cv, "nonaffinity", col, log=False, ms=3, label=lab)
         t = cv["tau_s"]
-        c.plot(t, cv["relaxation_mean"], "-", color=col, label=lab)
-        c.fill_between(t, np.maximum(cv["relaxation_mean"] - cv["relaxation_std"], 1e-6),
-                       cv["relaxation_mean"] + cv["relaxation_std"], color=col, alpha=0.2, lw=0)
-        c.plot(t, cv["relaxation_kappa0_mean"], ":", color=col, lw=1.5, label=f"kappa = 0, {lab}")
-        d.errorbar(t, cv["ipr_mean"], cv["ipr_std"], fmt="o-", ms=3, color=col, capsize=1.5,
-                   label=f"IPR {lab}")
-        d.plot(t, cv["participation_mean"], "^--", ms=3, color=col, label="PR = 1/(N IPR)")
+        band(c, t, cv, "relaxation", col, fmt="-", label=lab)
+        if np.isfinite(cv["relaxation_kappa0_mean"]).any():
+            band(c, t, cv, "relaxation_kappa0", col, fmt=":", lw=1.5, fill=False, label=rf"$\kappa = 0$, {lab}")
+        band(d, t, cv, "ipr", col, ms=3, label=f"IPR, {lab}")
+        band(d, t, cv, "participation", col, fmt="^--", ms=3, fill=False, label=r"PR $= 1/(N\,\mathrm{IPR})$")
     ws = strip["omega"] / C.UNITS.time_unit
-    a.loglog(ws, strip["G_storage_over_G_aff"], "k-", lw=1, label="uniform strip G' (control)")
-    a.loglog(ws, strip["continuum_G_storage_over_G_aff"], "k:", lw=1, label="mu x coth x")
-    a.set(xscale="log", yscale="log", xlabel="omega (rad/s)", ylabel="G/G_aff", title="(a) moduli")
-    b.set(xscale="log", xlabel="omega (rad/s)", ylabel="Gamma", title="(b) non-affinity")
-    c.set(xscale="log", yscale="log", ylim=(1e-5, 3), xlabel="tau (s)", ylabel="modes per decade / 2N",
-          title="(c) relaxation times (dotted: kappa = 0)")
-    d.set(xscale="log", yscale="log", xlabel="tau (s)", ylabel="IPR, PR", title="(d) localisation")
+    a.loglog(ws, strip["G_storage_over_G_aff"], "k-", lw=1, label="uniform strip $G'$ (control)")
+    a.loglog(ws, strip["continuum_G_storage_over_G_aff"], "k:", lw=1, label=r"$\mu\, x \coth x$")
+    a.axhline(1.0, color="grey", lw=0.6, label=r"$G_\mathrm{aff}$")
+    a.set(xscale="log", yscale="log", xlabel=r"$\omega$ (rad/s)", ylabel=r"$G/G_\mathrm{aff}$")
+    C.panel(a, "a", r"storage and loss moduli ($\xi$ = %g)" % XI)
+    b.set(xscale="log", ylim=(0, 1.02), xlabel=r"$\omega$ (rad/s)", ylabel=r"non-affinity $\Gamma$")
+    C.panel(b, "b", "non-affinity")
+    c.set(xscale="log", yscale="log", xlabel=r"relaxation time $\tau$ (s)",
+          ylabel=r"$P(\log_{10}\tau)$: modes per decade / $2N$")
+    C.panel(c, "c", r"relaxation-time density (dotted: bending off, $\kappa = 0$)")
+    d.set(xscale="log", yscale="log", xlabel=r"relaxation time $\tau$ (s)", ylabel="IPR, PR")
+    C.panel(d, "d", "localisation of modes")
     for x in (a, b, c, d):
         x.legend(frameon=False, fontsize=6)
+    fig.suptitle("peptide gels, median over seeds; bands: 16-84 % of members", fontsize=9)
     return C.save(fig, path)
 
 
@@ -163,14 +176,14 @@ def _plot_slopes(path, curves, strip):
     for i, ((xi, mcs), cv) in enumerate(curves.items()):
         wm, sl = local_slope(cv["omega_rad_per_s"], cv["G_storage_over_G_aff_mean"])
         ax.semilogx(wm, sl, "o-", ms=3, color=f"C{i}",
-                    label=f"peptide gel, t = 4^{int(round(np.log(mcs) / np.log(4)))} MCS")
+                    label=f"peptide gel, {C.age_label(mcs)} (mean curve, n = {cv['n_members']})")
     wm, sl = local_slope(strip["omega"] / C.UNITS.time_unit, strip["G_storage_over_G_aff"])
     ax.semilogx(wm, sl, "k-", label="uniform strip (no disorder)")
     wm, sl = local_slope(strip["omega"] / C.UNITS.time_unit, strip["continuum_G_storage_over_G_aff"])
-    ax.semilogx(wm, sl, "k:", label="mu x coth x")
+    ax.semilogx(wm, sl, "k:", label=r"$\mu\, x \coth x$ (continuum)")
     ax.axhline(0.5, color="grey", lw=0.6)
-    ax.set(xlabel="omega (rad/s)", ylabel="d ln G' / d ln omega", ylim=(-0.1, 1.2),
-           title="local exponent of G'")
+    ax.set(xlabel=r"$\omega$ (rad/s)", ylabel=r"$d \ln G' / d \ln \omega$", ylim=(-0.1, 1.2),
+           title=r"local exponent of $G'$ (grey: 1/2)")
     ax.legend(frameon=False, fontsize=7)
     return C.save(fig, path)
 

@@ -1,7 +1,8 @@
 """Figure 3 of Rizzi, Auer, Head (arXiv:1512.06738): ageing of peptide gels for several xi.
 
 G0 = G'(w -> 0)/G_aff, w*, Gamma0 and tau_m against the simulation time t (MCS) and against the
-rescaled time t_xi = t exp(-(xi - xi0)) (xi0 = --xi0, default 5), mean +- std over seeds.
+rescaled time t_xi = t exp(-(xi - xi0)) (xi0 = --xi0, default 5): median over seeds, error bars
+16-84 % of the members (the CSV has mean, std and these quantiles).
 
     python workflows/fig3_ageing.py --quick    # 32 x 32, xi 5, 7.5, 10, t = 4^5..4^8, 4 seeds
     python workflows/fig3_ageing.py            # 256 x 256, t = 4^6..4^9, 25 seeds (not run here)
@@ -26,8 +27,10 @@ GRIDS = {
     "quick": dict(size=32, seeds=4, xi=(5.0, 7.5, 10.0), times=(4**5, 4**6, 4**7, 4**8), n_omega=36),
     "full": dict(size=256, seeds=25, xi=(5.0, 7.5, 10.0, 12.5), times=C.PAPER_TIMES, n_omega=61),
 }
-QUANTITIES = (("G0_over_G_aff", "G0 / G_aff"), ("omega_star_rad_per_s", "w* (rad/s)"),
-              ("Gamma0", "Gamma0"), ("tau_m_s", "tau_m (s)"))
+QUANTITIES = (("G0_over_G_aff", r"$G_0/G_\mathrm{aff}$"), ("omega_star_rad_per_s", r"$\omega^*$ (rad/s)"),
+              ("Gamma0", r"$\Gamma_0$"), ("tau_m_s", r"$\tau_m$ (s)"))
+TITLES = {"G0_over_G_aff": "plateau", "omega_star_rad_per_s": "threshold", "Gamma0": "non-affinity at the plateau",
+          "tau_m_s": "fast peak"}
 
 
 def ageing_table(args):
@@ -40,6 +43,9 @@ def ageing_table(args):
     cols = {k: [] for k in ("xi", "mcs", "t_xi", "n_members", "n_failed")}
     for name in FIT_NAMES:
         cols[f"{name}_mean"], cols[f"{name}_std"] = [], []
+        for q in ("q16", "q50", "q84"):
+            cols[f"{name}_{q}"] = []
+    cols["n_with_tau_m"] = []
     for (xi, mcs), members in groups(res.results).items():
         ok = [r for r in members if r.ok]
         cols["xi"].append(xi)
@@ -52,6 +58,9 @@ def ageing_table(args):
             v = v[np.isfinite(v)]
             cols[f"{name}_mean"].append(v.mean() if v.size else np.nan)
             cols[f"{name}_std"].append(v.std() if v.size else np.nan)
+            for q, x in zip(("q16", "q50", "q84"), C.quantiles(v)):
+                cols[f"{name}_{q}"].append(x)
+        cols["n_with_tau_m"].append(int(np.isfinite([r.tau_m for r in ok]).sum()))
     return {k: np.asarray(v, float) for k, v in cols.items()}, res.results, cfg
 
 
@@ -63,21 +72,35 @@ def main(argv=None) -> int:
     out = Path(args.out)
     csv = C.write_csv(out / "fig3_ageing.csv", cols, [
         C.units_line(), f"peptide gels, theta = 0.525, L = {cfg['size']}, rigid part, balanced drive; "
-        f"t_xi = mcs exp(-(xi - {args.xi0:g})); mean and std over successful members",
+        f"t_xi = mcs exp(-(xi - {args.xi0:g})); mean, std and 16/50/84 % quantiles (q16, q50, q84) over "
+        "successful members with a value",
         "G0_over_G_aff, Gamma0 at the lowest frequency; omega_star in 1/time (simulation) and "
-        "rad/s; tau_m in simulation time and s; G0_Pa = G0 E_f (2D modulus over slab 2a)"])
+        "rad/s; tau_m in simulation time and s: interior maximum of the relaxation-time density "
+        "(observables.main_peak), over the n_with_tau_m members that have one; G0_Pa = G0 E_f (2D modulus over slab 2a)"])
     fig, ax = C.figure(4, 2, figsize=(9, 11))
+    letters = iter("abcdefgh")
     for row, (name, label) in enumerate(QUANTITIES):
         for colm, xname in enumerate(("mcs", "t_xi")):
             a = ax[row, colm]
             for i, xi in enumerate(np.unique(cols["xi"])):
                 sel = cols["xi"] == xi
-                a.errorbar(cols[xname][sel], cols[f"{name}_mean"][sel], cols[f"{name}_std"][sel],
-                           fmt="o-" if colm else "o--", mfc=None if colm else "none", ms=4,
-                           capsize=2, color=f"C{i}", label=f"xi = {xi:g}")
-            a.set(xscale="log", yscale="log" if name != "Gamma0" else "linear", ylabel=label,
-                  xlabel="t (MCS)" if colm == 0 else f"t_xi = t exp(-(xi - {args.xi0:g}))")
-            a.legend(frameon=False, fontsize=7)
+                mid, err = C.asym_err({k: v[sel] for k, v in cols.items()}, name)
+                n = cols["n_with_tau_m" if name == "tau_m_s" else "n_members"][sel]
+                lab = rf"$\xi$ = {xi:g}" + (f" (n = {int(n.min())}-{int(n.max())} per point)"
+                                              if n.min() != n.max() else f" (n = {int(n.min())})")
+                a.errorbar(cols[xname][sel], mid, err, fmt="o-" if colm else "o--",
+                           mfc=None if colm else "none", ms=4, capsize=2, color=f"C{i}", label=lab)
+            empty = not np.isfinite(cols[f"{name}_q50"]).any()
+            if empty:  # e.g. tau_m where no member's density has an interior peak
+                a.text(0.5, 0.5, "no member has a value" + (": no interior peak" if name == "tau_m_s" else ""),
+                       transform=a.transAxes, ha="center", fontsize=8)
+            a.set(xscale="log", yscale="log" if name != "Gamma0" and not empty else "linear", ylabel=label,
+                  xlabel=r"$t$ (MCS)" if colm == 0 else rf"$t_\xi = t\, e^{{-(\xi - {args.xi0:g})}}$")
+            C.panel(a, next(letters), f"{TITLES[name]} against {'t' if colm == 0 else 'the rescaled time'}")
+            if not empty:
+                a.legend(frameon=False, fontsize=7)
+    fig.suptitle("median over members; error bars: 16-84 % of members; tau_m only where a member's density "
+                 "has an interior peak", fontsize=9)
     png = C.save(fig, out / "fig3_ageing.png")
     print(csv)
     print(png)

@@ -21,6 +21,11 @@ import _common as C  # noqa: E402
 from fig3_ageing import ageing_table  # noqa: E402
 
 
+def _span(n) -> str:
+    lo, hi = int(np.min(n)), int(np.max(n))
+    return f"{lo}" if lo == hi else f"{lo}-{hi}"
+
+
 def main(argv=None) -> int:
     p = C.parser(__doc__.splitlines()[0])
     p.add_argument("--xi0", type=float, default=5.0, help="reference anisotropy of t_xi, as in fig3 (default 5)")
@@ -47,19 +52,21 @@ def main(argv=None) -> int:
     fig, ax = C.figure(1, 1, figsize=(5.6, 4.4))
     for i, xi in enumerate(np.unique(cols["xi"])):
         sel = cols["xi"] == xi
-        ax.errorbar(cols["omega_star_rad_per_s_mean"][sel], cols["G0_over_G_aff_mean"][sel],
-                    xerr=cols["omega_star_rad_per_s_std"][sel], yerr=cols["G0_over_G_aff_std"][sel],
-                    fmt="o", ms=5, capsize=2, color=f"C{i}", label=f"xi = {xi:g}")
+        part = {k: v[sel] for k, v in cols.items()}
+        xm, xe = C.asym_err(part, "omega_star_rad_per_s")
+        ym, ye = C.asym_err(part, "G0_over_G_aff")
+        ax.errorbar(xm, ym, xerr=xe, yerr=ye, fmt="o", ms=5, capsize=2, color=f"C{i}",
+                    label=rf"$\xi$ = {xi:g} (n = {_span(part['n_members'])} per point)")
         mem = np.array([r.xi == xi for r in ok])
         if mem.any():
             ax.plot(w_m[mem], g_m[mem], ".", color=f"C{i}", alpha=0.3, ms=4)
     if np.isfinite(slope_groups):
         ws = np.logspace(np.log10(np.nanmin(w_m)), np.log10(np.nanmax(w_m)), 20)
-        ax.plot(ws, np.exp(a_groups) * ws**slope_groups, "k-", lw=1, label=f"fit: exponent {slope_groups:.2f}")
+        ax.plot(ws, np.exp(a_groups) * ws**slope_groups, "k-", lw=1, label=f"fit to the group means: exponent {slope_groups:.2f}")
         ax.plot(ws, np.exp(a_groups) * ws[0] ** (slope_groups - 2 / 3) * ws ** (2 / 3), "k:", lw=1,
                 label="exponent 2/3 (paper)")
-    ax.set(xscale="log", yscale="log", xlabel="w* (rad/s)", ylabel="G0 / G_aff",
-           title="plateau against threshold (dots: members)")
+    ax.set(xscale="log", yscale="log", xlabel=r"$\omega^*$ (rad/s)", ylabel=r"$G_0/G_\mathrm{aff}$",
+           title="plateau against threshold\n" r"(circles: median per ($\xi$, $t$), bars 16-84 %; dots: members)")
     ax.legend(frameon=False, fontsize=7)
     png = C.save(fig, out / "fig4_plateau_vs_threshold.png")
     print(csv)

@@ -256,21 +256,21 @@ def band(ax, x, c, name, color, *, log=True, label=None, fmt="o-", fill=True, **
             if log else (mid - sd, mid + sd)
         n = None
     else:
-        m = np.asarray(m, float)
-        if log:
-            m = np.where(m > 0, m, np.nan)
+        m = np.asarray(m, float)  # zeros (an empty bin of a density) are data; NaN is "no value"
         import warnings
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             lo, mid, hi = np.nanpercentile(m, [16, 50, 84], axis=0)
         n = np.isfinite(m).sum(axis=0)
+    if log:  # non-positive values have no place on a log axis: left out of the line and the band
+        lo, mid, hi = (np.where(v > 0, v, np.nan) for v in (lo, mid, hi))
     line = ax.plot(x, mid, fmt, color=color, label=label, **kw)[0]
     if fill:
         ax.fill_between(x, lo, hi, color=color, alpha=0.18, lw=0)
     if n is not None:
         few = (n < c["n_members"]) & (n > 0)
-        for xi, yi, ni in zip(np.asarray(x)[few][::2], mid[few][::2], n[few][::2]):
+        for xi, yi, ni in zip(np.asarray(x)[few][::3], mid[few][::3], n[few][::3]):
             if np.isfinite(yi):
                 ax.annotate(str(ni), (xi, yi), fontsize=5, color=color, xytext=(2, 2), textcoords="offset points")
     return line
@@ -279,66 +279,76 @@ def band(ax, x, c, name, color, *, log=True, label=None, fmt="o-", fill=True, **
 ENSEMBLE_NOTE = "line: median over members; band: 16-84 % of members; small numbers: members with a value"
 
 
+def _colours(n):
+    """Distinct colours for ``n`` groups: the default cycle up to 10, a colour map beyond."""
+    if n <= 10:
+        return [f"C{i}" for i in range(n)]
+    import matplotlib
+
+    cmap = matplotlib.colormaps["viridis"]
+    return [cmap(x) for x in np.linspace(0, 0.92, n)]
+
+
+def _finish_ensemble(fig, ax, title, note):
+    ax.set_title(title, fontsize=10)
+    fig.text(0.01, -0.01, ENSEMBLE_NOTE + ("; " + note if note else ""), fontsize=6, va="top")
+    ax.legend(frameon=False, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+
 def plot_ensemble_moduli(path, curves, units, title=""):
     """Median G'/G_aff (filled) and G''/G_aff (open) against omega in rad/s, 16-84 % bands."""
-    fig, ax = _figure(figsize=(6, 4.5))
-    for i, (key, c) in enumerate(curves):
+    fig, ax = _figure(figsize=(7.2, 4.5))
+    for col, (key, c) in zip(_colours(len(curves)), curves):
         w = c["omega_rad_per_s"]
-        band(ax, w, c, "G_storage_over_G_aff", f"C{i}", ms=3, label=r"$G'$, " + _group_label(key, c))
-        band(ax, w, c, "G_loss_over_G_aff", f"C{i}", fmt="s--", ms=3, mfc="none", fill=False, label=r"$G''$")
+        band(ax, w, c, "G_storage_over_G_aff", col, ms=3, label=_group_label(key, c))
+        band(ax, w, c, "G_loss_over_G_aff", col, fmt="s--", ms=3, mfc="none", fill=False)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.axhline(1.0, color="grey", lw=0.6, label=GAFF)
     ax.set_xlabel(r"$\omega$ (rad/s)")
     ax.set_ylabel(r"$G/G_\mathrm{aff}$")
-    ax.set_title(title or "ensemble moduli", fontsize=10)
-    ax.text(0.01, 0.99, ENSEMBLE_NOTE, transform=ax.transAxes, fontsize=6, va="top")
-    ax.legend(frameon=False, fontsize=7, loc="lower right")
+    _finish_ensemble(fig, ax, title or r"ensemble moduli: $G'$ filled, $G''$ open", "")
     _save(fig, path)
 
 
 def plot_ensemble_nonaffinity(path, curves, units, title=""):
-    fig, ax = _figure(figsize=(6, 4.5))
-    for i, (key, c) in enumerate(curves):
-        band(ax, c["omega_rad_per_s"], c, "nonaffinity", f"C{i}", log=False, ms=3, label=_group_label(key, c))
+    fig, ax = _figure(figsize=(7.2, 4.5))
+    for col, (key, c) in zip(_colours(len(curves)), curves):
+        band(ax, c["omega_rad_per_s"], c, "nonaffinity", col, log=False, ms=3, label=_group_label(key, c))
     ax.set_xscale("log")
     ax.set_ylim(0, 1.02)
     ax.set_xlabel(r"$\omega$ (rad/s)")
     ax.set_ylabel(r"non-affinity $\Gamma$")
-    ax.set_title(title or "ensemble non-affinity", fontsize=10)
-    ax.text(0.01, 0.01, ENSEMBLE_NOTE, transform=ax.transAxes, fontsize=6)
-    ax.legend(frameon=False, fontsize=7)
+    _finish_ensemble(fig, ax, title or "ensemble non-affinity", "")
     _save(fig, path)
 
 
 def plot_ensemble_relaxation(path, curves, units, title=""):
     """Relaxation-time densities (modes per decade / 2N); dashed: bending off (kappa = 0)."""
-    fig, ax = _figure(figsize=(6, 4.5))
-    for i, (key, c) in enumerate(curves):
+    fig, ax = _figure(figsize=(7.2, 4.5))
+    any0 = False
+    for col, (key, c) in zip(_colours(len(curves)), curves):
         t = c["tau_s"]
-        band(ax, t, c, "relaxation", f"C{i}", fmt="-", lw=1.2, label=_group_label(key, c))
+        band(ax, t, c, "relaxation", col, fmt="-", lw=1.2, label=_group_label(key, c))
         if np.isfinite(c["relaxation_kappa0_mean"]).any():
-            band(ax, t, c, "relaxation_kappa0", f"C{i}", fmt="--", lw=1, fill=False, label=r"  $\kappa = 0$")
+            any0 = True
+            band(ax, t, c, "relaxation_kappa0", col, fmt="--", lw=1, fill=False)
     ax.set_xscale("log")
     ax.set_yscale("log")  # the slow tail is orders of magnitude below the fast peak
-    ax.set_ylim(1e-5, 3)
     ax.set_xlabel(r"relaxation time $\tau$ (s)")
     ax.set_ylabel(r"$P(\log_{10}\tau)$: modes per decade / $2N$")
-    ax.set_title(title or "ensemble distribution of relaxation times", fontsize=10)
-    ax.text(0.01, 0.01, ENSEMBLE_NOTE, transform=ax.transAxes, fontsize=6)
-    ax.legend(frameon=False, fontsize=7)
+    _finish_ensemble(fig, ax, title or "ensemble distribution of relaxation times" +
+                     (r" (dashed: $\kappa = 0$)" if any0 else ""), "floppy modes (tau = inf) not drawn, but counted in 2N")
     _save(fig, path)
 
 
 def plot_ensemble_ipr(path, curves, units, title=""):
-    fig, ax = _figure(figsize=(6, 4.5))
-    for i, (key, c) in enumerate(curves):
-        band(ax, c["tau_s"], c, "participation", f"C{i}", ms=3, label=_group_label(key, c))
+    fig, ax = _figure(figsize=(7.2, 4.5))
+    for col, (key, c) in zip(_colours(len(curves)), curves):
+        band(ax, c["tau_s"], c, "participation", col, ms=3, label=_group_label(key, c))
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(r"relaxation time $\tau$ (s)")
     ax.set_ylabel(r"participation ratio $1/(N\,\mathrm{IPR})$ (high: delocalised)")
-    ax.set_title(title or "ensemble localisation of modes, per $\\tau$ bin", fontsize=10)
-    ax.text(0.01, 0.01, ENSEMBLE_NOTE, transform=ax.transAxes, fontsize=6)
-    ax.legend(frameon=False, fontsize=7)
+    _finish_ensemble(fig, ax, title or r"ensemble localisation of modes, per $\tau$ bin", "")
     _save(fig, path)

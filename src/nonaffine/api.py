@@ -70,7 +70,8 @@ class Modes:
     def distribution(self, n_bins: int = 40) -> obs.Histogram:
         return obs.relaxation_time_distribution(self.tau_a, n_bins)
 
-    def tau_m(self, n_bins: int = 40) -> float:
+    def tau_m(self, n_bins: int = 40) -> float | None:
+        """The interior maximum of the density in log tau (observables.main_peak); None if none."""
         return obs.main_peak(self.distribution(n_bins))
 
 

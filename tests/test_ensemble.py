@@ -120,6 +120,7 @@ def _ensemble_cmd(scene, out):
     return [sys.executable, "-m", "nonaffine.ensemble", str(scene), "-o", str(out), "--workers", "1", "-q"]
 
 
+@pytest.mark.dask
 def test_kill_and_resume_redoes_only_unfinished(tmp_path):
     scene = tmp_path / "s.toml"
     scene.write_text(PEPTIDE.format(seeds=8))
@@ -156,6 +157,7 @@ def test_kill_and_resume_redoes_only_unfinished(tmp_path):
                 np.testing.assert_allclose(a[col], b[col], rtol=1e-10, atol=0, equal_nan=True, err_msg=col)
 
 
+@pytest.mark.dask
 def test_dask_local_cluster_matches_serial(tmp_path):
     scene = parse_scene(TRIANGULAR)
     run_ensemble(scene, tmp_path / "serial", serial=True)
@@ -182,6 +184,7 @@ def test_large_network_route_matches_dense(monkeypatch):
     assert sparse.tau_m == dense.tau_m
 
 
+@pytest.mark.dask
 def test_existing_scheduler(tmp_path):
     from dask.distributed import LocalCluster
 

@@ -4,7 +4,6 @@ import gzip
 import io
 import shutil
 import subprocess
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -53,8 +52,8 @@ def triangular(nx: int, ny: int, *, seed: int | None = None, ids=None, box_lo=(0
         c_t = rng.uniform(1e-3, 1e-2, nt)
         mass = rng.choice([1.0, 2.5], n)
     lo = np.array([box_lo[0], r[:, 1].min() - 0.5 + box_lo[1]])
-    hi = np.array([box_lo[0] + nx, r[:, 1].max() + 0.5])
-    net = Network(r + [box_lo[0], 0.0], float(nx), i_b, j_b, k_b, l0_b, i_t, j_t, k_t, c_t, [], [],
+    hi = np.array([box_lo[0] + nx, r[:, 1].max() + 0.5 + box_lo[1]])
+    net = Network(r + [box_lo[0], box_lo[1]], float(nx), i_b, j_b, k_b, l0_b, i_t, j_t, k_t, c_t, [], [],
                   atom_id_n=ids, mass_n=mass, box_lo=lo, box_hi=hi)
     return net.with_boundary()
 
@@ -245,7 +244,9 @@ def test_atom_styles_and_image_flags(style, image):
 def test_atomic_styles_without_bonds(style):
     text = handwritten(style).replace("4 bonds", "0 bonds").replace("3 angles", "0 angles")
     text = text.split("Bonds\n")[0]
-    net = read_lammps_data(io.StringIO(text))
+    with pytest.raises(DataFileError, match="no bonds"):  # nothing to compute by default
+        read_lammps_data(io.StringIO(text))
+    net = read_lammps_data(io.StringIO(text), allow_no_bonds=True)
     assert net.n_bonds == 0 and net.n_nodes == 5
     np.testing.assert_array_equal(net.r_nc[:, 1], [0.0, 0.5, 1.5, 2.0, 1.0])
 
@@ -667,11 +668,10 @@ def test_fuzz_coefficients(tmp_path):
 # speed
 
 
-def test_reads_40k_atoms_fast():
+def test_reads_40k_atoms():
+    """A 40,000-atom file reads back to the same network (its speed is benchmarks/' business:
+    no wall-clock assertion in the test suite)."""
     net = triangular(200, 200, seed=7)
     text = format_lammps_data(net)
-    t0 = time.perf_counter()
     back = read_lammps_data(io.StringIO(text))
-    elapsed = time.perf_counter() - t0
     assert back == net
-    assert elapsed < 3.0, f"reading 40,000 atoms took {elapsed:.2f} s"

@@ -12,8 +12,9 @@ import warnings
 import numpy as np
 
 from . import __version__
-from .cliargs import add_data_file_args, coefficients_from_args
-from .errors import InputError, LammpsError, NonaffineError
+from .cliargs import (add_data_file_args, coefficients_from_args, floppy_tol_type, integer, non_negative,
+                      positive, real, rtol_type)
+from .errors import InputError, LammpsError, NonaffineError, missing_extra
 
 
 class _Parser(argparse.ArgumentParser):
@@ -30,6 +31,9 @@ def _float_list(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}") from None
     if not values:
         raise argparse.ArgumentTypeError("empty list of frequencies")
+    bad = [v for v in values if not (np.isfinite(v) and v > 0)]
+    if bad:
+        raise argparse.ArgumentTypeError(f"frequencies must be positive and finite, got {bad[0]}")
     return values
 
 
@@ -50,14 +54,14 @@ def _stderr(msg: str) -> None:
 # --------------------------------------------------------------------------------- arguments
 def _add_network_args(p):
     add_data_file_args(p)
-    p.add_argument("--drag", type=float, default=1.0, help="zeta = 6 pi a nu, simulation units (default 1)")
-    p.add_argument("--boundary-tol", type=float, help="boundary nodes lie within this distance of the "
+    p.add_argument("--drag", type=positive, default=1.0, help="zeta = 6 pi a nu, simulation units (default 1)")
+    p.add_argument("--boundary-tol", type=non_negative, help="boundary nodes lie within this distance of the "
                                                         "largest / smallest y (default 1e-3 median bond)")
     p.add_argument("--prune", action="store_true", help="keep only the largest connected component")
     p.add_argument("--top", type=_int_list, help="atom IDs of the top boundary (instead of the height rule)")
     p.add_argument("--bottom", type=_int_list, help="atom IDs of the bottom boundary")
-    p.add_argument("--floppy-tol", type=float, default=1e-10,
-                   help="a mode is floppy if lambda <= tol * lambda_max (default 1e-10)")
+    p.add_argument("--floppy-tol", type=floppy_tol_type, default=1e-10,
+                   help="a mode is floppy if lambda <= tol * lambda_max, 0 <= tol < 1 (default 1e-10)")
 
 
 def _load_network(args):
@@ -79,8 +83,13 @@ def _omega(args) -> np.ndarray:
         lo, hi, n = float(lo), float(hi), int(n)
     except ValueError:
         raise InputError(f"--omega-range needs MIN MAX N, got {' '.join(args.omega_range)}") from None
-    if not (0 < lo < hi and n >= 1):
-        raise InputError(f"--omega-range needs 0 < MIN < MAX and N >= 1, got {lo} {hi} {n}")
+    if not (0 < lo < hi and np.isfinite(hi) and n >= 1):
+        raise InputError(f"--omega-range needs 0 < MIN < MAX (finite) and N >= 1, got {lo} {hi} {n}")
+    from .limits import frequencies_bytes, memory_problem
+
+    problem = memory_problem(frequencies_bytes(n), f"{n} frequencies")
+    if problem:
+        raise InputError(f"--omega-range: {problem}")
     return np.logspace(np.log10(lo), np.log10(hi), n)
 
 
@@ -115,14 +124,27 @@ def cmd_modes(args) -> int:
 
     net = _load_network(args)
     if args.slowest is not None:
-        if args.slowest < 1:
-            raise InputError(f"--slowest needs K >= 1, got {args.slowest}")
+        k = args.slowest
+        if not 1 <= k < net.n_dof - 2:
+            raise InputError(f"--slowest needs 1 <= K < {net.n_dof - 2} (the network has {net.n_dof} "
+                             f"degrees of freedom), got {k}")
+        from .limits import memory_problem, slow_modes_bytes
+
+        problem = memory_problem(slow_modes_bytes(k, net.n_dof), f"{k} mode vectors of {net.n_dof} dof")
+        if problem:
+            raise InputError(f"--slowest {k}: {problem}")
+        from .errors import SolverError
         from .hessian import assemble_hessian
         from .solvers import spectral_density
 
         H = assemble_hessian(net)
-        modes, pm = compute_slow_modes(net, args.slowest, drag=args.drag, floppy_tol=args.floppy_tol, hessian=H,
-                                       progress=not args.quiet and sys.stderr.isatty())
+        try:
+            modes, pm = compute_slow_modes(net, k, drag=args.drag, floppy_tol=args.floppy_tol, hessian=H,
+                                           progress=not args.quiet and sys.stderr.isatty())
+        except SolverError as exc:
+            if str(exc).startswith("need 0 < k <"):  # K too large once the floppy modes are counted
+                raise InputError(f"--slowest {k}: {exc}") from None
+            raise
         what = f"the {pm.n_modes} slowest modes and {pm.n_floppy} floppy"
         if args.distribution:
             dens = spectral_density.relaxation_time_density(H, args.drag, slow=pm)
@@ -147,6 +169,11 @@ def cmd_modes(args) -> int:
 def cmd_generate_triangular(args) -> int:
     from .generators import diluted_triangular
     from .io.lammps_data import write_lammps_data
+    from .limits import lattice_bytes, memory_problem
+
+    problem = memory_problem(lattice_bytes(args.nx * args.ny), f"a {args.nx} x {args.ny} lattice")
+    if problem:
+        raise InputError(f"--nx {args.nx} --ny {args.ny}: {problem}")
 
     net = diluted_triangular(args.nx, args.ny, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
                              cut_fibres=args.cut_fibres, prune=args.prune,
@@ -183,9 +210,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     s.add_argument("--solver", choices=SOLVERS, default="auto",
                    help="auto picks the cheapest route that meets --rtol (default auto)")
-    s.add_argument("--rtol", type=float, default=1e-6,
-                   help="requested relative accuracy of G' and G'' at every frequency (default 1e-6)")
-    s.add_argument("--f0", type=float, default=1.0, help="force on each boundary node (default 1)")
+    s.add_argument("--rtol", type=rtol_type, default=1e-6,
+                   help="requested relative accuracy of G' and G'' at every frequency, 0 < rtol < 1 "
+                        "(default 1e-6)")
+    s.add_argument("--f0", type=positive, default=1.0, help="force on each boundary node (default 1)")
     s.add_argument("--balance", action="store_true", help="bottom nodes get -f0 n_top/n_bottom (no net force)")
     s.add_argument("--per-node", action="store_true", help="also the paper's literal per-node moduli")
     s.add_argument("--hessian", help="use this Hessian (LAMMPS dynamical matrix, binary or text, or .npz)")
@@ -197,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("modes", help="normal modes: eigenvalue, tau, IPR, participation -> CSV")
     _add_network_args(m)
     m.add_argument("--no-vectors", action="store_true", help="eigenvalues only (no IPR)")
-    m.add_argument("--slowest", type=int, metavar="K",
+    m.add_argument("--slowest", type=integer(1), metavar="K",
                    help="only the K slowest modes (and the floppy ones), by shift-invert Krylov: "
                         "for networks too large for the dense decomposition")
     m.add_argument("--distribution", metavar="CSV",
@@ -210,12 +238,13 @@ def build_parser() -> argparse.ArgumentParser:
     gen = sub.add_parser("generate", help="generate a network -> LAMMPS data file")
     gsub = gen.add_subparsers(dest="generator", required=True, parser_class=_Parser)
     t = gsub.add_parser("triangular", help="diluted triangular lattice (Broedersz et al. 2011)")
-    t.add_argument("--nx", type=int, default=24, help="nodes per row (x periodic)")
-    t.add_argument("--ny", type=int, default=24, help="rows (y free)")
-    t.add_argument("--p", type=float, default=0.75, help="bond probability")
-    t.add_argument("--mu", type=float, default=1.0, help="stretching modulus, k = mu / l0")
-    t.add_argument("--kappa", type=float, default=1e-3, help="bending rigidity, c = kappa / l0")
-    t.add_argument("--seed", type=int, default=1)
+    t.add_argument("--nx", type=integer(3), default=24, help="nodes per row (x periodic), at least 3")
+    t.add_argument("--ny", type=integer(2), default=24, help="rows (y free), at least 2")
+    t.add_argument("--p", type=real(0.0, 1.0, high_open=False), default=0.75, help="bond probability, 0 < p <= 1")
+    t.add_argument("--mu", type=positive, default=1.0, help="stretching modulus, k = mu / l0 (> 0)")
+    t.add_argument("--kappa", type=non_negative, default=1e-3,
+                   help="bending rigidity, c = kappa / l0 (>= 0: kappa = 0 is central forces only)")
+    t.add_argument("--seed", type=integer(0), default=1, help="random seed, >= 0")
     t.add_argument("--cut-fibres", action="store_true", help="remove one random bond per fibre")
     t.add_argument("--prune", action="store_true", help="keep the largest connected component")
     t.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary rows")
@@ -258,6 +287,12 @@ def main(argv=None) -> int:
         return code
     except (InputError, LammpsError) as exc:
         _stderr(f"nonaffine: error: {exc}")
+        return 2
+    except ImportError as exc:  # an optional dependency that is not installed
+        extra = missing_extra(exc)
+        if extra is None:
+            raise
+        _stderr(f"nonaffine: error: {extra}")
         return 2
     except NonaffineError as exc:
         _stderr(f"nonaffine: error: {exc}")

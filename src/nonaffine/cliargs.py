@@ -23,3 +23,56 @@ def coefficients_from_args(args):
     if args.bond_coeff or args.angle_coeff:
         return parse_coeff_options(args.bond_coeff, args.angle_coeff)
     return None
+
+
+# ------------------------------------------------------------------------- numbers of options
+def real(low: float | None = None, high: float | None = None, *, low_open: bool = True,
+         high_open: bool = True):
+    """An argparse ``type``: a finite float in the interval (low, high) (ends open or closed).
+
+    argparse prefixes the message with the option's name (``argument --drag: ...``).
+    """
+    import argparse
+    import math
+
+    lo_s = "" if low is None else ("(" if low_open else "[") + f"{low:g}"
+    hi_s = "" if high is None else f"{high:g}" + (")" if high_open else "]")
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        if low is not None and (v < low or (low_open and v == low)):
+            raise argparse.ArgumentTypeError(f"must be {'>' if low_open else '>='} {low:g}, got {text}")
+        if high is not None and (v > high or (high_open and v == high)):
+            raise argparse.ArgumentTypeError(f"must be {'<' if high_open else '<='} {high:g}, got {text}")
+        return v
+
+    parse.__name__ = f"number in {lo_s or '(-inf'}, {hi_s or 'inf)'}"
+    return parse
+
+
+def integer(low: int | None = None):
+    """An argparse ``type``: an integer >= ``low`` (no float spelling: '1e3' and '2.5' are refused)."""
+    import argparse
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if low is not None and v < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {v}")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+positive = real(0.0)
+rtol_type = real(0.0, 1.0)                        # rtol in (0, 1)
+floppy_tol_type = real(0.0, 1.0, low_open=False)  # floppy tolerance in [0, 1)
+non_negative = real(0.0, low_open=False)

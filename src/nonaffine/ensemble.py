@@ -276,6 +276,31 @@ def _progress_bar(total, enabled):
                 file=sys.stderr, dynamic_ncols=True)
 
 
+_SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+
+
+def check_scheduler_address(address: str) -> None:
+    """Refuse a dask scheduler address that is not ``[PROTOCOL://]HOST:PORT`` (before connecting)."""
+    import re
+
+    m = re.fullmatch(r"(?:([a-z]+)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", address.strip())
+    if m is None:
+        raise InputError(f"--scheduler: {address!r} is not a dask scheduler address "
+                         "([tcp://]HOST:PORT, such as tcp://10.0.0.5:8786)")
+    if m.group(1) and m.group(1) not in _SCHEDULER_PROTOCOLS:
+        raise InputError(f"--scheduler: unknown protocol {m.group(1)!r} in {address!r} "
+                         f"(known: {', '.join(_SCHEDULER_PROTOCOLS)})")
+    if not 1 <= int(m.group(3)) <= 65535:
+        raise InputError(f"--scheduler: port {m.group(3)} of {address!r} is outside 1..65535")
+
+
+def _need_dask() -> None:
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise InputError("dask is not installed: pip install 'nonaffine[dask]' (or run with --serial)") from None
+
+
 def _client(scheduler, workers):
     from dask.distributed import Client, LocalCluster
     import logging
@@ -302,6 +327,10 @@ def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers
     members = members_of(scene)
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
+    if not serial:
+        if scheduler:
+            check_scheduler_address(scheduler)
+        _need_dask()
     done = load_finished(scene, out_dir)
     todo = [m for m in members if m.key not in done]
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -46,3 +46,16 @@ class LammpsError(NonaffineError):
 
 class SolverError(NonaffineError):
     """A solver could not reach the requested accuracy or was asked for something it cannot do."""
+
+
+#: The optional dependencies and the extra of ``pyproject.toml`` that installs each.
+EXTRAS = {"dask": "dask", "distributed": "dask", "lammps": "lammps", "mpi4py": "lammps", "ase": "ase",
+          "phonopy": "phonopy"}
+
+
+def missing_extra(exc: ImportError) -> str | None:
+    """The one-line message for an ImportError of an optional dependency, else None."""
+    root = (getattr(exc, "name", None) or "").split(".")[0]
+    if root not in EXTRAS:
+        return None
+    return f"{root} is not installed: pip install 'nonaffine[{EXTRAS[root]}]'"

@@ -175,8 +175,12 @@ class Network:
                 raise NetworkError(f"duplicate bond between atoms {a} and {b}")
             if not np.all(np.isfinite(self.k_b)) or not np.all(np.isfinite(self.l0_b)):
                 raise NetworkError("bond constants must be finite")
+            if np.any(self.k_b < 0) or np.any(self.l0_b < 0):
+                raise NetworkError("spring constants and rest lengths must be >= 0")
         if nt and not np.all(np.isfinite(self.c_t)):
             raise NetworkError("bending constants must be finite")
+        if nt and np.any(self.c_t < 0):  # c = 0 is kappa = 0, central forces: allowed
+            raise NetworkError("bending constants must be >= 0")
         if nt and (np.any(self.i_t == self.j_t) or np.any(self.k_t == self.j_t)):
             raise NetworkError("a bending triplet repeats its centre node")
         if np.any(np.diff(self.atom_id_n) <= 0):

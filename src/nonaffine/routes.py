@@ -143,7 +143,7 @@ def route_available(route: str) -> str | None:
         raise InputError(f"unknown Hessian route '{route}' (choose from {', '.join(ROUTES)})")
     for mod in _NEEDS.get(route, ()):
         if importlib.util.find_spec(mod) is None:
-            extra = "lammps" if mod == "lammps" else "interop"
+            extra = mod  # the extras of pyproject.toml: lammps, ase, phonopy
             return f"{mod} is not installed (pip install 'nonaffine[{extra}]')"
     return None
 

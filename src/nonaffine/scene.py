@@ -1,7 +1,8 @@
 """Scenes: a TOML file -> validated frozen dataclasses -> what to compute.
 
 Schema (every table and key optional; defaults in brackets). Unknown or ill-typed keys are
-errors naming the key.
+errors naming the key; so are numbers that are not finite or out of range, and sizes whose
+memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
 
 .. code-block:: toml
 
@@ -48,7 +49,7 @@ errors naming the key.
     [solver]
     name = "auto"             # "auto" | "modal" | "direct"                            [auto]
     floppy_tol = 1e-10        # floppy if lambda <= floppy_tol * lambda_max            [1e-10]
-    rtol = 1e-6               # requested relative accuracy of G', G'' (auto picks the route) [1e-6]
+    rtol = 1e-6               # requested relative accuracy of G', G'', 0 < rtol < 1 (auto picks the route) [1e-6]
     slowest_modes = 0         # 0: modes by the dense decomposition (up to 20,000 dof); K > 0: [0]
                               # the K slowest by shift-invert Krylov and the relaxation-time
                               # distribution by KPM with them exact (paper-size networks)
@@ -89,6 +90,7 @@ from typing import get_type_hints
 import numpy as np
 
 from .errors import SceneError
+from .limits import bins_bytes, frequencies_bytes, lattice_bytes, memory_problem, seeds_bytes, slow_modes_bytes
 
 FIGURES = ("moduli", "nonaffinity", "relaxation", "ipr", "network")
 
@@ -230,6 +232,8 @@ def _check_type(path, key, value, hint):
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise SceneError(path, name, f"must be a number, got {value!r}")
+        if not np.isfinite(value):
+            raise SceneError(path, name, f"must be finite, got {value!r}")
         return float(value)
     if hint is str:
         if not isinstance(value, str):
@@ -252,12 +256,29 @@ def _build(path, table: str, cls, data) -> object:
     if cls is EnsembleSpec and isinstance(data.get("seeds"), int) and not isinstance(data["seeds"], bool):
         if data["seeds"] < 1:
             raise SceneError(path, "ensemble.seeds", f"must be at least 1, got {data['seeds']}")
+        _memory(path, "ensemble.seeds", seeds_bytes(data["seeds"], 1, 1), f"{data['seeds']} seeds")
         data = {**data, "seeds": list(range(1, data["seeds"] + 1))}
     for key, value in data.items():
         if key not in known:
             raise SceneError(path, f"{table}.{key}", f"unknown key (known: {', '.join(sorted(known))})")
         kwargs[key] = _check_type(path, f"{table}.{key}", value, hints[key])
     return cls(**kwargs)
+
+
+def _memory(path, key: str, nbytes: float, what: str) -> None:
+    problem = memory_problem(nbytes, what)
+    if problem:
+        raise SceneError(path, key, problem)
+
+
+def _ranges(p, checks) -> None:
+    """``checks``: (key, value, low, high, low_open, high_open); None for an open end at infinity.
+    Floats are finite already (_check_type)."""
+    for key, v, lo, hi, lo_open, hi_open in checks:
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            raise SceneError(p, key, f"must be {'>' if lo_open else '>='} {lo:g}, got {v:g}")
+        if hi is not None and (v > hi or (hi_open and v == hi)):
+            raise SceneError(p, key, f"must be {'<' if hi_open else '<='} {hi:g}, got {v:g}")
 
 
 def _validate(scene: Scene) -> Scene:
@@ -267,17 +288,39 @@ def _validate(scene: Scene) -> Scene:
         raise SceneError(p, "network.source", f"must be 'triangular', 'peptide' or 'file', got {n.source!r}")
     if n.source == "file" and not n.path:
         raise SceneError(p, "network.path", "is required when network.source = 'file'")
+    if n.source == "file" and not scene.resolve(n.path).is_file():
+        raise SceneError(p, "network.path", f"no such data file: {scene.resolve(n.path)}")
+    if n.coeffs and not scene.resolve(n.coeffs).is_file():
+        raise SceneError(p, "network.coeffs", f"no such potentials file: {scene.resolve(n.coeffs)}")
     if bool(n.top) != bool(n.bottom):
         raise SceneError(p, "network.top" if not n.top else "network.bottom",
                          "name both the top and the bottom boundary, or neither")
-    for key, v in (("physics.drag", ph.drag), ("drive.f0", scene.drive.f0), ("solver.floppy_tol", so.floppy_tol),
-                   ("solver.rtol", so.rtol)):
-        if not (np.isfinite(v) and v > 0):
-            raise SceneError(p, key, f"must be positive, got {v}")
-    if not (np.isfinite(n.lateral_ratio) and n.lateral_ratio >= 0):
-        raise SceneError(p, "network.lateral_ratio", f"must be >= 0, got {n.lateral_ratio}")
-    if ph.bending_scale < 0:
-        raise SceneError(p, "physics.bending_scale", f"must be >= 0, got {ph.bending_scale}")
+    for key, ids in (("network.top", n.top), ("network.bottom", n.bottom)):
+        if any(i < 1 for i in ids):
+            raise SceneError(p, key, f"atom IDs are positive, got {min(ids)}")
+    _ranges(p, [  # (key, value, low, high, low_open, high_open)
+        ("network.nx", n.nx, 3, None, False, True), ("network.ny", n.ny, 2, None, False, True),
+        ("network.p", n.p, 0.0, 1.0, True, False), ("network.mu", n.mu, 0.0, None, True, True),
+        ("network.kappa", n.kappa, 0.0, None, False, True),  # kappa = 0: central forces, legitimate
+        ("network.seed", n.seed, 0, 2**63 - 1, False, False),
+        ("network.size", n.size, 3, 4096, False, False),
+        ("network.coverage", n.coverage, 0.0, 1.0, True, False), ("network.xi", n.xi, 0.0, None, True, True),
+        ("network.mcs", n.mcs, 0, None, False, True), ("network.psi_h", n.psi_h, 0.0, None, True, True),
+        ("network.fibre_modulus", n.fibre_modulus, 0.0, None, True, True),
+        ("network.lateral_ratio", n.lateral_ratio, 0.0, None, False, True),
+        ("physics.drag", ph.drag, 0.0, None, True, True), ("drive.f0", scene.drive.f0, 0.0, None, True, True),
+        ("physics.bending_scale", ph.bending_scale, 0.0, None, False, True),
+        ("solver.rtol", so.rtol, 0.0, 1.0, True, True),
+        ("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True),
+        ("units.young_modulus", scene.units.young_modulus, 0.0, None, True, True),
+        ("units.bead_radius", scene.units.bead_radius, 0.0, None, True, True),
+        ("units.viscosity", scene.units.viscosity, 0.0, None, True, True),
+    ])
+    for key, v in (("network.boundary_tol", n.boundary_tol), ("outputs.network_omega", out.network_omega)):
+        if v < 0 and v != -1.0:  # -1: the default rule
+            raise SceneError(p, key, f"must be positive (or left out for the default), got {v:g}")
+    if n.source == "triangular":
+        _memory(p, "network.nx", lattice_bytes(n.nx * n.ny), f"a {n.nx} x {n.ny} lattice")
     if fr.omega:
         bad = [w for w in fr.omega if not (np.isfinite(w) and w > 0)]
         if bad:
@@ -287,6 +330,7 @@ def _validate(scene: Scene) -> Scene:
             raise SceneError(p, "frequencies.min", f"need 0 < min < max, got min={fr.min}, max={fr.max}")
         if fr.n < 1:
             raise SceneError(p, "frequencies.n", f"must be at least 1, got {fr.n}")
+        _memory(p, "frequencies.n", frequencies_bytes(fr.n), f"{fr.n} frequencies")
     from .solvers import SOLVERS
 
     if so.name not in SOLVERS:
@@ -296,11 +340,15 @@ def _validate(scene: Scene) -> Scene:
             raise SceneError(p, "outputs.figures", f"unknown figure {fig!r} (known: {', '.join(FIGURES)})")
     if so.slowest_modes < 0:
         raise SceneError(p, "solver.slowest_modes", f"must be >= 0, got {so.slowest_modes}")
+    _memory(p, "solver.slowest_modes", slow_modes_bytes(so.slowest_modes), f"{so.slowest_modes} mode vectors")
     if out.relaxation_bins < 1:
         raise SceneError(p, "outputs.relaxation_bins", "must be at least 1")
+    _memory(p, "outputs.relaxation_bins", bins_bytes(out.relaxation_bins), f"{out.relaxation_bins} bins")
     e = scene.ensemble
     if len(set(e.seeds)) != len(e.seeds):
         raise SceneError(p, "ensemble.seeds", "seeds must be distinct")
+    if any(not 0 <= s < 2**63 for s in e.seeds):
+        raise SceneError(p, "ensemble.seeds", f"seeds must be >= 0, got {min(e.seeds)}")
     if (e.xi or e.mcs) and n.source != "peptide":
         raise SceneError(p, "ensemble.xi" if e.xi else "ensemble.mcs",
                          "grids of xi and mcs need network.source = 'peptide'")
@@ -312,6 +360,7 @@ def _validate(scene: Scene) -> Scene:
         raise SceneError(p, "ensemble.tau_min", f"need 0 < tau_min < tau_max, got {e.tau_min}, {e.tau_max}")
     if e.bins < 1:
         raise SceneError(p, "ensemble.bins", "must be at least 1")
+    _memory(p, "ensemble.bins", bins_bytes(e.bins), f"{e.bins} bins")
     return scene
 
 
@@ -321,6 +370,8 @@ def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Sce
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(source, None, f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise SceneError(source, None, "not a scene: arrays or tables nested too deeply") from None
     kwargs = {}
     for table, value in data.items():
         if table not in _TABLES:
@@ -337,7 +388,10 @@ def load_scene(path=None) -> Scene:
         return parse_scene(text, source="<embedded default scene>")
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise SceneError(path, None, f"cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise SceneError(path, None, f"not UTF-8 text (TOML files are UTF-8): byte {exc.start} "
+                                     f"is {exc.object[exc.start]:#04x}") from None
     return parse_scene(text, source=str(path), base_dir=str(path.parent))

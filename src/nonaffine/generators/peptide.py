@@ -42,9 +42,9 @@ CHUNK_MOVES = 1 << 22  # moves per compiled call: keeps the progress bar alive
 def _mc():
     try:
         from . import peptide_mc
-    except ImportError as exc:  # numba is an optional dependency
-        raise NonaffineError(
-            f"the peptide Monte Carlo needs numba ({exc}); install nonaffine[peptide]") from exc
+    except ImportError as exc:  # numba is a core dependency: a broken installation
+        raise InputError(
+            f"the peptide Monte Carlo needs numba ({exc}): pip install 'nonaffine' (numba>=0.59)") from None
     return peptide_mc
 
 
@@ -252,8 +252,8 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
     """
     size = _check_size(size)
     n_pep = n_peptides_for(size, coverage)
-    xi = _check_real("xi", xi)
-    psi_h = _check_real("psi_h", psi_h)
+    xi = _check_real("xi", xi, low=0.0, low_open=True)
+    psi_h = _check_real("psi_h", psi_h, low=0.0, low_open=True)
     seed = _check_int("seed", seed)
     if seed >= 2**63:
         raise InputError(f"seed must be below 2**63, got {seed}")
@@ -742,33 +742,43 @@ def add_peptide_parser(generate_subparsers):
     return p
 
 
-def _opt_int(name, text) -> int:
+def _opt_int(name, text, low=None, high=None) -> int:
     try:
-        return int(str(text).strip())
+        v = int(str(text).strip())
     except ValueError:
         raise InputError(f"option {name} must be an integer, got {text!r}") from None
+    if (low is not None and v < low) or (high is not None and v > high):
+        raise InputError(f"option {name} must be in {low}..{'' if high is None else high}, got {v}")
+    return v
 
 
-def _opt_float(name, text) -> float:
+def _opt_float(name, text, low=None, high=None, low_open=True) -> float:
     try:
-        return float(str(text).strip())
+        v = float(str(text).strip())
     except ValueError:
         raise InputError(f"option {name} must be a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise InputError(f"option {name} must be finite, got {text!r}")
+    if low is not None and (v < low or (low_open and v == low)):
+        raise InputError(f"option {name} must be {'>' if low_open else '>='} {low:g}, got {v:g}")
+    if high is not None and v > high:
+        raise InputError(f"option {name} must be <= {high:g}, got {v:g}")
+    return v
 
 
 def _cli_generate_peptide(args) -> int:
     snapshots = None
     if args.snapshots:
-        snapshots = [_opt_int("--snapshots", t) for t in str(args.snapshots).split(",") if t.strip()]
+        snapshots = [_opt_int("--snapshots", t, 0) for t in str(args.snapshots).split(",") if t.strip()]
     out = Path(args.out)
     if out.suffix == "":
         raise InputError(f"option --out must name a file such as pep.data, got {args.out!r}")
     progress = not args.no_progress and sys.stderr.isatty()
     paths = generate_peptide(
-        _opt_int("--size", args.size), _opt_float("--coverage", args.coverage),
-        _opt_float("--xi", args.xi), _opt_int("--mcs", args.mcs), snapshots,
-        _opt_int("--seed", args.seed), out, psi_h=_opt_float("--psi-h", args.psi_h),
-        E_f=_opt_float("--young", args.young), prune=args.prune_dangling, rigid=args.rigid,
+        _opt_int("--size", args.size, MIN_SIZE, 4096), _opt_float("--coverage", args.coverage, 0.0, 1.0),
+        _opt_float("--xi", args.xi, 0.0), _opt_int("--mcs", args.mcs, 0), snapshots,
+        _opt_int("--seed", args.seed, 0, 2**63 - 1), out, psi_h=_opt_float("--psi-h", args.psi_h, 0.0),
+        E_f=_opt_float("--young", args.young, 0.0), prune=args.prune_dangling, rigid=args.rigid,
         progress=progress)
     for p in paths:
         print(p)

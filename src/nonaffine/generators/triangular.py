@@ -66,8 +66,10 @@ def diluted_triangular(nx: int, ny: int, p: float = 1.0, *, mu: float = 1.0, kap
         raise InputError(f"triangular lattice needs nx >= 3 and ny >= 2, got nx={nx}, ny={ny}")
     if not 0.0 < p <= 1.0:
         raise InputError(f"bond probability p must be in (0, 1], got {p}")
-    if mu <= 0 or kappa < 0:
-        raise InputError(f"need mu > 0 and kappa >= 0, got mu={mu}, kappa={kappa}")
+    if not (np.isfinite(mu) and np.isfinite(kappa) and mu > 0 and kappa >= 0):  # kappa = 0: central forces
+        raise InputError(f"need finite mu > 0 and kappa >= 0, got mu={mu}, kappa={kappa}")
+    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     rng = np.random.default_rng(seed)
     r_nc, ends, dir_b = _lattice(nx, ny)
     n = r_nc.shape[0]

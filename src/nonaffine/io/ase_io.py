@@ -39,7 +39,7 @@ def _need_ase():
     try:
         import ase  # noqa: F401
     except ImportError:
-        raise InputError("ASE is not installed: pip install 'nonaffine[interop]'") from None
+        raise InputError("ASE is not installed: pip install 'nonaffine[ase]'") from None
 
 
 def network_to_atoms(net: Network):

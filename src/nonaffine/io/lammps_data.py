@@ -27,6 +27,7 @@ import io
 import math
 import re
 import types as _pytypes
+import zlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -349,8 +350,8 @@ def _read_text(source) -> tuple[str, str]:
         return path.read_text(), str(path)
     except UnicodeDecodeError as e:
         raise DataFileError(path, None, f"not a text file: {e}") from None
-    except (OSError, EOFError) as e:
-        raise DataFileError(path, None, f"cannot read: {e.strerror or e}") from None
+    except (OSError, EOFError, zlib.error) as e:  # BadGzipFile: OSError; truncated: EOFError
+        raise DataFileError(path, None, f"cannot read: {getattr(e, 'strerror', None) or e}") from None
 
 
 _SECTION_RE = re.compile(
@@ -617,6 +618,24 @@ def _atom_style(sec: _Section, requested: str | None, name: str) -> str:
     return style
 
 
+#: An atom may lie this far (relative to the box height) outside the box in the free direction y:
+#: round-off of a box written from the atoms' extent; LAMMPS would lose an atom beyond it.
+BOX_TOL = 1e-6
+
+
+def _check_free_direction(tab, ids: np.ndarray, y: np.ndarray, header: _Header, name: str) -> None:
+    """Every atom inside the box in y, the free direction (x is periodic: any x is an image)."""
+    if "ylo yhi" not in header.box:
+        return
+    lo, hi = header.box["ylo yhi"]
+    tol = BOX_TOL * max(hi - lo, 1.0)
+    out = np.flatnonzero((y < lo - tol) | (y > hi + tol))
+    if out.size:
+        i = int(out[0])
+        raise DataFileError(name, tab.line(i), f"atom {ids[i]} at y = {y[i]:g} is outside the box "
+                                               f"({lo:g} {hi:g} ylo yhi) in y, its free direction")
+
+
 def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str) -> _Atoms:
     cols = _ATOM_COLUMNS[style]
     nc = len(cols)
@@ -632,6 +651,7 @@ def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str) 
         tab.floats(cols.index("q"), "charge")
     x = tab.floats(cols.index("x"), "x coordinate")
     y = tab.floats(cols.index("y"), "y coordinate")
+    _check_free_direction(tab, ids, y, header, name)
     tab.floats(cols.index("z"), "z coordinate")
     tab.image_flags(nc)
     order = np.argsort(ids, kind="stable")
@@ -775,6 +795,11 @@ def _convert_coeffs(kind, style, c_uk, used, line_u, name) -> tuple[np.ndarray, 
 
     ``line_u`` is the first line using each type, for error messages.
     """
+    bad = np.flatnonzero(c_uk[:, 0] <= 0 if kind == "bond" else c_uk[:, 0] < 0)
+    if bad.size:  # a zero bond K is no bond; a zero angle K is kappa = 0 (central forces), allowed
+        u = bad[0]
+        what = "stiffness K must be positive" if kind == "bond" else "bending constant K must be >= 0"
+        raise DataFileError(name, int(line_u[u]), f"{kind} type {used[u]}: {what}, got {c_uk[u, 0]:g}")
     if kind == "bond":  # harmonic: E = K (r - r0)^2
         bad = np.flatnonzero(c_uk[:, 1] < 0)
         if bad.size:
@@ -844,7 +869,7 @@ def _check_topology(header: _Header, style: str, name: str) -> None:
 
 
 def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol: float | None = None,
-                     atom_style: str | None = None) -> Network:
+                     atom_style: str | None = None, allow_no_bonds: bool = False) -> Network:
     """Read a LAMMPS data file as a :class:`Network`.
 
     Parameters
@@ -859,6 +884,9 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     atom_style : str, optional
         Overrides the ``Atoms # style`` comment: atomic, charge, bond, angle, molecular, full.
         Without either, the style is inferred from the number of columns.
+    allow_no_bonds : bool
+        Read a file without bonds (atomic styles) instead of refusing it: such a network has
+        no response to compute.
 
     Returns
     -------
@@ -884,6 +912,8 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     mass_n = _masses(sections, header, atoms, labels["atom"], name)
     box_x = float(hi[0] - lo[0])
     bt, (i_b, j_b), btab = _topology(sections, "Bonds", 2, header, atoms, labels["bond"], name)
+    if i_b.size == 0 and not allow_no_bonds:
+        raise DataFileError(name, None, "the network has no bonds (a 'Bonds' section is needed)")
     _check_bond_lengths(btab, i_b, j_b, atoms.r_nc, box_x, name)
     at, (i_t, j_t, k_t), atab = _topology(sections, "Angles", 3, header, atoms, labels["angle"], name)
     bc = _choose(coeffs, sections, "bond", header, labels["bond"], name)
@@ -953,7 +983,11 @@ def format_lammps_data(net: Network, *, atom_style: str = "angle", title: str | 
     bond_uniq, btype = _types(np.stack([net.k_b, net.l0_b], axis=1))
     ang_uniq, ttype = _types(net.c_t.reshape(-1, 1))
     ids = net.atom_id_n
-    lo, hi = net.box_lo, net.box_hi
+    lo, hi = np.array(net.box_lo, float), np.array(net.box_hi, float)
+    y = net.r_nc[:, 1]
+    if y.min() < lo[1] or y.max() > hi[1]:  # moved nodes (relaxed, jittered): LAMMPS and the reader
+        pad = 1e-6 * max(1.0, float(np.ptp(y)))  # need every atom inside the box in free y
+        lo[1], hi[1] = min(lo[1], y.min() - pad), max(hi[1], y.max() + pad)
     title = " ".join((title or f"LAMMPS data file written by nonaffine {__version__}").split())
     out = io.StringIO()
     w = out.write

@@ -18,6 +18,7 @@ undoes the mass weighting with the network's masses and checks the size against 
 from __future__ import annotations
 
 import gzip
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -124,7 +125,7 @@ def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
         try:
             with opener(path, "rt") as fh:
                 text = fh.read()
-        except (OSError, EOFError, UnicodeDecodeError) as exc:
+        except (OSError, EOFError, UnicodeDecodeError, zlib.error) as exc:
             raise DynmatError(path, None, f"cannot read the text dynamical matrix: {exc}") from None
         try:
             vals = np.array(text.split(), dtype=float)
@@ -158,6 +159,25 @@ def write_dynmat(H, path, *, masses=None) -> None:
         D.reshape(3 * n, 3 * n).tofile(tmp)
 
 
+#: Largest relative asymmetry max|H - H^T| / max|H| of a Hessian file: finite differences
+#: (LAMMPS ``dynamical_matrix``, phonopy) and the 8-decimal text format stay far below it.
+SYMMETRY_TOL = 1e-4
+
+
+def check_hessian(H, path) -> None:
+    """Refuse a Hessian that is complex, non-finite or asymmetric beyond :data:`SYMMETRY_TOL`."""
+    H = sp.csr_matrix(H)
+    if np.iscomplexobj(H.data):
+        raise DynmatError(path, None, f"holds a {H.dtype} matrix; a Hessian is real")
+    if not np.all(np.isfinite(H.data)):
+        raise DynmatError(path, None, "holds non-finite values (nan or inf)")
+    scale = abs(H).max() if H.nnz else 0.0
+    asym = abs(H - H.T).max() if H.nnz else 0.0
+    if asym > SYMMETRY_TOL * scale:
+        raise DynmatError(path, None, f"is not symmetric: max|H - H^T| / max|H| = {asym / scale:.2e}, "
+                                      f"above the tolerance {SYMMETRY_TOL:g}")
+
+
 def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
     """The Hessian of ``net`` from a file: a LAMMPS dynamical matrix (binary, text or gzip),
     or a ``.npz`` of ``scipy.sparse.save_npz``.
@@ -169,7 +189,8 @@ def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
     Raises
     ------
     DynmatError
-        Missing, unreadable, truncated, or sized for a different network.
+        Missing, unreadable, truncated, sized for a different network, complex, non-finite, or
+        asymmetric beyond :data:`SYMMETRY_TOL` (relative).
     """
     path = Path(path)
     if not path.is_file():
@@ -185,6 +206,7 @@ def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
                               f"network needs {2 * n} x {2 * n} ({n} nodes)")
     else:
         H = read_dynmat(path, n, masses=net.mass_n)
+    check_hessian(H, path)
     if symmetrize:
         H = ((H + H.T) * 0.5).tocsr()
     return H

@@ -32,7 +32,7 @@ def _need_phonopy():
     try:
         import phonopy  # noqa: F401
     except ImportError:
-        raise InputError("phonopy is not installed: pip install 'nonaffine[interop]'") from None
+        raise InputError("phonopy is not installed: pip install 'nonaffine[phonopy]'") from None
 
 
 def _cell_origin(net: Network) -> tuple[np.ndarray, np.ndarray]:

@@ -649,3 +649,28 @@ def test_tests_of_a_missing_extra_are_skipped_with_the_reason(module, test):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "skipped" in proc.stdout and "passed" not in proc.stdout, proc.stdout
     assert f"{module} is not installed (pip install 'nonaffine[" in proc.stdout, proc.stdout
+
+
+def test_install_numba_is_core_and_every_named_extra_exists():
+    """`pip install -e .` alone runs the main job (numba grows the peptide gel); dask, LAMMPS, ASE and
+    phonopy stay extras, and every extra an error message names is one pyproject.toml defines."""
+    import tomllib
+
+    from nonaffine.errors import EXTRAS
+
+    meta = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]
+    core = {d.split(">")[0].split("[")[0].split("=")[0].strip() for d in meta["dependencies"]}
+    assert "numba" in core
+    assert not core & {"dask", "lammps", "ase", "phonopy", "mpich"}
+    extras = meta["optional-dependencies"]
+    for extra in set(EXTRAS.values()) | {"interop"}:
+        assert extra in extras, extra
+    assert any(d.startswith("lammps") for d in extras["lammps"])
+    assert any(d.startswith("dask") for d in extras["dask"])
+
+
+def test_default_scene_passes_its_own_validation():
+    from nonaffine.scene import load_scene
+
+    scene = load_scene()
+    assert scene.network.source == "peptide"

@@ -321,6 +321,9 @@ def _validate(scene: Scene) -> Scene:
             raise SceneError(p, key, f"must be positive (or left out for the default), got {v:g}")
     if n.source == "triangular":
         _memory(p, "network.nx", lattice_bytes(n.nx * n.ny), f"a {n.nx} x {n.ny} lattice")
+    if n.source == "peptide":
+        _memory(p, "network.size", lattice_bytes(n.size * n.size * n.coverage),
+                f"a gel of {n.size} x {n.size} sites at coverage {n.coverage:g}")
     if fr.omega:
         bad = [w for w in fr.omega if not (np.isfinite(w) and w > 0)]
         if bad:

@@ -774,6 +774,12 @@ def _cli_generate_peptide(args) -> int:
     if out.suffix == "":
         raise InputError(f"option --out must name a file such as pep.data, got {args.out!r}")
     progress = not args.no_progress and sys.stderr.isatty()
+    from ..limits import lattice_bytes, memory_problem
+
+    size, coverage = _opt_int("--size", args.size, MIN_SIZE, 4096), _opt_float("--coverage", args.coverage, 0.0, 1.0)
+    problem = memory_problem(lattice_bytes(size * size * coverage), f"a gel of {size} x {size} sites")
+    if problem:
+        raise InputError(f"--size {size}: {problem}")
     paths = generate_peptide(
         _opt_int("--size", args.size, MIN_SIZE, 4096), _opt_float("--coverage", args.coverage, 0.0, 1.0),
         _opt_float("--xi", args.xi, 0.0), _opt_int("--mcs", args.mcs, 0), snapshots,

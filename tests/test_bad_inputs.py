@@ -3,7 +3,7 @@ traceback and no output file (issue 9, item 5).
 
 The cases are tables: data files, command-line options, scenes and Hessian files. Count them with
 
-    python -m pytest --collect-only -q tests/test_bad_inputs.py | grep -c ::
+    python -m pytest --collect-only -q tests/test_bad_inputs.py | grep -c ::test_bad_
 """
 
 from __future__ import annotations
@@ -193,6 +193,31 @@ def test_zero_bending_is_legitimate(tmp_path):
     assert out.exists()
 
 
+COEFF_FILES = [  # a potentials file given with --coeffs: (text, words)
+    ("bond_style harmonic\nbond_coeff 1 nan 1.0\n", ["nan"]),
+    ("bond_style harmonic\nbond_coeff 1 inf 1.0\n", ["inf"]),
+    ("bond_style harmonic\nbond_coeff 1 -1.0 1.0\n", ["bond type 1"]),
+    ("bond_style harmonic\nbond_coeff 1 0.0 1.0\n", ["bond type 1"]),
+    ("bond_style harmonic\nbond_coeff 1 1.0 -1.0\n", ["rest"]),
+    ("bond_style harmonic\nbond_coeff 1 1.0\n", ["bond"]),
+    ("bond_style morse\nbond_coeff 1 1.0 1.0 1.0\n", ["morse"]),
+    ("angle_style cosine\nangle_coeff 1 -0.5\n", ["angle type 1"]),
+    ("angle_style cosine\nangle_coeff 1 nan\n", ["nan"]),
+    ("bond_style harmonic\nbond_coeff 1 1.0 1.0\nbond_style morse\n", ["bond_style"]),
+    ("bond_style harmonic\nbond_coeff 0 1.0 1.0\n", ["type"]),
+    ("bond_style harmonic\nbond_coeff 1 1.0 1.0 # caf\xe9\n".encode("latin-1"), ["text"]),
+]
+
+
+@pytest.mark.parametrize("text,words", COEFF_FILES, ids=[repr(t)[:50] for t, _ in COEFF_FILES])
+def test_bad_coeffs_file(text, words, tmp_path, capsys):
+    data = _write(tmp_path, "net.data", GOOD)
+    pot = _write(tmp_path, "pot.lmp", text)
+    out = tmp_path / "s.csv"
+    code = main(["spectra", str(data), "--coeffs", str(pot), "--omega", "1", "--out", str(out), "-q"])
+    _check(capsys, code, ["pot.lmp", *words], [out])
+
+
 # ======================================================================================== options
 @pytest.fixture
 def data_file(tmp_path):
@@ -264,6 +289,7 @@ MODES_OPTS = [
     (["--slowest", "0"], ["--slowest"]),
     (["--slowest", "-3"], ["--slowest"]),
     (["--slowest", "24"], ["--slowest"]),          # 12 nodes: 24 dof, K < n_dof needed
+    (["--slowest", "20"], ["--slowest", "floppy"]),  # K < n_dof - n_floppy - 2 once they are counted
     (["--slowest", "1000000"], ["--slowest"]),
     (["--slowest", "two"], ["--slowest"]),
     (["--drag", "nan"], ["drag"]),

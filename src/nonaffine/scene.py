@@ -311,7 +311,8 @@ def _validate(scene: Scene) -> Scene:
         ("physics.drag", ph.drag, 0.0, None, True, True), ("drive.f0", scene.drive.f0, 0.0, None, True, True),
         ("physics.bending_scale", ph.bending_scale, 0.0, None, False, True),
         ("solver.rtol", so.rtol, 0.0, 1.0, True, True),
-        ("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True),
+        *([("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True)]  # the default may be a sentinel
+          if so.floppy_tol != SolverSpec.floppy_tol else []),
         ("units.young_modulus", scene.units.young_modulus, 0.0, None, True, True),
         ("units.bead_radius", scene.units.bead_radius, 0.0, None, True, True),
         ("units.viscosity", scene.units.viscosity, 0.0, None, True, True),

@@ -132,6 +132,13 @@ class _CoeffBuilder:
             raise DataFileError(*where, f"{kind} coefficients '{' '.join(words)}': {kind}_style "
                                         f"{style} expects {names}")
         values = tuple(_finite(w, where, f"{kind} coefficient") for w in words[1:])
+        if kind == "bond" and values[0] <= 0:
+            raise DataFileError(*where, f"bond type {words[0]}: stiffness K must be positive, got {values[0]:g}")
+        if kind == "bond" and values[1] < 0:
+            raise DataFileError(*where, f"bond type {words[0]} has negative rest length {values[1]:g}")
+        if kind == "angle" and values[0] < 0:  # K = 0 is kappa = 0: central forces, allowed
+            raise DataFileError(*where, f"angle type {words[0]}: bending constant K must be >= 0, "
+                                        f"got {values[0]:g}")
         lo, hi = _type_range(words[0], where, kind)
         if lo is None:  # '*': every type, overriding what came before
             self.table[kind].clear()

@@ -283,6 +283,8 @@ def check_scheduler_address(address: str) -> None:
     """Refuse a dask scheduler address that is not ``[PROTOCOL://]HOST:PORT`` (before connecting)."""
     import re
 
+    if address.startswith("inproc://") and len(address) > len("inproc://"):
+        return  # in-process address (ip/pid/n): not host:port
     m = re.fullmatch(r"(?:([a-z]+)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", address.strip())
     if m is None:
         raise InputError(f"--scheduler: {address!r} is not a dask scheduler address "

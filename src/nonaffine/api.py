@@ -100,7 +100,7 @@ def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
         basis = modal.decompose(H, floppy_tol=floppy_tol, vectors=vectors)
     ipr = pr = None
     if vectors and basis.h_da is not None:
-        ipr = obs.inverse_participation(basis.h_da)
+        ipr = obs.inverse_participation(basis.h_da, net.dimension)
         pr = obs.participation_ratio(ipr, net.n_nodes)
     return Modes(lambda_a=basis.lambda_a, tau_a=obs.relaxation_times(basis.lambda_a, drag),
                  ipr_a=ipr, participation_a=pr, floppy_a=basis.floppy_a,
@@ -116,7 +116,7 @@ def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: f
     drag = check_positive("drag", drag)
     H = assemble_hessian(net) if hessian is None else hessian
     pm = partial.slowest_modes(H, int(k), floppy_tol=floppy_tol, vectors=True, progress=progress)
-    ipr = obs.inverse_participation(pm.h_da)
+    ipr = obs.inverse_participation(pm.h_da, net.dimension)
     modes = Modes(lambda_a=pm.lambda_a, tau_a=obs.relaxation_times(pm.lambda_a, drag), ipr_a=ipr,
                   participation_a=obs.participation_ratio(ipr, net.n_nodes), floppy_a=pm.floppy_a,
                   floppy_tol=floppy_tol, drag=drag, n_nodes=net.n_nodes)
@@ -161,7 +161,7 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
     timings["solve"] = time.perf_counter() - t
     gamma_w = obs.complex_strain(drive, U_wd)
     G1, G2 = obs.moduli(drive, gamma_w)
-    na = obs.nonaffinity(U_wd) if nonaffinity else None
+    na = obs.nonaffinity(U_wd, net.dimension) if nonaffinity else None
     pn = obs.per_node_moduli(net, drive, U_wd) if per_node else (None, None)
     spectra = Spectra(
         omega_w=omega_w, G_storage_w=G1, G_loss_w=G2, G_aff=affine_modulus(net, drive),

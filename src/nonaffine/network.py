@@ -1,10 +1,13 @@
 """The fibre network: an immutable value object.
 
-A network is a set of nodes in 2D joined by bonds (stretching springs) and bending triplets
-(consecutive bonds of one fibre, the centre node second). It is periodic in x with box length
-``box_x`` and free in y. Boundary node sets ``top_n`` and ``bottom_n`` receive the shear force.
+A network is a set of nodes in d = 2 or 3 dimensions joined by bonds (stretching springs) and
+bending triplets (consecutive bonds of one fibre, the centre node second). The dimension is data,
+not code: ``d = r_nc.shape[1]`` (jax-md style), and every per-node block is d x d. The network is
+periodic in x with box length ``box_x`` and free in y; in 3D it is also periodic in z with box
+length ``box_z`` (docs/conventions.md, "Three dimensions"). Boundary node sets ``top_n`` and
+``bottom_n`` (by y) receive the shear force.
 
-Shapes (see the package docstring): ``r_nc`` (N, 2), bonds ``i_b``, ``j_b``, ``k_b``, ``l0_b``
+Shapes (see the package docstring): ``r_nc`` (N, d), bonds ``i_b``, ``j_b``, ``k_b``, ``l0_b``
 (B,), triplets ``i_t``, ``j_t`` (centre), ``k_t``, ``c_t`` (T,).
 
 Energies (CONVENTIONS.md):
@@ -30,12 +33,18 @@ def _frozen_array(a, dtype) -> np.ndarray:
     return a
 
 
-def minimum_image(d_bc: np.ndarray, box_x: float | None) -> np.ndarray:
-    """Return bond vectors ``d_bc`` (..., 2) wrapped to the minimum image in x."""
-    if box_x is None:
+def minimum_image(d_bc: np.ndarray, box_x: float | None, box_z: float | None = None) -> np.ndarray:
+    """Return bond vectors ``d_bc`` (..., d) wrapped to the minimum image in x (and in z, 3D).
+
+    ``box_z`` applies only to 3D vectors (last axis of length 3); ``None`` means not periodic.
+    """
+    if box_x is None and box_z is None:
         return d_bc
     d = np.array(d_bc, dtype=float, copy=True)
-    d[..., 0] -= box_x * np.round(d[..., 0] / box_x)
+    if box_x is not None:
+        d[..., 0] -= box_x * np.round(d[..., 0] / box_x)
+    if box_z is not None and d.shape[-1] == 3:
+        d[..., 2] -= box_z * np.round(d[..., 2] / box_z)
     return d
 
 
@@ -51,12 +60,12 @@ def boundary_by_height(r_nc: np.ndarray, tol: float) -> tuple[np.ndarray, np.nda
 
 @dataclass(frozen=True, eq=False)
 class Network:
-    """A 2D fibre network, periodic in x (``box_x``) and free in y.
+    """A fibre network in 2D or 3D, periodic in x (``box_x``), free in y, periodic in z (3D).
 
     Parameters
     ----------
-    r_nc : (N, 2) float
-        Node positions (simulation length units).
+    r_nc : (N, d) float, d in {2, 3}
+        Node positions (simulation length units). The dimension is ``r_nc.shape[1]``.
     box_x : float or None
         Periodic box length in x; ``None`` for a network that is not periodic.
     i_b, j_b : (B,) int
@@ -73,8 +82,10 @@ class Network:
         Atom IDs (LAMMPS), ascending; default 1..N.
     mass_n : (N,) float, optional
         Node masses (only used to undo mass weighting of dynamical matrices); default 1.
-    box_lo, box_hi : (2,) float, optional
-        Box bounds in x and y as written to data files; default from the positions.
+    box_lo, box_hi : (d,) float, optional
+        Box bounds in x, y (and z) as written to data files; default from the positions.
+    box_z : float or None
+        Periodic box length in z (3D only); ``None`` for a network free in z.
     """
 
     r_nc: np.ndarray
@@ -95,12 +106,19 @@ class Network:
     box_hi: np.ndarray | None = None
     bending_form: str = "cosine"
     meta: dict = field(default_factory=dict)
+    box_z: float | None = None
 
     def __post_init__(self):
         s = object.__setattr__
         r = np.asarray(self.r_nc, dtype=float)
-        if r.ndim != 2 or r.shape[1] != 2:
-            raise NetworkError(f"positions must have shape (N, 2), got {r.shape}")
+        if r.ndim != 2 or r.shape[1] not in (2, 3):
+            raise NetworkError(f"positions must have shape (N, 2) or (N, 3), got {r.shape}")
+        if self.box_z is not None:
+            if r.shape[1] != 3:
+                raise NetworkError("a box length in z (box_z) needs 3D positions, shape (N, 3)")
+            if not (np.isfinite(self.box_z) and self.box_z > 0):
+                raise NetworkError(f"box length in z must be positive and finite, got {self.box_z}")
+            s(self, "box_z", float(self.box_z))
         n = r.shape[0]
         s(self, "r_nc", _frozen_array(r, float))
         for name in ("i_b", "j_b", "i_t", "j_t", "k_t", "top_n", "bottom_n"):
@@ -120,13 +138,15 @@ class Network:
         self._validate()
 
     def _default_bounds(self, r):
+        d = r.shape[1]
         if r.shape[0] == 0:
-            return np.zeros(2), np.ones(2)
+            return np.zeros(d), np.ones(d)
         lo = r.min(axis=0)
-        hi = r.max(axis=0)
+        hi = r.max(axis=0).copy()
         if self.box_x is not None:
-            hi = hi.copy()
             hi[0] = lo[0] + self.box_x
+        if self.box_z is not None:
+            hi[2] = lo[2] + self.box_z
         return lo, hi
 
     def _validate(self):
@@ -188,8 +208,22 @@ class Network:
         return self.r_nc.shape[0]
 
     @property
+    def dimension(self) -> int:
+        """d, the number of Cartesian components per node (2 or 3): ``r_nc.shape[1]``."""
+        return self.r_nc.shape[1]
+
+    @property
     def n_dof(self) -> int:
-        return 2 * self.n_nodes
+        return self.dimension * self.n_nodes
+
+    @property
+    def length_z(self) -> float:
+        """The slab's depth L_z for stress and volume: ``box_z`` in 3D, 1 in 2D (per unit depth)."""
+        if self.dimension == 2:
+            return 1.0
+        if self.box_z is None:
+            raise NetworkError("the 3D network has no periodic box length in z, needed for the stress")
+        return self.box_z
 
     @property
     def n_bonds(self) -> int:
@@ -208,9 +242,9 @@ class Network:
         return float(self.r_nc[self.bottom_n, 1].mean())
 
     def bond_vectors(self, r_nc: np.ndarray | None = None) -> np.ndarray:
-        """Minimum-image bond vectors ``r_j - r_i``, shape (B, 2)."""
+        """Minimum-image bond vectors ``r_j - r_i``, shape (B, d)."""
         r = self.r_nc if r_nc is None else r_nc
-        return minimum_image(r[self.j_b] - r[self.i_b], self.box_x)
+        return minimum_image(r[self.j_b] - r[self.i_b], self.box_x, self.box_z)
 
     def bond_lengths(self, r_nc: np.ndarray | None = None) -> np.ndarray:
         return np.linalg.norm(self.bond_vectors(r_nc), axis=1)
@@ -289,7 +323,8 @@ class Network:
             return NotImplemented
         names = ("r_nc", "i_b", "j_b", "k_b", "l0_b", "i_t", "j_t", "k_t", "c_t", "top_n",
                  "bottom_n", "atom_id_n", "mass_n", "box_lo", "box_hi")
-        return (self.box_x == other.box_x and self.bending_form == other.bending_form
+        return (self.box_x == other.box_x and self.box_z == other.box_z
+                and self.bending_form == other.bending_form
                 and all(np.array_equal(getattr(self, a), getattr(other, a)) for a in names))
 
     __hash__ = None

@@ -38,15 +38,16 @@ def per_node_moduli(net, drive: Drive, U_wd: np.ndarray) -> tuple[np.ndarray, np
     """
     boundary = np.concatenate([net.top_n, net.bottom_n])
     dy = net.r_nc[boundary, 1] - drive.y_mid
-    gam = U_wd[:, 2 * boundary] / dy[None, :]
+    gam = U_wd[:, net.dimension * boundary] / dy[None, :]
     with np.errstate(divide="ignore"):
         return (drive.sigma / gam.real).mean(axis=1), (drive.sigma / (-gam.imag)).mean(axis=1)
 
 
 @dataclass(frozen=True)
 class NonAffinity:
-    """Gamma(w) = mean_i |U_iy|^2 / |U_i|^2 and the weighted sum_i |U_iy|^2 / sum_i |U_i|^2.
+    """Gamma(w) = mean_i |U_i,perp|^2 / |U_i|^2 and the weighted sum_i |U_i,perp|^2 / sum_i |U_i|^2.
 
+    U_i,perp is the part transverse to the drive: U_iy in 2D, (U_iy, U_iz) in 3D.
     ``n_excluded_w`` counts the nodes left out as round-off (|U_i| < 1e-12 max_j |U_j|).
     """
 
@@ -55,11 +56,12 @@ class NonAffinity:
     n_excluded_w: np.ndarray
 
 
-def nonaffinity(U_wd: np.ndarray) -> NonAffinity:
+def nonaffinity(U_wd: np.ndarray, dim: int = 2) -> NonAffinity:
+    """Gamma(w) of responses ``U_wd`` (n_omega, dN) with ``dim`` = d components per node."""
     nw = U_wd.shape[0]
-    U = U_wd.reshape(nw, -1, 2)
+    U = U_wd.reshape(nw, -1, dim)
     ax2 = np.abs(U[:, :, 0]) ** 2
-    ay2 = np.abs(U[:, :, 1]) ** 2
+    ay2 = (np.abs(U[:, :, 1:]) ** 2).sum(axis=2)  # transverse to the drive: y (and z)
     tot = ax2 + ay2
     keep = tot > (ROUND_OFF_FRACTION**2) * tot.max(axis=1, keepdims=True)
     ratio = np.where(keep, ay2 / np.where(keep, tot, 1.0), 0.0)
@@ -75,10 +77,13 @@ def relaxation_times(lambda_a: np.ndarray, drag: float) -> np.ndarray:
         return np.where(lambda_a > 0, drag / np.where(lambda_a > 0, lambda_a, 1.0), np.inf)
 
 
-def inverse_participation(h_da: np.ndarray) -> np.ndarray:
-    """IPR_a = sum_i |h_ai|^4 / (sum_i |h_ai|^2)^2 with |h_ai|^2 node i's squared length."""
-    n = h_da.shape[0] // 2
-    p_na = h_da[0::2] ** 2 + h_da[1::2] ** 2 if n else h_da
+def inverse_participation(h_da: np.ndarray, dim: int = 2) -> np.ndarray:
+    """IPR_a = sum_i |h_ai|^4 / (sum_i |h_ai|^2)^2 with |h_ai|^2 node i's squared length.
+
+    ``h_da`` (dN, M) holds ``dim`` = d components per node.
+    """
+    n = h_da.shape[0] // dim
+    p_na = (h_da.reshape(n, dim, -1) ** 2).sum(axis=1) if n else h_da
     return (p_na**2).sum(axis=0) / (p_na.sum(axis=0) ** 2)
 
 

@@ -106,15 +106,15 @@ def floppy_subspace(H, *, floppy_tol: float = modal.DEFAULT_FLOPPY_TOL, method: 
 
 
 def trivial_modes(net: Network) -> np.ndarray:
-    """Orthonormal (2N, 2): the rigid translations in x and y.
+    """Orthonormal (dN, d): the rigid translations in x, y (and z in 3D).
 
     A rigid rotation is not trivial here: a network that does not wrap around the periodic box
     can turn as a whole, and the shear couple of the drive turns it (it flows).
     """
-    n = net.n_nodes
-    T = np.zeros((2 * n, 2))
-    T[0::2, 0] = 1.0
-    T[1::2, 1] = 1.0
+    n, d = net.n_nodes, net.dimension
+    T = np.zeros((d * n, d))
+    for c in range(d):
+        T[c::d, c] = 1.0
     return T / np.sqrt(n)
 
 

@@ -5,9 +5,12 @@ returns, for ``G`` groups:
 
 - ``nodes(net) -> (G, m)`` int: the node indices of each group;
 - ``energy(net, r_nc) -> (G,)`` float;
-- ``gradient(net, r_nc) -> (G, m, 2)``: dE/dr of each node of each group;
-- ``hessian_blocks(net, r_nc) -> (G, 2 m, 2 m)``: second derivatives in the order
-  (node 0 x, node 0 y, node 1 x, ...).
+- ``gradient(net, r_nc) -> (G, m, d)``: dE/dr of each node of each group;
+- ``hessian_blocks(net, r_nc) -> (G, d m, d m)``: second derivatives in the order
+  (node 0 x, node 0 y, [node 0 z,] node 1 x, ...).
+
+The dimension d is ``r_nc.shape[1]`` (2 or 3); the terms are written with vectors and need
+nothing else to work in 3D.
 
 Only :mod:`nonaffine.hessian` assembles them into global arrays and sparse matrices.
 """

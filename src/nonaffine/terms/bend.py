@@ -26,8 +26,8 @@ def nodes(net) -> np.ndarray:
 
 
 def _geometry(net, r_nc):
-    a = minimum_image(r_nc[net.i_t] - r_nc[net.j_t], net.box_x)
-    b = minimum_image(r_nc[net.k_t] - r_nc[net.j_t], net.box_x)
+    a = minimum_image(r_nc[net.i_t] - r_nc[net.j_t], net.box_x, net.box_z)
+    b = minimum_image(r_nc[net.k_t] - r_nc[net.j_t], net.box_x, net.box_z)
     la = np.linalg.norm(a, axis=1)
     lb = np.linalg.norm(b, axis=1)
     ah = a / la[:, None]
@@ -57,7 +57,8 @@ def gradient(net, r_nc) -> np.ndarray:
 def hessian_blocks(net, r_nc) -> np.ndarray:
     ah, bh, la, lb, cos = _geometry(net, r_nc)
     g_a, g_b = _first(ah, bh, la, lb, cos)
-    eye = np.eye(2)
+    d = ah.shape[1]
+    eye = np.eye(d)
     P_a = eye - ah[:, :, None] * ah[:, None, :]
     P_b = eye - bh[:, :, None] * bh[:, None, :]
     outer = lambda u, v: u[:, :, None] * v[:, None, :]  # noqa: E731
@@ -68,10 +69,10 @@ def hessian_blocks(net, r_nc) -> np.ndarray:
     d_bb = -(outer(bh, g_b) + outer(g_b, bh)) / lb3 - c3 * P_b / lb3**2
     d_ab = (P_b / lb3 - outer(ah, g_b)) / la3
     n_t = net.n_triplets
-    H_ab = np.empty((n_t, 2, 2, 2, 2))  # (t, p, alpha, q, beta), p, q in {a, b}
+    H_ab = np.empty((n_t, 2, d, 2, d))  # (t, p, alpha, q, beta), p, q in {a, b}
     H_ab[:, 0, :, 0, :] = d_aa
     H_ab[:, 1, :, 1, :] = d_bb
     H_ab[:, 0, :, 1, :] = d_ab
     H_ab[:, 1, :, 0, :] = np.swapaxes(d_ab, 1, 2)
     H = np.einsum("pi,tpaqb,qj->tiajb", _J, H_ab, _J) * net.c_t[:, None, None, None, None]
-    return H.reshape(n_t, 6, 6)
+    return H.reshape(n_t, 3 * d, 3 * d)

@@ -38,13 +38,14 @@ def hessian_blocks(net, r_nc) -> np.ndarray:
     d_bc, l_b = _geometry(net, r_nc)
     n_bc = d_bc / l_b[:, None]
     nn_bcc = n_bc[:, :, None] * n_bc[:, None, :]
-    eye = np.eye(2)
+    d = d_bc.shape[1]
+    eye = np.eye(d)
     k = net.k_b[:, None, None]
     tension = (net.k_b * (l_b - net.l0_b) / l_b)[:, None, None]
     K_bcc = k * nn_bcc + tension * (eye - nn_bcc)
-    H = np.empty((net.n_bonds, 4, 4))
-    H[:, :2, :2] = K_bcc
-    H[:, 2:, 2:] = K_bcc
-    H[:, :2, 2:] = -K_bcc
-    H[:, 2:, :2] = -K_bcc
+    H = np.empty((net.n_bonds, 2 * d, 2 * d))
+    H[:, :d, :d] = K_bcc
+    H[:, d:, d:] = K_bcc
+    H[:, :d, d:] = -K_bcc
+    H[:, d:, :d] = -K_bcc
     return H

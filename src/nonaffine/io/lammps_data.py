@@ -5,8 +5,13 @@ Mapping (CONVENTIONS.md): ``bond_style harmonic`` E = K (r - r0)^2 gives k_b = 2
 E = K (theta - theta0)^2 is read with c_t = 2 K (theta0 must be 180 degrees). Angles list the
 centre atom second.
 
-Atoms are stored in ascending atom ID; z is ignored on reading and written as 0. x is periodic
-with box_x = xhi - xlo; the boundary sets are found by height (:meth:`Network.with_boundary`).
+Atoms are stored in ascending atom ID; x is periodic with box_x = xhi - xlo; the boundary sets
+are found by height (:meth:`Network.with_boundary`). Dimension (docs/conventions.md, "Three
+dimensions"): a file is read as 3D when the caller says so (``dimension=3``) or when the z extent
+of its nodes exceeds ``Z_EXTENT_3D`` (1e-9) of the x box length; a 3D network is also periodic in
+z, box_z = zhi - zlo. Otherwise z is dropped (2D). A 3D decision on a z extent below
+``Z_EXTENT_WARN`` (1e-3) of the x box length warns (z jitter in what may be a 2D file). 2D
+networks are written with z = 0 and ``-0.5 0.5 zlo zhi``; 3D ones with their z and z bounds.
 
 Coefficients come from the data file's ``Bond Coeffs`` / ``Angle Coeffs`` sections, or from a
 :class:`Coefficients` (a potentials file, command-line options). An explicit ``coeffs`` wins:
@@ -39,6 +44,9 @@ from ..network import Network, minimum_image
 
 # Atom types written by :func:`write_lammps_data`, so that decks can group the boundary.
 TYPE_INTERIOR, TYPE_BOTTOM, TYPE_TOP = 1, 2, 3
+
+Z_EXTENT_3D = 1e-9  # z extent / x box length above which a file is 3D unless told otherwise
+Z_EXTENT_WARN = 1e-3  # a 3D decision on an extent below this (relative) is said aloud
 
 BOND_STYLES = {"harmonic": 2}  # style: number of coefficients (K, r0)
 ANGLE_STYLES = {"cosine": 1, "harmonic": 2}  # (K,) or (K, theta0 in degrees)
@@ -632,7 +640,7 @@ def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str) 
         tab.floats(cols.index("q"), "charge")
     x = tab.floats(cols.index("x"), "x coordinate")
     y = tab.floats(cols.index("y"), "y coordinate")
-    tab.floats(cols.index("z"), "z coordinate")
+    z = tab.floats(cols.index("z"), "z coordinate")
     tab.image_flags(nc)
     order = np.argsort(ids, kind="stable")
     sid = ids[order]
@@ -641,7 +649,7 @@ def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str) 
         i = int(order[dup[0] + 1])
         first = tab.line(order[dup[0]])
         raise DataFileError(name, tab.line(i), f"duplicate atom ID {ids[i]} (also on line {first})")
-    return _Atoms(sid, atype[order], np.stack([x[order], y[order]], axis=1), style)
+    return _Atoms(sid, atype[order], np.stack([x[order], y[order], z[order]], axis=1), style)
 
 
 def _masses(sections, header: _Header, atoms: _Atoms, labels, name: str) -> np.ndarray:
@@ -693,12 +701,12 @@ def _topology(sections, key: str, natoms: int, header: _Header, atoms: _Atoms, l
     return t, idx, tab
 
 
-def _check_bond_lengths(tab, i_b, j_b, r_nc, box_x, name) -> None:
+def _check_bond_lengths(tab, i_b, j_b, r_nc, box_x, name, box_z=None) -> None:
     """No bond of zero length, which Network would refuse without naming the line."""
     if tab is None:
         return
-    d = minimum_image(r_nc[j_b] - r_nc[i_b], box_x)
-    zero = np.flatnonzero(np.hypot(d[:, 0], d[:, 1]) <= 0)
+    d = minimum_image(r_nc[j_b] - r_nc[i_b], box_x, box_z)
+    zero = np.flatnonzero(np.linalg.norm(d, axis=1) <= 0)
     if zero.size:
         i = int(zero[0])
         raise DataFileError(name, tab.line(i), "bond has zero length (after the minimum image in x)")
@@ -819,7 +827,30 @@ def _box(header: _Header, name: str) -> tuple[np.ndarray, np.ndarray]:
         raise DataFileError(name, header.line["xy xz yz"], "triclinic boxes (non-zero xy xz yz "
                                                            "tilt) are not supported")
     (xlo, xhi), (ylo, yhi) = header.box["xlo xhi"], header.box["ylo yhi"]
-    return np.array([xlo, ylo]), np.array([xhi, yhi])
+    zlo, zhi = header.box.get("zlo zhi", (-0.5, 0.5))
+    return np.array([xlo, ylo, zlo]), np.array([xhi, yhi, zhi])
+
+
+def _dimension(r_n3: np.ndarray, box_x: float, requested: int | None, header: _Header, name: str) -> int:
+    """2 or 3: as requested, else 3 when the nodes' z extent exceeds Z_EXTENT_3D box_x."""
+    extent = float(np.ptp(r_n3[:, 2])) if r_n3.shape[0] else 0.0
+    if requested is not None:
+        if requested not in (2, 3):
+            raise InputError(f"dimension must be 2 or 3, got {requested}")
+        if requested == 2 and extent > Z_EXTENT_3D * box_x:
+            raise DataFileError(name, None, f"read as 2D, but the nodes' z extent is {extent:g} "
+                                            f"({extent / box_x:.1e} of the x box length): "
+                                            "read it as 3D, or flatten z in the file")
+        return requested
+    if extent <= Z_EXTENT_3D * box_x:
+        return 2
+    if extent < Z_EXTENT_WARN * box_x:
+        import warnings
+
+        warnings.warn(f"{name}: read as 3D because the nodes' z extent is {extent:g} "
+                      f"({extent / box_x:.1e} of the x box length); if this is z jitter in a 2D "
+                      "file, flatten z or read it with dimension 2", stacklevel=3)
+    return 3
 
 
 def _check_supported(header: _Header, sections, name: str) -> None:
@@ -844,7 +875,7 @@ def _check_topology(header: _Header, style: str, name: str) -> None:
 
 
 def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol: float | None = None,
-                     atom_style: str | None = None) -> Network:
+                     atom_style: str | None = None, dimension: int | None = None) -> Network:
     """Read a LAMMPS data file as a :class:`Network`.
 
     Parameters
@@ -859,6 +890,9 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     atom_style : str, optional
         Overrides the ``Atoms # style`` comment: atomic, charge, bond, angle, molecular, full.
         Without either, the style is inferred from the number of columns.
+    dimension : 2, 3 or None
+        Read as 2D or 3D; ``None`` decides from the nodes' z extent (module docstring). Asking
+        for 2D when the nodes do not share one z is an error, not a silent projection.
 
     Returns
     -------
@@ -883,8 +917,11 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     atoms = _parse_atoms(sections["Atoms"], header, style, labels["atom"], name)
     mass_n = _masses(sections, header, atoms, labels["atom"], name)
     box_x = float(hi[0] - lo[0])
+    d = _dimension(atoms.r_nc, box_x, dimension, header, name)
+    r_nc, lo, hi = atoms.r_nc[:, :d], lo[:d], hi[:d]
+    box_z = float(hi[2] - lo[2]) if d == 3 else None
     bt, (i_b, j_b), btab = _topology(sections, "Bonds", 2, header, atoms, labels["bond"], name)
-    _check_bond_lengths(btab, i_b, j_b, atoms.r_nc, box_x, name)
+    _check_bond_lengths(btab, i_b, j_b, r_nc, box_x, name, box_z)
     at, (i_t, j_t, k_t), atab = _topology(sections, "Angles", 3, header, atoms, labels["angle"], name)
     bc = _choose(coeffs, sections, "bond", header, labels["bond"], name)
     ac = _choose(coeffs, sections, "angle", header, labels["angle"], name)
@@ -892,10 +929,13 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     (c_t,) = _constants("angle", ac, at, atab, name)
     meta = {"source": name, "title": header.title, "atom_style": style,
             "bond_style": _style_of(bc, "bond"), "angle_style": _style_of(ac, "angle")}
+    if d == 3:
+        meta["dimension"] = 3
     try:
-        net = Network(atoms.r_nc, box_x, i_b, j_b, k_b, l0_b, i_t, j_t, k_t, c_t,
+        net = Network(r_nc, box_x, i_b, j_b, k_b, l0_b, i_t, j_t, k_t, c_t,
                       top_n=np.zeros(0, np.int64), bottom_n=np.zeros(0, np.int64),
-                      atom_id_n=atoms.id_n, mass_n=mass_n, box_lo=lo, box_hi=hi, meta=meta)
+                      atom_id_n=atoms.id_n, mass_n=mass_n, box_lo=lo, box_hi=hi, meta=meta,
+                      box_z=box_z)
         return net.with_boundary(tol=boundary_tol)
     except NetworkError as e:
         raise DataFileError(name, None, str(e)) from None
@@ -964,7 +1004,8 @@ def format_lammps_data(net: Network, *, atom_style: str = "angle", title: str | 
     w(f"{len(masses)} atom types\n{max(len(bond_uniq), 1)} bond types\n")
     if atom_style != "bond":
         w(f"{max(len(ang_uniq), 1)} angle types\n")
-    w(f"\n{_g(lo[0])} {_g(hi[0])} xlo xhi\n{_g(lo[1])} {_g(hi[1])} ylo yhi\n-0.5 0.5 zlo zhi\n")
+    zlohi = f"{_g(lo[2])} {_g(hi[2])}" if net.dimension == 3 else "-0.5 0.5"
+    w(f"\n{_g(lo[0])} {_g(hi[0])} xlo xhi\n{_g(lo[1])} {_g(hi[1])} ylo yhi\n{zlohi} zlo zhi\n")
     w("\nMasses\n\n")
     w("".join(f"{t} {_g(masses[t])}\n" for t in sorted(masses)))
     if len(bond_uniq):
@@ -975,7 +1016,9 @@ def format_lammps_data(net: Network, *, atom_style: str = "angle", title: str | 
         w("".join(f"{t} {_g(c)}\n" for t, (c,) in enumerate(ang_uniq, start=1)))
     w(f"\nAtoms # {atom_style}\n\n")
     x_n, y_n = net.r_nc[:, 0].tolist(), net.r_nc[:, 1].tolist()
-    w("".join(f"{i} 1 {t} {x!r} {y!r} 0.0\n" for i, t, x, y in zip(ids.tolist(), atype.tolist(), x_n, y_n)))
+    z_n = net.r_nc[:, 2].tolist() if net.dimension == 3 else [0.0] * n
+    w("".join(f"{i} 1 {t} {x!r} {y!r} {z!r}\n"
+              for i, t, x, y, z in zip(ids.tolist(), atype.tolist(), x_n, y_n, z_n)))
     if net.n_bonds:
         w("\nBonds\n\n")
         w("".join(f"{b} {t} {i} {j}\n" for b, t, i, j in

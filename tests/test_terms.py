@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from nonaffine.generators import diluted_triangular
+from nonaffine.generators.fcc import diluted_fcc
 from nonaffine.hessian import (assemble_hessian, energy, finite_difference_gradient,
                                finite_difference_hessian, gradient)
 from nonaffine.terms import TERMS
@@ -16,6 +17,11 @@ def _states():
     yield "straight, at rest", base
     yield "jittered, prestressed", jittered(base, 0.08, seed=1, rest_scale=0.1)
     yield "strongly bent", jittered(base, 0.2, seed=2, rest_scale=0.0)
+    # 3D: the same term modules, d = 3 from the shape of r_nc (periodic in x and z)
+    fcc = diluted_fcc(2, 3, 2, 0.8, kappa=0.3, seed=7)
+    yield "3D straight, at rest", fcc
+    yield "3D jittered, prestressed", jittered(fcc, 0.08, seed=1, rest_scale=0.1)
+    yield "3D strongly bent", jittered(fcc, 0.2, seed=2, rest_scale=0.0)
 
 
 @pytest.mark.parametrize("term", TERMS, ids=lambda t: t.NAME)

@@ -9,9 +9,10 @@ Construction (every choice here is part of the model):
    the dimensionless density that sets the connectivity.
 2. **Capture distance** ``delta`` (default ``L / 20``): two rods are crosslinked where their
    distance of closest approach (minimum image in x and z) is below ``delta``. Rods of zero
-   thickness never touch in 3D; delta plays the part of a rod diameter plus crosslinker size,
-   and the mean number of crosslinks per rod grows as ~ (pi / 2) rho L^2 delta... (twice the
-   excluded volume of two rods, 2 L^2 delta times the mean |sin| of their angle, times rho).
+   thickness never touch in 3D; delta plays the part of a rod diameter plus crosslinker size.
+   Expected crosslinks per rod: rho times the volume in which a second rod's centre gives a
+   contact, 2 L^2 delta <|sin angle|> = (pi / 2) L^2 delta for isotropic rods, so
+   (pi / 2) rho L^2 delta (less for rods cut by the planes).
 3. A crosslink is **one node shared by the two rods**, at the midpoint of the two closest points:
    freely hinged (no bending term couples different rods). Along each rod, consecutive nodes are
    joined by bonds (k = mu / l, rest length l = the distance) and consecutive bond pairs carry a

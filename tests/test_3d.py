@@ -1,0 +1,188 @@
+"""3D networks validated like 2D: the perfect FCC slab against its exact layer chain (G' -> G_aff,
+Gamma = 0 by inversion symmetry), solver agreement over 24 decades on a diluted FCC network,
+rigid-part pruning with three translations, LAMMPS data files in 3D, and the Mikado generator.
+The analytic 3D Hessian against finite differences (straight, prestressed, bent) is in
+test_terms.py, with the 2D states."""
+
+import io
+import warnings
+
+import numpy as np
+import pytest
+
+from nonaffine.api import compute_spectra
+from nonaffine.drive import affine_modulus, shear_drive
+from nonaffine.errors import DataFileError, InputError
+from nonaffine.generators.fcc import SPACING, diluted_fcc
+from nonaffine.generators.mikado3d import mikado3d
+from nonaffine.hessian import assemble_hessian, finite_difference_hessian
+from nonaffine.io.lammps_data import format_lammps_data, read_lammps_data
+from nonaffine.rigidity import rigid_part, trivial_modes
+from nonaffine.solvers import partial
+
+OMEGA_24 = np.logspace(-12, 12, 49)
+
+
+def fcc_layer_chain(omega, k, zeta, layers, f0=1.0):
+    """G*(w) of the perfect FCC slab with (010) layers: each layer moves as one in x.
+
+    Per node, the two bonds (+-1, 1, 0)/sqrt(2) to the next layer couple x by k n_x^2 = k/2 each,
+    k in all; in-layer bonds and (0, 1, +-1) bonds have n_x n_y = 0 and carry nothing. One node
+    per unit area in a layer, so sigma = f0, and gamma = (X_top - X_bot) / height.
+    """
+    out = []
+    for w in omega:
+        A = np.zeros((layers, layers), complex)
+        for j in range(layers):
+            A[j, j] = 1j * w * zeta
+            for nb in (j - 1, j + 1):
+                if 0 <= nb < layers:
+                    A[j, j] += k
+                    A[j, nb] -= k
+        f = np.zeros(layers)
+        f[0], f[-1] = -f0, f0
+        X = np.linalg.solve(A, f)
+        gamma = (X[-1] - X[0]) / ((layers - 1) * SPACING)
+        out.append(f0 / gamma)  # G' + i G'' = sigma / gamma*, sigma = f0
+    return np.array(out)
+
+
+@pytest.mark.parametrize("solver", ["modal", "direct", "krylov"])
+def test_perfect_fcc_slab_is_affine_and_matches_its_layer_chain(solver):
+    k, zeta = 1.0, 0.7
+    net = diluted_fcc(3, 6, 3, 1.0, mu=k)
+    assert net.dimension == 3 and net.n_dof == 3 * net.n_nodes
+    omega = np.logspace(-6, 3, 19)
+    s, _ = compute_spectra(net, omega, drag=zeta, solver=solver)
+    assert s.G_aff == pytest.approx(k / np.sqrt(2), rel=1e-14)
+    assert s.G_storage_w[0] == pytest.approx(s.G_aff, rel=1e-8)
+    G = fcc_layer_chain(omega, k, zeta, 6)
+    np.testing.assert_allclose(s.G_storage_w, G.real, rtol=1e-6)
+    np.testing.assert_allclose(s.G_loss_w, G.imag, rtol=1e-6)
+    assert np.max(s.nonaffinity_w) < 1e-20  # inversion symmetry: only round-off is transverse
+
+
+def test_fcc_drive_stress_and_affine_modulus_in_3d():
+    net = diluted_fcc(2, 4, 3, 1.0)
+    d = shear_drive(net)
+    assert d.dimension == 3 and d.length_z == pytest.approx(net.box_z)
+    assert d.sigma == pytest.approx(net.top_n.size / (net.box_x * net.box_z))
+    assert d.f_d[0::3].sum() == pytest.approx(0.0) and not d.f_d[1::3].any() and not d.f_d[2::3].any()
+    # G_aff by hand: V = L_x L_z height, bonds with n_x n_y = +-1/2
+    n = net.bond_vectors() / net.bond_lengths()[:, None]
+    V = net.box_x * net.box_z * (net.y_top - net.y_bottom)
+    assert affine_modulus(net, d) == pytest.approx(np.sum((n[:, 0] * n[:, 1]) ** 2) / V, rel=1e-14)
+
+
+def test_minimum_image_in_z_matters():
+    net = diluted_fcc(2, 3, 2, 1.0, kappa=0.2)
+    assert np.allclose(net.bond_lengths(), 1.0)  # bonds across the z boundary are wrapped
+    H = assemble_hessian(net).toarray()
+    assert np.abs(H - finite_difference_hessian(net)).max() < 1e-6 * np.abs(H).max()
+
+
+@pytest.fixture(scope="module")
+def diluted():
+    """Diluted FCC with bending, its rigid part: about 1,500 dof."""
+    net = diluted_fcc(4, 16, 4, 0.6, kappa=1e-3, seed=2, intact_boundary=True, prune=True)
+    rigid, report = rigid_part(net)
+    return rigid, report
+
+
+def test_rigid_part_has_three_trivial_translations(diluted):
+    net, report = diluted
+    assert report.n_trivial == 3
+    T = trivial_modes(net)
+    assert T.shape == (net.n_dof, 3)
+    np.testing.assert_allclose(T.T @ T, np.eye(3), atol=1e-14)
+    assert np.abs(assemble_hessian(net) @ T).max() < 1e-12
+
+
+def test_modal_direct_krylov_agree_over_24_decades_in_3d(diluted):
+    net, _ = diluted
+    assert 1000 < net.n_dof < 20000
+    m, _ = compute_spectra(net, OMEGA_24, solver="modal")
+    assert m.info.floppy_force_fraction < 1e-10
+    for solver in ("direct", "krylov"):
+        s, _ = compute_spectra(net, OMEGA_24, solver=solver, rtol=1e-8)
+        assert np.max(np.abs(s.G_storage_w / m.G_storage_w - 1)) < 1e-6, solver
+        assert np.max(np.abs(s.G_loss_w / m.G_loss_w - 1)) < 1e-6, solver
+        dG = np.abs(s.nonaffinity_w - m.nonaffinity_w)
+        if solver == "direct":
+            assert dG.max() < 1e-6
+        else:  # krylov's Gamma: the subspace's absolute accuracy between the rates (test_krylov)
+            lam_max = partial.largest_eigenvalue(assemble_hessian(net))
+            assert dG.max() < 5e-3 and dG[OMEGA_24 < lam_max / 5].max() < 1e-4
+    assert np.max(m.nonaffinity_w) > 1e-3  # diluted: the response is not affine
+
+
+def test_data_file_round_trip_in_3d_gives_identical_spectra(diluted, tmp_path):
+    net, _ = diluted
+    path = tmp_path / "fcc.data"
+    path.write_text(format_lammps_data(net))
+    text = path.read_text()
+    assert "zlo zhi" in text and "-0.5 0.5 zlo zhi" not in text
+    back = read_lammps_data(path)
+    assert back.dimension == 3 and back.box_z == net.box_z
+    np.testing.assert_array_equal(back.r_nc, net.r_nc)
+    assert np.array_equal(np.sort(back.top_n), np.sort(net.top_n))
+    omega = np.logspace(-6, 3, 10)
+    a, _ = compute_spectra(net, omega, solver="direct")
+    b, _ = compute_spectra(back, omega, solver="direct")
+    np.testing.assert_array_equal(a.G_storage_w, b.G_storage_w)
+    np.testing.assert_array_equal(a.G_loss_w, b.G_loss_w)
+
+
+def _flat_file(dz):
+    from nonaffine.generators import diluted_triangular
+
+    text = format_lammps_data(diluted_triangular(4, 4, 1.0))
+    lines = text.splitlines()
+    start = lines.index("Atoms # angle") + 2
+    parts = lines[start].split()
+    parts[-1] = repr(dz)
+    lines[start] = " ".join(parts)
+    return "\n".join(lines) + "\n"
+
+
+def test_dimension_rule_of_data_files():
+    assert read_lammps_data(io.StringIO(_flat_file(0.0))).dimension == 2
+    assert read_lammps_data(io.StringIO(_flat_file(1e-10))).dimension == 2  # below 1e-9 L_x
+    with pytest.warns(UserWarning, match="read as 3D"):
+        assert read_lammps_data(io.StringIO(_flat_file(1e-6))).dimension == 3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert read_lammps_data(io.StringIO(_flat_file(0.5))).dimension == 3
+        assert read_lammps_data(io.StringIO(_flat_file(0.0)), dimension=3).dimension == 3
+    with pytest.raises(DataFileError, match="read as 2D"):
+        read_lammps_data(io.StringIO(_flat_file(0.5)), dimension=2)
+    with pytest.raises(InputError):
+        read_lammps_data(io.StringIO(_flat_file(0.0)), dimension=4)
+
+
+def test_mikado3d_is_connected_with_the_documented_statistics():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    L, delta, rho = 3.0, 0.15, 1.0
+    net = mikado3d((8.0, 8.0, 8.0), L, rho, seed=3, capture=delta, prune=True)
+    n = net.n_nodes
+    g = coo_matrix((np.ones(net.n_bonds), (net.i_b, net.j_b)), shape=(n, n))
+    assert connected_components(g, directed=False)[0] == 1
+    assert net.dimension == 3 and net.top_n.size > 0 and net.bottom_n.size > 0
+    assert net.meta["n_rods"] == 512
+    # (pi / 2) rho L^2 delta crosslinks per uncut rod; rods cut by the planes have fewer
+    expected = 0.5 * np.pi * rho * L**2 * delta
+    assert 0.7 * expected < net.meta["crosslinks_per_rod"] < 1.05 * expected
+    assert np.all(net.bond_lengths() > 0) and np.allclose(net.bond_lengths(), net.l0_b)
+    # no bending across fibres: a triplet's two bonds lie on one rod, so it is nearly straight
+    # (each shared node sits at most delta / 2 off a rod's axis)
+    from nonaffine.terms import bend
+
+    assert net.n_triplets > 0
+    ah, bh, la, lb, cos = bend._geometry(net, net.r_nc)
+    assert np.all(cos < 0)
+    with pytest.raises(InputError, match="kappa"):
+        mikado3d((8.0, 8.0, 8.0), L, rho, kappa=1e-2)
+    with pytest.raises(InputError, match="half"):
+        mikado3d((4.0, 8.0, 8.0), L, rho)

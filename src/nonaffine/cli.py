@@ -63,7 +63,8 @@ def _add_network_args(p):
 def _load_network(args):
     from .io.lammps_data import read_lammps_data
 
-    net = read_lammps_data(args.network, coeffs=coefficients_from_args(args), boundary_tol=args.boundary_tol)
+    net = read_lammps_data(args.network, coeffs=coefficients_from_args(args), boundary_tol=args.boundary_tol,
+                           dimension=args.dimension)
     if (args.top is None) != (args.bottom is None):
         raise InputError("--top and --bottom go together")
     if args.top is not None:
@@ -156,6 +157,29 @@ def cmd_generate_triangular(args) -> int:
     return 0
 
 
+def cmd_generate_fcc(args) -> int:
+    from .generators.fcc import diluted_fcc
+    from .io.lammps_data import write_lammps_data
+
+    net = diluted_fcc(args.nx, args.ny, args.nz, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
+                      prune=args.prune, intact_boundary=args.intact_boundary)
+    write_lammps_data(net, args.out)
+    _stderr(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
+    return 0
+
+
+def cmd_generate_mikado3d(args) -> int:
+    from .generators.mikado3d import mikado3d
+    from .io.lammps_data import write_lammps_data
+
+    net = mikado3d(args.box, args.length, args.density, mu=args.mu, kappa=args.kappa, seed=args.seed,
+                   capture=args.capture, prune=args.prune)
+    write_lammps_data(net, args.out)
+    _stderr(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.meta['n_rods']} rods, "
+            f"{net.meta['crosslinks_per_rod']:.3g} crosslinks per rod")
+    return 0
+
+
 def cmd_run(args) -> int:
     from .run import run_scene
     from .scene import load_scene
@@ -221,6 +245,30 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary rows")
     t.add_argument("--out", required=True)
     t.set_defaults(func=cmd_generate_triangular)
+    f = gsub.add_parser("fcc", help="diluted FCC lattice, 3D (Broedersz et al. 2011)")
+    f.add_argument("--nx", type=int, default=4, help="cubic cells along x (periodic)")
+    f.add_argument("--ny", type=int, default=8, help="(010) atomic layers along y (free)")
+    f.add_argument("--nz", type=int, default=4, help="cubic cells along z (periodic)")
+    f.add_argument("--p", type=float, default=0.75, help="bond probability")
+    f.add_argument("--mu", type=float, default=1.0, help="stretching modulus, k = mu / l0")
+    f.add_argument("--kappa", type=float, default=1e-3, help="bending rigidity, c = kappa / l0")
+    f.add_argument("--seed", type=int, default=1)
+    f.add_argument("--prune", action="store_true", help="keep the largest connected component")
+    f.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary layers")
+    f.add_argument("--out", required=True)
+    f.set_defaults(func=cmd_generate_fcc)
+    k = gsub.add_parser("mikado3d", help="random rods crosslinked at close approaches, 3D")
+    k.add_argument("--box", type=float, nargs=3, required=True, metavar=("LX", "LY", "LZ"),
+                   help="box lengths (x, z periodic; y free)")
+    k.add_argument("--length", type=float, required=True, help="rod length L")
+    k.add_argument("--density", type=float, required=True, help="rods per unit volume")
+    k.add_argument("--capture", type=float, default=None, help="crosslink capture distance (default L/20)")
+    k.add_argument("--mu", type=float, default=1.0, help="stretching modulus, k = mu / l")
+    k.add_argument("--kappa", type=float, default=0.0, help="bending rigidity (only 0 is supported yet)")
+    k.add_argument("--seed", type=int, default=1)
+    k.add_argument("--prune", action="store_true", help="keep the largest connected component")
+    k.add_argument("--out", required=True)
+    k.set_defaults(func=cmd_generate_mikado3d)
     try:
         from .generators.peptide import add_peptide_parser
     except ImportError:

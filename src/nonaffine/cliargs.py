@@ -12,6 +12,9 @@ def add_data_file_args(p) -> None:
                    help="bond_style harmonic coefficients of one bond type (repeatable)")
     p.add_argument("--angle-coeff", action="append", default=[], metavar="'TYPE K'",
                    help="angle_style cosine coefficients of one angle type (repeatable)")
+    p.add_argument("--dimension", type=int, choices=(2, 3), default=None,
+                   help="read the network as 2D or 3D (default: 3D when the nodes' z extent "
+                        "exceeds 1e-9 of the x box length)")
 
 
 def coefficients_from_args(args):

@@ -25,6 +25,15 @@ CONVENTION_LINES = (
     "nonaffinity: mean over nodes of |U_iy|^2 / |U_i|^2 (complex amplitudes; round-off nodes excluded)",
     "nonaffinity_weighted: sum_i |U_iy|^2 / sum_i |U_i|^2",
 )
+CONVENTION_LINES_3D = (
+    CONVENTION_LINES[0],
+    "dimension = 3 (x and z periodic, y free); drive: +f0 x on each top node, -f0 x on each bottom "
+    "node; stress sigma = f0 n_top / (L_x L_z)",
+    CONVENTION_LINES[2],
+    "nonaffinity: mean over nodes of (|U_iy|^2 + |U_iz|^2) / |U_i|^2 (complex amplitudes; round-off "
+    "nodes excluded)",
+    "nonaffinity_weighted: sum_i (|U_iy|^2 + |U_iz|^2) / sum_i |U_i|^2",
+)
 
 
 @dataclass(frozen=True)
@@ -110,10 +119,13 @@ def floppy_count_text(info) -> str:
 def spectra_comments(spectra, source: str, units: ExperimentalUnits | None = None, *,
                      rtol: float | None = None, extra=()) -> list[str]:
     s, i = spectra, spectra.info
+    three = getattr(s.drive, "dimension", 2) == 3
     lines = [f"nonaffine {__version__} spectra of {source}",
              "units: simulation units of the input (omega in 1/time, moduli in force/length, "
-             "i.e. the 2D modulus); *_over_G_aff are dimensionless",
-             *CONVENTION_LINES,
+             "i.e. the 2D modulus); *_over_G_aff are dimensionless" if not three else
+             "units: simulation units of the input (omega in 1/time, moduli in force/area, "
+             "the 3D modulus); *_over_G_aff are dimensionless",
+             *(CONVENTION_LINES_3D if three else CONVENTION_LINES),
              f"drag zeta = {s.drag!r}; f0 = {s.drive.f0!r}; n_top = {s.drive.n_top}; "
              f"n_bottom = {s.drive.n_bottom}; balanced = {s.drive.balanced}; sigma = {s.drive.sigma!r}",
              f"G_aff = {s.G_aff!r}",

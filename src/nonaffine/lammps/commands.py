@@ -96,7 +96,8 @@ def _load(args):
 
     coeffs = coefficients_from_args(args)
     net = read_lammps_data(args.network, coeffs=coeffs,
-                           boundary_tol=getattr(args, "boundary_tol", None))
+                           boundary_tol=getattr(args, "boundary_tol", None),
+                           dimension=getattr(args, "dimension", None))
     return net, (Path(args.network) if coeffs is None else None)
 
 
@@ -217,6 +218,8 @@ def _hessian_argv(args) -> list[str]:
         tail += ["--angle-coeff", a]
     if args.boundary_tol is not None:
         tail += ["--boundary-tol", repr(args.boundary_tol)]
+    if getattr(args, "dimension", None) is not None:
+        tail += ["--dimension", str(args.dimension)]
     if args.delta is not None:
         tail += ["--delta", repr(args.delta)]
     if args.max_nodes is not None:

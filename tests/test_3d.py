@@ -189,3 +189,49 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
         mikado3d((8.0, 8.0, 8.0), L, rho, kappa=1e-2)
     with pytest.raises(InputError, match="half"):
         mikado3d((4.0, 8.0, 8.0), L, rho)
+
+
+def _lammps_or_skip():
+    from nonaffine.routes import route_available
+
+    why = route_available("lammps")
+    if why:
+        pytest.skip(why)
+
+
+@pytest.mark.parametrize("route", ["lammps", "lammps-colored"])
+@pytest.mark.parametrize("state", ["straight", "prestressed"])
+def test_lammps_hessian_in_3d_equals_the_analytic_one(route, state):
+    """LAMMPS with ``dimension 3`` and no enforce2d: all 3N rows of dynamical_matrix kept."""
+    from conftest import jittered
+    from nonaffine.routes import hessian_from_route, relative_error
+
+    _lammps_or_skip()
+    net = diluted_fcc(2, 4, 2, 0.9, kappa=0.3, seed=1)
+    if state == "prestressed":
+        net = jittered(net, 0.05, seed=1, rest_scale=0.1)
+    H, _ = hessian_from_route(net, route)
+    assert H.shape == (3 * net.n_nodes, 3 * net.n_nodes)
+    assert relative_error(H, assemble_hessian(net)) < 1e-6
+
+
+def test_lammps_deck_runner_in_3d():
+    from conftest import jittered
+    from nonaffine.lammps.dynmat import dynmat_hessian
+    from nonaffine.routes import relative_error
+
+    _lammps_or_skip()
+    net = jittered(diluted_fcc(2, 4, 2, 0.9, kappa=0.3, seed=1), 0.05, seed=1, rest_scale=0.1)
+    H, _ = dynmat_hessian(net, runner="deck")
+    assert relative_error(H, assemble_hessian(net)) < 1e-6
+
+
+def test_ase_and_phonopy_routes_refuse_3d():
+    from nonaffine.routes import hessian_from_route, route_available
+
+    net = diluted_fcc(2, 3, 2, 1.0)
+    for route in ("ase", "phonopy"):
+        if route_available(route):
+            continue
+        with pytest.raises(InputError, match="2D networks only"):
+            hessian_from_route(net, route)

@@ -86,17 +86,22 @@ def plot_ipr(path, modes, binned, title=""):
 
 
 def plot_network(path, net, U_d, omega, title=""):
-    """Bonds in grey, nodes coloured by their non-affine ratio |U_y|^2/|U|^2, arrows Re U."""
+    """Bonds in grey, nodes coloured by their non-affine ratio |U_y|^2/|U|^2, arrows Re U.
+
+    A 3D network is drawn projected on the x-y plane (colour: (|U_y|^2 + |U_z|^2) / |U|^2).
+    """
     from matplotlib.collections import LineCollection
 
     fig, ax = _figure(figsize=(6, 6))
-    r = net.r_nc
-    d = net.bond_vectors()
+    r = net.r_nc[:, :2]
+    d = net.bond_vectors()[:, :2]
     seg = np.stack([r[net.i_b], r[net.i_b] + d], axis=1)
     ax.add_collection(LineCollection(seg, colors="0.7", linewidths=0.6))
-    U = U_d.reshape(-1, 2)
-    mag2 = np.abs(U[:, 0]) ** 2 + np.abs(U[:, 1]) ** 2
-    ratio = np.where(mag2 > 0, np.abs(U[:, 1]) ** 2 / np.where(mag2 > 0, mag2, 1), 0)
+    U_full = U_d.reshape(-1, net.dimension)
+    perp2 = (np.abs(U_full[:, 1:]) ** 2).sum(axis=1)
+    mag2 = np.abs(U_full[:, 0]) ** 2 + perp2
+    ratio = np.where(mag2 > 0, perp2 / np.where(mag2 > 0, mag2, 1), 0)
+    U = U_full[:, :2]
     sc = ax.scatter(r[:, 0], r[:, 1], c=ratio, s=6, cmap="viridis", vmin=0, vmax=1, zorder=3)
     # non-affine part of the in-phase displacement: subtract the affine shear gamma' (y - Y_M)
     y_mid = 0.5 * (r[net.top_n, 1].mean() + r[net.bottom_n, 1].mean())

@@ -1,4 +1,4 @@
-"""Dynamical matrices written by LAMMPS ``dynamical_matrix``, read as 2N x 2N sparse Hessians.
+"""Dynamical matrices written by LAMMPS ``dynamical_matrix``, read as dN x dN sparse Hessians.
 
 LAMMPS writes a dense 3N x 3N matrix even with ``dimension 2``: rows (atom i, alpha) and columns
 (atom j, beta) by ascending atom ID, mass-weighted, D = H / sqrt(m_i m_j), in ``lj`` units as
@@ -9,7 +9,8 @@ is (other unit styles are scaled by LAMMPS's own conversion factors: use ``lj``)
 - ``binary no``: text, three ``%4.8f`` values a line (only about 5e-9 absolute precision);
 - ``binary gzip``: the text, gzip-compressed (LAMMPS appends ``.gz`` to the name).
 
-:func:`read_dynmat` keeps the x and y rows and columns (``fix enforce2d`` makes the z ones zero),
+:func:`read_dynmat` keeps the x and y rows and columns for a 2D network (``fix enforce2d`` makes
+the z ones zero) and every row and column for a 3D one (``dim=3``),
 undoes the mass weighting with the network's masses and checks the size against the network.
 :func:`load_hessian_file` also takes ``.npz`` (``scipy.sparse.save_npz``), for
 ``nonaffine spectra --hessian``.
@@ -60,29 +61,30 @@ def _size_message(n_values: int, n_atoms: int, what: str) -> str:
     return f"has {n_values} values, not a 3N x 3N matrix for N = {n_atoms} ({expected} values)"
 
 
-def _reduce_xy(D_rows, row0: int, n_atoms: int):
-    """COO pieces (rows, cols, vals) of the x/y part of dense rows ``D_rows`` of a 3N matrix.
+def _reduce_xy(D_rows, row0: int, n_atoms: int, dim: int = 2):
+    """COO pieces (rows, cols, vals) of the first ``dim`` components of dense rows ``D_rows`` of
+    a 3N matrix.
 
-    ``D_rows`` holds full 3N-rows of atoms row0, row0 + 1, ...; the result indexes the 2N matrix.
+    ``D_rows`` holds full 3N-rows of atoms row0, row0 + 1, ...; the result indexes the dN matrix.
     """
     na = D_rows.shape[0] // 3
-    blk = np.asarray(D_rows).reshape(na, 3, n_atoms, 3)[:, :2, :, :2].reshape(2 * na, 2 * n_atoms)
+    blk = np.asarray(D_rows).reshape(na, 3, n_atoms, 3)[:, :dim, :, :dim].reshape(dim * na, dim * n_atoms)
     r, c = np.nonzero(blk)
-    return r + 2 * row0, c, blk[r, c]
+    return r + dim * row0, c, blk[r, c]
 
 
-def _weighting(n_atoms: int, masses) -> np.ndarray:
+def _weighting(n_atoms: int, masses, dim: int = 2) -> np.ndarray:
     if masses is None:
-        return np.ones(2 * n_atoms)
+        return np.ones(dim * n_atoms)
     m = np.asarray(masses, float).reshape(-1)
     if m.size != n_atoms:
         raise ValueError(f"{m.size} masses for {n_atoms} atoms")
-    return np.repeat(np.sqrt(m), 2)
+    return np.repeat(np.sqrt(m), dim)
 
 
 def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
-                block_atoms: int | None = None) -> sp.csr_matrix:
-    """Read a LAMMPS dynamical matrix as the 2N x 2N Hessian (sparse, not symmetrised).
+                block_atoms: int | None = None, dim: int = 2) -> sp.csr_matrix:
+    """Read a LAMMPS dynamical matrix as the dN x dN Hessian (sparse, not symmetrised).
 
     Parameters
     ----------
@@ -96,6 +98,8 @@ def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
     fmt : {'auto', 'binary', 'text', 'gzip'}
     block_atoms : int, optional
         Atoms per block of rows when reducing a binary file (bounds the memory used).
+    dim : {2, 3}
+        The network's dimension d: keep the x, y (2) or all (3) rows and columns.
 
     Raises
     ------
@@ -106,7 +110,7 @@ def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
     n = int(n_atoms)
     if fmt == "auto":
         fmt = detect_format(path)
-    w_d = _weighting(n, masses)
+    w_d = _weighting(n, masses, dim)
     expected = 9 * n * n
     if fmt == "binary":
         size = path.stat().st_size
@@ -117,7 +121,7 @@ def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
             raise DynmatError(path, None, _size_message(size // 8, n, "found"))
         D = np.memmap(path, dtype=np.float64, mode="r", shape=(3 * n, 3 * n))
         step = block_atoms or max(1, int(2e7 // max(9 * n, 1)))  # ~160 MB of rows at a time
-        pieces = [_reduce_xy(D[3 * a0:3 * min(a0 + step, n)], a0, n) for a0 in range(0, n, step)]
+        pieces = [_reduce_xy(D[3 * a0:3 * min(a0 + step, n)], a0, n, dim) for a0 in range(0, n, step)]
         del D
     elif fmt in ("text", "gzip"):
         opener = gzip.open if fmt == "gzip" else open
@@ -132,7 +136,7 @@ def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
             raise DynmatError(path, None, f"is not a text dynamical matrix ({exc})") from None
         if vals.size != expected:
             raise DynmatError(path, None, _size_message(vals.size, n, "found"))
-        pieces = [_reduce_xy(vals.reshape(3 * n, 3 * n), 0, n)]
+        pieces = [_reduce_xy(vals.reshape(3 * n, 3 * n), 0, n, dim)]
     else:
         raise ValueError(f"unknown dynamical matrix format {fmt!r}")
     rows = np.concatenate([p[0] for p in pieces])
@@ -140,7 +144,7 @@ def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
     vals = np.concatenate([p[2] for p in pieces]) * w_d[rows] * w_d[cols]
     if not np.all(np.isfinite(vals)):
         raise DynmatError(path, None, "holds non-finite values")
-    return sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))
+    return sp.csr_matrix((vals, (rows, cols)), shape=(dim * n, dim * n))
 
 
 def write_dynmat(H, path, *, masses=None) -> None:
@@ -174,17 +178,17 @@ def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
     path = Path(path)
     if not path.is_file():
         raise DynmatError(path, None, "no such Hessian or dynamical matrix file")
-    n = net.n_nodes
+    n, d = net.n_nodes, net.dimension
     if path.suffix == ".npz":
         try:
             H = sp.load_npz(path).tocsr()
         except Exception as exc:  # numpy/scipy raise several kinds for a bad archive
             raise DynmatError(path, None, f"is not a scipy.sparse .npz file ({exc})") from None
-        if H.shape != (2 * n, 2 * n):
+        if H.shape != (d * n, d * n):
             raise DynmatError(path, None, f"holds a {H.shape[0]} x {H.shape[1]} matrix, but the "
-                              f"network needs {2 * n} x {2 * n} ({n} nodes)")
+                              f"network needs {d * n} x {d * n} ({n} nodes)")
     else:
-        H = read_dynmat(path, n, masses=net.mass_n)
+        H = read_dynmat(path, n, masses=net.mass_n, dim=d)
     if symmetrize:
         H = ((H + H.T) * 0.5).tocsr()
     return H

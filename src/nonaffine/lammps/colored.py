@@ -109,7 +109,7 @@ def colored_hessian(session, net, *, step: float | None = None, r_nc=None,
     colour_n : (N,) int, optional
         A distance-2 colouring of the interaction graph (default: :func:`distance2_coloring`).
     """
-    n = net.n_nodes
+    n, d = net.n_nodes, net.dimension
     r0 = np.array(net.r_nc if r_nc is None else r_nc, dtype=float)
     if step is None:
         scale = float(np.median(net.bond_lengths(r0))) if net.n_bonds else 1.0
@@ -120,10 +120,10 @@ def colored_hessian(session, net, *, step: float | None = None, r_nc=None,
     n_col = int(colour_n.max()) + 1
     t0 = time.perf_counter()
     calls0 = session.n_force_calls
-    dF_cand = np.empty((n_col, 2, n, 2))  # dF/dh for colour c, direction a: (node i, b)
+    dF_cand = np.empty((n_col, d, n, d))  # dF/dh for colour c, direction a: (node i, b)
     for c in range(n_col):
         sel = colour_n == c
-        for a in range(2):
+        for a in range(d):
             r = r0.copy()
             r[sel, a] += step
             fp = session.forces(r)
@@ -137,13 +137,13 @@ def colored_hessian(session, net, *, step: float | None = None, r_nc=None,
     i, j = pat.row.astype(np.int64), pat.col.astype(np.int64)
     cj = colour_n[j]
     rows, cols, vals = [], [], []
-    for a in range(2):
-        for b in range(2):
-            rows.append(2 * i + b)
-            cols.append(2 * j + a)
+    for a in range(d):
+        for b in range(d):
+            rows.append(d * i + b)
+            cols.append(d * j + a)
             vals.append(-dF_cand[cj, a, i, b])
     H = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(2 * n, 2 * n)).tocsr()
+                      shape=(d * n, d * n)).tocsr()
     H.eliminate_zeros()
     info = ColoredInfo(n_colours=n_col, n_force_calls=session.n_force_calls - calls0, step=step,
                        seconds=seconds, nprocs=session.nprocs, rank=session.rank)

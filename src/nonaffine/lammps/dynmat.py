@@ -56,7 +56,7 @@ def check_dense_size(net, max_bytes: float = DEFAULT_MAX_BYTES) -> None:
 def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nprocs: int = 1,
                    delta: float | None = None,
                    max_bytes: float = DEFAULT_MAX_BYTES) -> tuple[sp.csr_matrix, DynmatInfo]:
-    """The 2N x 2N Hessian of ``net`` at its own positions from LAMMPS ``dynamical_matrix``.
+    """The dN x dN Hessian of ``net`` at its own positions from LAMMPS ``dynamical_matrix``.
 
     Parameters
     ----------
@@ -96,7 +96,8 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
                 data = Path(tmp) / "network.data"
                 write_lammps_data(box_holding_nodes(net), data)
             variables = {"data": Path(data).resolve(), "out": out, "minimize": "no",
-                         "delta": repr(float(delta)), "cut": repr(cutoff_for(net))}
+                         "delta": repr(float(delta)), "cut": repr(cutoff_for(net)),
+                         "dim": net.dimension}
             if coeffs is not None:
                 variables["coeffs"] = Path(coeffs).resolve()
             res = run_deck(deck_path("dynmat.lmp"), variables, nprocs=nprocs)
@@ -107,7 +108,7 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
         if not out.is_file():
             raise LammpsError("LAMMPS finished but wrote no dynamical matrix")
         size = out.stat().st_size
-        H = read_dynmat(out, net.n_nodes, masses=net.mass_n, fmt="binary")
+        H = read_dynmat(out, net.n_nodes, masses=net.mass_n, fmt="binary", dim=net.dimension)
     info = DynmatInfo(runner=runner, nprocs=nprocs, delta=float(delta),
                       n_force_calls=6 * net.n_nodes, file_bytes=size, seconds=seconds,
                       peak_rss_bytes=rss)

@@ -143,12 +143,15 @@ class LammpsSession:
     """
 
     def __init__(self, data, *, cut: float | None = None, coeffs=None, styles: dict | None = None,
-                 log=None):
+                 log=None, dimension: int = 2):
         self.data = Path(data)
+        self.dim = int(dimension)  # LAMMPS ``dimension``; positions and forces are (N, dim)
         if not self.data.is_file():
             raise DataFileError(self.data, None, "no such data file")
         st = data_file_styles(self.data) if styles is None else dict(styles)
         variables = {"pot": str(potentials_dir()), **{k: str(v) for k, v in st.items()}}
+        if self.dim != 2:
+            variables["dim"] = str(self.dim)
         if cut is not None:
             variables["cut"] = repr(float(cut))
         if coeffs is not None:
@@ -216,14 +219,15 @@ class LammpsSession:
     def positions(self) -> np.ndarray:
         """Current positions, (N, 2), ascending atom ID."""
         x = self.lmp.gather_atoms_subset("x", 1, 3, self.n_atoms, self._ids_ptr)
-        return np.ctypeslib.as_array(x).reshape(self.n_atoms, 3)[:, :2].copy()
+        return np.ctypeslib.as_array(x).reshape(self.n_atoms, 3)[:, :self.dim].copy()
 
     def set_positions(self, r_nc: np.ndarray) -> None:
         r = np.asarray(r_nc, dtype=float)
-        if r.shape != (self.n_atoms, 2):
-            raise ValueError(f"positions must have shape ({self.n_atoms}, 2), got {r.shape}")
-        self._x_buf[:, :2] = r
-        self._x_buf[:, 2] = 0.0
+        if r.shape != (self.n_atoms, self.dim):
+            raise ValueError(f"positions must have shape ({self.n_atoms}, {self.dim}), got {r.shape}")
+        self._x_buf[:, :self.dim] = r
+        if self.dim == 2:
+            self._x_buf[:, 2] = 0.0
         ptr = self._x_buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         try:
             self.lmp.scatter_atoms_subset("x", 1, 3, self.n_atoms, self._ids_ptr, ptr)
@@ -244,7 +248,7 @@ class LammpsSession:
             f = self.lmp.gather_atoms_subset("f", 1, 3, self.n_atoms, self._ids_ptr)
         except Exception as exc:
             raise LammpsRunError(f"LAMMPS: {clean_lammps_message(str(exc))}") from None
-        return np.ctypeslib.as_array(f).reshape(self.n_atoms, 3)[:, :2].copy()
+        return np.ctypeslib.as_array(f).reshape(self.n_atoms, 3)[:, :self.dim].copy()
 
     def energy(self) -> float:
         """Total potential energy at the last run (not normalised by N)."""
@@ -333,7 +337,8 @@ def network_session(net, *, data=None, coeffs=None, log=None):
                 coeffs = Path(tmp) / "empty_types.lmp"
                 coeffs.write_text("angle_coeff * 0.0\n" + ("" if net.n_bonds else
                                                             "bond_coeff * 0.0 1.0\n"))
-        with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log) as s:
+        with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log,
+                           dimension=net.dimension) as s:
             if s.n_atoms != net.n_nodes or not np.array_equal(s.atom_id_n, net.atom_id_n):
                 raise LammpsError(
                     f"LAMMPS read {s.n_atoms} atoms from {data}, but the network has "

@@ -154,6 +154,7 @@ def cmd_relax(args) -> int:
     net = None
     if args.writer == "nonaffine":
         net, _ = _load(args)
+    dim = net.dimension if net is not None else (getattr(args, "dimension", None) or 2)
     with tempfile.TemporaryDirectory(prefix="nonaffine-relax-", dir=out.parent) as tmp:
         coeffs = _coeff_include(args, Path(tmp))
         lammps_out = Path(tmp) / "relaxed.data"
@@ -163,7 +164,7 @@ def cmd_relax(args) -> int:
             from .paths import deck_path
 
             v = {"data": data.resolve(), "out": lammps_out.resolve(), "etol": args.etol,
-                 "ftol": args.ftol, "maxiter": args.maxiter, "maxeval": args.maxeval}
+                 "ftol": args.ftol, "maxiter": args.maxiter, "maxeval": args.maxeval, "dim": dim}
             if coeffs is not None:
                 v["coeffs"] = coeffs
             res = run_deck(deck_path("minimize.lmp"), v, nprocs=args.nprocs)
@@ -172,7 +173,7 @@ def cmd_relax(args) -> int:
                       f"{res.seconds:.2f} s)")
             r_nc = read_lammps_data(lammps_out).r_nc if net is not None else None
         else:
-            with LammpsSession(data, coeffs=coeffs) as s:
+            with LammpsSession(data, coeffs=coeffs, dimension=dim) as s:
                 e0 = s.energy()
                 m = s.minimize(etol=args.etol, ftol=args.ftol, maxiter=args.maxiter,
                                maxeval=args.maxeval)

@@ -199,14 +199,17 @@ def _lammps_or_skip():
         pytest.skip(why)
 
 
-@pytest.mark.parametrize("route", ["lammps", "lammps-colored"])
+@pytest.mark.parametrize("route", ["lammps", "lammps-colored", "ase", "phonopy"])
 @pytest.mark.parametrize("state", ["straight", "prestressed"])
 def test_lammps_hessian_in_3d_equals_the_analytic_one(route, state):
-    """LAMMPS with ``dimension 3`` and no enforce2d: all 3N rows of dynamical_matrix kept."""
+    """LAMMPS with ``dimension 3`` and no enforce2d: all 3N rows of dynamical_matrix kept; ASE
+    and phonopy displace in x, y and z."""
     from conftest import jittered
-    from nonaffine.routes import hessian_from_route, relative_error
+    from nonaffine.routes import hessian_from_route, relative_error, route_available
 
     _lammps_or_skip()
+    if route_available(route):
+        pytest.skip(route_available(route))
     net = diluted_fcc(2, 4, 2, 0.9, kappa=0.3, seed=1)
     if state == "prestressed":
         net = jittered(net, 0.05, seed=1, rest_scale=0.1)
@@ -226,12 +229,11 @@ def test_lammps_deck_runner_in_3d():
     assert relative_error(H, assemble_hessian(net)) < 1e-6
 
 
-def test_ase_and_phonopy_routes_refuse_3d():
-    from nonaffine.routes import hessian_from_route, route_available
+def test_ase_atoms_round_trip_in_3d():
+    pytest.importorskip("ase")
+    from nonaffine.io.ase_io import atoms_to_network, network_to_atoms
 
-    net = diluted_fcc(2, 3, 2, 1.0)
-    for route in ("ase", "phonopy"):
-        if route_available(route):
-            continue
-        with pytest.raises(InputError, match="2D networks only"):
-            hessian_from_route(net, route)
+    net = diluted_fcc(2, 3, 2, 0.9, kappa=0.2, seed=4)
+    atoms = network_to_atoms(net)
+    assert tuple(atoms.pbc) == (True, False, True)
+    assert atoms_to_network(atoms) == net

@@ -175,9 +175,6 @@ def hessian_from_route(net, route: str, *, data=None, nprocs: int = 1, delta: fl
     why = route_available(route)
     if why:
         raise LammpsError(f"route '{route}' cannot run: {why}")
-    if route in ("ase", "phonopy") and getattr(net, "dimension", 2) != 2:
-        raise InputError(f"route '{route}' supports 2D networks only so far (this one is "
-                         f"{net.dimension}D); use the analytic route")
     limit = MAX_NODES[route] if max_nodes is None else (max_nodes or None)
     if limit is not None and net.n_nodes > limit:
         raise InputError(f"route '{route}' is limited to {limit} nodes (the network has "

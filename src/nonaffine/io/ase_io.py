@@ -47,14 +47,15 @@ def network_to_atoms(net: Network):
     _need_ase()
     from ase import Atoms
 
-    n = net.n_nodes
+    n, d = net.n_nodes, net.dimension
     pos = np.zeros((n, 3))
-    pos[:, :2] = net.r_nc
+    pos[:, :d] = net.r_nc
     lx = net.box_x if net.box_x is not None else float(net.box_hi[0] - net.box_lo[0])
     ly = float(net.box_hi[1] - net.box_lo[1])
-    cell = np.diag([lx, ly if ly > 0 else 1.0, 1.0])
+    lz = 1.0 if d == 2 else (net.box_z if net.box_z is not None else float(net.box_hi[2] - net.box_lo[2]))
+    cell = np.diag([lx, ly if ly > 0 else 1.0, lz if lz > 0 else 1.0])
     atoms = Atoms(symbols=["X"] * n, positions=pos, cell=cell,
-                  pbc=(net.box_x is not None, False, False))
+                  pbc=(net.box_x is not None, False, net.box_z is not None))
     atoms.set_masses(net.mass_n)
     atoms.set_array("atom_id", np.array(net.atom_id_n))
     top = np.zeros(n, bool)
@@ -69,6 +70,8 @@ def network_to_atoms(net: Network):
         triplet_k=np.array(net.k_t), triplet_c=np.array(net.c_t), box_x=net.box_x,
         box_lo=np.array(net.box_lo), box_hi=np.array(net.box_hi), bending_form=net.bending_form,
     )
+    if d == 3:
+        atoms.info.update(dimension=3, box_z=net.box_z)
     return atoms
 
 
@@ -85,8 +88,9 @@ def atoms_to_network(atoms) -> Network:
     arrays = atoms.arrays
     top = np.flatnonzero(arrays["top"]) if "top" in arrays else np.zeros(0, int)
     bottom = np.flatnonzero(arrays["bottom"]) if "bottom" in arrays else np.zeros(0, int)
+    d = int(info.get("dimension", 2))
     return Network(
-        r_nc=np.array(atoms.positions[:, :2]), box_x=info["box_x"],
+        r_nc=np.array(atoms.positions[:, :d]), box_x=info["box_x"], box_z=info.get("box_z"),
         i_b=info["bond_i"], j_b=info["bond_j"], k_b=info["bond_k"], l0_b=info["bond_l0"],
         i_t=info["triplet_i"], j_t=info["triplet_j"], k_t=info["triplet_k"],
         c_t=info["triplet_c"], top_n=top, bottom_n=bottom,
@@ -126,9 +130,10 @@ class LammpsNetworkCalculator:
             def calculate(self, atoms=None, properties=("energy", "forces"),
                           system_changes=all_changes):
                 super().calculate(atoms, properties, system_changes)
-                f_n2 = self.session.forces(self.atoms.positions[:, :2])
+                d = self.session.dim
+                f_nd = self.session.forces(self.atoms.positions[:, :d])
                 f = np.zeros((len(self.atoms), 3))
-                f[:, :2] = f_n2
+                f[:, :d] = f_nd
                 self.n_calls += 1
                 self.results = {"energy": self.session.energy(), "forces": f}
 
@@ -147,7 +152,7 @@ class AseInfo:
 
 def ase_hessian(net: Network, *, data=None, coeffs=None,
                 delta: float | None = None) -> tuple[sp.csr_matrix, AseInfo]:
-    """The 2N x 2N Hessian from ``ase.vibrations.Vibrations`` with LAMMPS forces.
+    """The dN x dN Hessian from ``ase.vibrations.Vibrations`` with LAMMPS forces.
 
     ``delta`` defaults to 1e-5 times the median bond length. ASE symmetrises its Hessian. Its
     cache goes to a fresh temporary folder (ASE silently reuses an existing one).
@@ -171,8 +176,8 @@ def ase_hessian(net: Network, *, data=None, coeffs=None,
         seconds = time.perf_counter() - t0
         calls = atoms.calc.n_calls
         vib.clean()
-    n = net.n_nodes
-    H = H3.reshape(n, 3, n, 3)[:, :2, :, :2].reshape(2 * n, 2 * n)
+    n, d = net.n_nodes, net.dimension
+    H = H3.reshape(n, 3, n, 3)[:, :d, :, :d].reshape(d * n, d * n)
     H = sp.csr_matrix(H)
     H.eliminate_zeros()
     return H, AseInfo(delta=float(delta), n_force_calls=calls, seconds=seconds)

@@ -44,7 +44,11 @@ def _cell_origin(net: Network) -> tuple[np.ndarray, np.ndarray]:
     lx = net.box_x if net.box_x is not None else float(span[0] + 2 * pad)
     ly = float(span[1] + 2 * pad)
     shift = np.array([-lo[0] if net.box_x is not None else pad - lo[0], pad - lo[1]])
-    return np.diag([lx, ly, pad]), shift
+    if net.dimension == 2:
+        return np.diag([lx, ly, pad]), shift
+    lz = net.box_z if net.box_z is not None else float(span[2] + 2 * pad)
+    shift = np.append(shift, -lo[2] if net.box_z is not None else pad - lo[2])
+    return np.diag([lx, ly, lz]), shift
 
 
 def network_to_phonopy(net: Network, *, is_symmetry: bool = False):
@@ -54,20 +58,22 @@ def network_to_phonopy(net: Network, *, is_symmetry: bool = False):
     from phonopy.structure.atoms import PhonopyAtoms
 
     cell, shift = _cell_origin(net)
+    d = net.dimension
     pos = np.zeros((net.n_nodes, 3))
-    pos[:, :2] = net.r_nc + shift
-    pos[:, 2] = 0.5 * cell[2, 2]
+    pos[:, :d] = net.r_nc + shift
+    if d == 2:
+        pos[:, 2] = 0.5 * cell[2, 2]
     unit = PhonopyAtoms(symbols=["H"] * net.n_nodes, cell=cell, positions=pos,
                         masses=np.array(net.mass_n))
     return Phonopy(unit, supercell_matrix=np.eye(3, dtype=int), primitive_matrix="P",
                    is_symmetry=is_symmetry, log_level=0)
 
 
-def xy_dataset(n_atoms: int, delta: float) -> dict:
-    """A phonopy displacement dataset: +-x and +-y on every atom (4N displacements)."""
+def xy_dataset(n_atoms: int, delta: float, dim: int = 2) -> dict:
+    """A phonopy displacement dataset: +-x and +-y (and +-z, 3D) on every atom (2 dN)."""
     first = []
     for i in range(n_atoms):
-        for a in range(2):
+        for a in range(dim):
             for s in (1.0, -1.0):
                 d = [0.0, 0.0, 0.0]
                 d[a] = s * delta
@@ -75,21 +81,21 @@ def xy_dataset(n_atoms: int, delta: float) -> dict:
     return {"natom": n_atoms, "first_atoms": first}
 
 
-def force_constants_to_hessian(fc: np.ndarray) -> sp.csr_matrix:
-    """2N x 2N Hessian from phonopy force constants (N, N, 3, 3): their x/y part."""
+def force_constants_to_hessian(fc: np.ndarray, dim: int = 2) -> sp.csr_matrix:
+    """dN x dN Hessian from phonopy force constants (N, N, 3, 3): their x/y (d = 2) part."""
     n = fc.shape[0]
-    H = np.asarray(fc)[:, :, :2, :2].transpose(0, 2, 1, 3).reshape(2 * n, 2 * n)
+    H = np.asarray(fc)[:, :, :dim, :dim].transpose(0, 2, 1, 3).reshape(dim * n, dim * n)
     H = sp.csr_matrix(H)
     H.eliminate_zeros()
     return H
 
 
-def hessian_to_force_constants(H) -> np.ndarray:
-    """Phonopy force constants (N, N, 3, 3) from a 2N x 2N Hessian (zero z rows/columns)."""
+def hessian_to_force_constants(H, dim: int = 2) -> np.ndarray:
+    """Phonopy force constants (N, N, 3, 3) from a dN x dN Hessian (2D: zero z rows/columns)."""
     H = sp.csr_matrix(H)
-    n = H.shape[0] // 2
+    n = H.shape[0] // dim
     fc = np.zeros((n, n, 3, 3))
-    fc[:, :, :2, :2] = H.toarray().reshape(n, 2, n, 2).transpose(0, 2, 1, 3)
+    fc[:, :, :dim, :dim] = H.toarray().reshape(n, dim, n, dim).transpose(0, 2, 1, 3)
     return fc
 
 
@@ -110,20 +116,21 @@ def phonopy_hessian(net: Network, *, data=None, coeffs=None,
 
     if delta is None:
         delta = 1e-5 * (float(np.median(net.bond_lengths())) if net.n_bonds else 1.0)
+    d = net.dimension
     ph = network_to_phonopy(net)
-    ph.dataset = xy_dataset(net.n_nodes, delta)
+    ph.dataset = xy_dataset(net.n_nodes, delta, d)
     t0 = time.perf_counter()
-    forces = np.zeros((4 * net.n_nodes, net.n_nodes, 3))
+    forces = np.zeros((2 * d * net.n_nodes, net.n_nodes, 3))
     with network_session(net, data=data, coeffs=coeffs) as s:
         for k, disp in enumerate(ph.dataset["first_atoms"]):
             r = np.array(net.r_nc, dtype=float)
-            r[disp["number"]] += np.asarray(disp["displacement"])[:2]
-            forces[k, :, :2] = s.forces(r)
+            r[disp["number"]] += np.asarray(disp["displacement"])[:d]
+            forces[k, :, :d] = s.forces(r)
         calls = s.n_force_calls
     ph.forces = forces
     ph.produce_force_constants(show_drift=False)
     seconds = time.perf_counter() - t0
-    return force_constants_to_hessian(ph.force_constants), PhonopyInfo(
+    return force_constants_to_hessian(ph.force_constants, d), PhonopyInfo(
         delta=float(delta), n_force_calls=calls, seconds=seconds)
 
 
@@ -144,7 +151,7 @@ def export_force_constants(net: Network, H, path) -> Path:
     if H.shape != (net.n_dof, net.n_dof):
         raise InputError(f"a {H.shape[0]} x {H.shape[1]} Hessian does not fit a network of "
                          f"{net.n_nodes} nodes")
-    fc = hessian_to_force_constants(H)
+    fc = hessian_to_force_constants(H, net.dimension)
     with atomic_path(path) as tmp:
         if path.suffix == ".yaml":
             ph = network_to_phonopy(net)

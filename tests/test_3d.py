@@ -237,3 +237,14 @@ def test_ase_atoms_round_trip_in_3d():
     atoms = network_to_atoms(net)
     assert tuple(atoms.pbc) == (True, False, True)
     assert atoms_to_network(atoms) == net
+
+
+def test_dynmat_file_round_trip_in_3d(tmp_path):
+    from nonaffine.io.lammps_dynmat import load_hessian_file, write_dynmat
+
+    net = diluted_fcc(2, 3, 2, 0.9, kappa=0.2, seed=5)
+    H = assemble_hessian(net)
+    write_dynmat(H, tmp_path / "d.bin", masses=net.mass_n, dim=3)
+    back = load_hessian_file(tmp_path / "d.bin", net)
+    assert back.shape == H.shape
+    assert abs(back - H).max() <= 1e-15 * abs(H).max()

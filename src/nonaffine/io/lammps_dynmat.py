@@ -147,17 +147,17 @@ def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
     return sp.csr_matrix((vals, (rows, cols)), shape=(dim * n, dim * n))
 
 
-def write_dynmat(H, path, *, masses=None) -> None:
-    """Write the 2N x 2N Hessian ``H`` as a LAMMPS-style binary 3N x 3N dynamical matrix
-    (zero z rows and columns, mass-weighted), atomically. For tests and round trips."""
+def write_dynmat(H, path, *, masses=None, dim: int = 2) -> None:
+    """Write the dN x dN Hessian ``H`` as a LAMMPS-style binary 3N x 3N dynamical matrix
+    (2D: zero z rows and columns; mass-weighted), atomically. For tests and round trips."""
     from .atomic import atomic_path
 
     H = sp.csr_matrix(H)
-    n = H.shape[0] // 2
-    w_d = _weighting(n, masses)
+    n = H.shape[0] // dim
+    w_d = _weighting(n, masses, dim)
     Hw = sp.diags(1 / w_d) @ H @ sp.diags(1 / w_d)
     D = np.zeros((n, 3, n, 3))
-    D[:, :2, :, :2] = Hw.toarray().reshape(n, 2, n, 2)
+    D[:, :dim, :, :dim] = Hw.toarray().reshape(n, dim, n, dim)
     with atomic_path(path) as tmp:
         D.reshape(3 * n, 3 * n).tofile(tmp)
 

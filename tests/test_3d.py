@@ -171,9 +171,10 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
     assert connected_components(g, directed=False)[0] == 1
     assert net.dimension == 3 and net.top_n.size > 0 and net.bottom_n.size > 0
     assert net.meta["n_rods"] == 512
-    # (pi / 2) rho L^2 delta crosslinks per uncut rod; rods cut by the planes have fewer
+    # (pi / 2) rho L^2 delta crosslinks per uncut rod; rods cut by the planes have fewer, and
+    # the contact region's end caps (order delta / L, larger for near-parallel pairs) add some
     expected = 0.5 * np.pi * rho * L**2 * delta
-    assert 0.7 * expected < net.meta["crosslinks_per_rod"] < 1.05 * expected
+    assert 0.8 * expected < net.meta["crosslinks_per_rod"] < 1.2 * expected  # measured 1.03
     assert np.all(net.bond_lengths() > 0) and np.allclose(net.bond_lengths(), net.l0_b)
     # triplets run along rods: both of a triplet's bonds exist; a rod is kinked at its
     # crosslinks only by the shared node's offset (<= delta / 2), most triplets nearly straight

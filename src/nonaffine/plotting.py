@@ -112,10 +112,12 @@ def plot_network(path, net, U_d, omega, title=""):
     scale = np.abs(na).max() or 1.0
     ax.quiver(r[:, 0], r[:, 1], na[:, 0] / scale, na[:, 1] / scale, angles="xy", scale_units="xy",
               scale=0.5, width=0.002, color="crimson", zorder=4)
-    fig.colorbar(sc, ax=ax, shrink=0.7, label="|U_y|^2 / |U|^2")
+    perp = "|U_y|^2" if net.dimension == 2 else "(|U_y|^2 + |U_z|^2)"
+    fig.colorbar(sc, ax=ax, shrink=0.7, label=f"{perp} / |U|^2")
     ax.set_aspect("equal")
     ax.autoscale()
-    ax.set_title(title or f"omega = {omega:.3g}: colour |U_y|^2/|U|^2, arrows Re U minus affine")
+    ax.set_title(title or f"omega = {omega:.3g}: colour {perp.replace(' ', '')}/|U|^2, arrows Re U minus affine"
+                 + (" (x-y projection)" if net.dimension == 3 else ""))
     _save(fig, path)
 
 

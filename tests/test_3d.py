@@ -249,3 +249,31 @@ def test_dynmat_file_round_trip_in_3d(tmp_path):
     back = load_hessian_file(tmp_path / "d.bin", net)
     assert back.shape == H.shape
     assert abs(back - H).max() <= 1e-15 * abs(H).max()
+
+
+def test_cli_generates_3d_networks_and_refuses_foreign_options(tmp_path, capsys):
+    from nonaffine.cli import main
+
+    fcc = tmp_path / "fcc.data"
+    assert main(["generate", "fcc", "--nx", "2", "--ny", "4", "--nz", "2", "--p", "1", "--kappa", "0",
+                 "--seed", "1", "--intact-boundary", "--out", str(fcc)]) == 0
+    assert read_lammps_data(fcc) == diluted_fcc(2, 4, 2, 1.0, kappa=0.0, seed=1, intact_boundary=True)
+    rods = tmp_path / "rods.data"
+    assert main(["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1",
+                 "--kappa", "0", "--seed", "3", "--prune", "--out", str(rods)]) == 0
+    assert read_lammps_data(rods).dimension == 3
+    capsys.readouterr()
+    for argv in (["generate", "fcc", "--length", "3"],                       # a mikado3d option
+                 ["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1",
+                  "--nx", "3"],                                               # an fcc option
+                 ["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1",
+                  "--kappa", "0.1"]):                                         # not supported yet
+        bad = tmp_path / "bad.data"
+        try:
+            code = main([*argv, "--out", str(bad)])
+        except SystemExit as e:  # argparse refuses an unknown option by exiting
+            code = e.code
+        assert code == 2
+        assert not bad.exists()
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("nonaffine: error:")

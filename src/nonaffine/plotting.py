@@ -164,7 +164,8 @@ def network_picture(net, U_d):
     seg = np.stack([r[net.i_b], r[net.i_b] + d], axis=1)
     U = np.asarray(U_d).reshape(-1, dim)
     mag2 = (np.abs(U) ** 2).sum(axis=1)
-    ratio = np.where(mag2 > 0, np.abs(U[:, 1]) ** 2 / np.where(mag2 > 0, mag2, 1), 0.0)
+    perp2 = (np.abs(U[:, 1:]) ** 2).sum(axis=1)  # transverse to the drive: y (and z in 3D)
+    ratio = np.where(mag2 > 0, perp2 / np.where(mag2 > 0, mag2, 1), 0.0)
     # non-affine part of the in-phase displacement: subtract the affine shear gamma' (y - Y_M)
     y_mid = 0.5 * (r[net.top_n, 1].mean() + r[net.bottom_n, 1].mean())
     top = net.top_n
@@ -216,7 +217,7 @@ def plot_network(path, net, U_d, omega, title="", max_markers=MAX_MARKERS, max_a
                   scale_units="xy", scale=scale, width=0.0022, color="crimson", zorder=4)
     ax.quiverkey(q, 0.80, 1.015, key, f"{key:g} (Re U minus affine, length units)", labelpos="W",
                  coordinates="axes", fontproperties={"size": 7})
-    fig.colorbar(mappable, ax=ax, shrink=0.75, label=r"$|U_y|^2/|U|^2$ (" + what + ")")
+    fig.colorbar(mappable, ax=ax, shrink=0.75, label=(r"$|U_y|^2/|U|^2$" if net.dimension == 2 else r"$(|U_y|^2+|U_z|^2)/|U|^2$") + " (" + what + ")")
     ax.set_aspect("equal")
     ax.autoscale()
     ax.set_xlabel(r"$x$ (length units)")

@@ -101,7 +101,8 @@ def _load(args):
 
     coeffs = coefficients_from_args(args)
     net = read_lammps_data(args.network, coeffs=coeffs,
-                           boundary_tol=getattr(args, "boundary_tol", None))
+                           boundary_tol=getattr(args, "boundary_tol", None),
+                           dimension=getattr(args, "dimension", None))
     return net, (Path(args.network) if coeffs is None else None)
 
 
@@ -158,6 +159,7 @@ def cmd_relax(args) -> int:
     net = None
     if args.writer == "nonaffine":
         net, _ = _load(args)
+    dim = net.dimension if net is not None else (getattr(args, "dimension", None) or 2)
     from ..outputset import work_dir
 
     with work_dir(out, "relax") as tmp:  # beside the output; a killed run's is removed next time
@@ -169,7 +171,7 @@ def cmd_relax(args) -> int:
             from .paths import deck_path
 
             v = {"data": data.resolve(), "out": lammps_out.resolve(), "etol": args.etol,
-                 "ftol": args.ftol, "maxiter": args.maxiter, "maxeval": args.maxeval}
+                 "ftol": args.ftol, "maxiter": args.maxiter, "maxeval": args.maxeval, "dim": dim}
             if coeffs is not None:
                 v["coeffs"] = coeffs
             res = run_deck(deck_path("minimize.lmp"), v, nprocs=args.nprocs)
@@ -178,7 +180,7 @@ def cmd_relax(args) -> int:
                       f"{res.seconds:.2f} s)")
             r_nc = read_lammps_data(lammps_out).r_nc if net is not None else None
         else:
-            with LammpsSession(data, coeffs=coeffs) as s:
+            with LammpsSession(data, coeffs=coeffs, dimension=dim) as s:
                 e0 = s.energy()
                 m = s.minimize(etol=args.etol, ftol=args.ftol, maxiter=args.maxiter,
                                maxeval=args.maxeval)
@@ -224,6 +226,8 @@ def _hessian_argv(args) -> list[str]:
         tail += ["--angle-coeff", a]
     if args.boundary_tol is not None:
         tail += ["--boundary-tol", repr(args.boundary_tol)]
+    if getattr(args, "dimension", None) is not None:
+        tail += ["--dimension", str(args.dimension)]
     if args.delta is not None:
         tail += ["--delta", repr(args.delta)]
     if args.max_nodes is not None:

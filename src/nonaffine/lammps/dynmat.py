@@ -57,7 +57,7 @@ def check_dense_size(net, max_bytes: float = DEFAULT_MAX_BYTES) -> None:
 def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nprocs: int = 1,
                    delta: float | None = None,
                    max_bytes: float = DEFAULT_MAX_BYTES) -> tuple[sp.csr_matrix, DynmatInfo]:
-    """The 2N x 2N Hessian of ``net`` at its own positions from LAMMPS ``dynamical_matrix``.
+    """The dN x dN Hessian of ``net`` at its own positions from LAMMPS ``dynamical_matrix``.
 
     Parameters
     ----------
@@ -107,7 +107,8 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
                 # dynamical_matrix indexes atoms as if their IDs were 1..N (renumber.py)
                 data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
             variables = {"data": Path(data).resolve(), "out": out, "minimize": "no",
-                         "delta": repr(float(delta)), "cut": repr(cutoff_for(net))}
+                         "delta": repr(float(delta)), "cut": repr(cutoff_for(net)),
+                         "dim": net.dimension}
             if coeffs is not None:
                 variables["coeffs"] = Path(coeffs).resolve()
             res = run_deck(deck_path("dynmat.lmp"), variables, nprocs=nprocs)
@@ -118,7 +119,7 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
         if not out.is_file():
             raise LammpsError("LAMMPS finished but wrote no dynamical matrix")
         size = out.stat().st_size
-        H = read_dynmat(out, net.n_nodes, masses=net.mass_n, fmt="binary")
+        H = read_dynmat(out, net.n_nodes, masses=net.mass_n, fmt="binary", dim=net.dimension)
     info = DynmatInfo(runner=runner, nprocs=nprocs, delta=float(delta),
                       n_force_calls=6 * net.n_nodes, file_bytes=size, seconds=seconds,
                       peak_rss_bytes=rss)

@@ -143,8 +143,9 @@ class LammpsSession:
     """
 
     def __init__(self, data, *, cut: float | None = None, coeffs=None, styles: dict | None = None,
-                 log=None):
+                 log=None, dimension: int = 2):
         self.data = Path(data)
+        self.dim = int(dimension)  # LAMMPS ``dimension``; positions and forces are (N, dim)
         if not self.data.is_file():
             raise DataFileError(self.data, None, "no such data file")
         st = data_file_styles(self.data) if styles is None else dict(styles)
@@ -158,6 +159,8 @@ class LammpsSession:
             bad = [f"{k} = {v!r}" for k, v in variables.items() if not is_verbatim(v)]
             if bad:
                 raise LammpsError(f"LAMMPS settings must be plain words: {', '.join(bad)}")
+            if self.dim != 2:
+                variables["dim"] = str(self.dim)
             if cut is not None:
                 variables["cut"] = repr(float(cut))
             if coeffs is not None:
@@ -217,14 +220,15 @@ class LammpsSession:
     def positions(self) -> np.ndarray:
         """Current positions, (N, 2), ascending atom ID."""
         x = self.lmp.gather_atoms_subset("x", 1, 3, self.n_atoms, self._ids_ptr)
-        return np.ctypeslib.as_array(x).reshape(self.n_atoms, 3)[:, :2].copy()
+        return np.ctypeslib.as_array(x).reshape(self.n_atoms, 3)[:, :self.dim].copy()
 
     def set_positions(self, r_nc: np.ndarray) -> None:
         r = np.asarray(r_nc, dtype=float)
-        if r.shape != (self.n_atoms, 2):
-            raise ValueError(f"positions must have shape ({self.n_atoms}, 2), got {r.shape}")
-        self._x_buf[:, :2] = r
-        self._x_buf[:, 2] = 0.0
+        if r.shape != (self.n_atoms, self.dim):
+            raise ValueError(f"positions must have shape ({self.n_atoms}, {self.dim}), got {r.shape}")
+        self._x_buf[:, :self.dim] = r
+        if self.dim == 2:
+            self._x_buf[:, 2] = 0.0
         ptr = self._x_buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         try:
             self.lmp.scatter_atoms_subset("x", 1, 3, self.n_atoms, self._ids_ptr, ptr)
@@ -245,7 +249,7 @@ class LammpsSession:
             f = self.lmp.gather_atoms_subset("f", 1, 3, self.n_atoms, self._ids_ptr)
         except Exception as exc:
             raise LammpsRunError(f"LAMMPS: {clean_lammps_message(str(exc))}") from None
-        return np.ctypeslib.as_array(f).reshape(self.n_atoms, 3)[:, :2].copy()
+        return np.ctypeslib.as_array(f).reshape(self.n_atoms, 3)[:, :self.dim].copy()
 
     def energy(self) -> float:
         """Total potential energy at the last run (not normalised by N)."""
@@ -391,7 +395,8 @@ def network_session(net, *, data=None, coeffs=None, log=None):
                                                             "bond_coeff * 0.0 1.0\n"))
         elif not ids_are_consecutive(net.atom_id_n):
             data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
-        with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log) as s:
+        with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log,
+                           dimension=net.dimension) as s:
             if s.n_atoms != n or not ids_are_consecutive(s.atom_id_n):
                 raise LammpsError(
                     f"LAMMPS read {s.n_atoms} atoms from {data}, but the network has "

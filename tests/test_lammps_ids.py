@@ -260,7 +260,7 @@ def test_renumber_refuses_to_overwrite_its_input(files, tmp_path, capsys):
     src = tmp_path / "n.data"
     src.write_text(files["pruned"].read_text())
     assert main(["renumber", str(src), "--out", str(src)]) == 2
-    assert "is the input file" in capsys.readouterr().err
+    assert "is the same file as the input" in capsys.readouterr().err
     assert src.read_text() == files["pruned"].read_text()
 
 

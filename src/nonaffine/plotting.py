@@ -217,7 +217,7 @@ def plot_network(path, net, U_d, omega, title="", max_markers=MAX_MARKERS, max_a
                   scale_units="xy", scale=scale, width=0.0022, color="crimson", zorder=4)
     ax.quiverkey(q, 0.80, 1.015, key, f"{key:g} (Re U minus affine, length units)", labelpos="W",
                  coordinates="axes", fontproperties={"size": 7})
-    fig.colorbar(mappable, ax=ax, shrink=0.75, label=(r"$|U_y|^2/|U|^2$" if net.dimension == 2 else r"$(|U_y|^2+|U_z|^2)/|U|^2$") + " (" + what + ")")
+    fig.colorbar(mappable, ax=ax, shrink=0.75, label=(r"$|U_y|^2/|U|^2$" if np.asarray(net.r_nc).shape[1] == 2 else r"$(|U_y|^2+|U_z|^2)/|U|^2$") + " (" + what + ")")
     ax.set_aspect("equal")
     ax.autoscale()
     ax.set_xlabel(r"$x$ (length units)")

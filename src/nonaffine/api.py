@@ -91,7 +91,7 @@ def check_frequencies(omega_w) -> np.ndarray:
 
 
 def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
-                  floppy_tol: float = modal.DEFAULT_FLOPPY_TOL, hessian=None,
+                  floppy_tol: float | None = None, hessian=None,
                   basis: modal.ModalBasis | None = None) -> Modes:
     """All modes of the network by dense eigen-decomposition (eigenvalues only if not ``vectors``)."""
     drag = check_positive("drag", drag)
@@ -107,7 +107,7 @@ def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
                  floppy_tol=basis.floppy_tol, drag=drag, n_nodes=net.n_nodes)
 
 
-def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: float = modal.DEFAULT_FLOPPY_TOL,
+def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: float | None = None,
                        hessian=None, progress: bool = False) -> tuple[Modes, partial.PartialModes]:
     """The k slowest non-floppy modes (and all floppy ones) by shift-invert block Krylov: relaxation
     times and IPR at sizes where the dense decomposition does not fit. ``Modes.distribution``
@@ -119,18 +119,20 @@ def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: f
     ipr = obs.inverse_participation(pm.h_da)
     modes = Modes(lambda_a=pm.lambda_a, tau_a=obs.relaxation_times(pm.lambda_a, drag), ipr_a=ipr,
                   participation_a=obs.participation_ratio(ipr, net.n_nodes), floppy_a=pm.floppy_a,
-                  floppy_tol=floppy_tol, drag=drag, n_nodes=net.n_nodes)
+                  floppy_tol=pm.floppy_tol, drag=drag, n_nodes=net.n_nodes)
     return modes, pm
 
 
 def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0,
-                    balance: bool = False, solver: str = "auto", floppy_tol: float = modal.DEFAULT_FLOPPY_TOL,
+                    balance: bool = False, solver: str = "auto", floppy_tol: float | None = None,
                     hessian=None, nonaffinity: bool = True, per_node: bool = False,
                     keep_displacements: bool = False, basis: modal.ModalBasis | None = None,
                     progress: bool = False, rtol: float = 1e-6) -> tuple[Spectra, modal.ModalBasis | None]:
     """G'(w), G''(w), Gamma(w) of ``net`` driven by the boundary shear force.
 
     ``rtol`` is the requested relative accuracy of G' and G'' (each, at every frequency);
+    ``floppy_tol`` the relative floppy threshold (None, the default: chosen from the spectrum by
+    :func:`solvers.floppy.floppy_threshold`; ``spectra.info.floppy_tol`` reports the one used);
     ``solver="auto"`` picks the cheapest route that meets it (:func:`solvers.choose_solver`),
     and ``spectra.info`` reports the route taken and its achieved error estimate.
 
@@ -152,7 +154,7 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
     t = time.perf_counter()
     if name == "modal":
         U_wd, info, basis = modal.solve(H, drive.f_d, omega_w, drag=drag, rtol=rtol, floppy_tol=floppy_tol,
-                                         basis=basis)
+                                         basis=basis, read_d=drive.r_d)
     elif name == "krylov":
         U_wd, info = krylov.solve(H, drive.f_d, omega_w, drag=drag, rtol=rtol, read_d=drive.r_d,
                                   floppy_tol=floppy_tol, progress=progress)

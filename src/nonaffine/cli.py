@@ -56,8 +56,7 @@ def _add_network_args(p):
     p.add_argument("--prune", action="store_true", help="keep only the largest connected component")
     p.add_argument("--top", type=_int_list, help="atom IDs of the top boundary (instead of the height rule)")
     p.add_argument("--bottom", type=_int_list, help="atom IDs of the bottom boundary")
-    p.add_argument("--floppy-tol", type=float, default=1e-10,
-                   help="a mode is floppy if lambda <= tol * lambda_max (default 1e-10)")
+    p.add_argument("--floppy-tol", type=float, default=None, help="a mode is floppy if |lambda| <= tol * lambda_max (default: chosen from the spectrum)")
 
 
 def _load_network(args):

@@ -1,6 +1,8 @@
 """The rigid part of a network: remove every node that moves in a non-trivial floppy mode.
 
-A floppy mode (lambda_a <= floppy_tol lambda_max, CONVENTIONS.md "Modes") only flows: it has
+A floppy mode (|lambda_a| <= floppy_tol lambda_max, docs/conventions.md "Modes"; by default
+floppy_tol is chosen from the spectrum, :func:`nonaffine.solvers.floppy.floppy_threshold`, the
+same policy as every solver's) only flows: it has
 u'_a = 0 and u''_a = f_a / (zeta w), so when the boundary drive has a component on it the strain
 diverges as w -> 0 and G' -> 0 instead of showing the plateau of a solid. Peptide networks
 (:func:`nonaffine.generators.peptide.snapshot_to_network`) have such parts even after pruning to
@@ -91,18 +93,22 @@ class RigidityReport:
                 f"{self.n_trivial} trivial")
 
 
-def floppy_subspace(H, *, floppy_tol: float = modal.DEFAULT_FLOPPY_TOL, method: str = "auto"):
-    """Orthonormal basis (2N, M) of the floppy modes of H and the method used."""
+def floppy_subspace(H, *, floppy_tol: float | None = None, method: str = "auto",
+                    return_tol: bool = False):
+    """Orthonormal basis (2N, M) of the floppy modes of H and the method used (and the relative
+    threshold used, given or chosen from the spectrum, with ``return_tol``)."""
     n = H.shape[0]
     if method == "auto":
         method = "dense" if n <= DENSE_MAX_DOF else "shift-invert"
     if method == "dense":
         basis = modal.decompose(H, floppy_tol=floppy_tol, vectors=True)
-        return basis.h_da[:, basis.floppy_a], method
+        out = basis.h_da[:, basis.floppy_a], method
+        return (*out, basis.floppy_tol) if return_tol else out
     if method != "shift-invert":
         raise ValueError(f"unknown method {method!r}")
     pm = partial.slowest_modes(H, 1, floppy_tol=floppy_tol, vectors=True, max_floppy=n // 2)
-    return pm.h_da[:, pm.floppy_a], method
+    out = pm.h_da[:, pm.floppy_a], method
+    return (*out, pm.floppy_tol) if return_tol else out
 
 
 def trivial_modes(net: Network) -> np.ndarray:
@@ -153,7 +159,7 @@ def relative_motion(net: Network, F_da: np.ndarray, T_dk: np.ndarray,
     return (P_nk**2).sum(axis=1)
 
 
-def rigid_part(net: Network, *, floppy_tol: float = modal.DEFAULT_FLOPPY_TOL,
+def rigid_part(net: Network, *, floppy_tol: float | None = None,
                motion_tol: float = DEFAULT_MOTION_TOL, method: str = "auto",
                max_iterations: int = MAX_ITERATIONS) -> tuple[Network, RigidityReport]:
     """The largest rigid part of ``net``: only trivial floppy modes are left.
@@ -164,7 +170,9 @@ def rigid_part(net: Network, *, floppy_tol: float = modal.DEFAULT_FLOPPY_TOL,
         Any network with a top and a bottom boundary. Its own Hessian (bending included, at
         full strength) decides what is floppy.
     floppy_tol : float
-        Relative eigenvalue threshold of a floppy mode (as everywhere, default 1e-10).
+        Relative eigenvalue threshold of a floppy mode; None (default): chosen from the spectrum
+        in every round, as everywhere (:func:`nonaffine.solvers.floppy.floppy_threshold`); the
+        report gives the largest used.
     motion_tol : float
         A node moves if its summed squared relative motion over the (normalised) floppy basis
         exceeds this (default 1e-8; eigen-solver noise is many orders below).
@@ -187,9 +195,11 @@ def rigid_part(net: Network, *, floppy_tol: float = modal.DEFAULT_FLOPPY_TOL,
     used = method
     n_trivial = 2
     current = net
+    tols = []
     for _ in range(max_iterations):
         H = assemble_hessian(current)
-        F_da, used = floppy_subspace(H, floppy_tol=floppy_tol, method=method)
+        F_da, used, tol = floppy_subspace(H, floppy_tol=floppy_tol, method=method, return_tol=True)
+        tols.append(tol)
         T_dk = trivial_modes(current)
         n_trivial = T_dk.shape[1]
         floppy_counts.append(F_da.shape[1])
@@ -215,6 +225,6 @@ def rigid_part(net: Network, *, floppy_tol: float = modal.DEFAULT_FLOPPY_TOL,
     report = RigidityReport(n_nodes_in=n_in, n_nodes_out=current.n_nodes,
                             removed_per_iteration=tuple(removed),
                             floppy_per_iteration=tuple(floppy_counts), n_trivial=n_trivial,
-                            method=used, floppy_tol=floppy_tol, motion_tol=motion_tol,
+                            method=used, floppy_tol=float(max(tols)), motion_tol=motion_tol,
                             seconds=time.perf_counter() - t0)
     return current, report

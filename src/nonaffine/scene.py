@@ -47,7 +47,7 @@ errors naming the key.
 
     [solver]
     name = "auto"             # "auto" | "modal" | "direct"                            [auto]
-    floppy_tol = 1e-10        # floppy if lambda <= floppy_tol * lambda_max            [1e-10]
+    floppy_tol = 1e-12        # floppy if |lambda| <= floppy_tol * lambda_max   [from the spectrum]
     rtol = 1e-6               # requested relative accuracy of G', G'' (auto picks the route) [1e-6]
     slowest_modes = 0         # 0: modes by the dense decomposition (up to 20,000 dof); K > 0: [0]
                               # the K slowest by shift-invert Krylov and the relaxation-time
@@ -148,7 +148,7 @@ class FrequencySpec:
 @dataclass(frozen=True)
 class SolverSpec:
     name: str = "auto"
-    floppy_tol: float = 1e-10
+    floppy_tol: float | None = None  # None: chosen from the spectrum (solvers.floppy)
     rtol: float = 1e-6
     slowest_modes: int = 0
 
@@ -219,6 +219,7 @@ _TABLES = {f.name: f for f in fields(Scene) if f.name not in ("source", "text", 
 def _check_type(path, key, value, hint):
     name = f"{key}"
     origin = getattr(hint, "__origin__", None)
+    hint = float if hint == (float | None) else hint  # optional numbers: absent is None
     if hint is bool:
         if not isinstance(value, bool):
             raise SceneError(path, name, f"must be true or false, got {value!r}")
@@ -270,7 +271,7 @@ def _validate(scene: Scene) -> Scene:
     if bool(n.top) != bool(n.bottom):
         raise SceneError(p, "network.top" if not n.top else "network.bottom",
                          "name both the top and the bottom boundary, or neither")
-    for key, v in (("physics.drag", ph.drag), ("drive.f0", scene.drive.f0), ("solver.floppy_tol", so.floppy_tol),
+    for key, v in (("physics.drag", ph.drag), ("drive.f0", scene.drive.f0), ("solver.floppy_tol", 0.5 if so.floppy_tol is None else so.floppy_tol),
                    ("solver.rtol", so.rtol)):
         if not (np.isfinite(v) and v > 0):
             raise SceneError(p, key, f"must be positive, got {v}")

@@ -14,9 +14,14 @@ vectors. H is projected to T = V^T H V = Q Theta Q^T (small and dense), and for 
 
 with the in-phase and out-of-phase parts written mode by mode as in the modal route, so neither
 is a difference of nearly equal numbers at any w. Ritz values at or below ``floppy_tol``
-theta_max are floppy: treated as exactly zero like the modal route does.
+theta_max are floppy: treated as exactly zero like the modal route does. The default floppy_tol
+(None) is chosen from the Ritz values themselves at every step by
+:func:`.floppy.floppy_threshold` (the rational Krylov space holds the slowest modes the drive and
+the read-out reach, floppy ones included), and what counting them floppy may cost (their true
+eigenvalue up to |theta| + n eps lambda_max) is added to the error estimate.
 
-Poles: the swept band (clipped to [floppy_tol, 1] lambda_max) cut into log-intervals of at most
+Poles: the swept band (clipped to [tol, 1] lambda_max, tol the given floppy_tol or, by default,
+the round-off level n eps) cut into log-intervals of at most
 four decades, one pole at each centre: two poles for 1e-7..1e3 at lambda_max ~ 6. A solve with
 the factors costs ~1/40 of a factorisation, so each pole gets up to ``max_power`` = 30 powers
 before a new pole is placed at the worst frequency.
@@ -24,7 +29,7 @@ before a new pole is placed at the worst frequency.
 Error estimate and stopping: every pole gets one more power per step until the error estimate
 of G' and of G'' is below ``SAFETY * rtol`` at every frequency. The estimate is the change
 between two successive subspaces corrected for slow convergence: with the contraction rho
-(the ratio of the last two changes, clipped to [1/2, RHO_MAX]) the error left is
+(the ratio of the last two changes, clipped to [RHO_MIN, RHO_MAX]) the error left is
 rho / (1 - rho) times the change. The returned solution is the later subspace's; tests check
 the estimate against ``direct``. The true residual ||(H + i w zeta) U - f|| / ||f|| is
 computed for every frequency (without forming it) and reported too.
@@ -52,15 +57,21 @@ import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
 from .base import SolveInfo
+from .floppy import resolve as resolve_floppy_tol, roundoff_level
 from .modal import NEGLIGIBLE_FLOPPY_FORCE  # below it ||P_floppy f|| / ||f|| is round-off
+from .modal import floppy_bound, floppy_error, moduli_error
 
-DEFAULT_FLOPPY_TOL = 1e-10
+DEFAULT_FLOPPY_TOL = None  # None: chosen from the Ritz values (.floppy.floppy_threshold)
 POLE_RATIO = 1e4  # each initial pole serves up to four decades of w zeta (measured: fewer
 # factorisations and more solves per pole are the cheaper trade; one solve is ~1/40 of a factorisation)
 SAFETY = 0.5  # stop when the error estimate is below SAFETY * rtol
 RHO_MAX = 0.9  # the contraction per step assumed at most (error estimate <= 9 x the change)
+RHO_MIN = 0.75  # and at least (estimate >= 3 x the change: at 1/2 it was 1.5x below the true
+# error at some frequencies, tests/test_defaults_extremes.py)
 SERIES_RATIO = 1.2  # the high-frequency series serves w zeta >= SERIES_RATIO lambda_max
 SERIES_TOL = 1e-20  # its last term, relative to |f| (with the 1 / (w zeta) the amplitudes get)
+SERIES_ERROR = 20 * np.finfo(float).eps  # the series' error estimate of G', G'': round-off of
+# its sums (measured: up to 4 eps against direct, tests/test_defaults_extremes.py)
 N_POLY = 5  # H^i [f, r], i = 1..N_POLY: the high-frequency expansion to (lambda / w zeta)^5
 
 
@@ -155,17 +166,38 @@ def _moduli_shape(gamma_w):
 class _Projection:
     """T = V^T H V = Q Theta Q^T; the Ritz coefficients of U(w), cancellation-free."""
 
-    def __init__(self, basis: _Basis, f_d, r_d, floppy_tol):
+    def __init__(self, basis: _Basis, f_d, r_d, floppy_tol, lam_top):
         V, HV = basis.active, basis.HV[:, :basis.m]
         T = V.T @ HV
         T = 0.5 * (T + T.T)
         self.theta_j, self.Q = sla.eigh(T)
         scale = max(float(np.abs(self.theta_j).max()), np.finfo(float).tiny)
-        self.floppy_j = np.abs(self.theta_j) <= floppy_tol * scale
+        self.floppy_tol = resolve_floppy_tol(floppy_tol, self.theta_j, scale, V.shape[0])
+        self.lam_scale = scale
+        self.floppy_j = np.abs(self.theta_j) <= self.floppy_tol * scale
         self.theta_used_j = np.where(self.floppy_j, 0.0, self.theta_j)
         self.g_j = self.Q.T @ (V.T @ f_d)
         self.r_j = self.Q.T @ (V.T @ r_d)
         self.basis = basis
+
+    def floppy_error(self, omega_w, drag, gamma_w, drop_floppy: bool):
+        """Relative errors of G' and G'' (each (n_omega,)) that counting the floppy Ritz values as
+        zero may cause if their true eigenvalue is up to |theta| + n eps lambda_max
+        (modal.floppy_bound, modal.floppy_error),
+        or, where they are dropped (a round-off drive), their whole terms |r_j g_j| / (w zeta)."""
+        fl = self.floppy_j
+        wz = np.asarray(omega_w, float) * drag
+        if drop_floppy:
+            d1 = np.zeros(wz.size)
+            d2 = float(np.sum(np.abs(self.r_j[fl] * self.g_j[fl]))) / wz
+        else:
+            d1, d2 = floppy_error(floppy_bound(self.theta_j[fl], self.lam_scale, self.basis.H.shape[0]),
+                                  self.r_j[fl], self.g_j[fl], omega_w, drag)
+        C = self.coefficients(omega_w, drag, False)
+        eps = np.finfo(float).eps
+        d1 = d1 + eps * (np.abs(C.real) @ np.abs(self.r_j))
+        d2 = d2 + eps * (np.abs(C.imag) @ np.abs(self.r_j))
+        return moduli_error(gamma_w, d1, d2)
 
     def floppy_force(self, norm_f) -> float:
         return float(np.linalg.norm(self.g_j[self.floppy_j]) / norm_f)
@@ -276,7 +308,7 @@ def true_residuals(H, f_d, omega_w, drag, U_wd) -> np.ndarray:
 
 
 def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
-          floppy_tol: float = DEFAULT_FLOPPY_TOL, poles=None, pole_ratio: float = POLE_RATIO,
+          floppy_tol: float | None = DEFAULT_FLOPPY_TOL, poles=None, pole_ratio: float = POLE_RATIO,
           max_power: int = 30, max_poles: int = 12, max_dim: int = 600,
           series_ratio: float | None = SERIES_RATIO, progress: bool = False):
     """U_wd for all frequencies from one rational Krylov subspace. Returns (U_wd, SolveInfo).
@@ -291,6 +323,9 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
         Requested relative accuracy of G' and G'' (each, at every frequency), read out through
         ``read_d`` (default: the compliance f . U).
     read_d : (2N,) float or None, the strain read-out r (gamma* = r . U)
+    floppy_tol : float or None, Ritz values |theta| <= floppy_tol lambda_max are floppy; None
+        (default): chosen from the Ritz values by :func:`.floppy.floppy_threshold` (reported in
+        ``SolveInfo.floppy_tol``), and the poles reach down to the round-off level n eps
     poles : sequence of float or None, initial real poles (default: :func:`initial_poles`, one at
         the centre of each log-interval of at most ``pole_ratio`` across the swept w zeta)
     max_power, max_poles, max_dim : limits of the growth; SolverError when rtol is not met.
@@ -300,8 +335,8 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
         a few dozen sparse products for all of them); None: the subspace serves every frequency.
 
     The returned SolveInfo has ``error_estimate`` the largest estimated relative error of G' or
-    G'' (the change between the last two subspaces times rho / (1 - rho); SERIES_TOL where the
-    series serves);
+    G'' (the change between the last two subspaces times rho / (1 - rho), plus what counting
+    the floppy Ritz values as zero may cost; SERIES_ERROR, round-off, where the series serves);
     ``extra`` holds ``residual`` (the largest relative residual ||(H + i w zeta) U - f|| / ||f||
     of the returned U), ``residual_w`` per frequency, ``error_w`` (the estimate per frequency),
     ``poles``, ``powers`` (solves per pole), ``dim``, ``history`` (the estimate after each
@@ -337,8 +372,9 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
     lam_top = lam_bound
     loop_w = ~series_w  # the frequencies the subspace's stopping test watches
     omega_sub = omega_w[loop_w] if loop_w.any() else omega_w[:1]
+    pole_floor = roundoff_level(n) if floppy_tol is None else floppy_tol
     if poles is None:
-        poles = initial_poles(omega_sub, drag, lam_top, pole_ratio, floor=floppy_tol)
+        poles = initial_poles(omega_sub, drag, lam_top, pole_ratio, floor=pole_floor)
     poles = [float(s) for s in poles]
     if min(poles) <= 0:
         raise SolverError(f"poles must be positive (H + s must be definite), got {min(poles)}")
@@ -372,17 +408,19 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
     est_s = np.full(omega_sub.size, np.inf)  # the error estimate per frequency
     change_s = np.full(omega_sub.size, np.nan)  # the change of the step before
     while True:
-        proj = _Projection(basis, f_d, r_d, floppy_tol)
+        proj = _Projection(basis, f_d, r_d, floppy_tol, lam_bound)
         drop_floppy = proj.floppy_force(norm_f) < NEGLIGIBLE_FLOPPY_FORCE
         C_sj = proj.coefficients(omega_sub, drag, drop_floppy)
-        G1, G2 = _moduli_shape(C_sj @ proj.r_j)
+        gamma_s = C_sj @ proj.r_j
+        G1, G2 = _moduli_shape(gamma_s)
+        floor_s = np.maximum(*proj.floppy_error(omega_sub, drag, gamma_s, drop_floppy))
         if prev is not None:
             with np.errstate(divide="ignore", invalid="ignore"):
                 ch = np.maximum(np.abs(G1 - prev[0]) / np.abs(G1), np.abs(G2 - prev[1]) / np.abs(G2))
                 ch = np.where(np.isfinite(ch), ch, np.inf)
                 # geometric convergence at rate rho: the error left is rho / (1 - rho) times the
-                # change; rho from the last two changes, at least 1/2, at most RHO_MAX
-                rho = np.clip(ch / change_s, 0.5, RHO_MAX)
+                # change; rho from the last two changes, at least RHO_MIN, at most RHO_MAX
+                rho = np.clip(ch / change_s, RHO_MIN, RHO_MAX)
                 rho = np.where(np.isfinite(rho), rho, RHO_MAX)
             est_s = ch * rho / (1 - rho)
             change_s = ch
@@ -399,7 +437,7 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
         if not first and min(powers) >= max_power and len(lus) < max_poles:
             # every pole has had its powers: a new one at the worst frequency
             worst = int(np.argmax(est_s))
-            s = max(omega_sub[worst] * drag, floppy_tol * lam_top)
+            s = max(omega_sub[worst] * drag, pole_floor * lam_top)
             poles.append(s)
             add_pole(s)
             change_s[:] = np.nan  # a new pole: a new sequence
@@ -430,16 +468,20 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
         C_sj = proj.coefficients(omega_w[sub_w], drag, drop_floppy)
         U_wd[sub_w] = proj.displacements(C_sj)
         res_w[sub_w] = proj.residual_norms(C_sj, omega_w[sub_w], drag, f_d) / norm_f
-    err_w = np.full(omega_w.size, SERIES_TOL)
-    if loop_w.any():
-        err_w[loop_w] = est_s
-    err_w[series_w] = SERIES_TOL
+    err_w = np.full(omega_w.size, SERIES_ERROR)
+    if loop_w.any():  # the subspace's convergence, plus what the floppy count may cost
+        err_w[loop_w] = est_s + floor_s
+    err_w[series_w] = SERIES_ERROR
     floppy_frac = proj.floppy_force(norm_f)
     if not drop_floppy:
         warnings.warn(f"the drive has a share {floppy_frac:.2e} on floppy modes: the network flows "
                       "(G' -> 0 as w -> 0)", RuntimeWarning, stacklevel=2)
+    if err_w.max() > rtol:
+        warnings.warn(f"krylov: achieved error estimate {err_w.max():.1e} is above the requested rtol "
+                      f"{rtol:g} (round-off, or floppy modes driven at w zeta near their threshold "
+                      f"{proj.floppy_tol:.1e} lambda_max)", RuntimeWarning, stacklevel=2)
     info = SolveInfo(solver="krylov", error_estimate=float(err_w.max()), n_factorizations=len(lus),
-                     n_floppy=int(proj.floppy_j.sum()), floppy_tol=floppy_tol,
+                     n_floppy=int(proj.floppy_j.sum()), floppy_tol=proj.floppy_tol,
                      floppy_force_fraction=floppy_frac, seconds=time.perf_counter() - t0,
                      extra=dict(residual=float(res_w.max()), residual_w=res_w, error_w=err_w,
                                 poles=poles, powers=list(powers), dim=basis.m, history=history,

@@ -4,7 +4,9 @@ H - sigma I is factorised once, with a slightly negative shift sigma = -shift_re
 that it is positive definite even with floppy modes (exact zero eigenvalues), and the Krylov
 space is built with (H - sigma)^-1, whose largest eigenvalues are H's smallest; Rayleigh-Ritz
 with H gives the pairs (:func:`block_krylov_slowest`). Floppy modes (|lambda| <= floppy_tol
-lambda_max, as in the modal route) are found first, all at once, by block inverse iteration
+lambda_max, as in the modal route; by default floppy_tol is chosen from the Ritz values of the
+inverse-iteration block, which holds the floppy modes and the softest real ones above them, by
+:func:`.floppy.floppy_threshold`) are found first, all at once, by block inverse iteration
 with the same factors; they are counted, returned with lambda = 0, and projected out of the
 Krylov space. Memory is the factor plus the (2N, ~5K) basis and H times it, never (2N)^2.
 
@@ -23,9 +25,10 @@ import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
 from ..errors import SolverError
+from .floppy import resolve as resolve_floppy_tol
 from .krylov import factorize_spd
 
-DEFAULT_FLOPPY_TOL = 1e-10
+DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)
 DEFAULT_SHIFT_REL = 1e-7
 DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
 DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
@@ -43,7 +46,7 @@ class PartialModes:
     lambda_raw_a : (M,) float eigenvalues as computed
     h_da : (2N, M) float or None   normalised eigenvectors
     floppy_a : (M,) bool      floppy modes
-    floppy_tol : float        relative threshold (to lambda_max)
+    floppy_tol : float        relative threshold (to lambda_max), given or chosen
     lambda_max : float        the largest eigenvalue of H (Lanczos estimate, 1e-8 relative)
     shift : float             sigma used (negative)
     residual : float          largest ||H h - lambda h|| / lambda_max over the returned pairs
@@ -81,9 +84,16 @@ def largest_eigenvalue(H, *, tol: float = 1e-8) -> float:
     return float(spla.eigsh(H, k=1, which="LA", tol=tol, v0=v0, return_eigenvectors=False)[0])
 
 
-def floppy_space(H, solve, lam_max: float, *, floppy_tol: float = DEFAULT_FLOPPY_TOL, block: int = 32,
-                 max_iter: int = 60, max_floppy: int | None = None, seed: int = 2) -> np.ndarray:
-    """An orthonormal basis (n, n_floppy) of the floppy space, ||H z|| <= floppy_tol lambda_max.
+def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, block: int = 32,
+                 max_iter: int = 60, max_floppy: int | None = None, seed: int = 2,
+                 return_tol: bool = False):
+    """An orthonormal basis (n, n_floppy) of the floppy space, ||H z|| <= floppy_tol lambda_max
+    (and the relative threshold used, with ``return_tol``).
+
+    ``floppy_tol`` None (default): at every check the threshold is chosen from the block's Ritz
+    values (:func:`.floppy.floppy_threshold`); the block always keeps at least 8 directions
+    beyond the floppy ones, so the softest real modes are in it and a gap above the round-off
+    floppy values is seen.
 
     Block inverse (subspace) iteration with ``solve`` = (H - sigma)^-1, sigma < 0 slightly: the
     floppy directions grow by (lambda_min - sigma) / (-sigma) per step against the rest. A
@@ -95,8 +105,8 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float = DEFAULT_FLOPPY
     max_floppy = n // 4 if max_floppy is None else max_floppy
     rng = np.random.default_rng(seed)
     X = np.linalg.qr(rng.standard_normal((n, min(block, n))))[0]
-    thresh = floppy_tol * lam_max
     previous = -1
+    thresh = tol = np.nan
     for it in range(max_iter):
         X = np.linalg.qr(solve(np.asfortranarray(X)))[0]
         if it % 2 == 0:
@@ -105,6 +115,8 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float = DEFAULT_FLOPPY
         theta, Y = np.linalg.eigh(X.T @ HX)
         Z, HZ = X @ Y, HX @ Y
         res = np.linalg.norm(HZ - Z * theta[None, :], axis=0)
+        tol = resolve_floppy_tol(floppy_tol, theta, lam_max, n)
+        thresh = tol * lam_max
         floppy = theta <= thresh
         n_f = int(floppy.sum())
         if n_f > max_floppy:
@@ -125,7 +137,7 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float = DEFAULT_FLOPPY
             Zf = Z[:, floppy]
             for _ in range(2 if n_f else 0):
                 Zf = np.linalg.qr(solve(np.asfortranarray(Zf)))[0]
-            return Zf
+            return (Zf, tol) if return_tol else Zf
         previous = n_f
         X = Z
     raise SolverError(f"floppy space not converged in {max_iter} block iterations")
@@ -198,7 +210,7 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
             next_check = min(max(int(CHECK_GROWTH * m), m + block), max_dim)
 
 
-def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
+def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
                   shift_rel: float = DEFAULT_SHIFT_REL, vectors: bool = True, tol: float = DEFAULT_RES_TOL,
                   max_floppy: int | None = None, block: int = DEFAULT_BLOCK,
                   progress: bool = False) -> PartialModes:
@@ -212,7 +224,8 @@ def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
     ----------
     H : (2N, 2N) sparse symmetric positive semi-definite
     k : int, non-floppy modes wanted
-    floppy_tol : float, |lambda| <= floppy_tol lambda_max is floppy
+    floppy_tol : float or None, |lambda| <= floppy_tol lambda_max is floppy (None: chosen from
+        the spectrum, :func:`floppy_space`; reported in ``PartialModes.floppy_tol``)
     shift_rel : float, sigma = -shift_rel lambda_max
     vectors : bool, also return eigenvectors
     tol : float, wanted residual ||H h - lambda h|| / lambda_max of every pair. The eigenvalues
@@ -227,7 +240,8 @@ def slowest_modes(H, k: int, *, floppy_tol: float = DEFAULT_FLOPPY_TOL,
     lam_max = largest_eigenvalue(H)
     sigma = -shift_rel * lam_max
     lu = factorize_spd(H - sigma * sp.identity(n, format="csc"))
-    F = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy)
+    F, floppy_tol = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
+                                 return_tol=True)
     n_floppy = F.shape[1]
     if not 0 < k < n - n_floppy - 2:
         raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes ({n_floppy} floppy), "

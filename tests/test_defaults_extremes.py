@@ -169,3 +169,25 @@ def test_default_scene_no_longer_pins_the_threshold():
     text = files("nonaffine").joinpath("data/default_scene.toml").read_text()
     assert "floppy_tol" not in text.split("[solver]")[1].split("[")[0]
     assert load_scene(files("nonaffine").joinpath("data/default_scene.toml")).solver.floppy_tol is None
+    assert load_scene().solver.floppy_tol is None
+    # an explicit one still works
+    from nonaffine.scene import parse_scene
+
+    assert parse_scene("[solver]\nfloppy_tol = 1e-12\n").solver.floppy_tol == 1e-12
+
+
+@pytest.mark.parametrize("method", ["dense", "shift-invert"])
+def test_rigid_part_counts_floppy_by_the_same_policy(method):
+    """Bending 1e-10: the bending modes at 1e-11 lambda_max are real, so the rigid part keeps
+    their nodes (only the translations are floppy); at bending 0 the dangling parts go. Both
+    ways of finding the floppy space agree, and the report gives the threshold chosen."""
+    from nonaffine.rigidity import rigid_part
+
+    soft = lattice(1e-10)
+    kept, report = rigid_part(soft, method=method)
+    assert kept.n_nodes == soft.n_nodes and report.floppy_per_iteration == (2,)
+    assert report.floppy_tol < 1e-10
+    hinged = lattice(0.0)
+    kept, report = rigid_part(hinged, method=method)
+    assert kept.n_nodes < hinged.n_nodes and report.n_floppy_final == 2
+    assert report.floppy_tol == pytest.approx(floppy.roundoff_level(2 * kept.n_nodes), rel=1.0)

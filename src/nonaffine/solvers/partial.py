@@ -33,6 +33,7 @@ DEFAULT_SHIFT_REL = 1e-7
 DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
 DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
 # larger blocks need a larger basis: 200 modes took 1,128 vectors at 24, 1,008 at 8)
+CLUSTER_REL = 1e-9  # modes below this (x lambda_max, 1/100 of the shift) converge with the floppy ones
 CHECK_GROWTH = 1.15  # check the Ritz pairs each time the basis has grown by 15 %
 
 
@@ -121,7 +122,11 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
         n_f = int(floppy.sum())
         if n_f > max_floppy:
             raise SolverError(f"more than {max_floppy} floppy modes: use the modal route")
-        if n_f > X.shape[1] - 8 and X.shape[1] < n:  # the block may not hold them all: widen it
+        # the block must hold every mode the shift-invert cannot tell from a floppy one (soft
+        # bending modes at bending 1e-10: 222 below 1e-9 lambda_max beside 17 floppy at 12,784
+        # dof, which a block of 32 that counted only the floppy ones never converged on)
+        n_cluster = max(n_f, int((theta <= CLUSTER_REL * lam_max).sum()))
+        if n_cluster > X.shape[1] - 8 and X.shape[1] < n:  # the block may not hold them all: widen it
             extra = min(X.shape[1], n - X.shape[1])
             X = np.linalg.qr(np.column_stack([Z, rng.standard_normal((n, extra))]))[0]
             previous = -1

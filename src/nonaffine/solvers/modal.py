@@ -42,6 +42,7 @@ from .floppy import resolve as resolve_floppy_tol, roundoff_level
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)
 MODAL_SAFETY = 10.0  # the refinement's next correction, times this, estimates what is left
+MAX_REFINE = 3  # refinement steps at most (one unless the error estimate is above rtol / 10)
 NEGLIGIBLE_FLOPPY_FORCE = 1e-9  # ||P_floppy f|| / ||f|| above this: the drive makes the network flow
 # A dense decomposition needs about 3 (2N)^2 doubles with vectors: 20,000 dof is ~10 GB, the
 # practical limit on this class of machine (NOTES-interop.md).
@@ -120,8 +121,8 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float | None = None,
     ``rtol``: exact up to round-off; a RuntimeWarning if the error estimate (of G' and G'',
     read out by ``read_d``, default f; module docstring) is above it.
 
-    With ``refine`` (default) one step of iterative refinement follows, the modal operator
-    applied to the sparse residual: it brings the absolute error of nodes whose amplitude is
+    With ``refine`` (default) one step of iterative refinement follows (up to MAX_REFINE while
+    the error estimate is above rtol / 10), the modal operator applied to the sparse residual: it brings the absolute error of nodes whose amplitude is
     many orders below the largest (deep inside the network at high w) from eps max|U| down to
     about eps times their own size, which the non-affinity needs.
     """
@@ -133,13 +134,20 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float | None = None,
     omega_w = np.asarray(omega_w, float)
     f_a = basis.h_da.T @ f_d
     U_wd = mode_coefficients(basis, f_a, omega_w, drag) @ basis.h_da.T
-    if refine:
-        R_wd = _residual_vectors(H, f_d, omega_w, drag, U_wd, basis)
-        U_wd -= _apply_modal(basis, R_wd, omega_w, drag)
     norm_f = np.linalg.norm(f_d) or 1.0
-    R_wd = _residual_vectors(H, f_d, omega_w, drag, U_wd, basis)
-    residual_w = np.linalg.norm(R_wd, axis=1) / norm_f
     r_d = f_d if read_d is None else np.asarray(read_d, float)
+    R_wd = _residual_vectors(H, f_d, omega_w, drag, U_wd, basis)
+    for step in range(MAX_REFINE if refine else 0):
+        # more steps only while the estimate is above rtol / 10 (eigh's eigenvectors of soft
+        # modes can leave 1e-7 in G'' at low w after one step: tests/test_rigidity.py networks)
+        U_wd -= _apply_modal(basis, R_wd, omega_w, drag)
+        R_wd = _residual_vectors(H, f_d, omega_w, drag, U_wd, basis)
+        if rtol is None or step == MAX_REFINE - 1:
+            break
+        err_w = _error_estimate(basis, f_a, r_d, R_wd, U_wd, omega_w, drag)
+        if not err_w.max() > 0.1 * rtol:
+            break
+    residual_w = np.linalg.norm(R_wd, axis=1) / norm_f
     err_w = _error_estimate(basis, f_a, r_d, R_wd, U_wd, omega_w, drag)
     floppy_frac = float(np.linalg.norm(f_a[basis.floppy_a]) / norm_f)
     if floppy_frac > NEGLIGIBLE_FLOPPY_FORCE:

@@ -48,7 +48,7 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
 
     [solver]
     name = "auto"             # "auto" | "modal" | "direct"                            [auto]
-    floppy_tol = 1e-10        # floppy if lambda <= floppy_tol * lambda_max            [1e-10]
+    floppy_tol = 1e-12        # floppy if |lambda| <= floppy_tol * lambda_max   [from the spectrum]
     rtol = 1e-6               # requested relative accuracy of G', G'', 0 < rtol < 1 (auto picks the route) [1e-6]
     slowest_modes = 0         # 0: modes by the dense decomposition (up to 20,000 dof); K > 0: [0]
                               # the K slowest by shift-invert Krylov and the relaxation-time
@@ -150,7 +150,7 @@ class FrequencySpec:
 @dataclass(frozen=True)
 class SolverSpec:
     name: str = "auto"
-    floppy_tol: float = 1e-10
+    floppy_tol: float | None = None  # None: chosen from the spectrum (solvers.floppy)
     rtol: float = 1e-6
     slowest_modes: int = 0
 
@@ -221,6 +221,7 @@ _TABLES = {f.name: f for f in fields(Scene) if f.name not in ("source", "text", 
 def _check_type(path, key, value, hint):
     name = f"{key}"
     origin = getattr(hint, "__origin__", None)
+    hint = float if hint == (float | None) else hint  # optional numbers: absent is None
     if hint is bool:
         if not isinstance(value, bool):
             raise SceneError(path, name, f"must be true or false, got {value!r}")
@@ -311,8 +312,8 @@ def _validate(scene: Scene) -> Scene:
         ("physics.drag", ph.drag, 0.0, None, True, True), ("drive.f0", scene.drive.f0, 0.0, None, True, True),
         ("physics.bending_scale", ph.bending_scale, 0.0, None, False, True),
         ("solver.rtol", so.rtol, 0.0, 1.0, True, True),
-        *([("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True)]  # the default may be a sentinel
-          if so.floppy_tol != SolverSpec.floppy_tol else []),
+        *([("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True)]  # None: from the spectrum
+          if so.floppy_tol is not None else []),
         ("units.young_modulus", scene.units.young_modulus, 0.0, None, True, True),
         ("units.bead_radius", scene.units.bead_radius, 0.0, None, True, True),
         ("units.viscosity", scene.units.viscosity, 0.0, None, True, True),

@@ -62,7 +62,8 @@ def _source_network(scene: Scene) -> Network:
     if n.source == "peptide":
         from .generators.peptide import run_peptide_mc, snapshot_to_network
 
-        snap = run_peptide_mc(n.size, n.coverage, n.xi, [n.mcs], n.seed, psi_h=n.psi_h)[-1]
+        snap = run_peptide_mc(n.size, n.coverage, n.xi, [n.mcs], n.seed, psi_h=n.psi_h,
+                              kernel=n.kernel)[-1]
         net = snapshot_to_network(snap, E_f=n.fibre_modulus, lateral_ratio=n.lateral_ratio)
         return net.largest_component() if n.prune else net
     from .io.lammps_data import read_coefficients, read_lammps_data

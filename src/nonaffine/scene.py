@@ -26,6 +26,7 @@ errors naming the key.
     psi_h = 1.0               # peptide: hydrophobic bond strength, kT                 [1]
     fibre_modulus = 1.0       # peptide: E_f in simulation units (k = E_f l0)          [1]
     lateral_ratio = 1.0       # peptide: hydrophobic-contact spring / hydrogen bond    [1]
+    kernel = "metropolis"     # peptide: Monte Carlo kernel, or "rejection-free"       [metropolis]
     rigid = false             # keep only the rigid part: drop every node that moves in a
                               # non-trivial floppy mode (nonaffine.rigidity)           [false]
     top = [37, 38, 39]        # atom IDs of the top boundary, instead of the height rule  [rule]
@@ -117,6 +118,7 @@ class NetworkSpec:
     psi_h: float = 1.0
     fibre_modulus: float = 1.0
     lateral_ratio: float = 1.0
+    kernel: str = "metropolis"
     rigid: bool = False
 
 
@@ -274,6 +276,8 @@ def _validate(scene: Scene) -> Scene:
                    ("solver.rtol", so.rtol)):
         if not (np.isfinite(v) and v > 0):
             raise SceneError(p, key, f"must be positive, got {v}")
+    if n.kernel not in ("metropolis", "rejection-free"):
+        raise SceneError(p, "network.kernel", f"must be 'metropolis' or 'rejection-free', got {n.kernel!r}")
     if not (np.isfinite(n.lateral_ratio) and n.lateral_ratio >= 0):
         raise SceneError(p, "network.lateral_ratio", f"must be >= 0, got {n.lateral_ratio}")
     if ph.bending_scale < 0:

@@ -37,6 +37,8 @@ SQRT3_2 = math.sqrt(3.0) / 2.0
 AXIAL_D2 = np.array([(1.0, 0.5), (0.5, 1.0), (-0.5, 0.5)])
 MIN_SIZE = 3  # below 3 a site would meet the same neighbour twice
 CHUNK_MOVES = 1 << 22  # moves per compiled call: keeps the progress bar alive
+KERNELS = ("metropolis", "rejection-free")  # docs/peptide_model.md, "Kernels"
+SWITCH_ACCEPTANCE, SWITCH_BLOCK_MCS = 0.02, 64  # rejection-free: Metropolis while it accepts more
 
 
 def _mc():
@@ -226,7 +228,8 @@ _SCALARS = ("mcs", "xi", "psi_h", "coverage", "seed", "n_hbond", "n_hydrophobic"
 
 # ------------------------------------------------------------------------------------------------
 def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
-                   psi_h: float = 1.0, progress: bool = False) -> list[LatticeSnapshot]:
+                   psi_h: float = 1.0, progress: bool = False,
+                   kernel: str = "metropolis") -> list[LatticeSnapshot]:
     """Run the lattice Monte Carlo and return snapshots at the requested times.
 
     Parameters
@@ -245,6 +248,11 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
         Hydrophobic bond strength in kT.
     progress : bool
         Show a tqdm progress bar (in MCS) on stderr.
+    kernel : {"metropolis", "rejection-free"}
+        Metropolis attempts (:func:`peptide_mc.sweep`) or the rejection-free n-fold way
+        (:func:`peptide_kmc.run`, after Metropolis while that accepts more than 2 % of its
+        attempts): the same process in distribution, with the same clock in MCS, but other
+        random numbers, so other snapshots for one seed (docs/peptide_model.md, "Kernels").
 
     Returns
     -------
@@ -257,6 +265,8 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
     seed = _check_int("seed", seed)
     if seed >= 2**63:
         raise InputError(f"seed must be below 2**63, got {seed}")
+    if kernel not in KERNELS:
+        raise InputError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
     times = [_check_int("MCS time", t) for t in mcs_times]
     if not times:
         raise InputError("no snapshot times given")
@@ -273,6 +283,8 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
     counts = np.array(k.count_contacts(state, nb), np.int64)
     acc = k.acceptance_table(xi * psi_h, psi_h)
     params = dict(xi=xi, psi_h=psi_h, coverage=float(coverage), seed=seed)
+    advance = _rejection_free(state, env, pos, nb, rng, acc, counts) if kernel != "metropolis" \
+        else (lambda n: k.sweep(state, env, pos, nb, rng, acc, counts, n))
 
     from tqdm.auto import tqdm
 
@@ -285,13 +297,53 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
         for t_snap in times:
             while now < t_snap:
                 step = min(mcs_per_chunk, t_snap - now)
-                accepted += int(k.sweep(state, env, pos, nb, rng, acc, counts, step * n_pep))
+                accepted += int(advance(step * n_pep))
                 now += step
                 bar.update(step)
             snaps.append(LatticeSnapshot(
                 orient_yx=state.reshape(size, size), mcs=now, n_hbond=int(counts[0]),
                 n_hydrophobic=int(counts[1]), n_accepted=accepted, **params))
     return snaps
+
+
+def _rejection_free(state, env, pos, nb, rng, acc, counts):
+    """``advance(n_attempts) -> accepted`` of the rejection-free kernel on this state.
+
+    While Metropolis accepts more than ``SWITCH_ACCEPTANCE`` of its attempts it is the faster of
+    the two, so the run starts with Metropolis sweeps and switches for good to the n-fold way
+    at the end of the first block of ``SWITCH_BLOCK_MCS`` MCS (blocks counted from time 0,
+    whatever the snapshot times) below that acceptance. Both sample the same process and the
+    switch depends on the past only, so the run samples it too; the switch time does not
+    depend on how the calls are chunked, so neither do the snapshots.
+    """
+    from . import peptide_kmc as kmc
+
+    n_pep = pos.size
+    block = SWITCH_BLOCK_MCS * n_pep
+    st = dict(now=0, acc_block=0, cat=None)
+    pending = np.zeros(1, np.int64)
+    hop_x, rot_x, rate_c = kmc.rate_classes(acc)
+
+    def advance(n):
+        done = 0
+        while n > 0 and st["cat"] is None:
+            step = min(n, block - st["now"] % block)
+            a = int(_mc().sweep(state, env, pos, nb, rng, acc, counts, step))
+            done += a
+            st["acc_block"] += a
+            st["now"] += step
+            n -= step
+            if st["now"] % block == 0:
+                if st["acc_block"] < SWITCH_ACCEPTANCE * block:
+                    st["cat"] = kmc.build_catalogue(state, env, pos, nb, hop_x, rot_x, rate_c.size)
+                st["acc_block"] = 0
+        if n > 0:
+            cat = st["cat"]
+            done += kmc.run(state, env, pos, cat[0], nb, rng, hop_x, rot_x, rate_c, *cat[1:],
+                            counts, pending, n)
+        return done
+
+    return advance
 
 
 # ------------------------------------------------------------------------------------------------
@@ -681,7 +733,8 @@ def snapshot_paths(out, times) -> list[Path]:
 
 def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=None,
                      seed: int = 0, out="peptide.data", *, psi_h: float = 1.0, E_f: float = 1.0,
-                     prune: bool = False, rigid: bool = False, progress: bool = False) -> list[Path]:
+                     prune: bool = False, rigid: bool = False, progress: bool = False,
+                     kernel: str = "metropolis") -> list[Path]:
     """Run the model, map each snapshot to a network, write one LAMMPS data file per snapshot.
 
     The snapshot times are ``snapshots`` (each at most ``mcs``) together with ``mcs``. Nothing
@@ -701,7 +754,8 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     if late:
         raise InputError(f"snapshot times {late} are after the end of the run (mcs={mcs})")
     times = sorted(set(extra) | {mcs})
-    snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress)
+    snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress,
+                           kernel=kernel)
     nets = [snapshot_to_network(s, E_f=E_f, prune=prune) for s in snaps]
     if rigid:
         from ..rigidity import rigid_part
@@ -737,6 +791,9 @@ def add_peptide_parser(generate_subparsers):
     p.add_argument("--rigid", action="store_true",
                    help="keep only the rigid part: drop every node that moves in a floppy mode other "
                         "than the translations (G' then has a plateau with a balanced drive)")
+    p.add_argument("--kernel", default="metropolis", choices=KERNELS,
+                   help="Monte Carlo kernel: Metropolis attempts, or the rejection-free n-fold way "
+                        "(same process in distribution, faster once few moves are accepted)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cli_generate_peptide)
     return p
@@ -769,7 +826,7 @@ def _cli_generate_peptide(args) -> int:
         _opt_float("--xi", args.xi), _opt_int("--mcs", args.mcs), snapshots,
         _opt_int("--seed", args.seed), out, psi_h=_opt_float("--psi-h", args.psi_h),
         E_f=_opt_float("--young", args.young), prune=args.prune_dangling, rigid=args.rigid,
-        progress=progress)
+        progress=progress, kernel=args.kernel)
     for p in paths:
         print(p)
     return 0

@@ -1,0 +1,350 @@
+"""Rejection-free (n-fold way, Bortz-Kalos-Lebowitz) kernel of the peptide lattice Monte Carlo.
+
+It samples the same stochastic process as the Metropolis kernel :func:`peptide_mc.sweep`, in
+distribution, with the clock in attempted moves (so in MCS) exact.
+
+One Metropolis attempt picks a move ``(p, m)`` uniformly among the ``12 N`` moves of the ``N``
+peptides (slot ``m < 6``: hop along slot ``m``, refused if the target is occupied; ``m >= 6``:
+rotation to orientation ``(o + 1 + (m & 1)) mod 3``) and accepts it with probability
+``a(p, m) = min(1, exp(-dE))``. So each attempt is accepted with probability
+``A = sum_{p,m} a(p, m) / (12 N)``, the number of attempts up to and including the next accepted
+one is geometric, ``P(K = k) = (1 - A)^(k - 1) A``, and the accepted move is ``(p, m)`` with
+probability ``a(p, m) / sum a``. This kernel draws ``K`` and then the move from that law: the
+embedded chain of accepted moves and the attempt count between them are those of Metropolis.
+
+The rate catalogue: ``a(p, m)`` takes one of a few values, those of the Metropolis acceptance
+table ``acc_x`` indexed by the change ``(dN_hb, dN_hp)`` of the contact counts. Each distinct
+non-zero value is a class ``c`` (sorted by decreasing acceptance, ``rate_c``); every move is in
+one class or in none (a hop onto an occupied site, or an acceptance that underflows to 0).
+Class ``c`` keeps the list of its moves (``list_cm[c, :n_c[c]]``, move id ``12 p + m``, with each
+move's slot ``slot_m`` for O(1) removal), so ``sum a = sum_c n_c rate_c`` exactly (integer counts).
+After a move only the moves of peptides near it change class: the state of site ``s`` (and so
+the environment words of ``s`` and its neighbours) changes, and a move of a peptide at ``u``
+depends on the environments of ``u`` and of its hop target. So after a hop ``s -> t`` (or a
+rotation at ``s``) every move of a peptide on a site whose environment changed, and every hop
+into such a site, is reclassified.
+
+Waiting times that run past the end of a call are carried (``pending_1``), so a run is the same
+bit for bit whatever the chunking of the calls. Arrays as in :mod:`peptide_mc` (``s`` site,
+``p`` peptide, ``m`` move id, ``c`` class, ``x`` acceptance table entry).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .peptide_mc import N_DNP, NOCC_SHIFT, SELF_SHIFT, _step, _uniform
+
+N_SLOTS = 8  # stored moves per peptide: 6 hops, then the rotations to o + 1 and o + 2
+N_ATTEMPT = 12  # Metropolis proposals per peptide: 6 hops and 6 rotation slots (3 per target)
+ROT_WEIGHT = 3.0  # each stored rotation stands for 3 of the 12 proposals
+
+
+def rate_classes(acc_x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Classes of moves with equal rate.
+
+    Parameters
+    ----------
+    acc_x : (65,) float
+        Metropolis acceptance of every change of the contact counts
+        (:func:`peptide_mc.acceptance_table`).
+
+    Returns
+    -------
+    hop_x, rot_x : (65,) int8
+        Class of a hop / a rotation with each table entry, ``-1`` where the acceptance is 0.
+    rate_c : (C,) float
+        Rate of each class in accepted moves per attempt times ``12 N``: the acceptance for a
+        hop, 3 times the acceptance for a rotation (3 of the 12 proposal slots); decreasing.
+    """
+    acc_x = np.asarray(acc_x, float)
+    rates = np.concatenate([acc_x, ROT_WEIGHT * acc_x])
+    rate_c = np.unique(rates[rates > 0.0])[::-1].copy()
+    cls = np.full(rates.size, -1, np.int8)
+    for c, v in enumerate(rate_c):
+        cls[rates == v] = c
+    return cls[:acc_x.size].copy(), cls[acc_x.size:].copy(), rate_c
+
+
+@njit(inline="always")
+def _hop_index(es, o, et, m):
+    """Table index of the hop of a peptide (environment ``es``, orientation ``o``) to site ``t``
+    (environment ``et``) along slot ``m``; ``-1`` if ``t`` is occupied."""
+    if et >> SELF_SHIFT:
+        return -1
+    nh_s = (es >> (2 * o)) & 3
+    nh_t = ((et >> (2 * o)) & 3) - (m % 3 == o)
+    dnh = nh_t - nh_s
+    dnp = ((et >> NOCC_SHIFT) - 1 - nh_t) - ((es >> NOCC_SHIFT) & 7) + nh_s
+    return (dnh + 2) * N_DNP + dnp + 6
+
+
+@njit(inline="always")
+def _rot_index(es, o, q):
+    dnh = ((es >> (2 * q)) & 3) - ((es >> (2 * o)) & 3)
+    return (dnh + 2) * N_DNP - dnh + 6
+
+
+@njit(inline="always")
+def _set_class(mid, c, cls_m, slot_m, list_cm, n_c):
+    old = cls_m[mid]
+    if old == c:
+        return
+    if old >= 0:
+        i = slot_m[mid]
+        last = list_cm[old, n_c[old] - 1]
+        list_cm[old, i] = last
+        slot_m[last] = i
+        n_c[old] -= 1
+    if c >= 0:
+        j = n_c[c]
+        list_cm[c, j] = mid
+        slot_m[mid] = j
+        n_c[c] += 1
+    cls_m[mid] = c
+
+
+@njit(inline="always")
+def _refresh_hop(q, v, k, env_s, nb_s6, hop_x, cls_m, slot_m, list_cm, n_c):
+    """Reclassify the hop of peptide ``q`` on site ``v`` along slot ``k``."""
+    ev = np.int64(env_s[v])
+    ix = _hop_index(ev, (ev >> SELF_SHIFT) - 1, np.int64(env_s[nb_s6[v, k]]), k)
+    c = hop_x[ix] if ix >= 0 else np.int8(-1)
+    _set_class(N_SLOTS * q + k, c, cls_m, slot_m, list_cm, n_c)
+
+
+@njit(inline="always")
+def _refresh_peptide(p, u, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c):
+    """Reclassify the 8 moves of peptide ``p`` on site ``u``."""
+    es = np.int64(env_s[u])
+    o = (es >> SELF_SHIFT) - 1
+    base = N_SLOTS * p
+    for m in range(6):
+        ix = _hop_index(es, o, np.int64(env_s[nb_s6[u, m]]), m)
+        c = hop_x[ix] if ix >= 0 else np.int8(-1)
+        _set_class(base + m, c, cls_m, slot_m, list_cm, n_c)
+    _set_class(base + 6, rot_x[_rot_index(es, o, (o + 1) % 3)], cls_m, slot_m, list_cm, n_c)
+    _set_class(base + 7, rot_x[_rot_index(es, o, (o + 2) % 3)], cls_m, slot_m, list_cm, n_c)
+
+
+@njit(inline="always")
+def _refresh_around(w, pep_s, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c):
+    """Site ``w``'s environment changed but not its occupancy: reclassify every move of its
+    peptide, or (empty site) every hop into it."""
+    p = pep_s[w]
+    if p >= 0:
+        _refresh_peptide(p, w, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c)
+        return
+    for k in range(6):
+        v = nb_s6[w, k]
+        q = pep_s[v]
+        if q >= 0:
+            _refresh_hop(q, v, (k + 3) % 6, env_s, nb_s6, hop_x, cls_m, slot_m, list_cm, n_c)
+
+
+@njit(cache=True)
+def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
+    """The rate catalogue of a state.
+
+    Returns
+    -------
+    pep_s : (n_sites,) int32
+        Peptide on each site, ``-1`` if empty.
+    cls_m, slot_m : (8 N,) int8, int32
+        Class of each move (``-1``: none) and its position in the class list. Move id
+        ``8 p + m``: hop along slot ``m < 6``, rotation to ``o + 1`` (6) or ``o + 2`` (7).
+    list_cm : (C, 8 N) int32
+        Move ids of each class in its first ``n_c[c]`` entries.
+    n_c : (C,) int64
+        Number of moves in each class.
+    """
+    n_pep = pos_p.size
+    pep_s = np.full(state_s.size, -1, np.int32)
+    for p in range(n_pep):
+        pep_s[pos_p[p]] = p
+    cls_m = np.full(N_SLOTS * n_pep, -1, np.int8)
+    slot_m = np.zeros(N_SLOTS * n_pep, np.int32)
+    list_cm = np.empty((n_classes, N_SLOTS * n_pep), np.int32)
+    n_c = np.zeros(n_classes, np.int64)
+    for p in range(n_pep):
+        _refresh_peptide(p, pos_p[p], env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c)
+    return pep_s, cls_m, slot_m, list_cm, n_c
+
+
+@njit(cache=True)
+def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, slot_m, list_cm,
+        n_c, counts_2, pending_1, n_attempts):
+    """Advance the process by ``n_attempts`` Metropolis attempts; return the accepted moves.
+
+    ``pending_1[0]`` is the number of attempts still to wait for the next accepted move (0:
+    draw it), carried between calls. ``counts_2 = [n_hb, n_hp]``, the state arrays and the
+    catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays itself:
+    numba helpers that take arrays cost reference counting on every call.)
+    """
+    n_total = float(N_ATTEMPT * pos_p.size)
+    n_cls = rate_c.size
+    n_hb = counts_2[0]
+    n_hp = counts_2[1]
+    accepted = 0
+    left = np.int64(n_attempts)
+    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
+    aff_w = np.empty(8, np.int64)  # sites whose environment changed (occupancy unchanged)
+    full_p = np.empty(9, np.int64)  # peptides to reclassify in full, and their sites
+    full_u = np.empty(9, np.int64)
+    hop_q = np.empty(48, np.int64)  # single hops to reclassify: peptide, site, slot
+    hop_v = np.empty(48, np.int64)
+    hop_k = np.empty(48, np.int64)
+    cand_m = np.empty(9 * N_SLOTS + 48, np.int64)  # moves and their new classes
+    cand_c = np.empty(9 * N_SLOTS + 48, np.int64)
+    while True:
+        tot = 0.0
+        for c in range(n_cls):
+            tot += n_c[c] * rate_c[c]
+        wait = pending_1[0]
+        if wait == 0:
+            acc = tot / n_total  # acceptance probability of one attempt
+            if acc <= 0.0:
+                break  # frozen: no move can ever be accepted
+            if acc >= 1.0:
+                wait = 1
+            else:  # geometric number of attempts up to the accepted one
+                r, s0, s1, s2, s3 = _step(s0, s1, s2, s3)
+                u = 1.0 - _uniform(r)  # (0, 1]
+                wait = np.int64(1.0 + min(np.floor(np.log(u) / np.log1p(-acc)), 4.0e18))
+        if wait > left:
+            pending_1[0] = wait - left
+            break
+        left -= wait
+        pending_1[0] = 0
+        # the move: class c with probability n_c rate_c / tot, then uniformly within c (the
+        # same uniform number, rescaled)
+        r, s0, s1, s2, s3 = _step(s0, s1, s2, s3)
+        x = _uniform(r) * tot
+        cc = -1
+        for c in range(n_cls):
+            if n_c[c] > 0:
+                cc = c
+                y = x - n_c[c] * rate_c[c]
+                if y < 0.0:
+                    break
+                x = y
+        nc = n_c[cc]
+        mid = np.int64(list_cm[cc, min(max(np.int64(x / rate_c[cc]), 0), nc - 1)])
+        p = mid // N_SLOTS
+        m = mid - N_SLOTS * p
+        s = np.int64(pos_p[p])
+        es = np.int64(env_s[s])
+        o = (es >> SELF_SHIFT) - 1
+        if m < 6:
+            t = np.int64(nb_s6[s, m])
+            ix = _hop_index(es, o, np.int64(env_s[t]), m)
+            for k in range(6):
+                dk = (1 << NOCC_SHIFT) + ((1 << (2 * o)) if k % 3 == o else 0)
+                env_s[nb_s6[s, k]] -= dk
+                env_s[nb_s6[t, k]] += dk
+            env_s[s] -= (o + 1) << SELF_SHIFT
+            env_s[t] += (o + 1) << SELF_SHIFT
+            state_s[s] = -1
+            state_s[t] = o
+            pos_p[p] = t
+            pep_s[s] = -1
+            pep_s[t] = p
+            # environments changed at s, t and their 8 other neighbours (slots are in angular
+            # order: t's neighbours that are not s's are along m - 1, m, m + 1). Every
+            # neighbour of s or t is one of these or the peptide itself, so the hops into s and
+            # t are covered by the full reclassifications below.
+            full_p[0] = p
+            full_u[0] = t
+            for j in range(6):
+                aff_w[j] = nb_s6[s, j] if j != m else nb_s6[t, m]
+            aff_w[6] = nb_s6[t, (m + 5) % 6]
+            aff_w[7] = nb_s6[t, (m + 1) % 6]
+            n_aff = 8
+        else:
+            q = (o + m - 5) % 3
+            ix = _rot_index(es, o, q)
+            env_s[nb_s6[s, o]] -= 1 << (2 * o)
+            env_s[nb_s6[s, o + 3]] -= 1 << (2 * o)
+            env_s[nb_s6[s, q]] += 1 << (2 * q)
+            env_s[nb_s6[s, q + 3]] += 1 << (2 * q)
+            env_s[s] += (q - o) << SELF_SHIFT
+            state_s[s] = q
+            # environments changed at s (its own state) and at its neighbours along o and q
+            full_p[0] = p
+            full_u[0] = s
+            aff_w[0] = nb_s6[s, o]
+            aff_w[1] = nb_s6[s, o + 3]
+            aff_w[2] = nb_s6[s, q]
+            aff_w[3] = nb_s6[s, q + 3]
+            n_aff = 4
+        dnh = ix // N_DNP - 2
+        n_hb += dnh
+        n_hp += ix - (dnh + 2) * N_DNP - 6
+        accepted += 1
+        # what to reclassify: all moves of the peptide on an affected site, or every hop into
+        # an affected empty site
+        n_full = 1
+        n_hop = 0
+        for j in range(n_aff):
+            w = aff_w[j]
+            pw = pep_s[w]
+            if pw >= 0:
+                full_p[n_full] = pw
+                full_u[n_full] = w
+                n_full += 1
+            else:
+                for k in range(6):
+                    v = nb_s6[w, k]
+                    pv = pep_s[v]
+                    if pv >= 0:
+                        hop_q[n_hop] = pv
+                        hop_v[n_hop] = v
+                        hop_k[n_hop] = (k + 3) % 6
+                        n_hop += 1
+        n_cand = 0
+        for j in range(n_full):
+            u_ = full_u[j]
+            eu = np.int64(env_s[u_])
+            ou = (eu >> SELF_SHIFT) - 1
+            base = N_SLOTS * full_p[j]
+            for k in range(6):
+                ixk = _hop_index(eu, ou, np.int64(env_s[nb_s6[u_, k]]), k)
+                cand_m[n_cand] = base + k
+                cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
+                n_cand += 1
+            cand_m[n_cand] = base + 6
+            cand_c[n_cand] = rot_x[_rot_index(eu, ou, (ou + 1) % 3)]
+            cand_m[n_cand + 1] = base + 7
+            cand_c[n_cand + 1] = rot_x[_rot_index(eu, ou, (ou + 2) % 3)]
+            n_cand += 2
+        for j in range(n_hop):
+            v = hop_v[j]
+            k = hop_k[j]
+            ev = np.int64(env_s[v])
+            ixk = _hop_index(ev, (ev >> SELF_SHIFT) - 1, np.int64(env_s[nb_s6[v, k]]), k)
+            cand_m[n_cand] = N_SLOTS * hop_q[j] + k
+            cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
+            n_cand += 1
+        for j in range(n_cand):  # move each candidate to its new class list
+            mj = cand_m[j]
+            c = cand_c[j]
+            old = np.int64(cls_m[mj])
+            if old == c:
+                continue
+            if old >= 0:
+                i = slot_m[mj]
+                last = list_cm[old, n_c[old] - 1]
+                list_cm[old, i] = last
+                slot_m[last] = i
+                n_c[old] -= 1
+            if c >= 0:
+                i = n_c[c]
+                list_cm[c, i] = mj
+                slot_m[mj] = i
+                n_c[c] += 1
+            cls_m[mj] = c
+    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+    counts_2[0] = n_hb
+    counts_2[1] = n_hp
+    return accepted

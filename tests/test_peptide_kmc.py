@@ -1,0 +1,215 @@
+"""The rejection-free (n-fold way) kernel samples the Metropolis process, clock included.
+
+- bookkeeping: after runs of the kernel the environment words, the contact counts and the whole
+  rate catalogue equal those rebuilt from scratch (so every class change was seen);
+- exactness: on a 3 x 3 lattice with 3 peptides (2268 states) the distribution after n attempts
+  is ``p0 P^n`` with ``P`` the one-attempt Metropolis matrix built here from the reference energy
+  (:func:`lattice_contacts`); both kernels' mean energy and probability of a hydrogen bond match
+  it at three times within 4 standard errors;
+- ensembles: 20 seeds per kernel on a small lattice, energy and mean fibre length at three
+  times, means within 4 combined standard errors (and the same comparison across two times
+  does tell them apart, so the test can fail).
+Fixed seeds: deterministic.
+"""
+
+import functools
+import itertools
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+from nonaffine.errors import InputError  # noqa: E402
+from nonaffine.generators import peptide as pep  # noqa: E402
+from nonaffine.generators import peptide_kmc as kmc  # noqa: E402
+from nonaffine.generators import peptide_mc as mc  # noqa: E402
+
+
+def _start(L, n_pep, seed):
+    nb = mc.neighbour_table(L, L)
+    state = np.empty(L * L, np.int8)
+    pos = np.empty(n_pep, np.int32)
+    rng = mc.seed_rng(seed)
+    mc.init_state(state, pos, rng)
+    env = mc.environment(state, nb)
+    counts = np.array(mc.count_contacts(state, nb), np.int64)
+    return nb, state, pos, rng, env, counts
+
+
+class _Kmc:
+    """The bare rejection-free kernel from the random initial state (no Metropolis start)."""
+
+    def __init__(self, L, n_pep, xi, psi_h, seed):
+        self.nb, self.state, self.pos, self.rng, self.env, self.counts = _start(L, n_pep, seed)
+        self.acc = mc.acceptance_table(xi * psi_h, psi_h)
+        self.hop_x, self.rot_x, self.rate_c = kmc.rate_classes(self.acc)
+        self.cat = kmc.build_catalogue(self.state, self.env, self.pos, self.nb, self.hop_x,
+                                       self.rot_x, self.rate_c.size)
+        self.pending = np.zeros(1, np.int64)
+
+    def advance(self, n):
+        return kmc.run(self.state, self.env, self.pos, self.cat[0], self.nb, self.rng, self.hop_x,
+                       self.rot_x, self.rate_c, *self.cat[1:], self.counts, self.pending, n)
+
+
+@pytest.mark.parametrize("L,n_pep,xi,psi_h", [(3, 4, 2.0, 1.0), (4, 9, 1.0, 1.0),
+                                              (16, 140, 10.0, 1.0), (12, 70, 0.5, 2.0)])
+def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h):
+    k = _Kmc(L, n_pep, xi, psi_h, seed=5)
+    total = 0
+    for _ in range(15):
+        total += k.advance(40 * n_pep)
+        assert np.array_equal(k.env, mc.environment(k.state, k.nb))
+        assert tuple(k.counts) == mc.count_contacts(k.state, k.nb)
+        fresh = kmc.build_catalogue(k.state, k.env, k.pos, k.nb, k.hop_x, k.rot_x, k.rate_c.size)
+        pep_s, cls_m, slot_m, list_cm, n_c = k.cat
+        assert np.array_equal(fresh[0], pep_s)
+        assert np.array_equal(fresh[1], cls_m)
+        assert np.array_equal(fresh[4], n_c)
+        for c in range(k.rate_c.size):
+            ids = list_cm[c, :n_c[c]]
+            assert np.all(cls_m[ids] == c) and np.array_equal(slot_m[ids], np.arange(n_c[c]))
+    assert total > 50  # moves were made
+
+
+def test_rate_classes():
+    acc = mc.acceptance_table(10.0, 1.0)
+    hop_x, rot_x, rate_c = kmc.rate_classes(acc)
+    assert np.all(np.diff(rate_c) < 0)
+    np.testing.assert_array_equal(rate_c[hop_x], acc)
+    np.testing.assert_array_equal(rate_c[rot_x], 3.0 * acc)
+
+
+def test_rejection_free_is_chunking_invariant_and_checked():
+    a = pep.run_peptide_mc(24, 0.5, 10.0, [50, 300, 900], seed=3, kernel="rejection-free")
+    b = pep.run_peptide_mc(24, 0.5, 10.0, [900], seed=3, kernel="rejection-free")
+    assert np.array_equal(a[-1].orient_yx, b[-1].orient_yx)
+    assert a[-1].n_accepted == b[-1].n_accepted
+    assert a[-1].recount() == (a[-1].n_hbond, a[-1].n_hydrophobic)
+    with pytest.raises(InputError, match="kernel"):
+        pep.run_peptide_mc(8, 0.5, 10.0, [1], seed=0, kernel="kmc")
+
+
+# ------------------------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=None)
+def _exact_chain(L, n_pep, xi, psi_h):
+    """States, their energies and number of hydrogen bonds, and the one-attempt matrix P."""
+    states = []
+    for sites in itertools.combinations(range(L * L), n_pep):
+        for ors in itertools.product(range(3), repeat=n_pep):
+            o = -np.ones(L * L, np.int64)
+            o[list(sites)] = ors
+            states.append(tuple(o))
+    index = {s: i for i, s in enumerate(states)}
+    n_hb = np.empty(len(states))
+    energy = np.empty(len(states))
+    for i, s in enumerate(states):
+        _, _, _, hb = pep.lattice_contacts(np.array(s).reshape(L, L))
+        n_hb[i] = hb.sum()
+        energy[i] = -xi * psi_h * hb.sum() - psi_h * (~hb).sum()
+    iy, ix = np.divmod(np.arange(L * L), L)
+    P = np.zeros((len(states), len(states)))
+    w = 1.0 / (12 * n_pep)  # pick a peptide, then one of 12 proposals
+    for i, s in enumerate(states):
+        occ = [x for x in range(L * L) if s[x] >= 0]
+        for x in occ:
+            targets = []
+            for dx, dy in pep.OFFSETS_K2:  # six hops
+                y = ((iy[x] + dy) % L) * L + (ix[x] + dx) % L
+                if s[y] >= 0:
+                    targets.append(None)
+                    continue
+                t = list(s)
+                t[y], t[x] = s[x], -1
+                targets.append(tuple(t))
+            for q in range(3):  # two rotations, three proposal slots each
+                if q != s[x]:
+                    t = list(s)
+                    t[x] = q
+                    targets += [tuple(t)] * 3
+            for t in targets:
+                if t is None:
+                    P[i, i] += w
+                    continue
+                j = index[t]
+                a = min(1.0, np.exp(-(energy[j] - energy[i])))
+                P[i, j] += w * a
+                P[i, i] += w * (1 - a)
+    return states, index, energy, n_hb, P
+
+
+@pytest.mark.parametrize("kernel", ["rejection-free", "metropolis"])
+def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel):
+    L, n_pep, xi, psi_h = 3, 3, 3.0, 1.0
+    states, index, energy, n_hb, P = _exact_chain(L, n_pep, xi, psi_h)
+    np.testing.assert_allclose(P.sum(axis=1), 1.0, atol=1e-12)
+    times = [4, 16, 64]  # attempts
+    p = np.full(len(states), 1.0 / len(states))  # init_state: uniform sites and orientations
+    exact = {}
+    now = 0
+    for t in times:
+        for _ in range(t - now):
+            p = p @ P
+        now = t
+        exact[t] = (p @ energy, p @ (n_hb > 0))
+    runs = 4000
+    e_rt = np.empty((runs, len(times)))
+    h_rt = np.empty((runs, len(times)))
+    for r in range(runs):
+        if kernel == "rejection-free":
+            k = _Kmc(L, n_pep, xi, psi_h, seed=1000 + r)
+            state, counts, advance = k.state, k.counts, k.advance
+        else:
+            nb, state, pos, rng, env, counts = _start(L, n_pep, 1000 + r)
+            acc = mc.acceptance_table(xi * psi_h, psi_h)
+
+            def advance(n, nb=nb, state=state, env=env, pos=pos, rng=rng, acc=acc, counts=counts):
+                return mc.sweep(state, env, pos, nb, rng, acc, counts, n)
+        now = 0
+        for j, t in enumerate(times):
+            advance(t - now)
+            now = t
+            e_rt[r, j] = -xi * psi_h * counts[0] - psi_h * counts[1]
+            h_rt[r, j] = counts[0] > 0
+    for j, t in enumerate(times):
+        for name, x in (("energy", e_rt[:, j]), ("P(hydrogen bond)", h_rt[:, j])):
+            want = exact[t][0] if name == "energy" else exact[t][1]
+            se = x.std(ddof=1) / np.sqrt(runs)
+            assert abs(x.mean() - want) < 4 * se, (kernel, t, name, x.mean(), want, se)
+    # the three times are told apart (so the comparison above can fail)
+    assert abs(exact[times[0]][0] - exact[times[2]][0]) > 8 * e_rt[:, 0].std() / np.sqrt(runs)
+
+
+# ------------------------------------------------------------------------------------------------
+def _ensemble(kernel, seeds, times):
+    e = np.empty((len(seeds), len(times)))
+    f = np.empty_like(e)
+    for i, seed in enumerate(seeds):
+        for j, snap in enumerate(pep.run_peptide_mc(20, 0.525, 5.0, times, seed, kernel=kernel)):
+            e[i, j] = snap.energy / snap.n_peptides
+            f[i, j] = pep.structure_stats(snap).summary()["mean_fibre_length"]
+    return e, f
+
+
+def test_kernels_grow_the_same_structures(monkeypatch):
+    # the bare n-fold way from the first MCS on (the default starts with Metropolis sweeps while
+    # they accept more than 2 % of the attempts)
+    monkeypatch.setattr(pep, "SWITCH_ACCEPTANCE", 1.0)
+    monkeypatch.setattr(pep, "SWITCH_BLOCK_MCS", 1)
+    times = [32, 256, 2048]
+    e_m, f_m = _ensemble("metropolis", range(1, 21), times)
+    e_k, f_k = _ensemble("rejection-free", range(101, 121), times)
+    n = len(e_m)
+
+    def se(a):
+        return a.std(axis=0, ddof=1) / np.sqrt(n)
+
+    for name, a, b in (("energy", e_m, e_k), ("fibre length", f_m, f_k)):
+        combined = np.hypot(se(a), se(b))
+        diff = np.abs(a.mean(axis=0) - b.mean(axis=0))
+        assert np.all(diff < 4 * combined), (name, a.mean(axis=0), b.mean(axis=0), combined)
+    # ageing is resolved: consecutive times differ by far more than 4 SE, in both observables
+    for a in (e_m, f_m):
+        step = np.abs(np.diff(a.mean(axis=0)))
+        assert np.all(step > 4 * np.hypot(se(a)[1:], se(a)[:-1]))

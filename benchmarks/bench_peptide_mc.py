@@ -1,12 +1,21 @@
 """Speed of the peptide lattice Monte Carlo: attempted moves per second on one core.
 
     python benchmarks/bench_peptide_mc.py [--quick] [--repeat N]
+    python benchmarks/bench_peptide_mc.py --kernels [--long] [--quick]
 
 Prints one table row per case. ``run`` rows time the public :func:`run_peptide_mc` from the
 random initial state to ``t`` MCS (set-up and Python overhead included); ``kernel`` rows time the
 compiled sweep alone over ``t0 -> t`` MCS of an aggregated (aged) state. The best of ``--repeat``
 runs is reported, because the machine is shared. Compilation is excluded (one warm-up call).
 The target of issue 4 is 5e7 attempted moves per second.
+
+``--kernels`` compares the two kernels of :func:`run_peptide_mc` in the same run instead: the
+rejection-free kernel's speed in attempted-move equivalents per second (the Metropolis attempts
+it stands for: ``t N`` for a run of t MCS) and its ratio to Metropolis, at L = 256, xi = 10: runs
+0 -> 4^6 MCS, and a window of 1024 MCS after an aged state (aged by the rejection-free kernel
+itself to 4^6, and with ``--long`` to 4^9, where the window stands for the late part of a 4^9
+run). ``--long`` also times both full runs 0 -> 4^9 (Metropolis alone takes about 100 s on an
+idle core). Issue 13's goal: 4e8 (stretch 1e9) attempted-move equivalents per second.
 """
 
 from __future__ import annotations
@@ -56,11 +65,81 @@ def time_kernel(size, coverage, xi, t0_mcs, t_mcs, repeat):
     return moves, best
 
 
+def time_kernel_run(size, xi, t, kernel, seed=1):
+    n_pep = pep.n_peptides_for(size, 0.525)
+    t0 = time.perf_counter()
+    snap = pep.run_peptide_mc(size, 0.525, xi, [t], seed=seed, kernel=kernel)[-1]
+    return t * n_pep, time.perf_counter() - t0, snap.n_accepted
+
+
+def time_kernel_window(size, xi, t_age, width, repeat):
+    """Age with the rejection-free kernel to t_age, then time both kernels over ``width`` MCS."""
+    from nonaffine.generators import peptide_kmc as kmc
+
+    n_pep = pep.n_peptides_for(size, 0.525)
+    nb = mc.neighbour_table(size, size)
+    state = np.empty(size * size, np.int8)
+    pos = np.empty(n_pep, np.int32)
+    rng = mc.seed_rng(1)
+    mc.init_state(state, pos, rng)
+    env = mc.environment(state, nb)
+    counts = np.array(mc.count_contacts(state, nb), np.int64)
+    acc = mc.acceptance_table(xi, 1.0)
+    pep._rejection_free(state, env, pos, nb, rng, acc, counts)(t_age * n_pep)
+    hop_x, rot_x, rate_c = kmc.rate_classes(acc)
+    moves = width * n_pep
+    out = {}
+    for kernel in ("metropolis", "rejection-free"):
+        best, accepted = np.inf, 0
+        for _ in range(repeat):
+            s, e, p, g, c = state.copy(), env.copy(), pos.copy(), rng.copy(), counts.copy()
+            t0 = time.perf_counter()
+            if kernel == "metropolis":
+                accepted = mc.sweep(s, e, p, nb, g, acc, c, moves)
+            else:
+                cat = kmc.build_catalogue(s, e, p, nb, hop_x, rot_x, rate_c.size)
+                accepted = kmc.run(s, e, p, cat[0], nb, g, hop_x, rot_x, rate_c, *cat[1:], c,
+                                   np.zeros(1, np.int64), moves)
+            best = min(best, time.perf_counter() - t0)
+        out[kernel] = (moves, best, accepted)
+    return out
+
+
+def kernels_table(args) -> int:
+    pep.run_peptide_mc(8, 0.5, 10.0, [200], seed=0, kernel="rejection-free")  # compile
+    size = 128 if args.quick else 256
+    print(f"# peptide MC kernels: {platform.processor() or platform.machine()}, "
+          f"python {platform.python_version()}, load {os.getloadavg()[0]:.1f}, L = {size}, "
+          f"theta = 0.525, xi = 10")
+    print(f"{'what':>7} {'MCS':>14} {'kernel':>15} {'attempts':>10} {'accepted':>9} {'s':>8} "
+          f"{'attempts/s':>10} {'ratio':>6}")
+
+    def row(what, span, res):
+        base = res["metropolis"][0] / res["metropolis"][1]
+        for kernel, (moves, sec, accepted) in res.items():
+            rate = moves / sec
+            print(f"{what:>7} {span:>14} {kernel:>15} {moves:10.3e} {accepted / moves:9.2e} "
+                  f"{sec:8.2f} {rate:10.3e} {rate / base:6.2f}", flush=True)
+
+    runs = [4**6] + ([4**9] if args.long else [])
+    for t in runs:
+        row("run", f"0-{t}", {k: time_kernel_run(size, 10.0, t, k) for k in
+                              ("metropolis", "rejection-free")})
+    for t_age in [4**6] + ([4**9] if args.long else []):
+        row("window", f"{t_age}+1024", time_kernel_window(size, 10.0, t_age, 1024, args.repeat))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller cases (a few seconds)")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--kernels", action="store_true",
+                    help="compare the Metropolis and rejection-free kernels")
+    ap.add_argument("--long", action="store_true", help="with --kernels: also t = 4^9")
     args = ap.parse_args(argv)
+    if args.kernels:
+        return kernels_table(args)
 
     pep.run_peptide_mc(8, 0.5, 2.0, [1], seed=0)  # compile (or load the numba cache)
     big = 128 if args.quick else 256

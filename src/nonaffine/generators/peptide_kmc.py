@@ -195,6 +195,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
     hop_q = np.empty(48, np.int64)  # single hops to reclassify: peptide, site, slot
     hop_v = np.empty(48, np.int64)
     hop_k = np.empty(48, np.int64)
+    sgl_m = np.empty(4, np.int64)  # single rotations to reclassify and their new classes
+    sgl_c = np.empty(4, np.int64)
     cand_m = np.empty(9 * N_SLOTS + 48, np.int64)  # moves and their new classes
     cand_c = np.empty(9 * N_SLOTS + 48, np.int64)
     while True:
@@ -261,6 +263,9 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             aff_w[6] = nb_s6[t, (m + 5) % 6]
             aff_w[7] = nb_s6[t, (m + 1) % 6]
             n_aff = 8
+            n_full = 1
+            n_hop = 0
+            n_sgl = 0
         else:
             q = (o + m - 5) % 3
             ix = _rot_index(es, o, q)
@@ -270,22 +275,46 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             env_s[nb_s6[s, q + 3]] += 1 << (2 * q)
             env_s[s] += (q - o) << SELF_SHIFT
             state_s[s] = q
-            # environments changed at s (its own state) and at its neighbours along o and q
+            # environments changed at s (its own state) and, in the bits of direction d, at its
+            # neighbours along d = o and d = q. A neighbour oriented d: all its moves; any other
+            # peptide there: only its rotation to d; an empty neighbour: the hops into it of
+            # peptides oriented d (the only moves that read those bits)
             full_p[0] = p
             full_u[0] = s
-            aff_w[0] = nb_s6[s, o]
-            aff_w[1] = nb_s6[s, o + 3]
-            aff_w[2] = nb_s6[s, q]
-            aff_w[3] = nb_s6[s, q + 3]
-            n_aff = 4
+            n_full = 1
+            n_hop = 0
+            n_sgl = 0
+            for j in range(4):
+                d = o if j < 2 else q
+                w = nb_s6[s, d + 3 * (j & 1)]
+                pw = pep_s[w]
+                if pw >= 0:
+                    ew = np.int64(env_s[w])
+                    ow = (ew >> SELF_SHIFT) - 1
+                    if ow == d:
+                        full_p[n_full] = pw
+                        full_u[n_full] = w
+                        n_full += 1
+                    else:
+                        sgl_m[n_sgl] = N_SLOTS * pw + (6 if d == (ow + 1) % 3 else 7)
+                        sgl_c[n_sgl] = rot_x[_rot_index(ew, ow, d)]
+                        n_sgl += 1
+                else:
+                    for k in range(6):
+                        v = nb_s6[w, k]
+                        pv = pep_s[v]
+                        if pv >= 0 and state_s[v] == d:
+                            hop_q[n_hop] = pv
+                            hop_v[n_hop] = v
+                            hop_k[n_hop] = (k + 3) % 6
+                            n_hop += 1
+            n_aff = 0
         dnh = ix // N_DNP - 2
         n_hb += dnh
         n_hp += ix - (dnh + 2) * N_DNP - 6
         accepted += 1
-        # what to reclassify: all moves of the peptide on an affected site, or every hop into
-        # an affected empty site
-        n_full = 1
-        n_hop = 0
+        # after a hop, what to reclassify: all moves of the peptide on an affected site, or
+        # every hop into an affected empty site
         for j in range(n_aff):
             w = aff_w[j]
             pw = pep_s[w]
@@ -325,6 +354,10 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             ixk = _hop_index(ev, (ev >> SELF_SHIFT) - 1, np.int64(env_s[nb_s6[v, k]]), k)
             cand_m[n_cand] = N_SLOTS * hop_q[j] + k
             cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
+            n_cand += 1
+        for j in range(n_sgl):
+            cand_m[n_cand] = sgl_m[j]
+            cand_c[n_cand] = sgl_c[j]
             n_cand += 1
         for j in range(n_cand):  # move each candidate to its new class list
             mj = cand_m[j]

@@ -85,7 +85,7 @@ def time_kernel_window(size, xi, t_age, width, repeat):
     env = mc.environment(state, nb)
     counts = np.array(mc.count_contacts(state, nb), np.int64)
     acc = mc.acceptance_table(xi, 1.0)
-    pep._rejection_free(state, env, pos, nb, rng, acc, counts)(t_age * n_pep)
+    kmc.rejection_free(state, env, pos, nb, rng, acc, counts)(t_age * n_pep)
     hop_x, rot_x, rate_c = kmc.rate_classes(acc)
     moves = width * n_pep
     out = {}

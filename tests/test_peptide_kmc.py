@@ -195,8 +195,8 @@ def _ensemble(kernel, seeds, times):
 def test_kernels_grow_the_same_structures(monkeypatch):
     # the bare n-fold way from the first MCS on (the default starts with Metropolis sweeps while
     # they accept more than 2 % of the attempts)
-    monkeypatch.setattr(pep, "SWITCH_ACCEPTANCE", 1.0)
-    monkeypatch.setattr(pep, "SWITCH_BLOCK_MCS", 1)
+    monkeypatch.setattr(kmc, "SWITCH_ACCEPTANCE", 1.0)
+    monkeypatch.setattr(kmc, "SWITCH_BLOCK_MCS", 1)
     times = [32, 256, 2048]
     e_m, f_m = _ensemble("metropolis", range(1, 21), times)
     e_k, f_k = _ensemble("rejection-free", range(101, 121), times)
@@ -213,3 +213,35 @@ def test_kernels_grow_the_same_structures(monkeypatch):
     for a in (e_m, f_m):
         step = np.abs(np.diff(a.mean(axis=0)))
         assert np.all(step > 4 * np.hypot(se(a)[1:], se(a)[:-1]))
+
+
+# ------------------------------------------------------------------------------------------------
+def test_cli_and_scene_select_the_kernel(tmp_path):
+    import argparse
+
+    from nonaffine.errors import SceneError
+    from nonaffine.io.lammps_data import read_lammps_data
+    from nonaffine.scene import parse_scene
+
+    parser = argparse.ArgumentParser(prog="nonaffine")
+    gen = parser.add_subparsers(dest="command").add_parser("generate")
+    pep.add_peptide_parser(gen.add_subparsers(dest="kind"))
+    nets = {}
+    for kernel in ("metropolis", "rejection-free"):
+        out = tmp_path / f"{kernel}.data"
+        args = parser.parse_args(["generate", "peptide", "--size", "20", "--coverage", "0.525",
+                                  "--xi", "10", "--mcs", "600", "--seed", "1", "--out", str(out),
+                                  "--kernel", kernel])
+        assert args.kernel == kernel and args.func(args) == 0
+        assert read_lammps_data(out).n_nodes > 0
+        nets[kernel] = out.read_text()
+    # other random numbers after the Metropolis start (switch near 320 MCS): another network
+    assert nets["metropolis"] != nets["rejection-free"]
+    with pytest.raises(SystemExit):
+        parser.parse_args(["generate", "peptide", "--size", "8", "--coverage", "0.5", "--xi", "3",
+                           "--mcs", "5", "--out", "x.data", "--kernel", "kmc"])
+    scene = parse_scene('[network]\nsource = "peptide"\nkernel = "rejection-free"\n')
+    assert scene.network.kernel == "rejection-free"
+    assert parse_scene('[network]\nsource = "peptide"\n').network.kernel == "metropolis"
+    with pytest.raises(SceneError, match="network.kernel"):
+        parse_scene('[network]\nsource = "peptide"\nkernel = "kmc"\n')

@@ -38,7 +38,6 @@ AXIAL_D2 = np.array([(1.0, 0.5), (0.5, 1.0), (-0.5, 0.5)])
 MIN_SIZE = 3  # below 3 a site would meet the same neighbour twice
 CHUNK_MOVES = 1 << 22  # moves per compiled call: keeps the progress bar alive
 KERNELS = ("metropolis", "rejection-free")  # docs/peptide_model.md, "Kernels"
-SWITCH_ACCEPTANCE, SWITCH_BLOCK_MCS = 0.02, 64  # rejection-free: Metropolis while it accepts more
 
 
 def _mc():
@@ -283,8 +282,13 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
     counts = np.array(k.count_contacts(state, nb), np.int64)
     acc = k.acceptance_table(xi * psi_h, psi_h)
     params = dict(xi=xi, psi_h=psi_h, coverage=float(coverage), seed=seed)
-    advance = _rejection_free(state, env, pos, nb, rng, acc, counts) if kernel != "metropolis" \
-        else (lambda n: k.sweep(state, env, pos, nb, rng, acc, counts, n))
+    if kernel == "metropolis":
+        def advance(n):
+            return k.sweep(state, env, pos, nb, rng, acc, counts, n)
+    else:
+        from .peptide_kmc import rejection_free
+
+        advance = rejection_free(state, env, pos, nb, rng, acc, counts)
 
     from tqdm.auto import tqdm
 
@@ -304,46 +308,6 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
                 orient_yx=state.reshape(size, size), mcs=now, n_hbond=int(counts[0]),
                 n_hydrophobic=int(counts[1]), n_accepted=accepted, **params))
     return snaps
-
-
-def _rejection_free(state, env, pos, nb, rng, acc, counts):
-    """``advance(n_attempts) -> accepted`` of the rejection-free kernel on this state.
-
-    While Metropolis accepts more than ``SWITCH_ACCEPTANCE`` of its attempts it is the faster of
-    the two, so the run starts with Metropolis sweeps and switches for good to the n-fold way
-    at the end of the first block of ``SWITCH_BLOCK_MCS`` MCS (blocks counted from time 0,
-    whatever the snapshot times) below that acceptance. Both sample the same process and the
-    switch depends on the past only, so the run samples it too; the switch time does not
-    depend on how the calls are chunked, so neither do the snapshots.
-    """
-    from . import peptide_kmc as kmc
-
-    n_pep = pos.size
-    block = SWITCH_BLOCK_MCS * n_pep
-    st = dict(now=0, acc_block=0, cat=None)
-    pending = np.zeros(1, np.int64)
-    hop_x, rot_x, rate_c = kmc.rate_classes(acc)
-
-    def advance(n):
-        done = 0
-        while n > 0 and st["cat"] is None:
-            step = min(n, block - st["now"] % block)
-            a = int(_mc().sweep(state, env, pos, nb, rng, acc, counts, step))
-            done += a
-            st["acc_block"] += a
-            st["now"] += step
-            n -= step
-            if st["now"] % block == 0:
-                if st["acc_block"] < SWITCH_ACCEPTANCE * block:
-                    st["cat"] = kmc.build_catalogue(state, env, pos, nb, hop_x, rot_x, rate_c.size)
-                st["acc_block"] = 0
-        if n > 0:
-            cat = st["cat"]
-            done += kmc.run(state, env, pos, cat[0], nb, rng, hop_x, rot_x, rate_c, *cat[1:],
-                            counts, pending, n)
-        return done
-
-    return advance
 
 
 # ------------------------------------------------------------------------------------------------

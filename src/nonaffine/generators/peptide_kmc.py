@@ -12,17 +12,19 @@ one is geometric, ``P(K = k) = (1 - A)^(k - 1) A``, and the accepted move is ``(
 probability ``a(p, m) / sum a``. This kernel draws ``K`` and then the move from that law: the
 embedded chain of accepted moves and the attempt count between them are those of Metropolis.
 
-The rate catalogue: ``a(p, m)`` takes one of a few values, those of the Metropolis acceptance
-table ``acc_x`` indexed by the change ``(dN_hb, dN_hp)`` of the contact counts. Each distinct
-non-zero value is a class ``c`` (sorted by decreasing acceptance, ``rate_c``); every move is in
-one class or in none (a hop onto an occupied site, or an acceptance that underflows to 0).
-Class ``c`` keeps the list of its moves (``list_cm[c, :n_c[c]]``, move id ``12 p + m``, with each
-move's slot ``slot_m`` for O(1) removal), so ``sum a = sum_c n_c rate_c`` exactly (integer counts).
-After a move only the moves of peptides near it change class: the state of site ``s`` (and so
-the environment words of ``s`` and its neighbours) changes, and a move of a peptide at ``u``
-depends on the environments of ``u`` and of its hop target. So after a hop ``s -> t`` (or a
-rotation at ``s``) every move of a peptide on a site whose environment changed, and every hop
-into such a site, is reclassified.
+The rate catalogue: ``a(p, m)`` takes one of the values of the Metropolis acceptance table
+``acc_x`` (indexed by the change ``(dN_hb, dN_hp)`` of the contact counts). A peptide's moves are
+stored as 8 (move id ``8 p + m``: six hops, then the rotations to ``o + 1`` and ``o + 2``); a
+stored rotation stands for its three proposal slots, so its rate is ``3 a``. Each distinct
+non-zero rate is a class ``c`` (``rate_c``, decreasing); every move is in one class or in none
+(a hop onto an occupied site, or an acceptance that underflows to 0). Class ``c`` keeps the list
+of its moves (``list_cm[c, :n_c[c]]``, with each move's slot ``slot_m`` for O(1) removal), so
+``sum a = sum_c n_c rate_c`` from integer counts. After a move only moves near it change class:
+a move of a peptide at ``u`` reads the environment words of ``u`` and of its hop target, and
+those change at the sites of the move and their neighbours. After a hop ``s -> t`` every move of
+the moved peptide and of the peptides on the 8 other neighbours of s and t, and every hop into
+an empty one of those, is reclassified; after a rotation at ``s`` only the bits of the old and
+new axes changed, so only the moves that read them.
 
 Waiting times that run past the end of a call are carried (``pending_1``), so a run is the same
 bit for bit whatever the chunking of the calls. Arrays as in :mod:`peptide_mc` (``s`` site,
@@ -34,11 +36,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .peptide_mc import N_DNP, NOCC_SHIFT, SELF_SHIFT, _step, _uniform
+from .peptide_mc import N_DNP, NOCC_SHIFT, SELF_SHIFT, _step, _uniform, sweep
 
 N_SLOTS = 8  # stored moves per peptide: 6 hops, then the rotations to o + 1 and o + 2
 N_ATTEMPT = 12  # Metropolis proposals per peptide: 6 hops and 6 rotation slots (3 per target)
 ROT_WEIGHT = 3.0  # each stored rotation stands for 3 of the 12 proposals
+# rejection_free: Metropolis sweeps until a block of SWITCH_BLOCK_MCS accepts < SWITCH_ACCEPTANCE
+SWITCH_ACCEPTANCE, SWITCH_BLOCK_MCS = 0.02, 64
 
 
 def rate_classes(acc_x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -381,3 +385,44 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
     counts_2[0] = n_hb
     counts_2[1] = n_hp
     return accepted
+
+
+def rejection_free(state, env, pos, nb, rng, acc, counts):
+    """``advance(n_attempts) -> accepted``: the rejection-free kernel on this state.
+
+    The arrays are those of :func:`peptide_mc.sweep` (state, environment, positions, neighbour
+    table, random state, acceptance table, counts), updated in place by each call.
+
+    While Metropolis accepts more than ``SWITCH_ACCEPTANCE`` of its attempts it is the faster of
+    the two, so the run starts with Metropolis sweeps and switches for good to the n-fold way
+    at the end of the first block of ``SWITCH_BLOCK_MCS`` MCS (blocks counted from time 0,
+    whatever the snapshot times) below that acceptance. Both sample the same process and the
+    switch depends on the past only, so the run samples it too; the switch time does not
+    depend on how the calls are chunked, so neither do the snapshots.
+    """
+    n_pep = pos.size
+    block = SWITCH_BLOCK_MCS * n_pep
+    st = dict(now=0, acc_block=0, cat=None)
+    pending = np.zeros(1, np.int64)
+    hop_x, rot_x, rate_c = rate_classes(acc)
+
+    def advance(n):
+        done = 0
+        while n > 0 and st["cat"] is None:
+            step = min(n, block - st["now"] % block)
+            a = int(sweep(state, env, pos, nb, rng, acc, counts, step))
+            done += a
+            st["acc_block"] += a
+            st["now"] += step
+            n -= step
+            if st["now"] % block == 0:
+                if st["acc_block"] < SWITCH_ACCEPTANCE * block:
+                    st["cat"] = build_catalogue(state, env, pos, nb, hop_x, rot_x, rate_c.size)
+                st["acc_block"] = 0
+        if n > 0:
+            cat = st["cat"]
+            done += run(state, env, pos, cat[0], nb, rng, hop_x, rot_x, rate_c, *cat[1:],
+                        counts, pending, n)
+        return done
+
+    return advance

@@ -1,7 +1,7 @@
 """Speed of the peptide lattice Monte Carlo: attempted moves per second on one core.
 
     python benchmarks/bench_peptide_mc.py [--quick] [--repeat N]
-    python benchmarks/bench_peptide_mc.py --kernels [--long] [--quick]
+    python benchmarks/bench_peptide_mc.py --kernels [--long] [--long-runs] [--quick]
 
 Prints one table row per case. ``run`` rows time the public :func:`run_peptide_mc` from the
 random initial state to ``t`` MCS (set-up and Python overhead included); ``kernel`` rows time the
@@ -14,8 +14,8 @@ rejection-free kernel's speed in attempted-move equivalents per second (the Metr
 it stands for: ``t N`` for a run of t MCS) and its ratio to Metropolis, at L = 256, xi = 10: runs
 0 -> 4^6 MCS, and a window of 1024 MCS after an aged state (aged by the rejection-free kernel
 itself to 4^6, and with ``--long`` to 4^9, where the window stands for the late part of a 4^9
-run). ``--long`` also times both full runs 0 -> 4^9 (Metropolis alone takes about 100 s on an
-idle core). Issue 13's goal: 4e8 (stretch 1e9) attempted-move equivalents per second.
+run). ``--long-runs`` also times both full runs 0 -> 4^9 (Metropolis alone takes about 100 s on
+an idle core). ``--quick``: L = 128 (the acceptance, so the speed per attempt, is intensive). Issue 13's goal: 4e8 (stretch 1e9) attempted-move equivalents per second.
 """
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ def kernels_table(args) -> int:
             print(f"{what:>7} {span:>14} {kernel:>15} {moves:10.3e} {accepted / moves:9.2e} "
                   f"{sec:8.2f} {rate:10.3e} {rate / base:6.2f}", flush=True)
 
-    runs = [4**6] + ([4**9] if args.long else [])
+    runs = [4**6] + ([4**9] if args.long_runs else [])
     for t in runs:
         row("run", f"0-{t}", {k: time_kernel_run(size, 10.0, t, k) for k in
                               ("metropolis", "rejection-free")})
@@ -136,7 +136,10 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--kernels", action="store_true",
                     help="compare the Metropolis and rejection-free kernels")
-    ap.add_argument("--long", action="store_true", help="with --kernels: also t = 4^9")
+    ap.add_argument("--long", action="store_true",
+                    help="with --kernels: also the window after 4^9 MCS")
+    ap.add_argument("--long-runs", action="store_true",
+                    help="with --kernels: also the full runs 0 -> 4^9 (Metropolis ~100 s idle)")
     args = ap.parse_args(argv)
     if args.kernels:
         return kernels_table(args)

@@ -110,15 +110,6 @@ def _set_class(mid, c, cls_m, slot_m, list_cm, n_c):
 
 
 @njit(inline="always")
-def _refresh_hop(q, v, k, env_s, nb_s6, hop_x, cls_m, slot_m, list_cm, n_c):
-    """Reclassify the hop of peptide ``q`` on site ``v`` along slot ``k``."""
-    ev = np.int64(env_s[v])
-    ix = _hop_index(ev, (ev >> SELF_SHIFT) - 1, np.int64(env_s[nb_s6[v, k]]), k)
-    c = hop_x[ix] if ix >= 0 else np.int8(-1)
-    _set_class(N_SLOTS * q + k, c, cls_m, slot_m, list_cm, n_c)
-
-
-@njit(inline="always")
 def _refresh_peptide(p, u, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c):
     """Reclassify the 8 moves of peptide ``p`` on site ``u``."""
     es = np.int64(env_s[u])
@@ -130,21 +121,6 @@ def _refresh_peptide(p, u, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n
         _set_class(base + m, c, cls_m, slot_m, list_cm, n_c)
     _set_class(base + 6, rot_x[_rot_index(es, o, (o + 1) % 3)], cls_m, slot_m, list_cm, n_c)
     _set_class(base + 7, rot_x[_rot_index(es, o, (o + 2) % 3)], cls_m, slot_m, list_cm, n_c)
-
-
-@njit(inline="always")
-def _refresh_around(w, pep_s, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c):
-    """Site ``w``'s environment changed but not its occupancy: reclassify every move of its
-    peptide, or (empty site) every hop into it."""
-    p = pep_s[w]
-    if p >= 0:
-        _refresh_peptide(p, w, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c)
-        return
-    for k in range(6):
-        v = nb_s6[w, k]
-        q = pep_s[v]
-        if q >= 0:
-            _refresh_hop(q, v, (k + 3) % 6, env_s, nb_s6, hop_x, cls_m, slot_m, list_cm, n_c)
 
 
 @njit(cache=True)

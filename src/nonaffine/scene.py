@@ -267,6 +267,8 @@ def _validate(scene: Scene) -> Scene:
     n, ph, fr, so, out = scene.network, scene.physics, scene.frequencies, scene.solver, scene.outputs
     if n.source not in ("triangular", "peptide", "file"):
         raise SceneError(p, "network.source", f"must be 'triangular', 'peptide' or 'file', got {n.source!r}")
+    if n.kernel not in ("metropolis", "rejection-free"):
+        raise SceneError(p, "network.kernel", f"must be 'metropolis' or 'rejection-free', got {n.kernel!r}")
     if n.source == "file" and not n.path:
         raise SceneError(p, "network.path", "is required when network.source = 'file'")
     if bool(n.top) != bool(n.bottom):
@@ -276,8 +278,6 @@ def _validate(scene: Scene) -> Scene:
                    ("solver.rtol", so.rtol)):
         if not (np.isfinite(v) and v > 0):
             raise SceneError(p, key, f"must be positive, got {v}")
-    if n.kernel not in ("metropolis", "rejection-free"):
-        raise SceneError(p, "network.kernel", f"must be 'metropolis' or 'rejection-free', got {n.kernel!r}")
     if not (np.isfinite(n.lateral_ratio) and n.lateral_ratio >= 0):
         raise SceneError(p, "network.lateral_ratio", f"must be >= 0, got {n.lateral_ratio}")
     if ph.bending_scale < 0:

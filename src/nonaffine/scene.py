@@ -27,6 +27,7 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
     psi_h = 1.0               # peptide: hydrophobic bond strength, kT                 [1]
     fibre_modulus = 1.0       # peptide: E_f in simulation units (k = E_f l0)          [1]
     lateral_ratio = 1.0       # peptide: hydrophobic-contact spring / hydrogen bond    [1]
+    kernel = "metropolis"     # peptide: Monte Carlo kernel, or "rejection-free"       [metropolis]
     rigid = false             # keep only the rigid part: drop every node that moves in a
                               # non-trivial floppy mode (nonaffine.rigidity)           [false]
     top = [37, 38, 39]        # atom IDs of the top boundary, instead of the height rule  [rule]
@@ -119,6 +120,7 @@ class NetworkSpec:
     psi_h: float = 1.0
     fibre_modulus: float = 1.0
     lateral_ratio: float = 1.0
+    kernel: str = "metropolis"
     rigid: bool = False
 
 
@@ -287,6 +289,8 @@ def _validate(scene: Scene) -> Scene:
     n, ph, fr, so, out = scene.network, scene.physics, scene.frequencies, scene.solver, scene.outputs
     if n.source not in ("triangular", "peptide", "file"):
         raise SceneError(p, "network.source", f"must be 'triangular', 'peptide' or 'file', got {n.source!r}")
+    if n.kernel not in ("metropolis", "rejection-free"):
+        raise SceneError(p, "network.kernel", f"must be 'metropolis' or 'rejection-free', got {n.kernel!r}")
     if n.source == "file" and not n.path:
         raise SceneError(p, "network.path", "is required when network.source = 'file'")
     if n.source == "file" and not scene.resolve(n.path).is_file():

@@ -40,10 +40,13 @@ expansion; the first even order left is, per unit 1 / (8 pi eta),
     g2(r) = (3 x^2 - r^2) / 2 I + (15 x^2 - 3 r^2) / 2 e_x e_x^T - 3 x (e_x r^T + r e_x^T) + r r^T
             + (a_i^2 + a_j^2) / 3 (I - 3 e_x e_x^T)            (r = (x, y, z), r^2 = |r|^2)
 
-times 1 / |n L|^3, and the tail beyond K is added analytically,
-tail_K = 2 zeta_H(3, K + 1) g2(r) / (8 pi eta L^3) (Hurwitz zeta). The error left is of order
-|r|^4 / (K L)^4 times 1 / (8 pi eta K L); :func:`default_image_cutoff` chooses K from the
-network's extent, ``benchmarks/bench_mobility.py`` and tests/test_hydro.py show the change with
+times 1 / |n L|^3. The tail beyond K is added in closed form for that order,
+2 zeta_H(3, K + 1) g2(r) / (8 pi eta L^3) (Hurwitz zeta), and for the next one, 1 / |n L|^5, with
+its coefficient read off the last shell computed: the pair's images +-K less 2 C_K, minus its
+g2 part, times K^5 zeta_H(5, K + 1). The error left falls as K^-6 (about |r|^6 / (K L)^6 times
+1 / (8 pi eta K L)); :func:`default_image_cutoff` chooses K from the network's extent, and
+:attr:`RPYFriction.image_change` reports the change from K / 2 to K (an upper bound of the error
+left). ``benchmarks/bench_mobility.py`` and tests/test_hydro.py show the convergence with
 K. The subtracted constants change M only by 1 1^T (x) C, which is zero on zero-net-force vectors:
 on that subspace M is the unique limit of the image sum, and M F is a well-defined velocity
 (mean drift included) for every F with zero net force. The matrix returned by
@@ -119,8 +122,9 @@ def _pair_block(d_pc, a_i, a_j, eta, out):
     out += alpha[..., None, None] * np.eye(d) + beta[..., None, None] * rh[..., :, None] * rh[..., None, :]
 
 
-def _image_tail(d_pc, a_i, a_j, eta, box_x, K, out):
-    """The analytic far-field tail of the images |n| > K (module docstring), added to ``out``."""
+def _image_tail(d_pc, a_i, a_j, eta, box_x, K, shell, out):
+    """The far-field tail of the images |n| > K (module docstring), added to ``out``; ``shell``
+    is the pair's last image shell (the images +-K less 2 C_K), which fixes the 1 / n^5 order."""
     d = d_pc.shape[-1]
     x = d_pc[..., 0]
     r2 = np.einsum("...c,...c->...", d_pc, d_pc)
@@ -133,7 +137,10 @@ def _image_tail(d_pc, a_i, a_j, eta, box_x, K, out):
           + (7.5 * x * x - 1.5 * r2 - 3.0 * s2)[..., None, None] * exx
           - 3.0 * x[..., None, None] * (ex[:, None] * d_pc[..., None, :] + d_pc[..., :, None] * ex[None, :])
           + d_pc[..., :, None] * d_pc[..., None, :])
-    out += (2.0 * hurwitz_zeta(3.0, K + 1) / (8.0 * np.pi * eta * box_x ** 3)) * g2
+    g2 = g2 / (8.0 * np.pi * eta)
+    sK = K * box_x
+    out += (2.0 * hurwitz_zeta(3.0, K + 1) / box_x ** 3) * g2
+    out += (K ** 5 * hurwitz_zeta(5.0, K + 1)) * (shell - 2.0 * g2 / sK ** 3)
 
 
 def default_image_cutoff(r_nc, box_x: float) -> int:
@@ -193,11 +200,12 @@ def _rpy_mobility(r_nc, radius_n, eta, box_x, image_cutoff, engine):
     if kernel is not None:
         M = np.zeros((N * d, N * d))
         L = float(box_x) if periodic else 0.0
-        t1 = t2 = 0.0
+        tails = np.zeros(4)
         if periodic:
-            t1 = 2.0 * hurwitz_zeta(3.0, K + 1) / (8.0 * np.pi * eta * L ** 3)
-            t2 = 2.0 * hurwitz_zeta(3.0, K // 2 + 1) / (8.0 * np.pi * eta * L ** 3)
-        change = kernel(np.ascontiguousarray(r_nc), a_n, float(eta), L, K, K // 2, t1, t2, M)
+            for k, KK in enumerate((K, K // 2)):
+                tails[2 * k] = 2.0 * hurwitz_zeta(3.0, KK + 1) / L ** 3
+                tails[2 * k + 1] = KK ** 5 * hurwitz_zeta(5.0, KK + 1)
+        change = kernel(np.ascontiguousarray(r_nc), a_n, float(eta), L, K, K // 2, tails, M)
         return M, change / (1.0 / (6.0 * np.pi * eta * a_n.min()))
     M = _numpy_mobility(r_nc, a_n, eta, box_x, K)
     change = 0.0
@@ -222,12 +230,14 @@ def _numpy_mobility(r_nc, a_n, eta, box_x, K):
             c = np.eye(d)
             c[0, 0] = 2.0
             for m in range(1, K + 1):
+                shell = np.zeros_like(blk)
                 for sgn in (1.0, -1.0):
                     e_pc = d_pc.copy()
                     e_pc[..., 0] += sgn * m * box_x
-                    _pair_block(e_pc, a_i, a_j, eta, blk)
-                blk -= (2.0 / (8.0 * np.pi * eta * m * box_x)) * c
-            _image_tail(d_pc, a_i, a_j, eta, box_x, K, blk)
+                    _pair_block(e_pc, a_i, a_j, eta, shell)
+                shell -= (2.0 / (8.0 * np.pi * eta * m * box_x)) * c
+                blk += shell
+            _image_tail(d_pc, a_i, a_j, eta, box_x, K, shell, blk)
         M[i0:i1] = blk.transpose(0, 2, 1, 3)
     M = M.reshape(N * d, N * d)
     return 0.5 * (M + M.T)
@@ -249,12 +259,14 @@ def _numba_kernel():
     return _KERNEL or None
 
 
-def _fill_mobility(r_nc, a_n, eta, L, K, K2, t1, t2, M):  # pragma: no cover - compiled by numba
+def _fill_mobility(r_nc, a_n, eta, L, K, K2, tails, M):  # pragma: no cover - compiled by numba
     """Fill M (n, n) pair by pair; periodic when L > 0. Returns max |M(K) - M(K2)|."""
     N, d = r_nc.shape
     c8 = 1.0 / (8.0 * np.pi * eta)
     blk = np.zeros((3, 3))
     blk2 = np.zeros((3, 3))
+    shell = np.zeros((3, 3))
+    shell2 = np.zeros((3, 3))
     D = np.zeros(3)
     R = np.zeros(3)
     change = 0.0
@@ -272,6 +284,9 @@ def _fill_mobility(r_nc, a_n, eta, L, K, K2, t1, t2, M):  # pragma: no cover - c
                 for q in range(3):
                     blk[p, q] = 0.0
             for m in range(0, K + 1):
+                for p in range(3):
+                    for q in range(3):
+                        shell[p, q] = 0.0
                 for sgn in (1.0, -1.0):
                     if m == 0 and sgn < 0:
                         continue
@@ -294,19 +309,23 @@ def _fill_mobility(r_nc, a_n, eta, L, K, K2, t1, t2, M):  # pragma: no cover - c
                         alpha = pre * (16.0 * r ** 3 * (ai + aj) - (d2 + 3.0 * r * r) ** 2)
                         beta = pre * 3.0 * (d2 - r * r) ** 2
                     for p in range(3):
-                        blk[p, p] += alpha
+                        shell[p, p] += alpha
                         if r > 0.0:
                             for q in range(3):
-                                blk[p, q] += beta * R[p] * R[q] / (r * r)
+                                shell[p, q] += beta * R[p] * R[q] / (r * r)
                 if m > 0:
                     c = 2.0 * c8 / (m * L)
-                    blk[0, 0] -= 2.0 * c
-                    blk[1, 1] -= c
-                    blk[2, 2] -= c
+                    shell[0, 0] -= 2.0 * c
+                    shell[1, 1] -= c
+                    shell[2, 2] -= c
+                for p in range(3):
+                    for q in range(3):
+                        blk[p, q] += shell[p, q]
                 if m == K2:
                     for p in range(3):
                         for q in range(3):
                             blk2[p, q] = blk[p, q]
+                            shell2[p, q] = shell[p, q]
             if L > 0:  # analytic tails beyond K and K2
                 x = D[0]
                 r2 = D[0] * D[0] + D[1] * D[1] + D[2] * D[2]
@@ -322,8 +341,9 @@ def _fill_mobility(r_nc, a_n, eta, L, K, K2, t1, t2, M):  # pragma: no cover - c
                             g -= 3.0 * x * D[q]
                         if q == 0:
                             g -= 3.0 * x * D[p]
-                        blk[p, q] += t1 * g
-                        blk2[p, q] += t2 * g
+                        g *= c8
+                        blk[p, q] += tails[0] * g + tails[1] * (shell[p, q] - 2.0 * g / (K * L) ** 3)
+                        blk2[p, q] += tails[2] * g + tails[3] * (shell2[p, q] - 2.0 * g / (K2 * L) ** 3)
                         change = max(change, abs(blk[p, q] - blk2[p, q]))
             for p in range(d):
                 for q in range(d):

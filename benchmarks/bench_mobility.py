@@ -134,6 +134,7 @@ def pencil_cost(quick):
     from nonaffine.solvers import modal
 
     w = np.logspace(-6, 4, 61)
+    rpy_mobility(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.5, 1.0, box_x=3.0)  # compile the numba loop
     print("   nodes   modal (free-draining)   RPY: assemble M   pencil sweep   ratio (M + pencil) / modal")
     for side in ((10, 20) if quick else (10, 20, 32, 45)):
         net = diluted_triangular(side, side, 0.8, kappa=1e-3, seed=1, intact_boundary=True)

@@ -280,12 +280,12 @@ def _fill_mobility(r_nc, a_n, eta, L, K, K2, tails, M):  # pragma: no cover - co
                 D[p] = r_nc[i, p] - r_nc[j, p]
             if L > 0:
                 D[0] -= L * np.round(D[0] / L)
-            for p in range(3):
-                for q in range(3):
+            for p in range(d):
+                for q in range(d):
                     blk[p, q] = 0.0
             for m in range(0, K + 1):
-                for p in range(3):
-                    for q in range(3):
+                for p in range(d):
+                    for q in range(d):
                         shell[p, q] = 0.0
                 for sgn in (1.0, -1.0):
                     if m == 0 and sgn < 0:
@@ -308,30 +308,30 @@ def _fill_mobility(r_nc, a_n, eta, L, K, K2, tails, M):  # pragma: no cover - co
                         pre = 1.0 / (6.0 * np.pi * eta * ai * aj) / (32.0 * r ** 3)
                         alpha = pre * (16.0 * r ** 3 * (ai + aj) - (d2 + 3.0 * r * r) ** 2)
                         beta = pre * 3.0 * (d2 - r * r) ** 2
-                    for p in range(3):
+                    br = beta / (r * r) if r > 0.0 else 0.0
+                    for p in range(d):
                         shell[p, p] += alpha
-                        if r > 0.0:
-                            for q in range(3):
-                                shell[p, q] += beta * R[p] * R[q] / (r * r)
+                        for q in range(d):
+                            shell[p, q] += br * R[p] * R[q]
                 if m > 0:
                     c = 2.0 * c8 / (m * L)
                     shell[0, 0] -= 2.0 * c
-                    shell[1, 1] -= c
-                    shell[2, 2] -= c
-                for p in range(3):
-                    for q in range(3):
+                    for p in range(1, d):
+                        shell[p, p] -= c
+                for p in range(d):
+                    for q in range(d):
                         blk[p, q] += shell[p, q]
                 if m == K2:
-                    for p in range(3):
-                        for q in range(3):
+                    for p in range(d):
+                        for q in range(d):
                             blk2[p, q] = blk[p, q]
                             shell2[p, q] = shell[p, q]
             if L > 0:  # analytic tails beyond K and K2
                 x = D[0]
                 r2 = D[0] * D[0] + D[1] * D[1] + D[2] * D[2]
                 s2 = (ai * ai + aj * aj) / 3.0
-                for p in range(3):
-                    for q in range(3):
+                for p in range(d):
+                    for q in range(d):
                         g = D[p] * D[q]
                         if p == q:
                             g += 1.5 * x * x - 0.5 * r2 + s2

@@ -274,25 +274,18 @@ def _fill_mobility(r_nc, a_n, eta, L, K, K2, tails, M):  # pragma: no cover - co
         for j in range(i, N):
             ai = a_n[i]
             aj = a_n[j]
-            for p in range(3):
-                D[p] = 0.0
-            for p in range(d):
-                D[p] = r_nc[i, p] - r_nc[j, p]
+            D[:] = 0.0
+            D[:d] = r_nc[i] - r_nc[j]
             if L > 0:
                 D[0] -= L * np.round(D[0] / L)
-            for p in range(d):
-                for q in range(d):
-                    blk[p, q] = 0.0
+            blk[:, :] = 0.0
             for m in range(0, K + 1):
-                for p in range(d):
-                    for q in range(d):
-                        shell[p, q] = 0.0
+                shell[:, :] = 0.0
                 for sgn in (1.0, -1.0):
                     if m == 0 and sgn < 0:
                         continue
-                    R[0] = D[0] + sgn * m * L
-                    R[1] = D[1]
-                    R[2] = D[2]
+                    R[:] = D
+                    R[0] += sgn * m * L
                     r = np.sqrt(R[0] * R[0] + R[1] * R[1] + R[2] * R[2])
                     beta = 0.0
                     if r == 0.0:
@@ -318,14 +311,10 @@ def _fill_mobility(r_nc, a_n, eta, L, K, K2, tails, M):  # pragma: no cover - co
                     shell[0, 0] -= 2.0 * c
                     for p in range(1, d):
                         shell[p, p] -= c
-                for p in range(d):
-                    for q in range(d):
-                        blk[p, q] += shell[p, q]
+                blk += shell
                 if m == K2:
-                    for p in range(d):
-                        for q in range(d):
-                            blk2[p, q] = blk[p, q]
-                            shell2[p, q] = shell[p, q]
+                    blk2[:, :] = blk
+                    shell2[:, :] = shell
             if L > 0:  # analytic tails beyond K and K2
                 x = D[0]
                 r2 = D[0] * D[0] + D[1] * D[1] + D[2] * D[2]

@@ -470,7 +470,10 @@ def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
         res_w[sub_w] = proj.residual_norms(C_sj, omega_w[sub_w], drag, f_d) / norm_f
     err_w = np.full(omega_w.size, SERIES_ERROR)
     if loop_w.any():  # the subspace's convergence, plus what the floppy count may cost
-        err_w[loop_w] = est_s + floor_s
+        # reported as est / SAFETY: the stopping test (est <= SAFETY rtol) then reads "reported
+        # estimate <= rtol", and the margin covers the contraction model's misses (measured: the
+        # bare est was 1.06x below the true error on a lattice at bending 1e-10)
+        err_w[loop_w] = est_s / SAFETY + floor_s
     err_w[series_w] = SERIES_ERROR
     floppy_frac = proj.floppy_force(norm_f)
     if not drop_floppy:

@@ -51,7 +51,7 @@ def test_krylov_meets_rtol_against_direct_and_its_estimate_bounds_the_error(medi
     U, info = krylov.solve(H, d.f_d, OMEGA, drag=1.0, rtol=rtol, read_d=d.r_d)
     err = rel_err(U[sel], U_ref, d.r_d)
     assert err.max() <= rtol
-    assert info.error_estimate <= krylov.SAFETY * rtol
+    assert info.error_estimate <= rtol  # reported: twice the stopping test's estimate (<= SAFETY rtol)
     # the estimate (the largest change between the last two subspaces) bounds the largest error
     assert err.max() <= max(info.error_estimate, 1e-10)  # 1e-10: direct's own round-off
     assert info.solver == "krylov" and info.n_factorizations <= 6

@@ -103,7 +103,10 @@ def test_changed_scene_in_same_folder_is_an_error(tmp_path):
 
 
 def test_cli_errors(tmp_path, capsys):
-    from nonaffine.ensemble import main
+    from nonaffine.cli import main as cli_main
+
+    def main(argv):
+        return cli_main(["ensemble", *argv])
 
     scene = tmp_path / "s.toml"
     scene.write_text(TRIANGULAR)
@@ -117,7 +120,7 @@ def test_cli_errors(tmp_path, capsys):
 
 
 def _ensemble_cmd(scene, out):
-    return [sys.executable, "-m", "nonaffine.ensemble", str(scene), "-o", str(out), "--workers", "1", "-q"]
+    return [sys.executable, "-m", "nonaffine", "ensemble", str(scene), "-o", str(out), "--workers", "1", "-q"]
 
 
 @pytest.mark.dask

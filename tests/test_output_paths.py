@@ -118,7 +118,7 @@ def test_bad_output_file(ws, capsys, monkeypatch, cmd, out):
     if cmd.startswith("generate-peptide"):
         pytest.importorskip("numba")
     if cmd in ("relax", "hessian"):
-        pytest.importorskip("nonaffine.lammps.commands")
+        pytest.importorskip("nonaffine.cli.lammps")
     _refused(argv, capsys, ws, monkeypatch, FILE_CASES[out])
 
 
@@ -174,7 +174,7 @@ def test_output_same_file_as_input_is_refused(ws, capsys, monkeypatch):
         if word is None:
             continue
         if argv[0] == "relax":
-            pytest.importorskip("nonaffine.lammps.commands")
+            pytest.importorskip("nonaffine.cli.lammps")
         line = _refused(argv, capsys, ws, monkeypatch, "same file as the input")
         assert word in line, name
     assert (ws / "net.data").read_bytes() == data

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import itertools
 import math
@@ -330,10 +329,9 @@ def test_generate_peptide_writes_one_file_per_snapshot(tmp_path):
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog="nonaffine")
-    gen = parser.add_subparsers(dest="command").add_parser("generate")
-    pep.add_peptide_parser(gen.add_subparsers(dest="kind"))
-    return parser
+    from nonaffine.cli import build_parser  # the peptide options moved to nonaffine.cli.generate
+
+    return build_parser()
 
 
 def test_cli_generate_peptide(tmp_path, capsys):
@@ -357,6 +355,6 @@ def test_cli_bad_options_raise_input_error(tmp_path, bad):
     for k, v in opts.items():
         if k not in bad:
             argv += [k, v]
-    args = _parser().parse_args(argv + bad)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError):  # the parser names the option (argparse types), or the command does
+        args = _parser().parse_args(argv + bad)
         args.func(args)

@@ -217,15 +217,12 @@ def test_kernels_grow_the_same_structures(monkeypatch):
 
 # ------------------------------------------------------------------------------------------------
 def test_cli_and_scene_select_the_kernel(tmp_path):
-    import argparse
-
+    from nonaffine.cli import build_parser
     from nonaffine.errors import SceneError
     from nonaffine.io.lammps_data import read_lammps_data
     from nonaffine.scene import parse_scene
 
-    parser = argparse.ArgumentParser(prog="nonaffine")
-    gen = parser.add_subparsers(dest="command").add_parser("generate")
-    pep.add_peptide_parser(gen.add_subparsers(dest="kind"))
+    parser = build_parser()  # the peptide options are in nonaffine.cli.generate
     nets = {}
     for kernel in ("metropolis", "rejection-free"):
         out = tmp_path / f"{kernel}.data"
@@ -237,7 +234,7 @@ def test_cli_and_scene_select_the_kernel(tmp_path):
         nets[kernel] = out.read_text()
     # other random numbers after the Metropolis start (switch near 320 MCS): another network
     assert nets["metropolis"] != nets["rejection-free"]
-    with pytest.raises(SystemExit):
+    with pytest.raises(InputError):  # the nonaffine parser raises InputError (exit 2 in main)
         parser.parse_args(["generate", "peptide", "--size", "8", "--coverage", "0.5", "--xi", "3",
                            "--mcs", "5", "--out", "x.data", "--kernel", "kmc"])
     scene = parse_scene('[network]\nsource = "peptide"\nkernel = "rejection-free"\n')

@@ -45,9 +45,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, NonaffineError, SceneError
+from .errors import InputError, NonaffineError
 from .io.atomic import atomic_path, atomic_write_text
-from .scene import Scene, load_scene
+from .scene import Scene
 
 FORMAT_VERSION = 2  # 2: tau_m is the interior maximum (observables.main_peak), NaN where none
 
@@ -443,62 +443,3 @@ def _run_dask(scene, todo, store, scheduler, workers, say):
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-# ------------------------------------------------------------------------------ command line
-def add_ensemble_parser(subparsers):
-    """Register ``ensemble`` on the ``nonaffine`` subparsers; ``func(args) -> int``."""
-    p = subparsers.add_parser(
-        "ensemble", help="run a scene over independent seeds (and xi, t grids) on dask -> DIR",
-        description="Run the scene's [ensemble] members (seeds x xi x mcs) in parallel on "
-                    "dask.distributed, each stored at once (resumable after any interruption), "
-                    "then write mean and standard deviation over seeds as CSV and figures.")
-    p.add_argument("scene", help="scene file with an [ensemble] table")
-    p.add_argument("-o", "--output", required=True, help="output folder (members/ and aggregates)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="address of a running dask scheduler "
-                                                          "(default: a LocalCluster on this machine)")
-    p.add_argument("--workers", type=int, metavar="N", help="LocalCluster worker processes "
-                                                             "(default: one per core)")
-    p.add_argument("--serial", action="store_true", help="compute in this process, without dask")
-    p.add_argument("-q", "--quiet", action="store_true")
-    p.set_defaults(func=cli_ensemble)
-    return p
-
-
-def cli_ensemble(args) -> int:
-    from .outputset import check_cli_paths
-
-    check_cli_paths(args)
-    scene = load_scene(args.scene)
-    if not scene.text.strip():
-        raise SceneError(args.scene, None, "empty scene")
-    report = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    run_ensemble(scene, args.output, scheduler=args.scheduler, workers=args.workers,
-                 serial=args.serial, report=report, progress=not args.quiet and sys.stderr.isatty())
-    return 0
-
-
-def main(argv=None) -> int:
-    """``python -m nonaffine.ensemble SCENE -o DIR ...`` (the same as ``nonaffine ensemble``)."""
-    from .cli import _Parser
-    from .errors import LammpsError
-
-    parser = _Parser(prog="nonaffine")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    add_ensemble_parser(sub)
-    try:
-        args = parser.parse_args(["ensemble", *(sys.argv[1:] if argv is None else argv)])
-        return args.func(args)
-    except (InputError, LammpsError) as exc:
-        print(f"nonaffine: error: {exc}", file=sys.stderr)
-        return 2
-    except NonaffineError as exc:
-        print(f"nonaffine: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:  # the members finished so far stay stored; the aggregates untouched
-        print("nonaffine: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -285,9 +285,6 @@ class Network:
         """A copy whose boundary sets are the nodes with these atom IDs."""
         return self.with_boundary(self.indices_of_ids(top_ids), self.indices_of_ids(bottom_ids))
 
-    def with_bending(self, c_t) -> Network:
-        return replace(self, c_t=np.broadcast_to(np.asarray(c_t, float), self.c_t.shape))
-
     def with_positions(self, r_nc) -> Network:
         return replace(self, r_nc=r_nc)
 

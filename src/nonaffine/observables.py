@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .drive import Drive
+from .histogram import Histogram, log_bins  # noqa: F401  (moved; re-exported)
 
 ROUND_OFF_FRACTION = 1e-12
 
@@ -90,25 +91,6 @@ def inverse_participation(h_da: np.ndarray, dim: int = 2) -> np.ndarray:
 def participation_ratio(ipr_a: np.ndarray, n_nodes: int) -> np.ndarray:
     """PR_a = 1 / (N IPR_a): 1 for a uniform mode, 1/N for a mode on one node."""
     return 1.0 / (n_nodes * ipr_a)
-
-
-@dataclass(frozen=True)
-class Histogram:
-    """A histogram on log10 bins: ``edges`` (n+1,), ``centres`` (n,), ``values`` (n,)."""
-
-    edges: np.ndarray
-    centres: np.ndarray
-    values: np.ndarray
-    label: str
-
-
-def log_bins(x: np.ndarray, n_bins: int) -> np.ndarray:
-    x = x[np.isfinite(x) & (x > 0)]
-    lo, hi = np.log10(x.min()), np.log10(x.max())
-    if hi - lo < 1e-9:
-        lo, hi = lo - 0.5, hi + 0.5
-    pad = 1e-9 * (hi - lo)
-    return np.logspace(lo - pad, hi + pad, n_bins + 1)
 
 
 def relaxation_time_distribution(tau_a: np.ndarray, n_bins: int = 40, edges=None) -> Histogram:

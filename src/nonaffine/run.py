@@ -29,13 +29,9 @@ def _say(report, msg):
         report(msg)
 
 
-def build_network(scene: Scene) -> Network:
-    """The scene's network: its source, named boundary, and (``network.rigid``) its rigid part."""
-    return build_network_with_report(scene)[0]
-
-
 def build_network_with_report(scene: Scene):
-    """(network, RigidityReport or None): as :func:`build_network`, with what ``rigid`` removed."""
+    """(network, RigidityReport or None): the scene's network (its source, named boundary and,
+    with ``network.rigid``, its rigid part) and what ``rigid`` removed."""
     net = _source_network(scene)
     n = scene.network
     if n.top:

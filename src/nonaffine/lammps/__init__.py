@@ -6,10 +6,10 @@
 - :mod:`.deck` runs the decks in ``inputs/`` with ``lmp`` or ``mpiexec -n P lmp``;
 - :mod:`.dynmat` the ``lammps`` Hessian route (LAMMPS ``dynamical_matrix``);
 - :mod:`.colored` the ``lammps-colored`` route (a coloured finite-difference sparse Hessian);
-- :mod:`.commands` the ``relax``, ``hessian`` and ``crossval`` subcommands.
 
 Every LAMMPS failure is raised as :class:`nonaffine.errors.LammpsError` (or a subclass) whose
-one-line message carries LAMMPS's own error text.
+one-line message carries LAMMPS's own error text. The ``relax``, ``hessian``, ``crossval`` and
+``renumber`` commands are in :mod:`nonaffine.cli.lammps`.
 """
 
 from .library import lammps_available

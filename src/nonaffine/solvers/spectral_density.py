@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ..observables import Histogram, log_bins
+from ..histogram import Histogram, log_bins
 from .partial import PartialModes, largest_eigenvalue
 
 

@@ -1,10 +1,11 @@
-"""The ``relax``, ``hessian``, ``crossval`` and ``renumber`` subcommands (registered by ``nonaffine.cli``).
+"""``relax``, ``hessian``, ``crossval`` and ``renumber``: LAMMPS and the Hessian routes.
 
 Each command function takes the parsed arguments and returns an exit status; bad input raises
 :class:`~nonaffine.errors.InputError` and LAMMPS failures :class:`~nonaffine.errors.LammpsError`
 (the command line prints them on one line and exits with status 2). Outputs are written to a
-temporary file and renamed, so a failed run leaves nothing behind. Under MPI (``mpiexec -n P
-nonaffine ...``) only rank 0 writes and prints.
+temporary file and renamed, so a failed run leaves nothing behind. Their reports and tables are
+the commands' results: on stdout. Under MPI (``mpiexec -n P nonaffine ...``) only rank 0 writes
+and prints.
 """
 
 from __future__ import annotations
@@ -14,83 +15,57 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ..cliargs import add_data_file_args, coefficients_from_args
 from ..errors import InputError, LammpsError
+from .common import add_command, add_data_file_args, coefficients_from_args, progress_enabled, spinner
+from .numbers import count, finite, integer, positive
 
 
-# ------------------------------------------------------------------------------- arguments
-def _positive_int(text: str) -> int:
-    import argparse
-
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    import argparse
-    import math
-
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return v
-
-
-def add_subcommands(subparsers) -> None:
-    """Register ``relax``, ``hessian`` and ``crossval`` on an argparse subparsers object."""
+def register(subparsers) -> None:
+    """Register ``relax``, ``hessian``, ``crossval`` and ``renumber``."""
     from ..routes import ROUTES
 
-    r = subparsers.add_parser("relax", help="minimise a network with LAMMPS -> relaxed data file")
+    r = add_command(subparsers, "relax", help="minimise a network with LAMMPS -> relaxed data file",
+                    func=cmd_relax, example="nonaffine relax net.data --out relaxed.data --np 2")
     add_data_file_args(r)
     r.add_argument("--out", required=True, help="relaxed LAMMPS data file (LAMMPS write_data)")
-    r.add_argument("--etol", type=float, default=0.0, help="minimize etol (default 0)")
-    r.add_argument("--ftol", type=float, default=1e-10, help="minimize ftol (default 1e-10)")
-    r.add_argument("--maxiter", type=_positive_int, default=100000)
-    r.add_argument("--maxeval", type=_positive_int, default=1000000)
-    r.add_argument("--np", type=_positive_int, default=1, dest="nprocs",
-                   help="MPI ranks: run inputs/minimize.lmp under mpiexec (default 1: in-process)")
+    r.add_argument("--etol", type=finite, default=0.0, help="minimize etol")
+    r.add_argument("--ftol", type=finite, default=1e-10, help="minimize ftol")
+    r.add_argument("--maxiter", type=count, default=100000, help="minimize maxiter")
+    r.add_argument("--maxeval", type=count, default=1000000, help="minimize maxeval")
+    r.add_argument("--np", type=count, default=1, dest="nprocs",
+                   help="MPI ranks: run inputs/minimize.lmp under mpiexec (1: in-process)")
     r.add_argument("--writer", choices=("nonaffine", "lammps"), default="nonaffine",
-                   help="who writes the relaxed file: nonaffine (full-precision coefficients, "
-                        "default) or LAMMPS write_data (coefficients with 6 digits)")
-    r.set_defaults(func=cmd_relax)
+                   help="who writes the relaxed file: nonaffine (full-precision coefficients) "
+                        "or LAMMPS write_data (coefficients with 6 digits)")
 
-    h = subparsers.add_parser("hessian", help="the Hessian by one route -> scipy.sparse .npz")
+    h = add_command(subparsers, "hessian", help="the Hessian by one route -> scipy.sparse .npz",
+                    func=cmd_hessian, example="nonaffine hessian net.data --source lammps-colored --out H.npz")
     add_data_file_args(h)
-    h.add_argument("--boundary-tol", type=float, help="boundary height tolerance (reader)")
+    h.add_argument("--boundary-tol", type=finite, help="boundary height tolerance (reader)")
     h.add_argument("--source", choices=ROUTES, default="analytic", help="Hessian route")
     h.add_argument("--out", required=True, help="output .npz (scipy.sparse.save_npz)")
-    h.add_argument("--delta", type=_positive_float,
+    h.add_argument("--delta", type=positive,
                    help="finite-difference displacement (default 1e-5 x median bond length)")
-    h.add_argument("--np", type=_positive_int, default=1, dest="nprocs",
+    h.add_argument("--np", type=count, default=1, dest="nprocs",
                    help="MPI ranks for lammps (the dynmat deck) or lammps-colored")
-    h.add_argument("--max-nodes", type=int, help="size limit of the dense routes (0: none)")
-    h.set_defaults(func=cmd_hessian)
+    h.add_argument("--max-nodes", type=integer(), help="size limit of the dense routes (0: none)")
 
-    c = subparsers.add_parser("crossval", help="every Hessian route against analytic: a table")
+    c = add_command(subparsers, "crossval", help="every Hessian route against analytic: a table",
+                    func=cmd_crossval, example="nonaffine crossval net.data --routes analytic,lammps,ase")
     add_data_file_args(c)
-    c.add_argument("--boundary-tol", type=float, help="boundary height tolerance (reader)")
-    c.add_argument("--routes", default=",".join(ROUTES),
-                   help=f"comma-separated routes (default: {','.join(ROUTES)})")
-    c.add_argument("--delta", type=_positive_float,
+    c.add_argument("--boundary-tol", type=finite, help="boundary height tolerance (reader)")
+    c.add_argument("--routes", default=",".join(ROUTES), help="comma-separated routes")
+    c.add_argument("--delta", type=positive,
                    help="finite-difference displacement (default 1e-5 x median bond length)")
-    c.add_argument("--np", type=_positive_int, default=1, dest="nprocs",
+    c.add_argument("--np", type=count, default=1, dest="nprocs",
                    help="MPI ranks for the lammps route's deck")
-    c.add_argument("--max-nodes", type=int, help="size limit of the dense routes (0: none)")
-    c.set_defaults(func=cmd_crossval)
+    c.add_argument("--max-nodes", type=integer(), help="size limit of the dense routes (0: none)")
 
-    n = subparsers.add_parser(
-        "renumber", help="atom IDs 1..N in ascending order (for matrices LAMMPS indexes by ID)")
+    n = add_command(subparsers, "renumber",
+                    help="atom IDs 1..N in ascending order (for matrices LAMMPS indexes by ID)",
+                    func=cmd_renumber, example="nonaffine renumber pruned.data --out renumbered.data")
     n.add_argument("network", help="LAMMPS data file of the network")
     n.add_argument("--out", required=True, help="the renumbered data file")
-    n.set_defaults(func=cmd_renumber)
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -150,7 +125,7 @@ def cmd_relax(args) -> int:
     LAMMPS's own file.
     """
     from ..io.lammps_data import read_lammps_data, write_lammps_data
-    from .session import LammpsSession, box_holding_nodes
+    from ..lammps.session import LammpsSession, box_holding_nodes
 
     out = _check_out(args.out)
     data = Path(args.network)
@@ -167,8 +142,8 @@ def cmd_relax(args) -> int:
         lammps_out = Path(tmp) / "relaxed.data"
         rank = 0
         if args.nprocs > 1:
-            from .deck import run_deck
-            from .paths import deck_path
+            from ..lammps.deck import run_deck
+            from ..lammps.paths import deck_path
 
             v = {"data": data.resolve(), "out": lammps_out.resolve(), "etol": args.etol,
                  "ftol": args.ftol, "maxiter": args.maxiter, "maxeval": args.maxeval, "dim": dim}
@@ -201,7 +176,7 @@ def cmd_relax(args) -> int:
 # ------------------------------------------------------------------------------- hessian
 def _relaunch_mpi(args, argv_tail: list[str]) -> int:
     """Run ``nonaffine <argv_tail>`` under ``mpiexec -n args.nprocs`` and pass on its report."""
-    from .library import find_executable
+    from ..lammps.library import find_executable
 
     cmd = [find_executable("mpiexec"), "-n", str(args.nprocs), sys.executable, "-m",
            "nonaffine.cli", *argv_tail]
@@ -249,8 +224,9 @@ def cmd_hessian(args) -> int:
         return _relaunch_mpi(args, _hessian_argv(args))
     net, data = _load(args)
     nprocs = args.nprocs if args.source == "lammps" else 1
-    H, info = hessian_from_route(net, args.source, data=data, nprocs=nprocs, delta=args.delta,
-                                 max_nodes=args.max_nodes)
+    with spinner(f"Hessian by the {args.source} route", progress_enabled(args) and args.source != "analytic"):
+        H, info = hessian_from_route(net, args.source, data=data, nprocs=nprocs, delta=args.delta,
+                                     max_nodes=args.max_nodes)
     if info.rank == 0:
         save_npz_atomic(out, H)
     extra = ""
@@ -281,8 +257,9 @@ def cmd_crossval(args) -> int:
     limits = None
     if args.max_nodes is not None:
         limits = {r: (args.max_nodes or None) for r in ("lammps", "ase", "phonopy")}
-    cv = crossval(net, routes=tuple(routes), data=data, nprocs=args.nprocs, delta=args.delta,
-                  max_nodes=limits)
+    with spinner(f"Hessian routes {', '.join(routes)}", progress_enabled(args)):
+        cv = crossval(net, routes=tuple(routes), data=data, nprocs=args.nprocs, delta=args.delta,
+                      max_nodes=limits)
     _say(f"{args.network}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} "
          f"triplets; Hessian routes against analytic (relative max-norm error)", cv.rank)
     _say(cv.format(), cv.rank)
@@ -305,7 +282,7 @@ def cmd_renumber(args) -> int:
     matrix that ``spectra OUT --hessian`` reads for the same atoms, in the same order."""
     from ..io.atomic import atomic_path
     from ..io.lammps_data import read_lammps_data
-    from .renumber import renumber_data_file
+    from ..lammps.renumber import renumber_data_file
 
     out = _check_out(args.out)
     src = Path(args.network)

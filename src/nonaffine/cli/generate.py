@@ -1,0 +1,152 @@
+"""``generate triangular | fcc | mikado3d | peptide``: a network -> LAMMPS data file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+from .common import Parser, add_command, progress_enabled, say
+from .numbers import finite, integer, integer_list, non_negative, positive, real
+
+
+def register(sub) -> None:
+    gen = sub.add_parser("generate", help="generate a network -> LAMMPS data file",
+                         description="Generate a network and write it as a LAMMPS data file.")
+    gsub = gen.add_subparsers(dest="generator", required=True, parser_class=Parser)
+
+    t = add_command(gsub, "triangular", help="diluted triangular lattice (Broedersz et al. 2011)",
+                    func=cmd_generate_triangular,
+                    example="nonaffine generate triangular --nx 24 --ny 24 --p 0.75 --seed 1 --out net.data")
+    t.add_argument("--nx", type=integer(3), default=24, help="nodes per row (x periodic), at least 3")
+    t.add_argument("--ny", type=integer(2), default=24, help="rows (y free), at least 2")
+    t.add_argument("--p", type=real(0.0, 1.0, high_open=False), default=0.75, help="bond probability, 0 < p <= 1")
+    t.add_argument("--mu", type=positive, default=1.0, help="stretching modulus, k = mu / l0 (> 0)")
+    t.add_argument("--kappa", type=non_negative, default=1e-3,
+                   help="bending rigidity, c = kappa / l0 (>= 0: kappa = 0 is central forces only)")
+    t.add_argument("--seed", type=integer(0), default=1, help="random seed, >= 0")
+    t.add_argument("--cut-fibres", action="store_true", help="remove one random bond per fibre")
+    t.add_argument("--prune", action="store_true", help="keep the largest connected component")
+    t.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary rows")
+    t.add_argument("--out", required=True, help="output LAMMPS data file")
+
+    f = add_command(gsub, "fcc", help="diluted FCC lattice, 3D (Broedersz et al. 2011)", func=cmd_generate_fcc,
+                    example="nonaffine generate fcc --nx 4 --ny 8 --nz 4 --p 0.75 --seed 1 --out fcc.data")
+    f.add_argument("--nx", type=integer(), default=4, help="cubic cells along x (periodic)")
+    f.add_argument("--ny", type=integer(), default=8, help="(010) atomic layers along y (free)")
+    f.add_argument("--nz", type=integer(), default=4, help="cubic cells along z (periodic)")
+    f.add_argument("--p", type=finite, default=0.75, help="bond probability")
+    f.add_argument("--mu", type=finite, default=1.0, help="stretching modulus, k = mu / l0")
+    f.add_argument("--kappa", type=finite, default=1e-3, help="bending rigidity, c = kappa / l0")
+    f.add_argument("--seed", type=integer(), default=1, help="random seed")
+    f.add_argument("--prune", action="store_true", help="keep the largest connected component")
+    f.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary layers")
+    f.add_argument("--out", required=True, help="output LAMMPS data file")
+
+    k = add_command(gsub, "mikado3d", help="random rods crosslinked at close approaches, 3D",
+                    func=cmd_generate_mikado3d,
+                    example="nonaffine generate mikado3d --box 10 10 10 --length 4 --density 0.5 --out rods.data")
+    k.add_argument("--box", type=finite, nargs=3, required=True, metavar=("LX", "LY", "LZ"),
+                   help="box lengths (x, z periodic; y free)")
+    k.add_argument("--length", type=finite, required=True, help="rod length L")
+    k.add_argument("--density", type=finite, required=True, help="rods per unit volume")
+    k.add_argument("--capture", type=finite, default=None, help="crosslink capture distance (default L/20)")
+    k.add_argument("--mu", type=finite, default=1.0, help="stretching modulus, k = mu / l")
+    k.add_argument("--kappa", type=finite, default=0.0, help="bending rigidity (only 0 is supported yet)")
+    k.add_argument("--seed", type=integer(), default=1, help="random seed")
+    k.add_argument("--prune", action="store_true", help="keep the largest connected component")
+    k.add_argument("--out", required=True, help="output LAMMPS data file")
+
+    _register_peptide(gsub)
+
+
+def _register_peptide(gsub) -> None:
+    from ..generators.peptide_lattice import MIN_SIZE
+
+    kernels = ("metropolis", "rejection-free")  # generators.peptide.KERNELS (that import needs numba)
+    p = add_command(
+        gsub, "peptide", help="peptide gel network from the self-assembly lattice Monte Carlo",
+        func=cmd_generate_peptide,
+        description="Grow a peptide gel on an L x L triangular lattice by Monte Carlo and write "
+                    "the spanning cluster of each snapshot as a LAMMPS data file.",
+        example="nonaffine generate peptide --size 64 --coverage 0.525 --xi 10 --mcs 4096 --out pep.data")
+    p.add_argument("--size", required=True, type=integer(MIN_SIZE, 4096), metavar="L", help="lattice side L")
+    p.add_argument("--coverage", required=True, type=real(0.0, 1.0, high_open=False), metavar="THETA",
+                   help="fraction of occupied sites, 0 < THETA <= 1")
+    p.add_argument("--xi", required=True, type=real(0.0), metavar="XI", help="anisotropy psi / psi_h, > 0")
+    p.add_argument("--mcs", required=True, type=integer(0), metavar="T", help="run length in Monte Carlo steps")
+    p.add_argument("--snapshots", type=integer_list(0, what="snapshot times"), metavar="T1,T2,...",
+                   help="further snapshot times (each <= T); files get a _t{T} suffix")
+    p.add_argument("--seed", type=integer(0, 2**63 - 1), default=0, metavar="S", help="random seed")
+    p.add_argument("--out", required=True, metavar="FILE.data", help="output LAMMPS data file")
+    p.add_argument("--psi-h", type=real(0.0), default=1.0, metavar="PSI_H", help="hydrophobic bond strength in kT")
+    p.add_argument("--young", type=real(0.0), default=1.0, metavar="E_F",
+                   help="fibre Young's modulus in simulation units")
+    p.add_argument("--prune-dangling", action="store_true",
+                   help="keep only the largest biconnected block (drops parts hanging by one node)")
+    p.add_argument("--rigid", action="store_true",
+                   help="keep only the rigid part: drop every node that moves in a floppy mode other "
+                        "than the translations (G' then has a plateau with a balanced drive)")
+    p.add_argument("--kernel", default="metropolis", choices=kernels,
+                   help="Monte Carlo kernel: Metropolis attempts, or the rejection-free n-fold way "
+                        "(same process in distribution, faster once few moves are accepted)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+# ---------------------------------------------------------------------------------- commands
+def cmd_generate_triangular(args) -> int:
+    from ..generators import diluted_triangular
+    from ..io.lammps_data import write_lammps_data
+    from ..limits import lattice_bytes, memory_problem
+
+    problem = memory_problem(lattice_bytes(args.nx * args.ny), f"a {args.nx} x {args.ny} lattice")
+    if problem:
+        raise InputError(f"--nx {args.nx} --ny {args.ny}: {problem}")
+    net = diluted_triangular(args.nx, args.ny, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
+                             cut_fibres=args.cut_fibres, prune=args.prune,
+                             intact_boundary=args.intact_boundary)
+    write_lammps_data(net, args.out)
+    say(f"{args.out}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
+    return 0
+
+
+def cmd_generate_fcc(args) -> int:
+    from ..generators.fcc import diluted_fcc
+    from ..io.lammps_data import write_lammps_data
+
+    net = diluted_fcc(args.nx, args.ny, args.nz, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
+                      prune=args.prune, intact_boundary=args.intact_boundary)
+    write_lammps_data(net, args.out)
+    say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
+    return 0
+
+
+def cmd_generate_mikado3d(args) -> int:
+    from ..generators.mikado3d import mikado3d
+    from ..io.lammps_data import write_lammps_data
+
+    net = mikado3d(args.box, args.length, args.density, mu=args.mu, kappa=args.kappa, seed=args.seed,
+                   capture=args.capture, prune=args.prune)
+    write_lammps_data(net, args.out)
+    say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.meta['n_rods']} rods, "
+        f"{net.meta['crosslinks_per_rod']:.3g} crosslinks per rod")
+    return 0
+
+
+def cmd_generate_peptide(args) -> int:
+    """Run the peptide model and write one data file per snapshot; print the files' names."""
+    from ..generators.peptide import generate_peptide
+    from ..limits import lattice_bytes, memory_problem
+
+    out = Path(args.out)
+    if out.suffix == "":
+        raise InputError(f"option --out must name a file such as pep.data, got {args.out!r}")
+    size = args.size
+    problem = memory_problem(lattice_bytes(size * size * args.coverage), f"a gel of {size} x {size} sites")
+    if problem:
+        raise InputError(f"--size {size}: {problem}")
+    paths = generate_peptide(size, args.coverage, args.xi, args.mcs, args.snapshots, args.seed, out,
+                             psi_h=args.psi_h, E_f=args.young, prune=args.prune_dangling, rigid=args.rigid,
+                             progress=not args.no_progress and progress_enabled(args), kernel=args.kernel)
+    for p in paths:
+        print(p)  # the command's result: the files written, one per line on stdout
+    return 0

@@ -1,0 +1,180 @@
+"""``spectra`` and ``modes``: a network's data file -> CSV."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from .common import add_command, add_data_file_args, coefficients_from_args, progress_enabled, say, spinner
+from .numbers import floppy_tol_type, integer, integer_list, non_negative, positive, real_list, rtol_type
+
+
+def register(sub) -> None:
+    from ..solvers import SOLVERS
+
+    s = add_command(sub, "spectra", help="G'(w), G''(w), Gamma(w) of a network -> CSV", func=cmd_spectra,
+                    example="nonaffine spectra net.data --omega-range 1e-4 10 41 --out spectra.csv")
+    _add_network_args(s)
+    g = s.add_mutually_exclusive_group()
+    g.add_argument("--omega", type=real_list(0.0, what="frequencies"),
+                   help="frequencies W1,W2,... (kept in this order)")
+    g.add_argument("--omega-range", nargs=3, metavar=("MIN", "MAX", "N"), default=("1e-6", "1e2", "81"),
+                   help="N log-spaced frequencies")
+    s.add_argument("--solver", choices=SOLVERS, default="auto",
+                   help="auto picks the cheapest route that meets --rtol")
+    s.add_argument("--rtol", type=rtol_type, default=1e-6,
+                   help="requested relative accuracy of G' and G'' at every frequency, 0 < rtol < 1")
+    s.add_argument("--f0", type=positive, default=1.0, help="force on each boundary node")
+    s.add_argument("--balance", action="store_true", help="bottom nodes get -f0 n_top/n_bottom (no net force)")
+    s.add_argument("--per-node", action="store_true", help="also the paper's literal per-node moduli")
+    s.add_argument("--hessian", help="use this Hessian (LAMMPS dynamical matrix, binary or text, or .npz)")
+    s.add_argument("--experimental-units", action="store_true", help="add omega in rad/s and G in Pa")
+    s.add_argument("--out", required=True, help="output CSV")
+
+    m = add_command(sub, "modes", help="normal modes: eigenvalue, tau, IPR, participation -> CSV",
+                    func=cmd_modes, example="nonaffine modes net.data --out modes.csv --distribution tau.csv")
+    _add_network_args(m)
+    m.add_argument("--no-vectors", action="store_true", help="eigenvalues only (no IPR)")
+    m.add_argument("--slowest", type=integer(1), metavar="K",
+                   help="only the K slowest modes (and the floppy ones), by shift-invert Krylov: "
+                        "for networks too large for the dense decomposition")
+    m.add_argument("--distribution", metavar="CSV",
+                   help="also the relaxation-time distribution P(log10 tau) of all modes (with "
+                        "--slowest: the slow ones exact, the rest by the kernel polynomial method)")
+    m.add_argument("--out", required=True, help="output CSV")
+
+
+def _add_network_args(p):
+    add_data_file_args(p)
+    p.add_argument("--drag", type=positive, default=1.0, help="zeta = 6 pi a nu, simulation units")
+    p.add_argument("--boundary-tol", type=non_negative, help="boundary nodes lie within this distance of the "
+                                                        "largest / smallest y (default 1e-3 median bond)")
+    p.add_argument("--prune", action="store_true", help="keep only the largest connected component")
+    p.add_argument("--top", type=integer_list(what="atom IDs"),
+                   help="atom IDs of the top boundary (instead of the height rule)")
+    p.add_argument("--bottom", type=integer_list(what="atom IDs"), help="atom IDs of the bottom boundary")
+    p.add_argument("--floppy-tol", type=floppy_tol_type, default=None,
+                   help="a mode is floppy if |lambda| <= tol * lambda_max, 0 <= tol < 1 "
+                        "(default: chosen from the spectrum, docs/solvers.md)")
+
+
+def _load_network(args):
+    from ..io.lammps_data import read_lammps_data
+
+    net = read_lammps_data(args.network, coeffs=coefficients_from_args(args), boundary_tol=args.boundary_tol,
+                           dimension=args.dimension)
+    if (args.top is None) != (args.bottom is None):
+        raise InputError("--top and --bottom go together")
+    if args.top is not None:
+        net = net.with_boundary_ids(args.top, args.bottom)
+    return net.largest_component() if args.prune else net
+
+
+def _omega(args) -> np.ndarray:
+    if args.omega is not None:
+        return np.array(args.omega)
+    lo, hi, n = args.omega_range
+    try:
+        lo, hi, n = float(lo), float(hi), int(n)
+    except ValueError:
+        raise InputError(f"--omega-range needs MIN MAX N, got {' '.join(args.omega_range)}") from None
+    if not (0 < lo < hi and np.isfinite(hi) and n >= 1):
+        raise InputError(f"--omega-range needs 0 < MIN < MAX (finite) and N >= 1, got {lo} {hi} {n}")
+    from ..limits import frequencies_bytes, memory_problem
+
+    problem = memory_problem(frequencies_bytes(n), f"{n} frequencies")
+    if problem:
+        raise InputError(f"--omega-range: {problem}")
+    return np.logspace(np.log10(lo), np.log10(hi), n)
+
+
+def _modal_route(solver: str, n_dof: int, rtol: float) -> bool:
+    """Whether ``spectra`` will take the modal route (a dense eigen-decomposition, no bar of its own)."""
+    try:
+        from ..solvers import choose_solver
+
+        return choose_solver(solver, n_dof, rtol=rtol) == "modal"
+    except (ImportError, ValueError):
+        return solver == "modal"
+
+
+# ---------------------------------------------------------------------------------- commands
+def cmd_spectra(args) -> int:
+    from ..api import compute_spectra
+    from ..outputs import ExperimentalUnits, write_spectra_csv
+
+    net = _load_network(args)
+    hessian = None
+    if args.hessian:
+        from ..io.lammps_dynmat import load_hessian_file
+
+        hessian = load_hessian_file(args.hessian, net)
+    omega = _omega(args)
+    progress = progress_enabled(args)
+    dense = _modal_route(args.solver, net.n_dof, args.rtol)
+    with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress and dense):
+        spectra, _ = compute_spectra(net, omega, drag=args.drag, f0=args.f0, balance=args.balance,
+                                     solver=args.solver, rtol=args.rtol, floppy_tol=args.floppy_tol,
+                                     hessian=hessian, per_node=args.per_node, progress=progress and not dense)
+    units = ExperimentalUnits() if args.experimental_units else None
+    write_spectra_csv(args.out, spectra, args.network, units)
+    i = spectra.info
+    floppy = (f"drive share on floppy modes {i.floppy_force_fraction:.1e}" if i.solver == "krylov"
+              else f"{i.n_floppy} floppy modes (drive share {i.floppy_force_fraction:.1e})")
+    say(f"{args.out}: {spectra.omega_w.size} frequencies, solver {i.solver}, "
+        f"error estimate {i.error_estimate:.1e}, {floppy}")
+    return 0
+
+
+def cmd_modes(args) -> int:
+    from ..api import compute_modes
+    from ..outputs import write_distribution_csv, write_modes_csv
+
+    net = _load_network(args)
+    if args.slowest is not None:
+        modes, what = _slowest(args, net)
+    else:
+        with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress_enabled(args)):
+            modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol)
+        what = f"{modes.lambda_a.size} modes, {modes.n_floppy} floppy"
+        if args.distribution:
+            write_distribution_csv(args.distribution, modes.distribution(), args.network, [
+                f"all {modes.lambda_a.size - modes.n_floppy} non-floppy modes, exact (dense decomposition)",
+                f"{modes.n_floppy} floppy modes (tau = inf) left out"])
+    write_modes_csv(args.out, modes, args.network)
+    say(f"{args.out}: {what}" + (f"; distribution in {args.distribution}" if args.distribution else ""))
+    return 0
+
+
+def _slowest(args, net):
+    """``modes --slowest K``: the K slowest modes (and, with --distribution, the KPM density)."""
+    from ..api import compute_slow_modes
+    from ..errors import SolverError
+    from ..hessian import assemble_hessian
+    from ..limits import memory_problem, slow_modes_bytes
+    from ..outputs import write_distribution_csv
+    from ..solvers import spectral_density
+
+    k = args.slowest
+    if not 1 <= k < net.n_dof - 2:
+        raise InputError(f"--slowest needs 1 <= K < {net.n_dof - 2} (the network has {net.n_dof} "
+                         f"degrees of freedom), got {k}")
+    problem = memory_problem(slow_modes_bytes(k, net.n_dof), f"{k} mode vectors of {net.n_dof} dof")
+    if problem:
+        raise InputError(f"--slowest {k}: {problem}")
+    H = assemble_hessian(net)
+    try:
+        modes, pm = compute_slow_modes(net, k, drag=args.drag, floppy_tol=args.floppy_tol, hessian=H,
+                                       progress=progress_enabled(args))
+    except SolverError as exc:
+        if str(exc).startswith("need 0 < k <"):  # K too large once the floppy modes are counted
+            raise InputError(f"--slowest {k}: {exc}") from None
+        raise
+    if args.distribution:
+        dens = spectral_density.relaxation_time_density(H, args.drag, slow=pm)
+        write_distribution_csv(args.distribution, dens.histogram, args.network, [
+            f"all {net.n_dof - pm.n_floppy} non-floppy modes: the {dens.n_exact} slowest exact, the rest by "
+            f"the kernel polynomial method ({dens.moments.mu_k.size} moments, "
+            f"{dens.moments.n_vectors} random vectors)",
+            f"{pm.n_floppy} floppy modes (tau = inf) left out"])
+    return modes, f"the {pm.n_modes} slowest modes and {pm.n_floppy} floppy"

@@ -246,7 +246,7 @@ def test_damaged_bookkeeping_is_refused(tmp_path, scenes, capsys):
 
 def _ensemble_killed(stage, scene, out):
     env = dict(os.environ, NONAFFINE_TEST_KILL_AT=stage)
-    proc = subprocess.run([sys.executable, "-m", "nonaffine.ensemble", str(scene), "-o", str(out), "--serial",
+    proc = subprocess.run([sys.executable, "-m", "nonaffine", "ensemble", str(scene), "-o", str(out), "--serial",
                            "-q"], env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == -signal.SIGKILL, proc.stderr
 

@@ -443,3 +443,9 @@ def _run_dask(scene, todo, store, scheduler, workers, say):
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+if __name__ == "__main__":  # ``python -m nonaffine.ensemble ...`` = ``nonaffine ensemble ...`` (the CLI
+    from .cli import main  # is imported only here: importing this module does not import it)
+
+    sys.exit(main(["ensemble", *sys.argv[1:]]))

@@ -38,6 +38,12 @@ def test_every_command_is_found():
             "generate mikado3d", "generate peptide", "relax", "hessian", "crossval", "renumber"} <= set(NAMES)
 
 
+def test_the_generate_group_has_an_example(capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["generate", "--help"])
+    assert "example:\n  nonaffine generate triangular" in capsys.readouterr().out
+
+
 def test_python_dash_m_nonaffine():
     r = subprocess.run([sys.executable, "-m", "nonaffine", "--help"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr

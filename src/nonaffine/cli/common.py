@@ -51,15 +51,14 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 def global_options(p: argparse.ArgumentParser, *, leaf: bool) -> None:
     """``-q``, ``-v`` and ``--blas-threads`` (on the top parser and on every command: a command's
     copy has no default of its own, so ``nonaffine -q spectra ...`` and ``... spectra -q`` agree)."""
-    kw = {"default": argparse.SUPPRESS} if leaf else {}
+    flag = {"default": argparse.SUPPRESS if leaf else False}
     g = p.add_argument_group("output and threads")
     g.add_argument("-q", "--quiet", action="store_true", help="errors only: no messages, warnings or "
-                   "progress bars", **({"default": argparse.SUPPRESS} if leaf else {"default": False}))
-    g.add_argument("-v", "--verbose", action="store_true", help="also debug messages",
-                   **({"default": argparse.SUPPRESS} if leaf else {"default": False}))
+                   "progress bars", **flag)
+    g.add_argument("-v", "--verbose", action="store_true", help="also debug messages", **flag)
     g.add_argument("--blas-threads", type=integer(1), metavar="N",
-                   help="BLAS threads for every stage (default: chosen per stage, "
-                        "nonaffine.threads)", **kw)
+                   help="BLAS threads for every stage (default: chosen per stage, nonaffine.threads)",
+                   **({"default": argparse.SUPPRESS} if leaf else {}))
 
 
 def add_command(sub, name: str, *, help: str, example: str, func, description: str | None = None):

@@ -5,13 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputError
-from .common import Parser, add_command, progress_enabled, say
+from .common import HelpFormatter, Parser, add_command, progress_enabled, say
 from .numbers import finite, integer, integer_list, non_negative, positive, real
 
 
 def register(sub) -> None:
     gen = sub.add_parser("generate", help="generate a network -> LAMMPS data file",
-                         description="Generate a network and write it as a LAMMPS data file.")
+                         description="Generate a network and write it as a LAMMPS data file.",
+                         epilog="example:\n  nonaffine generate triangular --nx 24 --ny 24 --out net.data\n"
+                                "'nonaffine generate KIND --help' shows a generator's options and defaults.",
+                         formatter_class=HelpFormatter)
     gsub = gen.add_subparsers(dest="generator", required=True, parser_class=Parser)
 
     t = add_command(gsub, "triangular", help="diluted triangular lattice (Broedersz et al. 2011)",

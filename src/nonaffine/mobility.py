@@ -81,6 +81,11 @@ class PerNodeFriction:
         """M = Z^-1, dense (n, n)."""
         return np.diag(1.0 / self._diag(n))
 
+    def mobility_operator(self, n: int):
+        """F -> M F = Z^-1 F (diagonal)."""
+        m = 1.0 / self._diag(n)
+        return lambda F: (m * F.T).T
+
     def describe(self) -> str:
         return (f"per-node drag, zeta_i in [{self.zeta_n.min():g}, {self.zeta_n.max():g}] "
                 f"(reference zeta = {self.drag:g})")
@@ -202,6 +207,29 @@ class RPYFriction:
         F = np.asarray(F)
         self._check_n(F.shape[0])
         return self._M @ F
+
+    @property
+    def matrix_free(self) -> bool:
+        """True when M F has an FFT product (periodic, 2D, one radius, beads on a lattice)."""
+        return self._fft is not None
+
+    @cached_property
+    def _fft(self):
+        from .mobility_fft import LatticeMobility, lattice_indices
+
+        a = self.radius_n
+        if (self.box_x is None or self.dimension != 2 or not np.all(a == a[0])
+                or lattice_indices(self.r_nc, self.box_x) is None):
+            return None
+        return LatticeMobility(self.r_nc, float(a[0]), self.eta, self.box_x, self.images)
+
+    def mobility_operator(self, n: int):
+        """A callable F -> M F for (n,) or (n, k) forces: matrix-free by FFT where possible
+        (:mod:`nonaffine.mobility_fft`, never forming M), else the dense product."""
+        self._check_n(n)
+        if self._fft is not None:
+            return self._fft
+        return self.apply_mobility
 
     def describe(self) -> str:
         a = self.radius_n

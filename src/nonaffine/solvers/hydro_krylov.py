@@ -267,10 +267,12 @@ def solve(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: in
                      options=dict(SymmetricMode=True)) for s in poles]
     nxt = [start.copy() for _ in poles]  # per pole: the forces its next power acts on
     inner = 0
-    history, g_old, est = [], None, np.inf
+    history, g_old, est, invariant = [], None, np.inf, False
     while True:
-        grew = False
+        grew = blocked = False
         for k, lu in enumerate(lus):
+            if nxt[k].shape[1] and space.dim + nxt[k].shape[1] > max_dim:
+                blocked = True
             if nxt[k].shape[1] == 0 or space.dim + nxt[k].shape[1] > max_dim:
                 continue
             F, it = _shift_invert(H, apply_m, lu, poles[k] / drag, drag, nxt[k], d)
@@ -281,8 +283,10 @@ def solve(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: in
             block = space.add(space.HY[:, poly])
             poly = space.last
             grew |= block.shape[1] > 0
-        if not grew and g_old is not None:
-            break  # nothing new (max_dim, or the space is invariant): keep the last estimate
+        if not grew and not blocked:
+            invariant = True  # every new direction deflated: the Galerkin solution is exact
+        if not grew and (g_old is not None or invariant):
+            break  # nothing new (max_dim, or the space is invariant)
         g, th, Q, b, floppy, coef = _sweep(space, f_d, read_d, omega_w, floppy_tol)
         if g_old is not None:
             history.append(float(_moduli_change(g, g_old).max()))
@@ -296,14 +300,17 @@ def solve(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: in
         g_old = g
         if space.dim >= max_dim:
             break
-    U_wd = (coef @ (space.Y @ Q).T)
+    g, th, Q, b, floppy, coef = _sweep(space, f_d, read_d, omega_w, floppy_tol)  # the final space's
+    U_wd = coef @ (space.Y @ Q).T
     res = float("nan")
-    if residual:
+    if residual or invariant:
         MHY = space.apply_m(space.HY)
         Mf = space.apply_m(f_d)
         X = Q * 1.0
         R = (coef @ (MHY @ X).T) - Mf[None, :] + 1j * omega_w[:, None] * U_wd
         res = float(np.max(np.linalg.norm(R, axis=1)) / (np.linalg.norm(Mf) or 1.0))
+    if invariant:  # exact up to round-off: the residual (and the last change, if any) bound it
+        est = max(history[-1] if history else 0.0, res, 100 * np.finfo(float).eps)
     c_frac = float(np.linalg.norm(b[floppy]) / (np.linalg.norm(b) or 1.0))
     info = SolveInfo(solver="hydro-krylov", error_estimate=float(est), n_factorizations=len(lus),
                      n_floppy=int(floppy.sum()), floppy_tol=floppy_tol, floppy_force_fraction=c_frac,

@@ -1,0 +1,96 @@
+"""Cost of one hydrodynamic sweep (route hydro-krylov) against the free-draining krylov sweep.
+
+On diluted triangular lattices (p = 0.8, bending 1e-3 of stretching, balanced shear drive,
+periodic RPY with a = 0.5, zeta = 1), 61 frequencies 1e-8..1e2, rtol 1e-6, from 1,000 to
+34,000 nodes: wall time of the hydro-krylov sweep (FFT mobility products, nonaffine.mobility_fft)
+and of the free-draining krylov sweep of the same network, their ratio, the subspace dimension,
+the mobility products, and (up to ``--dense`` nodes) the dense pencil route's time and the
+largest relative error of G', G'' of hydro-krylov against it beside its estimate.
+
+Timings: one BLAS thread on a shared machine; the ratio is what counts. A size stops the table
+when the previous size's hydro sweep took more than ``--budget`` seconds extrapolated (x 2.5).
+
+    python benchmarks/bench_hydro_scaling.py --quick        # 1,024 and 2,025 nodes (dense check)
+    python benchmarks/bench_hydro_scaling.py                # up to 33,856 nodes
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from nonaffine.drive import shear_drive  # noqa: E402
+from nonaffine.generators import diluted_triangular  # noqa: E402
+from nonaffine.hessian import assemble_hessian  # noqa: E402
+from nonaffine.mobility import friction_for  # noqa: E402
+from nonaffine.solvers import hydro_krylov, pencil  # noqa: E402
+
+
+def free_draining_sweep(H, f_d, omega_w, zeta, rtol, read_d):
+    """The free-draining krylov sweep (one-place adapter: its signature is being changed)."""
+    from nonaffine.solvers import krylov
+
+    try:
+        out = krylov.solve(H, f_d, omega_w, drag=zeta, rtol=rtol, read_d=read_d)
+    except TypeError:
+        out = krylov.solve(H, f_d, omega_w, drag=zeta, rtol=rtol)
+    return out[0], out[1]
+
+
+def moduli_error(g_ref, g):
+    G0, G1 = 1.0 / g_ref, 1.0 / g
+    return float(np.max(np.maximum(np.abs(G1.real - G0.real) / np.abs(G0.real),
+                                   np.abs(G1.imag - G0.imag) / np.abs(G0.imag))))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--sizes", type=int, nargs="*", default=None, help="lattice sides nx = ny")
+    ap.add_argument("--dense", type=int, default=2100, help="nodes up to which the dense pencil runs")
+    ap.add_argument("--budget", type=float, default=600.0, help="seconds per sweep at most")
+    ap.add_argument("--rtol", type=float, default=1e-6)
+    args = ap.parse_args(argv)
+    sizes = args.sizes or ([32, 45] if args.quick else [32, 45, 64, 91, 128, 184])
+    omega_w = np.logspace(-8, 2, 61)
+    print("| nodes | free-draining krylov | hydro-krylov | ratio | dim | M products (inner) | build FFT table "
+          "| dense pencil | error vs pencil | estimate |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    last = 0.0
+    for nx in sizes:
+        if last * 2.5 > args.budget:
+            print(f"| {nx * nx:,} | (stopped: the last sweep took {last:.0f} s) |")
+            break
+        net = diluted_triangular(nx, nx, 0.8, kappa=1e-3, seed=1, intact_boundary=True)
+        H = assemble_hessian(net)
+        dr = shear_drive(net, balance=True)
+        t = time.perf_counter()
+        _, info_fd = free_draining_sweep(H, dr.f_d, omega_w, 1.0, args.rtol, dr.r_d)
+        t_fd = time.perf_counter() - t
+        fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
+        t = time.perf_counter()
+        fr.mobility_operator(net.n_dof)
+        t_tab = time.perf_counter() - t
+        t = time.perf_counter()
+        U, info, _ = hydro_krylov.solve(H, dr.f_d, omega_w, mobility=fr, rtol=args.rtol, read_d=dr.r_d)
+        t_hk = time.perf_counter() - t
+        last = t_hk
+        dense, err = "-", "-"
+        if net.n_nodes <= args.dense:
+            t = time.perf_counter()
+            Up, _, _ = pencil.solve(H, dr.f_d, omega_w, mobility=fr, dimension=2)
+            dense = f"{time.perf_counter() - t:.1f} s"
+            err = f"{moduli_error(Up @ dr.r_d, U @ dr.r_d):.1e}"
+        x = info.extra
+        print(f"| {net.n_nodes:,} | {t_fd:.2f} s | {t_hk:.1f} s | {t_hk / t_fd:.0f} | {x['dim']} | "
+              f"{x['products']} ({x['inner_products']}) | {t_tab:.2f} s | {dense} | {err} | "
+              f"{info.error_estimate:.1e} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,120 @@
+"""The matrix-free mobility (mobility_fft.py) and the scalable route (solvers/hydro_krylov.py)."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from nonaffine.drive import shear_drive
+from nonaffine.errors import InputError, SolverError
+from nonaffine.generators import diluted_triangular
+from nonaffine.hessian import assemble_hessian
+from nonaffine.mobility import friction_for, rpy_mobility
+from nonaffine.mobility_fft import LatticeMobility, lattice_indices
+from nonaffine.problem import ScalarFriction
+from nonaffine.solvers import hydro_krylov, modal, pencil
+
+W = np.logspace(-8, 2, 21)
+
+
+def lattice(nx=10, ny=10, p=0.8, kappa=1e-3, seed=2):
+    net = diluted_triangular(nx, ny, p, kappa=kappa, seed=seed, intact_boundary=True)
+    return net, assemble_hessian(net), shear_drive(net, balance=True)
+
+
+def moduli_error(g_ref, g):
+    G0, G1 = 1.0 / g_ref, 1.0 / g
+    return float(np.max(np.maximum(np.abs(G1.real - G0.real) / np.abs(G0.real),
+                                   np.abs(G1.imag - G0.imag) / np.abs(G0.imag))))
+
+
+def balanced(rng, n, d=2):
+    F = rng.standard_normal((n, 3)).reshape(-1, d, 3)
+    return (F - F.mean(axis=0)).reshape(n, 3)
+
+
+# ------------------------------------------------------------------ the FFT product
+
+
+@pytest.mark.parametrize("nx,ny,p", [(8, 8, 0.7), (9, 7, 0.6), (12, 10, 1.0)])
+def test_fft_product_equals_the_dense_mobility(nx, ny, p):
+    """Same regularised image sum: equal to round-off once the images are converged (K = 64),
+    and within the truncation error (the minimum image of offsets at exactly L / 2) at the default K."""
+    net, _, _ = lattice(nx, ny, p)
+    F = balanced(np.random.default_rng(nx), net.n_dof)
+    for K, tol in ((64, 1e-12), (None, 1e-9)):
+        M = rpy_mobility(net.r_nc, 0.5, 0.3, box_x=net.box_x, image_cutoff=K)
+        LM = LatticeMobility(net.r_nc, 0.5, 0.3, net.box_x, image_cutoff=K)
+        ref = M @ F
+        assert np.abs(LM(F) - ref).max() <= tol * np.abs(ref).max()
+        assert np.abs(LM(F[:, 0]) - ref[:, 0]).max() <= tol * np.abs(ref).max()
+
+
+def test_lattice_detection_and_the_dense_fallback():
+    net, _, _ = lattice(8, 8, 0.7)
+    i, j, a1, a2, r0 = lattice_indices(net.r_nc, net.box_x)
+    assert np.allclose(r0 + i[:, None] * a1 + j[:, None] * a2, net.r_nc) or np.allclose(
+        np.mod(r0[0] + i * a1[0] + j * a2[0] - net.r_nc[:, 0] + 1e-9, net.box_x), 1e-9)
+    assert a1[0] == pytest.approx(1.0) and a2[1] == pytest.approx(np.sqrt(3) / 2)
+    rng = np.random.default_rng(0)
+    off = net.r_nc + 1e-3 * rng.standard_normal(net.r_nc.shape)
+    assert lattice_indices(off, net.box_x) is None
+    with pytest.raises(InputError):
+        LatticeMobility(off, 0.5, 1.0, net.box_x)
+    fr = friction_for(off, drag=1.0, hydrodynamics="rpy", box_x=net.box_x)
+    assert not fr.matrix_free
+    F = balanced(rng, net.n_dof)
+    assert np.array_equal(fr.mobility_operator(net.n_dof)(F), fr.mobility(net.n_dof) @ F)
+    poly = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", box_x=net.box_x,
+                        radius_n=0.4 + 0.2 * rng.random(net.n_nodes))
+    assert not poly.matrix_free  # unequal radii: not a convolution
+    assert friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", box_x=net.box_x).matrix_free
+
+
+# ------------------------------------------------------------------ the route
+
+
+def test_free_draining_equals_modal():
+    net, H, dr = lattice(12, 12, 0.8)
+    U, info, basis = hydro_krylov.solve(H, dr.f_d, W, mobility=ScalarFriction(2.0), rtol=1e-8, read_d=dr.r_d)
+    Um, _ = modal.solve(H, dr.f_d, W, drag=2.0)[:2]
+    err = moduli_error(Um @ dr.r_d, U @ dr.r_d)
+    assert err <= 1e-8 and err <= info.error_estimate
+    assert info.solver == "hydro-krylov" and info.extra["friction"] == "free-draining"
+
+
+@pytest.mark.parametrize("p,kappa,rtol", [(0.8, 1e-3, 1e-6), (0.6, 1e-3, 1e-6), (0.6, 1e-2, 1e-8),
+                                          (1.0, 0.0, 1e-6)])
+def test_rpy_against_the_dense_pencil(p, kappa, rtol):
+    """Above (p = 0.8, 1.0) and below (0.6, held by bending) the central-force threshold: G', G''
+    within rtol of the dense pencil at every w, and the estimate never below the true error;
+    U node by node including the rigid drift."""
+    net, H, dr = lattice(12, 12, p, kappa)
+    fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
+    assert fr.matrix_free
+    U, info, _ = hydro_krylov.solve(H, dr.f_d, W, mobility=fr, rtol=rtol, read_d=dr.r_d)
+    Up, _, _ = pencil.solve(H, dr.f_d, W, mobility=fr, dimension=2)
+    err = moduli_error(Up @ dr.r_d, U @ dr.r_d)
+    print(f"p = {p}, kappa = {kappa}: error {err:.1e}, estimate {info.error_estimate:.1e}, dim {info.extra['dim']}")
+    assert err <= rtol
+    assert err <= info.error_estimate
+    assert info.extra["residual"] < 1e-2
+    drift = (U.reshape(len(W), -1, 2).mean(axis=1), Up.reshape(len(W), -1, 2).mean(axis=1))
+    assert np.abs(drift[0] - drift[1]).max() <= 1e-4 * np.abs(Up).max()
+
+
+def test_refuses_what_it_cannot_do():
+    net, H, dr = lattice(8, 8, 0.8)
+    fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", box_x=net.box_x)
+    f = dr.f_d.copy()
+    f[1] += 1.0
+    with pytest.raises(InputError, match="balanced"):
+        hydro_krylov.solve(H, f, W, mobility=fr)
+    Hs = H + sp.identity(H.shape[0]) * 1e-3  # pinned: not translation invariant
+    with pytest.raises(SolverError, match="translation"):
+        hydro_krylov.solve(Hs, dr.f_d, W, mobility=fr)
+    with pytest.raises(SolverError, match="did not reach"):
+        hydro_krylov.solve(H, dr.f_d, W, mobility=fr, rtol=1e-8, max_dim=6)
+    with pytest.warns(RuntimeWarning, match="did not reach"):
+        hydro_krylov.solve(H, dr.f_d, W, mobility=fr, rtol=1e-8, max_dim=6, strict=False)
+    with pytest.raises(InputError):
+        hydro_krylov.solve(H, dr.f_d, -W, mobility=fr)

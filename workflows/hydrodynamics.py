@@ -1,0 +1,170 @@
+"""Hydrodynamic interactions (issue 12, part 4): G', G'', Gamma with and without RPY hydrodynamics.
+
+    python workflows/hydrodynamics.py --quick      # default peptide gel + 24 x 24 lattices (minutes)
+    python workflows/hydrodynamics.py              # + 64 x 64 lattices (hydro-krylov route)
+    python workflows/hydrodynamics.py --smoke      # 10 x 10 lattices only, for the test suite
+
+Networks: the default peptide gel of ``nonaffine run`` (its embedded scene: 40 x 40 lattice, rigid
+part), and diluted triangular lattices with bending 1e-3 of stretching at p = 0.6 (below the
+central-force rigidity threshold p ~ 0.66, held by bending) and p = 0.8 (above). Each is solved
+free-draining (friction zeta I) and with periodic RPY hydrodynamics at the same zeta (a = 0.5,
+eta = zeta / (6 pi a)) under the balanced shear drive: the dense pencil route up to 1,500 nodes,
+the hydro-krylov route (matrix-free FFT mobility) above. Gamma is computed after removing the
+rigid drift (hydrodynamics moves a balanced network's centre; free-draining does not).
+
+Writes into --out: hydrodynamics.csv (every curve), hydrodynamics_moduli.png (G', G'', Gamma),
+hydrodynamics_exponent.png (local exponent d ln G'' / d ln w, and G''_rpy / G''_fd), and
+hydrodynamics_summary.csv (per network: the smallest local exponent of G'' and where, the range
+of w with exponent below 0.9, and the slowest relaxation rates with and without hydrodynamics).
+Simulation units (zeta = 1, k = 1, lattice spacing 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from nonaffine.drive import shear_drive
+from nonaffine.generators import diluted_triangular
+from nonaffine.hessian import assemble_hessian
+from nonaffine.mobility import friction_for
+from nonaffine.observables import moduli, nonaffinity
+from nonaffine.problem import ScalarFriction
+from nonaffine.solvers import hydro_krylov, pencil
+
+DENSE_NODES = 1500
+OMEGA = np.logspace(-8, 2, 81)
+SUBLINEAR = 0.9
+
+
+def networks(mode):
+    out = []
+    if mode != "smoke":
+        from nonaffine.run import build_network_with_report
+        from nonaffine.scene import load_scene
+
+        net, _ = build_network_with_report(load_scene())
+        out.append(("peptide gel (default scene)", net))
+    side = {"smoke": 10, "quick": 24, "full": 64}[mode]
+    for p in (0.6, 0.8):
+        out.append((f"triangular {side}x{side}, p = {p}", diluted_triangular(
+            side, side, p, kappa=1e-3, seed=1, intact_boundary=True)))
+    return out
+
+
+def solve(net, H, drive, friction):
+    """(U_wd, rates of the slowest modes or None, route)."""
+    if net.n_nodes <= DENSE_NODES:
+        U, info, basis = pencil.solve(H, drive.f_d, OMEGA, mobility=friction, dimension=2, rtol=1e-6)
+        rates = np.sort(basis.rate_a[~basis.floppy_a])[:3]
+        return U, rates, "pencil"
+    U, info, basis = hydro_krylov.solve(H, drive.f_d, OMEGA, mobility=friction, rtol=1e-6, read_d=drive.r_d)
+    rates = np.sort(basis.rate_a[~basis.floppy_a])[:3]
+    return U, rates, "hydro-krylov"
+
+
+def local_exponent(w, y):
+    return np.gradient(np.log(np.abs(y)), np.log(w))
+
+
+def drift_free(U_wd, d=2):
+    U = U_wd.reshape(U_wd.shape[0], -1, d)
+    return (U - U.mean(axis=1, keepdims=True)).reshape(U_wd.shape)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--quick", action="store_true")
+    g.add_argument("--smoke", action="store_true")
+    p.add_argument("--out", default=str(Path(__file__).parent / "out"))
+    args = p.parse_args(argv)
+    mode = "smoke" if args.smoke else "quick" if args.quick else "full"
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        p.exit(2, f"nonaffine: error: --out {out} is not a folder\n")
+    out.mkdir(exist_ok=True)
+    rows, summary, curves = [], [], []
+    for name, net in networks(mode):
+        t0 = time.perf_counter()
+        H = assemble_hessian(net)
+        drive = shear_drive(net, balance=True)
+        res = {}
+        for label, fr in (("free-draining", ScalarFriction(1.0)),
+                          ("rpy", friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5,
+                                               box_x=net.box_x))):
+            U, rates, route = solve(net, H, drive, fr)
+            G1, G2 = moduli(drive, U @ drive.r_d)
+            gam = nonaffinity(drift_free(U)).mean_w
+            res[label] = (G1, G2, gam, local_exponent(OMEGA, G2), rates, route)
+            for k, w in enumerate(OMEGA):
+                rows.append(f"{name},{label},{route},{w:.6e},{G1[k]:.8e},{G2[k]:.8e},{gam[k]:.6e},"
+                            f"{res[label][3][k]:.5f}")
+        curves.append((name, net.n_nodes, res))
+        for label, (G1, G2, gam, ex, rates, route) in res.items():
+            i = int(np.argmin(ex))
+            sub = OMEGA[ex < SUBLINEAR]
+            span = f"{sub.min():.1e}..{sub.max():.1e}" if sub.size else "-"
+            summary.append(f"{name},{net.n_nodes},{label},{ex.min():.3f},{OMEGA[i]:.2e},{span},"
+                           f"{rates[0]:.3e},{G2[0] / OMEGA[0]:.4e}")
+        r = res["rpy"][1] / res["free-draining"][1]
+        print(f"{name} ({net.n_nodes} nodes, {time.perf_counter() - t0:.0f} s): min exponent of G'' "
+              f"free-draining {res['free-draining'][3].min():.3f}, rpy {res['rpy'][3].min():.3f}; "
+              f"G''_rpy / G''_fd from {r.min():.3f} to {r.max():.3f}", flush=True)
+    (out / "hydrodynamics.csv").write_text(
+        "# G', G'' (simulation units, zeta = 1), Gamma (mean over nodes, drift removed), local exponent of G''\n"
+        "network,friction,route,omega,G_storage,G_loss,Gamma,exponent_G_loss\n" + "\n".join(rows) + "\n")
+    (out / "hydrodynamics_summary.csv").write_text(
+        "network,nodes,friction,min_exponent_G_loss,at_omega,omega_range_exponent_below_0.9,"
+        "slowest_rate,G_loss_over_omega_at_omega_min\n" + "\n".join(summary) + "\n")
+    figures(out, curves)
+    return 0
+
+
+def figures(out, curves):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(curves)
+    fig, ax = plt.subplots(3, n, figsize=(4.2 * n, 9), squeeze=False, sharex=True)
+    for c, (name, nodes, res) in enumerate(curves):
+        for label, (G1, G2, gam, ex, _, route) in res.items():
+            ls = "-" if label == "rpy" else "--"
+            ax[0, c].loglog(OMEGA, G1, ls, label=f"G' {label}")
+            ax[0, c].loglog(OMEGA, G2, ls, label=f"G'' {label}")
+            ax[1, c].loglog(OMEGA, G2 / OMEGA, ls, label=f"G''/w {label}")
+            ax[2, c].semilogx(OMEGA, gam, ls, label=f"Gamma {label} ({route})")
+        ax[0, c].set_title(f"{name}\n{nodes} nodes", fontsize=9)
+        for r in range(3):
+            ax[r, c].legend(fontsize=7)
+        ax[2, c].set_xlabel("w (zeta = 1)")
+    ax[0, 0].set_ylabel("G', G''")
+    ax[1, 0].set_ylabel("G'' / w (dynamic viscosity)")
+    ax[2, 0].set_ylabel("Gamma")
+    fig.tight_layout()
+    fig.savefig(out / "hydrodynamics_moduli.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for name, nodes, res in curves:
+        line, = ax[0].semilogx(OMEGA, res["rpy"][3], "-", label=f"{name} rpy")
+        ax[0].semilogx(OMEGA, res["free-draining"][3], "--", color=line.get_color(), label=f"{name} free-draining")
+        ax[1].semilogx(OMEGA, res["rpy"][1] / res["free-draining"][1], color=line.get_color(), label=name)
+    ax[0].axhline(1.0, color="k", lw=0.5)
+    ax[0].set_ylabel("d ln G'' / d ln w")
+    ax[1].set_ylabel("G''_rpy / G''_free-draining")
+    for a in ax:
+        a.set_xlabel("w (zeta = 1)")
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "hydrodynamics_exponent.png", dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

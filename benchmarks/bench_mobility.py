@@ -4,7 +4,8 @@ Measures, on diluted triangular lattices (beads in the plane z = 0 of a 3D fluid
 
 1. Image treatment: the change of the periodic RPY mobility on zero-net-force vectors, and of
    the pencil route's G'' at a few frequencies, with the image cutoff K (mobility.py).
-2. Dense: assembling M (numba pair loop; free space and periodic) and one product M F.
+2. Dense: assembling M (numba pair loop; free space and periodic) and one product M F; the
+   matrix-free FFT product of the periodic M (mobility_fft.py) and its error against the dense one.
 3. FMM (fmm3dpy, if installed): one Stokeslet product at eps = 1e-6 up to 34,000 nodes, and its
    error against the dense Oseen product where the dense matrix fits.
 4. The pencil route's sweep (RPY, periodic) against the free-draining modal route.
@@ -30,6 +31,7 @@ from nonaffine.drive import shear_drive  # noqa: E402
 from nonaffine.generators import diluted_triangular  # noqa: E402
 from nonaffine.hessian import assemble_hessian  # noqa: E402
 from nonaffine.mobility import RPYFriction, rpy_mobility, translation_basis  # noqa: E402
+from nonaffine.mobility_fft import LatticeMobility  # noqa: E402
 from nonaffine.solvers import pencil  # noqa: E402
 
 
@@ -97,7 +99,8 @@ def products(quick):
     dense_max = 2100 if quick else 4100
     rng = np.random.default_rng(0)
     rpy_mobility(np.zeros((2, 2)) + [[0, 0], [1, 0]], 0.5, 1.0)  # compile the numba loop
-    print("   nodes   assemble free  assemble periodic  dense M F    FMM M F    FMM rel. error")
+    print("   nodes   assemble free  assemble periodic  dense M F    FFT table  FFT M F (periodic)  FFT error"
+          "   FMM M F    FMM rel. error")
     for side in sides:
         net = diluted_triangular(side, side, 1.0)
         N = net.n_nodes
@@ -111,15 +114,28 @@ def products(quick):
             t = time.perf_counter()
             Mp = rpy_mobility(net.r_nc, 0.5, eta, box_x=net.box_x)
             cols.append(f"{time.perf_counter() - t:12.2f} s")
-            del Mp
             t = time.perf_counter()
             M @ F.reshape(-1)
             cols.append(f"{time.perf_counter() - t:10.4f} s")
             del M
             v_dense = (oseen_dense(net.r_nc, eta) @ F.reshape(-1)).reshape(N, 2)
         else:
+            Mp = None
             gb = 8 * (2 * N) ** 2 / 1e9
             cols += [f"({gb:.0f} GB)".rjust(11), "-".rjust(14), "-".rjust(12)]
+        Fb = (F - F.mean(axis=0)).reshape(-1)  # zero net force: where the periodic M is defined
+        t = time.perf_counter()
+        lm = LatticeMobility(net.r_nc, 0.5, eta, net.box_x)
+        cols.append(f"{time.perf_counter() - t:8.2f} s")
+        t = time.perf_counter()
+        v_fft = lm(Fb)
+        cols.append(f"{time.perf_counter() - t:12.4f} s")
+        if Mp is not None:
+            ref = Mp @ Fb
+            cols.append(f"{np.abs(v_fft - ref).max() / np.abs(ref).max():12.1e}")
+            del Mp
+        else:
+            cols.append("-".rjust(12))
         if have_fmm:
             t = time.perf_counter()
             v = fmm_product(net.r_nc, F, eta, eps)

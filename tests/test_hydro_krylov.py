@@ -118,3 +118,23 @@ def test_refuses_what_it_cannot_do():
         hydro_krylov.solve(H, dr.f_d, W, mobility=fr, rtol=1e-8, max_dim=6, strict=False)
     with pytest.raises(InputError):
         hydro_krylov.solve(H, dr.f_d, -W, mobility=fr)
+
+
+def test_hydrodynamics_workflow_smoke(tmp_path):
+    """The workflow runs, writes its CSVs and figures, and its static limit is hydrodynamics-free:
+    G'(w -> 0) is the same with and without RPY (the static response does not see the friction)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parent.parent / "workflows" / "hydrodynamics.py"
+    spec = importlib.util.spec_from_file_location("hydro_workflow", path)
+    wf = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(wf)
+    assert wf.main(["--smoke", "--out", str(tmp_path)]) == 0
+    for name in ("hydrodynamics.csv", "hydrodynamics_summary.csv", "hydrodynamics_moduli.png",
+                 "hydrodynamics_exponent.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    rows = [r.split(",") for r in (tmp_path / "hydrodynamics.csv").read_text().splitlines()[2:]]
+    first = {(r[0], r[1]): float(r[4]) for r in rows if float(r[3]) == wf.OMEGA[0]}
+    for net in {k[0] for k in first}:
+        assert first[(net, "rpy")] == pytest.approx(first[(net, "free-draining")], rel=1e-4)

@@ -51,7 +51,7 @@ def networks(mode):
         out.append(("peptide gel (default scene)", net))
     side = {"smoke": 10, "quick": 24, "full": 64}[mode]
     for p in (0.6, 0.8):
-        out.append((f"triangular {side}x{side}, p = {p}", diluted_triangular(
+        out.append((f"triangular {side}x{side} p={p}", diluted_triangular(
             side, side, p, kappa=1e-3, seed=1, intact_boundary=True)))
     return out
 

@@ -52,8 +52,10 @@ def test_fft_product_equals_the_dense_mobility(nx, ny, p):
 def test_lattice_detection_and_the_dense_fallback():
     net, _, _ = lattice(8, 8, 0.7)
     i, j, a1, a2, r0 = lattice_indices(net.r_nc, net.box_x)
-    assert np.allclose(r0 + i[:, None] * a1 + j[:, None] * a2, net.r_nc) or np.allclose(
-        np.mod(r0[0] + i * a1[0] + j * a2[0] - net.r_nc[:, 0] + 1e-9, net.box_x), 1e-9)
+    back = r0 + i[:, None] * a1 + j[:, None] * a2  # the sites, up to periods L in x
+    periods = (back[:, 0] - net.r_nc[:, 0]) / net.box_x
+    assert np.allclose(periods, np.round(periods), atol=1e-9) and np.allclose(back[:, 1], net.r_nc[:, 1])
+    assert len(set(zip(i.tolist(), j.tolist()))) == net.n_nodes  # one node per site
     assert a1[0] == pytest.approx(1.0) and a2[1] == pytest.approx(np.sqrt(3) / 2)
     rng = np.random.default_rng(0)
     off = net.r_nc + 1e-3 * rng.standard_normal(net.r_nc.shape)

@@ -12,6 +12,7 @@ when the previous size's hydro sweep took more than ``--budget`` seconds extrapo
 
     python benchmarks/bench_hydro_scaling.py --quick        # 1,024 and 2,025 nodes (dense check)
     python benchmarks/bench_hydro_scaling.py                # up to 33,856 nodes
+    python benchmarks/bench_hydro_scaling.py --peptide      # the default peptide gel against the pencil
 """
 
 from __future__ import annotations
@@ -55,7 +56,10 @@ def main(argv=None):
     ap.add_argument("--dense", type=int, default=2100, help="nodes up to which the dense pencil runs")
     ap.add_argument("--budget", type=float, default=600.0, help="seconds per sweep at most")
     ap.add_argument("--rtol", type=float, default=1e-6)
+    ap.add_argument("--peptide", action="store_true", help="only the default scene's peptide gel")
     args = ap.parse_args(argv)
+    if args.peptide:
+        return peptide(args.rtol)
     sizes = args.sizes or ([32, 45] if args.quick else [32, 45, 64, 91, 128, 184])
     omega_w = np.logspace(-8, 2, 61)
     print("| nodes | free-draining krylov | hydro-krylov | ratio | dim | M products (inner) | build FFT table "
@@ -90,6 +94,26 @@ def main(argv=None):
         print(f"| {net.n_nodes:,} | {t_fd:.2f} s | {t_hk:.1f} s | {t_hk / t_fd:.0f} | {x['dim']} | "
               f"{x['products']} ({x['inner_products']}) | {t_tab:.2f} s | {dense} | {err} | "
               f"{info.error_estimate:.1e} |", flush=True)
+
+
+def peptide(rtol):
+    """hydro-krylov against the dense pencil on the default peptide gel of `nonaffine run`."""
+    from nonaffine.run import build_network_with_report
+    from nonaffine.scene import load_scene
+
+    net, _ = build_network_with_report(load_scene())
+    H, dr = assemble_hessian(net), shear_drive(net, balance=True)
+    fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
+    omega_w = np.logspace(-8, 2, 61)
+    t = time.perf_counter()
+    Up, _, _ = pencil.solve(H, dr.f_d, omega_w, mobility=fr, dimension=2)
+    t_p = time.perf_counter() - t
+    t = time.perf_counter()
+    U, info, _ = hydro_krylov.solve(H, dr.f_d, omega_w, mobility=fr, rtol=rtol, read_d=dr.r_d)
+    t_k = time.perf_counter() - t
+    print(f"peptide gel, {net.n_nodes} nodes (matrix-free: {fr.matrix_free}): error "
+          f"{moduli_error(Up @ dr.r_d, U @ dr.r_d):.1e}, estimate {info.error_estimate:.1e}, dim "
+          f"{info.extra['dim']}; pencil {t_p:.1f} s, hydro-krylov {t_k:.1f} s")
 
 
 if __name__ == "__main__":

@@ -33,14 +33,22 @@ def _frozen_array(a, dtype) -> np.ndarray:
     return a
 
 
-def minimum_image(d_bc: np.ndarray, box_x: float | None, box_z: float | None = None) -> np.ndarray:
+def minimum_image(d_bc: np.ndarray, box_x: float | None, box_z: float | None = None,
+                  box_y: float | None = None, tilt_xy: float = 0.0) -> np.ndarray:
     """Return bond vectors ``d_bc`` (..., d) wrapped to the minimum image in x (and in z, 3D).
 
     ``box_z`` applies only to 3D vectors (last axis of length 3); ``None`` means not periodic.
+    ``box_y`` (fully periodic networks, docs/conventions.md "Bulk protocol"): the image across y
+    is the cell vector (tilt_xy, box_y[, 0]), so a vector is first wrapped in y by that vector
+    (the Lees-Edwards shift: under a shear gamma the tilt grows by gamma box_y) and then in x.
     """
-    if box_x is None and box_z is None:
+    if box_x is None and box_z is None and box_y is None:
         return d_bc
     d = np.array(d_bc, dtype=float, copy=True)
+    if box_y is not None:
+        n_y = np.round(d[..., 1] / box_y)
+        d[..., 1] -= box_y * n_y
+        d[..., 0] -= tilt_xy * n_y
     if box_x is not None:
         d[..., 0] -= box_x * np.round(d[..., 0] / box_x)
     if box_z is not None and d.shape[-1] == 3:
@@ -86,6 +94,14 @@ class Network:
         Box bounds in x, y (and z) as written to data files; default from the positions.
     box_z : float or None
         Periodic box length in z (3D only); ``None`` for a network free in z.
+    box_y : float or None
+        Periodic box length in y: a fully periodic network (the bulk protocol,
+        docs/conventions.md "Bulk protocol"); ``None`` (default) for a network free in y.
+        Needs ``box_x`` (and ``box_z`` in 3D).
+    tilt_xy : float
+        Tilt of the periodic cell (LAMMPS ``xy``): the image across y is shifted by ``tilt_xy``
+        in x. Reference geometry (a rhombic cell has tilt L/2 at zero strain); a shear gamma
+        adds gamma box_y to it (Lees-Edwards). Only with ``box_y``; default 0.
     """
 
     r_nc: np.ndarray
@@ -107,6 +123,8 @@ class Network:
     bending_form: str = "cosine"
     meta: dict = field(default_factory=dict)
     box_z: float | None = None
+    box_y: float | None = None
+    tilt_xy: float = 0.0
 
     def __post_init__(self):
         s = object.__setattr__
@@ -119,6 +137,17 @@ class Network:
             if not (np.isfinite(self.box_z) and self.box_z > 0):
                 raise NetworkError(f"box length in z must be positive and finite, got {self.box_z}")
             s(self, "box_z", float(self.box_z))
+        if self.box_y is not None:
+            if not (np.isfinite(self.box_y) and self.box_y > 0):
+                raise NetworkError(f"box length in y must be positive and finite, got {self.box_y}")
+            if self.box_x is None or (r.shape[1] == 3 and self.box_z is None):
+                raise NetworkError("a network periodic in y (box_y) must be periodic in every direction")
+            s(self, "box_y", float(self.box_y))
+        if not np.isfinite(self.tilt_xy):
+            raise NetworkError(f"the tilt xy must be finite, got {self.tilt_xy}")
+        if self.tilt_xy != 0 and self.box_y is None:
+            raise NetworkError("a tilt xy needs a network periodic in y (box_y)")
+        s(self, "tilt_xy", float(self.tilt_xy))
         n = r.shape[0]
         s(self, "r_nc", _frozen_array(r, float))
         for name in ("i_b", "j_b", "i_t", "j_t", "k_t", "top_n", "bottom_n"):
@@ -147,6 +176,8 @@ class Network:
             hi[0] = lo[0] + self.box_x
         if self.box_z is not None:
             hi[2] = lo[2] + self.box_z
+        if self.box_y is not None:
+            hi[1] = lo[1] + self.box_y
         return lo, hi
 
     def _validate(self):
@@ -221,6 +252,22 @@ class Network:
         return self.dimension * self.n_nodes
 
     @property
+    def fully_periodic(self) -> bool:
+        """Periodic in every direction (``box_y`` set): the bulk protocol's networks."""
+        return self.box_y is not None
+
+    @property
+    def volume(self) -> float:
+        """Box area (2D) or volume (3D) of a fully periodic network: L_x L_y (L_z)."""
+        if self.box_y is None:
+            raise NetworkError("the network is not periodic in y: it has no box volume")
+        return self.box_x * self.box_y * (self.box_z if self.dimension == 3 else 1.0)
+
+    def minimum_image(self, d_bc: np.ndarray) -> np.ndarray:
+        """Vectors ``d_bc`` (..., d) wrapped to the minimum image of this network's cell."""
+        return minimum_image(d_bc, self.box_x, self.box_z, self.box_y, self.tilt_xy)
+
+    @property
     def length_z(self) -> float:
         """The slab's depth L_z for stress and volume: ``box_z`` in 3D, 1 in 2D (per unit depth)."""
         if self.dimension == 2:
@@ -248,7 +295,7 @@ class Network:
     def bond_vectors(self, r_nc: np.ndarray | None = None) -> np.ndarray:
         """Minimum-image bond vectors ``r_j - r_i``, shape (B, d)."""
         r = self.r_nc if r_nc is None else r_nc
-        return minimum_image(r[self.j_b] - r[self.i_b], self.box_x, self.box_z)
+        return self.minimum_image(r[self.j_b] - r[self.i_b])
 
     def bond_lengths(self, r_nc: np.ndarray | None = None) -> np.ndarray:
         return np.linalg.norm(self.bond_vectors(r_nc), axis=1)
@@ -328,6 +375,7 @@ class Network:
         names = ("r_nc", "i_b", "j_b", "k_b", "l0_b", "i_t", "j_t", "k_t", "c_t", "top_n",
                  "bottom_n", "atom_id_n", "mass_n", "box_lo", "box_hi")
         return (self.box_x == other.box_x and self.box_z == other.box_z
+                and self.box_y == other.box_y and self.tilt_xy == other.tilt_xy
                 and self.bending_form == other.bending_form
                 and all(np.array_equal(getattr(self, a), getattr(other, a)) for a in names))
 

@@ -651,7 +651,8 @@ def _check_free_direction(tab, ids: np.ndarray, y: np.ndarray, header: _Header, 
                                                f"({lo:g} {hi:g} ylo yhi) in y, its free direction")
 
 
-def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str) -> _Atoms:
+def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str,
+                 periodic: bool = False) -> _Atoms:
     cols = _ATOM_COLUMNS[style]
     nc = len(cols)
     tab = _Table(sec, (nc, nc + 3), name)
@@ -667,7 +668,8 @@ def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str) 
     x = tab.floats(cols.index("x"), "x coordinate")
     y = tab.floats(cols.index("y"), "y coordinate")
     z = tab.floats(cols.index("z"), "z coordinate")
-    _check_free_direction(tab, ids, y, header, name)
+    if not periodic:
+        _check_free_direction(tab, ids, y, header, name)
     tab.image_flags(nc)
     order = np.argsort(ids, kind="stable")
     sid = ids[order]
@@ -728,11 +730,12 @@ def _topology(sections, key: str, natoms: int, header: _Header, atoms: _Atoms, l
     return t, idx, tab
 
 
-def _check_bond_lengths(tab, i_b, j_b, r_nc, box_x, name, box_z=None) -> None:
+def _check_bond_lengths(tab, i_b, j_b, r_nc, box_x, name, box_z=None, box_y=None,
+                        tilt_xy=0.0) -> None:
     """No bond of zero length, which Network would refuse without naming the line."""
     if tab is None:
         return
-    d = minimum_image(r_nc[j_b] - r_nc[i_b], box_x, box_z)
+    d = minimum_image(r_nc[j_b] - r_nc[i_b], box_x, box_z, box_y, tilt_xy)
     zero = np.flatnonzero(np.linalg.norm(d, axis=1) <= 0)
     if zero.size:
         i = int(zero[0])
@@ -847,7 +850,7 @@ def _choose(explicit: Coefficients | None, sections, kind: str, header, labels, 
 # Reading: the pipeline
 
 
-def _box(header: _Header, name: str) -> tuple[np.ndarray, np.ndarray]:
+def _box(header: _Header, name: str, periodic: bool = False) -> tuple[np.ndarray, np.ndarray]:
     for key in ("xlo xhi", "ylo yhi"):
         if key not in header.box:
             raise DataFileError(name, None, f"the header has no '{key}' line")
@@ -855,9 +858,14 @@ def _box(header: _Header, name: str) -> tuple[np.ndarray, np.ndarray]:
         if not hi > lo:
             raise DataFileError(name, header.line[key], f"'{lo} {hi} {key}': the box must have "
                                                         "positive size")
-    if any(v != 0 for v in header.box.get("xy xz yz", ())):
+    tilt = header.box.get("xy xz yz", (0.0, 0.0, 0.0))
+    if periodic and any(v != 0 for v in tilt[1:]):
+        raise DataFileError(name, header.line["xy xz yz"], "only an xy tilt is supported (xz and "
+                                                           "yz must be 0)")
+    if not periodic and any(v != 0 for v in tilt):
         raise DataFileError(name, header.line["xy xz yz"], "triclinic boxes (non-zero xy xz yz "
-                                                           "tilt) are not supported")
+                                                           "tilt) are only read as fully periodic "
+                                                           "networks (periodic=True)")
     (xlo, xhi), (ylo, yhi) = header.box["xlo xhi"], header.box["ylo yhi"]
     zlo, zhi = header.box.get("zlo zhi", (-0.5, 0.5))
     return np.array([xlo, ylo, zlo]), np.array([xhi, yhi, zhi])
@@ -908,7 +916,7 @@ def _check_topology(header: _Header, style: str, name: str) -> None:
 
 def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol: float | None = None,
                      atom_style: str | None = None, allow_no_bonds: bool = False,
-                     dimension: int | None = None) -> Network:
+                     dimension: int | None = None, periodic: bool = False) -> Network:
     """Read a LAMMPS data file as a :class:`Network`.
 
     Parameters
@@ -948,9 +956,9 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     _check_supported(header, sections, name)
     style = _atom_style(sections["Atoms"], atom_style, name)
     _check_topology(header, style, name)
-    lo, hi = _box(header, name)
+    lo, hi = _box(header, name, periodic)
     labels = {k: _type_labels(sections, k, header, name) for k in ("atom", "bond", "angle")}
-    atoms = _parse_atoms(sections["Atoms"], header, style, labels["atom"], name)
+    atoms = _parse_atoms(sections["Atoms"], header, style, labels["atom"], name, periodic)
     mass_n = _masses(sections, header, atoms, labels["atom"], name)
     box_x = float(hi[0] - lo[0])
     d = _dimension(atoms.r_nc, box_x, dimension, header, name)
@@ -959,7 +967,9 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     bt, (i_b, j_b), btab = _topology(sections, "Bonds", 2, header, atoms, labels["bond"], name)
     if i_b.size == 0 and not allow_no_bonds:
         raise DataFileError(name, None, "the network has no bonds (a 'Bonds' section is needed)")
-    _check_bond_lengths(btab, i_b, j_b, r_nc, box_x, name, box_z)
+    box_y = float(hi[1] - lo[1]) if periodic else None
+    tilt_xy = float(header.box.get("xy xz yz", (0.0,))[0]) if periodic else 0.0
+    _check_bond_lengths(btab, i_b, j_b, r_nc, box_x, name, box_z, box_y, tilt_xy)
     at, (i_t, j_t, k_t), atab = _topology(sections, "Angles", 3, header, atoms, labels["angle"], name)
     bc = _choose(coeffs, sections, "bond", header, labels["bond"], name)
     ac = _choose(coeffs, sections, "angle", header, labels["angle"], name)
@@ -969,12 +979,14 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
             "bond_style": _style_of(bc, "bond"), "angle_style": _style_of(ac, "angle")}
     if d == 3:
         meta["dimension"] = 3
+    if periodic:
+        meta["periodic"] = True
     try:
         net = Network(r_nc, box_x, i_b, j_b, k_b, l0_b, i_t, j_t, k_t, c_t,
                       top_n=np.zeros(0, np.int64), bottom_n=np.zeros(0, np.int64),
                       atom_id_n=atoms.id_n, mass_n=mass_n, box_lo=lo, box_hi=hi, meta=meta,
-                      box_z=box_z)
-        return net.with_boundary(tol=boundary_tol)
+                      box_z=box_z, box_y=box_y, tilt_xy=tilt_xy)
+        return net if periodic else net.with_boundary(tol=boundary_tol)
     except NetworkError as e:
         raise DataFileError(name, None, str(e)) from None
 
@@ -1033,7 +1045,9 @@ def format_lammps_data(net: Network, *, atom_style: str = "angle", title: str | 
     ids = net.atom_id_n
     lo, hi = np.array(net.box_lo, float), np.array(net.box_hi, float)
     y = net.r_nc[:, 1]
-    if y.min() < lo[1] or y.max() > hi[1]:  # moved nodes (relaxed, jittered): LAMMPS and the reader
+    if net.fully_periodic:  # periodic in y: the box is the cell (atoms outside are images)
+        hi[1] = lo[1] + net.box_y
+    elif y.min() < lo[1] or y.max() > hi[1]:  # moved nodes (relaxed, jittered): LAMMPS and the reader
         pad = 1e-6 * max(1.0, float(np.ptp(y)))  # need every atom inside the box in free y
         lo[1], hi[1] = min(lo[1], y.min() - pad), max(hi[1], y.max() + pad)
     title = " ".join((title or f"LAMMPS data file written by nonaffine {__version__}").split())
@@ -1048,6 +1062,8 @@ def format_lammps_data(net: Network, *, atom_style: str = "angle", title: str | 
         w(f"{max(len(ang_uniq), 1)} angle types\n")
     zlohi = f"{_g(lo[2])} {_g(hi[2])}" if net.dimension == 3 else "-0.5 0.5"
     w(f"\n{_g(lo[0])} {_g(hi[0])} xlo xhi\n{_g(lo[1])} {_g(hi[1])} ylo yhi\n{zlohi} zlo zhi\n")
+    if net.fully_periodic:  # a triclinic box (LAMMPS shears only those): the cell's own tilt
+        w(f"{_g(net.tilt_xy)} 0.0 0.0 xy xz yz\n")
     w("\nMasses\n\n")
     w("".join(f"{t} {_g(masses[t])}\n" for t in sorted(masses)))
     if len(bond_uniq):

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..network import minimum_image
 
 NAME = "bend"
 
@@ -26,8 +25,8 @@ def nodes(net) -> np.ndarray:
 
 
 def _geometry(net, r_nc):
-    a = minimum_image(r_nc[net.i_t] - r_nc[net.j_t], net.box_x, net.box_z)
-    b = minimum_image(r_nc[net.k_t] - r_nc[net.j_t], net.box_x, net.box_z)
+    a = net.minimum_image(r_nc[net.i_t] - r_nc[net.j_t])
+    b = net.minimum_image(r_nc[net.k_t] - r_nc[net.j_t])
     la = np.linalg.norm(a, axis=1)
     lb = np.linalg.norm(b, axis=1)
     ah = a / la[:, None]

@@ -136,6 +136,9 @@ def affine_response(net: Network, *, bending_scale: float = 1.0, terms=TERMS) ->
         if term.NAME == "bend" and bending_scale != 1.0:
             g = g * bending_scale
         stress += float(np.einsum("gk,gk->", g, a_g))
+    # no net force (each group's block annihilates translations): remove the round-off left on
+    # the d exact translations, which the solvers would otherwise let flow
+    xi = (xi.reshape(-1, d) - xi.reshape(-1, d).mean(axis=0)).reshape(-1)
     V = net.volume
     return AffineResponse(xi_d=xi, G_A=born / V, stress_xy=stress / V, volume=V)
 
@@ -143,11 +146,14 @@ def affine_response(net: Network, *, bending_scale: float = 1.0, terms=TERMS) ->
 def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0,
                    terms=TERMS) -> tuple[float, float]:
     """E_2 = sum_g v_g . H_g v_g of the deformation gamma = 1 plus non-affine u (dN,), group by
-    group as sums of mu_k (q_k . v_g)^2 (module docstring). Returns (E_2, sum of |terms|): the
-    second says how much cancellation there is (equal for positive semi-definite blocks)."""
+    group as sums of mu_k (q_k . v_g)^2 (module docstring); eigenvalues at the round-off level
+    of their block (|mu| <= 8 eps max |mu|: the exact zeros of translations, rotations of an
+    unstressed bond) are set to zero. Returns (E_2, bound): ``bound`` = sum_g max|mu_g| |v_g|^2
+    sets the round-off of E_2 (eps times it: the eigen-decompositions are backward stable)."""
     d = net.dimension
+    eps = np.finfo(float).eps
     u_nc = np.asarray(u_d, float).reshape(-1, d)
-    total, absolute = 0.0, 0.0
+    total, bound = 0.0, 0.0
     for term in terms:
         idx, H_g, a_g = _group_data(net, term, bending_scale)
         if idx.size == 0:
@@ -156,10 +162,11 @@ def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0,
         du = (u_nc[idx] - u_nc[idx[:, ref]][:, None, :]).reshape(idx.shape[0], -1)
         v = du + a_g
         mu, q = np.linalg.eigh(H_g)
-        part = mu * np.einsum("gkl,gk->gl", q, v) ** 2
-        total += float(part.sum())
-        absolute += float(np.abs(part).sum())
-    return total, absolute
+        top = np.abs(mu).max(axis=1, keepdims=True)
+        mu = np.where(np.abs(mu) <= 8 * eps * top, 0.0, mu)
+        total += float((mu * np.einsum("gkl,gk->gl", q, v) ** 2).sum())
+        bound += float((top[:, 0] * np.einsum("gk,gk->g", v, v)).sum())
+    return total, bound
 
 
 # ------------------------------------------------------------------------------------ solvers
@@ -263,7 +270,7 @@ def _static(net, H, aff, basis, rtol, bending_scale) -> StaticModulus:
         u, du = np.zeros_like(xi), np.zeros_like(xi)
     E2, E2_abs = relaxed_energy(net, u, bending_scale=bending_scale)
     eps = np.finfo(float).eps
-    err = G0_SAFETY * abs(du @ (xi - H @ u)) / V + 10 * eps * E2_abs / V
+    err = G0_SAFETY * abs(du @ (xi - H @ u)) / V + 16 * eps * E2_abs / V
     return StaticModulus(G_static=E2 / V, error_abs=err, G_naive=aff.G_A - float(xi @ u) / V,
                          G_A=aff.G_A, u_d=u, du_d=du)
 
@@ -292,7 +299,9 @@ class BulkSpectra:
     ``G_aff`` is G_A, the Born term (the modulus of an affine deformation, with prestress).
     ``G_static`` is G(0), the static non-affine modulus, and ``G_static_naive`` the same as
     G_A - Xi . u* / V in plain arithmetic (for comparison only: it cancels).
-    ``error_w`` is the estimated relative error of G* (max over G', G'') per frequency.
+    ``error_w`` is the estimated error of G' and of G'' relative to |G*| (the larger), per
+    frequency: the static part's, plus the solver's estimate on u* . U and u*'s last correction
+    on the part that varies with w.
     """
 
     omega_w: np.ndarray
@@ -401,14 +410,14 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
     rel_u = float(np.linalg.norm(du) / max(np.linalg.norm(u), np.finfo(float).tiny))
     sol_err = info.extra.get("error_w", np.full(omega_w.size, info.error_estimate))
     sol_err = np.broadcast_to(np.asarray(sol_err, float), omega_w.shape)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        e1 = (g0_err_abs + (sol_err + rel_u) * np.abs(dG1)) / np.abs(G1)
-        e2 = (sol_err + rel_u) * np.abs(dG2) / np.abs(G2)
-    e2 = np.where(np.abs(G2) > 0, e2, 0.0)
+    # absolute error bounds of G' and G'', relative to |G*| (the contract: rtol of |G*| itself)
+    a1 = g0_err_abs + (sol_err + rel_u) * np.abs(dG1)
+    a2 = (sol_err + rel_u) * np.abs(dG2)
     if np.linalg.norm(xi) == 0:
-        e1 = np.full(omega_w.size, 10 * eps)
-        e2 = np.zeros(omega_w.size)
-    error_w = np.maximum(e1, e2)
+        a1, a2 = np.full(omega_w.size, 10 * eps * abs(G0 or aff.G_A)), np.zeros(omega_w.size)
+    mag = np.hypot(G1, G2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        error_w = np.where(mag > 0, np.maximum(a1, a2) / mag, np.inf)
     info = replace(info, extra={**info.extra, "protocol": PROTOCOL, "G_static_error": g0_err_abs,
                                 "pseudo_inverse_correction": rel_u})
     spectra = BulkSpectra(

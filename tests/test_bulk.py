@@ -267,3 +267,21 @@ def test_static_shear_from_a_data_file(tmp_path):
     write_lammps_data(net, path)
     r = static_shear(path)
     assert r.relative_difference <= 1e-5, r.summary()
+
+
+def test_bulk_rheology_workflow_smoke(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "workflows" / "bulk_rheology.py"
+    done = subprocess.run([sys.executable, str(script), "--smoke", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = [ln.split(",") for ln in (tmp_path / "bulk_delta.csv").read_text().splitlines()
+            if not ln.startswith("#")]
+    head, body = rows[0], rows[1:]
+    assert len(body) == 2 and "delta_phase" in head
+    for r in body:
+        d = float(r[head.index("delta_phase")])
+        assert np.isnan(d) or 0 < d < 1

@@ -239,7 +239,7 @@ def test_bulk_spectra_fit_and_protocol(sweeps):
 
 # -------------------------------------------------------------------------- LAMMPS ground truth
 @pytest.mark.lammps
-@pytest.mark.parametrize("case", ["p0.85-bend", "p0.85-central", "p0.8-tilted"])
+@pytest.mark.parametrize("case", ["p0.85-bend", "p0.85-central", "p0.8-tilted", "3d-tilted"])
 def test_static_modulus_against_lammps_box_shear(case):
     from nonaffine.lammps.static_shear import static_shear
 
@@ -247,10 +247,13 @@ def test_static_modulus_against_lammps_box_shear(case):
         net = periodic(10, 10, 0.85, kappa=0.01, seed=4)
     elif case == "p0.85-central":
         net = periodic(10, 10, 0.85, kappa=0.0, seed=5)
-    else:  # a tilted, force-free reference cell: sheared, then rest lengths set to the new lengths
+    elif case == "p0.8-tilted":  # a tilted, force-free reference: sheared, rest lengths reset
         net = bulk.sheared(periodic(10, 10, 0.8, kappa=0.02, seed=6), 0.25)
         net = replace(net, l0_b=net.bond_lengths())
         assert net.tilt_xy > 2
+    else:  # 3D, tilt 0.3, jittered and force-free (rest lengths reset, no bending)
+        net = periodic_3d(n=3, amp=0.1)
+        net = replace(net, l0_b=net.bond_lengths(), c_t=np.zeros(net.n_triplets))
     r = static_shear(net)
     assert r.relative_difference <= 1e-5, r.summary()
     assert r.G_static < 0.95 * r.G_A  # non-affine: the relaxation matters

@@ -360,6 +360,8 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
     solver : "auto", "modal", "direct" or "krylov" (:func:`solvers.choose_solver`)
     rtol : requested relative accuracy of G' and G'' (relative to G* itself)
     floppy_tol, bending_scale, hessian, basis : as in :func:`nonaffine.api.compute_spectra`
+        (a given ``hessian`` serves the solves; Xi, G_A and G(0) always come from the analytic
+        group blocks, so it must be the analytic Hessian's equal)
 
     Returns the spectra and, for the modal route, the eigen-decomposition.
     """

@@ -55,11 +55,13 @@ from .terms import TERMS
 from . import observables as obs
 from . import solvers
 from .solvers import direct, krylov, modal
+from .solvers.floppy import roundoff_level
 
 PROTOCOL = "affine-solvent"
 G0_SAFETY = 10.0  # the next refinement correction of the relaxed energy, times this, bounds what is left
 MAX_REFINE = 40  # refinement steps of u* = H^+ Xi (sparse routes)
-SHIFT = 1e-10  # the shift of the factorised H + s, relative to the Gershgorin bound of H
+# the shift of the factorised H + s: the round-off level n eps of the Gershgorin bound of H, the
+# solvers' own floppy level (solvers.floppy.roundoff_level), so every mode above it is resolved
 
 
 def _reference_node(term) -> int:
@@ -210,21 +212,22 @@ def _remove_null(lu, s: float, x, *, max_steps: int = 60):
     scale = np.linalg.norm(x)
     for _ in range(max_steps):
         z_new = s * lu.solve(z)
-        if np.linalg.norm(z_new - z) <= 1e-15 * scale:
-            z = z_new
-            break
+        change = np.linalg.norm(z_new - z)
         z = z_new
+        # converged: to 1e-6 of itself (each solve adds round-off, so the change stalls there)
+        if change <= max(1e-15 * scale, 1e-6 * np.linalg.norm(z)):
+            break
     return x - z
 
 
 def pseudo_solve_sparse(H, xi_d, *, rtol: float, max_refine: int = MAX_REFINE):
-    """u* = H^+ Xi from one real factorisation of H + s (s = SHIFT times the Gershgorin bound),
+    """u* = H^+ Xi from one real factorisation of H + s (s = n eps times the Gershgorin bound),
     refined until the relaxed energy's correction r . (H + s)^-1 r is below rtol / 1000 of
     Xi . u. Every shifted solve puts round-off / s on the floppy modes (Xi has no part there
     but round-off); that part, which carries no energy but would enter u* . U, is removed
     (:func:`_remove_null`). Returns (u, the last correction, the last residual)."""
-    s = SHIFT * krylov.gershgorin_bound(H)
     n = H.shape[0]
+    s = roundoff_level(n) * krylov.gershgorin_bound(H)
     lu = krylov.factorize_spd(H + s * sp.identity(n, format="csc"))
     u = lu.solve(xi_d)
     for _ in range(max_refine):

@@ -59,7 +59,7 @@ from .solvers.floppy import roundoff_level
 
 PROTOCOL = "affine-solvent"
 G0_SAFETY = 10.0  # the next refinement correction of the relaxed energy, times this, bounds what is left
-MAX_REFINE = 40  # refinement steps of u* = H^+ Xi (sparse routes)
+MAX_REFINE = 10  # refinement steps of u* = H^+ Xi (sparse routes)
 # the shift of the factorised H + s: the round-off level n eps of the Gershgorin bound of H, the
 # solvers' own floppy level (solvers.floppy.roundoff_level), so every mode above it is resolved
 
@@ -205,9 +205,10 @@ def pseudo_solve_modal(basis: modal.ModalBasis, H, xi_d):
     return u, apply(r), r
 
 
-def _remove_null(lu, s: float, x, *, max_steps: int = 60):
+def _remove_null(lu, s: float, x, *, max_steps: int = 8):
     """``x`` without its part on the (near-)null space of H: z = lim (s (H + s)^-1)^m x
-    (factor s / (lambda + s) per step: 1 on floppy modes, -> 0 on the others), x - z."""
+    (factor s / (lambda + s) per step: 1 on floppy modes, -> 0 on the others), x - z. At most
+    ``max_steps`` (8: a mode ten times above the shift keeps 1e-8 of itself in z)."""
     z = np.array(x, float)
     scale = np.linalg.norm(x)
     for _ in range(max_steps):
@@ -234,7 +235,7 @@ def pseudo_solve_sparse(H, xi_d, *, rtol: float, max_refine: int = MAX_REFINE):
         r = xi_d - H @ u
         du = lu.solve(r)
         u = u + du
-        if abs(r @ du) <= 1e-3 * rtol * abs(xi_d @ u):
+        if abs(r @ du) <= max(1e-3 * rtol, 100 * np.finfo(float).eps) * abs(xi_d @ u):
             break
     u = _remove_null(lu, s, u)
     r = xi_d - H @ u

@@ -30,6 +30,8 @@ def register(sub) -> None:
     t.add_argument("--cut-fibres", action="store_true", help="remove one random bond per fibre")
     t.add_argument("--prune", action="store_true", help="keep the largest connected component")
     t.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary rows")
+    t.add_argument("--periodic", action="store_true",
+                   help="periodic in y too (Lees-Edwards cell for the affine-solvent protocol; --ny even)")
     t.add_argument("--out", required=True, help="output LAMMPS data file")
 
     f = add_command(gsub, "fcc", help="diluted FCC lattice, 3D (Broedersz et al. 2011)", func=cmd_generate_fcc,
@@ -104,9 +106,11 @@ def cmd_generate_triangular(args) -> int:
     problem = memory_problem(lattice_bytes(args.nx * args.ny), f"a {args.nx} x {args.ny} lattice")
     if problem:
         raise InputError(f"--nx {args.nx} --ny {args.ny}: {problem}")
+    if args.periodic and args.intact_boundary:
+        raise InputError("--intact-boundary means nothing for a --periodic lattice (it has no boundary rows)")
     net = diluted_triangular(args.nx, args.ny, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
                              cut_fibres=args.cut_fibres, prune=args.prune,
-                             intact_boundary=args.intact_boundary)
+                             intact_boundary=args.intact_boundary, periodic=args.periodic)
     write_lammps_data(net, args.out)
     say(f"{args.out}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0

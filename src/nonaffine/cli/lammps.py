@@ -67,6 +67,15 @@ def register(subparsers) -> None:
     n.add_argument("network", help="LAMMPS data file of the network")
     n.add_argument("--out", required=True, help="the renumbered data file")
 
+    g = add_command(subparsers, "static-shear",
+                    help="LAMMPS's static shear modulus of a periodic network beside nonaffine's G(0)",
+                    func=cmd_static_shear,
+                    example="nonaffine static-shear periodic.data")
+    g.add_argument("network", help="LAMMPS data file of a fully periodic network (with an xy xz yz line)")
+    g.add_argument("--strain", type=positive, default=1e-5, help="the +- strain of the central difference")
+    g.add_argument("--ftol", type=positive, default=1e-15, help="LAMMPS minimize force tolerance")
+    g.add_argument("--np", type=count, default=1, dest="nprocs", help="MPI ranks for the deck")
+
 
 # ------------------------------------------------------------------------------- helpers
 def _load(args):
@@ -293,4 +302,15 @@ def cmd_renumber(args) -> int:
         renumber_data_file(src, tmp, net.atom_id_n)
     ids = net.atom_id_n
     _say(f"{out}: {net.n_nodes} atoms, IDs {ids.min()}..{ids.max()} renumbered 1..{net.n_nodes}")
+    return 0
+
+
+def cmd_static_shear(args) -> int:
+    """Shear the periodic box in LAMMPS (inputs/static_shear.lmp: change_box xy, minimize, the
+    xy virial stress at +-strain) and print its modulus beside G(0) of the affine-solvent
+    protocol (docs/bulk.md)."""
+    from ..lammps.static_shear import static_shear
+
+    res = static_shear(Path(args.network), strain=args.strain, ftol=args.ftol, nprocs=args.nprocs)
+    print(res.summary())
     return 0

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import LammpsError
@@ -101,7 +101,7 @@ def static_shear(source, *, strain: float = DEFAULT_STRAIN, ftol: float = DEFAUL
 
     with tempfile.TemporaryDirectory(prefix="nonaffine-shear-") as tmp:
         if isinstance(source, Network):
-            net = source if bending_scale == 1.0 else source.with_bending(source.c_t * bending_scale)
+            net = source if bending_scale == 1.0 else replace(source, c_t=source.c_t * bending_scale)
             check_periodic(net)
             path = Path(tmp) / "net.data"
             write_lammps_data(net, path)

@@ -174,10 +174,11 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
     # (pi / 2) rho L^2 delta crosslinks per uncut rod; rods cut by the planes have fewer, and
     # the contact region's end caps (order delta / L, larger for near-parallel pairs) add some
     expected = 0.5 * np.pi * rho * L**2 * delta
-    assert 0.8 * expected < net.meta["crosslinks_per_rod"] < 1.2 * expected  # measured 1.03
+    # contacts closing a triangle of rods are dropped (module docstring), the rest are kept
+    kept = net.meta["crosslinks_per_rod"] + 2 * net.meta["dropped_triangle_contacts"] / net.meta["n_rods"]
+    assert 0.75 * expected < kept < 1.1 * expected  # measured 0.85: no end caps, cut rods
     assert np.all(net.bond_lengths() > 0) and np.allclose(net.bond_lengths(), net.l0_b)
-    # triplets run along rods: both of a triplet's bonds exist; a rod is kinked at its
-    # crosslinks only by the shared node's offset (<= delta / 2), most triplets nearly straight
+    # triplets run along rods: both of a triplet's bonds exist, and every rod is straight
     from nonaffine.terms import bend
 
     assert net.n_triplets > 0
@@ -185,9 +186,9 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
     for i, j, k in zip(net.i_t.tolist(), net.j_t.tolist(), net.k_t.tolist()):
         assert (min(i, j), max(i, j)) in key and (min(j, k), max(j, k)) in key
     cos = bend._geometry(net, net.r_nc)[-1]
-    assert np.median(cos) < -0.9  # measured -0.969 here: median kink 14 degrees
-    with pytest.raises(InputError, match="kappa"):
-        mikado3d((8.0, 8.0, 8.0), L, rho, kappa=1e-2)
+    assert np.max(1 + cos) < 1e-13
+    assert net.meta["projection_residual"] < 1e-12 * L
+    assert 0 < net.meta["projection_max_move"] < 2 * delta
     with pytest.raises(InputError, match="half"):
         mikado3d((4.0, 8.0, 8.0), L, rho)
 
@@ -267,7 +268,7 @@ def test_cli_generates_3d_networks_and_refuses_foreign_options(tmp_path, capsys)
                  ["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1",
                   "--nx", "3"],                                               # an fcc option
                  ["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1",
-                  "--kappa", "0.1"]):                                         # not supported yet
+                  "--intact-boundary"]):                                      # an fcc option
         bad = tmp_path / "bad.data"
         try:
             code = main([*argv, "--out", str(bad)])
@@ -277,3 +278,121 @@ def test_cli_generates_3d_networks_and_refuses_foreign_options(tmp_path, capsys)
         assert not bad.exists()
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("nonaffine: error:")
+
+
+@pytest.mark.parametrize("kappa", [0.0, 1e-2, 1.0])
+def test_mikado3d_with_bending_is_at_mechanical_equilibrium(kappa):
+    """Rods projected to intersect at their contacts stay straight, so no term exerts a force."""
+    from nonaffine.hessian import gradient  # checked against finite differences in test_terms
+
+    net = mikado3d((8.0, 8.0, 8.0), 3.0, 1.0, kappa=kappa, seed=3, capture=0.15, prune=True)
+    assert net.n_triplets > 100 and (kappa == 0 or net.c_t.min() > 0)
+    g = np.abs(gradient(net)).max()
+    assert g < 1e-9 * (1 + kappa)  # forces in units of mu = 1 (k l = mu; bending ~ kappa / l^2)
+    # a state displaced by 1e-3 L off its rods is far from that (the test can fail)
+    r = net.r_nc.copy()
+    r[net.j_t[:20]] += 0.003
+    g_kinked = np.abs(gradient(net, r)).max()
+    assert g < 1e-9 * g_kinked
+
+
+def test_mikado3d_with_bending_modal_equals_direct_at_low_frequency():
+    """The generated state is an equilibrium: the linear response needs no relaxation, and the
+    low-frequency G' from the eigenmodes equals the direct solve's."""
+    net = mikado3d((8.0, 8.0, 8.0), 3.0, 1.5, kappa=1e-2, seed=5, capture=0.15, prune=True)
+    rigid, report = rigid_part(net)
+    assert rigid.n_dof > 300
+    omega = np.logspace(-8, 2, 11)
+    m, _ = compute_spectra(rigid, omega, solver="modal")
+    d, _ = compute_spectra(rigid, omega, solver="direct")
+    assert m.G_storage_w[0] > 0
+    np.testing.assert_allclose(d.G_storage_w, m.G_storage_w, rtol=1e-7)
+    np.testing.assert_allclose(d.G_loss_w, m.G_loss_w, rtol=1e-7)
+    # bending makes the network stiffer than its central-force skeleton at the same contacts
+    flex = mikado3d((8.0, 8.0, 8.0), 3.0, 1.5, kappa=0.0, seed=5, capture=0.15, prune=True)
+    assert np.array_equal(flex.r_nc, net.r_nc)
+
+
+FCC_SCENE = """
+[network]
+source = "{source}"
+{extra}
+nx = 3
+ny = 4
+nz = 2
+p = 1.0
+kappa = 0.0
+intact_boundary = true
+[frequencies]
+omega = [1e-8, 1e-2]
+[solver]
+name = "direct"
+[outputs]
+modes = true
+results = true
+figures = []
+"""
+
+
+def test_scene_fcc_source_and_dimension_reach_the_outputs(tmp_path):
+    """[network] source = "fcc" builds the generator's network; modes.csv and results.h5 say
+    the dimension, as the spectra header does; the perfect slab's static G' is G_aff."""
+    import h5py
+
+    from nonaffine.run import run_scene
+    from nonaffine.scene import parse_scene
+
+    scene = parse_scene(FCC_SCENE.format(source="fcc", extra="dimension = 3"))
+    res = run_scene(scene, tmp_path / "out")
+    assert res.network == diluted_fcc(3, 4, 2, 1.0, kappa=0.0, seed=1, intact_boundary=True)
+    assert res.spectra.G_storage_w[0] == pytest.approx(res.spectra.G_aff, rel=1e-8)
+    text = (tmp_path / "out" / "modes.csv").read_text()
+    assert f"# dimension = 3: 3 displacement components per node, 3 x {res.network.n_nodes} modes" in text
+    assert "dimension = 3" in (tmp_path / "out" / "spectra.csv").read_text()
+    with h5py.File(tmp_path / "out" / "results.h5") as h5:
+        assert h5.attrs["dimension"] == 3 and h5["network"].attrs["dimension"] == 3
+        assert h5["network"].attrs["box_z"] == res.network.box_z
+    # a 2D run says 2
+    res2 = run_scene(parse_scene(FCC_SCENE.replace("nz = 2\n", "").format(source="triangular", extra="")),
+                     tmp_path / "out2")
+    assert "# dimension = 2:" in (tmp_path / "out2" / "modes.csv").read_text()
+    with h5py.File(tmp_path / "out2" / "results.h5") as h5:
+        assert h5.attrs["dimension"] == 2 and "box_z" not in h5["network"].attrs
+    assert res2.network.dimension == 2
+
+
+def test_scene_dimension_key_reaches_the_data_file_reader(tmp_path):
+    from nonaffine.errors import SceneError
+    from nonaffine.run import run_scene
+    from nonaffine.scene import parse_scene
+
+    (tmp_path / "flat.data").write_text(_flat_file(0.5))  # z extent 0.5: read as 3D by the rule
+    base = FCC_SCENE.replace('source = "{source}"', 'source = "file"\npath = "flat.data"')
+    base = "\n".join(line for line in base.splitlines() if not line.startswith(("nx", "ny", "nz", "p ", "kappa", "intact")))
+    for extra, dim in (("", 3), ("dimension = 3", 3)):
+        scene = parse_scene(base.format(extra=extra), base_dir=str(tmp_path))
+        assert run_scene(scene, tmp_path / f"o{dim}{extra[:3]}").network.dimension == dim
+    scene = parse_scene(base.format(extra="dimension = 2"), base_dir=str(tmp_path))
+    with pytest.raises(DataFileError, match="read as 2D"):
+        run_scene(scene, tmp_path / "o2")
+    for extra, match in (("dimension = 4", "network.dimension"),):
+        with pytest.raises(SceneError, match=match):
+            parse_scene(base.format(extra=extra), base_dir=str(tmp_path))
+    with pytest.raises(SceneError, match="generates 3D"):
+        parse_scene(FCC_SCENE.format(source="fcc", extra="dimension = 2"))
+    with pytest.raises(SceneError, match="generates 2D"):
+        parse_scene(FCC_SCENE.replace("nz = 2\n", "").format(source="triangular", extra="dimension = 3"))
+    with pytest.raises(SceneError, match="network.nz"):
+        parse_scene(FCC_SCENE.replace("nz = 2", "nz = 1").format(source="fcc", extra=""))
+
+
+def test_default_fcc_scene_parses_and_builds_a_3d_rigid_network():
+    from pathlib import Path
+
+    from nonaffine.run import build_network_with_report
+    from nonaffine.scene import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "inputs" / "fcc_scene.toml")
+    assert scene.network.source == "fcc" and scene.network.dimension == 3
+    net, report = build_network_with_report(scene)
+    assert net.dimension == 3 and report.n_trivial == 3 and net.n_dof > 1000

@@ -145,7 +145,7 @@ def write_spectra_csv(path, spectra, source: str, units: ExperimentalUnits | Non
     atomic_write_text(path, format_csv(spectra_columns(spectra, units), comments))
 
 
-def write_modes_csv(path, modes, source: str) -> None:
+def write_modes_csv(path, modes, source: str, *, dimension: int | None = None) -> None:
     n = modes.lambda_a.size
     nan = np.full(n, np.nan)
     cols = {
@@ -162,6 +162,9 @@ def write_modes_csv(path, modes, source: str) -> None:
                 "participation = 1 / (N ipr) (high for delocalised modes)",
                 f"drag zeta = {modes.drag!r}; n_floppy = {modes.n_floppy}; floppy_tol = {modes.floppy_tol:g} "
                 "(relative to the largest eigenvalue); floppy eigenvalues are reported as 0"]
+    d = dimension or (n // modes.n_nodes if modes.n_nodes and n % modes.n_nodes == 0 else None)
+    if d in (2, 3):  # known when given, or when every one of the d N modes is listed
+        comments.append(f"dimension = {d}: {d} displacement components per node, {d} x {modes.n_nodes} modes in all")
     atomic_write_text(path, format_csv(cols, comments))
 
 
@@ -208,6 +211,10 @@ def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, 
                          "bottom_n", "atom_id_n"):
                 g.create_dataset(name, data=getattr(network, name))
             g.attrs["box_x"] = network.box_x if network.box_x is not None else np.nan
+            g.attrs["dimension"] = network.dimension
+            if network.dimension == 3:
+                g.attrs["box_z"] = network.box_z
+            h5.attrs["dimension"] = network.dimension
             g.attrs["meta"] = json.dumps(network.meta, default=str)
         if spectra is not None:
             g = h5.create_group("spectra")

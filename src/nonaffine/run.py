@@ -59,6 +59,12 @@ def _source_network(scene: Scene) -> Network:
         if n.boundary_tol >= 0:
             net = net.with_boundary(tol=n.boundary_tol)
         return net
+    if n.source == "fcc":
+        from .generators.fcc import diluted_fcc
+
+        net = diluted_fcc(n.nx, n.ny, n.nz, n.p, mu=n.mu, kappa=n.kappa, seed=n.seed, prune=n.prune,
+                          intact_boundary=n.intact_boundary)
+        return net.with_boundary(tol=n.boundary_tol) if n.boundary_tol >= 0 else net
     if n.source == "peptide":
         from .generators.peptide import run_peptide_mc, snapshot_to_network
 
@@ -70,7 +76,8 @@ def _source_network(scene: Scene) -> Network:
 
     coeffs = read_coefficients(scene.resolve(n.coeffs)) if n.coeffs else None
     net = read_lammps_data(scene.resolve(n.path), coeffs=coeffs,
-                           boundary_tol=n.boundary_tol if n.boundary_tol >= 0 else None)
+                           boundary_tol=n.boundary_tol if n.boundary_tol >= 0 else None,
+                           dimension=n.dimension or None)
     return net.largest_component() if n.prune else net
 
 

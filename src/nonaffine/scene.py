@@ -7,7 +7,9 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
 .. code-block:: toml
 
     [network]
-    source = "triangular"     # "triangular" | "peptide" | "file"                      [triangular]
+    source = "triangular"     # "triangular" | "peptide" | "fcc" | "file"              [triangular]
+    dimension = 3             # 2 | 3: how a data file is read (source = "file"; checked
+                              # against the generators' own); absent: the file's z extent rule
     path = "net.data"         # LAMMPS data file, for source = "file" (relative to the scene)
     coeffs = "pot.lmp"        # optional potentials file with bond_coeff / angle_coeff lines
     boundary_tol = 1e-3       # boundary detection tolerance in y (length units)       [1e-3 l_med]
@@ -20,6 +22,7 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
     seed = 1                  # triangular: random seed                                [1]
     cut_fibres = false        # triangular: remove one random bond per fibre           [false]
     intact_boundary = true    # triangular: keep the boundary rows whole               [true]
+    nz = 4                    # fcc: cubic cells along z (nx cells along x, ny (010) layers) [4]
     size = 48                 # peptide: lattice side L (L x L triangular, periodic)   [48]
     coverage = 0.525          # peptide: fraction of occupied sites                    [0.525]
     xi = 10.0                 # peptide: anisotropy psi / psi_h                        [10]
@@ -122,6 +125,8 @@ class NetworkSpec:
     lateral_ratio: float = 1.0
     kernel: str = "metropolis"
     rigid: bool = False
+    dimension: int = 0  # 0: from the data (file rule; 2 for triangular/peptide, 3 for fcc)
+    nz: int = 4
 
 
 @dataclass(frozen=True)
@@ -287,8 +292,15 @@ def _ranges(p, checks) -> None:
 def _validate(scene: Scene) -> Scene:
     p = scene.source
     n, ph, fr, so, out = scene.network, scene.physics, scene.frequencies, scene.solver, scene.outputs
-    if n.source not in ("triangular", "peptide", "file"):
-        raise SceneError(p, "network.source", f"must be 'triangular', 'peptide' or 'file', got {n.source!r}")
+    if n.source not in ("triangular", "peptide", "fcc", "file"):
+        raise SceneError(p, "network.source", f"must be 'triangular', 'peptide', 'fcc' or 'file', got {n.source!r}")
+    if n.dimension not in (0, 2, 3):
+        raise SceneError(p, "network.dimension", f"must be 2 or 3, got {n.dimension}")
+    own = {"triangular": 2, "peptide": 2, "fcc": 3}.get(n.source)
+    if n.dimension and own and n.dimension != own:
+        raise SceneError(p, "network.dimension", f"source = '{n.source}' generates {own}D networks, got {n.dimension}")
+    if n.source == "fcc" and n.nz < 2:
+        raise SceneError(p, "network.nz", f"must be >= 2, got {n.nz}")
     if n.kernel not in ("metropolis", "rejection-free"):
         raise SceneError(p, "network.kernel", f"must be 'metropolis' or 'rejection-free', got {n.kernel!r}")
     if n.source == "file" and not n.path:
@@ -327,6 +339,9 @@ def _validate(scene: Scene) -> Scene:
             raise SceneError(p, key, f"must be positive (or left out for the default), got {v:g}")
     if n.source == "triangular":
         _memory(p, "network.nx", lattice_bytes(n.nx * n.ny), f"a {n.nx} x {n.ny} lattice")
+    if n.source == "fcc":  # N = 2 nx ny nz nodes, 3 x 3 blocks (9/4 of a 2D node's)
+        _memory(p, "network.nx", lattice_bytes(2.0 * n.nx * n.ny * n.nz * 9 / 4),
+                f"an fcc slab of {n.nx} x {n.ny} x {n.nz}")
     if n.source == "peptide":
         _memory(p, "network.size", lattice_bytes(n.size * n.size * n.coverage),
                 f"a gel of {n.size} x {n.size} sites at coverage {n.coverage:g}")

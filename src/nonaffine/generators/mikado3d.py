@@ -7,93 +7,165 @@ Construction (every choice here is part of the model):
    leaves the slab 0 <= y <= LY is cut at the plane, and its end on the plane becomes a top or
    bottom boundary node. ``rho`` is a number density (rods per unit volume), so ``rho L^3`` is
    the dimensionless density that sets the connectivity.
-2. **Capture distance** ``delta`` (default ``L / 20``): two rods are crosslinked where their
-   distance of closest approach (minimum image in x and z) is below ``delta``. Rods of zero
-   thickness never touch in 3D; delta plays the part of a rod diameter plus crosslinker size.
-   Expected crosslinks per rod: rho times the volume in which a second rod's centre gives a
-   contact, 2 L^2 delta <|sin angle|> = (pi / 2) L^2 delta for isotropic rods, so
-   (pi / 2) rho L^2 delta (less for rods cut by the planes).
-3. A crosslink is **one node shared by the two rods**, at the midpoint of the two closest points:
-   freely hinged (no bending term couples different rods). Along each rod, consecutive nodes are
-   joined by bonds (k = mu / l, rest length l = the distance) and consecutive bond pairs carry a
-   bending triplet (c = kappa / lbar). Dangling rod ends beyond the last crosslink are dropped,
-   except ends cut by the top or bottom plane, which are the boundary nodes.
-4. Because a shared node sits up to delta / 2 off each rod's axis, rods are kinked at their
-   crosslinks, and a kinked rod is not at rest under ``E_t = c (1 + cos theta)`` (no rest
-   angle): with ``kappa > 0`` the generated state would not be in mechanical equilibrium, and a
-   linear response about it would be a wrong number. So ``kappa > 0`` is refused (InputError)
-   until a relaxation to equilibrium is in place (a damped Newton and L-BFGS both stalled on the
-   ~100x stiffness contrast of short bonds between close crosslinks). The bending triplets are
-   still listed (c_t = 0), so the fibre topology is in the data file.
+2. **Capture distance** ``delta`` (default ``L / 20``; ``capture``): two rods are crosslinked
+   where the closest points of their two lines (minimum image in x and z) both lie on the rods
+   (inside the slab) and are closer than ``delta``. Rods of zero thickness never touch in 3D;
+   delta plays the part of a rod diameter plus crosslinker size. Expected crosslinks per rod:
+   rho times the volume in which a second rod's centre gives a contact, 2 L^2 delta
+   <|sin angle|> = (pi / 2) L^2 delta for isotropic rods, so (pi / 2) rho L^2 delta (less for
+   rods cut by the planes). Pairs closer to parallel than ``|sin angle| < 0.1`` (0.5 % of
+   isotropic pairs) are not crosslinked: their closest points are ill-conditioned.
+3. **Projection, so that every rod stays straight.** Rods of zero thickness pass each other at a
+   distance; a shared crosslink node put between them would kink both, and a kinked rod is not
+   at rest under ``E_t = c (1 + cos theta)`` (no rest angle), so with ``kappa > 0`` the state
+   would not be in mechanical equilibrium. Instead the rods are moved, as straight lines, the
+   least they need to intersect at every contact: Gauss-Newton with minimum-norm steps on the
+   rods' centres and directions (the direction weighted by L / 2, so the norm is that of a
+   rod-end displacement) for the signed distances of the contacting line pairs, to below
+   1e-12 L (about 1e-15 L in practice; a step moves a rod by about delta). There are at most
+   ~(pi / 4) rho L^2 delta equations per rod against 5 unknowns, so this always has solutions.
+   Three rods that contact each other pairwise cannot all stay straight and intersect unless
+   they become coplanar or concurrent (the projection is singular there), so while the contact
+   graph has a triangle its contact of largest distance is dropped (``meta``
+   ``dropped_triangle_contacts``; about 1 in 500 contacts at rho L^2 delta ~ 1.4). Longer
+   cycles of contacts impose nothing of the kind. A contact that the projection moved out of the slab (or within 1e-9 LY of a plane) is
+   dropped; the plane-cut ends are recomputed on the moved rods.
+4. A crosslink is then **one node shared by the two rods, on both rods' axes** (to round-off):
+   freely hinged (no bending term couples different rods), and isotropic (three constraints,
+   not one, as a short crosslink bond would be). Along each rod, consecutive nodes are joined
+   by bonds (k = mu / l, rest length l = the distance) and consecutive bond pairs carry a
+   bending triplet (c = kappa / lbar, lbar the mean length of the two bonds). Every bond is at
+   its rest length and every triplet straight, so the generated network is at mechanical
+   equilibrium (gradient ~ round-off, tests/test_3d.py) for any kappa, and its Hessian needs no
+   relaxation. Dangling rod ends beyond the last crosslink are dropped, except ends cut by the
+   top or bottom plane, which are the boundary nodes.
 5. ``prune`` keeps the largest connected component (by bonds).
 
-Statistics (tested in tests/test_3d.py): the number of rods, crosslinks and mean crosslinks per
-rod are stored in ``meta``.
+Statistics (tested in tests/test_3d.py): the number of rods, crosslinks, mean crosslinks per
+rod and the largest rod displacement of the projection are stored in ``meta``.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..errors import InputError, NetworkError
 from ..network import Network, minimum_image
 
+SIN_MIN = 0.1
+"""Pairs with |sin angle| below this are not crosslinked (closest points ill-conditioned)."""
 
-def _segments(rng, n, box, L):
-    """Random rods cut to 0 <= y <= LY: ends p0, p1 (M, 3) and flags for ends on the planes."""
+
+def _rods(rng, n, box, L):
+    """Random rods: centres c (n, 3), unit directions u (n, 3), and the parameter range
+    [tau_lo, tau_hi] (distance from the centre along u) inside 0 <= y <= LY, with flags for the
+    ends cut by a plane; rods that miss the slab are dropped."""
     lx, ly, lz = box
     c = rng.random((n, 3)) * np.array([lx, ly, lz])
     u = rng.standard_normal((n, 3))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
-    p0, p1 = c - 0.5 * L * u, c + 0.5 * L * u
-    s0, s1 = np.zeros(n), np.ones(n)
-    dy = p1[:, 1] - p0[:, 1]
+    h = 0.5 * L
     with np.errstate(divide="ignore", invalid="ignore"):
-        t_lo, t_hi = (0.0 - p0[:, 1]) / dy, (ly - p0[:, 1]) / dy
-    t_a, t_b = np.minimum(t_lo, t_hi), np.maximum(t_lo, t_hi)
-    s0, s1 = np.maximum(s0, np.nan_to_num(t_a, nan=0.0)), np.minimum(s1, np.nan_to_num(t_b, nan=1.0))
-    q0 = p0 + s0[:, None] * (p1 - p0)
-    q1 = p0 + s1[:, None] * (p1 - p0)
-    keep = (s1 - s0) * L > 1e-9 * L
-    on0, on1 = s0 > 0, s1 < 1  # an end was cut by a plane
-    return q0[keep], q1[keep], on0[keep], on1[keep]
+        t0, t1 = (0.0 - c[:, 1]) / u[:, 1], (ly - c[:, 1]) / u[:, 1]
+    lo = np.nan_to_num(np.minimum(t0, t1), nan=-np.inf)
+    hi = np.nan_to_num(np.maximum(t0, t1), nan=np.inf)
+    tau_lo, tau_hi = np.maximum(-h, lo), np.minimum(h, hi)
+    keep = tau_hi - tau_lo > 1e-9 * L
+    return c[keep], u[keep], tau_lo[keep] > -h, tau_hi[keep] < h, tau_lo[keep], tau_hi[keep]
 
 
-def _closest(a0, a1, b0, b1):
-    """Closest points of segments a and b (vectorised): parameters s, t in [0, 1] and distance."""
-    d1, d2, r = a1 - a0, b1 - b0, a0 - b0
-    a = np.einsum("pc,pc->p", d1, d1)
-    e = np.einsum("pc,pc->p", d2, d2)
-    f = np.einsum("pc,pc->p", d2, r)
-    c = np.einsum("pc,pc->p", d1, r)
-    b = np.einsum("pc,pc->p", d1, d2)
+def _line_closest(ca, ua, cb, ub):
+    """Closest points of lines c + tau u (vectorised, unit u not needed): tau_a, tau_b,
+    the points and the signed distance along w = u_a x u_b."""
+    d = cb - ca
+    a = np.einsum("pc,pc->p", ua, ua)
+    e = np.einsum("pc,pc->p", ub, ub)
+    b = np.einsum("pc,pc->p", ua, ub)
+    p = np.einsum("pc,pc->p", ua, d)
+    q = np.einsum("pc,pc->p", ub, d)
     den = a * e - b * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(den > 1e-14 * a * e, np.clip((b * f - c * e) / den, 0, 1), 0.0)
-        t = (b * s + f) / e
-        s = np.where(t < 0, np.clip(-c / a, 0, 1), np.where(t > 1, np.clip((b - c) / a, 0, 1), s))
-        t = np.clip(t, 0, 1)
-    pa = a0 + s[:, None] * d1
-    pb = b0 + t[:, None] * d2
-    return s, t, pa, pb, np.linalg.norm(pa - pb, axis=1)
+    ta = (p * e - b * q) / den
+    tb = (b * p - a * q) / den
+    w = np.cross(ua, ub)
+    g = np.einsum("pc,pc->p", d, w) / np.linalg.norm(w, axis=1)
+    return ta, tb, ca + ta[:, None] * ua, cb + tb[:, None] * ub, g
+
+
+def _without_triangles(ia, ib, dist, m):
+    """Mask of the contacts kept when, while any three rods contact each other pairwise, the
+    contact of that triangle with the largest distance is dropped."""
+    keep = np.ones(ia.size, bool)
+    while True:
+        A = sp.coo_matrix((np.ones(keep.sum()), (ia[keep], ib[keep])), shape=(m, m)).tocsr()
+        A = A + A.T
+        T = (A @ A).multiply(A).tocsr()  # T[a, b] > 0: the contact a-b closes a triangle
+        in_tri = np.flatnonzero(keep & (np.asarray(T[ia, ib]).ravel() > 0))
+        if in_tri.size == 0:
+            return keep
+        keep[in_tri[np.argmax(dist[in_tri])]] = False
+
+
+def _project(c, u, ia, ib, shift, L, *, tol=1e-12, max_iter=50):
+    """Move the rods (straight) the least so that every contact pair (ia, ib) intersects.
+
+    Unknowns per rod: centre c and q = (L / 2) u (u not normalised during; the signed line
+    distance g = (c_b + s - c_a) . w / |w|, w = u_a x u_b, does not depend on |u|).
+    Returns the moved c, unit u, and the largest |g| reached.
+    """
+    m, n_x = len(c), len(ia)
+    c, u = c.copy(), u.copy()
+    rows = np.repeat(np.arange(n_x), 12)
+    cols = np.concatenate([6 * ia[:, None] + np.arange(6), 6 * ib[:, None] + np.arange(6)], axis=1).reshape(-1)
+    for _ in range(max_iter):
+        ua, ub = u[ia], u[ib]
+        d = c[ib] + shift - c[ia]
+        w = np.cross(ua, ub)
+        nw = np.linalg.norm(w, axis=1)
+        g = np.einsum("pc,pc->p", d, w) / nw
+        if np.max(np.abs(g), initial=0.0) < tol * L:
+            break
+        n_hat = w / nw[:, None]
+        dga = np.cross(ub, d) / nw[:, None] - g[:, None] * np.cross(ub, w) / nw[:, None] ** 2
+        dgb = np.cross(d, ua) / nw[:, None] - g[:, None] * np.cross(w, ua) / nw[:, None] ** 2
+        vals = np.concatenate([-n_hat, dga * (2.0 / L), n_hat, dgb * (2.0 / L)], axis=1).reshape(-1)
+        J = sp.csr_matrix((vals, (rows, cols.reshape(-1))), shape=(n_x, 6 * m))
+        y = sp.linalg.spsolve((J @ J.T).tocsc(), g)
+        step = -(J.T @ y).reshape(m, 6)
+        c += step[:, :3]
+        u += step[:, 3:] * (2.0 / L)  # q = (L / 2) u
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+    else:
+        raise NetworkError(f"mikado3d: projecting the rods onto their contacts did not converge "
+                           f"(max line distance {np.max(np.abs(g)):.1e})")
+    return c, u, float(np.max(np.abs(g), initial=0.0))
 
 
 def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: float = 0.0,
              seed: int = 0, capture: float | None = None, prune: bool = False) -> Network:
-    """A 3D Mikado network (see the module docstring).
+    """A 3D Mikado network (see the module docstring), at mechanical equilibrium for any kappa.
 
     Parameters
     ----------
     box : (3,) float
-        LX, LY, LZ (x and z periodic, y free).
+        LX, LY, LZ (x and z periodic, y free), length units.
     length : float
         Rod length L; must be below half of LX and of LZ (one minimum image per pair).
     density : float
         Rods per unit volume.
     mu, kappa : float
         Stretching modulus (k = mu / l) and bending rigidity (c = kappa / lbar) of the rods.
+    seed : int
+        Seed of numpy's default_rng.
     capture : float, optional
-        Capture distance delta of a crosslink (default L / 20).
+        Capture distance delta of a crosslink (default L / 20), 0 < delta < L.
+    prune : bool
+        Keep only the largest connected component.
+
+    Returns
+    -------
+    Network
+        Positions (N, 3), wrapped into [0, LX) x [0, LY] x [0, LZ).
     """
     lx, ly, lz = (float(v) for v in box)
     L = float(length)
@@ -102,38 +174,60 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     if not L < 0.5 * min(lx, lz):
         raise InputError(f"rod length {L:g} must be below half the periodic box lengths "
                          f"(LX = {lx:g}, LZ = {lz:g})")
-    if not (mu > 0 and kappa >= 0):
+    if not (mu > 0 and kappa >= 0 and np.isfinite(kappa)):
         raise InputError(f"need mu > 0 and kappa >= 0, got mu={mu}, kappa={kappa}")
-    if kappa > 0:
-        raise InputError("mikado3d: kappa > 0 is not supported yet: rods are kinked at their "
-                         "crosslinks, so the generated state is not in equilibrium with bending")
     delta = L / 20.0 if capture is None else float(capture)
     if not 0 < delta < L:
         raise InputError(f"capture distance must be in (0, L), got {delta:g}")
     rng = np.random.default_rng(seed)
     n_rods = int(round(density * lx * ly * lz))
-    p0, p1, on0, on1 = _segments(rng, n_rods, (lx, ly, lz), L)
-    m = len(p0)
+    c, u, cut_lo, cut_hi, tau_lo, tau_hi = _rods(rng, n_rods, (lx, ly, lz), L)
+    m = len(c)
     from scipy.spatial import cKDTree
 
-    mid = 0.5 * (p0 + p1)
-    mid_w = mid.copy()
-    mid_w[:, 0] %= lx
-    mid_w[:, 2] %= lz
-    tree = cKDTree(mid_w, boxsize=[lx, ly + 4 * L, lz])
-    pairs = tree.query_pairs(L + delta, output_type="ndarray")
+    cw = c.copy()
+    cw[:, 0] %= lx
+    cw[:, 2] %= lz
+    tree = cKDTree(cw, boxsize=[lx, ly + 4 * L, lz])
+    pairs = tree.query_pairs(L + delta, output_type="ndarray").reshape(-1, 2)
     ia, ib = pairs[:, 0], pairs[:, 1]
-    shift = minimum_image(mid[ib] - mid[ia], lx, lz) - (mid[ib] - mid[ia])  # image of b near a
-    s, t, pa, pb, dist = _closest(p0[ia], p1[ia], p0[ib] + shift, p1[ib] + shift)
-    hit = dist < delta
-    ia, ib, s, t, x_c = ia[hit], ib[hit], s[hit], t[hit], 0.5 * (pa[hit] + pb[hit])
+    shift = minimum_image(c[ib] - c[ia], lx, lz) - (c[ib] - c[ia])  # image of b near a
+    sin = np.linalg.norm(np.cross(u[ia], u[ib]), axis=1)
+    ok = sin > SIN_MIN
+    ia, ib, shift = ia[ok], ib[ok], shift[ok]
+    ta, tb, _, _, g = _line_closest(c[ia], u[ia], c[ib] + shift, u[ib])
+    hit = ((np.abs(g) < delta) & (ta >= tau_lo[ia]) & (ta <= tau_hi[ia])
+           & (tb >= tau_lo[ib]) & (tb <= tau_hi[ib]))
+    ia, ib, shift = ia[hit], ib[hit], shift[hit]
+    keep = _without_triangles(ia, ib, np.abs(g[hit]), m)
+    n_triangle = int(ia.size - keep.sum())
+    ia, ib, shift = ia[keep], ib[keep], shift[keep]
+    if ia.size == 0:
+        raise NetworkError("mikado3d: no rod is crosslinked; raise the density or the capture distance")
+    c1, u1, g_max = _project(c, u, ia, ib, shift, L)
+    moved = float(np.max(np.linalg.norm(c1 - c, axis=1)[:, None] + 0.5 * L * np.linalg.norm(u1 - u, axis=1)[:, None]))
+    ta, tb, pa, pb, _ = _line_closest(c1[ia], u1[ia], c1[ib] + shift, u1[ib])
+    x_c = 0.5 * (pa + pb)
+    inside = ((x_c[:, 1] > 1e-9 * ly) & (x_c[:, 1] < ly * (1 - 1e-9))
+              & (np.abs(ta) <= 0.5 * L) & (np.abs(tb) <= 0.5 * L))
+    ia, ib, ta, tb, x_c = ia[inside], ib[inside], ta[inside], tb[inside], x_c[inside]
     n_x = ia.size
-    # nodes: crosslinks first, then the rod ends cut by the planes
-    ends = [(r, 0.0, p0[r]) for r in np.flatnonzero(on0)] + [(r, 1.0, p1[r]) for r in np.flatnonzero(on1)]
-    r_nc = np.concatenate([x_c, np.array([e[2] for e in ends]).reshape(-1, 3)])
-    rod_of = np.concatenate([ia, ib, [e[0] for e in ends]]).astype(np.int64)
-    s_of = np.concatenate([s, t, [e[1] for e in ends]])
-    node_of = np.concatenate([np.arange(n_x), np.arange(n_x), n_x + np.arange(len(ends))]).astype(np.int64)
+    # the plane-cut ends, on the moved rods: y = 0 or LY along c1 + tau u1
+    end_rod, end_tau = [], []
+    for flags, sign in ((cut_lo, -1.0), (cut_hi, 1.0)):
+        r = np.flatnonzero(flags)
+        plane = np.where(sign * u1[r, 1] > 0, ly, 0.0)  # the end at -u or +u: the plane it meets
+        end_rod.append(r)
+        end_tau.append((plane - c1[r, 1]) / u1[r, 1])
+    end_rod, end_tau = np.concatenate(end_rod), np.concatenate(end_tau)
+    reach = np.abs(end_tau) <= 0.5 * L  # a moved rod nearly parallel to a plane may not reach it
+    end_rod, end_tau = end_rod[reach], end_tau[reach]
+    r_ends = c1[end_rod] + end_tau[:, None] * u1[end_rod]
+    r_ends[:, 1] = np.where(r_ends[:, 1] > 0.5 * ly, ly, 0.0)  # exactly on the plane
+    r_nc = np.concatenate([x_c, r_ends])
+    rod_of = np.concatenate([ia, ib, end_rod]).astype(np.int64)
+    s_of = np.concatenate([ta, tb, end_tau])
+    node_of = np.concatenate([np.arange(n_x), np.arange(n_x), n_x + np.arange(end_rod.size)]).astype(np.int64)
     order = np.lexsort((s_of, rod_of))
     rod_of, node_of = rod_of[order], node_of[order]
     same = rod_of[1:] == rod_of[:-1]
@@ -142,15 +236,17 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     i_t, j_t, k_t = node_of[:-2][three], node_of[1:-1][three], node_of[2:][three]
     r_nc[:, 0] %= lx
     r_nc[:, 2] %= lz
-    ok = i_b != j_b
-    i_b, j_b = i_b[ok], j_b[ok]
-    okt = (i_t != j_t) & (k_t != j_t)
-    i_t, j_t, k_t = i_t[okt], j_t[okt], k_t[okt]
-    if i_b.size == 0:
-        raise NetworkError("mikado3d: no rod is crosslinked; raise the density or the capture distance")
     l_b = np.linalg.norm(minimum_image(r_nc[j_b] - r_nc[i_b], lx, lz), axis=1)
+    if l_b.size and l_b.min() < 1e-9 * L:
+        raise NetworkError("mikado3d: two crosslinks of one rod coincide; use another seed")
     la = np.linalg.norm(minimum_image(r_nc[i_t] - r_nc[j_t], lx, lz), axis=1)
     lb = np.linalg.norm(minimum_image(r_nc[k_t] - r_nc[j_t], lx, lz), axis=1)
+    if i_t.size:  # every rod straight: the guard of the equilibrium (module docstring, 3-4)
+        cos = np.einsum("pc,pc->p", minimum_image(r_nc[i_t] - r_nc[j_t], lx, lz),
+                        minimum_image(r_nc[k_t] - r_nc[j_t], lx, lz)) / (la * lb)
+        if np.max(1 + cos) > 1e-10:
+            raise NetworkError(f"mikado3d: a rod is kinked after the projection (1 + cos theta = "
+                               f"{np.max(1 + cos):.1e}); use another seed")
     y = r_nc[:, 1]
     net = Network(
         r_nc=r_nc, box_x=lx, box_z=lz, i_b=i_b, j_b=j_b, k_b=mu / l_b, l0_b=l_b,
@@ -159,7 +255,9 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
         box_lo=np.zeros(3), box_hi=np.array([lx, ly, lz]),
         meta=dict(generator="mikado3d", box=[lx, ly, lz], length=L, density=float(density),
                   mu=mu, kappa=kappa, seed=seed, capture=delta, prune=prune, n_rods=m,
-                  n_crosslinks=int(n_x), crosslinks_per_rod=2.0 * n_x / max(m, 1)),
+                  n_crosslinks=int(n_x), crosslinks_per_rod=2.0 * n_x / max(m, 1),
+                  projection_max_move=moved, projection_residual=g_max,
+                  dropped_triangle_contacts=n_triangle),
     )
     used = np.zeros(net.n_nodes, bool)
     used[net.i_b] = used[net.j_b] = True

@@ -3,6 +3,10 @@
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_scaling.py [--nx 32,56,100,158,187] \
         [--n-omega 100] [--n-ref 10] [--modes 200] [--cli 158] [--plot docs/figures/solver_scaling.png] \
         [--save rows.json] [--load other.json]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_scaling.py --nx "" --fcc 6x24x6,8x32x8,10x40x10 --n-ref 5
+
+``--fcc NXxNYxNZ,...`` adds 3D rows: the diluted FCC network (p = 0.65, kappa = 1e-3 mu, pruned,
+intact boundary layers) of NX x NZ cubic cells and NY layers, with every stage as below.
 
 Each size runs in its own process (so that peak memories do not mix). The network is a diluted
 triangular lattice, p = 0.7, kappa = 1e-3 mu, pruned to its largest component with intact
@@ -81,7 +85,8 @@ def _run(stage, fn, *args, **kw):
     return stage.seconds
 
 
-def one_size(nx: int, n_omega: int, n_ref: int, n_modes: int, seed: int = 1) -> dict:
+def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1) -> dict:
+    """One row; ``nx`` an int (triangular nx x nx) or "NXxNYxNZ" (3D FCC)."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
@@ -91,10 +96,17 @@ def one_size(nx: int, n_omega: int, n_ref: int, n_modes: int, seed: int = 1) -> 
     from nonaffine.hessian import assemble_hessian
     from nonaffine.solvers import modal, spectral_density
 
-    net = diluted_triangular(nx, nx, 0.7, kappa=1e-3, seed=seed, prune=True, intact_boundary=True)
+    if isinstance(nx, str) and "x" in nx:
+        from nonaffine.generators.fcc import diluted_fcc
+
+        cx, cy, cz = (int(v) for v in nx.split("x"))
+        net = diluted_fcc(cx, cy, cz, 0.65, kappa=1e-3, seed=seed, prune=True, intact_boundary=True)
+    else:
+        nx = int(nx)
+        net = diluted_triangular(nx, nx, 0.7, kappa=1e-3, seed=seed, prune=True, intact_boundary=True)
     H = assemble_hessian(net).tocsc()
     n = H.shape[0]
-    out = dict(nx=nx, nodes=net.n_nodes, dof=n, nnz=int(H.nnz))
+    out = dict(nx=nx, nodes=net.n_nodes, dof=n, nnz=int(H.nnz), dimension=net.dimension)
     omega = np.geomspace(*OMEGA_RANGE, n_omega)
     A = (H.astype(complex) + 1e-2j * sp.identity(n, format="csc")).tocsc()
     # timings on a shared machine jump by 30 %: each is the best of REPEAT runs
@@ -171,15 +183,15 @@ def _mem(b):
 
 
 def print_table(rows):
-    print("| nodes | dof | t_LU (COLAMD) [s] | unit t_LU* [s] | krylov [s] | krylov / t_LU* | real LUs "
+    print("| d | nodes | dof | t_LU (COLAMD) [s] | unit t_LU* [s] | krylov [s] | krylov / t_LU* | real LUs "
           "| krylov mem | direct [s] | direct / t_LU* | direct mem | modal [s] | err krylov vs direct "
           "| vs modal | krylov estimate | partial [s] (K) | density [s] | density TV vs exact |")
-    print("|" + "---|" * 18)
+    print("|" + "---|" * 19)
     for r in rows:
         kr, di, pa, de = r["krylov"], r["direct"], r["partial"], r["density"]
         mo = f"{r['modal']['seconds']:.1f}" if "modal" in r else "-"
         tilde = "~" if di["extrapolated"] else ""
-        print(f"| {r['nodes']} | {r['dof']} | {r['t_lu_colamd']:.2f} | {r['t_lu']:.2f} | {kr['seconds']:.2f} | "
+        print(f"| {r.get('dimension', 2)} | {r['nodes']} | {r['dof']} | {r['t_lu_colamd']:.2f} | {r['t_lu']:.2f} | {kr['seconds']:.2f} | "
               f"{kr['seconds'] / r['t_lu']:.1f} | {kr['real_factorizations']} | {_mem(kr['peak'])} | "
               f"{tilde}{di['seconds']:.1f} | {tilde}{di['seconds'] / r['t_lu']:.0f} | {_mem(di['peak'])} | {mo} | "
               f"{kr['err_direct']:.1e} | {kr.get('err_modal', float('nan')):.1e} | {kr['estimate']:.1e} | "
@@ -224,6 +236,7 @@ def plot(rows, path):
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--nx", default="32,56,100,158,187")
+    ap.add_argument("--fcc", default="", help="3D rows: FCC sizes NXxNYxNZ, comma-separated")
     ap.add_argument("--n-omega", type=int, default=100)
     ap.add_argument("--n-ref", type=int, default=10, help="direct solves per size (reference)")
     ap.add_argument("--modes", type=int, default=200)
@@ -231,7 +244,7 @@ def main(argv=None):
     ap.add_argument("--plot", default="")
     ap.add_argument("--save", default="", help="write the rows as JSON")
     ap.add_argument("--load", default="", help="add rows from these JSON files (comma-separated)")
-    ap.add_argument("--child", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--child", default="", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         print(json.dumps(one_size(args.child, args.n_omega, args.n_ref, args.modes)))
@@ -240,7 +253,8 @@ def main(argv=None):
     for path in filter(None, args.load.split(",")):
         with open(path) as fh:
             rows += json.load(fh)
-    for nx in (int(x) for x in filter(None, args.nx.split(","))):
+    sizes = [*filter(None, args.nx.split(",")), *filter(None, args.fcc.split(","))]
+    for nx in sizes:
         r = subprocess.run([sys.executable, __file__, "--child", str(nx), "--n-omega", str(args.n_omega),
                             "--n-ref", str(args.n_ref), "--modes", str(args.modes)],
                            check=True, capture_output=True, text=True)

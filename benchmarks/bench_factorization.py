@@ -6,6 +6,9 @@
 Per network (each in its own process, so peak memories do not mix), time and peak memory (rise
 of VmHWM, C allocations included) of one factorisation of
 
+MKL's one-off set-up of a PARDISO handle (about 2 s here, once per process) is done before
+the timings, as a selector module would keep one handle per process.
+
 - the real SPD shift H + s I (s = 1e-3 mean diag H, a pole of the krylov route): SuperLU as
   ``solvers.krylov.factorize_spd`` does it (symmetric mode, MMD on A^T + A); PARDISO mtype 2
   (real SPD, METIS nested dissection, upper triangle); CHOLMOD (scikit-sparse) when importable;
@@ -14,7 +17,8 @@ of VmHWM, C allocations included) of one factorisation of
   [[H, -w zeta I], [w zeta I, H]] (mtype 11, real nonsymmetric); CHOLMOD has no complex
   symmetric (only Hermitian) factorisation, so none.
 
-Each factorisation is checked by the relative residual of one solve (reported). Networks:
+Memory: the rise of the process's VmHWM over the factorisation; for PARDISO the larger of that
+and its own report (iparm 15-17). Each factorisation is checked by the relative residual of one solve (reported). Networks:
 diluted FCC (p = 0.65, kappa = 1e-3, pruned, intact boundary) of nx x ny x nz cells, and the
 diluted triangular lattice of bench_scaling (p = 0.7, kappa = 1e-3, pruned, intact boundary).
 """
@@ -45,6 +49,12 @@ def _network(kind: str, size: str):
 
     nx = int(size)
     return diluted_triangular(nx, nx, 0.7, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
+
+
+def _pardiso_peak(ps) -> int:
+    """PARDISO's own peak memory report (bytes): max(iparm(15), iparm(16) + iparm(17)) KB
+    (MKL keeps its memory pool, so the process's high-water mark may not rise again)."""
+    return 1024 * int(max(ps.get_iparm(15), ps.get_iparm(16) + ps.get_iparm(17)))
 
 
 def _timed(fn, *args):
@@ -92,22 +102,29 @@ def one(kind: str, size: str) -> dict:
     except ImportError:
         pypardiso = None
     if pypardiso is not None:
+        solvers = {}
+        for mtype in (2, 11):  # MKL's one-off set-up (~2 s per handle here) is not timed
+            solvers[mtype] = pypardiso.PyPardisoSolver(mtype=mtype)
+            solvers[mtype].set_phase(12)  # analysis (METIS) + numerical factorisation
+            solvers[mtype].factorize(sp.identity(4, format="csr"))
+
         def pardiso(M, mtype):
-            ps = pypardiso.PyPardisoSolver(mtype=mtype)
-            ps.set_phase(12)  # analysis + numerical factorisation
+            ps = solvers[mtype]
+            ps.free_memory()
             ps.factorize(M)
             return ps
 
         Au = sp.triu(A, format="csr")
         t, m, ps = _timed(pardiso, Au, 2)
         x = ps.solve(Au, b)
-        out["pardiso_spd"] = dict(seconds=t, peak=m, residual=res(A, x, b))
+        out["pardiso_spd"] = dict(seconds=t, peak=max(m, _pardiso_peak(ps)), residual=res(A, x, b))
         ps.free_memory(everything=True)
         w = 1e-2 * eye
         R = sp.bmat([[H, -w], [w, H]], format="csr")
         t, m, ps = _timed(pardiso, R, 11)
         xr = ps.solve(R, np.concatenate([b, np.zeros(n)]))
-        out["pardiso_complex_as_real"] = dict(seconds=t, peak=m, residual=res(C, xr[:n] + 1j * xr[n:], b))
+        out["pardiso_complex_as_real"] = dict(seconds=t, peak=max(m, _pardiso_peak(ps)),
+                                              residual=res(C, xr[:n] + 1j * xr[n:], b))
         ps.free_memory(everything=True)
     try:
         from sksparse.cholmod import cholesky

@@ -44,11 +44,16 @@ def main():
     H = assemble_hessian(small).toarray()
     print(f"prestressed 3D Hessian vs finite differences: "
           f"{np.abs(H - finite_difference_hessian(small)).max() / np.abs(H).max():.1e} relative")
+    from nonaffine.hessian import gradient
+
     for rho in (0.5, 1.0, 2.0):
-        k = mikado3d((8.0, 8.0, 8.0), 3.0, rho, seed=3, capture=0.15, prune=True)
-        print(f"mikado3d box 8^3 L=3 delta=0.15 rho={rho}: {k.meta['n_rods']} rods, "
-              f"{k.meta['crosslinks_per_rod']:.2f} crosslinks/rod (isotropic estimate "
-              f"{0.5 * np.pi * rho * 9 * 0.15:.2f}), largest component {k.n_nodes} nodes")
+        k = mikado3d((8.0, 8.0, 8.0), 3.0, rho, kappa=1e-2, seed=3, capture=0.15, prune=True)
+        m = k.meta
+        print(f"mikado3d box 8^3 L=3 delta=0.15 rho={rho} kappa=1e-2: {m['n_rods']} rods, "
+              f"{m['crosslinks_per_rod']:.2f} crosslinks/rod (isotropic estimate "
+              f"{0.5 * np.pi * rho * 9 * 0.15:.2f}; {m['dropped_triangle_contacts']} triangle contacts "
+              f"dropped), projection moved rods by <= {m['projection_max_move']:.3f}, "
+              f"largest component {k.n_nodes} nodes, max |gradient| {np.abs(gradient(k)).max():.1e}")
 
 
 if __name__ == "__main__":

@@ -27,8 +27,12 @@ Construction (every choice here is part of the model):
    Three rods that contact each other pairwise cannot all stay straight and intersect unless
    they become coplanar or concurrent (the projection is singular there), so while the contact
    graph has a triangle its contact of largest distance is dropped (``meta``
-   ``dropped_triangle_contacts``; about 1 in 500 contacts at rho L^2 delta ~ 1.4). Longer
-   cycles of contacts impose nothing of the kind. A contact that the projection moved out of the slab (or within 1e-9 LY of a plane) is
+   ``dropped_triangle_contacts``). That costs many contacts as the density grows (box 8^3,
+   L = 3, delta = 0.15: 5 of 111 at rho = 0.5, 41 of 454 at rho = 1, 399 of 1976 at rho = 2;
+   benchmarks/measure_3d.py), so these networks stay below the rigidity threshold of freely
+   hinged straight rods (about 10 / 3 crosslinks per rod: 5 rigid-body motions per rod, 3
+   constraints per crosslink) longer than their raw contact count says. Longer cycles of
+   contacts impose nothing of the kind. A contact that the projection moved out of the slab (or within 1e-9 LY of a plane) is
    dropped; the plane-cut ends are recomputed on the moved rods.
 4. A crosslink is then **one node shared by the two rods, on both rods' axes** (to round-off):
    freely hinged (no bending term couples different rods), and isotropic (three constraints,

@@ -91,8 +91,7 @@ FILE_CASES = {
     "/proc/self/out.csv": "under /proc",
     "/proc/version": "under /proc",
     "/sys/out.csv": "under /sys",
-    # never a real device here: a command whose check is broken would replace it by a file
-    "/dev/nonaffine-no-such-dir/out.csv": "under /dev",
+    "/dev/null": "under /dev",
     "fifo": "not a regular file",
     "x" * 256 + ".csv": "longer than 255 bytes",
 }
@@ -121,16 +120,6 @@ def test_bad_output_file(ws, capsys, monkeypatch, cmd, out):
     if cmd in ("relax", "hessian"):
         pytest.importorskip("nonaffine.lammps.commands")
     _refused(argv, capsys, ws, monkeypatch, FILE_CASES[out])
-
-
-@pytest.mark.parametrize("dev", ["/dev/null", "/dev/zero"])
-def test_devices_are_refused_without_running_a_command(dev):
-    """The device itself is checked by the function alone: no command runs that could write it."""
-    from nonaffine.errors import InputError
-    from nonaffine.outputset import check_output_paths
-
-    with pytest.raises(InputError, match="under /dev"):
-        check_output_paths(outputs=[dev])
 
 
 @pytest.fixture

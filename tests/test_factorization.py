@@ -84,9 +84,7 @@ def test_auto_selects_by_size_and_availability(monkeypatch):
     monkeypatch.setattr(fz, "PARDISO_MIN_DOF", 5)
     expected = "pardiso" if fz.pardiso_available() else "superlu"
     assert fz.factorize_spd(A).backend == expected
-    assert fz.factorize_complex(A.astype(complex)).backend == "superlu"  # its own threshold
-    monkeypatch.setattr(fz, "PARDISO_COMPLEX_MIN_DOF", 5)
-    assert fz.factorize_complex(A.astype(complex)).backend == expected
+    assert fz.factorize_complex(A.astype(complex)).backend == "superlu"  # no clear win measured
     np.testing.assert_allclose(fz.factorize_spd(A).solve(np.ones(10)), 0.5 * np.ones(10), rtol=1e-15)
     monkeypatch.setattr(fz, "pardiso_available", lambda: False)  # the fallback when absent
     assert fz.factorize_spd(A).backend == "superlu"

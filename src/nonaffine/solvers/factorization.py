@@ -13,8 +13,8 @@ nested dissection. docs/solvers.md ("Factorisations") has the measurements
   mtype 11 on the equivalent real system of twice the size,
   [[Re A, -Im A], [Im A, Re A]] [Re x; Im x] = [Re b; Im b].
 
-``backend="auto"`` takes PARDISO when it is importable and the matrix has at least
-PARDISO_MIN_DOF rows (SPD) or PARDISO_COMPLEX_MIN_DOF rows (complex), else SuperLU; ``"superlu"`` or ``"pardiso"`` force one (``"pardiso"``
+``backend="auto"`` takes PARDISO for an SPD matrix when it is importable and the matrix has at
+least PARDISO_MIN_DOF rows, else SuperLU; for a complex matrix SuperLU (no clear win measured); ``"superlu"`` or ``"pardiso"`` force one (``"pardiso"``
 without the package raises SolverError). Every factor answers ``solve(b)`` for b of shape (n,)
 or (n, k) and says its ``backend``; tests/test_factorization.py checks both against each other
 to round-off. PARDISO here runs with MKL's threads (MKL_NUM_THREADS); SuperLU with none.
@@ -33,13 +33,10 @@ import scipy.sparse.linalg as spla
 from ..errors import SolverError
 
 PARDISO_MIN_DOF = 3000
-"""auto, SPD: PARDISO from this many rows on (measured 1.8x faster than SuperLU at 1,536 dof of
-FCC, 3.4x at 5,184, 7.8x at 12,288, with 2-3x less memory: docs/solvers.md)."""
-
-PARDISO_COMPLEX_MIN_DOF = 10000
-"""auto, complex: PARDISO's real 2N system from this many rows on (0.4x SuperLU's speed at
-1,536 dof of FCC, 0.8x at 5,184, 1.3x at 12,288, the same memory: docs/solvers.md)."""
-
+"""auto, SPD: PARDISO from this many rows on (measured against SuperLU: FCC 1.8x faster at
+1,536 dof, 3.4x at 5,184, 7.8x at 12,288, with 2-3x less memory; triangular 1.0x at 6,270,
+2.3x at 49,874: docs/solvers.md). Complex matrices: auto is always SuperLU (PARDISO's real 2N
+system measured 0.4-0.8x SuperLU's speed except 1.3x at 12,288 dof of FCC)."""
 
 def pardiso_available() -> bool:
     try:
@@ -125,13 +122,14 @@ class _PardisoComplex:
             pass
 
 
-def _choose(backend: str, n: int, n_min: int) -> str:
+def _choose(backend: str, n: int, n_min: int | None) -> str:
+    """The backend to use; ``n_min`` None: auto never picks PARDISO."""
     if backend not in ("auto", "superlu", "pardiso"):
         raise SolverError(f"unknown factorisation backend {backend!r} (auto, superlu, pardiso)")
     if backend == "pardiso" and not pardiso_available():
         raise SolverError("factorisation backend 'pardiso' needs pypardiso (pip install 'nonaffine[pardiso]')")
     if backend == "auto":
-        return "pardiso" if n >= n_min and pardiso_available() else "superlu"
+        return "pardiso" if n_min is not None and n >= n_min and pardiso_available() else "superlu"
     return backend
 
 
@@ -144,6 +142,6 @@ def factorize_spd(A, *, backend: str = "auto"):
 
 def factorize_complex(A, *, backend: str = "auto"):
     """Factor the complex symmetric A (n, n) (H + i w zeta I); ``solve(b)``, ``backend``."""
-    if _choose(backend, A.shape[0], PARDISO_COMPLEX_MIN_DOF) == "pardiso":
+    if _choose(backend, A.shape[0], None) == "pardiso":
         return _PardisoComplex(A)
     return _SuperLU(A, complex)

@@ -22,7 +22,8 @@ Construction (every choice here is part of the model):
    least they need to intersect at every contact: Gauss-Newton with minimum-norm steps on the
    rods' centres and directions (the direction weighted by L / 2, so the norm is that of a
    rod-end displacement) for the signed distances of the contacting line pairs, to below
-   1e-12 L (about 1e-15 L in practice; a step moves a rod by about delta). There are at most
+   1e-12 L (about 1e-15 L in practice); rods move by up to about 2 delta (``meta``
+   ``projection_max_move``: 0.20 at delta = 0.15, rho = 1). There are at most
    ~(pi / 4) rho L^2 delta equations per rod against 5 unknowns, so this always has solutions.
    Three rods that contact each other pairwise cannot all stay straight and intersect unless
    they become coplanar or concurrent (the projection is singular there), so while the contact
@@ -32,8 +33,13 @@ Construction (every choice here is part of the model):
    benchmarks/measure_3d.py), so these networks stay below the rigidity threshold of freely
    hinged straight rods (about 10 / 3 crosslinks per rod: 5 rigid-body motions per rod, 3
    constraints per crosslink) longer than their raw contact count says. Longer cycles of
-   contacts impose nothing of the kind. A contact that the projection moved out of the slab (or within 1e-9 LY of a plane) is
-   dropped; the plane-cut ends are recomputed on the moved rods.
+   contacts impose nothing of the kind. A contact that the projection moved out of the slab
+   (or within 1e-9 LY of a plane), or beyond L / 2 from a rod's centre (the intersection of
+   nearly parallel lines slides far along them), is dropped, which leaves the other contacts
+   intersecting; the plane-cut ends are recomputed on the moved rods (and dropped when a moved
+   rod no longer reaches its plane within L / 2 of its centre). A guard checks that every rod
+   is straight (1 + cos theta < 1e-10) and raises NetworkError otherwise, as it does when two
+   crosslinks of one rod coincide (1e-9 L); another seed then works.
 4. A crosslink is then **one node shared by the two rods, on both rods' axes** (to round-off):
    freely hinged (no bending term couples different rods), and isotropic (three constraints,
    not one, as a short crosslink bond would be). Along each rod, consecutive nodes are joined

@@ -56,7 +56,7 @@ def register(sub) -> None:
     k.add_argument("--density", type=finite, required=True, help="rods per unit volume")
     k.add_argument("--capture", type=finite, default=None, help="crosslink capture distance (default L/20)")
     k.add_argument("--mu", type=finite, default=1.0, help="stretching modulus, k = mu / l")
-    k.add_argument("--kappa", type=finite, default=0.0, help="bending rigidity (only 0 is supported yet)")
+    k.add_argument("--kappa", type=non_negative, default=0.0, help="bending rigidity along each rod (>= 0; generators/mikado3d.py)")
     k.add_argument("--seed", type=integer(), default=1, help="random seed")
     k.add_argument("--prune", action="store_true", help="keep the largest connected component")
     k.add_argument("--out", required=True, help="output LAMMPS data file")

@@ -19,7 +19,7 @@ from nonaffine.io.atomic import atomic_write_text
 from nonaffine.outputs import ExperimentalUnits, format_csv
 from nonaffine.scene import parse_scene
 
-UNITS = ExperimentalUnits()  # E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s (CONVENTIONS.md)
+UNITS = ExperimentalUnits()  # E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s (docs/conventions.md)
 PAPER_TIMES = (4**6, 4**7, 4**8, 4**9)
 TAU_SPLIT = 10.0  # simulation time: below, stretching-dominated (fast); above, bending (slow)
 

@@ -2,7 +2,7 @@
 
 The method is that of Rizzi, Auer and Head, "Importance of non-affine viscoelastic response in
 disordered fibre networks", arXiv:1512.06738. Conventions are documented in README.md and follow
-shared/CONVENTIONS.md.
+docs/conventions.md.
 
 Array names carry their shape in a suffix of letters:
 

@@ -1,4 +1,4 @@
-"""The shear drive and its read-out (CONVENTIONS.md, "Drive, strain, stress").
+"""The shear drive and its read-out (docs/conventions.md, "Drive, strain, stress").
 
 - Force amplitude ``f_d``: +f0 x on each top node, -f0 x on each bottom node.
 - Strain read-out ``r_d``: the complex strain is ``gamma* = r_d . U_d``, the mean over boundary
@@ -59,7 +59,7 @@ class Drive:
 def shear_drive(net: Network, f0: float = 1.0, *, balance: bool = False) -> Drive:
     """Build the boundary shear drive of ``net``; raises NetworkError without a usable boundary.
 
-    CONVENTIONS.md puts +f0 on every top node and -f0 on every bottom node. When the two counts
+    docs/conventions.md puts +f0 on every top node and -f0 on every bottom node. When the two counts
     differ the drive has a net force and the whole network drifts (a floppy translation is
     driven). ``balance=True`` instead gives each bottom node -f0 n_top / n_bottom, so that the
     forces on the two surfaces sum to the same stress, as the paper describes.

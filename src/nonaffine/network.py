@@ -10,7 +10,7 @@ length ``box_z`` (docs/conventions.md, "Three dimensions"). Boundary node sets `
 Shapes (see the package docstring): ``r_nc`` (N, d), bonds ``i_b``, ``j_b``, ``k_b``, ``l0_b``
 (B,), triplets ``i_t``, ``j_t`` (centre), ``k_t``, ``c_t`` (T,).
 
-Energies (CONVENTIONS.md):
+Energies (docs/conventions.md):
 
 .. math:: E_b = \\tfrac{k_b}{2} (|r_j - r_i| - l_{0,b})^2, \\qquad
           E_t = c_t (1 + \\cos\\theta_t)

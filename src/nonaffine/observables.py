@@ -1,6 +1,6 @@
 """Observables from responses and modes: moduli, non-affinity, relaxation spectra, fits.
 
-Conventions (CONVENTIONS.md): gamma* = r . U, G' + i G'' = sigma / gamma*, so
+Conventions (docs/conventions.md): gamma* = r . U, G' + i G'' = sigma / gamma*, so
 G' = sigma gamma' / |gamma|^2 and G'' = sigma gamma'' / |gamma|^2 with gamma' = Re gamma*,
 gamma'' = -Im gamma*.
 """

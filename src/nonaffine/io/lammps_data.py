@@ -1,6 +1,6 @@
 """LAMMPS data files: read and write networks.
 
-Mapping (CONVENTIONS.md): ``bond_style harmonic`` E = K (r - r0)^2 gives k_b = 2 K, l0_b = r0;
+Mapping (docs/conventions.md): ``bond_style harmonic`` E = K (r - r0)^2 gives k_b = 2 K, l0_b = r0;
 ``angle_style cosine`` E = K (1 + cos theta) gives c_t = K; ``angle_style harmonic``
 E = K (theta - theta0)^2 is read with c_t = 2 K (theta0 must be 180 degrees). Angles list the
 centre atom second.
@@ -809,7 +809,7 @@ def _constants(kind: str, source, t: np.ndarray, tab, name: str):
 
 
 def _convert_coeffs(kind, style, c_uk, used, line_u, name) -> tuple[np.ndarray, ...]:
-    """LAMMPS coefficients ``c_uk`` of the used types -> network constants (CONVENTIONS.md).
+    """LAMMPS coefficients ``c_uk`` of the used types -> network constants (docs/conventions.md).
 
     ``line_u`` is the first line using each type, for error messages.
     """

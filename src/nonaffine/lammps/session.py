@@ -25,7 +25,7 @@ from ..errors import DataFileError, LammpsError
 from .library import clean_lammps_message, new_lammps
 from .paths import SafeDir, is_verbatim, potentials_dir
 
-#: Bond and angle styles that the shared settings can run (CONVENTIONS.md, LAMMPS mapping).
+#: Bond and angle styles that the shared settings can run (docs/conventions.md, LAMMPS mapping).
 ANGLE_STYLES = ("cosine", "harmonic")
 ATOM_STYLES = ("bond", "angle", "molecular", "full")
 

@@ -6,7 +6,7 @@
 Near a straight fibre (theta = pi - d) this is (c/2) d^2. Derivatives are taken with respect to
 ``a`` and ``b`` and mapped to the nodes by the chain rule (r_i: +a, r_k: +b, r_j: -a - b). The
 form has no singularity at theta = pi, which is why it is used instead of ``angle_style
-harmonic`` (CONVENTIONS.md).
+harmonic`` (docs/conventions.md).
 """
 
 from __future__ import annotations

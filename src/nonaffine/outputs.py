@@ -6,7 +6,6 @@ Every file is written to a temporary file and renamed, so a failed run leaves no
 from __future__ import annotations
 
 import io
-import json
 import platform
 import sys
 import time
@@ -69,32 +68,47 @@ class ExperimentalUnits:
                 f"time unit zeta/k = 3 pi nu / E_f = {self.time_unit:.6g} s; modulus unit E_f")
 
 
-def _fmt(x) -> str:
-    return repr(float(x))
+CSV_READ_HINT = ('read with pandas.read_csv(path, comment="#") or numpy.genfromtxt(path, '
+                 'delimiter=",", names=True, comments="#")')
+
+
+def _column_strings(col: np.ndarray) -> list[str]:
+    """One column as text: integers and booleans as integers (booleans 0/1), floats by repr
+    (round-trip exact; nan where a value does not apply, inf for the tau of a floppy mode)."""
+    if col.dtype.kind in "biu":
+        return [str(int(v)) for v in col]
+    return [repr(float(v)) for v in col]
 
 
 def format_csv(columns: dict[str, np.ndarray], comments: list[str]) -> str:
+    """CSV text: one line of column names, then ``# `` comment lines (units, conventions, the
+    run's numbers; the last one says how to read the file), then the rows. The names come
+    first because ``numpy.genfromtxt(names=True)`` takes them from the first line even when it
+    is a comment; every comment line starts with ``#`` and no name or value holds one, so ``pandas.read_csv(path, comment="#")`` and
+    ``numpy.genfromtxt(path, delimiter=",", names=True, comments="#")`` read it in one call."""
     out = io.StringIO()
-    for line in comments:
-        out.write(f"# {line}\n")
     names = list(columns)
+    if any("#" in n or "," in n for n in names):
+        raise ValueError(f"a CSV column name holds '#' or ',': {names}")
     out.write(",".join(names) + "\n")
-    cols = [np.asarray(columns[n]) for n in names]
+    for line in [*comments, CSV_READ_HINT]:
+        for part in str(line).splitlines() or [""]:
+            out.write(f"# {part}\n")
+    cols = [_column_strings(np.asarray(columns[n]).ravel()) for n in names]
+    if len({len(c) for c in cols}) > 1:
+        raise ValueError("CSV columns of different lengths")
     for row in zip(*cols):
-        out.write(",".join(_fmt(v) for v in row) + "\n")
+        out.write(",".join(row) + "\n")
     return out.getvalue()
 
 
 def spectra_columns(spectra, units: ExperimentalUnits | None = None) -> dict[str, np.ndarray]:
     s = spectra
-    cols = {
-        "omega": s.omega_w,
-        "G_storage": s.G_storage_w,
-        "G_loss": s.G_loss_w,
-        "nonaffinity": s.nonaffinity_w if s.nonaffinity_w is not None else np.full(s.omega_w.size, np.nan),
-        "G_storage_over_G_aff": s.G_storage_w / s.G_aff,
-        "G_loss_over_G_aff": s.G_loss_w / s.G_aff,
-    }
+    cols = {"omega": s.omega_w, "G_storage": s.G_storage_w, "G_loss": s.G_loss_w}
+    if s.nonaffinity_w is not None:  # left out, not NaN, where it was not computed
+        cols["nonaffinity"] = s.nonaffinity_w
+    cols["G_storage_over_G_aff"] = s.G_storage_w / s.G_aff
+    cols["G_loss_over_G_aff"] = s.G_loss_w / s.G_aff
     if s.nonaffinity_weighted_w is not None:
         cols["nonaffinity_weighted"] = s.nonaffinity_weighted_w
         cols["n_excluded_nodes"] = s.n_excluded_w
@@ -146,18 +160,13 @@ def write_spectra_csv(path, spectra, source: str, units: ExperimentalUnits | Non
 
 
 def write_modes_csv(path, modes, source: str) -> None:
-    n = modes.lambda_a.size
-    nan = np.full(n, np.nan)
-    cols = {
-        "eigenvalue": modes.lambda_a,
-        "tau": modes.tau_a,
-        "ipr": modes.ipr_a if modes.ipr_a is not None else nan,
-        "participation": modes.participation_a if modes.participation_a is not None else nan,
-        "floppy": modes.floppy_a.astype(int),
-    }
+    cols = {"eigenvalue": modes.lambda_a, "tau": modes.tau_a}
+    if modes.ipr_a is not None:  # left out, not NaN, without eigenvectors
+        cols |= {"ipr": modes.ipr_a, "participation": modes.participation_a}
+    cols["floppy"] = np.asarray(modes.floppy_a, bool)  # written 0/1
     comments = [f"nonaffine {__version__} modes of {source}",
                 "units: eigenvalue in energy/length^2 (simulation units), tau = zeta / eigenvalue in "
-                "simulation time units (inf for floppy modes)",
+                "simulation time units (inf for floppy modes); floppy: 1 floppy, 0 not",
                 "ipr = sum_i |h_ai|^4 / (sum_i |h_ai|^2)^2 (1: one node, 1/N: uniform); "
                 "participation = 1 / (N ipr) (high for delocalised modes)",
                 f"drag zeta = {modes.drag!r}; n_floppy = {modes.n_floppy}; floppy_tol = {modes.floppy_tol:g} "
@@ -177,6 +186,8 @@ def write_distribution_csv(path, hist, source: str, notes=()) -> None:
 
 
 def provenance(scene_text: str, extra: dict) -> dict:
+    """Root attributes of results.h5: versions, platform, command, scene text, and ``extra``
+    (dicts are kept as dicts: the writer stores them as groups, never as JSON text)."""
     import h5py
     import scipy
 
@@ -190,55 +201,192 @@ def provenance(scene_text: str, extra: dict) -> dict:
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "command": " ".join(sys.argv),
         "scene": scene_text,
-        **{k: (json.dumps(v) if isinstance(v, (dict, list, tuple)) else v) for k, v in extra.items()},
+        **extra,
     }
 
 
+RESULTS_SCHEMA_VERSION = 2  # docs/outputs.md
+
+
+def _units_strings(three: bool) -> dict:
+    """The ``units`` attribute of each kind of quantity (docs/outputs.md, "Units")."""
+    return {"omega": "1/time", "modulus": "force/area" if three else "force/length", "time": "time",
+            "length": "length", "stiffness": "energy/length^2", "energy": "energy", "mass": "mass",
+            "drag": "force*time/length", "force": "force", "one": "1", "s": "s", "rad/s": "rad/s",
+            "Pa": "Pa"}
+
+
+def _skip(v) -> bool:
+    """A value that does not apply: None, or a float NaN (the writers' old sentinels)."""
+    return v is None or (isinstance(v, (float, np.floating)) and not np.isfinite(v) and not np.isinf(v))
+
+
+def _ds(g, name, data, units: str, dtype=None):
+    d = g.create_dataset(name, data=np.asarray(data, dtype=dtype))
+    d.attrs["units"] = units
+    return d
+
+
+def _attrs(g, items: dict, reason: str = "not applicable") -> None:
+    """Attributes of ``g``; values that do not apply are left out and named in ``not_applicable``."""
+    missing = []
+    for k, v in items.items():
+        if _skip(v):
+            missing.append(k)
+        elif isinstance(v, (bool, np.bool_)):
+            g.attrs[k] = np.bool_(v)
+        elif isinstance(v, (list, tuple)) and not all(isinstance(x, (int, float, np.number)) for x in v):
+            g.attrs[k] = [str(x) for x in v]
+        else:
+            g.attrs[k] = v
+    if missing:
+        g.attrs["not_applicable"] = f"{', '.join(missing)}: {reason}"
+
+
+def _write_meta(g, meta: dict) -> None:
+    """``network/meta``: scalars and short lists as attributes, arrays as datasets (units "1":
+    the generators' indices and counts), nested dicts as subgroups; None left out."""
+    plain = {}
+    for k, v in meta.items():
+        if isinstance(v, dict):
+            _write_meta(g.create_group(str(k)), v)
+        elif isinstance(v, np.ndarray) and v.ndim > 0:
+            _ds(g, str(k), v, "1")
+        elif isinstance(v, (str, bool, int, float, np.number, np.bool_, list, tuple)) or v is None:
+            plain[str(k)] = v
+        else:
+            plain[str(k)] = str(v)
+    _attrs(g, plain, "None in the generator's metadata")
+
+
+def _units_from_scene(scene_text) -> ExperimentalUnits | None:
+    """The scene's ``[units]`` table (defaults of scene.UnitSpec) when experimental units are on."""
+    import tomllib
+
+    from .scene import UnitSpec
+
+    try:
+        table = tomllib.loads(scene_text).get("units", {}) if scene_text else {}
+        spec = UnitSpec(**table)
+    except (tomllib.TOMLDecodeError, TypeError):
+        return None
+    return ExperimentalUnits(spec.young_modulus, spec.bead_radius, spec.viscosity) if spec.experimental else None
+
+
 def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, prov: dict,
-                     distribution=None, ipr_binned=None) -> None:
-    """One HDF5 file holding everything of a run: spectra, modes, fits, network, provenance."""
+                     distribution=None, ipr_binned=None, units: ExperimentalUnits | None = None) -> None:
+    """One HDF5 file holding everything of a run: spectra, modes, fits, network, provenance.
+
+    The schema (every group, dataset, attribute, dtype and unit) is docs/outputs.md; every
+    dataset has a ``units`` attribute. ``units``: experimental units for the ``*_rad_per_s``
+    and ``*_Pa`` datasets; by default those of the scene text in ``prov["scene"]``.
+    """
     import h5py
 
+    if units is None:
+        units = _units_from_scene(prov.get("scene"))
+    three = (network is not None and network.dimension == 3) or \
+        (spectra is not None and getattr(spectra.drive, "dimension", 2) == 3)
+    U = _units_strings(three)
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as h5:
+        root = {k: v for k, v in prov.items() if not isinstance(v, dict)}
+        root["schema_version"] = RESULTS_SCHEMA_VERSION
+        if modes is None:
+            root["modes"] = "not computed: no output of this run needs the modes"
+        _attrs(h5, root)
         for k, v in prov.items():
-            h5.attrs[k] = v if v is not None else ""
+            if isinstance(v, dict):
+                g = h5.create_group(k)
+                for step, sec in v.items():
+                    if not _skip(sec):
+                        _ds(g, str(step), float(sec), U["s"] if k == "timings" else U["one"])
         if network is not None:
-            g = h5.create_group("network")
-            for name in ("r_nc", "i_b", "j_b", "k_b", "l0_b", "i_t", "j_t", "k_t", "c_t", "top_n",
-                         "bottom_n", "atom_id_n"):
-                g.create_dataset(name, data=getattr(network, name))
-            g.attrs["box_x"] = network.box_x if network.box_x is not None else np.nan
-            g.attrs["meta"] = json.dumps(network.meta, default=str)
+            _write_network(h5.create_group("network"), network, U)
         if spectra is not None:
-            g = h5.create_group("spectra")
-            for name, col in spectra_columns(spectra).items():
-                g.create_dataset(name, data=col)
-            g.create_dataset("gamma_complex", data=spectra.gamma_w)
-            g.attrs["G_aff"] = spectra.G_aff
-            g.attrs.update({f"info_{k}": v for k, v in asdict(spectra.info).items() if not isinstance(v, dict)})
-            g.attrs.update({f"seconds_{k}": v for k, v in spectra.timings.items()})
-            g.attrs["sigma"] = spectra.drive.sigma
+            _write_spectra(h5.create_group("spectra"), spectra, U, units)
         if modes is not None:
             g = h5.create_group("modes")
-            g.create_dataset("eigenvalue", data=modes.lambda_a)
-            g.create_dataset("tau", data=modes.tau_a)
-            g.create_dataset("floppy", data=modes.floppy_a)
+            _ds(g, "eigenvalue", modes.lambda_a, U["stiffness"], float)
+            _ds(g, "tau", modes.tau_a, U["time"], float)
+            _ds(g, "floppy", modes.floppy_a, U["one"], bool)
             if modes.ipr_a is not None:
-                g.create_dataset("ipr", data=modes.ipr_a)
-                g.create_dataset("participation", data=modes.participation_a)
-            g.attrs["floppy_tol"] = modes.floppy_tol
-            g.attrs["n_floppy"] = modes.n_floppy
-        for name, hist in (("relaxation_time_distribution", distribution), ("ipr_vs_tau", ipr_binned)):
-            if hist is not None:
-                g = h5.create_group(name)
-                g.create_dataset("edges", data=hist.edges)
-                g.create_dataset("centres", data=hist.centres)
-                g.create_dataset("values", data=hist.values)
-                g.attrs["label"] = hist.label
+                _ds(g, "ipr", modes.ipr_a, U["one"], float)
+                _ds(g, "participation", modes.participation_a, U["one"], float)
+            _attrs(g, {"floppy_tol": float(modes.floppy_tol), "n_floppy": int(modes.n_floppy),
+                       "drag": float(modes.drag)})
+        if distribution is not None:
+            g = h5.create_group("relaxation_time_distribution")
+            _ds(g, "edges", distribution.edges, U["time"], float)
+            _ds(g, "centres", distribution.centres, U["time"], float)
+            _ds(g, "values", distribution.values, "1/decade", float)
+            _attrs(g, {"label": distribution.label})
+            if units is not None:
+                _ds(g, "centres_s", distribution.centres * units.time_unit, U["s"], float)
+        if ipr_binned is not None:
+            g = h5.create_group("ipr_vs_tau")
+            filled = np.isfinite(ipr_binned.values)
+            _ds(g, "edges", ipr_binned.edges, U["time"], float)
+            _ds(g, "centres", ipr_binned.centres, U["time"], float)
+            _ds(g, "bin", np.flatnonzero(filled), U["one"], np.int64)
+            _ds(g, "values", ipr_binned.values[filled], U["one"], float)
+            _attrs(g, {"label": ipr_binned.label})
         if fit is not None:
             g = h5.create_group("fit")
-            for k, v in asdict(fit).items():
-                g.attrs[k] = v
+            _attrs(g, {k: (float(v) if isinstance(v, (float, np.floating)) else v)
+                       for k, v in asdict(fit).items()},
+                   "the sweep shows no rise (fewer than 3 points in the fit window)")
+
+
+def _write_network(g, net, U) -> None:
+    for name in ("i_b", "j_b", "i_t", "j_t", "k_t", "top_n", "bottom_n", "atom_id_n"):
+        _ds(g, name, getattr(net, name), U["one"], np.int64)
+    _ds(g, "r_nc", net.r_nc, U["length"], float)
+    _ds(g, "k_b", net.k_b, U["stiffness"], float)
+    _ds(g, "l0_b", net.l0_b, U["length"], float)
+    _ds(g, "c_t", net.c_t, U["energy"], float)
+    _ds(g, "mass_n", net.mass_n, U["mass"], float)
+    _ds(g, "box_lo", net.box_lo, U["length"], float)
+    _ds(g, "box_hi", net.box_hi, U["length"], float)
+    items = {"dimension": int(net.dimension), "n_nodes": int(net.n_nodes), "n_bonds": int(net.n_bonds),
+             "n_triplets": int(net.n_triplets), "box_x": net.box_x}
+    if net.dimension == 3:
+        items["box_z"] = net.box_z
+    _attrs(g, items, "not periodic in that direction")
+    _write_meta(g.create_group("meta"), dict(net.meta))
+
+
+def _write_spectra(g, s, U, units) -> None:
+    mod, one = U["modulus"], U["one"]
+    _ds(g, "omega", s.omega_w, U["omega"], float)
+    _ds(g, "G_storage", s.G_storage_w, mod, float)
+    _ds(g, "G_loss", s.G_loss_w, mod, float)
+    _ds(g, "G_storage_over_G_aff", s.G_storage_w / s.G_aff, one, float)
+    _ds(g, "G_loss_over_G_aff", s.G_loss_w / s.G_aff, one, float)
+    _ds(g, "gamma_complex", s.gamma_w, one, complex)
+    if s.nonaffinity_w is not None:
+        _ds(g, "nonaffinity", s.nonaffinity_w, one, float)
+    if s.nonaffinity_weighted_w is not None:
+        _ds(g, "nonaffinity_weighted", s.nonaffinity_weighted_w, one, float)
+        _ds(g, "n_excluded_nodes", s.n_excluded_w, one, np.int64)
+    if s.G_storage_per_node_w is not None:
+        _ds(g, "G_storage_per_node", s.G_storage_per_node_w, mod, float)
+        _ds(g, "G_loss_per_node", s.G_loss_per_node_w, mod, float)
+    if units is not None:
+        _ds(g, "omega_rad_per_s", s.omega_w / units.time_unit, U["rad/s"], float)
+        _ds(g, "G_storage_Pa", s.G_storage_w * units.modulus_unit, U["Pa"], float)
+        _ds(g, "G_loss_Pa", s.G_loss_w * units.modulus_unit, U["Pa"], float)
+    _ds(g, "G_aff", float(s.G_aff), mod, float)
+    _ds(g, "sigma", float(s.drive.sigma), mod, float)  # stress: force / length (2D), force / area (3D)
+    i = s.info
+    info = {"solver": i.solver, "error_estimate": i.error_estimate, "n_factorizations": int(i.n_factorizations),
+            "floppy_tol": i.floppy_tol, "floppy_force_fraction": i.floppy_force_fraction,
+            "seconds": float(i.seconds)}
+    info["n_floppy_reached" if i.solver == "krylov" else "n_floppy"] = int(i.n_floppy) if i.n_floppy >= 0 else None
+    _attrs(g, {**{f"info_{k}": v for k, v in info.items()},
+               **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
+               "drag": float(s.drag), "f0": float(s.drive.f0), "n_top": int(s.drive.n_top),
+               "n_bottom": int(s.drive.n_bottom), "balanced": bool(s.drive.balanced)},
+           "not known to this route")
 
 
 def read_results_h5(path) -> dict:

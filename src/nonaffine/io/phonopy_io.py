@@ -134,12 +134,57 @@ def phonopy_hessian(net: Network, *, data=None, coeffs=None,
         delta=float(delta), n_force_calls=calls, seconds=seconds)
 
 
+def export_phonopy(net: Network, H, folder, *, yaml_name: str = "phonopy_disp.yaml",
+                  fc_name: str = "force_constants.hdf5") -> tuple[Path, Path]:
+    """Write ``H`` for phonopy in its compact pair of files, atomically, into ``folder``.
+
+    ``phonopy_disp.yaml``: the structure only (unit cell = supercell = the network, masses; no
+    displacements, forces or force constants); ``force_constants.hdf5``: the force constants
+    (N, N, 3, 3), gzip-compressed (a sparse Hessian's zeros compress away: 0.5 MB at 1,600
+    nodes, where the dense text of ``phonopy_params.yaml`` is 640 MB). Load them with::
+
+        phonopy.load("phonopy_disp.yaml", force_constants_filename="force_constants.hdf5",
+                     is_symmetry=False, is_nac=False)
+
+    Returns the two paths. ``folder`` must exist.
+    """
+    _need_phonopy()
+    from phonopy.file_IO import write_force_constants_to_hdf5
+
+    from .atomic import atomic_path
+
+    folder = Path(folder)
+    fc = _checked_fc(net, H)
+    yaml_path, fc_path = folder / yaml_name, folder / fc_name
+    with atomic_path(yaml_path) as tmp:
+        network_to_phonopy(net).save(filename=str(tmp), settings={
+            "force_constants": False, "displacements": False, "force_sets": False})
+    try:
+        with atomic_path(fc_path) as tmp:
+            tmp.unlink()
+            write_force_constants_to_hdf5(fc, filename=str(tmp), compression="gzip")
+    except BaseException:
+        yaml_path.unlink(missing_ok=True)  # the pair or nothing
+        raise
+    return yaml_path, fc_path
+
+
+def _checked_fc(net: Network, H) -> np.ndarray:
+    H = sp.csr_matrix(H)
+    if H.shape != (net.n_dof, net.n_dof):
+        raise InputError(f"a {H.shape[0]} x {H.shape[1]} Hessian does not fit a network of "
+                         f"{net.n_nodes} nodes")
+    return hessian_to_force_constants(H, net.dimension)
+
+
 def export_force_constants(net: Network, H, path) -> Path:
     """Write ``H`` as phonopy force constants for ``net``, atomically.
 
-    ``*.yaml``: a ``phonopy_params.yaml``-style file with the structure and the force constants,
-    loadable with ``phonopy.load(path)``; ``*.hdf5``: ``force_constants.hdf5``; any other name:
-    a ``FORCE_CONSTANTS`` text file. Returns the path.
+    ``*.hdf5``: ``force_constants.hdf5`` (gzip-compressed); ``*.yaml``: a self-contained
+    ``phonopy_params.yaml``-style file with the structure and the force constants as dense text
+    (about 250 N^2 bytes: 640 MB and a 340 s ``phonopy.load`` at 1,600 nodes, so for small
+    networks only; :func:`export_phonopy` writes the compact pair); any other name: a
+    ``FORCE_CONSTANTS`` text file. Returns the path.
     """
     _need_phonopy()
     from phonopy.file_IO import write_FORCE_CONSTANTS, write_force_constants_to_hdf5
@@ -147,11 +192,7 @@ def export_force_constants(net: Network, H, path) -> Path:
     from .atomic import atomic_path
 
     path = Path(path)
-    H = sp.csr_matrix(H)
-    if H.shape != (net.n_dof, net.n_dof):
-        raise InputError(f"a {H.shape[0]} x {H.shape[1]} Hessian does not fit a network of "
-                         f"{net.n_nodes} nodes")
-    fc = hessian_to_force_constants(H, net.dimension)
+    fc = _checked_fc(net, H)
     with atomic_path(path) as tmp:
         if path.suffix == ".yaml":
             ph = network_to_phonopy(net)
@@ -159,7 +200,7 @@ def export_force_constants(net: Network, H, path) -> Path:
             ph.save(filename=str(tmp), settings={"force_constants": True})
         elif path.suffix == ".hdf5":
             tmp.unlink()
-            write_force_constants_to_hdf5(fc, filename=str(tmp))
+            write_force_constants_to_hdf5(fc, filename=str(tmp), compression="gzip")
         else:
             write_FORCE_CONSTANTS(fc, filename=str(tmp))
     return path

@@ -89,7 +89,8 @@ def test_serial_ensemble_aggregates_mean_and_std(tmp_path):
         np.mean([r.omega_star for r in members]) / (3 * np.pi * 1e-3 / 1e9), rel=1e-12)
     rel = read_csv(tmp_path / "ensemble_relaxation.csv")
     assert np.all(np.isfinite(rel["relaxation_mean"]))
-    assert "units" in (tmp_path / "ensemble_spectra.csv").read_text().split("omega,")[0]
+    assert any("units" in ln for ln in (tmp_path / "ensemble_spectra.csv").read_text().splitlines()
+               if ln.startswith("# "))  # the header comments state the units
     for name in ("ensemble_moduli.png", "ensemble_relaxation.png", "ensemble_ipr.png"):
         assert (tmp_path / name).stat().st_size > 0
     again = run_ensemble(scene, tmp_path, serial=True)

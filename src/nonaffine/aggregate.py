@@ -10,6 +10,9 @@ scene's ``[units]`` values, E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s by default):
 - ``ensemble_relaxation.csv`` per (xi, mcs) and tau bin: mean and std of the relaxation-time
   histogram (modes per decade / 2N), with bending off when computed, and of IPR and PR per bin.
 
+Layout and reading (one call, pandas or numpy): docs/outputs.md, "Reading a CSV"; integer
+columns (mcs, seed, ok, n_nodes, n_top, n_bottom, n_members, n_failed) are written as
+integers, ok as 0/1 (1 computed, 0 failed).
 std is the standard deviation over members (ddof = 0; 0 for a single member), NaN-aware for the
 per-bin IPR (empty bins are NaN). Figures: ``ensemble_moduli.png``, ``ensemble_nonaffinity.png``,
 ``ensemble_relaxation.png``, ``ensemble_ipr.png``.

@@ -1,5 +1,8 @@
 """Output files: CSV tables with commented headers, and one HDF5 results file with provenance.
 
+The layout of every CSV table and the schema of results.h5 (groups, datasets, attributes,
+dtypes, units) are docs/outputs.md; tests/test_outputs_schema.py holds the files to it.
+
 Every file is written to a temporary file and renamed, so a failed run leaves nothing half-written.
 """
 

@@ -33,7 +33,7 @@ def sh_commands(text: str) -> tuple[list[str], list[str]]:
     """(quick, long) command lines of the ```sh blocks; ``\\`` continuations joined."""
     quick, long = [], []
     for block in blocks(text, "sh"):
-        joined = re.sub(r"\\\n\s*", " ", block)
+        joined = re.sub(r"\s*\\\n\s*", " ", block)
         for line in joined.splitlines():
             line = line.strip()
             if not line or line.startswith("#"):

@@ -61,10 +61,20 @@ def test_phonopy_route_matches_analytic(net):
     assert info.n_force_calls == 4 * net.n_nodes
 
 
-def test_compact_export_loads_in_phonopy_and_gives_the_hessian(net, tmp_path):
+@pytest.fixture(scope="module")
+def net3():
+    from nonaffine.generators.fcc import diluted_fcc
+
+    return diluted_fcc(3, 4, 3, 0.8, kappa=1e-2, seed=2)
+
+
+@pytest.mark.parametrize("which", ["net", "net3"])
+def test_compact_export_loads_in_phonopy_and_gives_the_hessian(which, request, tmp_path):
     """The pair phonopy_disp.yaml + force_constants.hdf5, loaded the way docs/interop.md says."""
     from nonaffine.io.phonopy_io import export_phonopy
 
+    net = request.getfixturevalue(which)
+    d = net.dimension
     H = assemble_hessian(net)
     yaml_path, fc_path = export_phonopy(net, H, tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["force_constants.hdf5", "phonopy_disp.yaml"]
@@ -73,12 +83,12 @@ def test_compact_export_loads_in_phonopy_and_gives_the_hessian(net, tmp_path):
                       log_level=0)
     assert len(ph.supercell) == net.n_nodes
     assert np.allclose(ph.supercell.masses, net.mass_n)
-    assert abs(force_constants_to_hessian(ph.force_constants) - H).max() <= 1e-10 * abs(H).max()
+    assert abs(force_constants_to_hessian(ph.force_constants, d) - H).max() <= 1e-10 * abs(H).max()
     ph.dynamical_matrix.run([0, 0, 0])
     D = ph.dynamical_matrix.dynamical_matrix.real.reshape(net.n_nodes, 3, net.n_nodes, 3)
-    w = 1 / np.sqrt(np.repeat(net.mass_n, 2))
-    D_ref = (H.toarray() * w[:, None] * w[None, :]).reshape(net.n_nodes, 2, net.n_nodes, 2)
-    assert np.abs(D[:, :2, :, :2] - D_ref).max() <= 1e-10 * np.abs(D_ref).max()
+    w = 1 / np.sqrt(np.repeat(net.mass_n, d))
+    D_ref = (H.toarray() * w[:, None] * w[None, :]).reshape(net.n_nodes, d, net.n_nodes, d)
+    assert np.abs(D[:, :d, :, :d] - D_ref).max() <= 1e-10 * np.abs(D_ref).max()
 
 
 def test_compact_export_refuses_a_wrong_size_and_leaves_nothing(net, tmp_path):

@@ -2,8 +2,9 @@
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_phonopy_export.py [--nx 40] [--with-yaml]
 
-Exports the analytic Hessian of a diluted triangular lattice (``--nx`` x ``--nx``, p = 0.8, about
-1,600 nodes at the default 40) with :func:`nonaffine.io.phonopy_io.export_phonopy`
+Exports the analytic Hessian of the README's network (``nonaffine generate triangular --nx 40
+--ny 40 --p 0.7 --kappa 1e-3 --seed 2 --prune --intact-boundary``: 1,598 nodes at the default
+``--nx 40``) with :func:`nonaffine.io.phonopy_io.export_phonopy`
 (``phonopy_disp.yaml`` + gzip ``force_constants.hdf5``) and times ``phonopy.load`` on the pair,
 the way docs/interop.md says to load it. The baseline, measured in the same run, is reading the
 same force constants with h5py alone (``f["force_constants"][:]``), the least any reader of the
@@ -30,7 +31,7 @@ def timed(fn):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--nx", type=int, default=40, help="lattice size (default 40: about 1,600 nodes)")
+    ap.add_argument("--nx", type=int, default=40, help="lattice size (default 40: 1,598 nodes)")
     ap.add_argument("--with-yaml", action="store_true", help="also the dense phonopy_params.yaml")
     args = ap.parse_args(argv)
 
@@ -41,7 +42,7 @@ def main(argv=None):
     from nonaffine.hessian import assemble_hessian
     from nonaffine.io.phonopy_io import export_force_constants, export_phonopy, force_constants_to_hessian
 
-    net = diluted_triangular(args.nx, args.nx, 0.8, kappa=1e-2, seed=1)
+    net = diluted_triangular(args.nx, args.nx, 0.7, kappa=1e-3, seed=2, prune=True, intact_boundary=True)
     H = assemble_hessian(net)
     scale = abs(H).max()
     print(f"network: {net.n_nodes} nodes, {net.n_bonds} bonds; dense fc (N, N, 3, 3) "

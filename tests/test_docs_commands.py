@@ -16,6 +16,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -90,12 +91,13 @@ def ran(tmp_path_factory):
     text = README.read_text()
     quick, _ = sh_commands(text)
     done = {}
-    for cmd in quick:
-        done[cmd] = subprocess.run(["bash", "-c", cmd], cwd=repo, env=env, capture_output=True,
-                                   text=True, timeout=900)  # a hang guard, not a speed claim
-    for k, code in enumerate(blocks(text, "python")):
-        done[f"python block {k}"] = subprocess.run([sys.executable, "-c", code], cwd=repo, env=env,
-                                                    capture_output=True, text=True, timeout=900)
+    jobs = [(cmd, ["bash", "-c", cmd]) for cmd in quick]
+    jobs += [(f"python block {k}", [sys.executable, "-c", code]) for k, code in enumerate(blocks(text, "python"))]
+    for name, argv in jobs:
+        t0 = time.perf_counter()
+        done[name] = subprocess.run(argv, cwd=repo, env=env, capture_output=True, text=True,
+                                    timeout=900)  # a hang guard, not a speed claim
+        print(f"{time.perf_counter() - t0:7.1f} s  {name}")  # shown with pytest -s: the costs
     return repo, done
 
 

@@ -87,7 +87,8 @@ def format_csv(columns: dict[str, np.ndarray], comments: list[str]) -> str:
     """CSV text: one line of column names, then ``# `` comment lines (units, conventions, the
     run's numbers; the last one says how to read the file), then the rows. The names come
     first because ``numpy.genfromtxt(names=True)`` takes them from the first line even when it
-    is a comment; every comment line starts with ``#`` and no name or value holds one, so ``pandas.read_csv(path, comment="#")`` and
+    is a comment; every comment line starts with ``#`` and no name or value holds one, so
+    ``pandas.read_csv(path, comment="#")`` and
     ``numpy.genfromtxt(path, delimiter=",", names=True, comments="#")`` read it in one call."""
     out = io.StringIO()
     names = list(columns)
@@ -221,7 +222,7 @@ def _units_strings(three: bool) -> dict:
 
 def _skip(v) -> bool:
     """A value that does not apply: None, or a float NaN (the writers' old sentinels)."""
-    return v is None or (isinstance(v, (float, np.floating)) and not np.isfinite(v) and not np.isinf(v))
+    return v is None or (isinstance(v, (float, np.floating)) and bool(np.isnan(v)))
 
 
 def _ds(g, name, data, units: str, dtype=None):
@@ -298,11 +299,13 @@ def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, 
             root["modes"] = "not computed: no output of this run needs the modes"
         _attrs(h5, root)
         for k, v in prov.items():
-            if isinstance(v, dict):
+            if k == "timings" and isinstance(v, dict):  # seconds per step: scalar datasets
                 g = h5.create_group(k)
                 for step, sec in v.items():
                     if not _skip(sec):
-                        _ds(g, str(step), float(sec), U["s"] if k == "timings" else U["one"])
+                        _ds(g, str(step), float(sec), U["s"])
+            elif isinstance(v, dict):
+                _attrs(h5.create_group(k), v)
         if network is not None:
             _write_network(h5.create_group("network"), network, U)
         if spectra is not None:

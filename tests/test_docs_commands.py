@@ -101,6 +101,8 @@ def ran(tmp_path_factory):
     return repo, done
 
 
+@pytest.mark.slow
+@pytest.mark.lammps
 def test_quick_readme_commands_run_verbatim(ran):
     _, done = ran
     failed = [f"{cmd}\n  exit {p.returncode}: {p.stderr.strip()[-400:]}"
@@ -109,6 +111,8 @@ def test_quick_readme_commands_run_verbatim(ran):
     assert len(done) >= 10
 
 
+@pytest.mark.slow
+@pytest.mark.lammps
 def test_gitignore_covers_what_the_commands_leave(ran):
     repo, _ = ran
     status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=repo,

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 h5py = pytest.importorskip("h5py")
+pytestmark = pytest.mark.slow  # two `nonaffine run`s and a small ensemble
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "outputs.md"

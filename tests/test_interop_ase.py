@@ -36,7 +36,7 @@ def test_plain_atoms_are_refused():
 
 @pytest.mark.lammps
 def test_ase_route_matches_analytic(net):
-    from nonaffine.io.ase_io import ase_hessian
+    from nonaffine.route_ase import ase_hessian
 
     H, info = ase_hessian(net)
     H_ref = assemble_hessian(net)

@@ -53,7 +53,7 @@ def test_export_is_read_by_phonopy(net, tmp_path, name):
 
 @pytest.mark.lammps
 def test_phonopy_route_matches_analytic(net):
-    from nonaffine.io.phonopy_io import phonopy_hessian
+    from nonaffine.route_phonopy import phonopy_hessian
 
     H, info = phonopy_hessian(net)
     H_ref = assemble_hessian(net)

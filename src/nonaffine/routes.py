@@ -200,12 +200,12 @@ def hessian_from_route(net, route: str, *, data=None, nprocs: int = 1, delta: fl
                 H, detail = colored_hessian(s, net, step=delta)
             calls, rank, size = detail.n_force_calls, detail.rank, detail.nprocs
         elif route == "ase":
-            from .io.ase_io import ase_hessian
+            from .route_ase import ase_hessian
 
             H, detail = ase_hessian(net, data=data, delta=delta)
             calls = detail.n_force_calls
         else:
-            from .io.phonopy_io import phonopy_hessian
+            from .route_phonopy import phonopy_hessian
 
             H, detail = phonopy_hessian(net, data=data, delta=delta)
             calls = detail.n_force_calls

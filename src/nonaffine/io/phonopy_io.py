@@ -1,4 +1,5 @@
-"""phonopy interop: the ``phonopy`` Hessian route, and our Hessian as phonopy force constants.
+"""phonopy interop: networks as phonopy structures and our Hessian as phonopy force constants (the
+``phonopy`` Hessian route that uses them is :mod:`nonaffine.route_phonopy`).
 
 The route builds a :class:`phonopy.Phonopy` object for the network as its own supercell
 (``supercell_matrix`` identity, ``primitive_matrix="P"``: in phonopy 4.x ``None`` means "auto"
@@ -17,8 +18,6 @@ Units: the data file's own (phonopy's frequency conversion factors do not apply)
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -97,41 +96,6 @@ def hessian_to_force_constants(H, dim: int = 2) -> np.ndarray:
     fc = np.zeros((n, n, 3, 3))
     fc[:, :, :dim, :dim] = H.toarray().reshape(n, dim, n, dim).transpose(0, 2, 1, 3)
     return fc
-
-
-@dataclass(frozen=True)
-class PhonopyInfo:
-    """``delta`` (length units), ``n_force_calls`` (4N), ``seconds``."""
-
-    delta: float
-    n_force_calls: int
-    seconds: float
-
-
-def phonopy_hessian(net: Network, *, data=None, coeffs=None,
-                    delta: float | None = None) -> tuple[sp.csr_matrix, PhonopyInfo]:
-    """The 2N x 2N Hessian from phonopy force constants with LAMMPS forces (Gamma point,
-    symmetry off, x/y displacements only). ``delta`` defaults to 1e-5 x the median bond."""
-    from ..lammps.session import network_session
-
-    if delta is None:
-        delta = 1e-5 * (float(np.median(net.bond_lengths())) if net.n_bonds else 1.0)
-    d = net.dimension
-    ph = network_to_phonopy(net)
-    ph.dataset = xy_dataset(net.n_nodes, delta, d)
-    t0 = time.perf_counter()
-    forces = np.zeros((2 * d * net.n_nodes, net.n_nodes, 3))
-    with network_session(net, data=data, coeffs=coeffs) as s:
-        for k, disp in enumerate(ph.dataset["first_atoms"]):
-            r = np.array(net.r_nc, dtype=float)
-            r[disp["number"]] += np.asarray(disp["displacement"])[:d]
-            forces[k, :, :d] = s.forces(r)
-        calls = s.n_force_calls
-    ph.forces = forces
-    ph.produce_force_constants(show_drift=False)
-    seconds = time.perf_counter() - t0
-    return force_constants_to_hessian(ph.force_constants, d), PhonopyInfo(
-        delta=float(delta), n_force_calls=calls, seconds=seconds)
 
 
 def export_phonopy(net: Network, H, folder, *, yaml_name: str = "phonopy_disp.yaml",

@@ -71,6 +71,11 @@ def fibres_of(orient_yx: np.ndarray):
     fib_s : (L^2,) int      fibre of each site, -1 where there is none
     ux_s, uy_s : (L^2,) int  lattice coordinates unwrapped within each fibre (y is never wrapped)
     contacts : tuple         ``lattice_contacts(orient_yx, cut_y=True)``
+
+    Raises
+    ------
+    NetworkError
+        If a fibre closes on itself around the periodic x direction.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import breadth_first_order, connected_components
@@ -103,6 +108,12 @@ def fibres_of(orient_yx: np.ndarray):
         for t, p, (dx, dy) in zip(child.tolist(), pred[child].tolist(), step.tolist()):
             ux[t] = ux[p] + dx
             uy[t] = uy[p] + dy
+    # a fibre that closes on itself around the periodic x direction has an edge whose
+    # unwrapped ends disagree with its lattice offset
+    bad = (ux[sb] - ux[sa] != OFFSETS_K2[sd, 0]) | (uy[sb] - uy[sa] != OFFSETS_K2[sd, 1])
+    if bad.any():
+        raise NetworkError(f"a fibre wraps around the periodic box in x (L={L}): the fibre "
+                           "mapping needs fibres that do not close on themselves")
     return fib, ux, uy, (a, b, d, hb)
 
 
@@ -147,7 +158,9 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
         positions at lattice sites (spacing 1, ``box_x = L``), every bond at rest.
         ``meta``: ``mapping="fibre"``, the parameters, ``fibre_thickness_f``, ``k_f``, ``c_f``,
         per node ``site_n`` and ``crosslink_n`` (number of fibres sharing the node), per bond
-        ``kind_b`` (0 fibre segment, 1 crosslink brace), counts of fibres and crosslinks.
+        ``kind_b`` (0 fibre segment, 1 crosslink brace, 2 both in parallel) and ``fibre_b``
+        (-1 for a brace), per triplet ``fibre_t``, ``chain_nodes_f``, counts of fibres and
+        crosslinks (``n_nodes_all``: nodes before the spanning part was taken).
 
     Raises
     ------
@@ -295,6 +308,8 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     c_t = c_f[fibre_of[mid[tri]]]
     l0_b = np.ones(i_b.size)
     kind_b = np.zeros(i_b.size, np.int64)
+    fibre_b = fibre_of[nxt[seg]]
+    fibre_t = fibre_of[mid[tri]]
 
     if crosslink != "hinged":
         bi, bj, bk, bl = _braces(node_of, fibre_of, shared_n, r_nc, L, k_f, crosslink,
@@ -302,7 +317,9 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
         i_b, j_b = np.r_[i_b, bi], np.r_[j_b, bj]
         k_b, l0_b = np.r_[k_b, bk], np.r_[l0_b, bl]
         kind_b = np.r_[kind_b, np.ones(bi.size, np.int64)]
-    i_b, j_b, k_b, l0_b, kind_b = _merge_parallel(i_b, j_b, k_b, l0_b, kind_b, r_nc.shape[0])
+        fibre_b = np.r_[fibre_b, -np.ones(bi.size, np.int64)]
+    i_b, j_b, k_b, l0_b, kind_b, fibre_b = _merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b,
+                                                           r_nc.shape[0])
     iy_n = sy
     top_n, bottom_n = np.flatnonzero(iy_n == L - 1), np.flatnonzero(iy_n == 0)
     site_n = (np.mod(sx, L) + L * sy).astype(np.int64)
@@ -322,24 +339,30 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
                            f"L={L}, t={snap.mcs} MCS, xi={snap.xi:g})")
     sub = net.subnetwork(keep)
     kb = keep[net.i_b] & keep[net.j_b]
+    kt = keep[net.i_t] & keep[net.j_t] & keep[net.k_t]
     sub_meta = {**meta, "site_n": site_n[keep], "crosslink_n": shared_n[keep],
-                "kind_b": kind_b[kb], "n_nodes_all": N}
+                "kind_b": kind_b[kb], "fibre_b": fibre_b[kb], "fibre_t": fibre_t[kt],
+                "chain_nodes_f": size_f, "n_nodes_all": N}
     from dataclasses import replace
 
     return replace(sub, meta=sub_meta)
 
 
-def _merge_parallel(i_b, j_b, k_b, l0_b, kind_b, n):
+def _merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b, n):
     """One spring per node pair: springs on the same pair (a brace along another fibre's
-    segment at a three-fibre junction) are in parallel at the same rest length, so k adds."""
+    segment where crosslinks are next to each other) are in parallel at the same rest length,
+    so k adds. A merged spring keeps the fibre of its segment and gets kind 2."""
     lo, hi = np.minimum(i_b, j_b), np.maximum(i_b, j_b)
     key, first, inv = np.unique(lo * n + hi, return_index=True, return_inverse=True)
     if key.size == lo.size:
-        return i_b, j_b, k_b, l0_b, kind_b
+        return i_b, j_b, k_b, l0_b, kind_b, fibre_b
     k = np.bincount(inv, weights=k_b, minlength=key.size)
-    kind = np.zeros(key.size, np.int64)
-    np.maximum.at(kind, inv, kind_b)
-    return i_b[first], j_b[first], k, l0_b[first], kind
+    multi = np.bincount(inv, minlength=key.size) > 1
+    kind = kind_b[first].copy()
+    kind[multi] = 2
+    fib = -np.ones(key.size, np.int64)
+    np.maximum.at(fib, inv, fibre_b)
+    return i_b[first], j_b[first], k, l0_b[first], kind, fib
 
 
 def _spanning_part(net: Network):

@@ -173,13 +173,12 @@ def test_grown_network_invariants(grown, kind):
 def test_node_count_is_chain_nodes_less_merges(grown):
     net = fibre_network(grown)
     m = net.meta
-    # every crosslink merges two chain nodes into one unless the pair was already merged
-    # through a third fibre; so the count lies between these bounds, and equals the upper
-    # when no node has three fibres
+    # every crosslink merges two chain nodes into one (none if a third fibre already merged
+    # them, or the crossing fell beyond the cut), so the count lies between these bounds
     n_chain = int(m["chain_nodes_f"].sum())
-    assert n_chain - m["n_crosslinks"] <= m["n_nodes_all"] <= n_chain
-    if (m["crosslink_n"] <= 2).all():
-        assert True  # informative only on the kept part; bounds above are the invariant
+    assert n_chain - m["n_crosslinks"] <= m["n_nodes_all"] < n_chain
+    # and a shared node is shared by as many fibres as meet there: at most three directions
+    assert m["crosslink_n"].max() <= 3
 
 
 @pytest.mark.parametrize("kind", ["hinged", "welded", "elastic"])

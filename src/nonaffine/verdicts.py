@@ -16,6 +16,16 @@ holds when some peak at ``tau > SLOW_FACTOR`` (10) times the fast peak's tau hol
 of the modes in its basin and the kappa = 0 spectrum of the same network has at most
 ``1 - MIN_LOSS`` (20 %) of that count in the same tau interval (it loses >= 80 %).
 
+This is the issue's definition, literally. Its weak point is noise: with a few hundred modes
+in a slow tail the kernel estimate has wiggles of 20 % (a flat tail of 300 modes over four
+decades gives a "peak" in some seeds). So the verdict also reports ``significance``: the
+height of the slow peak above the lowest density between it and the fast peak, in standard
+deviations of the kernel estimate (``var = f R(K) / (N h)``, ``R(K) = 1 / (2 sqrt(pi))``).
+It is reported, not used: on the small Broedersz lattices of the tests (12-24 wide, 300-600
+nodes) the real second peak has 3-4 sigma and so do the worst noise wiggles of the flat tail,
+so no threshold separates them there; pooled ensembles at the paper's size have 10-100 times
+more modes in the tail. Read a verdict that holds with significance below 5 as unresolved.
+
 **"Softens with age"** (:func:`softening_verdict`). Per seed the log ratio
 ``ln(G0(t_late) / G0(t_early))`` (both ages of one Monte Carlo run, so the pairs are paired);
 the 95 % Student t interval of its mean over at least ``MIN_SEEDS`` (10) seeds, exponentiated.
@@ -120,6 +130,7 @@ class BimodalVerdict:
     slow_weight: float
     slow_weight_kappa0: float
     peaks: tuple
+    significance: float = float("nan")
 
     @property
     def loss(self) -> float:
@@ -156,10 +167,17 @@ def bimodal_verdict(tau_a, tau0_a, *, n_modes: int | None = None) -> BimodalVerd
     t0 = tau0[np.isfinite(tau0) & (tau0 > 0)]
     w0 = np.count_nonzero((t0 >= s.lo) & (t0 < s.hi)) / max(n, 1)
     ok = w0 <= (1.0 - MIN_LOSS) * s.weight
+    g, dens = log_tau_density(tau, n)
+    between = (g >= np.log10(fast.tau)) & (g <= np.log10(s.tau))
+    top = float(np.interp(np.log10(s.tau), g, dens))
+    dip = float(dens[between].min()) if between.any() else top
+    rk = 1.0 / (2.0 * np.sqrt(np.pi))
+    z = (top - dip) / np.sqrt(max(top + dip, 1e-300) * rk / (max(n, 1) * BANDWIDTH_DECADES))
     reason = (f"slow peak at tau = {s.tau:.3g} ({s.weight:.1%} of the modes in "
               f"[{s.lo:.3g}, {s.hi:.3g})) keeps {w0:.1%} at kappa = 0: "
               + ("loses >= 80 %" if ok else "loses less than 80 %"))
-    return BimodalVerdict(bool(ok), reason, fast.tau, s.tau, s.weight, float(w0), tuple(peaks))
+    return BimodalVerdict(bool(ok), reason, fast.tau, s.tau, s.weight, float(w0), tuple(peaks),
+                          float(z))
 
 
 @dataclass(frozen=True)

@@ -109,20 +109,39 @@ def test_decoupled_bundle_law_and_trimmed_ends():
     assert trimmed.n_nodes == 10 and trimmed.n_triplets == 8
 
 
-def test_no_spanning_fibre_and_wrapping_fibre_are_errors():
+def test_no_spanning_fibre_is_an_error():
     o = -np.ones((L, L), np.int8)
     o[4, 2:7] = 0
     snap = LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=0.05, seed=0,
                            n_hbond=0, n_hydrophobic=0)
     with pytest.raises(NetworkError, match="spans"):
         fibre_network(snap)
-    o[4, :] = 0  # a ring around the periodic x direction ...
-    o[:, 3] = 1  # ... crossed by a spanning vertical fibre
-    o[4, 3] = 0
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_fibre_around_the_box_is_a_ring(closed):
+    """A row fibre that closes on itself (or is as long as the box as a staggered bundle) is a
+    ring of L nodes; a vertical fibre broken by it gives two chains sharing the crossing."""
+    o = -np.ones((L, L), np.int8)
+    o[:, 3] = 1
+    if closed:
+        o[4, :] = 0
+    else:  # two staggered layers, not closed, together as long as the box: axial 3..11.5
+        o[4, 1:8] = 0
+        o[5, 5:10] = 0
     snap = LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=0.2, seed=0,
                            n_hbond=0, n_hydrophobic=0)
-    with pytest.raises(NetworkError, match="wraps"):
-        fibre_network(snap)
+    net = fibre_network(snap, crosslink="welded")
+    assert bool(fibres_of(o)[4].any()) is closed
+    ring = np.flatnonzero(np.isclose(net.r_nc[:, 1], 4 * np.sqrt(3) / 2))
+    assert ring.size == L
+    seg = net.meta["kind_b"] != 1
+    on_ring = np.isin(net.i_b, ring) & np.isin(net.j_b, ring) & seg
+    assert on_ring.sum() == L  # closed: L bonds around the row
+    assert np.abs(gradient(net)).max() < 1e-12
+    for state in (jittered(net, 0.05, seed=1),):
+        H = assemble_hessian(state).toarray()
+        assert np.abs(H - finite_difference_hessian(state)).max() <= 1e-6 * np.abs(H).max()
 
 
 @pytest.fixture(scope="module")
@@ -135,7 +154,8 @@ def test_fibres_match_structure_stats_when_nothing_crosses_the_cut(grown):
     o[-1, :] = -1  # an empty top row: the cut and the periodic analyses see the same fibres
     snap = LatticeSnapshot(orient_yx=o, mcs=grown.mcs, xi=grown.xi, psi_h=grown.psi_h,
                            coverage=grown.coverage, seed=grown.seed, n_hbond=0, n_hydrophobic=0)
-    fib, ux, uy, _ = fibres_of(o)
+    fib, ux, uy, _, closed = fibres_of(o)
+    assert not closed.any()
     st = structure_stats(snap)
     nf = fib.max() + 1
     assert nf == st.fibre_size_f.size

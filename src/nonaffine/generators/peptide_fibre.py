@@ -71,11 +71,8 @@ def fibres_of(orient_yx: np.ndarray):
     fib_s : (L^2,) int      fibre of each site, -1 where there is none
     ux_s, uy_s : (L^2,) int  lattice coordinates unwrapped within each fibre (y is never wrapped)
     contacts : tuple         ``lattice_contacts(orient_yx, cut_y=True)``
-
-    Raises
-    ------
-    NetworkError
-        If a fibre closes on itself around the periodic x direction.
+    closed_f : (F,) bool     fibres that close on themselves around the periodic x direction
+                             (their unwrapped x is a spanning tree's, not consistent)
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import breadth_first_order, connected_components
@@ -111,10 +108,9 @@ def fibres_of(orient_yx: np.ndarray):
     # a fibre that closes on itself around the periodic x direction has an edge whose
     # unwrapped ends disagree with its lattice offset
     bad = (ux[sb] - ux[sa] != OFFSETS_K2[sd, 0]) | (uy[sb] - uy[sa] != OFFSETS_K2[sd, 1])
-    if bad.any():
-        raise NetworkError(f"a fibre wraps around the periodic box in x (L={L}): the fibre "
-                           "mapping needs fibres that do not close on themselves")
-    return fib, ux, uy, (a, b, d, hb)
+    closed = np.zeros(uniq.size, bool)
+    closed[fib[sa[bad]]] = True
+    return fib, ux, uy, (a, b, d, hb), closed
 
 
 def _solve_crossing(PA, eA, PB, eB):
@@ -184,7 +180,7 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     cut_row = int(cut_row) % L
     orient = np.roll(snap.orient_yx, -cut_row, axis=0)
     flat = orient.reshape(-1).astype(np.int64)
-    fib, ux, uy, (a, b, d, _) = fibres_of(orient)
+    fib, ux, uy, (a, b, d, _), closed_f = fibres_of(orient)
     nf = int(fib.max()) + 1
     if nf == 0:
         raise NetworkError(f"the snapshot has no fibres (L={L}, t={snap.mcs} MCS)")
@@ -253,11 +249,14 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
         keep_lo = np.where(on_edge_lo | flat_row, ext_lo, anchor_lo)
         keep_hi = np.where(on_edge_hi | flat_row, ext_hi, anchor_hi)
         ext_lo, ext_hi = np.maximum(ext_lo, keep_lo), np.minimum(ext_hi, keep_hi)
+    # a fibre along x that is at least as long as the box, or closes on itself, is a ring:
+    # its backbone covers the whole periodic row (L nodes, the last bonded to the first)
+    ring_f = (dy == 0) & (closed_f | (ext_hi - ext_lo + 1 >= L))
+    ext_lo = np.where(ring_f, 0, ext_lo)
+    ext_hi = np.where(ring_f, L - 1, ext_hi)
     size_f = np.maximum(ext_hi - ext_lo + 1, 0)
-    if np.any(size_f > L):
-        f = int(np.argmax(size_f))
-        raise NetworkError(f"fibre {f} ({size_f[f]} lattice spacings) wraps around the periodic "
-                           f"box (L={L}): the fibre mapping needs fibres shorter than the box")
+    if np.any(size_f > L):  # cannot happen: chains not along x are clipped to L rows
+        raise NetworkError("internal error: a fibre chain is longer than the box")
     offset_f = np.r_[0, np.cumsum(size_f)]
     n_raw = int(offset_f[-1])
     fibre_of = np.repeat(np.arange(nf), size_f)
@@ -275,6 +274,8 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
         return i
 
     def raw(f, m):
+        if ring_f[f]:
+            m = int(np.mod(m, L))
         if not ext_lo[f] <= m <= ext_hi[f]:
             return -1
         return int(offset_f[f] + m - ext_lo[f])
@@ -306,13 +307,23 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     tri = (fibre_of[mid - 1] == fibre_of[mid]) & (fibre_of[mid + 1] == fibre_of[mid])
     i_t, j_t, k_t = node_of[mid[tri] - 1], node_of[mid[tri]], node_of[mid[tri] + 1]
     c_t = c_f[fibre_of[mid[tri]]]
+    rings = np.flatnonzero(ring_f & (size_f >= 3))
+    first_r, last_r = offset_f[rings], offset_f[rings] + size_f[rings] - 1
+    close_i, close_j = node_of[last_r], node_of[first_r]  # the bond that closes each ring
+    i_b, j_b, k_b = np.r_[i_b, close_i], np.r_[j_b, close_j], np.r_[k_b, k_f[rings]]
+    i_t = np.r_[i_t, node_of[last_r - 1], node_of[last_r]]
+    j_t = np.r_[j_t, node_of[last_r], node_of[first_r]]
+    k_t = np.r_[k_t, node_of[first_r], node_of[first_r + 1]]
+    c_t = np.r_[c_t, c_f[rings], c_f[rings]]
+    seg_fibre = np.r_[fibre_of[nxt[seg]], rings]
+    tri_fibre = np.r_[fibre_of[mid[tri]], rings, rings]
     l0_b = np.ones(i_b.size)
     kind_b = np.zeros(i_b.size, np.int64)
-    fibre_b = fibre_of[nxt[seg]]
-    fibre_t = fibre_of[mid[tri]]
+    fibre_b = seg_fibre
+    fibre_t = tri_fibre
 
     if crosslink != "hinged":
-        bi, bj, bk, bl = _braces(node_of, fibre_of, shared_n, r_nc, L, k_f, crosslink,
+        bi, bj, bk, bl = _braces(i_b, j_b, fibre_b, shared_n, r_nc, L, k_f, crosslink,
                                  c_x if crosslink == "elastic" else None)
         i_b, j_b = np.r_[i_b, bi], np.r_[j_b, bj]
         k_b, l0_b = np.r_[k_b, bk], np.r_[l0_b, bl]
@@ -381,33 +392,30 @@ def _spanning_part(net: Network):
     return label == best
 
 
-def _braces(node_of, fibre_of, shared_n, r_nc, L, k_f, kind, c_x):
+def _braces(i_b, j_b, fibre_b, shared_n, r_nc, L, k_f, kind, c_x):
     """Central springs between adjacent arms of different fibres at every crosslink node.
 
-    Returns (i, j, k, l0) of the braces. Arms are the chain neighbours of the node in each fibre;
-    around the node they are sorted by angle and every consecutive pair of arms of different
-    fibres less than 180 degrees apart is braced (all four pairs where two fibres cross, two
-    where one ends on the other, one at a corner).
+    Returns (i, j, k, l0) of the braces. Arms are the chain neighbours of the node in each fibre
+    (from the segments ``i_b, j_b`` of fibre ``fibre_b``); around the node they are sorted by
+    angle and every consecutive pair of arms of different fibres less than 180 degrees apart is
+    braced (all four pairs where two fibres cross, two where one ends on the other, one at a
+    corner).
     """
-    n_raw = node_of.size
     bi, bj, bk, bl = [], [], [], []
-    crosslinked = np.flatnonzero(shared_n >= 2)
-    if crosslinked.size == 0:
+    members = {int(x): [] for x in np.flatnonzero(shared_n >= 2)}
+    if not members:
         return (np.zeros(0, np.int64),) * 2 + (np.zeros(0),) * 2
-    members = {int(x): [] for x in crosslinked}
-    for i in range(n_raw):
-        x = int(node_of[i])
-        if x in members:
-            members[x].append(i)
-    for x, raws in members.items():
+    for i, j, f in zip(i_b.tolist(), j_b.tolist(), fibre_b.tolist()):
+        if i in members:
+            members[i].append((f, j))
+        if j in members:
+            members[j].append((f, i))
+    for x, nbrs in members.items():
         arms = []  # (angle, fibre, node)
-        for i in raws:
-            f = fibre_of[i]
-            for j in (i - 1, i + 1):
-                if 0 <= j < n_raw and fibre_of[j] == f:
-                    v = r_nc[node_of[j]] - r_nc[x]
-                    v[0] -= L * np.round(v[0] / L)
-                    arms.append((math.atan2(v[1], v[0]), int(f), int(node_of[j])))
+        for f, j in nbrs:
+            v = r_nc[j] - r_nc[x]
+            v[0] -= L * np.round(v[0] / L)
+            arms.append((math.atan2(v[1], v[0]), int(f), int(j)))
         arms.sort()
         if len(arms) < 2:
             continue

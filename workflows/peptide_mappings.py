@@ -12,7 +12,7 @@ Then per mapping and age the pooled relaxation times of the members go to
 :func:`nonaffine.verdicts.softening_verdict`. Writes ``members.csv`` and ``verdicts.csv`` (and
 prints the verdicts) under ``--out``.
 
-    python workflows/peptide_mappings.py --quick --out OUT    # L = 48, 10 seeds: ~10 min here
+    python workflows/peptide_mappings.py --quick --out OUT    # L = 40, 10 seeds: 9 min here (load 15)
 
 Not the paper's size: the paper has L = 256 and 25 seeds (issue 13, item 4, not run here).
 """
@@ -75,14 +75,51 @@ def member(snap, name):
     return row, me
 
 
+SUMMARY = ("nodes", "mean_degree", "G0_over_Gaff", "w_star_fit", "w_star_rise", "ratio_fit",
+           "ratio_rise", "E_f_for_G0_Pa", "E_f_for_w_star_Pa", "n_floppy_kappa0_share",
+           "bending_share_tau_0_1", "bending_share_tau_1_10", "bending_share_tau_10_100",
+           "bending_share_tau_100_inf", "slow_mode_share")
+
+
+def summarise(rows) -> str:
+    """Medians over the successful members of each (mapping, age), as CSV text."""
+    out = ["mapping,mcs,n_ok,n_failed,w_star_disagree," + ",".join(f"median_{k}" for k in SUMMARY)]
+    for name in MAPPINGS:
+        for t in TIMES:
+            rs = [r for r in rows if r["mapping"] == name and int(r["mcs"]) == t]
+            ok = [r for r in rs if int(r["ok"])]
+            vals = []
+            for k in SUMMARY:
+                if k == "n_floppy_kappa0_share":
+                    v = [float(r["n_floppy_kappa0"]) / float(r["dof"]) for r in ok]
+                elif k == "slow_mode_share":  # modes with tau >= 10 among all modes
+                    v = [(float(r["modes_tau_10_100"]) + float(r["modes_tau_100_inf"])) / float(r["dof"])
+                         for r in ok]
+                else:
+                    v = [float(r[k]) if r[k] not in ("", None) else np.nan for r in ok]
+                v = np.asarray(v, float)
+                v = v[np.isfinite(v)]
+                vals.append(f"{np.median(v):.4g}" if v.size else "nan")
+            dis = sum(int(float(r["w_star_disagree"])) for r in ok)
+            out.append(f"{name},{t},{len(ok)},{len(rs) - len(ok)},{dis}," + ",".join(vals))
+    return "\n".join(out) + "\n"
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="L = 48, 10 seeds (about 10 minutes here)")
-    p.add_argument("--size", type=int, help="lattice side (default 48 with --quick, else 64)")
+    p.add_argument("--quick", action="store_true", help="L = 40, 10 seeds")
+    p.add_argument("--size", type=int, help="lattice side (default 40 with --quick, else 64)")
     p.add_argument("--seeds", type=int, help="seeds 1..S (default 10)")
     p.add_argument("--out", default="peptide_mappings_out", help="output folder")
+    p.add_argument("--summarise", metavar="MEMBERS_CSV",
+                   help="only print the medians of an existing members.csv")
     args = p.parse_args(argv)
-    size = args.size or (48 if args.quick else 64)
+    if args.summarise:
+        with open(args.summarise) as fh:
+            rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
+        print(summarise(rows))
+        return 0
+    size = args.size or (40 if args.quick else 64)
     seeds = range(1, (args.seeds or 10) + 1)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -128,7 +165,11 @@ def main(argv=None) -> int:
     text = "mapping,claim,holds,detail\n" + "".join(
         f"{a},{b},{int(c)},\"{d}\"\n" for a, b, c, d in vrows)
     atomic_write_text(out / "verdicts.csv", text)
+    summary = summarise([{k: ("" if v is None else v) for k, v in r.items()} | {"ok": r["ok"]}
+                         for r in rows])
+    atomic_write_text(out / "summary.csv", summary)
     print(text)
+    print(summary)
     return 0
 
 

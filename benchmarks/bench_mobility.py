@@ -72,7 +72,7 @@ def images(quick):
                          box_x=net.box_x, image_cutoff=K)
         M = fr.mobility(net.n_dof)
         PMP = M - T @ (T.T @ M) - (M @ T) @ T.T + T @ (T.T @ M @ T) @ T.T
-        U, _, _ = pencil.solve(H, dr.f_d, w, mobility=fr)
+        U, _, _ = pencil.solve_arrays(H, dr.f_d, w, mobility=fr)
         g = -(U @ dr.r_d).imag
         if prev is not None:
             dM = np.abs(PMP - prev[0]).max() / np.abs(PMP).max()
@@ -140,7 +140,7 @@ def pencil_cost(quick):
         net = diluted_triangular(side, side, 0.8, kappa=1e-3, seed=1, intact_boundary=True)
         H, dr = assemble_hessian(net), shear_drive(net, balance=True)
         t = time.perf_counter()
-        modal.solve(H, dr.f_d, w, drag=1.0)
+        modal.solve_arrays(H, dr.f_d, w, drag=1.0)
         t_modal = time.perf_counter() - t
         fr = RPYFriction(r_nc=net.r_nc, radius_n=np.full(net.n_nodes, 0.5), drag=1.0, bead_radius=0.5,
                          box_x=net.box_x)
@@ -148,7 +148,7 @@ def pencil_cost(quick):
         fr.mobility(net.n_dof)
         t_m = time.perf_counter() - t
         t = time.perf_counter()
-        pencil.solve(H, dr.f_d, w, mobility=fr)
+        pencil.solve_arrays(H, dr.f_d, w, mobility=fr)
         t_p = time.perf_counter() - t
         print(f"   {net.n_nodes:<7d} {t_modal:10.2f} s {t_m:17.2f} s {t_p:12.2f} s {(t_m + t_p) / t_modal:14.1f}")
 

@@ -170,12 +170,13 @@ def test_dask_local_cluster_matches_serial(tmp_path):
 def test_large_network_route_matches_dense(monkeypatch):
     """The KPM + slow-modes route of big members against the dense one, on a small network."""
     import nonaffine.ensemble as E
+    from nonaffine.solvers import policy
 
     scene = parse_scene(TRIANGULAR.replace("nx = 10", "nx = 16").replace("ny = 10", "ny = 16"))
     m = members_of(scene)[0]
     dense = E.compute_member(scene, m)
-    monkeypatch.setattr(E, "DENSE_MEMBER_MAX_DOF", 10)
-    monkeypatch.setattr(E, "SLOW_MODES_K", 40)
+    monkeypatch.setattr(policy, "ENSEMBLE_DENSE_MAX_DOF", 10)
+    monkeypatch.setattr(policy, "ENSEMBLE_SLOW_MODES", 40)
     sparse = E.compute_member(scene, m)
     assert dense.ok and sparse.ok and sparse.G0 == pytest.approx(dense.G0, rel=1e-8)
     dlog = np.diff(np.log10(dense.tau_edges_e))

@@ -10,8 +10,17 @@ from nonaffine.generators import diluted_triangular
 from nonaffine.hessian import assemble_hessian
 from nonaffine.mobility import (PerNodeFriction, RPYFriction, _pair_block, _rpy_mobility, friction_for,
                                 grpy_coefficients, rpy_mobility, translation_basis, zero_force_spectrum)
-from nonaffine.problem import ScalarFriction
+from nonaffine.problem import ResponseProblem, ScalarFriction
 from nonaffine.solvers import modal, pencil
+
+
+def run(route, H, f_d, omega, *, drag=1.0, read_d=None, mobility=None, dimension=None, floppy_tol=None, **kw):
+    """``route.solve`` (the one signature: problem, omegas) on loose arrays; the old tuple back."""
+    friction = ScalarFriction(drag) if mobility is None else mobility
+    d = dimension or getattr(friction, "dimension", None) or 2
+    r = route.solve(ResponseProblem(H=H, f_d=f_d, r_d=read_d, friction=friction, dimension=d,
+                                    floppy_tol=floppy_tol), omega, **kw)
+    return (r.U_wd, r.info) if route.__name__.endswith(("direct", "krylov")) else (r.U_wd, r.info, r.basis)
 
 W = np.logspace(-8, 4, 13)
 
@@ -174,8 +183,8 @@ def test_friction_for_and_interfaces():
 
 def test_free_draining_pencil_equals_modal():
     net, H, dr = lattice(10, 10)
-    U0, i0, b0 = modal.solve(H, dr.f_d, W, drag=2.0)
-    U1, i1, b1 = pencil.solve(H, dr.f_d, W, mobility=ScalarFriction(2.0))
+    U0, i0, b0 = run(modal, H, dr.f_d, W, drag=2.0)
+    U1, i1, b1 = run(pencil, H, dr.f_d, W, mobility=ScalarFriction(2.0))
     assert i1.solver == "pencil" and i1.error_estimate < 1e-11
     # modal keeps the two translations as floppy modes: under a balanced drive their coefficient
     # is round-off, divided by w; the pencil removes them exactly (its drift here is 0)
@@ -193,9 +202,9 @@ def test_free_draining_pencil_unbalanced_drive_keeps_translations():
     f = np.zeros(net.n_dof)
     f[2 * net.top_n] = 1.0  # a net force: the network drifts, as in the modal route
     with pytest.warns(RuntimeWarning, match="floppy"):
-        U0, _, _ = modal.solve(H, f, W[6:], drag=1.5)
+        U0, _, _ = run(modal, H, f, W[6:], drag=1.5)
     with pytest.warns(RuntimeWarning, match="floppy"):
-        U1, _, b1 = pencil.solve(H, f, W[6:], mobility=ScalarFriction(1.5))
+        U1, _, b1 = run(pencil, H, f, W[6:], mobility=ScalarFriction(1.5))
     assert not b1.reduced and np.abs(U1 - U0).max() < 1e-10 * np.abs(U0).max()
 
 
@@ -203,7 +212,7 @@ def test_per_node_drag_equals_a_scaled_direct_solve():
     net, H, dr = lattice(8, 8)
     rng = np.random.default_rng(1)
     fr = PerNodeFriction(zeta_n=0.5 + rng.random(net.n_nodes), drag=1.0)
-    U, info, _ = pencil.solve(H, dr.f_d, W, mobility=fr)
+    U, info, _ = run(pencil, H, dr.f_d, W, mobility=fr)
     Z = fr.matrix(net.n_dof)
     for k in (3, 6, 9, 12):
         Ud = sp.linalg.spsolve((H + 1j * W[k] * Z).tocsc(), dr.f_d)
@@ -218,7 +227,7 @@ def periodic_rpy(net, a=0.5, drag=2.0, radius_n=None):
 def test_rpy_pencil_against_a_dense_solve_per_frequency():
     net, H, dr = lattice(8, 8)
     fr = periodic_rpy(net)
-    U, info, basis = pencil.solve(H, dr.f_d, W, mobility=fr)
+    U, info, basis = run(pencil, H, dr.f_d, W, mobility=fr)
     assert info.error_estimate < 1e-11 and basis.reduced
     M, Hd = fr.mobility(net.n_dof), H.toarray()
     for k in range(4, 13, 2):  # below, the dense solve's own conditioning (translations ~ i w) limits it
@@ -234,7 +243,7 @@ def test_rpy_refuses_an_unbalanced_drive():
     f = np.zeros(net.n_dof)
     f[2 * net.top_n] = 1.0
     with pytest.raises(InputError, match="balanced"):
-        pencil.solve(H, f, W, mobility=periodic_rpy(net))
+        run(pencil, H, f, W, mobility=periodic_rpy(net))
 
 
 @pytest.mark.parametrize("polydisperse", [False, True])
@@ -245,7 +254,7 @@ def test_dissipated_power_nonnegative_and_balanced(polydisperse):
     radius = 0.2 + 0.8 * rng.random(net.n_nodes) if polydisperse else None
     fr = periodic_rpy(net, radius_n=radius)
     w = np.logspace(-10, 6, 33)
-    U, _, _ = pencil.solve(H, dr.f_d, w, mobility=fr)
+    U, _, _ = run(pencil, H, dr.f_d, w, mobility=fr)
     M = fr.mobility(net.n_dof)
     P_in = np.real(np.conj(1j * w[:, None] * U) @ dr.f_d)
     F = dr.f_d[None, :] - (H @ U.T).T
@@ -258,15 +267,15 @@ def test_small_bead_limit_recovers_free_draining():
     """a -> 0 at fixed zeta: M_ij ~ (3a / 4r) / zeta -> 0 off the diagonal."""
     net, H, dr = lattice(10, 10)
     zeta = 2.0
-    U0, _, b0 = modal.solve(H, dr.f_d, W, drag=zeta)
-    U1, _, b1 = pencil.solve(H, dr.f_d, W, mobility=periodic_rpy(net, a=1e-9, drag=zeta))
+    U0, _, b0 = run(modal, H, dr.f_d, W, drag=zeta)
+    U1, _, b1 = run(pencil, H, dr.f_d, W, mobility=periodic_rpy(net, a=1e-9, drag=zeta))
     g0, g1 = U0 @ dr.r_d, U1 @ dr.r_d
     assert np.abs(g1 - g0).max() < 1e-6 * np.abs(g0).max()
     lam0 = b0.lambda_a[~b0.floppy_a]
     lam1 = b1.lambda_a[~b1.floppy_a]
     assert np.abs(lam1 - lam0).max() < 1e-6 * lam0.max()
     # and at a = 0.5 the hydrodynamics is not negligible (the test can fail)
-    _, _, b2 = pencil.solve(H, dr.f_d, W, mobility=periodic_rpy(net, a=0.5, drag=zeta))
+    _, _, b2 = run(pencil, H, dr.f_d, W, mobility=periodic_rpy(net, a=0.5, drag=zeta))
     assert np.abs(b2.lambda_a[~b2.floppy_a] - lam0).max() > 1e-2 * lam0.max()
 
 
@@ -301,9 +310,9 @@ def test_pencil_refuses_what_it_cannot_do():
     bad = np.eye(net.n_dof)
     bad[0, 0] = -1.0
     with pytest.raises(SolverError, match="positive definite"):
-        pencil.solve(H, dr.f_d, W, mobility=bad, dimension=2)
+        run(pencil, H, dr.f_d, W, mobility=bad, dimension=2)
     with pytest.raises(InputError):
-        pencil.solve(H, dr.f_d, np.array([0.0, 1.0]), mobility=ScalarFriction(1.0))
+        run(pencil, H, dr.f_d, np.array([0.0, 1.0]), mobility=ScalarFriction(1.0))
     tethered = H + sp.identity(net.n_dof) * 1e-3
     with pytest.raises(SolverError, match="translation invariant"):
-        pencil.solve(tethered, dr.f_d, W, mobility=periodic_rpy(net))
+        run(pencil, tethered, dr.f_d, W, mobility=periodic_rpy(net))

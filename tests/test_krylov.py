@@ -12,6 +12,16 @@ from nonaffine.errors import InputError, SolverError
 from nonaffine.generators import diluted_triangular
 from nonaffine.hessian import assemble_hessian
 from nonaffine.solvers import direct, krylov, partial
+from nonaffine.problem import ResponseProblem, ScalarFriction
+
+
+def run(route, H, f_d, omega, *, drag=1.0, read_d=None, mobility=None, dimension=None, floppy_tol=None, **kw):
+    """``route.solve`` (the one signature: problem, omegas) on loose arrays; the old tuple back."""
+    friction = ScalarFriction(drag) if mobility is None else mobility
+    d = dimension or getattr(friction, "dimension", None) or 2
+    r = route.solve(ResponseProblem(H=H, f_d=f_d, r_d=read_d, friction=friction, dimension=d,
+                                    floppy_tol=floppy_tol), omega, **kw)
+    return (r.U_wd, r.info) if route.__name__.endswith(("direct", "krylov")) else (r.U_wd, r.info, r.basis)
 
 OMEGA = np.logspace(-7, 3, 100)
 
@@ -40,7 +50,7 @@ def medium():
 def medium_direct(medium):
     net, H, d = medium
     sel = np.arange(0, OMEGA.size, 3)
-    U, info = direct.solve(H, d.f_d, OMEGA[sel], drag=1.0)
+    U, info = run(direct, H, d.f_d, OMEGA[sel], drag=1.0)
     return sel, U
 
 
@@ -48,7 +58,7 @@ def medium_direct(medium):
 def test_krylov_meets_rtol_against_direct_and_its_estimate_bounds_the_error(medium, medium_direct, rtol):
     net, H, d = medium
     sel, U_ref = medium_direct
-    U, info = krylov.solve(H, d.f_d, OMEGA, drag=1.0, rtol=rtol, read_d=d.r_d)
+    U, info = run(krylov, H, d.f_d, OMEGA, drag=1.0, rtol=rtol, read_d=d.r_d)
     err = rel_err(U[sel], U_ref, d.r_d)
     assert err.max() <= rtol
     assert info.error_estimate <= krylov.SAFETY * rtol
@@ -59,7 +69,7 @@ def test_krylov_meets_rtol_against_direct_and_its_estimate_bounds_the_error(medi
 
 def test_reported_residual_is_the_true_residual(medium):
     net, H, d = medium
-    U, info = krylov.solve(H, d.f_d, OMEGA, drag=1.0, rtol=1e-6, read_d=d.r_d)
+    U, info = run(krylov, H, d.f_d, OMEGA, drag=1.0, rtol=1e-6, read_d=d.r_d)
     R = (H @ U.T).T + 1j * OMEGA[:, None] * U - d.f_d[None, :]
     true = np.linalg.norm(R, axis=1) / np.linalg.norm(d.f_d)
     np.testing.assert_allclose(info.extra["residual_w"], true, rtol=1e-3, atol=1e-10)  # 1e-10: round-off
@@ -70,7 +80,7 @@ def test_grows_until_rtol_and_adds_poles_when_few_are_given(medium, medium_direc
     """One pole far from the swept band: the route must add poles at the worst frequencies."""
     net, H, d = medium
     sel, U_ref = medium_direct
-    U, info = krylov.solve(H, d.f_d, OMEGA, drag=1.0, rtol=1e-6, read_d=d.r_d, poles=[1.0], max_power=4)
+    U, info = run(krylov, H, d.f_d, OMEGA, drag=1.0, rtol=1e-6, read_d=d.r_d, poles=[1.0], max_power=4)
     assert len(info.extra["poles"]) > 1
     assert rel_err(U[sel], U_ref, d.r_d).max() <= 1e-6
 
@@ -78,9 +88,9 @@ def test_grows_until_rtol_and_adds_poles_when_few_are_given(medium, medium_direc
 def test_limits_raise_when_rtol_cannot_be_met(medium):
     net, H, d = medium
     with pytest.raises(SolverError, match="not met"):
-        krylov.solve(H, d.f_d, OMEGA, drag=1.0, rtol=1e-9, read_d=d.r_d, max_dim=20)
+        run(krylov, H, d.f_d, OMEGA, drag=1.0, rtol=1e-9, read_d=d.r_d, max_dim=20)
     with pytest.raises(SolverError):
-        krylov.solve(H, d.f_d, OMEGA, drag=1.0, poles=[-1.0])
+        run(krylov, H, d.f_d, OMEGA, drag=1.0, poles=[-1.0])
 
 
 def test_krylov_matches_modal_with_floppy_parts(floppy_network):
@@ -120,7 +130,7 @@ def test_krylov_warns_when_the_drive_has_floppy_modes(flowing_network):
 def test_fewer_factorisations_than_frequencies(medium):
     """The cost target: the sweep needs a few real factorisations, not one per frequency."""
     net, H, d = medium
-    U, info = krylov.solve(H, d.f_d, OMEGA, drag=1.0, rtol=1e-6, read_d=d.r_d)
+    U, info = run(krylov, H, d.f_d, OMEGA, drag=1.0, rtol=1e-6, read_d=d.r_d)
     assert info.n_factorizations <= 5
     assert info.extra["dim"] < 120
 
@@ -148,7 +158,7 @@ def test_an_invariant_subspace_ends_the_growth_with_the_exact_answer():
     lam = np.array([0.0, 1.0, 2.0, 3.0])
     f = np.array([0.0, 1.0, 1.0, 0.5])
     omega = np.logspace(-3, 3, 7)
-    U, info = krylov.solve(sp.csc_matrix(np.diag(lam)), f, omega, drag=1.0, rtol=1e-14)
+    U, info = run(krylov, sp.csc_matrix(np.diag(lam)), f, omega, drag=1.0, rtol=1e-14)
     exact = f / (lam[None, :] + 1j * omega[:, None])
     exact[:, 0] = 0
     np.testing.assert_allclose(U, exact, atol=1e-14)
@@ -190,7 +200,7 @@ def test_high_frequency_series_is_exact_node_by_node_and_the_guard_catches_diver
     lam_max = partial.largest_eigenvalue(H)
     omega = lam_max * np.array([1.3, 10.0, 1e4])
     U, terms = krylov.high_frequency_series(H.tocsr(), d.f_d, omega, 1.0, lam_max * (1 + 1e-8))
-    U_ref, _ = direct.solve(H, d.f_d, omega, drag=1.0)
+    U_ref, _ = run(direct, H, d.f_d, omega, drag=1.0)
     big = np.abs(U_ref) > 1e-10 * np.abs(U_ref).max(axis=1, keepdims=True)
     assert np.max(np.abs(U.real - U_ref.real)[big] / np.abs(U_ref)[big]) < 1e-8
     assert 30 < terms <= 400
@@ -213,8 +223,8 @@ def test_series_guard_falls_back_to_the_subspace_where_the_series_diverges(mediu
     lam_max = partial.largest_eigenvalue(H)
     monkeypatch.setattr(krylov, "ritz_lambda_max", lambda *a: 0.8 * lam_max)
     omega = lam_max * np.array([0.5, 0.97, 0.99, 1.05, 1.3, 3.0])  # series tried from 0.96
-    U, info = krylov.solve(H, d.f_d, omega, drag=1.0, rtol=1e-6, read_d=d.r_d)
+    U, info = run(krylov, H, d.f_d, omega, drag=1.0, rtol=1e-6, read_d=d.r_d)
     assert info.extra["series"] == 3  # 1.05, 1.3 and 3 lambda_max: the two below fell back
-    U_ref, _ = direct.solve(H, d.f_d, omega, drag=1.0)
+    U_ref, _ = run(direct, H, d.f_d, omega, drag=1.0)
     assert rel_err(U, U_ref, d.r_d).max() <= 1e-6
     assert np.all(np.isfinite(U))

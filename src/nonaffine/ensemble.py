@@ -10,9 +10,11 @@
   bins of tau (``ensemble.tau_min``, ``tau_max``, ``bins``), the relaxation-time histogram, the
   mean IPR and participation per bin, and with ``ensemble.kappa0`` the histogram with bending off.
   Histograms count modes per decade divided by the number of all modes 2N (floppy ones included),
-  so that the kappa = 0 histogram is on the same scale as the full one. Members above
-  DENSE_MEMBER_MAX_DOF take the sparse route: the spectra by the scene's solver, the histogram
-  by KPM with the slowest SLOW_MODES_K modes exact (their IPR only); the kappa = 0 histogram
+  so that the kappa = 0 histogram is on the same scale as the full one. The route is the
+  policy's (:func:`nonaffine.analysis.analyse`, ``Needs(modes="auto")``): members above
+  ``solvers.policy.ENSEMBLE_DENSE_MAX_DOF`` take the sparse one: the spectra by the scene's
+  solver, the histogram by KPM with the slowest ``ENSEMBLE_SLOW_MODES`` modes exact (their IPR
+  only); the kappa = 0 histogram
   there is KPM alone, which puts the floppy modes into the longest bins (known limit).
 - Output folder: ``DIR`` is locked for the whole run and its aggregates (with ``scene.toml``)
   are an output set committed whole at the end (:mod:`nonaffine.outputset`,
@@ -164,11 +166,6 @@ def _nan_if_none(x) -> float:
     return float("nan") if x is None else float(x)
 
 
-def _counts_per_decade(tau_a, edges, n_modes) -> np.ndarray:
-    counts, _ = np.histogram(tau_a[np.isfinite(tau_a)], bins=edges)
-    return counts / max(n_modes, 1) / np.diff(np.log10(edges))
-
-
 def compute_member(scene: Scene, m: Member) -> MemberResult:
     """Compute one member (runs on a dask worker). NonaffineError -> a failed result."""
     t0 = time.perf_counter()
@@ -181,51 +178,21 @@ def compute_member(scene: Scene, m: Member) -> MemberResult:
                             seconds=time.perf_counter() - t0, **base)
 
 
-DENSE_MEMBER_MAX_DOF = 6000  # dense modes up to here; above, KPM (an L = 96 gel, 8,500 dof, took 5 min dense)
-SLOW_MODES_K = 300
-
-
 def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
     from . import observables as obs
-    from .api import compute_modes, compute_spectra
-    from .hessian import assemble_hessian
+    from .analysis import analyse_scene
     from .run import build_network_with_report
-    from .solvers import choose_solver, modal
+    from .solvers.policy import Needs
 
     net, rigid = build_network_with_report(sc)
-    H = assemble_hessian(net, bending_scale=sc.physics.bending_scale)
     edges = tau_edges(sc)
-    drag, so = sc.physics.drag, sc.solver
-    solver = choose_solver(so.name, net.n_dof, rtol=so.rtol)
-    dense = net.n_dof <= DENSE_MEMBER_MAX_DOF
-    basis = modal.decompose(H, floppy_tol=so.floppy_tol, vectors=True) if dense else None
-    spectra, _ = compute_spectra(net, sc.frequencies.values(), drag=drag, f0=sc.drive.f0,
-                                 balance=sc.drive.balance, solver=solver, floppy_tol=so.floppy_tol,
-                                 hessian=H, basis=basis if solver == "modal" else None, rtol=so.rtol)
-    if dense:
-        modes = compute_modes(net, drag=drag, basis=basis)
-        tau_a, ipr_a, pr_a = modes.tau_a, modes.ipr_a, modes.participation_a
-        relax = _counts_per_decade(tau_a, edges, net.n_dof)
-    else:
-        from .api import compute_slow_modes
-        from .solvers.spectral_density import relaxation_time_density
-
-        modes, pm = compute_slow_modes(net, min(SLOW_MODES_K, net.n_dof // 4), drag=drag,
-                                       floppy_tol=so.floppy_tol, hessian=H)
-        dens = relaxation_time_density(H, drag, slow=pm, edges=edges)
-        tau_a, ipr_a, pr_a = modes.tau_a, modes.ipr_a, modes.participation_a
-        relax = dens.counts_b / net.n_dof / np.diff(np.log10(edges))
-    relax0 = None
-    if sc.ensemble.kappa0:
-        H0 = assemble_hessian(net, bending_scale=0.0)
-        if dense:
-            b0 = modal.decompose(H0, floppy_tol=so.floppy_tol, vectors=False)
-            relax0 = _counts_per_decade(obs.relaxation_times(b0.lambda_a, drag), edges, net.n_dof)
-        else:
-            from .solvers.spectral_density import relaxation_time_density
-
-            d0 = relaxation_time_density(H0, drag, edges=edges)
-            relax0 = d0.counts_b / net.n_dof / np.diff(np.log10(edges))
+    # all modes dense up to policy.ENSEMBLE_DENSE_MAX_DOF, else the slowest + KPM (the policy's rule)
+    a = analyse_scene(sc, net, needs=Needs(spectra=True, modes="auto", vectors=True, kappa0=sc.ensemble.kappa0),
+                      tau_edges=edges, per_node=False)
+    spectra, modes = a.spectra, a.modes
+    tau_a, ipr_a, pr_a = modes.tau_a, modes.ipr_a, modes.participation_a
+    relax = a.per_decade(edges)
+    relax0 = a.per_decade(edges, kappa0=True) if sc.ensemble.kappa0 else None
     fit = spectra.fit()
     hist = obs.Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), relax, "")
     return MemberResult(

@@ -162,6 +162,8 @@ def write_modes_csv(path, modes, source: str) -> None:
                 "participation = 1 / (N ipr) (high for delocalised modes)",
                 f"drag zeta = {modes.drag!r}; n_floppy = {modes.n_floppy}; floppy_tol = {modes.floppy_tol:g} "
                 "(relative to the largest eigenvalue); floppy eigenvalues are reported as 0"]
+    if getattr(modes, "note", ""):  # a non-scalar friction: the modes are those of the pencil (H, Z)
+        comments.append(f"modes of the {modes.note}")
     atomic_write_text(path, format_csv(cols, comments))
 
 

@@ -64,8 +64,9 @@ class ResponseProblem:
         Drive (force amplitude).
     r_d : (n,) float or None
         Read-out: the complex strain is r . U. ``None``: the solvers judge accuracy on f . U.
-    friction : ScalarFriction
-        The friction operator Z.
+    friction : ScalarFriction or a friction operator
+        The friction operator Z (ScalarFriction, or PerNodeFriction / RPYFriction of
+        :mod:`nonaffine.mobility`: same interface, ``is_scalar`` False).
     dimension : int
         2 or 3; n = dimension * N.
     floppy_tol : float or None
@@ -78,7 +79,7 @@ class ResponseProblem:
     H: sp.spmatrix
     f_d: np.ndarray
     r_d: np.ndarray | None
-    friction: ScalarFriction
+    friction: ScalarFriction  # or any operator with its interface (nonaffine.mobility)
     dimension: int = 2
     floppy_tol: float | None = None
     protocol: str = "boundary"
@@ -129,8 +130,10 @@ class ResponseProblem:
 
 
 def boundary_problem(net, drive, *, H=None, drag: float = 1.0, floppy_tol: float | None = None,
-                     bending_scale: float = 1.0) -> ResponseProblem:
-    """The paper's problem for ``net`` under ``drive`` (:func:`drive.shear_drive`)."""
+                     bending_scale: float = 1.0, friction=None) -> ResponseProblem:
+    """The paper's problem for ``net`` under ``drive`` (:func:`drive.shear_drive`).
+
+    ``friction``: a friction operator (:mod:`nonaffine.mobility`); default ScalarFriction(drag)."""
     if H is None:
         from .hessian import assemble_hessian
 
@@ -138,5 +141,6 @@ def boundary_problem(net, drive, *, H=None, drag: float = 1.0, floppy_tol: float
     if H.shape != (net.n_dof, net.n_dof):
         raise InputError(f"Hessian has shape {H.shape}, the network needs {(net.n_dof, net.n_dof)}")
     d = net.n_dof // net.n_nodes if net.n_nodes else 2
-    return ResponseProblem(H=H, f_d=drive.f_d, r_d=drive.r_d, friction=ScalarFriction(float(drag)),
+    friction = ScalarFriction(float(drag)) if friction is None else friction
+    return ResponseProblem(H=H, f_d=drive.f_d, r_d=drive.r_d, friction=friction,
                            dimension=d, floppy_tol=floppy_tol)

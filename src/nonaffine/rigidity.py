@@ -42,9 +42,9 @@ import numpy as np
 from .errors import NetworkError
 from .hessian import assemble_hessian
 from .network import Network
-from .solvers import modal, partial
+from .solvers import modal, partial, policy
 
-DENSE_MAX_DOF = 400  # shift-invert is ~100x faster already at 2,000 dof (measured)
+DENSE_MAX_DOF = policy.RIGIDITY_DENSE_MAX_DOF  # the limit lives in solvers/policy.py
 DEFAULT_MOTION_TOL = 1e-8
 MAX_ITERATIONS = 50
 
@@ -99,7 +99,7 @@ def floppy_subspace(H, *, floppy_tol: float | None = None, method: str = "auto",
     threshold used, given or chosen from the spectrum, with ``return_tol``)."""
     n = H.shape[0]
     if method == "auto":
-        method = "dense" if n <= DENSE_MAX_DOF else "shift-invert"
+        method = policy.floppy_method(n)
     if method == "dense":
         basis = modal.decompose(H, floppy_tol=floppy_tol, vectors=True)
         out = basis.h_da[:, basis.floppy_a], method
@@ -177,7 +177,7 @@ def rigid_part(net: Network, *, floppy_tol: float | None = None,
         A node moves if its summed squared relative motion over the (normalised) floppy basis
         exceeds this (default 1e-8; eigen-solver noise is many orders below).
     method : "auto" | "dense" | "shift-invert"
-        How the floppy subspace is found ("auto": dense up to DENSE_MAX_DOF dof).
+        How the floppy subspace is found ("auto": :func:`solvers.policy.floppy_method`).
 
     Returns
     -------

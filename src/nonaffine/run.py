@@ -1,27 +1,28 @@
 """Run a scene: build the network, compute what the outputs need, write files and figures.
 
-A run computes only what its outputs ask for: eigenvectors only for modes.csv, the IPR figure
-or the modal solver; eigenvalues only for the relaxation-time distribution.
+A run computes only what its outputs ask for (:func:`nonaffine.analysis.needs_of_scene`):
+eigenvectors only for modes.csv, the IPR figure or the modal solver; eigenvalues only for the
+relaxation-time distribution; ``results = true`` alone never forces a decomposition (results.h5
+then has no modes group, and its ``modes`` attribute says why). Which route computes them is
+:func:`nonaffine.analysis.analyse`'s (and the policy's) decision, not this module's.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import observables as obs
-from .api import Modes, Spectra, compute_modes, compute_slow_modes, compute_spectra
+from .analysis import analyse_scene
+from .api import Modes, Spectra
 from .generators import diluted_triangular
-from .hessian import assemble_hessian
 from .errors import NetworkError, SceneError
 from .network import Network
 from .outputs import ExperimentalUnits, provenance, write_modes_csv, write_results_h5, write_spectra_csv
 from .scene import Scene
-from .solvers import choose_solver, modal
-from .solvers.spectral_density import relaxation_time_density
 
 
 def _say(report, msg):
@@ -136,51 +137,16 @@ def _run_scene(scene: Scene, oset, report, progress) -> RunResult:
         _say(report, rigidity.summary())
     _say(report, f"network: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} bending triplets, "
                  f"{net.top_n.size} top / {net.bottom_n.size} bottom boundary nodes")
-    H = assemble_hessian(net, bending_scale=scene.physics.bending_scale)
-    omega = scene.frequencies.values()
-    drag = scene.physics.drag
-    rtol = scene.solver.rtol
-    solver = choose_solver(scene.solver.name, net.n_dof, rtol=rtol)
     o = scene.outputs
-    basis = None
-    slow_k = scene.solver.slowest_modes if scene.needs_modes else 0  # then after the spectra
-    if not slow_k and (solver == "modal" or scene.needs_vectors):
-        _say(report, f"eigen-decomposition of the {net.n_dof} x {net.n_dof} Hessian (dense, with vectors)")
-        t = time.perf_counter()
-        basis = modal.decompose(H, floppy_tol=scene.solver.floppy_tol, vectors=True)
-        timings["eigen"] = time.perf_counter() - t
-    elif not slow_k and scene.needs_modes:
-        _say(report, f"eigenvalues of the {net.n_dof} x {net.n_dof} Hessian (dense, no vectors)")
-        t = time.perf_counter()
-        basis = modal.decompose(H, floppy_tol=scene.solver.floppy_tol, vectors=False)
-        timings["eigen"] = time.perf_counter() - t
+    omega = scene.frequencies.values()
     w_net = o.network_omega if o.network_omega > 0 else float(omega.min())
     want_picture = "network" in o.figures
-    omega_all = np.append(omega, w_net) if want_picture else omega
-    _say(report, f"response at {omega.size} frequencies by the {solver} solver")
-    t = time.perf_counter()
-    spectra, _ = compute_spectra(
-        net, omega_all, drag=drag, f0=scene.drive.f0, balance=scene.drive.balance, solver=solver,
-        floppy_tol=scene.solver.floppy_tol, hessian=H, per_node=o.per_node,
-        keep_displacements=want_picture, basis=basis if solver == "modal" else None, progress=progress,
-        rtol=rtol)
-    timings["spectra"] = time.perf_counter() - t
-    _say(report, f"{spectra.info.solver} solver: achieved error estimate {spectra.info.error_estimate:.2e} "
-                 f"(requested rtol {rtol:g})")
-    U_picture = spectra.U_wd[-1] if want_picture else None
-    if want_picture:
-        spectra = _drop_last(spectra)
+    a = analyse_scene(scene, net, omega_w=omega, picture_omega=w_net if want_picture else None,
+                      report=report, progress=progress)
+    timings.update(a.timings)
+    spectra, modes, dist, solver = a.spectra, a.modes, a.distribution, a.route.solver
+    U_picture = a.U_picture_d
     fit = spectra.fit()
-    modes = compute_modes(net, drag=drag, basis=basis) if basis is not None else None
-    dist = None
-    if slow_k:
-        _say(report, f"the {slow_k} slowest modes by shift-invert block Krylov, the relaxation-time "
-                     "distribution by KPM")
-        t = time.perf_counter()
-        modes, pm = compute_slow_modes(net, slow_k, drag=drag, floppy_tol=scene.solver.floppy_tol, hessian=H,
-                                       progress=progress)
-        dist = relaxation_time_density(H, drag, slow=pm, n_bins=o.relaxation_bins).histogram
-        timings["slow_modes"] = time.perf_counter() - t
     if spectra.info.floppy_force_fraction > 1e-6:
         _say(report, f"warning: {spectra.info.floppy_force_fraction:.2e} of the drive acts on floppy modes: "
                      "the network flows (G' -> 0 as omega -> 0)")
@@ -188,20 +154,11 @@ def _run_scene(scene: Scene, oset, report, progress) -> RunResult:
         _say(report, f"warning: n_top = {spectra.drive.n_top} != n_bottom = {spectra.drive.n_bottom}: "
                      "the drive has a net force and the network drifts (set drive.balance = true)")
     staged = _write_outputs(scene, oset.staging, net, spectra, modes, fit, U_picture, w_net, timings, solver,
-                            rigidity, dist)
+                            rigidity, dist, complete=a.modes_complete)
     files = oset.commit([f.name for f in staged])
     timings["total"] = time.perf_counter() - t_all
     _say(report, f"wrote {len(files)} files to {out_dir} in {timings['total']:.1f} s")
     return RunResult(net, spectra, modes, fit, files, timings)
-
-
-def _drop_last(s: Spectra) -> Spectra:
-    cut = lambda a: None if a is None else a[:-1]  # noqa: E731
-    return replace(s, omega_w=s.omega_w[:-1], G_storage_w=s.G_storage_w[:-1], G_loss_w=s.G_loss_w[:-1],
-                   gamma_w=s.gamma_w[:-1], nonaffinity_w=cut(s.nonaffinity_w),
-                   nonaffinity_weighted_w=cut(s.nonaffinity_weighted_w), n_excluded_w=cut(s.n_excluded_w),
-                   G_storage_per_node_w=cut(s.G_storage_per_node_w), G_loss_per_node_w=cut(s.G_loss_per_node_w),
-                   U_wd=None)
 
 
 def _tau_m(dist):
@@ -213,8 +170,9 @@ def _tau_m(dist):
 
 
 def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, timings, solver,
-                   rigidity=None, dist=None):
-    """``dist``: the relaxation-time distribution when ``modes`` are not all of them (KPM)."""
+                   rigidity=None, dist=None, complete=True):
+    """``dist``: the relaxation-time distribution (of all modes: dense, or slowest + KPM);
+    ``complete``: ``modes`` holds every mode (else the slowest K)."""
     from . import plotting
 
     o, files = scene.outputs, []
@@ -222,8 +180,7 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
     units = ExperimentalUnits(u.young_modulus, u.bead_radius, u.viscosity) if u.experimental else None
     source = scene.source
     ipr_binned = None
-    if modes is not None and np.isfinite(modes.tau_a).any():
-        dist = modes.distribution(o.relaxation_bins) if dist is None else dist
+    if modes is not None and np.isfinite(modes.tau_a).any() and dist is not None:
         if modes.ipr_a is not None:
             ipr_binned = obs.binned_mean(modes.tau_a, modes.ipr_a, dist.edges)
     if o.spectra:
@@ -255,7 +212,10 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
         extra = {"solver": solver, "seed": scene.network.seed, "source": source,
                  "timings": timings, "tau_m": _tau_m(dist),
                  "rtol": scene.solver.rtol,
-                 "rigid_part": rigidity.summary() if rigidity is not None else "not asked for"}
+                 "rigid_part": rigidity.summary() if rigidity is not None else "not asked for",
+                 "modes": ("all modes" if complete else f"the {modes.lambda_a.size} slowest modes")
+                 if modes is not None else "not computed: no mode output asked for (outputs.modes, "
+                 "figures relaxation / ipr) and the solver route makes none"}
         write_results_h5(files[-1], spectra=spectra, modes=modes, fit=fit, network=net,
                          prov=provenance(scene.text, extra), distribution=dist, ipr_binned=ipr_binned)
     return files

@@ -36,6 +36,8 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
     [physics]
     drag = 1.0                # zeta = 6 pi a nu, in simulation units                  [1]
     bending_scale = 1.0       # multiplies every bending constant (0: kappa = 0)       [1]
+    hydrodynamics = "none"    # "none" (free-draining) | "rpy" (needs drive.balance)   [none]
+    bead_radius = 0.5         # RPY bead radius a, simulation length units             [0.5]
 
     [drive]
     f0 = 1.0                  # force on each boundary node                            [1]
@@ -128,6 +130,8 @@ class NetworkSpec:
 class PhysicsSpec:
     drag: float = 1.0
     bending_scale: float = 1.0
+    hydrodynamics: str = "none"  # friction operator: nonaffine.mobility.friction_for
+    bead_radius: float = 0.5  # mobility.DEFAULT_BEAD_RADIUS (eta = drag / (6 pi a))
 
 
 @dataclass(frozen=True)
@@ -287,6 +291,11 @@ def _ranges(p, checks) -> None:
 def _validate(scene: Scene) -> Scene:
     p = scene.source
     n, ph, fr, so, out = scene.network, scene.physics, scene.frequencies, scene.solver, scene.outputs
+    if ph.hydrodynamics not in ("none", "rpy"):
+        raise SceneError(p, "physics.hydrodynamics", f"must be 'none' or 'rpy', got {ph.hydrodynamics!r}")
+    if ph.hydrodynamics == "rpy" and not scene.drive.balance:
+        raise SceneError(p, "physics.hydrodynamics", "'rpy' needs a balanced drive (zero net force): "
+                         "set [drive] balance = true")
     if n.source not in ("triangular", "peptide", "file"):
         raise SceneError(p, "network.source", f"must be 'triangular', 'peptide' or 'file', got {n.source!r}")
     if n.kernel not in ("metropolis", "rejection-free"):
@@ -315,6 +324,7 @@ def _validate(scene: Scene) -> Scene:
         ("network.lateral_ratio", n.lateral_ratio, 0.0, None, False, True),
         ("physics.drag", ph.drag, 0.0, None, True, True), ("drive.f0", scene.drive.f0, 0.0, None, True, True),
         ("physics.bending_scale", ph.bending_scale, 0.0, None, False, True),
+        ("physics.bead_radius", ph.bead_radius, 0.0, None, True, True),
         ("solver.rtol", so.rtol, 0.0, 1.0, True, True),
         *([("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True)]  # None: from the spectrum
           if so.floppy_tol is not None else []),

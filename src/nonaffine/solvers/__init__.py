@@ -1,46 +1,48 @@
-"""Solvers of the overdamped steady state (H + i w zeta) U = f for many frequencies.
+"""Solvers of the overdamped steady state (H + i w Z) U = f for many frequencies.
 
-Every solver takes a matrix and a right-hand side and knows nothing about fibres:
+Every route takes the problem value (:class:`nonaffine.problem.ResponseProblem`) with one signature
+and knows nothing about fibres:
 
-    solve(H, f_d, omega_w, *, drag, ...) -> (U_wd, SolveInfo)
+    SOLVERS[name](problem, omega_w, *, rtol, progress=False, basis=None) -> Response
 
-``U_wd`` has shape (n_omega, 2N), complex; the in-phase amplitude is Re U and the out-of-phase
-amplitude is -Im U. The dense modal sum (:mod:`.modal`) is the reference for every other route.
+``Response.U_wd`` has shape (n_omega, n), complex; the in-phase amplitude is Re U and the
+out-of-phase amplitude is -Im U; ``Response.info`` is a :class:`SolveInfo`, ``Response.basis``
+what the route can reuse (ModalBasis, PencilBasis or None). The dense modal sum (:mod:`.modal`)
+is the reference for every other route. Which route a request takes, and every size limit, is
+decided in one place: :mod:`.policy` (:func:`choose_route`).
 """
 
 from __future__ import annotations
 
-from .base import SolveInfo
-from . import direct, krylov, modal
-
-SOLVERS = ("auto", "modal", "direct", "krylov")
-
-# Above this many degrees of freedom a dense eigen-decomposition costs more than sparse solves
-# for a typical sweep (measured: 4,000 dof eigh 7 s; one sparse solve of 8,000 dof 0.1 s).
-AUTO_MODAL_MAX_DOF = 3000
+from . import direct, krylov, modal, pencil, policy
+from .base import Response, SolveInfo
+from .policy import AUTO_MODAL_MAX_DOF, KRYLOV_MIN_RTOL, Needs, Route, choose_route
 
 
-# The Krylov route's stopping test compares successive subspaces in double precision; below this
-# requested tolerance it is not a reliable estimate, and auto falls back to one solve per w.
-KRYLOV_MIN_RTOL = 1e-10
+def _auto(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis=None) -> Response:
+    """The route :func:`choose_route` picks for the response alone (modal when ``basis`` is given)."""
+    name = "modal" if basis is not None and problem.friction.is_scalar else \
+        choose_route(problem, rtol, Needs()).solver
+    return SOLVERS[name](problem, omega_w, rtol=rtol, progress=progress, basis=basis)
+
+
+#: name -> solve(problem, omega_w, *, rtol, progress, basis) -> Response ("auto" asks the policy).
+SOLVERS = {"auto": _auto, "modal": modal.solve, "direct": direct.solve, "krylov": krylov.solve,
+           "pencil": pencil.solve}
 
 
 def choose_solver(name: str, n_dof: int, rtol: float = 1e-6) -> str:
-    """The route for ``name``; "auto" picks the cheapest that meets ``rtol``.
-
-    Small systems: modal (exact, and the eigenpairs come free). Larger: krylov, whose
-    stopping test meets ``rtol`` in G' and G'' (one subspace for all frequencies, a few real
-    factorisations); for ``rtol`` below KRYLOV_MIN_RTOL: direct.
-    """
-    if name not in SOLVERS:
-        raise ValueError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}")
-    if not rtol > 0:
-        raise ValueError(f"rtol must be positive, got {rtol}")
-    if name == "auto":
-        if n_dof <= AUTO_MODAL_MAX_DOF:
-            return "modal"
-        return "krylov" if rtol >= KRYLOV_MIN_RTOL else "direct"
-    return name
+    """The response route for a scalar friction of ``n_dof`` (:func:`.policy.choose_solver`)."""
+    return policy.choose_solver(name, n_dof, rtol)
 
 
-__all__ = ["SOLVERS", "SolveInfo", "choose_solver", "direct", "krylov", "modal"]
+def solve(problem, omega_w, *, solver: str = "auto", rtol: float = 1e-6, progress: bool = False,
+          basis=None) -> Response:
+    """``SOLVERS[solver](problem, omega_w, ...)``, with a clear error for an unknown name."""
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; choose from {', '.join(SOLVERS)}")
+    return SOLVERS[solver](problem, omega_w, rtol=rtol, progress=progress, basis=basis)
+
+
+__all__ = ["AUTO_MODAL_MAX_DOF", "KRYLOV_MIN_RTOL", "Needs", "Response", "Route", "SOLVERS", "SolveInfo",
+           "choose_route", "choose_solver", "direct", "krylov", "modal", "pencil", "policy", "solve"]

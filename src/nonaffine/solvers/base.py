@@ -48,3 +48,33 @@ def check_rtol(info: SolveInfo, rtol: float | None) -> SolveInfo:
         warnings.warn(f"{info.solver}: achieved error estimate {info.error_estimate:.1e} is above the "
                       f"requested rtol {rtol:g}", RuntimeWarning, stacklevel=3)
     return info
+
+
+@dataclass(frozen=True, eq=False)
+class Response:
+    """What every solver returns: ``solve(problem, omega_w, *, rtol, progress, basis) -> Response``.
+
+    Attributes
+    ----------
+    U_wd : (n_omega, n) complex
+        Displacement amplitudes; in-phase Re U, out-of-phase -Im U (length / force x force).
+    info : SolveInfo
+        The route taken and how well it did.
+    basis : object or None
+        What the route can reuse for another sweep of the same problem (``ModalBasis`` for modal,
+        ``PencilBasis`` for pencil, None for the sparse routes).
+    """
+
+    U_wd: object
+    info: SolveInfo
+    basis: object = None
+
+
+def scalar_drag(problem, route: str) -> float:
+    """zeta of ``problem``'s friction, or SolverError: ``route`` has only a scalar-friction kernel."""
+    from ..errors import SolverError
+
+    if not problem.friction.is_scalar:
+        raise SolverError(f"route {route} supports only scalar friction, this problem has "
+                          f"{problem.friction.describe()}: use the pencil route (solver = \"pencil\" or \"auto\")")
+    return float(problem.friction.zeta)

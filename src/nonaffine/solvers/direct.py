@@ -22,7 +22,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
-from .base import SolveInfo, check_rtol
+from ..threads import in_stage
+from .base import Response, SolveInfo, check_rtol, scalar_drag
 
 SPLIT_BELOW = 1e-6  # recompute a part of U smaller than this fraction of the other (split=True)
 
@@ -41,9 +42,21 @@ def factorize(A):
                      options=dict(SymmetricMode=True))
 
 
-def solve(H, f_d, omega_w, *, drag: float, rtol: float | None = None, progress: bool = False,
-          split: bool = True, read_d=None):
-    """U_wd by sparse solves. Returns (U_wd, SolveInfo).
+@in_stage("sparse")
+def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False, basis=None,
+          split: bool = True) -> Response:
+    """U_wd of ``problem`` (scalar friction) by one sparse LU per frequency (``basis``: unused,
+    the route keeps nothing reusable). ``split`` as in :func:`solve_arrays`, judged on the
+    problem's read-out."""
+    drag = scalar_drag(problem, "direct")
+    U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, progress=progress,
+                              split=split, read_d=problem.r_d)
+    return Response(U_wd=U_wd, info=info, basis=None)
+
+
+def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float | None = None, progress: bool = False,
+                 split: bool = True, read_d=None):
+    """U_wd by sparse solves, on loose arrays. Returns (U_wd, SolveInfo).
 
     ``rtol``: exact up to round-off; a RuntimeWarning if the residual is above it.
 

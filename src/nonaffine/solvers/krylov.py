@@ -56,7 +56,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
-from .base import SolveInfo
+from ..threads import in_stage
+from .base import Response, SolveInfo, scalar_drag
 from .floppy import resolve as resolve_floppy_tol, roundoff_level
 from .modal import NEGLIGIBLE_FLOPPY_FORCE  # below it ||P_floppy f|| / ||f|| is round-off
 from .modal import floppy_bound, floppy_error, moduli_error
@@ -307,11 +308,25 @@ def true_residuals(H, f_d, omega_w, drag, U_wd) -> np.ndarray:
     return np.sqrt(np.sum(Rr * Rr, axis=1) + np.sum(Ri * Ri, axis=1))
 
 
-def solve(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
-          floppy_tol: float | None = DEFAULT_FLOPPY_TOL, poles=None, pole_ratio: float = POLE_RATIO,
-          max_power: int = 30, max_poles: int = 12, max_dim: int = 600,
-          series_ratio: float | None = SERIES_RATIO, progress: bool = False):
-    """U_wd for all frequencies from one rational Krylov subspace. Returns (U_wd, SolveInfo).
+@in_stage("sparse")
+def solve(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis=None, **options) -> Response:
+    """U_wd of ``problem`` (scalar friction) from one rational Krylov subspace.
+
+    ``options``: the growth controls of :func:`solve_arrays` (``poles``, ``pole_ratio``,
+    ``max_power``, ``max_poles``, ``max_dim``, ``series_ratio``). ``basis``: unused (the
+    subspace is built for the drive and read-out of this problem).
+    """
+    drag = scalar_drag(problem, "krylov")
+    U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, read_d=problem.r_d,
+                              floppy_tol=problem.floppy_tol, progress=progress, **options)
+    return Response(U_wd=U_wd, info=info, basis=None)
+
+
+def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
+                 floppy_tol: float | None = DEFAULT_FLOPPY_TOL, poles=None, pole_ratio: float = POLE_RATIO,
+                 max_power: int = 30, max_poles: int = 12, max_dim: int = 600,
+                 series_ratio: float | None = SERIES_RATIO, progress: bool = False):
+    """U_wd for all frequencies from one rational Krylov subspace, on loose arrays. Returns (U_wd, SolveInfo).
 
     Parameters
     ----------

@@ -37,16 +37,16 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import SolverError
-from .base import SolveInfo, check_rtol
+from ..threads import in_stage
+from . import policy
+from .base import Response, SolveInfo, check_rtol, scalar_drag
 from .floppy import resolve as resolve_floppy_tol, roundoff_level
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)
 MODAL_SAFETY = 10.0  # the refinement's next correction, times this, estimates what is left
 MAX_REFINE = 3  # refinement steps at most (one unless the error estimate is above rtol / 10)
 NEGLIGIBLE_FLOPPY_FORCE = 1e-9  # ||P_floppy f|| / ||f|| above this: the drive makes the network flow
-# A dense decomposition needs about 3 (2N)^2 doubles with vectors: 20,000 dof is ~10 GB, the
-# practical limit on this class of machine (NOTES-interop.md).
-MAX_DENSE_DOF = 20000
+MAX_DENSE_DOF = policy.DENSE_EIGEN_MAX_DOF  # the limit lives in .policy (with its memory estimate)
 
 
 @dataclass(frozen=True)
@@ -74,18 +74,14 @@ class ModalBasis:
         return int(self.floppy_a.sum())
 
 
+@in_stage("dense")
 def decompose(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, vectors: bool = True) -> ModalBasis:
     """Dense eigen-decomposition of the symmetric matrix ``H`` (sparse or dense).
 
     ``floppy_tol``: |lambda| <= floppy_tol lambda_max is floppy; None (default): chosen from
     the spectrum (:func:`.floppy.floppy_threshold`)."""
     n = H.shape[0]
-    if n > MAX_DENSE_DOF:
-        gb = (3 if vectors else 1) * 8 * n * n / 1e9
-        raise SolverError(
-            f"a dense eigen-decomposition of {n} degrees of freedom needs about {gb:.0f} GB "
-            f"(limit {MAX_DENSE_DOF} dof): use a sparse solver, and for modes the slowest K "
-            "(scene [solver] slowest_modes = K, or nonaffine modes --slowest K)")
+    policy.check_dense(n, "eigh" if vectors else "eigvalsh")
     A = H.toarray() if hasattr(H, "toarray") else np.asarray(H, dtype=float)
     A = 0.5 * (A + A.T)
     if vectors:
@@ -113,10 +109,26 @@ def mode_coefficients(basis: ModalBasis, f_a: np.ndarray, omega_w: np.ndarray, d
     return f_a[None, :] * (lam - 1j * wz) / denom
 
 
-def solve(H, f_d, omega_w, *, drag: float, rtol: float | None = None,
-          floppy_tol: float | None = DEFAULT_FLOPPY_TOL, basis: ModalBasis | None = None,
-          refine: bool = True, read_d=None):
-    """U_wd for all frequencies by the mode sum. Returns (U_wd, SolveInfo, basis).
+@in_stage("dense")
+def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False,
+          basis: ModalBasis | None = None, refine: bool = True) -> Response:
+    """U_wd of ``problem`` (a scalar-friction ResponseProblem) for all ``omega_w`` by the mode sum.
+
+    ``basis``: a ModalBasis of ``problem.H`` to reuse (returned in ``Response.basis``);
+    ``rtol``, ``refine``: as :func:`solve_arrays`. ``progress`` is accepted for the common
+    signature (the mode sum has no long loop to report).
+    """
+    drag = scalar_drag(problem, "modal")
+    U_wd, info, basis = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol,
+                                     floppy_tol=problem.floppy_tol, basis=basis, refine=refine,
+                                     read_d=problem.r_d)
+    return Response(U_wd=U_wd, info=info, basis=basis)
+
+
+def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float | None = None,
+                 floppy_tol: float | None = DEFAULT_FLOPPY_TOL, basis: ModalBasis | None = None,
+                 refine: bool = True, read_d=None):
+    """The kernel of :func:`solve` on loose arrays. Returns (U_wd, SolveInfo, basis).
 
     ``rtol``: exact up to round-off; a RuntimeWarning if the error estimate (of G' and G'',
     read out by ``read_d``, default f; module docstring) is above it.

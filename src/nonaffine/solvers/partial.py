@@ -24,6 +24,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
+from ..threads import in_stage
 from ..errors import SolverError
 from .floppy import resolve as resolve_floppy_tol
 from .krylov import factorize_spd
@@ -215,6 +216,7 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
             next_check = min(max(int(CHECK_GROWTH * m), m + block), max_dim)
 
 
+@in_stage("sparse")
 def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
                   shift_rel: float = DEFAULT_SHIFT_REL, vectors: bool = True, tol: float = DEFAULT_RES_TOL,
                   max_floppy: int | None = None, block: int = DEFAULT_BLOCK,

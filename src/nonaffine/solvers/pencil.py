@@ -39,13 +39,14 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import InputError, SolverError
-from .base import SolveInfo, check_rtol
+from ..threads import in_stage
+from . import policy
+from .base import Response, SolveInfo, check_rtol
 
 DEFAULT_FLOPPY_TOL = 1e-10
 NEGLIGIBLE_FLOPPY_FORCE = 1e-9
 BALANCE_TOL = 1e-10  # |net force| / (sqrt(N) max |f|) above this: the drive is not balanced
-# The route holds about 6 dense n x n arrays (M, the reduced m and h, L, the pencil, its vectors).
-MAX_DENSE_DOF = 12000
+MAX_DENSE_DOF = policy.PENCIL_MAX_DOF  # the limit lives in .policy (with its memory estimate)
 
 
 @dataclass(frozen=True)
@@ -133,6 +134,7 @@ def check_balanced(f_d, dimension: int) -> None:
                          "(drive.shear_drive(net, balance=True))")
 
 
+@in_stage("dense")
 def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float = DEFAULT_FLOPPY_TOL,
               reduce: bool | None = None) -> PencilBasis:
     """Decompose the pencil (H, M^-1) once (module docstring, steps 1-2).
@@ -142,9 +144,7 @@ def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float = 
     floppy modes (needed for a drive with a net force where M allows one).
     """
     n = H.shape[0]
-    if n > MAX_DENSE_DOF:
-        raise SolverError(f"the dense pencil of {n} degrees of freedom needs about {6 * 8 * n * n / 1e9:.0f} GB "
-                          f"(limit {MAX_DENSE_DOF} dof)")
+    policy.check_dense(n, "pencil")
     M, drag, needed, d = _mobility_of(mobility, n, dimension)
     Hd = H.toarray() if hasattr(H, "toarray") else np.array(H, float)
     Hd = 0.5 * (Hd + Hd.T)
@@ -209,9 +209,22 @@ def mode_coefficients(basis: PencilBasis, c_a, omega_w) -> np.ndarray:
     return c_a[None, :] * (lam - 1j * w) / (lam * lam + w * w)
 
 
-def solve(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimension: int | None = None,
-          floppy_tol: float = DEFAULT_FLOPPY_TOL, basis: PencilBasis | None = None):
-    """U_wd of (M H + i w) U = M f for all frequencies. Returns (U_wd, SolveInfo, PencilBasis).
+@in_stage("dense")
+def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False,
+          basis: PencilBasis | None = None) -> Response:
+    """U_wd of ``problem`` (any friction operator: ``problem.friction`` is the mobility's source)
+    for all ``omega_w`` from one decomposition of the pencil (H, Z). ``basis``: a PencilBasis of
+    the same problem to reuse. The floppy threshold is ``problem.floppy_tol``, or
+    DEFAULT_FLOPPY_TOL where the problem leaves it to the solver."""
+    tol = DEFAULT_FLOPPY_TOL if problem.floppy_tol is None else problem.floppy_tol
+    U_wd, info, basis = solve_arrays(problem.H, problem.f_d, omega_w, mobility=problem.friction, rtol=rtol,
+                                     dimension=problem.dimension, floppy_tol=tol, basis=basis)
+    return Response(U_wd=U_wd, info=info, basis=basis)
+
+
+def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimension: int | None = None,
+                 floppy_tol: float = DEFAULT_FLOPPY_TOL, basis: PencilBasis | None = None):
+    """U_wd of (M H + i w) U = M f for all frequencies, on loose arrays. Returns (U_wd, SolveInfo, PencilBasis).
 
     Parameters
     ----------

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..threads import in_stage
 from ..observables import Histogram, log_bins
 from .partial import PartialModes, largest_eigenvalue
 
@@ -51,6 +52,7 @@ def jackson(n_moments: int) -> np.ndarray:
     return ((M - k + 1) * np.cos(q * k) + np.sin(q * k) / np.tan(q)) / (M + 1)
 
 
+@in_stage("sparse")
 def chebyshev_moments(H, *, n_moments: int = 400, n_vectors: int = 24, lambda_max: float | None = None,
                       seed: int = 0) -> ChebyshevMoments:
     """Stochastic Chebyshev moments of H's spectral density (n_moments even; cost n_moments / 2
@@ -108,6 +110,7 @@ class Density:
     moments: ChebyshevMoments
 
 
+@in_stage("sparse")
 def relaxation_time_density(H, drag: float = 1.0, *, slow: PartialModes | None = None, edges=None,
                             n_bins: int = 40, n_moments: int = 400, n_vectors: int = 32,
                             seed: int = 0) -> Density:

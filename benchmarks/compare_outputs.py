@@ -6,7 +6,9 @@
 Each command runs once per tree, with ``PYTHONPATH`` set to it, into ``DIR/before`` and
 ``DIR/after``; then every CSV both wrote is compared number by number *as printed* (the text
 of each field, so "identical to the printed digits" means equal strings), and comment lines
-(``#``: headers, provenance, timings) are reported but not counted as differences. results.h5
+(``#``: headers, provenance, timings) are reported but not counted as differences. Both trees run
+with one BLAS thread (``OPENBLAS_NUM_THREADS=1``, ``NONAFFINE_BLAS_THREADS=1``): a dense eigh on
+two threads differs from one thread in the last bits, which is not the refactoring's doing. results.h5
 datasets are compared to the last bit where both files have them. Exit status 1 if any number
 differs.
 
@@ -83,7 +85,9 @@ def run_tree(src: Path, folder: Path, quick: bool) -> dict:
     (folder / "tiny.toml").write_text(TINY_ENSEMBLE)
     (folder / "ex").mkdir(exist_ok=True)
     shutil.copy(REPO / "inputs" / "example_scene.toml", folder / "ex" / "example_scene.toml")
-    env = dict(os.environ, PYTHONPATH=str(src), OPENBLAS_NUM_THREADS=os.environ.get("OPENBLAS_NUM_THREADS", "1"))
+    # one BLAS thread in both trees: the per-stage limits (nonaffine.threads) would otherwise run
+    # the dense stage on every core, whose sums round differently in the last bit
+    env = dict(os.environ, PYTHONPATH=str(src), OPENBLAS_NUM_THREADS="1", NONAFFINE_BLAS_THREADS="1")
     status = {}
     for name, argv in commands(quick):
         argv = [a.format(d=folder) for a in argv]
@@ -108,12 +112,18 @@ def compare_csv(a: Path, b: Path) -> tuple[int, int, list[str]]:
     if len(da) != len(db):
         return 0, max(len(da), len(db)), notes + [f"row count {len(da)} != {len(db)}"]
     n = bad = 0
+    header = da[0].split(",") if da else []
+    wall = {i for i, name in enumerate(header) if "seconds" in name}  # wall times, not results
+    if wall:
+        notes.append(f"wall-time columns not compared: {[header[i] for i in sorted(wall)]}")
     for ra, rb in zip(da, db):
         fa, fb = ra.split(","), rb.split(",")
         if len(fa) != len(fb):
             bad += 1
             continue
-        for x, y in zip(fa, fb):
+        for i, (x, y) in enumerate(zip(fa, fb)):
+            if i in wall:
+                continue
             n += 1
             bad += x != y
     return n, bad, notes

@@ -29,16 +29,17 @@ figures = []
 
 
 def test_rtol_is_passed_and_reported(tmp_path, monkeypatch):
+    import nonaffine.analysis as analysis
     import nonaffine.run as run
 
     seen = {}
-    real = run.compute_spectra
+    real = analysis.analyse  # the scene's keys reach the one analysis
 
     def spy(*a, **k):
         seen["rtol"] = k["rtol"]
         return real(*a, **k)
 
-    monkeypatch.setattr(run, "compute_spectra", spy)
+    monkeypatch.setattr(analysis, "analyse", spy)
     with pytest.warns(RuntimeWarning, match="floppy"):  # the raw network flows (expected)
         res = run.run_scene(parse_scene(SCENE.format(extra="", solver="krylov", rtol="1e-4")), tmp_path)
     assert seen["rtol"] == 1e-4 and res.spectra.info.solver == "krylov"

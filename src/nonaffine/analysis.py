@@ -187,7 +187,7 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     drive = shear_drive(net, f0, balance=balance)
     if friction is None:
         friction = make_friction(net, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius,
-                                 balance=drive.balanced or drive.net_force == 0)
+                                 balance=balance)
     problem = boundary_problem(net, drive, H=H, drag=drag, floppy_tol=floppy_tol, friction=friction)
     if basis is not None:
         name = "pencil" if isinstance(basis, pencil.PencilBasis) else "modal"

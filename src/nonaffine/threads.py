@@ -75,12 +75,20 @@ def threads_for(stage: str) -> int:
     return usable_cores() if n is None else n
 
 
+@functools.lru_cache(maxsize=1)
+def _controller():
+    """One threadpoolctl controller per process: building one scans the loaded libraries (a few
+    ms), which at every solver entry tripled the time of a small ensemble member."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
 @contextlib.contextmanager
 def blas_threads(stage: str):
     """Limit BLAS to the threads of ``stage`` inside the block (restored afterwards)."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=threads_for(stage), user_api="blas"):
+    n = threads_for(stage)
+    with _controller().limit(limits=n, user_api="blas"):
         yield
 
 

@@ -8,7 +8,7 @@ import scipy.sparse as sp
 from nonaffine import threads
 from nonaffine.analysis import PENCIL_NOTE, analyse
 from nonaffine.drive import shear_drive
-from nonaffine.errors import SceneError, SolverError
+from nonaffine.errors import InputError, SceneError, SolverError
 from nonaffine.generators import diluted_triangular
 from nonaffine.hessian import assemble_hessian
 from nonaffine.mobility import PerNodeFriction, RPYFriction
@@ -108,7 +108,7 @@ def test_policy_sends_non_scalar_friction_to_the_pencil_and_refuses_above_its_li
     fr = PerNodeFriction(zeta_n=np.ones(n), drag=1.0)
     r = choose_route(big_problem(n, fr), 1e-6, Needs(modes="all"))
     assert r.solver == "pencil" and r.modes == "pencil" and r.memory_bytes == policy.dense_bytes(2 * n, "pencil")
-    with pytest.raises(SolverError, match="route direct supports only scalar friction"):
+    with pytest.raises(InputError, match="route direct supports only scalar friction"):
         choose_route(big_problem(n, fr), 1e-6, solver="direct")
     big = PerNodeFriction(zeta_n=np.ones(n + 1), drag=1.0)
     with pytest.raises(SolverError, match=r"limit 12000 dof.*no sparse route"):
@@ -189,10 +189,10 @@ def test_scene_hydrodynamics_selects_the_pencil(tmp_path):
     with pytest.raises(SceneError, match="balanced drive"):
         parse_scene(RUN.format(physics='hydrodynamics = "rpy"', solver="auto", modes="true")
                     .replace("balance = true", "balance = false"))
-    with pytest.raises(SolverError, match="route direct supports only scalar friction"):
-        run_scene(parse_scene(RUN.format(physics='hydrodynamics = "rpy"', solver="direct", modes="false")),
-                  tmp_path / "refused")
-    assert not (tmp_path / "refused" / "results.h5").exists()
+    with pytest.raises(SceneError, match="supports only scalar friction"):
+        parse_scene(RUN.format(physics='hydrodynamics = "rpy"', solver="direct", modes="false"))
+    with pytest.raises(InputError, match="route direct supports only scalar friction"):
+        analyse(diluted_triangular(6, 6, 0.9, seed=1), W, hydrodynamics="rpy", balance=True, solver="direct")
 
 
 def test_rpy_friction_of_the_scene_is_the_mobility_one(net):
@@ -200,7 +200,5 @@ def test_rpy_friction_of_the_scene_is_the_mobility_one(net):
                 balance=True)
     fr = a.problem.friction
     assert isinstance(fr, RPYFriction) and fr.bead_radius == 0.3 and fr.drag == 1.5 and fr.box_x == net.box_x
-    from nonaffine.errors import InputError
-
     with pytest.raises(InputError, match="balanced drive"):
         analyse(net, W[:3], hydrodynamics="rpy", balance=False)

@@ -296,6 +296,9 @@ def _validate(scene: Scene) -> Scene:
     if ph.hydrodynamics == "rpy" and not scene.drive.balance:
         raise SceneError(p, "physics.hydrodynamics", "'rpy' needs a balanced drive (zero net force): "
                          "set [drive] balance = true")
+    if ph.hydrodynamics == "rpy" and so.name not in ("auto", "pencil"):
+        raise SceneError(p, "solver.name", f"route {so.name!r} supports only scalar friction; with "
+                         "hydrodynamics = 'rpy' use 'auto' or 'pencil' (the dense pencil route)")
     if n.source not in ("triangular", "peptide", "file"):
         raise SceneError(p, "network.source", f"must be 'triangular', 'peptide' or 'file', got {n.source!r}")
     if n.kernel not in ("metropolis", "rejection-free"):

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import SolverError
+from ..errors import InputError, SolverError
 
 RIGIDITY_DENSE_MAX_DOF = 400
 AUTO_MODAL_MAX_DOF = 3000
@@ -166,8 +166,8 @@ def choose_route(problem, rtol: float, needs: Needs = Needs(), *, solver: str = 
     n = problem.n_dof
     want_modes = needs.modes not in ("none", "free") or needs.kappa0
     if not problem.friction.is_scalar:
-        if solver not in ("auto", "pencil"):
-            raise SolverError(f"route {solver} supports only scalar friction, this problem has "
+        if solver not in ("auto", "pencil"):  # the request is wrong, not the numerics: InputError
+            raise InputError(f"route {solver} supports only scalar friction, this problem has "
                               f"{problem.friction.describe()}: use solver = \"auto\" or \"pencil\"")
         check_dense(n, "pencil")
         return Route(solver="pencil" if needs.spectra else "", modes="pencil" if want_modes else "none",

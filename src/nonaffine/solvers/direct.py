@@ -47,10 +47,12 @@ def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False
           split: bool = True) -> Response:
     """U_wd of ``problem`` (scalar friction) by one sparse LU per frequency (``basis``: unused,
     the route keeps nothing reusable). ``split`` as in :func:`solve_arrays`, judged on the
-    problem's read-out."""
+    compliance f . U (as every caller did before the problem value existed: judging on the
+    read-out r instead changes the last digits where r is not proportional to f, an unbalanced
+    drive with n_top != n_bottom)."""
     drag = scalar_drag(problem, "direct")
     U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, progress=progress,
-                              split=split, read_d=problem.r_d)
+                              split=split, read_d=None)
     return Response(U_wd=U_wd, info=info, basis=None)
 
 

@@ -179,6 +179,8 @@ def write_modes_csv(path, modes, source: str, *, dimension: int | None = None) -
     d = dimension or (n // modes.n_nodes if modes.n_nodes and n % modes.n_nodes == 0 else None)
     if d in (2, 3):  # known when given, or when every one of the d N modes is listed
         comments.append(f"dimension = {d}: {d} displacement components per node, {d} x {modes.n_nodes} modes in all")
+    if getattr(modes, "note", ""):  # a non-scalar friction: the modes are those of the pencil (H, Z)
+        comments.append(f"modes of the {modes.note}")
     atomic_write_text(path, format_csv(cols, comments))
 
 

@@ -39,6 +39,8 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
     [physics]
     drag = 1.0                # zeta = 6 pi a nu, in simulation units                  [1]
     bending_scale = 1.0       # multiplies every bending constant (0: kappa = 0)       [1]
+    hydrodynamics = "none"    # "none" (free-draining) | "rpy" (needs drive.balance)   [none]
+    bead_radius = 0.5         # RPY bead radius a, simulation length units             [0.5]
 
     [drive]
     f0 = 1.0                  # force on each boundary node                            [1]
@@ -133,6 +135,8 @@ class NetworkSpec:
 class PhysicsSpec:
     drag: float = 1.0
     bending_scale: float = 1.0
+    hydrodynamics: str = "none"  # friction operator: nonaffine.mobility.friction_for
+    bead_radius: float = 0.5  # mobility.DEFAULT_BEAD_RADIUS (eta = drag / (6 pi a))
 
 
 @dataclass(frozen=True)
@@ -301,6 +305,14 @@ def _validate(scene: Scene) -> Scene:
         raise SceneError(p, "network.dimension", f"source = '{n.source}' generates {own}D networks, got {n.dimension}")
     if n.source == "fcc" and n.nz < 2:
         raise SceneError(p, "network.nz", f"must be >= 2, got {n.nz}")
+    if ph.hydrodynamics not in ("none", "rpy"):
+        raise SceneError(p, "physics.hydrodynamics", f"must be 'none' or 'rpy', got {ph.hydrodynamics!r}")
+    if ph.hydrodynamics == "rpy" and not scene.drive.balance:
+        raise SceneError(p, "physics.hydrodynamics", "'rpy' needs a balanced drive (zero net force): "
+                         "set [drive] balance = true")
+    if ph.hydrodynamics == "rpy" and so.name not in ("auto", "pencil"):
+        raise SceneError(p, "solver.name", f"route {so.name!r} supports only scalar friction; with "
+                         "hydrodynamics = 'rpy' use 'auto' or 'pencil' (the dense pencil route)")
     if n.kernel not in ("metropolis", "rejection-free"):
         raise SceneError(p, "network.kernel", f"must be 'metropolis' or 'rejection-free', got {n.kernel!r}")
     if n.source == "file" and not n.path:
@@ -327,6 +339,7 @@ def _validate(scene: Scene) -> Scene:
         ("network.lateral_ratio", n.lateral_ratio, 0.0, None, False, True),
         ("physics.drag", ph.drag, 0.0, None, True, True), ("drive.f0", scene.drive.f0, 0.0, None, True, True),
         ("physics.bending_scale", ph.bending_scale, 0.0, None, False, True),
+        ("physics.bead_radius", ph.bead_radius, 0.0, None, True, True),
         ("solver.rtol", so.rtol, 0.0, 1.0, True, True),
         *([("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True)]  # None: from the spectrum
           if so.floppy_tol is not None else []),

@@ -27,7 +27,10 @@ def test_sparse_stage_runs_on_one_thread_and_restores():
     assert blas_threads_now() == before
 
 
-def test_dense_stage_uses_every_usable_core():
+def test_dense_stage_default_and_every_core_when_asked(monkeypatch):
+    with threads.blas_threads("dense"):
+        assert blas_threads_now() == {threads.STAGE_THREADS["dense"]}
+    monkeypatch.setitem(threads.STAGE_THREADS, "dense", None)  # None: every usable core
     with threads.blas_threads("dense"):
         assert blas_threads_now() == {threads.usable_cores()}
 

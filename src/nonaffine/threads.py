@@ -4,14 +4,17 @@ OpenBLAS starts as many threads as there are cores and lets them spin. On a smal
 that is the wrong default for most of what this package does: sparse factorisations and the
 small dense products of the Krylov routes run 1.9x slower with two threads than with one on an
 idle two-core machine, and the whole README example 3-7x slower on a loaded one. A dense
-eigen-decomposition of a few thousand degrees of freedom is the exception (0.65x with two
-threads when idle). ``python benchmarks/bench_threads.py`` measures each stage with one thread
+eigen-decomposition of a few thousand degrees of freedom takes 0.65x the time with two threads
+when the machine is idle, but it too spins on a loaded one, and its round-off then depends on the
+core count: with two threads the modal route's per-frequency error estimate fell 1.7x below its
+error against direct at 1e-9 (tests/test_defaults_extremes.py), so the default is one thread
+everywhere (reproducible numbers) and ``--blas-threads 2`` buys the idle-machine speed-up. ``python benchmarks/bench_threads.py`` measures each stage with one thread
 against the default, alternating in one run; the table is in docs/solvers.md ("BLAS threads").
 
 Stages:
 
 ``"dense"``
-    dense eigen-decompositions (the modal route, ``compute_modes``): every usable core.
+    dense eigen-decompositions (the modal and pencil routes, ``compute_modes``): one thread.
 ``"sparse"``
     sparse factorisations, Krylov subspaces, Neumann series, KPM moments: one thread.
 
@@ -42,8 +45,8 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-#: Threads per stage when nothing overrides them (None: every usable core).
-STAGE_THREADS: dict[str, int | None] = {"dense": None, "sparse": 1}
+#: Threads per stage when nothing overrides them (None would mean every usable core).
+STAGE_THREADS: dict[str, int | None] = {"dense": 1, "sparse": 1}
 
 
 def _parse(value, what: str) -> int:

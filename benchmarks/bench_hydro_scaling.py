@@ -37,9 +37,9 @@ def free_draining_sweep(H, f_d, omega_w, zeta, rtol, read_d):
     from nonaffine.solvers import krylov
 
     try:
-        out = krylov.solve(H, f_d, omega_w, drag=zeta, rtol=rtol, read_d=read_d)
+        out = krylov.solve_arrays(H, f_d, omega_w, drag=zeta, rtol=rtol, read_d=read_d)
     except TypeError:
-        out = krylov.solve(H, f_d, omega_w, drag=zeta, rtol=rtol)
+        out = krylov.solve_arrays(H, f_d, omega_w, drag=zeta, rtol=rtol)
     return out[0], out[1]
 
 
@@ -87,7 +87,7 @@ def main(argv=None):
         dense, err = "-", "-"
         if net.n_nodes <= args.dense:
             t = time.perf_counter()
-            Up, _, _ = pencil.solve(H, dr.f_d, omega_w, mobility=fr, dimension=2)
+            Up, _, _ = pencil.solve_arrays(H, dr.f_d, omega_w, mobility=fr, dimension=2)
             dense = f"{time.perf_counter() - t:.1f} s"
             err = f"{moduli_error(Up @ dr.r_d, U @ dr.r_d):.1e}"
         x = info.extra
@@ -106,7 +106,7 @@ def peptide(rtol):
     fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
     omega_w = np.logspace(-8, 2, 61)
     t = time.perf_counter()
-    Up, _, _ = pencil.solve(H, dr.f_d, omega_w, mobility=fr, dimension=2)
+    Up, _, _ = pencil.solve_arrays(H, dr.f_d, omega_w, mobility=fr, dimension=2)
     t_p = time.perf_counter() - t
     t = time.perf_counter()
     U, info, _ = hydro_krylov.solve(H, dr.f_d, omega_w, mobility=fr, rtol=rtol, read_d=dr.r_d)

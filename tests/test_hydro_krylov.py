@@ -78,7 +78,7 @@ def test_lattice_detection_and_the_dense_fallback():
 def test_free_draining_equals_modal():
     net, H, dr = lattice(12, 12, 0.8)
     U, info, basis = hydro_krylov.solve(H, dr.f_d, W, mobility=ScalarFriction(2.0), rtol=1e-8, read_d=dr.r_d)
-    Um, _ = modal.solve(H, dr.f_d, W, drag=2.0)[:2]
+    Um, _ = modal.solve_arrays(H, dr.f_d, W, drag=2.0)[:2]
     err = moduli_error(Um @ dr.r_d, U @ dr.r_d)
     assert err <= 1e-8 and err <= info.error_estimate
     assert info.solver == "hydro-krylov" and info.extra["friction"] == "free-draining"
@@ -94,7 +94,7 @@ def test_rpy_against_the_dense_pencil(p, kappa, rtol):
     fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
     assert fr.matrix_free
     U, info, _ = hydro_krylov.solve(H, dr.f_d, W, mobility=fr, rtol=rtol, read_d=dr.r_d)
-    Up, _, _ = pencil.solve(H, dr.f_d, W, mobility=fr, dimension=2)
+    Up, _, _ = pencil.solve_arrays(H, dr.f_d, W, mobility=fr, dimension=2)
     err = moduli_error(Up @ dr.r_d, U @ dr.r_d)
     print(f"p = {p}, kappa = {kappa}: error {err:.1e}, estimate {info.error_estimate:.1e}, dim {info.extra['dim']}")
     assert err <= rtol

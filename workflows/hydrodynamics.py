@@ -59,7 +59,7 @@ def networks(mode):
 def solve(net, H, drive, friction):
     """(U_wd, rates of the slowest modes or None, route)."""
     if net.n_nodes <= DENSE_NODES:
-        U, info, basis = pencil.solve(H, drive.f_d, OMEGA, mobility=friction, dimension=2, rtol=1e-6)
+        U, info, basis = pencil.solve_arrays(H, drive.f_d, OMEGA, mobility=friction, dimension=2, rtol=1e-6)
         rates = np.sort(basis.rate_a[~basis.floppy_a])[:3]
         return U, rates, "pencil"
     U, info, basis = hydro_krylov.solve(H, drive.f_d, OMEGA, mobility=friction, rtol=1e-6, read_d=drive.r_d)

@@ -175,16 +175,16 @@ def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0,
 def _solve(name, H, f_d, omega_w, *, drag, rtol, read_d, floppy_tol, basis, progress):
     """The one place this module calls the solvers: (U_wd, SolveInfo, basis or None).
 
-    The solvers are about to take a ResponseProblem (problem.py); only this adapter changes then.
+    The solvers take a ResponseProblem (problem.py); this adapter calls their array kernels.
     """
     if name == "modal":
-        return modal.solve(H, f_d, omega_w, drag=drag, rtol=rtol, floppy_tol=floppy_tol,
+        return modal.solve_arrays(H, f_d, omega_w, drag=drag, rtol=rtol, floppy_tol=floppy_tol,
                            basis=basis, read_d=read_d)
     if name == "krylov":
-        U, info = krylov.solve(H, f_d, omega_w, drag=drag, rtol=rtol, read_d=read_d,
+        U, info = krylov.solve_arrays(H, f_d, omega_w, drag=drag, rtol=rtol, read_d=read_d,
                                floppy_tol=floppy_tol, progress=progress)
         return U, info, None
-    U, info = direct.solve(H, f_d, omega_w, drag=drag, rtol=rtol, progress=progress, read_d=read_d)
+    U, info = direct.solve_arrays(H, f_d, omega_w, drag=drag, rtol=rtol, progress=progress, read_d=read_d)
     return U, info, None
 
 

@@ -29,12 +29,14 @@ def register(sub) -> None:
     s.add_argument("--per-node", action="store_true", help="also the paper's literal per-node moduli")
     s.add_argument("--hessian", help="use this Hessian (LAMMPS dynamical matrix, binary or text, or .npz)")
     s.add_argument("--experimental-units", action="store_true", help="add omega in rad/s and G in Pa")
+    _add_friction_args(s)
     s.add_argument("--out", required=True, help="output CSV")
 
     m = add_command(sub, "modes", help="normal modes: eigenvalue, tau, IPR, participation -> CSV",
                     func=cmd_modes, example="nonaffine modes net.data --out modes.csv --distribution tau.csv")
     _add_network_args(m)
     m.add_argument("--no-vectors", action="store_true", help="eigenvalues only (no IPR)")
+    _add_friction_args(m)
     m.add_argument("--slowest", type=integer(1), metavar="K",
                    help="only the K slowest modes (and the floppy ones), by shift-invert Krylov: "
                         "for networks too large for the dense decomposition")
@@ -99,6 +101,26 @@ def _modal_route(solver: str, n_dof: int, rtol: float) -> bool:
 
 
 # ---------------------------------------------------------------------------------- commands
+def _add_friction_args(p) -> None:
+    p.add_argument("--hydrodynamics", choices=("none", "rpy"), default="none",
+                   help="friction: free-draining zeta I, or Rotne-Prager-Yamakawa hydrodynamics (needs "
+                        "--balance for spectra; the dense pencil route, docs/hydrodynamics.md)")
+    p.add_argument("--bead-radius", type=positive, default=0.5,
+                   help="bead radius a for --hydrodynamics rpy (length units; eta = zeta / (6 pi a))")
+
+
+def _hydro_refusals(args) -> None:
+    if args.hydrodynamics == "none":
+        return
+    if getattr(args, "solver", "auto") not in ("auto", "pencil"):
+        raise InputError(f"--solver {args.solver} supports only scalar friction; with --hydrodynamics rpy "
+                         "use auto or pencil")
+    if hasattr(args, "balance") and not args.balance:
+        raise InputError("--hydrodynamics rpy needs --balance (a drive with zero net force)")
+    if getattr(args, "slowest", None) is not None:
+        raise InputError("--slowest is not available with --hydrodynamics rpy (the pencil route gives all modes)")
+
+
 def cmd_spectra(args) -> int:
     from ..api import compute_spectra
     from ..outputs import ExperimentalUnits, write_spectra_csv
@@ -111,11 +133,21 @@ def cmd_spectra(args) -> int:
         hessian = load_hessian_file(args.hessian, net)
     omega = _omega(args)
     progress = progress_enabled(args)
-    dense = _modal_route(args.solver, net.n_dof, args.rtol)
+    _hydro_refusals(args)
+    dense = _modal_route(args.solver, net.n_dof, args.rtol) or args.hydrodynamics != "none"
     with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress and dense):
-        spectra, _ = compute_spectra(net, omega, drag=args.drag, f0=args.f0, balance=args.balance,
-                                     solver=args.solver, rtol=args.rtol, floppy_tol=args.floppy_tol,
-                                     hessian=hessian, per_node=args.per_node, progress=progress and not dense)
+        if args.hydrodynamics == "none":
+            spectra, _ = compute_spectra(net, omega, drag=args.drag, f0=args.f0, balance=args.balance,
+                                         solver=args.solver, rtol=args.rtol, floppy_tol=args.floppy_tol,
+                                         hessian=hessian, per_node=args.per_node, progress=progress and not dense)
+        else:
+            from ..analysis import analyse
+            from ..solvers.policy import Needs
+
+            spectra = analyse(net, omega, needs=Needs(spectra=True), rtol=args.rtol, solver=args.solver,
+                              drag=args.drag, hydrodynamics=args.hydrodynamics, bead_radius=args.bead_radius,
+                              f0=args.f0, balance=args.balance, floppy_tol=args.floppy_tol, hessian=hessian,
+                              per_node=args.per_node).spectra
     units = ExperimentalUnits() if args.experimental_units else None
     write_spectra_csv(args.out, spectra, args.network, units)
     i = spectra.info
@@ -130,12 +162,21 @@ def cmd_modes(args) -> int:
     from ..api import compute_modes
     from ..outputs import write_distribution_csv, write_modes_csv
 
+    _hydro_refusals(args)
     net = _load_network(args)
     if args.slowest is not None:
         modes, what = _slowest(args, net)
     else:
         with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress_enabled(args)):
-            modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol)
+            if args.hydrodynamics == "none":
+                modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol)
+            else:
+                from ..analysis import analyse
+                from ..solvers.policy import Needs
+
+                modes = analyse(net, needs=Needs(spectra=False, modes="all", vectors=not args.no_vectors),
+                                drag=args.drag, hydrodynamics=args.hydrodynamics, bead_radius=args.bead_radius,
+                                balance=True, floppy_tol=args.floppy_tol).modes
         what = f"{modes.lambda_a.size} modes, {modes.n_floppy} floppy"
         if args.distribution:
             write_distribution_csv(args.distribution, modes.distribution(), args.network, [

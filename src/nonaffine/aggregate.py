@@ -1,6 +1,6 @@
 """Aggregate ensemble members: mean and standard deviation over seeds, per (xi, mcs).
 
-Tables (every one states its units in its header; experimental units per CONVENTIONS.md, the
+Tables (every one states its units in its header; experimental units per docs/conventions.md, the
 scene's ``[units]`` values, E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s by default):
 
 - ``ensemble_members.csv``  one row per member: fit numbers, sizes, solver checks.

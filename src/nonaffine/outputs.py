@@ -21,7 +21,7 @@ from . import __version__
 from .io.atomic import atomic_path, atomic_write_text
 
 CONVENTION_LINES = (
-    "conventions: shared/CONVENTIONS.md of nonaffine; (H + i w zeta) U = f, u(t) = Re[U exp(i w t)]",
+    "conventions: docs/conventions.md of nonaffine; (H + i w zeta) U = f, u(t) = Re[U exp(i w t)]",
     "drive: +f0 x on each top node, -f0 x on each bottom node; stress sigma = f0 n_top / L_x",
     "strain: gamma* = mean over boundary nodes of U_ix / (y_i - Y_M); G' + i G'' = sigma / gamma*",
     "nonaffinity: mean over nodes of |U_iy|^2 / |U_i|^2 (complex amplitudes; round-off nodes excluded)",
@@ -40,7 +40,7 @@ CONVENTION_LINES_3D = (
 
 @dataclass(frozen=True)
 class ExperimentalUnits:
-    """Conversion to experimental units (CONVENTIONS.md "Units").
+    """Conversion to experimental units (docs/conventions.md "Units").
 
     The lattice spacing and the slab thickness are both taken equal to the bead diameter 2a, so
     k = E_f 2a and the time unit is zeta / k = 6 pi a nu / (E_f 2a) = 3 pi nu / E_f; a 2D

@@ -1,6 +1,6 @@
 """The modal route: dense eigen-decomposition of H, then the exact mode sum (the reference).
 
-Mode by mode (CONVENTIONS.md), with f_a = h_a . f and tau_a = zeta / lambda_a:
+Mode by mode (docs/conventions.md), with f_a = h_a . f and tau_a = zeta / lambda_a:
 
     u'_a  = f_a lambda_a / (lambda_a^2 + (w zeta)^2)
     u''_a = f_a w zeta   / (lambda_a^2 + (w zeta)^2)

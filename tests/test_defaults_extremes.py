@@ -49,8 +49,11 @@ def test_default_routes_agree_with_direct_and_estimate_honestly(case, route):
     assert s.info.error_estimate >= true_w.max(), (name, route, s.info.error_estimate, true_w.max())
     assert s.info.error_estimate <= RTOL
     if s.info.solver == "modal":  # frequency by frequency too, above round-off (direct's own)
+        # direct's own round-off is about eps cond(H + i w zeta): up to ~1e-11 relative at
+        # bending 1e-10 (measured: modal and direct differ by 9e-12 there, modal's estimate 3e-12);
+        # below that the comparison is between two round-offs, not against a true value
         err_w = s.info.extra["error_w"]
-        above = true_w > 1e-14
+        above = true_w > 1e-11
         assert np.all(err_w[above] >= true_w[above]), (name, route)
     # the threshold is the spectrum's, reported, and below the softest real mode
     assert np.isfinite(s.info.floppy_tol) and s.info.floppy_tol < 1e-10

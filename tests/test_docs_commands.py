@@ -1,11 +1,12 @@
-"""The README's commands run verbatim from a fresh copy of the repository, and leave nothing
-that .gitignore does not cover.
+"""The README's and docs/*.md's commands run verbatim from a fresh copy of the repository, and
+leave nothing that .gitignore does not cover.
 
 Convention (README.md, "Commands in this README"): every line of a ```sh block is a command run
 from the repository root; a line ending in ``# long: <cost>`` takes more than two minutes (or
 installs software) and is not run here, every other line is quick (two minutes or less) and
 is run here, in order, in one temporary copy (later lines use the files earlier ones wrote).
-The ```python blocks are run too. The copy is a fresh git repository of the tracked files, so
+The docs' ```sh blocks follow the same convention and run after the README's, in the same copy.
+The README's ```python blocks are run too. The copy is a fresh git repository of the tracked files, so
 ``git status`` afterwards shows exactly what the commands left behind that .gitignore misses.
 """
 
@@ -23,6 +24,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+DOCS = sorted((ROOT / "docs").glob("*.md"))
 LONG = re.compile(r"#\s*long:\s*\S")
 
 
@@ -49,9 +51,13 @@ def test_convention_is_parsed():
     assert quick == ["a --x 1   # fine", "b --y 2"] and long == ["c   # long: 5 min"]
 
 
-def test_readme_states_a_cost_for_every_long_command():
-    quick, long = sh_commands(README.read_text())
-    assert quick and long
+@pytest.mark.parametrize("path", [README, *DOCS], ids=lambda p: p.name)
+def test_every_long_command_states_a_cost(path):
+    quick, long = sh_commands(path.read_text())
+    if path == README:
+        assert quick and long
+    assert not re.search(r"^ {4}(\S+=\S+ )*(nonaffine|python|lmp|mpiexec|pip) ", path.read_text(), re.M), \
+        f"{path.name}: a command in an indented block: put it in a ```sh block (quick, or # long: cost)"
     for line in long:
         cost = line.split("# long:", 1)[1]
         assert re.search(r"\d", cost), f"no cost stated: {line}"
@@ -90,6 +96,8 @@ def ran(tmp_path_factory):
                PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
     text = README.read_text()
     quick, _ = sh_commands(text)
+    for doc in DOCS:
+        quick += [q for q in sh_commands(doc.read_text())[0]]
     done = {}
     jobs = [(cmd, ["bash", "-c", cmd]) for cmd in quick]
     jobs += [(f"python block {k}", [sys.executable, "-c", code]) for k, code in enumerate(blocks(text, "python"))]

@@ -46,7 +46,7 @@ Letters: d degree of freedom (2N), m basis vector, j Ritz pair, w frequency, k p
 
 from __future__ import annotations
 
-import sys
+import logging
 import time
 import warnings
 
@@ -61,6 +61,8 @@ from .base import Response, SolveInfo, scalar_drag
 from .floppy import resolve as resolve_floppy_tol, roundoff_level
 from .modal import NEGLIGIBLE_FLOPPY_FORCE  # below it ||P_floppy f|| / ||f|| is round-off
 from .modal import floppy_bound, floppy_error, moduli_error
+
+_log = logging.getLogger("nonaffine.krylov")  # progress lines (the CLI's handler shows them)
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the Ritz values (.floppy.floppy_threshold)
 POLE_RATIO = 1e4  # each initial pole serves up to four decades of w zeta (measured: fewer
@@ -441,7 +443,7 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=Non
             change_s = ch
             history.append(float(est_s.max()))
             if progress:
-                print(f"krylov: dim {basis.m}, poles {len(lus)}, estimate {est_s.max():.2e}", file=sys.stderr)
+                _log.info("krylov: dim %d, poles %d, estimate %.2e", basis.m, len(lus), est_s.max())
             if est_s.max() <= target:
                 break
             if basis.m >= max_dim:

@@ -5,7 +5,11 @@ scene's ``[units]`` values, E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s by default):
 
 - ``ensemble_members.csv``  one row per member: fit numbers, sizes, solver checks.
 - ``ensemble_fits.csv``     per (xi, mcs): mean and std over the members of G0/G_aff, G0 (Pa),
-  w* (simulation and rad/s), Gamma0, delta, tau_m (simulation and s), plateau variation.
+  w* two ways (the fit crossing and where G' = 1.5 G0, simulation and rad/s) and how many
+  members have them differ by more than a factor 2, the E_f-free ratio G0 / (nu w*) beside the
+  paper's, the E_f (and k per contact) that reproduce the paper's plateau and w* (t = 4^6, 4^9),
+  Gamma0, delta, tau_m (simulation and s; how many members have an interior peak, and the fast
+  peak of the mean density), plateau variation, floppy modes with bending and at kappa = 0.
 - ``ensemble_spectra.csv``  per (xi, mcs) and w: mean and std of G'/G_aff, G''/G_aff, Gamma, G' (Pa).
 - ``ensemble_relaxation.csv`` per (xi, mcs) and tau bin: mean and std of the relaxation-time
   histogram (modes per decade / 2N), with bending off when computed, and of IPR and PR per bin.
@@ -29,8 +33,11 @@ from . import __version__
 from .outputs import ExperimentalUnits, format_csv
 from .io.atomic import atomic_write_text
 
-FIT_NAMES = ("G0_over_G_aff", "G0_Pa", "omega_star", "omega_star_rad_per_s", "Gamma0", "delta",
-             "tau_m", "tau_m_s", "plateau_variation")
+FIT_NAMES = ("G0_over_G_aff", "G0_Pa", "omega_star", "omega_star_rad_per_s", "omega_star_rise",
+             "omega_star_rise_rad_per_s", "omega_star_disagree", "G0_over_nu_omega_star",
+             "G0_over_nu_omega_star_rise", "paper_G0_over_nu_omega_star", "E_f_for_paper_G0_Pa",
+             "E_f_for_paper_omega_star_Pa", "k_for_paper_G0_N_per_m", "Gamma0", "delta",
+             "tau_m", "tau_m_s", "plateau_variation", "n_floppy", "n_floppy_kappa0")
 
 
 def units_of(scene) -> ExperimentalUnits:
@@ -38,11 +45,28 @@ def units_of(scene) -> ExperimentalUnits:
     return ExperimentalUnits(u.young_modulus, u.bead_radius, u.viscosity)
 
 
-def member_fits(r, units: ExperimentalUnits) -> dict:
+def member_fits(r, units: ExperimentalUnits, *, drag: float = 1.0, E_f_sim: float = 1.0) -> dict:
+    """The fit numbers of one member; ``drag`` and ``E_f_sim`` the scene's zeta and fibre modulus
+    (for the E_f-free ratio and the calibrated E_f: :func:`nonaffine.verdicts.units_from_fit`)."""
+    from .verdicts import units_from_fit
+
+    u = units_from_fit(r.G0, r.omega_star, r.omega_star_rise, mcs=r.mcs, drag=drag, E_f_sim=E_f_sim,
+                       viscosity=units.viscosity, bead_radius=units.bead_radius)
     return {"G0_over_G_aff": r.G0 / r.G_aff, "G0_Pa": r.G0 * units.modulus_unit,
             "omega_star": r.omega_star, "omega_star_rad_per_s": r.omega_star / units.time_unit,
+            "omega_star_rise": r.omega_star_rise,
+            "omega_star_rise_rad_per_s": r.omega_star_rise / units.time_unit,
+            "omega_star_disagree": int(u.disagree), "G0_over_nu_omega_star": u.ratio_fit,
+            "G0_over_nu_omega_star_rise": u.ratio_rise, "paper_G0_over_nu_omega_star": u.paper_ratio,
+            "E_f_for_paper_G0_Pa": u.E_f_for_G0, "E_f_for_paper_omega_star_Pa": u.E_f_for_omega,
+            "k_for_paper_G0_N_per_m": u.k_for_G0,
             "Gamma0": r.Gamma0, "delta": r.delta, "tau_m": r.tau_m,
-            "tau_m_s": r.tau_m * units.time_unit, "plateau_variation": r.plateau_variation}
+            "tau_m_s": r.tau_m * units.time_unit, "plateau_variation": r.plateau_variation,
+            "n_floppy": r.n_floppy, "n_floppy_kappa0": r.n_floppy_kappa0}
+
+
+def _scene_fits(r, units, scene) -> dict:
+    return member_fits(r, units, drag=scene.physics.drag, E_f_sim=scene.network.fibre_modulus)
 
 
 def _mean_std(a, axis=0):
@@ -67,7 +91,10 @@ def _header(scene, what, units):
             "simulation units: l0 = 1, k = E_f l0 = 1, zeta = 1 unless the scene says otherwise; "
             "*_over_G_aff dimensionless; G_aff per member at its own configuration",
             f"drive balanced = {scene.drive.balance}; network.rigid = {scene.network.rigid}; "
-            f"bending_scale = {scene.physics.bending_scale:g}",
+            f"bending_scale = {scene.physics.bending_scale:g}"
+            + (" (1: the physical ratio c/k of the network or mapping)" if scene.physics.bending_scale == 1
+               else " (a sensitivity study around the physical ratio c/k, which is 1)"),
+            *([scene.network.mapping_summary()] if scene.network.mapping_summary() else []),
             units.describe()]
 
 
@@ -81,7 +108,7 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
     cols = {k: [] for k in ("xi", "mcs", "seed", "ok", "n_nodes", "n_top", "n_bottom", *FIT_NAMES,
                             "floppy_force_fraction", "error_estimate", "seconds")}
     for r in results:
-        f = member_fits(r, units) if r.ok else dict.fromkeys(FIT_NAMES, np.nan)
+        f = _scene_fits(r, units, scene) if r.ok else dict.fromkeys(FIT_NAMES, np.nan)
         row = {"xi": r.xi, "mcs": r.mcs, "seed": r.seed, "ok": int(r.ok), "n_nodes": r.n_nodes,
                "n_top": r.n_top, "n_bottom": r.n_bottom, **f,
                "floppy_force_fraction": r.floppy_force_fraction, "error_estimate": r.error_estimate,
@@ -96,11 +123,14 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
     fit_cols, spec_cols, relax_cols, curves = {}, {}, {}, []
     for (xi, mcs), members in groups(results).items():
         ok = [r for r in members if r.ok]
-        fits = {k: np.array([member_fits(r, units)[k] for r in ok]) for k in FIT_NAMES}
+        fits = {k: np.array([_scene_fits(r, units, scene)[k] for r in ok], float) for k in FIT_NAMES}
         row = {"xi": xi, "mcs": mcs, "n_members": len(ok), "n_failed": len(members) - len(ok)}
         for k in FIT_NAMES:
             m, s = _mean_std(fits[k]) if ok else (np.nan, np.nan)
             row[f"{k}_mean"], row[f"{k}_std"] = m, s
+        row["n_omega_star_disagree"] = int(np.nansum(fits["omega_star_disagree"])) if ok else 0
+        row["n_with_tau_m"] = int(np.isfinite(fits["tau_m"]).sum()) if ok else 0
+        row["tau_m_of_mean_density"] = _tau_m_of_mean(ok) if ok else np.nan
         for k, v in row.items():
             fit_cols.setdefault(k, []).append(v)
         if not ok:
@@ -123,7 +153,16 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
     atomic_write_text(files[-1], format_csv(fit_cols, _header(scene, "fit numbers", units) + [
         "G0, Gamma0: G', Gamma at the lowest swept frequency; delta, omega_star: power-law fit of "
         "the rise (observables.fit_spectrum); tau_m: interior maximum of the relaxation-time density "
-        "(observables.main_peak), NaN where a member's density has none (no interior peak)"]))
+        "(observables.main_peak), NaN where a member's density has none (no interior peak)",
+        "omega_star_rise: where G' = 1.5 G0 (verdicts.omega_at_rise); omega_star_disagree (mean: the "
+        "share of members) and n_omega_star_disagree: the two w* differ by more than a factor 2",
+        "G0_over_nu_omega_star = G0 [Pa] / (nu w* [rad/s]) = 3 pi G0 / (zeta w*) (simulation), free of "
+        "E_f and nu; paper_*: the paper's 700 Pa / (nu 240 rad/s) at t = 4^6, 400 / (nu 90) at 4^9 "
+        "(NaN at other t); E_f_for_paper_*_Pa: the E_f that reproduces the paper's plateau or w* "
+        "(fit crossing); k_for_paper_G0_N_per_m = E_f 2a (one contact / one layer of a fibre)",
+        "n_with_tau_m: members with an interior peak; tau_m_of_mean_density: main_peak of the group's "
+        "mean density (NaN where none); n_floppy, n_floppy_kappa0: floppy modes (translations "
+        "included) with bending and at kappa = 0 (NaN where not counted: KPM members, kappa0 off)"]))
     if curves:
         cat = lambda d: {k: np.concatenate(v) for k, v in d.items()}  # noqa: E731
         files.append(out_dir / "ensemble_spectra.csv")
@@ -141,6 +180,16 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
             files.append(out_dir / name)
             fn(files[-1], curves, units)
     return files
+
+
+def _tau_m_of_mean(ok) -> float:
+    """The fast interior peak of the mean relaxation-time density of ``ok`` (NaN where none)."""
+    from .observables import Histogram, main_peak
+
+    edges = ok[0].tau_edges_e
+    mean = np.nanmean(np.array([r.relaxation_b for r in ok], float), axis=0)
+    t = main_peak(Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), mean, ""))
+    return float("nan") if t is None else t
 
 
 def group_curves(ok, units) -> dict:

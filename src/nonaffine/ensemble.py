@@ -5,8 +5,9 @@
 - Members: every (xi, mcs, seed) of the scene's ``[ensemble]`` table (``seeds`` a count or a
   list; ``xi`` and ``mcs`` grids for peptide networks; each empty entry means the scene's own
   ``network`` value). A member is the scene with those three values put into ``[network]``.
-- Each member computes its network (``network.rigid`` honoured), the spectra G', G'', Gamma at
-  the scene's frequencies, the fit numbers (G0, Gamma0, w*, delta, tau_m), and, on common log
+- Each member computes its network (the peptide mapping of ``network.mapping``, then
+  ``network.rigid`` honoured), the spectra G', G'', Gamma at the scene's frequencies, the fit
+  numbers (G0, Gamma0, w* two ways, delta, tau_m), the floppy counts, and, on common log
   bins of tau (``ensemble.tau_min``, ``tau_max``, ``bins``), the relaxation-time histogram, the
   mean IPR and participation per bin, and with ``ensemble.kappa0`` the histogram with bending off.
   Histograms count modes per decade divided by the number of all modes 2N (floppy ones included),
@@ -51,7 +52,8 @@ from .errors import InputError, NonaffineError
 from .io.atomic import atomic_path, atomic_write_text
 from .scene import Scene
 
-FORMAT_VERSION = 2  # 2: tau_m is the interior maximum (observables.main_peak), NaN where none
+FORMAT_VERSION = 3  # 2: tau_m is the interior maximum (observables.main_peak), NaN where none;
+# 3: tau_m the fast interior peak, the second w* (G' = 1.5 G0), floppy counts, the mapping
 
 
 # ------------------------------------------------------------------------------------ members
@@ -101,6 +103,11 @@ class MemberResult:
     Arrays: ``omega_w``, ``G_storage_w``, ``G_loss_w``, ``nonaffinity_w`` (n_omega,);
     ``tau_edges_e`` (bins+1,); ``relaxation_b``, ``relaxation_kappa0_b``, ``ipr_b``,
     ``participation_b`` (bins,): modes per decade / 2N, and bin means (NaN for empty bins).
+    ``omega_star_rise``: the frequency where G' = 1.5 G0 (:func:`nonaffine.verdicts.omega_at_rise`),
+    beside ``omega_star`` (the fit crossing). ``n_floppy``, ``n_floppy_kappa0``: floppy modes
+    (the two translations included) with bending and with bending off, NaN where not counted
+    (the kappa = 0 control by KPM, or kappa0 off). ``mapping``: the peptide mapping and its
+    parameters (:meth:`nonaffine.scene.NetworkSpec.mapping_summary`), "" for other sources.
     """
 
     key: str
@@ -118,6 +125,7 @@ class MemberResult:
     G0: float = float("nan")
     Gamma0: float = float("nan")
     omega_star: float = float("nan")
+    omega_star_rise: float = float("nan")
     delta: float = float("nan")
     plateau_variation: float = float("nan")
     tau_m: float = float("nan")
@@ -125,6 +133,10 @@ class MemberResult:
     error_estimate: float = float("nan")
     solver: str = ""
     rigid_summary: str = ""
+    mapping: str = ""
+    n_dof: int = 0
+    n_floppy: float = float("nan")
+    n_floppy_kappa0: float = float("nan")
     seconds: float = 0.0
     computed_at: float = 0.0
     pid: int = 0
@@ -152,14 +164,19 @@ class MemberResult:
         with np.load(path, allow_pickle=False) as z:
             kw = {}
             for f in fields(cls):
+                if f.name not in z.files and f.name in _ADDED_FIELDS:
+                    continue  # a member of an older format: its fingerprint will not match
                 v = z[f.name]
                 kw[f.name] = v.item() if v.ndim == 0 else v
         for name in ("omega_w", "G_storage_w", "G_loss_w", "nonaffinity_w", "tau_edges_e",
                      "relaxation_b", "relaxation_kappa0_b", "ipr_b", "participation_b"):
-            if not isinstance(kw[name], np.ndarray):
+            if not isinstance(kw.get(name), np.ndarray):
                 kw[name] = None
         kw["ok"] = bool(kw["ok"])
         return cls(**kw)
+
+
+_ADDED_FIELDS = ("omega_star_rise", "mapping", "n_dof", "n_floppy", "n_floppy_kappa0")  # format 3
 
 
 def _nan_if_none(x) -> float:
@@ -183,6 +200,7 @@ def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
     from .analysis import analyse_scene
     from .run import build_network_with_report
     from .solvers.policy import Needs
+    from .verdicts import omega_at_rise
 
     net, rigid = build_network_with_report(sc)
     edges = tau_edges(sc)
@@ -195,14 +213,19 @@ def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
     relax0 = a.per_decade(edges, kappa0=True) if sc.ensemble.kappa0 else None
     fit = spectra.fit()
     hist = obs.Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), relax, "")
+    n_floppy = modes.n_floppy if (a.modes_complete or (~modes.floppy_a).any()) else float("nan")
+    n_floppy0 = (int(np.count_nonzero(~np.isfinite(a.kappa0_tau_a))) if a.kappa0_tau_a is not None
+                 else float("nan"))  # KPM (sparse members) does not count floppy modes
     return MemberResult(
         ok=True, n_nodes=net.n_nodes, n_bonds=net.n_bonds, n_top=int(net.top_n.size),
         n_bottom=int(net.bottom_n.size), G_aff=spectra.G_aff, G0=fit.G0, Gamma0=fit.Gamma0,
-        omega_star=fit.omega_star, delta=fit.delta, plateau_variation=fit.plateau_variation,
+        omega_star=fit.omega_star, omega_star_rise=omega_at_rise(spectra.omega_w, spectra.G_storage_w),
+        delta=fit.delta, plateau_variation=fit.plateau_variation,
         tau_m=_nan_if_none(obs.main_peak(hist)) if relax.any() else float("nan"),
         floppy_force_fraction=spectra.info.floppy_force_fraction,
         error_estimate=spectra.info.error_estimate, solver=spectra.info.solver,
         rigid_summary=rigid.summary() if rigid is not None else "",
+        mapping=sc.network.mapping_summary(), n_dof=net.n_dof, n_floppy=n_floppy, n_floppy_kappa0=n_floppy0,
         omega_w=spectra.omega_w, G_storage_w=spectra.G_storage_w, G_loss_w=spectra.G_loss_w,
         nonaffinity_w=spectra.nonaffinity_w, tau_edges_e=edges, relaxation_b=relax,
         relaxation_kappa0_b=relax0, ipr_b=obs.binned_mean(tau_a, ipr_a, edges).values,
@@ -227,8 +250,13 @@ def load_finished(scene: Scene, out_dir) -> dict[str, MemberResult]:
         except Exception as exc:  # a foreign or damaged file: name it
             raise InputError(f"{p}: not a readable ensemble member file ({exc})") from None
         if r.fingerprint != fingerprint(scene, m):
+            want = scene.network.mapping_summary()
+            if r.mapping != want and (r.mapping or want):
+                raise InputError(f"{p}: computed with {r.mapping or 'another member format'}, the scene "
+                                 f"asks for {want or 'no peptide mapping'}; use a fresh output folder")
             raise InputError(f"{p}: computed for a different scene (network, physics, drive, "
-                             "frequencies, solver or bins changed); use a fresh output folder")
+                             "frequencies, solver or bins changed, or an older member format); "
+                             "use a fresh output folder")
         done[m.key] = r
     return done
 

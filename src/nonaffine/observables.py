@@ -121,23 +121,23 @@ PEAK_RISE = 0.2  # a peak stands at least 20 % above the density on each side of
 
 
 def main_peak(hist: Histogram, *, rise: float = PEAK_RISE) -> float | None:
-    """tau_m: the dominant interior maximum of the density in log tau, or None where there is none.
+    """tau_m: the fast peak, the fastest interior maximum of the density in log tau, or None.
 
     The density (``hist.values``, per decade of tau) is read over its support, the bins from the
     first to the last non-empty one. Its two edge bins may be only partly covered by the modes
-    (common bins of an ensemble), so they never count as evidence of a rise. tau_m is the centre
-    of the highest bin ``k`` when
+    (common bins of an ensemble), so they never count as evidence of a rise. A bin ``k`` is a
+    peak when
 
-    - ``k`` is not an edge bin and its value is at least that of either edge bin (so a maximum at
-      the band edge, a monotonically falling or rising density, gives None), and
+    - ``k`` is not an edge bin, its value is at least that of the fast edge bin and higher than
+      every bin between the fast edge and ``k`` (so a maximum at the band edge, a falling
+      density, gives None, and so does a bump on a tail that falls from the band edge), and
     - the density rises into ``k``: some bin strictly between the fast edge and ``k`` lies below
       ``values[k] / (1 + rise)``, and falls after it: some bin strictly between ``k`` and the slow
-      edge lies below that too (a plateau gives None).
+      edge lies below that too before any bin is higher than ``k`` (a plateau gives None).
 
-    With one fast and one slow peak this is the fast peak when it is the higher one (the
-    paper's case); a slow peak that rises above a falling band edge is returned as the dominant
-    interior maximum. The result depends on the binning: a peak narrower than two bins is not
-    resolved and gives None.
+    tau_m is the centre of the fastest such bin: the fast peak also where a slow peak is higher
+    (issue 13: tau_m is the fast peak, never the band edge). The result depends on the binning:
+    a peak narrower than two bins is not resolved and gives None.
 
     Parameters
     ----------
@@ -156,16 +156,23 @@ def main_peak(hist: Histogram, *, rise: float = PEAK_RISE) -> float | None:
     if idx.size < 5:
         return None
     i0, i1 = int(idx[0]), int(idx[-1])
-    inner = np.where(np.isfinite(v[i0 + 1:i1]), v[i0 + 1:i1], -np.inf)
-    k = i0 + 1 + int(np.argmax(inner))
-    top = v[k]
-    if top < v[i0] or top < v[i1]:
-        return None
-    fast, slow = v[i0 + 1:k], v[k + 1:i1]
-    low = top / (1.0 + rise)
-    if not (fast.size and slow.size and np.nanmin(fast) < low and np.nanmin(slow) < low):
-        return None
-    return float(hist.centres[k])
+    w = np.where(np.isfinite(v), v, 0.0)
+    best = -np.inf  # highest interior bin so far, from the fast side
+    for k in range(i0 + 1, i1):
+        if not w[k] > best:
+            continue
+        best = w[k]
+        if w[k] < w[i0]:
+            continue
+        low = w[k] / (1.0 + rise)
+        if not w[i0 + 1:k].size or w[i0 + 1:k].min() >= low:
+            continue
+        after = w[k + 1:i1]
+        higher = np.flatnonzero(after > w[k])
+        stop = int(higher[0]) if higher.size else after.size
+        if stop and after[:stop].min() < low:
+            return float(hist.centres[k])
+    return None
 
 
 # ------------------------------------------------------------------------------ derived fits

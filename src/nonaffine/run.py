@@ -63,11 +63,11 @@ def _source_network(scene: Scene) -> Network:
                           intact_boundary=n.intact_boundary)
         return net.with_boundary(tol=n.boundary_tol) if n.boundary_tol >= 0 else net
     if n.source == "peptide":
-        from .generators.peptide import run_peptide_mc, snapshot_to_network
+        from .generators.peptide import map_snapshot, run_peptide_mc
 
         snap = run_peptide_mc(n.size, n.coverage, n.xi, [n.mcs], n.seed, psi_h=n.psi_h,
                               kernel=n.kernel)[-1]
-        net = snapshot_to_network(snap, E_f=n.fibre_modulus, lateral_ratio=n.lateral_ratio)
+        net = map_snapshot(snap, **n.mapping_parameters())  # contact or fibre (scene [network] mapping)
         return net.largest_component() if n.prune else net
     from .io.lammps_data import read_coefficients, read_lammps_data
 
@@ -189,7 +189,8 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
     if o.spectra:
         files.append(out_dir / "spectra.csv")
         write_spectra_csv(files[-1], spectra, source, units, rtol=scene.solver.rtol,
-                          extra=[rigidity.summary()] if rigidity is not None else ())
+                          extra=[x for x in (scene.network.mapping_summary(),
+                                             rigidity.summary() if rigidity is not None else "") if x])
     if o.modes and modes is not None:
         files.append(out_dir / "modes.csv")
         write_modes_csv(files[-1], modes, source)
@@ -216,6 +217,8 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
                  "timings": timings, "tau_m": _tau_m(dist),
                  "rtol": scene.solver.rtol,
                  "rigid_part": rigidity.summary() if rigidity is not None else "not asked for",
+                 **({"network_mapping": scene.network.mapping_parameters()}
+                    if scene.network.mapping_parameters() else {}),
                  "modes": ("all modes" if complete else f"the {modes.lambda_a.size} slowest modes")
                  if modes is not None else "not computed: no mode output asked for (outputs.modes, "
                  "figures relaxation / ipr) and the solver route makes none"}

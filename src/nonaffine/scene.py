@@ -29,7 +29,15 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
     mcs = 4096                # peptide: Monte Carlo steps before the snapshot         [4096]
     psi_h = 1.0               # peptide: hydrophobic bond strength, kT                 [1]
     fibre_modulus = 1.0       # peptide: E_f in simulation units (k = E_f l0)          [1]
-    lateral_ratio = 1.0       # peptide: hydrophobic-contact spring / hydrogen bond    [1]
+    lateral_ratio = 1.0       # peptide, contact mapping: hydrophobic-contact spring / hydrogen bond [1]
+    mapping = "contact"       # peptide: "contact" (every contact a spring) | "fibre" (bundles
+                              # as beams, crosslinks as shared nodes; docs/peptide_model.md) [contact]
+    crosslink = "hinged"      # fibre mapping: "hinged" | "welded" | "elastic"          [hinged]
+    crosslink_bending = 0.1   # fibre mapping, crosslink = "elastic" only (required there):
+                              # c_x, energy of an arm-angle change (c_x / 2) dphi^2
+    bundle = "coupled"        # fibre mapping: bending of n layers n^3 E_f / 12 ("coupled") or
+                              # n E_f / 12 ("decoupled")                                [coupled]
+    dangling = "keep"         # fibre mapping: "keep" | "trim" the ends beyond the outer crosslinks [keep]
     kernel = "metropolis"     # peptide: Monte Carlo kernel, or "rejection-free"       [metropolis]
     rigid = false             # keep only the rigid part: drop every node that moves in a
                               # non-trivial floppy mode (nonaffine.rigidity)           [false]
@@ -39,6 +47,8 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
     [physics]
     drag = 1.0                # zeta = 6 pi a nu, in simulation units                  [1]
     bending_scale = 1.0       # multiplies every bending constant (0: kappa = 0)       [1]
+                              # (1 is the physical ratio c/k the network or mapping gives;
+                              # other values are a sensitivity study around it, not a fit knob)
     hydrodynamics = "none"    # "none" (free-draining) | "rpy" (needs drive.balance)   [none]
     bead_radius = 0.5         # RPY bead radius a, simulation length units             [0.5]
 
@@ -129,6 +139,33 @@ class NetworkSpec:
     rigid: bool = False
     dimension: int = 0  # 0: from the data (file rule; 2 for triangular/peptide, 3 for fcc)
     nz: int = 4
+    mapping: str = "contact"  # peptide: generators.peptide.map_snapshot
+    crosslink: str = "hinged"
+    crosslink_bending: float | None = None  # required for crosslink = "elastic", else absent
+    bundle: str = "coupled"
+    dangling: str = "keep"
+
+    def mapping_parameters(self) -> dict:
+        """The peptide mapping and the parameters it uses (keyword arguments of
+        :func:`nonaffine.generators.peptide.map_snapshot`); {} for other sources."""
+        if self.source != "peptide":
+            return {}
+        if self.mapping == "contact":
+            return {"mapping": "contact", "E_f": self.fibre_modulus, "lateral_ratio": self.lateral_ratio}
+        out = {"mapping": "fibre", "E_f": self.fibre_modulus, "crosslink": self.crosslink,
+               "bundle": self.bundle, "dangling": self.dangling}
+        if self.crosslink == "elastic":
+            out["crosslink_bending"] = self.crosslink_bending
+        return out
+
+    def mapping_summary(self) -> str:
+        """One line naming the mapping and its parameters ("" for non-peptide sources)."""
+        p = self.mapping_parameters()
+        if not p:
+            return ""
+        rest = ", ".join(f"{k} = {v!r}" if isinstance(v, str) else f"{k} = {v:g}"
+                         for k, v in p.items() if k != "mapping")
+        return f"peptide mapping = {p['mapping']!r}: {rest}"
 
 
 @dataclass(frozen=True)
@@ -401,6 +438,52 @@ def _validate(scene: Scene) -> Scene:
     return scene
 
 
+MAPPINGS = ("contact", "fibre")  # generators.peptide.MAPPINGS (that import needs numba)
+FIBRE_KEYS = ("crosslink", "crosslink_bending", "bundle", "dangling")  # fibre mapping only
+CONTACT_KEYS = ("lateral_ratio",)  # contact mapping only
+FIBRE_CHOICES = {"crosslink": ("hinged", "welded", "elastic"), "bundle": ("coupled", "decoupled"),
+                 "dangling": ("keep", "trim")}  # generators.peptide_fibre.CROSSLINKS, BUNDLE_LAWS, DANGLING
+
+
+def _validate_mapping(scene: Scene, given: frozenset) -> Scene:
+    """The peptide mapping keys: known values, and no key that means nothing for the chosen
+    mapping (``given``: the keys the scene's [network] table names)."""
+    p, n = scene.source, scene.network
+    if n.mapping not in MAPPINGS:
+        raise SceneError(p, "network.mapping", f"must be 'contact' or 'fibre', got {n.mapping!r}")
+    if n.source != "peptide":
+        for key in ("mapping", *FIBRE_KEYS):
+            if key in given:
+                raise SceneError(p, f"network.{key}", f"applies to source = 'peptide' only, not {n.source!r}")
+        return scene
+    for key, choices in FIBRE_CHOICES.items():
+        if getattr(n, key) not in choices:
+            raise SceneError(p, f"network.{key}", f"must be one of {', '.join(map(repr, choices))}, "
+                             f"got {getattr(n, key)!r}")
+    if n.mapping == "contact":
+        for key in FIBRE_KEYS:
+            if key in given:
+                raise SceneError(p, f"network.{key}", "means nothing for mapping = 'contact' "
+                                 "(a fibre mapping key: set mapping = 'fibre')")
+        return scene
+    for key in CONTACT_KEYS:
+        if key in given:
+            raise SceneError(p, f"network.{key}", "means nothing for mapping = 'fibre' (a contact "
+                             "mapping key: bundle stiffness follows from fibre_modulus and bundle)")
+    if n.prune:
+        raise SceneError(p, "network.prune", "means nothing for mapping = 'fibre' (the fibre mapping "
+                         "keeps one connected spanning part already)")
+    if n.crosslink == "elastic":
+        if n.crosslink_bending is None:
+            raise SceneError(p, "network.crosslink_bending", "is required for crosslink = 'elastic' "
+                             "(c_x, energy of an arm-angle change (c_x / 2) dphi^2)")
+        _ranges(p, [("network.crosslink_bending", n.crosslink_bending, 0.0, None, False, True)])
+    elif n.crosslink_bending is not None:
+        raise SceneError(p, "network.crosslink_bending", f"means nothing for crosslink = {n.crosslink!r} "
+                         "(only an 'elastic' crosslink has a bending stiffness)")
+    return scene
+
+
 def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Scene:
     """Parse and validate a scene from TOML text."""
     try:
@@ -415,7 +498,8 @@ def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Sce
             raise SceneError(source, table, f"unknown table (known: {', '.join(_TABLES)})")
         cls = _TABLES[table].default_factory
         kwargs[table] = _build(source, table, cls, value)
-    return _validate(Scene(**kwargs, source=source, text=text, base_dir=base_dir))
+    scene = _validate(Scene(**kwargs, source=source, text=text, base_dir=base_dir))
+    return _validate_mapping(scene, frozenset(data.get("network", {})))
 
 
 def load_scene(path=None) -> Scene:

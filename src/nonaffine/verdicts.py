@@ -286,15 +286,30 @@ def units_comparison(omega_w, G_w, *, mcs: int = 4**6, drag: float = 1.0, E_f_si
     from .observables import fit_spectrum
 
     fit = fit_spectrum(omega_w, G_w)
-    G0 = float(fit.G0)
-    w_fit = float(fit.omega_star)
-    w_rise = omega_at_rise(omega_w, G_w)
+    return units_from_fit(float(fit.G0), float(fit.omega_star), omega_at_rise(omega_w, G_w), mcs=mcs,
+                          drag=drag, E_f_sim=E_f_sim, viscosity=viscosity, bead_radius=bead_radius)
+
+
+def units_from_fit(G0: float, omega_star_fit: float, omega_star_rise: float, *, mcs: int = 4**6,
+                   drag: float = 1.0, E_f_sim: float = 1.0, viscosity: float = 1e-3,
+                   bead_radius: float = 1e-8) -> UnitsComparison:
+    """:class:`UnitsComparison` from a sweep's plateau ``G0`` and its two w* (simulation units).
+
+    The paper's numbers exist at t = 4^6 and 4^9 only: at other ``mcs`` the paper ratio and the
+    calibrated E_f are NaN.
+    """
+    G0, w_fit, w_rise = float(G0), float(omega_star_fit), float(omega_star_rise)
     ratio = lambda w: 3 * np.pi * G0 / (w * drag) if w > 0 else float("nan")  # noqa: E731
-    G_paper, w_paper = PAPER_G0_PA[mcs], PAPER_OMEGA_STAR[mcs]
-    E_G = G_paper * E_f_sim / G0 if G0 > 0 else float("nan")
-    E_w = w_paper * 3 * np.pi * viscosity * E_f_sim / (w_fit * drag) if w_fit > 0 else float("nan")
-    both = np.isfinite(w_fit) and np.isfinite(w_rise)
-    disagree = bool(both and max(w_fit / w_rise, w_rise / w_fit) > W_STAR_DISAGREE)
+    nan = float("nan")
+    G_paper, w_paper = PAPER_G0_PA.get(int(mcs), nan), PAPER_OMEGA_STAR.get(int(mcs), nan)
+    E_G = G_paper * E_f_sim / G0 if G0 > 0 else nan
+    E_w = w_paper * 3 * np.pi * viscosity * E_f_sim / (w_fit * drag) if w_fit > 0 else nan
     return UnitsComparison(G0, w_fit, w_rise, ratio(w_fit), ratio(w_rise),
                            G_paper / (viscosity * w_paper), E_G, E_w, E_G * 2 * bead_radius,
-                           disagree)
+                           omega_star_disagree(w_fit, w_rise))
+
+
+def omega_star_disagree(w_fit: float, w_rise: float) -> bool:
+    """The two w* differ by more than ``W_STAR_DISAGREE`` (False where either is missing)."""
+    both = np.isfinite(w_fit) and np.isfinite(w_rise) and w_fit > 0 and w_rise > 0
+    return bool(both and max(w_fit / w_rise, w_rise / w_fit) > W_STAR_DISAGREE)

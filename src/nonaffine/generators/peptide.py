@@ -41,12 +41,13 @@ from .peptide_mapping import largest_block, lattice_contacts, snapshot_to_networ
 from .peptide_snapshot import LatticeSnapshot
 from .peptide_stats import StructureStats, structure_stats  # noqa: F401
 
-__all__ = ["KERNELS", "LatticeSnapshot", "StructureStats", "generate_peptide", "largest_block",
+__all__ = ["KERNELS", "MAPPINGS", "LatticeSnapshot", "map_snapshot", "StructureStats", "generate_peptide", "largest_block",
            "lattice_contacts", "n_peptides_for", "run_peptide_mc", "snapshot_paths", "snapshot_to_network",
            "structure_stats"]
 
 CHUNK_MOVES = 1 << 22  # moves per compiled call: keeps the progress bar alive
 KERNELS = ("metropolis", "rejection-free")  # docs/peptide_model.md, "Kernels"
+MAPPINGS = ("contact", "fibre")  # docs/peptide_model.md, "Mappings"
 
 
 def _mc():
@@ -152,6 +153,40 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
 
 
 # ------------------------------------------------------------------------------------------------
+def map_snapshot(snap: LatticeSnapshot, mapping: str = "contact", *, E_f: float = 1.0,
+                 lateral_ratio: float | None = None, prune: bool = False, crosslink: str | None = None,
+                 crosslink_bending: float | None = None, bundle: str | None = None,
+                 dangling: str | None = None):
+    """A snapshot's elastic network by the chosen mapping (docs/peptide_model.md, "Mappings").
+
+    ``"contact"``: :func:`snapshot_to_network` (every contact a central spring, ``lateral_ratio``
+    and ``prune`` = largest biconnected block). ``"fibre"``:
+    :func:`nonaffine.generators.peptide_fibre.fibre_network` (bundles as beams, crosslinks as
+    shared nodes: ``crosslink``, ``crosslink_bending``, ``bundle``, ``dangling``). ``E_f`` is the
+    fibre modulus of both. A parameter of the other mapping is an InputError (it would mean
+    nothing); None means the mapping's default.
+    """
+    if mapping not in MAPPINGS:
+        raise InputError(f"mapping must be one of {', '.join(MAPPINGS)}, got {mapping!r}")
+    fibre = {"crosslink": crosslink, "crosslink_bending": crosslink_bending, "bundle": bundle,
+             "dangling": dangling}
+    if mapping == "contact":
+        given = [k for k, v in fibre.items() if v is not None]
+        if given:
+            raise InputError(f"{', '.join(given)} apply to the fibre mapping only, not mapping = 'contact'")
+        return snapshot_to_network(snap, E_f=E_f, prune=prune,
+                                   lateral_ratio=1.0 if lateral_ratio is None else lateral_ratio)
+    if lateral_ratio is not None:
+        raise InputError("lateral_ratio applies to the contact mapping only, not mapping = 'fibre'")
+    if prune:
+        raise InputError("prune (largest biconnected block) applies to the contact mapping only; "
+                         "the fibre mapping has dangling = 'trim'")
+    from .peptide_fibre import fibre_network
+
+    kw = {k: v for k, v in fibre.items() if v is not None and k != "crosslink_bending"}
+    return fibre_network(snap, E_f=E_f, crosslink_bending=crosslink_bending, **kw)
+
+
 def snapshot_paths(out, times) -> list[Path]:
     """Output file per snapshot: ``out`` itself for one time, ``STEM_t{T}SUFFIX`` for several."""
     out = Path(out)
@@ -163,13 +198,14 @@ def snapshot_paths(out, times) -> list[Path]:
 def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=None,
                      seed: int = 0, out="peptide.data", *, psi_h: float = 1.0, E_f: float = 1.0,
                      prune: bool = False, rigid: bool = False, progress: bool = False,
-                     kernel: str = "metropolis") -> list[Path]:
+                     kernel: str = "metropolis", mapping: str = "contact", fibre=None) -> list[Path]:
     """Run the model, map each snapshot to a network, write one LAMMPS data file per snapshot.
 
     The snapshot times are ``snapshots`` (each at most ``mcs``) together with ``mcs``. Nothing
-    is written unless every snapshot has a spanning cluster. ``E_f`` and ``prune`` are passed
-    to :func:`snapshot_to_network`; ``rigid`` then keeps only the rigid part of each network
-    (:func:`nonaffine.rigidity.rigid_part`: no floppy mode but the two translations).
+    is written unless every snapshot has a spanning cluster. ``mapping``, ``E_f``, ``prune`` and
+    ``fibre`` (a dict of the fibre mapping's parameters: crosslink, crosslink_bending, bundle,
+    dangling) are passed to :func:`map_snapshot`; ``rigid`` then keeps only the rigid part of
+    each network (:func:`nonaffine.rigidity.rigid_part`: no floppy mode but the two translations).
 
     Returns
     -------
@@ -177,6 +213,12 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     """
     from ..io.lammps_data import write_lammps_data
 
+    if mapping not in MAPPINGS:
+        raise InputError(f"mapping must be one of {', '.join(MAPPINGS)}, got {mapping!r}")
+    fibre = dict(fibre or {})
+    unknown = set(fibre) - {"crosslink", "crosslink_bending", "bundle", "dangling"}
+    if unknown:
+        raise InputError(f"unknown fibre mapping parameters: {', '.join(sorted(unknown))}")
     mcs = _check_int("mcs", mcs)
     extra = [] if snapshots is None else [_check_int("snapshot time", t) for t in snapshots]
     late = [t for t in extra if t > mcs]
@@ -185,7 +227,7 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     times = sorted(set(extra) | {mcs})
     snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress,
                            kernel=kernel)
-    nets = [snapshot_to_network(s, E_f=E_f, prune=prune) for s in snaps]
+    nets = [map_snapshot(s, mapping, E_f=E_f, prune=prune, **fibre) for s in snaps]
     if rigid:
         from ..rigidity import rigid_part
 

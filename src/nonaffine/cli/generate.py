@@ -94,6 +94,17 @@ def _register_peptide(gsub) -> None:
     p.add_argument("--kernel", default="metropolis", choices=kernels,
                    help="Monte Carlo kernel: Metropolis attempts, or the rejection-free n-fold way "
                         "(same process in distribution, faster once few moves are accepted)")
+    p.add_argument("--mapping", default="contact", choices=("contact", "fibre"),
+                   help="contact: every contact a spring; fibre: bundles as beams, crosslinks as shared "
+                        "nodes (docs/peptide_model.md, 'Mappings')")
+    p.add_argument("--crosslink", choices=("hinged", "welded", "elastic"),
+                   help="fibre mapping: angular constraint at a crosslink [hinged]")
+    p.add_argument("--crosslink-bending", type=non_negative, metavar="C_X",
+                   help="fibre mapping, --crosslink elastic (required there): crosslink bending c_x")
+    p.add_argument("--bundle", choices=("coupled", "decoupled"),
+                   help="fibre mapping: bundle bending n^3 E_f / 12 (coupled) or n E_f / 12 [coupled]")
+    p.add_argument("--dangling", choices=("keep", "trim"),
+                   help="fibre mapping: keep or trim the fibre ends beyond the outer crosslinks [keep]")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -151,9 +162,30 @@ def cmd_generate_peptide(args) -> int:
     problem = memory_problem(lattice_bytes(size * size * args.coverage), f"a gel of {size} x {size} sites")
     if problem:
         raise InputError(f"--size {size}: {problem}")
+    fibre = _fibre_options(args)
     paths = generate_peptide(size, args.coverage, args.xi, args.mcs, args.snapshots, args.seed, out,
                              psi_h=args.psi_h, E_f=args.young, prune=args.prune_dangling, rigid=args.rigid,
-                             progress=not args.no_progress and progress_enabled(args), kernel=args.kernel)
+                             progress=not args.no_progress and progress_enabled(args), kernel=args.kernel,
+                             mapping=args.mapping, fibre=fibre)
     for p in paths:
         print(p)  # the command's result: the files written, one per line on stdout
     return 0
+
+
+def _fibre_options(args) -> dict:
+    """The fibre mapping's options given (checked before any work: each means nothing for the
+    contact mapping, and an elastic crosslink needs its bending stiffness)."""
+    given = {k: getattr(args, k) for k in ("crosslink", "crosslink_bending", "bundle", "dangling")
+             if getattr(args, k) is not None}
+    if args.mapping == "contact":
+        if given:
+            opt = "--" + next(iter(given)).replace("_", "-")
+            raise InputError(f"{opt} means nothing for --mapping contact (a fibre mapping option)")
+        return {}
+    if args.prune_dangling:
+        raise InputError("--prune-dangling means nothing for --mapping fibre (use --dangling trim)")
+    if given.get("crosslink") == "elastic" and "crosslink_bending" not in given:
+        raise InputError("--crosslink elastic needs --crosslink-bending C_X")
+    if "crosslink_bending" in given and given.get("crosslink") != "elastic":
+        raise InputError("--crosslink-bending means nothing without --crosslink elastic")
+    return given

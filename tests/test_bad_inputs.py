@@ -358,6 +358,19 @@ PEPTIDE_OPTS = [
     ({"--young": "inf"}, ["young"]),
     ({"--snapshots": "9"}, ["snapshot"]),
     ({"--snapshots": "-1"}, ["snapshots"]),
+    # the peptide mapping (issue 13)
+    ({"--mapping": "beads"}, ["mapping"]),
+    ({"--crosslink": "welded"}, ["crosslink", "contact"]),
+    ({"--bundle": "decoupled"}, ["bundle", "contact"]),
+    ({"--dangling": "trim"}, ["dangling", "contact"]),
+    ({"--crosslink-bending": "0.1"}, ["crosslink-bending", "contact"]),
+    ({"--mapping": "fibre", "--crosslink": "glued"}, ["crosslink"]),
+    ({"--mapping": "fibre", "--crosslink": "elastic"}, ["crosslink-bending"]),
+    ({"--mapping": "fibre", "--crosslink": "elastic", "--crosslink-bending": "-1"}, ["crosslink-bending"]),
+    ({"--mapping": "fibre", "--crosslink": "elastic", "--crosslink-bending": "nan"}, ["crosslink-bending"]),
+    ({"--mapping": "fibre", "--crosslink-bending": "0.1"}, ["crosslink-bending"]),
+    ({"--mapping": "fibre", "--bundle": "solid"}, ["bundle"]),
+    ({"--mapping": "fibre", "--dangling": "cut"}, ["dangling"]),
 ]
 
 
@@ -423,6 +436,29 @@ SCENES = [
     ("[network]\nsource = 'peptide'\nfibre_modulus = 0.0\n", "network.fibre_modulus"),
     ("[network]\nsource = 'peptide'\nfibre_modulus = nan\n", "network.fibre_modulus"),
     ("[network]\nlateral_ratio = nan\n", "network.lateral_ratio"),
+    # the peptide mapping (issue 13): unknown values, and keys that mean nothing for the mapping
+    ("[network]\nsource = 'peptide'\nmapping = 'beads'\n", "network.mapping"),
+    ("[network]\nsource = 'peptide'\nmapping = 1\n", "network.mapping"),
+    ("[network]\nmapping = 'fibre'\n", "network.mapping"),  # triangular source
+    ("[network]\ncrosslink = 'welded'\n", "network.crosslink"),  # triangular source
+    ("[network]\nsource = 'peptide'\ncrosslink = 'welded'\n", "network.crosslink"),  # contact
+    ("[network]\nsource = 'peptide'\nbundle = 'decoupled'\n", "network.bundle"),  # contact
+    ("[network]\nsource = 'peptide'\ndangling = 'trim'\n", "network.dangling"),  # contact
+    ("[network]\nsource = 'peptide'\ncrosslink_bending = 0.1\n", "network.crosslink_bending"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'glued'\n", "network.crosslink"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\nbundle = 'solid'\n", "network.bundle"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ndangling = 'cut'\n", "network.dangling"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\nlateral_ratio = 0.5\n", "network.lateral_ratio"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\nprune = true\n", "network.prune"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\n",
+     "network.crosslink_bending"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = -1.0\n",
+     "network.crosslink_bending"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = nan\n",
+     "network.crosslink_bending"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'welded'\ncrosslink_bending = 0.1\n",
+     "network.crosslink_bending"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink_bending = 0.1\n", "network.crosslink_bending"),
     ("[network]\nlateral_ratio = -1.0\n", "network.lateral_ratio"),
     ("[network]\nsource = 'file'\n", "network.path"),
     ("[network]\nsource = 'file'\npath = 'missing.data'\n", "missing.data"),

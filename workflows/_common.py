@@ -48,7 +48,29 @@ def parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="dask LocalCluster workers (default: one per core)")
     p.add_argument("--scheduler", help="address of a running dask scheduler")
     p.add_argument("--serial", action="store_true", help="no dask: compute in this process")
+    m = p.add_argument_group("peptide mapping (docs/peptide_model.md, 'Mappings')")
+    m.add_argument("--mapping", choices=("contact", "fibre"), default="contact",
+                   help="contact: every contact a spring (default); fibre: bundles as beams")
+    m.add_argument("--crosslink", choices=("hinged", "welded", "elastic"), help="fibre mapping [hinged]")
+    m.add_argument("--crosslink-bending", type=float, metavar="C_X", help="fibre mapping, elastic crosslinks")
+    m.add_argument("--bundle", choices=("coupled", "decoupled"), help="fibre mapping [coupled]")
+    m.add_argument("--dangling", choices=("keep", "trim"), help="fibre mapping [keep]")
     return p
+
+
+def mapping_lines(args) -> tuple[str, str]:
+    """(scene [network] lines, folder suffix) of the mapping options; ("", "") for the contact
+    mapping with no fibre option (the scenes and member stores of before stay as they were).
+    The scene's own validation refuses fibre options with the contact mapping."""
+    keys = {k: getattr(args, k, None) for k in ("crosslink", "crosslink_bending", "bundle", "dangling")}
+    keys = {k: v for k, v in keys.items() if v is not None}
+    mapping = getattr(args, "mapping", "contact")
+    if mapping == "contact" and not keys:
+        return "", ""
+    lines = f'mapping = "{mapping}"\n' + "".join(
+        f'{k} = "{v}"\n' if isinstance(v, str) else f"{k} = {v!r}\n" for k, v in keys.items())
+    tag = "_" + "_".join([mapping, *(str(v) for v in keys.values())])
+    return lines, tag
 
 
 def mode_of(args) -> str:
@@ -90,6 +112,17 @@ bins = {bins}
 
 def run(args, name: str, text: str):
     """Run (or resume) the ensemble ``name`` under ``args.out``; returns (scene, EnsembleRun)."""
+    from nonaffine.errors import SceneError
+
+    lines, tag = mapping_lines(args)
+    if lines:  # the mapping replaces the contact mapping's pruning (the fibre mapping has none)
+        text = text.replace("prune = true\n", lines if "fibre" in lines else "prune = true\n" + lines, 1)
+        name += tag
+    try:
+        scene = parse_scene(text, source=f"{name}.toml")
+    except SceneError as exc:  # e.g. a fibre option with the contact mapping: before any file
+        print(f"nonaffine: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
     out = Path(args.out) / f"ensemble_{name}"
     out.mkdir(parents=True, exist_ok=True)
     path = out.parent / f"{name}.toml"

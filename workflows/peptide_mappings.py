@@ -42,7 +42,10 @@ MAPPINGS = {
     "contact": lambda s: snapshot_to_network(s, prune=True),
     "fibre-hinged": lambda s: fibre_network(s, crosslink="hinged"),
     "fibre-welded": lambda s: fibre_network(s, crosslink="welded"),
+    # not in the default set: layers that slide freely, c = n E_f / 12 (the lower bound)
+    "fibre-welded-decoupled": lambda s: fibre_network(s, crosslink="welded", bundle="decoupled"),
 }
+DEFAULT_MAPPINGS = ("contact", "fibre-hinged", "fibre-welded")
 OMEGA = np.logspace(-9, 2, 45)
 BANDS = ((0, 1), (1, 10), (10, 100), (100, np.inf))
 
@@ -84,7 +87,7 @@ SUMMARY = ("nodes", "mean_degree", "G0_over_Gaff", "w_star_fit", "w_star_rise", 
 def summarise(rows) -> str:
     """Medians over the successful members of each (mapping, age), as CSV text."""
     out = ["mapping,mcs,n_ok,n_failed,w_star_disagree," + ",".join(f"median_{k}" for k in SUMMARY)]
-    for name in MAPPINGS:
+    for name in dict.fromkeys(r["mapping"] for r in rows):
         for t in TIMES:
             rs = [r for r in rows if r["mapping"] == name and int(r["mcs"]) == t]
             ok = [r for r in rs if int(r["ok"])]
@@ -111,6 +114,8 @@ def main(argv=None) -> int:
     p.add_argument("--size", type=int, help="lattice side (default 40 with --quick, else 64)")
     p.add_argument("--seeds", type=int, help="seeds 1..S (default 10)")
     p.add_argument("--out", default="peptide_mappings_out", help="output folder")
+    p.add_argument("--mappings", default=",".join(DEFAULT_MAPPINGS),
+                   help=f"comma-separated subset of {', '.join(MAPPINGS)} (default: %(default)s)")
     p.add_argument("--summarise", metavar="MEMBERS_CSV",
                    help="only print the medians of an existing members.csv")
     args = p.parse_args(argv)
@@ -119,6 +124,11 @@ def main(argv=None) -> int:
             rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
         print(summarise(rows))
         return 0
+    names = [m for m in args.mappings.split(",") if m]
+    bad = [m for m in names if m not in MAPPINGS]
+    if bad or not names:
+        p.exit(2, f"nonaffine: error: --mappings: unknown {', '.join(bad) or '(none given)'} "
+                  f"(known: {', '.join(MAPPINGS)})\n")
     size = args.size or (40 if args.quick else 64)
     seeds = range(1, (args.seeds or 10) + 1)
     out = Path(args.out)
@@ -127,7 +137,7 @@ def main(argv=None) -> int:
     for seed in seeds:
         snaps = run_peptide_mc(size, 0.525, 10.0, list(TIMES), seed=seed, kernel="rejection-free")
         for snap in snaps:
-            for name in MAPPINGS:
+            for name in names:
                 row, me = member(snap, name)
                 rows.append(row)
                 if me is not None:
@@ -146,7 +156,7 @@ def main(argv=None) -> int:
     w.writerows(rows)
     atomic_write_text(out / "members.csv", buf.getvalue())
     vrows = []
-    for name in MAPPINGS:
+    for name in names:
         for t in TIMES:
             ms = [m for (n, tt, _), m in modes.items() if n == name and tt == t]
             if not ms:

@@ -364,3 +364,39 @@ def test_ensemble_member_tau_m_is_the_fast_peak(monkeypatch, tmp_path):
         nz = np.flatnonzero(r.relaxation_b > 0)
         k = int(np.argmin(abs(h.centres - want)))
         assert nz[0] < k < nz[-1]
+
+
+# ----------------------------------------------------------------------------- workflows
+def _common():
+    import importlib
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflows"))
+    try:
+        return importlib.import_module("_common")
+    finally:
+        sys.path.pop(0)
+
+
+def test_workflow_mapping_options_make_a_fibre_scene_in_its_own_folder():
+    C = _common()
+    p = C.parser("x")
+    lines, tag = C.mapping_lines(p.parse_args(["--out", "o"]))
+    assert (lines, tag) == ("", "")  # the contact scenes and stores of before, unchanged
+    args = p.parse_args(["--out", "o", "--mapping", "fibre", "--crosslink", "elastic", "--crosslink-bending", "0.5"])
+    lines, tag = C.mapping_lines(args)
+    text = C.peptide_scene(40, [10.0], [4096], 2).replace("prune = true\n", lines, 1)
+    n = parse_scene(text).network
+    assert (n.mapping, n.crosslink, n.crosslink_bending, n.prune) == ("fibre", "elastic", 0.5, False)
+    assert tag == "_fibre_elastic_0.5"
+
+
+def test_workflow_refuses_fibre_options_with_the_contact_mapping(tmp_path, capsys):
+    C = _common()
+    args = C.parser("x").parse_args(["--out", str(tmp_path / "o"), "--crosslink", "welded"])
+    with pytest.raises(SystemExit) as exc:
+        C.run(args, "t", C.peptide_scene(40, [10.0], [4096], 2))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and "network.crosslink" in err[0]
+    assert not (tmp_path / "o").exists()

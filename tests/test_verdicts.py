@@ -156,3 +156,14 @@ def test_units_flags_disagreeing_omega_star():
     u = units_comparison(w, G)
     assert u.disagree
     assert omega_at_rise(w, np.full(w.size, 1.0)) != omega_at_rise(w, np.full(w.size, 1.0))  # NaN
+
+
+def test_fast_peak_at_the_band_edge_is_reported_as_such():
+    """The kernel estimate makes a peak of a density that falls from the band edge; the verdict
+    says whether its fast peak is an interior maximum (observables.main_peak) or that edge."""
+    rng = np.random.default_rng(3)
+    tau, _ = _two_peaks()
+    assert bimodal_verdict(tau, tau).fast_interior
+    edge = 10 ** rng.exponential(0.8, 4000)  # highest at tau = 1, the fastest mode, then falling
+    v = bimodal_verdict(edge, edge)
+    assert not v.fast_interior and "band edge" in v.reason

@@ -25,6 +25,9 @@ It is reported, not used: on the small Broedersz lattices of the tests (12-24 wi
 nodes) the real second peak has 3-4 sigma and so do the worst noise wiggles of the flat tail,
 so no threshold separates them there; pooled ensembles at the paper's size have 10-100 times
 more modes in the tail. Read a verdict that holds with significance below 5 as unresolved.
+Also reported, not used: ``fast_interior``, whether the fast peak is an interior maximum of
+the density (tau_m of :func:`nonaffine.observables.main_peak`) or the band edge, which the
+kernel estimate turns into a peak too (:func:`fast_peak_is_interior`).
 
 **"Softens with age"** (:func:`softening_verdict`). Per seed the log ratio
 ``ln(G0(t_late) / G0(t_early))`` (both ages of one Monte Carlo run, so the pairs are paired);
@@ -131,6 +134,7 @@ class BimodalVerdict:
     slow_weight_kappa0: float
     peaks: tuple
     significance: float = float("nan")
+    fast_interior: bool = False  # the fast peak is an interior maximum, not the band edge
 
     @property
     def loss(self) -> float:
@@ -158,11 +162,13 @@ def bimodal_verdict(tau_a, tau0_a, *, n_modes: int | None = None) -> BimodalVerd
     if not big:
         return BimodalVerdict(False, "no peak holds 5 % of the modes", nan, nan, nan, nan, tuple(peaks))
     fast = big[0]
+    interior = fast_peak_is_interior(tau, n, fast.tau)
+    edge = "" if interior else " (the band edge: no interior fast peak)"
     slow = [p for p in big if p.tau > SLOW_FACTOR * fast.tau]
     if not slow:
         return BimodalVerdict(False, f"no peak holding >= {MIN_WEIGHT:.0%} of the modes at tau > "
-                              f"{SLOW_FACTOR:g} x the fast peak ({fast.tau:.3g})", fast.tau, nan, nan,
-                              nan, tuple(peaks))
+                              f"{SLOW_FACTOR:g} x the fast peak ({fast.tau:.3g}{edge})", fast.tau, nan, nan,
+                              nan, tuple(peaks), fast_interior=interior)
     s = max(slow, key=lambda p: p.weight)
     t0 = tau0[np.isfinite(tau0) & (tau0 > 0)]
     w0 = np.count_nonzero((t0 >= s.lo) & (t0 < s.hi)) / max(n, 1)
@@ -173,11 +179,31 @@ def bimodal_verdict(tau_a, tau0_a, *, n_modes: int | None = None) -> BimodalVerd
     dip = float(dens[between].min()) if between.any() else top
     rk = 1.0 / (2.0 * np.sqrt(np.pi))
     z = (top - dip) / np.sqrt(max(top + dip, 1e-300) * rk / (max(n, 1) * BANDWIDTH_DECADES))
-    reason = (f"slow peak at tau = {s.tau:.3g} ({s.weight:.1%} of the modes in "
+    reason = (f"fast peak at tau = {fast.tau:.3g}{edge}; "
+              f"slow peak at tau = {s.tau:.3g} ({s.weight:.1%} of the modes in "
               f"[{s.lo:.3g}, {s.hi:.3g})) keeps {w0:.1%} at kappa = 0: "
               + ("loses >= 80 %" if ok else "loses less than 80 %"))
     return BimodalVerdict(bool(ok), reason, fast.tau, s.tau, s.weight, float(w0), tuple(peaks),
-                          float(z))
+                          float(z), fast_interior=interior)
+
+
+def fast_peak_is_interior(tau_a, n_modes: int, fast_tau: float) -> bool:
+    """Is the kernel estimate's fast peak at ``fast_tau`` an interior maximum (tau_m of
+    :func:`nonaffine.observables.main_peak` on bins of ``BANDWIDTH_DECADES`` over the support,
+    within two bandwidths of it), rather than the band edge smoothed by the kernel? Reported
+    with the verdict (a slow peak measured against a band edge is not against a fast peak);
+    the verdict's criterion itself is unchanged."""
+    from .observables import main_peak, relaxation_time_distribution
+
+    tau = np.asarray(tau_a, float)
+    x = np.log10(tau[np.isfinite(tau) & (tau > 0)])
+    if x.size < 5 or not np.isfinite(fast_tau):
+        return False
+    nb = max(5, int(np.ceil((x.max() - x.min()) / BANDWIDTH_DECADES)))
+    edges = np.logspace(x.min(), x.max(), nb + 1)
+    edges[0], edges[-1] = edges[0] * (1 - 1e-12), edges[-1] * (1 + 1e-12)
+    tm = main_peak(relaxation_time_distribution(tau, edges=edges))
+    return tm is not None and abs(np.log10(tm) - np.log10(fast_tau)) <= 2 * BANDWIDTH_DECADES
 
 
 @dataclass(frozen=True)

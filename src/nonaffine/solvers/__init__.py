@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from . import direct, krylov, modal, pencil, policy
 from .base import Response, SolveInfo
+from .deflation import deflating
 from .policy import AUTO_MODAL_MAX_DOF, KRYLOV_MIN_RTOL, Needs, Route, choose_route
 
 
@@ -27,8 +28,11 @@ def _auto(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis
 
 
 #: name -> solve(problem, omega_w, *, rtol, progress, basis) -> Response ("auto" asks the policy).
-SOLVERS = {"auto": _auto, "modal": modal.solve, "direct": direct.solve, "krylov": krylov.solve,
-           "pencil": pencil.solve}
+#: Every route solves on the complement of the rigid translations when the drive has no net force
+#: (:mod:`.deflation`: exact, and it keeps round-off on them out of the read-out).
+SOLVERS = {"auto": _auto, **{name: deflating(route) for name, route in
+                             (("modal", modal.solve), ("direct", direct.solve), ("krylov", krylov.solve),
+                              ("pencil", pencil.solve))}}
 
 
 def choose_solver(name: str, n_dof: int, rtol: float = 1e-6) -> str:

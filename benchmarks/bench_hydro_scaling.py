@@ -81,7 +81,7 @@ def main(argv=None):
         fr.mobility_operator(net.n_dof)
         t_tab = time.perf_counter() - t
         t = time.perf_counter()
-        U, info, _ = hydro_krylov.solve(H, dr.f_d, omega_w, mobility=fr, rtol=args.rtol, read_d=dr.r_d)
+        U, info, _ = hydro_krylov.solve_arrays(H, dr.f_d, omega_w, mobility=fr, rtol=args.rtol, read_d=dr.r_d)
         t_hk = time.perf_counter() - t
         last = t_hk
         dense, err = "-", "-"
@@ -109,7 +109,7 @@ def peptide(rtol):
     Up, _, _ = pencil.solve_arrays(H, dr.f_d, omega_w, mobility=fr, dimension=2)
     t_p = time.perf_counter() - t
     t = time.perf_counter()
-    U, info, _ = hydro_krylov.solve(H, dr.f_d, omega_w, mobility=fr, rtol=rtol, read_d=dr.r_d)
+    U, info, _ = hydro_krylov.solve_arrays(H, dr.f_d, omega_w, mobility=fr, rtol=rtol, read_d=dr.r_d)
     t_k = time.perf_counter() - t
     print(f"peptide gel, {net.n_nodes} nodes (matrix-free: {fr.matrix_free}): error "
           f"{moduli_error(Up @ dr.r_d, U @ dr.r_d):.1e}, estimate {info.error_estimate:.1e}, dim "

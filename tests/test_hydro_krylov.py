@@ -77,7 +77,7 @@ def test_lattice_detection_and_the_dense_fallback():
 
 def test_free_draining_equals_modal():
     net, H, dr = lattice(12, 12, 0.8)
-    U, info, basis = hydro_krylov.solve(H, dr.f_d, W, mobility=ScalarFriction(2.0), rtol=1e-8, read_d=dr.r_d)
+    U, info, basis = hydro_krylov.solve_arrays(H, dr.f_d, W, mobility=ScalarFriction(2.0), rtol=1e-8, read_d=dr.r_d)
     Um, _ = modal.solve_arrays(H, dr.f_d, W, drag=2.0)[:2]
     err = moduli_error(Um @ dr.r_d, U @ dr.r_d)
     assert err <= 1e-8 and err <= info.error_estimate
@@ -93,7 +93,7 @@ def test_rpy_against_the_dense_pencil(p, kappa, rtol):
     net, H, dr = lattice(12, 12, p, kappa)
     fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
     assert fr.matrix_free
-    U, info, _ = hydro_krylov.solve(H, dr.f_d, W, mobility=fr, rtol=rtol, read_d=dr.r_d)
+    U, info, _ = hydro_krylov.solve_arrays(H, dr.f_d, W, mobility=fr, rtol=rtol, read_d=dr.r_d)
     Up, _, _ = pencil.solve_arrays(H, dr.f_d, W, mobility=fr, dimension=2)
     err = moduli_error(Up @ dr.r_d, U @ dr.r_d)
     print(f"p = {p}, kappa = {kappa}: error {err:.1e}, estimate {info.error_estimate:.1e}, dim {info.extra['dim']}")
@@ -110,16 +110,16 @@ def test_refuses_what_it_cannot_do():
     f = dr.f_d.copy()
     f[1] += 1.0
     with pytest.raises(InputError, match="balanced"):
-        hydro_krylov.solve(H, f, W, mobility=fr)
+        hydro_krylov.solve_arrays(H, f, W, mobility=fr)
     Hs = H + sp.identity(H.shape[0]) * 1e-3  # pinned: not translation invariant
     with pytest.raises(SolverError, match="translation"):
-        hydro_krylov.solve(Hs, dr.f_d, W, mobility=fr)
+        hydro_krylov.solve_arrays(Hs, dr.f_d, W, mobility=fr)
     with pytest.raises(SolverError, match="did not reach"):
-        hydro_krylov.solve(H, dr.f_d, W, mobility=fr, rtol=1e-8, max_dim=6)
+        hydro_krylov.solve_arrays(H, dr.f_d, W, mobility=fr, rtol=1e-8, max_dim=6)
     with pytest.warns(RuntimeWarning, match="did not reach"):
-        hydro_krylov.solve(H, dr.f_d, W, mobility=fr, rtol=1e-8, max_dim=6, strict=False)
+        hydro_krylov.solve_arrays(H, dr.f_d, W, mobility=fr, rtol=1e-8, max_dim=6, strict=False)
     with pytest.raises(InputError):
-        hydro_krylov.solve(H, dr.f_d, -W, mobility=fr)
+        hydro_krylov.solve_arrays(H, dr.f_d, -W, mobility=fr)
 
 
 def test_hydrodynamics_workflow_smoke(tmp_path):

@@ -3,6 +3,7 @@
     python workflows/hydrodynamics.py --quick      # default peptide gel + 24 x 24 lattices (minutes)
     python workflows/hydrodynamics.py              # + 64 x 64 lattices (hydro-krylov route)
     python workflows/hydrodynamics.py --smoke      # 10 x 10 lattices only, for the test suite
+    python workflows/hydrodynamics.py --paper      # one paper-size lattice, 33,856 nodes (~20-40 min)
 
 Networks: the default peptide gel of ``nonaffine run`` (its embedded scene: 40 x 40 lattice, rigid
 part), and diluted triangular lattices with bending 1e-3 of stretching at p = 0.6 (below the
@@ -62,9 +63,50 @@ def solve(net, H, drive, friction):
         U, info, basis = pencil.solve_arrays(H, drive.f_d, OMEGA, mobility=friction, dimension=2, rtol=1e-6)
         rates = np.sort(basis.rate_a[~basis.floppy_a])[:3]
         return U, rates, "pencil"
-    U, info, basis = hydro_krylov.solve(H, drive.f_d, OMEGA, mobility=friction, rtol=1e-6, read_d=drive.r_d)
+    U, info, basis = hydro_krylov.solve_arrays(H, drive.f_d, OMEGA, mobility=friction, rtol=1e-6, read_d=drive.r_d)
     rates = np.sort(basis.rate_a[~basis.floppy_a])[:3]
     return U, rates, "hydro-krylov"
+
+
+PAPER_SIDE = 184  # 184 x 184 = 33,856 nodes, the paper's size (L = 256 gels: about 34,000 nodes)
+PAPER_OMEGA = np.logspace(-8, 2, 25)
+
+
+def paper(out) -> int:
+    """One paper-size network with and without hydrodynamics (hydro-krylov; free-draining krylov).
+
+    A diluted triangular lattice 184 x 184 (33,856 nodes) at p = 0.8, bending 1e-3 of stretching,
+    seed 1, balanced shear drive, a = 0.5; 25 frequencies 1e-8..1e2. Writes hydrodynamics_paper.csv
+    (G', G'', Gamma, local exponent of G'', per friction) and hydrodynamics_paper_summary.txt.
+    """
+    from nonaffine.solvers import krylov
+
+    net = diluted_triangular(PAPER_SIDE, PAPER_SIDE, 0.8, kappa=1e-3, seed=1, intact_boundary=True)
+    H, drive = assemble_hessian(net), shear_drive(net, balance=True)
+    rows, lines = [], []
+    for label in ("free-draining", "rpy"):
+        t0 = time.perf_counter()
+        if label == "rpy":
+            fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
+            U, info, _ = hydro_krylov.solve_arrays(H, drive.f_d, PAPER_OMEGA, mobility=fr, rtol=1e-6, read_d=drive.r_d)
+        else:
+            U, info = krylov.solve_arrays(H, drive.f_d, PAPER_OMEGA, drag=1.0, rtol=1e-6, read_d=drive.r_d)[:2]
+        sec = time.perf_counter() - t0
+        G1, G2 = moduli(drive, U @ drive.r_d)
+        gam = nonaffinity(drift_free(U)).mean_w
+        ex = local_exponent(PAPER_OMEGA, G2)
+        for k, w in enumerate(PAPER_OMEGA):
+            rows.append(f"{label},{info.solver},{w:.6e},{G1[k]:.8e},{G2[k]:.8e},{gam[k]:.6e},{ex[k]:.5f}")
+        i = int(np.argmin(ex))
+        lines.append(f"{label}: route {info.solver}, {sec:.0f} s, error estimate {info.error_estimate:.1e}, "
+                     f"min exponent of G'' {ex.min():.3f} at w = {PAPER_OMEGA[i]:.2e}")
+        print(lines[-1], flush=True)
+    (out / "hydrodynamics_paper.csv").write_text(
+        f"# diluted triangular {PAPER_SIDE}x{PAPER_SIDE} ({net.n_nodes} nodes), p = 0.8, bending 1e-3, seed 1, "
+        "balanced shear drive, a = 0.5, zeta = 1\n"
+        "friction,route,omega,G_storage,G_loss,Gamma,exponent_G_loss\n" + "\n".join(rows) + "\n")
+    (out / "hydrodynamics_paper_summary.txt").write_text("\n".join(lines) + "\n")
+    return 0
 
 
 def local_exponent(w, y):
@@ -81,6 +123,7 @@ def main(argv=None) -> int:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--quick", action="store_true")
     g.add_argument("--smoke", action="store_true")
+    g.add_argument("--paper", action="store_true", help="only the paper-size lattice (33,856 nodes)")
     p.add_argument("--out", default=str(Path(__file__).parent / "out"))
     args = p.parse_args(argv)
     mode = "smoke" if args.smoke else "quick" if args.quick else "full"
@@ -88,6 +131,8 @@ def main(argv=None) -> int:
     if out.exists() and not out.is_dir():
         p.exit(2, f"nonaffine: error: --out {out} is not a folder\n")
     out.mkdir(exist_ok=True)
+    if args.paper:
+        return paper(out)
     rows, summary, curves = [], [], []
     for name, net in networks(mode):
         t0 = time.perf_counter()

@@ -16,7 +16,7 @@ approximation of the pencil (H, Z = M^-1) on span(Y) is
 since Y^T Z Y = W^T M W = I: no Z is ever applied, and the rigid drift of U is exact (U = M F).
 The frequency enters only the small diagonal, so one subspace serves the whole sweep, written
 mode by mode (cancellation-free) as in the modal route; Ritz values at or below ``floppy_tol``
-theta_max only flow.
+theta_max only flow (by default the threshold is chosen from the Ritz values, :mod:`.floppy`).
 
 Subspace (force space, built block by block with M-inner-product Gram-Schmidt twice, deflating
 dependent vectors):
@@ -47,10 +47,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import InputError, SolverError
-from .base import SolveInfo
+from .base import Response, SolveInfo
+from .floppy import resolve as resolve_floppy_tol
 from .pencil import check_balanced
 
-DEFAULT_FLOPPY_TOL = 1e-10  # as the dense pencil route
+DEFAULT_FLOPPY_TOL = None  # as the dense pencil route: chosen from the Ritz values (.floppy)
 N_POLY = 5
 POLE_DECADES = 4.0
 SAFETY = 0.5
@@ -181,13 +182,14 @@ def _sweep(space, f_d, read_d, omega_w, floppy_tol):
     A = 0.5 * (A + A.T)
     theta, Q = np.linalg.eigh(A)
     top = max(float(np.abs(theta).max()), np.finfo(float).tiny)
-    floppy = np.abs(theta) <= floppy_tol * top
+    tol = resolve_floppy_tol(floppy_tol, theta, top, space.W.shape[0])
+    floppy = np.abs(theta) <= tol * top
     th = np.where(floppy, 0.0, theta)
     b = Q.T @ (space.Y.T @ f_d)
     rq = Q.T @ (space.Y.T @ read_d)
     w = np.asarray(omega_w, float)[:, None]
     coef = b[None, :] * (th[None, :] - 1j * w) / (th[None, :] ** 2 + w * w)
-    return coef @ rq, th, Q, b, floppy, coef
+    return coef @ rq, th, Q, b, floppy, coef, tol
 
 
 def _moduli_change(g_new, g_old):
@@ -197,8 +199,23 @@ def _moduli_change(g_new, g_old):
     return np.maximum(e1, e2)
 
 
-def solve(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: int | None = None,
-          floppy_tol: float = DEFAULT_FLOPPY_TOL, basis=None, read_d=None, max_dim: int = MAX_DIM,
+def solve(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis=None, **options) -> Response:
+    """U_wd of ``problem`` (a ResponseProblem with a non-scalar friction, or a scalar one) from
+    mobility products, the one solver signature (``SOLVERS["hydro-krylov"]``).
+
+    ``options``: ``max_dim``, ``residual``, ``strict`` of :func:`solve_arrays`. The floppy
+    threshold is ``problem.floppy_tol``, or chosen from the Ritz values where the problem leaves
+    it to the solver. ``basis``: must be None (the subspace is built for this drive).
+    ``progress``: unused (the sweep reports through its SolveInfo).
+    """
+    U_wd, info, _ = solve_arrays(problem.H, problem.f_d, omega_w, mobility=problem.friction, rtol=rtol,
+                                 dimension=problem.dimension, floppy_tol=problem.floppy_tol, basis=basis,
+                                 read_d=problem.r_d, **options)
+    return Response(U_wd=U_wd, info=info, basis=None)
+
+
+def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: int | None = None,
+          floppy_tol: float | None = DEFAULT_FLOPPY_TOL, basis=None, read_d=None, max_dim: int = MAX_DIM,
           residual: bool = True, strict: bool = True):
     """U_wd of (M H + i w) U = M f for all frequencies from mobility products. Returns
     (U_wd, SolveInfo, RitzBasis), like :func:`.pencil.solve`.
@@ -211,7 +228,8 @@ def solve(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: in
     mobility : friction operator (ScalarFriction, PerNodeFriction or RPYFriction)
     rtol : float, requested relative accuracy of G' and G'' at every frequency (default 1e-6)
     dimension : int or None, d (default: the friction's, else 2)
-    floppy_tol : float, Ritz values |theta| <= floppy_tol theta_max only flow
+    floppy_tol : float or None, Ritz values |theta| <= floppy_tol theta_max only flow; None (default):
+        chosen from the Ritz values by :func:`.floppy.floppy_threshold` (round-off level n eps)
     basis : must be None (the subspace is rebuilt for every drive)
     read_d : (n,) float or None, the strain read-out r of the error estimate (default: f)
     max_dim : int, subspace dimension at most
@@ -287,7 +305,7 @@ def solve(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: in
             invariant = True  # every new direction deflated: the Galerkin solution is exact
         if not grew and (g_old is not None or invariant):
             break  # nothing new (max_dim, or the space is invariant)
-        g, th, Q, b, floppy, coef = _sweep(space, f_d, read_d, omega_w, floppy_tol)
+        g, th, Q, b, floppy, coef, _ = _sweep(space, f_d, read_d, omega_w, floppy_tol)
         if g_old is not None:
             history.append(float(_moduli_change(g, g_old).max()))
             # the larger of the last two changes (one step can change G* by accident little)
@@ -300,7 +318,7 @@ def solve(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: in
         g_old = g
         if space.dim >= max_dim:
             break
-    g, th, Q, b, floppy, coef = _sweep(space, f_d, read_d, omega_w, floppy_tol)  # the final space's
+    g, th, Q, b, floppy, coef, tol = _sweep(space, f_d, read_d, omega_w, floppy_tol)  # the final space's
     U_wd = coef @ (space.Y @ Q).T
     res = float("nan")
     if residual or invariant:
@@ -313,7 +331,7 @@ def solve(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: in
         est = max(history[-1] if history else 0.0, res, 100 * np.finfo(float).eps)
     c_frac = float(np.linalg.norm(b[floppy]) / (np.linalg.norm(b) or 1.0))
     info = SolveInfo(solver="hydro-krylov", error_estimate=float(est), n_factorizations=len(lus),
-                     n_floppy=int(floppy.sum()), floppy_tol=floppy_tol, floppy_force_fraction=c_frac,
+                     n_floppy=int(floppy.sum()), floppy_tol=tol, floppy_force_fraction=c_frac,
                      seconds=time.perf_counter() - t0,
                      extra=dict(residual=res, dim=space.dim, products=space.products, inner_products=inner,
                                 poles=poles.tolist(), friction=kind, drag=drag, steps=len(history) + 1,

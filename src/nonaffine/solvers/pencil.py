@@ -27,6 +27,16 @@ still made whenever H is translation invariant and the drive balanced, so that n
 of round-off size divided by w appears at low w (it would in the modal route's floppy
 translations); a drive with a net force keeps the translations as floppy modes, as modal does. Reported eigenvalues are
 ``drag * lambda_a`` = zeta / tau_a, so a free-draining pencil gives H's eigenvalues unchanged.
+
+Floppy. A mode is floppy when |lambda_a| <= floppy_tol lambda_max (lambda = 1 / tau, relative to
+the largest), by default the spectrum rule of :func:`.floppy.floppy_threshold` on the pencil's
+eigenvalues, as the modal route on H's: round-off level n eps, raised into a clear gap just above
+it. Sound here because the eigenvalues are those of one symmetric eigh (A = L^T h L, backward error
+about eps ||A|| = eps lambda_max); the forming of A adds about eps ||m|| ||h||, which is 6-150
+lambda_max on the 20 x 20 test networks (a = 0.05-0.5) and grows like the side while n grows like
+its square: measured, the floppy eigenvalues sit at <= 2e-15 lambda_max, 100x below n eps
+(tests/test_hydro.py). The fixed 1e-10 of before counted the bending modes of bending 1e-10
+(2e-11 lambda_max) as floppy.
 """
 
 from __future__ import annotations
@@ -42,8 +52,9 @@ from ..errors import InputError, SolverError
 from ..threads import in_stage
 from . import policy
 from .base import Response, SolveInfo, check_rtol
+from .floppy import resolve as resolve_floppy_tol
 
-DEFAULT_FLOPPY_TOL = 1e-10
+DEFAULT_FLOPPY_TOL = None  # None: chosen from the pencil's spectrum (.floppy.floppy_threshold)
 NEGLIGIBLE_FLOPPY_FORCE = 1e-9
 BALANCE_TOL = 1e-10  # |net force| / (sqrt(N) max |f|) above this: the drive is not balanced
 MAX_DENSE_DOF = policy.PENCIL_MAX_DOF  # the limit lives in .policy (with its memory estimate)
@@ -135,9 +146,12 @@ def check_balanced(f_d, dimension: int) -> None:
 
 
 @in_stage("dense")
-def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float = DEFAULT_FLOPPY_TOL,
+def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
               reduce: bool | None = None) -> PencilBasis:
     """Decompose the pencil (H, M^-1) once (module docstring, steps 1-2).
+
+    ``floppy_tol``: |lambda_a| <= floppy_tol lambda_max is floppy; None (default): chosen from the
+    pencil's eigenvalues 1 / tau_a by :func:`.floppy.floppy_threshold` (module docstring, "Floppy").
 
     ``reduce``: remove the rigid translations explicitly (step 1). ``None``: whenever H is
     translation invariant (always required by periodic hydrodynamics); ``False``: keep them as
@@ -183,6 +197,7 @@ def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float = 
     A = 0.5 * (A + A.T)
     rate, V = sla.eigh(A, overwrite_a=True, check_finite=False)
     scale = max(float(np.abs(rate).max()), np.finfo(float).tiny)
+    floppy_tol = resolve_floppy_tol(floppy_tol, rate, scale, n)
     floppy = np.abs(rate) <= floppy_tol * scale
     unstable = rate < -floppy_tol * scale
     if unstable.any():
@@ -215,15 +230,15 @@ def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False
     """U_wd of ``problem`` (any friction operator: ``problem.friction`` is the mobility's source)
     for all ``omega_w`` from one decomposition of the pencil (H, Z). ``basis``: a PencilBasis of
     the same problem to reuse. The floppy threshold is ``problem.floppy_tol``, or
-    DEFAULT_FLOPPY_TOL where the problem leaves it to the solver."""
-    tol = DEFAULT_FLOPPY_TOL if problem.floppy_tol is None else problem.floppy_tol
+    chosen from the pencil's spectrum where the problem leaves it to the solver (None)."""
+    tol = problem.floppy_tol
     U_wd, info, basis = solve_arrays(problem.H, problem.f_d, omega_w, mobility=problem.friction, rtol=rtol,
                                      dimension=problem.dimension, floppy_tol=tol, basis=basis)
     return Response(U_wd=U_wd, info=info, basis=basis)
 
 
 def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimension: int | None = None,
-                 floppy_tol: float = DEFAULT_FLOPPY_TOL, basis: PencilBasis | None = None):
+                 floppy_tol: float | None = DEFAULT_FLOPPY_TOL, basis: PencilBasis | None = None):
     """U_wd of (M H + i w) U = M f for all frequencies, on loose arrays. Returns (U_wd, SolveInfo, PencilBasis).
 
     Parameters

@@ -7,14 +7,15 @@ and knows nothing about fibres:
 
 ``Response.U_wd`` has shape (n_omega, n), complex; the in-phase amplitude is Re U and the
 out-of-phase amplitude is -Im U; ``Response.info`` is a :class:`SolveInfo`, ``Response.basis``
-what the route can reuse (ModalBasis, PencilBasis or None). The dense modal sum (:mod:`.modal`)
+what the route can reuse (ModalBasis, PencilBasis or None). A non-scalar friction (hydrodynamics)
+has the dense ``pencil`` and the matrix-free ``hydro-krylov``. The dense modal sum (:mod:`.modal`)
 is the reference for every other route. Which route a request takes, and every size limit, is
 decided in one place: :mod:`.policy` (:func:`choose_route`).
 """
 
 from __future__ import annotations
 
-from . import direct, krylov, modal, pencil, policy
+from . import direct, hydro_krylov, krylov, modal, pencil, policy
 from .base import Response, SolveInfo
 from .policy import AUTO_MODAL_MAX_DOF, KRYLOV_MIN_RTOL, Needs, Route, choose_route
 
@@ -28,7 +29,7 @@ def _auto(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis
 
 #: name -> solve(problem, omega_w, *, rtol, progress, basis) -> Response ("auto" asks the policy).
 SOLVERS = {"auto": _auto, "modal": modal.solve, "direct": direct.solve, "krylov": krylov.solve,
-           "pencil": pencil.solve}
+           "pencil": pencil.solve, "hydro-krylov": hydro_krylov.solve}
 
 
 def choose_solver(name: str, n_dof: int, rtol: float = 1e-6) -> str:
@@ -45,4 +46,4 @@ def solve(problem, omega_w, *, solver: str = "auto", rtol: float = 1e-6, progres
 
 
 __all__ = ["AUTO_MODAL_MAX_DOF", "KRYLOV_MIN_RTOL", "Needs", "Response", "Route", "SOLVERS", "SolveInfo",
-           "choose_route", "choose_solver", "direct", "krylov", "modal", "pencil", "policy", "solve"]
+           "choose_route", "choose_solver", "direct", "hydro_krylov", "krylov", "modal", "pencil", "policy", "solve"]

@@ -208,6 +208,9 @@ def solve(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis
     it to the solver. ``basis``: must be None (the subspace is built for this drive).
     ``progress``: unused (the sweep reports through its SolveInfo).
     """
+    if problem.friction.is_scalar:
+        raise InputError("route hydro-krylov is for a non-scalar friction (hydrodynamics = \"rpy\"); "
+                         "with a scalar friction use auto, modal, direct or krylov")
     U_wd, info, _ = solve_arrays(problem.H, problem.f_d, omega_w, mobility=problem.friction, rtol=rtol,
                                  dimension=problem.dimension, floppy_tol=problem.floppy_tol, basis=basis,
                                  read_d=problem.r_d, **options)

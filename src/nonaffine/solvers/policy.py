@@ -25,8 +25,17 @@ Limits (degrees of freedom; memory at the limit from :func:`dense_bytes`):
     with the sparse alternative named.
 ``PENCIL_MAX_DOF = 12000``
     The dense pencil (H, Z) of a non-scalar friction holds about 6 n x n arrays (M, the reduced
-    m and h, L, the pencil, its vectors): 6.9 GB at the limit. There is no sparse route for a
-    non-scalar friction yet, so above it the request is refused.
+    m and h, L, the pencil, its vectors): 6.9 GB at the limit, the hard memory limit of the
+    pencil (named ``pencil``, or modes with a non-scalar friction: refused above it).
+``AUTO_PENCIL_MAX_DOF = 2000``
+    ``solver = "auto"`` with a non-scalar friction takes the dense pencil (exact, modes for
+    free) up to here; above, the matrix-free ``hydro-krylov`` route (spectra only). Measured
+    (benchmarks/bench_hydro_scaling.py, one BLAS thread, p = 0.8 lattices, 61 frequencies):
+    the pencil is cheaper up to about 500 nodes (400 nodes: pencil 1.5 s, hydro-krylov 2.5 s;
+    576: 2.6 s against 1.5 s; 1,024: 10.3 s against 3.0 s; 1,600: 49 s against 2.9 s), and on the
+    default peptide gel (697 nodes, a harder subspace) still 1.8x cheaper (9.7 s against 17.7 s).
+    The limit, 1,000 nodes in 2D, is about where the two cost the same on the gels; the pencil
+    is exact there and its modes come for free. 32 MB.
 ``KRYLOV_MIN_RTOL = 1e-10``
     The krylov stopping test compares successive subspaces in double precision; below this
     requested tolerance auto takes the direct route instead.
@@ -44,12 +53,14 @@ ENSEMBLE_DENSE_MAX_DOF = 6000
 ENSEMBLE_SLOW_MODES = 300
 DENSE_EIGEN_MAX_DOF = 20000
 PENCIL_MAX_DOF = 12000
+AUTO_PENCIL_MAX_DOF = 2000
 KRYLOV_MIN_RTOL = 1e-10
 
 #: (n x n) doubles held at the peak, per kind of dense work (module docstring).
 DENSE_ARRAYS = {"eigh": 3, "eigvalsh": 1, "pencil": 6}
 
-ROUTES = ("modal", "direct", "krylov", "pencil")
+ROUTES = ("modal", "direct", "krylov", "pencil", "hydro-krylov")
+NON_SCALAR_ROUTES = ("auto", "pencil", "hydro-krylov")
 MODE_REQUESTS = ("none", "free", "all", "slowest", "auto")
 
 
@@ -128,6 +139,9 @@ def choose_solver(name: str, n_dof: int, rtol: float = 1e-6) -> str:
         raise ValueError(f"unknown solver {name!r}; choose from auto, {', '.join(ROUTES)}")
     if not rtol > 0:
         raise ValueError(f"rtol must be positive, got {rtol}")
+    if name == "hydro-krylov":
+        raise InputError("route hydro-krylov is for a non-scalar friction (hydrodynamics = \"rpy\"); "
+                         "with a scalar friction use auto, modal, direct or krylov")
     if name == "auto":
         if n_dof <= AUTO_MODAL_MAX_DOF:
             return "modal"
@@ -146,8 +160,9 @@ def check_dense(n_dof: int, kind: str = "eigh") -> None:
         if n_dof > PENCIL_MAX_DOF:
             raise SolverError(
                 f"the dense pencil (H, Z) of {n_dof} degrees of freedom needs about {_gb(n_dof, 'pencil')} "
-                f"(limit {PENCIL_MAX_DOF} dof), and a non-scalar friction has no sparse route yet: "
-                "use hydrodynamics = \"none\" or a smaller network")
+                f"(limit {PENCIL_MAX_DOF} dof): for spectra use solver = \"hydro-krylov\" (or \"auto\"); "
+                "modes with hydrodynamics exist only from the pencil: use hydrodynamics = \"none\" "
+                "for modes, or a smaller network")
     elif n_dof > DENSE_EIGEN_MAX_DOF:
         raise SolverError(
             f"a dense eigen-decomposition of {n_dof} degrees of freedom needs about {_gb(n_dof, kind)} "
@@ -158,21 +173,16 @@ def check_dense(n_dof: int, kind: str = "eigh") -> None:
 def choose_route(problem, rtol: float, needs: Needs = Needs(), *, solver: str = "auto") -> Route:
     """The route for ``problem`` (a ResponseProblem) at tolerance ``rtol`` given ``needs``.
 
-    Non-scalar friction: the pencil route for everything (refused above PENCIL_MAX_DOF, or when
-    another route is named). Scalar friction: the response by :func:`choose_solver`; modes dense
-    ("all", or "auto" up to ENSEMBLE_DENSE_MAX_DOF) or slowest-K + KPM; one dense decomposition
-    serves both the modal solve and the dense modes, with vectors when either needs them.
+    Non-scalar friction: :func:`_non_scalar_route` (the pencil up to AUTO_PENCIL_MAX_DOF,
+    hydro-krylov above for spectra; modes only from the pencil). Scalar friction: the response by
+    :func:`choose_solver`; modes dense ("all", or "auto" up to ENSEMBLE_DENSE_MAX_DOF) or
+    slowest-K + KPM; one dense decomposition serves both the modal solve and the dense modes,
+    with vectors when either needs them.
     """
     n = problem.n_dof
     want_modes = needs.modes not in ("none", "free") or needs.kappa0
     if not problem.friction.is_scalar:
-        if solver not in ("auto", "pencil"):  # the request is wrong, not the numerics: InputError
-            raise InputError(f"route {solver} supports only scalar friction, this problem has "
-                              f"{problem.friction.describe()}: use solver = \"auto\" or \"pencil\"")
-        check_dense(n, "pencil")
-        return Route(solver="pencil" if needs.spectra else "", modes="pencil" if want_modes else "none",
-                     dense=True, vectors=True, memory_bytes=dense_bytes(n, "pencil"),
-                     reason=f"{problem.friction.kind} friction: the dense pencil (H, Z), {n} <= {PENCIL_MAX_DOF} dof")
+        return _non_scalar_route(problem, rtol, needs, solver, want_modes)
     if solver == "pencil":
         name = "pencil"
     else:
@@ -199,3 +209,52 @@ def choose_route(problem, rtol: float, needs: Needs = Needs(), *, solver: str = 
             "slowest": f", the {k} slowest modes + KPM"}[modes]
     return Route(solver=name, modes=modes, slowest=k, dense=dense, vectors=vectors,
                  memory_bytes=dense_bytes(n, kind) if dense else 0.0, reason=why)
+
+
+def _non_scalar_route(problem, rtol: float, needs: Needs, solver: str, want_modes: bool) -> Route:
+    """The route of a non-scalar friction (hydrodynamics, per-node drag).
+
+    ``auto``: the dense pencil up to AUTO_PENCIL_MAX_DOF, or whenever modes are wanted (they
+    exist only from the pencil) or ``rtol`` is below KRYLOV_MIN_RTOL; above, hydro-krylov for
+    the spectra. ``pencil`` or ``hydro-krylov`` named: that route. Modes above PENCIL_MAX_DOF,
+    and the pencil named above it: SolverError with what works.
+    """
+    n = problem.n_dof
+    kind = problem.friction.kind
+    if solver not in NON_SCALAR_ROUTES:  # the request is wrong, not the numerics: InputError
+        raise InputError(f"route {solver} supports only scalar friction, this problem has "
+                         f"{problem.friction.describe()}: use solver = \"auto\", \"pencil\" or \"hydro-krylov\"")
+    if not rtol > 0:
+        raise ValueError(f"rtol must be positive, got {rtol}")
+    name = ""
+    if needs.spectra:
+        if solver != "auto":
+            name = solver
+        elif want_modes or n <= AUTO_PENCIL_MAX_DOF or rtol < KRYLOV_MIN_RTOL:
+            name = "pencil"
+        else:
+            name = "hydro-krylov"
+    if want_modes and n > PENCIL_MAX_DOF:
+        raise SolverError(
+            f"modes with {kind} friction come only from the dense pencil (H, Z), and {n} degrees of "
+            f"freedom need about {_gb(n, 'pencil')} (limit {PENCIL_MAX_DOF} dof): for spectra alone use "
+            "solver = \"auto\" or \"hydro-krylov\"; for modes, hydrodynamics = \"none\" or a smaller network")
+    if name == "hydro-krylov" and getattr(problem.friction, "matrix_free", True) is False \
+            and n > DENSE_EIGEN_MAX_DOF:
+        raise SolverError(
+            f"{problem.friction.describe()} has no matrix-free mobility product here (it needs a 2D "
+            f"network periodic in x, one bead radius, beads on lattice sites), and the dense mobility of "
+            f"{n} degrees of freedom needs {8.0 * n * n / 1e9:.1f} GB (limit {DENSE_EIGEN_MAX_DOF} dof): "
+            "use hydrodynamics = \"none\" or a smaller network")
+    dense = name == "pencil" or want_modes
+    if dense:
+        check_dense(n, "pencil")
+    modes = "pencil" if want_modes else "none"
+    if name == "hydro-krylov":
+        why = (f"{kind} friction, {n} dof: the matrix-free hydro-krylov route"
+               + (" (named)" if solver == "hydro-krylov" else f" (above the pencil's auto limit {AUTO_PENCIL_MAX_DOF} dof)")
+               + (", modes from the dense pencil" if want_modes else ""))
+    else:
+        why = f"{kind} friction: the dense pencil (H, Z), {n} <= {PENCIL_MAX_DOF} dof"
+    return Route(solver=name, modes=modes, dense=dense, vectors=dense,
+                 memory_bytes=dense_bytes(n, "pencil") if dense else 0.0, reason=why)

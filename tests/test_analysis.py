@@ -111,7 +111,7 @@ def test_policy_sends_non_scalar_friction_to_the_pencil_and_refuses_above_its_li
     with pytest.raises(InputError, match="route direct supports only scalar friction"):
         choose_route(big_problem(n, fr), 1e-6, solver="direct")
     big = PerNodeFriction(zeta_n=np.ones(n + 1), drag=1.0)
-    with pytest.raises(SolverError, match=r"limit 12000 dof.*hydro-krylov"):  # modes: only the pencil has them
+    with pytest.raises(InputError, match=r"limit 12000 dof.*hydro-krylov"):  # modes: only the pencil has them
         choose_route(big_problem(n + 1, big), 1e-6, Needs(modes="all"))
     assert choose_route(big_problem(n + 1, big), 1e-6).solver == "hydro-krylov"  # spectra: the scalable route
 

@@ -111,10 +111,10 @@ def test_named_routes_with_a_non_scalar_friction():
 
 def test_above_the_pencil_limit_modes_and_a_named_pencil_are_refused():
     n = policy.PENCIL_MAX_DOF // 2 + 1
-    with pytest.raises(SolverError, match=r"modes with per-node friction come only from the dense pencil.*"
+    with pytest.raises(InputError, match=r"modes with per-node friction come only from the dense pencil.*"
                                           r"limit 12000 dof.*hydro-krylov"):
         choose_route(fake(n, per_node(n)), 1e-6, Needs(modes="all"))
-    with pytest.raises(SolverError, match="modes with"):
+    with pytest.raises(InputError, match="modes with"):
         choose_route(fake(n, per_node(n)), 1e-6, Needs(spectra=False, modes="all"))
     with pytest.raises(SolverError, match=r"limit 12000 dof\): for spectra use solver = \"hydro-krylov\""):
         choose_route(fake(n, per_node(n)), 1e-6, solver="pencil")
@@ -132,7 +132,7 @@ def test_off_lattice_rpy_has_no_matrix_free_product_above_the_dense_limit():
     rng = np.random.default_rng(0)
     r = rng.random((n, 2)) * 150.0
     fr = friction_for(r, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=150.0)
-    with pytest.raises(SolverError, match="no matrix-free mobility product"):
+    with pytest.raises(InputError, match="no matrix-free mobility product"):
         choose_route(fake(n, fr), 1e-6)
 
 

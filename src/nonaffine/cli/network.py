@@ -96,7 +96,7 @@ def _modal_route(solver: str, n_dof: int, rtol: float) -> bool:
         from ..solvers import choose_solver
 
         return choose_solver(solver, n_dof, rtol=rtol) == "modal"
-    except (ImportError, ValueError):
+    except (ImportError, ValueError, InputError):  # hydro-krylov: no scalar route
         return solver == "modal"
 
 
@@ -104,17 +104,20 @@ def _modal_route(solver: str, n_dof: int, rtol: float) -> bool:
 def _add_friction_args(p) -> None:
     p.add_argument("--hydrodynamics", choices=("none", "rpy"), default="none",
                    help="friction: free-draining zeta I, or Rotne-Prager-Yamakawa hydrodynamics (needs "
-                        "--balance for spectra; the dense pencil route, docs/hydrodynamics.md)")
+                        "--balance for spectra; the dense pencil up to 1,000 nodes, hydro-krylov above: docs/hydrodynamics.md)")
     p.add_argument("--bead-radius", type=positive, default=0.5,
                    help="bead radius a for --hydrodynamics rpy (length units; eta = zeta / (6 pi a))")
 
 
 def _hydro_refusals(args) -> None:
     if args.hydrodynamics == "none":
+        if getattr(args, "solver", "auto") == "hydro-krylov":
+            raise InputError("--solver hydro-krylov is for --hydrodynamics rpy; with a scalar friction use "
+                             "auto, modal, direct or krylov")
         return
-    if getattr(args, "solver", "auto") not in ("auto", "pencil"):
+    if getattr(args, "solver", "auto") not in ("auto", "pencil", "hydro-krylov"):
         raise InputError(f"--solver {args.solver} supports only scalar friction; with --hydrodynamics rpy "
-                         "use auto or pencil")
+                         "use auto, pencil or hydro-krylov")
     if hasattr(args, "balance") and not args.balance:
         raise InputError("--hydrodynamics rpy needs --balance (a drive with zero net force)")
     if getattr(args, "slowest", None) is not None:
@@ -134,7 +137,7 @@ def cmd_spectra(args) -> int:
     omega = _omega(args)
     progress = progress_enabled(args)
     _hydro_refusals(args)
-    dense = _modal_route(args.solver, net.n_dof, args.rtol) or args.hydrodynamics != "none"
+    dense = _modal_route(args.solver, net.n_dof, args.rtol) or (args.hydrodynamics != "none" and args.solver == "pencil")
     with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress and dense):
         if args.hydrodynamics == "none":
             spectra, _ = compute_spectra(net, omega, drag=args.drag, f0=args.f0, balance=args.balance,

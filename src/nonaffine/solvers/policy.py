@@ -216,8 +216,8 @@ def _non_scalar_route(problem, rtol: float, needs: Needs, solver: str, want_mode
 
     ``auto``: the dense pencil up to AUTO_PENCIL_MAX_DOF, or whenever modes are wanted (they
     exist only from the pencil) or ``rtol`` is below KRYLOV_MIN_RTOL; above, hydro-krylov for
-    the spectra. ``pencil`` or ``hydro-krylov`` named: that route. Modes above PENCIL_MAX_DOF,
-    and the pencil named above it: SolverError with what works.
+    the spectra. ``pencil`` or ``hydro-krylov`` named: that route. Modes above PENCIL_MAX_DOF:
+    InputError with what works (the pencil named above it: SolverError, as every dense limit).
     """
     n = problem.n_dof
     kind = problem.friction.kind
@@ -235,13 +235,13 @@ def _non_scalar_route(problem, rtol: float, needs: Needs, solver: str, want_mode
         else:
             name = "hydro-krylov"
     if want_modes and n > PENCIL_MAX_DOF:
-        raise SolverError(
+        raise InputError(  # a request no route serves at this size: exit 2
             f"modes with {kind} friction come only from the dense pencil (H, Z), and {n} degrees of "
             f"freedom need about {_gb(n, 'pencil')} (limit {PENCIL_MAX_DOF} dof): for spectra alone use "
             "solver = \"auto\" or \"hydro-krylov\"; for modes, hydrodynamics = \"none\" or a smaller network")
     if name == "hydro-krylov" and getattr(problem.friction, "matrix_free", True) is False \
             and n > DENSE_EIGEN_MAX_DOF:
-        raise SolverError(
+        raise InputError(
             f"{problem.friction.describe()} has no matrix-free mobility product here (it needs a 2D "
             f"network periodic in x, one bead radius, beads on lattice sites), and the dense mobility of "
             f"{n} degrees of freedom needs {8.0 * n * n / 1e9:.1f} GB (limit {DENSE_EIGEN_MAX_DOF} dof): "

@@ -134,9 +134,16 @@ def test_hydrodynamics_workflow_smoke(tmp_path):
     spec.loader.exec_module(wf)
     assert wf.main(["--smoke", "--out", str(tmp_path)]) == 0
     for name in ("hydrodynamics.csv", "hydrodynamics_summary.csv", "hydrodynamics_moduli.png",
-                 "hydrodynamics_exponent.png"):
+                 "hydrodynamics_exponent.png", "hydrodynamics_screening.csv", "hydrodynamics_screening.png"):
         assert (tmp_path / name).stat().st_size > 0
     rows = [r.split(",") for r in (tmp_path / "hydrodynamics.csv").read_text().splitlines()[2:]]
     first = {(r[0], r[1]): float(r[4]) for r in rows if float(r[3]) == wf.OMEGA[0]}
     for net in {k[0] for k in first}:
         assert first[(net, "rpy")] == pytest.approx(first[(net, "free-draining")], rel=1e-4)
+    # the screening study: smaller beads (at the same mesh) move G'' less from free-draining
+    lines = (tmp_path / "hydrodynamics_screening.csv").read_text().splitlines()[1:]
+    head, rows = lines[0].split(","), [dict(zip(lines[0].split(","), map(float, r.split(",")))) for r in lines[1:]]
+    assert "dev" in head and "ex_min" in head
+    for p in (0.6, 0.8):
+        dev = {r["a"]: r["dev"] for r in rows if r["p"] == p and r["side"] == wf.SCREEN["smoke"]["side"]}
+        assert 0 < dev[0.05] < dev[0.5]

@@ -1,9 +1,9 @@
 """Hydrodynamic interactions (issue 12, part 4): G', G'', Gamma with and without RPY hydrodynamics.
 
-    python workflows/hydrodynamics.py --quick      # default peptide gel + 24 x 24 lattices (minutes)
-    python workflows/hydrodynamics.py              # + 64 x 64 lattices (hydro-krylov route)
+    python workflows/hydrodynamics.py --quick      # default peptide gel + 24 x 24 lattices + screening (~1-2 min)
+    python workflows/hydrodynamics.py              # 64 x 64 lattices, screening on 48 x 48 and up to 96 x 96
     python workflows/hydrodynamics.py --smoke      # 10 x 10 lattices only, for the test suite
-    python workflows/hydrodynamics.py --paper      # one paper-size lattice, 33,856 nodes (~20-40 min)
+    python workflows/hydrodynamics.py --paper      # only the paper-size lattice, 33,856 nodes (8 min idle)
 
 Networks: the default peptide gel of ``nonaffine run`` (its embedded scene: 40 x 40 lattice, rigid
 part), and diluted triangular lattices with bending 1e-3 of stretching at p = 0.6 (below the
@@ -16,7 +16,10 @@ rigid drift (hydrodynamics moves a balanced network's centre; free-draining does
 Writes into --out: hydrodynamics.csv (every curve), hydrodynamics_moduli.png (G', G'', Gamma),
 hydrodynamics_exponent.png (local exponent d ln G'' / d ln w, and G''_rpy / G''_fd), and
 hydrodynamics_summary.csv (per network: the smallest local exponent of G'' and where, the range
-of w with exponent below 0.9, and the slowest relaxation rates with and without hydrodynamics).
+of w with exponent below 0.9, and the slowest relaxation rates with and without hydrodynamics);
+the screening study (:func:`screening`: bead radius a at fixed mesh and the size at fixed a)
+hydrodynamics_screening.csv and .png. ``--paper`` (:func:`paper`): hydrodynamics_paper.csv,
+_summary.txt and .png (committed as docs/data/hydrodynamics_paper.csv).
 Simulation units (zeta = 1, k = 1, lattice spacing 1).
 """
 
@@ -106,7 +109,143 @@ def paper(out) -> int:
         "balanced shear drive, a = 0.5, zeta = 1\n"
         "friction,route,omega,G_storage,G_loss,Gamma,exponent_G_loss\n" + "\n".join(rows) + "\n")
     (out / "hydrodynamics_paper_summary.txt").write_text("\n".join(lines) + "\n")
+    paper_figure(out / "hydrodynamics_paper.csv", out / "hydrodynamics_paper.png")
     return 0
+
+
+def paper_figure(csv, png):
+    """G', G'', G''/w, Gamma and the local exponent of G'' of the paper-size run, from its CSV."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lines = [r.split(",") for r in Path(csv).read_text().splitlines()[2:] if r]
+    title = Path(csv).read_text().splitlines()[0].lstrip("# ")
+    fig, ax = plt.subplots(1, 4, figsize=(17, 4))
+    for label, ls in (("free-draining", "--"), ("rpy", "-")):
+        r = np.array([[float(x) for x in row[2:]] for row in lines if row[0] == label])
+        w, G1, G2, gam, ex = r.T
+        ax[0].loglog(w, G1, ls, color="C0", label=f"G' {label}")
+        ax[0].loglog(w, G2, ls, color="C1", label=f"G'' {label}")
+        ax[1].loglog(w, G2 / w, ls, color="k", label=f"G''/w {label}")
+        ax[2].semilogx(w, gam, ls, color="k", label=f"Gamma {label}")
+        ax[3].semilogx(w, ex, ls, color="k", marker=".", label=f"{label}")
+    ax[3].axhline(1.0, color="0.5", lw=0.5)
+    for a, y in zip(ax, ("G', G''", "G'' / w", "Gamma (drift removed)", "d ln G'' / d ln w")):
+        a.set_xlabel("w (zeta = k = 1)")
+        a.set_ylabel(y)
+        a.legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+SCREEN_OMEGA = np.logspace(-8, 2, 41)
+SCREEN = {"smoke": dict(side=10, radii=(0.05, 0.5), sides=(8, 10)),
+          "quick": dict(side=24, radii=(0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5), sides=(12, 24, 48)),
+          "full": dict(side=48, radii=(0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5), sides=(12, 24, 48, 96))}
+
+
+def screening(out, mode):
+    """The screening explanation measured: bead radius a at fixed mesh, and the network size at fixed a.
+
+    RPY with eta = zeta / (6 pi a) depends on the bead centres only through r / a (M_ij =
+    (3 a / (4 zeta r)) [...]), and the Hessian of these lattices does not depend on the spacing
+    l, so varying a at fixed l is varying the mesh at fixed a: a / l is the one parameter of the
+    bead scale. The size (strip height L_y = side * sqrt(3) / 2 spacings) is the other: a planar
+    network in a 3D fluid has no Brinkman screening, and the sheet's hydrodynamic length is
+    l_h = l^2 / (3 pi a) (where the fluid's mobility of a sheet mode, 1 / (2 eta q), equals the
+    free-draining 1 / (zeta / l^2)); a mode of wavelength L is collective when L >> l_h.
+    Diluted triangular lattices (bending 1e-3, seed 1) at p = 0.6 and 0.8, hydro-krylov at rtol 1e-6
+    for RPY, krylov for free-draining. Writes hydrodynamics_screening.csv and hydrodynamics_screening.png.
+    """
+    cfg = SCREEN[mode]
+    rows, data = [], []
+    cases = [(p, cfg["side"], a) for p in (0.6, 0.8) for a in cfg["radii"]]
+    cases += [(p, side, 0.5) for p in (0.6, 0.8) for side in cfg["sides"] if side != cfg["side"]]
+    fd_cache = {}
+    for p, side, a in cases:
+        net = diluted_triangular(side, side, p, kappa=1e-3, seed=1, intact_boundary=True)
+        H, drive = assemble_hessian(net), shear_drive(net, balance=True)
+        if (p, side) not in fd_cache:  # free-draining by the same Galerkin route (its Ritz values too)
+            U, _, _ = hydro_krylov.solve_arrays(H, drive.f_d, SCREEN_OMEGA, mobility=ScalarFriction(1.0),
+                                                 rtol=1e-6, read_d=drive.r_d)
+            fd_cache[p, side] = moduli(drive, U @ drive.r_d)[1]
+        G2f = fd_cache[p, side]
+        fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=a, box_x=net.box_x)
+        U, info, _ = hydro_krylov.solve_arrays(H, drive.f_d, SCREEN_OMEGA, mobility=fr, rtol=1e-6, read_d=drive.r_d)
+        G2 = moduli(drive, U @ drive.r_d)[1]
+        ratio = G2 / G2f
+        ex, exf = local_exponent(SCREEN_OMEGA, G2), local_exponent(SCREEN_OMEGA, G2f)
+        ly = side * np.sqrt(3) / 2
+        row = dict(p=p, side=side, nodes=net.n_nodes, a=a, Ly=ly, l_h=1.0 / (3 * np.pi * a),
+                   dev=float(np.max(np.abs(np.log(ratio)))), ratio_min=float(ratio.min()),
+                   ratio_max=float(ratio.max()), ex_min=float(ex.min()), ex_min_fd=float(exf.min()),
+                   at=float(SCREEN_OMEGA[int(np.argmin(ex))]),
+                   visc_ratio=float(G2[0] / G2[-1] * SCREEN_OMEGA[-1] / SCREEN_OMEGA[0]),
+                   visc_ratio_fd=float(G2f[0] / G2f[-1] * SCREEN_OMEGA[-1] / SCREEN_OMEGA[0]),
+                   est=info.error_estimate)
+        data.append((row, ratio, ex, exf))
+        rows.append(",".join(f"{row[k]:.6g}" for k in row))
+        print(f"screening p={p} {side}x{side} a={a}: |ln G''_rpy/G''_fd| <= {row['dev']:.3f}, min exponent "
+              f"{row['ex_min']:.3f} (free-draining {row['ex_min_fd']:.3f})", flush=True)
+    (out / "hydrodynamics_screening.csv").write_text(
+        "# G'' with RPY (bead radius a, lattice spacing 1) against free-draining at the same zeta; dev = max_w "
+        "|ln(G''_rpy / G''_fd)|; ex_min = smallest d ln G'' / d ln w (RPY), ex_min_fd free-draining; "
+        "l_h = 1 / (3 pi a); Ly the strip height\n" + ",".join(data[0][0]) + "\n" + "\n".join(rows) + "\n")
+    screening_figure(out, data, cfg)
+    return data
+
+
+def screening_figure(out, data, cfg):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 5, figsize=(22, 4.2))
+    cmap = plt.get_cmap("viridis")
+    for row, ratio, ex, exf in data:
+        if row["p"] == 0.8 and row["side"] == cfg["side"]:
+            c = cmap(np.log(row["a"] / 0.01) / np.log(50))
+            ax[0].semilogx(SCREEN_OMEGA, ratio, color=c, label=f"a = {row['a']:g}")
+            ax[1].semilogx(SCREEN_OMEGA, ex, color=c, label=f"a = {row['a']:g}")
+    ex_fd = [d[3] for d in data if d[0]["p"] == 0.8 and d[0]["side"] == cfg["side"]][0]
+    ax[1].semilogx(SCREEN_OMEGA, ex_fd, "k--", label="free-draining")
+    ax[0].set_ylabel("G''_rpy / G''_free-draining")
+    ax[1].set_ylabel("d ln G'' / d ln w")
+    for a in ax[:2]:
+        a.set_xlabel("w (zeta = k = 1)")
+        a.set_title(f"p = 0.8, {cfg['side']} x {cfg['side']}", fontsize=9)
+        a.legend(fontsize=7)
+    for p, m, col in ((0.6, "o", "C0"), (0.8, "s", "C1")):
+        A = [d[0] for d in data if d[0]["p"] == p and d[0]["side"] == cfg["side"]]
+        S = [d[0] for d in data if d[0]["p"] == p and d[0]["a"] == 0.5]
+        S.sort(key=lambda r: r["side"])
+        x = np.array([r["a"] for r in A])
+        ax[2].semilogx(x, [r["ex_min"] for r in A], m + "-", color=col, label=f"p = {p} RPY")
+        ax[2].axhline(A[0]["ex_min_fd"], ls="--", color=col, lw=0.8, label=f"p = {p} free-draining")
+        ax[3].loglog([r["Ly"] / r["l_h"] for r in A], [r["dev"] for r in A], m + "-", color=col,
+                     label=f"p = {p}, a varied ({cfg['side']} x {cfg['side']})")
+        ax[3].loglog([r["Ly"] / r["l_h"] for r in S], [r["dev"] for r in S], m + ":", mfc="none", color=col,
+                     label=f"p = {p}, size varied (a = 0.5)")
+        ax[4].semilogx([r["visc_ratio"] for r in A + S], [r["ex_min"] for r in A + S], m, color=col,
+                       label=f"p = {p} RPY (a and size varied)")
+        ax[4].semilogx([r["visc_ratio_fd"] for r in [A[0]] + S], [r["ex_min_fd"] for r in [A[0]] + S], m,
+                       mfc="none", color=col, label=f"p = {p} free-draining (size varied)")
+    ax[4].set_xlabel("eta_0 / eta_inf = (G''/w at w -> 0) / (G''/w at w -> inf)")
+    ax[4].set_ylabel("smallest local exponent of G''")
+    ax[2].set_xlabel("a / l (bead radius / lattice spacing)")
+    ax[2].set_ylabel("smallest local exponent of G''")
+    ax[3].set_xlabel("L_y / l_h = 3 pi a L_y / l^2")
+    ax[3].set_ylabel("max_w |ln(G''_rpy / G''_fd)|")
+    for a in ax[2:]:
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "hydrodynamics_screening.png", dpi=110)
+    plt.close(fig)
 
 
 def local_exponent(w, y):
@@ -167,6 +306,7 @@ def main(argv=None) -> int:
         "network,nodes,friction,min_exponent_G_loss,at_omega,omega_range_exponent_below_0.9,"
         "slowest_rate,G_loss_over_omega_at_omega_min\n" + "\n".join(summary) + "\n")
     figures(out, curves)
+    screening(out, mode)
     return 0
 
 

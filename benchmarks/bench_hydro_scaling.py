@@ -13,6 +13,7 @@ when the previous size's hydro sweep took more than ``--budget`` seconds extrapo
     python benchmarks/bench_hydro_scaling.py --quick        # 1,024 and 2,025 nodes (dense check)
     python benchmarks/bench_hydro_scaling.py                # up to 33,856 nodes
     python benchmarks/bench_hydro_scaling.py --peptide      # the default peptide gel against the pencil
+    python benchmarks/bench_hydro_scaling.py --agreement    # the routes' error against the pencil, and estimates
 """
 
 from __future__ import annotations
@@ -57,9 +58,13 @@ def main(argv=None):
     ap.add_argument("--budget", type=float, default=600.0, help="seconds per sweep at most")
     ap.add_argument("--rtol", type=float, default=1e-6)
     ap.add_argument("--peptide", action="store_true", help="only the default scene's peptide gel")
+    ap.add_argument("--agreement", action="store_true",
+                    help="SOLVERS['hydro-krylov'] against SOLVERS['pencil']: error and estimate (tests/test_hydro_route.py)")
     args = ap.parse_args(argv)
     if args.peptide:
         return peptide(args.rtol)
+    if args.agreement:
+        return agreement()
     sizes = args.sizes or ([32, 45] if args.quick else [32, 45, 64, 91, 128, 184])
     omega_w = np.logspace(-8, 2, 61)
     print("| nodes | free-draining krylov | hydro-krylov | ratio | dim | M products (inner) | build FFT table "
@@ -94,6 +99,38 @@ def main(argv=None):
         print(f"| {net.n_nodes:,} | {t_fd:.2f} s | {t_hk:.1f} s | {t_hk / t_fd:.0f} | {x['dim']} | "
               f"{x['products']} ({x['inner_products']}) | {t_tab:.2f} s | {dense} | {err} | "
               f"{info.error_estimate:.1e} |", flush=True)
+
+
+def agreement():
+    """The table of docs/hydrodynamics.md: hydro-krylov's largest relative error of G', G'' over
+    31 frequencies 1e-8..1e2 against the dense pencil, beside its estimate (the cases of
+    tests/test_hydro_route.py)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from extreme_networks import NETWORKS
+
+    from nonaffine.problem import ResponseProblem
+    from nonaffine.solvers import SOLVERS
+
+    omega_w = np.logspace(-8, 2, 31)
+    cases = [(f"{nx} x {nx} p = 0.8, bending {kappa:g}",
+              lambda nx=nx, kappa=kappa: diluted_triangular(nx, nx, 0.8, kappa=kappa, seed=1, intact_boundary=True),
+              rtol) for nx in (8, 12, 18) for kappa in (1e-2, 1e-6) for rtol in (1e-6, 1e-8)]
+    cases += [(name, make, 1e-6) for name, make in NETWORKS.items()]
+    print("| network | rtol | max rel. error of G', G'' vs pencil | estimate | n_floppy (pencil / hydro-krylov) |")
+    print("|---|---|---|---|---|")
+    for name, make, rtol in cases:
+        net = make()
+        H, dr = assemble_hessian(net), shear_drive(net, balance=True)
+        fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
+        P = ResponseProblem(H=H, f_d=dr.f_d, r_d=dr.r_d, friction=fr)
+        ref = SOLVERS["pencil"](P, omega_w, rtol=1e-8)
+        res = SOLVERS["hydro-krylov"](P, omega_w, rtol=rtol)
+        err = moduli_error(ref.U_wd @ dr.r_d, res.U_wd @ dr.r_d)
+        print(f"| {name} | {rtol:g} | {err:.1e} | {res.info.error_estimate:.1e} | "
+              f"{ref.info.n_floppy} / {res.info.n_floppy} |", flush=True)
 
 
 def peptide(rtol):

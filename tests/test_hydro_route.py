@@ -160,3 +160,23 @@ def test_pencil_floppy_threshold_from_the_spectrum(make):
         assert old > basis.n_floppy  # the fixed threshold counted bending modes as floppy
     res = SOLVERS["pencil"](P, W, rtol=1e-6)
     assert res.info.floppy_tol == basis.floppy_tol and res.info.n_floppy == basis.n_floppy
+
+
+@pytest.mark.parametrize("name", ["lattice 20x20 p=0.8, bending 1e-10", "lattice 20x20 p=0.8, bending 0",
+                                  "dangling floppy parts (p=0.7, bending 0)", "floating pieces (bending 1e-6)"])
+def test_hydro_krylov_on_the_extreme_networks(name):
+    """The networks of docs/solvers.md's agreement table (floppy dangling parts, floating pieces,
+    bending 1e-10 and 0) with RPY: hydro-krylov's estimate bounds its error against the pencil,
+    and no warning (the drive does not reach the floppy parts)."""
+    from extreme_networks import NETWORKS
+
+    net = NETWORKS[name]()
+    H, dr = assemble_hessian(net), shear_drive(net, balance=True)
+    fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
+    P = ResponseProblem(H=H, f_d=dr.f_d, r_d=dr.r_d, friction=fr)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ref = SOLVERS["pencil"](P, W, rtol=1e-8)
+        res = SOLVERS["hydro-krylov"](P, W, rtol=1e-6)
+    err = rel_error(P, ref.U_wd, res.U_wd)
+    assert err.max() <= res.info.error_estimate <= 1e-6

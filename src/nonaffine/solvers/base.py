@@ -76,5 +76,5 @@ def scalar_drag(problem, route: str) -> float:
 
     if not problem.friction.is_scalar:
         raise SolverError(f"route {route} supports only scalar friction, this problem has "
-                          f"{problem.friction.describe()}: use the pencil route (solver = \"pencil\" or \"auto\")")
+                          f"{problem.friction.describe()}: use solver = \"auto\", \"pencil\" or \"hydro-krylov\"")
     return float(problem.friction.zeta)

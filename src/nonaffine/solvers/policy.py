@@ -35,7 +35,7 @@ Limits (degrees of freedom; memory at the limit from :func:`dense_bytes`):
     576: 2.6 s against 1.5 s; 1,024: 10.3 s against 3.0 s; 1,600: 49 s against 2.9 s), and on the
     default peptide gel (697 nodes, a harder subspace) still 1.8x cheaper (9.7 s against 17.7 s).
     The limit, 1,000 nodes in 2D, is about where the two cost the same on the gels; the pencil
-    is exact there and its modes come for free. 32 MB.
+    is exact there and its modes come for free. 192 MB.
 ``KRYLOV_MIN_RTOL = 1e-10``
     The krylov stopping test compares successive subspaces in double precision; below this
     requested tolerance auto takes the direct route instead.

@@ -3,7 +3,7 @@
     python workflows/hydrodynamics.py --quick      # default peptide gel + 24 x 24 lattices + screening (~1-2 min)
     python workflows/hydrodynamics.py              # 64 x 64 lattices, screening on 48 x 48 and up to 96 x 96
     python workflows/hydrodynamics.py --smoke      # 10 x 10 lattices only, for the test suite
-    python workflows/hydrodynamics.py --paper      # only the paper-size lattice, 33,856 nodes (8 min idle)
+    python workflows/hydrodynamics.py --paper      # only the paper-size lattice, 33,856 nodes (7.5 min on the shared machine)
 
 Networks: the default peptide gel of ``nonaffine run`` (its embedded scene: 40 x 40 lattice, rigid
 part), and diluted triangular lattices with bending 1e-3 of stretching at p = 0.6 (below the

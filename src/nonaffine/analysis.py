@@ -25,7 +25,7 @@ from .hessian import assemble_hessian
 from .mobility import DEFAULT_BEAD_RADIUS, friction_for
 from .network import Network
 from . import observables as obs
-from .problem import ResponseProblem, boundary_problem
+from .problem import ResponseProblem, boundary_problem, bulk_problem
 from .solvers import SOLVERS, modal, partial, pencil
 from .solvers.policy import Needs, Route, choose_route
 from .solvers.spectral_density import Density, relaxation_time_density
@@ -139,12 +139,12 @@ def _is_balanced(f_d, d: int) -> bool:
 
 def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float = 1e-6, solver: str = "auto",
             drag: float = 1.0, hydrodynamics: str = "none", bead_radius: float = DEFAULT_BEAD_RADIUS,
-            friction=None, f0: float = 1.0, balance: bool = False, bending_scale: float = 1.0,
+            friction=None, f0: float | None = None, balance: bool = False, bending_scale: float = 1.0,
             floppy_tol: float | None = None, hessian=None, basis=None, nonaffinity: bool = True,
             per_node: bool = False, keep_displacements: bool = False, picture_omega: float | None = None,
             tau_edges=None, n_bins: int = 40, distribution: bool = False, progress: bool = False,
-            report=None) -> Analysis:
-    """Compute what ``needs`` asks for ``net`` under the boundary drive, by the policy's route.
+            report=None, protocol: str = "boundary", solvent_viscosity: float = 0.0) -> Analysis:
+    """Compute what ``needs`` asks for ``net`` under ``protocol``, by the policy's route.
 
     Parameters
     ----------
@@ -159,7 +159,13 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
         "auto" (the policy decides) or a route name of :data:`solvers.SOLVERS`.
     drag, hydrodynamics, bead_radius : the friction (``[physics]``); ``friction`` overrides them
         with a ready operator.
-    f0, balance : the drive (:func:`drive.shear_drive`).
+    f0, balance : the boundary drive (:func:`drive.shear_drive`; f0 None: 1).
+    protocol : "boundary" (the paper's boundary drive) or "affine-solvent" (a fully periodic
+        network in an affinely flowing solvent, :mod:`nonaffine.bulk`: the spectra are then a
+        :class:`bulk.BulkSpectra`; the boundary-drive arguments f0, balance, per_node, a
+        non-scalar friction and the network picture are refused).
+    solvent_viscosity : eta_s of the affine-solvent protocol (adds i w eta_s to G*; 0: off);
+        refused under the boundary drive (its solvent is at rest).
     bending_scale, floppy_tol, hessian : the Hessian (assembled when ``hessian`` is None).
     basis : a ModalBasis / PencilBasis of this Hessian to reuse (then no decomposition is made).
     nonaffinity, per_node, keep_displacements : what the spectra keep.
@@ -176,6 +182,10 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     drag = check_positive("drag", drag)
     if not (np.isfinite(rtol) and rtol > 0):
         raise InputError(f"rtol must be positive and finite, got {rtol}")
+    bulk_ = protocol == "affine-solvent"
+    _check_protocol(net, protocol, solvent_viscosity, f0=f0, balance=balance, per_node=per_node,
+                    hydrodynamics=hydrodynamics, friction=friction, solver=solver,
+                    picture_omega=picture_omega)
     if needs.spectra:
         omega_w = check_frequencies(omega_w)
     timings: dict = {}
@@ -183,19 +193,26 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     H = assemble_hessian(net, bending_scale=bending_scale) if hessian is None else hessian
     if H.shape != (net.n_dof, net.n_dof):
         raise InputError(f"Hessian has shape {H.shape}, the network needs {(net.n_dof, net.n_dof)}")
+    if bulk_:
+        from . import bulk
+
+        aff = bulk.affine_response(net, bending_scale=bending_scale)
+        drive = None
+        problem = bulk_problem(H, aff.xi_d, drag=drag, dimension=net.dimension, floppy_tol=floppy_tol)
+    else:
+        drive = shear_drive(net, 1.0 if f0 is None else f0, balance=balance)
+        if friction is None:
+            friction = make_friction(net, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius,
+                                     balance=balance)
+        problem = boundary_problem(net, drive, H=H, drag=drag, floppy_tol=floppy_tol, friction=friction)
     t_hessian = time.perf_counter() - t
-    drive = shear_drive(net, f0, balance=balance)
-    if friction is None:
-        friction = make_friction(net, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius,
-                                 balance=balance)
-    problem = boundary_problem(net, drive, H=H, drag=drag, floppy_tol=floppy_tol, friction=friction)
     if basis is not None:
         name = "pencil" if isinstance(basis, pencil.PencilBasis) else "modal"
         route = choose_route(problem, rtol, needs, solver=name if needs.spectra else "auto")
         route = replace(route, dense=False)  # the given basis serves: no decomposition
     else:
         route = choose_route(problem, rtol, needs, solver=solver)
-    balanced = _is_balanced(drive.f_d, problem.dimension)
+    balanced = True if bulk_ else _is_balanced(drive.f_d, problem.dimension)
     if route.dense:
         what = "pencil (H, Z)" if route.modes == "pencil" or route.solver == "pencil" else \
             f"{net.n_dof} x {net.n_dof} Hessian (dense, {'with' if route.vectors else 'no'} vectors)"
@@ -204,7 +221,17 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
         basis = _decompose(problem, H, route, balanced)
         timings["eigen"] = time.perf_counter() - t
     spectra = U_picture = None
-    if needs.spectra:
+    if needs.spectra and bulk_:
+        _say(report, f"affine-solvent response at {omega_w.size} frequencies by the {route.solver} solver")
+        spectra, problem = bulk.sweep(net, H, aff, omega_w, solver=route.solver, drag=drag,
+                                      solvent_viscosity=solvent_viscosity, rtol=rtol, floppy_tol=floppy_tol,
+                                      bending_scale=bending_scale, basis=basis,
+                                      keep_displacements=keep_displacements, progress=progress)
+        spectra = replace(spectra, timings={"hessian": t_hessian, **spectra.timings})
+        _say(report, f"{spectra.info.solver} solver: achieved error estimate {spectra.error_w.max():.2e} of "
+                     f"|G*| (requested rtol {rtol:g})")
+        timings["spectra"] = spectra.timings["static"] + spectra.timings["solve"]
+    elif needs.spectra:
         spectra, U_picture = _spectra(net, problem, drive, omega_w, route, basis, rtol, nonaffinity, per_node,
                                       keep_displacements, picture_omega, progress, report, t_hessian)
         timings["spectra"] = spectra.timings["solve"]
@@ -245,6 +272,38 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     return Analysis(problem=problem, route=route, spectra=spectra, modes=modes, modes_complete=complete,
                     slow=slow, density=dens, distribution=hist, kappa0_tau_a=tau0, kappa0_density=dens0,
                     basis=basis if uses_basis else None, U_picture_d=U_picture, timings=timings)
+
+
+def _check_protocol(net, protocol, solvent_viscosity, *, f0, balance, per_node, hydrodynamics, friction,
+                    solver, picture_omega) -> None:
+    """InputError for what ``protocol`` cannot mean (docs/bulk.md): under the affine solvent
+    every boundary-drive argument; under the boundary drive a solvent viscosity."""
+    from .problem import PROTOCOLS
+
+    if protocol not in PROTOCOLS:
+        raise InputError(f"unknown protocol {protocol!r}; choose from {', '.join(PROTOCOLS)}")
+    from .bulk import check_solvent_viscosity
+
+    eta = check_solvent_viscosity(solvent_viscosity)
+    if protocol == "boundary":
+        if eta != 0:
+            raise InputError("a solvent viscosity is only defined under the affine-solvent protocol "
+                             "(the boundary drive's solvent is at rest)")
+        return
+    bad = [name for name, on in (("f0", f0 is not None), ("balance", balance), ("per_node", per_node),
+                                 ("the network picture", picture_omega is not None)) if on]
+    if bad:
+        raise InputError(f"{bad[0]} belongs to the boundary drive and means nothing under the "
+                         "affine-solvent protocol (there are no boundary nodes)")
+    if hydrodynamics != "none" or (friction is not None and not friction.is_scalar):
+        raise InputError("the affine-solvent protocol supports only free-draining friction "
+                         "(hydrodynamics = \"none\"): RPY is not implemented for it")
+    if solver == "pencil":
+        raise InputError("the pencil route is for non-scalar friction; the affine-solvent protocol "
+                         "takes auto, modal, direct or krylov")
+    from .bulk import check_spans
+
+    check_spans(net)
 
 
 def _spectra(net, problem, drive, omega_w, route, basis, rtol, nonaffinity, per_node, keep_displacements,
@@ -311,8 +370,13 @@ def analyse_scene(scene, net: Network, *, omega_w=None, needs: Needs | None = No
         options.setdefault("distribution", dist)
     options.setdefault("n_bins", o.relaxation_bins)
     options.setdefault("per_node", o.per_node)
+    protocol = getattr(scene.drive, "protocol", "boundary")
+    if protocol == "boundary":
+        drive = {"f0": scene.drive.f0, "balance": scene.drive.balance}
+    else:  # the scene refused the boundary keys already (scene.py)
+        drive = {"protocol": protocol, "solvent_viscosity": getattr(ph, "solvent_viscosity", 0.0)}
     return analyse(net, scene.frequencies.values() if omega_w is None else omega_w, needs=needs,
                    rtol=so.rtol, solver=so.name, drag=ph.drag, hydrodynamics=getattr(ph, "hydrodynamics", "none"),
-                   bead_radius=getattr(ph, "bead_radius", DEFAULT_BEAD_RADIUS), f0=scene.drive.f0,
-                   balance=scene.drive.balance, bending_scale=ph.bending_scale, floppy_tol=so.floppy_tol,
+                   bead_radius=getattr(ph, "bead_radius", DEFAULT_BEAD_RADIUS), **drive,
+                   bending_scale=ph.bending_scale, floppy_tol=so.floppy_tol,
                    report=report, progress=progress, **options)

@@ -76,6 +76,23 @@ def check_periodic(net: Network) -> None:
                            "(box_y; generate triangular --periodic, or read the data file as periodic)")
 
 
+def check_spans(net: Network) -> None:
+    """NetworkError unless some bond of the fully periodic ``net`` crosses the cell boundary in y.
+
+    A strip (a boundary-protocol data file: free in y, its box padded) read as periodic has none:
+    nothing connects it to its images across y, so it is a strip in a periodic box, not a bulk
+    sample, and its bulk G' would be zero at w -> 0 for want of a network, not of rigidity."""
+    check_periodic(net)
+    if net.n_bonds == 0:
+        raise NetworkError("the affine-solvent protocol needs a network with bonds")
+    d = net.r_nc[net.j_b] - net.r_nc[net.i_b]
+    if not np.any(np.abs(d[:, 1] - net.minimum_image(d)[:, 1]) > 0.5 * net.box_y):
+        raise NetworkError("the affine-solvent protocol needs a network periodic in every direction, "
+                           "and no bond of this one crosses the cell boundary in y: it is a strip in a "
+                           "periodic box (a boundary-drive data file?); generate triangular --periodic, "
+                           "or a data file of a periodic cell")
+
+
 def sheared(net: Network, gamma: float) -> Network:
     """``net`` under the affine simple shear gamma: x_i + gamma y_i and tilt_xy + gamma L_y."""
     check_periodic(net)
@@ -172,20 +189,12 @@ def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0,
 
 
 # ------------------------------------------------------------------------------------ solvers
-def _solve(name, H, f_d, omega_w, *, drag, rtol, read_d, floppy_tol, basis, progress):
-    """The one place this module calls the solvers: (U_wd, SolveInfo, basis or None).
-
-    The solvers take a ResponseProblem (problem.py); this adapter calls their array kernels.
-    """
-    if name == "modal":
-        return modal.solve_arrays(H, f_d, omega_w, drag=drag, rtol=rtol, floppy_tol=floppy_tol,
-                           basis=basis, read_d=read_d)
-    if name == "krylov":
-        U, info = krylov.solve_arrays(H, f_d, omega_w, drag=drag, rtol=rtol, read_d=read_d,
-                               floppy_tol=floppy_tol, progress=progress)
-        return U, info, None
-    U, info = direct.solve_arrays(H, f_d, omega_w, drag=drag, rtol=rtol, progress=progress, read_d=read_d)
-    return U, info, None
+def _solve(problem, name, omega_w, *, rtol, basis, progress):
+    """The one place this module calls the solvers: ``solvers.SOLVERS[name]`` on the
+    affine-solvent ResponseProblem (drive Xi, read-out u*). Returns (U_wd, SolveInfo, basis)."""
+    res = solvers.SOLVERS[name](problem, omega_w, rtol=rtol, progress=progress,
+                                basis=basis if name == "modal" else None)
+    return res.U_wd, res.info, res.basis
 
 
 def pseudo_solve_modal(basis: modal.ModalBasis, H, xi_d):
@@ -321,6 +330,7 @@ class BulkSpectra:
     info: solvers.SolveInfo
     affine: AffineResponse
     protocol: str = PROTOCOL
+    dimension: int = 2
     gamma_w: None = None
     nonaffinity_w: None = None
     nonaffinity_weighted_w: None = None
@@ -355,6 +365,9 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
                          progress: bool = False) -> tuple[BulkSpectra, modal.ModalBasis | None]:
     """G*(w) and Gamma_bulk(w) of a fully periodic ``net`` in an affinely flowing solvent.
 
+    A thin wrapper of :func:`nonaffine.analysis.analyse` with ``protocol="affine-solvent"``
+    (which owns the route; the numerics are :func:`sweep`'s).
+
     Parameters
     ----------
     net : Network, periodic in every direction (``box_y``)
@@ -369,35 +382,45 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
 
     Returns the spectra and, for the modal route, the eigen-decomposition.
     """
-    from .api import check_frequencies, check_positive
+    from .analysis import analyse
+    from .solvers.policy import Needs
 
-    check_periodic(net)
-    drag = check_positive("drag", drag)
-    omega_w = check_frequencies(omega_w)
-    if not (np.isfinite(solvent_viscosity) and solvent_viscosity >= 0):
-        raise InputError(f"solvent viscosity must be >= 0 and finite, got {solvent_viscosity}")
-    if not (np.isfinite(rtol) and rtol > 0):
-        raise InputError(f"rtol must be positive and finite, got {rtol}")
+    a = analyse(net, omega_w, needs=Needs(spectra=True), protocol=PROTOCOL, solvent_viscosity=solvent_viscosity,
+                drag=drag, solver=solver, rtol=rtol, floppy_tol=floppy_tol, bending_scale=bending_scale,
+                hessian=hessian, basis=basis, keep_displacements=keep_displacements, progress=progress)
+    return a.spectra, a.basis if a.route.solver == "modal" else None
+
+
+def check_solvent_viscosity(eta_s: float) -> float:
+    if not (np.isfinite(eta_s) and eta_s >= 0):
+        raise InputError(f"solvent viscosity must be >= 0 and finite, got {eta_s}")
+    return float(eta_s)
+
+
+def sweep(net: Network, H, aff: AffineResponse, omega_w: np.ndarray, *, solver: str, drag: float,
+          solvent_viscosity: float = 0.0, rtol: float = 1e-6, floppy_tol: float | None = None,
+          bending_scale: float = 1.0, basis: modal.ModalBasis | None = None,
+          keep_displacements: bool = False, progress: bool = False):
+    """The bulk sweep on a route already chosen (``solver``: "modal" with its ``basis`` of H,
+    with vectors; "direct" or "krylov"): the static part u*, G(0), then the response to Xi read
+    out on u*. Called by :func:`nonaffine.analysis.analyse`. Returns (BulkSpectra, the
+    ResponseProblem solved: drive Xi, read-out u*)."""
+    from .problem import bulk_problem
+
     timings = {}
-    t = time.perf_counter()
-    H = assemble_hessian(net, bending_scale=bending_scale) if hessian is None else hessian
-    if H.shape != (net.n_dof, net.n_dof):
-        raise InputError(f"Hessian has shape {H.shape}, the network needs {(net.n_dof, net.n_dof)}")
-    aff = affine_response(net, bending_scale=bending_scale)
-    timings["hessian"] = time.perf_counter() - t
     V, xi = aff.volume, aff.xi_d
-    name = solvers.choose_solver(solver, net.n_dof, rtol=rtol) if basis is None else "modal"
+    name = solver
+    if name == "modal" and basis is None:
+        raise InputError("the modal route of the affine-solvent sweep needs the eigen-decomposition of H")
     t = time.perf_counter()
     wz = omega_w * drag
-    if name == "modal" and basis is None:
-        basis = modal.decompose(H, floppy_tol=floppy_tol, vectors=True)
     st = _static(net, H, aff, basis if name == "modal" else None, rtol, bending_scale)
     u, du, G0, g0_err_abs = st.u_d, st.du_d, st.G_static, st.error_abs
     eps = np.finfo(float).eps
     timings["static"] = time.perf_counter() - t
     t = time.perf_counter()
-    U_wd, info, basis_out = _solve(name, H, xi, omega_w, drag=drag, rtol=rtol, read_d=u,
-                                   floppy_tol=floppy_tol, basis=basis, progress=progress)
+    problem = bulk_problem(H, xi, drag=drag, u_d=u, dimension=net.dimension, floppy_tol=floppy_tol)
+    U_wd, info, basis_out = _solve(problem, name, omega_w, rtol=rtol, basis=basis, progress=progress)
     timings["solve"] = time.perf_counter() - t
     if name == "modal":
         live = ~basis.floppy_a
@@ -430,16 +453,16 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
         omega_w=omega_w, G_storage_w=G1, G_loss_w=G2, G_aff=aff.G_A, G_static=G0,
         G_static_naive=st.G_naive,
         nonaffinity_bulk_w=nonaffinity_bulk(net, U_wd), error_w=error_w, drag=drag,
-        solvent_viscosity=float(solvent_viscosity), info=info, affine=aff,
+        solvent_viscosity=float(solvent_viscosity), info=info, affine=aff, dimension=net.dimension,
         U_wd=U_wd if keep_displacements else None, timings=timings)
     if name != "modal" and error_w.max() > rtol:
         import warnings
 
         warnings.warn(f"affine-solvent: estimated error {error_w.max():.1e} is above rtol {rtol:g}",
                       RuntimeWarning, stacklevel=2)
-    return spectra, basis_out if name == "modal" else None
+    return spectra, problem
 
 
 __all__ = ["AffineResponse", "BulkSpectra", "PROTOCOL", "affine_response", "check_periodic",
            "compute_bulk_spectra", "nonaffinity_bulk", "relaxed_energy", "sheared", "static_modulus",
-           "StaticModulus"]
+           "StaticModulus", "check_solvent_viscosity", "check_spans", "sweep"]

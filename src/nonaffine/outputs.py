@@ -106,11 +106,20 @@ def format_csv(columns: dict[str, np.ndarray], comments: list[str]) -> str:
     return out.getvalue()
 
 
+def protocol_of(spectra) -> str:
+    """The protocol of a spectra value: "affine-solvent" (bulk.BulkSpectra) or "boundary"."""
+    return getattr(spectra, "protocol", "boundary")
+
+
 def spectra_columns(spectra, units: ExperimentalUnits | None = None) -> dict[str, np.ndarray]:
+    """The columns of spectra.csv (docs/outputs.md); under the affine-solvent protocol the
+    boundary non-affinity columns are left out (not computed) and ``nonaffinity_bulk`` added."""
     s = spectra
     cols = {"omega": s.omega_w, "G_storage": s.G_storage_w, "G_loss": s.G_loss_w}
     if s.nonaffinity_w is not None:  # left out, not NaN, where it was not computed
         cols["nonaffinity"] = s.nonaffinity_w
+    if getattr(s, "nonaffinity_bulk_w", None) is not None:
+        cols["nonaffinity_bulk"] = s.nonaffinity_bulk_w
     cols["G_storage_over_G_aff"] = s.G_storage_w / s.G_aff
     cols["G_loss_over_G_aff"] = s.G_loss_w / s.G_aff
     if s.nonaffinity_weighted_w is not None:
@@ -134,8 +143,47 @@ def floppy_count_text(info) -> str:
     return f"n_floppy = {info.n_floppy}"
 
 
+PROTOCOL_BOUNDARY_LINE = ("protocol = boundary: the paper's drive of the top and bottom rows in a "
+                          "solvent at rest (docs/conventions.md)")
+
+
+def _bulk_comments(s, source: str, units, rtol, extra) -> list[str]:
+    """The header of an affine-solvent spectra.csv (docs/outputs.md)."""
+    i, a = s.info, s.affine
+    three = s.dimension == 3
+    eta = s.solvent_viscosity
+    lines = [f"nonaffine {__version__} spectra of {source}",
+             "units: simulation units of the input (omega in 1/time, moduli in "
+             + ("force/area, the 3D modulus" if three else "force/length, i.e. the 2D modulus")
+             + "); *_over_G_aff are dimensionless, G_aff read as G_A (the Born term)",
+             "protocol = affine-solvent: a fully periodic network (Lees-Edwards shear across y) in a solvent "
+             "flowing affinely (docs/conventions.md \"Bulk protocol\")",
+             "conventions: docs/conventions.md of nonaffine; u_i = gamma y_i x + dU_i, (H + i w zeta) dU = Xi gamma, "
+             "G* = G_A - (1/V) Xi . (H + i w zeta)^-1 Xi + i w eta_s; G' = G(0) + the positive mode sum "
+             "(no cancellation)",
+             "nonaffinity_bulk: (1/N) sum_i |dU_i|^2 / (|gamma|^2 lbar^2), lbar the mean bond length "
+             "(Head, Levine, MacKintosh); 0 for an affine response",
+             f"drag zeta = {s.drag!r}; solvent_viscosity = {eta!r}"
+             + (" (off)" if eta == 0 else " (adds i w eta_s to G'')")
+             + f"; volume V = {a.volume!r}; prestress stress_xy = {a.stress_xy!r}",
+             f"G_aff = G_A = {s.G_aff!r}; G_static = G(0) = {s.G_static!r} "
+             f"(relaxed-energy route, absolute error {i.extra.get('G_static_error', float('nan')):.3e}); "
+             f"G_A - Xi.u*/V = {s.G_static_naive!r} (plain arithmetic, for comparison)",
+             f"solver = {i.solver}; error_estimate = {float(np.max(s.error_w)):.3e} of |G*|"
+             + (f" (requested rtol = {rtol:g})" if rtol is not None else "")
+             + f"; solver_error_estimate = {i.error_estimate:.3e} (on u* . dU); "
+             f"n_factorizations = {i.n_factorizations}; {floppy_count_text(i)}; floppy_tol = {i.floppy_tol:g}; "
+             f"floppy_force_fraction = {i.floppy_force_fraction:.3e}"]
+    lines.extend(extra)
+    if units is not None:
+        lines.append(units.describe())
+    return lines
+
+
 def spectra_comments(spectra, source: str, units: ExperimentalUnits | None = None, *,
                      rtol: float | None = None, extra=()) -> list[str]:
+    if protocol_of(spectra) == "affine-solvent":
+        return _bulk_comments(spectra, source, units, rtol, extra)
     s, i = spectra, spectra.info
     three = getattr(s.drive, "dimension", 2) == 3
     lines = [f"nonaffine {__version__} spectra of {source}",
@@ -143,6 +191,7 @@ def spectra_comments(spectra, source: str, units: ExperimentalUnits | None = Non
              "i.e. the 2D modulus); *_over_G_aff are dimensionless" if not three else
              "units: simulation units of the input (omega in 1/time, moduli in force/area, "
              "the 3D modulus); *_over_G_aff are dimensionless",
+             PROTOCOL_BOUNDARY_LINE,
              *(CONVENTION_LINES_3D if three else CONVENTION_LINES),
              f"drag zeta = {s.drag!r}; f0 = {s.drive.f0!r}; n_top = {s.drive.n_top}; "
              f"n_bottom = {s.drive.n_bottom}; balanced = {s.drive.balanced}; sigma = {s.drive.sigma!r}",
@@ -163,7 +212,10 @@ def write_spectra_csv(path, spectra, source: str, units: ExperimentalUnits | Non
     atomic_write_text(path, format_csv(spectra_columns(spectra, units), comments))
 
 
-def write_modes_csv(path, modes, source: str, *, dimension: int | None = None) -> None:
+def write_modes_csv(path, modes, source: str, *, dimension: int | None = None,
+                    protocol: str = "boundary") -> None:
+    """modes.csv: the modes of H (the same under either protocol; ``protocol`` is named in the
+    header because it decides how the network was read: fully periodic for "affine-solvent")."""
     n = modes.lambda_a.size
     cols = {"eigenvalue": modes.lambda_a, "tau": modes.tau_a}
     if modes.ipr_a is not None:  # left out, not NaN, without eigenvectors
@@ -175,7 +227,9 @@ def write_modes_csv(path, modes, source: str, *, dimension: int | None = None) -
                 "ipr = sum_i |h_ai|^4 / (sum_i |h_ai|^2)^2 (1: one node, 1/N: uniform); "
                 "participation = 1 / (N ipr) (high for delocalised modes)",
                 f"drag zeta = {modes.drag!r}; n_floppy = {modes.n_floppy}; floppy_tol = {modes.floppy_tol:g} "
-                "(relative to the largest eigenvalue); floppy eigenvalues are reported as 0"]
+                "(relative to the largest eigenvalue); floppy eigenvalues are reported as 0",
+                f"protocol = {protocol}: the modes are those of H, the same under either protocol"
+                + ("; the network is fully periodic (its bonds across y in H)" if protocol == "affine-solvent" else "")]
     d = dimension or (n // modes.n_nodes if modes.n_nodes and n % modes.n_nodes == 0 else None)
     if d in (2, 3):  # known when given, or when every one of the d N modes is listed
         comments.append(f"dimension = {d}: {d} displacement components per node, {d} x {modes.n_nodes} modes in all")
@@ -296,7 +350,8 @@ def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, 
     if units is None:
         units = _units_from_scene(prov.get("scene"))
     three = (network is not None and network.dimension == 3) or \
-        (spectra is not None and getattr(spectra.drive, "dimension", 2) == 3)
+        (spectra is not None and (getattr(spectra.drive, "dimension", 2) == 3
+                                  or getattr(spectra, "dimension", 2) == 3))
     U = _units_strings(three)
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as h5:
         root = {k: v for k, v in prov.items() if not isinstance(v, dict)}
@@ -305,6 +360,8 @@ def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, 
             root["modes"] = "not computed: no output of this run needs the modes"
         if network is not None:
             root["dimension"] = int(network.dimension)
+        if spectra is not None:
+            root.setdefault("protocol", protocol_of(spectra))
         _attrs(h5, root)
         for k, v in prov.items():
             if k == "timings" and isinstance(v, dict):  # seconds per step: scalar datasets
@@ -365,11 +422,46 @@ def _write_network(g, net, U) -> None:
              "n_triplets": int(net.n_triplets), "box_x": net.box_x}
     if net.dimension == 3:
         items["box_z"] = net.box_z
+    if getattr(net, "box_y", None) is not None:  # fully periodic (the affine-solvent protocol)
+        items["box_y"], items["tilt_xy"] = net.box_y, net.tilt_xy
     _attrs(g, items, "not periodic in that direction")
     _write_meta(g.create_group("meta"), dict(net.meta))
 
 
+def _write_bulk_spectra(g, s, U, units) -> None:
+    """``/spectra`` of the affine-solvent protocol (docs/outputs.md)."""
+    mod, one = U["modulus"], U["one"]
+    _ds(g, "omega", s.omega_w, U["omega"], float)
+    _ds(g, "G_storage", s.G_storage_w, mod, float)
+    _ds(g, "G_loss", s.G_loss_w, mod, float)
+    _ds(g, "G_storage_over_G_aff", s.G_storage_w / s.G_aff, one, float)
+    _ds(g, "G_loss_over_G_aff", s.G_loss_w / s.G_aff, one, float)
+    _ds(g, "nonaffinity_bulk", s.nonaffinity_bulk_w, one, float)
+    _ds(g, "error_estimate", s.error_w, one, float)
+    if units is not None:
+        _ds(g, "omega_rad_per_s", s.omega_w / units.time_unit, U["rad/s"], float)
+        _ds(g, "G_storage_Pa", s.G_storage_w * units.modulus_unit, U["Pa"], float)
+        _ds(g, "G_loss_Pa", s.G_loss_w * units.modulus_unit, U["Pa"], float)
+    _ds(g, "G_aff", float(s.G_aff), mod, float)
+    _ds(g, "G_static", float(s.G_static), mod, float)
+    _ds(g, "G_static_naive", float(s.G_static_naive), mod, float)
+    _ds(g, "stress_xy", float(s.affine.stress_xy), mod, float)
+    _ds(g, "volume", float(s.affine.volume), "length^3" if s.dimension == 3 else "length^2", float)
+    i = s.info
+    info = {"solver": i.solver, "error_estimate": i.error_estimate, "n_factorizations": int(i.n_factorizations),
+            "floppy_tol": i.floppy_tol, "floppy_force_fraction": i.floppy_force_fraction,
+            "seconds": float(i.seconds)}
+    info["n_floppy_reached" if i.solver == "krylov" else "n_floppy"] = int(i.n_floppy) if i.n_floppy >= 0 else None
+    _attrs(g, {**{f"info_{k}": v for k, v in info.items()},
+               **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
+               "protocol": s.protocol, "drag": float(s.drag), "solvent_viscosity": float(s.solvent_viscosity),
+               "G_static_error": float(i.extra.get("G_static_error", float("nan")))},
+           "not known to this route")
+
+
 def _write_spectra(g, s, U, units) -> None:
+    if protocol_of(s) == "affine-solvent":
+        return _write_bulk_spectra(g, s, U, units)
     mod, one = U["modulus"], U["one"]
     _ds(g, "omega", s.omega_w, U["omega"], float)
     _ds(g, "G_storage", s.G_storage_w, mod, float)
@@ -398,7 +490,7 @@ def _write_spectra(g, s, U, units) -> None:
     info["n_floppy_reached" if i.solver == "krylov" else "n_floppy"] = int(i.n_floppy) if i.n_floppy >= 0 else None
     _attrs(g, {**{f"info_{k}": v for k, v in info.items()},
                **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
-               "drag": float(s.drag), "f0": float(s.drive.f0), "n_top": int(s.drive.n_top),
+               "protocol": "boundary", "drag": float(s.drag), "f0": float(s.drive.f0), "n_top": int(s.drive.n_top),
                "n_bottom": int(s.drive.n_bottom), "balanced": bool(s.drive.balanced)},
            "not known to this route")
 

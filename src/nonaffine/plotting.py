@@ -75,7 +75,17 @@ def plot_moduli(path, spectra, fit=None, title="", units=None):
 
 
 def plot_nonaffinity(path, spectra, title="", units=None, n_nodes=None):
-    """Gamma(omega) (mean of ratios, and the weighted form) and, below, the nodes left out."""
+    """Gamma(omega) (mean of ratios, and the weighted form) and, below, the nodes left out; for
+    the affine-solvent protocol its Gamma_bulk (docs/conventions.md "Bulk protocol")."""
+    if getattr(spectra, "nonaffinity_bulk_w", None) is not None:
+        fig, ax = _figure(figsize=(5.6, 4.2))
+        ax.loglog(spectra.omega_w, spectra.nonaffinity_bulk_w, "o-", ms=3,
+                  label=r"$\Gamma_\mathrm{bulk} = \sum_i |\delta U_i|^2 / (N \bar l^2)$ per unit strain")
+        ax.set_ylabel(r"non-affinity $\Gamma_\mathrm{bulk}$")
+        ax.set_xlabel(_omega_label(units))
+        ax.set_title(title or "non-affinity (affine-solvent protocol)")
+        ax.legend(frameon=False, fontsize=7)
+        return _save(fig, path)
     excl = spectra.n_excluded_w
     if excl is not None:
         fig, (ax, bx) = _figure(nrows=2, figsize=(5.6, 5.2), sharex=True,

@@ -21,7 +21,9 @@ import scipy.sparse as sp
 
 from .errors import InputError
 
-PROTOCOLS = ("boundary",)
+#: "boundary": the paper's boundary drive (f on the top and bottom rows, r the strain read-out);
+#: "affine-solvent": the bulk protocol (docs/conventions.md "Bulk protocol"; f = Xi, r = H^+ Xi).
+PROTOCOLS = ("boundary", "affine-solvent")
 
 
 @dataclass(frozen=True)
@@ -73,7 +75,9 @@ class ResponseProblem:
         Eigenvalues at or below ``floppy_tol * lambda_max`` are floppy; ``None`` (the default)
         lets the solver choose the threshold from the spectrum (docs/conventions.md "Modes").
     protocol : str
-        "boundary" (the paper's boundary drive).
+        "boundary" (the paper's boundary drive) or "affine-solvent" (a fully periodic network in
+        an affinely flowing solvent: f = Xi, the non-affine force field, and r = u* = H^+ Xi;
+        :func:`bulk_problem`).
     """
 
     H: sp.spmatrix
@@ -107,6 +111,9 @@ class ResponseProblem:
             raise InputError(f"floppy tolerance must be in [0, 1), got {self.floppy_tol}")
         if self.protocol not in PROTOCOLS:
             raise InputError(f"unknown protocol {self.protocol!r}; choose from {', '.join(PROTOCOLS)}")
+        if self.protocol == "affine-solvent" and not self.friction.is_scalar:
+            raise InputError(f"the affine-solvent protocol supports only a scalar friction, got "
+                             f"{self.friction.describe()}")
 
     @property
     def n_dof(self) -> int:
@@ -144,3 +151,12 @@ def boundary_problem(net, drive, *, H=None, drag: float = 1.0, floppy_tol: float
     friction = ScalarFriction(float(drag)) if friction is None else friction
     return ResponseProblem(H=H, f_d=drive.f_d, r_d=drive.r_d, friction=friction,
                            dimension=d, floppy_tol=floppy_tol)
+
+
+def bulk_problem(H, xi_d, *, drag: float = 1.0, u_d=None, dimension: int = 2,
+                 floppy_tol: float | None = None) -> ResponseProblem:
+    """The affine-solvent problem (docs/conventions.md "Bulk protocol"): drive Xi (force per unit
+    strain, (n,)), read-out u* = H^+ Xi (``u_d``, (n,); None before the static solve), scalar
+    friction zeta = ``drag``. G*(w) - G(0) = i w zeta u* . U(w) / V (:mod:`nonaffine.bulk`)."""
+    return ResponseProblem(H=H, f_d=xi_d, r_d=u_d, friction=ScalarFriction(float(drag)),
+                           dimension=dimension, floppy_tol=floppy_tol, protocol="affine-solvent")

@@ -19,7 +19,7 @@ from . import observables as obs
 from .analysis import analyse_scene
 from .api import Modes, Spectra
 from .generators import diluted_triangular
-from .errors import NetworkError, SceneError
+from .errors import InputError, NetworkError, SceneError
 from .network import Network
 from .outputs import ExperimentalUnits, provenance, write_modes_csv, write_results_h5, write_spectra_csv
 from .scene import Scene
@@ -50,9 +50,18 @@ def build_network_with_report(scene: Scene):
 
 def _source_network(scene: Scene) -> Network:
     n = scene.network
+    periodic = scene.drive.protocol == "affine-solvent"  # fully periodic (scene.PERIODIC_SOURCES)
     if n.source == "triangular":
-        net = diluted_triangular(n.nx, n.ny, n.p, mu=n.mu, kappa=n.kappa, seed=n.seed,
-                                 cut_fibres=n.cut_fibres, prune=n.prune, intact_boundary=n.intact_boundary)
+        try:
+            net = diluted_triangular(n.nx, n.ny, n.p, mu=n.mu, kappa=n.kappa, seed=n.seed,
+                                     cut_fibres=n.cut_fibres, prune=n.prune, intact_boundary=n.intact_boundary,
+                                     **({"periodic": True} if periodic else {}))
+        except InputError as exc:
+            if not periodic:
+                raise
+            raise SceneError(scene.source, "network.ny", str(exc)) from None
+        if periodic:
+            return net
         if n.boundary_tol >= 0:
             net = net.with_boundary(tol=n.boundary_tol)
         return net
@@ -74,7 +83,7 @@ def _source_network(scene: Scene) -> Network:
     coeffs = read_coefficients(scene.resolve(n.coeffs)) if n.coeffs else None
     net = read_lammps_data(scene.resolve(n.path), coeffs=coeffs,
                            boundary_tol=n.boundary_tol if n.boundary_tol >= 0 else None,
-                           dimension=n.dimension or None)
+                           dimension=n.dimension or None, **({"periodic": True} if periodic else {}))
     return net.largest_component() if n.prune else net
 
 
@@ -138,8 +147,13 @@ def _run_scene(scene: Scene, oset, report, progress) -> RunResult:
     timings["network"] = time.perf_counter() - t
     if rigidity is not None:
         _say(report, rigidity.summary())
-    _say(report, f"network: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} bending triplets, "
-                 f"{net.top_n.size} top / {net.bottom_n.size} bottom boundary nodes")
+    if scene.drive.protocol == "affine-solvent":
+        _say(report, f"network: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} bending triplets, "
+                     f"fully periodic cell {net.box_x:g} x {net.box_y:g} (tilt xy {net.tilt_xy:g}); "
+                     f"protocol affine-solvent")
+    else:
+        _say(report, f"network: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} bending triplets, "
+                     f"{net.top_n.size} top / {net.bottom_n.size} bottom boundary nodes")
     o = scene.outputs
     omega = scene.frequencies.values()
     w_net = o.network_omega if o.network_omega > 0 else float(omega.min())
@@ -150,10 +164,10 @@ def _run_scene(scene: Scene, oset, report, progress) -> RunResult:
     spectra, modes, dist, solver = a.spectra, a.modes, a.distribution, a.route.solver
     U_picture = a.U_picture_d
     fit = spectra.fit()
-    if spectra.info.floppy_force_fraction > 1e-6:
+    if spectra.drive is not None and spectra.info.floppy_force_fraction > 1e-6:
         _say(report, f"warning: {spectra.info.floppy_force_fraction:.2e} of the drive acts on floppy modes: "
                      "the network flows (G' -> 0 as omega -> 0)")
-    if spectra.drive.net_force != 0 and not spectra.drive.balanced:
+    if spectra.drive is not None and spectra.drive.net_force != 0 and not spectra.drive.balanced:
         _say(report, f"warning: n_top = {spectra.drive.n_top} != n_bottom = {spectra.drive.n_bottom}: "
                      "the drive has a net force and the network drifts (set drive.balance = true)")
     staged = _write_outputs(scene, oset.staging, net, spectra, modes, fit, U_picture, w_net, timings, solver,
@@ -192,7 +206,7 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
                           extra=[rigidity.summary()] if rigidity is not None else ())
     if o.modes and modes is not None:
         files.append(out_dir / "modes.csv")
-        write_modes_csv(files[-1], modes, source)
+        write_modes_csv(files[-1], modes, source, protocol=scene.drive.protocol)
     figs = set(o.figures)
     if "moduli" in figs:
         files.append(out_dir / FIGURE_FILES["moduli"])
@@ -214,7 +228,9 @@ def _write_outputs(scene, out_dir, net, spectra, modes, fit, U_picture, w_net, t
         files.append(out_dir / "results.h5")
         extra = {"solver": solver, "seed": scene.network.seed, "source": source,
                  "timings": timings, "tau_m": _tau_m(dist),
-                 "rtol": scene.solver.rtol,
+                 "rtol": scene.solver.rtol, "protocol": scene.drive.protocol,
+                 "solvent_viscosity": scene.physics.solvent_viscosity
+                 if scene.drive.protocol == "affine-solvent" else None,
                  "rigid_part": rigidity.summary() if rigidity is not None else "not asked for",
                  "modes": ("all modes" if complete else f"the {modes.lambda_a.size} slowest modes")
                  if modes is not None else "not computed: no mode output asked for (outputs.modes, "

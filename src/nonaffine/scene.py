@@ -41,8 +41,15 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
     bending_scale = 1.0       # multiplies every bending constant (0: kappa = 0)       [1]
     hydrodynamics = "none"    # "none" (free-draining) | "rpy" (needs drive.balance)   [none]
     bead_radius = 0.5         # RPY bead radius a, simulation length units             [0.5]
+    solvent_viscosity = 0.0   # eta_s (modulus x time), affine-solvent only: adds i w eta_s [0: off]
 
     [drive]
+    protocol = "boundary"     # "boundary" (the paper's drive of the top and bottom rows) |  [boundary]
+                              # "affine-solvent" (a fully periodic network in an affinely
+                              # flowing solvent, Lees-Edwards; docs/bulk.md): the network is
+                              # generated / read periodic, and the boundary keys (drive.f0,
+                              # drive.balance, network.top/bottom/boundary_tol/intact_boundary,
+                              # outputs.per_node, the network figure) are refused
     f0 = 1.0                  # force on each boundary node                            [1]
     balance = false           # bottom nodes get -f0 n_top / n_bot (no net force)      [false]
 
@@ -88,7 +95,7 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import get_type_hints
@@ -137,12 +144,14 @@ class PhysicsSpec:
     bending_scale: float = 1.0
     hydrodynamics: str = "none"  # friction operator: nonaffine.mobility.friction_for
     bead_radius: float = 0.5  # mobility.DEFAULT_BEAD_RADIUS (eta = drag / (6 pi a))
+    solvent_viscosity: float = 0.0  # eta_s of the affine-solvent protocol (0: off)
 
 
 @dataclass(frozen=True)
 class DriveSpec:
     f0: float = 1.0
     balance: bool = False
+    protocol: str = "boundary"  # or "affine-solvent" (problem.PROTOCOLS)
 
 
 @dataclass(frozen=True)
@@ -415,7 +424,57 @@ def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Sce
             raise SceneError(source, table, f"unknown table (known: {', '.join(_TABLES)})")
         cls = _TABLES[table].default_factory
         kwargs[table] = _build(source, table, cls, value)
-    return _validate(Scene(**kwargs, source=source, text=text, base_dir=base_dir))
+    scene = _protocol(Scene(**kwargs, source=source, text=text, base_dir=base_dir), data)
+    return _validate(scene)
+
+
+#: Keys of the boundary drive: refused under the affine-solvent protocol when a scene names them.
+BOUNDARY_KEYS = (("drive", "f0"), ("drive", "balance"), ("network", "top"), ("network", "bottom"),
+                 ("network", "boundary_tol"), ("network", "intact_boundary"), ("outputs", "per_node"))
+#: Network sources that can be made fully periodic (the affine-solvent protocol's networks).
+PERIODIC_SOURCES = ("triangular", "file")
+
+
+def _protocol(scene: Scene, data: dict) -> Scene:
+    """``[drive] protocol`` and ``[physics] solvent_viscosity`` against the keys the scene names
+    (``data``, the parsed TOML): under "affine-solvent" every boundary-drive key is refused, the
+    network figure too (its arrows subtract the boundary drive's affine field), and the default
+    figure list drops it; a solvent viscosity is refused under "boundary"."""
+    from .problem import PROTOCOLS
+
+    p, dr, ph = scene.source, scene.drive, scene.physics
+    if dr.protocol not in PROTOCOLS:
+        raise SceneError(p, "drive.protocol", f"must be {' or '.join(repr(x) for x in PROTOCOLS)}, "
+                                              f"got {dr.protocol!r}")
+    if ph.solvent_viscosity < 0:
+        raise SceneError(p, "physics.solvent_viscosity", f"must be >= 0, got {ph.solvent_viscosity:g}")
+    if dr.protocol == "boundary":
+        if ph.solvent_viscosity != 0:
+            raise SceneError(p, "physics.solvent_viscosity", "is only defined under drive.protocol = "
+                             "'affine-solvent' (the boundary drive's solvent is at rest)")
+        return scene
+    why = "belongs to the boundary drive and means nothing under drive.protocol = 'affine-solvent'"
+    for table, key in BOUNDARY_KEYS:
+        if key in data.get(table, {}):
+            raise SceneError(p, f"{table}.{key}", why)
+    if scene.network.source not in PERIODIC_SOURCES:
+        raise SceneError(p, "network.source", f"drive.protocol = 'affine-solvent' needs a fully periodic "
+                         f"network: source {' or '.join(repr(x) for x in PERIODIC_SOURCES)} (a "
+                         f"periodic '{scene.network.source}' is not available in scenes yet)")
+    if ph.hydrodynamics != "none":
+        raise SceneError(p, "physics.hydrodynamics", "drive.protocol = 'affine-solvent' supports only "
+                         "'none' (free-draining friction): RPY is not implemented for it")
+    if scene.solver.name == "pencil":
+        raise SceneError(p, "solver.name", "'pencil' is the route of non-scalar friction; "
+                         "drive.protocol = 'affine-solvent' takes auto, modal, direct or krylov")
+    out = scene.outputs
+    if "figures" in data.get("outputs", {}):
+        if "network" in out.figures:
+            raise SceneError(p, "outputs.figures", "the 'network' figure draws the boundary drive's "
+                             "non-affine field; it is not available under drive.protocol = 'affine-solvent'")
+    else:
+        out = replace(out, figures=tuple(f for f in out.figures if f != "network"))
+    return replace(scene, outputs=out, network=replace(scene.network, intact_boundary=False))
 
 
 def load_scene(path=None) -> Scene:

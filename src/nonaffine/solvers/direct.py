@@ -49,10 +49,11 @@ def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False
     the route keeps nothing reusable). ``split`` as in :func:`solve_arrays`, judged on the
     compliance f . U (as every caller did before the problem value existed: judging on the
     read-out r instead changes the last digits where r is not proportional to f, an unbalanced
-    drive with n_top != n_bottom)."""
+    drive with n_top != n_bottom). The affine-solvent problem is judged on its read-out u*, the
+    number its G* is made of (nonaffine.bulk)."""
     drag = scalar_drag(problem, "direct")
     U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, progress=progress,
-                              split=split, read_d=None)
+                              split=split, read_d=problem.r_d if problem.protocol == "affine-solvent" else None)
     return Response(U_wd=U_wd, info=info, basis=None)
 
 

@@ -97,19 +97,20 @@ def check_frequencies(omega_w) -> np.ndarray:
 
 def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
                   floppy_tol: float | None = None, hessian=None,
-                  basis: modal.ModalBasis | None = None) -> Modes:
+                  basis: modal.ModalBasis | None = None, protocol: str = "boundary") -> Modes:
     """All modes of the network by dense eigen-decomposition (eigenvalues only if not ``vectors``).
 
     A thin wrapper of :func:`nonaffine.analysis.analyse` (``Needs(spectra=False, modes="all")``)."""
     from .analysis import analyse
 
     a = analyse(net, needs=Needs(spectra=False, modes="all", vectors=vectors), drag=drag,
-                floppy_tol=floppy_tol, hessian=hessian, basis=basis)
+                floppy_tol=floppy_tol, hessian=hessian, basis=basis, protocol=protocol)
     return a.modes
 
 
 def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: float | None = None,
-                       hessian=None, progress: bool = False) -> tuple[Modes, partial.PartialModes]:
+                       hessian=None, progress: bool = False,
+                       protocol: str = "boundary") -> tuple[Modes, partial.PartialModes]:
     """The k slowest non-floppy modes (and all floppy ones) by shift-invert block Krylov: relaxation
     times and IPR at sizes where the dense decomposition does not fit. ``Modes.distribution``
     is then the distribution of these modes only; the full one is
@@ -118,7 +119,7 @@ def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: f
     from .analysis import analyse
 
     a = analyse(net, needs=Needs(spectra=False, modes="slowest", vectors=True, slowest=int(k)), drag=drag,
-                floppy_tol=floppy_tol, hessian=hessian, progress=progress)
+                floppy_tol=floppy_tol, hessian=hessian, progress=progress, protocol=protocol)
     return a.modes, a.slow
 
 

@@ -85,6 +85,41 @@ def add_data_file_args(p) -> None:
                         "exceeds 1e-9 of the x box length)")
 
 
+PROTOCOLS = ("boundary", "affine-solvent")  # problem.PROTOCOLS (not imported: --help stays light)
+#: Options of the boundary drive: (attribute, option, given?) refused under --protocol affine-solvent.
+BOUNDARY_OPTIONS = (("f0", "--f0", lambda v: v is not None), ("balance", "--balance", bool),
+                    ("top", "--top", lambda v: v is not None), ("bottom", "--bottom", lambda v: v is not None),
+                    ("boundary_tol", "--boundary-tol", lambda v: v is not None), ("per_node", "--per-node", bool))
+
+
+def add_protocol_arg(p) -> None:
+    """``--protocol boundary | affine-solvent`` (docs/bulk.md)."""
+    p.add_argument("--protocol", choices=PROTOCOLS, default="boundary",
+                   help="boundary: the paper's drive of the top and bottom rows; affine-solvent: the data "
+                        "file read as fully periodic, sheared (Lees-Edwards) in an affinely flowing solvent")
+
+
+def protocol_refusals(args) -> None:
+    """InputError for an option the protocol cannot mean: under affine-solvent every boundary-drive
+    option, --hydrodynamics rpy and --solver pencil; under boundary --solvent-viscosity."""
+    eta = getattr(args, "solvent_viscosity", None)
+    if args.protocol == "boundary":
+        if eta is not None:
+            raise InputError("--solvent-viscosity needs --protocol affine-solvent (the boundary drive's "
+                             "solvent is at rest)")
+        return
+    for attr, opt, given in BOUNDARY_OPTIONS:
+        if hasattr(args, attr) and given(getattr(args, attr)):
+            raise InputError(f"{opt} belongs to the boundary drive and means nothing under "
+                             "--protocol affine-solvent (the network is periodic: no boundary nodes)")
+    if getattr(args, "hydrodynamics", "none") != "none":
+        raise InputError("--hydrodynamics rpy is not available with --protocol affine-solvent "
+                         "(free-draining friction only)")
+    if getattr(args, "solver", "auto") == "pencil":
+        raise InputError("--solver pencil is the route of non-scalar friction; --protocol affine-solvent "
+                         "takes auto, modal, direct or krylov")
+
+
 def coefficients_from_args(args):
     """The Coefficients the options name, or None (then the data file's own are used)."""
     from ..io.lammps_data import parse_coeff_options, read_coefficients

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from .common import add_command, add_data_file_args, coefficients_from_args, progress_enabled, say, spinner
+from .common import (add_command, add_data_file_args, add_protocol_arg, coefficients_from_args, progress_enabled,
+                     protocol_refusals, say, spinner)
 from .numbers import floppy_tol_type, integer, integer_list, non_negative, positive, real_list, rtol_type
 
 
@@ -24,12 +25,16 @@ def register(sub) -> None:
                    help="auto picks the cheapest route that meets --rtol")
     s.add_argument("--rtol", type=rtol_type, default=1e-6,
                    help="requested relative accuracy of G' and G'' at every frequency, 0 < rtol < 1")
-    s.add_argument("--f0", type=positive, default=1.0, help="force on each boundary node")
+    s.add_argument("--f0", type=positive, default=None, help="force on each boundary node (default: 1; "
+                   "boundary protocol only)")
     s.add_argument("--balance", action="store_true", help="bottom nodes get -f0 n_top/n_bottom (no net force)")
     s.add_argument("--per-node", action="store_true", help="also the paper's literal per-node moduli")
     s.add_argument("--hessian", help="use this Hessian (LAMMPS dynamical matrix, binary or text, or .npz)")
     s.add_argument("--experimental-units", action="store_true", help="add omega in rad/s and G in Pa")
     _add_friction_args(s)
+    s.add_argument("--solvent-viscosity", type=non_negative, default=None, metavar="ETA",
+                   help="eta_s of the affine solvent (modulus x time), adds i w eta_s to G* (default: 0, "
+                        "off; --protocol affine-solvent only)")
     s.add_argument("--out", required=True, help="output CSV")
 
     m = add_command(sub, "modes", help="normal modes: eigenvalue, tau, IPR, participation -> CSV",
@@ -48,6 +53,7 @@ def register(sub) -> None:
 
 def _add_network_args(p):
     add_data_file_args(p)
+    add_protocol_arg(p)
     p.add_argument("--drag", type=positive, default=1.0, help="zeta = 6 pi a nu, simulation units")
     p.add_argument("--boundary-tol", type=non_negative, help="boundary nodes lie within this distance of the "
                                                         "largest / smallest y (default 1e-3 median bond)")
@@ -61,8 +67,16 @@ def _add_network_args(p):
 
 
 def _load_network(args):
+    """The network of the data file: fully periodic (box_y, tilt) under --protocol affine-solvent."""
     from ..io.lammps_data import read_lammps_data
 
+    if args.protocol == "affine-solvent":
+        from ..bulk import check_spans
+
+        net = read_lammps_data(args.network, coeffs=coefficients_from_args(args), dimension=args.dimension,
+                               periodic=True)
+        check_spans(net)  # a strip file read as periodic is refused (NetworkError, exit 2)
+        return net.largest_component() if args.prune else net
     net = read_lammps_data(args.network, coeffs=coefficients_from_args(args), boundary_tol=args.boundary_tol,
                            dimension=args.dimension)
     if (args.top is None) != (args.bottom is None):
@@ -125,6 +139,7 @@ def cmd_spectra(args) -> int:
     from ..api import compute_spectra
     from ..outputs import ExperimentalUnits, write_spectra_csv
 
+    protocol_refusals(args)
     net = _load_network(args)
     hessian = None
     if args.hessian:
@@ -136,8 +151,17 @@ def cmd_spectra(args) -> int:
     _hydro_refusals(args)
     dense = _modal_route(args.solver, net.n_dof, args.rtol) or args.hydrodynamics != "none"
     with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress and dense):
-        if args.hydrodynamics == "none":
-            spectra, _ = compute_spectra(net, omega, drag=args.drag, f0=args.f0, balance=args.balance,
+        if args.protocol == "affine-solvent":
+            from ..analysis import analyse
+            from ..solvers.policy import Needs
+
+            spectra = analyse(net, omega, needs=Needs(spectra=True), rtol=args.rtol, solver=args.solver,
+                              drag=args.drag, floppy_tol=args.floppy_tol, hessian=hessian,
+                              protocol="affine-solvent", solvent_viscosity=args.solvent_viscosity or 0.0,
+                              progress=progress and not dense).spectra
+        elif args.hydrodynamics == "none":
+            spectra, _ = compute_spectra(net, omega, drag=args.drag, f0=1.0 if args.f0 is None else args.f0,
+                                         balance=args.balance,
                                          solver=args.solver, rtol=args.rtol, floppy_tol=args.floppy_tol,
                                          hessian=hessian, per_node=args.per_node, progress=progress and not dense)
         else:
@@ -149,10 +173,15 @@ def cmd_spectra(args) -> int:
                               f0=args.f0, balance=args.balance, floppy_tol=args.floppy_tol, hessian=hessian,
                               per_node=args.per_node).spectra
     units = ExperimentalUnits() if args.experimental_units else None
-    write_spectra_csv(args.out, spectra, args.network, units)
+    write_spectra_csv(args.out, spectra, args.network, units, rtol=args.rtol)
     i = spectra.info
     floppy = (f"drive share on floppy modes {i.floppy_force_fraction:.1e}" if i.solver == "krylov"
               else f"{i.n_floppy} floppy modes (drive share {i.floppy_force_fraction:.1e})")
+    if args.protocol == "affine-solvent":
+        say(f"{args.out}: {spectra.omega_w.size} frequencies, protocol affine-solvent, solver {i.solver}, "
+            f"error estimate {spectra.error_w.max():.1e} of |G*|, G_A = {spectra.G_aff:.6g}, "
+            f"G(0) = {spectra.G_static:.6g}, {floppy}")
+        return 0
     say(f"{args.out}: {spectra.omega_w.size} frequencies, solver {i.solver}, "
         f"error estimate {i.error_estimate:.1e}, {floppy}")
     return 0
@@ -162,6 +191,7 @@ def cmd_modes(args) -> int:
     from ..api import compute_modes
     from ..outputs import write_distribution_csv, write_modes_csv
 
+    protocol_refusals(args)
     _hydro_refusals(args)
     net = _load_network(args)
     if args.slowest is not None:
@@ -169,7 +199,8 @@ def cmd_modes(args) -> int:
     else:
         with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress_enabled(args)):
             if args.hydrodynamics == "none":
-                modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol)
+                modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol,
+                                      protocol=args.protocol)
             else:
                 from ..analysis import analyse
                 from ..solvers.policy import Needs
@@ -182,7 +213,7 @@ def cmd_modes(args) -> int:
             write_distribution_csv(args.distribution, modes.distribution(), args.network, [
                 f"all {modes.lambda_a.size - modes.n_floppy} non-floppy modes, exact (dense decomposition)",
                 f"{modes.n_floppy} floppy modes (tau = inf) left out"])
-    write_modes_csv(args.out, modes, args.network)
+    write_modes_csv(args.out, modes, args.network, protocol=args.protocol)
     say(f"{args.out}: {what}" + (f"; distribution in {args.distribution}" if args.distribution else ""))
     return 0
 
@@ -206,7 +237,7 @@ def _slowest(args, net):
     H = assemble_hessian(net)
     try:
         modes, pm = compute_slow_modes(net, k, drag=args.drag, floppy_tol=args.floppy_tol, hessian=H,
-                                       progress=progress_enabled(args))
+                                       progress=progress_enabled(args), protocol=args.protocol)
     except SolverError as exc:
         if str(exc).startswith("need 0 < k <"):  # K too large once the floppy modes are counted
             raise InputError(f"--slowest {k}: {exc}") from None

@@ -742,6 +742,21 @@ def _check_bond_lengths(tab, i_b, j_b, r_nc, box_x, name, box_z=None, box_y=None
         raise DataFileError(name, tab.line(i), "bond has zero length (after the minimum image in x)")
 
 
+def _check_not_a_cell(tab, i_b, j_b, r_nc, box_y, name) -> None:
+    """A file with an ``xy xz yz`` line (a triclinic box: periodic in y for LAMMPS, and how
+    nonaffine writes fully periodic cells) read as free in y: refuse it when a bond spans more
+    than half the box height, a bond across the cell boundary, which the free-y reading would
+    turn into a long stretched bond."""
+    if tab is None or i_b.size == 0:
+        return
+    dy = np.abs(r_nc[j_b, 1] - r_nc[i_b, 1])
+    far = np.flatnonzero(dy > 0.5 * box_y)
+    if far.size:
+        raise DataFileError(name, tab.line(int(far[0])), "the box is triclinic (an 'xy xz yz' line) and this "
+                            "bond crosses it in y: a fully periodic cell, read it as periodic "
+                            "(--protocol affine-solvent, [drive] protocol = \"affine-solvent\", periodic=True)")
+
+
 # ================================================================================================
 # Reading: coefficients
 
@@ -970,6 +985,8 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     box_y = float(hi[1] - lo[1]) if periodic else None
     tilt_xy = float(header.box.get("xy xz yz", (0.0,))[0]) if periodic else 0.0
     _check_bond_lengths(btab, i_b, j_b, r_nc, box_x, name, box_z, box_y, tilt_xy)
+    if not periodic and "xy xz yz" in header.box:
+        _check_not_a_cell(btab, i_b, j_b, r_nc, float(hi[1] - lo[1]), name)
     at, (i_t, j_t, k_t), atab = _topology(sections, "Angles", 3, header, atoms, labels["angle"], name)
     bc = _choose(coeffs, sections, "bond", header, labels["bond"], name)
     ac = _choose(coeffs, sections, "angle", header, labels["angle"], name)

@@ -307,6 +307,61 @@ def test_bad_modes_option(args, words, data_file, tmp_path, capsys):
     _check(capsys, code, words, [out, dist])
 
 
+# the affine-solvent protocol (issue 11): a fully periodic data file, and the options it refuses
+PERIODIC = format_lammps_data(diluted_triangular(6, 6, 0.9, kappa=1e-2, seed=1, periodic=True))
+AS = ["--protocol", "affine-solvent"]
+BULK_SPECTRA_OPTS = [  # (args, words); every boundary-drive option is refused, not ignored
+    ([*AS, "--f0", "1"], ["--f0", "affine-solvent"]),
+    ([*AS, "--f0", "2.5"], ["--f0", "affine-solvent"]),
+    ([*AS, "--balance"], ["--balance", "affine-solvent"]),
+    ([*AS, "--top", "1,2", "--bottom", "3,4"], ["--top", "affine-solvent"]),
+    ([*AS, "--bottom", "3,4"], ["--bottom", "affine-solvent"]),
+    ([*AS, "--per-node"], ["--per-node", "affine-solvent"]),
+    ([*AS, "--boundary-tol", "0.1"], ["--boundary-tol", "affine-solvent"]),
+    ([*AS, "--hydrodynamics", "rpy"], ["rpy", "affine-solvent"]),
+    ([*AS, "--solver", "pencil"], ["pencil", "affine-solvent"]),
+    ([*AS, "--solvent-viscosity", "-1"], ["solvent-viscosity"]),
+    ([*AS, "--solvent-viscosity", "nan"], ["solvent-viscosity"]),
+    ([*AS, "--solvent-viscosity", "inf"], ["solvent-viscosity"]),
+    (["--protocol", "lees-edwards"], ["--protocol", "invalid choice", "lees-edwards"]),
+    (["--solvent-viscosity", "0.1"], ["--solvent-viscosity", "affine-solvent"]),  # boundary: refused
+    (["--protocol", "boundary", "--solvent-viscosity", "0"], ["--solvent-viscosity"]),
+    ([], ["triclinic", "crosses", "periodic"]),  # a periodic cell read free in y (boundary protocol)
+]
+
+
+@pytest.mark.parametrize("args,words", BULK_SPECTRA_OPTS, ids=[" ".join(a) or "boundary" for a, _ in BULK_SPECTRA_OPTS])
+def test_bad_bulk_spectra_option(args, words, tmp_path, capsys):
+    data = _write(tmp_path, "per.data", PERIODIC)
+    out = tmp_path / "s.csv"
+    code = main(["spectra", str(data), *args, "--omega", "1,2", "--out", str(out), "-q"])
+    _check(capsys, code, words, [out])
+
+
+BULK_MODES_OPTS = [
+    ([*AS, "--top", "1,2", "--bottom", "3,4"], ["--top", "affine-solvent"]),
+    ([*AS, "--boundary-tol", "0.1"], ["--boundary-tol", "affine-solvent"]),
+    ([*AS, "--hydrodynamics", "rpy"], ["rpy", "affine-solvent"]),
+    ([*AS, "--solvent-viscosity", "1"], ["unrecognized arguments: --solvent-viscosity"]),  # modes of H
+    (["--protocol", "bulk"], ["--protocol", "invalid choice"]),
+]
+
+
+@pytest.mark.parametrize("args,words", BULK_MODES_OPTS, ids=[" ".join(a) for a, _ in BULK_MODES_OPTS])
+def test_bad_bulk_modes_option(args, words, tmp_path, capsys):
+    data = _write(tmp_path, "per.data", PERIODIC)
+    out = tmp_path / "m.csv"
+    code = main(["modes", str(data), *args, "--out", str(out), "-q"])
+    _check(capsys, code, words, [out])
+
+
+def test_strip_file_under_the_bulk_protocol(data_file, tmp_path, capsys):
+    """A boundary-drive data file (free in y) read as periodic: no bond crosses y, refused."""
+    out = tmp_path / "s.csv"
+    code = main(["spectra", str(data_file), *AS, "--omega", "1", "--out", str(out), "-q"])
+    _check(capsys, code, ["periodic in every direction", "crosses the cell boundary in y"], [out])
+
+
 TRIANGULAR_OPTS = [
     (["--nx", "0"], ["nx"]),
     (["--nx", "2"], ["nx"]),
@@ -499,6 +554,26 @@ SCENES = [
     ("x = " + "[" * 5000 + "]" * 5000 + "\n", "nested"),
     ("[network]\nnx = " + "[" * 50 + "]" * 50 + "\n", "network.nx"),
     ("[network]\nsource = 'file'\npath = 'x.data'\n[network.inner]\na = 1\n", "network.inner"),
+    # the affine-solvent protocol (issue 11)
+    ("[drive]\nprotocol = 'lees-edwards'\n", "field 'drive.protocol': must be 'boundary' or 'affine-solvent'"),
+    ("[drive]\nprotocol = 1\n", "field 'drive.protocol': must be a string"),
+    ("[physics]\nsolvent_viscosity = 0.1\n", "field 'physics.solvent_viscosity': is only defined under"),  # boundary
+    ("[physics]\nsolvent_viscosity = -1.0\n[drive]\nprotocol = 'affine-solvent'\n",
+     "field 'physics.solvent_viscosity': must be >= 0"),
+    ("[physics]\nsolvent_viscosity = nan\n[drive]\nprotocol = 'affine-solvent'\n", "field 'physics.solvent_viscosity': must be finite"),
+    ("[physics]\nsolvent_viscosity = inf\n[drive]\nprotocol = 'affine-solvent'\n", "field 'physics.solvent_viscosity': must be finite"),
+    ("[drive]\nprotocol = 'affine-solvent'\nf0 = 1.0\n", "drive.f0"),
+    ("[drive]\nprotocol = 'affine-solvent'\nbalance = false\n", "drive.balance"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[network]\ntop = [1]\nbottom = [2]\n", "network.top"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[network]\nboundary_tol = 0.1\n", "network.boundary_tol"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[network]\nintact_boundary = true\n", "network.intact_boundary"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[outputs]\nper_node = true\n", "outputs.per_node"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[outputs]\nfigures = ['network']\n", "outputs.figures"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[physics]\nhydrodynamics = 'rpy'\n", "physics.hydrodynamics"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[solver]\nname = 'pencil'\n", "solver.name"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[network]\nsource = 'peptide'\n", "network.source"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[network]\nsource = 'fcc'\n", "network.source"),
+    ("[drive]\nprotocol = 'affine-solvent'\n[network]\nny = 9\n", "network.ny"),  # a periodic lattice: even rows
 ]
 
 

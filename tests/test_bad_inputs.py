@@ -320,12 +320,12 @@ BULK_SPECTRA_OPTS = [  # (args, words); every boundary-drive option is refused, 
     ([*AS, "--boundary-tol", "0.1"], ["--boundary-tol", "affine-solvent"]),
     ([*AS, "--hydrodynamics", "rpy"], ["rpy", "affine-solvent"]),
     ([*AS, "--solver", "pencil"], ["pencil", "affine-solvent"]),
-    ([*AS, "--solvent-viscosity", "-1"], ["solvent-viscosity"]),
-    ([*AS, "--solvent-viscosity", "nan"], ["solvent-viscosity"]),
-    ([*AS, "--solvent-viscosity", "inf"], ["solvent-viscosity"]),
+    ([*AS, "--solvent-viscosity", "-1"], ["argument --solvent-viscosity"]),
+    ([*AS, "--solvent-viscosity", "nan"], ["argument --solvent-viscosity"]),
+    ([*AS, "--solvent-viscosity", "inf"], ["argument --solvent-viscosity"]),
     (["--protocol", "lees-edwards"], ["--protocol", "invalid choice", "lees-edwards"]),
     (["--solvent-viscosity", "0.1"], ["--solvent-viscosity", "affine-solvent"]),  # boundary: refused
-    (["--protocol", "boundary", "--solvent-viscosity", "0"], ["--solvent-viscosity"]),
+    (["--protocol", "boundary", "--solvent-viscosity", "0"], ["--solvent-viscosity needs --protocol affine-solvent"]),
     ([], ["triclinic", "crosses", "periodic"]),  # a periodic cell read free in y (boundary protocol)
 ]
 

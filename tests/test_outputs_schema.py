@@ -61,6 +61,25 @@ modes = false
 """
 
 
+BULK = """
+[network]
+source = "triangular"
+nx = 8
+ny = 8
+p = 0.8
+kappa = 0.01
+seed = 2
+[drive]
+protocol = "affine-solvent"
+[physics]
+solvent_viscosity = 0.1
+[frequencies]
+n = 7
+[outputs]
+figures = []
+"""
+
+
 def schema_rows() -> list[dict]:
     """The dataset rows of the results.h5 table: path, dtype, units (alternatives), present."""
     rows = []
@@ -88,7 +107,8 @@ def _run(tmp_path: Path, text: str, name: str) -> Path:
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("schema")
-    return {"small": _run(tmp, SMALL, "small"), "peptide": _run(tmp, PEPTIDE, "peptide")}
+    return {"small": _run(tmp, SMALL, "small"), "peptide": _run(tmp, PEPTIDE, "peptide"),
+            "bulk": _run(tmp, BULK, "bulk")}
 
 
 def _datasets(path: Path) -> dict:
@@ -124,7 +144,7 @@ def test_every_dataset_is_documented_with_its_dtype_and_units(runs):
 
 
 def test_every_documented_dataset_is_written(runs):
-    """The table lists exactly the datasets written: each row is met by one of the two runs."""
+    """The table lists exactly the datasets written: each row is met by one of the runs."""
     written = set()
     for out in runs.values():
         written |= set(_datasets(out / "results.h5"))

@@ -607,6 +607,8 @@ def test_bad_scene_bytes(case, tmp_path, capsys):
 ][:0] + [
     ("[network]\nnx = 5\nny = 4\n[ensemble]\nseeds = [1, -7]\n", "ensemble.seeds"),
     ("[network]\nnx = 5\nny = 4\n[ensemble]\nbins = -1\n", "ensemble.bins"),
+    ("[network]\nnx = 5\nny = 4\n[drive]\nprotocol = 'affine-solvent'\n[ensemble]\nseeds = 2\n",
+     "ensembles support only the boundary protocol"),
 ])
 def test_bad_ensemble_scene(text, field, tmp_path, capsys):
     scene = _write(tmp_path, "bad.toml", text)

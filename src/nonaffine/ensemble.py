@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, NonaffineError
+from .errors import SceneError, InputError, NonaffineError
 from .io.atomic import atomic_path, atomic_write_text
 from .scene import Scene
 
@@ -312,6 +312,9 @@ def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
+    if getattr(scene.drive, "protocol", "boundary") != "boundary":  # its tables are the boundary drive's
+        raise SceneError(scene.source, "drive.protocol", "ensembles support only the boundary protocol so far; "
+                         "run the affine-solvent scene per seed with nonaffine run")
     out_dir = Path(out_dir)
     prov = {"nonaffine": __version__, "scene_source": scene.source, "command": " ".join(sys.argv),
             "scene_sha256": hashlib.sha256((scene.text or "").encode()).hexdigest()}

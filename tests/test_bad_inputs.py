@@ -574,6 +574,7 @@ SCENES = [
     ("[drive]\nprotocol = 'affine-solvent'\n[network]\nsource = 'peptide'\n", "network.source"),
     ("[drive]\nprotocol = 'affine-solvent'\n[network]\nsource = 'fcc'\n", "network.source"),
     ("[drive]\nprotocol = 'affine-solvent'\n[network]\nny = 9\n", "network.ny"),  # a periodic lattice: even rows
+    ("[drive]\nprotocol = 'affine-solvent'\n[network]\nrigid = true\n", "network.rigid"),
 ]
 
 

@@ -232,3 +232,21 @@ def test_strip_read_as_periodic_leaves_no_output(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no bond of this one crosses the cell boundary in y" in err[0]
     assert not out.exists()
+
+
+def test_3d_periodic_data_file(tmp_path):
+    """A 3D fully periodic, tilted, jittered cell through the command line: bulk's numbers, 3D units."""
+    from nonaffine.io.lammps_data import write_lammps_data
+    from test_bulk import periodic_3d
+
+    net = periodic_3d(n=3, amp=0.1)
+    data, out = tmp_path / "p3.data", tmp_path / "p3.csv"
+    write_lammps_data(net, data)
+    assert main(["spectra", str(data), "--protocol", "affine-solvent", "--omega", OMEGA, "--out", str(out), "-q"]) == 0
+    _, header, d = _csv(out)
+    ref, _ = bulk.compute_bulk_spectra(read_lammps_data(data, periodic=True), W)
+    np.testing.assert_array_equal(d["G_storage"], ref.G_storage_w)
+    assert ref.G_static < 0.9 * ref.G_A  # non-affine: a test of the numbers, not of an affine cell
+    direct, _ = bulk.compute_bulk_spectra(net, W, solver="direct")  # the generated cell, another route
+    np.testing.assert_allclose(d["G_storage"], direct.G_storage_w, rtol=1e-6)
+    assert "force/area, the 3D modulus" in header[1]

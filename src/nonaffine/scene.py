@@ -461,6 +461,9 @@ def _protocol(scene: Scene, data: dict) -> Scene:
         raise SceneError(p, "network.source", f"drive.protocol = 'affine-solvent' needs a fully periodic "
                          f"network: source {' or '.join(repr(x) for x in PERIODIC_SOURCES)} (a "
                          f"periodic '{scene.network.source}' is not available in scenes yet)")
+    if scene.network.rigid:
+        raise SceneError(p, "network.rigid", "the rigid-part cut keeps what spans the top and bottom "
+                         "boundaries; it is not available under drive.protocol = 'affine-solvent' yet")
     if ph.hydrodynamics != "none":
         raise SceneError(p, "physics.hydrodynamics", "drive.protocol = 'affine-solvent' supports only "
                          "'none' (free-draining friction): RPY is not implemented for it")

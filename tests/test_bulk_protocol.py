@@ -183,6 +183,8 @@ def test_scene_run_end_to_end(tmp_path, solver):
     assert s["attrs"]["protocol"] == "affine-solvent" and s["attrs"]["solvent_viscosity"] == 0.5
     np.testing.assert_array_equal(s["nonaffinity_bulk"], ref.nonaffinity_bulk_w)
     np.testing.assert_array_equal(s["error_estimate"], ref.error_w)
+    assert s["attrs"]["info_error_estimate"] == ref.error_w.max() <= 1e-6
+    assert s["attrs"]["info_solver_error_estimate"] == ref.info.error_estimate
     assert s["G_aff"] == ref.G_A and s["G_static"] == ref.G_static
     assert "gamma_complex" not in s and "sigma" not in s and "f0" not in s["attrs"]
     assert r["network"]["attrs"]["box_y"] == net.box_y

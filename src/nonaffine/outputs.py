@@ -428,6 +428,15 @@ def _write_network(g, net, U) -> None:
     _write_meta(g.create_group("meta"), dict(net.meta))
 
 
+def _info_attrs(i) -> dict:
+    """``info_*`` attributes of ``/spectra`` from a SolveInfo (None where the route does not know)."""
+    info = {"solver": i.solver, "error_estimate": i.error_estimate, "n_factorizations": int(i.n_factorizations),
+            "floppy_tol": i.floppy_tol, "floppy_force_fraction": i.floppy_force_fraction,
+            "seconds": float(i.seconds)}
+    info["n_floppy_reached" if i.solver == "krylov" else "n_floppy"] = int(i.n_floppy) if i.n_floppy >= 0 else None
+    return {f"info_{k}": v for k, v in info.items()}
+
+
 def _write_bulk_spectra(g, s, U, units) -> None:
     """``/spectra`` of the affine-solvent protocol (docs/outputs.md)."""
     mod, one = U["modulus"], U["one"]
@@ -448,11 +457,10 @@ def _write_bulk_spectra(g, s, U, units) -> None:
     _ds(g, "stress_xy", float(s.affine.stress_xy), mod, float)
     _ds(g, "volume", float(s.affine.volume), "length^3" if s.dimension == 3 else "length^2", float)
     i = s.info
-    info = {"solver": i.solver, "error_estimate": i.error_estimate, "n_factorizations": int(i.n_factorizations),
-            "floppy_tol": i.floppy_tol, "floppy_force_fraction": i.floppy_force_fraction,
-            "seconds": float(i.seconds)}
-    info["n_floppy_reached" if i.solver == "krylov" else "n_floppy"] = int(i.n_floppy) if i.n_floppy >= 0 else None
-    _attrs(g, {**{f"info_{k}": v for k, v in info.items()},
+    # info_error_estimate: the contract's number, of G' and G'' relative to |G*| (the solver's own,
+    # on u* . dU, beside it), as the CSV header says
+    _attrs(g, {**_info_attrs(i), "info_error_estimate": float(np.max(s.error_w)),
+               "info_solver_error_estimate": i.error_estimate,
                **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
                "protocol": s.protocol, "drag": float(s.drag), "solvent_viscosity": float(s.solvent_viscosity),
                "G_static_error": float(i.extra.get("G_static_error", float("nan")))},
@@ -484,12 +492,7 @@ def _write_spectra(g, s, U, units) -> None:
     _ds(g, "G_aff", float(s.G_aff), mod, float)
     _ds(g, "sigma", float(s.drive.sigma), mod, float)  # stress: force / length (2D), force / area (3D)
     i = s.info
-    info = {"solver": i.solver, "error_estimate": i.error_estimate, "n_factorizations": int(i.n_factorizations),
-            "floppy_tol": i.floppy_tol, "floppy_force_fraction": i.floppy_force_fraction,
-            "seconds": float(i.seconds)}
-    info["n_floppy_reached" if i.solver == "krylov" else "n_floppy"] = int(i.n_floppy) if i.n_floppy >= 0 else None
-    _attrs(g, {**{f"info_{k}": v for k, v in info.items()},
-               **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
+    _attrs(g, {**_info_attrs(i), **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
                "protocol": "boundary", "drag": float(s.drag), "f0": float(s.drive.f0), "n_top": int(s.drive.n_top),
                "n_bottom": int(s.drive.n_bottom), "balanced": bool(s.drive.balanced)},
            "not known to this route")

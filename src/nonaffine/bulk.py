@@ -48,13 +48,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.sparse as sp
 
-from .errors import InputError, NetworkError, SolverError
+from .errors import InputError, NetworkError
 from .hessian import assemble_hessian
 from .network import Network
 from .terms import TERMS
 from . import observables as obs
 from . import solvers
-from .solvers import direct, krylov, modal
+from .solvers import krylov, modal
 from .solvers.floppy import roundoff_level
 
 PROTOCOL = "affine-solvent"

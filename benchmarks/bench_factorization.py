@@ -1,26 +1,26 @@
-"""One sparse factorisation: SuperLU (the routes' own) against MKL PARDISO and CHOLMOD, 2D and 3D.
+"""One sparse factorisation: SuperLU against MKL PARDISO (and CHOLMOD when importable), 2D and 3D.
 
-    OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_factorization.py \
-        [--fcc 4x16x4,6x24x6,8x32x8] [--tri 56,100,158] [--save rows.json]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_factorization.py \
+        [--fcc 2x8x2,3x12x3,4x16x4,6x24x6,8x32x8] [--tri 24,32,40,56,100,158] [--save rows.json]
 
-Per network (each in its own process, so peak memories do not mix), time and peak memory (rise
-of VmHWM, C allocations included) of one factorisation of
+Per network (each in its own process, so peak memories do not mix), the time (best of REPEAT)
+and peak memory of one factorisation, and of one solve with it, through
+``solvers.factorization`` exactly as the routes call it, with each backend forced:
 
-MKL's one-off set-up of a PARDISO handle (about 2 s here, once per process) is done before
-the timings, as a selector module would keep one handle per process.
+- the real SPD shift H + s I (s = 1e-3 mean diag H, a pole of the krylov route):
+  ``factorize_spd`` (SuperLU symmetric mode, MMD on A^T + A; PARDISO mtype 2, METIS);
+- the complex symmetric H + i w zeta I (w zeta = 1e-2, the direct route): ``factorize_complex``
+  (SuperLU as above; PARDISO mtype 6, complex symmetric); CHOLMOD has no complex symmetric
+  (only Hermitian) factorisation.
 
-- the real SPD shift H + s I (s = 1e-3 mean diag H, a pole of the krylov route): SuperLU as
-  ``solvers.krylov.factorize_spd`` does it (symmetric mode, MMD on A^T + A); PARDISO mtype 2
-  (real SPD, METIS nested dissection, upper triangle); CHOLMOD (scikit-sparse) when importable;
-- the complex symmetric H + i w zeta I (w zeta = 1e-2): SuperLU as ``solvers.direct.factorize``;
-  pypardiso supports float64 only, so PARDISO gets the equivalent real 2N system
-  [[H, -w zeta I], [w zeta I, H]] (mtype 11, real nonsymmetric); CHOLMOD has no complex
-  symmetric (only Hermitian) factorisation, so none.
-
-Memory: the rise of the process's VmHWM over the factorisation; for PARDISO the larger of that
-and its own report (iparm 15-17). Each factorisation is checked by the relative residual of one solve (reported). Networks:
-diluted FCC (p = 0.65, kappa = 1e-3, pruned, intact boundary) of nx x ny x nz cells, and the
-diluted triangular lattice of bench_scaling (p = 0.7, kappa = 1e-3, pruned, intact boundary).
+PARDISO runs with the package's "sparse" thread count (one unless NONAFFINE_BLAS_THREADS says
+otherwise); MKL's one-off library load is done before the timings. Memory: the rise of the
+process's VmHWM over the factorisation; for PARDISO the larger of that and its own report
+(iparm 15-17). Each factorisation is checked by the relative residual of one solve (reported).
+Networks: diluted FCC (p = 0.65, kappa = 1e-3, pruned, intact boundary) of nx x ny x nz cells,
+and the diluted triangular lattice of bench_scaling (p = 0.7, kappa = 1e-3, pruned, intact
+boundary). The crossover the ``auto`` backend uses (factorization.PARDISO_MIN_DOF*) is read
+from this table.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_scaling import Stage  # noqa: E402
 
-REPEAT = 2
+REPEAT = 3
 
 
 def _network(kind: str, size: str):
@@ -51,19 +51,14 @@ def _network(kind: str, size: str):
     return diluted_triangular(nx, nx, 0.7, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
 
 
-def _pardiso_peak(ps) -> int:
-    """PARDISO's own peak memory report (bytes): max(iparm(15), iparm(16) + iparm(17)) KB
-    (MKL keeps its memory pool, so the process's high-water mark may not rise again)."""
-    return 1024 * int(max(ps.get_iparm(15), ps.get_iparm(16) + ps.get_iparm(17)))
-
-
-def _timed(fn, *args):
+def _timed(fn, *args, **kw):
     """Best of REPEAT: (seconds, peak bytes, result of the last run)."""
     best, res = None, None
     for _ in range(REPEAT):
+        res = None
         st = Stage()
         with st:
-            res = fn(*args)
+            res = fn(*args, **kw)
         if best is None or st.seconds < best.seconds:
             best = st
     return best.seconds, best.peak, res
@@ -73,8 +68,7 @@ def one(kind: str, size: str) -> dict:
     import scipy.sparse as sp
 
     from nonaffine.hessian import assemble_hessian
-    from nonaffine.solvers.direct import factorize
-    from nonaffine.solvers.krylov import factorize_spd
+    from nonaffine.solvers import factorization as fz
 
     net = _network(kind, size)
     H = assemble_hessian(net).tocsc()
@@ -90,42 +84,20 @@ def one(kind: str, size: str) -> dict:
     def res(M, x, rhs):
         return float(np.linalg.norm(M @ x - rhs) / np.linalg.norm(rhs))
 
-    t, m, lu = _timed(factorize_spd, A)
-    out["superlu_spd"] = dict(seconds=t, peak=m, fill=int(lu.L.nnz + lu.U.nnz), residual=res(A, lu.solve(b), b))
-    del lu
-    t, m, lu = _timed(factorize, C)
-    out["superlu_complex"] = dict(seconds=t, peak=m, fill=int(lu.L.nnz + lu.U.nnz),
-                                  residual=res(C, lu.solve(b.astype(complex)), b))
-    del lu
-    try:
-        import pypardiso
-    except ImportError:
-        pypardiso = None
-    if pypardiso is not None:
-        solvers = {}
-        for mtype in (2, 11):  # MKL's one-off set-up (~2 s per handle here) is not timed
-            solvers[mtype] = pypardiso.PyPardisoSolver(mtype=mtype)
-            solvers[mtype].set_phase(12)  # analysis (METIS) + numerical factorisation
-            solvers[mtype].factorize(sp.identity(4, format="csr"))
-
-        def pardiso(M, mtype):
-            ps = solvers[mtype]
-            ps.free_memory()
-            ps.factorize(M)
-            return ps
-
-        Au = sp.triu(A, format="csr")
-        t, m, ps = _timed(pardiso, Au, 2)
-        x = ps.solve(Au, b)
-        out["pardiso_spd"] = dict(seconds=t, peak=max(m, _pardiso_peak(ps)), residual=res(A, x, b))
-        ps.free_memory(everything=True)
-        w = 1e-2 * eye
-        R = sp.bmat([[H, -w], [w, H]], format="csr")
-        t, m, ps = _timed(pardiso, R, 11)
-        xr = ps.solve(R, np.concatenate([b, np.zeros(n)]))
-        out["pardiso_complex_as_real"] = dict(seconds=t, peak=max(m, _pardiso_peak(ps)),
-                                              residual=res(C, xr[:n] + 1j * xr[n:], b))
-        ps.free_memory(everything=True)
+    backends = ["superlu"] + (["pardiso"] if fz.pardiso_available() else [])
+    if fz.pardiso_available():  # MKL's one-off set-up (library load, first handle) is not timed
+        fz.factorize_spd(sp.identity(4, format="csc") * 2.0, backend="pardiso").solve(np.ones(4))
+    for be in backends:
+        for what, fn, M, rhs in (("spd", fz.factorize_spd, A, b), ("complex", fz.factorize_complex, C, b + 0j)):
+            t, m, f = _timed(fn, M, backend=be)
+            ts = _timed(f.solve, rhs)[0]
+            row = dict(seconds=t, peak=max(m, f.memory or 0), solve_seconds=ts, residual=res(M, f.solve(rhs), rhs))
+            if be == "superlu":
+                row["fill"] = int(f._lu.L.nnz + f._lu.U.nnz)
+            else:
+                row["fill"] = f.fill
+            out[f"{be}_{what}"] = row
+            del f
     try:
         from sksparse.cholmod import cholesky
     except ImportError:
@@ -142,19 +114,20 @@ def _mb(b):
 
 def print_table(rows):
     print("| network | dof | SPD: SuperLU [s] / MB | PARDISO [s] / MB | ratio | CHOLMOD [s] | "
-          "complex: SuperLU [s] / MB | PARDISO (real 2N) [s] / MB | ratio | max residual |")
-    print("|" + "---|" * 10)
+          "complex: SuperLU [s] / MB | PARDISO [s] / MB | ratio | solve ratio | max residual |")
+    print("|" + "---|" * 11)
     for r in rows:
         su, sc = r["superlu_spd"], r["superlu_complex"]
-        ps, pc = r.get("pardiso_spd"), r.get("pardiso_complex_as_real")
+        ps, pc = r.get("pardiso_spd"), r.get("pardiso_complex")
         ch = r.get("cholmod_spd")
         resid = max(v["residual"] for k, v in r.items() if isinstance(v, dict))
         name = f"FCC {r['size']}" if r["kind"] == "fcc" else f"triangular {r['size']}^2"
-        print(f"| {name} | {r['dof']} | {su['seconds']:.2f} / {_mb(su['peak'])} | "
-              + (f"{ps['seconds']:.2f} / {_mb(ps['peak'])} | {su['seconds'] / ps['seconds']:.1f} | " if ps else "- | - | ")
+        print(f"| {name} | {r['dof']} | {su['seconds']:.3f} / {_mb(su['peak'])} | "
+              + (f"{ps['seconds']:.3f} / {_mb(ps['peak'])} | {su['seconds'] / ps['seconds']:.1f} | " if ps else "- | - | ")
               + (f"{ch['seconds']:.2f} | " if ch else "n/a | ")
-              + f"{sc['seconds']:.2f} / {_mb(sc['peak'])} | "
-              + (f"{pc['seconds']:.2f} / {_mb(pc['peak'])} | {sc['seconds'] / pc['seconds']:.1f} | " if pc else "- | - | ")
+              + f"{sc['seconds']:.3f} / {_mb(sc['peak'])} | "
+              + (f"{pc['seconds']:.3f} / {_mb(pc['peak'])} | {sc['seconds'] / pc['seconds']:.1f} | "
+                 f"{sc['solve_seconds'] / pc['solve_seconds']:.1f} | " if pc else "- | - | - | ")
               + f"{resid:.0e} |")
 
 

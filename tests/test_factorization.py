@@ -78,17 +78,172 @@ def test_pardiso_agrees_with_superlu(hessian):
     assert np.abs(y1 - y0).max() < 1e-10 * np.abs(y0).max()
 
 
-def test_auto_selects_by_size_and_availability(monkeypatch):
+def test_auto_selects_by_size_dimension_and_availability(monkeypatch):
     A = sp.identity(10, format="csc") * 2.0
     assert fz.factorize_spd(A).backend == "superlu"  # below PARDISO_MIN_DOF
-    monkeypatch.setattr(fz, "PARDISO_MIN_DOF", 5)
+    assert fz.factorize_complex(A.astype(complex), dimension=3).backend == "superlu"
+    monkeypatch.setattr(fz, "PARDISO_MIN_DOF", {2: 50, 3: 5})
+    monkeypatch.setattr(fz, "PARDISO_MIN_DOF_COMPLEX", {2: 50, 3: 5})
     expected = "pardiso" if fz.pardiso_available() else "superlu"
-    assert fz.factorize_spd(A).backend == expected
-    assert fz.factorize_complex(A.astype(complex)).backend == "superlu"  # no clear win measured
-    np.testing.assert_allclose(fz.factorize_spd(A).solve(np.ones(10)), 0.5 * np.ones(10), rtol=1e-15)
-    monkeypatch.setattr(fz, "pardiso_available", lambda: False)  # the fallback when absent
-    assert fz.factorize_spd(A).backend == "superlu"
+    assert fz.factorize_spd(A, dimension=3).backend == expected
+    assert fz.factorize_complex(A.astype(complex), dimension=3).backend == expected
+    assert fz.factorize_spd(A, dimension=2).backend == "superlu"  # 2D: the larger threshold
+    assert fz.factorize_spd(A).backend == "superlu"  # unknown dimension: as 2D
+    np.testing.assert_allclose(fz.factorize_spd(A, dimension=3).solve(np.ones(10)), 0.5 * np.ones(10), rtol=1e-15)
+    monkeypatch.setattr(fz, "DEFAULT_BACKEND", "superlu")  # the module default (NONAFFINE_FACTORIZATION)
+    assert fz.factorize_spd(A, dimension=3).backend == "superlu"
+    monkeypatch.setattr(fz, "DEFAULT_BACKEND", "auto")
+    monkeypatch.setattr(fz, "_mkl", lambda: None)  # the fallback when absent
+    assert fz.factorize_spd(A, dimension=3).backend == "superlu"
     with pytest.raises(SolverError, match="pypardiso"):
         fz.factorize_spd(A, backend="pardiso")
     with pytest.raises(SolverError, match="unknown"):
         fz.factorize_spd(A, backend="cholmod")
+
+
+@pytest.mark.parametrize("backend", _backends())
+def test_a_singular_matrix_raises_the_typed_error(backend):
+    """Both backends refuse a singular matrix with SolverError (PARDISO: its zero pivot, or a
+    perturbed pivot of the complex LDL^T; SuperLU: "exactly singular"), never a silent answer."""
+    A = sp.csc_matrix(np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 2.0]]))
+    with pytest.raises(SolverError, match="singular"):
+        fz.factorize_spd(A, backend=backend)
+    with pytest.raises(SolverError, match="singular"):
+        fz.factorize_complex(A.astype(complex), backend=backend)
+
+
+@pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
+def test_auto_falls_back_to_superlu_where_pardiso_refuses(monkeypatch):
+    """A floppy H with no shift: PARDISO's Cholesky refuses it; auto then takes SuperLU, whose
+    own refusal (exactly singular) is the typed error too."""
+    monkeypatch.setattr(fz, "PARDISO_MIN_DOF", {2: 1, 3: 1})
+    A = sp.csc_matrix(np.array([[1.0, -1.0], [-1.0, 1.0 + 1e-300]]))
+    with pytest.raises(SolverError, match="PARDISO"):
+        fz.factorize_spd(A, backend="pardiso")
+    with pytest.raises(SolverError, match="SuperLU"):
+        fz.factorize_spd(A)  # auto: PARDISO refused, SuperLU tried and refused too
+    B = sp.csc_matrix(np.array([[2.0, -1.0], [-1.0, 2.0]]))
+    assert fz.factorize_spd(B).backend == "pardiso"
+
+
+@pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
+def test_pardiso_is_deterministic_and_follows_the_thread_policy(hessian):
+    from nonaffine import threads
+
+    n = hessian.shape[0]
+    A = (hessian + 1e-3 * sp.identity(n)).tocsc()
+    C = (hessian.astype(complex) + 1e-3j * sp.identity(n)).tocsc()
+    b = _rhs(n, 2)
+    try:
+        for nt in (1, 2):
+            threads.set_blas_threads(nt)
+            fs = [fz.factorize_spd(A, backend="pardiso") for _ in range(2)]
+            fc = [fz.factorize_complex(C, backend="pardiso") for _ in range(2)]
+            assert fs[0].threads == fc[0].threads == nt == threads.threads_for("sparse")
+            assert np.array_equal(fs[0].solve(b), fs[1].solve(b))  # bitwise
+            assert np.array_equal(fc[0].solve(b), fc[1].solve(b))
+    finally:
+        threads.set_blas_threads(None)
+    assert fz.factorize_spd(A, backend="pardiso").threads == 1  # the default policy
+    lib = fz._mkl()
+    old = lib.MKL_Set_Num_Threads_Local(3)  # MKL's own setting is restored after every call
+    fz.factorize_spd(A, backend="pardiso").solve(b)
+    assert lib.MKL_Set_Num_Threads_Local(old) == 3
+
+
+# --- the routes with PARDISO against SuperLU -------------------------------------------------
+
+OMEGA = np.logspace(-7, 3, 60)
+
+
+def _route(route, H, drive, omega, dimension, **kw):
+    from nonaffine.problem import ResponseProblem, ScalarFriction
+
+    p = ResponseProblem(H=H, f_d=drive.f_d, r_d=drive.r_d, friction=ScalarFriction(1.0), dimension=dimension)
+    return route.solve(p, omega, **kw)
+
+
+def _moduli(U_wd, r_d):
+    g = U_wd @ r_d
+    g1, g2 = g.real, -g.imag
+    return g1 / (g1 * g1 + g2 * g2), g2 / (g1 * g1 + g2 * g2)
+
+
+def _rel_err(U, U_ref, r_d):
+    a1, a2 = _moduli(U, r_d)
+    b1, b2 = _moduli(U_ref, r_d)
+    return np.maximum(np.abs(a1 / b1 - 1), np.abs(a2 / b2 - 1))
+
+
+@pytest.fixture(scope="module", params=["fcc", "triangular"])
+def network(request):
+    """3D: 4x16x4 FCC cells (about 1,500 dof, above auto's 3D threshold); 2D: about 2,000 dof
+    (forced, below auto's 2D threshold)."""
+    from nonaffine.drive import shear_drive
+
+    if request.param == "fcc":
+        net = diluted_fcc(4, 16, 4, 0.65, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
+    else:
+        net = diluted_triangular(32, 32, 0.7, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
+    return net, assemble_hessian(net).tocsc(), shear_drive(net), net.dimension
+
+
+@pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
+@pytest.mark.parametrize("rtol", [1e-6, 1e-9])
+def test_krylov_with_pardiso_meets_rtol_and_its_estimate_bounds_the_error(network, rtol):
+    """krylov's poles factorised by PARDISO: within rtol of direct (SuperLU, exact) at every
+    frequency, the estimate above the error, and the same G', G'' as with SuperLU poles to
+    the rtol contract (both within rtol of the truth)."""
+    from nonaffine.solvers import direct, krylov
+
+    net, H, drive, d = network
+    sel = np.arange(0, OMEGA.size, 4)
+    ref = _route(direct, H, drive, OMEGA[sel], d, factorization="superlu")
+    assert ref.info.extra["factorization"] == "superlu"
+    runs = {}
+    for be in ("superlu", "pardiso"):
+        r = _route(krylov, H, drive, OMEGA, d, rtol=rtol, factorization=be)
+        assert set(r.info.extra["backends"]) == {be}
+        err = _rel_err(r.U_wd[sel], ref.U_wd, drive.r_d)
+        assert err.max() <= rtol
+        assert err.max() <= max(r.info.error_estimate, 1e-10)  # 1e-10: direct's own round-off
+        runs[be] = r
+    assert _rel_err(runs["pardiso"].U_wd, runs["superlu"].U_wd, drive.r_d).max() <= 2 * rtol
+    again = _route(krylov, H, drive, OMEGA, d, rtol=rtol, factorization="pardiso")
+    assert np.array_equal(again.U_wd, runs["pardiso"].U_wd)  # deterministic, bitwise
+
+
+@pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
+def test_direct_with_pardiso_equals_superlu_to_round_off(network):
+    """direct's complex factorisations by PARDISO (mtype 6): the same U as SuperLU's to
+    round-off, both parts (the split solve included), and a round-off residual."""
+    from nonaffine.solvers import direct
+
+    net, H, drive, d = network
+    omega = np.logspace(-9, 3, 7)
+    a = _route(direct, H, drive, omega, d, factorization="superlu")
+    b = _route(direct, H, drive, omega, d, factorization="pardiso")
+    assert b.info.extra["factorization"] == "pardiso"
+    assert b.info.error_estimate < 1e-12 and a.info.error_estimate < 1e-12
+    assert _rel_err(b.U_wd, a.U_wd, drive.r_d).max() < 1e-9
+    # node by node where H + i w zeta is well conditioned (at low w the internal floppy parts
+    # carry round-off / (w zeta), different for any two factorisations, and G', G'' do not see it)
+    well = omega >= 1e-3
+    scale = np.abs(a.U_wd[well]).max(axis=1, keepdims=True)
+    assert np.all(np.abs(b.U_wd[well] - a.U_wd[well]) < 1e-10 * scale)
+
+
+@pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
+def test_routes_take_pardiso_by_default_only_where_it_wins(network, monkeypatch):
+    """auto: 3D above PARDISO_MIN_DOF[3] -> PARDISO for both routes; 2D below PARDISO_MIN_DOF[2]
+    -> SuperLU; and the module default (NONAFFINE_FACTORIZATION) overrides auto."""
+    from nonaffine.solvers import direct, krylov
+
+    net, H, drive, d = network
+    want = "pardiso" if H.shape[0] >= fz.PARDISO_MIN_DOF[d] else "superlu"
+    assert want == ("pardiso" if d == 3 else "superlu")
+    k = _route(krylov, H, drive, OMEGA, d, rtol=1e-6)
+    assert set(k.info.extra["backends"]) == {want}
+    assert _route(direct, H, drive, OMEGA[:2], d).info.extra["factorization"] == want
+    monkeypatch.setattr(fz, "DEFAULT_BACKEND", "superlu")
+    assert set(_route(krylov, H, drive, OMEGA, d, rtol=1e-6).info.extra["backends"]) == {"superlu"}

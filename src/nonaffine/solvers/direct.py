@@ -23,6 +23,7 @@ import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
 from ..threads import in_stage
+from . import factorization as fz
 from .base import Response, SolveInfo, check_rtol, scalar_drag
 
 SPLIT_BELOW = 1e-6  # recompute a part of U smaller than this fraction of the other (split=True)
@@ -36,7 +37,9 @@ def factorize(A):
     pivoting is stable (N. J. Higham, Math. Comp. 67, 1591 (1998)), and the residual checked
     below and the stability tests confirm it here. So: SuperLU in symmetric mode (diagonal
     pivots) with a minimum-degree ordering of A^T + A, measured 2.7 times faster than COLAMD on
-    a 25,000-node network (0.91 s against 2.6-3.1 s for one factorisation).
+    a 25,000-node network (0.91 s against 2.6-3.1 s for one factorisation). This is the
+    SuperLU backend of :func:`.factorization.factorize_complex`, which the route calls (PARDISO
+    mtype 6 where it is installed and wins: 3D from 1,000 dof, 2D from 20,000).
     """
     return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                      options=dict(SymmetricMode=True))
@@ -44,7 +47,7 @@ def factorize(A):
 
 @in_stage("sparse")
 def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False, basis=None,
-          split: bool = True) -> Response:
+          split: bool = True, factorization: str | None = None) -> Response:
     """U_wd of ``problem`` (scalar friction) by one sparse LU per frequency (``basis``: unused,
     the route keeps nothing reusable). ``split`` as in :func:`solve_arrays`, judged on the
     compliance f . U (as every caller did before the problem value existed: judging on the
@@ -52,18 +55,24 @@ def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False
     drive with n_top != n_bottom)."""
     drag = scalar_drag(problem, "direct")
     U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, progress=progress,
-                              split=split, read_d=None)
+                              split=split, read_d=None, factorization=factorization,
+                              dimension=problem.dimension)
     return Response(U_wd=U_wd, info=info, basis=None)
 
 
 def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float | None = None, progress: bool = False,
-                 split: bool = True, read_d=None):
+                 split: bool = True, read_d=None, factorization: str | None = None,
+                 dimension: int | None = None):
     """U_wd by sparse solves, on loose arrays. Returns (U_wd, SolveInfo).
 
     ``rtol``: exact up to round-off; a RuntimeWarning if the residual is above it.
 
     ``split``: compute the small part of U (see the module docstring) by a second solve;
     which part is small is judged from the read-out ``read_d`` (default f) of U.
+
+    ``factorization``: "auto", "superlu", "pardiso" or None (the module default,
+    :data:`.factorization.DEFAULT_BACKEND`); ``dimension`` (2, 3 or None) sets auto's size
+    threshold. ``info.extra["factorization"]`` says which backend served.
     """
     t0 = time.perf_counter()
     H = sp.csc_matrix(H, dtype=complex)
@@ -73,17 +82,20 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float | None = None, pro
     U_wd = np.empty((omega_w.size, n), complex)
     f = np.asarray(f_d, complex)
     worst = 0.0
+    backends = set()
     nf = np.linalg.norm(f) or 1.0
     for w, omega in enumerate(tqdm(omega_w, desc="direct solves", unit="freq", disable=not progress)):
         A = (H + (1j * omega * drag) * eye).tocsc()
-        lu = factorize(A)
+        lu = fz.factorize_complex(A, backend=factorization, dimension=dimension)
+        backends.add(lu.backend)
         U = lu.solve(f)
         if split:
             U = _split_parts(H, lu, U, omega * drag, f if read_d is None else read_d)
         U_wd[w] = U
         worst = max(worst, float(np.linalg.norm(A @ U_wd[w] - f) / nf))
     info = SolveInfo(solver="direct", error_estimate=worst, n_factorizations=omega_w.size,
-                     seconds=time.perf_counter() - t0)
+                     seconds=time.perf_counter() - t0,
+                     extra=dict(factorization=", ".join(sorted(backends))))
     return U_wd, check_rtol(info, rtol)
 
 

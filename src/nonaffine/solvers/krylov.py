@@ -1,8 +1,10 @@
 """The Krylov route: every frequency from one rational Krylov subspace (shift-invert, real poles).
 
 A few real poles s_k > 0 (so H + s_k is positive definite even with floppy modes) are
-factorised once each, by a real sparse LU in symmetric mode (about 0.6 of the complex
-factorisation of H + i w zeta that the direct route needs per frequency). The subspace
+factorised once each, by :func:`.factorization.factorize_spd` (a real sparse LU in SuperLU's
+symmetric mode, about 0.6 of the complex factorisation of H + i w zeta that the direct route
+needs per frequency, or MKL PARDISO's Cholesky where it is installed and wins: 3D from 1,000
+dof, 2D from 20,000; ``factorization`` forces one). The subspace
 
     V = span{ (H + s_k)^-j [f, r],  H^i [f, r] }     j = 1..p_k, i = 0..N_POLY
 
@@ -57,6 +59,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
 from ..threads import in_stage
+from . import factorization as fz
 from .base import Response, SolveInfo, scalar_drag
 from .floppy import resolve as resolve_floppy_tol, roundoff_level
 from .modal import NEGLIGIBLE_FLOPPY_FORCE  # below it ||P_floppy f|| / ||f|| is round-off
@@ -79,7 +82,8 @@ N_POLY = 5  # H^i [f, r], i = 1..N_POLY: the high-frequency expansion to (lambda
 
 
 def factorize_spd(A):
-    """Real sparse LU of a symmetric positive definite matrix, in SuperLU's symmetric mode.
+    """Real sparse LU of a symmetric positive definite matrix, in SuperLU's symmetric mode
+    (what partial and bulk use; the krylov poles go through :mod:`.factorization`).
 
     A symmetric ordering and diagonal pivots make this several times cheaper than the default
     COLAMD ordering (measured at 50,000 dof: 0.6 s against 1.5 s).
@@ -315,10 +319,11 @@ def solve(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis
     """U_wd of ``problem`` (scalar friction) from one rational Krylov subspace.
 
     ``options``: the growth controls of :func:`solve_arrays` (``poles``, ``pole_ratio``,
-    ``max_power``, ``max_poles``, ``max_dim``, ``series_ratio``). ``basis``: unused (the
-    subspace is built for the drive and read-out of this problem).
+    ``max_power``, ``max_poles``, ``max_dim``, ``series_ratio``) and ``factorization``.
+    ``basis``: unused (the subspace is built for the drive and read-out of this problem).
     """
     drag = scalar_drag(problem, "krylov")
+    options.setdefault("dimension", problem.dimension)
     U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, read_d=problem.r_d,
                               floppy_tol=problem.floppy_tol, progress=progress, **options)
     return Response(U_wd=U_wd, info=info, basis=None)
@@ -327,7 +332,8 @@ def solve(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis
 def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
                  floppy_tol: float | None = DEFAULT_FLOPPY_TOL, poles=None, pole_ratio: float = POLE_RATIO,
                  max_power: int = 30, max_poles: int = 12, max_dim: int = 600,
-                 series_ratio: float | None = SERIES_RATIO, progress: bool = False):
+                 series_ratio: float | None = SERIES_RATIO, progress: bool = False,
+                 factorization: str | None = None, dimension: int | None = None):
     """U_wd for all frequencies from one rational Krylov subspace, on loose arrays. Returns (U_wd, SolveInfo).
 
     Parameters
@@ -350,13 +356,17 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=Non
         :func:`ritz_lambda_max`) are served
         by the high-frequency series instead (:func:`high_frequency_series`: exact node by node,
         a few dozen sparse products for all of them); None: the subspace serves every frequency.
+    factorization : "auto", "superlu", "pardiso" or None (:data:`.factorization.DEFAULT_BACKEND`)
+        the backend of the poles' factorisations (:func:`.factorization.factorize_spd`);
+        ``dimension`` (2, 3 or None) sets auto's size threshold.
 
     The returned SolveInfo has ``error_estimate`` the largest estimated relative error of G' or
     G'' (the change between the last two subspaces times rho / (1 - rho), plus what counting
     the floppy Ritz values as zero may cost; SERIES_ERROR, round-off, where the series serves);
     ``extra`` holds ``residual`` (the largest relative residual ||(H + i w zeta) U - f|| / ||f||
     of the returned U), ``residual_w`` per frequency, ``error_w`` (the estimate per frequency),
-    ``poles``, ``powers`` (solves per pole), ``dim``, ``history`` (the estimate after each
+    ``poles``, ``powers`` (solves per pole), ``backends`` (the factorisation backend of each
+    pole), ``dim``, ``history`` (the estimate after each
     growth step) and ``series`` (how many frequencies the series served). ``n_floppy`` counts
     the floppy Ritz values, the floppy modes the subspace reaches (not all of H's:
     :mod:`.partial` counts those); ``floppy_force_fraction`` is the drive's share on them, and
@@ -405,7 +415,7 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=Non
     lus, last, powers = [], [], []
 
     def add_pole(s):
-        lus.append(factorize_spd(H + s * eye))
+        lus.append(fz.factorize_spd(H + s * eye, backend=factorization, dimension=dimension))
         last.append(start)
         powers.append(0)
         grow(len(lus) - 1)
@@ -507,5 +517,7 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=Non
                                 poles=poles, powers=list(powers), dim=basis.m, history=history,
                                 invariant=invariant, series=int(series_w.sum()),
                                 series_terms=n_terms, lambda_top=lam_top,
-                                factorization="real symmetric-mode LU of H + s, one per pole"))
+                                backends=[lu.backend for lu in lus],
+                                factorization="real SPD factorisation of H + s, one per pole: "
+                                + ", ".join(sorted(set(lu.backend for lu in lus)))))
     return U_wd, info

@@ -39,7 +39,7 @@ def factorize(A):
     pivots) with a minimum-degree ordering of A^T + A, measured 2.7 times faster than COLAMD on
     a 25,000-node network (0.91 s against 2.6-3.1 s for one factorisation). This is the
     SuperLU backend of :func:`.factorization.factorize_complex`, which the route calls (PARDISO
-    mtype 6 where it is installed and wins: 3D from 1,000 dof, 2D from 20,000).
+    mtype 6 where it is installed and wins: 3D from 1,000 dof, 2D from 10,000).
     """
     return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                      options=dict(SymmetricMode=True))

@@ -52,12 +52,13 @@ from ..errors import SolverError
 
 BACKENDS = ("auto", "superlu", "pardiso")
 
-PARDISO_MIN_DOF = {2: 20000, 3: 1000}
+PARDISO_MIN_DOF = {2: 10000, 3: 1000}
 """auto, SPD: PARDISO from this many rows on, by the network's dimension (docs/solvers.md,
-"Factorisations": in 3D it wins from about 650 dof, in 2D only from about 20,000); an unknown
+"Factorisations": in 3D it wins from about 650 dof (SPD) and 1,500 (complex), in 2D from about
+10,000); an unknown
 dimension takes the 2D (larger) threshold."""
 
-PARDISO_MIN_DOF_COMPLEX = {2: 20000, 3: 1000}
+PARDISO_MIN_DOF_COMPLEX = {2: 10000, 3: 1000}
 """auto, complex symmetric: PARDISO (mtype 6) from this many rows on, by dimension."""
 
 DEFAULT_BACKEND = os.environ.get("NONAFFINE_FACTORIZATION", "auto").strip().lower() or "auto"

@@ -4,7 +4,7 @@ A few real poles s_k > 0 (so H + s_k is positive definite even with floppy modes
 factorised once each, by :func:`.factorization.factorize_spd` (a real sparse LU in SuperLU's
 symmetric mode, about 0.6 of the complex factorisation of H + i w zeta that the direct route
 needs per frequency, or MKL PARDISO's Cholesky where it is installed and wins: 3D from 1,000
-dof, 2D from 20,000; ``factorization`` forces one). The subspace
+dof, 2D from 10,000; ``factorization`` forces one). The subspace
 
     V = span{ (H + s_k)^-j [f, r],  H^i [f, r] }     j = 1..p_k, i = 0..N_POLY
 

@@ -163,13 +163,15 @@ def snapshot_paths(out, times) -> list[Path]:
 def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=None,
                      seed: int = 0, out="peptide.data", *, psi_h: float = 1.0, E_f: float = 1.0,
                      prune: bool = False, rigid: bool = False, progress: bool = False,
-                     kernel: str = "metropolis") -> list[Path]:
+                     kernel: str = "metropolis", periodic: bool = False) -> list[Path]:
     """Run the model, map each snapshot to a network, write one LAMMPS data file per snapshot.
 
     The snapshot times are ``snapshots`` (each at most ``mcs``) together with ``mcs``. Nothing
     is written unless every snapshot has a spanning cluster. ``E_f`` and ``prune`` are passed
     to :func:`snapshot_to_network`; ``rigid`` then keeps only the rigid part of each network
     (:func:`nonaffine.rigidity.rigid_part`: no floppy mode but the two translations).
+    ``periodic``: the gel without the cut across y (:func:`snapshot_to_network`), for the
+    affine-solvent protocol; ``rigid`` (which keeps a strip's top and bottom) is refused with it.
 
     Returns
     -------
@@ -177,6 +179,9 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     """
     from ..io.lammps_data import write_lammps_data
 
+    if periodic and rigid:
+        raise InputError("rigid keeps the part of a strip that joins its top and bottom; a periodic "
+                         "gel has neither (the affine-solvent protocol does not drive its floppy parts)")
     mcs = _check_int("mcs", mcs)
     extra = [] if snapshots is None else [_check_int("snapshot time", t) for t in snapshots]
     late = [t for t in extra if t > mcs]
@@ -185,7 +190,7 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     times = sorted(set(extra) | {mcs})
     snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress,
                            kernel=kernel)
-    nets = [snapshot_to_network(s, E_f=E_f, prune=prune) for s in snaps]
+    nets = [snapshot_to_network(s, E_f=E_f, prune=prune, periodic=periodic) for s in snaps]
     if rigid:
         from ..rigidity import rigid_part
 

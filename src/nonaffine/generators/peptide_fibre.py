@@ -124,7 +124,7 @@ def _solve_crossing(PA, eA, PB, eB):
 
 def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "hinged",
                   crosslink_bending: float | None = None, bundle: str = "coupled",
-                  dangling: str = "keep", cut_row: int = 0) -> Network:
+                  dangling: str = "keep", cut_row: int = 0, periodic: bool = False) -> Network:
     """Elastic network of a snapshot at the fibre level (module docstring; docs/peptide_model.md).
 
     Parameters
@@ -146,6 +146,11 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
         Keep the fibre ends beyond a fibre's outermost crosslink (or boundary node), or trim them.
     cut_row : int
         Lattice row that becomes the bottom row (as in the contact mapping).
+    periodic : bool
+        Refused (InputError): the fibre mapping has no periodic variant. Its fibres, their
+        backbones and crosslinks are built with the y periodicity cut (a fibre crossing the cut
+        would be a chain wrapping the tilted cell); the periodic gel is the contact mapping's,
+        ``snapshot_to_network(snap, periodic=True)``.
 
     Returns
     -------
@@ -163,6 +168,9 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     InputError
         Bad parameters. NetworkError: no part spans the box, or a fibre wraps around it.
     """
+    if periodic:
+        raise InputError("the fibre mapping has no periodic variant (its fibres are built with the "
+                         "cut across y); the periodic gel is snapshot_to_network(snap, periodic=True)")
     E_f = _positive("E_f", E_f)
     if crosslink not in CROSSLINKS:
         raise InputError(f"crosslink must be one of {', '.join(CROSSLINKS)}, got {crosslink!r}")

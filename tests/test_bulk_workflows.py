@@ -39,10 +39,10 @@ def test_bulk_rheology_smoke_static_and_resume(tmp_path):
     assert len(cached) == 2 + 4 and all(n.endswith(".json") for n in cached)
     assert run("bulk_rheology.py", "--smoke", "--out", str(tmp_path)) == first
     d = read_csv(tmp_path / "bulk_delta.csv")
-    # Delta from the cached curves: the phase lies in (0, 1) and the strict window is inside the wide one
+    # Delta from the cached curves: the phase lies in (0, 1) and the narrow window is inside the wide one
     ok = np.isfinite(d["delta_phase"])
     assert np.all((d["delta_phase"][ok] > 0) & (d["delta_phase"][ok] < 1))
-    assert np.all(d["n_window_strict"] <= d["n_window"])
+    assert np.all(d["n_window_narrow"] <= d["n_window"])
     s = read_csv(tmp_path / "bulk_delta_summary.csv")
     assert s["n_members"][0] == 2 and s["delta_phase_mean"][0] == pytest.approx(np.nanmean(d["delta_phase"]))
 

@@ -2,6 +2,7 @@
 --periodic``): the gel without the cut across y, a rhombic cell with tilt xy = L/2 (docs/bulk.md)."""
 
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,7 +11,8 @@ from nonaffine import bulk
 from nonaffine.cli import main
 from nonaffine.errors import InputError, NetworkError
 from nonaffine.generators.peptide_fibre import fibre_network
-from nonaffine.generators.peptide_mapping import _triplet_sites, lattice_contacts, snapshot_to_network, windings
+from nonaffine.generators.peptide_mapping import (_triplet_sites, lattice_contacts, snapshot_to_network,
+                                                  windings, winds_in_y)
 from nonaffine.generators.peptide_snapshot import LatticeSnapshot
 from nonaffine.io.lammps_data import read_lammps_data, write_lammps_data
 
@@ -194,10 +196,37 @@ def test_cli_generate_peptide_periodic_and_static_shear(tmp_path, capsys):
     assert rel < 1e-5, text
 
 
-def test_cli_generate_peptide_periodic_refuses_rigid(tmp_path, capsys):
-    out = tmp_path / "pep.data"
-    assert main(["generate", "peptide", "--size", "16", "--coverage", "0.6", "--xi", "10", "--mcs", "10",
-                 "--periodic", "--rigid", "--no-progress", "--out", str(out)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--rigid means nothing" in err[0]
-    assert not out.exists()
+def test_cli_generate_peptide_periodic_rigid(tmp_path):
+    """--periodic --rigid: every node that moves in a floppy mode other than the translations
+    goes, and what is left still winds around the cell in y."""
+    from nonaffine.hessian import assemble_hessian
+    from nonaffine.solvers import modal
+
+    full, rigid = tmp_path / "full.data", tmp_path / "rigid.data"
+    common = ["--size", "24", "--coverage", "0.525", "--xi", "10", "--mcs", "600", "--seed", "1",
+              "--periodic", "--no-progress"]
+    assert main(["generate", "peptide", *common, "--out", str(full)]) == 0
+    assert main(["generate", "peptide", *common, "--rigid", "--out", str(rigid)]) == 0
+    a, b = read_lammps_data(full, periodic=True), read_lammps_data(rigid, periodic=True)
+    n_floppy = [int(modal.decompose(assemble_hessian(n), vectors=False).floppy_a.sum()) for n in (a, b)]
+    assert n_floppy[0] > 2 and n_floppy[1] == 2, n_floppy
+    assert b.n_nodes < a.n_nodes and b.fully_periodic and b.tilt_xy == 12.0
+    assert winds_in_y(b)
+    st = bulk.static_modulus(b)
+    assert st.G_static > 1e-6 * st.G_A
+
+
+def test_winds_in_y():
+    from nonaffine.generators.triangular import diluted_triangular
+
+    cell = diluted_triangular(8, 8, 1.0, periodic=True)
+    assert winds_in_y(cell)
+    assert winds_in_y(bulk.sheared(cell, 0.3))  # under a tilt too
+    raw = cell.r_nc[cell.j_b] - cell.r_nc[cell.i_b]
+    inside = np.abs(raw[:, 1] - cell.minimum_image(raw)[:, 1]) < 1e-9  # not through the seam
+    assert inside.sum() == cell.n_bonds - 2 * 8  # the two oblique bonds of every column
+    cut = replace(cell, i_b=cell.i_b[inside], j_b=cell.j_b[inside], k_b=cell.k_b[inside],
+                  l0_b=cell.l0_b[inside])
+    assert not winds_in_y(cut)
+    assert winds_in_y(replace(cell, i_b=cell.i_b[~inside][:1], j_b=cell.j_b[~inside][:1], k_b=[1.0],
+                              l0_b=[1.0])) is False  # one bond through the seam closes no cycle

@@ -8,17 +8,22 @@ L x L (spacing 1, mu = 1, zeta = 1: simulation units, no experimental units).
    theory 1/2). Central forces (kappa = 0) at p = 0.66. For G* ~ (i w)^Delta the phase angle is
    Delta pi / 2, so each member's Delta is the mean of (2 / pi) arg G*(w) over its scaling
    window, the frequencies where 3 G(0) < |G*| < G_A / 3 (between the static plateau and the
-   affine limit); its slope d ln|G*| / d ln w over the same window is reported beside it.
+   affine limit; and the narrower 5 G(0) < |G*| < G_A / 5, empty unless G(0) < G_A / 25); its
+   slope d ln|G*| / d ln w over the same window is reported beside it.
    Members without a static modulus (G(0) <= 1e-8 G_A: the finite lattice is not rigid,
-   G'' ~ w at low w) have no lower plateau and are counted, not used. Per size: mean and
-   standard error over the rigid members.
+   G'' ~ w at low w) have no lower plateau and are counted, not used; so are members whose
+   estimated error of G* exceeds 5e-3 of |G*| (near the threshold the sparse u* = H^+ Xi can
+   stall: bulk.py's pseudo-inverse correction, reported, not hidden). Per size: mean and
+   standard error over the members used, and the largest solver bound (2/pi) max_error on a
+   member's phase.
 2. G(0) / mu against p for kappa = 0, 1e-4, (1e-3,) 1e-2 (Broedersz, Mao, Lubensky and
    MacKintosh, Nat. Phys. 2011: stretching-dominated G ~ mu above the central-force threshold
    p_cf ~ 0.651, bending-dominated G ~ kappa between the bending threshold p_b ~ 0.445 and
    p_cf, a critical crossover near p_cf), by the relaxed-energy route (bulk.static_modulus).
 
     python workflows/bulk_rheology.py --quick --out OUT   # L = 32, 64 (4 seeds); G(0) at L = 32
-    python workflows/bulk_rheology.py --out OUT           # L = 32, 64, 128 (8, 8, 6 seeds); G(0) at L = 64
+    python workflows/bulk_rheology.py --out OUT           # L = 32, 64, 128, 256 (8, 8, 8, 4 seeds) at
+                                                          # p = 0.66, and p = 0.65 (L = 128, 256), 0.67; G(0) at L = 64
 
 Writes OUT/bulk_delta.csv (one row per member), OUT/bulk_delta_summary.csv (per size),
 OUT/bulk_static.csv (one row per lattice), OUT/bulk_static_summary.csv (median and 16-84 %
@@ -48,12 +53,14 @@ P = 0.66
 MODES = {  # (Delta groups (L, p, seeds), G(0): (L, seeds, p values, kappa values))
     "smoke": (((16, P, 2),), (12, 1, (0.7, 0.9), (0.0, 1e-2))),
     "quick": (((32, P, 4), (64, P, 4)), (32, 2, (0.5, 0.6, 0.64, 0.66, 0.7, 0.8, 0.9, 1.0), (0.0, 1e-4, 1e-2))),
-    "full": (((32, P, 8), (64, P, 8), (128, P, 8), (256, P, 4), (128, 0.65, 8), (128, 0.67, 8)),
+    "full": (((32, P, 8), (64, P, 8), (128, P, 8), (256, P, 4),
+              (128, 0.65, 8), (256, 0.65, 8), (128, 0.67, 8)),
              (64, 4, P_GRID, (0.0, 1e-4, 1e-3, 1e-2))),
 }
-MARGINS = {"": 3.0, "_strict": 10.0}  # Delta windows: margin G(0) < |G*| < G_A / margin
+MARGINS = {"": 3.0, "_narrow": 5.0}  # Delta windows: margin G(0) < |G*| < G_A / margin
 OMEGA = np.logspace(-9, 2, 45)
 RIGID = 1e-8  # G(0) / G_A below this: not rigid (no static plateau)
+RESOLVED = 5e-3  # a member's estimated error of G* (max over w, relative to |G*|) above this: not used
 YUCHT, EMT = 0.41, 0.5
 P_CF, P_B = 0.651, 0.445  # Broedersz et al. 2011, the central-force and bending thresholds
 
@@ -88,12 +95,16 @@ def delta_estimates(row: dict, margin: float) -> dict:
     G = np.asarray(row["G_storage_over_G_A"]) + 1j * np.asarray(row["G_loss_over_G_A"])
     g0 = row["G_static_over_G_A"]
     rigid = g0 > RIGID
-    win = (np.abs(G) > margin * g0) & (np.abs(G) < 1 / margin) if rigid else np.zeros(G.size, bool)
+    resolved = row["max_error"] <= RESOLVED
+    win = ((np.abs(G) > margin * g0) & (np.abs(G) < 1 / margin) if rigid and resolved
+           else np.zeros(G.size, bool))
     phase = 2 * np.angle(G) / np.pi
     slope = np.gradient(np.log(np.abs(G)), np.log(OMEGA))
     ok = win.sum() >= 2
     nan = float("nan")
-    return dict(rigid=float(rigid), n_window=float(win.sum()),
+    # an error e of G' and G'' relative to |G*| turns arg G* by at most about e: the phase's bound
+    return dict(rigid=float(rigid), resolved=float(resolved), phase_bound=2 * row["max_error"] / np.pi,
+                n_window=float(win.sum()),
                 delta_phase=float(phase[win].mean()) if ok else nan,
                 delta_slope=float(slope[win].mean()) if ok else nan)
 
@@ -108,7 +119,7 @@ def static_member(L: int, p: float, kappa: float, seed: int) -> dict:
 def delta_summary(cols) -> dict:
     """Per (L, p): members, rigid members, and mean +- standard error of each estimate."""
     keys = sorted({(L, p) for L, p in zip(cols["L"], cols["p"])}, key=lambda k: (k[1] != P, k[1], k[0]))
-    out = {k: [] for k in ("L", "p", "n_members", "n_rigid")}
+    out = {k: [] for k in ("L", "p", "n_members", "n_rigid", "n_used", "phase_bound_max")}
 
     def se(v):
         return v.std(ddof=1) / np.sqrt(v.size) if v.size > 1 else np.nan
@@ -119,7 +130,10 @@ def delta_summary(cols) -> dict:
         out["p"].append(p)
         out["n_members"].append(m.sum())
         out["n_rigid"].append(cols["rigid"][m].sum())
-        for name in ("delta_phase", "delta_slope", "delta_phase_strict", "delta_slope_strict"):
+        used = m & (cols["rigid"] > 0) & (cols["resolved"] > 0)
+        out["n_used"].append(used.sum())
+        out["phase_bound_max"].append(cols["phase_bound"][used].max() if used.any() else np.nan)
+        for name in ("delta_phase", "delta_slope", "delta_phase_narrow", "delta_slope_narrow"):
             v = cols[name][m]
             v = v[np.isfinite(v)]
             out.setdefault(f"{name}_mean", []).append(v.mean() if v.size else np.nan)
@@ -178,17 +192,17 @@ def plot_delta(rows, summ, path: Path, mode: str) -> None:
     a.legend(fontsize=7, loc="lower right")
     for v, ls, lab in ((YUCHT, "--", "Yucht et al. 0.41"), (EMT, ":", "effective medium 1/2")):
         c.axhline(v, color="k", ls=ls, lw=1, label=lab)
-    for m, ls in ((3, "-"), (10, "--")):
+    for m, ls in ((3, "-"), (5, "--")):
         c.axvline(1 / m, color="0.5", ls=ls, lw=0.8)
     c.set_xlabel("|G*| / G_A")
     c.set_ylabel("phase (2/pi) arg G*")
     c.set_ylim(0, 1.05)
-    c.set_title("(c) local phase against |G*|; windows end at G_A/3 (solid), G_A/10 (dashed)",
+    c.set_title("(b) local phase against |G*|; windows end at G_A/3 (solid), G_A/5 (dashed)",
                 fontsize=9)
     c.legend(fontsize=7, loc="upper right")
     m = (summ["p"] == P) & np.isfinite(summ["delta_phase_mean"])
     for name, fmt, dx, lab in (("delta_phase", "o-", 1.0, "phase, 3 G(0) < |G*| < G_A/3"),
-                               ("delta_phase_strict", "s-", 1.05, "phase, 10 G(0) < |G*| < G_A/10"),
+                               ("delta_phase_narrow", "s-", 1.05, "phase, 5 G(0) < |G*| < G_A/5"),
                                ("delta_slope", "^:", 0.95, "slope d ln|G*|/d ln w, 3 G(0)..G_A/3")):
         b.errorbar(summ["L"][m] * dx, summ[f"{name}_mean"][m], yerr=summ[f"{name}_stderr"][m], fmt=fmt,
                    capsize=3, ms=4, mfc="none" if "slope" in name else None, label=lab)
@@ -208,7 +222,7 @@ def plot_delta(rows, summ, path: Path, mode: str) -> None:
     b.set_ylim(0.27, 0.56)
     b.set_xlabel("L (lattice L x L; n rigid / n members)")
     b.set_ylabel("Delta (mean +- standard error)")
-    b.set_title(f"(b) Delta at p = {P} against size ({mode} run; grey: other p at L = 128)", fontsize=9)
+    b.set_title(f"(c) Delta at p = {P} against size ({mode} run); grey: p = 0.65, 0.67", fontsize=9)
     b.legend(fontsize=6.5, loc="upper right")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -264,27 +278,31 @@ def main(argv=None) -> int:
     rows = [_cached(out, f"delta_L{L}_p{p:g}_s{seed}", lambda L=L, p=p, seed=seed: delta_member(L, p, seed))
             for L, p, n in delta_groups for seed in range(1, n + 1)]
     est = [{f"{k}{suffix}": v for suffix, margin in MARGINS.items()
-            for k, v in delta_estimates(r, margin).items() if not (suffix and k == "rigid")} for r in rows]
+            for k, v in delta_estimates(r, margin).items()
+            if not (suffix and k in ("rigid", "resolved", "phase_bound"))} for r in rows]
     scalar = ("L", "p", "seed", "n_nodes", "G_static_over_G_A", "max_error", "seconds")
     cols = {k: np.array([r[k] for r in rows], float) for k in scalar}
     cols.update({k: np.array([e[k] for e in est], float) for k in est[0]})
     comments = ["bulk (affine-solvent) protocol, diluted periodic triangular lattices L x L, "
                 "kappa = 0, mu = 1, zeta = 1 (simulation units)",
-                "delta_phase: mean (2/pi) arg G* over 3 G(0) < |G*| < G_A/3 (_strict: 10 G(0) < |G*| < "
-                "G_A/10); delta_slope: mean d ln|G*| / d ln w there; rigid = 0 (G(0) <= 1e-8 G_A): no "
-                "static plateau, not used", command]
+                "delta_phase: mean (2/pi) arg G* over 3 G(0) < |G*| < G_A/3 (_narrow: 5 G(0) < |G*| < "
+                "G_A/5); delta_slope: mean d ln|G*| / d ln w there; rigid = 0 (G(0) <= 1e-8 G_A): no "
+                "static plateau, not used; resolved = 0 (max_error, the estimated error of G* relative "
+                f"to |G*|, above {RESOLVED:g}): not used; phase_bound = (2/pi) max_error bounds the "
+                "solver's part of delta_phase", command]
     atomic_write_text(out / "bulk_delta.csv", format_csv(cols, comments))
     summ = delta_summary(cols)
     atomic_write_text(out / "bulk_delta_summary.csv", format_csv(summ, comments + [
-        "per (L, p): mean and standard error (std / sqrt(n)) over the rigid members",
+        "per (L, p): mean and standard error (std / sqrt(n)) over the members used (rigid and "
+        "resolved); phase_bound_max: the largest solver bound on delta_phase among them",
         f"Yucht, Sheinman and Broedersz 2013: Delta = {YUCHT}; effective medium: {EMT}"]))
     for i in range(summ["L"].size):
         g = {k: v[i] for k, v in summ.items()}
         print(f"L = {int(g['L'])}, p = {g['p']:g}: Delta = {g['delta_phase_mean']:.3f} +- "
-              f"{g['delta_phase_stderr']:.3f} (phase; strict window {g['delta_phase_strict_mean']:.3f} +- "
-              f"{g['delta_phase_strict_stderr']:.3f}; slope {g['delta_slope_mean']:.3f} +- "
-              f"{g['delta_slope_stderr']:.3f}; standard error, {int(g['n_rigid'])} of {int(g['n_members'])} "
-              "members rigid)")
+              f"{g['delta_phase_stderr']:.3f} (phase; narrow window {g['delta_phase_narrow_mean']:.3f} +- "
+              f"{g['delta_phase_narrow_stderr']:.3f}; slope {g['delta_slope_mean']:.3f} +- "
+              f"{g['delta_slope_stderr']:.3f}; standard error, {int(g['n_used'])} of {int(g['n_members'])} "
+              f"members used, {int(g['n_rigid'])} rigid; solver bound {g['phase_bound_max']:.1e})")
 
     srows = [_cached(out, f"static_L{L_s}_p{p:g}_k{kappa:g}_s{seed}",
                      lambda p=p, kappa=kappa, seed=seed: static_member(L_s, p, kappa, seed))

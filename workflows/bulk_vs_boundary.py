@@ -6,8 +6,8 @@ as a fully periodic cell (nothing cut; bulk protocol):
 
 - the default peptide gel (inputs/example_scene.toml's network: L = 40, theta = 0.525, xi = 10,
   t = 4096 MCS, seed 1, E_f = 1): strip = the spanning cluster cut to its rigid part (as
-  `nonaffine run`), periodic = ``snapshot_to_network(snap, periodic=True)`` (the same snapshot;
-  rhombic cell, tilt L/2; floppy parts kept: the affine solvent does not drive them);
+  `nonaffine run`), periodic = the same snapshot without the cut (rhombic cell, tilt L/2),
+  cut to its rigid part that winds around y (``generate peptide --periodic --rigid``);
 - a diluted triangular lattice, 40 x 40, p = 0.8, kappa = 1e-3 mu, seed 1: strip with intact
   boundary rows, periodic with ``periodic=True`` (other dilution, same statistics).
 
@@ -51,13 +51,14 @@ PROBES = (1e-5, 1e-4, 1e-3, 1e-2)  # frequencies where the local exponents are t
 def materials(smoke: bool = False):
     """{name: (strip, periodic, label)}."""
     from nonaffine.generators.peptide import run_peptide_mc, snapshot_to_network
+    from nonaffine.generators.peptide_mapping import periodic_rigid_part
     from nonaffine.generators.triangular import diluted_triangular
     from nonaffine.rigidity import rigid_part
 
     L, mcs = 40, 4096  # the default gel (smoke too: smaller ones have no rigid spanning part)
     snap = run_peptide_mc(L, 0.525, 10.0, [mcs], 1)[-1]
     strip = rigid_part(snapshot_to_network(snap))[0]
-    per = snapshot_to_network(snap, periodic=True)
+    per = periodic_rigid_part(snapshot_to_network(snap, periodic=True))[0]
     n = 16 if smoke else 40
     lat_s = diluted_triangular(n, n, 0.8, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
     lat_p = diluted_triangular(n, n, 0.8, kappa=1e-3, seed=1, prune=True, periodic=True)

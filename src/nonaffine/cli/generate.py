@@ -93,7 +93,8 @@ def _register_peptide(gsub) -> None:
                         "than the translations (G' then has a plateau with a balanced drive)")
     p.add_argument("--periodic", action="store_true",
                    help="the gel without the cut across y: periodic in x and y, a rhombic cell "
-                        "(tilt xy = L/2), for the affine-solvent protocol; not with --rigid")
+                        "(tilt xy = L/2), for the affine-solvent protocol (with --rigid: the rigid part "
+                        "that still winds around the cell in y)")
     p.add_argument("--kernel", default="metropolis", choices=kernels,
                    help="Monte Carlo kernel: Metropolis attempts, or the rejection-free n-fold way "
                         "(same process in distribution, faster once few moves are accepted)")
@@ -154,9 +155,6 @@ def cmd_generate_peptide(args) -> int:
     problem = memory_problem(lattice_bytes(size * size * args.coverage), f"a gel of {size} x {size} sites")
     if problem:
         raise InputError(f"--size {size}: {problem}")
-    if args.periodic and args.rigid:
-        raise InputError("--rigid means nothing for a --periodic gel (it keeps the part joining a "
-                         "strip's top and bottom rows; the periodic gel has none)")
     paths = generate_peptide(size, args.coverage, args.xi, args.mcs, args.snapshots, args.seed, out,
                              psi_h=args.psi_h, E_f=args.young, prune=args.prune_dangling, rigid=args.rigid,
                              progress=not args.no_progress and progress_enabled(args), kernel=args.kernel,

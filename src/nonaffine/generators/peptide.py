@@ -171,7 +171,8 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     to :func:`snapshot_to_network`; ``rigid`` then keeps only the rigid part of each network
     (:func:`nonaffine.rigidity.rigid_part`: no floppy mode but the two translations).
     ``periodic``: the gel without the cut across y (:func:`snapshot_to_network`), for the
-    affine-solvent protocol; ``rigid`` (which keeps a strip's top and bottom) is refused with it.
+    affine-solvent protocol; ``rigid`` then keeps the rigid part that still winds around the
+    cell in y (:func:`peptide_mapping.periodic_rigid_part`).
 
     Returns
     -------
@@ -179,9 +180,6 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     """
     from ..io.lammps_data import write_lammps_data
 
-    if periodic and rigid:
-        raise InputError("rigid keeps the part of a strip that joins its top and bottom; a periodic "
-                         "gel has neither (the affine-solvent protocol does not drive its floppy parts)")
     mcs = _check_int("mcs", mcs)
     extra = [] if snapshots is None else [_check_int("snapshot time", t) for t in snapshots]
     late = [t for t in extra if t > mcs]
@@ -191,7 +189,11 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress,
                            kernel=kernel)
     nets = [snapshot_to_network(s, E_f=E_f, prune=prune, periodic=periodic) for s in snaps]
-    if rigid:
+    if rigid and periodic:
+        from .peptide_mapping import periodic_rigid_part
+
+        nets = [periodic_rigid_part(net)[0] for net in nets]
+    elif rigid:
         from ..rigidity import rigid_part
 
         nets = [rigid_part(net)[0] for net in nets]

@@ -364,3 +364,76 @@ def _periodic_network(snap, E_f, lateral_ratio, kappa, prune) -> Network:
         box_lo=np.array([0.0, 0.0]), box_hi=np.array([float(L), SQRT3_2 * L]),
         box_y=SQRT3_2 * L, tilt_xy=0.5 * L, meta=meta,
     )
+
+
+def winds_in_y(net: Network) -> bool:
+    """Whether the bonds of a fully periodic ``net`` close a cycle around the cell in y.
+
+    The nodes are unwrapped along a breadth-first spanning tree of the bonds (minimum-image
+    bond vectors); a bond whose unwrapped ends differ from its minimum-image vector by a cell
+    vector with a y component closes such a cycle.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    n = net.n_nodes
+    if net.n_bonds == 0 or not net.fully_periodic:
+        return False
+    d_b = net.minimum_image(net.r_nc[net.j_b] - net.r_nc[net.i_b])
+    g = coo_matrix((np.arange(1, net.n_bonds + 1), (net.i_b, net.j_b)), shape=(n, n)).tocsr()
+    g = g + g.T
+    order, pred = breadth_first_order(g, 0, directed=False, return_predecessors=True)
+    u = np.full((n, net.dimension), np.nan)
+    u[0] = net.r_nc[0]
+    for c, p in zip(order[1:].tolist(), pred[order[1:]].tolist()):
+        u[c] = u[p] + net.minimum_image(net.r_nc[c] - net.r_nc[p])
+    gap = u[net.j_b] - u[net.i_b] - d_b
+    ok = np.isfinite(gap[:, 1])
+    return bool(np.any(np.abs(gap[ok, 1]) > 0.5 * net.box_y))
+
+
+def periodic_rigid_part(net: Network, *, floppy_tol: float | None = None) -> tuple[Network, dict]:
+    """The rigid part of a fully periodic gel: :func:`nonaffine.rigidity.rigid_part`'s rounds
+    (remove every node that moves in a floppy mode other than the translations, keep the largest
+    component), with "still winds around the cell in y" in place of "keeps its top and bottom".
+
+    Returns the network and ``{"n_nodes_in", "removed", "floppy"}`` (nodes removed and floppy
+    modes counted per round; the last count is 2, the translations). NetworkError when the
+    rigid part no longer winds in y.
+    """
+    from ..rigidity import (DEFAULT_MOTION_TOL, MAX_ITERATIONS, floppy_subspace, relative_motion,
+                            trivial_modes)
+    from ..hessian import assemble_hessian
+
+    n_in, removed, floppy = net.n_nodes, [], []
+    current = net
+    for _ in range(MAX_ITERATIONS):
+        F_da, _ = floppy_subspace(assemble_hessian(current), floppy_tol=floppy_tol)
+        T_dk = trivial_modes(current)
+        floppy.append(int(F_da.shape[1]))
+        if F_da.shape[1] <= T_dk.shape[1]:
+            break
+        moving = relative_motion(current, F_da, T_dk, DEFAULT_MOTION_TOL) > DEFAULT_MOTION_TOL
+        if not moving.any():
+            break
+        if moving.all():
+            raise NetworkError("every node moves in a floppy mode: the periodic gel has no rigid part")
+        pruned = current.subnetwork(~moving).largest_component()
+        removed.append(current.n_nodes - pruned.n_nodes)
+        if not winds_in_y(pruned):
+            raise NetworkError(f"the rigid part of the periodic gel ({pruned.n_nodes} of {n_in} nodes) "
+                               "no longer winds around the cell in y: nothing rigid percolates")
+        current = pruned
+    else:
+        raise NetworkError(f"the rigid part did not converge in {MAX_ITERATIONS} rounds")
+    report = {"n_nodes_in": n_in, "removed": removed, "floppy": floppy}
+    if current is not net:
+        from dataclasses import replace
+
+        meta = {**current.meta, "rigid_part": report}
+        kept = current.atom_id_n - net.atom_id_n[0]  # subnetwork keeps the atom IDs
+        for key in ("site_n", "orient_n"):  # per-node lattice data follow the nodes kept
+            if key in meta and len(meta[key]) == n_in:
+                meta[key] = np.asarray(meta[key])[kept]
+        current = replace(current, meta=meta)
+    return current, report

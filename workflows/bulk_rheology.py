@@ -211,7 +211,7 @@ def plot_delta(rows, summ, path: Path, mode: str) -> None:
                           summ["delta_phase_stderr"][others]):
         b.errorbar([L * (1.1 if p > P else 0.9)], [d], yerr=[e], fmt="D", color="0.4", ms=4, capsize=3)
         b.annotate(f"p = {p:g}", (L * (1.1 if p > P else 0.9), d + e + 0.004), ha="center", fontsize=7)
-    for L, n, k in zip(summ["L"][m], summ["n_rigid"][m], summ["n_members"][m]):
+    for L, n, k in zip(summ["L"][m], summ["n_used"][m], summ["n_members"][m]):
         b.annotate(f"{int(n)}/{int(k)}", (L, 0.29), ha="center", fontsize=7)
     b.axhline(YUCHT, color="C3", ls="--", label="Yucht et al. 2013: 0.41")
     b.axhline(EMT, color="k", ls=":", label="effective medium: 1/2")
@@ -220,7 +220,7 @@ def plot_delta(rows, summ, path: Path, mode: str) -> None:
     b.set_xticklabels([str(int(L)) for L in summ["L"][m]])
     b.minorticks_off()
     b.set_ylim(0.27, 0.56)
-    b.set_xlabel("L (lattice L x L; n rigid / n members)")
+    b.set_xlabel("L (lattice L x L; members used / members)")
     b.set_ylabel("Delta (mean +- standard error)")
     b.set_title(f"(c) Delta at p = {P} against size ({mode} run); grey: p = 0.65, 0.67", fontsize=9)
     b.legend(fontsize=6.5, loc="upper right")

@@ -91,6 +91,10 @@ def _register_peptide(gsub) -> None:
     p.add_argument("--rigid", action="store_true",
                    help="keep only the rigid part: drop every node that moves in a floppy mode other "
                         "than the translations (G' then has a plateau with a balanced drive)")
+    p.add_argument("--periodic", action="store_true",
+                   help="the gel without the cut across y: periodic in x and y, a rhombic cell "
+                        "(tilt xy = L/2), for the affine-solvent protocol (with --rigid: the rigid part "
+                        "that still winds around the cell in y)")
     p.add_argument("--kernel", default="metropolis", choices=kernels,
                    help="Monte Carlo kernel: Metropolis attempts, or the rejection-free n-fold way "
                         "(same process in distribution, faster once few moves are accepted)")
@@ -166,7 +170,7 @@ def cmd_generate_peptide(args) -> int:
     paths = generate_peptide(size, args.coverage, args.xi, args.mcs, args.snapshots, args.seed, out,
                              psi_h=args.psi_h, E_f=args.young, prune=args.prune_dangling, rigid=args.rigid,
                              progress=not args.no_progress and progress_enabled(args), kernel=args.kernel,
-                             mapping=args.mapping, fibre=fibre)
+                             mapping=args.mapping, fibre=fibre, periodic=args.periodic)
     for p in paths:
         print(p)  # the command's result: the files written, one per line on stdout
     return 0

@@ -198,7 +198,8 @@ def snapshot_paths(out, times) -> list[Path]:
 def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=None,
                      seed: int = 0, out="peptide.data", *, psi_h: float = 1.0, E_f: float = 1.0,
                      prune: bool = False, rigid: bool = False, progress: bool = False,
-                     kernel: str = "metropolis", mapping: str = "contact", fibre=None) -> list[Path]:
+                     kernel: str = "metropolis", mapping: str = "contact", fibre=None,
+                     periodic: bool = False) -> list[Path]:
     """Run the model, map each snapshot to a network, write one LAMMPS data file per snapshot.
 
     The snapshot times are ``snapshots`` (each at most ``mcs``) together with ``mcs``. Nothing
@@ -206,6 +207,9 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     ``fibre`` (a dict of the fibre mapping's parameters: crosslink, crosslink_bending, bundle,
     dangling) are passed to :func:`map_snapshot`; ``rigid`` then keeps only the rigid part of
     each network (:func:`nonaffine.rigidity.rigid_part`: no floppy mode but the two translations).
+    ``periodic``: the gel without the cut across y (:func:`snapshot_to_network`, contact mapping
+    only), for the affine-solvent protocol; ``rigid`` then keeps the rigid part that still winds
+    around the cell in y (:func:`peptide_mapping.periodic_rigid_part`).
 
     Returns
     -------
@@ -227,8 +231,16 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     times = sorted(set(extra) | {mcs})
     snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress,
                            kernel=kernel)
-    nets = [map_snapshot(s, mapping, E_f=E_f, prune=prune, **fibre) for s in snaps]
-    if rigid:
+    if periodic and mapping != "contact":
+        raise InputError("periodic applies to the contact mapping only (a periodic fibre mapping "
+                         "is not implemented)")
+    nets = [snapshot_to_network(s, E_f=E_f, prune=prune, periodic=True) for s in snaps] if periodic else \
+        [map_snapshot(s, mapping, E_f=E_f, prune=prune, **fibre) for s in snaps]
+    if rigid and periodic:
+        from .peptide_mapping import periodic_rigid_part
+
+        nets = [periodic_rigid_part(net)[0] for net in nets]
+    elif rigid:
         from ..rigidity import rigid_part
 
         nets = [rigid_part(net)[0] for net in nets]

@@ -12,8 +12,26 @@ itself, so it applies to any network, whatever made it.
 
 Algorithm (:func:`rigid_part`), repeated until only trivial modes are left:
 
+0. (Sparse route, ``graph=True``: the default above ``DENSE_MAX_DOF``.) Remove what the
+   constraint graph alone proves floppy, :func:`pendant_parts`: every node outside the largest
+   biconnected block of the graph whose edges join every pair of nodes sharing an energy term
+   (bond or bending triplet). Such a part P hangs from the block at one node a, and no term
+   joins P to anything else, so the rigid rotation of P about a is an exact floppy mode (its
+   energy is rotation invariant and nothing else moves) in which every node of P moves
+   relative to the block: the spectral step below would remove P in this round. And removing
+   P changes nothing else: every floppy mode of the rest extends to P by translating P with a,
+   and every floppy mode of the whole restricts to one of the rest (translation invariance of
+   P's energy), so the floppy space of the rest, and which of its nodes move, are the same.
+   The proof needs P not to wind around a periodic box (a rotation of a wound part is not a
+   symmetry) and P in mechanical equilibrium (the rotation of a loaded part costs energy): a
+   part that fails either check, or has a node at a's position, is left to the spectral step.
+   After the last round the rigid part must be larger than every part removed this way (else
+   the largest rigid piece, the "bulk" of step 3, could have been inside one): otherwise, or
+   if the graph route ends in a NetworkError, the whole pruning is redone without it.
+   On the L = 256 peptide member this leaves 55 of its 366 floppy modes to the spectral step.
 1. The floppy subspace F of H: dense ``eigh`` up to ``DENSE_MAX_DOF`` degrees of freedom,
-   shift-invert block Krylov with a slightly negative shift above (:mod:`nonaffine.solvers.partial`).
+   shift-invert block inverse iteration with a slightly negative shift above
+   (:func:`nonaffine.solvers.partial.floppy_modes`, its block sized from an inertia count).
 2. The trivial modes: the rigid translations in x and y (not the rotation: a network that does
    not wrap around the periodic box turns under the shear couple, so it is not rigid).
 3. For each basis vector of F the motion of node i relative to the bulk is
@@ -27,7 +45,10 @@ Algorithm (:func:`rigid_part`), repeated until only trivial modes are left:
 
 The count of floppy modes after the last step (2, the translations) is reported; the
 boundary drive with ``balance = true`` then has no component on any of them, so
-``SolveInfo.floppy_force_fraction`` vanishes to round-off and G' has a plateau.
+``SolveInfo.floppy_force_fraction`` vanishes to round-off and G' has a plateau. With the graph
+step the floppy counts reported are those of the network the spectral step saw (the parts
+removed by the graph are not counted), and ``removed_by_graph_per_iteration`` says how many
+nodes the graph removed in each round.
 
 Letters: n node, d degree of freedom (2N), a mode.
 """
@@ -35,18 +56,22 @@ Letters: n node, d degree of freedom (2N), a mode.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import NetworkError
-from .hessian import assemble_hessian
+from .hessian import assemble_hessian, gradient
 from .network import Network
 from .solvers import modal, partial, policy
+from .terms import TERMS
 
 DENSE_MAX_DOF = policy.RIGIDITY_DENSE_MAX_DOF  # the limit lives in solvers/policy.py
 DEFAULT_MOTION_TOL = 1e-8
 MAX_ITERATIONS = 50
+EQUILIBRIUM_TOL = 1e-9  # a pendant part is in equilibrium if its forces are below this x k l
 
 
 @dataclass(frozen=True)
@@ -63,6 +88,10 @@ class RigidityReport:
     method : str                     "dense" or "shift-invert"
     floppy_tol, motion_tol : float
     seconds : float
+    removed_by_graph_per_iteration : tuple  nodes of those removed by the constraint graph
+                                     (:func:`pendant_parts`) in each round; () without it
+    timings : dict                   seconds per sub-stage ("graph", "hessian", "floppy space",
+                                     "motion"), summed over the rounds (of the route kept)
     """
 
     n_nodes_in: int
@@ -74,6 +103,8 @@ class RigidityReport:
     floppy_tol: float
     motion_tol: float
     seconds: float
+    removed_by_graph_per_iteration: tuple = ()
+    timings: dict = field(default_factory=dict)
 
     @property
     def iterations(self) -> int:
@@ -88,9 +119,11 @@ class RigidityReport:
         return self.n_nodes_out != self.n_nodes_in
 
     def summary(self) -> str:
+        graph = (f", {sum(self.removed_by_graph_per_iteration)} of them removed by the graph first"
+                 if self.removed_by_graph_per_iteration else "")
         return (f"rigid part: {self.n_nodes_out} of {self.n_nodes_in} nodes kept in {self.iterations} "
                 f"rounds ({self.method}); floppy modes {list(self.floppy_per_iteration)}, "
-                f"{self.n_trivial} trivial")
+                f"{self.n_trivial} trivial{graph}")
 
 
 def floppy_subspace(H, *, floppy_tol: float | None = None, method: str = "auto",
@@ -106,9 +139,136 @@ def floppy_subspace(H, *, floppy_tol: float | None = None, method: str = "auto",
         return (*out, basis.floppy_tol) if return_tol else out
     if method != "shift-invert":
         raise ValueError(f"unknown method {method!r}")
-    pm = partial.slowest_modes(H, 1, floppy_tol=floppy_tol, vectors=True, max_floppy=n // 2)
-    out = pm.h_da[:, pm.floppy_a], method
-    return (*out, pm.floppy_tol) if return_tol else out
+    F, tol = partial.floppy_modes(H, floppy_tol=floppy_tol, max_floppy=n // 2)
+    return (F, method, tol) if return_tol else (F, method)
+
+
+# ----------------------------------------------------------------- the constraint graph
+def constraint_graph(net: Network) -> sp.csr_matrix:
+    """Symmetric (N, N) 0/1 adjacency: nodes i != j joined when some energy term (a bond, a
+    bending triplet: every term of :data:`nonaffine.terms.TERMS`) involves both. A term with
+    zero stiffness still joins its nodes (that only makes the graph step remove less)."""
+    n = net.n_nodes
+    rows, cols = [], []
+    for term in TERMS:
+        idx = np.asarray(term.nodes(net))
+        if idx.size == 0:
+            continue
+        for p in range(idx.shape[1]):
+            for q in range(p + 1, idx.shape[1]):
+                rows += [idx[:, p], idx[:, q]]
+                cols += [idx[:, q], idx[:, p]]
+    if not rows:
+        return sp.csr_matrix((n, n))
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    A = sp.csr_matrix((np.ones(r.size), (r, c)), shape=(n, n))
+    A.setdiag(0)
+    A.eliminate_zeros()
+    A.data[:] = 1.0
+    return A
+
+
+def largest_block(A: sp.csr_matrix) -> np.ndarray:
+    """Bool mask (N,) of the largest biconnected block (most nodes) of the undirected graph A:
+    iterative Tarjan-Hopcroft with an edge stack, O(N + E)."""
+    n = A.shape[0]
+    indptr, indices = A.indptr.tolist(), A.indices.tolist()
+    disc, low = [-1] * n, [0] * n
+    best: set = set()
+    t = 0
+    for root in range(n):
+        if disc[root] >= 0:
+            continue
+        disc[root] = low[root] = t
+        t += 1
+        stack, edges = [(root, -1, indptr[root])], []
+        while stack:
+            v, parent, k = stack[-1]
+            if k < indptr[v + 1]:
+                stack[-1] = (v, parent, k + 1)
+                w = indices[k]
+                if disc[w] < 0:
+                    disc[w] = low[w] = t
+                    t += 1
+                    edges.append((v, w))
+                    stack.append((w, v, indptr[w]))
+                elif w != parent and disc[w] < disc[v]:
+                    edges.append((v, w))
+                    low[v] = min(low[v], disc[w])
+                continue
+            stack.pop()
+            if not stack:
+                continue
+            u = stack[-1][0]
+            low[u] = min(low[u], low[v])
+            if low[v] >= disc[u]:  # u separates the block grown below v: pop it
+                block = set()
+                while True:
+                    a, b = edges.pop()
+                    block.update((a, b))
+                    if (a, b) == (u, v):
+                        break
+                if len(block) > len(best):
+                    best = block
+    mask = np.zeros(n, bool)
+    mask[list(best)] = True
+    return mask
+
+
+def pendant_parts(net: Network, A: sp.csr_matrix | None = None, *,
+                  equilibrium_tol: float = EQUILIBRIUM_TOL) -> tuple[np.ndarray, int]:
+    """The nodes the constraint graph proves floppy, and the size of the largest such part.
+
+    Returns ``(mask (N,) bool, largest)``: every node outside the largest biconnected block of
+    :func:`constraint_graph`, in a part hanging from the block at a single node a, except
+    parts that wind around a periodic box (their unwrapped bond vectors differ from the
+    minimum images), parts with a node out of equilibrium (force above ``equilibrium_tol``
+    k l) and parts with a node at a's position: for these the rigid rotation about a is not
+    an exact floppy mode (see the module docstring). ``largest``: nodes of the largest part
+    removed.
+    """
+    n = net.n_nodes
+    A = constraint_graph(net) if A is None else A
+    out = ~largest_block(A)
+    none = np.zeros(n, bool), 0
+    if not out.any() or out.all():
+        return none
+    C = A.tocoo()
+    touch = out[C.row] | out[C.col]
+    i, j = C.row[touch], C.col[touch]
+    B = sp.csr_matrix((np.ones(i.size), (i, j)), shape=(n, n))
+    _, label = connected_components(B, directed=False)
+    attach = ~out & (np.diff(B.indptr) > 0)  # block nodes something hangs from
+    n_attach = np.bincount(label[attach], minlength=label.max() + 1)
+    # unwrap every part from its attachment node: BFS from a virtual root joined to them
+    a_n = np.flatnonzero(attach)
+    root = n
+    Bx = sp.csr_matrix((np.ones(i.size + 2 * a_n.size), (np.r_[i, a_n, np.full(a_n.size, root)],
+                        np.r_[j, np.full(a_n.size, root), a_n])), shape=(n + 1, n + 1))
+    order, pred = breadth_first_order(Bx, root, directed=False, return_predecessors=True)
+    r = np.asarray(net.r_nc, float)
+    pos = r.copy()
+    anchor = np.arange(n)
+    for v in order[1:]:
+        p = pred[v]
+        if p != root:
+            pos[v] = pos[p] + net.minimum_image(r[v] - r[p])
+            anchor[v] = anchor[p]
+    good = n_attach == 1
+    reached = np.zeros(n, bool)
+    reached[order[order < n]] = True
+    good[np.unique(label[out & ~reached])] = False
+    scale = float(np.median(net.bond_lengths())) if net.n_bonds else 1.0
+    wound = np.abs(pos[j] - pos[i] - net.minimum_image(r[j] - r[i])).max(axis=1) > 1e-8 * scale
+    good[np.unique(label[i[wound]])] = False
+    at_anchor = np.linalg.norm(pos - pos[anchor], axis=1) <= 1e-9 * scale
+    good[np.unique(label[out & at_anchor])] = False
+    force = float(np.max(np.abs(net.k_b) * net.l0_b)) if net.n_bonds else 1.0
+    g = np.linalg.norm(gradient(net), axis=1)
+    good[np.unique(label[out & (g > equilibrium_tol * max(force, np.finfo(float).tiny))])] = False
+    mask = out & good[label]
+    largest = int(np.bincount(label[mask]).max()) if mask.any() else 0
+    return mask, largest
 
 
 def trivial_modes(net: Network) -> np.ndarray:
@@ -161,7 +321,8 @@ def relative_motion(net: Network, F_da: np.ndarray, T_dk: np.ndarray,
 
 def rigid_part(net: Network, *, floppy_tol: float | None = None,
                motion_tol: float = DEFAULT_MOTION_TOL, method: str = "auto",
-               max_iterations: int = MAX_ITERATIONS) -> tuple[Network, RigidityReport]:
+               max_iterations: int = MAX_ITERATIONS, graph: bool | None = None
+               ) -> tuple[Network, RigidityReport]:
     """The largest rigid part of ``net``: only trivial floppy modes are left.
 
     Parameters
@@ -178,6 +339,11 @@ def rigid_part(net: Network, *, floppy_tol: float | None = None,
         exceeds this (default 1e-8; eigen-solver noise is many orders below).
     method : "auto" | "dense" | "shift-invert"
         How the floppy subspace is found ("auto": :func:`solvers.policy.floppy_method`).
+    graph : bool or None
+        First remove in every round the parts the constraint graph proves floppy
+        (:func:`pendant_parts`, step 0 of the module docstring: the same nodes kept, a much
+        smaller floppy space to find). None (default): with the shift-invert method only (the
+        dense one is the reference and is cheap).
 
     Returns
     -------
@@ -190,41 +356,84 @@ def rigid_part(net: Network, *, floppy_tol: float | None = None,
         If no rigid part keeps both a top and a bottom boundary node.
     """
     t0 = time.perf_counter()
+    if graph is None:
+        graph = (policy.floppy_method(net.n_dof) if method == "auto" else method) == "shift-invert"
+    try:
+        out = _prune(net, floppy_tol, motion_tol, method, max_iterations, graph)
+    except NetworkError:
+        if not graph:
+            raise
+        out = None
+    if graph and (out is None or out[0].n_nodes <= out[1]["largest_pendant"]):
+        # the graph step's proof needs the largest rigid piece outside the parts it removed
+        # (module docstring, step 0): not so here, or it ended in an error: redo without it
+        out = _prune(net, floppy_tol, motion_tol, method, max_iterations, False)
+    current, info = out
+    if current is not net:
+        current = replace(current, meta={**current.meta, "rigid_part": {
+            "n_nodes_in": net.n_nodes, "removed": list(info["removed"]), "floppy": list(info["floppy"])}})
+    report = RigidityReport(n_nodes_in=net.n_nodes, n_nodes_out=current.n_nodes,
+                            removed_per_iteration=tuple(info["removed"]),
+                            floppy_per_iteration=tuple(info["floppy"]), n_trivial=info["n_trivial"],
+                            method=info["method"], floppy_tol=float(max(info["tols"])),
+                            motion_tol=motion_tol, seconds=time.perf_counter() - t0,
+                            removed_by_graph_per_iteration=tuple(info["by_graph"]),
+                            timings=dict(info["timings"]))
+    return current, report
+
+
+def _prune(net, floppy_tol, motion_tol, method, max_iterations, graph):
+    """The rounds of :func:`rigid_part`: (rigid part, what was done) or NetworkError."""
     n_in = net.n_nodes
-    removed, floppy_counts = [], []
-    used = method
-    n_trivial = 2
+    info = dict(removed=[], floppy=[], by_graph=[], tols=[], n_trivial=2, method=method,
+                largest_pendant=0, timings={"graph": 0.0, "hessian": 0.0, "floppy space": 0.0,
+                                            "motion": 0.0})
+    clock = info["timings"]
     current = net
-    tols = []
     for _ in range(max_iterations):
+        n_round = current.n_nodes
+        if graph:
+            t = time.perf_counter()
+            pendant, largest = pendant_parts(current)
+            info["by_graph"].append(int(pendant.sum()))
+            info["largest_pendant"] = max(info["largest_pendant"], largest)
+            if pendant.any():
+                current = current.subnetwork(~pendant)
+                _check_boundaries(current, n_in)
+            clock["graph"] += time.perf_counter() - t
+        t = time.perf_counter()
         H = assemble_hessian(current)
-        F_da, used, tol = floppy_subspace(H, floppy_tol=floppy_tol, method=method, return_tol=True)
-        tols.append(tol)
+        clock["hessian"] += time.perf_counter() - t
+        t = time.perf_counter()
+        F_da, info["method"], tol = floppy_subspace(H, floppy_tol=floppy_tol, method=method,
+                                                    return_tol=True)
+        clock["floppy space"] += time.perf_counter() - t
+        info["tols"].append(tol)
         T_dk = trivial_modes(current)
-        n_trivial = T_dk.shape[1]
-        floppy_counts.append(F_da.shape[1])
-        if F_da.shape[1] <= n_trivial:
-            break
-        moving = relative_motion(current, F_da, T_dk, motion_tol) > motion_tol
-        if not moving.any():  # floppy modes that move no node relative to the bulk: stop
+        info["n_trivial"] = T_dk.shape[1]
+        info["floppy"].append(F_da.shape[1])
+        t = time.perf_counter()
+        done = F_da.shape[1] <= T_dk.shape[1]
+        if not done:
+            moving = relative_motion(current, F_da, T_dk, motion_tol) > motion_tol
+            done = not moving.any()  # floppy modes that move no node relative to the bulk: stop
+        clock["motion"] += time.perf_counter() - t
+        if done:
+            if current.n_nodes != n_round:
+                info["removed"].append(n_round - current.n_nodes)
             break
         if moving.all():
             raise NetworkError("every node moves in a floppy mode: the network has no rigid part")
-        pruned = current.subnetwork(~moving).largest_component()
-        removed.append(current.n_nodes - pruned.n_nodes)
-        if pruned.top_n.size == 0 or pruned.bottom_n.size == 0:
-            raise NetworkError(
-                f"the rigid part of the network ({pruned.n_nodes} of {n_in} nodes) lost its "
-                f"{'top' if pruned.top_n.size == 0 else 'bottom'} boundary: nothing rigid spans the box")
-        current = pruned
+        current = current.subnetwork(~moving).largest_component()
+        info["removed"].append(n_round - current.n_nodes)
+        _check_boundaries(current, n_in)
     else:
         raise NetworkError(f"rigid_part did not converge in {max_iterations} rounds")
-    if current is not net:
-        current = replace(current, meta={**current.meta, "rigid_part": {
-            "n_nodes_in": n_in, "removed": list(removed), "floppy": list(floppy_counts)}})
-    report = RigidityReport(n_nodes_in=n_in, n_nodes_out=current.n_nodes,
-                            removed_per_iteration=tuple(removed),
-                            floppy_per_iteration=tuple(floppy_counts), n_trivial=n_trivial,
-                            method=used, floppy_tol=float(max(tols)), motion_tol=motion_tol,
-                            seconds=time.perf_counter() - t0)
-    return current, report
+    return current, info
+
+
+def _check_boundaries(pruned: Network, n_in: int) -> None:
+    if pruned.top_n.size == 0 or pruned.bottom_n.size == 0:
+        raise NetworkError(
+            f"the rigid part of the network ({pruned.n_nodes} of {n_in} nodes) lost its "
+            f"{'top' if pruned.top_n.size == 0 else 'bottom'} boundary: nothing rigid spans the box")

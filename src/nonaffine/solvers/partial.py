@@ -20,6 +20,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
@@ -86,7 +87,59 @@ def largest_eigenvalue(H, *, tol: float = 1e-8) -> float:
     return float(spla.eigsh(H, k=1, which="LA", tol=tol, v0=v0, return_eigenvectors=False)[0])
 
 
-def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, block: int = 32,
+def _orth(X: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of the columns of X (n, b), Householder QR (LAPACK geqrf/orgqr); X is
+    overwritten. scipy's economic QR without the copies of numpy's."""
+    return sla.qr(X, mode="economic", overwrite_a=True, check_finite=False)[0]
+
+
+def count_below(H, s: float) -> int | None:
+    """The number of eigenvalues of the symmetric H below ``s`` (Sylvester's law of inertia):
+    the negative pivots of the symmetric LDL^T factorisation of H - s I (SuperLU with a
+    symmetric ordering and diagonal pivots, :func:`.krylov.factorize_spd`, so U = D L^T).
+    Without pivoting an indefinite LDL^T may be inaccurate, so this is an estimate (it sizes a
+    block; the block iteration checks itself); None if the factorisation fails."""
+    n = H.shape[0]
+    try:
+        lu = factorize_spd(sp.csc_matrix(H) - s * sp.identity(n, format="csc"))
+    except RuntimeError:  # an exactly singular pivot
+        return None
+    d = lu.U.diagonal()
+    return int(np.count_nonzero(d < 0)) if np.all(np.isfinite(d)) else None
+
+
+def floppy_block(H, lam_max: float, *, minimum: int = 32, margin: int = 16) -> int:
+    """The starting width of :func:`floppy_space`'s block: the count of eigenvalues below
+    CLUSTER_REL lambda_max (every mode the block has to hold, floppy or nearly so) by
+    :func:`count_below`, plus ``margin`` (the block keeps 8 beyond them), at least ``minimum``.
+    Measured on the L = 256 peptide gel (68,026 dof): 366 by the count, 366 floppy found; the
+    block then grows 32 -> 382 at once instead of doubling to 512 with 4 solves and QRs at
+    each width.
+    """
+    count = count_below(H, CLUSTER_REL * lam_max)
+    if count is None:
+        return min(minimum, H.shape[0])
+    return min(max(minimum, count + margin), H.shape[0])
+
+
+@in_stage("sparse")
+def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel: float = DEFAULT_SHIFT_REL,
+                 max_floppy: int | None = None) -> tuple[np.ndarray, float]:
+    """The floppy space of H alone: (orthonormal basis (n, n_floppy), relative threshold used).
+
+    The same factorisation, shift and :func:`floppy_space` as :func:`slowest_modes` (so the same
+    subspace and threshold as its floppy modes), without the Krylov space of slow modes.
+    """
+    H = sp.csc_matrix(H, dtype=float)
+    n = H.shape[0]
+    lam_max = largest_eigenvalue(H)
+    lu = factorize_spd(H + shift_rel * lam_max * sp.identity(n, format="csc"))
+    return floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
+                        return_tol=True)
+
+
+def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+                 block: int | None = None,
                  max_iter: int = 60, max_floppy: int | None = None, seed: int = 2,
                  return_tol: bool = False):
     """An orthonormal basis (n, n_floppy) of the floppy space, ||H z|| <= floppy_tol lambda_max
@@ -101,16 +154,20 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
     floppy directions grow by (lambda_min - sigma) / (-sigma) per step against the rest. A
     single-vector Lanczos (ARPACK) sees a cluster of equal eigenvalues one direction at a time,
     which made the floppy modes of a pruned network (90 at 50,000 dof) cost minutes; a block
-    takes them all at once. The block grows while it is nearly all floppy.
+    takes them all at once. The block grows while it is nearly all floppy: the first time to
+    the width an inertia count gives (:func:`floppy_block`, one more factorisation, only when
+    the first block is too narrow), then by doubling. ``block`` None: 32 to start with.
     """
     n = H.shape[0]
     max_floppy = n // 4 if max_floppy is None else max_floppy
+    block = 32 if block is None else block
+    counted = False
     rng = np.random.default_rng(seed)
-    X = np.linalg.qr(rng.standard_normal((n, min(block, n))))[0]
+    X = _orth(rng.standard_normal((n, min(block, n))))
     previous = -1
     thresh = tol = np.nan
     for it in range(max_iter):
-        X = np.linalg.qr(solve(np.asfortranarray(X)))[0]
+        X = _orth(solve(np.asfortranarray(X)))
         if it % 2 == 0:
             continue
         HX = H @ X
@@ -128,8 +185,12 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
         # dof, which a block of 32 that counted only the floppy ones never converged on)
         n_cluster = max(n_f, int((theta <= CLUSTER_REL * lam_max).sum()))
         if n_cluster > X.shape[1] - 8 and X.shape[1] < n:  # the block may not hold them all: widen it
-            extra = min(X.shape[1], n - X.shape[1])
-            X = np.linalg.qr(np.column_stack([Z, rng.standard_normal((n, extra))]))[0]
+            extra = X.shape[1]
+            if not counted:  # jump to the width the inertia count asks for
+                extra = max(extra, floppy_block(H, lam_max) - X.shape[1])
+                counted = True
+            extra = min(extra, n - X.shape[1])
+            X = _orth(np.column_stack([Z, rng.standard_normal((n, extra))]))
             previous = -1
             continue
         # converged: the floppy pairs to the threshold, the count settled, and the pairs just
@@ -142,7 +203,7 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
             # complement are not limited by the threshold's 1e-10 leak
             Zf = Z[:, floppy]
             for _ in range(2 if n_f else 0):
-                Zf = np.linalg.qr(solve(np.asfortranarray(Zf)))[0]
+                Zf = _orth(solve(np.asfortranarray(Zf)))
             return (Zf, tol) if return_tol else Zf
         previous = n_f
         X = Z

@@ -36,7 +36,10 @@ DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
 DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
 # larger blocks need a larger basis: 200 modes took 1,128 vectors at 24, 1,008 at 8)
 CLUSTER_REL = 1e-9  # modes below this (x lambda_max, 1/100 of the shift) converge with the floppy ones
-CHECK_GROWTH = 1.15  # check the Ritz pairs each time the basis has grown by 15 %
+CHECK_GROWTH = 1.03  # check the Ritz pairs each time the basis has grown by 3 % (cheap: see
+# block_krylov_slowest; at 15 % with full checks the basis overshot and two full checks of
+# 300 pairs at 64,618 dof cost as much as the Gram-Schmidt)
+PRECHECK = 16  # the slowest-converging wanted pairs (the highest) tested first
 
 
 @dataclass(frozen=True)
@@ -243,8 +246,10 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
     solve each, 2.5x cheaper per column than one at a time), kept orthonormal by block
     Gram-Schmidt twice (matrix products, not ARPACK's vector-by-vector restarts, which took 80 %
     of its 140 s for 200 modes at 50,000 dof; this takes 71 s there), and T = V^T H V is grown
-    with it. From 2k vectors on, each time the basis has grown by 15 %, the lowest k Ritz pairs
-    are checked: done when every residual ||H x - theta x|| is at most ``res_tol``. Memory: the
+    with it. From 2k vectors on, each time the basis has grown by 3 %, the lowest k Ritz pairs
+    are checked: done when every residual ||H x - theta x|| is at most ``res_tol``. A check
+    first forms the highest ``PRECHECK`` wanted pairs only (they converge last) and all k only
+    when these pass; residuals use the sparse H (H x, not (H V) y: n m k flops saved). Memory: the
     basis and H times it, 2 x 2N x max_dim (max_dim = 6k by default).
     """
     n = H.shape[0]
@@ -288,15 +293,21 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
         bar.update(X.shape[1])
         if m >= next_check or X.shape[1] == 0 or m >= max_dim:
             theta, Y = np.linalg.eigh(0.5 * (T[:m, :m] + T[:m, :m].T))
-            Yk = Y[:, :k]
-            Xk = V[:, :m] @ Yk
-            res = np.linalg.norm(HV[:, :m] @ Yk - Xk * theta[None, :k], axis=0)
-            if res.max() <= res_tol or X.shape[1] == 0 or m >= max_dim:
-                bar.close()
-                if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
-                    raise SolverError(f"slowest modes: not converged with {m} vectors (largest "
-                                      f"residual {res.max():.1e}, wanted {res_tol:.1e})")
-                return theta[:k], Xk, res, m
+            last = X.shape[1] == 0 or m >= max_dim
+            # the highest wanted pairs converge last (smallest 1/(lambda - sigma)): test them
+            # first, with a few columns, and form all k pairs only once they pass
+            q = min(k, PRECHECK)
+            Xq = V[:, :m] @ Y[:, k - q:k]
+            res_q = np.linalg.norm(H @ Xq - Xq * theta[None, k - q:k], axis=0)
+            if res_q.max() <= res_tol or last:
+                Xk = V[:, :m] @ Y[:, :k]
+                res = np.linalg.norm(H @ Xk - Xk * theta[None, :k], axis=0)  # sparse H: cheap
+                if res.max() <= res_tol or last:
+                    bar.close()
+                    if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
+                        raise SolverError(f"slowest modes: not converged with {m} vectors (largest "
+                                          f"residual {res.max():.1e}, wanted {res_tol:.1e})")
+                    return theta[:k], Xk, res, m
             next_check = min(max(int(CHECK_GROWTH * m), m + block), max_dim)
 
 

@@ -32,6 +32,7 @@ from .krylov import factorize_spd
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)
 DEFAULT_SHIFT_REL = 1e-7
+FLOPPY_SHIFT_REL = 1e-9  # floppy_modes alone: H + 1e-9 lambda_max I is still safely definite
 DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
 DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
 # larger blocks need a larger basis: 200 modes took 1,128 vectors at 24, 1,008 at 8)
@@ -149,23 +150,28 @@ def floppy_block(H, lam_max: float, *, minimum: int = 32, margin: int = 16) -> i
 
 
 @in_stage("sparse")
-def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel: float = DEFAULT_SHIFT_REL,
+def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel: float = FLOPPY_SHIFT_REL,
                  max_floppy: int | None = None) -> tuple[np.ndarray, float]:
     """The floppy space of H alone: (orthonormal basis (n, n_floppy), relative threshold used).
 
-    The same factorisation, shift and :func:`floppy_space` as :func:`slowest_modes` (so the same
-    subspace and threshold as its floppy modes), without the Krylov space of slow modes.
+    :func:`floppy_space` as in :func:`slowest_modes` (the same subspace and threshold: both are
+    fixed by the spectrum, not by the iteration), without the Krylov space of slow modes, with
+    a shift closer to 0 (``FLOPPY_SHIFT_REL``) and a convergence check at every step: the
+    floppy directions then gain a factor (lambda_b + |sigma|) / |sigma| per step on the first
+    eigenvalue outside the block instead of 100x less (measured on the L = 256 peptide gel's
+    largest block, 64,618 dof, 55 floppy: 4 solves of the block of 71 instead of 6 at the
+    slow-mode shift, 2 with a check at every step).
     """
     H = sp.csc_matrix(H, dtype=float)
     n = H.shape[0]
     lam_max = largest_eigenvalue(H)
     lu = factorize_spd(H + shift_rel * lam_max * sp.identity(n, format="csc"))
     return floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
-                        return_tol=True)
+                        check_every=1, return_tol=True)
 
 
 def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
-                 block: int | None = None,
+                 block: int | None = None, check_every: int = 2,
                  max_iter: int = 60, max_floppy: int | None = None, seed: int = 2,
                  return_tol: bool = False):
     """An orthonormal basis (n, n_floppy) of the floppy space, ||H z|| <= floppy_tol lambda_max
@@ -183,6 +189,7 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
     takes them all at once. The block grows while it is nearly all floppy: the first time to
     the width an inertia count gives (:func:`floppy_block`, one more factorisation, only when
     the first block is too narrow), then by doubling. ``block`` None: 32 to start with.
+    ``check_every``: the Ritz pairs are checked after every this many solves.
     """
     n = H.shape[0]
     max_floppy = n // 4 if max_floppy is None else max_floppy
@@ -194,7 +201,7 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
     thresh = tol = np.nan
     for it in range(max_iter):
         X = _orth(solve(np.asfortranarray(X)))
-        if it % 2 == 0:
+        if it % check_every != check_every - 1:
             continue
         HX = H @ X
         theta, Y = np.linalg.eigh(X.T @ HX)

@@ -20,7 +20,10 @@ control), computed stage by stage as :func:`nonaffine.ensemble.compute_member` d
 ``--cache DIR`` keeps the raw network of the Monte Carlo in ``DIR`` (a pickle keyed by size,
 seed, mcs) so that the later stages can be re-timed without it; the Monte Carlo row then says
 "cached". ``--kept FILE`` writes the atom IDs of the rigid part (one per line), to compare the
-nodes two versions keep. Timings are wall times on a shared machine: noisy.
+nodes two versions keep. Each row gives the wall time and this process's CPU time (single
+threaded with OPENBLAS_NUM_THREADS=1, so the CPU time is what the stage costs on an idle core;
+the wall time is inflated by the other jobs of a shared machine). Sub-rows (indented) are
+wall times inside the row above.
 """
 
 from __future__ import annotations
@@ -69,46 +72,49 @@ def main(argv=None) -> int:
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, "
           f"nice {os.nice(0)}")
     rows = []
-    t_all = time.perf_counter()
+    t_all, c_all = time.perf_counter(), time.process_time()
     cache = a.cache / f"member_L{a.size}_s{a.seed}_t{a.mcs}.pkl" if a.cache else None
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     if cache is not None and cache.exists():
         raw = pickle.loads(cache.read_bytes())
-        rows.append(("monte carlo (cached)", time.perf_counter() - t, ""))
+        rows.append(("monte carlo (cached)", time.perf_counter() - t, time.process_time() - c, ""))
     else:
         raw = run_mod._source_network(sc)
-        rows.append(("monte carlo + mapping", time.perf_counter() - t, f"{raw.n_nodes} nodes"))
+        rows.append(("monte carlo + mapping", time.perf_counter() - t, time.process_time() - c,
+                     f"{raw.n_nodes} nodes"))
         if cache is not None:
             cache.parent.mkdir(parents=True, exist_ok=True)
             cache.write_bytes(pickle.dumps(raw))
     if a.stop_after != "mc":
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         net, rep = rigid_part(raw, floppy_tol=sc.solver.floppy_tol, method=a.rigid_method)
-        rows.append(("rigid part", time.perf_counter() - t, rep.summary()))
+        rows.append(("rigid part", time.perf_counter() - t, time.process_time() - c, rep.summary()))
         for name, sec in getattr(rep, "timings", {}).items():
-            rows.append((f"  {name}", sec, ""))
+            rows.append((f"  {name}", sec, None, ""))
         if a.kept is not None:
             np.savetxt(a.kept, np.asarray(net.atom_id_n), fmt="%d")
     if a.stop_after == "all":
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         an = analyse_scene(sc, net, needs=Needs(spectra=True, modes="auto", vectors=True,
                                                 kappa0=sc.ensemble.kappa0),
                            tau_edges=tau_edges(sc), per_node=False)
-        t_an = time.perf_counter() - t
+        t_an, c_an = time.perf_counter() - t, time.process_time() - c
         fit = an.spectra.fit()
-        for name in ("spectra", "slow_modes", "kappa0"):
-            if name in an.timings:
-                rows.append((name.replace("_", " "), an.timings[name], ""))
-        rows.append(("analysis (all)", t_an, f"G0/G_aff={fit.G0 / an.spectra.G_aff:.4g}, "
+        rows.append(("analysis (all)", t_an, c_an, f"G0/G_aff={fit.G0 / an.spectra.G_aff:.4g}, "
                      f"w*={fit.omega_star:.4g}, delta={fit.delta:.4g}, floppy force fraction "
                      f"{an.spectra.info.floppy_force_fraction:.2g}"))
+        for name in ("spectra", "slow_modes", "kappa0"):
+            if name in an.timings:
+                rows.append((f"  {name.replace('_', ' ')}", an.timings[name], None, ""))
         if an.slow is not None:
-            rows.append(("  slowest modes alone", an.slow.seconds,
+            rows.append(("    of which the slowest modes", an.slow.seconds, None,
                          f"{an.slow.n_modes} modes, {an.slow.n_floppy} floppy, basis {an.slow.basis_dim}"))
-    rows.append(("total", time.perf_counter() - t_all, ""))
+    rows.append(("total", time.perf_counter() - t_all, time.process_time() - c_all, ""))
     w = max(len(r[0]) for r in rows)
-    for name, sec, note in rows:
-        print(f"{name:<{w}}  {sec:8.1f} s  {note}")
+    print(f"{'stage':<{w}}  {'wall':>8}    {'cpu':>8}")
+    for name, sec, cpu, note in rows:
+        cpu_s = f"{cpu:8.1f} s" if cpu is not None else " " * 10
+        print(f"{name:<{w}}  {sec:8.1f} s  {cpu_s}  {note}")
     return 0
 
 

@@ -21,7 +21,6 @@ from nonaffine.solvers import modal, partial
 def _extend(net, r_new, bonds, triplets=(), l0_scale=1.0, kappa=1e-3):
     """``net`` plus nodes at ``r_new`` (k, 2) (indices n, n+1, ...), bonds (i, j) at rest
     length (times ``l0_scale``) and bending triplets (i, centre, k) of stiffness ``kappa``."""
-    n = net.n_nodes
     r = np.vstack([net.r_nc, np.asarray(r_new, float).reshape(-1, 2)])
     i, j = np.array(bonds, int).reshape(-1, 2).T
     d = net.minimum_image(r[j] - r[i])

@@ -98,9 +98,9 @@ def _orth(X: np.ndarray) -> np.ndarray:
     the condition number below about eps^-1/2 for any X up to cond ~ 1/eps (the solves of
     this module give cond up to (lambda_max - sigma) / -sigma = 1e7), then Cholesky QR twice
     makes it orthonormal to round-off. Three Gram matrices and three products with a b x b
-    triangle (BLAS-3), measured 20x faster than one Householder QR of a (64,618, 71) block
-    (0.016 s for X^T X against 0.30 s). Householder QR (LAPACK geqrf/orgqr, scipy's economic
-    mode) if a Cholesky fails or the result is not orthonormal to 1e-12."""
+    triangle (BLAS-3), measured 2x faster than a Householder QR of a (64,618, 71) block on a
+    loaded machine (0.45 s against 0.9 s). Householder QR (LAPACK geqrf/orgqr, scipy's
+    economic mode) if a Cholesky fails or the result is not orthonormal to 1e-12."""
     n, b = X.shape
     if b == 0 or n < 4 * b:
         return sla.qr(X, mode="economic", check_finite=False)[0]
@@ -160,7 +160,7 @@ def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel:
     floppy directions then gain a factor (lambda_b + |sigma|) / |sigma| per step on the first
     eigenvalue outside the block instead of 100x less (measured on the L = 256 peptide gel's
     largest block, 64,618 dof, 55 floppy: 4 solves of the block of 71 instead of 6 at the
-    slow-mode shift, 2 with a check at every step).
+    slow-mode shift; the check at every step saves one solve of the first block of 32).
     """
     H = sp.csc_matrix(H, dtype=float)
     n = H.shape[0]

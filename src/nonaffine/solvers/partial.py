@@ -20,6 +20,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
@@ -31,11 +32,15 @@ from .krylov import factorize_spd
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)
 DEFAULT_SHIFT_REL = 1e-7
+FLOPPY_SHIFT_REL = 1e-9  # floppy_modes alone: H + 1e-9 lambda_max I is still safely definite
 DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
 DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
 # larger blocks need a larger basis: 200 modes took 1,128 vectors at 24, 1,008 at 8)
 CLUSTER_REL = 1e-9  # modes below this (x lambda_max, 1/100 of the shift) converge with the floppy ones
-CHECK_GROWTH = 1.15  # check the Ritz pairs each time the basis has grown by 15 %
+CHECK_GROWTH = 1.03  # check the Ritz pairs each time the basis has grown by 3 % (cheap: see
+# block_krylov_slowest; at 15 % with full checks the basis overshot and two full checks of
+# 300 pairs at 64,618 dof cost as much as the Gram-Schmidt)
+PRECHECK = 16  # the slowest-converging wanted pairs (the highest) tested first
 
 
 @dataclass(frozen=True)
@@ -86,7 +91,87 @@ def largest_eigenvalue(H, *, tol: float = 1e-8) -> float:
     return float(spla.eigsh(H, k=1, which="LA", tol=tol, v0=v0, return_eigenvectors=False)[0])
 
 
-def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, block: int = 32,
+def _orth(X: np.ndarray) -> np.ndarray:
+    """Orthonormal basis (n, b) of the columns of X (n, b), full column rank, by shifted
+    Cholesky QR3 (Fukaya, Kannan, Nakatsukasa, Yamamoto, Yanagisawa, SIAM J. Sci. Comput. 42,
+    A477, 2020): a Cholesky QR of X^T X + s I with s = 11 (n b + b (b + 1)) eps ||X||^2 brings
+    the condition number below about eps^-1/2 for any X up to cond ~ 1/eps (the solves of
+    this module give cond up to (lambda_max - sigma) / -sigma = 1e7), then Cholesky QR twice
+    makes it orthonormal to round-off. Three Gram matrices and three products with a b x b
+    triangle (BLAS-3), measured 2x faster than a Householder QR of a (64,618, 71) block on a
+    loaded machine (0.45 s against 0.9 s). Householder QR (LAPACK geqrf/orgqr, scipy's
+    economic mode) if a Cholesky fails or the result is not orthonormal to 1e-12."""
+    n, b = X.shape
+    if b == 0 or n < 4 * b:
+        return sla.qr(X, mode="economic", check_finite=False)[0]
+    eps = np.finfo(float).eps
+    try:
+        Q = X
+        for shifted in (True, False, False):
+            G = Q.T @ Q
+            if shifted:
+                G[np.diag_indices(b)] += 11 * (n * b + b * (b + 1)) * eps * np.trace(G)
+            R = sla.cholesky(G, lower=False, check_finite=False)
+            Q = Q @ sla.solve_triangular(R, np.eye(b), lower=False, check_finite=False)
+        if np.abs(Q.T @ Q - np.eye(b)).max() <= 1e-12:
+            return Q
+    except np.linalg.LinAlgError:
+        pass
+    return sla.qr(X, mode="economic", check_finite=False)[0]
+
+
+def count_below(H, s: float) -> int | None:
+    """The number of eigenvalues of the symmetric H below ``s`` (Sylvester's law of inertia):
+    the negative pivots of the symmetric LDL^T factorisation of H - s I (SuperLU with a
+    symmetric ordering and diagonal pivots, :func:`.krylov.factorize_spd`, so U = D L^T).
+    Without pivoting an indefinite LDL^T may be inaccurate, so this is an estimate (it sizes a
+    block; the block iteration checks itself); None if the factorisation fails."""
+    n = H.shape[0]
+    try:
+        lu = factorize_spd(sp.csc_matrix(H) - s * sp.identity(n, format="csc"))
+    except RuntimeError:  # an exactly singular pivot
+        return None
+    d = lu.U.diagonal()
+    return int(np.count_nonzero(d < 0)) if np.all(np.isfinite(d)) else None
+
+
+def floppy_block(H, lam_max: float, *, minimum: int = 32, margin: int = 16) -> int:
+    """The starting width of :func:`floppy_space`'s block: the count of eigenvalues below
+    CLUSTER_REL lambda_max (every mode the block has to hold, floppy or nearly so) by
+    :func:`count_below`, plus ``margin`` (the block keeps 8 beyond them), at least ``minimum``.
+    Measured on the L = 256 peptide gel (68,026 dof): 366 by the count, 366 floppy found; the
+    block then grows 32 -> 382 at once instead of doubling to 512 with 4 solves and QRs at
+    each width.
+    """
+    count = count_below(H, CLUSTER_REL * lam_max)
+    if count is None:
+        return min(minimum, H.shape[0])
+    return min(max(minimum, count + margin), H.shape[0])
+
+
+@in_stage("sparse")
+def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel: float = FLOPPY_SHIFT_REL,
+                 max_floppy: int | None = None) -> tuple[np.ndarray, float]:
+    """The floppy space of H alone: (orthonormal basis (n, n_floppy), relative threshold used).
+
+    :func:`floppy_space` as in :func:`slowest_modes` (the same subspace and threshold: both are
+    fixed by the spectrum, not by the iteration), without the Krylov space of slow modes, with
+    a shift closer to 0 (``FLOPPY_SHIFT_REL``) and a convergence check at every step: the
+    floppy directions then gain a factor (lambda_b + |sigma|) / |sigma| per step on the first
+    eigenvalue outside the block instead of 100x less (measured on the L = 256 peptide gel's
+    largest block, 64,618 dof, 55 floppy: 4 solves of the block of 71 instead of 6 at the
+    slow-mode shift; the check at every step saves one solve of the first block of 32).
+    """
+    H = sp.csc_matrix(H, dtype=float)
+    n = H.shape[0]
+    lam_max = largest_eigenvalue(H)
+    lu = factorize_spd(H + shift_rel * lam_max * sp.identity(n, format="csc"))
+    return floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
+                        check_every=1, return_tol=True)
+
+
+def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+                 block: int | None = None, check_every: int = 2,
                  max_iter: int = 60, max_floppy: int | None = None, seed: int = 2,
                  return_tol: bool = False):
     """An orthonormal basis (n, n_floppy) of the floppy space, ||H z|| <= floppy_tol lambda_max
@@ -101,17 +186,22 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
     floppy directions grow by (lambda_min - sigma) / (-sigma) per step against the rest. A
     single-vector Lanczos (ARPACK) sees a cluster of equal eigenvalues one direction at a time,
     which made the floppy modes of a pruned network (90 at 50,000 dof) cost minutes; a block
-    takes them all at once. The block grows while it is nearly all floppy.
+    takes them all at once. The block grows while it is nearly all floppy: the first time to
+    the width an inertia count gives (:func:`floppy_block`, one more factorisation, only when
+    the first block is too narrow), then by doubling. ``block`` None: 32 to start with.
+    ``check_every``: the Ritz pairs are checked after every this many solves.
     """
     n = H.shape[0]
     max_floppy = n // 4 if max_floppy is None else max_floppy
+    block = 32 if block is None else block
+    counted = False
     rng = np.random.default_rng(seed)
-    X = np.linalg.qr(rng.standard_normal((n, min(block, n))))[0]
+    X = _orth(rng.standard_normal((n, min(block, n))))
     previous = -1
     thresh = tol = np.nan
     for it in range(max_iter):
-        X = np.linalg.qr(solve(np.asfortranarray(X)))[0]
-        if it % 2 == 0:
+        X = _orth(solve(np.asfortranarray(X)))
+        if it % check_every != check_every - 1:
             continue
         HX = H @ X
         theta, Y = np.linalg.eigh(X.T @ HX)
@@ -128,8 +218,12 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
         # dof, which a block of 32 that counted only the floppy ones never converged on)
         n_cluster = max(n_f, int((theta <= CLUSTER_REL * lam_max).sum()))
         if n_cluster > X.shape[1] - 8 and X.shape[1] < n:  # the block may not hold them all: widen it
-            extra = min(X.shape[1], n - X.shape[1])
-            X = np.linalg.qr(np.column_stack([Z, rng.standard_normal((n, extra))]))[0]
+            extra = X.shape[1]
+            if not counted:  # jump to the width the inertia count asks for
+                extra = max(extra, floppy_block(H, lam_max) - X.shape[1])
+                counted = True
+            extra = min(extra, n - X.shape[1])
+            X = _orth(np.column_stack([Z, rng.standard_normal((n, extra))]))
             previous = -1
             continue
         # converged: the floppy pairs to the threshold, the count settled, and the pairs just
@@ -142,7 +236,7 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
             # complement are not limited by the threshold's 1e-10 leak
             Zf = Z[:, floppy]
             for _ in range(2 if n_f else 0):
-                Zf = np.linalg.qr(solve(np.asfortranarray(Zf)))[0]
+                Zf = _orth(solve(np.asfortranarray(Zf)))
             return (Zf, tol) if return_tol else Zf
         previous = n_f
         X = Z
@@ -159,8 +253,10 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
     solve each, 2.5x cheaper per column than one at a time), kept orthonormal by block
     Gram-Schmidt twice (matrix products, not ARPACK's vector-by-vector restarts, which took 80 %
     of its 140 s for 200 modes at 50,000 dof; this takes 71 s there), and T = V^T H V is grown
-    with it. From 2k vectors on, each time the basis has grown by 15 %, the lowest k Ritz pairs
-    are checked: done when every residual ||H x - theta x|| is at most ``res_tol``. Memory: the
+    with it. From 2k vectors on, each time the basis has grown by 3 %, the lowest k Ritz pairs
+    are checked: done when every residual ||H x - theta x|| is at most ``res_tol``. A check
+    first forms the highest ``PRECHECK`` wanted pairs only (they converge last) and all k only
+    when these pass; residuals use the sparse H (H x, not (H V) y: n m k flops saved). Memory: the
     basis and H times it, 2 x 2N x max_dim (max_dim = 6k by default).
     """
     n = H.shape[0]
@@ -204,15 +300,21 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
         bar.update(X.shape[1])
         if m >= next_check or X.shape[1] == 0 or m >= max_dim:
             theta, Y = np.linalg.eigh(0.5 * (T[:m, :m] + T[:m, :m].T))
-            Yk = Y[:, :k]
-            Xk = V[:, :m] @ Yk
-            res = np.linalg.norm(HV[:, :m] @ Yk - Xk * theta[None, :k], axis=0)
-            if res.max() <= res_tol or X.shape[1] == 0 or m >= max_dim:
-                bar.close()
-                if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
-                    raise SolverError(f"slowest modes: not converged with {m} vectors (largest "
-                                      f"residual {res.max():.1e}, wanted {res_tol:.1e})")
-                return theta[:k], Xk, res, m
+            last = X.shape[1] == 0 or m >= max_dim
+            # the highest wanted pairs converge last (smallest 1/(lambda - sigma)): test them
+            # first, with a few columns, and form all k pairs only once they pass
+            q = min(k, PRECHECK)
+            Xq = V[:, :m] @ Y[:, k - q:k]
+            res_q = np.linalg.norm(H @ Xq - Xq * theta[None, k - q:k], axis=0)
+            if res_q.max() <= res_tol or last:
+                Xk = V[:, :m] @ Y[:, :k]
+                res = np.linalg.norm(H @ Xk - Xk * theta[None, :k], axis=0)  # sparse H: cheap
+                if res.max() <= res_tol or last:
+                    bar.close()
+                    if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
+                        raise SolverError(f"slowest modes: not converged with {m} vectors (largest "
+                                          f"residual {res.max():.1e}, wanted {res_tol:.1e})")
+                    return theta[:k], Xk, res, m
             next_check = min(max(int(CHECK_GROWTH * m), m + block), max_dim)
 
 

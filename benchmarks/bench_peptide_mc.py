@@ -99,7 +99,7 @@ def time_kernel_window(size, xi, t_age, width, repeat):
             else:
                 cat = kmc.build_catalogue(s, e, p, nb, hop_x, rot_x, rate_c.size)
                 accepted = kmc.run(s, e, p, cat[0], nb, g, hop_x, rot_x, rate_c, *cat[1:], c,
-                                   np.zeros(1, np.int64), moves)
+                                   *kmc.new_carry(), moves)
             best = min(best, time.perf_counter() - t0)
         out[kernel] = (moves, best, accepted)
     return out

@@ -46,11 +46,13 @@ class _Kmc:
         self.hop_x, self.rot_x, self.rate_c = kmc.rate_classes(self.acc)
         self.cat = kmc.build_catalogue(self.state, self.env, self.pos, self.nb, self.hop_x,
                                        self.rot_x, self.rate_c.size)
-        self.pending = np.zeros(1, np.int64)
+        self.pending, self.carry = kmc.new_carry()
+        self.nb_run = kmc.compact_neighbours(self.nb)  # the table the production path uses
 
     def advance(self, n):
-        return kmc.run(self.state, self.env, self.pos, self.cat[0], self.nb, self.rng, self.hop_x,
-                       self.rot_x, self.rate_c, *self.cat[1:], self.counts, self.pending, n)
+        return kmc.run(self.state, self.env, self.pos, self.cat[0], self.nb_run, self.rng,
+                       self.hop_x, self.rot_x, self.rate_c, *self.cat[1:], self.counts,
+                       self.pending, self.carry, n)
 
 
 @pytest.mark.parametrize("L,n_pep,xi,psi_h", [(3, 4, 2.0, 1.0), (4, 9, 1.0, 1.0),
@@ -67,6 +69,8 @@ def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h):
         assert np.array_equal(fresh[0], pep_s)
         assert np.array_equal(fresh[1], cls_m)
         assert np.array_equal(fresh[4], n_c)
+        # the running total rate is the sum over the classes (no drift beyond rounding)
+        assert k.carry[0] == pytest.approx(float(n_c @ k.rate_c), rel=1e-12, abs=1e-300)
         for c in range(k.rate_c.size):
             ids = list_cm[c, :n_c[c]]
             assert np.all(cls_m[ids] == c) and np.array_equal(slot_m[ids], np.arange(n_c[c]))

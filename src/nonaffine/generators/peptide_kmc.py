@@ -43,6 +43,7 @@ N_ATTEMPT = 12  # Metropolis proposals per peptide: 6 hops and 6 rotation slots 
 ROT_WEIGHT = 3.0  # each stored rotation stands for 3 of the 12 proposals
 # rejection_free: Metropolis sweeps until a block of SWITCH_BLOCK_MCS accepts < SWITCH_ACCEPTANCE
 SWITCH_ACCEPTANCE, SWITCH_BLOCK_MCS = 0.02, 64
+RECOMPUTE_EVENTS = 256  # the running total rate is recomputed from the counts this often
 
 
 def rate_classes(acc_x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -154,7 +155,7 @@ def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
 
 @njit(cache=True)
 def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, slot_m, list_cm,
-        n_c, counts_2, pending_1, n_attempts):
+        n_c, counts_2, pending_1, carry_f, n_attempts):
     """Advance the process by ``n_attempts`` Metropolis attempts; return the accepted moves.
 
     ``pending_1[0]`` is the number of attempts still to wait for the next accepted move (0:
@@ -179,10 +180,17 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
     sgl_c = np.empty(4, np.int64)
     cand_m = np.empty(9 * N_SLOTS + 48, np.int64)  # moves and their new classes
     cand_c = np.empty(9 * N_SLOTS + 48, np.int64)
+    tot = carry_f[0]
+    since = pending_1[1]
+    rate_min = rate_c[n_cls - 1]
     while True:
-        tot = 0.0
-        for c in range(n_cls):
-            tot += n_c[c] * rate_c[c]
+        # the running total rate, recomputed from the integer counts every RECOMPUTE_EVENTS
+        # events (rounding drift below 1e-12 relative) and when it is below the smallest rate
+        if since >= RECOMPUTE_EVENTS or tot < rate_min:
+            tot = 0.0
+            for c in range(n_cls):
+                tot += n_c[c] * rate_c[c]
+            since = 0
         wait = pending_1[0]
         if wait == 0:
             acc = tot / n_total  # acceptance probability of one attempt
@@ -199,6 +207,7 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             break
         left -= wait
         pending_1[0] = 0
+        since += 1
         # the move: class c with probability n_c rate_c / tot, then uniformly within c (the
         # same uniform number, rescaled)
         r, s0, s1, s2, s3 = _step(s0, s1, s2, s3)
@@ -351,16 +360,46 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                 list_cm[old, i] = last
                 slot_m[last] = i
                 n_c[old] -= 1
+                tot -= rate_c[old]
             if c >= 0:
                 i = n_c[c]
                 list_cm[c, i] = mj
                 slot_m[mj] = i
                 n_c[c] += 1
+                tot += rate_c[c]
             cls_m[mj] = c
     rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
     counts_2[0] = n_hb
     counts_2[1] = n_hp
+    pending_1[1] = since
+    carry_f[0] = tot
     return accepted
+
+
+def new_carry() -> tuple[np.ndarray, np.ndarray]:
+    """The state :func:`run` carries between calls: ``pending_2`` (2,) int64 (attempts still to
+    wait for the next event, 0: draw it; events since the total rate was recomputed) and
+    ``carry_f`` (1,) float (the running total rate)."""
+    return np.array([0, RECOMPUTE_EVENTS], np.int64), np.zeros(1)
+
+
+def compact_neighbours(nb_s6: np.ndarray) -> np.ndarray:
+    """The neighbour table as uint16 when every site index fits (L^2 <= 65536), else as is.
+
+    The n-fold way touches a few random places of the lattice per event and is bound by the
+    latency of the loads that miss the cache; at L = 256 the uint16 table (768 kB instead of
+    1.5 MB) makes it about 15 % faster (``benchmarks/bench_peptide_mc.py --kernels``).
+    """
+    if nb_s6.size and int(nb_s6.max()) < 2**16:
+        return nb_s6.astype(np.uint16)
+    return nb_s6
+
+
+def relabel(pos_p: np.ndarray) -> None:
+    """Number the peptides in site order (in place), so that the catalogue entries of
+    neighbouring peptides are near each other in memory. Peptide labels do not enter the
+    process (a Metropolis attempt picks a peptide uniformly), so this changes no law."""
+    pos_p.sort()
 
 
 def rejection_free(state, env, pos, nb, rng, acc, counts):
@@ -379,7 +418,8 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
     n_pep = pos.size
     block = SWITCH_BLOCK_MCS * n_pep
     st = dict(now=0, acc_block=0, cat=None)
-    pending = np.zeros(1, np.int64)
+    pending, carry = new_carry()
+    nb_small = compact_neighbours(nb)
     hop_x, rot_x, rate_c = rate_classes(acc)
 
     def advance(n):
@@ -393,12 +433,13 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
             n -= step
             if st["now"] % block == 0:
                 if st["acc_block"] < SWITCH_ACCEPTANCE * block:
+                    relabel(pos)
                     st["cat"] = build_catalogue(state, env, pos, nb, hop_x, rot_x, rate_c.size)
                 st["acc_block"] = 0
         if n > 0:
             cat = st["cat"]
-            done += run(state, env, pos, cat[0], nb, rng, hop_x, rot_x, rate_c, *cat[1:],
-                        counts, pending, n)
+            done += run(state, env, pos, cat[0], nb_small, rng, hop_x, rot_x, rate_c, *cat[1:],
+                        counts, pending, carry, n)
         return done
 
     return advance

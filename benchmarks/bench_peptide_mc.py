@@ -11,11 +11,14 @@ The target of issue 4 is 5e7 attempted moves per second.
 
 ``--kernels`` compares the two kernels of :func:`run_peptide_mc` in the same run instead: the
 rejection-free kernel's speed in attempted-move equivalents per second (the Metropolis attempts
-it stands for: ``t N`` for a run of t MCS) and its ratio to Metropolis, at L = 256, xi = 10: runs
-0 -> 4^6 MCS, and a window of 1024 MCS after an aged state (aged by the rejection-free kernel
-itself to 4^6, and with ``--long`` to 4^9, where the window stands for the late part of a 4^9
-run). ``--long-runs`` also times both full runs 0 -> 4^9 (Metropolis alone takes about 100 s on
-an idle core). ``--quick``: L = 128 (the acceptance, so the speed per attempt, is intensive). Issue 13's goal: 4e8 (stretch 1e9) attempted-move equivalents per second.
+it stands for: ``t N`` for a run of t MCS) and its ratio to Metropolis, at L = 256, xi = 10,
+seed 1: runs 0 -> 4^6 MCS (median of ``--repeat``, the kernels interleaved), and a window of
+1024 MCS after an aged state (aged by the rejection-free kernel itself to 4^6, and with
+``--long`` to 4^9, where the window stands for the late part of a 4^9 run). ``--long-runs``
+also times both full runs 0 -> 4^9 (``--long-repeat`` each; Metropolis alone takes about 100 s
+of CPU). Speeds are per second of CPU time of this process (single-threaded kernels on a shared
+machine: wall time also counts other processes' slices; both columns are printed).
+``--quick``: L = 128. Issue 13's goal: 4e8 (stretch 1e9) attempted-move equivalents per second.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from nonaffine.generators import peptide as pep
 from nonaffine.generators import peptide_mc as mc
 
 TARGET = 5e7
+GOAL, STRETCH = 4e8, 1e9  # issue 13, rejection-free kernel, attempted-move equivalents per second
 
 
 def time_run(size, coverage, xi, t, repeat):
@@ -66,10 +70,28 @@ def time_kernel(size, coverage, xi, t0_mcs, t_mcs, repeat):
 
 
 def time_kernel_run(size, xi, t, kernel, seed=1):
+    """One run 0 -> t MCS: (attempts, CPU s, wall s, accepted). CPU time of this process is the
+    measure (the kernels are single-threaded and the machine is shared: wall time counts the
+    other processes' slices too)."""
     n_pep = pep.n_peptides_for(size, 0.525)
-    t0 = time.perf_counter()
+    c0, w0 = time.process_time(), time.perf_counter()
     snap = pep.run_peptide_mc(size, 0.525, xi, [t], seed=seed, kernel=kernel)[-1]
-    return t * n_pep, time.perf_counter() - t0, snap.n_accepted
+    return t * n_pep, time.process_time() - c0, time.perf_counter() - w0, snap.n_accepted
+
+
+def median_runs(size, xi, t, kernels, repeat):
+    """Median over ``repeat`` runs of each kernel, the kernels interleaved (so a change of the
+    machine's load hits both): {kernel: (attempts, CPU s, wall s, accepted)}."""
+    res = {k: [] for k in kernels}
+    for _ in range(repeat):
+        for k in kernels:
+            res[k].append(time_kernel_run(size, xi, t, k))
+    out = {}
+    for k, rows in res.items():
+        rows = np.array(rows, float)
+        out[k] = (int(rows[0, 0]), float(np.median(rows[:, 1])), float(np.median(rows[:, 2])),
+                  int(rows[0, 3]))
+    return out
 
 
 def time_kernel_window(size, xi, t_age, width, repeat):
@@ -87,46 +109,52 @@ def time_kernel_window(size, xi, t_age, width, repeat):
     acc = mc.acceptance_table(xi, 1.0)
     kmc.rejection_free(state, env, pos, nb, rng, acc, counts)(t_age * n_pep)
     hop_x, rot_x, rate_c = kmc.rate_classes(acc)
+    nb_run = kmc.compact_neighbours(nb)
     moves = width * n_pep
     out = {}
     for kernel in ("metropolis", "rejection-free"):
-        best, accepted = np.inf, 0
+        cpu, wall, accepted = [], [], 0
         for _ in range(repeat):
             s, e, p, g, c = state.copy(), env.copy(), pos.copy(), rng.copy(), counts.copy()
-            t0 = time.perf_counter()
+            c0, w0 = time.process_time(), time.perf_counter()
             if kernel == "metropolis":
                 accepted = mc.sweep(s, e, p, nb, g, acc, c, moves)
             else:
+                kmc.relabel(p)
                 cat = kmc.build_catalogue(s, e, p, nb, hop_x, rot_x, rate_c.size)
-                accepted = kmc.run(s, e, p, cat[0], nb, g, hop_x, rot_x, rate_c, *cat[1:], c,
-                                   *kmc.new_carry(), moves)
-            best = min(best, time.perf_counter() - t0)
-        out[kernel] = (moves, best, accepted)
+                accepted = kmc.run(s, e, p, cat[0], nb_run, g, hop_x, rot_x, rate_c, *cat[1:],
+                                   c, *kmc.new_carry(), moves)
+            cpu.append(time.process_time() - c0)
+            wall.append(time.perf_counter() - w0)
+        out[kernel] = (moves, float(np.median(cpu)), float(np.median(wall)), accepted)
     return out
 
 
 def kernels_table(args) -> int:
     pep.run_peptide_mc(8, 0.5, 10.0, [200], seed=0, kernel="rejection-free")  # compile
+    pep.run_peptide_mc(8, 0.5, 10.0, [200], seed=0, kernel="metropolis")
     size = 128 if args.quick else 256
     print(f"# peptide MC kernels: {platform.processor() or platform.machine()}, "
           f"python {platform.python_version()}, load {os.getloadavg()[0]:.1f}, L = {size}, "
-          f"theta = 0.525, xi = 10")
-    print(f"{'what':>7} {'MCS':>14} {'kernel':>15} {'attempts':>10} {'accepted':>9} {'s':>8} "
-          f"{'attempts/s':>10} {'ratio':>6}")
+          f"theta = 0.525, xi = 10, seed 1, median of {args.repeat}, CPU time of this process")
+    print(f"{'what':>7} {'MCS':>14} {'kernel':>15} {'attempts':>10} {'accepted':>9} {'cpu s':>8} "
+          f"{'wall s':>8} {'attempts/s':>10} {'ratio':>6}")
 
     def row(what, span, res):
         base = res["metropolis"][0] / res["metropolis"][1]
-        for kernel, (moves, sec, accepted) in res.items():
-            rate = moves / sec
+        for kernel, (moves, cpu, wall, accepted) in res.items():
+            rate = moves / cpu
             print(f"{what:>7} {span:>14} {kernel:>15} {moves:10.3e} {accepted / moves:9.2e} "
-                  f"{sec:8.2f} {rate:10.3e} {rate / base:6.2f}", flush=True)
+                  f"{cpu:8.2f} {wall:8.2f} {rate:10.3e} {rate / base:6.2f}", flush=True)
 
-    runs = [4**6] + ([4**9] if args.long_runs else [])
-    for t in runs:
-        row("run", f"0-{t}", {k: time_kernel_run(size, 10.0, t, k) for k in
-                              ("metropolis", "rejection-free")})
+    kernels = ("metropolis", "rejection-free")
+    row("run", f"0-{4**6}", median_runs(size, 10.0, 4**6, kernels, args.repeat))
+    if args.long_runs:
+        row("run", f"0-{4**9}", median_runs(size, 10.0, 4**9, kernels, args.long_repeat))
     for t_age in [4**6] + ([4**9] if args.long else []):
         row("window", f"{t_age}+1024", time_kernel_window(size, 10.0, t_age, 1024, args.repeat))
+    print(f"# issue 13: >= {GOAL:.0e} attempted-move equivalents per second (stretch "
+          f"{STRETCH:.0e}) over a whole run")
     return 0
 
 
@@ -140,6 +168,8 @@ def main(argv=None) -> int:
                     help="with --kernels: also the window after 4^9 MCS")
     ap.add_argument("--long-runs", action="store_true",
                     help="with --kernels: also the full runs 0 -> 4^9 (Metropolis ~100 s idle)")
+    ap.add_argument("--long-repeat", type=int, default=1,
+                    help="with --long-runs: runs per kernel of 0 -> 4^9 (median)")
     args = ap.parse_args(argv)
     if args.kernels:
         return kernels_table(args)

@@ -143,8 +143,14 @@ def _exact_chain(L, n_pep, xi, psi_h):
     return states, index, energy, n_hb, P
 
 
-@pytest.mark.parametrize("kernel", ["rejection-free", "metropolis"])
-def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel):
+@pytest.mark.parametrize("kernel", ["rejection-free", "metropolis", "hybrid"])
+def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel, monkeypatch):
+    # "hybrid": the production driver (kmc.rejection_free: Metropolis, then the n-fold way from
+    # a relabelled state with the compact neighbour table), switching at the end of the first
+    # block of 3 MCS = 9 attempts that accepted fewer than all of them: after the first time
+    # (4 attempts), for most runs at 9, before the second (16)
+    monkeypatch.setattr(kmc, "SWITCH_ACCEPTANCE", 1.0)
+    monkeypatch.setattr(kmc, "SWITCH_BLOCK_MCS", 3)
     L, n_pep, xi, psi_h = 3, 3, 3.0, 1.0
     states, index, energy, n_hb, P = _exact_chain(L, n_pep, xi, psi_h)
     np.testing.assert_allclose(P.sum(axis=1), 1.0, atol=1e-12)
@@ -158,12 +164,17 @@ def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel):
         now = t
         exact[t] = (p @ energy, p @ (n_hb > 0))
     runs = 4000
+    switched = []
     e_rt = np.empty((runs, len(times)))
     h_rt = np.empty((runs, len(times)))
     for r in range(runs):
         if kernel == "rejection-free":
             k = _Kmc(L, n_pep, xi, psi_h, seed=1000 + r)
             state, counts, advance = k.state, k.counts, k.advance
+        elif kernel == "hybrid":
+            nb, state, pos, rng, env, counts = _start(L, n_pep, 1000 + r)
+            advance = kmc.rejection_free(state, env, pos, nb, rng,
+                                         mc.acceptance_table(xi * psi_h, psi_h), counts)
         else:
             nb, state, pos, rng, env, counts = _start(L, n_pep, 1000 + r)
             acc = mc.acceptance_table(xi * psi_h, psi_h)
@@ -176,34 +187,34 @@ def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel):
             now = t
             e_rt[r, j] = -xi * psi_h * counts[0] - psi_h * counts[1]
             h_rt[r, j] = counts[0] > 0
+        if kernel == "hybrid":
+            switched.append(advance.switch_attempts())
     for j, t in enumerate(times):
         for name, x in (("energy", e_rt[:, j]), ("P(hydrogen bond)", h_rt[:, j])):
             want = exact[t][0] if name == "energy" else exact[t][1]
             se = x.std(ddof=1) / np.sqrt(runs)
             assert abs(x.mean() - want) < 4 * se, (kernel, t, name, x.mean(), want, se)
+    if kernel == "hybrid":  # the switch fell after the first time, mostly before the second
+        assert all(s is not None and times[0] < s < times[2] for s in switched)
+        assert sum(s < times[1] for s in switched) > 0.9 * runs
     # the three times are told apart (so the comparison above can fail)
     assert abs(exact[times[0]][0] - exact[times[2]][0]) > 8 * e_rt[:, 0].std() / np.sqrt(runs)
 
 
 # ------------------------------------------------------------------------------------------------
-def _ensemble(kernel, seeds, times):
+def _ensemble(kernel, seeds, times, xi=5.0):
     e = np.empty((len(seeds), len(times)))
     f = np.empty_like(e)
     for i, seed in enumerate(seeds):
-        for j, snap in enumerate(pep.run_peptide_mc(20, 0.525, 5.0, times, seed, kernel=kernel)):
+        for j, snap in enumerate(pep.run_peptide_mc(20, 0.525, xi, times, seed, kernel=kernel)):
             e[i, j] = snap.energy / snap.n_peptides
             f[i, j] = pep.structure_stats(snap).summary()["mean_fibre_length"]
     return e, f
 
 
-def test_kernels_grow_the_same_structures(monkeypatch):
-    # the bare n-fold way from the first MCS on (the default starts with Metropolis sweeps while
-    # they accept more than 2 % of the attempts)
-    monkeypatch.setattr(kmc, "SWITCH_ACCEPTANCE", 1.0)
-    monkeypatch.setattr(kmc, "SWITCH_BLOCK_MCS", 1)
-    times = [32, 256, 2048]
-    e_m, f_m = _ensemble("metropolis", range(1, 21), times)
-    e_k, f_k = _ensemble("rejection-free", range(101, 121), times)
+def _assert_same_means(e_m, f_m, e_k, f_k, fibre_steps=True):
+    """Means within 4 combined standard errors at every time; consecutive times resolved (the
+    fibre length, with ``fibre_steps=False``, only between the first and the last time)."""
     n = len(e_m)
 
     def se(a):
@@ -214,9 +225,39 @@ def test_kernels_grow_the_same_structures(monkeypatch):
         diff = np.abs(a.mean(axis=0) - b.mean(axis=0))
         assert np.all(diff < 4 * combined), (name, a.mean(axis=0), b.mean(axis=0), combined)
     # ageing is resolved: consecutive times differ by far more than 4 SE, in both observables
-    for a in (e_m, f_m):
+    for a in (e_m, f_m) if fibre_steps else (e_m, f_m[:, ::f_m.shape[1] - 1]):
         step = np.abs(np.diff(a.mean(axis=0)))
         assert np.all(step > 4 * np.hypot(se(a)[1:], se(a)[:-1]))
+
+
+def test_hybrid_kernel_matches_metropolis_across_its_switch():
+    # the production rejection-free kernel: Metropolis blocks of 64 MCS, then the n-fold way for
+    # good. At L = 20, xi = 10 the switch falls between 192 and 1280 MCS (at 256-384 for most
+    # seeds): 128 MCS is before it for every seed, 384 MCS just after it for most, 2048 after
+    seeds_m, seeds_k = range(1, 21), range(101, 121)
+    times = [128, 384, 2048]
+    switches = []
+    for seed in seeds_k:
+        L, n = 20, pep.n_peptides_for(20, 0.525)
+        nb, state, pos, rng, env, counts = _start(L, n, seed)
+        adv = kmc.rejection_free(state, env, pos, nb, rng, mc.acceptance_table(10.0, 1.0), counts)
+        adv(times[-1] * n)
+        switches.append(adv.switch_attempts() // n)
+    assert min(switches) > times[0] and sum(s < times[1] for s in switches) >= 10, switches
+    e_m, f_m = _ensemble("metropolis", seeds_m, times, xi=10.0)
+    e_k, f_k = _ensemble("rejection-free", seeds_k, times, xi=10.0)
+    _assert_same_means(e_m, f_m, e_k, f_k, fibre_steps=False)
+
+
+def test_kernels_grow_the_same_structures(monkeypatch):
+    # the bare n-fold way from the first MCS on (the default starts with Metropolis sweeps while
+    # they accept more than 2 % of the attempts)
+    monkeypatch.setattr(kmc, "SWITCH_ACCEPTANCE", 1.0)
+    monkeypatch.setattr(kmc, "SWITCH_BLOCK_MCS", 1)
+    times = [32, 256, 2048]
+    e_m, f_m = _ensemble("metropolis", range(1, 21), times)
+    e_k, f_k = _ensemble("rejection-free", range(101, 121), times)
+    _assert_same_means(e_m, f_m, e_k, f_k)
 
 
 # ------------------------------------------------------------------------------------------------

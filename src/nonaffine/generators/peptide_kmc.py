@@ -417,7 +417,7 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
     """
     n_pep = pos.size
     block = SWITCH_BLOCK_MCS * n_pep
-    st = dict(now=0, acc_block=0, cat=None)
+    st = dict(now=0, acc_block=0, cat=None, switch=None)
     pending, carry = new_carry()
     nb_small = compact_neighbours(nb)
     hop_x, rot_x, rate_c = rate_classes(acc)
@@ -434,6 +434,7 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
             if st["now"] % block == 0:
                 if st["acc_block"] < SWITCH_ACCEPTANCE * block:
                     relabel(pos)
+                    st["switch"] = st["now"]
                     st["cat"] = build_catalogue(state, env, pos, nb, hop_x, rot_x, rate_c.size)
                 st["acc_block"] = 0
         if n > 0:
@@ -442,4 +443,5 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
                         counts, pending, carry, n)
         return done
 
+    advance.switch_attempts = lambda: st["switch"]  # attempts done before the switch, or None
     return advance

@@ -252,6 +252,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             aff_w[6] = nb_s6[t, (m + 5) % 6]
             aff_w[7] = nb_s6[t, (m + 1) % 6]
             n_aff = 8
+            t_new = t
+            j_keep = 1
             n_full = 1
             n_hop = 0
             n_sgl = 0
@@ -298,6 +300,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                             hop_k[n_hop] = (k + 3) % 6
                             n_hop += 1
             n_aff = 0
+            t_new = -1
+            j_keep = 0
         dnh = ix // N_DNP - 2
         n_hb += dnh
         n_hp += ix - (dnh + 2) * N_DNP - 6
@@ -327,7 +331,13 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             ou = (eu >> SELF_SHIFT) - 1
             base = N_SLOTS * full_p[j]
             for k in range(6):
-                ixk = _hop_index(eu, ou, np.int64(env_s[nb_s6[u_, k]]), k)
+                v = np.int64(nb_s6[u_, k])
+                ixk = _hop_index(eu, ou, np.int64(env_s[v]), k)
+                # a hop onto a site that was occupied before the event too was in no class and
+                # stays there: every target except the moved peptide's new site, for every
+                # peptide but the moved one (whose move ids now start from another site)
+                if ixk < 0 and v != t_new and j >= j_keep:
+                    continue
                 cand_m[n_cand] = base + k
                 cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
                 n_cand += 1

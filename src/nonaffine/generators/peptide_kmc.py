@@ -46,6 +46,27 @@ SWITCH_ACCEPTANCE, SWITCH_BLOCK_MCS = 0.02, 64
 RECOMPUTE_EVENTS = 256  # the running total rate is recomputed from the counts this often
 
 
+def _near_table() -> np.ndarray:
+    """``NEAR_MJK[m, j, k]``: after a hop along slot m, is the neighbour along slot k of the
+    j-th affected site (see :func:`run`: ``s + e_j`` for ``j != m``, ``t + e_m``,
+    ``t + e_(m-1)``, ``t + e_(m+1)``, with ``t = s + e_m``) one of s, t or the affected sites?
+    Offsets on the infinite lattice: such a site is one of them on any periodic lattice too."""
+    from .peptide_mc import OFFSETS_K2 as e
+    out = np.zeros((6, 8, 6), np.bool_)
+    for m in range(6):
+        aff = [e[j] for j in range(6) if j != m]
+        aff.insert(m, 2 * e[m])
+        aff += [e[m] + e[(m + 5) % 6], e[m] + e[(m + 1) % 6]]
+        near = {(0, 0), tuple(e[m])} | {tuple(a) for a in aff}
+        for j, a in enumerate(aff):
+            for k in range(6):
+                out[m, j, k] = tuple(a + e[k]) in near
+    return out
+
+
+NEAR_MJK = _near_table()
+
+
 def rate_classes(acc_x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Classes of moves with equal rate.
 
@@ -317,6 +338,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                 n_full += 1
             else:
                 for k in range(6):
+                    if NEAR_MJK[m, j, k]:  # v is s, t or an affected site: done in full
+                        continue
                     v = nb_s6[w, k]
                     pv = pep_s[v]
                     if pv >= 0:

@@ -131,7 +131,8 @@ def time_kernel_window(size, xi, t_age, width, repeat):
 
 
 def kernels_table(args) -> int:
-    pep.run_peptide_mc(8, 0.5, 10.0, [200], seed=0, kernel="rejection-free")  # compile
+    # compile (the rejection-free kernel only switches after a few hundred MCS)
+    pep.run_peptide_mc(12, 0.525, 10.0, [4096], seed=0, kernel="rejection-free")
     pep.run_peptide_mc(8, 0.5, 10.0, [200], seed=0, kernel="metropolis")
     size = 128 if args.quick else 256
     print(f"# peptide MC kernels: {platform.processor() or platform.machine()}, "
@@ -141,16 +142,21 @@ def kernels_table(args) -> int:
           f"{'wall s':>8} {'attempts/s':>10} {'ratio':>6}")
 
     def row(what, span, res):
-        base = res["metropolis"][0] / res["metropolis"][1]
+        base = res["metropolis"][0] / res["metropolis"][1] if "metropolis" in res else np.nan
         for kernel, (moves, cpu, wall, accepted) in res.items():
             rate = moves / cpu
             print(f"{what:>7} {span:>14} {kernel:>15} {moves:10.3e} {accepted / moves:9.2e} "
                   f"{cpu:8.2f} {wall:8.2f} {rate:10.3e} {rate / base:6.2f}", flush=True)
 
-    kernels = ("metropolis", "rejection-free")
+    kernels = tuple(args.which.split(","))
     row("run", f"0-{4**6}", median_runs(size, 10.0, 4**6, kernels, args.repeat))
     if args.long_runs:
         row("run", f"0-{4**9}", median_runs(size, 10.0, 4**9, kernels, args.long_repeat))
+    from nonaffine.generators import peptide_kmc as kmc
+
+    if not hasattr(kmc, "new_carry") or len(kernels) < 2:
+        print("# window rows skipped (both kernels and this tree's kernel API needed)")
+        return 0
     for t_age in [4**6] + ([4**9] if args.long else []):
         row("window", f"{t_age}+1024", time_kernel_window(size, 10.0, t_age, 1024, args.repeat))
     print(f"# issue 13: >= {GOAL:.0e} attempted-move equivalents per second (stretch "
@@ -168,6 +174,9 @@ def main(argv=None) -> int:
                     help="with --kernels: also the window after 4^9 MCS")
     ap.add_argument("--long-runs", action="store_true",
                     help="with --kernels: also the full runs 0 -> 4^9 (Metropolis ~100 s idle)")
+    ap.add_argument("--which", default="metropolis,rejection-free",
+                    help="with --kernels: the kernels of the run rows (e.g. only rejection-free, "
+                         "to time an older source tree through PYTHONPATH)")
     ap.add_argument("--long-repeat", type=int, default=1,
                     help="with --long-runs: runs per kernel of 0 -> 4^9 (median)")
     args = ap.parse_args(argv)

@@ -19,15 +19,24 @@ stored rotation stands for its three proposal slots, so its rate is ``3 a``. Eac
 non-zero rate is a class ``c`` (``rate_c``, decreasing); every move is in one class or in none
 (a hop onto an occupied site, or an acceptance that underflows to 0). Class ``c`` keeps the list
 of its moves (``list_cm[c, :n_c[c]]``, with each move's slot ``slot_m`` for O(1) removal), so
-``sum a = sum_c n_c rate_c`` from integer counts. After a move only moves near it change class:
+``sum a = sum_c n_c rate_c`` from integer counts (kept as a running total, recomputed from the
+counts every ``RECOMPUTE_EVENTS`` events). After a move only moves near it change class:
 a move of a peptide at ``u`` reads the environment words of ``u`` and of its hop target, and
 those change at the sites of the move and their neighbours. After a hop ``s -> t`` every move of
 the moved peptide and of the peptides on the 8 other neighbours of s and t, and every hop into
 an empty one of those, is reclassified; after a rotation at ``s`` only the bits of the old and
-new axes changed, so only the moves that read them.
+new axes changed, so only the moves that read them. Hops onto sites occupied before and after
+the event are in no class either way and are not re-evaluated, nor twice the hops into an empty
+affected site of a peptide that is reclassified in full (``NEAR_MJK``).
 
-Waiting times that run past the end of a call are carried (``pending_1``), so a run is the same
-bit for bit whatever the chunking of the calls. Arrays as in :mod:`peptide_mc` (``s`` site,
+The loop is bound by the latency of loads that miss the cache (an event touches a few random
+places of the lattice), so the data are kept small and local: peptides are numbered in site
+order at the switch (:func:`relabel`) and the neighbour table is uint16 when the sites allow
+(:func:`compact_neighbours`).
+
+Waiting times that run past the end of a call are carried (``pending_1``, with the running total
+in ``carry_f``: :func:`new_carry`), so a run is the same bit for bit whatever the chunking of the
+calls. Arrays as in :mod:`peptide_mc` (``s`` site,
 ``p`` peptide, ``m`` move id, ``c`` class, ``x`` acceptance table entry).
 """
 
@@ -179,9 +188,11 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         n_c, counts_2, pending_1, carry_f, n_attempts):
     """Advance the process by ``n_attempts`` Metropolis attempts; return the accepted moves.
 
-    ``pending_1[0]`` is the number of attempts still to wait for the next accepted move (0:
-    draw it), carried between calls. ``counts_2 = [n_hb, n_hp]``, the state arrays and the
-    catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays itself:
+    ``pending_1`` (2,) int64 and ``carry_f`` (1,) float (from :func:`new_carry`) are carried
+    between calls: the attempts still to wait for the next accepted move (0: draw it), the
+    events since the running total rate was recomputed, and that total. ``nb_s6`` may be the
+    uint16 table of :func:`compact_neighbours`. ``counts_2 = [n_hb, n_hp]``, the state arrays
+    and the catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays itself:
     numba helpers that take arrays cost reference counting on every call.)
     """
     n_total = float(N_ATTEMPT * pos_p.size)

@@ -40,14 +40,15 @@ def _start(L, n_pep, seed):
 class _Kmc:
     """The bare rejection-free kernel from the random initial state (no Metropolis start)."""
 
-    def __init__(self, L, n_pep, xi, psi_h, seed):
+    def __init__(self, L, n_pep, xi, psi_h, seed, compact=True):
         self.nb, self.state, self.pos, self.rng, self.env, self.counts = _start(L, n_pep, seed)
         self.acc = mc.acceptance_table(xi * psi_h, psi_h)
         self.hop_x, self.rot_x, self.rate_c = kmc.rate_classes(self.acc)
         self.cat = kmc.build_catalogue(self.state, self.env, self.pos, self.nb, self.hop_x,
                                        self.rot_x, self.rate_c.size)
         self.pending, self.carry = kmc.new_carry()
-        self.nb_run = kmc.compact_neighbours(self.nb)  # the table the production path uses
+        # the table the production path uses (uint16 up to L = 256; int32 beyond)
+        self.nb_run = kmc.compact_neighbours(self.nb) if compact else self.nb
 
     def advance(self, n):
         return kmc.run(self.state, self.env, self.pos, self.cat[0], self.nb_run, self.rng,
@@ -55,10 +56,12 @@ class _Kmc:
                        self.pending, self.carry, n)
 
 
-@pytest.mark.parametrize("L,n_pep,xi,psi_h", [(3, 4, 2.0, 1.0), (4, 9, 1.0, 1.0),
-                                              (16, 140, 10.0, 1.0), (12, 70, 0.5, 2.0)])
-def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h):
-    k = _Kmc(L, n_pep, xi, psi_h, seed=5)
+@pytest.mark.parametrize("L,n_pep,xi,psi_h,compact", [
+    (3, 4, 2.0, 1.0, True), (4, 9, 1.0, 1.0, True), (16, 140, 10.0, 1.0, True),
+    (12, 70, 0.5, 2.0, True), (16, 140, 10.0, 1.0, False)])
+def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h, compact):
+    k = _Kmc(L, n_pep, xi, psi_h, seed=5, compact=compact)
+    assert k.nb_run.dtype == (np.uint16 if compact else np.int32)
     total = 0
     for _ in range(15):
         total += k.advance(40 * n_pep)
@@ -75,6 +78,29 @@ def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h):
             ids = list_cm[c, :n_c[c]]
             assert np.all(cls_m[ids] == c) and np.array_equal(slot_m[ids], np.arange(n_c[c]))
     assert total > 50  # moves were made
+
+
+def test_compact_neighbours():
+    nb = mc.neighbour_table(256, 256)
+    small = kmc.compact_neighbours(nb)
+    assert small.dtype == np.uint16 and np.array_equal(small, nb)
+    assert kmc.compact_neighbours(mc.neighbour_table(257, 256)).dtype == np.int32
+
+
+def test_near_table_is_the_affected_neighbourhood():
+    # on a large lattice: the sites NEAR_MJK marks are exactly s, t and the 8 affected sites
+    L = 9
+    nb = mc.neighbour_table(L, L)
+    s = 4 * L + 4
+    for m in range(6):
+        t = nb[s, m]
+        aff = [nb[s, j] if j != m else nb[t, m] for j in range(6)]
+        aff += [nb[t, (m + 5) % 6], nb[t, (m + 1) % 6]]
+        near = {s, t, *aff}
+        assert len(near) == 10
+        for j, w in enumerate(aff):
+            for k in range(6):
+                assert kmc.NEAR_MJK[m, j, k] == (nb[w, k] in near)
 
 
 def test_rate_classes():

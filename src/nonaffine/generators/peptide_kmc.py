@@ -36,8 +36,8 @@ order at the switch (:func:`relabel`) and the neighbour table is uint16 when the
 
 Waiting times that run past the end of a call are carried (``pending_1``, with the running total
 in ``carry_f``: :func:`new_carry`), so a run is the same bit for bit whatever the chunking of the
-calls. Arrays as in :mod:`peptide_mc` (``s`` site,
-``p`` peptide, ``m`` move id, ``c`` class, ``x`` acceptance table entry).
+calls. Arrays as in :mod:`peptide_mc` (``s`` site, ``p`` peptide, ``m`` move id, ``c`` class,
+``x`` acceptance table entry).
 """
 
 from __future__ import annotations
@@ -192,8 +192,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
     between calls: the attempts still to wait for the next accepted move (0: draw it), the
     events since the running total rate was recomputed, and that total. ``nb_s6`` may be the
     uint16 table of :func:`compact_neighbours`. ``counts_2 = [n_hb, n_hp]``, the state arrays
-    and the catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays itself:
-    numba helpers that take arrays cost reference counting on every call.)
+    and the catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays
+    itself: numba helpers that take arrays cost reference counting on every call.)
     """
     n_total = float(N_ATTEMPT * pos_p.size)
     n_cls = rate_c.size
@@ -421,7 +421,7 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
 
 
 def new_carry() -> tuple[np.ndarray, np.ndarray]:
-    """The state :func:`run` carries between calls: ``pending_2`` (2,) int64 (attempts still to
+    """The state :func:`run` carries between calls: ``pending_1`` (2,) int64 (attempts still to
     wait for the next event, 0: draw it; events since the total rate was recomputed) and
     ``carry_f`` (1,) float (the running total rate)."""
     return np.array([0, RECOMPUTE_EVENTS], np.int64), np.zeros(1)
@@ -432,7 +432,7 @@ def compact_neighbours(nb_s6: np.ndarray) -> np.ndarray:
 
     The n-fold way touches a few random places of the lattice per event and is bound by the
     latency of the loads that miss the cache; at L = 256 the uint16 table (768 kB instead of
-    1.5 MB) makes it about 15 % faster (``benchmarks/bench_peptide_mc.py --kernels``).
+    1.5 MB) made it 11-15 % faster per event (docs/peptide_model.md, section 4b).
     """
     if nb_s6.size and int(nb_s6.max()) < 2**16:
         return nb_s6.astype(np.uint16)

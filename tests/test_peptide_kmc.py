@@ -70,6 +70,7 @@ def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h, compact):
         fresh = kmc.build_catalogue(k.state, k.env, k.pos, k.nb, k.hop_x, k.rot_x, k.rate_c.size)
         pep_s, cls_m, slot_m, list_cm, n_c = k.cat
         assert np.array_equal(fresh[0], pep_s)
+        assert np.array_equal(pep_s < n_pep, k.state >= 0)  # empty sites: the type's maximum
         assert np.array_equal(fresh[1], cls_m)
         assert np.array_equal(fresh[4], n_c)
         # the running total rate is the sum over the classes (no drift beyond rounding)
@@ -78,6 +79,16 @@ def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h, compact):
             ids = list_cm[c, :n_c[c]]
             assert np.all(cls_m[ids] == c) and np.array_equal(slot_m[ids], np.arange(n_c[c]))
     assert total > 50  # moves were made
+
+
+def test_large_lattice_types():
+    # N >= 65535 peptides: int32 peptide map, int32 neighbour table; a short run stays consistent
+    k = _Kmc(360, 68040, 10.0, 1.0, seed=2)
+    assert k.cat[0].dtype == np.int32 and k.nb_run.dtype == np.int32
+    assert k.advance(68040) > 0
+    fresh = kmc.build_catalogue(k.state, k.env, k.pos, k.nb, k.hop_x, k.rot_x, k.rate_c.size)
+    assert np.array_equal(fresh[0], k.cat[0]) and np.array_equal(fresh[1], k.cat[1])
+    assert np.array_equal(fresh[4], k.cat[4])
 
 
 def test_compact_neighbours():

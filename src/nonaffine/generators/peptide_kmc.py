@@ -31,8 +31,8 @@ affected site of a peptide that is reclassified in full (``NEAR_MJK``).
 
 The loop is bound by the latency of loads that miss the cache (an event touches a few random
 places of the lattice), so the data are kept small and local: peptides are numbered in site
-order at the switch (:func:`relabel`) and the neighbour table is uint16 when the sites allow
-(:func:`compact_neighbours`).
+order at the switch (:func:`relabel`), and the neighbour table (:func:`compact_neighbours`) and
+the map site -> peptide (:func:`build_catalogue`) are uint16 when the indices allow.
 
 Waiting times that run past the end of a call are carried (``pending_1``, with the running total
 in ``carry_f``: :func:`new_carry`), so a run is the same bit for bit whatever the chunking of the
@@ -154,14 +154,13 @@ def _refresh_peptide(p, u, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n
     _set_class(base + 7, rot_x[_rot_index(es, o, (o + 2) % 3)], cls_m, slot_m, list_cm, n_c)
 
 
-@njit(cache=True)
 def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
     """The rate catalogue of a state.
 
     Returns
     -------
-    pep_s : (n_sites,) int32
-        Peptide on each site, ``-1`` if empty.
+    pep_s : (n_sites,) uint16 if N < 65535, else int32
+        Peptide on each site; an empty site holds the largest value of the type (>= N).
     cls_m, slot_m : (8 N,) int8, int32
         Class of each move (``-1``: none) and its position in the class list. Move id
         ``8 p + m``: hop along slot ``m < 6``, rotation to ``o + 1`` (6) or ``o + 2`` (7).
@@ -170,8 +169,15 @@ def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
     n_c : (C,) int64
         Number of moves in each class.
     """
+    small = pos_p.size < 2**16 - 1
+    pep_s = np.full(state_s.size, 2**16 - 1 if small else 2**31 - 1,
+                    np.uint16 if small else np.int32)
+    return (pep_s, *_fill_catalogue(pep_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes))
+
+
+@njit(cache=True)
+def _fill_catalogue(pep_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
     n_pep = pos_p.size
-    pep_s = np.full(state_s.size, -1, np.int32)
     for p in range(n_pep):
         pep_s[pos_p[p]] = p
     cls_m = np.full(N_SLOTS * n_pep, -1, np.int8)
@@ -180,7 +186,7 @@ def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
     n_c = np.zeros(n_classes, np.int64)
     for p in range(n_pep):
         _refresh_peptide(p, pos_p[p], env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c)
-    return pep_s, cls_m, slot_m, list_cm, n_c
+    return cls_m, slot_m, list_cm, n_c
 
 
 @njit(cache=True)
@@ -195,7 +201,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
     and the catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays
     itself: numba helpers that take arrays cost reference counting on every call.)
     """
-    n_total = float(N_ATTEMPT * pos_p.size)
+    n_pep = pos_p.size
+    n_total = float(N_ATTEMPT * n_pep)
     n_cls = rate_c.size
     n_hb = counts_2[0]
     n_hp = counts_2[1]
@@ -271,7 +278,7 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             state_s[s] = -1
             state_s[t] = o
             pos_p[p] = t
-            pep_s[s] = -1
+            pep_s[s] = pep_s[t]  # t was empty: its entry is the empty marker
             pep_s[t] = p
             # environments changed at s, t and their 8 other neighbours (slots are in angular
             # order: t's neighbours that are not s's are along m - 1, m, m + 1). Every
@@ -310,8 +317,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             for j in range(4):
                 d = o if j < 2 else q
                 w = nb_s6[s, d + 3 * (j & 1)]
-                pw = pep_s[w]
-                if pw >= 0:
+                pw = np.int64(pep_s[w])
+                if pw < n_pep:
                     ew = np.int64(env_s[w])
                     ow = (ew >> SELF_SHIFT) - 1
                     if ow == d:
@@ -325,8 +332,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                 else:
                     for k in range(6):
                         v = nb_s6[w, k]
-                        pv = pep_s[v]
-                        if pv >= 0 and state_s[v] == d:
+                        pv = np.int64(pep_s[v])
+                        if pv < n_pep and state_s[v] == d:
                             hop_q[n_hop] = pv
                             hop_v[n_hop] = v
                             hop_k[n_hop] = (k + 3) % 6
@@ -342,8 +349,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         # every hop into an affected empty site
         for j in range(n_aff):
             w = aff_w[j]
-            pw = pep_s[w]
-            if pw >= 0:
+            pw = np.int64(pep_s[w])
+            if pw < n_pep:
                 full_p[n_full] = pw
                 full_u[n_full] = w
                 n_full += 1
@@ -352,8 +359,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                     if NEAR_MJK[m, j, k]:  # v is s, t or an affected site: done in full
                         continue
                     v = nb_s6[w, k]
-                    pv = pep_s[v]
-                    if pv >= 0:
+                    pv = np.int64(pep_s[v])
+                    if pv < n_pep:
                         hop_q[n_hop] = pv
                         hop_v[n_hop] = v
                         hop_k[n_hop] = (k + 3) % 6

@@ -40,23 +40,28 @@ def _start(L, n_pep, seed):
 class _Kmc:
     """The bare rejection-free kernel from the random initial state (no Metropolis start)."""
 
-    def __init__(self, L, n_pep, xi, psi_h, seed):
+    def __init__(self, L, n_pep, xi, psi_h, seed, compact=True):
         self.nb, self.state, self.pos, self.rng, self.env, self.counts = _start(L, n_pep, seed)
         self.acc = mc.acceptance_table(xi * psi_h, psi_h)
         self.hop_x, self.rot_x, self.rate_c = kmc.rate_classes(self.acc)
         self.cat = kmc.build_catalogue(self.state, self.env, self.pos, self.nb, self.hop_x,
                                        self.rot_x, self.rate_c.size)
-        self.pending = np.zeros(1, np.int64)
+        self.pending, self.carry = kmc.new_carry()
+        # the table the production path uses (uint16 up to L = 256; int32 beyond)
+        self.nb_run = kmc.compact_neighbours(self.nb) if compact else self.nb
 
     def advance(self, n):
-        return kmc.run(self.state, self.env, self.pos, self.cat[0], self.nb, self.rng, self.hop_x,
-                       self.rot_x, self.rate_c, *self.cat[1:], self.counts, self.pending, n)
+        return kmc.run(self.state, self.env, self.pos, self.cat[0], self.nb_run, self.rng,
+                       self.hop_x, self.rot_x, self.rate_c, *self.cat[1:], self.counts,
+                       self.pending, self.carry, n)
 
 
-@pytest.mark.parametrize("L,n_pep,xi,psi_h", [(3, 4, 2.0, 1.0), (4, 9, 1.0, 1.0),
-                                              (16, 140, 10.0, 1.0), (12, 70, 0.5, 2.0)])
-def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h):
-    k = _Kmc(L, n_pep, xi, psi_h, seed=5)
+@pytest.mark.parametrize("L,n_pep,xi,psi_h,compact", [
+    (3, 4, 2.0, 1.0, True), (4, 9, 1.0, 1.0, True), (16, 140, 10.0, 1.0, True),
+    (12, 70, 0.5, 2.0, True), (16, 140, 10.0, 1.0, False)])
+def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h, compact):
+    k = _Kmc(L, n_pep, xi, psi_h, seed=5, compact=compact)
+    assert k.nb_run.dtype == (np.uint16 if compact else np.int32)
     total = 0
     for _ in range(15):
         total += k.advance(40 * n_pep)
@@ -65,12 +70,48 @@ def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h):
         fresh = kmc.build_catalogue(k.state, k.env, k.pos, k.nb, k.hop_x, k.rot_x, k.rate_c.size)
         pep_s, cls_m, slot_m, list_cm, n_c = k.cat
         assert np.array_equal(fresh[0], pep_s)
+        assert np.array_equal(pep_s < n_pep, k.state >= 0)  # empty sites: the type's maximum
         assert np.array_equal(fresh[1], cls_m)
         assert np.array_equal(fresh[4], n_c)
+        # the running total rate is the sum over the classes (no drift beyond rounding)
+        assert k.carry[0] == pytest.approx(float(n_c @ k.rate_c), rel=1e-12, abs=1e-300)
         for c in range(k.rate_c.size):
             ids = list_cm[c, :n_c[c]]
             assert np.all(cls_m[ids] == c) and np.array_equal(slot_m[ids], np.arange(n_c[c]))
     assert total > 50  # moves were made
+
+
+def test_large_lattice_types():
+    # N >= 65535 peptides: int32 peptide map, int32 neighbour table; a short run stays consistent
+    k = _Kmc(360, 68040, 10.0, 1.0, seed=2)
+    assert k.cat[0].dtype == np.int32 and k.nb_run.dtype == np.int32
+    assert k.advance(68040) > 0
+    fresh = kmc.build_catalogue(k.state, k.env, k.pos, k.nb, k.hop_x, k.rot_x, k.rate_c.size)
+    assert np.array_equal(fresh[0], k.cat[0]) and np.array_equal(fresh[1], k.cat[1])
+    assert np.array_equal(fresh[4], k.cat[4])
+
+
+def test_compact_neighbours():
+    nb = mc.neighbour_table(256, 256)
+    small = kmc.compact_neighbours(nb)
+    assert small.dtype == np.uint16 and np.array_equal(small, nb)
+    assert kmc.compact_neighbours(mc.neighbour_table(257, 256)).dtype == np.int32
+
+
+def test_near_table_is_the_affected_neighbourhood():
+    # on a large lattice: the sites NEAR_MJK marks are exactly s, t and the 8 affected sites
+    L = 9
+    nb = mc.neighbour_table(L, L)
+    s = 4 * L + 4
+    for m in range(6):
+        t = nb[s, m]
+        aff = [nb[s, j] if j != m else nb[t, m] for j in range(6)]
+        aff += [nb[t, (m + 5) % 6], nb[t, (m + 1) % 6]]
+        near = {s, t, *aff}
+        assert len(near) == 10
+        for j, w in enumerate(aff):
+            for k in range(6):
+                assert kmc.NEAR_MJK[m, j, k] == (nb[w, k] in near)
 
 
 def test_rate_classes():
@@ -139,8 +180,14 @@ def _exact_chain(L, n_pep, xi, psi_h):
     return states, index, energy, n_hb, P
 
 
-@pytest.mark.parametrize("kernel", ["rejection-free", "metropolis"])
-def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel):
+@pytest.mark.parametrize("kernel", ["rejection-free", "metropolis", "hybrid"])
+def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel, monkeypatch):
+    # "hybrid": the production driver (kmc.rejection_free: Metropolis, then the n-fold way from
+    # a relabelled state with the compact neighbour table), switching at the end of the first
+    # block of 3 MCS = 9 attempts that accepted fewer than all of them: after the first time
+    # (4 attempts), for most runs at 9, before the second (16)
+    monkeypatch.setattr(kmc, "SWITCH_ACCEPTANCE", 1.0)
+    monkeypatch.setattr(kmc, "SWITCH_BLOCK_MCS", 3)
     L, n_pep, xi, psi_h = 3, 3, 3.0, 1.0
     states, index, energy, n_hb, P = _exact_chain(L, n_pep, xi, psi_h)
     np.testing.assert_allclose(P.sum(axis=1), 1.0, atol=1e-12)
@@ -154,12 +201,17 @@ def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel):
         now = t
         exact[t] = (p @ energy, p @ (n_hb > 0))
     runs = 4000
+    switched = []
     e_rt = np.empty((runs, len(times)))
     h_rt = np.empty((runs, len(times)))
     for r in range(runs):
         if kernel == "rejection-free":
             k = _Kmc(L, n_pep, xi, psi_h, seed=1000 + r)
             state, counts, advance = k.state, k.counts, k.advance
+        elif kernel == "hybrid":
+            nb, state, pos, rng, env, counts = _start(L, n_pep, 1000 + r)
+            advance = kmc.rejection_free(state, env, pos, nb, rng,
+                                         mc.acceptance_table(xi * psi_h, psi_h), counts)
         else:
             nb, state, pos, rng, env, counts = _start(L, n_pep, 1000 + r)
             acc = mc.acceptance_table(xi * psi_h, psi_h)
@@ -172,34 +224,34 @@ def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel):
             now = t
             e_rt[r, j] = -xi * psi_h * counts[0] - psi_h * counts[1]
             h_rt[r, j] = counts[0] > 0
+        if kernel == "hybrid":
+            switched.append(advance.switch_attempts())
     for j, t in enumerate(times):
         for name, x in (("energy", e_rt[:, j]), ("P(hydrogen bond)", h_rt[:, j])):
             want = exact[t][0] if name == "energy" else exact[t][1]
             se = x.std(ddof=1) / np.sqrt(runs)
             assert abs(x.mean() - want) < 4 * se, (kernel, t, name, x.mean(), want, se)
+    if kernel == "hybrid":  # the switch fell after the first time, mostly before the second
+        assert all(s is not None and times[0] < s < times[2] for s in switched)
+        assert sum(s < times[1] for s in switched) > 0.9 * runs
     # the three times are told apart (so the comparison above can fail)
     assert abs(exact[times[0]][0] - exact[times[2]][0]) > 8 * e_rt[:, 0].std() / np.sqrt(runs)
 
 
 # ------------------------------------------------------------------------------------------------
-def _ensemble(kernel, seeds, times):
+def _ensemble(kernel, seeds, times, xi=5.0):
     e = np.empty((len(seeds), len(times)))
     f = np.empty_like(e)
     for i, seed in enumerate(seeds):
-        for j, snap in enumerate(pep.run_peptide_mc(20, 0.525, 5.0, times, seed, kernel=kernel)):
+        for j, snap in enumerate(pep.run_peptide_mc(20, 0.525, xi, times, seed, kernel=kernel)):
             e[i, j] = snap.energy / snap.n_peptides
             f[i, j] = pep.structure_stats(snap).summary()["mean_fibre_length"]
     return e, f
 
 
-def test_kernels_grow_the_same_structures(monkeypatch):
-    # the bare n-fold way from the first MCS on (the default starts with Metropolis sweeps while
-    # they accept more than 2 % of the attempts)
-    monkeypatch.setattr(kmc, "SWITCH_ACCEPTANCE", 1.0)
-    monkeypatch.setattr(kmc, "SWITCH_BLOCK_MCS", 1)
-    times = [32, 256, 2048]
-    e_m, f_m = _ensemble("metropolis", range(1, 21), times)
-    e_k, f_k = _ensemble("rejection-free", range(101, 121), times)
+def _assert_same_means(e_m, f_m, e_k, f_k, fibre_steps=True):
+    """Means within 4 combined standard errors at every time; consecutive times resolved (the
+    fibre length, with ``fibre_steps=False``, only between the first and the last time)."""
     n = len(e_m)
 
     def se(a):
@@ -210,9 +262,39 @@ def test_kernels_grow_the_same_structures(monkeypatch):
         diff = np.abs(a.mean(axis=0) - b.mean(axis=0))
         assert np.all(diff < 4 * combined), (name, a.mean(axis=0), b.mean(axis=0), combined)
     # ageing is resolved: consecutive times differ by far more than 4 SE, in both observables
-    for a in (e_m, f_m):
+    for a in (e_m, f_m) if fibre_steps else (e_m, f_m[:, ::f_m.shape[1] - 1]):
         step = np.abs(np.diff(a.mean(axis=0)))
         assert np.all(step > 4 * np.hypot(se(a)[1:], se(a)[:-1]))
+
+
+def test_hybrid_kernel_matches_metropolis_across_its_switch():
+    # the production rejection-free kernel: Metropolis blocks of 64 MCS, then the n-fold way for
+    # good. At L = 20, xi = 10 the switch falls between 192 and 1280 MCS (at 256-384 for most
+    # seeds): 128 MCS is before it for every seed, 384 MCS just after it for most, 2048 after
+    seeds_m, seeds_k = range(1, 21), range(101, 121)
+    times = [128, 384, 2048]
+    switches = []
+    for seed in seeds_k:
+        L, n = 20, pep.n_peptides_for(20, 0.525)
+        nb, state, pos, rng, env, counts = _start(L, n, seed)
+        adv = kmc.rejection_free(state, env, pos, nb, rng, mc.acceptance_table(10.0, 1.0), counts)
+        adv(times[-1] * n)
+        switches.append(adv.switch_attempts() // n)
+    assert min(switches) > times[0] and sum(s < times[1] for s in switches) >= 10, switches
+    e_m, f_m = _ensemble("metropolis", seeds_m, times, xi=10.0)
+    e_k, f_k = _ensemble("rejection-free", seeds_k, times, xi=10.0)
+    _assert_same_means(e_m, f_m, e_k, f_k, fibre_steps=False)
+
+
+def test_kernels_grow_the_same_structures(monkeypatch):
+    # the bare n-fold way from the first MCS on (the default starts with Metropolis sweeps while
+    # they accept more than 2 % of the attempts)
+    monkeypatch.setattr(kmc, "SWITCH_ACCEPTANCE", 1.0)
+    monkeypatch.setattr(kmc, "SWITCH_BLOCK_MCS", 1)
+    times = [32, 256, 2048]
+    e_m, f_m = _ensemble("metropolis", range(1, 21), times)
+    e_k, f_k = _ensemble("rejection-free", range(101, 121), times)
+    _assert_same_means(e_m, f_m, e_k, f_k)
 
 
 # ------------------------------------------------------------------------------------------------

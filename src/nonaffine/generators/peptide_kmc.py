@@ -19,16 +19,25 @@ stored rotation stands for its three proposal slots, so its rate is ``3 a``. Eac
 non-zero rate is a class ``c`` (``rate_c``, decreasing); every move is in one class or in none
 (a hop onto an occupied site, or an acceptance that underflows to 0). Class ``c`` keeps the list
 of its moves (``list_cm[c, :n_c[c]]``, with each move's slot ``slot_m`` for O(1) removal), so
-``sum a = sum_c n_c rate_c`` from integer counts. After a move only moves near it change class:
+``sum a = sum_c n_c rate_c`` from integer counts (kept as a running total, recomputed from the
+counts every ``RECOMPUTE_EVENTS`` events). After a move only moves near it change class:
 a move of a peptide at ``u`` reads the environment words of ``u`` and of its hop target, and
 those change at the sites of the move and their neighbours. After a hop ``s -> t`` every move of
 the moved peptide and of the peptides on the 8 other neighbours of s and t, and every hop into
 an empty one of those, is reclassified; after a rotation at ``s`` only the bits of the old and
-new axes changed, so only the moves that read them.
+new axes changed, so only the moves that read them. Hops onto sites occupied before and after
+the event are in no class either way and are not re-evaluated, nor twice the hops into an empty
+affected site of a peptide that is reclassified in full (``NEAR_MJK``).
 
-Waiting times that run past the end of a call are carried (``pending_1``), so a run is the same
-bit for bit whatever the chunking of the calls. Arrays as in :mod:`peptide_mc` (``s`` site,
-``p`` peptide, ``m`` move id, ``c`` class, ``x`` acceptance table entry).
+The loop is bound by the latency of loads that miss the cache (an event touches a few random
+places of the lattice), so the data are kept small and local: peptides are numbered in site
+order at the switch (:func:`relabel`), and the neighbour table (:func:`compact_neighbours`) and
+the map site -> peptide (:func:`build_catalogue`) are uint16 when the indices allow.
+
+Waiting times that run past the end of a call are carried (``pending_1``, with the running total
+in ``carry_f``: :func:`new_carry`), so a run is the same bit for bit whatever the chunking of the
+calls. Arrays as in :mod:`peptide_mc` (``s`` site, ``p`` peptide, ``m`` move id, ``c`` class,
+``x`` acceptance table entry).
 """
 
 from __future__ import annotations
@@ -43,6 +52,28 @@ N_ATTEMPT = 12  # Metropolis proposals per peptide: 6 hops and 6 rotation slots 
 ROT_WEIGHT = 3.0  # each stored rotation stands for 3 of the 12 proposals
 # rejection_free: Metropolis sweeps until a block of SWITCH_BLOCK_MCS accepts < SWITCH_ACCEPTANCE
 SWITCH_ACCEPTANCE, SWITCH_BLOCK_MCS = 0.02, 64
+RECOMPUTE_EVENTS = 256  # the running total rate is recomputed from the counts this often
+
+
+def _near_table() -> np.ndarray:
+    """``NEAR_MJK[m, j, k]``: after a hop along slot m, is the neighbour along slot k of the
+    j-th affected site (see :func:`run`: ``s + e_j`` for ``j != m``, ``t + e_m``,
+    ``t + e_(m-1)``, ``t + e_(m+1)``, with ``t = s + e_m``) one of s, t or the affected sites?
+    Offsets on the infinite lattice: such a site is one of them on any periodic lattice too."""
+    from .peptide_mc import OFFSETS_K2 as e
+    out = np.zeros((6, 8, 6), np.bool_)
+    for m in range(6):
+        aff = [e[j] for j in range(6) if j != m]
+        aff.insert(m, 2 * e[m])
+        aff += [e[m] + e[(m + 5) % 6], e[m] + e[(m + 1) % 6]]
+        near = {(0, 0), tuple(e[m])} | {tuple(a) for a in aff}
+        for j, a in enumerate(aff):
+            for k in range(6):
+                out[m, j, k] = tuple(a + e[k]) in near
+    return out
+
+
+NEAR_MJK = _near_table()
 
 
 def rate_classes(acc_x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -123,14 +154,13 @@ def _refresh_peptide(p, u, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n
     _set_class(base + 7, rot_x[_rot_index(es, o, (o + 2) % 3)], cls_m, slot_m, list_cm, n_c)
 
 
-@njit(cache=True)
 def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
     """The rate catalogue of a state.
 
     Returns
     -------
-    pep_s : (n_sites,) int32
-        Peptide on each site, ``-1`` if empty.
+    pep_s : (n_sites,) uint16 if N < 65535, else int32
+        Peptide on each site; an empty site holds the largest value of the type (>= N).
     cls_m, slot_m : (8 N,) int8, int32
         Class of each move (``-1``: none) and its position in the class list. Move id
         ``8 p + m``: hop along slot ``m < 6``, rotation to ``o + 1`` (6) or ``o + 2`` (7).
@@ -139,8 +169,15 @@ def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
     n_c : (C,) int64
         Number of moves in each class.
     """
+    small = pos_p.size < 2**16 - 1
+    pep_s = np.full(state_s.size, 2**16 - 1 if small else 2**31 - 1,
+                    np.uint16 if small else np.int32)
+    return (pep_s, *_fill_catalogue(pep_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes))
+
+
+@njit(cache=True)
+def _fill_catalogue(pep_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
     n_pep = pos_p.size
-    pep_s = np.full(state_s.size, -1, np.int32)
     for p in range(n_pep):
         pep_s[pos_p[p]] = p
     cls_m = np.full(N_SLOTS * n_pep, -1, np.int8)
@@ -149,20 +186,23 @@ def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
     n_c = np.zeros(n_classes, np.int64)
     for p in range(n_pep):
         _refresh_peptide(p, pos_p[p], env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c)
-    return pep_s, cls_m, slot_m, list_cm, n_c
+    return cls_m, slot_m, list_cm, n_c
 
 
 @njit(cache=True)
 def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, slot_m, list_cm,
-        n_c, counts_2, pending_1, n_attempts):
+        n_c, counts_2, pending_1, carry_f, n_attempts):
     """Advance the process by ``n_attempts`` Metropolis attempts; return the accepted moves.
 
-    ``pending_1[0]`` is the number of attempts still to wait for the next accepted move (0:
-    draw it), carried between calls. ``counts_2 = [n_hb, n_hp]``, the state arrays and the
-    catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays itself:
-    numba helpers that take arrays cost reference counting on every call.)
+    ``pending_1`` (2,) int64 and ``carry_f`` (1,) float (from :func:`new_carry`) are carried
+    between calls: the attempts still to wait for the next accepted move (0: draw it), the
+    events since the running total rate was recomputed, and that total. ``nb_s6`` may be the
+    uint16 table of :func:`compact_neighbours`. ``counts_2 = [n_hb, n_hp]``, the state arrays
+    and the catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays
+    itself: numba helpers that take arrays cost reference counting on every call.)
     """
-    n_total = float(N_ATTEMPT * pos_p.size)
+    n_pep = pos_p.size
+    n_total = float(N_ATTEMPT * n_pep)
     n_cls = rate_c.size
     n_hb = counts_2[0]
     n_hp = counts_2[1]
@@ -179,10 +219,17 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
     sgl_c = np.empty(4, np.int64)
     cand_m = np.empty(9 * N_SLOTS + 48, np.int64)  # moves and their new classes
     cand_c = np.empty(9 * N_SLOTS + 48, np.int64)
+    tot = carry_f[0]
+    since = pending_1[1]
+    rate_min = rate_c[n_cls - 1]
     while True:
-        tot = 0.0
-        for c in range(n_cls):
-            tot += n_c[c] * rate_c[c]
+        # the running total rate, recomputed from the integer counts every RECOMPUTE_EVENTS
+        # events (rounding drift below 1e-12 relative) and when it is below the smallest rate
+        if since >= RECOMPUTE_EVENTS or tot < rate_min:
+            tot = 0.0
+            for c in range(n_cls):
+                tot += n_c[c] * rate_c[c]
+            since = 0
         wait = pending_1[0]
         if wait == 0:
             acc = tot / n_total  # acceptance probability of one attempt
@@ -199,6 +246,7 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             break
         left -= wait
         pending_1[0] = 0
+        since += 1
         # the move: class c with probability n_c rate_c / tot, then uniformly within c (the
         # same uniform number, rescaled)
         r, s0, s1, s2, s3 = _step(s0, s1, s2, s3)
@@ -230,7 +278,7 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             state_s[s] = -1
             state_s[t] = o
             pos_p[p] = t
-            pep_s[s] = -1
+            pep_s[s] = pep_s[t]  # t was empty: its entry is the empty marker
             pep_s[t] = p
             # environments changed at s, t and their 8 other neighbours (slots are in angular
             # order: t's neighbours that are not s's are along m - 1, m, m + 1). Every
@@ -243,6 +291,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             aff_w[6] = nb_s6[t, (m + 5) % 6]
             aff_w[7] = nb_s6[t, (m + 1) % 6]
             n_aff = 8
+            t_new = t
+            j_keep = 1
             n_full = 1
             n_hop = 0
             n_sgl = 0
@@ -267,8 +317,8 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             for j in range(4):
                 d = o if j < 2 else q
                 w = nb_s6[s, d + 3 * (j & 1)]
-                pw = pep_s[w]
-                if pw >= 0:
+                pw = np.int64(pep_s[w])
+                if pw < n_pep:
                     ew = np.int64(env_s[w])
                     ow = (ew >> SELF_SHIFT) - 1
                     if ow == d:
@@ -282,13 +332,15 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                 else:
                     for k in range(6):
                         v = nb_s6[w, k]
-                        pv = pep_s[v]
-                        if pv >= 0 and state_s[v] == d:
+                        pv = np.int64(pep_s[v])
+                        if pv < n_pep and state_s[v] == d:
                             hop_q[n_hop] = pv
                             hop_v[n_hop] = v
                             hop_k[n_hop] = (k + 3) % 6
                             n_hop += 1
             n_aff = 0
+            t_new = -1
+            j_keep = 0
         dnh = ix // N_DNP - 2
         n_hb += dnh
         n_hp += ix - (dnh + 2) * N_DNP - 6
@@ -297,16 +349,18 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         # every hop into an affected empty site
         for j in range(n_aff):
             w = aff_w[j]
-            pw = pep_s[w]
-            if pw >= 0:
+            pw = np.int64(pep_s[w])
+            if pw < n_pep:
                 full_p[n_full] = pw
                 full_u[n_full] = w
                 n_full += 1
             else:
                 for k in range(6):
+                    if NEAR_MJK[m, j, k]:  # v is s, t or an affected site: done in full
+                        continue
                     v = nb_s6[w, k]
-                    pv = pep_s[v]
-                    if pv >= 0:
+                    pv = np.int64(pep_s[v])
+                    if pv < n_pep:
                         hop_q[n_hop] = pv
                         hop_v[n_hop] = v
                         hop_k[n_hop] = (k + 3) % 6
@@ -318,7 +372,13 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             ou = (eu >> SELF_SHIFT) - 1
             base = N_SLOTS * full_p[j]
             for k in range(6):
-                ixk = _hop_index(eu, ou, np.int64(env_s[nb_s6[u_, k]]), k)
+                v = np.int64(nb_s6[u_, k])
+                ixk = _hop_index(eu, ou, np.int64(env_s[v]), k)
+                # a hop onto a site that was occupied before the event too was in no class and
+                # stays there: every target except the moved peptide's new site, for every
+                # peptide but the moved one (whose move ids now start from another site)
+                if ixk < 0 and v != t_new and j >= j_keep:
+                    continue
                 cand_m[n_cand] = base + k
                 cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
                 n_cand += 1
@@ -351,16 +411,46 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                 list_cm[old, i] = last
                 slot_m[last] = i
                 n_c[old] -= 1
+                tot -= rate_c[old]
             if c >= 0:
                 i = n_c[c]
                 list_cm[c, i] = mj
                 slot_m[mj] = i
                 n_c[c] += 1
+                tot += rate_c[c]
             cls_m[mj] = c
     rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
     counts_2[0] = n_hb
     counts_2[1] = n_hp
+    pending_1[1] = since
+    carry_f[0] = tot
     return accepted
+
+
+def new_carry() -> tuple[np.ndarray, np.ndarray]:
+    """The state :func:`run` carries between calls: ``pending_1`` (2,) int64 (attempts still to
+    wait for the next event, 0: draw it; events since the total rate was recomputed) and
+    ``carry_f`` (1,) float (the running total rate)."""
+    return np.array([0, RECOMPUTE_EVENTS], np.int64), np.zeros(1)
+
+
+def compact_neighbours(nb_s6: np.ndarray) -> np.ndarray:
+    """The neighbour table as uint16 when every site index fits (L^2 <= 65536), else as is.
+
+    The n-fold way touches a few random places of the lattice per event and is bound by the
+    latency of the loads that miss the cache; at L = 256 the uint16 table (768 kB instead of
+    1.5 MB) made it 11-15 % faster per event (docs/peptide_model.md, section 4b).
+    """
+    if nb_s6.size and int(nb_s6.max()) < 2**16:
+        return nb_s6.astype(np.uint16)
+    return nb_s6
+
+
+def relabel(pos_p: np.ndarray) -> None:
+    """Number the peptides in site order (in place), so that the catalogue entries of
+    neighbouring peptides are near each other in memory. Peptide labels do not enter the
+    process (a Metropolis attempt picks a peptide uniformly), so this changes no law."""
+    pos_p.sort()
 
 
 def rejection_free(state, env, pos, nb, rng, acc, counts):
@@ -378,8 +468,9 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
     """
     n_pep = pos.size
     block = SWITCH_BLOCK_MCS * n_pep
-    st = dict(now=0, acc_block=0, cat=None)
-    pending = np.zeros(1, np.int64)
+    st = dict(now=0, acc_block=0, cat=None, switch=None)
+    pending, carry = new_carry()
+    nb_small = compact_neighbours(nb)
     hop_x, rot_x, rate_c = rate_classes(acc)
 
     def advance(n):
@@ -393,12 +484,15 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
             n -= step
             if st["now"] % block == 0:
                 if st["acc_block"] < SWITCH_ACCEPTANCE * block:
+                    relabel(pos)
+                    st["switch"] = st["now"]
                     st["cat"] = build_catalogue(state, env, pos, nb, hop_x, rot_x, rate_c.size)
                 st["acc_block"] = 0
         if n > 0:
             cat = st["cat"]
-            done += run(state, env, pos, cat[0], nb, rng, hop_x, rot_x, rate_c, *cat[1:],
-                        counts, pending, n)
+            done += run(state, env, pos, cat[0], nb_small, rng, hop_x, rot_x, rate_c, *cat[1:],
+                        counts, pending, carry, n)
         return done
 
+    advance.switch_attempts = lambda: st["switch"]  # attempts done before the switch, or None
     return advance

@@ -76,10 +76,18 @@ def _assert_whole(d: Path, names):
     return m
 
 
+def _default_signals():
+    """In the child: SIGINT handled and unblocked, whatever the test process inherited or was
+    given by a library (a child keeps an ignored or blocked SIGINT across exec)."""
+    signal.pthread_sigmask(signal.SIG_SETMASK, [])
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _paused(argv, flag: Path, stage="locked"):
     """Start a run paused at ``stage``; returns the process once it waits there."""
     env = dict(os.environ, NONAFFINE_TEST_PAUSE_AT=stage, NONAFFINE_TEST_PAUSE_FILE=str(flag))
-    proc = subprocess.Popen(_cmd(*argv), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(_cmd(*argv), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_signals)
     while not flag.exists():
         assert proc.poll() is None, proc.stderr.read()
         time.sleep(0.02)
@@ -147,7 +155,16 @@ def test_lock_is_released_by_kill_9_and_ctrl_c_cleans_up(tmp_path, scenes):
     old = _visible(d)
     proc = _paused(["run", b, "-o", d, "-q"], flag, stage="staged")
     proc.send_signal(signal.SIGINT)  # Ctrl-C while the new set is staged
-    assert proc.wait(timeout=600) == 130
+    try:
+        _, err = proc.communicate(timeout=600)  # drains stderr: a full pipe cannot block the child
+    except subprocess.TimeoutExpired:
+        status = Path(f"/proc/{proc.pid}/status").read_text()
+        proc.kill()
+        _, err = proc.communicate()
+        pytest.fail("Ctrl-C did not end the run: " + " ".join(
+            ln for ln in status.splitlines() if ln.startswith(("State", "SigBlk", "SigIgn", "SigCgt", "SigPnd")))
+            + " | stderr: " + err[-2000:])
+    assert proc.returncode == 130, err
     flag.unlink()
     assert _visible(d) == old and not any(p.name.startswith(STAGING_PREFIX) for p in d.iterdir())
     proc = _paused(["run", b, "-o", d, "-q"], flag, stage="staged")

@@ -176,9 +176,10 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
     # (pi / 2) rho L^2 delta crosslinks per uncut rod; rods cut by the planes have fewer, and
     # the contact region's end caps (order delta / L, larger for near-parallel pairs) add some
     expected = 0.5 * np.pi * rho * L**2 * delta
-    # contacts closing a triangle of rods are dropped (module docstring), the rest are kept
-    kept = net.meta["crosslinks_per_rod"] + 2 * net.meta["dropped_triangle_contacts"] / net.meta["n_rods"]
-    assert 0.75 * expected < kept < 1.1 * expected  # measured 0.85: no end caps, cut rods
+    # every close approach is a crosslink (none dropped); end caps add some, cut rods have fewer
+    assert net.meta["dropped_contacts"] == 0 and net.meta["n_crosslinks"] == net.meta["n_contacts"]
+    assert net.meta["triangle_contacts"] > 0 and net.meta["n_bond_crosslinks"] > 0
+    assert 0.85 * expected < net.meta["crosslinks_per_rod"] < 1.15 * expected  # measured 1.03
     assert np.all(net.bond_lengths() > 0) and np.allclose(net.bond_lengths(), net.l0_b)
     # triplets run along rods: both of a triplet's bonds exist, and every rod is straight
     from nonaffine.terms import bend
@@ -193,6 +194,48 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
     assert 0 < net.meta["projection_max_move"] < 2 * delta
     with pytest.raises(InputError, match="half"):
         mikado3d((4.0, 8.0, 8.0), L, rho)
+
+
+def _brute_force_contacts(box, L, rho, seed, delta):
+    """Pairs of rods (segments clipped to the slab 0 <= y <= LY) closer than delta, over the nine
+    images in x and z: the distance from a point of segment a to segment b is convex along a,
+    so a ternary search finds the segment distance (independent of the generator's closed form)."""
+    from nonaffine.generators.mikado3d import _rods
+
+    lx, ly, lz = box
+    c, u, _, _, lo, hi = _rods(np.random.default_rng(seed), int(round(rho * lx * ly * lz)), box, L)
+    p0, q0 = c + lo[:, None] * u, c + hi[:, None] * u
+    i, j = np.triu_indices(len(c), 1)
+    best = np.full(i.size, np.inf)
+
+    def to_segment(x, a, b):
+        d = b - a
+        t = np.clip(np.einsum("pc,pc->p", x - a, d) / np.einsum("pc,pc->p", d, d), 0, 1)
+        return np.linalg.norm(x - a - t[:, None] * d, axis=1)
+
+    for sx in (-lx, 0.0, lx):
+        for sz in (-lz, 0.0, lz):
+            sh = np.array([sx, 0.0, sz])
+            near = np.linalg.norm(c[j] + sh - c[i], axis=1) < L + delta  # others cannot be
+            a, b, pa, qa = p0[i][near], q0[i][near], p0[j][near] + sh, q0[j][near] + sh
+            f = lambda s: to_segment(a + s[:, None] * (b - a), pa, qa)  # noqa: E731
+            s_lo, s_hi = np.zeros(a.shape[0]), np.ones(a.shape[0])
+            for _ in range(80):
+                m1, m2 = s_lo + (s_hi - s_lo) / 3, s_hi - (s_hi - s_lo) / 3
+                left = f(m1) < f(m2)
+                s_hi, s_lo = np.where(left, m2, s_hi), np.where(left, s_lo, m1)
+            best[near] = np.minimum(best[near], f(0.5 * (s_lo + s_hi)))
+    return int(np.sum(best < delta))
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_mikado3d_crosslinks_every_close_approach(seed):
+    """The crosslink count equals a brute-force count of rod pairs closer than delta."""
+    for rho in (0.5, 1.0):
+        net = mikado3d((8.0, 8.0, 8.0), 3.0, rho, seed=seed, capture=0.15)
+        n = _brute_force_contacts((8.0, 8.0, 8.0), 3.0, rho, seed, 0.15)
+        assert n > 100
+        assert net.meta["n_crosslinks"] == n and net.meta["dropped_contacts"] == 0
 
 
 def _lammps_or_skip():

@@ -63,6 +63,9 @@ import scipy.sparse as sp
 from ..errors import InputError, NetworkError
 from ..network import Network, minimum_image
 
+MERGE = 0.1
+"""Along a rod, a node closer than MERGE * delta to the previous one joins it by a bond instead."""
+
 SIN_MIN = 0.1
 """Pairs with |sin angle| below this are not crosslinked (closest points ill-conditioned)."""
 
@@ -100,6 +103,26 @@ def _line_closest(ca, ua, cb, ub):
     w = np.cross(ua, ub)
     g = np.einsum("pc,pc->p", d, w) / np.linalg.norm(w, axis=1)
     return ta, tb, ca + ta[:, None] * ua, cb + tb[:, None] * ub, g
+
+
+def _segment_closest(p1, d1, p2, d2):
+    """Closest points of segments p1 + s d1 and p2 + t d2, s, t in [0, 1] (vectorised over pairs;
+    Ericson, Real-Time Collision Detection, 5.1.9): s, t and the distance."""
+    r = p1 - p2
+    a = np.einsum("pc,pc->p", d1, d1)
+    e = np.einsum("pc,pc->p", d2, d2)
+    f = np.einsum("pc,pc->p", d2, r)
+    c = np.einsum("pc,pc->p", d1, r)
+    b = np.einsum("pc,pc->p", d1, d2)
+    den = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(den > 1e-14 * a * e, np.clip((b * f - c * e) / den, 0.0, 1.0), 0.0)
+        t = (b * s + f) / e
+        lo, hi = t < 0, t > 1
+        t = np.clip(t, 0.0, 1.0)
+        s = np.where(lo, np.clip(-c / a, 0.0, 1.0), np.where(hi, np.clip((b - c) / a, 0.0, 1.0), s))
+    dist = np.linalg.norm(p1 + s[:, None] * d1 - p2 - t[:, None] * d2, axis=1)
+    return s, t, dist
 
 
 def _without_triangles(ia, ib, dist, m):
@@ -202,26 +225,51 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     pairs = tree.query_pairs(L + delta, output_type="ndarray").reshape(-1, 2)
     ia, ib = pairs[:, 0], pairs[:, 1]
     shift = minimum_image(c[ib] - c[ia], lx, lz) - (c[ib] - c[ia])  # image of b near a
-    sin = np.linalg.norm(np.cross(u[ia], u[ib]), axis=1)
-    ok = sin > SIN_MIN
-    ia, ib, shift = ia[ok], ib[ok], shift[ok]
-    ta, tb, _, _, g = _line_closest(c[ia], u[ia], c[ib] + shift, u[ib])
-    hit = ((np.abs(g) < delta) & (ta >= tau_lo[ia]) & (ta <= tau_hi[ia])
-           & (tb >= tau_lo[ib]) & (tb <= tau_hi[ib]))
+    # every close approach: the distance of the two rod segments (inside the slab) below delta
+    sa, sb, dist = _segment_closest(c[ia] + tau_lo[ia, None] * u[ia], (tau_hi - tau_lo)[ia, None] * u[ia],
+                                    c[ib] + shift + tau_lo[ib, None] * u[ib],
+                                    (tau_hi - tau_lo)[ib, None] * u[ib])
+    hit = dist < delta
     ia, ib, shift = ia[hit], ib[hit], shift[hit]
-    keep = _without_triangles(ia, ib, np.abs(g[hit]), m)
-    n_triangle = int(ia.size - keep.sum())
+    sin = np.linalg.norm(np.cross(u[ia], u[ib]), axis=1)
+    ta, tb, _, _, g = _line_closest(c[ia], u[ia], c[ib] + shift, u[ib])
+    # projected to a shared node: the closest points of the lines inside both rods, not near-parallel
+    line = ((sin > SIN_MIN) & (ta > tau_lo[ia]) & (ta < tau_hi[ia]) & (tb > tau_lo[ib]) & (tb < tau_hi[ib]))
+    n_contacts = int(ia.size)
+    n_ends = int((~line).sum())  # end caps and near-parallel pairs: crosslink bonds
+    keep = line.copy()
+    keep[line] = _without_triangles(ia[line], ib[line], np.abs(g[line]), m)
+    n_triangle = int(line.sum() - keep.sum())
+    ia_d, ib_d, shift_d = ia[~keep], ib[~keep], shift[~keep]  # become crosslink bonds (step 4)
     ia, ib, shift = ia[keep], ib[keep], shift[keep]
     if ia.size == 0:
         raise NetworkError("mikado3d: no rod is crosslinked; raise the density or the capture distance")
     c1, u1, g_max = _project(c, u, ia, ib, shift, L)
     moved = float(np.max(np.linalg.norm(c1 - c, axis=1)[:, None] + 0.5 * L * np.linalg.norm(u1 - u, axis=1)[:, None]))
+    h = 0.5 * L
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0, t1 = (0.0 - c1[:, 1]) / u1[:, 1], (ly - c1[:, 1]) / u1[:, 1]
+    lo1 = np.maximum(-h, np.nan_to_num(np.minimum(t0, t1), nan=-np.inf))  # moved rod in the slab
+    hi1 = np.minimum(h, np.nan_to_num(np.maximum(t0, t1), nan=np.inf))
+    pad = 1e-6 * L
     ta, tb, pa, pb, _ = _line_closest(c1[ia], u1[ia], c1[ib] + shift, u1[ib])
-    x_c = 0.5 * (pa + pb)
-    inside = ((x_c[:, 1] > 1e-9 * ly) & (x_c[:, 1] < ly * (1 - 1e-9))
-              & (np.abs(ta) <= 0.5 * L) & (np.abs(tb) <= 0.5 * L))
-    ia, ib, ta, tb, x_c = ia[inside], ib[inside], ta[inside], tb[inside], x_c[inside]
-    n_x = ia.size
+    inside = ((ta > lo1[ia] + pad) & (ta < hi1[ia] - pad) & (tb > lo1[ib] + pad) & (tb < hi1[ib] - pad))
+    n_x = int(inside.sum())
+    x_c = 0.5 * (pa + pb)[inside]
+    # the other contacts (triangle-closing, or moved off the rods by the projection): a node on each
+    # rod's axis at its closest point (kept on the rod), joined by a crosslink bond
+    ia_d = np.concatenate([ia_d, ia[~inside]])
+    ib_d = np.concatenate([ib_d, ib[~inside]])
+    shift_d = np.concatenate([shift_d, shift[~inside]])
+    ia, ib, ta, tb = ia[inside], ib[inside], ta[inside], tb[inside]
+    lo_a, w_a, lo_b, w_b = lo1[ia_d] + pad, hi1[ia_d] - lo1[ia_d] - 2 * pad, lo1[ib_d] + pad, hi1[ib_d] - lo1[ib_d] - 2 * pad
+    sa, sb, _ = _segment_closest(c1[ia_d] + lo_a[:, None] * u1[ia_d], w_a[:, None] * u1[ia_d],
+                                 c1[ib_d] + shift_d + lo_b[:, None] * u1[ib_d], w_b[:, None] * u1[ib_d])
+    ta_d, tb_d = lo_a + sa * w_a, lo_b + sb * w_b
+    pa_d = c1[ia_d] + ta_d[:, None] * u1[ia_d]
+    pb_d = c1[ib_d] + shift_d + tb_d[:, None] * u1[ib_d]
+    n_bx = ia_d.size
+    x_c = np.concatenate([x_c, pa_d, pb_d])
     # the plane-cut ends, on the moved rods: y = 0 or LY along c1 + tau u1
     end_rod, end_tau = [], []
     for flags, sign in ((cut_lo, -1.0), (cut_hi, 1.0)):
@@ -235,20 +283,66 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     r_ends = c1[end_rod] + end_tau[:, None] * u1[end_rod]
     r_ends[:, 1] = np.where(r_ends[:, 1] > 0.5 * ly, ly, 0.0)  # exactly on the plane
     r_nc = np.concatenate([x_c, r_ends])
-    rod_of = np.concatenate([ia, ib, end_rod]).astype(np.int64)
-    s_of = np.concatenate([ta, tb, end_tau])
-    node_of = np.concatenate([np.arange(n_x), np.arange(n_x), n_x + np.arange(end_rod.size)]).astype(np.int64)
+    n_xn = len(x_c)
+    i_x = list(n_x + np.arange(n_bx))  # crosslink bonds
+    j_x = list(n_x + n_bx + np.arange(n_bx))
+    rod_of = np.concatenate([ia, ib, ia_d, ib_d, end_rod]).astype(np.int64)
+    s_of = np.concatenate([ta, tb, ta_d, tb_d, end_tau])
+    node_of = np.concatenate([np.arange(n_x), np.arange(n_x), n_x + np.arange(2 * n_bx),
+                              n_xn + np.arange(end_rod.size)]).astype(np.int64)
     order = np.lexsort((s_of, rod_of))
-    rod_of, node_of = rod_of[order], node_of[order]
+    rod_of, node_of, s_of = rod_of[order], node_of[order], s_of[order]
+    # along each rod, a node closer than MERGE delta to the previous one is left off this rod's
+    # chain (short bonds would make the bending stiff and ill-conditioned) and joined to it by a
+    # crosslink bond instead
+    keep = np.ones(rod_of.size, bool)
+    n_close = 0
+    for e in range(1, rod_of.size):
+        prev = e - 1
+        while prev >= 0 and not keep[prev]:
+            prev -= 1
+        if prev >= 0 and rod_of[prev] == rod_of[e] and s_of[e] - s_of[prev] < MERGE * delta:
+            keep[e] = False
+            n_close += 1
+            i_x.append(node_of[prev])
+            j_x.append(node_of[e])
+    rod_of, node_of = rod_of[keep], node_of[keep]
     same = rod_of[1:] == rod_of[:-1]
     i_b, j_b = node_of[:-1][same], node_of[1:][same]
+    n_rod_bonds = i_b.size
+    i_b, j_b = np.concatenate([i_b, np.asarray(i_x, np.int64)]), np.concatenate([j_b, np.asarray(j_x, np.int64)])
     three = same[1:] & same[:-1]
     i_t, j_t, k_t = node_of[:-2][three], node_of[1:-1][three], node_of[2:][three]
     r_nc[:, 0] %= lx
     r_nc[:, 2] %= lz
+    # crosslink bonds between points that coincide (rods the projection made meet there, as
+    # three concurrent rods): one node
     l_b = np.linalg.norm(minimum_image(r_nc[j_b] - r_nc[i_b], lx, lz), axis=1)
-    if l_b.size and l_b.min() < 1e-9 * L:
-        raise NetworkError("mikado3d: two crosslinks of one rod coincide; use another seed")
+    zero = np.flatnonzero((np.arange(i_b.size) >= n_rod_bonds) & (l_b < 1e-9 * L))
+    n_met = int(zero.size)
+    if n_met:
+        from scipy.sparse.csgraph import connected_components
+
+        nn = len(r_nc)
+        A = sp.coo_matrix((np.ones(n_met), (i_b[zero], j_b[zero])), shape=(nn, nn))
+        lab = connected_components(A, directed=False)[1]
+        rep = np.full(nn, nn)
+        np.minimum.at(rep, lab, np.arange(nn))
+        rep = rep[lab]
+        i_b, j_b, i_t, j_t, k_t = rep[i_b], rep[j_b], rep[i_t], rep[j_t], rep[k_t]
+    loop = i_b == j_b
+    n_rod_bonds -= int(loop[:n_rod_bonds].sum())
+    i_b, j_b = i_b[~loop], j_b[~loop]
+    lo_b, hi_b = np.minimum(i_b, j_b), np.maximum(i_b, j_b)
+    _, first = np.unique(lo_b * len(r_nc) + hi_b, return_index=True)  # one bond per node pair
+    first.sort()
+    n_rod_bonds = int(np.sum(first < n_rod_bonds))
+    i_b, j_b = i_b[first], j_b[first]
+    l_b = np.linalg.norm(minimum_image(r_nc[j_b] - r_nc[i_b], lx, lz), axis=1)
+    k_b = mu / l_b
+    k_b[n_rod_bonds:] = mu / delta  # a crosslink bond: the stiffness of a rod piece of length delta
+    if l_b.min() < 1e-9 * L:
+        raise NetworkError("mikado3d: two crosslinks coincide; use another seed")
     la = np.linalg.norm(minimum_image(r_nc[i_t] - r_nc[j_t], lx, lz), axis=1)
     lb = np.linalg.norm(minimum_image(r_nc[k_t] - r_nc[j_t], lx, lz), axis=1)
     if i_t.size:  # every rod straight: the guard of the equilibrium (module docstring, 3-4)
@@ -259,15 +353,18 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
                                f"{np.max(1 + cos):.1e}); use another seed")
     y = r_nc[:, 1]
     net = Network(
-        r_nc=r_nc, box_x=lx, box_z=lz, i_b=i_b, j_b=j_b, k_b=mu / l_b, l0_b=l_b,
+        r_nc=r_nc, box_x=lx, box_z=lz, i_b=i_b, j_b=j_b, k_b=k_b, l0_b=l_b,
         i_t=i_t, j_t=j_t, k_t=k_t, c_t=kappa / (0.5 * (la + lb)),
         top_n=np.flatnonzero(y >= ly - 1e-9 * ly), bottom_n=np.flatnonzero(y <= 1e-9 * ly),
         box_lo=np.zeros(3), box_hi=np.array([lx, ly, lz]),
         meta=dict(generator="mikado3d", box=[lx, ly, lz], length=L, density=float(density),
                   mu=mu, kappa=kappa, seed=seed, capture=delta, prune=prune, n_rods=m,
-                  n_crosslinks=int(n_x), crosslinks_per_rod=2.0 * n_x / max(m, 1),
+                  n_contacts=n_contacts, n_crosslinks=int(n_x + n_bx),
+                  crosslinks_per_rod=2.0 * (n_x + n_bx) / max(m, 1),
+                  n_node_crosslinks=n_x, n_bond_crosslinks=n_bx - n_met, n_met_crosslinks=n_met, n_close_bonds=n_close,
+                  triangle_contacts=n_triangle, end_contacts=n_ends, dropped_contacts=n_contacts - int(n_x + n_bx),
                   projection_max_move=moved, projection_residual=g_max,
-                  dropped_triangle_contacts=n_triangle),
+                  dropped_triangle_contacts=0),
     )
     used = np.zeros(net.n_nodes, bool)
     used[net.i_b] = used[net.j_b] = True

@@ -51,8 +51,10 @@ def main():
         m = k.meta
         print(f"mikado3d box 8^3 L=3 delta=0.15 rho={rho} kappa=1e-2: {m['n_rods']} rods, "
               f"{m['crosslinks_per_rod']:.2f} crosslinks/rod (isotropic estimate "
-              f"{0.5 * np.pi * rho * 9 * 0.15:.2f}; {m['dropped_triangle_contacts']} triangle contacts "
-              f"dropped), projection moved rods by <= {m['projection_max_move']:.3f}, "
+              f"{0.5 * np.pi * rho * 9 * 0.15:.2f}; {m['n_contacts']} contacts, "
+              f"{m['dropped_contacts']} dropped, {m['n_node_crosslinks']} shared nodes, "
+              f"{m['n_bond_crosslinks']} bonds of which {m['triangle_contacts']} close triangles), "
+              f"projection moved rods by <= {m['projection_max_move']:.3f}, "
               f"largest component {k.n_nodes} nodes, max |gradient| {np.abs(gradient(k)).max():.1e}")
 
 

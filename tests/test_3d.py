@@ -238,6 +238,25 @@ def test_mikado3d_crosslinks_every_close_approach(seed):
         assert net.meta["n_crosslinks"] == n and net.meta["dropped_contacts"] == 0
 
 
+def test_mikado3d_dense_network_is_rigid_with_bending_and_floppy_without():
+    """Well above the counting threshold (~10/3 crosslinks per rod), with kappa > 0 the pruned
+    network is mostly rigid: rigid_part keeps most nodes, spanning top to bottom, and a dense
+    eigh of that part has exactly the 3 translations as zero modes. Without bending the rods are
+    chains of freely jointed straight bonds: every chain node moves sideways at no linear cost."""
+    from nonaffine.rigidity import rigid_part
+
+    box, rho = (6.5, 3.0, 6.5), 2.5
+    net = mikado3d(box, 3.0, rho, kappa=1e-2, seed=1, capture=0.15, prune=True)
+    assert net.meta["crosslinks_per_rod"] > 4.5
+    part, report = rigid_part(net)
+    assert part.n_nodes > 0.8 * net.n_nodes and part.top_n.size and part.bottom_n.size
+    lam = np.linalg.eigvalsh(assemble_hessian(part).toarray())
+    assert np.sum(lam < 1e-12 * lam[-1]) == 3 and lam[3] > 1e-12 * lam[-1]
+    flex = mikado3d(box, 3.0, rho, kappa=0.0, seed=1, capture=0.15, prune=True)
+    lam0 = np.linalg.eigvalsh(assemble_hessian(flex).toarray())
+    assert np.sum(lam0 < 1e-12 * lam0[-1]) > 0.3 * flex.n_dof
+
+
 def _lammps_or_skip():
     from nonaffine.routes import route_available
 

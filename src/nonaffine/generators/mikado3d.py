@@ -8,51 +8,62 @@ Construction (every choice here is part of the model):
    bottom boundary node. ``rho`` is a number density (rods per unit volume), so ``rho L^3`` is
    the dimensionless density that sets the connectivity.
 2. **Capture distance** ``delta`` (default ``L / 20``; ``capture``): two rods are crosslinked
-   where the closest points of their two lines (minimum image in x and z) both lie on the rods
-   (inside the slab) and are closer than ``delta``. Rods of zero thickness never touch in 3D;
-   delta plays the part of a rod diameter plus crosslinker size. Expected crosslinks per rod:
-   rho times the volume in which a second rod's centre gives a contact, 2 L^2 delta
-   <|sin angle|> = (pi / 2) L^2 delta for isotropic rods, so (pi / 2) rho L^2 delta (less for
-   rods cut by the planes). Pairs closer to parallel than ``|sin angle| < 0.1`` (0.5 % of
-   isotropic pairs) are not crosslinked: their closest points are ill-conditioned.
-3. **Projection, so that every rod stays straight.** Rods of zero thickness pass each other at a
-   distance; a shared crosslink node put between them would kink both, and a kinked rod is not
-   at rest under ``E_t = c (1 + cos theta)`` (no rest angle), so with ``kappa > 0`` the state
-   would not be in mechanical equilibrium. Instead the rods are moved, as straight lines, the
-   least they need to intersect at every contact: Gauss-Newton with minimum-norm steps on the
-   rods' centres and directions (the direction weighted by L / 2, so the norm is that of a
-   rod-end displacement) for the signed distances of the contacting line pairs, to below
-   1e-12 L (about 1e-15 L in practice); rods move by up to about 2 delta (``meta``
-   ``projection_max_move``: 0.20 at delta = 0.15, rho = 1). There are at most
-   ~(pi / 4) rho L^2 delta equations per rod against 5 unknowns, so this always has solutions.
-   Three rods that contact each other pairwise cannot all stay straight and intersect unless
-   they become coplanar or concurrent (the projection is singular there), so while the contact
-   graph has a triangle its contact of largest distance is dropped (``meta``
-   ``dropped_triangle_contacts``). That costs many contacts as the density grows (box 8^3,
-   L = 3, delta = 0.15: 5 of 111 at rho = 0.5, 41 of 454 at rho = 1, 399 of 1976 at rho = 2;
-   benchmarks/measure_3d.py), so these networks stay below the rigidity threshold of freely
-   hinged straight rods (about 10 / 3 crosslinks per rod: 5 rigid-body motions per rod, 3
-   constraints per crosslink) longer than their raw contact count says. Longer cycles of
-   contacts impose nothing of the kind. A contact that the projection moved out of the slab
-   (or within 1e-9 LY of a plane), or beyond L / 2 from a rod's centre (the intersection of
-   nearly parallel lines slides far along them), is dropped, which leaves the other contacts
-   intersecting; the plane-cut ends are recomputed on the moved rods (and dropped when a moved
-   rod no longer reaches its plane within L / 2 of its centre). A guard checks that every rod
-   is straight (1 + cos theta < 1e-10) and raises NetworkError otherwise, as it does when two
-   crosslinks of one rod coincide (1e-9 L); another seed then works.
-4. A crosslink is then **one node shared by the two rods, on both rods' axes** (to round-off):
-   freely hinged (no bending term couples different rods), and isotropic (three constraints,
-   not one, as a short crosslink bond would be). Along each rod, consecutive nodes are joined
-   by bonds (k = mu / l, rest length l = the distance) and consecutive bond pairs carry a
-   bending triplet (c = kappa / lbar, lbar the mean length of the two bonds). Every bond is at
-   its rest length and every triplet straight, so the generated network is at mechanical
-   equilibrium (gradient ~ round-off, tests/test_3d.py) for any kappa, and its Hessian needs no
-   relaxation. Dangling rod ends beyond the last crosslink are dropped, except ends cut by the
-   top or bottom plane, which are the boundary nodes.
-5. ``prune`` keeps the largest connected component (by bonds).
+   wherever their segments (inside the slab, minimum image in x and z) come closer than
+   ``delta``: every such close approach is a crosslink, none is dropped (``meta``
+   ``n_contacts == n_crosslinks``, ``dropped_contacts == 0``; tests/test_3d.py counts the pairs
+   by brute force). Rods of zero thickness never touch in 3D; delta plays the part of a rod
+   diameter plus crosslinker size. Expected crosslinks per rod: rho times the volume in which a
+   second rod's centre gives a contact, 2 L^2 delta <|sin angle|> = (pi / 2) L^2 delta for
+   isotropic rods, so (pi / 2) rho L^2 delta, plus end caps (order delta / L), less for rods cut
+   by the planes (measured 1.03 of it at box 8^3, L = 3, delta = 0.15, rho = 1).
+3. **Projection, so that every rod stays straight.** A crosslink node shared by two rods that
+   pass each other at a distance would kink both, and a kinked rod is not at rest under
+   ``E_t = c (1 + cos theta)`` (no rest angle; a rest angle of one triplet would not do either:
+   a triplet with theta0 < pi has no linear stiffness against bending out of its plane, so
+   every slightly kinked rod would lose half its bending rigidity). So the rods are moved, as
+   straight lines, the least they need to intersect at the contacts whose closest points lie
+   inside both rods (``|sin angle| > 0.1``): Gauss-Newton with minimum-norm steps on the rods'
+   centres and directions (the direction weighted by L / 2, so the norm is that of a rod-end
+   displacement) for the signed distances of the contacting line pairs, to below 1e-12 L;
+   rods move by up to about 2 to 5 delta (``meta`` ``projection_max_move``: 0.20, 0.37, 0.71
+   at delta = 0.15, rho = 1, 2, 3, box 8^3, L = 3, seed 3). Three rods that contact each other
+   pairwise cannot all stay straight and intersect pairwise unless coplanar or concurrent (the
+   projection is singular there), so while the contact graph has a triangle its contact of
+   largest distance is left out of the projection (``meta`` ``triangle_contacts``: 41 of 557
+   at rho = 1, 399 of 2469 at rho = 2) and crosslinked by a bond (4).
+4. **Crosslinks.** A projected contact is **one node shared by the two rods, on both rods'
+   axes** (to round-off): freely hinged (no bending term couples different rods) and
+   isotropic (three constraints) (``n_node_crosslinks``). Every other contact (closing a
+   triangle, at a rod end or a plane, near-parallel, or moved off a rod by the projection;
+   ``n_bond_crosslinks``) is a **crosslink bond** between the closest points of the two moved
+   rod segments, each a node on its rod's axis, with rest length their distance (below about
+   delta plus the projection's move) and stiffness ``mu / delta`` (a rod piece of length
+   delta): freely hinged too, but one constraint, not three (the rods may slide past each other
+   at linear order). Where the projection made such a pair meet (distance < 1e-9 L, as three
+   concurrent rods) the two nodes are one (``n_met_crosslinks``). Along a rod, a node closer
+   than ``MERGE delta`` (0.1 delta) to the previous one is not on the rod's chain (short bonds
+   would make the bending stiff, kappa / l^3, and its round-off large) but joined to it by a
+   crosslink bond (``n_close_bonds``). Along each rod, consecutive nodes are joined by bonds
+   (k = mu / l, rest length l = the distance) and consecutive bond pairs carry a bending
+   triplet (c = kappa / lbar, lbar the mean length of the two bonds). Every bond is at its rest
+   length and every triplet straight, so the generated network is at mechanical equilibrium
+   (largest force 1e-11 to 5e-9 at kappa = 1, the round-off of kappa / l^3 on the shortest
+   segments; tests/test_3d.py) for any kappa, and its Hessian needs no relaxation. Dangling
+   rod ends beyond the last crosslink are dropped, except ends cut by the top or bottom
+   plane, which are the boundary nodes. A guard checks that every rod is straight
+   (1 + cos theta < 1e-10) and raises NetworkError otherwise, as it does when two nodes joined
+   by a bond coincide (1e-9 L); another seed then works.
+5. ``prune`` keeps the largest connected component (by bonds). Rigidity: with kappa = 0 the
+   rods are chains of freely jointed straight bonds, and every node of a straight chain
+   moves perpendicular to it at no linear cost, so these networks are floppy at any density
+   (about half of the dof). With kappa > 0 rods are stiff and the ~10/3 crosslinks per rod of
+   freely hinged rigid rods is the counting threshold (5 rigid-body motions per rod, 3
+   constraints per node crosslink, 1 per bond crosslink); dangling rods and pieces held by
+   one crosslink stay floppy, which :func:`nonaffine.rigidity.rigid_part` removes.
 
-Statistics (tested in tests/test_3d.py): the number of rods, crosslinks, mean crosslinks per
-rod and the largest rod displacement of the projection are stored in ``meta``.
+Statistics (tested in tests/test_3d.py): the number of rods, contacts, crosslinks of each kind,
+mean crosslinks per rod and the largest rod displacement of the projection are stored in
+``meta`` (``dropped_triangle_contacts`` stays, always 0, for older readers).
 """
 
 from __future__ import annotations

@@ -43,7 +43,9 @@ Construction (every choice here is part of the model):
    concurrent rods) the two nodes are one (``n_met_crosslinks``). Along a rod, a node closer
    than ``MERGE delta`` (0.1 delta) to the previous one is not on the rod's chain (short bonds
    would make the bending stiff, kappa / l^3, and its round-off large) but joined to it by a
-   crosslink bond (``n_close_bonds``). Along each rod, consecutive nodes are joined by bonds
+   crosslink bond (``n_close_bonds``); a crosslink-bond node that close to another node of its
+   rod is that node (the bond then starts there; nothing kinks). Along each rod, consecutive
+   nodes are joined by bonds
    (k = mu / l, rest length l = the distance) and consecutive bond pairs carry a bending
    triplet (c = kappa / lbar, lbar the mean length of the two bonds). Every bond is at its rest
    length and every triplet straight, so the generated network is at mechanical equilibrium
@@ -307,21 +309,36 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     # chain (short bonds would make the bending stiff and ill-conditioned) and joined to it by a
     # crosslink bond instead
     keep = np.ones(rod_of.size, bool)
+    remap = np.arange(len(r_nc))
+    bond_node = lambda q: n_x <= q < n_x + 2 * n_bx  # noqa: E731  (on one rod only)
     n_close = 0
     for e in range(1, rod_of.size):
         prev = e - 1
         while prev >= 0 and not keep[prev]:
             prev -= 1
         if prev >= 0 and rod_of[prev] == rod_of[e] and s_of[e] - s_of[prev] < MERGE * delta:
-            keep[e] = False
-            n_close += 1
-            i_x.append(node_of[prev])
-            j_x.append(node_of[e])
+            if bond_node(node_of[e]):  # its crosslink bond starts from the previous node instead
+                keep[e] = False
+                remap[node_of[e]] = node_of[prev]
+            elif bond_node(node_of[prev]):
+                keep[prev] = False
+                remap[node_of[prev]] = node_of[e]
+            else:
+                keep[e] = False
+                n_close += 1
+                i_x.append(node_of[prev])
+                j_x.append(node_of[e])
+    for _ in range(rod_of.size):  # follow the remapping to its end
+        nxt = remap[remap]
+        if np.array_equal(nxt, remap):
+            break
+        remap = nxt
+    i_x, j_x = remap[np.asarray(i_x, np.int64)], remap[np.asarray(j_x, np.int64)]
     rod_of, node_of = rod_of[keep], node_of[keep]
     same = rod_of[1:] == rod_of[:-1]
     i_b, j_b = node_of[:-1][same], node_of[1:][same]
     n_rod_bonds = i_b.size
-    i_b, j_b = np.concatenate([i_b, np.asarray(i_x, np.int64)]), np.concatenate([j_b, np.asarray(j_x, np.int64)])
+    i_b, j_b = np.concatenate([i_b, i_x]), np.concatenate([j_b, j_x])
     three = same[1:] & same[:-1]
     i_t, j_t, k_t = node_of[:-2][three], node_of[1:-1][three], node_of[2:][three]
     r_nc[:, 0] %= lx

@@ -284,6 +284,24 @@ def test_lammps_hessian_in_3d_equals_the_analytic_one(route, state):
     assert relative_error(H, assemble_hessian(net)) < 1e-6
 
 
+@pytest.mark.parametrize("route", ["lammps", "lammps-colored"])
+def test_lammps_hessian_of_a_mikado3d_network_equals_the_analytic_one(route, tmp_path):
+    """Shared crosslink nodes, crosslink bonds of their own stiffness and rest length, and
+    straight rods with bending: LAMMPS sees the Hessian the package assembles, from the data file."""
+    from nonaffine.io.lammps_data import write_lammps_data
+    from nonaffine.routes import hessian_from_route, relative_error, route_available
+
+    _lammps_or_skip()
+    if route_available(route):
+        pytest.skip(route_available(route))
+    net = mikado3d((6.5, 3.0, 6.5), 3.0, 1.5, kappa=1e-2, seed=1, capture=0.15, prune=True)
+    assert net.meta["n_bond_crosslinks"] > 0 and net.meta["n_node_crosslinks"] > 0
+    write_lammps_data(net, tmp_path / "rods.data")
+    back = read_lammps_data(tmp_path / "rods.data")
+    H, _ = hessian_from_route(back, route)
+    assert relative_error(H, assemble_hessian(net)) < 1e-6
+
+
 def test_lammps_deck_runner_in_3d():
     from conftest import jittered
     from nonaffine.lammps.dynmat import dynmat_hessian

@@ -53,7 +53,7 @@ def main():
               f"{m['crosslinks_per_rod']:.2f} crosslinks/rod (isotropic estimate "
               f"{0.5 * np.pi * rho * 9 * 0.15:.2f}; {m['n_contacts']} contacts, "
               f"{m['dropped_contacts']} dropped, {m['n_node_crosslinks']} shared nodes, "
-              f"{m['n_bond_crosslinks']} bonds of which {m['triangle_contacts']} close triangles), "
+              f"{m['n_bond_crosslinks']} crosslink bonds; {m['triangle_contacts']} contacts closed triangles), "
               f"projection moved rods by <= {m['projection_max_move']:.3f}, "
               f"largest component {k.n_nodes} nodes, max |gradient| {np.abs(gradient(k)).max():.1e}")
 

@@ -176,9 +176,10 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
     # (pi / 2) rho L^2 delta crosslinks per uncut rod; rods cut by the planes have fewer, and
     # the contact region's end caps (order delta / L, larger for near-parallel pairs) add some
     expected = 0.5 * np.pi * rho * L**2 * delta
-    # contacts closing a triangle of rods are dropped (module docstring), the rest are kept
-    kept = net.meta["crosslinks_per_rod"] + 2 * net.meta["dropped_triangle_contacts"] / net.meta["n_rods"]
-    assert 0.75 * expected < kept < 1.1 * expected  # measured 0.85: no end caps, cut rods
+    # every close approach is a crosslink (none dropped); end caps add some, cut rods have fewer
+    assert net.meta["dropped_contacts"] == 0 and net.meta["n_crosslinks"] == net.meta["n_contacts"]
+    assert net.meta["triangle_contacts"] > 0 and net.meta["n_bond_crosslinks"] > 0
+    assert 0.85 * expected < net.meta["crosslinks_per_rod"] < 1.15 * expected  # measured 1.03
     assert np.all(net.bond_lengths() > 0) and np.allclose(net.bond_lengths(), net.l0_b)
     # triplets run along rods: both of a triplet's bonds exist, and every rod is straight
     from nonaffine.terms import bend
@@ -193,6 +194,67 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
     assert 0 < net.meta["projection_max_move"] < 2 * delta
     with pytest.raises(InputError, match="half"):
         mikado3d((4.0, 8.0, 8.0), L, rho)
+
+
+def _brute_force_contacts(box, L, rho, seed, delta):
+    """Pairs of rods (segments clipped to the slab 0 <= y <= LY) closer than delta, over the nine
+    images in x and z: the distance from a point of segment a to segment b is convex along a,
+    so a ternary search finds the segment distance (independent of the generator's closed form)."""
+    from nonaffine.generators.mikado3d import _rods
+
+    lx, ly, lz = box
+    c, u, _, _, lo, hi = _rods(np.random.default_rng(seed), int(round(rho * lx * ly * lz)), box, L)
+    p0, q0 = c + lo[:, None] * u, c + hi[:, None] * u
+    i, j = np.triu_indices(len(c), 1)
+    best = np.full(i.size, np.inf)
+
+    def to_segment(x, a, b):
+        d = b - a
+        t = np.clip(np.einsum("pc,pc->p", x - a, d) / np.einsum("pc,pc->p", d, d), 0, 1)
+        return np.linalg.norm(x - a - t[:, None] * d, axis=1)
+
+    for sx in (-lx, 0.0, lx):
+        for sz in (-lz, 0.0, lz):
+            sh = np.array([sx, 0.0, sz])
+            near = np.linalg.norm(c[j] + sh - c[i], axis=1) < L + delta  # others cannot be
+            a, b, pa, qa = p0[i][near], q0[i][near], p0[j][near] + sh, q0[j][near] + sh
+            f = lambda s: to_segment(a + s[:, None] * (b - a), pa, qa)  # noqa: E731
+            s_lo, s_hi = np.zeros(a.shape[0]), np.ones(a.shape[0])
+            for _ in range(80):
+                m1, m2 = s_lo + (s_hi - s_lo) / 3, s_hi - (s_hi - s_lo) / 3
+                left = f(m1) < f(m2)
+                s_hi, s_lo = np.where(left, m2, s_hi), np.where(left, s_lo, m1)
+            best[near] = np.minimum(best[near], f(0.5 * (s_lo + s_hi)))
+    return int(np.sum(best < delta))
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_mikado3d_crosslinks_every_close_approach(seed):
+    """The crosslink count equals a brute-force count of rod pairs closer than delta."""
+    for rho in (0.5, 1.0):
+        net = mikado3d((8.0, 8.0, 8.0), 3.0, rho, seed=seed, capture=0.15)
+        n = _brute_force_contacts((8.0, 8.0, 8.0), 3.0, rho, seed, 0.15)
+        assert n > 100
+        assert net.meta["n_crosslinks"] == n and net.meta["dropped_contacts"] == 0
+
+
+def test_mikado3d_dense_network_is_rigid_with_bending_and_floppy_without():
+    """Well above the counting threshold (~10/3 crosslinks per rod), with kappa > 0 the pruned
+    network is mostly rigid: rigid_part keeps most nodes, spanning top to bottom, and a dense
+    eigh of that part has exactly the 3 translations as zero modes. Without bending the rods are
+    chains of freely jointed straight bonds: every chain node moves sideways at no linear cost."""
+    from nonaffine.rigidity import rigid_part
+
+    box, rho = (6.5, 3.0, 6.5), 2.5
+    net = mikado3d(box, 3.0, rho, kappa=1e-2, seed=1, capture=0.15, prune=True)
+    assert net.meta["crosslinks_per_rod"] > 4.5
+    part, report = rigid_part(net)
+    assert part.n_nodes > 0.8 * net.n_nodes and part.top_n.size and part.bottom_n.size
+    lam = np.linalg.eigvalsh(assemble_hessian(part).toarray())
+    assert np.sum(lam < 1e-12 * lam[-1]) == 3 and lam[3] > 1e-12 * lam[-1]
+    flex = mikado3d(box, 3.0, rho, kappa=0.0, seed=1, capture=0.15, prune=True)
+    lam0 = np.linalg.eigvalsh(assemble_hessian(flex).toarray())
+    assert np.sum(lam0 < 1e-12 * lam0[-1]) > 0.3 * flex.n_dof
 
 
 def _lammps_or_skip():
@@ -219,6 +281,24 @@ def test_lammps_hessian_in_3d_equals_the_analytic_one(route, state):
         net = jittered(net, 0.05, seed=1, rest_scale=0.1)
     H, _ = hessian_from_route(net, route)
     assert H.shape == (3 * net.n_nodes, 3 * net.n_nodes)
+    assert relative_error(H, assemble_hessian(net)) < 1e-6
+
+
+@pytest.mark.parametrize("route", ["lammps", "lammps-colored"])
+def test_lammps_hessian_of_a_mikado3d_network_equals_the_analytic_one(route, tmp_path):
+    """Shared crosslink nodes, crosslink bonds of their own stiffness and rest length, and
+    straight rods with bending: LAMMPS sees the Hessian the package assembles, from the data file."""
+    from nonaffine.io.lammps_data import write_lammps_data
+    from nonaffine.routes import hessian_from_route, relative_error, route_available
+
+    _lammps_or_skip()
+    if route_available(route):
+        pytest.skip(route_available(route))
+    net = mikado3d((6.5, 3.0, 6.5), 3.0, 1.5, kappa=1e-2, seed=1, capture=0.15, prune=True)
+    assert net.meta["n_bond_crosslinks"] > 0 and net.meta["n_node_crosslinks"] > 0
+    write_lammps_data(net, tmp_path / "rods.data")
+    back = read_lammps_data(tmp_path / "rods.data")
+    H, _ = hessian_from_route(back, route)
     assert relative_error(H, assemble_hessian(net)) < 1e-6
 
 

@@ -53,6 +53,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -307,8 +308,19 @@ def main(argv=None):
                     help="time SuperLU's unit factorisations only up to this size")
     ap.add_argument("--no-colamd", action="store_true", help="skip the COLAMD unit")
     ap.add_argument("--table3d", action="store_true", help="print the 3D table (units by backend)")
+    ap.add_argument("--bulk", default="", help="bulk rows: periodic lattice sizes L, comma-separated: the "
+                    "affine-solvent sweep against the boundary sweep of the same lattice cut across y, in "
+                    "complex-factorisation units (benchmarks/bench_bulk.py)")
     ap.add_argument("--child", default="", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.bulk:
+        sys.path.insert(0, str(Path(__file__).parent))
+        import bench_bulk
+
+        bulk_rows = [bench_bulk.one_size(int(L), min(args.n_ref, 5)) for L in args.bulk.split(",") if L]
+        bench_bulk.print_table(bulk_rows)
+        if args.nx == ap.get_default("nx") and not args.fcc:
+            return
     if args.child:
         print(json.dumps(one_size(args.child, args.n_omega, args.n_ref, args.modes,
                                   superlu_max_dof=args.superlu_max_dof, colamd=not args.no_colamd)))

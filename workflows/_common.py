@@ -48,6 +48,9 @@ def parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="dask LocalCluster workers (default: one per core)")
     p.add_argument("--scheduler", help="address of a running dask scheduler")
     p.add_argument("--serial", action="store_true", help="no dask: compute in this process")
+    p.add_argument("--size", type=int, metavar="L", help="lattice size, overriding the mode's (own ensemble folder)")
+    p.add_argument("--seeds", type=int, metavar="N", help="seeds per point, overriding the mode's (the store "
+                   "resumes: raising N computes only the new seeds)")
     m = p.add_argument_group("peptide mapping (docs/peptide_model.md, 'Mappings')")
     m.add_argument("--mapping", choices=("contact", "fibre"), default="contact",
                    help="contact: every contact a spring (default); fibre: bundles as beams")
@@ -75,6 +78,18 @@ def mapping_lines(args) -> tuple[str, str]:
 
 def mode_of(args) -> str:
     return "smoke" if args.smoke else "quick" if args.quick else "full"
+
+
+def sized(args, cfg: dict) -> tuple[dict, str]:
+    """(cfg with --size / --seeds applied, ensemble-name suffix): a size of its own gets its own
+    folder (``_L<size>``); the seed count does not change the name, so more seeds resume a store."""
+    cfg = dict(cfg)
+    if getattr(args, "seeds", None):
+        cfg["seeds"] = args.seeds
+    tag = ""
+    if getattr(args, "size", None) and args.size != cfg["size"]:
+        cfg["size"], tag = args.size, f"_L{args.size}"
+    return cfg, tag
 
 
 def peptide_scene(size, xis, times, n_seeds, *, kappa0=False, n_omega=41, omega_min=1e-9,

@@ -33,9 +33,9 @@ XI = 10.0
 
 def main(argv=None) -> int:
     args = C.parser(__doc__.splitlines()[0]).parse_args(argv)
-    cfg = SIZES[C.mode_of(args)]
+    cfg, tag = C.sized(args, SIZES[C.mode_of(args)])
     text = C.peptide_scene(cfg["size"], [XI], TIMES, cfg["seeds"], kappa0=True, n_omega=cfg["n_omega"])
-    scene, res = C.run(args, f"fig2_{C.mode_of(args)}", text)
+    scene, res = C.run(args, f"fig2_{C.mode_of(args)}{tag}", text)
     curves = C.curves_by_group(res.results)
     if not curves:
         print("fig2: no member succeeded", file=sys.stderr)
@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     L = cfg["size"]
     strip = C.uniform_strip_control(8, L, omega)
     files = [_write_csvs(out, curves, strip, res.results, L), _plot(out / "fig2_spectra.png", curves, strip),
-             _plot_slopes(out / "fig2_slopes.png", curves, strip)]
+             _plot_slopes(out / "fig2_slopes.png", curves, strip), _write_verdicts(out, res.results, scene, L)]
     for f in files:
         print(f)
     return 0
@@ -123,6 +123,90 @@ def _write_csvs(out, curves, strip, results, L):
         "omega_star, delta: mean over members of fit_spectrum; tau_m: interior maximum of the density "
         "(observables.main_peak, common bins), mean over the n_with_tau_m members that have one "
         "(NaN: no member has an interior peak)"])
+
+
+def _binned_taus(r, kappa0=False):
+    """Pseudo relaxation times of one member from its stored histogram: each bin's modes at the
+    bin centre (the ensemble keeps the 0.1-decade histogram, not the times; the verdict's kernel
+    is 0.2 decades wide, so the binning shifts no peak by more than half a bin)."""
+    e = r.tau_edges_e
+    h = r.relaxation_kappa0_b if kappa0 else r.relaxation_b
+    counts = np.rint(np.nan_to_num(np.asarray(h, float)) * np.diff(np.log10(e)) * r.n_dof).astype(int)
+    return np.repeat(np.sqrt(e[1:] * e[:-1]), np.maximum(counts, 0))
+
+
+def verdict_rows(results, scene):
+    """The issue-13 verdicts (nonaffine.verdicts, criteria fixed before the runs) on the members:
+    bimodality pooled over the members of each age (and per member), softening paired by seed,
+    G0 / (nu w*) both ways beside the paper's. Returns rows of (claim, age, holds, value, detail)."""
+    from nonaffine.aggregate import groups, member_fits
+    from nonaffine.verdicts import bimodal_verdict, softening_verdict
+
+    rows = []
+    g = groups(results)
+    for (xi, mcs), members in g.items():
+        ok = [r for r in members if r.ok]
+        if not ok or ok[0].relaxation_kappa0_b is None:
+            continue
+        tau = np.concatenate([_binned_taus(r) for r in ok])
+        tau0 = np.concatenate([_binned_taus(r, True) for r in ok])
+        v = bimodal_verdict(tau, tau0, n_modes=int(sum(r.n_dof for r in ok)))
+        each = [bimodal_verdict(_binned_taus(r), _binned_taus(r, True), n_modes=r.n_dof).holds for r in ok]
+        rows.append(("bimodal, slow peak gone at kappa = 0 (pooled)", mcs, int(v.holds), v.slow_weight,
+                     f"{v.reason}; significance {v.significance:.1f}; fast peak interior: {v.fast_interior}; "
+                     f"{len(ok)} members pooled; holds in {sum(each)} of {len(ok)} members alone"))
+        fits = [member_fits(r, C.UNITS, drag=scene.physics.drag, E_f_sim=scene.network.fibre_modulus) for r in ok]
+        for key, what in (("G0_over_nu_omega_star", "fit crossing"), ("G0_over_nu_omega_star_rise", "G' = 1.5 G0")):
+            v = np.array([f[key] for f in fits], float)
+            v = v[np.isfinite(v) & (v > 0)]
+            if v.size:
+                gm, se = np.exp(np.log(v).mean()), np.log(v).std(ddof=1) / np.sqrt(v.size) if v.size > 1 else np.nan
+                rows.append((f"G0 / (nu w*), w* = {what}", mcs, -1, float(gm),
+                             f"geometric mean of {v.size} members, x/ {np.exp(1.96 * se):.3g} (95 %); median "
+                             f"{np.median(v):.4g}; paper {fits[0]['paper_G0_over_nu_omega_star']:.4g}"))
+        nd = int(np.nansum([f["omega_star_disagree"] for f in fits]))
+        rows.append(("w* two ways differ > 2x", mcs, -1, nd, f"{nd} of {len(ok)} members"))
+        for key in ("G0_over_G_aff", "G0_Pa", "omega_star_rad_per_s", "delta", "Gamma0",
+                    "E_f_for_paper_G0_Pa", "E_f_for_paper_omega_star_Pa"):
+            v = np.array([f[key] for f in fits], float)
+            v = v[np.isfinite(v)]
+            if v.size:
+                q = np.percentile(v, [16, 50, 84])
+                rows.append((key, mcs, -1, float(q[1]), f"median of {v.size}; 16-84 %: {q[0]:.4g} .. {q[2]:.4g}"))
+    ages = sorted({m for (_, m) in g})
+    if len(ages) >= 2:
+        early, late = ages[0], ages[-1]
+        seeds = sorted({r.seed for r in results})
+        by = {(r.seed, r.mcs): r for r in results if r.ok}
+        for key, lab in (("G_aff", "G0/G_aff"), ("one", "G0")):
+            val = lambda s, t: (by[(s, t)].G0 / (by[(s, t)].G_aff if key == "G_aff" else 1.0)  # noqa: E731
+                                if (s, t) in by else np.nan)
+            sv = softening_verdict([val(s, early) for s in seeds], [val(s, late) for s in seeds])
+            rows.append((f"softens with age ({lab}({late}) / {lab}({early}))", late, int(sv.softens), sv.ratio,
+                         f"{sv.verdict}: ratio {sv.ratio:.3g}, 95 % interval [{sv.low:.3g}, {sv.high:.3g}], "
+                         f"n = {sv.n} paired seeds"))
+    return rows
+
+
+def _write_verdicts(out, results, scene, L):
+    import csv
+    import io
+
+    from nonaffine.io.atomic import atomic_write_text
+
+    buf = io.StringIO()
+    buf.write(f"# issue 13 verdicts (src/nonaffine/verdicts.py), peptide gels, xi = {XI:g}, L = {L}, "
+              f"mapping: {scene.network.mapping_summary() or 'contact'}\n"
+              "# holds: 1 yes, 0 no, -1 a number, not a claim; value: the slow weight, the ratio or the median\n")
+    w = csv.writer(buf)
+    w.writerow(["claim", "mcs", "holds", "value", "detail"])
+    for row in verdict_rows(results, scene):
+        w.writerow([row[0], row[1], row[2], f"{row[3]:.6g}", row[4]])
+    path = Path(out) / "fig2_verdicts.csv"
+    atomic_write_text(path, buf.getvalue())
+    for line in buf.getvalue().splitlines()[3:]:
+        print(line, file=sys.stderr)
+    return path
 
 
 def _plot(path, curves, strip):

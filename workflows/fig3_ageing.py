@@ -35,9 +35,9 @@ TITLES = {"G0_over_G_aff": "plateau", "omega_star_rad_per_s": "threshold", "Gamm
 
 def ageing_table(args):
     """Run (or reuse) the ageing ensemble; returns (fits columns with t_xi, member results)."""
-    cfg = GRIDS[C.mode_of(args)]
+    cfg, tag = C.sized(args, GRIDS[C.mode_of(args)])
     text = C.peptide_scene(cfg["size"], cfg["xi"], cfg["times"], cfg["seeds"], n_omega=cfg["n_omega"])
-    scene, res = C.run(args, f"ageing_{C.mode_of(args)}", text)
+    scene, res = C.run(args, f"ageing_{C.mode_of(args)}{tag}", text)
     from nonaffine.aggregate import FIT_NAMES, groups, member_fits
 
     cols = {k: [] for k in ("xi", "mcs", "t_xi", "n_members", "n_failed")}
@@ -68,8 +68,9 @@ def main(argv=None) -> int:
     p = C.parser(__doc__.splitlines()[0])
     p.add_argument("--xi0", type=float, default=5.0, help="reference anisotropy of t_xi (default 5)")
     args = p.parse_args(argv)
-    cols, _, cfg = ageing_table(args)
+    cols, results, cfg = ageing_table(args)
     out = Path(args.out)
+    print(_write_verdicts(out, results, cfg, args.xi0))
     csv = C.write_csv(out / "fig3_ageing.csv", cols, [
         C.units_line(), f"peptide gels, theta = 0.525, L = {cfg['size']}, rigid part, balanced drive; "
         f"t_xi = mcs exp(-(xi - {args.xi0:g})); mean, std and 16/50/84 % quantiles (q16, q50, q84) over "
@@ -105,6 +106,75 @@ def main(argv=None) -> int:
     print(csv)
     print(png)
     return 0
+
+
+def collapse_test(results, name: str, xi0: float) -> list:
+    """Does ln(name) of the (xi, t) means fall on one curve of ln t_xi, and not of ln t?
+
+    Per point the mean of ln(value) over its members and its standard error; three least-squares
+    models weighted by 1/se^2: a common quadratic in ln t (the curves coincide unrescaled), a
+    common quadratic in ln t_xi (the paper's collapse), and a line in ln t per xi (the noise
+    reference). Returns rows (model, chi2, dof, p). The collapse is reproduced when the t_xi model
+    fits (p > 0.05) and the unrescaled one does not (p < 0.05); when both fit, the data cannot
+    tell them apart (too little ageing or too much scatter)."""
+    from scipy import stats
+
+    from nonaffine.aggregate import groups, member_fits
+
+    X, T, Y, S = [], [], [], []
+    for (xi, mcs), members in groups(results).items():
+        v = np.array([member_fits(r, C.UNITS)[name] for r in members if r.ok], float)
+        v = np.log(v[np.isfinite(v) & (v > 0)])
+        if v.size >= 3:
+            X.append(xi), T.append(mcs), Y.append(v.mean()), S.append(v.std(ddof=1) / np.sqrt(v.size))
+    X, T, Y, S = (np.asarray(a, float) for a in (X, T, Y, S))
+    rows = []
+    if Y.size < 5:
+        return rows
+    lt, lx = np.log(T), np.log(T) - (X - xi0)
+
+    def chi2(A):
+        Aw, yw = A / S[:, None], Y / S
+        coef, *_ = np.linalg.lstsq(Aw, yw, rcond=None)
+        c2 = float(((Aw @ coef - yw) ** 2).sum())
+        dof = Y.size - A.shape[1]
+        return c2, dof, float(stats.chi2.sf(c2, dof)) if dof > 0 else float("nan")
+
+    rows.append(("one curve of ln t (no rescaling)", *chi2(np.c_[np.ones_like(lt), lt, lt ** 2])))
+    rows.append(("one curve of ln t_xi (collapse)", *chi2(np.c_[np.ones_like(lx), lx, lx ** 2])))
+    xs = np.unique(X)
+    A = np.hstack([np.c_[(X == x).astype(float), (X == x) * lt] for x in xs])
+    rows.append(("a line in ln t per xi (reference)", *chi2(A)))
+    return rows
+
+
+def _write_verdicts(out, results, cfg, xi0):
+    """fig3_verdicts.csv: softening per xi (paired seeds, verdicts.softening_verdict between the
+    first and last age) and the collapse test of G0/G_aff and w*."""
+    from nonaffine.aggregate import groups
+    from nonaffine.io.atomic import atomic_write_text
+    from nonaffine.verdicts import softening_verdict
+
+    lines = [f"# issue 13 verdicts on the ageing grid, L = {cfg['size']}, xi0 = {xi0:g}",
+             "kind,quantity,xi_or_model,value,low,high,n_or_dof,p,detail"]
+    g = groups(results)
+    ages = sorted({m for (_, m) in g})
+    by = {(r.xi, r.seed, r.mcs): r for r in results if r.ok}
+    for xi in sorted({x for (x, _) in g}):
+        seeds = sorted({r.seed for r in results if r.xi == xi})
+        for key in ("G0_over_G_aff", "omega_star"):
+            def val(s, t):
+                r = by.get((xi, s, t))
+                return np.nan if r is None else (r.G0 / r.G_aff if key == "G0_over_G_aff" else r.omega_star)
+            sv = softening_verdict([val(s, ages[0]) for s in seeds], [val(s, ages[-1]) for s in seeds])
+            lines.append(f"ratio {ages[-1]}/{ages[0]},{key},{xi:g},{sv.ratio:.5g},{sv.low:.5g},{sv.high:.5g},"
+                         f"{sv.n},,{sv.verdict} (paired seeds; 95 % t interval of the mean log ratio)")
+    for key in ("G0_over_G_aff", "omega_star"):
+        for model, c2, dof, p in collapse_test(results, key, xi0):
+            lines.append(f"collapse,{key},{model},{c2:.5g},,,{dof},{p:.4g},chi2 of the (xi, t) means of ln {key}")
+    path = Path(out) / "fig3_verdicts.csv"
+    atomic_write_text(path, "\n".join(lines) + "\n")
+    return path
 
 
 if __name__ == "__main__":

@@ -52,7 +52,7 @@ def _grid(law, seed=3):
             for s in range(10):
                 g0 = np.exp(law(xi, np.log(t)) + 0.3 * rng.standard_normal())
                 out.append(MemberResult(key=f"{xi}{t}{s}", fingerprint="f", xi=xi, mcs=t, seed=s, ok=True,
-                                        G0=g0, G_aff=1.0, omega_star=1.0, omega_star_rise=1.0))
+                                        G0=g0, G_aff=1.0, omega_star=np.exp(1.5 * law(xi, np.log(t))), omega_star_rise=1.0))
     return out
 
 
@@ -70,3 +70,13 @@ def test_collapse_test_tells_a_t_xi_law_from_a_t_law(law, collapses):
         assert p_x > 0.01 and p_t < 1e-6
     else:
         assert p_t > 0.01 and p_x < 1e-6
+
+
+def test_fig3_verdicts_file_has_ratios_collapse_and_the_fig4_exponent(tmp_path):
+    F = _mod("fig3_ageing")
+    text = F._write_verdicts(tmp_path, _grid(lambda xi, lt: -0.4 * (lt - (xi - 5.0))), {"size": 128}, 5.0).read_text()
+    rows = [ln.split(",") for ln in text.splitlines()[2:]]
+    ratios = [r for r in rows if r[0].startswith("ratio") and r[1] == "G0_over_G_aff"]
+    assert len(ratios) == 4 and all(r[-1].startswith("softens") for r in ratios)  # e^(-0.4 ln 64) = 0.19
+    (expo,) = [r for r in rows if r[0] == "exponent"]
+    assert float(expo[4]) < 2 / 3 < float(expo[5])  # ln G0 = (2/3) ln w* + noise (noise in G0 only)

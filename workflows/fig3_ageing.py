@@ -128,6 +128,8 @@ def collapse_test(results, name: str, xi0: float) -> list:
         if v.size >= 3:
             X.append(xi), T.append(mcs), Y.append(v.mean()), S.append(v.std(ddof=1) / np.sqrt(v.size))
     X, T, Y, S = (np.asarray(a, float) for a in (X, T, Y, S))
+    keep = np.isfinite(S) & (S > 0)  # a point whose members all agree has no error to weigh by
+    X, T, Y, S = X[keep], T[keep], Y[keep], S[keep]
     rows = []
     if Y.size < 5:
         return rows
@@ -149,9 +151,11 @@ def collapse_test(results, name: str, xi0: float) -> list:
 
 
 def _write_verdicts(out, results, cfg, xi0):
-    """fig3_verdicts.csv: softening per xi (paired seeds, verdicts.softening_verdict between the
-    first and last age) and the collapse test of G0/G_aff and w*."""
-    from nonaffine.aggregate import groups
+    """fig3_verdicts.csv: per xi the paired ratio last age / first age of G0/G_aff, w*, Gamma0 and
+    tau_m (verdicts.softening_verdict: "softens" = the 95 % interval below 1, "stiffens" above;
+    for Gamma0 the paper's claim is a rise, i.e. "stiffens" in that column's wording), and the
+    collapse test of G0/G_aff, w* and Gamma0."""
+    from nonaffine.aggregate import groups, member_fits
     from nonaffine.io.atomic import atomic_write_text
     from nonaffine.verdicts import softening_verdict
 
@@ -162,16 +166,25 @@ def _write_verdicts(out, results, cfg, xi0):
     by = {(r.xi, r.seed, r.mcs): r for r in results if r.ok}
     for xi in sorted({x for (x, _) in g}):
         seeds = sorted({r.seed for r in results if r.xi == xi})
-        for key in ("G0_over_G_aff", "omega_star"):
+        for key in ("G0_over_G_aff", "omega_star", "Gamma0", "tau_m"):
             def val(s, t):
                 r = by.get((xi, s, t))
-                return np.nan if r is None else (r.G0 / r.G_aff if key == "G0_over_G_aff" else r.omega_star)
+                return np.nan if r is None else member_fits(r, C.UNITS)[key]
             sv = softening_verdict([val(s, ages[0]) for s in seeds], [val(s, ages[-1]) for s in seeds])
             lines.append(f"ratio {ages[-1]}/{ages[0]},{key},{xi:g},{sv.ratio:.5g},{sv.low:.5g},{sv.high:.5g},"
                          f"{sv.n},,{sv.verdict} (paired seeds; 95 % t interval of the mean log ratio)")
-    for key in ("G0_over_G_aff", "omega_star"):
+    for key in ("G0_over_G_aff", "omega_star", "Gamma0"):
         for model, c2, dof, p in collapse_test(results, key, xi0):
             lines.append(f"collapse,{key},{model},{c2:.5g},,,{dof},{p:.4g},chi2 of the (xi, t) means of ln {key}")
+    ok = [r for r in results if r.ok and r.G0 > 0 and np.isfinite(r.omega_star) and r.omega_star > 0]
+    if len(ok) >= 4 and np.ptp([r.omega_star for r in ok]) > 0:  # Fig. 4: ln(G0/G_aff) against ln w* over the members, OLS slope and its 95 % t interval
+        from scipy import stats
+
+        fit = stats.linregress(np.log([r.omega_star for r in ok]), np.log([r.G0 / r.G_aff for r in ok]))
+        half = float(stats.t.ppf(0.975, len(ok) - 2)) * fit.stderr
+        lines.append(f"exponent,G0_over_G_aff vs omega_star,members,{fit.slope:.5g},{fit.slope - half:.5g},"
+                     f"{fit.slope + half:.5g},{len(ok)},{fit.pvalue:.4g},OLS slope of ln G0/G_aff on ln w* over "
+                     "members (95 % t interval; members of one seed are not independent across ages); paper 2/3")
     path = Path(out) / "fig3_verdicts.csv"
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path

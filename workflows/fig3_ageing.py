@@ -170,9 +170,11 @@ def _write_verdicts(out, results, cfg, xi0):
             def val(s, t):
                 r = by.get((xi, s, t))
                 return np.nan if r is None else member_fits(r, C.UNITS)[key]
-            sv = softening_verdict([val(s, ages[0]) for s in seeds], [val(s, ages[-1]) for s in seeds])
+            # the interval also below the criterion's 10 seeds (from 3), labelled as such, never a verdict
+            sv = softening_verdict([val(s, ages[0]) for s in seeds], [val(s, ages[-1]) for s in seeds], min_seeds=3)
+            word = sv.verdict if sv.n >= 10 else f"no verdict: {sv.n} paired seeds < 10 (interval indicative: {sv.verdict})"
             lines.append(f"ratio {ages[-1]}/{ages[0]},{key},{xi:g},{sv.ratio:.5g},{sv.low:.5g},{sv.high:.5g},"
-                         f"{sv.n},,{sv.verdict} (paired seeds; 95 % t interval of the mean log ratio)")
+                         f"{sv.n},,{word} (paired seeds; 95 % t interval of the mean log ratio)")
     for key in ("G0_over_G_aff", "omega_star", "Gamma0"):
         for model, c2, dof, p in collapse_test(results, key, xi0):
             lines.append(f"collapse,{key},{model},{c2:.5g},,,{dof},{p:.4g},chi2 of the (xi, t) means of ln {key}")

@@ -7,7 +7,9 @@ the uniform-strip control (a perfect triangular strip of the same height: G* = m
 Figures: the median over the seeds and the 16-84 % quantile band of the members (the CSVs keep mean and std).
 
     python workflows/fig2_spectra.py --quick      # 40 x 40, 6 seeds (about a minute here)
-    python workflows/fig2_spectra.py              # the paper's 256 x 256, 25 seeds (not run here)
+    python workflows/fig2_spectra.py              # the paper's 256 x 256, 25 seeds
+    python workflows/fig2_spectra.py --seeds 10 --mapping fibre --crosslink welded --bundle decoupled
+                                                  # 256 x 256, 10 seeds: docs/comparison.md 'At the paper's size'
 
 Writes into --out (default workflows/out): fig2_spectra.png, fig2_slopes.png (local exponent of
 G', gels beside the uniform strip) and the CSVs behind them,

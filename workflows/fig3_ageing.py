@@ -5,7 +5,11 @@ rescaled time t_xi = t exp(-(xi - xi0)) (xi0 = --xi0, default 5): median over se
 16-84 % of the members (the CSV has mean, std and these quantiles).
 
     python workflows/fig3_ageing.py --quick    # 32 x 32, xi 5, 7.5, 10, t = 4^5..4^8, 4 seeds
-    python workflows/fig3_ageing.py            # 256 x 256, t = 4^6..4^9, 25 seeds (not run here)
+    python workflows/fig3_ageing.py            # 256 x 256, t = 4^6..4^9, 25 seeds
+    python workflows/fig3_ageing.py --size 128 --seeds 5 --mapping fibre --crosslink welded --bundle decoupled
+                                               # the grid at 128 x 128 (docs/comparison.md 'At the paper's size')
+
+Also writes fig3_verdicts.csv: paired last/first-age ratios per xi, the t_xi collapse test, the Fig. 4 exponent.
 
 Writes fig3_ageing.png and fig3_ageing.csv into --out (default workflows/out), in experimental
 units (E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s); G0 normalised by G_aff. The ensemble is shared

@@ -437,14 +437,21 @@ def _info_attrs(i) -> dict:
     return {f"info_{k}": v for k, v in info.items()}
 
 
-def _write_bulk_spectra(g, s, U, units) -> None:
-    """``/spectra`` of the affine-solvent protocol (docs/outputs.md)."""
+def _write_moduli(g, s, U):
+    """omega, G', G'' and both over G_aff (G_A under the bulk protocol), common to both protocols;
+    returns the (modulus, dimensionless) unit labels."""
     mod, one = U["modulus"], U["one"]
     _ds(g, "omega", s.omega_w, U["omega"], float)
     _ds(g, "G_storage", s.G_storage_w, mod, float)
     _ds(g, "G_loss", s.G_loss_w, mod, float)
     _ds(g, "G_storage_over_G_aff", s.G_storage_w / s.G_aff, one, float)
     _ds(g, "G_loss_over_G_aff", s.G_loss_w / s.G_aff, one, float)
+    return mod, one
+
+
+def _write_bulk_spectra(g, s, U, units) -> None:
+    """``/spectra`` of the affine-solvent protocol (docs/outputs.md)."""
+    mod, one = _write_moduli(g, s, U)
     _ds(g, "nonaffinity_bulk", s.nonaffinity_bulk_w, one, float)
     _ds(g, "error_estimate", s.error_w, one, float)
     if units is not None:
@@ -470,12 +477,7 @@ def _write_bulk_spectra(g, s, U, units) -> None:
 def _write_spectra(g, s, U, units) -> None:
     if protocol_of(s) == "affine-solvent":
         return _write_bulk_spectra(g, s, U, units)
-    mod, one = U["modulus"], U["one"]
-    _ds(g, "omega", s.omega_w, U["omega"], float)
-    _ds(g, "G_storage", s.G_storage_w, mod, float)
-    _ds(g, "G_loss", s.G_loss_w, mod, float)
-    _ds(g, "G_storage_over_G_aff", s.G_storage_w / s.G_aff, one, float)
-    _ds(g, "G_loss_over_G_aff", s.G_loss_w / s.G_aff, one, float)
+    mod, one = _write_moduli(g, s, U)
     _ds(g, "gamma_complex", s.gamma_w, one, complex)
     if s.nonaffinity_w is not None:
         _ds(g, "nonaffinity", s.nonaffinity_w, one, float)

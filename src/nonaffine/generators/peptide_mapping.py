@@ -275,17 +275,8 @@ def snapshot_to_network(snap: LatticeSnapshot, E_f: float = 1.0, *, lateral_rati
             raise NetworkError(
                 f"after pruning dangling parts no block spans the box from bottom to top "
                 f"(L={L}, t={snap.mcs} MCS, xi={snap.xi:g})")
-    node_of = -np.ones(L * L, np.int64)
-    node_of[site_n] = np.arange(site_n.size)
-
-    keep = (node_of[a_q] >= 0) & (node_of[b_q] >= 0)
-    i_b, j_b, hb_b = node_of[a_q[keep]], node_of[b_q[keep]], hb_q[keep]
-    k_b = np.where(hb_b, E_f, lateral_ratio * E_f)
-
     # triplets: centre j with hydrogen bonds to j - e_o and j + e_o (not across the cut)
-    minus_t, centre_t, plus_t = _triplet_sites(orient, cut_y=True)
-    kt = (node_of[minus_t] >= 0) & (node_of[centre_t] >= 0) & (node_of[plus_t] >= 0)
-    i_t, j_t, k_t = node_of[minus_t[kt]], node_of[centre_t[kt]], node_of[plus_t[kt]]
+    i_b, j_b, k_b, i_t, j_t, k_t = _bonds_and_triplets(orient, site_n, a_q, b_q, hb_q, True, E_f, lateral_ratio)
 
     iy, ix = np.divmod(site_n, L)
     o_n = flat[site_n].astype(np.int64)

@@ -30,6 +30,23 @@ def test_size_and_seeds_override_the_mode_and_name_the_folder_by_size_only():
     assert cfg == {"size": 256, "seeds": 3} and tag == ""  # more seeds later resume the same store
 
 
+@pytest.mark.parametrize("kernel,suffix", [(None, ""), ("metropolis", ""), ("rejection-free", "_rf")])
+def test_kernel_option_reaches_the_scene_and_gets_its_own_store(tmp_path, monkeypatch, kernel, suffix):
+    C = _mod("_common")
+    seen = {}
+
+    def fake_run_ensemble(scene, out, **kw):
+        seen["scene"], seen["out"] = scene, out
+        return None
+
+    monkeypatch.setattr(C, "run_ensemble", fake_run_ensemble)
+    argv = ["--out", str(tmp_path), "--serial"] + (["--kernel", kernel] if kernel else [])
+    args = C.parser("x").parse_args(argv)
+    C.run(args, "fig", C.peptide_scene(8, [10.0], [16], 1))
+    assert seen["scene"].network.kernel == (kernel or "metropolis")
+    assert seen["out"].name == f"ensemble_fig{suffix}"
+
+
 def test_binned_taus_give_back_the_histogram_counts():
     F = _mod("fig2_spectra")
     edges = np.logspace(-2, 2, 41)

@@ -58,6 +58,10 @@ def parser(description: str) -> argparse.ArgumentParser:
     m.add_argument("--crosslink-bending", type=float, metavar="C_X", help="fibre mapping, elastic crosslinks")
     m.add_argument("--bundle", choices=("coupled", "decoupled"), help="fibre mapping [coupled]")
     m.add_argument("--dangling", choices=("keep", "trim"), help="fibre mapping [keep]")
+    p.add_argument("--kernel", choices=("metropolis", "rejection-free"), default="metropolis",
+                   help="peptide Monte Carlo kernel (docs/peptide_model.md, 4b): the same process in "
+                        "distribution, other snapshots per seed; rejection-free is ~4x faster at "
+                        "t >= 4^8 (own ensemble folder, suffix _rf) [metropolis]")
     return p
 
 
@@ -129,6 +133,9 @@ def run(args, name: str, text: str):
     """Run (or resume) the ensemble ``name`` under ``args.out``; returns (scene, EnsembleRun)."""
     from nonaffine.errors import SceneError
 
+    if getattr(args, "kernel", "metropolis") != "metropolis":  # own store: members differ per seed
+        text = text.replace('source = "peptide"\n', f'source = "peptide"\nkernel = "{args.kernel}"\n', 1)
+        name += "_rf"
     lines, tag = mapping_lines(args)
     if lines:  # the mapping replaces the contact mapping's pruning (the fibre mapping has none)
         text = text.replace("prune = true\n", lines if "fibre" in lines else "prune = true\n" + lines, 1)

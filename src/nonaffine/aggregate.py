@@ -162,7 +162,8 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
         "(fit crossing); k_for_paper_G0_N_per_m = E_f 2a (one contact / one layer of a fibre)",
         "n_with_tau_m: members with an interior peak; tau_m_of_mean_density: main_peak of the group's "
         "mean density (NaN where none); n_floppy, n_floppy_kappa0: floppy modes (translations "
-        "included) with bending and at kappa = 0 (NaN where not counted: KPM members, kappa0 off)"]))
+        "included) with bending and at kappa = 0 (NaN where not counted: kappa0 off; sparse members count "
+        "them by inertia, spectral_density.count_floppy)"]))
     if curves:
         cat = lambda d: {k: np.concatenate(v) for k, v in d.items()}  # noqa: E731
         files.append(out_dir / "ensemble_spectra.csv")

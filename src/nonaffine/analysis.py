@@ -28,7 +28,7 @@ from . import observables as obs
 from .problem import ResponseProblem, boundary_problem, bulk_problem
 from .solvers import SOLVERS, modal, partial, pencil
 from .solvers.policy import Needs, Route, choose_route
-from .solvers.spectral_density import Density, relaxation_time_density
+from .solvers.spectral_density import Density, count_floppy, relaxation_time_density
 
 PENCIL_NOTE = "pencil (H, Z), eigenvalue = zeta / tau"
 
@@ -48,7 +48,9 @@ class Analysis:
     density : Density or None        the KPM relaxation-time density (slowest route)
     distribution : Histogram or None P(log10 tau), fraction of non-floppy modes per decade
     kappa0_tau_a : (M,) or None      relaxation times with bending off (dense kappa = 0 control)
-    kappa0_density : Density or None the same by KPM (sparse control)
+    kappa0_density : Density or None the same by KPM (sparse control): its floppy modes counted
+                                     exactly (``kappa0_density.floppy_count``, inertia) and
+                                     removed from the moments, so it holds the non-floppy ones
     basis : ModalBasis, PencilBasis or None   the dense decomposition, reusable
     U_picture_d : (n,) complex or None        U at ``picture_omega`` (not in the spectra)
     timings : dict                   seconds per stage
@@ -266,8 +268,9 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
             p0 = replace(problem, H=H0)
             b0 = _decompose(p0, H0, replace(route, vectors=False), balanced)
             tau0 = obs.relaxation_times(b0.lambda_a, drag)
-        else:
-            dens0 = relaxation_time_density(H0, drag, edges=tau_edges, n_bins=n_bins)
+        else:  # floppy modes counted by inertia, their delta at lambda = 0 removed before the kernel
+            dens0 = relaxation_time_density(H0, drag, edges=tau_edges, n_bins=n_bins,
+                                            floppy=count_floppy(H0, floppy_tol=floppy_tol))
         timings["kappa0"] = time.perf_counter() - t
     return Analysis(problem=problem, route=route, spectra=spectra, modes=modes, modes_complete=complete,
                     slow=slow, density=dens, distribution=hist, kappa0_tau_a=tau0, kappa0_density=dens0,

@@ -16,7 +16,10 @@
   ``solvers.policy.ENSEMBLE_DENSE_MAX_DOF`` take the sparse one: the spectra by the scene's
   solver, the histogram by KPM with the slowest ``ENSEMBLE_SLOW_MODES`` modes exact (their IPR
   only); the kappa = 0 histogram
-  there is KPM alone, which puts the floppy modes into the longest bins (known limit).
+  there is KPM with its floppy modes counted exactly (Sylvester inertia, the floppy rule of
+  docs/conventions.md) and their delta at lambda = 0 removed from the moments
+  (:mod:`nonaffine.solvers.spectral_density`), so it holds only the non-floppy modes, as the
+  dense route's does, and ``n_floppy_kappa0`` is counted on every member.
 - Output folder: ``DIR`` is locked for the whole run and its aggregates (with ``scene.toml``)
   are an output set committed whole at the end (:mod:`nonaffine.outputset`,
   docs/output_folders.md); the member store below is not part of the set.
@@ -52,8 +55,9 @@ from .errors import SceneError, InputError, NonaffineError
 from .io.atomic import atomic_path, atomic_write_text
 from .scene import Scene
 
-FORMAT_VERSION = 3  # 2: tau_m is the interior maximum (observables.main_peak), NaN where none;
-# 3: tau_m the fast interior peak, the second w* (G' = 1.5 G0), floppy counts, the mapping
+FORMAT_VERSION = 4  # 2: tau_m is the interior maximum (observables.main_peak), NaN where none;
+# 3: tau_m the fast interior peak, the second w* (G' = 1.5 G0), floppy counts, the mapping;
+# 4: sparse members' kappa = 0 control counts its floppy modes and leaves them out of the KPM histogram
 
 
 # ------------------------------------------------------------------------------------ members
@@ -106,7 +110,7 @@ class MemberResult:
     ``omega_star_rise``: the frequency where G' = 1.5 G0 (:func:`nonaffine.verdicts.omega_at_rise`),
     beside ``omega_star`` (the fit crossing). ``n_floppy``, ``n_floppy_kappa0``: floppy modes
     (the two translations included) with bending and with bending off, NaN where not counted
-    (the kappa = 0 control by KPM, or kappa0 off). ``mapping``: the peptide mapping and its
+    (kappa0 off). ``mapping``: the peptide mapping and its
     parameters (:meth:`nonaffine.scene.NetworkSpec.mapping_summary`), "" for other sources.
     """
 
@@ -214,8 +218,12 @@ def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
     fit = spectra.fit()
     hist = obs.Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), relax, "")
     n_floppy = modes.n_floppy if (a.modes_complete or (~modes.floppy_a).any()) else float("nan")
-    n_floppy0 = (int(np.count_nonzero(~np.isfinite(a.kappa0_tau_a))) if a.kappa0_tau_a is not None
-                 else float("nan"))  # KPM (sparse members) does not count floppy modes
+    if a.kappa0_tau_a is not None:  # dense: tau = inf for the floppy modes
+        n_floppy0 = int(np.count_nonzero(~np.isfinite(a.kappa0_tau_a)))
+    elif a.kappa0_density is not None:  # sparse: counted by inertia (spectral_density.count_floppy)
+        n_floppy0 = a.kappa0_density.n_floppy
+    else:
+        n_floppy0 = float("nan")
     return MemberResult(
         ok=True, n_nodes=net.n_nodes, n_bonds=net.n_bonds, n_top=int(net.top_n.size),
         n_bottom=int(net.bottom_n.size), G_aff=spectra.G_aff, G0=fit.G0, Gamma0=fit.Gamma0,

@@ -17,6 +17,16 @@ long relaxation times are. So the slowest modes (from :mod:`.partial`) are count
 N(lambda) = K_below(lambda) for lambda <= lambda_cut (the largest slow eigenvalue), and above it
 N(lambda) = K_cut + N_kpm(lambda) - N_kpm(lambda_cut): the floppy cluster never enters.
 
+Without slow modes (the kappa = 0 control, where bending-off makes a third of the fibre
+mapping's modes floppy, far too many for :func:`.partial.floppy_space`) the floppy modes are
+counted exactly by Sylvester's law of inertia (:func:`count_floppy`: negative pivots of the
+LDL^T of H - s I, with s from the project's floppy rule, :mod:`.floppy`), and their delta at
+lambda = 0 is removed from the moments before the kernel: n_f eigenvalues at lambda = 0 sit at
+x = -1, where T_k(-1) = (-1)^k, so mu_k -> mu_k - (n_f / n) (-1)^k (:func:`remove_zero_modes`).
+Left alone, the Jackson kernel smears that delta into a hump over the slowest decades (measured
+on the L = 256 fibre gels: 1e-9 to 1e-3 s). What is left of it is the stochastic error of the
+floppy part's Hutchinson trace, about sqrt(2 n_f / n_vectors) modes.
+
 Letters: d degree of freedom, v random vector, k moment, e bin edge.
 """
 
@@ -28,9 +38,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import SolverError
 from ..histogram import Histogram, log_bins
 from ..threads import in_stage
-from .partial import PartialModes, largest_eigenvalue
+from .floppy import GAP_RATIO, ROUNDOFF_SPREAD, roundoff_level
+from .partial import PartialModes, count_below, largest_eigenvalue
 
 
 @dataclass(frozen=True)
@@ -82,6 +94,107 @@ def chebyshev_moments(H, *, n_moments: int = 400, n_vectors: int = 24, lambda_ma
     return ChebyshevMoments(mu_k=mu, centre=c, n=n, n_vectors=n_vectors, seconds=time.perf_counter() - t0)
 
 
+def remove_zero_modes(moments: ChebyshevMoments, n_zero: int) -> ChebyshevMoments:
+    """The moments without ``n_zero`` eigenvalues at lambda = 0 (x = -1, T_k(-1) = (-1)^k).
+
+    Exact for eigenvalues exactly 0; a floppy eigenvalue |lambda| <= tol lambda_max sits at
+    theta = pi - O(sqrt(tol)) instead of pi, far inside the kernel's resolution pi / M for the
+    thresholds of :mod:`.floppy` (tol <= 1e-7 gives sqrt(2 tol) = 4.5e-4 against pi / 400 = 8e-3).
+    """
+    n_zero = int(n_zero)
+    if not 0 <= n_zero <= moments.n:
+        raise ValueError(f"n_zero must be in 0..{moments.n}, got {n_zero}")
+    k = np.arange(moments.mu_k.size)
+    mu = moments.mu_k - (n_zero / moments.n) * np.where(k % 2 == 0, 1.0, -1.0)
+    return ChebyshevMoments(mu_k=mu, centre=moments.centre, n=moments.n, n_vectors=moments.n_vectors,
+                            seconds=moments.seconds)
+
+
+@dataclass(frozen=True)
+class FloppyCount:
+    """The exact number of floppy modes of H by inertia counts (:func:`count_floppy`).
+
+    ``n_floppy`` eigenvalues |lambda| <= ``floppy_tol`` lambda_max (relative ``floppy_tol``, the
+    project's rule: docs/conventions.md "Modes"); ``ladder`` the counts N(s) of eigenvalues below
+    s = f r lambda_max, r = n eps, as ((f, N), ...): flat where the spectrum has its gap.
+    """
+
+    n_floppy: int
+    floppy_tol: float
+    lambda_max: float
+    ladder: tuple
+    seconds: float
+
+
+LADDER = (1.0, ROUNDOFF_SPREAD, 100.0, ROUNDOFF_SPREAD * GAP_RATIO / 10, ROUNDOFF_SPREAD * GAP_RATIO)
+
+
+def _count(H, s: float) -> int:
+    """count_below at s, nudged by 1e-3 relative if a pivot is exactly zero; SolverError if the
+    factorisation fails twice."""
+    for f in (1.0, 1.001, 0.999):
+        c = count_below(H, s * f)
+        if c is not None:
+            return c
+    raise SolverError(f"inertia count at s = {s:.3e} failed (singular or non-finite LDL^T pivots)")
+
+
+@in_stage("sparse")
+def count_floppy(H, *, lambda_max: float | None = None, floppy_tol: float | None = None) -> FloppyCount:
+    """The floppy modes of the symmetric positive semi-definite H, counted exactly by
+    Sylvester's law of inertia, with the threshold of :func:`.floppy.floppy_threshold`.
+
+    N(s) = the number of eigenvalues below s = the negative pivots of the LDL^T of H - s I
+    (:func:`.partial.count_below`). With r = n eps (the round-off level), the rule of
+    :func:`.floppy.floppy_threshold` reads in counts (ROUNDOFF_SPREAD = 10, GAP_RATIO = 1e3):
+
+    * N(10 r) = N(r): no eigenvalue in (r, 10 r], tol = r, n_f = N(r);
+    * otherwise the largest eigenvalue lo <= 10 r is round-off if the next one is >= 1e3 lo:
+      certainly when N(1e4 r) = N(10 r) (then n_f = N(10 r), and tol, the middle of the gap,
+      is reported as 10 r, its lower bound); certainly not when N(1e3 r) > N(10 r) (n_f = N(r));
+      in between, lo is located by bisection of the counts in (r, 10 r] to 2 % and the gap
+      tested at 1e3 lo.
+
+    An explicit ``floppy_tol`` is used as given: n_f = N(floppy_tol lambda_max). The counts of
+    the ladder must not decrease (SolverError otherwise: the unpivoted LDL^T was inaccurate).
+    Cost: about six sparse LDL^T factorisations (0.01 s at 5,000 dof in 2D).
+    """
+    import time
+
+    t0 = time.perf_counter()
+    n = H.shape[0]
+    lam_max = largest_eigenvalue(H) if lambda_max is None else float(lambda_max)
+    r = roundoff_level(n)
+    if floppy_tol is not None:
+        tol = float(floppy_tol)
+        c = _count(H, tol * lam_max)
+        return FloppyCount(c, tol, lam_max, ((tol / r, c),), time.perf_counter() - t0)
+    ladder = tuple((f, _count(H, f * r * lam_max)) for f in LADDER)
+    counts = [c for _, c in ladder]
+    if any(b < a for a, b in zip(counts[:-1], counts[1:])):
+        raise SolverError(f"inertia counts decrease with the shift ({ladder}): the LDL^T is not reliable here")
+    N = dict(ladder)
+    lo_f, hi_f = 1.0, ROUNDOFF_SPREAD
+    if N[ROUNDOFF_SPREAD] == N[1.0]:
+        n_f, tol = N[1.0], r
+    elif N[ROUNDOFF_SPREAD * GAP_RATIO] == N[ROUNDOFF_SPREAD]:
+        n_f, tol = N[ROUNDOFF_SPREAD], ROUNDOFF_SPREAD * r
+    elif N[ROUNDOFF_SPREAD * GAP_RATIO / 10] > N[ROUNDOFF_SPREAD]:
+        n_f, tol = N[1.0], r
+    else:  # lo in (r, 10 r]: bisect in log to a factor 1.02, then test the gap above it
+        target = N[ROUNDOFF_SPREAD]
+        while hi_f / lo_f > 1.02:
+            mid = np.sqrt(lo_f * hi_f)
+            if _count(H, mid * r * lam_max) >= target:
+                hi_f = mid
+            else:
+                lo_f = mid
+        lo = np.sqrt(lo_f * hi_f)
+        gap = _count(H, GAP_RATIO * lo * r * lam_max) == target
+        n_f, tol = (target, hi_f * r) if gap else (N[1.0], r)
+    return FloppyCount(int(n_f), float(tol), lam_max, ladder, time.perf_counter() - t0)
+
+
 def kpm_count_below(moments: ChebyshevMoments, lam_x) -> np.ndarray:
     """Estimated number of eigenvalues below each lambda in ``lam_x`` (Jackson-damped)."""
     x = np.clip((np.asarray(lam_x, float) - moments.centre) / moments.centre, -1.0, 1.0)
@@ -108,12 +221,13 @@ class Density:
     n_exact: int
     n_floppy: int
     moments: ChebyshevMoments
+    floppy_count: FloppyCount | None = None
 
 
 @in_stage("sparse")
 def relaxation_time_density(H, drag: float = 1.0, *, slow: PartialModes | None = None, edges=None,
                             n_bins: int = 40, n_moments: int = 400, n_vectors: int = 32,
-                            seed: int = 0) -> Density:
+                            seed: int = 0, floppy: FloppyCount | None = None) -> Density:
     """P(log10 tau) of all modes of H, tau = zeta / lambda, by KPM with the slow modes exact.
 
     Parameters
@@ -122,19 +236,29 @@ def relaxation_time_density(H, drag: float = 1.0, *, slow: PartialModes | None =
     drag : zeta
     slow : the slowest modes (:func:`partial.slowest_modes`): counted exactly, and they give
         the floppy count and the longest tau; without them every count is KPM's and the
-        floppy count is taken as 0 (then give ``edges``, or the bins start at 1e-8 lambda_max)
+        floppy count is taken as 0 (then give ``edges``, or the bins start at 1e-8 lambda_max),
+        unless ``floppy`` is given
+    floppy : the exact floppy count (:func:`count_floppy`), without ``slow``: its n_f modes at
+        lambda = 0 are removed from the moments before the kernel (:func:`remove_zero_modes`),
+        so the density holds only the non-floppy modes, normalised by n - n_f
     edges : bin edges in tau (ascending), default log bins from zeta/lambda_max to the longest tau
     """
     n = H.shape[0]
-    lam_max = slow.lambda_max if slow is not None else largest_eigenvalue(H)
+    if slow is not None and floppy is not None:
+        raise ValueError("give slow modes or a floppy count, not both (the slow modes count the floppy ones)")
+    lam_max = slow.lambda_max if slow is not None else floppy.lambda_max if floppy is not None else \
+        largest_eigenvalue(H)
     mom = chebyshev_moments(H, n_moments=n_moments, n_vectors=n_vectors, lambda_max=lam_max, seed=seed)
+    if floppy is not None:
+        mom = remove_zero_modes(mom, floppy.n_floppy)
     if slow is not None:
         lam_slow = slow.lambda_a[~slow.floppy_a]
         n_floppy = slow.n_floppy
         lam_cut = float(lam_slow.max()) if lam_slow.size else 0.0
         lam_min = float(lam_slow.min()) if lam_slow.size else 1e-8 * lam_max
     else:
-        lam_slow, n_floppy, lam_cut, lam_min = np.empty(0), 0, 0.0, 1e-8 * lam_max
+        lam_slow, lam_cut, lam_min = np.empty(0), 0.0, 1e-8 * lam_max
+        n_floppy = floppy.n_floppy if floppy is not None else 0
     if edges is None:
         edges = log_bins(np.array([drag / lam_max, drag / lam_min]), n_bins)
     edges = np.asarray(edges, float)
@@ -146,7 +270,9 @@ def relaxation_time_density(H, drag: float = 1.0, *, slow: PartialModes | None =
     counts_b = count_e[:-1] - count_e[1:]
     n_nonfloppy = max(n - n_floppy, 1)
     width = np.diff(np.log10(edges))
+    how = "slow modes exact" if slow is not None else \
+        f"{n_floppy} floppy modes counted and removed" if floppy is not None else "KPM alone"
     hist = Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), counts_b / n_nonfloppy / width,
-                     "fraction of modes per decade of tau (KPM, slow modes exact)")
+                     f"fraction of non-floppy modes per decade of tau (KPM, {how})")
     return Density(histogram=hist, counts_b=counts_b, lambda_cut=lam_cut, n_exact=int(lam_slow.size),
-                   n_floppy=n_floppy, moments=mom)
+                   n_floppy=n_floppy, moments=mom, floppy_count=floppy)

@@ -1,0 +1,363 @@
+"""Mode localisation across the spectrum at the paper's size (Fig. 2d of Rizzi, Auer, Head):
+participation ratio and bending share of eigenmodes in windows from the slow tail to the band edge.
+
+At L = 256 only the slowest modes have eigenvectors in the ensemble (KPM gives the rest of the
+distribution), so "slow modes delocalised, fast ones localised" cannot be read from it. Here the
+eigenpairs of H are computed in windows across the spectrum by shift-invert Lanczos (ARPACK,
+``scipy.sparse.linalg.eigsh(sigma=...)``, the LU of H - sigma I with partial pivoting), placed
+from the fast peak tau_m of the member's own KPM density:
+
+- the slowest modes (sigma < 0; floppy ones, the two translations, dropped by the floppy rule of
+  docs/conventions.md applied to them, :func:`nonaffine.solvers.floppy.floppy_threshold`);
+- ``N_SLOW`` windows geometrically between the slowest window and tau = 20 tau_m (the slow tail);
+- lambda_m / 5 (between tail and peak), lambda_m / 2, lambda_m, 2 lambda_m (within a factor 2 of
+  tau_m, lambda_m = zeta / tau_m), sqrt(lambda_m lambda_max), and the band edge (largest lambda).
+
+Each mode gets tau = zeta / lambda, PR = 1 / (N IPR) (docs/conventions.md "Modes"), the bending
+share h^T H_bend h / h^T H h (:mod:`nonaffine.mode_energy`) and its residual. The same network's
+kappa = 0 control (bending off) is counted too: floppy modes exactly by inertia and the KPM density
+of the rest (:mod:`nonaffine.solvers.spectral_density`).
+
+Verdict criterion, fixed before the runs: per member, R = median PR of the sampled modes with
+tau > 10 tau_m over the median PR of those with tau_m / 2 <= tau <= 2 tau_m. "Slow modes
+delocalised, fast ones localised" is **reproduced** when R > 1 in every member and the 95 %
+t-interval of the geometric mean of R over the members lies above 1; **not reproduced** when that
+interval lies at or below 1; **inconclusive** otherwise. The medians weigh each window's modes as
+sampled (not by the density).
+
+    python workflows/mode_localisation.py --quick --out OUT     # L = 40, 2 members, checked against dense eigh
+    python workflows/mode_localisation.py --out OUT             # long: L = 256, seeds 1-3, t = 4^6 and 4^9 (about 5 CPU-min per member here)
+
+The full run is the Fig. 2 scene (xi = 10, theta = 0.525, rigid part; fibre mapping, welded
+crosslinks, decoupled bundles, as docs/comparison.md "At the paper's size") with the rejection-free
+Monte Carlo kernel. Members are stored in OUT/members (resumable). Writes OUT/mode_localisation_modes.csv
+(every mode), mode_localisation_members.csv (per member: tau_m, medians, R, the kappa = 0 counts),
+mode_localisation_verdict.csv and mode_localisation.png. Units: tau in zeta/k and in s
+(E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s: zeta/k = 9.42e-12 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+import _common as C  # noqa: E402
+
+XI = 10.0
+MODES = {"quick": dict(size=40, times=(4**6,), seeds=(1, 2), per_window=16, slowest=24, n_slow=3),
+         "full": dict(size=256, times=(4**6, 4**9), seeds=(1, 2, 3), per_window=60, slowest=100, n_slow=4)}
+TAU_EDGES = np.logspace(-2, 8, 101)  # the ensemble's bins (workflows/_common.py peptide_scene)
+SLOW, NEAR = 10.0, 2.0  # the criterion: tau > SLOW tau_m against tau_m / NEAR <= tau <= NEAR tau_m
+
+
+def scene_of(size: int, times, seeds):
+    from nonaffine.scene import parse_scene
+
+    text = C.peptide_scene(size, [XI], times, len(seeds), kappa0=True)
+    lines, _ = C.mapping_lines(SimpleNamespace(mapping="fibre", crosslink="welded", bundle="decoupled"))
+    text = text.replace("prune = true\n", lines + 'kernel = "rejection-free"\n', 1)
+    return parse_scene(text, source="mode_localisation.toml")
+
+
+def _eigsh(H, k, sigma=None, which="LM"):
+    import scipy.sparse.linalg as spla
+
+    v0 = np.random.default_rng(7).standard_normal(H.shape[0])
+    if sigma is None:
+        return spla.eigsh(H, k=k, which=which, v0=v0, tol=1e-12)
+    return spla.eigsh(H, k=k, sigma=sigma, which="LM", v0=v0, tol=1e-12)
+
+
+def windows(lam_max: float, lam_slow: float, tau_m: float, n_slow: int, drag: float = 1.0) -> list[tuple]:
+    """(name, shift) of the interior windows, from the slowest window's top eigenvalue
+    ``lam_slow`` and the fast peak tau_m."""
+    lam_m = drag / tau_m
+    out = []
+    lo, hi = 3 * lam_slow, lam_m / (2 * SLOW)
+    if hi > lo:
+        out += [(f"slow{i}", s) for i, s in enumerate(np.geomspace(lo, hi, n_slow))]
+    out += [("between", lam_m / 5), ("peak/2", lam_m / 2), ("peak", lam_m), ("peak*2", lam_m * 2),
+            ("fast", np.sqrt(lam_m * lam_max))]
+    return [(n, float(s)) for n, s in out if s < lam_max]
+
+
+def analyse_member(net, cfg, *, drag: float = 1.0) -> dict:
+    """Every window's modes of ``net`` and its kappa = 0 control (module docstring)."""
+    from nonaffine import observables as obs
+    from nonaffine.hessian import assemble_hessian
+    from nonaffine.mode_energy import bending_share
+    from nonaffine.solvers import floppy, partial
+    from nonaffine.solvers import spectral_density as sd
+    from nonaffine.terms import bend, stretch
+
+    t0 = time.process_time()
+    H_s = assemble_hessian(net, terms=(stretch,)).tocsr()
+    H = (H_s + assemble_hessian(net, terms=(bend,))).tocsr()
+    n = H.shape[0]
+    lam_max = partial.largest_eigenvalue(H)
+    # the slowest window, floppy ones by the project's rule
+    k0 = min(cfg["slowest"] + 4, n - 2)
+    lam0, h0 = _eigsh(H, k0, sigma=-1e-7 * lam_max)
+    order = np.argsort(lam0)
+    lam0, h0 = lam0[order], h0[:, order]
+    tol = floppy.floppy_threshold(lam0, lam_max, n)
+    flop = np.abs(lam0) <= tol * lam_max
+    slow = partial.PartialModes(lambda_a=np.where(flop, 0.0, lam0), lambda_raw_a=lam0, h_da=None, floppy_a=flop,
+                                floppy_tol=tol, lambda_max=lam_max, shift=-1e-7 * lam_max, residual=np.nan,
+                                seconds=0.0)
+    dens = sd.relaxation_time_density(H, drag, slow=slow, edges=TAU_EDGES)
+    tau_m = obs.main_peak(dens.histogram)
+    if tau_m is None:
+        raise RuntimeError("no interior fast peak in the member's density")
+    parts = [("slowest", np.nan, lam0[~flop], h0[:, ~flop])]
+    for name, s in windows(lam_max, float(lam0[~flop].max()), tau_m, cfg["n_slow"], drag):
+        lam, h = _eigsh(H, cfg["per_window"], sigma=s)
+        parts.append((name, s, lam, h))
+    lam, h = _eigsh(H, cfg["per_window"], which="LA")
+    parts.append(("band edge", np.nan, lam, h))
+    rows = {k: [] for k in ("window", "shift", "lam", "pr", "ipr", "bend", "res")}
+    seen_lam, seen_h = np.empty(0), np.empty((n, 0))
+    for name, shift, lam, h in parts:
+        if seen_lam.size:  # a mode two windows share counts once
+            close = np.abs(lam[:, None] - seen_lam[None, :]) <= 1e-9 * lam_max
+            ov = np.abs(h.T @ seen_h) > 0.5
+            keep = ~(close & ov).any(axis=1)
+            lam, h = lam[keep], h[:, keep]
+        ipr = obs.inverse_participation(h, net.dimension)
+        res = np.linalg.norm(H @ h - h * lam[None, :], axis=0) / lam_max
+        rows["window"] += [name] * lam.size
+        rows["shift"].append(np.full(lam.size, shift))
+        rows["lam"].append(lam)
+        rows["pr"].append(obs.participation_ratio(ipr, net.n_nodes))
+        rows["ipr"].append(ipr)
+        rows["bend"].append(bending_share(net, h))
+        rows["res"].append(res)
+        seen_lam, seen_h = np.concatenate([seen_lam, lam]), np.column_stack([seen_h, h])
+    out = {k: (np.array(v) if k == "window" else np.concatenate(v)) for k, v in rows.items()}
+    out["tau"] = obs.relaxation_times(out["lam"], drag)
+    # the kappa = 0 control of the same network
+    fc = sd.count_floppy(H_s)
+    d0 = sd.relaxation_time_density(H_s, drag, edges=TAU_EDGES, floppy=fc)
+    out.update(tau_m=float(tau_m), lam_max=lam_max, n_dof=n, n_nodes=net.n_nodes, n_floppy=int(flop.sum()),
+               floppy_tol=tol, n_floppy0=fc.n_floppy, floppy_tol0=fc.floppy_tol,
+               density_b=dens.counts_b / n / np.diff(np.log10(TAU_EDGES)),
+               density0_b=d0.counts_b / n / np.diff(np.log10(TAU_EDGES)), cpu_seconds=time.process_time() - t0)
+    return out
+
+
+def member_summary(m: dict) -> dict:
+    tau, pr, bend, tau_m = m["tau"], m["pr"], m["bend"], m["tau_m"]
+    s = tau > SLOW * tau_m
+    f = (tau >= tau_m / NEAR) & (tau <= NEAR * tau_m)
+    dlog = np.diff(np.log10(TAU_EDGES))
+    centres = np.sqrt(TAU_EDGES[1:] * TAU_EDGES[:-1])
+    tail = centres > SLOW
+    return dict(n_slow=int(s.sum()), n_near=int(f.sum()), pr_slow=float(np.median(pr[s])) if s.any() else np.nan,
+                pr_near=float(np.median(pr[f])) if f.any() else np.nan,
+                bend_slow=float(np.nanmedian(bend[s])) if s.any() else np.nan,
+                bend_near=float(np.nanmedian(bend[f])) if f.any() else np.nan,
+                ratio=(float(np.median(pr[s]) / np.median(pr[f])) if s.any() and f.any() else np.nan),
+                slow_fraction=float(np.sum(m["density_b"][tail] * dlog[tail])),
+                slow_fraction_kappa0=float(np.sum(m["density0_b"][tail] * dlog[tail])),
+                floppy_fraction_kappa0=m["n_floppy0"] / m["n_dof"])
+
+
+def verdict(ratios) -> dict:
+    from scipy import stats
+
+    r = np.asarray(ratios, float)
+    r = r[np.isfinite(r) & (r > 0)]
+    if r.size < 2:
+        return dict(n=int(r.size), gmean=float(np.exp(np.log(r).mean())) if r.size else np.nan, low=np.nan,
+                    high=np.nan, verdict="inconclusive (fewer than 2 members)")
+    lg = np.log(r)
+    half = stats.t.ppf(0.975, r.size - 1) * lg.std(ddof=1) / np.sqrt(r.size)
+    lo, hi = np.exp(lg.mean() - half), np.exp(lg.mean() + half)
+    v = "reproduced" if (lo > 1 and (r > 1).all()) else "not reproduced" if hi <= 1 else "inconclusive"
+    return dict(n=int(r.size), gmean=float(np.exp(lg.mean())), low=float(lo), high=float(hi), verdict=v)
+
+
+def _npz_save(path: Path, m: dict) -> None:
+    from nonaffine.io.atomic import atomic_path
+
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **{k: np.asarray(v) for k, v in m.items()})
+
+
+def _npz_load(path: Path) -> dict:
+    with np.load(path, allow_pickle=False) as z:
+        return {k: (z[k].item() if z[k].ndim == 0 else z[k]) for k in z.files}
+
+
+def compute(cfg, out: Path, *, dense_check: bool = False) -> dict:
+    from nonaffine.ensemble import Member, member_scene
+    from nonaffine.run import build_network_with_report
+
+    sc = scene_of(cfg["size"], cfg["times"], cfg["seeds"])
+    store = out / f"members_L{cfg['size']}"
+    store.mkdir(parents=True, exist_ok=True)
+    done = {}
+    for t in cfg["times"]:
+        for seed in cfg["seeds"]:
+            key = f"t{t}_s{seed}"
+            p = store / f"{key}.npz"
+            if p.exists():
+                done[(t, seed)] = _npz_load(p)
+                continue
+            t0 = time.process_time()
+            net, _ = build_network_with_report(member_scene(sc, Member(XI, t, seed)))
+            t_net = time.process_time() - t0
+            m = analyse_member(net, cfg)
+            m["cpu_network"] = t_net
+            if dense_check:
+                m.update(_dense_reference(net, m))
+            _npz_save(p, m)
+            done[(t, seed)] = m
+            print(f"member {key}: {m['n_dof']} dof, {m['lam'].size} modes, tau_m = {m['tau_m']:.3g}, "
+                  f"{t_net:.0f} + {m['cpu_seconds']:.0f} CPU s", file=sys.stderr, flush=True)
+    return done
+
+
+def _dense_reference(net, m) -> dict:
+    """Quick mode: every window mode against dense eigh (eigenvalue, PR, bending share), and the
+    kappa = 0 floppy count against the dense one."""
+    from nonaffine import observables as obs
+    from nonaffine.hessian import assemble_hessian
+    from nonaffine.mode_energy import bending_share, mode_energies
+    from nonaffine.solvers import modal
+
+    H = assemble_hessian(net)
+    b = modal.decompose(H, vectors=True)
+    pr = obs.participation_ratio(obs.inverse_participation(b.h_da, net.dimension), net.n_nodes)
+    lam = b.lambda_a  # ascending
+    j = np.abs(m["lam"][:, None] - lam[None, :]).argmin(axis=1)
+    spacing = np.diff(lam)
+    gap = np.minimum(spacing[np.clip(j - 1, 0, spacing.size - 1)], spacing[np.clip(j, 0, spacing.size - 1)])
+    me = mode_energies(net)
+    return dict(dense_lam=b.lambda_a[j], dense_pr=pr[j], dense_bend=bending_share(net, b.h_da[:, j]),
+                dense_gap=gap, dense_n_floppy0=me.n_floppy0)
+
+
+def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
+    U = C.UNITS
+    cols = {k: [] for k in ("mcs", "seed", "window", "tau", "tau_s", "tau_over_tau_m", "participation",
+                            "ipr", "bending_share", "residual")}
+    mem = {k: [] for k in ("mcs", "seed", "n_nodes", "n_dof", "tau_m", "tau_m_s", "n_modes", "n_slow", "n_near",
+                           "pr_slow", "pr_near", "ratio", "bend_slow", "bend_near", "n_floppy", "n_floppy_kappa0",
+                           "floppy_fraction_kappa0", "slow_fraction", "slow_fraction_kappa0", "cpu_seconds")}
+    win_names = []
+    for (t, seed), m in sorted(done.items()):
+        nm = m["lam"].size
+        for w in m["window"]:
+            if w not in win_names:
+                win_names.append(str(w))
+        cols["mcs"].append(np.full(nm, t))
+        cols["seed"].append(np.full(nm, seed))
+        cols["window"].append(np.array([win_names.index(str(w)) for w in m["window"]]))
+        cols["tau"].append(m["tau"])
+        cols["tau_s"].append(m["tau"] * U.time_unit)
+        cols["tau_over_tau_m"].append(m["tau"] / m["tau_m"])
+        cols["participation"].append(m["pr"])
+        cols["ipr"].append(m["ipr"])
+        cols["bending_share"].append(m["bend"])
+        cols["residual"].append(m["res"])
+        s = member_summary(m)
+        vals = dict(mcs=t, seed=seed, n_nodes=m["n_nodes"], n_dof=m["n_dof"], tau_m=m["tau_m"],
+                    tau_m_s=m["tau_m"] * U.time_unit, n_modes=nm, n_floppy=m["n_floppy"],
+                    n_floppy_kappa0=m["n_floppy0"], cpu_seconds=m["cpu_seconds"] + m.get("cpu_network", 0.0), **s)
+        for k in mem:
+            mem[k].append(vals[k])
+    head = [C.units_line(), f"peptide gel, fibre mapping (welded, decoupled), xi = {XI:g}, theta = 0.525, L = {size}, "
+            "rigid part; eigenpairs in windows (workflows/mode_localisation.py)"]
+    files = [C.write_csv(out / "mode_localisation_modes.csv", {k: np.concatenate(v) for k, v in cols.items()}, head + [
+        "window: " + ", ".join(f"{i} = {w}" for i, w in enumerate(win_names)),
+        "tau = zeta / lambda (simulation, zeta/k), tau_s in s; participation = 1/(N ipr) (high: delocalised); "
+        "bending_share = h^T H_bend h / h^T H h; residual = |H h - lambda h| / lambda_max"])]
+    files.append(C.write_csv(out / "mode_localisation_members.csv", mem, head + [
+        f"tau_m: fast interior peak of the member's density (KPM, slowest modes exact, the ensemble's bins); "
+        f"slow: sampled modes with tau > {SLOW:g} tau_m, near: tau_m/{NEAR:g} <= tau <= {NEAR:g} tau_m; "
+        "pr_*, bend_*: medians; ratio = pr_slow / pr_near",
+        "n_floppy_kappa0: floppy modes with bending off (inertia count, spectral_density.count_floppy); "
+        "slow_fraction(_kappa0): modes with tau > 10 zeta/k over all 2N, with bending / at kappa = 0 (non-floppy "
+        "modes only, KPM with the floppy delta removed)"]))
+    vrows = {k: [] for k in ("mcs", "n", "gmean_ratio", "low95", "high95", "verdict_code")}
+    lines = []
+    for t in sorted({t for t, _ in done}) + [0]:
+        r = [member_summary(m)["ratio"] for (tt, _), m in done.items() if t in (0, tt)]
+        v = verdict(r)
+        code = {"reproduced": 1, "not reproduced": 0}.get(v["verdict"], -1)
+        for k, x in zip(vrows, (t, v["n"], v["gmean"], v["low"], v["high"], code)):
+            vrows[k].append(x)
+        lines.append(f"mcs {t or 'all'}: {v['verdict']}")
+    files.append(C.write_csv(out / "mode_localisation_verdict.csv", vrows, head + [
+        "criterion (fixed before the runs): R = median PR (tau > 10 tau_m) / median PR (tau within x2 of tau_m) per "
+        "member; reproduced (1) if R > 1 in every member and the 95 % t-interval of the geometric mean of R lies above "
+        "1, not reproduced (0) if it lies at or below 1, else inconclusive (-1); mcs = 0: all members pooled",
+        "; ".join(lines)]))
+    files.append(_plot(out / "mode_localisation.png", done, size))
+    return files
+
+
+def _plot(path, done, size):
+    fig, axes = C.figure(1, 3, figsize=(14, 4.2))
+    U = C.UNITS
+    colours = {4**6: "tab:blue", 4**9: "tab:red", 4**7: "tab:green", 4**8: "tab:orange"}
+    labelled = set()
+    for (t, seed), m in sorted(done.items()):
+        c = colours.get(int(t), "k")
+        lab = None if t in labelled else f"t = {C.age_label(t)}"
+        labelled.add(t)
+        ts = m["tau"] * U.time_unit
+        axes[0].scatter(ts, m["pr"], s=4, color=c, alpha=0.5, label=lab)
+        axes[1].scatter(ts, m["bend"], s=4, color=c, alpha=0.5, label=lab)
+        centres = np.sqrt(TAU_EDGES[1:] * TAU_EDGES[:-1]) * U.time_unit
+        axes[2].plot(centres, np.where(m["density_b"] > 0, m["density_b"], np.nan), color=c, lw=1, label=lab)
+        axes[2].plot(centres, np.where(m["density0_b"] > 0, m["density0_b"], np.nan), color=c, lw=1, ls="--",
+                     label=None if lab is None else f"{lab}, kappa = 0 (non-floppy)")
+        for ax in axes:
+            ax.axvline(m["tau_m"] * U.time_unit, color=c, lw=0.5, ls=":")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel("relaxation time tau (s)")
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("participation ratio PR = 1/(N IPR)")
+    axes[1].set_ylabel("bending share of mode energy")
+    axes[1].set_ylim(-0.02, 1.02)
+    axes[2].set_yscale("log")
+    axes[2].set_ylabel("modes per decade of tau / 2N")
+    C.panel(axes[0], "a", f"PR of the window modes (dotted: tau_m), L = {size}")
+    C.panel(axes[1], "b", "bending energy / total energy")
+    C.panel(axes[2], "c", "density (KPM); dashed: kappa = 0, floppy removed")
+    for ax in axes:
+        ax.legend(fontsize=7, markerscale=3)
+    return C.save(fig, path)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="L = 40, 2 members, with the dense check")
+    p.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder")
+    p.add_argument("--seeds", type=int, nargs="+", help="seeds (default: the mode's)")
+    p.add_argument("--times", type=int, nargs="+", help="ages in MCS (default: the mode's)")
+    args = p.parse_args(argv)
+    cfg = dict(MODES["quick" if args.quick else "full"])
+    if args.seeds:
+        cfg["seeds"] = tuple(args.seeds)
+    if args.times:
+        cfg["times"] = tuple(args.times)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    done = compute(cfg, out, dense_check=args.quick)
+    for f in write_outputs(done, out, cfg["size"]):
+        print(f)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

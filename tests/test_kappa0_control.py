@@ -115,3 +115,51 @@ def test_sparse_route_kappa0_counts_floppy_modes_like_the_dense_route(fibre_net)
     tot_s = np.sum(sparse.per_decade(edges, kappa0=True) * w)
     tot_d = np.sum(dense.per_decade(edges, kappa0=True) * w)
     assert tot_s == pytest.approx(tot_d, abs=0.01)
+
+
+ENSEMBLE = """
+[network]
+source = "peptide"
+size = 40
+mcs = 4096
+seed = 1
+mapping = "fibre"
+crosslink = "welded"
+bundle = "decoupled"
+rigid = true
+[drive]
+balance = true
+[frequencies]
+min = 1e-6
+max = 1e1
+n = 5
+[outputs]
+figures = []
+[ensemble]
+seeds = [1]
+kappa0 = true
+tau_min = 1e-2
+tau_max = 1e8
+bins = 40
+"""
+
+
+def test_sparse_ensemble_member_stores_the_kappa0_floppy_count(monkeypatch):
+    """A member above ENSEMBLE_DENSE_MAX_DOF (lowered here) counts its kappa = 0 floppy modes
+    like a dense one, and its kappa = 0 histogram has the same total weight (n - n_f) / n."""
+    from nonaffine.ensemble import compute_member, members_of
+    from nonaffine.scene import parse_scene
+    from nonaffine.solvers import policy
+
+    sc = parse_scene(ENSEMBLE)
+    (m,) = members_of(sc)
+    dense = compute_member(sc, m)
+    monkeypatch.setattr(policy, "ENSEMBLE_DENSE_MAX_DOF", 100)
+    monkeypatch.setattr(policy, "ENSEMBLE_SLOW_MODES", 40)
+    sparse = compute_member(sc, m)
+    assert dense.ok and sparse.ok, (dense.message, sparse.message)
+    assert np.isfinite(sparse.n_floppy_kappa0)
+    assert not np.array_equal(sparse.relaxation_kappa0_b, dense.relaxation_kappa0_b)  # KPM, not eigh
+    assert sparse.n_floppy_kappa0 == dense.n_floppy_kappa0 > 0.2 * dense.n_dof
+    w = np.diff(np.log10(dense.tau_edges_e))
+    assert np.sum(sparse.relaxation_kappa0_b * w) == pytest.approx(np.sum(dense.relaxation_kappa0_b * w), abs=0.01)

@@ -30,7 +30,8 @@ sampled (not by the density).
 
 The full run is the Fig. 2 scene (xi = 10, theta = 0.525, rigid part; fibre mapping, welded
 crosslinks, decoupled bundles, as docs/comparison.md "At the paper's size") with the rejection-free
-Monte Carlo kernel. Members are stored in OUT/members (resumable). Writes OUT/mode_localisation_modes.csv
+Monte Carlo kernel. Members are stored in OUT/members_L<size> (resumable; ``--stored`` writes the
+outputs of the stored ones without computing more). Writes OUT/mode_localisation_modes.csv
 (every mode), mode_localisation_members.csv (per member: tau_m, medians, R, the kappa = 0 counts),
 mode_localisation_verdict.csv and mode_localisation.png. Units: tau in zeta/k and in s
 (E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s: zeta/k = 9.42e-12 s).
@@ -81,9 +82,9 @@ def windows(lam_max: float, lam_slow: float, tau_m: float, n_slow: int, drag: fl
     out = []
     lo, hi = 3 * lam_slow, lam_m / (2 * SLOW)
     if hi > lo:
-        out += [(f"slow{i}", s) for i, s in enumerate(np.geomspace(lo, hi, n_slow))]
-    out += [("between", lam_m / 5), ("peak/2", lam_m / 2), ("peak", lam_m), ("peak*2", lam_m * 2),
-            ("fast", np.sqrt(lam_m * lam_max))]
+        out += [(f"slow tail {i}", s) for i, s in enumerate(np.geomspace(lo, hi, n_slow))]
+    out += [("lambda_m/5", lam_m / 5), ("lambda_m/2", lam_m / 2), ("lambda_m", lam_m), ("2 lambda_m", lam_m * 2),
+            ("sqrt(lambda_m lambda_max)", np.sqrt(lam_m * lam_max))]
     return [(n, float(s)) for n, s in out if s < lam_max]
 
 
@@ -141,13 +142,21 @@ def analyse_member(net, cfg, *, drag: float = 1.0) -> dict:
         seen_lam, seen_h = np.concatenate([seen_lam, lam]), np.column_stack([seen_h, h])
     out = {k: (np.array(v) if k == "window" else np.concatenate(v)) for k, v in rows.items()}
     out["tau"] = obs.relaxation_times(out["lam"], drag)
-    # the kappa = 0 control of the same network
+    t_windows = time.process_time() - t0
+    # the kappa = 0 control of the same network: floppy modes counted and removed, and (to show
+    # what the removal does) the KPM density without it
+    t1 = time.process_time()
     fc = sd.count_floppy(H_s)
+    t_count = time.process_time() - t1
     d0 = sd.relaxation_time_density(H_s, drag, edges=TAU_EDGES, floppy=fc)
+    raw0 = sd.relaxation_time_density(H_s, drag, edges=TAU_EDGES)
     out.update(tau_m=float(tau_m), lam_max=lam_max, n_dof=n, n_nodes=net.n_nodes, n_floppy=int(flop.sum()),
                floppy_tol=tol, n_floppy0=fc.n_floppy, floppy_tol0=fc.floppy_tol,
                density_b=dens.counts_b / n / np.diff(np.log10(TAU_EDGES)),
-               density0_b=d0.counts_b / n / np.diff(np.log10(TAU_EDGES)), cpu_seconds=time.process_time() - t0)
+               density0_b=d0.counts_b / n / np.diff(np.log10(TAU_EDGES)),
+               density0_raw_b=raw0.counts_b / n / np.diff(np.log10(TAU_EDGES)),
+               ladder0=np.array(fc.ladder, float), cpu_count0=t_count, cpu_windows=t_windows,
+               cpu_seconds=time.process_time() - t0)
     return out
 
 
@@ -195,7 +204,7 @@ def _npz_load(path: Path) -> dict:
         return {k: (z[k].item() if z[k].ndim == 0 else z[k]) for k in z.files}
 
 
-def compute(cfg, out: Path, *, dense_check: bool = False) -> dict:
+def compute(cfg, out: Path, *, dense_check: bool = False, stored: bool = False) -> dict:
     from nonaffine.ensemble import Member, member_scene
     from nonaffine.run import build_network_with_report
 
@@ -209,6 +218,8 @@ def compute(cfg, out: Path, *, dense_check: bool = False) -> dict:
             p = store / f"{key}.npz"
             if p.exists():
                 done[(t, seed)] = _npz_load(p)
+                continue
+            if stored:
                 continue
             t0 = time.process_time()
             net, _ = build_network_with_report(member_scene(sc, Member(XI, t, seed)))
@@ -311,7 +322,7 @@ def _plot(path, done, size):
     labelled = set()
     for (t, seed), m in sorted(done.items()):
         c = colours.get(int(t), "k")
-        lab = None if t in labelled else f"t = {C.age_label(t)}"
+        lab = None if t in labelled else C.age_label(t)
         labelled.add(t)
         ts = m["tau"] * U.time_unit
         axes[0].scatter(ts, m["pr"], s=4, color=c, alpha=0.5, label=lab)
@@ -320,10 +331,18 @@ def _plot(path, done, size):
         axes[2].plot(centres, np.where(m["density_b"] > 0, m["density_b"], np.nan), color=c, lw=1, label=lab)
         axes[2].plot(centres, np.where(m["density0_b"] > 0, m["density0_b"], np.nan), color=c, lw=1, ls="--",
                      label=None if lab is None else f"{lab}, kappa = 0 (non-floppy)")
+        if "density0_raw_b" in m:
+            axes[2].plot(centres, np.where(m["density0_raw_b"] > 0, m["density0_raw_b"], np.nan), color=c, lw=0.6,
+                         ls=":", alpha=0.7, label=None if lab is None else f"{lab}, kappa = 0, KPM alone (floppy hump)")
         for ax in axes:
             ax.axvline(m["tau_m"] * U.time_unit, color=c, lw=0.5, ls=":")
+    lo, hi = [], []
+    for m in done.values():
+        lo.append(np.nanmin(m["tau"]) * U.time_unit)
+        hi.append(np.nanmax(m["tau"][np.isfinite(m["tau"])]) * U.time_unit)
     for ax in axes:
         ax.set_xscale("log")
+        ax.set_xlim(min(lo) / 2, max(hi) * 2)
         ax.set_xlabel("relaxation time tau (s)")
     axes[0].set_yscale("log")
     axes[0].set_ylabel("participation ratio PR = 1/(N IPR)")
@@ -333,7 +352,7 @@ def _plot(path, done, size):
     axes[2].set_ylabel("modes per decade of tau / 2N")
     C.panel(axes[0], "a", f"PR of the window modes (dotted: tau_m), L = {size}")
     C.panel(axes[1], "b", "bending energy / total energy")
-    C.panel(axes[2], "c", "density (KPM); dashed: kappa = 0, floppy removed")
+    C.panel(axes[2], "c", "density (KPM); kappa = 0: floppy modes removed / not")
     for ax in axes:
         ax.legend(fontsize=7, markerscale=3)
     return C.save(fig, path)
@@ -345,6 +364,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder")
     p.add_argument("--seeds", type=int, nargs="+", help="seeds (default: the mode's)")
     p.add_argument("--times", type=int, nargs="+", help="ages in MCS (default: the mode's)")
+    p.add_argument("--stored", action="store_true", help="compute nothing: write the outputs of the members "
+                   "already in the store (the others are left out, and the CSVs say how many)")
     args = p.parse_args(argv)
     cfg = dict(MODES["quick" if args.quick else "full"])
     if args.seeds:
@@ -353,7 +374,10 @@ def main(argv=None) -> int:
         cfg["times"] = tuple(args.times)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    done = compute(cfg, out, dense_check=args.quick)
+    done = compute(cfg, out, dense_check=args.quick, stored=args.stored)
+    if not done:
+        print("mode_localisation: no member stored", file=sys.stderr)
+        return 1
     for f in write_outputs(done, out, cfg["size"]):
         print(f)
     return 0

@@ -31,9 +31,9 @@ sampled (not by the density).
 The full run is the Fig. 2 scene (xi = 10, theta = 0.525, rigid part; fibre mapping, welded
 crosslinks, decoupled bundles, as docs/comparison.md "At the paper's size") with the rejection-free
 Monte Carlo kernel. Members are stored in OUT/members_L<size> (resumable; ``--stored`` writes the
-outputs of the stored ones without computing more). Writes OUT/mode_localisation_modes.csv
-(every mode), mode_localisation_members.csv (per member: tau_m, medians, R, the kappa = 0 counts),
-mode_localisation_verdict.csv and mode_localisation.png. Units: tau in zeta/k and in s
+outputs of the stored ones without computing more). Writes OUT/mode_localisation_L<size>_modes.csv
+(every mode), ..._members.csv (per member: tau_m, medians, R, the kappa = 0 counts),
+..._verdict.csv and mode_localisation_L<size>.png. Units: tau in zeta/k and in s
 (E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s: zeta/k = 9.42e-12 s).
 """
 
@@ -286,11 +286,11 @@ def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
             mem[k].append(vals[k])
     head = [C.units_line(), f"peptide gel, fibre mapping (welded, decoupled), xi = {XI:g}, theta = 0.525, L = {size}, "
             "rigid part; eigenpairs in windows (workflows/mode_localisation.py)"]
-    files = [C.write_csv(out / "mode_localisation_modes.csv", {k: np.concatenate(v) for k, v in cols.items()}, head + [
+    files = [C.write_csv(out / f"mode_localisation_L{size}_modes.csv", {k: np.concatenate(v) for k, v in cols.items()}, head + [
         "window: " + ", ".join(f"{i} = {w}" for i, w in enumerate(win_names)),
         "tau = zeta / lambda (simulation, zeta/k), tau_s in s; participation = 1/(N ipr) (high: delocalised); "
         "bending_share = h^T H_bend h / h^T H h; residual = |H h - lambda h| / lambda_max"])]
-    files.append(C.write_csv(out / "mode_localisation_members.csv", mem, head + [
+    files.append(C.write_csv(out / f"mode_localisation_L{size}_members.csv", mem, head + [
         f"tau_m: fast interior peak of the member's density (KPM, slowest modes exact, the ensemble's bins); "
         f"slow: sampled modes with tau > {SLOW:g} tau_m, near: tau_m/{NEAR:g} <= tau <= {NEAR:g} tau_m; "
         "pr_*, bend_*: medians; ratio = pr_slow / pr_near",
@@ -306,12 +306,12 @@ def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
         for k, x in zip(vrows, (t, v["n"], v["gmean"], v["low"], v["high"], code)):
             vrows[k].append(x)
         lines.append(f"mcs {t or 'all'}: {v['verdict']}")
-    files.append(C.write_csv(out / "mode_localisation_verdict.csv", vrows, head + [
+    files.append(C.write_csv(out / f"mode_localisation_L{size}_verdict.csv", vrows, head + [
         "criterion (fixed before the runs): R = median PR (tau > 10 tau_m) / median PR (tau within x2 of tau_m) per "
         "member; reproduced (1) if R > 1 in every member and the 95 % t-interval of the geometric mean of R lies above "
         "1, not reproduced (0) if it lies at or below 1, else inconclusive (-1); mcs = 0: all members pooled",
         "; ".join(lines)]))
-    files.append(_plot(out / "mode_localisation.png", done, size))
+    files.append(_plot(out / f"mode_localisation_L{size}.png", done, size))
     return files
 
 
@@ -327,6 +327,11 @@ def _plot(path, done, size):
         ts = m["tau"] * U.time_unit
         axes[0].scatter(ts, m["pr"], s=4, color=c, alpha=0.5, label=lab)
         axes[1].scatter(ts, m["bend"], s=4, color=c, alpha=0.5, label=lab)
+        for w in dict.fromkeys(m["window"]):  # each window's median, black-edged
+            sel = m["window"] == w
+            tw = np.median(ts[sel])
+            axes[0].scatter(tw, np.median(m["pr"][sel]), s=28, color=c, edgecolor="k", zorder=3)
+            axes[1].scatter(tw, np.nanmedian(m["bend"][sel]), s=28, color=c, edgecolor="k", zorder=3)
         centres = np.sqrt(TAU_EDGES[1:] * TAU_EDGES[:-1]) * U.time_unit
         axes[2].plot(centres, np.where(m["density_b"] > 0, m["density_b"], np.nan), color=c, lw=1, label=lab)
         axes[2].plot(centres, np.where(m["density0_b"] > 0, m["density0_b"], np.nan), color=c, lw=1, ls="--",
@@ -350,8 +355,8 @@ def _plot(path, done, size):
     axes[1].set_ylim(-0.02, 1.02)
     axes[2].set_yscale("log")
     axes[2].set_ylabel("modes per decade of tau / 2N")
-    C.panel(axes[0], "a", f"PR of the window modes (dotted: tau_m), L = {size}")
-    C.panel(axes[1], "b", "bending energy / total energy")
+    C.panel(axes[0], "a", f"participation, L = {size} (large: window medians)")
+    C.panel(axes[1], "b", "bending energy / total energy (dotted: tau_m)")
     C.panel(axes[2], "c", "density (KPM); kappa = 0: floppy modes removed / not")
     for ax in axes:
         ax.legend(fontsize=7, markerscale=3)

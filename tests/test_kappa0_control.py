@@ -81,7 +81,7 @@ def test_kappa0_density_has_no_floppy_hump_and_matches_the_exact_histogram(fibre
     edges = np.logspace(-2, 8, 51)
     exact = obs.relaxation_time_distribution(tau, edges=edges)  # fraction of non-floppy modes
     fc = sd.count_floppy(H0)
-    n, n_f = H0.shape[0], fc.n_floppy
+    n_f = fc.n_floppy
     tv = {}
     for n_vectors in (16, 64):
         d = sd.relaxation_time_density(H0, 1.0, edges=edges, floppy=fc, n_vectors=n_vectors)

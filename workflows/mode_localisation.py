@@ -32,7 +32,8 @@ The full run is the Fig. 2 scene (xi = 10, theta = 0.525, rigid part; fibre mapp
 crosslinks, decoupled bundles, as docs/comparison.md "At the paper's size") with the rejection-free
 Monte Carlo kernel. Members are stored in OUT/members_L<size> (resumable; ``--stored`` writes the
 outputs of the stored ones without computing more). Writes OUT/mode_localisation_L<size>_modes.csv
-(every mode), ..._members.csv (per member: tau_m, medians, R, the kappa = 0 counts),
+(every mode), ..._windows.csv (medians per member and window), ..._members.csv (per member: tau_m,
+medians, R, the kappa = 0 counts),
 ..._verdict.csv and mode_localisation_L<size>.png. Units: tau in zeta/k and in s
 (E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s: zeta/k = 9.42e-12 s).
 """
@@ -290,6 +291,7 @@ def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
         "window: " + ", ".join(f"{i} = {w}" for i, w in enumerate(win_names)),
         "tau = zeta / lambda (simulation, zeta/k), tau_s in s; participation = 1/(N ipr) (high: delocalised); "
         "bending_share = h^T H_bend h / h^T H h; residual = |H h - lambda h| / lambda_max"])]
+    files.append(_write_windows(out / f"mode_localisation_L{size}_windows.csv", done, win_names, head))
     files.append(C.write_csv(out / f"mode_localisation_L{size}_members.csv", mem, head + [
         f"tau_m: fast interior peak of the member's density (KPM, slowest modes exact, the ensemble's bins); "
         f"slow: sampled modes with tau > {SLOW:g} tau_m, near: tau_m/{NEAR:g} <= tau <= {NEAR:g} tau_m; "
@@ -313,6 +315,27 @@ def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
         "; ".join(lines)]))
     files.append(_plot(out / f"mode_localisation_L{size}.png", done, size))
     return files
+
+
+def _write_windows(path, done, win_names, head):
+    """One row per (member, window): the medians and 16-84 % quantiles of tau, PR, bending share."""
+    U = C.UNITS
+    cols = {k: [] for k in ("mcs", "seed", "window", "n_modes", "tau_median", "tau_s_median", "tau_over_tau_m_median",
+                            "participation_q16", "participation_median", "participation_q84", "bending_share_q16",
+                            "bending_share_median", "bending_share_q84")}
+    for (t, seed), m in sorted(done.items()):
+        for w in dict.fromkeys(str(x) for x in m["window"]):
+            sel = np.array([str(x) == w for x in m["window"]])
+            tau = np.median(m["tau"][sel])
+            pr = np.percentile(m["pr"][sel], [16, 50, 84])
+            b = np.nanpercentile(m["bend"][sel], [16, 50, 84])
+            for k, v in zip(cols, (t, seed, win_names.index(w), sel.sum(), tau, tau * U.time_unit, tau / m["tau_m"],
+                                   *pr, *b)):
+                cols[k].append(v)
+    return C.write_csv(path, cols, head + [
+        "window: " + ", ".join(f"{i} = {w}" for i, w in enumerate(win_names)),
+        "per (member, window): medians and 16/84 % quantiles over its modes; tau in zeta/k, tau_s in s; "
+        "participation = 1/(N ipr); bending_share = h^T H_bend h / h^T H h (every mode: ..._modes.csv)"])
 
 
 def _plot(path, done, size):

@@ -55,3 +55,11 @@ def test_verdict_rule():
     assert ML.verdict([1.5, 1.6, 0.99, 1.7])["verdict"] != "reproduced"  # one member below 1
     v = ML.verdict([2.0, 2.0 * np.e])
     assert v["gmean"] == pytest.approx(2 * np.sqrt(np.e)) and v["low"] < v["gmean"] < v["high"]
+
+
+def test_an_output_path_that_is_a_file_exits_2(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(SystemExit) as exc:
+        ML.main(["--quick", "--out", str(f)])
+    assert exc.value.code == 2

@@ -395,6 +395,13 @@ def main(argv=None) -> int:
     p.add_argument("--stored", action="store_true", help="compute nothing: write the outputs of the members "
                    "already in the store (the others are left out, and the CSVs say how many)")
     args = p.parse_args(argv)
+    from nonaffine.errors import InputError
+    from nonaffine.outputset import check_output_dir
+
+    try:
+        check_output_dir(args.out)
+    except InputError as exc:
+        p.exit(2, f"nonaffine: error: {exc}\n")
     cfg = dict(MODES["quick" if args.quick else "full"])
     if args.seeds:
         cfg["seeds"] = tuple(args.seeds)

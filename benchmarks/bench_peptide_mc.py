@@ -121,8 +121,8 @@ def time_kernel_window(size, xi, t_age, width, repeat):
                 accepted = mc.sweep(s, e, p, nb, g, acc, c, moves)
             else:
                 kmc.relabel(p)
-                cat = kmc.build_catalogue(s, e, p, nb, hop_x, rot_x, rate_c.size)
-                accepted = kmc.run(s, e, p, cat[0], nb_run, g, hop_x, rot_x, rate_c, *cat[1:],
+                cat = kmc.build_catalogue(e, p, nb, hop_x, rot_x, rate_c.size)
+                accepted = kmc.run(s, p, cat[0], nb_run, g, acc, hop_x, rot_x, rate_c, *cat[1:],
                                    c, *kmc.new_carry(), moves)
             cpu.append(time.process_time() - c0)
             wall.append(time.perf_counter() - w0)

@@ -40,55 +40,70 @@ def _start(L, n_pep, seed):
 class _Kmc:
     """The bare rejection-free kernel from the random initial state (no Metropolis start)."""
 
-    def __init__(self, L, n_pep, xi, psi_h, seed, compact=True):
+    def __init__(self, L, n_pep, xi, psi_h, seed, compact=True, slow_rate=kmc.SLOW_RATE):
         self.nb, self.state, self.pos, self.rng, self.env, self.counts = _start(L, n_pep, seed)
         self.acc = mc.acceptance_table(xi * psi_h, psi_h)
-        self.hop_x, self.rot_x, self.rate_c = kmc.rate_classes(self.acc)
-        self.cat = kmc.build_catalogue(self.state, self.env, self.pos, self.nb, self.hop_x,
-                                       self.rot_x, self.rate_c.size)
+        self.hop_x, self.rot_x, self.rate_c = kmc.rate_classes(self.acc, slow_rate)
+        self.cat = kmc.build_catalogue(self.env, self.pos, self.nb, self.hop_x, self.rot_x,
+                                       self.rate_c.size)
         self.pending, self.carry = kmc.new_carry()
         # the table the production path uses (uint16 up to L = 256; int32 beyond)
         self.nb_run = kmc.compact_neighbours(self.nb) if compact else self.nb
 
     def advance(self, n):
-        return kmc.run(self.state, self.env, self.pos, self.cat[0], self.nb_run, self.rng,
+        return kmc.run(self.state, self.pos, self.cat[0], self.nb_run, self.rng, self.acc,
                        self.hop_x, self.rot_x, self.rate_c, *self.cat[1:], self.counts,
                        self.pending, self.carry, n)
 
+    def rebuild(self):
+        return kmc.build_catalogue(mc.environment(self.state, self.nb), self.pos, self.nb,
+                                   self.hop_x, self.rot_x, self.rate_c.size)
 
-@pytest.mark.parametrize("L,n_pep,xi,psi_h,compact", [
-    (3, 4, 2.0, 1.0, True), (4, 9, 1.0, 1.0, True), (16, 140, 10.0, 1.0, True),
-    (12, 70, 0.5, 2.0, True), (16, 140, 10.0, 1.0, False)])
-def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h, compact):
-    k = _Kmc(L, n_pep, xi, psi_h, seed=5, compact=compact)
+
+@pytest.mark.parametrize("L,n_pep,xi,psi_h,compact,slow_rate", [
+    (3, 4, 2.0, 1.0, True, kmc.SLOW_RATE), (4, 9, 1.0, 1.0, True, kmc.SLOW_RATE),
+    (16, 140, 10.0, 1.0, True, kmc.SLOW_RATE), (12, 70, 0.5, 2.0, True, kmc.SLOW_RATE),
+    (16, 140, 10.0, 1.0, False, kmc.SLOW_RATE), (16, 140, 10.0, 1.0, True, 0.0),
+    (16, 140, 5.0, 1.0, True, 1.0)])
+def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h, compact, slow_rate):
+    k = _Kmc(L, n_pep, xi, psi_h, seed=5, compact=compact, slow_rate=slow_rate)
     assert k.nb_run.dtype == (np.uint16 if compact else np.int32)
     total = 0
     for _ in range(15):
         total += k.advance(40 * n_pep)
-        assert np.array_equal(k.env, mc.environment(k.state, k.nb))
+        word_s, cs_m, list_cm, n_c = k.cat
+        env = np.empty_like(k.env)
+        kmc.environment_of(word_s, env)
+        assert np.array_equal(env, mc.environment(k.state, k.nb))
+        assert np.array_equal(k.state[k.pos] >= 0, np.ones(n_pep, bool))
         assert tuple(k.counts) == mc.count_contacts(k.state, k.nb)
-        fresh = kmc.build_catalogue(k.state, k.env, k.pos, k.nb, k.hop_x, k.rot_x, k.rate_c.size)
-        pep_s, cls_m, slot_m, list_cm, n_c = k.cat
-        assert np.array_equal(fresh[0], pep_s)
-        assert np.array_equal(pep_s < n_pep, k.state >= 0)  # empty sites: the type's maximum
-        assert np.array_equal(fresh[1], cls_m)
-        assert np.array_equal(fresh[4], n_c)
+        fresh = k.rebuild()
+        # the site words hold the peptide on each site (0 on an empty one)
+        assert np.array_equal(fresh[0], word_s)
+        assert np.array_equal(word_s[k.pos] >> kmc.PEP_SHIFT, np.arange(n_pep))
+        assert np.all(word_s[k.state < 0] >> kmc.PEP_SHIFT == 0)
+        assert np.array_equal(fresh[1] & kmc.CS_MASK, cs_m & kmc.CS_MASK)
+        assert np.array_equal(fresh[3], n_c)
         # the running total rate is the sum over the classes (no drift beyond rounding)
         assert k.carry[0] == pytest.approx(float(n_c @ k.rate_c), rel=1e-12, abs=1e-300)
         for c in range(k.rate_c.size):
             ids = list_cm[c, :n_c[c]]
-            assert np.all(cls_m[ids] == c) and np.array_equal(slot_m[ids], np.arange(n_c[c]))
+            assert np.all((cs_m[ids] & kmc.CS_MASK) == c + 1)
+            assert np.array_equal(cs_m[ids] >> kmc.CS_SHIFT, np.arange(n_c[c]))
     assert total > 50  # moves were made
 
 
 def test_large_lattice_types():
-    # N >= 65535 peptides: int32 peptide map, int32 neighbour table; a short run stays consistent
+    # N >= 65535 peptides: int32 neighbour table; int32 site and move words (N < 2**20,
+    # 8 N < 2**23); a short run stays consistent
     k = _Kmc(360, 68040, 10.0, 1.0, seed=2)
-    assert k.cat[0].dtype == np.int32 and k.nb_run.dtype == np.int32
+    assert k.cat[0].dtype == np.int32 and k.cat[1].dtype == np.int32
+    assert k.nb_run.dtype == np.int32
     assert k.advance(68040) > 0
-    fresh = kmc.build_catalogue(k.state, k.env, k.pos, k.nb, k.hop_x, k.rot_x, k.rate_c.size)
-    assert np.array_equal(fresh[0], k.cat[0]) and np.array_equal(fresh[1], k.cat[1])
-    assert np.array_equal(fresh[4], k.cat[4])
+    fresh = k.rebuild()
+    assert np.array_equal(fresh[0], k.cat[0])
+    assert np.array_equal(fresh[1] & kmc.CS_MASK, k.cat[1] & kmc.CS_MASK)
+    assert np.array_equal(fresh[3], k.cat[3])
 
 
 def test_compact_neighbours():
@@ -114,12 +129,29 @@ def test_near_table_is_the_affected_neighbourhood():
                 assert kmc.NEAR_MJK[m, j, k] == (nb[w, k] in near)
 
 
-def test_rate_classes():
-    acc = mc.acceptance_table(10.0, 1.0)
-    hop_x, rot_x, rate_c = kmc.rate_classes(acc)
+@pytest.mark.parametrize("xi", [0.5, 3.0, 10.0])
+def test_rate_classes(xi):
+    acc = mc.acceptance_table(xi, 1.0)
+    rates = np.concatenate([acc, 3.0 * acc])
+    # one list per distinct rate
+    hop_x, rot_x, rate_c = kmc.rate_classes(acc, 0.0)
     assert np.all(np.diff(rate_c) < 0)
     np.testing.assert_array_equal(rate_c[hop_x], acc)
     np.testing.assert_array_equal(rate_c[rot_x], 3.0 * acc)
+    assert rate_c.size == np.unique(rates[rates > 0]).size
+    # pooled: every rate above the threshold keeps its own list; the rates at or below it share
+    # the last, whose weight is the largest of them (a bound of each)
+    for slow in (kmc.SLOW_RATE, 1e-2, 1.0):
+        hop_p, rot_p, rate_p = kmc.rate_classes(acc, slow)
+        cls = np.concatenate([hop_p, rot_p])
+        assert np.all((cls < 0) == (rates == 0)) and np.all(np.diff(rate_p) < 0)
+        fast = rates > slow
+        np.testing.assert_array_equal(rate_p[cls[fast]], rates[fast])
+        pooled = (rates > 0) & ~fast
+        if pooled.any():
+            assert np.all(cls[pooled] == rate_p.size - 1)
+            assert rate_p[-1] == rates[pooled].max()
+        assert rate_p.size == np.unique(rates[fast]).size + (pooled.sum() > 0)
 
 
 def test_rejection_free_is_chunking_invariant_and_checked():
@@ -180,7 +212,7 @@ def _exact_chain(L, n_pep, xi, psi_h):
     return states, index, energy, n_hb, P
 
 
-@pytest.mark.parametrize("kernel", ["rejection-free", "metropolis", "hybrid"])
+@pytest.mark.parametrize("kernel", ["rejection-free", "pooled", "metropolis", "hybrid"])
 def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel, monkeypatch):
     # "hybrid": the production driver (kmc.rejection_free: Metropolis, then the n-fold way from
     # a relabelled state with the compact neighbour table), switching at the end of the first
@@ -205,8 +237,9 @@ def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel, monkeypatch):
     e_rt = np.empty((runs, len(times)))
     h_rt = np.empty((runs, len(times)))
     for r in range(runs):
-        if kernel == "rejection-free":
-            k = _Kmc(L, n_pep, xi, psi_h, seed=1000 + r)
+        if kernel in ("rejection-free", "pooled"):
+            k = _Kmc(L, n_pep, xi, psi_h, seed=1000 + r,
+                     slow_rate=1.0 if kernel == "pooled" else kmc.SLOW_RATE)
             state, counts, advance = k.state, k.counts, k.advance
         elif kernel == "hybrid":
             nb, state, pos, rng, env, counts = _start(L, n_pep, 1000 + r)

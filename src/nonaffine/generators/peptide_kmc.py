@@ -53,6 +53,9 @@ ROT_WEIGHT = 3.0  # each stored rotation stands for 3 of the 12 proposals
 # rejection_free: Metropolis sweeps until a block of SWITCH_BLOCK_MCS accepts < SWITCH_ACCEPTANCE
 SWITCH_ACCEPTANCE, SWITCH_BLOCK_MCS = 0.02, 64
 RECOMPUTE_EVENTS = 256  # the running total rate is recomputed from the counts this often
+SLOW_RATE = 5e-4  # moves at or below this rate share one list (rate_classes), thinned in run
+ENV_MASK, PEP_SHIFT = (1 << 11) - 1, 11  # site word: environment word, then the peptide
+CS_MASK, CS_SHIFT = 255, 8  # move word: class + 1 (0: none), then the position in its list
 
 
 def _near_table() -> np.ndarray:
@@ -76,29 +79,39 @@ def _near_table() -> np.ndarray:
 NEAR_MJK = _near_table()
 
 
-def rate_classes(acc_x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Classes of moves with equal rate.
+def rate_classes(acc_x: np.ndarray, slow_rate: float = SLOW_RATE
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lists of moves with equal rate, and one list pooling the slow rates.
 
     Parameters
     ----------
     acc_x : (65,) float
         Metropolis acceptance of every change of the contact counts
         (:func:`peptide_mc.acceptance_table`).
+    slow_rate : float
+        Every rate at or below it goes to the last list, whose weight is the largest of them
+        (a bound: :func:`run` accepts a move drawn from it with its own rate over the bound).
+        0: one list per distinct rate, no pooling.
 
     Returns
     -------
     hop_x, rot_x : (65,) int8
-        Class of a hop / a rotation with each table entry, ``-1`` where the acceptance is 0.
+        List of a hop / a rotation with each table entry, ``-1`` where the acceptance is 0.
     rate_c : (C,) float
-        Rate of each class in accepted moves per attempt times ``12 N``: the acceptance for a
-        hop, 3 times the acceptance for a rotation (3 of the 12 proposal slots); decreasing.
+        Weight of each list in accepted moves per attempt times ``12 N``: the rate of its moves
+        (the acceptance for a hop, 3 times the acceptance for a rotation: 3 of the 12 proposal
+        slots), for the pooled last list the largest rate in it; decreasing.
     """
     acc_x = np.asarray(acc_x, float)
     rates = np.concatenate([acc_x, ROT_WEIGHT * acc_x])
     rate_c = np.unique(rates[rates > 0.0])[::-1].copy()
+    n_fast = int(np.sum(rate_c > slow_rate))
+    if n_fast < rate_c.size - 1:
+        rate_c = rate_c[:n_fast + 1].copy()  # the largest slow rate bounds the pooled list
     cls = np.full(rates.size, -1, np.int8)
     for c, v in enumerate(rate_c):
         cls[rates == v] = c
+    cls[(rates > 0.0) & (rates <= slow_rate)] = rate_c.size - 1
     return cls[:acc_x.size].copy(), cls[acc_x.size:].copy(), rate_c
 
 
@@ -122,84 +135,99 @@ def _rot_index(es, o, q):
 
 
 @njit(inline="always")
-def _set_class(mid, c, cls_m, slot_m, list_cm, n_c):
-    old = cls_m[mid]
+def _set_class(mid, c, cs_m, list_cm, n_c):
+    """Move ``mid`` to class ``c`` (``-1``: none): swap-remove from its list, append to c's."""
+    v = np.int64(cs_m[mid])
+    old = (v & CS_MASK) - 1
     if old == c:
         return
     if old >= 0:
-        i = slot_m[mid]
+        i = v >> CS_SHIFT
         last = list_cm[old, n_c[old] - 1]
         list_cm[old, i] = last
-        slot_m[last] = i
+        cs_m[last] = (i << CS_SHIFT) | (old + 1)
         n_c[old] -= 1
     if c >= 0:
         j = n_c[c]
         list_cm[c, j] = mid
-        slot_m[mid] = j
+        cs_m[mid] = (j << CS_SHIFT) | (c + 1)
         n_c[c] += 1
-    cls_m[mid] = c
+    else:
+        cs_m[mid] = 0
 
 
 @njit(inline="always")
-def _refresh_peptide(p, u, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c):
+def _refresh_peptide(p, u, word_s, nb_s6, hop_x, rot_x, cs_m, list_cm, n_c):
     """Reclassify the 8 moves of peptide ``p`` on site ``u``."""
-    es = np.int64(env_s[u])
+    es = np.int64(word_s[u]) & ENV_MASK
     o = (es >> SELF_SHIFT) - 1
     base = N_SLOTS * p
     for m in range(6):
-        ix = _hop_index(es, o, np.int64(env_s[nb_s6[u, m]]), m)
+        ix = _hop_index(es, o, np.int64(word_s[nb_s6[u, m]]) & ENV_MASK, m)
         c = hop_x[ix] if ix >= 0 else np.int8(-1)
-        _set_class(base + m, c, cls_m, slot_m, list_cm, n_c)
-    _set_class(base + 6, rot_x[_rot_index(es, o, (o + 1) % 3)], cls_m, slot_m, list_cm, n_c)
-    _set_class(base + 7, rot_x[_rot_index(es, o, (o + 2) % 3)], cls_m, slot_m, list_cm, n_c)
+        _set_class(base + m, c, cs_m, list_cm, n_c)
+    _set_class(base + 6, rot_x[_rot_index(es, o, (o + 1) % 3)], cs_m, list_cm, n_c)
+    _set_class(base + 7, rot_x[_rot_index(es, o, (o + 2) % 3)], cs_m, list_cm, n_c)
 
 
-def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
-    """The rate catalogue of a state.
+def build_catalogue(env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
+    """The rate catalogue of a state (its site words included).
 
     Returns
     -------
-    pep_s : (n_sites,) uint16 if N < 65535, else int32
-        Peptide on each site; an empty site holds the largest value of the type (>= N).
-    cls_m, slot_m : (8 N,) int8, int32
-        Class of each move (``-1``: none) and its position in the class list. Move id
-        ``8 p + m``: hop along slot ``m < 6``, rotation to ``o + 1`` (6) or ``o + 2`` (7).
+    word_s : (n_sites,) int32 if N < 2**20, else int64
+        Site word: the environment word of :func:`peptide_mc.environment` in bits 0-10
+        (``ENV_MASK``) and the peptide on the site above (``word >> PEP_SHIFT``; 0 on an empty
+        site), so one load gives a site's environment, occupancy and peptide.
+    cs_m : (8 N,) int32 if 8 N < 2**23, else int64
+        Class and list position of each move: ``(slot << CS_SHIFT) | (c + 1)``, 0 for a move in
+        no class. Move id ``8 p + m``: hop along slot ``m < 6``, rotation to ``o + 1`` (6) or
+        ``o + 2`` (7).
     list_cm : (C, 8 N) int32
         Move ids of each class in its first ``n_c[c]`` entries.
     n_c : (C,) int64
         Number of moves in each class.
     """
-    small = pos_p.size < 2**16 - 1
-    pep_s = np.full(state_s.size, 2**16 - 1 if small else 2**31 - 1,
-                    np.uint16 if small else np.int32)
-    return (pep_s, *_fill_catalogue(pep_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes))
+    n_pep = pos_p.size
+    if n_classes >= CS_MASK:
+        raise ValueError(f"{n_classes} rate classes: at most {CS_MASK - 1} fit the move word")
+    word_s = np.asarray(env_s, np.int32 if n_pep < 2**20 else np.int64).copy()
+    cs_m = np.zeros(N_SLOTS * n_pep, np.int32 if N_SLOTS * n_pep < 2**23 else np.int64)
+    return (word_s, cs_m, *_fill_catalogue(word_s, cs_m, pos_p, nb_s6, hop_x, rot_x, n_classes))
 
 
 @njit(cache=True)
-def _fill_catalogue(pep_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
+def _fill_catalogue(word_s, cs_m, pos_p, nb_s6, hop_x, rot_x, n_classes):
     n_pep = pos_p.size
     for p in range(n_pep):
-        pep_s[pos_p[p]] = p
-    cls_m = np.full(N_SLOTS * n_pep, -1, np.int8)
-    slot_m = np.zeros(N_SLOTS * n_pep, np.int32)
+        word_s[pos_p[p]] += p << PEP_SHIFT
     list_cm = np.empty((n_classes, N_SLOTS * n_pep), np.int32)
     n_c = np.zeros(n_classes, np.int64)
     for p in range(n_pep):
-        _refresh_peptide(p, pos_p[p], env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c)
-    return cls_m, slot_m, list_cm, n_c
+        _refresh_peptide(p, pos_p[p], word_s, nb_s6, hop_x, rot_x, cs_m, list_cm, n_c)
+    return list_cm, n_c
 
 
 @njit(cache=True)
-def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, slot_m, list_cm,
-        n_c, counts_2, pending_1, carry_f, n_attempts):
+def environment_of(word_s, env_s):
+    """Write the environment words held in the site words ``word_s`` into ``env_s``."""
+    for s in range(word_s.size):
+        env_s[s] = word_s[s] & ENV_MASK
+
+
+@njit(cache=True)
+def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, list_cm, n_c,
+        counts_2, pending_1, carry_f, n_attempts):
     """Advance the process by ``n_attempts`` Metropolis attempts; return the accepted moves.
 
     ``pending_1`` (2,) int64 and ``carry_f`` (1,) float (from :func:`new_carry`) are carried
     between calls: the attempts still to wait for the next accepted move (0: draw it), the
     events since the running total rate was recomputed, and that total. ``nb_s6`` may be the
-    uint16 table of :func:`compact_neighbours`. ``counts_2 = [n_hb, n_hp]``, the state arrays
-    and the catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays
-    itself: numba helpers that take arrays cost reference counting on every call.)
+    uint16 table of :func:`compact_neighbours`. ``counts_2 = [n_hb, n_hp]``, ``state_s``,
+    ``pos_p`` and the catalogue (:func:`build_catalogue`: site words, move words, class lists)
+    are updated; the environment words live in the site words (:func:`environment_of`).
+    (The loop body handles the arrays itself: numba helpers that take arrays cost reference
+    counting on every call.)
     """
     n_pep = pos_p.size
     n_total = float(N_ATTEMPT * n_pep)
@@ -264,22 +292,34 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         p = mid // N_SLOTS
         m = mid - N_SLOTS * p
         s = np.int64(pos_p[p])
-        es = np.int64(env_s[s])
+        es = np.int64(word_s[s]) & ENV_MASK
         o = (es >> SELF_SHIFT) - 1
         if m < 6:
             t = np.int64(nb_s6[s, m])
-            ix = _hop_index(es, o, np.int64(env_s[t]), m)
+            ix = _hop_index(es, o, np.int64(word_s[t]) & ENV_MASK, m)
+            w_mv = acc_x[ix]
+        else:
+            q = (o + m - 5) % 3
+            ix = _rot_index(es, o, q)
+            w_mv = ROT_WEIGHT * acc_x[ix]
+        if cc == n_cls - 1 and w_mv < rate_c[cc]:
+            # a move of the pooled slow list (weight: the largest rate in it) is made with
+            # probability its rate over that weight; otherwise this attempt was a rejected one
+            r, s0, s1, s2, s3 = _step(s0, s1, s2, s3)
+            if _uniform(r) * rate_c[cc] >= w_mv:
+                continue
+        if m < 6:
             for k in range(6):
                 dk = (1 << NOCC_SHIFT) + ((1 << (2 * o)) if k % 3 == o else 0)
-                env_s[nb_s6[s, k]] -= dk
-                env_s[nb_s6[t, k]] += dk
-            env_s[s] -= (o + 1) << SELF_SHIFT
-            env_s[t] += (o + 1) << SELF_SHIFT
+                word_s[nb_s6[s, k]] -= dk
+                word_s[nb_s6[t, k]] += dk
+            # the peptide and its state move from s to t (an empty site's word has no peptide)
+            dw = ((o + 1) << SELF_SHIFT) + (p << PEP_SHIFT)
+            word_s[s] -= dw
+            word_s[t] += dw
             state_s[s] = -1
             state_s[t] = o
             pos_p[p] = t
-            pep_s[s] = pep_s[t]  # t was empty: its entry is the empty marker
-            pep_s[t] = p
             # environments changed at s, t and their 8 other neighbours (slots are in angular
             # order: t's neighbours that are not s's are along m - 1, m, m + 1). Every
             # neighbour of s or t is one of these or the peptide itself, so the hops into s and
@@ -297,13 +337,11 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             n_hop = 0
             n_sgl = 0
         else:
-            q = (o + m - 5) % 3
-            ix = _rot_index(es, o, q)
-            env_s[nb_s6[s, o]] -= 1 << (2 * o)
-            env_s[nb_s6[s, o + 3]] -= 1 << (2 * o)
-            env_s[nb_s6[s, q]] += 1 << (2 * q)
-            env_s[nb_s6[s, q + 3]] += 1 << (2 * q)
-            env_s[s] += (q - o) << SELF_SHIFT
+            word_s[nb_s6[s, o]] -= 1 << (2 * o)
+            word_s[nb_s6[s, o + 3]] -= 1 << (2 * o)
+            word_s[nb_s6[s, q]] += 1 << (2 * q)
+            word_s[nb_s6[s, q + 3]] += 1 << (2 * q)
+            word_s[s] += (q - o) << SELF_SHIFT
             state_s[s] = q
             # environments changed at s (its own state) and, in the bits of direction d, at its
             # neighbours along d = o and d = q. A neighbour oriented d: all its moves; any other
@@ -317,9 +355,10 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             for j in range(4):
                 d = o if j < 2 else q
                 w = nb_s6[s, d + 3 * (j & 1)]
-                pw = np.int64(pep_s[w])
-                if pw < n_pep:
-                    ew = np.int64(env_s[w])
+                ww = np.int64(word_s[w])
+                ew = ww & ENV_MASK
+                if ew >> SELF_SHIFT:
+                    pw = ww >> PEP_SHIFT
                     ow = (ew >> SELF_SHIFT) - 1
                     if ow == d:
                         full_p[n_full] = pw
@@ -332,9 +371,9 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                 else:
                     for k in range(6):
                         v = nb_s6[w, k]
-                        pv = np.int64(pep_s[v])
-                        if pv < n_pep and state_s[v] == d:
-                            hop_q[n_hop] = pv
+                        wv = np.int64(word_s[v])
+                        if ((wv >> SELF_SHIFT) & 3) == d + 1:
+                            hop_q[n_hop] = wv >> PEP_SHIFT
                             hop_v[n_hop] = v
                             hop_k[n_hop] = (k + 3) % 6
                             n_hop += 1
@@ -349,9 +388,9 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         # every hop into an affected empty site
         for j in range(n_aff):
             w = aff_w[j]
-            pw = np.int64(pep_s[w])
-            if pw < n_pep:
-                full_p[n_full] = pw
+            ww = np.int64(word_s[w])
+            if (ww >> SELF_SHIFT) & 3:
+                full_p[n_full] = ww >> PEP_SHIFT
                 full_u[n_full] = w
                 n_full += 1
             else:
@@ -359,21 +398,21 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                     if NEAR_MJK[m, j, k]:  # v is s, t or an affected site: done in full
                         continue
                     v = nb_s6[w, k]
-                    pv = np.int64(pep_s[v])
-                    if pv < n_pep:
-                        hop_q[n_hop] = pv
+                    wv = np.int64(word_s[v])
+                    if (wv >> SELF_SHIFT) & 3:
+                        hop_q[n_hop] = wv >> PEP_SHIFT
                         hop_v[n_hop] = v
                         hop_k[n_hop] = (k + 3) % 6
                         n_hop += 1
         n_cand = 0
         for j in range(n_full):
             u_ = full_u[j]
-            eu = np.int64(env_s[u_])
+            eu = np.int64(word_s[u_]) & ENV_MASK
             ou = (eu >> SELF_SHIFT) - 1
             base = N_SLOTS * full_p[j]
             for k in range(6):
                 v = np.int64(nb_s6[u_, k])
-                ixk = _hop_index(eu, ou, np.int64(env_s[v]), k)
+                ixk = _hop_index(eu, ou, np.int64(word_s[v]) & ENV_MASK, k)
                 # a hop onto a site that was occupied before the event too was in no class and
                 # stays there: every target except the moved peptide's new site, for every
                 # peptide but the moved one (whose move ids now start from another site)
@@ -390,8 +429,9 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         for j in range(n_hop):
             v = hop_v[j]
             k = hop_k[j]
-            ev = np.int64(env_s[v])
-            ixk = _hop_index(ev, (ev >> SELF_SHIFT) - 1, np.int64(env_s[nb_s6[v, k]]), k)
+            ev = np.int64(word_s[v]) & ENV_MASK
+            ixk = _hop_index(ev, (ev >> SELF_SHIFT) - 1,
+                             np.int64(word_s[nb_s6[v, k]]) & ENV_MASK, k)
             cand_m[n_cand] = N_SLOTS * hop_q[j] + k
             cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
             n_cand += 1
@@ -402,23 +442,25 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         for j in range(n_cand):  # move each candidate to its new class list
             mj = cand_m[j]
             c = cand_c[j]
-            old = np.int64(cls_m[mj])
+            vj = np.int64(cs_m[mj])
+            old = (vj & CS_MASK) - 1
             if old == c:
                 continue
             if old >= 0:
-                i = slot_m[mj]
+                i = vj >> CS_SHIFT
                 last = list_cm[old, n_c[old] - 1]
                 list_cm[old, i] = last
-                slot_m[last] = i
+                cs_m[last] = (i << CS_SHIFT) | (old + 1)
                 n_c[old] -= 1
                 tot -= rate_c[old]
             if c >= 0:
                 i = n_c[c]
                 list_cm[c, i] = mj
-                slot_m[mj] = i
+                cs_m[mj] = (i << CS_SHIFT) | (c + 1)
                 n_c[c] += 1
                 tot += rate_c[c]
-            cls_m[mj] = c
+            else:
+                cs_m[mj] = 0
     rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
     counts_2[0] = n_hb
     counts_2[1] = n_hp
@@ -486,12 +528,13 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
                 if st["acc_block"] < SWITCH_ACCEPTANCE * block:
                     relabel(pos)
                     st["switch"] = st["now"]
-                    st["cat"] = build_catalogue(state, env, pos, nb, hop_x, rot_x, rate_c.size)
+                    st["cat"] = build_catalogue(env, pos, nb, hop_x, rot_x, rate_c.size)
                 st["acc_block"] = 0
         if n > 0:
             cat = st["cat"]
-            done += run(state, env, pos, cat[0], nb_small, rng, hop_x, rot_x, rate_c, *cat[1:],
+            done += run(state, pos, cat[0], nb_small, rng, acc, hop_x, rot_x, rate_c, *cat[1:],
                         counts, pending, carry, n)
+            environment_of(cat[0], env)  # keep the caller's environment words current
         return done
 
     advance.switch_attempts = lambda: st["switch"]  # attempts done before the switch, or None

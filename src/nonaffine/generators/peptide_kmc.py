@@ -410,22 +410,39 @@ def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, l
             eu = np.int64(word_s[u_]) & ENV_MASK
             ou = (eu >> SELF_SHIFT) - 1
             base = N_SLOTS * full_p[j]
-            for k in range(6):
-                v = np.int64(nb_s6[u_, k])
-                ixk = _hop_index(eu, ou, np.int64(word_s[v]) & ENV_MASK, k)
-                # a hop onto a site that was occupied before the event too was in no class and
-                # stays there: every target except the moved peptide's new site, for every
-                # peptide but the moved one (whose move ids now start from another site)
-                if ixk < 0 and v != t_new and j >= j_keep:
+            for k in range(N_SLOTS):
+                if k < 6:
+                    v = np.int64(nb_s6[u_, k])
+                    ixk = _hop_index(eu, ou, np.int64(word_s[v]) & ENV_MASK, k)
+                    # a hop onto a site that was occupied before the event too was in no class
+                    # and stays there: every target except the moved peptide's new site, for
+                    # every peptide but the moved one (whose move ids now start from another
+                    # site)
+                    if ixk < 0 and v != t_new and j >= j_keep:
+                        continue
+                    c = np.int64(hop_x[ixk]) if ixk >= 0 else -1
+                else:
+                    c = np.int64(rot_x[_rot_index(eu, ou, (ou + k - 5) % 3)])
+                mj = base + k
+                vj = np.int64(cs_m[mj])
+                old = (vj & CS_MASK) - 1
+                if old == c:
                     continue
-                cand_m[n_cand] = base + k
-                cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
-                n_cand += 1
-            cand_m[n_cand] = base + 6
-            cand_c[n_cand] = rot_x[_rot_index(eu, ou, (ou + 1) % 3)]
-            cand_m[n_cand + 1] = base + 7
-            cand_c[n_cand + 1] = rot_x[_rot_index(eu, ou, (ou + 2) % 3)]
-            n_cand += 2
+                if old >= 0:  # swap-remove from its list, append to the new one
+                    i = vj >> CS_SHIFT
+                    last = list_cm[old, n_c[old] - 1]
+                    list_cm[old, i] = last
+                    cs_m[last] = (i << CS_SHIFT) | (old + 1)
+                    n_c[old] -= 1
+                    tot -= rate_c[old]
+                if c >= 0:
+                    i = n_c[c]
+                    list_cm[c, i] = mj
+                    cs_m[mj] = (i << CS_SHIFT) | (c + 1)
+                    n_c[c] += 1
+                    tot += rate_c[c]
+                else:
+                    cs_m[mj] = 0
         for j in range(n_hop):
             v = hop_v[j]
             k = hop_k[j]
@@ -439,7 +456,7 @@ def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, l
             cand_m[n_cand] = sgl_m[j]
             cand_c[n_cand] = sgl_c[j]
             n_cand += 1
-        for j in range(n_cand):  # move each candidate to its new class list
+        for j in range(n_cand):  # the single hops and rotations: to their new class lists
             mj = cand_m[j]
             c = cand_c[j]
             vj = np.int64(cs_m[mj])

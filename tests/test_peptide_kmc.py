@@ -164,6 +164,17 @@ def test_rejection_free_is_chunking_invariant_and_checked():
         pep.run_peptide_mc(8, 0.5, 10.0, [1], seed=0, kernel="kmc")
 
 
+def test_rejection_free_stream_is_pinned():
+    # pinned like the Metropolis stream (test_peptide.py): ensembles resume by rerunning members,
+    # so a member computed with this kernel must come out the same bit for bit (this run
+    # switches from Metropolis to the n-fold way at 512 MCS and uses the pooled slow list)
+    import zlib
+
+    s = pep.run_peptide_mc(16, 0.5, 10.0, [1500], seed=1, kernel="rejection-free")[0]
+    assert (zlib.crc32(s.orient_yx.tobytes()), s.n_accepted, s.n_hbond, s.n_hydrophobic) == (
+        2505239375, 4189, 107, 142)
+
+
 # ------------------------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=None)
 def _exact_chain(L, n_pep, xi, psi_h):

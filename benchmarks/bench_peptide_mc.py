@@ -15,7 +15,7 @@ it stands for: ``t N`` for a run of t MCS) and its ratio to Metropolis, at L = 2
 seed 1: runs 0 -> 4^6 MCS (median of ``--repeat``, the kernels interleaved), and a window of
 1024 MCS after an aged state (aged by the rejection-free kernel itself to 4^6, and with
 ``--long`` to 4^9, where the window stands for the late part of a 4^9 run). ``--long-runs``
-also times both full runs 0 -> 4^9 (``--long-repeat`` each; Metropolis alone takes about 100 s
+also times both full runs 0 -> 4^9 (``--long-repeat`` each; Metropolis alone takes 100-260 s
 of CPU). Speeds are per second of CPU time of this process (single-threaded kernels on a shared
 machine: wall time also counts other processes' slices; both columns are printed).
 ``--quick``: L = 128. Issue 13's goal: 4e8 (stretch 1e9) attempted-move equivalents per second.
@@ -173,7 +173,7 @@ def main(argv=None) -> int:
     ap.add_argument("--long", action="store_true",
                     help="with --kernels: also the window after 4^9 MCS")
     ap.add_argument("--long-runs", action="store_true",
-                    help="with --kernels: also the full runs 0 -> 4^9 (Metropolis ~100 s idle)")
+                    help="with --kernels: also the full runs 0 -> 4^9 (Metropolis 100-260 s)")
     ap.add_argument("--which", default="metropolis,rejection-free",
                     help="with --kernels: the kernels of the run rows (e.g. only rejection-free, "
                          "to time an older source tree through PYTHONPATH)")

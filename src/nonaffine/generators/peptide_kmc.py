@@ -16,23 +16,32 @@ The rate catalogue: ``a(p, m)`` takes one of the values of the Metropolis accept
 ``acc_x`` (indexed by the change ``(dN_hb, dN_hp)`` of the contact counts). A peptide's moves are
 stored as 8 (move id ``8 p + m``: six hops, then the rotations to ``o + 1`` and ``o + 2``); a
 stored rotation stands for its three proposal slots, so its rate is ``3 a``. Each distinct
-non-zero rate is a class ``c`` (``rate_c``, decreasing); every move is in one class or in none
-(a hop onto an occupied site, or an acceptance that underflows to 0). Class ``c`` keeps the list
-of its moves (``list_cm[c, :n_c[c]]``, with each move's slot ``slot_m`` for O(1) removal), so
-``sum a = sum_c n_c rate_c`` from integer counts (kept as a running total, recomputed from the
-counts every ``RECOMPUTE_EVENTS`` events). After a move only moves near it change class:
-a move of a peptide at ``u`` reads the environment words of ``u`` and of its hop target, and
-those change at the sites of the move and their neighbours. After a hop ``s -> t`` every move of
-the moved peptide and of the peptides on the 8 other neighbours of s and t, and every hop into
-an empty one of those, is reclassified; after a rotation at ``s`` only the bits of the old and
-new axes changed, so only the moves that read them. Hops onto sites occupied before and after
-the event are in no class either way and are not re-evaluated, nor twice the hops into an empty
-affected site of a peptide that is reclassified in full (``NEAR_MJK``).
+non-zero rate above ``SLOW_RATE`` is a class ``c`` with a list of its moves; the rates at or
+below it share the last list, whose weight ``rate_c[-1]`` is the largest of them
+(:func:`rate_classes`; ``rate_c`` decreasing). Every move is in one list or in none (a hop onto
+an occupied site, or an acceptance that underflows to 0); list ``c`` holds its moves in
+``list_cm[c, :n_c[c]]`` and each move's word ``cs_m`` its list and position (O(1) removal), so
+the total weight ``sum_c n_c rate_c`` comes from integer counts (kept as a running total,
+recomputed from the counts every ``RECOMPUTE_EVENTS`` events). A move drawn from the pooled
+list is made with probability ``a(p, m) / rate_c[-1]``, else the attempt that drew it is a
+rejected one (thinning: each attempt makes a pooled move with probability
+``rate_c[-1] / (12 N) * a / rate_c[-1] = a / (12 N)``, as Metropolis), so the weights need only
+bound the pooled rates and a move whose rate changes within the pool stays where it is.
 
-The loop is bound by the latency of loads that miss the cache (an event touches a few random
-places of the lattice), so the data are kept small and local: peptides are numbered in site
-order at the switch (:func:`relabel`), and the neighbour table (:func:`compact_neighbours`) and
-the map site -> peptide (:func:`build_catalogue`) are uint16 when the indices allow.
+After a move only moves near it change rate: a move of a peptide at ``u`` reads the
+environment words of ``u`` and of its hop target, and those change at the sites of the move and
+their neighbours. After a hop ``s -> t`` every move of the moved peptide and of the peptides on
+the 8 other neighbours of s and t, and every hop into an empty one of those, is re-evaluated;
+after a rotation at ``s`` only the bits of the old and new axes changed, so only the moves that
+read them. Hops onto sites occupied before and after the event are in no list either way and
+are not re-evaluated, nor twice the hops into an empty affected site of a peptide that is
+re-evaluated in full (``NEAR_MJK``).
+
+Memory: an event touches a few random places of the lattice, so the data are kept small and
+local: peptides are numbered in site order at the switch (:func:`relabel`), the neighbour table
+is uint16 when the indices allow (:func:`compact_neighbours`), a site's environment word and
+its peptide share one int32 site word (``word_s``: one load), and a move's list and position
+one int32 move word (``cs_m``).
 
 Waiting times that run past the end of a call are carried (``pending_1``, with the running total
 in ``carry_f``: :func:`new_carry`), so a run is the same bit for bit whatever the chunking of the
@@ -45,161 +54,44 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .peptide_kmc_catalogue import (  # noqa: F401 (re-exported: the catalogue's API)
+    CS_MASK,
+    CS_SHIFT,
+    ENV_MASK,
+    N_ATTEMPT,
+    N_SLOTS,
+    NEAR_MJK,
+    PEP_SHIFT,
+    ROT_WEIGHT,
+    SLOW_RATE,
+    _hop_index,
+    _rot_index,
+    build_catalogue,
+    compact_neighbours,
+    environment_of,
+    rate_classes,
+    relabel,
+)
 from .peptide_mc import N_DNP, NOCC_SHIFT, SELF_SHIFT, _step, _uniform, sweep
 
-N_SLOTS = 8  # stored moves per peptide: 6 hops, then the rotations to o + 1 and o + 2
-N_ATTEMPT = 12  # Metropolis proposals per peptide: 6 hops and 6 rotation slots (3 per target)
-ROT_WEIGHT = 3.0  # each stored rotation stands for 3 of the 12 proposals
 # rejection_free: Metropolis sweeps until a block of SWITCH_BLOCK_MCS accepts < SWITCH_ACCEPTANCE
 SWITCH_ACCEPTANCE, SWITCH_BLOCK_MCS = 0.02, 64
 RECOMPUTE_EVENTS = 256  # the running total rate is recomputed from the counts this often
 
 
-def _near_table() -> np.ndarray:
-    """``NEAR_MJK[m, j, k]``: after a hop along slot m, is the neighbour along slot k of the
-    j-th affected site (see :func:`run`: ``s + e_j`` for ``j != m``, ``t + e_m``,
-    ``t + e_(m-1)``, ``t + e_(m+1)``, with ``t = s + e_m``) one of s, t or the affected sites?
-    Offsets on the infinite lattice: such a site is one of them on any periodic lattice too."""
-    from .peptide_mc import OFFSETS_K2 as e
-    out = np.zeros((6, 8, 6), np.bool_)
-    for m in range(6):
-        aff = [e[j] for j in range(6) if j != m]
-        aff.insert(m, 2 * e[m])
-        aff += [e[m] + e[(m + 5) % 6], e[m] + e[(m + 1) % 6]]
-        near = {(0, 0), tuple(e[m])} | {tuple(a) for a in aff}
-        for j, a in enumerate(aff):
-            for k in range(6):
-                out[m, j, k] = tuple(a + e[k]) in near
-    return out
-
-
-NEAR_MJK = _near_table()
-
-
-def rate_classes(acc_x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Classes of moves with equal rate.
-
-    Parameters
-    ----------
-    acc_x : (65,) float
-        Metropolis acceptance of every change of the contact counts
-        (:func:`peptide_mc.acceptance_table`).
-
-    Returns
-    -------
-    hop_x, rot_x : (65,) int8
-        Class of a hop / a rotation with each table entry, ``-1`` where the acceptance is 0.
-    rate_c : (C,) float
-        Rate of each class in accepted moves per attempt times ``12 N``: the acceptance for a
-        hop, 3 times the acceptance for a rotation (3 of the 12 proposal slots); decreasing.
-    """
-    acc_x = np.asarray(acc_x, float)
-    rates = np.concatenate([acc_x, ROT_WEIGHT * acc_x])
-    rate_c = np.unique(rates[rates > 0.0])[::-1].copy()
-    cls = np.full(rates.size, -1, np.int8)
-    for c, v in enumerate(rate_c):
-        cls[rates == v] = c
-    return cls[:acc_x.size].copy(), cls[acc_x.size:].copy(), rate_c
-
-
-@njit(inline="always")
-def _hop_index(es, o, et, m):
-    """Table index of the hop of a peptide (environment ``es``, orientation ``o``) to site ``t``
-    (environment ``et``) along slot ``m``; ``-1`` if ``t`` is occupied."""
-    if et >> SELF_SHIFT:
-        return -1
-    nh_s = (es >> (2 * o)) & 3
-    nh_t = ((et >> (2 * o)) & 3) - (m % 3 == o)
-    dnh = nh_t - nh_s
-    dnp = ((et >> NOCC_SHIFT) - 1 - nh_t) - ((es >> NOCC_SHIFT) & 7) + nh_s
-    return (dnh + 2) * N_DNP + dnp + 6
-
-
-@njit(inline="always")
-def _rot_index(es, o, q):
-    dnh = ((es >> (2 * q)) & 3) - ((es >> (2 * o)) & 3)
-    return (dnh + 2) * N_DNP - dnh + 6
-
-
-@njit(inline="always")
-def _set_class(mid, c, cls_m, slot_m, list_cm, n_c):
-    old = cls_m[mid]
-    if old == c:
-        return
-    if old >= 0:
-        i = slot_m[mid]
-        last = list_cm[old, n_c[old] - 1]
-        list_cm[old, i] = last
-        slot_m[last] = i
-        n_c[old] -= 1
-    if c >= 0:
-        j = n_c[c]
-        list_cm[c, j] = mid
-        slot_m[mid] = j
-        n_c[c] += 1
-    cls_m[mid] = c
-
-
-@njit(inline="always")
-def _refresh_peptide(p, u, env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c):
-    """Reclassify the 8 moves of peptide ``p`` on site ``u``."""
-    es = np.int64(env_s[u])
-    o = (es >> SELF_SHIFT) - 1
-    base = N_SLOTS * p
-    for m in range(6):
-        ix = _hop_index(es, o, np.int64(env_s[nb_s6[u, m]]), m)
-        c = hop_x[ix] if ix >= 0 else np.int8(-1)
-        _set_class(base + m, c, cls_m, slot_m, list_cm, n_c)
-    _set_class(base + 6, rot_x[_rot_index(es, o, (o + 1) % 3)], cls_m, slot_m, list_cm, n_c)
-    _set_class(base + 7, rot_x[_rot_index(es, o, (o + 2) % 3)], cls_m, slot_m, list_cm, n_c)
-
-
-def build_catalogue(state_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
-    """The rate catalogue of a state.
-
-    Returns
-    -------
-    pep_s : (n_sites,) uint16 if N < 65535, else int32
-        Peptide on each site; an empty site holds the largest value of the type (>= N).
-    cls_m, slot_m : (8 N,) int8, int32
-        Class of each move (``-1``: none) and its position in the class list. Move id
-        ``8 p + m``: hop along slot ``m < 6``, rotation to ``o + 1`` (6) or ``o + 2`` (7).
-    list_cm : (C, 8 N) int32
-        Move ids of each class in its first ``n_c[c]`` entries.
-    n_c : (C,) int64
-        Number of moves in each class.
-    """
-    small = pos_p.size < 2**16 - 1
-    pep_s = np.full(state_s.size, 2**16 - 1 if small else 2**31 - 1,
-                    np.uint16 if small else np.int32)
-    return (pep_s, *_fill_catalogue(pep_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes))
-
-
 @njit(cache=True)
-def _fill_catalogue(pep_s, env_s, pos_p, nb_s6, hop_x, rot_x, n_classes):
-    n_pep = pos_p.size
-    for p in range(n_pep):
-        pep_s[pos_p[p]] = p
-    cls_m = np.full(N_SLOTS * n_pep, -1, np.int8)
-    slot_m = np.zeros(N_SLOTS * n_pep, np.int32)
-    list_cm = np.empty((n_classes, N_SLOTS * n_pep), np.int32)
-    n_c = np.zeros(n_classes, np.int64)
-    for p in range(n_pep):
-        _refresh_peptide(p, pos_p[p], env_s, nb_s6, hop_x, rot_x, cls_m, slot_m, list_cm, n_c)
-    return cls_m, slot_m, list_cm, n_c
-
-
-@njit(cache=True)
-def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, slot_m, list_cm,
-        n_c, counts_2, pending_1, carry_f, n_attempts):
+def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, list_cm, n_c,
+        counts_2, pending_1, carry_f, n_attempts):
     """Advance the process by ``n_attempts`` Metropolis attempts; return the accepted moves.
 
     ``pending_1`` (2,) int64 and ``carry_f`` (1,) float (from :func:`new_carry`) are carried
     between calls: the attempts still to wait for the next accepted move (0: draw it), the
     events since the running total rate was recomputed, and that total. ``nb_s6`` may be the
-    uint16 table of :func:`compact_neighbours`. ``counts_2 = [n_hb, n_hp]``, the state arrays
-    and the catalogue (:func:`build_catalogue`) are updated. (The loop body handles the arrays
-    itself: numba helpers that take arrays cost reference counting on every call.)
+    uint16 table of :func:`compact_neighbours`. ``counts_2 = [n_hb, n_hp]``, ``state_s``,
+    ``pos_p`` and the catalogue (:func:`build_catalogue`: site words, move words, class lists)
+    are updated; the environment words live in the site words (:func:`environment_of`).
+    (The loop body handles the arrays itself: numba helpers that take arrays cost reference
+    counting on every call.)
     """
     n_pep = pos_p.size
     n_total = float(N_ATTEMPT * n_pep)
@@ -264,22 +156,34 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         p = mid // N_SLOTS
         m = mid - N_SLOTS * p
         s = np.int64(pos_p[p])
-        es = np.int64(env_s[s])
+        es = np.int64(word_s[s]) & ENV_MASK
         o = (es >> SELF_SHIFT) - 1
         if m < 6:
             t = np.int64(nb_s6[s, m])
-            ix = _hop_index(es, o, np.int64(env_s[t]), m)
+            ix = _hop_index(es, o, np.int64(word_s[t]) & ENV_MASK, m)
+            w_mv = acc_x[ix]
+        else:
+            q = (o + m - 5) % 3
+            ix = _rot_index(es, o, q)
+            w_mv = ROT_WEIGHT * acc_x[ix]
+        if cc == n_cls - 1 and w_mv < rate_c[cc]:
+            # a move of the pooled slow list (weight: the largest rate in it) is made with
+            # probability its rate over that weight; otherwise this attempt was a rejected one
+            r, s0, s1, s2, s3 = _step(s0, s1, s2, s3)
+            if _uniform(r) * rate_c[cc] >= w_mv:
+                continue
+        if m < 6:
             for k in range(6):
                 dk = (1 << NOCC_SHIFT) + ((1 << (2 * o)) if k % 3 == o else 0)
-                env_s[nb_s6[s, k]] -= dk
-                env_s[nb_s6[t, k]] += dk
-            env_s[s] -= (o + 1) << SELF_SHIFT
-            env_s[t] += (o + 1) << SELF_SHIFT
+                word_s[nb_s6[s, k]] -= dk
+                word_s[nb_s6[t, k]] += dk
+            # the peptide and its state move from s to t (an empty site's word has no peptide)
+            dw = ((o + 1) << SELF_SHIFT) + (p << PEP_SHIFT)
+            word_s[s] -= dw
+            word_s[t] += dw
             state_s[s] = -1
             state_s[t] = o
             pos_p[p] = t
-            pep_s[s] = pep_s[t]  # t was empty: its entry is the empty marker
-            pep_s[t] = p
             # environments changed at s, t and their 8 other neighbours (slots are in angular
             # order: t's neighbours that are not s's are along m - 1, m, m + 1). Every
             # neighbour of s or t is one of these or the peptide itself, so the hops into s and
@@ -297,13 +201,11 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             n_hop = 0
             n_sgl = 0
         else:
-            q = (o + m - 5) % 3
-            ix = _rot_index(es, o, q)
-            env_s[nb_s6[s, o]] -= 1 << (2 * o)
-            env_s[nb_s6[s, o + 3]] -= 1 << (2 * o)
-            env_s[nb_s6[s, q]] += 1 << (2 * q)
-            env_s[nb_s6[s, q + 3]] += 1 << (2 * q)
-            env_s[s] += (q - o) << SELF_SHIFT
+            word_s[nb_s6[s, o]] -= 1 << (2 * o)
+            word_s[nb_s6[s, o + 3]] -= 1 << (2 * o)
+            word_s[nb_s6[s, q]] += 1 << (2 * q)
+            word_s[nb_s6[s, q + 3]] += 1 << (2 * q)
+            word_s[s] += (q - o) << SELF_SHIFT
             state_s[s] = q
             # environments changed at s (its own state) and, in the bits of direction d, at its
             # neighbours along d = o and d = q. A neighbour oriented d: all its moves; any other
@@ -317,9 +219,10 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             for j in range(4):
                 d = o if j < 2 else q
                 w = nb_s6[s, d + 3 * (j & 1)]
-                pw = np.int64(pep_s[w])
-                if pw < n_pep:
-                    ew = np.int64(env_s[w])
+                ww = np.int64(word_s[w])
+                ew = ww & ENV_MASK
+                if ew >> SELF_SHIFT:
+                    pw = ww >> PEP_SHIFT
                     ow = (ew >> SELF_SHIFT) - 1
                     if ow == d:
                         full_p[n_full] = pw
@@ -332,9 +235,9 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                 else:
                     for k in range(6):
                         v = nb_s6[w, k]
-                        pv = np.int64(pep_s[v])
-                        if pv < n_pep and state_s[v] == d:
-                            hop_q[n_hop] = pv
+                        wv = np.int64(word_s[v])
+                        if ((wv >> SELF_SHIFT) & 3) == d + 1:
+                            hop_q[n_hop] = wv >> PEP_SHIFT
                             hop_v[n_hop] = v
                             hop_k[n_hop] = (k + 3) % 6
                             n_hop += 1
@@ -349,9 +252,9 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
         # every hop into an affected empty site
         for j in range(n_aff):
             w = aff_w[j]
-            pw = np.int64(pep_s[w])
-            if pw < n_pep:
-                full_p[n_full] = pw
+            ww = np.int64(word_s[w])
+            if (ww >> SELF_SHIFT) & 3:
+                full_p[n_full] = ww >> PEP_SHIFT
                 full_u[n_full] = w
                 n_full += 1
             else:
@@ -359,39 +262,57 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
                     if NEAR_MJK[m, j, k]:  # v is s, t or an affected site: done in full
                         continue
                     v = nb_s6[w, k]
-                    pv = np.int64(pep_s[v])
-                    if pv < n_pep:
-                        hop_q[n_hop] = pv
+                    wv = np.int64(word_s[v])
+                    if (wv >> SELF_SHIFT) & 3:
+                        hop_q[n_hop] = wv >> PEP_SHIFT
                         hop_v[n_hop] = v
                         hop_k[n_hop] = (k + 3) % 6
                         n_hop += 1
         n_cand = 0
         for j in range(n_full):
             u_ = full_u[j]
-            eu = np.int64(env_s[u_])
+            eu = np.int64(word_s[u_]) & ENV_MASK
             ou = (eu >> SELF_SHIFT) - 1
             base = N_SLOTS * full_p[j]
-            for k in range(6):
-                v = np.int64(nb_s6[u_, k])
-                ixk = _hop_index(eu, ou, np.int64(env_s[v]), k)
-                # a hop onto a site that was occupied before the event too was in no class and
-                # stays there: every target except the moved peptide's new site, for every
-                # peptide but the moved one (whose move ids now start from another site)
-                if ixk < 0 and v != t_new and j >= j_keep:
+            for k in range(N_SLOTS):
+                if k < 6:
+                    v = np.int64(nb_s6[u_, k])
+                    ixk = _hop_index(eu, ou, np.int64(word_s[v]) & ENV_MASK, k)
+                    # a hop onto a site that was occupied before the event too was in no class
+                    # and stays there: every target except the moved peptide's new site, for
+                    # every peptide but the moved one (whose move ids now start from another
+                    # site)
+                    if ixk < 0 and v != t_new and j >= j_keep:
+                        continue
+                    c = np.int64(hop_x[ixk]) if ixk >= 0 else -1
+                else:
+                    c = np.int64(rot_x[_rot_index(eu, ou, (ou + k - 5) % 3)])
+                mj = base + k
+                vj = np.int64(cs_m[mj])
+                old = (vj & CS_MASK) - 1
+                if old == c:
                     continue
-                cand_m[n_cand] = base + k
-                cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
-                n_cand += 1
-            cand_m[n_cand] = base + 6
-            cand_c[n_cand] = rot_x[_rot_index(eu, ou, (ou + 1) % 3)]
-            cand_m[n_cand + 1] = base + 7
-            cand_c[n_cand + 1] = rot_x[_rot_index(eu, ou, (ou + 2) % 3)]
-            n_cand += 2
+                if old >= 0:  # swap-remove from its list, append to the new one
+                    i = vj >> CS_SHIFT
+                    last = list_cm[old, n_c[old] - 1]
+                    list_cm[old, i] = last
+                    cs_m[last] = (i << CS_SHIFT) | (old + 1)
+                    n_c[old] -= 1
+                    tot -= rate_c[old]
+                if c >= 0:
+                    i = n_c[c]
+                    list_cm[c, i] = mj
+                    cs_m[mj] = (i << CS_SHIFT) | (c + 1)
+                    n_c[c] += 1
+                    tot += rate_c[c]
+                else:
+                    cs_m[mj] = 0
         for j in range(n_hop):
             v = hop_v[j]
             k = hop_k[j]
-            ev = np.int64(env_s[v])
-            ixk = _hop_index(ev, (ev >> SELF_SHIFT) - 1, np.int64(env_s[nb_s6[v, k]]), k)
+            ev = np.int64(word_s[v]) & ENV_MASK
+            ixk = _hop_index(ev, (ev >> SELF_SHIFT) - 1,
+                             np.int64(word_s[nb_s6[v, k]]) & ENV_MASK, k)
             cand_m[n_cand] = N_SLOTS * hop_q[j] + k
             cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
             n_cand += 1
@@ -399,26 +320,28 @@ def run(state_s, env_s, pos_p, pep_s, nb_s6, rng, hop_x, rot_x, rate_c, cls_m, s
             cand_m[n_cand] = sgl_m[j]
             cand_c[n_cand] = sgl_c[j]
             n_cand += 1
-        for j in range(n_cand):  # move each candidate to its new class list
+        for j in range(n_cand):  # the single hops and rotations: to their new class lists
             mj = cand_m[j]
             c = cand_c[j]
-            old = np.int64(cls_m[mj])
+            vj = np.int64(cs_m[mj])
+            old = (vj & CS_MASK) - 1
             if old == c:
                 continue
             if old >= 0:
-                i = slot_m[mj]
+                i = vj >> CS_SHIFT
                 last = list_cm[old, n_c[old] - 1]
                 list_cm[old, i] = last
-                slot_m[last] = i
+                cs_m[last] = (i << CS_SHIFT) | (old + 1)
                 n_c[old] -= 1
                 tot -= rate_c[old]
             if c >= 0:
                 i = n_c[c]
                 list_cm[c, i] = mj
-                slot_m[mj] = i
+                cs_m[mj] = (i << CS_SHIFT) | (c + 1)
                 n_c[c] += 1
                 tot += rate_c[c]
-            cls_m[mj] = c
+            else:
+                cs_m[mj] = 0
     rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
     counts_2[0] = n_hb
     counts_2[1] = n_hp
@@ -432,25 +355,6 @@ def new_carry() -> tuple[np.ndarray, np.ndarray]:
     wait for the next event, 0: draw it; events since the total rate was recomputed) and
     ``carry_f`` (1,) float (the running total rate)."""
     return np.array([0, RECOMPUTE_EVENTS], np.int64), np.zeros(1)
-
-
-def compact_neighbours(nb_s6: np.ndarray) -> np.ndarray:
-    """The neighbour table as uint16 when every site index fits (L^2 <= 65536), else as is.
-
-    The n-fold way touches a few random places of the lattice per event and is bound by the
-    latency of the loads that miss the cache; at L = 256 the uint16 table (768 kB instead of
-    1.5 MB) made it 11-15 % faster per event (docs/peptide_model.md, section 4b).
-    """
-    if nb_s6.size and int(nb_s6.max()) < 2**16:
-        return nb_s6.astype(np.uint16)
-    return nb_s6
-
-
-def relabel(pos_p: np.ndarray) -> None:
-    """Number the peptides in site order (in place), so that the catalogue entries of
-    neighbouring peptides are near each other in memory. Peptide labels do not enter the
-    process (a Metropolis attempt picks a peptide uniformly), so this changes no law."""
-    pos_p.sort()
 
 
 def rejection_free(state, env, pos, nb, rng, acc, counts):
@@ -486,12 +390,13 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
                 if st["acc_block"] < SWITCH_ACCEPTANCE * block:
                     relabel(pos)
                     st["switch"] = st["now"]
-                    st["cat"] = build_catalogue(state, env, pos, nb, hop_x, rot_x, rate_c.size)
+                    st["cat"] = build_catalogue(env, pos, nb, hop_x, rot_x, rate_c.size)
                 st["acc_block"] = 0
         if n > 0:
             cat = st["cat"]
-            done += run(state, env, pos, cat[0], nb_small, rng, hop_x, rot_x, rate_c, *cat[1:],
+            done += run(state, pos, cat[0], nb_small, rng, acc, hop_x, rot_x, rate_c, *cat[1:],
                         counts, pending, carry, n)
+            environment_of(cat[0], env)  # keep the caller's environment words current
         return done
 
     advance.switch_attempts = lambda: st["switch"]  # attempts done before the switch, or None

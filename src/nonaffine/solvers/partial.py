@@ -28,12 +28,16 @@ from tqdm.auto import tqdm
 from ..threads import in_stage
 from ..errors import SolverError
 from .floppy import resolve as resolve_floppy_tol
+from . import factorization as fz
 from .krylov import factorize_spd
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)
 DEFAULT_SHIFT_REL = 1e-7
 FLOPPY_SHIFT_REL = 1e-9  # floppy_modes alone: H + 1e-9 lambda_max I is still safely definite
 DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
+DEFAULT_STEPS = 8  # at most this many blocks made per Gram-Schmidt against the basis, while
+GROWTH_MAX = 1e-5  # the bound on a basis component they can have grown stays below this
+# (block_krylov_slowest; on the L = 256 member 4 blocks per group: 8 fixed failed to converge)
 DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
 # larger blocks need a larger basis: 200 modes took 1,128 vectors at 24, 1,008 at 8)
 CLUSTER_REL = 1e-9  # modes below this (x lambda_max, 1/100 of the shift) converge with the floppy ones
@@ -120,6 +124,33 @@ def _orth(X: np.ndarray) -> np.ndarray:
     return sla.qr(X, mode="economic", check_finite=False)[0]
 
 
+def _qr_keep(X: np.ndarray, floor: float, *, with_r: bool = False):
+    """Orthonormal columns spanning X's columns whose R_ii exceeds ``floor`` (Householder QR,
+    LAPACK geqrf/orgqr in scipy's economic mode: 4x faster than numpy.linalg.qr at 8 columns),
+    and the kept rows and columns of R with ``with_r``."""
+    Q, R = sla.qr(X, mode="economic", check_finite=False)
+    keep = np.abs(np.diag(R)) > floor
+    return (Q[:, keep], R[np.ix_(keep, keep)]) if with_r else Q[:, keep]
+
+
+def _cholesky_qr(X: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of the columns of the nearly orthonormal X (a Cholesky QR: one Gram
+    matrix, one triangular product), Householder QR if the Cholesky fails or the result is not
+    orthonormal to 1e-13 (checked from the Gram matrix's distance from I: ||X^T X - I|| <= 1e-6
+    makes one Cholesky QR orthonormal to round-off)."""
+    b = X.shape[1]
+    if b == 0:
+        return X
+    G = X.T @ X
+    if np.abs(G - np.eye(b)).max() <= 1e-6:
+        try:
+            R = sla.cholesky(G, lower=False, check_finite=False)
+            return X @ sla.solve_triangular(R, np.eye(b), lower=False, check_finite=False)
+        except np.linalg.LinAlgError:
+            pass
+    return sla.qr(X, mode="economic", check_finite=False)[0]
+
+
 def count_below(H, s: float) -> int | None:
     """The number of eigenvalues of the symmetric H below ``s`` (Sylvester's law of inertia):
     the negative pivots of the symmetric LDL^T factorisation of H - s I (SuperLU with a
@@ -165,7 +196,8 @@ def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel:
     H = sp.csc_matrix(H, dtype=float)
     n = H.shape[0]
     lam_max = largest_eigenvalue(H)
-    lu = factorize_spd(H + shift_rel * lam_max * sp.identity(n, format="csc"))
+    # PARDISO where available (from 10,000 dof): its solves of wide blocks are 3x cheaper
+    lu = fz.factorize_spd(H + shift_rel * lam_max * sp.identity(n, format="csc"))
     return floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
                         check_every=1, return_tol=True)
 
@@ -244,7 +276,8 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
 
 
 def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DEFAULT_BLOCK,
-                         seed: int = 1, max_dim: int | None = None, progress: bool = False):
+                         steps: int = DEFAULT_STEPS, solve_norm: float | None = None, seed: int = 1,
+                         max_dim: int | None = None, progress: bool = False):
     """The k smallest eigenpairs of H on the complement of the floppy space F, from the block
     Krylov space of the shift-inverted operator ``solve`` = (H - sigma)^-1, by Rayleigh-Ritz
     with H itself. Returns (theta (k,), X (n, k), residual norms (k,), basis size).
@@ -252,17 +285,30 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
     No restarts: the basis grows by blocks of ``block`` solves (one multi-column triangular
     solve each, 2.5x cheaper per column than one at a time), kept orthonormal by block
     Gram-Schmidt twice (matrix products, not ARPACK's vector-by-vector restarts, which took 80 %
-    of its 140 s for 200 modes at 50,000 dof; this takes 71 s there), and T = V^T H V is grown
-    with it. From 2k vectors on, each time the basis has grown by 3 %, the lowest k Ritz pairs
-    are checked: done when every residual ||H x - theta x|| is at most ``res_tol``. A check
-    first forms the highest ``PRECHECK`` wanted pairs only (they converge last) and all k only
-    when these pass; residuals use the sparse H (H x, not (H V) y: n m k flops saved). Memory: the
+    of its 140 s for 200 modes at 50,000 dof), and T = V^T H V is grown with it.
+
+    s-step grouping (``steps`` = s): s blocks are made in a row, each from the one before by a
+    solve and a local orthogonalisation against the two blocks before it only (the three-term
+    recurrence of block Lanczos, exact for a symmetric operator), and the group of s x block
+    columns is then orthogonalised against the whole basis at once, twice. The space is the
+    same block Krylov space as with s = 1 (every solve still acts on the newest ``block``
+    directions), but the basis is read 5 times per group instead of per block: the
+    Gram-Schmidt and T, memory-bound products with a few columns, cost about 1/s (measured on
+    the L = 256 member: docs/solvers.md, stage table). A larger ``block`` instead would build a
+    different, slower-converging space (block 24: 816 vectors for 300 modes against 648).
+
+    From 2k vectors on, each time the basis has grown by 3 %, the lowest k Ritz pairs are
+    checked: done when every residual ||H x - theta x|| is at most ``res_tol``. A check first
+    forms the highest ``PRECHECK`` wanted pairs only (they converge last) and all k only when
+    these pass; residuals use the sparse H (H x, not (H V) y: n m k flops saved). Memory: the
     basis and H times it, 2 x 2N x max_dim (max_dim = 6k by default).
     """
     n = H.shape[0]
     n_free = n - F.shape[1]
     max_dim = min(n_free, max(6 * k, k + 20 * block)) if max_dim is None else min(max_dim, n_free)
-    cap = max_dim + block  # allocated once: growing by copies cost 10 % of the run
+    s_max = max(int(steps), 1) if solve_norm is not None else 1
+    group = block * s_max
+    cap = max_dim + group  # allocated once: growing by copies cost 10 % of the run
     V = np.empty((n, cap), order="F")
     HV = np.empty((n, cap), order="F")
     T = np.empty((cap, cap))
@@ -272,15 +318,17 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
         return X - F @ (F.T @ X) if F.shape[1] else X
 
     def add(X):
+        """Append X's new directions (twice orthogonalised against V and F); returns them."""
         nonlocal m
         norm0 = max(float(np.linalg.norm(X, axis=0).max()), np.finfo(float).tiny)
-        for _ in range(2):
+        for again in (False, True):
             X = deflate(X)  # in each pass: round-off must not bring floppy directions back
             if m:
                 X -= V[:, :m] @ (V[:, :m].T @ X)
-            Q, R = np.linalg.qr(X)
-            X = Q[:, np.abs(np.diag(R)) > 1e-10 * norm0]
-            norm0 = 1.0
+            # the first pass may leave nearly dependent columns: a rank-revealing Householder
+            # QR drops them; after it the block is orthonormal but for the round-off the
+            # second pass removes, and a Cholesky QR suffices (4x cheaper at 32 columns)
+            X = _cholesky_qr(X) if again else _qr_keep(X, 1e-10 * norm0)
         b = min(X.shape[1], max_dim - m)
         X = X[:, :b]
         V[:, m:m + b] = X
@@ -290,14 +338,44 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
         m += b
         return X
 
+    def local(Y, blocks):
+        """Y orthogonalised against the given orthonormal blocks (twice) and itself, and the
+        factor by which this step can have grown a component along the basis: ||solve|| over
+        the smallest singular value of the new directions' R."""
+        W = np.column_stack(blocks)
+        norm0 = max(float(np.linalg.norm(Y, axis=0).max()), np.finfo(float).tiny)
+        for _ in range(2):
+            Y -= W @ (W.T @ Y)
+        Q, R = _qr_keep(Y, 1e-10 * norm0, with_r=True)
+        s_min = np.linalg.svd(R, compute_uv=False).min() if R.size else 0.0
+        return Q, (solve_norm / s_min if s_min > 0 else np.inf)
+
     X = add(np.random.default_rng(seed).standard_normal((n, min(block, n_free))))
+    prev = X[:, :0]
     next_check = min(max(2 * k, k + 2 * block), max_dim)
-    # the basis typically ends near 5k vectors: the bar's total is a guess, its count is exact
+    # the basis typically ends near 2.2k vectors: the bar's total is a guess, its count is exact
     bar = tqdm(total=min(5 * k, max_dim), desc=f"{k} slowest modes: Krylov basis", unit="vec",
                disable=not progress)
     while True:
-        X = add(solve(np.asfortranarray(X)))
+        made, Q, P, growth, factor = [], X, prev, np.finfo(float).eps, np.inf
+        for _ in range(s_max if m + group <= max_dim else 1):
+            Y = solve(np.asfortranarray(Q))
+            if s_max > 1:  # the next solve needs orthonormal directions: three-term, locally
+                Y, factor = local(deflate(Y), [Q, P])
+                growth *= factor
+            if Y.shape[1]:
+                made.append(Y)
+            # without a Gram-Schmidt against the basis, a component along it (round-off at
+            # first, the converged and floppy directions the solves amplify most) grows by
+            # ``factor`` per solve: stop the group before it could exceed GROWTH_MAX
+            if Y.shape[1] == 0 or solve_norm is None or growth * factor > GROWTH_MAX:
+                break
+            P, Q = Q, Y
+        X = add(np.column_stack(made)) if made else X[:, :0]
         bar.update(X.shape[1])
+        # the next solves act on the newest directions: the last block of the group
+        prev = X[:, max(X.shape[1] - 2 * block, 0):max(X.shape[1] - block, 0)]
+        X = X[:, max(X.shape[1] - block, 0):]
         if m >= next_check or X.shape[1] == 0 or m >= max_dim:
             theta, Y = np.linalg.eigh(0.5 * (T[:m, :m] + T[:m, :m].T))
             last = X.shape[1] == 0 or m >= max_dim
@@ -348,7 +426,9 @@ def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
     n = H.shape[0]
     lam_max = largest_eigenvalue(H)
     sigma = -shift_rel * lam_max
-    lu = factorize_spd(H - sigma * sp.identity(n, format="csc"))
+    # PARDISO where available (auto: from 10,000 dof), else SuperLU: at 62,862 dof its solves
+    # of 8 columns cost 4.5 ms a column against SuperLU's 7.7 (factorisation 1.0 s against 0.45)
+    lu = fz.factorize_spd(H - sigma * sp.identity(n, format="csc"))
     F, floppy_tol = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
                                  return_tol=True)
     n_floppy = F.shape[1]
@@ -357,7 +437,7 @@ def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
                           f"got k={k}: use the modal route")
     Hr = H.tocsr()
     _, h, _, dim = block_krylov_slowest(Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block,
-                                        progress=progress)
+                                        solve_norm=-1.0 / sigma, progress=progress)
     h = np.column_stack([F, h])
     floppy = np.arange(h.shape[1]) < n_floppy
     Hh = Hr @ h

@@ -8,7 +8,11 @@ lambda_max, as in the modal route; by default floppy_tol is chosen from the Ritz
 inverse-iteration block, which holds the floppy modes and the softest real ones above them, by
 :func:`.floppy.floppy_threshold`) are found first, all at once, by block inverse iteration
 with the same factors; they are counted, returned with lambda = 0, and projected out of the
-Krylov space. Memory is the factor plus the (2N, ~5K) basis and H times it, never (2N)^2.
+Krylov space. The Krylov blocks are made a few at a time between Gram-Schmidt passes against
+the whole basis (s-step groups, :func:`block_krylov_slowest`), as many as a bound on the growth
+of round-off along the basis allows. Memory is the factor (PARDISO where available, else
+SuperLU: :func:`.factorization.factorize_spd`) plus the (2N, ~2.2K) basis and H times it, never
+(2N)^2.
 
 Letters: d degree of freedom (2N), a mode.
 """
@@ -37,7 +41,8 @@ FLOPPY_SHIFT_REL = 1e-9  # floppy_modes alone: H + 1e-9 lambda_max I is still sa
 DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
 DEFAULT_STEPS = 8  # at most this many blocks made per Gram-Schmidt against the basis, while
 GROWTH_MAX = 1e-5  # the bound on a basis component they can have grown stays below this
-# (block_krylov_slowest; on the L = 256 member 4 blocks per group: 8 fixed failed to converge)
+# (block_krylov_slowest; on the L = 256 member 3-6 blocks per group, mostly 3: 8 blocks in every
+# group, without the bound, did not converge in 1,800 vectors)
 DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
 # larger blocks need a larger basis: 200 modes took 1,128 vectors at 24, 1,008 at 8)
 CLUSTER_REL = 1e-9  # modes below this (x lambda_max, 1/100 of the shift) converge with the floppy ones
@@ -292,10 +297,15 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
     recurrence of block Lanczos, exact for a symmetric operator), and the group of s x block
     columns is then orthogonalised against the whole basis at once, twice. The space is the
     same block Krylov space as with s = 1 (every solve still acts on the newest ``block``
-    directions), but the basis is read 5 times per group instead of per block: the
-    Gram-Schmidt and T, memory-bound products with a few columns, cost about 1/s (measured on
-    the L = 256 member: docs/solvers.md, stage table). A larger ``block`` instead would build a
-    different, slower-converging space (block 24: 816 vectors for 300 modes against 648).
+    directions), and the Gram-Schmidt and T are matrix products with s x block columns instead
+    of block (BLAS at 8 columns: 9 Gflop/s, at 32: 19, measured at 62,862 dof). A larger
+    ``block`` instead would build a different, slower-converging space (block 24: 816 vectors
+    for 300 modes against 648). Without the Gram-Schmidt, a component along the basis (round-off
+    at first; the floppy and converged directions, which the solves amplify most) can grow by
+    ||solve|| / s_min(R) per solve, R the new directions' triangle of the local QR; the group
+    ends before eps times the product of these factors could exceed ``GROWTH_MAX``.
+    ``solve_norm`` is an upper bound of ||solve|| (1 / -sigma for H >= 0); without it, one block
+    per group. ``steps`` caps the blocks per group.
 
     From 2k vectors on, each time the basis has grown by 3 %, the lowest k Ritz pairs are
     checked: done when every residual ||H x - theta x|| is at most ``res_tol``. A check first

@@ -2,6 +2,7 @@
 
     nice -n 10 env OPENBLAS_NUM_THREADS=1 python benchmarks/bench_member.py [--size 256] [--seed 1]
         [--mcs 4096] [--cache DIR] [--stop-after rigid] [--rigid-method auto] [--kept FILE]
+        [--kernel rejection-free] [--mapping fibre --crosslink welded --bundle decoupled]
 
 The member is that of the Fig. 2 scene (workflows/fig2_spectra.py at full size: L = 256,
 theta = 0.525, xi = 10, rigid part, balanced drive, 61 frequencies, rtol 1e-6, kappa = 0
@@ -51,10 +52,13 @@ from nonaffine.scene import parse_scene  # noqa: E402
 from nonaffine.solvers.policy import Needs  # noqa: E402
 
 
-def member_scene_of(size: int, seed: int, mcs: int):
+def member_scene_of(size: int, seed: int, mcs: int, options=None):
+    """The member's scene; ``options`` (argparse namespace) may carry the workflows' --kernel,
+    --mapping, --crosslink, --bundle, --dangling (workflows/_common.py, ``scene_text``)."""
     text = C.peptide_scene(size, [10.0], [mcs], 1, kappa0=True, n_omega=61)
+    text, name = C.scene_text(options, "member", text) if options is not None else (text, "member")
     scene = parse_scene(text)
-    return member_scene(scene, Member(10.0, mcs, seed))
+    return member_scene(scene, Member(10.0, mcs, seed)), name
 
 
 def main(argv=None) -> int:
@@ -66,14 +70,21 @@ def main(argv=None) -> int:
     ap.add_argument("--stop-after", choices=("mc", "rigid", "all"), default="all")
     ap.add_argument("--rigid-method", default="auto")
     ap.add_argument("--kept", type=Path, default=None)
+    ap.add_argument("--kernel", choices=("metropolis", "rejection-free"), default="metropolis",
+                    help="Monte Carlo kernel (as the workflows' --kernel) [metropolis]")
+    ap.add_argument("--mapping", choices=("contact", "fibre"), default="contact",
+                    help="peptide mapping; the paper-size runs of docs/comparison.md use "
+                         "--mapping fibre --crosslink welded --bundle decoupled [contact]")
+    ap.add_argument("--crosslink", choices=("hinged", "welded", "elastic"))
+    ap.add_argument("--bundle", choices=("coupled", "decoupled"))
     a = ap.parse_args(argv)
-    sc = member_scene_of(a.size, a.seed, a.mcs)
-    print(f"# member L={a.size} xi=10 t={a.mcs} seed={a.seed}; {platform.node()}, "
+    sc, name = member_scene_of(a.size, a.seed, a.mcs, a)
+    print(f"# {name} L={a.size} xi=10 t={a.mcs} seed={a.seed}; {platform.node()}, "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, "
           f"nice {os.nice(0)}")
     rows = []
     t_all, c_all = time.perf_counter(), time.process_time()
-    cache = a.cache / f"member_L{a.size}_s{a.seed}_t{a.mcs}.pkl" if a.cache else None
+    cache = a.cache / f"{name}_L{a.size}_s{a.seed}_t{a.mcs}.pkl" if a.cache else None
     t, c = time.perf_counter(), time.process_time()
     if cache is not None and cache.exists():
         raw = pickle.loads(cache.read_bytes())

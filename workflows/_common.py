@@ -129,10 +129,10 @@ bins = {bins}
 """
 
 
-def run(args, name: str, text: str):
-    """Run (or resume) the ensemble ``name`` under ``args.out``; returns (scene, EnsembleRun)."""
-    from nonaffine.errors import SceneError
-
+def scene_text(args, name: str, text: str) -> tuple[str, str]:
+    """(scene text, ensemble name) with the Monte Carlo kernel and the mapping options of
+    ``args`` applied (``--kernel``, ``--mapping`` ...; attributes that are absent keep the
+    defaults); each non-default choice gets its own name, so stores never mix."""
     if getattr(args, "kernel", "metropolis") != "metropolis":  # own store: members differ per seed
         text = text.replace('source = "peptide"\n', f'source = "peptide"\nkernel = "{args.kernel}"\n', 1)
         name += "_rf"
@@ -140,6 +140,14 @@ def run(args, name: str, text: str):
     if lines:  # the mapping replaces the contact mapping's pruning (the fibre mapping has none)
         text = text.replace("prune = true\n", lines if "fibre" in lines else "prune = true\n" + lines, 1)
         name += tag
+    return text, name
+
+
+def run(args, name: str, text: str):
+    """Run (or resume) the ensemble ``name`` under ``args.out``; returns (scene, EnsembleRun)."""
+    from nonaffine.errors import SceneError
+
+    text, name = scene_text(args, name, text)
     try:
         scene = parse_scene(text, source=f"{name}.toml")
     except SceneError as exc:  # e.g. a fibre option with the contact mapping: before any file

@@ -104,6 +104,36 @@ def test_rpy_against_the_dense_pencil(p, kappa, rtol):
     assert np.abs(drift[0] - drift[1]).max() <= 1e-4 * np.abs(Up).max()
 
 
+@pytest.mark.parametrize("a", [0.05, 0.02])
+def test_small_beads_keep_the_basis_m_orthonormal(a, monkeypatch):
+    """Small beads (a = 0.05 at spacing 1, the screening workflow's case): the FFT product is
+    exact only to ~1e-11, and a basis that carried M W as updates (MG - Y C) lost W^T M W = I
+    block by block, grew past 2N vectors and overflowed (SolverError, estimate 6e176). Now: the
+    basis stays M-orthonormal against a fresh product, and G', G'' agree with the dense pencil
+    within rtol, the estimate above the error."""
+    net = diluted_triangular(10, 10, 0.8, kappa=1e-3, seed=1, intact_boundary=True)
+    H, dr = assemble_hessian(net), shear_drive(net, balance=True)
+    fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=a, box_x=net.box_x)
+    seen = {}
+    add = hydro_krylov._Space.add
+
+    def spy(self, G):
+        out = add(self, G)
+        seen["space"] = self
+        return out
+
+    monkeypatch.setattr(hydro_krylov._Space, "add", spy)
+    W_ = np.logspace(-8, 2, 41)  # the workflow's SCREEN_OMEGA
+    U, info, _ = hydro_krylov.solve_arrays(H, dr.f_d, W_, mobility=fr, rtol=1e-6, read_d=dr.r_d)
+    sp_ = seen["space"]
+    MW = sp_.apply_m(sp_.W)
+    assert sp_.dim <= H.shape[0]
+    assert np.abs(sp_.W.T @ MW - np.eye(sp_.dim)).max() < 1e-8
+    Up, _, _ = pencil.solve_arrays(H, dr.f_d, W_, mobility=fr, dimension=2)
+    err = moduli_error(Up @ dr.r_d, U @ dr.r_d)
+    assert err <= 1e-6 and err <= info.error_estimate
+
+
 def test_refuses_what_it_cannot_do():
     net, H, dr = lattice(8, 8, 0.8)
     fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", box_x=net.box_x)

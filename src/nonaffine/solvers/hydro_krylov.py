@@ -59,6 +59,7 @@ RHO_MIN, RHO_MAX = 0.75, 0.9
 INNER_TOL = 1e-8  # inner GMRES: relative residual (its accuracy only shapes the subspace)
 INNER_MAXIT = 150
 DEFLATE = 1e-14  # relative squared M-norm below which a new direction is dependent
+KEEP_THIRD_PASS = 0.5  # M-norm^2 a new unit direction must keep in the last pass against the basis
 MAX_DIM = 800
 
 
@@ -140,12 +141,16 @@ class _Space:
         G = _project(np.atleast_2d(G.T).T, self.d)
         G = G / np.maximum(np.linalg.norm(G, axis=0), np.finfo(float).tiny)
         MG = self.apply_m(G)
-        self.products += G.shape[1]
         n0 = float(np.einsum("ij,ij->j", G, MG).max())
         for _ in range(2):
             C = self.Y.T @ G
             G = G - self.W @ C
-            MG = MG - self.Y @ C
+        # M G afresh, not updated as MG - Y C: a mobility product is exact only to its own
+        # accuracy (FFT: ~1e-11 relative), and that error, carried in Y and amplified by
+        # 1 / sqrt(lam) for a nearly dependent G, grew by 1e3 per block until W^T M W was no
+        # longer I (seen: p = 0.8, a = 0.05, 10 x 10; tests/test_hydro_krylov.py)
+        MG = self.apply_m(G)
+        self.products += 2 * G.shape[1]
         S = G.T @ MG
         S = 0.5 * (S + S.T)
         lam, V = np.linalg.eigh(S)
@@ -155,9 +160,20 @@ class _Space:
             return np.zeros((G.shape[0], 0))
         T = V[:, keep] / np.sqrt(lam[keep])
         Wn, Yn = G @ T, MG @ T
-        # one more pass against the old basis and within the block (M-orthonormality to round-off)
+        # one more pass against the old basis, then M-orthonormal within the block again. A
+        # direction that loses more than half its M-norm^2 in this pass was round-off (the space
+        # is numerically invariant there: "twice is enough" failed for it) and is dropped: kept,
+        # it grew by 1/sqrt(lam) per power and overflowed (seen: p = 0.8, a = 0.05, 10 x 10)
         C = self.Y.T @ Wn
         Wn, Yn = Wn - self.W @ C, Yn - self.Y @ C
+        S = Wn.T @ Yn
+        lam, V = np.linalg.eigh(0.5 * (S + S.T))
+        keep = lam > KEEP_THIRD_PASS
+        if not keep.any():
+            self.last = slice(self.dim, self.dim)
+            return np.zeros((G.shape[0], 0))
+        T = V[:, keep] / np.sqrt(lam[keep])
+        Wn, Yn = Wn @ T, Yn @ T
         self.last = slice(self.dim, self.dim + Wn.shape[1])
         self.W = np.hstack([self.W, Wn])
         self.Y = np.hstack([self.Y, Yn])

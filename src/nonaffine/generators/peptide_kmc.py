@@ -292,6 +292,10 @@ def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, l
                 old = (vj & CS_MASK) - 1
                 if old == c:
                     continue
+                # written out here and in the loop below, not a call of the catalogue's _set_class
+                # (which keeps no total rate): a call costs 36 % more CPU over 0 -> 4^9 at L = 256
+                # even inlined (29.4 s against 40.1, measured 2026-12-23 with
+                # benchmarks/bench_peptide_mc.py --kernels --long-runs --which rejection-free)
                 if old >= 0:  # swap-remove from its list, append to the new one
                     i = vj >> CS_SHIFT
                     last = list_cm[old, n_c[old] - 1]

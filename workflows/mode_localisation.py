@@ -62,8 +62,8 @@ def scene_of(size: int, times, seeds):
     from nonaffine.scene import parse_scene
 
     text = C.peptide_scene(size, [XI], times, len(seeds), kappa0=True)
-    lines, _ = C.mapping_lines(SimpleNamespace(mapping="fibre", crosslink="welded", bundle="decoupled"))
-    text = text.replace("prune = true\n", lines + 'kernel = "rejection-free"\n', 1)
+    text, _ = C.scene_text(SimpleNamespace(kernel="rejection-free", mapping="fibre", crosslink="welded",
+                                           bundle="decoupled"), "mode_localisation", text)
     return parse_scene(text, source="mode_localisation.toml")
 
 

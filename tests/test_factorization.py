@@ -247,3 +247,48 @@ def test_routes_take_pardiso_by_default_only_where_it_wins(network, monkeypatch)
     assert _route(direct, H, drive, OMEGA[:2], d).info.extra["factorization"] == want
     monkeypatch.setattr(fz, "DEFAULT_BACKEND", "superlu")
     assert set(_route(krylov, H, drive, OMEGA, d, rtol=1e-6).info.extra["backends"]) == {"superlu"}
+
+
+# ------------------------------------------------------------------ the bulk protocol's shift
+@pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
+def test_barely_definite_shift_needs_the_pivoted_factor():
+    """The bulk protocol's H + n eps ||H|| I of a periodic 3D network (3 floppy translations):
+    PARDISO's Cholesky (factorize_spd) stops with a zero pivot at 12,288 dof; the Bunch-Kaufman
+    LDL^T of factorize_symmetric solves it to round-off."""
+    from test_bulk import periodic_3d
+    from nonaffine.solvers import krylov
+    from nonaffine.solvers.floppy import roundoff_level
+
+    H = sp.csc_matrix(assemble_hessian(periodic_3d(n=16, amp=0.1)))
+    n = H.shape[0]
+    A = H + roundoff_level(n) * krylov.gershgorin_bound(H) * sp.identity(n, format="csc")
+    with pytest.raises(SolverError, match="zero pivot"):
+        fz.factorize_spd(A, backend="pardiso", dimension=3)
+    lu = fz.factorize_symmetric(A, dimension=3)
+    assert lu.backend == "pardiso"
+    b = np.random.default_rng(0).standard_normal((n, 2))
+    x = lu.solve(b)
+    assert _backward(A, x, b) < 1e-14
+    assert fz.factorize_symmetric(sp.csc_matrix(np.diag([1.0, 2.0])), dimension=3).backend == "superlu"  # below the threshold
+
+
+@pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
+def test_bulk_static_part_takes_pardiso_in_3d_and_agrees_with_superlu(monkeypatch):
+    """The affine-solvent sweep's static solve u* = H^+ Xi passes the network's dimension: a
+    1,536-dof periodic 3D network takes PARDISO (auto), and G(0), G', G'' equal SuperLU's
+    within the estimated errors."""
+    from test_bulk import periodic_3d
+    from nonaffine import bulk
+
+    net = periodic_3d(n=8, amp=0.1)
+    w = np.logspace(-4, 2, 7)
+    a, _ = bulk.compute_bulk_spectra(net, w, solver="krylov")
+    monkeypatch.setattr(fz, "DEFAULT_BACKEND", "superlu")
+    b, _ = bulk.compute_bulk_spectra(net, w, solver="krylov")
+    assert a.info.extra["static_factorization"] == "pardiso"
+    assert b.info.extra["static_factorization"] == "superlu"
+    assert a.G_static < 0.9 * a.G_aff  # non-affine: the static part did something
+    assert abs(a.G_static - b.G_static) <= a.info.extra["G_static_error"] + b.info.extra["G_static_error"]
+    mag = np.hypot(b.G_storage_w, b.G_loss_w)
+    for x, y in ((a.G_storage_w, b.G_storage_w), (a.G_loss_w, b.G_loss_w)):
+        assert np.all(np.abs(x - y) <= (a.error_w + b.error_w) * mag)

@@ -54,7 +54,7 @@ from .network import Network
 from .terms import TERMS
 from . import observables as obs
 from . import solvers
-from .solvers import krylov, modal
+from .solvers import factorization, krylov, modal
 from .solvers.floppy import roundoff_level
 
 PROTOCOL = "affine-solvent"
@@ -230,15 +230,17 @@ def _remove_null(lu, s: float, x, *, max_steps: int = 8):
     return x - z
 
 
-def pseudo_solve_sparse(H, xi_d, *, rtol: float, max_refine: int = MAX_REFINE):
-    """u* = H^+ Xi from one real factorisation of H + s (s = n eps times the Gershgorin bound),
+def pseudo_solve_sparse(H, xi_d, *, rtol: float, max_refine: int = MAX_REFINE,
+                        dimension: int | None = None):
+    """u* = H^+ Xi from one real factorisation of H + s (s = n eps times the Gershgorin bound;
+    :func:`.solvers.factorization.factorize_symmetric`, its backend chosen by ``dimension``),
     refined until the relaxed energy's correction r . (H + s)^-1 r is below rtol / 1000 of
     Xi . u. Every shifted solve puts round-off / s on the floppy modes (Xi has no part there
     but round-off); that part, which carries no energy but would enter u* . U, is removed
-    (:func:`_remove_null`). Returns (u, the last correction, the last residual)."""
+    (:func:`_remove_null`). Returns (u, the last correction, the last residual, the backend)."""
     n = H.shape[0]
     s = roundoff_level(n) * krylov.gershgorin_bound(H)
-    lu = krylov.factorize_spd(H + s * sp.identity(n, format="csc"))
+    lu = factorization.factorize_symmetric(H + s * sp.identity(n, format="csc"), dimension=dimension)
     u = lu.solve(xi_d)
     for _ in range(max_refine):
         r = xi_d - H @ u
@@ -248,7 +250,7 @@ def pseudo_solve_sparse(H, xi_d, *, rtol: float, max_refine: int = MAX_REFINE):
             break
     u = _remove_null(lu, s, u)
     r = xi_d - H @ u
-    return u, _remove_null(lu, s, lu.solve(r)), r
+    return u, _remove_null(lu, s, lu.solve(r)), r, lu.backend
 
 
 @dataclass(frozen=True)
@@ -263,6 +265,8 @@ class StaticModulus:
     G_naive : float         G_A - Xi . u* / V in plain arithmetic (cancels near the threshold)
     G_A : float             the Born term
     u_d, du_d : (dN,) float u* = H^+ Xi and its last correction
+    backend : str           what solved for u*: "modal", or the factorisation's backend
+                            ("superlu", "pardiso")
     """
 
     G_static: float
@@ -271,21 +275,23 @@ class StaticModulus:
     G_A: float
     u_d: np.ndarray
     du_d: np.ndarray
+    backend: str = "modal"
 
 
 def _static(net, H, aff, basis, rtol, bending_scale) -> StaticModulus:
     xi, V = aff.xi_d, aff.volume
     if basis is not None:
         u, du, _ = pseudo_solve_modal(basis, H, xi)
+        backend = "modal"
     else:
-        u, du, _ = pseudo_solve_sparse(H, xi, rtol=rtol)
+        u, du, _, backend = pseudo_solve_sparse(H, xi, rtol=rtol, dimension=net.dimension)
     if not np.linalg.norm(xi) > 0:  # an affine network (a perfect lattice): nothing relaxes
         u, du = np.zeros_like(xi), np.zeros_like(xi)
     E2, E2_abs = relaxed_energy(net, u, bending_scale=bending_scale)
     eps = np.finfo(float).eps
     err = G0_SAFETY * abs(du @ (xi - H @ u)) / V + 16 * eps * E2_abs / V
     return StaticModulus(G_static=E2 / V, error_abs=err, G_naive=aff.G_A - float(xi @ u) / V,
-                         G_A=aff.G_A, u_d=u, du_d=du)
+                         G_A=aff.G_A, u_d=u, du_d=du, backend=backend)
 
 
 def static_modulus(net: Network, *, solver: str = "auto", rtol: float = 1e-10,
@@ -448,7 +454,8 @@ def sweep(net: Network, H, aff: AffineResponse, omega_w: np.ndarray, *, solver: 
     with np.errstate(divide="ignore", invalid="ignore"):
         error_w = np.where(mag > 0, np.maximum(a1, a2) / mag, np.inf)
     info = replace(info, extra={**info.extra, "protocol": PROTOCOL, "G_static_error": g0_err_abs,
-                                "pseudo_inverse_correction": rel_u})
+                                "pseudo_inverse_correction": rel_u,
+                                "static_factorization": st.backend})
     spectra = BulkSpectra(
         omega_w=omega_w, G_storage_w=G1, G_loss_w=G2, G_aff=aff.G_A, G_static=G0,
         G_static_naive=st.G_naive,

@@ -11,6 +11,9 @@ measurements (benchmarks/bench_factorization.py) behind :data:`PARDISO_MIN_DOF`.
   same way, or PARDISO mtype 6 (complex symmetric, LDL^T). pypardiso's wrapper accepts float64
   only, so this module calls ``pardiso`` in ``mkl_rt`` itself (ctypes; pypardiso is what finds
   and installs the library), which also avoids pypardiso's O(nnz) matrix comparison per solve.
+- :func:`factorize_symmetric` (real symmetric, barely definite: the bulk protocol's H + n eps
+  ||H|| I, whose floppy directions make the pivots of a Cholesky break down at some sizes):
+  SuperLU as for SPD, or PARDISO mtype -2 (LDL^T with Bunch-Kaufman pivoting).
 
 PARDISO settings (iparm, 1-based as in MKL's manual): 2 = 2 (METIS, sequential: deterministic),
 10 = 13 (pivots below 1e-13 ||A|| perturbed), 11 = 13 = 0 (no scaling or matching: for complex
@@ -262,3 +265,14 @@ def factorize_spd(A, *, backend: str | None = None, dimension: int | None = None
 def factorize_complex(A, *, backend: str | None = None, dimension: int | None = None):
     """Factor the complex symmetric A (n, n) (H + i w zeta I); as :func:`factorize_spd`."""
     return _factor(A, backend, PARDISO_MIN_DOF_COMPLEX, dimension, 6, complex)
+
+
+def factorize_symmetric(A, *, backend: str | None = None, dimension: int | None = None):
+    """Factor the real symmetric A (n, n), positive definite only barely (a floppy H shifted by
+    n eps ||H||, as :func:`nonaffine.bulk.pseudo_solve_sparse` does) or indefinite.
+
+    PARDISO mtype -2 (Bunch-Kaufman LDL^T) instead of the Cholesky of :func:`factorize_spd`:
+    on such a shift the Cholesky stopped with a zero pivot (error -4) on a 12,288-dof periodic
+    3D network where the LDL^T factor solved to a backward error of 9e-16 (docs/solvers.md,
+    "Factorisations"). Thresholds, fallback and refusals as :func:`factorize_spd`."""
+    return _factor(A, backend, PARDISO_MIN_DOF, dimension, -2, float)

@@ -109,6 +109,26 @@ def test_decoupled_bundle_law_and_trimmed_ends():
     assert trimmed.n_nodes == 10 and trimmed.n_triplets == 8
 
 
+@pytest.mark.parametrize("seed", [1, 4, 6])
+def test_trimmed_ends_on_grown_gels(seed):
+    """dangling = "trim" on grown gels, where some fibres touch no other fibre and no boundary
+    row (their trimmed extent is empty: before the fix its size wrapped around int64 to 2 and
+    gave a zero-length bond): every trimmed node is a node of the untrimmed network, every
+    segment at its rest length 1, and the trim removes nodes."""
+    from nonaffine.generators.peptide import run_peptide_mc
+
+    snap = run_peptide_mc(32, 0.525, 10.0, [1024], seed, kernel="rejection-free")[0]
+    kept = fibre_network(snap, crosslink="welded")
+    trimmed = fibre_network(snap, crosslink="welded", dangling="trim")
+    assert 0 < trimmed.n_nodes < kept.n_nodes
+    site = {tuple(np.round(r, 9)) for r in kept.r_nc}
+    assert all(tuple(np.round(r, 9)) in site for r in trimmed.r_nc)
+    seg = trimmed.meta["kind_b"] == 0
+    length = np.linalg.norm(trimmed.minimum_image(trimmed.r_nc[trimmed.j_b] - trimmed.r_nc[trimmed.i_b]), axis=1)
+    np.testing.assert_allclose(length[seg], 1.0, atol=1e-12)
+    np.testing.assert_allclose(length, trimmed.l0_b, atol=1e-12)
+
+
 def test_no_spanning_fibre_is_an_error():
     o = -np.ones((L, L), np.int8)
     o[4, 2:7] = 0

@@ -268,7 +268,9 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     ring_f = (dy == 0) & (closed_f | (ext_hi - ext_lo + 1 >= L))
     ext_lo = np.where(ring_f, 0, ext_lo)
     ext_hi = np.where(ring_f, L - 1, ext_hi)
-    size_f = np.maximum(ext_hi - ext_lo + 1, 0)
+    # an empty extent (a trimmed fibre with no crosslink and no boundary row: ext_lo is then
+    # int64's max and ext_hi its min, whose difference would wrap around) has no node
+    size_f = np.where(ext_hi >= ext_lo, ext_hi - ext_lo + 1, 0)
     if np.any(size_f > L):  # cannot happen: chains not along x are clipped to L rows
         raise NetworkError("internal error: a fibre chain is longer than the box")
     offset_f = np.r_[0, np.cumsum(size_f)]

@@ -52,8 +52,8 @@ def test_auto_above_the_pencil_limit_takes_hydro_krylov(files, tmp_path, capsys)
     (0, ["spectra", "--balance", "--solver", "hydro-krylov"], "--solver hydro-krylov is for --hydrodynamics rpy", 2),
     (0, ["spectra", *BASE, "--solver", "krylov"], "use auto, pencil or hydro-krylov", 2),
     (2, ["modes", "--hydrodynamics", "rpy"], "modes with rpy friction come only from the dense pencil", 2),
-    # a named dense route above its memory limit: SolverError (exit 1), as every dense limit
-    (2, ["spectra", *BASE, "--solver", "pencil"], "for spectra use solver = \"hydro-krylov\"", 1),
+    # a named dense route above its memory limit: a SolverError, a refusal like the others
+    (2, ["spectra", *BASE, "--solver", "pencil"], "for spectra use solver = \"hydro-krylov\"", 2),
 ])
 def test_refusals(files, tmp_path, capsys, which, args, words, code):
     out = tmp_path / "x.csv"

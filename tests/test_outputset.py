@@ -221,12 +221,12 @@ def test_failed_run_leaves_nothing_new(tmp_path, scenes, monkeypatch):
         raise SolverError("forced failure")
 
     monkeypatch.setattr(run_mod, "analyse_scene", fail)  # where run computes (analysis.py)
-    assert main(["run", str(a), "-o", str(tmp_path / "new"), "-q"]) == 1
+    assert main(["run", str(a), "-o", str(tmp_path / "new"), "-q"]) == 2  # a refusal: exit 2
     assert not (tmp_path / "new").exists()
     d = tmp_path / "old"
     d.mkdir()
     (d / "notes.txt").write_text("x")
-    assert main(["run", str(a), "-o", str(d), "-q"]) == 1
+    assert main(["run", str(a), "-o", str(d), "-q"]) == 2
     assert sorted(p.name for p in d.iterdir()) == [LOCK, "notes.txt"]
 
 

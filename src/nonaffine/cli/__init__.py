@@ -1,6 +1,10 @@
 """The ``nonaffine`` command line: parse, call the public API, report. No physics here.
 
-Bad input gives one line on stderr, ``nonaffine: error: ...``, and exit status 2. Messages and
+Bad input, and a solver that refuses because its answer could not be trusted
+(:class:`~nonaffine.errors.SolverError`: not converged to rtol, a singular factor, a route that
+cannot serve the problem), give one line on stderr, ``nonaffine: error: ...``, and exit status
+2; exit status 1 is kept for ``crossval``'s verdict (a route outside its tolerance) and for an
+unexpected library error. Messages and
 warnings (the library's ``warnings.warn`` included) go through the ``nonaffine`` logger, with one
 handler installed by :func:`main`; each problem is warned about once; ``-q`` leaves errors only,
 ``-v`` adds debug lines. ``--blas-threads N`` sets the BLAS threads of every stage
@@ -33,7 +37,7 @@ import logging
 import sys
 
 from .. import __version__
-from ..errors import InputError, LammpsError, NonaffineError, missing_extra
+from ..errors import InputError, LammpsError, NonaffineError, SolverError, missing_extra
 from .common import Parser, global_options, log, logging_to_stderr, set_level
 
 #: the command groups, in the order of ``nonaffine --help``
@@ -71,7 +75,7 @@ def main(argv=None) -> int:
             if threads is not None:
                 set_blas_threads(threads)
             return args.func(args)
-        except (InputError, LammpsError) as exc:
+        except (InputError, LammpsError, SolverError) as exc:
             log.error("%s", exc)
             return 2
         except ImportError as exc:  # an optional dependency that is not installed

@@ -121,7 +121,7 @@ def test_random_stream_is_stable_across_versions():
     # pinned: ensembles resume by rerunning members, which must reproduce stored results
     import zlib
 
-    s = pep.run_peptide_mc(16, 0.5, 5.0, [50], seed=1)[0]
+    s = pep.run_peptide_mc(16, 0.5, 5.0, [50], seed=1, kernel="metropolis")[0]  # not the default
     assert (zlib.crc32(s.orient_yx.tobytes()), s.n_accepted, s.n_hbond, s.n_hydrophobic) == (
         1589848100, 932, 94, 139)
 

@@ -365,6 +365,44 @@ def test_cli_and_scene_select_the_kernel(tmp_path):
                            "--mcs", "5", "--out", "x.data", "--kernel", "kmc"])
     scene = parse_scene('[network]\nsource = "peptide"\nkernel = "rejection-free"\n')
     assert scene.network.kernel == "rejection-free"
-    assert parse_scene('[network]\nsource = "peptide"\n').network.kernel == "metropolis"
+    assert parse_scene('[network]\nsource = "peptide"\n').network.kernel == "rejection-free"
     with pytest.raises(SceneError, match="network.kernel"):
         parse_scene('[network]\nsource = "peptide"\nkernel = "kmc"\n')
+
+
+def test_default_is_rejection_free_at_every_entry_point(tmp_path):
+    """The API, the scene and the command line each give, without a kernel named, the snapshot
+    (and network) of kernel = "rejection-free", not Metropolis's: a run long enough that the two
+    differ (L = 20, 600 MCS: the switch from the Metropolis start is near 320 MCS)."""
+    from nonaffine.cli import main
+    from nonaffine.generators.peptide_lattice import DEFAULT_KERNEL
+    from nonaffine.run import _source_network
+    from nonaffine.scene import parse_scene
+
+    assert DEFAULT_KERNEL == "rejection-free" and pep.DEFAULT_KERNEL == DEFAULT_KERNEL
+    args = (20, 0.525, 10.0, [600], 1)
+    snap = {k: pep.run_peptide_mc(*args, kernel=k)[-1].orient_yx for k in pep.KERNELS}
+    assert not np.array_equal(snap["rejection-free"], snap["metropolis"])  # the test can fail
+    np.testing.assert_array_equal(pep.run_peptide_mc(*args)[-1].orient_yx, snap["rejection-free"])
+
+    def written(how, **kw):  # generate_peptide, or the command line when ``how`` is "cli"
+        out = tmp_path / f"{how}{kw.get('kernel', '')}.data"
+        if how == "cli":
+            extra = ["--kernel", kw["kernel"]] if kw else []
+            assert main(["generate", "peptide", "--size", "20", "--coverage", "0.525", "--xi", "10",
+                         "--mcs", "600", "--seed", "1", "--no-progress", "--out", str(out), *extra]) == 0
+        else:
+            pep.generate_peptide(20, 0.525, 10.0, 600, seed=1, out=out, **kw)
+        return out.read_text()
+
+    for how in ("api", "cli"):
+        default = written(how)
+        assert default == written(how, kernel="rejection-free"), how
+        assert default != written(how, kernel="metropolis"), how
+
+    scene = '[network]\nsource = "peptide"\nsize = 20\nmcs = 600\nseed = 1\n'
+    nets = {k: _source_network(parse_scene(scene + f'kernel = "{k}"\n')) for k in pep.KERNELS}
+    net = _source_network(parse_scene(scene))
+    same = lambda a, b: a.r_nc.shape == b.r_nc.shape and np.array_equal(a.r_nc, b.r_nc)  # noqa: E731
+    assert same(net, nets["rejection-free"]) and not same(net, nets["metropolis"])
+

@@ -38,7 +38,7 @@ memory (a lower estimate, :mod:`nonaffine.limits`) exceeds the machine's.
     bundle = "coupled"        # fibre mapping: bending of n layers n^3 E_f / 12 ("coupled") or
                               # n E_f / 12 ("decoupled")                                [coupled]
     dangling = "keep"         # fibre mapping: "keep" | "trim" the ends beyond the outer crosslinks [keep]
-    kernel = "metropolis"     # peptide: Monte Carlo kernel, or "rejection-free"       [metropolis]
+    kernel = "rejection-free" # peptide: Monte Carlo kernel, or "metropolis"           [rejection-free]
     rigid = false             # keep only the rigid part: drop every node that moves in a
                               # non-trivial floppy mode (nonaffine.rigidity)           [false]
     top = [37, 38, 39]        # atom IDs of the top boundary, instead of the height rule  [rule]
@@ -113,6 +113,7 @@ from typing import get_type_hints
 import numpy as np
 
 from .errors import SceneError
+from .generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
 from .limits import bins_bytes, frequencies_bytes, lattice_bytes, memory_problem, seeds_bytes, slow_modes_bytes
 
 FIGURES = ("moduli", "nonaffinity", "relaxation", "ipr", "network")
@@ -142,7 +143,7 @@ class NetworkSpec:
     psi_h: float = 1.0
     fibre_modulus: float = 1.0
     lateral_ratio: float = 1.0
-    kernel: str = "metropolis"
+    kernel: str = DEFAULT_KERNEL  # generators.peptide_lattice: "rejection-free"
     rigid: bool = False
     dimension: int = 0  # 0: from the data (file rule; 2 for triangular/peptide, 3 for fcc)
     nz: int = 4
@@ -359,8 +360,8 @@ def _validate(scene: Scene) -> Scene:
     if ph.hydrodynamics == "rpy" and so.name not in ("auto", "pencil"):
         raise SceneError(p, "solver.name", f"route {so.name!r} supports only scalar friction; with "
                          "hydrodynamics = 'rpy' use 'auto' or 'pencil' (the dense pencil route)")
-    if n.kernel not in ("metropolis", "rejection-free"):
-        raise SceneError(p, "network.kernel", f"must be 'metropolis' or 'rejection-free', got {n.kernel!r}")
+    if n.kernel not in KERNELS:
+        raise SceneError(p, "network.kernel", f"must be one of {', '.join(map(repr, KERNELS))}, got {n.kernel!r}")
     if n.source == "file" and not n.path:
         raise SceneError(p, "network.path", "is required when network.source = 'file'")
     if n.source == "file" and not scene.resolve(n.path).is_file():

@@ -65,9 +65,8 @@ def register(sub) -> None:
 
 
 def _register_peptide(gsub) -> None:
-    from ..generators.peptide_lattice import MIN_SIZE
+    from ..generators.peptide_lattice import DEFAULT_KERNEL, KERNELS, MIN_SIZE  # (no numba needed)
 
-    kernels = ("metropolis", "rejection-free")  # generators.peptide.KERNELS (that import needs numba)
     p = add_command(
         gsub, "peptide", help="peptide gel network from the self-assembly lattice Monte Carlo",
         func=cmd_generate_peptide,
@@ -95,9 +94,10 @@ def _register_peptide(gsub) -> None:
                    help="the gel without the cut across y: periodic in x and y, a rhombic cell "
                         "(tilt xy = L/2), for the affine-solvent protocol (with --rigid: the rigid part "
                         "that still winds around the cell in y)")
-    p.add_argument("--kernel", default="metropolis", choices=kernels,
-                   help="Monte Carlo kernel: Metropolis attempts, or the rejection-free n-fold way "
-                        "(same process in distribution, faster once few moves are accepted)")
+    p.add_argument("--kernel", default=DEFAULT_KERNEL, choices=KERNELS,
+                   help="Monte Carlo kernel: the rejection-free n-fold way (faster once few moves are "
+                        "accepted), or Metropolis attempts throughout (the default before): the same "
+                        f"process in distribution, other snapshots for one seed [{DEFAULT_KERNEL}]")
     p.add_argument("--mapping", default="contact", choices=("contact", "fibre"),
                    help="contact: every contact a spring; fibre: bundles as beams, crosslinks as shared "
                         "nodes (docs/peptide_model.md, 'Mappings')")

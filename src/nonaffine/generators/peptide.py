@@ -35,18 +35,17 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .peptide_lattice import (AXIAL_D2, MIN_SIZE, OFFSETS_K2, SQRT3_2, _check_int, _check_real,  # noqa: F401
-                              _check_size)
+from .peptide_lattice import (AXIAL_D2, DEFAULT_KERNEL, KERNELS, MIN_SIZE, OFFSETS_K2, SQRT3_2,  # noqa: F401
+                              _check_int, _check_real, _check_size)
 from .peptide_mapping import largest_block, lattice_contacts, snapshot_to_network  # noqa: F401
 from .peptide_snapshot import LatticeSnapshot
 from .peptide_stats import StructureStats, structure_stats  # noqa: F401
 
-__all__ = ["KERNELS", "MAPPINGS", "LatticeSnapshot", "map_snapshot", "StructureStats", "generate_peptide", "largest_block",
-           "lattice_contacts", "n_peptides_for", "run_peptide_mc", "snapshot_paths", "snapshot_to_network",
+__all__ = ["DEFAULT_KERNEL", "KERNELS", "MAPPINGS", "LatticeSnapshot", "map_snapshot", "StructureStats",
+           "generate_peptide", "largest_block", "lattice_contacts", "n_peptides_for", "run_peptide_mc", "snapshot_paths", "snapshot_to_network",
            "structure_stats"]
 
 CHUNK_MOVES = 1 << 22  # moves per compiled call: keeps the progress bar alive
-KERNELS = ("metropolis", "rejection-free")  # docs/peptide_model.md, "Kernels"
 MAPPINGS = ("contact", "fibre")  # docs/peptide_model.md, "Mappings"
 
 
@@ -70,7 +69,7 @@ def n_peptides_for(size: int, coverage: float) -> int:
 # ------------------------------------------------------------------------------------------------
 def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
                    psi_h: float = 1.0, progress: bool = False,
-                   kernel: str = "metropolis") -> list[LatticeSnapshot]:
+                   kernel: str = DEFAULT_KERNEL) -> list[LatticeSnapshot]:
     """Run the lattice Monte Carlo and return snapshots at the requested times.
 
     Parameters
@@ -89,11 +88,12 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
         Hydrophobic bond strength in kT.
     progress : bool
         Show a tqdm progress bar (in MCS) on stderr.
-    kernel : {"metropolis", "rejection-free"}
-        Metropolis attempts (:func:`peptide_mc.sweep`) or the rejection-free n-fold way
-        (:func:`peptide_kmc.run`, after Metropolis while that accepts more than 2 % of its
-        attempts): the same process in distribution, with the same clock in MCS, but other
-        random numbers, so other snapshots for one seed (docs/peptide_model.md, "Kernels").
+    kernel : {"rejection-free", "metropolis"}
+        The rejection-free n-fold way (:func:`peptide_kmc.run`, after Metropolis while that
+        accepts more than 2 % of its attempts; the default, :data:`DEFAULT_KERNEL`) or
+        Metropolis attempts throughout (:func:`peptide_mc.sweep`, the default before): the same
+        process in distribution, with the same clock in MCS, but other random numbers, so other
+        snapshots for one seed once the first switch is made (docs/peptide_model.md, "Kernels").
 
     Returns
     -------
@@ -198,7 +198,7 @@ def snapshot_paths(out, times) -> list[Path]:
 def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=None,
                      seed: int = 0, out="peptide.data", *, psi_h: float = 1.0, E_f: float = 1.0,
                      prune: bool = False, rigid: bool = False, progress: bool = False,
-                     kernel: str = "metropolis", mapping: str = "contact", fibre=None,
+                     kernel: str = DEFAULT_KERNEL, mapping: str = "contact", fibre=None,
                      periodic: bool = False) -> list[Path]:
     """Run the model, map each snapshot to a network, write one LAMMPS data file per snapshot.
 

@@ -19,6 +19,10 @@ SQRT3_2 = math.sqrt(3.0) / 2.0
 # site along direction d is ix * AXIAL[d, 0] + iy * AXIAL[d, 1]
 AXIAL_D2 = np.array([(1.0, 0.5), (0.5, 1.0), (-0.5, 0.5)])
 MIN_SIZE = 3  # below 3 a site would meet the same neighbour twice
+# The Monte Carlo kernels, the default first (docs/peptide_model.md, 4b "Default kernel"): one
+# place for the API, the scene, the command line and the workflows (this module needs no numba)
+KERNELS = ("rejection-free", "metropolis")
+DEFAULT_KERNEL = KERNELS[0]
 
 
 # ------------------------------------------------------------------------------------------------

@@ -30,7 +30,8 @@ def test_size_and_seeds_override_the_mode_and_name_the_folder_by_size_only():
     assert cfg == {"size": 256, "seeds": 3} and tag == ""  # more seeds later resume the same store
 
 
-@pytest.mark.parametrize("kernel,suffix", [(None, ""), ("metropolis", ""), ("rejection-free", "_rf")])
+# the suffix names the kernel, not whether it is the default: the stores of before keep their names
+@pytest.mark.parametrize("kernel,suffix", [(None, "_rf"), ("metropolis", ""), ("rejection-free", "_rf")])
 def test_kernel_option_reaches_the_scene_and_gets_its_own_store(tmp_path, monkeypatch, kernel, suffix):
     C = _mod("_common")
     seen = {}
@@ -43,8 +44,10 @@ def test_kernel_option_reaches_the_scene_and_gets_its_own_store(tmp_path, monkey
     argv = ["--out", str(tmp_path), "--serial"] + (["--kernel", kernel] if kernel else [])
     args = C.parser("x").parse_args(argv)
     C.run(args, "fig", C.peptide_scene(8, [10.0], [16], 1))
-    assert seen["scene"].network.kernel == (kernel or "metropolis")
+    assert seen["scene"].network.kernel == (kernel or "rejection-free")
     assert seen["out"].name == f"ensemble_fig{suffix}"
+    # the kernel is written into the stored scene, so the folder's scene means the same under any default
+    assert f'kernel = "{kernel or "rejection-free"}"' in (tmp_path / f"fig{suffix}.toml").read_text()
 
 
 def test_binned_taus_give_back_the_histogram_counts():

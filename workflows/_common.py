@@ -15,12 +15,14 @@ import numpy as np
 
 from nonaffine.aggregate import groups, group_curves, units_of
 from nonaffine.ensemble import run_ensemble
+from nonaffine.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
 from nonaffine.io.atomic import atomic_write_text
 from nonaffine.outputs import ExperimentalUnits, format_csv
 from nonaffine.scene import parse_scene
 
 UNITS = ExperimentalUnits()  # E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s (docs/conventions.md)
 PAPER_TIMES = (4**6, 4**7, 4**8, 4**9)
+KERNEL_SUFFIX = {"rejection-free": "_rf", "metropolis": ""}  # ensemble folder names (scene_text)
 TAU_SPLIT = 10.0  # simulation time: below, stretching-dominated (fast); above, bending (slow)
 
 
@@ -58,10 +60,11 @@ def parser(description: str) -> argparse.ArgumentParser:
     m.add_argument("--crosslink-bending", type=float, metavar="C_X", help="fibre mapping, elastic crosslinks")
     m.add_argument("--bundle", choices=("coupled", "decoupled"), help="fibre mapping [coupled]")
     m.add_argument("--dangling", choices=("keep", "trim"), help="fibre mapping [keep]")
-    p.add_argument("--kernel", choices=("metropolis", "rejection-free"), default="metropolis",
+    p.add_argument("--kernel", choices=KERNELS, default=DEFAULT_KERNEL,
                    help="peptide Monte Carlo kernel (docs/peptide_model.md, 4b): the same process in "
                         "distribution, other snapshots per seed; rejection-free is ~4x faster at "
-                        "t >= 4^8 (own ensemble folder, suffix _rf) [metropolis]")
+                        "t >= 4^8 (ensemble folder suffix _rf; metropolis: no suffix, the stores "
+                        f"of before) [{DEFAULT_KERNEL}]")
     return p
 
 
@@ -132,10 +135,17 @@ bins = {bins}
 def scene_text(args, name: str, text: str) -> tuple[str, str]:
     """(scene text, ensemble name) with the Monte Carlo kernel and the mapping options of
     ``args`` applied (``--kernel``, ``--mapping`` ...; attributes that are absent keep the
-    defaults); each non-default choice gets its own name, so stores never mix."""
-    if getattr(args, "kernel", "metropolis") != "metropolis":  # own store: members differ per seed
-        text = text.replace('source = "peptide"\n', f'source = "peptide"\nkernel = "{args.kernel}"\n', 1)
-        name += "_rf"
+    defaults); each choice gets its own name, so stores never mix.
+
+    The kernel is always written into the scene (so the text means the same whatever the
+    package default) and named by a suffix of its own, not by being the default: ``_rf`` for
+    the rejection-free kernel, none for Metropolis (the stores grown before the default changed,
+    docs/peptide_model.md 4b), so ``--kernel rejection-free`` and ``--kernel metropolis`` find
+    the same folders as before."""
+    kernel = getattr(args, "kernel", None) or DEFAULT_KERNEL
+    if 'source = "peptide"\n' in text:
+        text = text.replace('source = "peptide"\n', f'source = "peptide"\nkernel = "{kernel}"\n', 1)
+        name += KERNEL_SUFFIX[kernel]
     lines, tag = mapping_lines(args)
     if lines:  # the mapping replaces the contact mapping's pruning (the fibre mapping has none)
         text = text.replace("prune = true\n", lines if "fibre" in lines else "prune = true\n" + lines, 1)

@@ -2,7 +2,7 @@
 
     nice -n 10 env OPENBLAS_NUM_THREADS=1 python benchmarks/bench_member.py [--size 256] [--seed 1]
         [--mcs 4096] [--cache DIR] [--stop-after rigid] [--rigid-method auto] [--kept FILE]
-        [--kernel rejection-free] [--mapping fibre --crosslink welded --bundle decoupled]
+        [--kernel metropolis] [--mapping fibre --crosslink welded --bundle decoupled]
 
 The member is that of the Fig. 2 scene (workflows/fig2_spectra.py at full size: L = 256,
 theta = 0.525, xi = 10, rigid part, balanced drive, 61 frequencies, rtol 1e-6, kappa = 0
@@ -70,8 +70,9 @@ def main(argv=None) -> int:
     ap.add_argument("--stop-after", choices=("mc", "rigid", "all"), default="all")
     ap.add_argument("--rigid-method", default="auto")
     ap.add_argument("--kept", type=Path, default=None)
-    ap.add_argument("--kernel", choices=("metropolis", "rejection-free"), default="metropolis",
-                    help="Monte Carlo kernel (as the workflows' --kernel) [metropolis]")
+    ap.add_argument("--kernel", choices=C.KERNELS, default=C.DEFAULT_KERNEL,
+                    help="Monte Carlo kernel (as the workflows' --kernel; the tables of docs/solvers.md "
+                         f"Steps 1-2 name --kernel metropolis) [{C.DEFAULT_KERNEL}]")
     ap.add_argument("--mapping", choices=("contact", "fibre"), default="contact",
                     help="peptide mapping; the paper-size runs of docs/comparison.md use "
                          "--mapping fibre --crosslink welded --bundle decoupled [contact]")

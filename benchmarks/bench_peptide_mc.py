@@ -3,10 +3,12 @@
     python benchmarks/bench_peptide_mc.py [--quick] [--repeat N]
     python benchmarks/bench_peptide_mc.py --kernels [--long] [--long-runs] [--quick]
 
-Prints one table row per case. ``run`` rows time the public :func:`run_peptide_mc` from the
+Prints one table row per case. ``run`` rows time the public :func:`run_peptide_mc` with
+``kernel="metropolis"`` (named: the package default is the rejection-free kernel) from the
 random initial state to ``t`` MCS (set-up and Python overhead included); ``kernel`` rows time the
-compiled sweep alone over ``t0 -> t`` MCS of an aggregated (aged) state. The best of ``--repeat``
-runs is reported, because the machine is shared. Compilation is excluded (one warm-up call).
+compiled Metropolis sweep alone over ``t0 -> t`` MCS of an aggregated (aged) state. The best of
+``--repeat`` runs is reported, because the machine is shared. Compilation is excluded (one
+warm-up call).
 The target of issue 4 is 5e7 attempted moves per second.
 
 ``--kernels`` compares the two kernels of :func:`run_peptide_mc` in the same run instead: the
@@ -42,7 +44,7 @@ def time_run(size, coverage, xi, t, repeat):
     best = np.inf
     for r in range(repeat):
         t0 = time.perf_counter()
-        pep.run_peptide_mc(size, coverage, xi, [t], seed=r + 1)
+        pep.run_peptide_mc(size, coverage, xi, [t], seed=r + 1, kernel="metropolis")
         best = min(best, time.perf_counter() - t0)
     return t * n_pep, best
 
@@ -183,7 +185,7 @@ def main(argv=None) -> int:
     if args.kernels:
         return kernels_table(args)
 
-    pep.run_peptide_mc(8, 0.5, 2.0, [1], seed=0)  # compile (or load the numba cache)
+    pep.run_peptide_mc(8, 0.5, 2.0, [1], seed=0, kernel="metropolis")  # compile (or load the numba cache)
     big = 128 if args.quick else 256
     # the paper's regime (theta = 0.525, xi >= 5, runs of 4^6 MCS and more) decides the verdict;
     # the xi = 2 row (40 % of moves accepted, each accepted move updates 16 neighbour words) and

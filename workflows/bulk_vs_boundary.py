@@ -4,10 +4,11 @@
 Two materials, each as a strip (cut across y, top and bottom rows driven, balanced force) and
 as a fully periodic cell (nothing cut; bulk protocol):
 
-- the default peptide gel (inputs/example_scene.toml's network: L = 40, theta = 0.525, xi = 10,
-  t = 4096 MCS, seed 1, E_f = 1): strip = the spanning cluster cut to its rigid part (as
-  `nonaffine run`), periodic = the same snapshot without the cut (rhombic cell, tilt L/2),
-  cut to its rigid part that winds around y (``generate peptide --periodic --rigid``);
+- the default peptide gel (the network of `nonaffine run`'s embedded scene: L = 40,
+  theta = 0.525, xi = 10, t = 4096 MCS, seed 1, E_f = 1, the Metropolis kernel that scene
+  names): strip = the spanning cluster cut to its rigid part (as `nonaffine run`), periodic =
+  the same snapshot without the cut (rhombic cell, tilt L/2), cut to its rigid part that winds
+  around y (``generate peptide --periodic --rigid --kernel metropolis``);
 - a diluted triangular lattice, 40 x 40, p = 0.8, kappa = 1e-3 mu, seed 1: strip with intact
   boundary rows, periodic with ``periodic=True`` (other dilution, same statistics).
 
@@ -56,7 +57,7 @@ def materials(smoke: bool = False):
     from nonaffine.rigidity import rigid_part
 
     L, mcs = 40, 4096  # the default gel (smoke too: smaller ones have no rigid spanning part)
-    snap = run_peptide_mc(L, 0.525, 10.0, [mcs], 1)[-1]
+    snap = run_peptide_mc(L, 0.525, 10.0, [mcs], 1, kernel="metropolis")[-1]  # as the default scene
     strip = rigid_part(snapshot_to_network(snap))[0]
     per = periodic_rigid_part(snapshot_to_network(snap, periodic=True))[0]
     n = 16 if smoke else 40

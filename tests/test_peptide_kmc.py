@@ -406,3 +406,43 @@ def test_default_is_rejection_free_at_every_entry_point(tmp_path):
     same = lambda a, b: a.r_nc.shape == b.r_nc.shape and np.array_equal(a.r_nc, b.r_nc)  # noqa: E731
     assert same(net, nets["rejection-free"]) and not same(net, nets["metropolis"])
 
+
+def test_store_of_the_old_default_is_refused_under_the_new_one(tmp_path, capsys):
+    """An ensemble folder grown with Metropolis (the default before) resumed with a scene that
+    names no kernel (now rejection-free): one line, exit 2, naming both kernels; naming
+    kernel = "metropolis" resumes it (no member recomputed)."""
+    from nonaffine.cli import main
+
+    text = """[network]
+source = "peptide"
+kernel = "metropolis"
+size = 20
+coverage = 0.525
+prune = true
+[frequencies]
+omega = [1e-4, 1e-2, 1.0]
+[solver]
+name = "direct"
+[outputs]
+figures = []
+modes = false
+[ensemble]
+seeds = 1
+xi = [10.0]
+mcs = [600]
+"""
+    old, new = tmp_path / "old.toml", tmp_path / "new.toml"
+    old.write_text(text)
+    new.write_text(text.replace('kernel = "metropolis"\n', ""))
+    out = tmp_path / "ens"
+    assert main(["ensemble", str(old), "-o", str(out), "--serial", "-q"]) == 0
+    (member,) = (out / "members").glob("*.npz")
+    stamp = member.stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(["ensemble", str(new), "-o", str(out), "--serial", "-q"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and err[0].startswith("nonaffine: error:"), err
+    assert "grown with kernel = 'metropolis'" in err[0] and "asks for kernel = 'rejection-free'" in err[0]
+    assert member.stat().st_mtime_ns == stamp  # nothing mixed in, nothing overwritten
+    assert main(["ensemble", str(old), "-o", str(out), "--serial", "-q"]) == 0
+    assert member.stat().st_mtime_ns == stamp

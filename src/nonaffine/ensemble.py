@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SceneError, InputError, NonaffineError
+from .generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
 from .io.atomic import atomic_path, atomic_write_text
 from .scene import Scene
 
@@ -262,11 +263,27 @@ def load_finished(scene: Scene, out_dir) -> dict[str, MemberResult]:
             if r.mapping != want and (r.mapping or want):
                 raise InputError(f"{p}: computed with {r.mapping or 'another member format'}, the scene "
                                  f"asks for {want or 'no peptide mapping'}; use a fresh output folder")
+            other = _kernel_of(r, scene, m)
+            if other is not None:  # e.g. a store grown before the default kernel changed
+                raise InputError(f"{p}: grown with kernel = {other!r}, the scene asks for kernel = "
+                                 f"{scene.network.kernel!r} (the default is {DEFAULT_KERNEL!r}); name "
+                                 f"kernel = {other!r} in [network] to resume, or use a fresh output folder")
             raise InputError(f"{p}: computed for a different scene (network, physics, drive, "
                              "frequencies, solver or bins changed, or an older member format); "
                              "use a fresh output folder")
         done[m.key] = r
     return done
+
+
+def _kernel_of(r: MemberResult, scene: Scene, m: Member) -> str | None:
+    """The other Monte Carlo kernel if ``r`` is this member grown with it, else None."""
+    if scene.network.source != "peptide":
+        return None
+    for k in KERNELS:
+        if k != scene.network.kernel and r.fingerprint == fingerprint(
+                replace(scene, network=replace(scene.network, kernel=k)), m):
+            return k
+    return None
 
 
 # --------------------------------------------------------------------------------------- run

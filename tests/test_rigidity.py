@@ -55,7 +55,10 @@ def test_flowing_network_gets_a_plateau(flowing_network, method):
 def test_peptide_network_rigid_part_has_plateau():
     from nonaffine.generators.peptide import run_peptide_mc, snapshot_to_network
 
-    snap = run_peptide_mc(32, 0.525, 10.0, [1024], 1)[-1]
+    # the seed was chosen with the Metropolis stream (the default before): the network is the
+    # point here, not the kernel (with the rejection-free default this seed's rigid part loses
+    # the bottom boundary, as about one seed in three does at L = 32 with either kernel)
+    snap = run_peptide_mc(32, 0.525, 10.0, [1024], 1, kernel="metropolis")[-1]
     raw = snapshot_to_network(snap)                    # dangling peptides, n_top != n_bottom
     assert raw.top_n.size != raw.bottom_n.size
     with pytest.warns(RuntimeWarning, match="floppy"):
@@ -83,9 +86,10 @@ def test_generate_peptide_rigid_writes_the_rigid_part(tmp_path):
     from nonaffine.cli import main
     from nonaffine.io.lammps_data import read_lammps_data
 
-    out = tmp_path / "pep.data"
+    out = tmp_path / "pep.data"  # the network of the test above (its seed: Metropolis's stream)
     assert main(["generate", "peptide", "--size", "32", "--coverage", "0.525", "--xi", "10", "--mcs",
-                 "1024", "--seed", "1", "--out", str(out), "--rigid", "--no-progress"]) == 0
+                 "1024", "--seed", "1", "--kernel", "metropolis", "--out", str(out), "--rigid",
+                 "--no-progress"]) == 0
     net = read_lammps_data(out)
     again, rep = rigid_part(net)
     assert not rep.changed and rep.n_floppy_final == 2

@@ -8,8 +8,12 @@ Figures: the median over the seeds and the 16-84 % quantile band of the members 
 
     python workflows/fig2_spectra.py --quick      # 40 x 40, 6 seeds (about a minute here)
     python workflows/fig2_spectra.py              # the paper's 256 x 256, 25 seeds
-    python workflows/fig2_spectra.py --seeds 10 --mapping fibre --crosslink welded --bundle decoupled
-                                                  # 256 x 256, 10 seeds: docs/comparison.md 'At the paper's size'
+    python workflows/fig2_spectra.py --seeds 25 --mapping fibre --crosslink welded --bundle decoupled
+                                                  # 256 x 256, 25 seeds: docs/comparison.md 'At the paper's size'
+
+The Monte Carlo kernel is ``--kernel``: rejection-free by default (folder suffix ``_rf``),
+``--kernel metropolis`` for Metropolis (docs/comparison.md's quick run names it; its members
+were grown with it).
 
 Writes into --out (default workflows/out): fig2_spectra.png, fig2_slopes.png (local exponent of
 G', gels beside the uniform strip) and the CSVs behind them,

@@ -9,6 +9,9 @@ rescaled time t_xi = t exp(-(xi - xi0)) (xi0 = --xi0, default 5): median over se
     python workflows/fig3_ageing.py --size 128 --seeds 5 --mapping fibre --crosslink welded --bundle decoupled
                                                # the grid at 128 x 128 (docs/comparison.md 'At the paper's size')
 
+The Monte Carlo kernel is ``--kernel``: rejection-free by default (folder suffix ``_rf``),
+``--kernel metropolis`` for Metropolis (docs/comparison.md's quick run names it).
+
 Also writes fig3_verdicts.csv: paired last/first-age ratios per xi, the t_xi collapse test, the Fig. 4 exponent.
 
 Writes fig3_ageing.png and fig3_ageing.csv into --out (default workflows/out), in experimental

@@ -1,7 +1,8 @@
 """Figure 4 of Rizzi, Auer, Head (arXiv:1512.06738): G0 against w* for several xi, with the
 fitted exponent (the paper finds G0 ~ (w*)^(2/3), independent of xi).
 
-    python workflows/fig4_plateau_vs_threshold.py --quick    # the fig3 --quick grid (shared)
+    python workflows/fig4_plateau_vs_threshold.py --quick    # the fig3 --quick grid (shared; the same
+                                                             # --kernel as fig3's run finds its folder)
     python workflows/fig4_plateau_vs_threshold.py            # 256 x 256, 25 seeds (not run here)
 
 The exponent is the least-squares slope of ln G0 against ln w*: over the (xi, t) means (as

@@ -42,8 +42,8 @@ from .peptide_snapshot import LatticeSnapshot
 from .peptide_stats import StructureStats, structure_stats  # noqa: F401
 
 __all__ = ["DEFAULT_KERNEL", "KERNELS", "MAPPINGS", "LatticeSnapshot", "map_snapshot", "StructureStats",
-           "generate_peptide", "largest_block", "lattice_contacts", "n_peptides_for", "run_peptide_mc", "snapshot_paths", "snapshot_to_network",
-           "structure_stats"]
+           "generate_peptide", "largest_block", "lattice_contacts", "n_peptides_for", "run_peptide_mc",
+           "snapshot_paths", "snapshot_to_network", "structure_stats"]
 
 CHUNK_MOVES = 1 << 22  # moves per compiled call: keeps the progress bar alive
 MAPPINGS = ("contact", "fibre")  # docs/peptide_model.md, "Mappings"

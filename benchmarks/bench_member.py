@@ -108,7 +108,8 @@ def main(argv=None) -> int:
         t, c = time.perf_counter(), time.process_time()
         an = analyse_scene(sc, net, needs=Needs(spectra=True, modes="auto", vectors=True,
                                                 kappa0=sc.ensemble.kappa0),
-                           tau_edges=tau_edges(sc), per_node=False)
+                           tau_edges=tau_edges(sc), per_node=False,
+                           floppy_space=getattr(rep, "floppy_space", None))
         t_an, c_an = time.perf_counter() - t, time.process_time() - c
         fit = an.spectra.fit()
         rows.append(("analysis (all)", t_an, c_an, f"G0/G_aff={fit.G0 / an.spectra.G_aff:.4g}, "
@@ -118,8 +119,10 @@ def main(argv=None) -> int:
             if name in an.timings:
                 rows.append((f"  {name.replace('_', ' ')}", an.timings[name], None, ""))
         if an.slow is not None:
+            reused = " (the rigid part's floppy space)" if an.slow.floppy_reused else ""
             rows.append(("    of which the slowest modes", an.slow.seconds, None,
-                         f"{an.slow.n_modes} modes, {an.slow.n_floppy} floppy, basis {an.slow.basis_dim}"))
+                         f"{an.slow.n_modes} modes, {an.slow.n_floppy} floppy{reused}, "
+                         f"basis {an.slow.basis_dim}"))
     rows.append(("total", time.perf_counter() - t_all, time.process_time() - c_all, ""))
     w = max(len(r[0]) for r in rows)
     print(f"{'stage':<{w}}  {'wall':>8}    {'cpu':>8}")

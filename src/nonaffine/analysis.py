@@ -145,7 +145,8 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
             floppy_tol: float | None = None, hessian=None, basis=None, nonaffinity: bool = True,
             per_node: bool = False, keep_displacements: bool = False, picture_omega: float | None = None,
             tau_edges=None, n_bins: int = 40, distribution: bool = False, progress: bool = False,
-            report=None, protocol: str = "boundary", solvent_viscosity: float = 0.0) -> Analysis:
+            report=None, protocol: str = "boundary", solvent_viscosity: float = 0.0,
+            floppy_space=None) -> Analysis:
     """Compute what ``needs`` asks for ``net`` under ``protocol``, by the policy's route.
 
     Parameters
@@ -175,6 +176,9 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     tau_edges, n_bins : bins of the relaxation-time distribution (KPM is made on them).
     distribution : also the relaxation-time distribution (``Analysis.distribution``).
     report : callable(str) receiving one line per stage.
+    floppy_space : the rigid part's floppy space (``RigidityReport.floppy_space``): the slowest
+        modes take it where it is that of this very H (:func:`partial.slowest_modes` checks;
+        never the kappa = 0 control's, whose H differs), instead of finding it again.
 
     The CLI calls it as e.g. ``analyse(net, omega, needs=Needs(spectra=True), rtol=args.rtol,
     solver=args.solver, drag=args.drag, hydrodynamics=args.hydrodynamics,
@@ -246,7 +250,8 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
         _say(report, f"the {k} slowest modes by shift-invert block Krylov, the relaxation-time "
                      "distribution by KPM")
         t = time.perf_counter()
-        slow = partial.slowest_modes(H, int(k), floppy_tol=floppy_tol, vectors=True, progress=progress)
+        slow = partial.slowest_modes(H, int(k), floppy_tol=floppy_tol, vectors=True, progress=progress,
+                                     floppy=floppy_space)
         ipr = obs.inverse_participation(slow.h_da, net.dimension)
         modes = Modes(lambda_a=slow.lambda_a, tau_a=obs.relaxation_times(slow.lambda_a, drag), ipr_a=ipr,
                       participation_a=obs.participation_ratio(ipr, net.n_nodes), floppy_a=slow.floppy_a,

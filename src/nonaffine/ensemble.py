@@ -210,7 +210,8 @@ def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
     edges = tau_edges(sc)
     # all modes dense up to policy.ENSEMBLE_DENSE_MAX_DOF, else the slowest + KPM (the policy's rule)
     a = analyse_scene(sc, net, needs=Needs(spectra=True, modes="auto", vectors=True, kappa0=sc.ensemble.kappa0),
-                      tau_edges=edges, per_node=False)
+                      tau_edges=edges, per_node=False,
+                      floppy_space=rigid.floppy_space if rigid is not None else None)
     spectra, modes = a.spectra, a.modes
     tau_a, ipr_a, pr_a = modes.tau_a, modes.ipr_a, modes.participation_a
     relax = a.per_decade(edges)

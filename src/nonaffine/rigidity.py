@@ -43,6 +43,12 @@ Algorithm (:func:`rigid_part`), repeated until only trivial modes are left:
 4. The network is cut to its largest connected component; if it lost its top or its bottom
    boundary, :class:`~nonaffine.errors.NetworkError` (no rigid spanning part).
 
+The floppy space of the last round is that of the rigid part's own Hessian (bending at full
+strength): with the shift-invert method the report keeps it (``RigidityReport.floppy_space``, a
+:class:`~nonaffine.solvers.floppy.FloppySpace`) so that the analysis of the same H takes it
+instead of finding it again (:func:`nonaffine.solvers.partial.slowest_modes` checks that it is
+the same H).
+
 The count of floppy modes after the last step (2, the translations) is reported; the
 boundary drive with ``balance = true`` then has no component on any of them, so
 ``SolveInfo.floppy_force_fraction`` vanishes to round-off and G' has a plateau. With the graph
@@ -92,6 +98,9 @@ class RigidityReport:
                                      (:func:`pendant_parts`) in each round; () without it
     timings : dict                   seconds per sub-stage ("graph", "hessian", "floppy space",
                                      "motion"), summed over the rounds (of the route kept)
+    floppy_space : FloppySpace or None  the last round's floppy space, of the returned network's
+                                     Hessian at bending_scale 1 (shift-invert method only): pass
+                                     it to the analysis (``analyse(..., floppy_space=...)``)
     """
 
     n_nodes_in: int
@@ -105,6 +114,7 @@ class RigidityReport:
     seconds: float
     removed_by_graph_per_iteration: tuple = ()
     timings: dict = field(default_factory=dict)
+    floppy_space: object = field(default=None, repr=False, compare=False)
 
     @property
     def iterations(self) -> int:
@@ -127,20 +137,23 @@ class RigidityReport:
 
 
 def floppy_subspace(H, *, floppy_tol: float | None = None, method: str = "auto",
-                    return_tol: bool = False):
+                    return_tol: bool = False, return_space: bool = False):
     """Orthonormal basis (2N, M) of the floppy modes of H and the method used (and the relative
-    threshold used, given or chosen from the spectrum, with ``return_tol``)."""
+    threshold used, given or chosen from the spectrum, with ``return_tol``; and with
+    ``return_space`` last the :class:`~nonaffine.solvers.floppy.FloppySpace` that
+    :func:`~nonaffine.solvers.partial.slowest_modes` can reuse, None with the dense method)."""
     n = H.shape[0]
     if method == "auto":
         method = policy.floppy_method(n)
     if method == "dense":
         basis = modal.decompose(H, floppy_tol=floppy_tol, vectors=True)
-        out = basis.h_da[:, basis.floppy_a], method
-        return (*out, basis.floppy_tol) if return_tol else out
+        out = (basis.h_da[:, basis.floppy_a], method) + ((basis.floppy_tol,) if return_tol else ())
+        return out + (None,) if return_space else out
     if method != "shift-invert":
         raise ValueError(f"unknown method {method!r}")
-    F, tol = partial.floppy_modes(H, floppy_tol=floppy_tol, max_floppy=n // 2)
-    return (F, method, tol) if return_tol else (F, method)
+    space = partial.floppy_modes(H, floppy_tol=floppy_tol, max_floppy=n // 2, return_space=True)
+    out = (space.basis_da, method) + ((space.floppy_tol,) if return_tol else ())
+    return out + (space,) if return_space else out
 
 
 # ----------------------------------------------------------------- the constraint graph
@@ -378,7 +391,7 @@ def rigid_part(net: Network, *, floppy_tol: float | None = None,
                             method=info["method"], floppy_tol=float(max(info["tols"])),
                             motion_tol=motion_tol, seconds=time.perf_counter() - t0,
                             removed_by_graph_per_iteration=tuple(info["by_graph"]),
-                            timings=dict(info["timings"]))
+                            timings=dict(info["timings"]), floppy_space=info["floppy_space"])
     return current, report
 
 
@@ -386,7 +399,7 @@ def _prune(net, floppy_tol, motion_tol, method, max_iterations, graph):
     """The rounds of :func:`rigid_part`: (rigid part, what was done) or NetworkError."""
     n_in = net.n_nodes
     info = dict(removed=[], floppy=[], by_graph=[], tols=[], n_trivial=2, method=method,
-                largest_pendant=0, timings={"graph": 0.0, "hessian": 0.0, "floppy space": 0.0,
+                largest_pendant=0, floppy_space=None, timings={"graph": 0.0, "hessian": 0.0, "floppy space": 0.0,
                                             "motion": 0.0})
     clock = info["timings"]
     current = net
@@ -405,8 +418,9 @@ def _prune(net, floppy_tol, motion_tol, method, max_iterations, graph):
         H = assemble_hessian(current)
         clock["hessian"] += time.perf_counter() - t
         t = time.perf_counter()
-        F_da, info["method"], tol = floppy_subspace(H, floppy_tol=floppy_tol, method=method,
-                                                    return_tol=True)
+        # the last round's space is that of the returned network (nothing is removed after it)
+        F_da, info["method"], tol, info["floppy_space"] = floppy_subspace(
+            H, floppy_tol=floppy_tol, method=method, return_tol=True, return_space=True)
         clock["floppy space"] += time.perf_counter() - t
         info["tols"].append(tol)
         T_dk = trivial_modes(current)
@@ -425,6 +439,7 @@ def _prune(net, floppy_tol, motion_tol, method, max_iterations, graph):
         if moving.all():
             raise NetworkError("every node moves in a floppy mode: the network has no rigid part")
         current = current.subnetwork(~moving).largest_component()
+        info["floppy_space"] = None  # it was the space of the network before this cut
         info["removed"].append(n_round - current.n_nodes)
         _check_boundaries(current, n_in)
     else:

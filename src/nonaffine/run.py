@@ -159,7 +159,8 @@ def _run_scene(scene: Scene, oset, report, progress) -> RunResult:
     w_net = o.network_omega if o.network_omega > 0 else float(omega.min())
     want_picture = "network" in o.figures
     a = analyse_scene(scene, net, omega_w=omega, picture_omega=w_net if want_picture else None,
-                      report=report, progress=progress)
+                      report=report, progress=progress,
+                      floppy_space=rigidity.floppy_space if rigidity is not None else None)
     timings.update(a.timings)
     spectra, modes, dist, solver = a.spectra, a.modes, a.distribution, a.route.solver
     U_picture = a.U_picture_d

@@ -7,7 +7,8 @@ with H gives the pairs (:func:`block_krylov_slowest`). Floppy modes (|lambda| <=
 lambda_max, as in the modal route; by default floppy_tol is chosen from the Ritz values of the
 inverse-iteration block, which holds the floppy modes and the softest real ones above them, by
 :func:`.floppy.floppy_threshold`) are found first, all at once, by block inverse iteration
-with the same factors; they are counted, returned with lambda = 0, and projected out of the
+with the same factors (or taken from a :class:`.floppy.FloppySpace` found before for the same
+H: the rigid part's); they are counted, returned with lambda = 0, and projected out of the
 Krylov space. The Krylov blocks are made a few at a time between Gram-Schmidt passes against
 the whole basis (s-step groups, :func:`block_krylov_slowest`), as many as a bound on the growth
 of round-off along the basis allows. Memory is the factor (PARDISO where available, else
@@ -31,7 +32,7 @@ from tqdm.auto import tqdm
 
 from ..threads import in_stage
 from ..errors import SolverError
-from .floppy import resolve as resolve_floppy_tol
+from .floppy import FloppySpace, hessian_digest, resolve as resolve_floppy_tol
 from . import factorization as fz
 from .krylov import factorize_spd
 
@@ -68,6 +69,7 @@ class PartialModes:
     residual : float          largest ||H h - lambda h|| / lambda_max over the returned pairs
     seconds : float
     basis_dim : int           size of the Krylov basis built
+    floppy_reused : bool      the floppy space (and lambda_max) came from a FloppySpace of this H
     """
 
     lambda_a: np.ndarray
@@ -80,6 +82,7 @@ class PartialModes:
     residual: float
     seconds: float
     basis_dim: int = 0
+    floppy_reused: bool = False
 
     @property
     def n_floppy(self) -> int:
@@ -187,8 +190,10 @@ def floppy_block(H, lam_max: float, *, minimum: int = 32, margin: int = 16) -> i
 
 @in_stage("sparse")
 def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel: float = FLOPPY_SHIFT_REL,
-                 max_floppy: int | None = None) -> tuple[np.ndarray, float]:
-    """The floppy space of H alone: (orthonormal basis (n, n_floppy), relative threshold used).
+                 max_floppy: int | None = None, return_space: bool = False):
+    """The floppy space of H alone: (orthonormal basis (n, n_floppy), relative threshold used),
+    or with ``return_space`` a :class:`.floppy.FloppySpace` (the same, with lambda_max and H's
+    digest: :func:`slowest_modes` of the same H takes it instead of finding it again).
 
     :func:`floppy_space` as in :func:`slowest_modes` (the same subspace and threshold: both are
     fixed by the spectrum, not by the iteration), without the Krylov space of slow modes, with
@@ -198,13 +203,18 @@ def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel:
     largest block, 64,618 dof, 55 floppy: 4 solves of the block of 71 instead of 6 at the
     slow-mode shift; the check at every step saves one solve of the first block of 32).
     """
+    digest = hessian_digest(H) if return_space else None  # of H as given, as slowest_modes checks it
     H = sp.csc_matrix(H, dtype=float)
     n = H.shape[0]
     lam_max = largest_eigenvalue(H)
     # PARDISO where available (from 10,000 dof): its solves of wide blocks are 3x cheaper
     lu = fz.factorize_spd(H + shift_rel * lam_max * sp.identity(n, format="csc"))
-    return floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
-                        check_every=1, return_tol=True)
+    F, tol = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
+                          check_every=1, return_tol=True)
+    if return_space:
+        return FloppySpace(basis_da=F, floppy_tol=tol, requested_tol=floppy_tol, lambda_max=lam_max,
+                           digest=digest)
+    return F, tol
 
 
 def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
@@ -410,7 +420,7 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
 def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
                   shift_rel: float = DEFAULT_SHIFT_REL, vectors: bool = True, tol: float = DEFAULT_RES_TOL,
                   max_floppy: int | None = None, block: int = DEFAULT_BLOCK,
-                  progress: bool = False) -> PartialModes:
+                  progress: bool = False, floppy: FloppySpace | None = None) -> PartialModes:
     """The k slowest non-floppy eigenpairs of H, and every floppy mode.
 
     The floppy space comes first, by block inverse iteration (:func:`floppy_space`); the block
@@ -430,17 +440,29 @@ def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
     max_floppy : int or None, give up (SolverError) beyond this many floppy modes (default 2N/4)
     block : int, solves per block
     progress : bool, a progress bar of the Krylov basis (stderr)
+    floppy : FloppySpace or None, the floppy space found before (the rigid part's: :func:`floppy_modes`
+        with ``return_space``); used, with its lambda_max, only if it :meth:`~.floppy.FloppySpace.serves`
+        this H and ``floppy_tol`` (the same matrix to the last bit: not the kappa = 0 control's
+        H, not another bending_scale), else the floppy space is found here
+        (``PartialModes.floppy_reused`` says which)
     """
     t0 = time.perf_counter()
+    reuse = floppy is not None and floppy.serves(H, floppy_tol)
     H = sp.csc_matrix(H, dtype=float)
     n = H.shape[0]
-    lam_max = largest_eigenvalue(H)
+    lam_max = floppy.lambda_max if reuse else largest_eigenvalue(H)  # the same Lanczos, same H
     sigma = -shift_rel * lam_max
     # PARDISO where available (auto: from 10,000 dof), else SuperLU: at 62,862 dof its solves
     # of 8 columns cost 4.5 ms a column against SuperLU's 7.7 (factorisation 1.0 s against 0.45)
     lu = fz.factorize_spd(H - sigma * sp.identity(n, format="csc"))
-    F, floppy_tol = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
-                                 return_tol=True)
+    if reuse:
+        F, floppy_tol = floppy.basis_da, floppy.floppy_tol
+        if F.shape[1] > (n // 4 if max_floppy is None else max_floppy):  # as floppy_space refuses
+            raise SolverError(f"more than {n // 4 if max_floppy is None else max_floppy} floppy modes: "
+                              "use the modal route")
+    else:
+        F, floppy_tol = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
+                                     return_tol=True)
     n_floppy = F.shape[1]
     if not 0 < k < n - n_floppy - 2:
         raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes ({n_floppy} floppy), "
@@ -462,4 +484,4 @@ def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
     return PartialModes(lambda_a=np.where(floppy, 0.0, lam), lambda_raw_a=lam,
                         h_da=h if vectors else None, floppy_a=floppy, floppy_tol=floppy_tol,
                         lambda_max=lam_max, shift=sigma, residual=res,
-                        seconds=time.perf_counter() - t0, basis_dim=dim)
+                        seconds=time.perf_counter() - t0, basis_dim=dim, floppy_reused=reuse)

@@ -101,6 +101,53 @@ def test_auto_selects_by_size_dimension_and_availability(monkeypatch):
         fz.factorize_spd(A, backend="cholmod")
 
 
+def _has_mkl_distribution() -> bool:
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        return any("mkl_rt" in f.name for f in distribution("mkl").files or ())
+    except PackageNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
+def test_cheap_mkl_lookup_finds_the_recursive_searchs_library(monkeypatch):
+    """The cheap lookup (the prefixes' lib folders, the mkl distribution's files) finds the
+    library the recursive search (pypardiso's) finds, and never runs that search here."""
+    import os
+
+    monkeypatch.delenv("PYPARDISO_MKL_RT", raising=False)
+    slow = fz._search_mkl_rt()
+    assert slow is not None
+    monkeypatch.setattr(fz, "_search_mkl_rt", lambda: pytest.fail("recursive search used"))
+    fast = fz._find_mkl_rt()
+    assert os.path.realpath(fast) == os.path.realpath(slow)
+
+
+@pytest.mark.skipif(not (fz.pardiso_available() and _has_mkl_distribution()),
+                    reason="no pip-installed mkl")
+def test_mkl_lookup_outside_the_prefix_reads_the_distribution(monkeypatch, tmp_path):
+    """With nothing under the prefixes' lib folders the mkl distribution's file list gives the
+    same library; with neither, the recursive search is the fallback."""
+    import os
+    import sys
+
+    monkeypatch.delenv("PYPARDISO_MKL_RT", raising=False)
+    slow = fz._search_mkl_rt()
+    monkeypatch.setattr(fz, "find_library", lambda name: None)
+    monkeypatch.setattr(sys, "prefix", str(tmp_path))
+    monkeypatch.setattr(sys, "base_prefix", str(tmp_path))
+    assert os.path.realpath(fz._find_mkl_rt()) == os.path.realpath(slow)
+    import importlib.metadata as md
+
+    def absent(name):
+        raise md.PackageNotFoundError(name)
+
+    monkeypatch.setattr(md, "distribution", absent)
+    monkeypatch.setattr(fz, "_search_mkl_rt", lambda: "fallback")
+    assert fz._find_mkl_rt() == "fallback"
+
+
 @pytest.mark.parametrize("backend", _backends())
 def test_a_singular_matrix_raises_the_typed_error(backend):
     """Both backends refuse a singular matrix with SolverError (PARDISO: its zero pivot, or a

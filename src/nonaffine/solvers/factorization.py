@@ -72,9 +72,36 @@ _ERRORS = {-1: "input inconsistent", -2: "not enough memory", -3: "reordering pr
 
 
 def _find_mkl_rt() -> str | None:
+    """The path of MKL's ``mkl_rt``, looked for as pypardiso does (PYPARDISO_MKL_RT, the loader's
+    search, the shortest match of ``[Ll]ib*/**/*mkl_rt*`` under the prefixes) but cheaply: first
+    the prefixes' own lib folders (where the ``mkl`` wheel puts it) and the ``mkl``
+    distribution's file list, and only then the recursive search (:func:`_search_mkl_rt`; 0.9 s
+    once per process here, in site-packages' thousands of files)."""
     path = os.environ.get("PYPARDISO_MKL_RT") or find_library("mkl_rt") or find_library("mkl_rt.1")
     if path:
         return path
+    for prefix in dict.fromkeys((sys.prefix, sys.base_prefix)):
+        # top-level lib folders: their matches are the shortest the recursive search can find
+        # unless a deeper one has a shorter name; the test compares both on this machine
+        found = sorted(glob.glob(f"{prefix}/[Ll]ib*/*mkl_rt*"), key=len)
+        if found:
+            return found[0]
+    try:
+        from importlib.metadata import PackageNotFoundError, distribution
+
+        files = [f for f in (distribution("mkl").files or ()) if "mkl_rt" in f.name]
+        found = sorted((os.path.normpath(str(f.locate())) for f in files), key=len)
+        found = [f for f in found if os.path.exists(f)]
+        if found:
+            return found[0]
+    except PackageNotFoundError:
+        pass
+    return _search_mkl_rt()
+
+
+def _search_mkl_rt() -> str | None:
+    """The recursive search (pypardiso's fallback): the shortest ``[Ll]ib*/**/*mkl_rt*`` path
+    under sys.prefix, then sys.base_prefix."""
     for prefix in (sys.prefix, sys.base_prefix):
         found = sorted(glob.glob(f"{prefix}/[Ll]ib*/**/*mkl_rt*", recursive=True), key=len)
         if found:
@@ -84,10 +111,13 @@ def _find_mkl_rt() -> str | None:
 
 @functools.lru_cache(maxsize=1)
 def _mkl():
-    """mkl_rt with ``pardiso`` typed, or None when pypardiso / MKL is not installed."""
-    try:
-        import pypardiso  # noqa: F401  (the extra that installs mkl_rt)
-    except ImportError:
+    """mkl_rt with ``pardiso`` typed, or None when pypardiso / MKL is not installed.
+
+    pypardiso (the extra that installs mkl_rt) is looked up, not imported: its import makes a
+    solver, which searches site-packages recursively for mkl_rt (0.6 s)."""
+    import importlib.util
+
+    if importlib.util.find_spec("pypardiso") is None:
         return None
     path = _find_mkl_rt()
     if path is None:

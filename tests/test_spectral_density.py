@@ -65,3 +65,37 @@ def test_moments_are_traces_of_chebyshev_polynomials(net_exact):
     # the count below lambda integrates the damped density: 0 below the spectrum, n above it
     assert sd.kpm_count_below(m, [0.0])[0] == pytest.approx(0.0, abs=1e-12)
     assert sd.kpm_count_below(m, [2 * m.centre])[0] == pytest.approx(6.0, rel=1e-12)
+
+
+def _reference_moments(H, n_moments, n_vectors, lam_max, seed):
+    """The Chebyshev recurrence written out with dense products (the estimator's definition)."""
+    n = H.shape[0]
+    c = 0.5 * lam_max * (1 + 1e-6)
+    Z = np.random.default_rng(seed).choice([-1.0, 1.0], size=(n, n_vectors))
+    X = (H.toarray() - c * np.eye(n)) / c
+    T = [Z, X @ Z]
+    for _ in range(n_moments):
+        T.append(2 * X @ T[-1] - T[-2])
+    return np.array([np.sum(Z * T[k]) / (n * n_vectors) for k in range(n_moments)])
+
+
+@pytest.mark.parametrize("kernel", ["in place", "fallback"])
+def test_in_place_recurrence_gives_the_moments_of_the_definition(kernel, monkeypatch):
+    """The recurrence written over T_k-1 (scipy's CSR kernel accumulating into -T_k-1) and the
+    fallback with plain products give the moments of the written-out recurrence to round-off
+    (a wrong sign, a missing factor 2 or an overwritten block would be off by O(1))."""
+    if kernel == "fallback":
+        monkeypatch.setattr(sd, "_csr_matvecs", None)
+    net = diluted_triangular(10, 10, 0.7, kappa=1e-3, seed=2, prune=True, intact_boundary=True)
+    H = assemble_hessian(net)
+    lam_max = partial.largest_eigenvalue(H)
+    m = sd.chebyshev_moments(H, n_moments=60, n_vectors=5, lambda_max=lam_max, seed=4)
+    np.testing.assert_allclose(m.mu_k, _reference_moments(H, 60, 5, lam_max, 4), rtol=0, atol=1e-12)
+    # a diagonal H: Hutchinson with +-1 vectors is exact (z_i^2 = 1)
+    lam = np.linspace(0.0, 3.0, 50)
+    import scipy.sparse as sp
+
+    m = sd.chebyshev_moments(sp.diags(lam).tocsr(), n_moments=400, n_vectors=3, lambda_max=3.0)
+    x = (lam - m.centre) / m.centre
+    exact = np.array([np.mean(np.cos(k * np.arccos(x))) for k in range(400)])
+    np.testing.assert_allclose(m.mu_k, exact, rtol=0, atol=1e-12)

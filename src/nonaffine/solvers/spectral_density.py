@@ -39,6 +39,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
+
+try:  # scipy's CSR times dense-block kernel, Y += A X (what A @ X calls): see _chebyshev_step
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
+except ImportError:  # pragma: no cover - a scipy without it: the plain products
+    _csr_matvecs = None
 from ..histogram import Histogram, log_bins
 from ..threads import in_stage
 from .floppy import GAP_RATIO, ROUNDOFF_SPREAD, roundoff_level
@@ -82,20 +87,41 @@ def chebyshev_moments(H, *, n_moments: int = 400, n_vectors: int = 24, lambda_ma
     X = (sp.csr_matrix(H, copy=True) - c * sp.identity(n, format="csr")).tocsr()
     X.data /= c
 
+    def dot(A, B):  # <A, B> over all vectors: one BLAS ddot (numpy's einsum took 1.4x as long)
+        return float(np.dot(A.ravel(), B.ravel()))
+
     half = n_moments // 2
     mu = np.zeros(2 * half)
-    T0, T1 = Z, X @ Z
+    T0, T1 = Z, np.ascontiguousarray(X @ Z)
+    X2 = X
+    X2.data *= 2  # 2 X for the recurrence (exact: a power of 2)
     mu[0] = 1.0
-    mu[1] = np.einsum("dv,dv->", Z, T1) / (n * n_vectors)
+    mu[1] = dot(Z, T1) / (n * n_vectors)
     for k in range(1, half):
         # T_k . T_k and T_k+1 . T_k give mu_2k and mu_2k+1
-        mu[2 * k] = 2 * np.einsum("dv,dv->", T1, T1) / (n * n_vectors) - mu[0]
-        T2 = X @ T1
-        T2 *= 2
-        T2 -= T0
-        mu[2 * k + 1] = 2 * np.einsum("dv,dv->", T2, T1) / (n * n_vectors) - mu[1]
+        mu[2 * k] = 2 * dot(T1, T1) / (n * n_vectors) - mu[0]
+        T2 = _chebyshev_step(X2, T1, T0)  # 2 X T1 - T0, in T0's memory
+        mu[2 * k + 1] = 2 * dot(T2, T1) / (n * n_vectors) - mu[1]
         T0, T1 = T1, T2
     return ChebyshevMoments(mu_k=mu, centre=c, n=n, n_vectors=n_vectors, seconds=time.perf_counter() - t0)
+
+
+def _chebyshev_step(X2, T1: np.ndarray, T0: np.ndarray) -> np.ndarray:
+    """T2 = X2 T1 - T0 (X2 = 2 X, CSR) written over T0 and returned: scipy's CSR kernel
+    accumulates Y += X2 T1 into Y = -T0 (``csr_matvecs``, scipy's own routine behind
+    ``X2 @ T1``), so no (n, v) temporary is allocated and zeroed and no extra passes are made
+    (measured at 62,862 dof with 32 vectors: 9.5 ms a step against 13.3 for (X @ T1) * 2 - T0).
+    Falls back to the plain products where scipy's private kernel is not there."""
+    if (_csr_matvecs is None or not (T0.flags.c_contiguous and T1.flags.c_contiguous)
+            or T0.dtype != np.float64 or T1.dtype != np.float64 or X2.dtype != np.float64
+            or X2.indptr.dtype != X2.indices.dtype):
+        T2 = X2 @ T1
+        T2 -= T0
+        return T2
+    np.negative(T0, out=T0)
+    _csr_matvecs(X2.shape[0], X2.shape[1], T1.shape[1], X2.indptr, X2.indices, X2.data,
+                 T1.ravel(), T0.ravel())
+    return T0
 
 
 def remove_zero_modes(moments: ChebyshevMoments, n_zero: int) -> ChebyshevMoments:

@@ -140,3 +140,15 @@ def test_member_with_the_rigid_space_equals_the_member_without(monkeypatch):
     np.testing.assert_array_equal(with_space.relaxation_kappa0_b, without.relaxation_kappa0_b)
     np.testing.assert_allclose(with_space.relaxation_b, without.relaxation_b, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(with_space.ipr_b, without.ipr_b, rtol=1e-6, equal_nan=True)
+
+
+def test_reused_product_of_the_last_check_is_h_times_the_vectors():
+    """slowest_modes takes H X of the Krylov routine's last check instead of making it again: the
+    Rayleigh quotients are those of H @ h to the bit, and so the residual."""
+    H = assemble_hessian(_floppy_net())
+    pm = partial.slowest_modes(H, 40)
+    h = pm.h_da
+    Hh = H.tocsr() @ h
+    np.testing.assert_array_equal(pm.lambda_raw_a, np.einsum("da,da->a", h, Hh))
+    res = float(np.max(np.linalg.norm(Hh - h * pm.lambda_raw_a[None, :], axis=0)) / pm.lambda_max)
+    assert pm.residual == pytest.approx(res, rel=1e-13)  # the norms' summation order may differ

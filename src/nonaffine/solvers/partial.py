@@ -292,7 +292,7 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
 
 def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DEFAULT_BLOCK,
                          steps: int = DEFAULT_STEPS, solve_norm: float | None = None, seed: int = 1,
-                         max_dim: int | None = None, progress: bool = False):
+                         max_dim: int | None = None, progress: bool = False, with_hx: bool = False):
     """The k smallest eigenpairs of H on the complement of the floppy space F, from the block
     Krylov space of the shift-inverted operator ``solve`` = (H - sigma)^-1, by Rayleigh-Ritz
     with H itself. Returns (theta (k,), X (n, k), residual norms (k,), basis size).
@@ -321,7 +321,8 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
     checked: done when every residual ||H x - theta x|| is at most ``res_tol``. A check first
     forms the highest ``PRECHECK`` wanted pairs only (they converge last) and all k only when
     these pass; residuals use the sparse H (H x, not (H V) y: n m k flops saved). Memory: the
-    basis and H times it, 2 x 2N x max_dim (max_dim = 6k by default).
+    basis and H times it, 2 x 2N x max_dim (max_dim = 6k by default). ``with_hx``: also H X
+    (n, k), the product the last check made, as a fifth item.
     """
     n = H.shape[0]
     n_free = n - F.shape[1]
@@ -406,13 +407,14 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
             res_q = np.linalg.norm(H @ Xq - Xq * theta[None, k - q:k], axis=0)
             if res_q.max() <= res_tol or last:
                 Xk = V[:, :m] @ Y[:, :k]
-                res = np.linalg.norm(H @ Xk - Xk * theta[None, :k], axis=0)  # sparse H: cheap
+                HXk = H @ Xk
+                res = np.linalg.norm(HXk - Xk * theta[None, :k], axis=0)  # sparse H: cheap
                 if res.max() <= res_tol or last:
                     bar.close()
                     if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
                         raise SolverError(f"slowest modes: not converged with {m} vectors (largest "
                                           f"residual {res.max():.1e}, wanted {res_tol:.1e})")
-                    return theta[:k], Xk, res, m
+                    return (theta[:k], Xk, res, m) + ((HXk,) if with_hx else ())
             next_check = min(max(int(CHECK_GROWTH * m), m + block), max_dim)
 
 
@@ -468,11 +470,13 @@ def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
         raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes ({n_floppy} floppy), "
                           f"got k={k}: use the modal route")
     Hr = H.tocsr()
-    _, h, _, dim = block_krylov_slowest(Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block,
-                                        solve_norm=-1.0 / sigma, progress=progress)
+    _, h, _, dim, Hh = block_krylov_slowest(Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block,
+                                            solve_norm=-1.0 / sigma, progress=progress, with_hx=True)
     h = np.column_stack([F, h])
     floppy = np.arange(h.shape[1]) < n_floppy
-    Hh = Hr @ h
+    # H h: the slow columns' product from the last check (the CSR kernel makes every column on
+    # its own, so it is H @ h's to the bit), the floppy ones' here
+    Hh = np.column_stack([Hr @ F, Hh])
     lam = np.einsum("da,da->a", h, Hh)  # Rayleigh quotients (h normalised)
     order = np.argsort(lam)
     lam, h, Hh, floppy = lam[order], h[:, order], Hh[:, order], floppy[order]

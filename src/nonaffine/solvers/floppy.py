@@ -88,8 +88,8 @@ def hessian_digest(H) -> str:
     """A digest of the sparse matrix H exactly (shape, index types, the arrays of its canonical
     CSR form; BLAKE2b): equal digests mean the same matrix to the last bit. Two equal matrices
     stored differently (index dtypes, explicit zeros) may get different digests: a reuse keyed
-    on it is then refused, which costs time, never correctness. About 50 ms per 10^6 stored
-    entries."""
+    on it is then refused, which costs time, never correctness. 13 ms for the 830,028 entries of
+    the L = 256 member's H."""
     A = sp.csr_matrix(H, dtype=float)
     if not A.has_canonical_format:
         A = A.copy()

@@ -14,13 +14,16 @@ from nonaffine.solvers import partial
 from nonaffine.solvers.floppy import FloppySpace, hessian_digest
 from nonaffine.solvers.policy import Needs
 
+
 def _floppy_net():
     """A diluted lattice with dangling and floating parts: many floppy modes (not only the two
     translations), shift-invert size (> 400 dof)."""
     return diluted_triangular(14, 14, 0.62, kappa=1e-3, seed=4, prune=False, intact_boundary=True)
 
+
 def _space(H):
     return partial.floppy_modes(H, max_floppy=H.shape[0] // 2, return_space=True)
+
 
 def test_reused_space_gives_dense_eighs_modes_without_searching(monkeypatch):
     H = assemble_hessian(_floppy_net())
@@ -44,6 +47,7 @@ def test_reused_space_gives_dense_eighs_modes_without_searching(monkeypatch):
     assert np.linalg.norm(h[:, reused.floppy_a] - F @ (F.T @ h[:, reused.floppy_a]), 2) < 1e-8
     P = U[:, :nf + 40]
     assert np.linalg.norm(h - P @ (P.T @ h), axis=0).max() < 1e-8
+
 
 @pytest.mark.parametrize("other", ["kappa0", "bending_scale", "one_ulp", "floppy_tol"])
 def test_space_of_another_matrix_or_threshold_is_not_taken(other, monkeypatch):
@@ -70,6 +74,7 @@ def test_space_of_another_matrix_or_threshold_is_not_taken(other, monkeypatch):
     np.testing.assert_array_equal(got.lambda_a, expected.lambda_a)
     np.testing.assert_array_equal(got.h_da, expected.h_da)
 
+
 def test_digest_is_of_the_matrix_not_its_storage():
     H = assemble_hessian(_floppy_net())
     assert hessian_digest(H.tocsc()) == hessian_digest(H) == hessian_digest(H.copy())
@@ -77,11 +82,13 @@ def test_digest_is_of_the_matrix_not_its_storage():
     assert space.serves(H.tocsc(), None)
     assert not space.serves(H[:-2, :-2], None)
 
+
 def test_a_reused_space_keeps_the_floppy_limit():
     H = assemble_hessian(_floppy_net())
     space = _space(H)
     with pytest.raises(Exception, match="floppy modes: use the modal route"):
         partial.slowest_modes(H, 10, floppy=space, max_floppy=space.n_floppy - 1)
+
 
 def test_rigid_part_hands_its_space_to_the_analysis(monkeypatch):
     """The rigid part's last floppy space is that of the analysis' H (bending 1): the slowest
@@ -93,7 +100,7 @@ def test_rigid_part_hands_its_space_to_the_analysis(monkeypatch):
     assert isinstance(space, FloppySpace) and space.digest == hessian_digest(assemble_hessian(net))
     omega = np.logspace(-6, 1, 15)
     needs = Needs(spectra=True, modes="slowest", slowest=40, vectors=True, kappa0=True)
-    kw = dict(needs=needs, balance=True, tau_edges=np.logspace(-2, 6, 17))
+    kw = {"needs": needs, "balance": True, "tau_edges": np.logspace(-2, 6, 17)}
     a = analyse(net, omega, floppy_space=space, **kw)
     b = analyse(net, omega, **kw)
     assert a.slow.floppy_reused and not b.slow.floppy_reused
@@ -105,6 +112,7 @@ def test_rigid_part_hands_its_space_to_the_analysis(monkeypatch):
     c = analyse(net, omega, floppy_space=space, bending_scale=0.5, **kw)
     assert not c.slow.floppy_reused
 
+
 def test_pruned_round_does_not_leave_a_stale_space():
     """A network whose first round removes floppy movers (the spectral step: graph off): the
     space kept is the last round's, of the returned network."""
@@ -115,13 +123,15 @@ def test_pruned_round_does_not_leave_a_stale_space():
     _, rep_dense = rigid_part(raw, method="dense")
     assert rep_dense.floppy_space is None  # dense route: nothing to hand on
 
+
 def test_member_with_the_rigid_space_equals_the_member_without(monkeypatch):
     """compute_member passes the rigid part's space on (the slow-modes route forced on a small
     network); its numbers equal those of the member that finds the floppy space again."""
+    from test_ensemble import TRIANGULAR
+
     import nonaffine.ensemble as E
     from nonaffine.scene import parse_scene
     from nonaffine.solvers import policy
-    from test_ensemble import TRIANGULAR
 
     scene = parse_scene(TRIANGULAR.replace("nx = 10", "nx = 16").replace("ny = 10", "ny = 16"))
     m = E.members_of(scene)[0]

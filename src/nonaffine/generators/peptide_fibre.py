@@ -95,13 +95,13 @@ def fibres_of(orient_yx: np.ndarray):
     ux, uy = ix.copy(), iy.copy()
     # one breadth-first search for all fibres: a virtual node n joined to each fibre's lowest
     # site (the roots; the same trees as one search per fibre, since a search keeps each
-    # component's own order, and one call instead of one per fibre: 0.4 against 4 s at L = 256)
+    # component's own order, and one call instead of one per fibre: 0.05 against 5.7 CPU s at
+    # L = 256, 4^6 MCS)
     roots = np.full(uniq.size, n, np.int64)
     np.minimum.at(roots, fib_sites, sites)
-    code_r = np.zeros(roots.size, np.int64)
-    g_all = coo_matrix((np.r_[g.tocoo().data, code_r + 1, code_r + 1],
-                        (np.r_[g.tocoo().row, np.full(roots.size, n), roots],
-                         np.r_[g.tocoo().col, roots, np.full(roots.size, n)])),
+    gc, virtual, one = g.tocoo(), np.full(roots.size, n), np.ones(roots.size, np.int64)
+    g_all = coo_matrix((np.r_[gc.data, one, one],
+                        (np.r_[gc.row, virtual, roots], np.r_[gc.col, roots, virtual])),
                        shape=(n + 1, n + 1)).tocsr()
     order, pred = breadth_first_order(g_all, n, directed=False, return_predecessors=True)
     child = order[1:][pred[order[1:]] != n]  # every site but the roots, parents first

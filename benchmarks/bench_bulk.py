@@ -66,9 +66,9 @@ def unit_lu(H) -> float:
 
 def one_size(L: int, n_ref: int) -> dict:
     from nonaffine.api import compute_spectra
-    from nonaffine.bulk import compute_bulk_spectra
-    from nonaffine.generators.triangular import diluted_triangular
-    from nonaffine.hessian import assemble_hessian
+    from nonaffine.physics.bulk import compute_bulk_spectra
+    from nonaffine.model.generators.triangular import diluted_triangular
+    from nonaffine.physics.hessian import assemble_hessian
 
     warnings.simplefilter("ignore", RuntimeWarning)
     cell = diluted_triangular(L, L, 0.8, kappa=1e-3, seed=1, prune=True, periodic=True)

@@ -24,9 +24,9 @@ def main(argv=None):
     ap.add_argument("--modes", type=int, default=200)
     args = ap.parse_args(argv)
 
-    from nonaffine import observables as obs
-    from nonaffine.generators import diluted_triangular
-    from nonaffine.hessian import assemble_hessian
+    from nonaffine.observables import moduli as obs
+    from nonaffine.model.generators import diluted_triangular
+    from nonaffine.physics.hessian import assemble_hessian
     from nonaffine.solvers import partial, spectral_density
 
     net = diluted_triangular(args.nx, args.nx, 0.7, kappa=1e-3, seed=1, prune=True, intact_boundary=True)

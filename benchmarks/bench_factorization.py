@@ -41,11 +41,11 @@ REPEAT = 3
 
 def _network(kind: str, size: str):
     if kind == "fcc":
-        from nonaffine.generators.fcc import diluted_fcc
+        from nonaffine.model.generators.fcc import diluted_fcc
 
         nx, ny, nz = (int(v) for v in size.split("x"))
         return diluted_fcc(nx, ny, nz, 0.65, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
-    from nonaffine.generators import diluted_triangular
+    from nonaffine.model.generators import diluted_triangular
 
     nx = int(size)
     return diluted_triangular(nx, nx, 0.7, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
@@ -67,7 +67,7 @@ def _timed(fn, *args, **kw):
 def one(kind: str, size: str) -> dict:
     import scipy.sparse as sp
 
-    from nonaffine.hessian import assemble_hessian
+    from nonaffine.physics.hessian import assemble_hessian
     from nonaffine.solvers import factorization as fz
 
     net = _network(kind, size)

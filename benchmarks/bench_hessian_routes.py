@@ -28,10 +28,15 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.routes import (ROUTES, _warm_up_lammps, hessian_from_route, relative_error,
-                              symmetry_error)
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.interop.routes import (
+    ROUTES,
+    _warm_up_lammps,
+    hessian_from_route,
+    relative_error,
+    symmetry_error,
+)
 
 DEFAULT_SIZES = (10, 20, 30, 40, 60, 100, 184)
 #: Largest network (nodes) each route is run on here: dense routes cost N^2 time and memory.
@@ -57,9 +62,9 @@ def run_np2(net):
     peak resident sets of its process tree (launcher, mpiexec, both ranks)."""
     import scipy.sparse as sp
 
-    from nonaffine.io.lammps_data import write_lammps_data
-    from nonaffine.lammps.deck import wait_watching_memory
-    from nonaffine.lammps.session import box_holding_nodes
+    from nonaffine.interop.io.lammps_data import write_lammps_data
+    from nonaffine.interop.lammps.deck import wait_watching_memory
+    from nonaffine.interop.lammps.session import box_holding_nodes
 
     with tempfile.TemporaryDirectory() as tmp:
         data, out = Path(tmp) / "net.data", Path(tmp) / "H.npz"

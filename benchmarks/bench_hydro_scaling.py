@@ -2,7 +2,7 @@
 
 On diluted triangular lattices (p = 0.8, bending 1e-3 of stretching, balanced shear drive,
 periodic RPY with a = 0.5, zeta = 1), 61 frequencies 1e-8..1e2, rtol 1e-6, from 1,000 to
-34,000 nodes: wall time of the hydro-krylov sweep (FFT mobility products, nonaffine.mobility_fft)
+34,000 nodes: wall time of the hydro-krylov sweep (FFT mobility products, nonaffine.physics.mobility_fft)
 and of the free-draining krylov sweep of the same network, their ratio, the subspace dimension,
 the mobility products, and (up to ``--dense`` nodes) the dense pencil route's time and the
 largest relative error of G', G'' of hydro-krylov against it beside its estimate.
@@ -26,10 +26,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from nonaffine.drive import shear_drive  # noqa: E402
-from nonaffine.generators import diluted_triangular  # noqa: E402
-from nonaffine.hessian import assemble_hessian  # noqa: E402
-from nonaffine.mobility import friction_for  # noqa: E402
+from nonaffine.physics.drive import shear_drive  # noqa: E402
+from nonaffine.model.generators import diluted_triangular  # noqa: E402
+from nonaffine.physics.hessian import assemble_hessian  # noqa: E402
+from nonaffine.physics.mobility import friction_for  # noqa: E402
 from nonaffine.solvers import hydro_krylov, pencil  # noqa: E402
 
 
@@ -111,7 +111,7 @@ def agreement():
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from extreme_networks import NETWORKS
 
-    from nonaffine.problem import ResponseProblem
+    from nonaffine.physics.problem import ResponseProblem
     from nonaffine.solvers import SOLVERS
 
     omega_w = np.logspace(-8, 2, 31)
@@ -135,8 +135,8 @@ def agreement():
 
 def peptide(rtol):
     """hydro-krylov against the dense pencil on the default peptide gel of `nonaffine run`."""
-    from nonaffine.run import build_network_with_report
-    from nonaffine.scene import load_scene
+    from nonaffine.pipeline.run import build_network_with_report
+    from nonaffine.pipeline.scene import load_scene
 
     net, _ = build_network_with_report(load_scene())
     H, dr = assemble_hessian(net), shear_drive(net, balance=True)

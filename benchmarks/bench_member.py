@@ -6,16 +6,16 @@
 
 The member is that of the Fig. 2 scene (workflows/fig2_spectra.py at full size: L = 256,
 theta = 0.525, xi = 10, rigid part, balanced drive, 61 frequencies, rtol 1e-6, kappa = 0
-control), computed stage by stage as :func:`nonaffine.ensemble.compute_member` does
-(``run._source_network``, :func:`nonaffine.rigidity.rigid_part`,
-:func:`nonaffine.analysis.analyse_scene` with the ensemble's needs). Stages printed:
+control), computed stage by stage as :func:`nonaffine.pipeline.ensemble.compute_member` does
+(``run._source_network``, :func:`nonaffine.physics.rigidity.rigid_part`,
+:func:`nonaffine.pipeline.analysis.analyse_scene` with the ensemble's needs). Stages printed:
 
 - ``monte carlo``: the peptide lattice Monte Carlo to t = ``--mcs`` MCS, its mapping to a
   network and the largest component;
 - ``rigid part``: the pruning (with its rounds and the floppy counts), split into its own
-  sub-stages as :class:`~nonaffine.rigidity.RigidityReport` times them;
+  sub-stages as :class:`~nonaffine.physics.rigidity.RigidityReport` times them;
 - ``spectra``, ``slow modes`` (the slowest 300 modes and the KPM density), ``kappa0`` (the
-  KPM density with bending off): :attr:`nonaffine.analysis.Analysis.timings`;
+  KPM density with bending off): :attr:`nonaffine.pipeline.analysis.Analysis.timings`;
 - ``total``.
 
 ``--cache DIR`` keeps the raw network of the Monte Carlo in ``DIR`` (a pickle keyed by size,
@@ -44,11 +44,11 @@ sys.path.insert(0, str(ROOT / "workflows"))
 
 import _common as C  # noqa: E402  (the Fig. 2 scene of the workflows)
 
-from nonaffine import run as run_mod  # noqa: E402
-from nonaffine.analysis import analyse_scene  # noqa: E402
-from nonaffine.ensemble import Member, member_scene, tau_edges  # noqa: E402
-from nonaffine.rigidity import rigid_part  # noqa: E402
-from nonaffine.scene import parse_scene  # noqa: E402
+from nonaffine.pipeline import run as run_mod  # noqa: E402
+from nonaffine.pipeline.analysis import analyse_scene  # noqa: E402
+from nonaffine.pipeline.ensemble import Member, member_scene, tau_edges  # noqa: E402
+from nonaffine.physics.rigidity import rigid_part  # noqa: E402
+from nonaffine.pipeline.scene import parse_scene  # noqa: E402
 from nonaffine.solvers.policy import Needs  # noqa: E402
 
 

@@ -27,11 +27,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from nonaffine.drive import shear_drive  # noqa: E402
-from nonaffine.generators import diluted_triangular  # noqa: E402
-from nonaffine.hessian import assemble_hessian  # noqa: E402
-from nonaffine.mobility import RPYFriction, rpy_mobility, translation_basis  # noqa: E402
-from nonaffine.mobility_fft import LatticeMobility  # noqa: E402
+from nonaffine.physics.drive import shear_drive  # noqa: E402
+from nonaffine.model.generators import diluted_triangular  # noqa: E402
+from nonaffine.physics.hessian import assemble_hessian  # noqa: E402
+from nonaffine.physics.mobility import RPYFriction, rpy_mobility, translation_basis  # noqa: E402
+from nonaffine.physics.mobility_fft import LatticeMobility  # noqa: E402
 from nonaffine.solvers import pencil  # noqa: E402
 
 

@@ -32,8 +32,8 @@ import time
 
 import numpy as np
 
-from nonaffine.generators import peptide as pep
-from nonaffine.generators import peptide_mc as mc
+from nonaffine.model.generators import peptide as pep
+from nonaffine.model.generators import peptide_mc as mc
 
 TARGET = 5e7
 GOAL, STRETCH = 4e8, 1e9  # issue 13, rejection-free kernel, attempted-move equivalents per second
@@ -98,7 +98,7 @@ def median_runs(size, xi, t, kernels, repeat):
 
 def time_kernel_window(size, xi, t_age, width, repeat):
     """Age with the rejection-free kernel to t_age, then time both kernels over ``width`` MCS."""
-    from nonaffine.generators import peptide_kmc as kmc
+    from nonaffine.model.generators import peptide_kmc as kmc
 
     n_pep = pep.n_peptides_for(size, 0.525)
     nb = mc.neighbour_table(size, size)
@@ -154,7 +154,7 @@ def kernels_table(args) -> int:
     row("run", f"0-{4**6}", median_runs(size, 10.0, 4**6, kernels, args.repeat))
     if args.long_runs:
         row("run", f"0-{4**9}", median_runs(size, 10.0, 4**9, kernels, args.long_repeat))
-    from nonaffine.generators import peptide_kmc as kmc
+    from nonaffine.model.generators import peptide_kmc as kmc
 
     if not hasattr(kmc, "new_carry") or len(kernels) < 2:
         print("# window rows skipped (both kernels and this tree's kernel API needed)")

@@ -4,7 +4,7 @@
 
 Exports the analytic Hessian of the README's network (``nonaffine generate triangular --nx 40
 --ny 40 --p 0.7 --kappa 1e-3 --seed 2 --prune --intact-boundary``: 1,598 nodes at the default
-``--nx 40``) with :func:`nonaffine.io.phonopy_io.export_phonopy`
+``--nx 40``) with :func:`nonaffine.interop.io.phonopy_io.export_phonopy`
 (``phonopy_disp.yaml`` + gzip ``force_constants.hdf5``) and times ``phonopy.load`` on the pair,
 the way docs/interop.md says to load it. The baseline, measured in the same run, is reading the
 same force constants with h5py alone (``f["force_constants"][:]``), the least any reader of the
@@ -38,9 +38,13 @@ def main(argv=None):
     import h5py
     import phonopy
 
-    from nonaffine.generators import diluted_triangular
-    from nonaffine.hessian import assemble_hessian
-    from nonaffine.io.phonopy_io import export_force_constants, export_phonopy, force_constants_to_hessian
+    from nonaffine.model.generators import diluted_triangular
+    from nonaffine.physics.hessian import assemble_hessian
+    from nonaffine.interop.io.phonopy_io import (
+        export_force_constants,
+        export_phonopy,
+        force_constants_to_hessian,
+    )
 
     net = diluted_triangular(args.nx, args.nx, 0.7, kappa=1e-3, seed=2, prune=True, intact_boundary=True)
     H = assemble_hessian(net)

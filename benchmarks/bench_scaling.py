@@ -105,14 +105,14 @@ def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    from nonaffine import observables as obs
+    from nonaffine.observables import moduli as obs
     from nonaffine.api import compute_slow_modes, compute_spectra
-    from nonaffine.generators import diluted_triangular
-    from nonaffine.hessian import assemble_hessian
+    from nonaffine.model.generators import diluted_triangular
+    from nonaffine.physics.hessian import assemble_hessian
     from nonaffine.solvers import modal, spectral_density
 
     if isinstance(nx, str) and "x" in nx:
-        from nonaffine.generators.fcc import diluted_fcc
+        from nonaffine.model.generators.fcc import diluted_fcc
 
         cx, cy, cz = (int(v) for v in nx.split("x"))
         net = diluted_fcc(cx, cy, cz, 0.65, kappa=1e-3, seed=seed, prune=True, intact_boundary=True)

@@ -17,8 +17,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from nonaffine.api import compute_spectra
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 
 
 def one_factorisation(H, omega=1e-2):

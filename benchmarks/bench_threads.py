@@ -8,7 +8,7 @@ hits all of them alike. Stages: the README's Python example (36 x 36 lattice, mo
 about 2,000 dof, end to end), a dense ``eigh`` of a 3,000-dof Hessian (the largest the modal
 route takes), the krylov sweep of a 10,000-node network, and one direct (complex sparse LU)
 sweep of 10 frequencies at 10,000 nodes. The table (median and best seconds, and the ratio to
-the one-thread median) is what ``nonaffine.threads.STAGE_THREADS`` is chosen from
+the one-thread median) is what ``nonaffine.util.threads.STAGE_THREADS`` is chosen from
 (docs/solvers.md, "BLAS threads").
 """
 
@@ -26,8 +26,8 @@ from threadpoolctl import threadpool_info, threadpool_limits
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "src"))
 
 from nonaffine.api import compute_spectra  # noqa: E402
-from nonaffine.generators import diluted_triangular  # noqa: E402
-from nonaffine.hessian import assemble_hessian  # noqa: E402
+from nonaffine.model.generators import diluted_triangular  # noqa: E402
+from nonaffine.physics.hessian import assemble_hessian  # noqa: E402
 
 
 def stages():

@@ -85,7 +85,7 @@ def run_tree(src: Path, folder: Path, quick: bool) -> dict:
     (folder / "tiny.toml").write_text(TINY_ENSEMBLE)
     (folder / "ex").mkdir(exist_ok=True)
     shutil.copy(REPO / "inputs" / "example_scene.toml", folder / "ex" / "example_scene.toml")
-    # one BLAS thread in both trees: the per-stage limits (nonaffine.threads) would otherwise run
+    # one BLAS thread in both trees: the per-stage limits (nonaffine.util.threads) would otherwise run
     # the dense stage on every core, whose sums round differently in the last bit
     env = dict(os.environ, PYTHONPATH=str(src), OPENBLAS_NUM_THREADS="1", NONAFFINE_BLAS_THREADS="1")
     status = {}

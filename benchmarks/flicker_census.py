@@ -37,10 +37,9 @@ import time
 import numpy as np
 from numba import njit
 
-from nonaffine.generators import peptide as pep
-from nonaffine.generators import peptide_mc as mc
-from nonaffine.generators.peptide_kmc_catalogue import (
-    SLOW_RATE, _hop_index, _rot_index, rate_classes)
+from nonaffine.model.generators import peptide as pep
+from nonaffine.model.generators import peptide_mc as mc
+from nonaffine.model.generators.peptide_kmc_catalogue import SLOW_RATE, _hop_index, _rot_index, rate_classes
 
 GROUPS = ("alone", "coupled", "hop", "coupled+hop")
 

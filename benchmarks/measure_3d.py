@@ -12,10 +12,10 @@ import time
 import numpy as np
 
 from nonaffine.api import compute_spectra
-from nonaffine.generators.fcc import diluted_fcc
-from nonaffine.generators.mikado3d import mikado3d
-from nonaffine.hessian import assemble_hessian, finite_difference_hessian
-from nonaffine.rigidity import rigid_part
+from nonaffine.model.generators.fcc import diluted_fcc
+from nonaffine.model.generators.mikado3d import mikado3d
+from nonaffine.physics.hessian import assemble_hessian, finite_difference_hessian
+from nonaffine.physics.rigidity import rigid_part
 
 
 def main():
@@ -44,7 +44,7 @@ def main():
     H = assemble_hessian(small).toarray()
     print(f"prestressed 3D Hessian vs finite differences: "
           f"{np.abs(H - finite_difference_hessian(small)).max() / np.abs(H).max():.1e} relative")
-    from nonaffine.hessian import gradient
+    from nonaffine.physics.hessian import gradient
 
     for rho in (0.5, 1.0, 2.0):
         k = mikado3d((8.0, 8.0, 8.0), 3.0, rho, kappa=1e-2, seed=3, capture=0.15, prune=True)

@@ -3,8 +3,8 @@ import importlib.util
 import numpy as np
 import pytest
 
-from nonaffine.generators import diluted_triangular
-from nonaffine.network import Network
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.model.network import Network
 
 
 def jittered(net: Network, scale: float, seed: int = 0, rest_scale: float = 0.0) -> Network:

@@ -7,8 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 
 
 def lattice(kappa: float):

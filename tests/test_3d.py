@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from nonaffine.api import compute_spectra
-from nonaffine.drive import affine_modulus, shear_drive
+from nonaffine.physics.drive import affine_modulus, shear_drive
 from nonaffine.errors import DataFileError, InputError
-from nonaffine.generators.fcc import SPACING, diluted_fcc
-from nonaffine.generators.mikado3d import mikado3d
-from nonaffine.hessian import assemble_hessian, finite_difference_hessian
-from nonaffine.io.lammps_data import format_lammps_data, read_lammps_data
-from nonaffine.rigidity import rigid_part, trivial_modes
+from nonaffine.model.generators.fcc import SPACING, diluted_fcc
+from nonaffine.model.generators.mikado3d import mikado3d
+from nonaffine.physics.hessian import assemble_hessian, finite_difference_hessian
+from nonaffine.interop.io.lammps_data import format_lammps_data, read_lammps_data
+from nonaffine.physics.rigidity import rigid_part, trivial_modes
 from nonaffine.solvers import partial
 
 OMEGA_24 = np.logspace(-12, 12, 49)
@@ -136,7 +136,7 @@ def test_data_file_round_trip_in_3d_gives_identical_spectra(diluted, tmp_path):
 
 
 def _flat_file(dz):
-    from nonaffine.generators import diluted_triangular
+    from nonaffine.model.generators import diluted_triangular
 
     text = format_lammps_data(diluted_triangular(4, 4, 1.0))
     lines = text.splitlines()
@@ -182,7 +182,7 @@ def test_mikado3d_is_connected_with_the_documented_statistics():
     assert 0.85 * expected < net.meta["crosslinks_per_rod"] < 1.15 * expected  # measured 1.03
     assert np.all(net.bond_lengths() > 0) and np.allclose(net.bond_lengths(), net.l0_b)
     # triplets run along rods: both of a triplet's bonds exist, and every rod is straight
-    from nonaffine.terms import bend
+    from nonaffine.physics.terms import bend
 
     assert net.n_triplets > 0
     key = set(zip(np.minimum(net.i_b, net.j_b).tolist(), np.maximum(net.i_b, net.j_b).tolist()))
@@ -200,7 +200,7 @@ def _brute_force_contacts(box, L, rho, seed, delta):
     """Pairs of rods (segments clipped to the slab 0 <= y <= LY) closer than delta, over the nine
     images in x and z: the distance from a point of segment a to segment b is convex along a,
     so a ternary search finds the segment distance (independent of the generator's closed form)."""
-    from nonaffine.generators.mikado3d import _rods
+    from nonaffine.model.generators.mikado3d import _rods
 
     lx, ly, lz = box
     c, u, _, _, lo, hi = _rods(np.random.default_rng(seed), int(round(rho * lx * ly * lz)), box, L)
@@ -243,7 +243,7 @@ def test_mikado3d_dense_network_is_rigid_with_bending_and_floppy_without():
     network is mostly rigid: rigid_part keeps most nodes, spanning top to bottom, and a dense
     eigh of that part has exactly the 3 translations as zero modes. Without bending the rods are
     chains of freely jointed straight bonds: every chain node moves sideways at no linear cost."""
-    from nonaffine.rigidity import rigid_part
+    from nonaffine.physics.rigidity import rigid_part
 
     box, rho = (6.5, 3.0, 6.5), 2.5
     net = mikado3d(box, 3.0, rho, kappa=1e-2, seed=1, capture=0.15, prune=True)
@@ -258,7 +258,7 @@ def test_mikado3d_dense_network_is_rigid_with_bending_and_floppy_without():
 
 
 def _lammps_or_skip():
-    from nonaffine.routes import route_available
+    from nonaffine.interop.routes import route_available
 
     why = route_available("lammps")
     if why:
@@ -271,7 +271,7 @@ def test_lammps_hessian_in_3d_equals_the_analytic_one(route, state):
     """LAMMPS with ``dimension 3`` and no enforce2d: all 3N rows of dynamical_matrix kept; ASE
     and phonopy displace in x, y and z."""
     from conftest import jittered
-    from nonaffine.routes import hessian_from_route, relative_error, route_available
+    from nonaffine.interop.routes import hessian_from_route, relative_error, route_available
 
     _lammps_or_skip()
     if route_available(route):
@@ -288,8 +288,8 @@ def test_lammps_hessian_in_3d_equals_the_analytic_one(route, state):
 def test_lammps_hessian_of_a_mikado3d_network_equals_the_analytic_one(route, tmp_path):
     """Shared crosslink nodes, crosslink bonds of their own stiffness and rest length, and
     straight rods with bending: LAMMPS sees the Hessian the package assembles, from the data file."""
-    from nonaffine.io.lammps_data import write_lammps_data
-    from nonaffine.routes import hessian_from_route, relative_error, route_available
+    from nonaffine.interop.io.lammps_data import write_lammps_data
+    from nonaffine.interop.routes import hessian_from_route, relative_error, route_available
 
     _lammps_or_skip()
     if route_available(route):
@@ -304,8 +304,8 @@ def test_lammps_hessian_of_a_mikado3d_network_equals_the_analytic_one(route, tmp
 
 def test_lammps_deck_runner_in_3d():
     from conftest import jittered
-    from nonaffine.lammps.dynmat import dynmat_hessian
-    from nonaffine.routes import relative_error
+    from nonaffine.interop.lammps.dynmat import dynmat_hessian
+    from nonaffine.interop.routes import relative_error
 
     _lammps_or_skip()
     net = jittered(diluted_fcc(2, 4, 2, 0.9, kappa=0.3, seed=1), 0.05, seed=1, rest_scale=0.1)
@@ -315,7 +315,7 @@ def test_lammps_deck_runner_in_3d():
 
 def test_ase_atoms_round_trip_in_3d():
     pytest.importorskip("ase")
-    from nonaffine.io.ase_io import atoms_to_network, network_to_atoms
+    from nonaffine.interop.io.ase_io import atoms_to_network, network_to_atoms
 
     net = diluted_fcc(2, 3, 2, 0.9, kappa=0.2, seed=4)
     atoms = network_to_atoms(net)
@@ -324,7 +324,7 @@ def test_ase_atoms_round_trip_in_3d():
 
 
 def test_dynmat_file_round_trip_in_3d(tmp_path):
-    from nonaffine.io.lammps_dynmat import load_hessian_file, write_dynmat
+    from nonaffine.interop.io.lammps_dynmat import load_hessian_file, write_dynmat
 
     net = diluted_fcc(2, 3, 2, 0.9, kappa=0.2, seed=5)
     H = assemble_hessian(net)
@@ -365,7 +365,7 @@ def test_cli_generates_3d_networks_and_refuses_foreign_options(tmp_path, capsys)
 @pytest.mark.parametrize("kappa", [0.0, 1e-2, 1.0])
 def test_mikado3d_with_bending_is_at_mechanical_equilibrium(kappa):
     """Rods projected to intersect at their contacts stay straight, so no term exerts a force."""
-    from nonaffine.hessian import gradient  # checked against finite differences in test_terms
+    from nonaffine.physics.hessian import gradient  # checked against finite differences in test_terms
 
     net = mikado3d((8.0, 8.0, 8.0), 3.0, 1.0, kappa=kappa, seed=3, capture=0.15, prune=True)
     assert net.n_triplets > 100 and (kappa == 0 or net.c_t.min() > 0)
@@ -427,8 +427,8 @@ def test_scene_fcc_source_and_dimension_reach_the_outputs(tmp_path):
     the dimension, as the spectra header does; the perfect slab's static G' is G_aff."""
     import h5py
 
-    from nonaffine.run import run_scene
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.run import run_scene
+    from nonaffine.pipeline.scene import parse_scene
 
     scene = parse_scene(FCC_SCENE.format(source="fcc", extra="dimension = 3"))
     res = run_scene(scene, tmp_path / "out")
@@ -451,8 +451,8 @@ def test_scene_fcc_source_and_dimension_reach_the_outputs(tmp_path):
 
 def test_scene_dimension_key_reaches_the_data_file_reader(tmp_path):
     from nonaffine.errors import SceneError
-    from nonaffine.run import run_scene
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.run import run_scene
+    from nonaffine.pipeline.scene import parse_scene
 
     (tmp_path / "flat.data").write_text(_flat_file(0.5))  # z extent 0.5: read as 3D by the rule
     base = FCC_SCENE.replace('source = "{source}"', 'source = "file"\npath = "flat.data"')
@@ -477,8 +477,8 @@ def test_scene_dimension_key_reaches_the_data_file_reader(tmp_path):
 def test_default_fcc_scene_parses_and_builds_a_3d_rigid_network():
     from pathlib import Path
 
-    from nonaffine.run import build_network_with_report
-    from nonaffine.scene import load_scene
+    from nonaffine.pipeline.run import build_network_with_report
+    from nonaffine.pipeline.scene import load_scene
 
     scene = load_scene(Path(__file__).resolve().parents[1] / "inputs" / "fcc_scene.toml")
     assert scene.network.source == "fcc" and scene.network.dimension == 3

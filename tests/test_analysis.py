@@ -5,16 +5,16 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine import threads
-from nonaffine.analysis import PENCIL_NOTE, analyse
-from nonaffine.drive import shear_drive
+from nonaffine.util import threads
+from nonaffine.pipeline.analysis import PENCIL_NOTE, analyse
+from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError, SceneError, SolverError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.mobility import PerNodeFriction, RPYFriction
-from nonaffine.outputs import read_results_h5
-from nonaffine.problem import ResponseProblem, ScalarFriction, boundary_problem
-from nonaffine.scene import parse_scene
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.mobility import PerNodeFriction, RPYFriction
+from nonaffine.outputs.tables import read_results_h5
+from nonaffine.physics.problem import ResponseProblem, ScalarFriction, boundary_problem
+from nonaffine.pipeline.scene import parse_scene
 from nonaffine.solvers import SOLVERS, Response, modal, policy
 from nonaffine.solvers.policy import Needs, choose_route
 
@@ -169,7 +169,7 @@ figures = []
 
 
 def test_results_alone_forces_no_decomposition_and_says_so(tmp_path, monkeypatch):
-    from nonaffine.run import run_scene
+    from nonaffine.pipeline.run import run_scene
 
     monkeypatch.setattr(modal, "decompose", lambda *a, **k: pytest.fail("a dense decomposition was made"))
     run_scene(parse_scene(RUN.format(physics="", solver="direct", modes="false")), tmp_path / "a")
@@ -178,7 +178,7 @@ def test_results_alone_forces_no_decomposition_and_says_so(tmp_path, monkeypatch
 
 
 def test_scene_hydrodynamics_selects_the_pencil(tmp_path):
-    from nonaffine.run import run_scene
+    from nonaffine.pipeline.run import run_scene
 
     res = run_scene(parse_scene(RUN.format(physics='hydrodynamics = "rpy"\nbead_radius = 0.3', solver="auto",
                                            modes="true")), tmp_path / "rpy")

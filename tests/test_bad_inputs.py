@@ -18,9 +18,9 @@ import pytest
 import scipy.sparse as sp
 
 from nonaffine.cli import main
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.io.lammps_data import format_lammps_data
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.interop.io.lammps_data import format_lammps_data
 
 NET = diluted_triangular(4, 3, 1.0, kappa=1e-2)
 GOOD = format_lammps_data(NET)
@@ -810,7 +810,7 @@ def test_install_numba_is_core_and_every_named_extra_exists():
 
 
 def test_default_scene_passes_its_own_validation():
-    from nonaffine.scene import load_scene
+    from nonaffine.pipeline.scene import load_scene
 
     scene = load_scene()
     assert scene.network.source == "peptide"

@@ -8,13 +8,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nonaffine import bulk
-from nonaffine.drive import shear_drive
+from nonaffine.physics import bulk
+from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import DataFileError, InputError, NetworkError
-from nonaffine.generators.triangular import diluted_triangular
-from nonaffine.hessian import assemble_hessian, energy, gradient
-from nonaffine.io.lammps_data import format_lammps_data, read_lammps_data
-from nonaffine.network import Network
+from nonaffine.model.generators.triangular import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, energy, gradient
+from nonaffine.interop.io.lammps_data import format_lammps_data, read_lammps_data
+from nonaffine.model.network import Network
 
 W24 = np.logspace(-12, 12, 49)  # 24 decades
 
@@ -241,7 +241,7 @@ def test_bulk_spectra_fit_and_protocol(sweeps):
 @pytest.mark.lammps
 @pytest.mark.parametrize("case", ["p0.85-bend", "p0.85-central", "p0.8-tilted", "3d-tilted"])
 def test_static_modulus_against_lammps_box_shear(case):
-    from nonaffine.lammps.static_shear import static_shear
+    from nonaffine.interop.lammps.static_shear import static_shear
 
     if case == "p0.85-bend":
         net = periodic(10, 10, 0.85, kappa=0.01, seed=4)
@@ -262,8 +262,8 @@ def test_static_modulus_against_lammps_box_shear(case):
 
 @pytest.mark.lammps
 def test_static_shear_from_a_data_file(tmp_path):
-    from nonaffine.io.lammps_data import write_lammps_data
-    from nonaffine.lammps.static_shear import static_shear
+    from nonaffine.interop.io.lammps_data import write_lammps_data
+    from nonaffine.interop.lammps.static_shear import static_shear
 
     net = periodic(8, 8, 0.9, kappa=0.05, seed=7)
     path = tmp_path / "a net #1.data"  # a name LAMMPS would misread: the runner links it

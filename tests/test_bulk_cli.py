@@ -5,7 +5,7 @@ import re
 import pytest
 
 from nonaffine.cli import main
-from nonaffine.io.lammps_data import read_lammps_data
+from nonaffine.interop.io.lammps_data import read_lammps_data
 
 
 def test_periodic_lattice_and_lammps_static_shear_agree(tmp_path, capsys):

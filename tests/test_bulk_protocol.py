@@ -1,7 +1,7 @@
 """The affine-solvent protocol in the user-facing paths (issue 11, items 1-2): `nonaffine spectra /
 modes --protocol affine-solvent`, `[drive] protocol` in a scene, the CSV headers and results.h5.
 
-The numbers are those of :func:`nonaffine.bulk.compute_bulk_spectra` (validated in test_bulk.py):
+The numbers are those of :func:`nonaffine.physics.bulk.compute_bulk_spectra` (validated in test_bulk.py):
 here the command line and the scene must give them exactly, on every route, and name the protocol.
 The refusals are in the tables of test_bad_inputs.py.
 """
@@ -11,13 +11,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nonaffine import bulk
-from nonaffine.analysis import analyse
+from nonaffine.physics import bulk
+from nonaffine.pipeline.analysis import analyse
 from nonaffine.api import compute_modes
 from nonaffine.cli import main
-from nonaffine.generators import diluted_triangular
-from nonaffine.io.lammps_data import read_lammps_data
-from nonaffine.scene import parse_scene
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.interop.io.lammps_data import read_lammps_data
+from nonaffine.pipeline.scene import parse_scene
 from nonaffine.solvers.policy import Needs
 
 W = np.logspace(-6, 6, 13)
@@ -161,7 +161,7 @@ name = "{solver}"
 @pytest.mark.parametrize("solver", ["auto", "krylov"])
 def test_scene_run_end_to_end(tmp_path, solver):
     h5py = pytest.importorskip("h5py")
-    from nonaffine.outputs import read_results_h5
+    from nonaffine.outputs.tables import read_results_h5
 
     scene = tmp_path / "bulk.toml"
     scene.write_text(SCENE.format(solver=solver))
@@ -210,7 +210,7 @@ def test_scene_of_a_periodic_data_file(p08, tmp_path):
 
 
 def test_boundary_results_name_the_protocol(tmp_path):
-    from nonaffine.outputs import read_results_h5
+    from nonaffine.outputs.tables import read_results_h5
 
     scene = tmp_path / "b.toml"
     scene.write_text("[network]\nnx = 6\nny = 6\n[frequencies]\nn = 3\n[outputs]\nfigures = []\n")
@@ -238,7 +238,7 @@ def test_strip_read_as_periodic_leaves_no_output(tmp_path, capsys):
 
 def test_3d_periodic_data_file(tmp_path):
     """A 3D fully periodic, tilted, jittered cell through the command line: bulk's numbers, 3D units."""
-    from nonaffine.io.lammps_data import write_lammps_data
+    from nonaffine.interop.io.lammps_data import write_lammps_data
     from test_bulk import periodic_3d
 
     net = periodic_3d(n=3, amp=0.1)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from nonaffine.cli import main
-from nonaffine.generators import diluted_triangular
-from nonaffine.io.lammps_data import format_lammps_data, write_lammps_data
-from nonaffine.outputs import read_results_h5
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.interop.io.lammps_data import format_lammps_data, write_lammps_data
+from nonaffine.outputs.tables import read_results_h5
 
 SPECTRA_COLUMNS = "omega,G_storage,G_loss,nonaffinity,G_storage_over_G_aff,G_loss_over_G_aff"
 
@@ -82,7 +82,7 @@ def test_generate_triangular_round_trips(tmp_path):
     out = tmp_path / "t.data"
     assert main(["generate", "triangular", "--nx", "6", "--ny", "5", "--p", "0.9", "--seed", "3",
                  "--kappa", "0.01", "--out", str(out)]) == 0
-    from nonaffine.io.lammps_data import read_lammps_data
+    from nonaffine.interop.io.lammps_data import read_lammps_data
 
     net = read_lammps_data(out)
     ref = diluted_triangular(6, 5, 0.9, kappa=0.01, seed=3)
@@ -110,8 +110,8 @@ def test_run_default_writes_everything(tmp_path):
 
 
 def test_scene_computes_only_what_outputs_need(tmp_path, monkeypatch):
-    from nonaffine.run import run_scene
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.run import run_scene
+    from nonaffine.pipeline.scene import parse_scene
     from nonaffine.solvers import modal
 
     def forbidden(*a, **k):
@@ -139,8 +139,8 @@ def test_scene_computes_only_what_outputs_need(tmp_path, monkeypatch):
 def test_scene_slowest_modes_never_decomposes_densely_and_matches_it(tmp_path, monkeypatch):
     """[solver] slowest_modes = K: the K slowest modes by shift-invert Krylov, the distribution
     by KPM with them exact; against the dense run of the same scene."""
-    from nonaffine.run import run_scene
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.run import run_scene
+    from nonaffine.pipeline.scene import parse_scene
     from nonaffine.solvers import modal
 
     text = """
@@ -316,8 +316,8 @@ def test_named_boundary_nodes(tmp_path, capsys):
 
 
 def test_scene_with_peptide_network(tmp_path):
-    from nonaffine.run import run_scene
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.run import run_scene
+    from nonaffine.pipeline.scene import parse_scene
 
     scene = parse_scene("""
         [network]

@@ -109,7 +109,7 @@ def test_numbers_refuse_nan_inf_and_name_the_option(bad, tmp_path, capsys):
 
 
 def test_blas_threads_is_applied_and_restored(tmp_path, monkeypatch):
-    from nonaffine import threads
+    from nonaffine.util import threads
 
     seen = []
     monkeypatch.delenv(threads.ENV, raising=False)
@@ -159,7 +159,7 @@ def test_spectra_warns_once_and_quiet_silences(floppy_net, tmp_path, capsys):
 
 
 def test_ensemble_imports_without_the_cli():
-    code = ("import sys, nonaffine.ensemble\n"
+    code = ("import sys, nonaffine.pipeline.ensemble\n"
             "bad = [m for m in sys.modules if m == 'nonaffine.cli' or m.startswith('nonaffine.cli.')]\n"
             "assert not bad, bad\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
@@ -214,7 +214,8 @@ def test_solvers_import_nothing_about_fibres():
 
 
 def test_histogram_moved_and_re_exported():
-    from nonaffine import histogram, observables
+    from nonaffine.util import histogram
+    from nonaffine.observables import moduli as observables
     from nonaffine.solvers import spectral_density
 
     assert observables.Histogram is histogram.Histogram is spectral_density.Histogram
@@ -223,7 +224,7 @@ def test_histogram_moved_and_re_exported():
 
 def test_peptide_public_names_still_import_from_peptide():
     pytest.importorskip("numba")
-    from nonaffine.generators import peptide, peptide_mapping, peptide_snapshot, peptide_stats
+    from nonaffine.model.generators import peptide, peptide_mapping, peptide_snapshot, peptide_stats
 
     for name in peptide.__all__:
         assert hasattr(peptide, name), name
@@ -235,8 +236,8 @@ def test_peptide_public_names_still_import_from_peptide():
 
 
 def test_dead_code_is_gone():
-    import nonaffine.run
-    from nonaffine.network import Network
+    import nonaffine.pipeline.run
+    from nonaffine.model.network import Network
 
     assert not hasattr(Network, "with_bending")
-    assert not hasattr(nonaffine.run, "build_network")
+    assert not hasattr(nonaffine.pipeline.run, "build_network")

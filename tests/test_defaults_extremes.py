@@ -13,9 +13,9 @@ import scipy.sparse as sp
 
 from extreme_networks import FLOWING, NETWORKS, lattice, sweep
 from nonaffine.api import compute_modes, compute_spectra
-from nonaffine.drive import shear_drive
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
+from nonaffine.physics.drive import shear_drive
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import floppy, partial
 from nonaffine.solvers.krylov import factorize_spd
 
@@ -167,14 +167,14 @@ def test_direct_is_right_at_the_extremes_against_extended_precision(kappa):
 def test_default_scene_no_longer_pins_the_threshold():
     from importlib.resources import files
 
-    from nonaffine.scene import load_scene
+    from nonaffine.pipeline.scene import load_scene
 
     text = files("nonaffine").joinpath("data/default_scene.toml").read_text()
     assert "floppy_tol" not in text.split("[solver]")[1].split("[")[0]
     assert load_scene(files("nonaffine").joinpath("data/default_scene.toml")).solver.floppy_tol is None
     assert load_scene().solver.floppy_tol is None
     # an explicit one still works
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.scene import parse_scene
 
     assert parse_scene("[solver]\nfloppy_tol = 1e-12\n").solver.floppy_tol == 1e-12
 
@@ -184,7 +184,7 @@ def test_rigid_part_counts_floppy_by_the_same_policy(method):
     """Bending 1e-10: the bending modes at 1e-11 lambda_max are real, so the rigid part keeps
     their nodes (only the translations are floppy); at bending 0 the dangling parts go. Both
     ways of finding the floppy space agree, and the report gives the threshold chosen."""
-    from nonaffine.rigidity import rigid_part
+    from nonaffine.physics.rigidity import rigid_part
 
     soft = lattice(1e-10)
     kept, report = rigid_part(soft, method=method)

@@ -17,13 +17,13 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from nonaffine import observables as obs
-from nonaffine.drive import shear_drive
-from nonaffine.generators import diluted_triangular
-from nonaffine.generators.peptide import map_snapshot, run_peptide_mc
-from nonaffine.hessian import assemble_hessian
-from nonaffine.problem import ResponseProblem, ScalarFriction, boundary_problem
-from nonaffine.rigidity import rigid_part
+from nonaffine.observables import moduli as obs
+from nonaffine.physics.drive import shear_drive
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.model.generators.peptide import map_snapshot, run_peptide_mc
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.problem import ResponseProblem, ScalarFriction, boundary_problem
+from nonaffine.physics.rigidity import rigid_part
 from nonaffine.solvers import SOLVERS
 from nonaffine.solvers.deflation import exact_translations, translations
 

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonaffine.ensemble import MemberResult, member_path, members_of, run_ensemble
+from nonaffine.pipeline.ensemble import MemberResult, member_path, members_of, run_ensemble
 from nonaffine.errors import InputError, SceneError
-from nonaffine.scene import parse_scene
+from nonaffine.pipeline.scene import parse_scene
 
 PEPTIDE = """
 [network]
@@ -173,7 +173,7 @@ def test_dask_local_cluster_matches_serial(tmp_path):
 
 def test_large_network_route_matches_dense(monkeypatch):
     """The KPM + slow-modes route of big members against the dense one, on a small network."""
-    import nonaffine.ensemble as E
+    import nonaffine.pipeline.ensemble as E
     from nonaffine.solvers import policy
 
     scene = parse_scene(TRIANGULAR.replace("nx = 10", "nx = 16").replace("ny = 10", "ny = 16"))

@@ -6,9 +6,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg  # noqa: F401  (sp.linalg.norm)
 
 from nonaffine.errors import SolverError
-from nonaffine.generators import diluted_triangular
-from nonaffine.generators.fcc import diluted_fcc
-from nonaffine.hessian import assemble_hessian
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.model.generators.fcc import diluted_fcc
+from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import factorization as fz
 
 
@@ -175,7 +175,7 @@ def test_auto_falls_back_to_superlu_where_pardiso_refuses(monkeypatch):
 
 @pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")
 def test_pardiso_is_deterministic_and_follows_the_thread_policy(hessian):
-    from nonaffine import threads
+    from nonaffine.util import threads
 
     n = hessian.shape[0]
     A = (hessian + 1e-3 * sp.identity(n)).tocsc()
@@ -204,7 +204,7 @@ OMEGA = np.logspace(-7, 3, 60)
 
 
 def _route(route, H, drive, omega, dimension, **kw):
-    from nonaffine.problem import ResponseProblem, ScalarFriction
+    from nonaffine.physics.problem import ResponseProblem, ScalarFriction
 
     p = ResponseProblem(H=H, f_d=drive.f_d, r_d=drive.r_d, friction=ScalarFriction(1.0), dimension=dimension)
     return route.solve(p, omega, **kw)
@@ -226,7 +226,7 @@ def _rel_err(U, U_ref, r_d):
 def network(request):
     """3D: 4x16x4 FCC cells (about 1,500 dof, above auto's 3D threshold); 2D: about 2,000 dof
     (forced, below auto's 2D threshold)."""
-    from nonaffine.drive import shear_drive
+    from nonaffine.physics.drive import shear_drive
 
     if request.param == "fcc":
         net = diluted_fcc(4, 16, 4, 0.65, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
@@ -325,7 +325,7 @@ def test_bulk_static_part_takes_pardiso_in_3d_and_agrees_with_superlu(monkeypatc
     1,536-dof periodic 3D network takes PARDISO (auto), and G(0), G', G'' equal SuperLU's
     within the estimated errors."""
     from test_bulk import periodic_3d
-    from nonaffine import bulk
+    from nonaffine.physics import bulk
 
     net = periodic_3d(n=8, amp=0.1)
     w = np.logspace(-4, 2, 7)

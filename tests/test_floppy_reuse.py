@@ -6,10 +6,10 @@ count, the eigenvalues against dense eigh, the subspaces, and the member's numbe
 import numpy as np
 import pytest
 
-from nonaffine.analysis import analyse
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.rigidity import rigid_part
+from nonaffine.pipeline.analysis import analyse
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.rigidity import rigid_part
 from nonaffine.solvers import partial
 from nonaffine.solvers.floppy import FloppySpace, hessian_digest
 from nonaffine.solvers.policy import Needs
@@ -129,8 +129,8 @@ def test_member_with_the_rigid_space_equals_the_member_without(monkeypatch):
     network); its numbers equal those of the member that finds the floppy space again."""
     from test_ensemble import TRIANGULAR
 
-    import nonaffine.ensemble as E
-    from nonaffine.scene import parse_scene
+    import nonaffine.pipeline.ensemble as E
+    from nonaffine.pipeline.scene import parse_scene
     from nonaffine.solvers import policy
 
     scene = parse_scene(TRIANGULAR.replace("nx = 10", "nx = 16").replace("ny = 10", "ny = 16"))

@@ -4,13 +4,22 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine.drive import shear_drive
+from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError, SolverError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.mobility import (PerNodeFriction, RPYFriction, _pair_block, _rpy_mobility, friction_for,
-                                grpy_coefficients, rpy_mobility, translation_basis, zero_force_spectrum)
-from nonaffine.problem import ResponseProblem, ScalarFriction
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.mobility import (
+    PerNodeFriction,
+    RPYFriction,
+    _pair_block,
+    _rpy_mobility,
+    friction_for,
+    grpy_coefficients,
+    rpy_mobility,
+    translation_basis,
+    zero_force_spectrum,
+)
+from nonaffine.physics.problem import ResponseProblem, ScalarFriction
 from nonaffine.solvers import modal, pencil
 
 

@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine.drive import shear_drive
+from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError, SolverError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.mobility import friction_for, rpy_mobility
-from nonaffine.mobility_fft import LatticeMobility, lattice_indices
-from nonaffine.problem import ScalarFriction
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.mobility import friction_for, rpy_mobility
+from nonaffine.physics.mobility_fft import LatticeMobility, lattice_indices
+from nonaffine.physics.problem import ScalarFriction
 from nonaffine.solvers import hydro_krylov, modal, pencil
 
 W = np.logspace(-8, 2, 21)

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine.drive import shear_drive
+from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError, SolverError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.mobility import PerNodeFriction, friction_for
-from nonaffine.problem import ResponseProblem, ScalarFriction
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.mobility import PerNodeFriction, friction_for
+from nonaffine.physics.problem import ResponseProblem, ScalarFriction
 from nonaffine.solvers import SOLVERS, Needs, Response, choose_route, modal, pencil, policy
 from nonaffine.solvers.floppy import roundoff_level
 

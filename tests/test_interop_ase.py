@@ -6,9 +6,9 @@ from dataclasses import replace
 
 from conftest import jittered
 from nonaffine.errors import InputError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.io.ase_io import atoms_to_network, network_to_atoms
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.interop.io.ase_io import atoms_to_network, network_to_atoms
 
 ase = pytest.importorskip("ase")  # an extra (interop); CI installs it
 
@@ -36,7 +36,7 @@ def test_plain_atoms_are_refused():
 
 @pytest.mark.lammps
 def test_ase_route_matches_analytic(net):
-    from nonaffine.route_ase import ase_hessian
+    from nonaffine.interop.route_ase import ase_hessian
 
     H, info = ase_hessian(net)
     H_ref = assemble_hessian(net)

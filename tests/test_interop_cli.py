@@ -7,11 +7,11 @@ import scipy.sparse as sp
 
 from conftest import jittered
 from nonaffine.cli import main
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian, gradient
-from nonaffine.io.lammps_data import read_lammps_data, write_lammps_data
-from nonaffine.io.lammps_dynmat import write_dynmat
-from nonaffine.lammps.session import box_holding_nodes
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, gradient
+from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
+from nonaffine.interop.io.lammps_dynmat import write_dynmat
+from nonaffine.interop.lammps.session import box_holding_nodes
 
 pytestmark = pytest.mark.lammps
 
@@ -104,7 +104,7 @@ def test_crossval_on_a_file_written_by_lammps(data, tmp_path, capsys):
 
 
 def test_crossval_fails_when_a_route_disagrees(data, capsys, monkeypatch):
-    import nonaffine.routes as routes
+    import nonaffine.interop.routes as routes
 
     monkeypatch.setitem(routes.TOLERANCE, "lammps-colored", 1e-16)
     assert main(["crossval", str(data), "--routes", "analytic,lammps-colored"]) == 1

@@ -5,10 +5,14 @@ import pytest
 from dataclasses import replace
 
 from conftest import jittered
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.io.phonopy_io import (export_force_constants, force_constants_to_hessian,
-                                     hessian_to_force_constants, xy_dataset)
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.interop.io.phonopy_io import (
+    export_force_constants,
+    force_constants_to_hessian,
+    hessian_to_force_constants,
+    xy_dataset,
+)
 
 phonopy = pytest.importorskip("phonopy")  # an extra (interop); CI installs it
 
@@ -53,7 +57,7 @@ def test_export_is_read_by_phonopy(net, tmp_path, name):
 
 @pytest.mark.lammps
 def test_phonopy_route_matches_analytic(net):
-    from nonaffine.route_phonopy import phonopy_hessian
+    from nonaffine.interop.route_phonopy import phonopy_hessian
 
     H, info = phonopy_hessian(net)
     H_ref = assemble_hessian(net)
@@ -63,7 +67,7 @@ def test_phonopy_route_matches_analytic(net):
 
 @pytest.fixture(scope="module")
 def net3():
-    from nonaffine.generators.fcc import diluted_fcc
+    from nonaffine.model.generators.fcc import diluted_fcc
 
     return diluted_fcc(3, 4, 3, 0.8, kappa=1e-2, seed=2)
 
@@ -71,7 +75,7 @@ def net3():
 @pytest.mark.parametrize("which", ["net", "net3"])
 def test_compact_export_loads_in_phonopy_and_gives_the_hessian(which, request, tmp_path):
     """The pair phonopy_disp.yaml + force_constants.hdf5, loaded the way docs/interop.md says."""
-    from nonaffine.io.phonopy_io import export_phonopy
+    from nonaffine.interop.io.phonopy_io import export_phonopy
 
     net = request.getfixturevalue(which)
     d = net.dimension
@@ -93,7 +97,7 @@ def test_compact_export_loads_in_phonopy_and_gives_the_hessian(which, request, t
 
 def test_compact_export_refuses_a_wrong_size_and_leaves_nothing(net, tmp_path):
     from nonaffine.errors import InputError
-    from nonaffine.io.phonopy_io import export_phonopy
+    from nonaffine.interop.io.phonopy_io import export_phonopy
 
     H = assemble_hessian(net)[:-2, :-2]
     with pytest.raises(InputError, match="does not fit"):

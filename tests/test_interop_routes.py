@@ -6,11 +6,20 @@ import pytest
 
 from conftest import jittered
 from nonaffine.errors import InputError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.io.lammps_data import read_lammps_data
-from nonaffine.routes import (ROUTES, TOLERANCE, Crossval, CrossvalRow, crossval, format_table,
-                              hessian_from_route, relative_error, symmetry_error)
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.interop.io.lammps_data import read_lammps_data
+from nonaffine.interop.routes import (
+    ROUTES,
+    TOLERANCE,
+    Crossval,
+    CrossvalRow,
+    crossval,
+    format_table,
+    hessian_from_route,
+    relative_error,
+    symmetry_error,
+)
 
 NETWORKS = {
     "stress-free": lambda: diluted_triangular(9, 7, 0.85, kappa=0.3, seed=11),
@@ -51,7 +60,7 @@ def test_every_route_agrees_with_analytic(kind):
 def test_crossval_on_a_lammps_write_data_file(tmp_path):
     """LAMMPS reads its own file (its coefficients, Pair Coeffs, image flags), our reader the
     same file: the routes check the reader too."""
-    from nonaffine.lammps.session import box_holding_nodes, network_session
+    from nonaffine.interop.lammps.session import box_holding_nodes, network_session
 
     net = NETWORKS["prestressed"]()
     with network_session(net) as s:

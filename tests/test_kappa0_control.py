@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine import observables as obs
-from nonaffine.analysis import analyse
-from nonaffine.generators import diluted_triangular
-from nonaffine.generators.peptide import run_peptide_mc
-from nonaffine.generators.peptide_fibre import fibre_network
-from nonaffine.hessian import assemble_hessian
-from nonaffine.rigidity import rigid_part
+from nonaffine.observables import moduli as obs
+from nonaffine.pipeline.analysis import analyse
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.model.generators.peptide import run_peptide_mc
+from nonaffine.model.generators.peptide_fibre import fibre_network
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.rigidity import rigid_part
 from nonaffine.solvers import modal
 from nonaffine.solvers import spectral_density as sd
 from nonaffine.solvers.policy import Needs
@@ -147,8 +147,8 @@ bins = 40
 def test_sparse_ensemble_member_stores_the_kappa0_floppy_count(monkeypatch):
     """A member above ENSEMBLE_DENSE_MAX_DOF (lowered here) counts its kappa = 0 floppy modes
     like a dense one, and its kappa = 0 histogram has the same total weight (n - n_f) / n."""
-    from nonaffine.ensemble import compute_member, members_of
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.ensemble import compute_member, members_of
+    from nonaffine.pipeline.scene import parse_scene
     from nonaffine.solvers import policy
 
     sc = parse_scene(ENSEMBLE)

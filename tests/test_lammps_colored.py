@@ -12,11 +12,15 @@ import pytest
 import scipy.sparse as sp
 
 from conftest import jittered
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.lammps.colored import (check_coloring, colored_hessian, distance2_coloring,
-                                      interaction_graph)
-from nonaffine.lammps.session import network_session
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.interop.lammps.colored import (
+    check_coloring,
+    colored_hessian,
+    distance2_coloring,
+    interaction_graph,
+)
+from nonaffine.interop.lammps.session import network_session
 
 
 def _rel(H, H_ref):
@@ -78,10 +82,10 @@ MPI_SCRIPT = textwrap.dedent("""
     import sys
     sys.path.insert(0, {tests!r})
     from conftest import jittered
-    from nonaffine.generators import diluted_triangular
-    from nonaffine.hessian import assemble_hessian
-    from nonaffine.lammps.colored import colored_hessian
-    from nonaffine.lammps.session import network_session
+    from nonaffine.model.generators import diluted_triangular
+    from nonaffine.physics.hessian import assemble_hessian
+    from nonaffine.interop.lammps.colored import colored_hessian
+    from nonaffine.interop.lammps.session import network_session
     net = jittered(diluted_triangular(16, 12, 0.8, kappa=0.3, seed=7), 0.05, seed=1,
                    rest_scale=0.05)
     with network_session(net) as s:
@@ -96,7 +100,7 @@ MPI_SCRIPT = textwrap.dedent("""
 def test_colored_under_mpiexec_two_ranks():
     from pathlib import Path
 
-    from nonaffine.lammps.library import find_executable
+    from nonaffine.interop.lammps.library import find_executable
 
     script = MPI_SCRIPT.format(tests=str(Path(__file__).parent))
     proc = subprocess.run([find_executable("mpiexec"), "-n", "2", sys.executable, "-c", script],

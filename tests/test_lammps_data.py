@@ -1,4 +1,4 @@
-"""LAMMPS data files: reader, writer, coefficients (nonaffine.io.lammps_data)."""
+"""LAMMPS data files: reader, writer, coefficients (nonaffine.interop.io.lammps_data)."""
 
 import gzip
 import io
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from nonaffine.errors import DataFileError, InputError
-from nonaffine.io.lammps_data import (
+from nonaffine.interop.io.lammps_data import (
     Coefficients,
     format_coefficients,
     format_lammps_data,
@@ -20,7 +20,7 @@ from nonaffine.io.lammps_data import (
     read_lammps_data,
     write_lammps_data,
 )
-from nonaffine.network import Network
+from nonaffine.model.network import Network
 
 DATA = Path(__file__).parent / "data" / "lammps"
 

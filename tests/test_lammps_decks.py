@@ -6,13 +6,13 @@ import pytest
 
 from conftest import jittered
 from nonaffine.api import compute_spectra
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian, gradient
-from nonaffine.io.lammps_data import read_lammps_data, write_lammps_data
-from nonaffine.io.lammps_dynmat import load_hessian_file, read_dynmat
-from nonaffine.lammps.deck import run_deck
-from nonaffine.lammps.paths import deck_path
-from nonaffine.lammps.session import LammpsRunError, box_holding_nodes
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, gradient
+from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
+from nonaffine.interop.io.lammps_dynmat import load_hessian_file, read_dynmat
+from nonaffine.interop.lammps.deck import run_deck
+from nonaffine.interop.lammps.paths import deck_path
+from nonaffine.interop.lammps.session import LammpsRunError, box_holding_nodes
 
 pytestmark = pytest.mark.lammps
 

@@ -9,10 +9,15 @@ import pytest
 import scipy.sparse as sp
 
 from nonaffine.errors import InputError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.io.lammps_dynmat import (DynmatError, detect_format, load_hessian_file,
-                                        read_dynmat, write_dynmat)
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.interop.io.lammps_dynmat import (
+    DynmatError,
+    detect_format,
+    load_hessian_file,
+    read_dynmat,
+    write_dynmat,
+)
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +96,7 @@ def test_npz(net, tmp_path):
 @pytest.mark.lammps
 def test_lammps_dynmat_with_masses_equals_analytic(net):
     """LAMMPS weights by the data file's masses; reading with the network's undoes it."""
-    from nonaffine.lammps.dynmat import dynmat_hessian
+    from nonaffine.interop.lammps.dynmat import dynmat_hessian
 
     H_ref = assemble_hessian(net)
     H, info = dynmat_hessian(net)
@@ -101,7 +106,7 @@ def test_lammps_dynmat_with_masses_equals_analytic(net):
 
 @pytest.mark.lammps
 def test_dense_size_limit(net):
-    from nonaffine.lammps.dynmat import dynmat_hessian
+    from nonaffine.interop.lammps.dynmat import dynmat_hessian
 
     with pytest.raises(InputError, match="use the lammps-colored route"):
         dynmat_hessian(net, max_bytes=1000)

@@ -17,14 +17,14 @@ import scipy.sparse as sp
 from conftest import jittered
 from nonaffine.api import compute_spectra
 from nonaffine.cli import main
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian, gradient
-from nonaffine.io.lammps_data import read_lammps_data, write_lammps_data
-from nonaffine.lammps.deck import run_deck
-from nonaffine.lammps.library import find_executable
-from nonaffine.lammps.paths import deck_path
-from nonaffine.lammps.session import LammpsRunError, box_holding_nodes
-from nonaffine.routes import hessian_from_route
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, gradient
+from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
+from nonaffine.interop.lammps.deck import run_deck
+from nonaffine.interop.lammps.library import find_executable
+from nonaffine.interop.lammps.paths import deck_path
+from nonaffine.interop.lammps.session import LammpsRunError, box_holding_nodes
+from nonaffine.interop.routes import hessian_from_route
 
 pytestmark = pytest.mark.lammps
 
@@ -145,7 +145,7 @@ def test_relax_maps_positions_back_to_the_right_atoms(files, tmp_path, np_, writ
 
 
 def test_crossval_fails_when_nothing_was_compared(files, capsys):
-    from nonaffine.routes import crossval
+    from nonaffine.interop.routes import crossval
 
     assert main(["crossval", str(files["pruned"]), "--routes", "analytic"]) == 1
     assert "nothing was compared" in capsys.readouterr().out
@@ -235,7 +235,7 @@ def test_the_deck_renumbers_when_asked(files, tmp_path, which, nprocs):
     assert np.array_equal(np.sort(order), np.arange(net.n_nodes))
     dof = np.stack([2 * order, 2 * order + 1], 1).reshape(-1)
     H_ref = assemble_hessian(net)[dof][:, dof]
-    from nonaffine.io.lammps_dynmat import read_dynmat
+    from nonaffine.interop.io.lammps_dynmat import read_dynmat
 
     assert _close(read_dynmat(dm, net.n_nodes), H_ref)
 
@@ -291,7 +291,7 @@ def test_huge_atom_ids_relax_with_a_hashed_atom_map(tmp_path):
     (measured 4.0 GB, 30 s for 30 atoms); ``map yes`` hashes them (0.1 GB, 1 s)."""
     from dataclasses import replace
 
-    from nonaffine.lammps.session import LammpsSession
+    from nonaffine.interop.lammps.session import LammpsSession
 
     net = jittered(diluted_triangular(6, 5, 0.9, kappa=0.2, seed=1), 0.05, seed=1,
                    rest_scale=0.1)

@@ -1,6 +1,6 @@
 """File names LAMMPS would read as syntax (issue 9, item 6): blanks, ``#`` (comment), ``$`` and
 ``${...}`` (variables), quotes, ``&`` (continuation). Every name reaches LAMMPS as a plain link in
-a private folder (:class:`nonaffine.lammps.paths.SafeDir`), through the in-process module
+a private folder (:class:`nonaffine.interop.lammps.paths.SafeDir`), through the in-process module
 (``--np 1``) and through ``mpiexec -n 2 lmp`` (the decks), for read_data, write_data,
 dynamical_matrix, the coefficient include file and the potentials folder."""
 
@@ -12,12 +12,12 @@ import scipy.sparse as sp
 
 from conftest import jittered
 from nonaffine.cli import main
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian, gradient
-from nonaffine.io.lammps_data import read_lammps_data, write_lammps_data
-from nonaffine.lammps.deck import run_deck
-from nonaffine.lammps.paths import SafeDir, deck_path, is_verbatim, potentials_dir
-from nonaffine.lammps.session import LammpsRunError, box_holding_nodes
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, gradient
+from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
+from nonaffine.interop.lammps.deck import run_deck
+from nonaffine.interop.lammps.paths import SafeDir, deck_path, is_verbatim, potentials_dir
+from nonaffine.interop.lammps.session import LammpsRunError, box_holding_nodes
 
 pytestmark = pytest.mark.lammps
 

@@ -8,13 +8,18 @@ import pytest
 
 from conftest import jittered
 from nonaffine.errors import DataFileError, LammpsError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian, energy, gradient
-from nonaffine.io.lammps_data import read_lammps_data, write_lammps_data
-from nonaffine.lammps import library
-from nonaffine.lammps.colored import colored_hessian
-from nonaffine.lammps.session import (LammpsRunError, LammpsSession, box_holding_nodes,
-                                      data_file_styles, network_session)
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, energy, gradient
+from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
+from nonaffine.interop.lammps import library
+from nonaffine.interop.lammps.colored import colored_hessian
+from nonaffine.interop.lammps.session import (
+    LammpsRunError,
+    LammpsSession,
+    box_holding_nodes,
+    data_file_styles,
+    network_session,
+)
 
 pytestmark = pytest.mark.lammps
 

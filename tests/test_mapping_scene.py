@@ -11,16 +11,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nonaffine.aggregate import write_aggregate
+from nonaffine.pipeline.aggregate import write_aggregate
 from nonaffine.cli import main
-from nonaffine.ensemble import MemberResult, fingerprint, members_of, run_ensemble
+from nonaffine.pipeline.ensemble import MemberResult, fingerprint, members_of, run_ensemble
 from nonaffine.errors import InputError
-from nonaffine.generators.peptide import map_snapshot, run_peptide_mc, snapshot_to_network
-from nonaffine.generators.peptide_fibre import fibre_network
-from nonaffine.observables import fit_spectrum
-from nonaffine.rigidity import rigid_part
-from nonaffine.scene import parse_scene
-from nonaffine.verdicts import W_STAR_FACTOR, omega_at_rise
+from nonaffine.model.generators.peptide import map_snapshot, run_peptide_mc, snapshot_to_network
+from nonaffine.model.generators.peptide_fibre import fibre_network
+from nonaffine.observables.moduli import fit_spectrum
+from nonaffine.physics.rigidity import rigid_part
+from nonaffine.pipeline.scene import parse_scene
+from nonaffine.observables.verdicts import W_STAR_FACTOR, omega_at_rise
 
 FIBRE = """
 [network]
@@ -104,7 +104,7 @@ def test_map_snapshot_is_each_mapping_and_refuses_the_others_parameters(snap):
 # ------------------------------------------------------------------- run equals by hand
 def test_fibre_run_equals_fibre_network_and_rigid_part_by_hand(snap, tmp_path):
     from nonaffine.api import compute_spectra
-    from nonaffine.run import run_scene
+    from nonaffine.pipeline.run import run_scene
 
     sc = parse_scene(FIBRE)
     res = run_scene(sc, tmp_path / "out")
@@ -128,7 +128,7 @@ def test_fibre_run_equals_fibre_network_and_rigid_part_by_hand(snap, tmp_path):
 
 
 def test_contact_run_is_unchanged_by_the_new_keys(snap, tmp_path):
-    from nonaffine.run import build_network_with_report
+    from nonaffine.pipeline.run import build_network_with_report
 
     text = FIBRE.replace('mapping = "fibre"\ncrosslink = "welded"\n', "")
     net, _ = build_network_with_report(parse_scene(text))
@@ -138,8 +138,8 @@ def test_contact_run_is_unchanged_by_the_new_keys(snap, tmp_path):
 
 def test_bending_scale_zero_on_the_fibre_mapping_removes_fibre_bending_only(snap):
     """kappa = 0 of the fibre mapping: chain triplets off, welded braces (stretch terms) kept."""
-    from nonaffine.hessian import assemble_hessian
-    from nonaffine.run import build_network_with_report
+    from nonaffine.physics.hessian import assemble_hessian
+    from nonaffine.pipeline.run import build_network_with_report
 
     net, _ = build_network_with_report(parse_scene(FIBRE))
     H0 = assemble_hessian(net, bending_scale=0.0)
@@ -152,7 +152,7 @@ def test_bending_scale_zero_on_the_fibre_mapping_removes_fibre_bending_only(snap
 
 # ----------------------------------------------------------------------------- generate
 def test_generate_fibre_data_file_is_the_mapped_rigid_network(snap, tmp_path, capsys):
-    from nonaffine.io.lammps_data import read_lammps_data
+    from nonaffine.interop.io.lammps_data import read_lammps_data
 
     out = tmp_path / "f.data"
     code = main(["generate", "peptide", "--size", "40", "--coverage", "0.525", "--xi", "10", "--mcs", "4096",
@@ -182,7 +182,7 @@ ENS = FIBRE.replace("[outputs]", "[ensemble]\nseeds = [1]\nkappa0 = true\n[outpu
 
 
 def test_ensemble_fibre_member_matches_by_hand_and_counts_floppy_modes(snap, tmp_path):
-    from nonaffine.mode_energy import mode_energies
+    from nonaffine.observables.mode_energy import mode_energies
 
     sc = parse_scene(ENS)
     run = run_ensemble(sc, tmp_path, serial=True)
@@ -210,7 +210,7 @@ def test_ensemble_fibre_member_matches_by_hand_and_counts_floppy_modes(snap, tmp
                                     ('crosslink = "welded"', 'crosslink = "welded"\nbundle = "decoupled"'),
                                     ('mapping = "fibre"\ncrosslink = "welded"\n', "")])
 def test_store_refuses_to_resume_with_other_mapping_parameters(change, tmp_path, monkeypatch):
-    import nonaffine.ensemble as ens
+    import nonaffine.pipeline.ensemble as ens
 
     sc = parse_scene(ENS)
     (m,) = members_of(sc)
@@ -227,7 +227,7 @@ def test_store_refuses_to_resume_with_other_mapping_parameters(change, tmp_path,
 
 
 def test_cli_refuses_resume_with_other_mapping_one_line(tmp_path, capsys):
-    import nonaffine.ensemble as ens
+    import nonaffine.pipeline.ensemble as ens
 
     sc = parse_scene(ENS)
     (m,) = members_of(sc)
@@ -257,7 +257,7 @@ def test_omega_star_two_ways_on_a_known_spectrum(delta, disagree):
     assert fit.omega_star == pytest.approx(1e-3, rel=1e-9)
     rise = omega_at_rise(w, G)
     assert rise == pytest.approx(1e-3 * W_STAR_FACTOR ** (1 / delta), rel=1e-9)
-    from nonaffine.verdicts import units_from_fit
+    from nonaffine.observables.verdicts import units_from_fit
 
     u = units_from_fit(fit.G0, fit.omega_star, rise, mcs=4**6)
     assert u.disagree is disagree
@@ -324,7 +324,7 @@ def test_aggregate_tau_m_of_the_mean_density_is_interior_and_counts_members(tmp_
 
 
 def _density(values):
-    from nonaffine.observables import Histogram
+    from nonaffine.observables.moduli import Histogram
 
     v = np.asarray(values, float)
     edges = 10 ** (-1.0 + 0.1 * np.arange(v.size + 1))
@@ -334,7 +334,7 @@ def _density(values):
 def test_tau_m_is_the_fast_peak_also_when_the_slow_peak_is_higher():
     """Issue 13: tau_m is the fast interior peak. Before, main_peak returned the highest interior
     bin, so a slow peak above the fast one became tau_m."""
-    from nonaffine.observables import main_peak
+    from nonaffine.observables.moduli import main_peak
 
     x = np.arange(60)
     g = lambda mu, s: np.exp(-0.5 * ((x - mu) / s) ** 2)  # noqa: E731
@@ -352,7 +352,7 @@ def test_tau_m_is_the_fast_peak_also_when_the_slow_peak_is_higher():
 
 def test_ensemble_member_tau_m_is_the_fast_peak(monkeypatch, tmp_path):
     """The member's tau_m comes from the same main_peak on its common bins."""
-    from nonaffine import observables as obs
+    from nonaffine.observables import moduli as obs
 
     sc = parse_scene(ENS)
     run = run_ensemble(sc, tmp_path, serial=True)

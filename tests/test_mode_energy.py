@@ -5,12 +5,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.mode_energy import bending_share, bond_share, mode_energies
-from nonaffine.network import Network
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.observables.mode_energy import bending_share, bond_share, mode_energies
+from nonaffine.model.network import Network
 from nonaffine.solvers import modal
-from nonaffine.verdicts import bimodal_verdict
+from nonaffine.observables.verdicts import bimodal_verdict
 
 
 def _chain(c=0.5, k=2.0):

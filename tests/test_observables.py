@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from nonaffine import observables as obs
+from nonaffine.observables import moduli as obs
 from nonaffine.api import compute_modes
-from nonaffine.generators import diluted_triangular
+from nonaffine.model.generators import diluted_triangular
 
 
 def test_ipr_limits():

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from nonaffine.cli import main
-from nonaffine.generators import diluted_triangular
-from nonaffine.io.lammps_data import write_lammps_data
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.interop.io.lammps_data import write_lammps_data
 
 SCENE = """
 [network]
@@ -46,8 +46,8 @@ def ws(tmp_path, monkeypatch):
 
 
 def _no_reading(monkeypatch):
-    import nonaffine.io.lammps_data as ld
-    import nonaffine.scene as sc
+    import nonaffine.interop.io.lammps_data as ld
+    import nonaffine.pipeline.scene as sc
 
     def boom(*a, **k):
         raise AssertionError("work started before the output paths were checked")
@@ -127,7 +127,7 @@ def test_bad_output_file(ws, capsys, monkeypatch, cmd, out):
 def test_devices_are_refused_without_running_a_command(dev):
     """The device itself is checked by the function alone: no command runs that could write it."""
     from nonaffine.errors import InputError
-    from nonaffine.outputset import check_output_paths
+    from nonaffine.outputs.outputset import check_output_paths
 
     with pytest.raises(InputError, match="under /dev"):
         check_output_paths(outputs=[dev])
@@ -226,7 +226,7 @@ def test_output_folder_symlink_to_file(ws, capsys, monkeypatch):
 
 def test_good_paths_pass(ws):
     """The checks let through what is fine: a new file, a replaced one, a dangling symlink's folder."""
-    from nonaffine.outputset import check_output_paths
+    from nonaffine.outputs.outputset import check_output_paths
 
     (ws / "old.csv").write_text("x")
     check_output_paths(inputs=["net.data"], outputs=["new.csv", "old.csv", "sub/new.csv",
@@ -238,7 +238,7 @@ def test_good_paths_pass(ws):
 
 def test_atomic_write_refuses_missing_parent(tmp_path):
     from nonaffine.errors import InputError
-    from nonaffine.io.atomic import atomic_write_text
+    from nonaffine.util.atomic import atomic_write_text
 
     with pytest.raises(InputError, match="no such folder"):
         atomic_write_text(tmp_path / "missing" / "x.txt", "x")
@@ -246,7 +246,7 @@ def test_atomic_write_refuses_missing_parent(tmp_path):
 
 
 def test_atomic_write_replaces_whole_and_cleans_stale_temporaries(tmp_path):
-    from nonaffine.io.atomic import atomic_path, atomic_write_text
+    from nonaffine.util.atomic import atomic_path, atomic_write_text
 
     target = tmp_path / "x.txt"
     target.write_text("old")
@@ -281,7 +281,7 @@ def test_workflow_bad_out_folder(ws, out):
 
 
 def test_work_dir_beside_an_output_cleans_those_of_killed_runs(tmp_path):
-    from nonaffine.outputset import work_dir
+    from nonaffine.outputs.outputset import work_dir
 
     dead = subprocess.Popen(["true"])
     dead.wait()

@@ -183,7 +183,7 @@ def test_no_sentinels(runs):
 
 
 def test_contents_and_types(runs):
-    from nonaffine.outputs import read_results_h5
+    from nonaffine.outputs.tables import read_results_h5
 
     r = read_results_h5(runs["small"] / "results.h5")
     s, m = r["spectra"], r["modes"]
@@ -208,7 +208,7 @@ def test_contents_and_types(runs):
 
 
 def test_without_modes_the_file_says_so(runs, tmp_path):
-    from nonaffine.outputs import provenance, read_results_h5, write_results_h5
+    from nonaffine.outputs.tables import provenance, read_results_h5, write_results_h5
 
     with h5py.File(runs["small"] / "results.h5", "r") as h5:
         scene = h5.attrs["scene"]
@@ -272,8 +272,8 @@ def test_distribution_csv_reads_in_one_call(tmp_path):
 
 
 def test_ensemble_csvs_read_in_one_call(tmp_path):
-    from nonaffine.ensemble import run_ensemble
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.ensemble import run_ensemble
+    from nonaffine.pipeline.scene import parse_scene
 
     scene = parse_scene(SMALL.replace("per_node = true", "") + "[ensemble]\nseeds = [3, 4]\n")
     run_ensemble(scene, tmp_path, serial=True)

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from nonaffine.cli import main
-from nonaffine.outputset import JOURNAL, LOCK, MANIFEST, STAGING_PREFIX, recover
+from nonaffine.outputs.outputset import JOURNAL, LOCK, MANIFEST, STAGING_PREFIX, recover
 
 SCENE_A = """
 [network]
@@ -212,7 +212,7 @@ def test_stale_files_of_other_provenance_are_removed(tmp_path, scenes):
 
 
 def test_failed_run_leaves_nothing_new(tmp_path, scenes, monkeypatch):
-    import nonaffine.run as run_mod
+    import nonaffine.pipeline.run as run_mod
     from nonaffine.errors import SolverError
 
     a, _ = scenes
@@ -270,8 +270,8 @@ def _ensemble_killed(stage, scene, out):
 
 @pytest.mark.parametrize("stage", ["staged", "moved-one"])
 def test_ensemble_store_stays_resumable_after_kill(tmp_path, scenes, stage):
-    from nonaffine.ensemble import run_ensemble
-    from nonaffine.scene import load_scene
+    from nonaffine.pipeline.ensemble import run_ensemble
+    from nonaffine.pipeline.scene import load_scene
 
     a, _ = scenes
     d = tmp_path / "ens"
@@ -292,8 +292,8 @@ def test_ensemble_store_stays_resumable_after_kill(tmp_path, scenes, stage):
 def test_ensemble_folder_of_a_version_before_manifests_resumes(tmp_path, scenes, capsys):
     """A folder an earlier version wrote (members, aggregates, scene.toml, no manifest) of the same
     scene is adopted and resumed; one whose scene.toml differs is foreign and refused."""
-    from nonaffine.ensemble import run_ensemble
-    from nonaffine.scene import load_scene
+    from nonaffine.pipeline.ensemble import run_ensemble
+    from nonaffine.pipeline.scene import load_scene
 
     a, b = scenes
     d = tmp_path / "old"

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonaffine.ensemble import MemberResult
+from nonaffine.pipeline.ensemble import MemberResult
 
 WORKFLOWS = Path(__file__).resolve().parents[1] / "workflows"
 

@@ -5,8 +5,8 @@ import pytest
 
 from nonaffine.api import compute_modes, compute_slow_modes
 from nonaffine.errors import SolverError
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import modal, partial
 
 

@@ -7,8 +7,8 @@ import pytest
 import scipy.sparse as sp
 
 import extreme_networks as X
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import factorization as fz
 from nonaffine.solvers import partial
 

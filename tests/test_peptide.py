@@ -12,9 +12,9 @@ import pytest
 pytest.importorskip("numba")
 
 from nonaffine.errors import InputError, NetworkError  # noqa: E402
-from nonaffine.generators import peptide as pep  # noqa: E402
-from nonaffine.generators import peptide_mc as mc  # noqa: E402
-from nonaffine.network import Network, minimum_image  # noqa: E402
+from nonaffine.model.generators import peptide as pep  # noqa: E402
+from nonaffine.model.generators import peptide_mc as mc  # noqa: E402
+from nonaffine.model.network import Network, minimum_image  # noqa: E402
 
 
 def _snapshot(orient_yx, **kw):
@@ -218,7 +218,7 @@ def test_prune_drops_parts_hanging_by_one_node():
 
 
 def _n_floppy(net):
-    from nonaffine.hessian import assemble_hessian
+    from nonaffine.physics.hessian import assemble_hessian
 
     lam = np.linalg.eigvalsh(assemble_hessian(net).toarray())
     return int(np.sum(lam <= 1e-10 * lam.max()))
@@ -274,7 +274,7 @@ def test_mapped_gel_is_a_valid_network_with_lattice_neighbour_bonds(gel):
 
 
 def test_gel_writes_a_lammps_data_file(gel, tmp_path):
-    from nonaffine.io.lammps_data import write_lammps_data
+    from nonaffine.interop.io.lammps_data import write_lammps_data
 
     _, net = gel
     write_lammps_data(net, tmp_path / "g.data")

@@ -5,7 +5,7 @@ import pytest
 
 from nonaffine.api import compute_spectra
 from nonaffine.cli import main
-from nonaffine.io.lammps_data import read_lammps_data
+from nonaffine.interop.io.lammps_data import read_lammps_data
 
 
 @pytest.mark.parametrize("rigid", [False, True])

@@ -7,10 +7,15 @@ import numpy as np
 import pytest
 
 from nonaffine.errors import InputError, NetworkError
-from nonaffine.generators.peptide import LatticeSnapshot, run_peptide_mc, structure_stats
-from nonaffine.generators.peptide_fibre import fibre_network, fibres_of
-from nonaffine.hessian import (assemble_hessian, energy, finite_difference_gradient,
-                               finite_difference_hessian, gradient)
+from nonaffine.model.generators.peptide import LatticeSnapshot, run_peptide_mc, structure_stats
+from nonaffine.model.generators.peptide_fibre import fibre_network, fibres_of
+from nonaffine.physics.hessian import (
+    assemble_hessian,
+    energy,
+    finite_difference_gradient,
+    finite_difference_hessian,
+    gradient,
+)
 
 from conftest import jittered
 
@@ -115,7 +120,7 @@ def test_trimmed_ends_on_grown_gels(seed):
     row (their trimmed extent is empty: before the fix its size wrapped around int64 to 2 and
     gave a zero-length bond): every trimmed node is a node of the untrimmed network, every
     segment at its rest length 1, and the trim removes nodes."""
-    from nonaffine.generators.peptide import run_peptide_mc
+    from nonaffine.model.generators.peptide import run_peptide_mc
 
     snap = run_peptide_mc(32, 0.525, 10.0, [1024], seed, kernel="rejection-free")[0]
     kept = fibre_network(snap, crosslink="welded")

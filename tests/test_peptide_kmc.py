@@ -21,9 +21,9 @@ import pytest
 pytest.importorskip("numba")
 
 from nonaffine.errors import InputError  # noqa: E402
-from nonaffine.generators import peptide as pep  # noqa: E402
-from nonaffine.generators import peptide_kmc as kmc  # noqa: E402
-from nonaffine.generators import peptide_mc as mc  # noqa: E402
+from nonaffine.model.generators import peptide as pep  # noqa: E402
+from nonaffine.model.generators import peptide_kmc as kmc  # noqa: E402
+from nonaffine.model.generators import peptide_mc as mc  # noqa: E402
 
 
 def _start(L, n_pep, seed):
@@ -345,8 +345,8 @@ def test_kernels_grow_the_same_structures(monkeypatch):
 def test_cli_and_scene_select_the_kernel(tmp_path):
     from nonaffine.cli import build_parser
     from nonaffine.errors import SceneError
-    from nonaffine.io.lammps_data import read_lammps_data
-    from nonaffine.scene import parse_scene
+    from nonaffine.interop.io.lammps_data import read_lammps_data
+    from nonaffine.pipeline.scene import parse_scene
 
     parser = build_parser()  # the peptide options are in nonaffine.cli.generate
     nets = {}
@@ -375,9 +375,9 @@ def test_default_is_rejection_free_at_every_entry_point(tmp_path):
     (and network) of kernel = "rejection-free", not Metropolis's: a run long enough that the two
     differ (L = 20, 600 MCS: the switch from the Metropolis start is near 320 MCS)."""
     from nonaffine.cli import main
-    from nonaffine.generators.peptide_lattice import DEFAULT_KERNEL
-    from nonaffine.run import _source_network
-    from nonaffine.scene import parse_scene
+    from nonaffine.model.generators.peptide_lattice import DEFAULT_KERNEL
+    from nonaffine.pipeline.run import _source_network
+    from nonaffine.pipeline.scene import parse_scene
 
     assert DEFAULT_KERNEL == "rejection-free" and pep.DEFAULT_KERNEL == DEFAULT_KERNEL
     args = (20, 0.525, 10.0, [600], 1)

@@ -7,14 +7,19 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nonaffine import bulk
+from nonaffine.physics import bulk
 from nonaffine.cli import main
 from nonaffine.errors import InputError, NetworkError
-from nonaffine.generators.peptide_fibre import fibre_network
-from nonaffine.generators.peptide_mapping import (_triplet_sites, lattice_contacts, snapshot_to_network,
-                                                  windings, winds_in_y)
-from nonaffine.generators.peptide_snapshot import LatticeSnapshot
-from nonaffine.io.lammps_data import read_lammps_data, write_lammps_data
+from nonaffine.model.generators.peptide_fibre import fibre_network
+from nonaffine.model.generators.peptide_mapping import (
+    _triplet_sites,
+    lattice_contacts,
+    snapshot_to_network,
+    windings,
+    winds_in_y,
+)
+from nonaffine.model.generators.peptide_snapshot import LatticeSnapshot
+from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
 
 
 def snapshot(L, coverage, seed=0):
@@ -165,7 +170,7 @@ def test_static_modulus_of_periodic_gel_against_lammps(L, seed):
     """tilt L/2 is the skew limit of LAMMPS's triclinic box: the deck shears it to L/2 +- g L_y
     from there (odd and even L: the tilt a whole or half lattice spacing)."""
     pytest.importorskip("lammps")
-    from nonaffine.lammps.static_shear import static_shear
+    from nonaffine.interop.lammps.static_shear import static_shear
 
     net = snapshot_to_network(snapshot(L, 0.85, seed), periodic=True)
     assert net.tilt_xy == L / 2
@@ -199,7 +204,7 @@ def test_cli_generate_peptide_periodic_and_static_shear(tmp_path, capsys):
 def test_cli_generate_peptide_periodic_rigid(tmp_path):
     """--periodic --rigid: every node that moves in a floppy mode other than the translations
     goes, and what is left still winds around the cell in y."""
-    from nonaffine.hessian import assemble_hessian
+    from nonaffine.physics.hessian import assemble_hessian
     from nonaffine.solvers import modal
 
     full, rigid = tmp_path / "full.data", tmp_path / "rigid.data"
@@ -217,7 +222,7 @@ def test_cli_generate_peptide_periodic_rigid(tmp_path):
 
 
 def test_winds_in_y():
-    from nonaffine.generators.triangular import diluted_triangular
+    from nonaffine.model.generators.triangular import diluted_triangular
 
     cell = diluted_triangular(8, 8, 1.0, periodic=True)
     assert winds_in_y(cell)

@@ -9,8 +9,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from nonaffine import observables as obs
-from nonaffine import plotting
+from nonaffine.observables import moduli as obs
+from nonaffine.outputs import figures as plotting
 
 
 def density(values, lo=-1.0, width=0.1):
@@ -84,7 +84,7 @@ def _texts(fig):
 
 @pytest.mark.parametrize("values, peaked", [(MONOTONE, False), (BIMODAL, True), (EDGE_MAX, False)])
 def test_relaxation_figure_marks_tau_m_iff_interior_peak(figs, values, peaked):
-    from nonaffine.outputs import ExperimentalUnits
+    from nonaffine.outputs.tables import ExperimentalUnits
 
     h = density(values)
     plotting.plot_relaxation("x.png", h, obs.main_peak(h), n_floppy=3, units=ExperimentalUnits())
@@ -111,7 +111,7 @@ def _spectra():
 
 
 def test_moduli_figure_symbols_units_and_fit_window(figs):
-    from nonaffine.outputs import ExperimentalUnits
+    from nonaffine.outputs.tables import ExperimentalUnits
 
     s = _spectra()
     fit = obs.fit_spectrum(s.omega_w, s.G_storage_w)

@@ -1,13 +1,13 @@
-"""The response problem is one validated, immutable value (nonaffine.problem)."""
+"""The response problem is one validated, immutable value (nonaffine.physics.problem)."""
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine.drive import shear_drive
+from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError
-from nonaffine.generators import diluted_triangular
-from nonaffine.problem import ResponseProblem, ScalarFriction, boundary_problem
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.problem import ResponseProblem, ScalarFriction, boundary_problem
 
 
 def small_problem(**kw):

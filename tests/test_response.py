@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from nonaffine.api import compute_spectra
-from nonaffine.generators import diluted_triangular
-from nonaffine.generators.triangular import ROW_HEIGHT
-from nonaffine.hessian import assemble_hessian
-from nonaffine.network import Network
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.model.generators.triangular import ROW_HEIGHT
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.model.network import Network
 
 SOLVERS = ("modal", "direct")
 OMEGA = np.logspace(-5, 4, 37)

@@ -7,8 +7,8 @@ import pytest
 
 from nonaffine.api import compute_spectra
 from nonaffine.errors import NetworkError
-from nonaffine.generators import diluted_triangular
-from nonaffine.rigidity import rigid_part
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.rigidity import rigid_part
 
 OMEGA = np.logspace(-8, 1, 19)
 
@@ -53,7 +53,7 @@ def test_flowing_network_gets_a_plateau(flowing_network, method):
 
 
 def test_peptide_network_rigid_part_has_plateau():
-    from nonaffine.generators.peptide import run_peptide_mc, snapshot_to_network
+    from nonaffine.model.generators.peptide import run_peptide_mc, snapshot_to_network
 
     # the seed was chosen with the Metropolis stream (the default before): the network is the
     # point here, not the kernel (with the rejection-free default this seed's rigid part loses
@@ -84,7 +84,7 @@ def test_no_rigid_part_is_an_error():
 
 def test_generate_peptide_rigid_writes_the_rigid_part(tmp_path):
     from nonaffine.cli import main
-    from nonaffine.io.lammps_data import read_lammps_data
+    from nonaffine.interop.io.lammps_data import read_lammps_data
 
     out = tmp_path / "pep.data"  # the network of the test above (its seed: Metropolis's stream)
     assert main(["generate", "peptide", "--size", "32", "--coverage", "0.525", "--xi", "10", "--mcs",

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.rigidity import largest_block, constraint_graph, pendant_parts, rigid_part
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.rigidity import largest_block, constraint_graph, pendant_parts, rigid_part
 from nonaffine.solvers import modal, partial
 
 
@@ -94,7 +94,7 @@ def test_fast_route_keeps_the_dense_nodes(maker, flowing_network):
     elif maker == "internal":
         net = diluted_triangular(14, 14, 0.7, kappa=0.0, seed=5, prune=True)
     else:
-        from nonaffine.generators.peptide import run_peptide_mc, snapshot_to_network
+        from nonaffine.model.generators.peptide import run_peptide_mc, snapshot_to_network
 
         net = snapshot_to_network(run_peptide_mc(24, 0.525, 10.0, [1024], 2)[-1]).largest_component()
     dense, rd = rigid_part(net, method="dense")

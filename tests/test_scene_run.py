@@ -3,7 +3,7 @@
 import pytest
 
 from nonaffine.errors import SceneError
-from nonaffine.scene import parse_scene
+from nonaffine.pipeline.scene import parse_scene
 
 SCENE = """
 [network]
@@ -29,8 +29,8 @@ figures = []
 
 
 def test_rtol_is_passed_and_reported(tmp_path, monkeypatch):
-    import nonaffine.analysis as analysis
-    import nonaffine.run as run
+    import nonaffine.pipeline.analysis as analysis
+    import nonaffine.pipeline.run as run
 
     seen = {}
     real = analysis.analyse  # the scene's keys reach the one analysis
@@ -48,7 +48,7 @@ def test_rtol_is_passed_and_reported(tmp_path, monkeypatch):
 
 
 def test_rigid_key_removes_floppy_parts(tmp_path):
-    from nonaffine.run import run_scene
+    from nonaffine.pipeline.run import run_scene
 
     with pytest.warns(RuntimeWarning, match="floppy"):
         plain = run_scene(parse_scene(SCENE.format(extra="", solver="modal", rtol="1e-6")), tmp_path / "a")

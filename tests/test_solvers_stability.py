@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from nonaffine.api import compute_spectra
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import partial
 
 RTOL = 1e-6

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from nonaffine import observables as obs
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
+from nonaffine.observables import moduli as obs
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import modal, partial
 from nonaffine.solvers import spectral_density as sd
 

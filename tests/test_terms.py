@@ -3,11 +3,16 @@
 import numpy as np
 import pytest
 
-from nonaffine.generators import diluted_triangular
-from nonaffine.generators.fcc import diluted_fcc
-from nonaffine.hessian import (assemble_hessian, energy, finite_difference_gradient,
-                               finite_difference_hessian, gradient)
-from nonaffine.terms import TERMS
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.model.generators.fcc import diluted_fcc
+from nonaffine.physics.hessian import (
+    assemble_hessian,
+    energy,
+    finite_difference_gradient,
+    finite_difference_hessian,
+    gradient,
+)
+from nonaffine.physics.terms import TERMS
 
 from conftest import jittered
 
@@ -62,7 +67,7 @@ def test_bending_energy_of_straight_fibre_is_zero_and_quadratic():
     u = r[net.k_t[0]] - r[net.i_t[0]]
     perp = np.array([-u[1], u[0]]) / np.linalg.norm(u)
     r[centre] += eps * perp
-    from nonaffine.terms import bend
+    from nonaffine.physics.terms import bend
 
     e = bend.energy(net, r)[0]
     dtheta = 2 * eps  # unit bonds: each side turns by eps, the angle by 2 eps

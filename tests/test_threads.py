@@ -1,10 +1,10 @@
-"""BLAS threads are set by the library per stage (nonaffine.threads), with overrides."""
+"""BLAS threads are set by the library per stage (nonaffine.util.threads), with overrides."""
 
 import numpy as np
 import pytest
 from threadpoolctl import threadpool_info
 
-from nonaffine import threads
+from nonaffine.util import threads
 from nonaffine.errors import InputError
 
 

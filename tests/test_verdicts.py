@@ -4,9 +4,16 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from nonaffine.verdicts import (PAPER_G0_PA, PAPER_OMEGA_STAR, bimodal_verdict, density_peaks,
-                                log_tau_density, omega_at_rise, softening_verdict,
-                                units_comparison)
+from nonaffine.observables.verdicts import (
+    PAPER_G0_PA,
+    PAPER_OMEGA_STAR,
+    bimodal_verdict,
+    density_peaks,
+    log_tau_density,
+    omega_at_rise,
+    softening_verdict,
+    units_comparison,
+)
 
 
 def _lognormal(rng, centre, n, sigma=0.3):

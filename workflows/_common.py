@@ -1,8 +1,8 @@
 """Shared pieces of the figure workflows: sizes per mode, the peptide scene, the ensemble run,
 the uniform-strip control, CSV writing, and experimental units.
 
-Every workflow calls the public API only (:func:`nonaffine.ensemble.run_ensemble`,
-:func:`nonaffine.api.compute_spectra`, :mod:`nonaffine.aggregate`).
+Every workflow calls the public API only (:func:`nonaffine.pipeline.ensemble.run_ensemble`,
+:func:`nonaffine.api.compute_spectra`, :mod:`nonaffine.pipeline.aggregate`).
 """
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.aggregate import groups, group_curves, units_of
-from nonaffine.ensemble import run_ensemble
-from nonaffine.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
-from nonaffine.io.atomic import atomic_write_text
-from nonaffine.outputs import ExperimentalUnits, format_csv
-from nonaffine.scene import parse_scene
+from nonaffine.pipeline.aggregate import groups, group_curves, units_of
+from nonaffine.pipeline.ensemble import run_ensemble
+from nonaffine.model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
+from nonaffine.util.atomic import atomic_write_text
+from nonaffine.outputs.tables import ExperimentalUnits, format_csv
+from nonaffine.pipeline.scene import parse_scene
 
 UNITS = ExperimentalUnits()  # E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s (docs/conventions.md)
 PAPER_TIMES = (4**6, 4**7, 4**8, 4**9)
@@ -31,7 +31,7 @@ class _Parser(argparse.ArgumentParser):
 
     def parse_args(self, *a, **k):
         from nonaffine.errors import InputError
-        from nonaffine.outputset import check_output_dir
+        from nonaffine.outputs.outputset import check_output_dir
 
         args = super().parse_args(*a, **k)
         try:
@@ -204,7 +204,7 @@ def panel(ax, letter, title):
 
 
 def age_label(mcs) -> str:
-    from nonaffine.plotting import time_label
+    from nonaffine.outputs.figures import time_label
 
     return time_label(mcs)
 
@@ -229,7 +229,7 @@ def uniform_strip_control(nx: int, ny: int, omega_w, *, drag: float = 1.0) -> di
     The response is uniform in x, so a narrow periodic strip (``nx`` = 8) is exact and cheap.
     """
     from nonaffine.api import compute_spectra
-    from nonaffine.generators import diluted_triangular
+    from nonaffine.model.generators import diluted_triangular
 
     net = diluted_triangular(nx, ny, 1.0, kappa=0.0, seed=1)
     s, _ = compute_spectra(net, omega_w, drag=drag, solver="modal", nonaffinity=False)
@@ -264,7 +264,7 @@ def figure(nrows, ncols, **kw):
 def save(fig, path) -> Path:
     import matplotlib.pyplot as plt
 
-    from nonaffine.io.atomic import atomic_path
+    from nonaffine.util.atomic import atomic_path
 
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")

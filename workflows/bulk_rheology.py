@@ -42,10 +42,10 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.bulk import compute_bulk_spectra, static_modulus
-from nonaffine.generators.triangular import diluted_triangular
-from nonaffine.io.atomic import atomic_write_text
-from nonaffine.outputs import format_csv
+from nonaffine.physics.bulk import compute_bulk_spectra, static_modulus
+from nonaffine.model.generators.triangular import diluted_triangular
+from nonaffine.util.atomic import atomic_write_text
+from nonaffine.outputs.tables import format_csv
 
 # mode: (Delta sizes, seeds per size), (G(0) size, seeds, p values, kappa values)
 P_GRID = (0.45, 0.5, 0.55, 0.6, 0.62, 0.64, 0.66, 0.68, 0.7, 0.75, 0.8, 0.9, 1.0)

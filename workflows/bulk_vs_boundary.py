@@ -39,11 +39,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import uniform_strip_control  # noqa: E402
 
-from nonaffine import observables as obs  # noqa: E402
+from nonaffine.observables import moduli as obs  # noqa: E402
 from nonaffine.api import compute_spectra  # noqa: E402
-from nonaffine.bulk import compute_bulk_spectra  # noqa: E402
-from nonaffine.io.atomic import atomic_write_text  # noqa: E402
-from nonaffine.outputs import format_csv  # noqa: E402
+from nonaffine.physics.bulk import compute_bulk_spectra  # noqa: E402
+from nonaffine.util.atomic import atomic_write_text  # noqa: E402
+from nonaffine.outputs.tables import format_csv  # noqa: E402
 
 OMEGA = np.logspace(-9, 2, 56)
 PROBES = (1e-5, 1e-4, 1e-3, 1e-2)  # frequencies where the local exponents are tabulated
@@ -51,10 +51,10 @@ PROBES = (1e-5, 1e-4, 1e-3, 1e-2)  # frequencies where the local exponents are t
 
 def materials(smoke: bool = False):
     """{name: (strip, periodic, label)}."""
-    from nonaffine.generators.peptide import run_peptide_mc, snapshot_to_network
-    from nonaffine.generators.peptide_mapping import periodic_rigid_part
-    from nonaffine.generators.triangular import diluted_triangular
-    from nonaffine.rigidity import rigid_part
+    from nonaffine.model.generators.peptide import run_peptide_mc, snapshot_to_network
+    from nonaffine.model.generators.peptide_mapping import periodic_rigid_part
+    from nonaffine.model.generators.triangular import diluted_triangular
+    from nonaffine.physics.rigidity import rigid_part
 
     L, mcs = 40, 4096  # the default gel (smoke too: smaller ones have no rigid spanning part)
     snap = run_peptide_mc(L, 0.525, 10.0, [mcs], 1, kernel="metropolis")[-1]  # as the default scene

@@ -142,11 +142,11 @@ def _binned_taus(r, kappa0=False):
 
 
 def verdict_rows(results, scene):
-    """The issue-13 verdicts (nonaffine.verdicts, criteria fixed before the runs) on the members:
+    """The issue-13 verdicts (nonaffine.observables.verdicts, criteria fixed before the runs) on the members:
     bimodality pooled over the members of each age (and per member), softening paired by seed,
     G0 / (nu w*) both ways beside the paper's. Returns rows of (claim, age, holds, value, detail)."""
-    from nonaffine.aggregate import groups, member_fits
-    from nonaffine.verdicts import bimodal_verdict, softening_verdict
+    from nonaffine.pipeline.aggregate import groups, member_fits
+    from nonaffine.observables.verdicts import bimodal_verdict, softening_verdict
 
     rows = []
     g = groups(results)
@@ -198,10 +198,10 @@ def _write_verdicts(out, results, scene, L):
     import csv
     import io
 
-    from nonaffine.io.atomic import atomic_write_text
+    from nonaffine.util.atomic import atomic_write_text
 
     buf = io.StringIO()
-    buf.write(f"# issue 13 verdicts (src/nonaffine/verdicts.py), peptide gels, xi = {XI:g}, L = {L}, "
+    buf.write(f"# issue 13 verdicts (src/nonaffine/observables/verdicts.py), peptide gels, xi = {XI:g}, L = {L}, "
               f"mapping: {scene.network.mapping_summary() or 'contact'}\n"
               "# holds: 1 yes, 0 no, -1 a number, not a claim; value: the slow weight, the ratio or the median\n")
     w = csv.writer(buf)
@@ -216,7 +216,7 @@ def _write_verdicts(out, results, scene, L):
 
 
 def _plot(path, curves, strip):
-    from nonaffine.plotting import band
+    from nonaffine.outputs.figures import band
 
     fig, ax = C.figure(2, 2, figsize=(10, 8))
     (a, b), (c, d) = ax

@@ -45,7 +45,7 @@ def ageing_table(args):
     cfg, tag = C.sized(args, GRIDS[C.mode_of(args)])
     text = C.peptide_scene(cfg["size"], cfg["xi"], cfg["times"], cfg["seeds"], n_omega=cfg["n_omega"])
     scene, res = C.run(args, f"ageing_{C.mode_of(args)}{tag}", text)
-    from nonaffine.aggregate import FIT_NAMES, groups, member_fits
+    from nonaffine.pipeline.aggregate import FIT_NAMES, groups, member_fits
 
     cols = {k: [] for k in ("xi", "mcs", "t_xi", "n_members", "n_failed")}
     for name in FIT_NAMES:
@@ -126,7 +126,7 @@ def collapse_test(results, name: str, xi0: float) -> list:
     tell them apart (too little ageing or too much scatter)."""
     from scipy import stats
 
-    from nonaffine.aggregate import groups, member_fits
+    from nonaffine.pipeline.aggregate import groups, member_fits
 
     X, T, Y, S = [], [], [], []
     for (xi, mcs), members in groups(results).items():
@@ -162,9 +162,9 @@ def _write_verdicts(out, results, cfg, xi0):
     tau_m (verdicts.softening_verdict: "softens" = the 95 % interval below 1, "stiffens" above;
     for Gamma0 the paper's claim is a rise, i.e. "stiffens" in that column's wording), and the
     collapse test of G0/G_aff, w* and Gamma0."""
-    from nonaffine.aggregate import groups, member_fits
-    from nonaffine.io.atomic import atomic_write_text
-    from nonaffine.verdicts import softening_verdict
+    from nonaffine.pipeline.aggregate import groups, member_fits
+    from nonaffine.util.atomic import atomic_write_text
+    from nonaffine.observables.verdicts import softening_verdict
 
     lines = [f"# issue 13 verdicts on the ageing grid, L = {cfg['size']}, xi0 = {xi0:g}",
              "kind,quantity,xi_or_model,value,low,high,n_or_dof,p,detail"]

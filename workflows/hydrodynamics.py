@@ -32,12 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.drive import shear_drive
-from nonaffine.generators import diluted_triangular
-from nonaffine.hessian import assemble_hessian
-from nonaffine.mobility import friction_for
-from nonaffine.observables import moduli, nonaffinity
-from nonaffine.problem import ScalarFriction
+from nonaffine.physics.drive import shear_drive
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.physics.mobility import friction_for
+from nonaffine.observables.moduli import moduli, nonaffinity
+from nonaffine.physics.problem import ScalarFriction
 from nonaffine.solvers import hydro_krylov, pencil
 
 DENSE_NODES = 1500
@@ -48,8 +48,8 @@ SUBLINEAR = 0.9
 def networks(mode):
     out = []
     if mode != "smoke":
-        from nonaffine.run import build_network_with_report
-        from nonaffine.scene import load_scene
+        from nonaffine.pipeline.run import build_network_with_report
+        from nonaffine.pipeline.scene import load_scene
 
         net, _ = build_network_with_report(load_scene())
         out.append(("peptide gel (default scene)", net))

@@ -14,7 +14,7 @@ from the fast peak tau_m of the member's own KPM density:
   tau_m, lambda_m = zeta / tau_m), sqrt(lambda_m lambda_max), and the band edge (largest lambda).
 
 Each mode gets tau = zeta / lambda, PR = 1 / (N IPR) (docs/conventions.md "Modes"), the bending
-share h^T H_bend h / h^T H h (:mod:`nonaffine.mode_energy`) and its residual. The same network's
+share h^T H_bend h / h^T H h (:mod:`nonaffine.observables.mode_energy`) and its residual. The same network's
 kappa = 0 control (bending off) is counted too: floppy modes exactly by inertia and the KPM density
 of the rest (:mod:`nonaffine.solvers.spectral_density`).
 
@@ -59,7 +59,7 @@ SLOW, NEAR = 10.0, 2.0  # the criterion: tau > SLOW tau_m against tau_m / NEAR <
 
 
 def scene_of(size: int, times, seeds):
-    from nonaffine.scene import parse_scene
+    from nonaffine.pipeline.scene import parse_scene
 
     text = C.peptide_scene(size, [XI], times, len(seeds), kappa0=True)
     text, _ = C.scene_text(SimpleNamespace(kernel="rejection-free", mapping="fibre", crosslink="welded",
@@ -91,12 +91,12 @@ def windows(lam_max: float, lam_slow: float, tau_m: float, n_slow: int, drag: fl
 
 def analyse_member(net, cfg, *, drag: float = 1.0) -> dict:
     """Every window's modes of ``net`` and its kappa = 0 control (module docstring)."""
-    from nonaffine import observables as obs
-    from nonaffine.hessian import assemble_hessian
-    from nonaffine.mode_energy import bending_share
+    from nonaffine.observables import moduli as obs
+    from nonaffine.physics.hessian import assemble_hessian
+    from nonaffine.observables.mode_energy import bending_share
     from nonaffine.solvers import floppy, partial
     from nonaffine.solvers import spectral_density as sd
-    from nonaffine.terms import bend, stretch
+    from nonaffine.physics.terms import bend, stretch
 
     t0 = time.process_time()
     H_s = assemble_hessian(net, terms=(stretch,)).tocsr()
@@ -194,7 +194,7 @@ def verdict(ratios) -> dict:
 
 
 def _npz_save(path: Path, m: dict) -> None:
-    from nonaffine.io.atomic import atomic_path
+    from nonaffine.util.atomic import atomic_path
 
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **{k: np.asarray(v) for k, v in m.items()})
@@ -206,8 +206,8 @@ def _npz_load(path: Path) -> dict:
 
 
 def compute(cfg, out: Path, *, dense_check: bool = False, stored: bool = False) -> dict:
-    from nonaffine.ensemble import Member, member_scene
-    from nonaffine.run import build_network_with_report
+    from nonaffine.pipeline.ensemble import Member, member_scene
+    from nonaffine.pipeline.run import build_network_with_report
 
     sc = scene_of(cfg["size"], cfg["times"], cfg["seeds"])
     store = out / f"members_L{cfg['size']}"
@@ -239,9 +239,9 @@ def compute(cfg, out: Path, *, dense_check: bool = False, stored: bool = False) 
 def _dense_reference(net, m) -> dict:
     """Quick mode: every window mode against dense eigh (eigenvalue, PR, bending share), and the
     kappa = 0 floppy count against the dense one."""
-    from nonaffine import observables as obs
-    from nonaffine.hessian import assemble_hessian
-    from nonaffine.mode_energy import bending_share, mode_energies
+    from nonaffine.observables import moduli as obs
+    from nonaffine.physics.hessian import assemble_hessian
+    from nonaffine.observables.mode_energy import bending_share, mode_energies
     from nonaffine.solvers import modal
 
     H = assemble_hessian(net)
@@ -396,7 +396,7 @@ def main(argv=None) -> int:
                    "already in the store (the others are left out, and the CSVs say how many)")
     args = p.parse_args(argv)
     from nonaffine.errors import InputError
-    from nonaffine.outputset import check_output_dir
+    from nonaffine.outputs.outputset import check_output_dir
 
     try:
         check_output_dir(args.out)

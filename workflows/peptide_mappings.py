@@ -4,12 +4,12 @@ For each seed one Monte Carlo run (xi = 10, theta = 0.525) gives snapshots at t 
 each snapshot is mapped by the contact mapping (pruned, rigid part) and by the fibre mapping
 (hinged and welded crosslinks, rigid part), and every network gets
 
-- G'(w) with the balanced drive (G0, w* two ways, G0 / (nu w*): :func:`nonaffine.verdicts.units_comparison`),
-- all modes with their bending share and the kappa = 0 control (:func:`nonaffine.mode_energy.mode_energies`).
+- G'(w) with the balanced drive (G0, w* two ways, G0 / (nu w*): :func:`nonaffine.observables.verdicts.units_comparison`),
+- all modes with their bending share and the kappa = 0 control (:func:`nonaffine.observables.mode_energy.mode_energies`).
 
 Then per mapping and age the pooled relaxation times of the members go to
-:func:`nonaffine.verdicts.bimodal_verdict`, and G0 at the two ages of each seed to
-:func:`nonaffine.verdicts.softening_verdict`. Writes ``members.csv`` and ``verdicts.csv`` (and
+:func:`nonaffine.observables.verdicts.bimodal_verdict`, and G0 at the two ages of each seed to
+:func:`nonaffine.observables.verdicts.softening_verdict`. Writes ``members.csv`` and ``verdicts.csv`` (and
 prints the verdicts) under ``--out``.
 
     python workflows/peptide_mappings.py --quick --out OUT    # L = 40, 10 seeds: 9 min here (load 15)
@@ -30,12 +30,12 @@ import numpy as np
 
 from nonaffine.api import compute_spectra
 from nonaffine.errors import NonaffineError
-from nonaffine.generators.peptide import run_peptide_mc, snapshot_to_network
-from nonaffine.generators.peptide_fibre import fibre_network
-from nonaffine.io.atomic import atomic_write_text
-from nonaffine.mode_energy import mode_energies
-from nonaffine.rigidity import rigid_part
-from nonaffine.verdicts import bimodal_verdict, softening_verdict, units_comparison
+from nonaffine.model.generators.peptide import run_peptide_mc, snapshot_to_network
+from nonaffine.model.generators.peptide_fibre import fibre_network
+from nonaffine.util.atomic import atomic_write_text
+from nonaffine.observables.mode_energy import mode_energies
+from nonaffine.physics.rigidity import rigid_part
+from nonaffine.observables.verdicts import bimodal_verdict, softening_verdict, units_comparison
 
 TIMES = (4**6, 4**9)
 MAPPINGS = {

@@ -17,6 +17,6 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0+unknown"
 
-from .network import Network  # noqa: E402
+from .model.network import Network  # noqa: E402
 
 __all__ = ["Network", "__version__"]

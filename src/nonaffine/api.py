@@ -1,7 +1,7 @@
 """The public pipeline: network -> Hessian -> response -> observables.
 
 The result types (:class:`Spectra`, :class:`Modes`) and the classic entry points; each
-``compute_*`` is a thin wrapper of :func:`nonaffine.analysis.analyse`, which owns the route.
+``compute_*`` is a thin wrapper of :func:`nonaffine.pipeline.analysis.analyse`, which owns the route.
 The command line and the workflows call these functions; nothing here parses files or options.
 """
 
@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .drive import Drive
+from .physics.drive import Drive
 from .errors import InputError
-from .network import Network
-from . import observables as obs
+from .model.network import Network
+from .observables import moduli as obs
 from . import solvers
 from .solvers import modal, partial
 from .solvers.policy import Needs
@@ -100,8 +100,8 @@ def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
                   basis: modal.ModalBasis | None = None, protocol: str = "boundary") -> Modes:
     """All modes of the network by dense eigen-decomposition (eigenvalues only if not ``vectors``).
 
-    A thin wrapper of :func:`nonaffine.analysis.analyse` (``Needs(spectra=False, modes="all")``)."""
-    from .analysis import analyse
+    A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="all")``)."""
+    from .pipeline.analysis import analyse
 
     a = analyse(net, needs=Needs(spectra=False, modes="all", vectors=vectors), drag=drag,
                 floppy_tol=floppy_tol, hessian=hessian, basis=basis, protocol=protocol)
@@ -115,8 +115,8 @@ def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: f
     times and IPR at sizes where the dense decomposition does not fit. ``Modes.distribution``
     is then the distribution of these modes only; the full one is
     :func:`solvers.spectral_density.relaxation_time_density`. A thin wrapper of
-    :func:`nonaffine.analysis.analyse` (``Needs(spectra=False, modes="slowest", slowest=k)``)."""
-    from .analysis import analyse
+    :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="slowest", slowest=k)``)."""
+    from .pipeline.analysis import analyse
 
     a = analyse(net, needs=Needs(spectra=False, modes="slowest", vectors=True, slowest=int(k)), drag=drag,
                 floppy_tol=floppy_tol, hessian=hessian, progress=progress, protocol=protocol)
@@ -138,9 +138,9 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
 
     Returns the spectra and, for the modal route, the eigen-decomposition (so that a caller
     that also wants modes does not decompose twice). A thin wrapper of
-    :func:`nonaffine.analysis.analyse` (``Needs(spectra=True)``).
+    :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=True)``).
     """
-    from .analysis import analyse
+    from .pipeline.analysis import analyse
 
     a = analyse(net, omega_w, needs=Needs(spectra=True), rtol=rtol, solver=solver, drag=drag, f0=f0,
                 balance=balance, floppy_tol=floppy_tol, hessian=hessian, basis=basis,

@@ -8,7 +8,7 @@ unexpected library error. Messages and
 warnings (the library's ``warnings.warn`` included) go through the ``nonaffine`` logger, with one
 handler installed by :func:`main`; each problem is warned about once; ``-q`` leaves errors only,
 ``-v`` adds debug lines. ``--blas-threads N`` sets the BLAS threads of every stage
-(:func:`nonaffine.threads.set_blas_threads`).
+(:func:`nonaffine.util.threads.set_blas_threads`).
 
 Layout: one module per command group, each with ``register(subparsers)``:
 
@@ -25,7 +25,7 @@ Adding a command is a one-file change: in the module of its group (or a new modu
 command line and the function ``cmd_x(args) -> int`` that runs it; that gives it ``-q``, ``-v``,
 ``--blas-threads``, the defaults in its help and the example in the epilog. Options take their
 ``type`` from :mod:`.numbers`; output paths named ``--out``, ``--distribution`` or ``-o`` are
-checked before any work (:func:`nonaffine.outputset.check_cli_paths`). A test
+checked before any work (:func:`nonaffine.outputs.outputset.check_cli_paths`). A test
 (tests/test_cli_package.py) checks every registered command for defaults and an example.
 """
 
@@ -61,14 +61,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Run one command line (``argv``: the words after ``nonaffine``); return the exit status."""
-    from ..threads import set_blas_threads
+    from ..util.threads import set_blas_threads
 
     threads = None
     with logging_to_stderr():
         try:
             args = build_parser().parse_args(argv)
             set_level(args)
-            from ..outputset import check_cli_paths
+            from ..outputs.outputset import check_cli_paths
 
             check_cli_paths(args)  # every output path, before any work
             threads = getattr(args, "blas_threads", None)

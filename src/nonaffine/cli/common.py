@@ -57,7 +57,7 @@ def global_options(p: argparse.ArgumentParser, *, leaf: bool) -> None:
                    "progress bars", **flag)
     g.add_argument("-v", "--verbose", action="store_true", help="also debug messages", **flag)
     g.add_argument("--blas-threads", type=integer(1), metavar="N",
-                   help="BLAS threads for every stage (default: chosen per stage, nonaffine.threads)",
+                   help="BLAS threads for every stage (default: chosen per stage, nonaffine.util.threads)",
                    **({"default": argparse.SUPPRESS} if leaf else {}))
 
 
@@ -122,7 +122,7 @@ def protocol_refusals(args) -> None:
 
 def coefficients_from_args(args):
     """The Coefficients the options name, or None (then the data file's own are used)."""
-    from ..io.lammps_data import parse_coeff_options, read_coefficients
+    from ..interop.io.lammps_data import parse_coeff_options, read_coefficients
 
     if args.coeffs:
         return read_coefficients(args.coeffs)

@@ -65,7 +65,7 @@ def register(sub) -> None:
 
 
 def _register_peptide(gsub) -> None:
-    from ..generators.peptide_lattice import DEFAULT_KERNEL, KERNELS, MIN_SIZE  # (no numba needed)
+    from ..model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS, MIN_SIZE  # (no numba needed)
 
     p = add_command(
         gsub, "peptide", help="peptide gel network from the self-assembly lattice Monte Carlo",
@@ -114,9 +114,9 @@ def _register_peptide(gsub) -> None:
 
 # ---------------------------------------------------------------------------------- commands
 def cmd_generate_triangular(args) -> int:
-    from ..generators import diluted_triangular
-    from ..io.lammps_data import write_lammps_data
-    from ..limits import lattice_bytes, memory_problem
+    from ..model.generators import diluted_triangular
+    from ..interop.io.lammps_data import write_lammps_data
+    from ..util.limits import lattice_bytes, memory_problem
 
     problem = memory_problem(lattice_bytes(args.nx * args.ny), f"a {args.nx} x {args.ny} lattice")
     if problem:
@@ -132,8 +132,8 @@ def cmd_generate_triangular(args) -> int:
 
 
 def cmd_generate_fcc(args) -> int:
-    from ..generators.fcc import diluted_fcc
-    from ..io.lammps_data import write_lammps_data
+    from ..model.generators.fcc import diluted_fcc
+    from ..interop.io.lammps_data import write_lammps_data
 
     net = diluted_fcc(args.nx, args.ny, args.nz, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
                       prune=args.prune, intact_boundary=args.intact_boundary)
@@ -143,8 +143,8 @@ def cmd_generate_fcc(args) -> int:
 
 
 def cmd_generate_mikado3d(args) -> int:
-    from ..generators.mikado3d import mikado3d
-    from ..io.lammps_data import write_lammps_data
+    from ..model.generators.mikado3d import mikado3d
+    from ..interop.io.lammps_data import write_lammps_data
 
     net = mikado3d(args.box, args.length, args.density, mu=args.mu, kappa=args.kappa, seed=args.seed,
                    capture=args.capture, prune=args.prune)
@@ -156,8 +156,8 @@ def cmd_generate_mikado3d(args) -> int:
 
 def cmd_generate_peptide(args) -> int:
     """Run the peptide model and write one data file per snapshot; print the files' names."""
-    from ..generators.peptide import generate_peptide
-    from ..limits import lattice_bytes, memory_problem
+    from ..model.generators.peptide import generate_peptide
+    from ..util.limits import lattice_bytes, memory_problem
 
     out = Path(args.out)
     if out.suffix == "":

@@ -22,7 +22,7 @@ from .numbers import count, finite, integer, positive
 
 def register(subparsers) -> None:
     """Register ``relax``, ``hessian``, ``crossval`` and ``renumber``."""
-    from ..routes import ROUTES
+    from ..interop.routes import ROUTES
 
     r = add_command(subparsers, "relax", help="minimise a network with LAMMPS -> relaxed data file",
                     func=cmd_relax, example="nonaffine relax net.data --out relaxed.data --np 2")
@@ -81,7 +81,7 @@ def register(subparsers) -> None:
 def _load(args):
     """(network, data file for LAMMPS): LAMMPS reads the user's file itself unless the
     coefficients come from options (then a data file is written from the network)."""
-    from ..io.lammps_data import read_lammps_data
+    from ..interop.io.lammps_data import read_lammps_data
 
     coeffs = coefficients_from_args(args)
     net = read_lammps_data(args.network, coeffs=coeffs,
@@ -99,7 +99,7 @@ def _coeff_include(args, tmp: Path) -> Path | None:
         return p.resolve()
     if not (args.bond_coeff or args.angle_coeff):
         return None
-    from ..io.lammps_data import format_coefficients, parse_coeff_options
+    from ..interop.io.lammps_data import format_coefficients, parse_coeff_options
 
     text = format_coefficients(parse_coeff_options(args.bond_coeff, args.angle_coeff))
     # coefficient lines only: re-issuing angle_style would drop the file's angle coefficients
@@ -133,8 +133,8 @@ def cmd_relax(args) -> int:
     rest lengths would no longer be force-free after a round trip. ``--writer lammps`` keeps
     LAMMPS's own file.
     """
-    from ..io.lammps_data import read_lammps_data, write_lammps_data
-    from ..lammps.session import LammpsSession, box_holding_nodes
+    from ..interop.io.lammps_data import read_lammps_data, write_lammps_data
+    from ..interop.lammps.session import LammpsSession, box_holding_nodes
 
     out = _check_out(args.out)
     data = Path(args.network)
@@ -144,15 +144,15 @@ def cmd_relax(args) -> int:
     if args.writer == "nonaffine":
         net, _ = _load(args)
     dim = net.dimension if net is not None else (getattr(args, "dimension", None) or 2)
-    from ..outputset import work_dir
+    from ..outputs.outputset import work_dir
 
     with work_dir(out, "relax") as tmp:  # beside the output; a killed run's is removed next time
         coeffs = _coeff_include(args, Path(tmp))
         lammps_out = Path(tmp) / "relaxed.data"
         rank = 0
         if args.nprocs > 1:
-            from ..lammps.deck import run_deck
-            from ..lammps.paths import deck_path
+            from ..interop.lammps.deck import run_deck
+            from ..interop.lammps.paths import deck_path
 
             v = {"data": data.resolve(), "out": lammps_out.resolve(), "etol": args.etol,
                  "ftol": args.ftol, "maxiter": args.maxiter, "maxeval": args.maxeval, "dim": dim}
@@ -185,7 +185,7 @@ def cmd_relax(args) -> int:
 # ------------------------------------------------------------------------------- hessian
 def _relaunch_mpi(args, argv_tail: list[str]) -> int:
     """Run ``nonaffine <argv_tail>`` under ``mpiexec -n args.nprocs`` and pass on its report."""
-    from ..lammps.library import find_executable
+    from ..interop.lammps.library import find_executable
 
     cmd = [find_executable("mpiexec"), "-n", str(args.nprocs), sys.executable, "-m",
            "nonaffine.cli", *argv_tail]
@@ -221,7 +221,7 @@ def _hessian_argv(args) -> list[str]:
 
 def cmd_hessian(args) -> int:
     """Compute the Hessian by ``args.source`` and save it as ``.npz``."""
-    from ..routes import hessian_from_route, save_npz_atomic
+    from ..interop.routes import hessian_from_route, save_npz_atomic
 
     out = _check_out(args.out)
     if args.nprocs > 1 and args.source in ("ase", "phonopy", "analytic"):
@@ -255,7 +255,7 @@ def cmd_hessian(args) -> int:
 def cmd_crossval(args) -> int:
     """Print the cross-validation table; exit 1 if any route exceeds its tolerance or fails,
     or if no route was compared with analytic at all (all skipped: a pass would be empty)."""
-    from ..routes import ROUTES, crossval
+    from ..interop.routes import ROUTES, crossval
 
     routes = [r.strip() for r in args.routes.split(",") if r.strip()]
     bad = [r for r in routes if r not in ROUTES]
@@ -289,9 +289,9 @@ def cmd_renumber(args) -> int:
     """Write the data file with atom IDs 1..N (the k-th smallest ID becomes k), nothing else
     changed: LAMMPS ``dynamical_matrix`` run on the result (``inputs/dynmat.lmp``) gives a
     matrix that ``spectra OUT --hessian`` reads for the same atoms, in the same order."""
-    from ..io.atomic import atomic_path
-    from ..io.lammps_data import read_lammps_data
-    from ..lammps.renumber import renumber_data_file
+    from ..util.atomic import atomic_path
+    from ..interop.io.lammps_data import read_lammps_data
+    from ..interop.lammps.renumber import renumber_data_file
 
     out = _check_out(args.out)
     src = Path(args.network)
@@ -309,7 +309,7 @@ def cmd_static_shear(args) -> int:
     """Shear the periodic box in LAMMPS (inputs/static_shear.lmp: change_box xy, minimize, the
     xy virial stress at +-strain) and print its modulus beside G(0) of the affine-solvent
     protocol (docs/bulk.md)."""
-    from ..lammps.static_shear import static_shear
+    from ..interop.lammps.static_shear import static_shear
 
     res = static_shear(Path(args.network), strain=args.strain, ftol=args.ftol, nprocs=args.nprocs)
     print(res.summary())

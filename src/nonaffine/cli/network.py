@@ -5,8 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from .common import (add_command, add_data_file_args, add_protocol_arg, coefficients_from_args, progress_enabled,
-                     protocol_refusals, say, spinner)
+from .common import (
+    add_command,
+    add_data_file_args,
+    add_protocol_arg,
+    coefficients_from_args,
+    progress_enabled,
+    protocol_refusals,
+    say,
+    spinner,
+)
 from .numbers import floppy_tol_type, integer, integer_list, non_negative, positive, real_list, rtol_type
 
 
@@ -68,10 +76,10 @@ def _add_network_args(p):
 
 def _load_network(args):
     """The network of the data file: fully periodic (box_y, tilt) under --protocol affine-solvent."""
-    from ..io.lammps_data import read_lammps_data
+    from ..interop.io.lammps_data import read_lammps_data
 
     if args.protocol == "affine-solvent":
-        from ..bulk import check_spans
+        from ..physics.bulk import check_spans
 
         net = read_lammps_data(args.network, coeffs=coefficients_from_args(args), dimension=args.dimension,
                                periodic=True)
@@ -96,7 +104,7 @@ def _omega(args) -> np.ndarray:
         raise InputError(f"--omega-range needs MIN MAX N, got {' '.join(args.omega_range)}") from None
     if not (0 < lo < hi and np.isfinite(hi) and n >= 1):
         raise InputError(f"--omega-range needs 0 < MIN < MAX (finite) and N >= 1, got {lo} {hi} {n}")
-    from ..limits import frequencies_bytes, memory_problem
+    from ..util.limits import frequencies_bytes, memory_problem
 
     problem = memory_problem(frequencies_bytes(n), f"{n} frequencies")
     if problem:
@@ -140,13 +148,13 @@ def _hydro_refusals(args) -> None:
 
 def cmd_spectra(args) -> int:
     from ..api import compute_spectra
-    from ..outputs import ExperimentalUnits, write_spectra_csv
+    from ..outputs.tables import ExperimentalUnits, write_spectra_csv
 
     protocol_refusals(args)
     net = _load_network(args)
     hessian = None
     if args.hessian:
-        from ..io.lammps_dynmat import load_hessian_file
+        from ..interop.io.lammps_dynmat import load_hessian_file
 
         hessian = load_hessian_file(args.hessian, net)
     omega = _omega(args)
@@ -155,7 +163,7 @@ def cmd_spectra(args) -> int:
     dense = _modal_route(args.solver, net.n_dof, args.rtol) or (args.hydrodynamics != "none" and args.solver == "pencil")
     with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress and dense):
         if args.protocol == "affine-solvent":
-            from ..analysis import analyse
+            from ..pipeline.analysis import analyse
             from ..solvers.policy import Needs
 
             spectra = analyse(net, omega, needs=Needs(spectra=True), rtol=args.rtol, solver=args.solver,
@@ -168,7 +176,7 @@ def cmd_spectra(args) -> int:
                                          solver=args.solver, rtol=args.rtol, floppy_tol=args.floppy_tol,
                                          hessian=hessian, per_node=args.per_node, progress=progress and not dense)
         else:
-            from ..analysis import analyse
+            from ..pipeline.analysis import analyse
             from ..solvers.policy import Needs
 
             spectra = analyse(net, omega, needs=Needs(spectra=True), rtol=args.rtol, solver=args.solver,
@@ -192,7 +200,7 @@ def cmd_spectra(args) -> int:
 
 def cmd_modes(args) -> int:
     from ..api import compute_modes
-    from ..outputs import write_distribution_csv, write_modes_csv
+    from ..outputs.tables import write_distribution_csv, write_modes_csv
 
     protocol_refusals(args)
     _hydro_refusals(args)
@@ -205,7 +213,7 @@ def cmd_modes(args) -> int:
                 modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol,
                                       protocol=args.protocol)
             else:
-                from ..analysis import analyse
+                from ..pipeline.analysis import analyse
                 from ..solvers.policy import Needs
 
                 modes = analyse(net, needs=Needs(spectra=False, modes="all", vectors=not args.no_vectors),
@@ -225,9 +233,9 @@ def _slowest(args, net):
     """``modes --slowest K``: the K slowest modes (and, with --distribution, the KPM density)."""
     from ..api import compute_slow_modes
     from ..errors import SolverError
-    from ..hessian import assemble_hessian
-    from ..limits import memory_problem, slow_modes_bytes
-    from ..outputs import write_distribution_csv
+    from ..physics.hessian import assemble_hessian
+    from ..util.limits import memory_problem, slow_modes_bytes
+    from ..outputs.tables import write_distribution_csv
     from ..solvers import spectral_density
 
     k = args.slowest

@@ -49,8 +49,8 @@ class _StepReport:
 
 
 def cmd_run(args) -> int:
-    from ..run import run_scene
-    from ..scene import load_scene
+    from ..pipeline.run import run_scene
+    from ..pipeline.scene import load_scene
 
     scene = load_scene(args.scene)
     report = _StepReport(progress_enabled(args))
@@ -62,8 +62,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_ensemble(args) -> int:
-    from ..ensemble import run_ensemble
-    from ..scene import load_scene
+    from ..pipeline.ensemble import run_ensemble
+    from ..pipeline.scene import load_scene
 
     scene = load_scene(args.scene)
     if not scene.text.strip():

@@ -1,6 +1,6 @@
 """Solvers of the overdamped steady state (H + i w Z) U = f for many frequencies.
 
-Every route takes the problem value (:class:`nonaffine.problem.ResponseProblem`) with one signature
+Every route takes the problem value (:class:`nonaffine.physics.problem.ResponseProblem`) with one signature
 and knows nothing about fibres:
 
     SOLVERS[name](problem, omega_w, *, rtol, progress=False, basis=None) -> Response

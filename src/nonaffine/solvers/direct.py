@@ -22,7 +22,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
-from ..threads import in_stage
+from ..util.threads import in_stage
 from . import factorization as fz
 from .base import Response, SolveInfo, check_rtol, scalar_drag
 
@@ -53,7 +53,7 @@ def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False
     compliance f . U (as every caller did before the problem value existed: judging on the
     read-out r instead changes the last digits where r is not proportional to f, an unbalanced
     drive with n_top != n_bottom). The affine-solvent problem is judged on its read-out u*, the
-    number its G* is made of (nonaffine.bulk)."""
+    number its G* is made of (nonaffine.physics.bulk)."""
     drag = scalar_drag(problem, "direct")
     U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, progress=progress,
                               split=split, read_d=problem.r_d if problem.protocol == "affine-solvent" else None,

@@ -25,7 +25,7 @@ singular"; ``backend="auto"`` then retries with SuperLU, which is what the route
 this module (SuperLU's LU of a barely definite shift, n eps lambda_max, proceeds where a
 Cholesky may break down), and reports which backend served (``factor.backend``).
 
-Threads: PARDISO runs with the "sparse" stage's BLAS threads (:func:`nonaffine.threads.threads_for`,
+Threads: PARDISO runs with the "sparse" stage's BLAS threads (:func:`nonaffine.util.threads.threads_for`,
 one by default), set per call through ``mkl_set_num_threads_local`` and restored after; with one
 thread its results are bitwise reproducible (tests/test_factorization.py).
 
@@ -265,7 +265,7 @@ def _choose(backend: str, n: int, n_min: int) -> str:
 
 
 def _threads() -> int:
-    from ..threads import threads_for
+    from ..util.threads import threads_for
 
     return threads_for("sparse")
 
@@ -299,7 +299,7 @@ def factorize_complex(A, *, backend: str | None = None, dimension: int | None = 
 
 def factorize_symmetric(A, *, backend: str | None = None, dimension: int | None = None):
     """Factor the real symmetric A (n, n), positive definite only barely (a floppy H shifted by
-    n eps ||H||, as :func:`nonaffine.bulk.pseudo_solve_sparse` does) or indefinite.
+    n eps ||H||, as :func:`nonaffine.physics.bulk.pseudo_solve_sparse` does) or indefinite.
 
     PARDISO mtype -2 (Bunch-Kaufman LDL^T) instead of the Cholesky of :func:`factorize_spd`:
     on such a shift the Cholesky stopped with a zero pivot (error -4) on a 12,288-dof periodic

@@ -2,8 +2,8 @@
 
 Solves (M H + i w) U = M f (docs/hydrodynamics.md) for every frequency of the sweep, as the
 dense pencil route (:mod:`.pencil`) does, but from matrix-free products M F
-(:meth:`nonaffine.mobility.RPYFriction.mobility_operator`: by FFT for beads on a lattice,
-:mod:`nonaffine.mobility_fft`) and sparse factorisations of H + s zeta, so that it runs where
+(:meth:`nonaffine.physics.mobility.RPYFriction.mobility_operator`: by FFT for beads on a lattice,
+:mod:`nonaffine.physics.mobility_fft`) and sparse factorisations of H + s zeta, so that it runs where
 the dense 70,000 x 70,000 M (39 GB) does not fit.
 
 Formulation. Every velocity is the mobility's image of a force with zero net force, U = M F,

@@ -58,7 +58,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
-from ..threads import in_stage
+from ..util.threads import in_stage
 from . import factorization as fz
 from .base import Response, SolveInfo, scalar_drag
 from .floppy import resolve as resolve_floppy_tol, roundoff_level

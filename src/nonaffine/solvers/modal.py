@@ -37,7 +37,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import SolverError
-from ..threads import in_stage
+from ..util.threads import in_stage
 from . import policy
 from .base import Response, SolveInfo, check_rtol, scalar_drag
 from .floppy import resolve as resolve_floppy_tol, roundoff_level

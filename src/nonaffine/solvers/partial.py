@@ -30,7 +30,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
-from ..threads import in_stage
+from ..util.threads import in_stage
 from ..errors import SolverError
 from .floppy import FloppySpace, hessian_digest, resolve as resolve_floppy_tol
 from . import factorization as fz

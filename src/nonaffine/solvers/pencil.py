@@ -7,7 +7,7 @@ The steady state (H + i w Z) U = f is solved in its mobility form, which never n
 for every frequency of the sweep from one decomposition (docs/hydrodynamics.md):
 
 1. Translations. A network periodic in x with hydrodynamics has M only on force distributions
-   with zero net force (:mod:`nonaffine.mobility`), so the drive must be balanced (refused
+   with zero net force (:mod:`nonaffine.physics.mobility`), so the drive must be balanced (refused
    otherwise) and the problem is reduced explicitly to that subspace S: a symmetric orthogonal
    reflector R (one Householder reflection per Cartesian component, mapping node 0's unit vector
    onto the rigid translation t_c) splits R^n into T (rigid translations) and S, with
@@ -49,7 +49,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import InputError, SolverError
-from ..threads import in_stage
+from ..util.threads import in_stage
 from . import policy
 from .base import Response, SolveInfo, check_rtol
 from .floppy import resolve as resolve_floppy_tol
@@ -250,7 +250,7 @@ def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimens
     omega_w : (n_omega,) float
         Frequencies (time^-1), > 0.
     mobility : friction operator or (n, n) ndarray
-        ScalarFriction, PerNodeFriction, RPYFriction (:mod:`nonaffine.mobility`), or a dense
+        ScalarFriction, PerNodeFriction, RPYFriction (:mod:`nonaffine.physics.mobility`), or a dense
         mobility treated as defined on zero-net-force vectors only.
     rtol : float or None
         Exact up to round-off; a RuntimeWarning if the residual is above it.

@@ -2,9 +2,9 @@
 
 Dense work costs memory in (n x n) doubles, 8 n^2 bytes each (n = d N degrees of freedom), and
 time in n^3; sparse work costs the nonzeros of factors. The limits below are the only places a
-size decides a route; :func:`choose_route` applies them to a :class:`nonaffine.problem.ResponseProblem`
+size decides a route; :func:`choose_route` applies them to a :class:`nonaffine.physics.problem.ResponseProblem`
 and what the request needs (:class:`Needs`), and returns a :class:`Route`. ``run``, ``ensemble``,
-the rigid-part pruning (:mod:`nonaffine.rigidity`) and :func:`nonaffine.analysis.analyse` ask here.
+the rigid-part pruning (:mod:`nonaffine.physics.rigidity`) and :func:`nonaffine.pipeline.analysis.analyse` ask here.
 
 Limits (degrees of freedom; memory at the limit from :func:`dense_bytes`):
 

@@ -44,8 +44,8 @@ try:  # scipy's CSR times dense-block kernel, Y += A X (what A @ X calls): see _
     from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
 except ImportError:  # pragma: no cover - a scipy without it: the plain products
     _csr_matvecs = None
-from ..histogram import Histogram, log_bins
-from ..threads import in_stage
+from ..util.histogram import Histogram, log_bins
+from ..util.threads import in_stage
 from .floppy import GAP_RATIO, ROUNDOFF_SPREAD, roundoff_level
 from .partial import PartialModes, count_below, largest_eigenvalue
 

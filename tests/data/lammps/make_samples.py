@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.io.lammps_data import write_lammps_data
-from nonaffine.network import Network
+from nonaffine.interop.io.lammps_data import write_lammps_data
+from nonaffine.model.network import Network
 
 HERE = Path(__file__).parent
 

@@ -1,0 +1,475 @@
+"""Ensembles: one scene over independent seeds (and a grid of xi and t), on dask.distributed.
+
+``nonaffine ensemble SCENE.toml -o DIR [--scheduler ADDRESS] [--workers N] [--serial]``
+
+- Members: every (xi, mcs, seed) of the scene's ``[ensemble]`` table (``seeds`` a count or a
+  list; ``xi`` and ``mcs`` grids for peptide networks; each empty entry means the scene's own
+  ``network`` value). A member is the scene with those three values put into ``[network]``.
+- Each member computes its network (the peptide mapping of ``network.mapping``, then
+  ``network.rigid`` honoured), the spectra G', G'', Gamma at the scene's frequencies, the fit
+  numbers (G0, Gamma0, w* two ways, delta, tau_m), the floppy counts, and, on common log
+  bins of tau (``ensemble.tau_min``, ``tau_max``, ``bins``), the relaxation-time histogram, the
+  mean IPR and participation per bin, and with ``ensemble.kappa0`` the histogram with bending off.
+  Histograms count modes per decade divided by the number of all modes 2N (floppy ones included),
+  so that the kappa = 0 histogram is on the same scale as the full one. The route is the
+  policy's (:func:`nonaffine.pipeline.analysis.analyse`, ``Needs(modes="auto")``): members above
+  ``solvers.policy.ENSEMBLE_DENSE_MAX_DOF`` take the sparse one: the spectra by the scene's
+  solver, the histogram by KPM with the slowest ``ENSEMBLE_SLOW_MODES`` modes exact (their IPR
+  only); the kappa = 0 histogram
+  there is KPM with its floppy modes counted exactly (Sylvester inertia, the floppy rule of
+  docs/conventions.md) and their delta at lambda = 0 removed from the moments
+  (:mod:`nonaffine.solvers.spectral_density`), so it holds only the non-floppy modes, as the
+  dense route's does, and ``n_floppy_kappa0`` is counted on every member.
+- Output folder: ``DIR`` is locked for the whole run and its aggregates (with ``scene.toml``)
+  are an output set committed whole at the end (:mod:`nonaffine.outputs.outputset`,
+  docs/output_folders.md); the member store below is not part of the set.
+- Resumable: a finished member is written at once to ``DIR/members/<key>.npz`` (temporary file,
+  then rename), with the fingerprint of everything that determines it. A rerun, also after
+  kill -9, loads the finished ones and computes only the others. A member file whose fingerprint
+  differs from the scene's is an error (use a fresh DIR). A member that fails with a
+  :class:`~nonaffine.errors.NonaffineError` (e.g. no spanning cluster at a small size) is stored
+  as failed, reported, and left out of the aggregate.
+- Parallel: a ``LocalCluster`` with one worker process per core and one thread each (dask's
+  nanny sets OMP/MKL/OpenBLAS threads to 1), or an existing scheduler (``--scheduler``); the
+  results travel back to this process, which writes them, so workers need no shared file system.
+  ``--serial`` computes in this process without dask.
+- Aggregate (:mod:`nonaffine.pipeline.aggregate`): mean and standard deviation over the seeds of each
+  (xi, mcs), CSV tables and figures in ``DIR``.
+
+Letters: w frequency, e bin edge, b bin, m member.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import os
+import sys
+import time
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SceneError, InputError, NonaffineError
+from ..model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
+from ..util.atomic import atomic_path, atomic_write_text
+from .scene import Scene
+
+FORMAT_VERSION = 4  # 2: tau_m is the interior maximum (observables.main_peak), NaN where none;
+# 3: tau_m the fast interior peak, the second w* (G' = 1.5 G0), floppy counts, the mapping;
+# 4: sparse members' kappa = 0 control counts its floppy modes and leaves them out of the KPM histogram
+
+
+# ------------------------------------------------------------------------------------ members
+@dataclass(frozen=True)
+class Member:
+    xi: float
+    mcs: int
+    seed: int
+
+    @property
+    def key(self) -> str:
+        return f"xi{self.xi:g}_t{self.mcs}_s{self.seed}"
+
+
+def members_of(scene: Scene) -> list[Member]:
+    """Every member of the scene's ensemble, grid order: xi, then mcs, then seed."""
+    n, e = scene.network, scene.ensemble
+    xis = e.xi or (n.xi,)
+    times = e.mcs or (n.mcs,)
+    seeds = e.seeds or (n.seed,)
+    return [Member(float(x), int(t), int(s)) for x, t, s in itertools.product(xis, times, seeds)]
+
+
+def member_scene(scene: Scene, m: Member) -> Scene:
+    return replace(scene, network=replace(scene.network, xi=m.xi, mcs=m.mcs, seed=m.seed))
+
+
+def fingerprint(scene: Scene, m: Member) -> str:
+    """sha256 of everything that determines a member's numbers (not the outputs, not the grid)."""
+    s = member_scene(scene, m)
+    e = s.ensemble
+    what = repr((s.network, s.physics, s.drive, s.frequencies.values().tolist(), s.solver,
+                 e.kappa0, e.tau_min, e.tau_max, e.bins, FORMAT_VERSION))
+    return hashlib.sha256(what.encode()).hexdigest()
+
+
+def tau_edges(scene: Scene) -> np.ndarray:
+    e = scene.ensemble
+    return np.logspace(np.log10(e.tau_min), np.log10(e.tau_max), e.bins + 1)
+
+
+# ----------------------------------------------------------------------------- member result
+@dataclass(frozen=True)
+class MemberResult:
+    """One member's numbers (simulation units). ``ok`` False: ``message`` says why it failed.
+
+    Arrays: ``omega_w``, ``G_storage_w``, ``G_loss_w``, ``nonaffinity_w`` (n_omega,);
+    ``tau_edges_e`` (bins+1,); ``relaxation_b``, ``relaxation_kappa0_b``, ``ipr_b``,
+    ``participation_b`` (bins,): modes per decade / 2N, and bin means (NaN for empty bins).
+    ``omega_star_rise``: the frequency where G' = 1.5 G0 (:func:`nonaffine.observables.verdicts.omega_at_rise`),
+    beside ``omega_star`` (the fit crossing). ``n_floppy``, ``n_floppy_kappa0``: floppy modes
+    (the two translations included) with bending and with bending off, NaN where not counted
+    (kappa0 off). ``mapping``: the peptide mapping and its
+    parameters (:meth:`nonaffine.pipeline.scene.NetworkSpec.mapping_summary`), "" for other sources.
+    """
+
+    key: str
+    fingerprint: str
+    xi: float
+    mcs: int
+    seed: int
+    ok: bool
+    message: str = ""
+    n_nodes: int = 0
+    n_bonds: int = 0
+    n_top: int = 0
+    n_bottom: int = 0
+    G_aff: float = float("nan")
+    G0: float = float("nan")
+    Gamma0: float = float("nan")
+    omega_star: float = float("nan")
+    omega_star_rise: float = float("nan")
+    delta: float = float("nan")
+    plateau_variation: float = float("nan")
+    tau_m: float = float("nan")
+    floppy_force_fraction: float = float("nan")
+    error_estimate: float = float("nan")
+    solver: str = ""
+    rigid_summary: str = ""
+    mapping: str = ""
+    n_dof: int = 0
+    n_floppy: float = float("nan")
+    n_floppy_kappa0: float = float("nan")
+    seconds: float = 0.0
+    computed_at: float = 0.0
+    pid: int = 0
+    omega_w: np.ndarray = None
+    G_storage_w: np.ndarray = None
+    G_loss_w: np.ndarray = None
+    nonaffinity_w: np.ndarray = None
+    tau_edges_e: np.ndarray = None
+    relaxation_b: np.ndarray = None
+    relaxation_kappa0_b: np.ndarray = None
+    ipr_b: np.ndarray = None
+    participation_b: np.ndarray = None
+
+    def to_npz(self, path) -> None:
+        """Write atomically (temporary file beside ``path``, then rename)."""
+        data = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            data[f.name] = np.asarray(np.nan if v is None else v)
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, **data)
+
+    @classmethod
+    def from_npz(cls, path) -> MemberResult:
+        with np.load(path, allow_pickle=False) as z:
+            kw = {}
+            for f in fields(cls):
+                if f.name not in z.files and f.name in _ADDED_FIELDS:
+                    continue  # a member of an older format: its fingerprint will not match
+                v = z[f.name]
+                kw[f.name] = v.item() if v.ndim == 0 else v
+        for name in ("omega_w", "G_storage_w", "G_loss_w", "nonaffinity_w", "tau_edges_e",
+                     "relaxation_b", "relaxation_kappa0_b", "ipr_b", "participation_b"):
+            if not isinstance(kw.get(name), np.ndarray):
+                kw[name] = None
+        kw["ok"] = bool(kw["ok"])
+        return cls(**kw)
+
+
+_ADDED_FIELDS = ("omega_star_rise", "mapping", "n_dof", "n_floppy", "n_floppy_kappa0")  # format 3
+
+
+def _nan_if_none(x) -> float:
+    return float("nan") if x is None else float(x)
+
+
+def compute_member(scene: Scene, m: Member) -> MemberResult:
+    """Compute one member (runs on a dask worker). NonaffineError -> a failed result."""
+    t0 = time.perf_counter()
+    base = dict(key=m.key, fingerprint=fingerprint(scene, m), xi=m.xi, mcs=m.mcs, seed=m.seed,
+                computed_at=time.time(), pid=os.getpid())
+    try:
+        return _compute(member_scene(scene, m), base, t0)
+    except NonaffineError as exc:
+        return MemberResult(ok=False, message=f"{type(exc).__name__}: {exc}",
+                            seconds=time.perf_counter() - t0, **base)
+
+
+def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
+    from ..observables import moduli as obs
+    from .analysis import analyse_scene
+    from .run import build_network_with_report
+    from ..solvers.policy import Needs
+    from ..observables.verdicts import omega_at_rise
+
+    net, rigid = build_network_with_report(sc)
+    edges = tau_edges(sc)
+    # all modes dense up to policy.ENSEMBLE_DENSE_MAX_DOF, else the slowest + KPM (the policy's rule)
+    a = analyse_scene(sc, net, needs=Needs(spectra=True, modes="auto", vectors=True, kappa0=sc.ensemble.kappa0),
+                      tau_edges=edges, per_node=False,
+                      floppy_space=rigid.floppy_space if rigid is not None else None)
+    spectra, modes = a.spectra, a.modes
+    tau_a, ipr_a, pr_a = modes.tau_a, modes.ipr_a, modes.participation_a
+    relax = a.per_decade(edges)
+    relax0 = a.per_decade(edges, kappa0=True) if sc.ensemble.kappa0 else None
+    fit = spectra.fit()
+    hist = obs.Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), relax, "")
+    n_floppy = modes.n_floppy if (a.modes_complete or (~modes.floppy_a).any()) else float("nan")
+    if a.kappa0_tau_a is not None:  # dense: tau = inf for the floppy modes
+        n_floppy0 = int(np.count_nonzero(~np.isfinite(a.kappa0_tau_a)))
+    elif a.kappa0_density is not None:  # sparse: counted by inertia (spectral_density.count_floppy)
+        n_floppy0 = a.kappa0_density.n_floppy
+    else:
+        n_floppy0 = float("nan")
+    return MemberResult(
+        ok=True, n_nodes=net.n_nodes, n_bonds=net.n_bonds, n_top=int(net.top_n.size),
+        n_bottom=int(net.bottom_n.size), G_aff=spectra.G_aff, G0=fit.G0, Gamma0=fit.Gamma0,
+        omega_star=fit.omega_star, omega_star_rise=omega_at_rise(spectra.omega_w, spectra.G_storage_w),
+        delta=fit.delta, plateau_variation=fit.plateau_variation,
+        tau_m=_nan_if_none(obs.main_peak(hist)) if relax.any() else float("nan"),
+        floppy_force_fraction=spectra.info.floppy_force_fraction,
+        error_estimate=spectra.info.error_estimate, solver=spectra.info.solver,
+        rigid_summary=rigid.summary() if rigid is not None else "",
+        mapping=sc.network.mapping_summary(), n_dof=net.n_dof, n_floppy=n_floppy, n_floppy_kappa0=n_floppy0,
+        omega_w=spectra.omega_w, G_storage_w=spectra.G_storage_w, G_loss_w=spectra.G_loss_w,
+        nonaffinity_w=spectra.nonaffinity_w, tau_edges_e=edges, relaxation_b=relax,
+        relaxation_kappa0_b=relax0, ipr_b=obs.binned_mean(tau_a, ipr_a, edges).values,
+        participation_b=obs.binned_mean(tau_a, pr_a, edges).values,
+        seconds=time.perf_counter() - t0, **base)
+
+
+# ------------------------------------------------------------------------------------ storage
+def member_path(out_dir, m: Member) -> Path:
+    return Path(out_dir) / "members" / f"{m.key}.npz"
+
+
+def load_finished(scene: Scene, out_dir) -> dict[str, MemberResult]:
+    """The members already stored in ``out_dir`` (InputError on a fingerprint mismatch)."""
+    done = {}
+    for m in members_of(scene):
+        p = member_path(out_dir, m)
+        if not p.exists():
+            continue
+        try:
+            r = MemberResult.from_npz(p)
+        except Exception as exc:  # a foreign or damaged file: name it
+            raise InputError(f"{p}: not a readable ensemble member file ({exc})") from None
+        if r.fingerprint != fingerprint(scene, m):
+            want = scene.network.mapping_summary()
+            if r.mapping != want and (r.mapping or want):
+                raise InputError(f"{p}: computed with {r.mapping or 'another member format'}, the scene "
+                                 f"asks for {want or 'no peptide mapping'}; use a fresh output folder")
+            other = _kernel_of(r, scene, m)
+            if other is not None:  # e.g. a store grown before the default kernel changed
+                raise InputError(f"{p}: grown with kernel = {other!r}, the scene asks for kernel = "
+                                 f"{scene.network.kernel!r} (the default is {DEFAULT_KERNEL!r}); name "
+                                 f"kernel = {other!r} in [network] to resume, or use a fresh output folder")
+            raise InputError(f"{p}: computed for a different scene (network, physics, drive, "
+                             "frequencies, solver or bins changed, or an older member format); "
+                             "use a fresh output folder")
+        done[m.key] = r
+    return done
+
+
+def _kernel_of(r: MemberResult, scene: Scene, m: Member) -> str | None:
+    """The other Monte Carlo kernel if ``r`` is this member grown with it, else None."""
+    if scene.network.source != "peptide":
+        return None
+    for k in KERNELS:
+        if k != scene.network.kernel and r.fingerprint == fingerprint(
+                replace(scene, network=replace(scene.network, kernel=k)), m):
+            return k
+    return None
+
+
+# --------------------------------------------------------------------------------------- run
+@dataclass(frozen=True)
+class EnsembleRun:
+    results: list          # MemberResult per member, grid order
+    computed: list         # keys computed by this call
+    reused: list           # keys loaded from DIR
+    files: list            # aggregate files written
+    seconds: float
+
+
+def _progress_bar(total, enabled):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="ensemble members", unit="member", disable=not enabled,
+                file=sys.stderr, dynamic_ncols=True)
+
+
+_SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+
+
+def check_scheduler_address(address: str) -> None:
+    """Refuse a dask scheduler address that is not ``[PROTOCOL://]HOST:PORT`` (before connecting)."""
+    import re
+
+    if address.startswith("inproc://") and len(address) > len("inproc://"):
+        return  # in-process address (ip/pid/n): not host:port
+    m = re.fullmatch(r"(?:([a-z]+)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", address.strip())
+    if m is None:
+        raise InputError(f"--scheduler: {address!r} is not a dask scheduler address "
+                         "([tcp://]HOST:PORT, such as tcp://10.0.0.5:8786)")
+    if m.group(1) and m.group(1) not in _SCHEDULER_PROTOCOLS:
+        raise InputError(f"--scheduler: unknown protocol {m.group(1)!r} in {address!r} "
+                         f"(known: {', '.join(_SCHEDULER_PROTOCOLS)})")
+    if not 1 <= int(m.group(3)) <= 65535:
+        raise InputError(f"--scheduler: port {m.group(3)} of {address!r} is outside 1..65535")
+
+
+def _need_dask() -> None:
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise InputError("dask is not installed: pip install 'nonaffine[dask]' (or run with --serial)") from None
+
+
+def _client(scheduler, workers):
+    from dask.distributed import Client, LocalCluster
+    import logging
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"cannot connect to the dask scheduler at {scheduler!r}: {exc}") from None
+    n = workers or os.cpu_count() or 1
+    # no dashboard, HTTP on a free port: other users of the machine may hold 8787
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+AGGREGATE_FILES = ("ensemble_members.csv", "ensemble_fits.csv", "ensemble_spectra.csv", "ensemble_relaxation.csv",
+                   "ensemble_moduli.png", "ensemble_nonaffinity.png", "ensemble_relaxation.png",
+                   "ensemble_ipr.png")
+
+
+def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers: int | None = None,
+                 serial: bool = False, report=None, progress: bool = False) -> EnsembleRun:
+    """Compute the unfinished members of ``scene`` into ``out_dir``, then aggregate.
+
+    ``out_dir`` is locked for the whole run; members go to ``out_dir/members/`` as they finish
+    (the resumable store), ``scene.toml`` and the aggregates are an output set, committed whole
+    at the end (:class:`nonaffine.outputs.outputset.OutputSet`).
+    """
+    from .. import __version__
+    from ..outputs.outputset import OutputSet
+    from .run import scene_inputs
+
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    if getattr(scene.drive, "protocol", "boundary") != "boundary":  # its tables are the boundary drive's
+        raise SceneError(scene.source, "drive.protocol", "ensembles support only the boundary protocol so far; "
+                         "run the affine-solvent scene per seed with nonaffine run")
+    out_dir = Path(out_dir)
+    prov = {"nonaffine": __version__, "scene_source": scene.source, "command": " ".join(sys.argv),
+            "scene_sha256": hashlib.sha256((scene.text or "").encode()).hexdigest()}
+    with OutputSet(out_dir, "ensemble", prov, planned=("scene.toml", *AGGREGATE_FILES),
+                   inputs=scene_inputs(scene), adopt=lambda d: _legacy_set(d, scene)) as oset:
+        return _run_ensemble(scene, oset, scheduler, workers, serial, report, progress)
+
+
+def _legacy_set(out_dir: Path, scene: Scene) -> list[str]:
+    """An ensemble folder of a nonaffine version before manifests, of this very scene (its
+    ``scene.toml`` is the scene's text and it has a member store): its aggregate files."""
+    try:
+        same = (out_dir / "scene.toml").read_text() == (scene.text or "# default scene\n")
+    except (OSError, UnicodeDecodeError):
+        return []
+    if not (same and (out_dir / "members").is_dir()):
+        return []
+    return ["scene.toml", *AGGREGATE_FILES]
+
+
+def _member_store(out_dir: Path) -> Path:
+    """``out_dir/members``, created if missing, without stale temporary files (under the lock)."""
+    from ..util.atomic import stale_temporaries
+
+    store = out_dir / "members"
+    if os.path.lexists(store) and not store.is_dir():
+        raise InputError(f"{store}: is a file, not the ensemble's member folder")
+    store.mkdir(exist_ok=True)
+    for p in stale_temporaries(store):
+        p.unlink(missing_ok=True)
+    return store
+
+
+def _run_ensemble(scene, oset, scheduler, workers, serial, report, progress) -> EnsembleRun:
+    from .aggregate import write_aggregate
+
+    t0 = time.perf_counter()
+    out_dir = oset.dir
+    members = members_of(scene)
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    if not serial:
+        if scheduler:
+            check_scheduler_address(scheduler)
+        _need_dask()
+    _member_store(out_dir)
+    done = load_finished(scene, out_dir)
+    todo = [m for m in members if m.key not in done]
+    say = report or (lambda msg: None)
+    say(f"ensemble: {len(members)} members, {len(done)} already finished in {out_dir}, "
+        f"{len(todo)} to compute")
+    computed = []
+    bar = _progress_bar(len(members), progress)
+    bar.update(len(done))
+
+    def store(r: MemberResult):
+        r.to_npz(member_path(out_dir, Member(r.xi, r.mcs, r.seed)))
+        done[r.key] = r
+        computed.append(r.key)
+        bar.update(1)
+        if not r.ok:
+            say(f"member {r.key} failed: {r.message}")
+
+    try:
+        if todo and serial:
+            for m in todo:
+                store(compute_member(scene, m))
+        elif todo:
+            _run_dask(scene, todo, store, scheduler, workers, say)
+    finally:
+        bar.close()
+    results = [done[m.key] for m in members]
+    atomic_write_text(oset.path("scene.toml"), scene.text or "# default scene\n")
+    staged = write_aggregate(scene, results, oset.staging)
+    files = oset.commit(["scene.toml", *(f.name for f in staged)])
+    n_failed = sum(not r.ok for r in results)
+    say(f"ensemble: {len(computed)} computed, {len(members) - len(todo)} reused, {n_failed} failed; "
+        f"wrote {len(files)} files in {time.perf_counter() - t0:.1f} s")
+    return EnsembleRun(results, computed, [k for k in done if k not in computed], files[1:],
+                       time.perf_counter() - t0)
+
+
+def _run_dask(scene, todo, store, scheduler, workers, say):
+    from dask.distributed import as_completed
+
+    client, cluster = _client(scheduler, workers)
+    try:
+        say(f"dask: {len(client.scheduler_info()['workers'])} workers at {client.scheduler.address}")
+        scene_f = client.scatter(scene, broadcast=True)
+        futures = [client.submit(compute_member, scene_f, m, key=f"nonaffine-member-{m.key}-"
+                                 f"{fingerprint(scene, m)[:12]}", pure=False) for m in todo]
+        for fut in as_completed(futures):
+            store(fut.result())
+            fut.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+if __name__ == "__main__":  # ``python -m nonaffine.pipeline.ensemble ...`` = ``nonaffine ensemble ...`` (the CLI
+    from ..cli import main  # is imported only here: importing this module does not import it)
+
+    sys.exit(main(["ensemble", *sys.argv[1:]]))

@@ -13,7 +13,7 @@ the ratios; best of two where marked):
 - unit: one complex sparse LU of H + 1e-2 i (symmetric mode, MMD on A^T + A: the cheapest found,
   as benchmarks/bench_scaling.py's t_LU*), best of two, of the strip's and of the cell's H;
 - krylov, boundary: ``api.compute_spectra(strip, solver="krylov", balance=True)``, and bulk:
-  ``bulk.compute_bulk_spectra(cell, solver="krylov")`` (its static part, Xi, G_A and u* = H^+ Xi
+  ``compute_bulk_spectra(cell, solver="krylov")`` (its static part, Xi, G_A and u* = H^+ Xi
   with one real factorisation, timed separately), each with its real factorisations counted;
 - direct: the same two calls on ``--n-ref`` of the frequencies (every 41 / n_ref-th), scaled to
   the 41 (one complex factorisation per frequency: the direct route's cost is n_omega units).
@@ -66,7 +66,7 @@ def unit_lu(H) -> float:
 
 def one_size(L: int, n_ref: int) -> dict:
     from nonaffine.api import compute_spectra
-    from nonaffine.physics.bulk import compute_bulk_spectra
+    from nonaffine.api import compute_bulk_spectra
     from nonaffine.model.generators.triangular import diluted_triangular
     from nonaffine.physics.hessian import assemble_hessian
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from nonaffine.physics import bulk
+from nonaffine.api import compute_bulk_spectra
 from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import DataFileError, InputError, NetworkError
 from nonaffine.model.generators.triangular import diluted_triangular
@@ -128,7 +129,7 @@ def test_xi_is_zero_without_the_image_shift_it_would_not_be():
 @pytest.mark.parametrize("solver", ["modal", "direct", "krylov"])
 def test_perfect_lattice_is_affine(solver, mu, kappa):
     net = diluted_triangular(8, 6, mu=mu, kappa=kappa, periodic=True)
-    s, _ = bulk.compute_bulk_spectra(net, W24, solver=solver)
+    s, _ = compute_bulk_spectra(net, W24, solver=solver)
     assert np.abs(s.affine.xi_d).max() <= 1e-13 * mu
     ga = np.sqrt(3) / 4 * mu
     assert s.G_aff == pytest.approx(ga, rel=1e-14)
@@ -147,7 +148,7 @@ def sweeps():
         net = periodic(14, 14, p, kappa=kappa, seed=seed)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            out[key] = (net, {s: bulk.compute_bulk_spectra(net, W24, solver=s, rtol=1e-8)[0]
+            out[key] = (net, {s: compute_bulk_spectra(net, W24, solver=s, rtol=1e-8)[0]
                               for s in ("modal", "direct", "krylov")})
     return out
 
@@ -216,7 +217,7 @@ def test_static_modulus_is_second_order_in_the_solve():
 
 def test_solvent_viscosity_and_error_estimates(sweeps):
     net, s = sweeps["p0.8"]
-    with_eta, _ = bulk.compute_bulk_spectra(net, W24, solver="direct", solvent_viscosity=0.5)
+    with_eta, _ = compute_bulk_spectra(net, W24, solver="direct", solvent_viscosity=0.5)
     assert np.allclose(with_eta.G_storage_w, s["direct"].G_storage_w, rtol=1e-12)
     assert np.allclose(with_eta.G_loss_w - s["direct"].G_loss_w, 0.5 * W24, rtol=1e-9)
     assert with_eta.solvent_viscosity == 0.5 and s["direct"].solvent_viscosity == 0.0
@@ -226,7 +227,7 @@ def test_solvent_viscosity_and_error_estimates(sweeps):
         true = np.maximum(abs(sp.G_storage_w - ref.G_storage_w), abs(sp.G_loss_w - ref.G_loss_w)) / mag
         assert np.all(true <= np.maximum(sp.error_w, 1e-13))
     with pytest.raises(InputError, match="viscosity"):
-        bulk.compute_bulk_spectra(net, W24, solvent_viscosity=-1)
+        compute_bulk_spectra(net, W24, solvent_viscosity=-1)
 
 
 def test_bulk_spectra_fit_and_protocol(sweeps):

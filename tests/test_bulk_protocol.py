@@ -1,7 +1,7 @@
 """The affine-solvent protocol in the user-facing paths (issue 11, items 1-2): `nonaffine spectra /
 modes --protocol affine-solvent`, `[drive] protocol` in a scene, the CSV headers and results.h5.
 
-The numbers are those of :func:`nonaffine.physics.bulk.compute_bulk_spectra` (validated in test_bulk.py):
+The numbers are those of :func:`nonaffine.api.compute_bulk_spectra` (validated in test_bulk.py):
 here the command line and the scene must give them exactly, on every route, and name the protocol.
 The refusals are in the tables of test_bad_inputs.py.
 """
@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from nonaffine.physics import bulk
+from nonaffine.api import compute_bulk_spectra
 from nonaffine.pipeline.analysis import analyse
 from nonaffine.api import compute_modes
 from nonaffine.cli import main
@@ -55,7 +56,7 @@ def test_spectra_cli_equals_compute_bulk_spectra(p08, tmp_path, solver):
                  "--out", str(out), "-q"]) == 0
     names, header, d = _csv(out)
     net = read_lammps_data(p08, periodic=True)
-    ref, _ = bulk.compute_bulk_spectra(net, W, solver=solver)
+    ref, _ = compute_bulk_spectra(net, W, solver=solver)
     # the same computation: equal to the printed (repr) digits
     np.testing.assert_array_equal(d["G_storage"], ref.G_storage_w)
     np.testing.assert_array_equal(d["G_loss"], ref.G_loss_w)
@@ -72,7 +73,7 @@ def test_spectra_cli_equals_compute_bulk_spectra(p08, tmp_path, solver):
                            "(requested rtol = 1e-06)")
     assert ref.error_w.max() <= 1e-6
     # and the routes agree within the contract, relative to |G*|
-    modal, _ = bulk.compute_bulk_spectra(net, W, solver="modal")
+    modal, _ = compute_bulk_spectra(net, W, solver="modal")
     mag = np.hypot(modal.G_storage_w, modal.G_loss_w)
     assert np.max(np.abs(d["G_storage"] - modal.G_storage_w) / mag) < 1e-6
     assert np.max(np.abs(d["G_loss"] - modal.G_loss_w) / mag) < 1e-6
@@ -172,7 +173,7 @@ def test_scene_run_end_to_end(tmp_path, solver):
     assert {"spectra.csv", "modes.csv", "results.h5", "moduli.png", "nonaffinity.png"} <= set(names)
     net = diluted_triangular(8, 8, 0.8, kappa=0.01, seed=2, periodic=True)
     w = np.logspace(-4, 2, 7)
-    ref, _ = bulk.compute_bulk_spectra(net, w, solver=solver, solvent_viscosity=0.5)
+    ref, _ = compute_bulk_spectra(net, w, solver=solver, solvent_viscosity=0.5)
     _, header, d = _csv(out / "spectra.csv")
     np.testing.assert_array_equal(d["G_storage"], ref.G_storage_w)
     np.testing.assert_array_equal(d["G_loss"], ref.G_loss_w)
@@ -246,9 +247,9 @@ def test_3d_periodic_data_file(tmp_path):
     write_lammps_data(net, data)
     assert main(["spectra", str(data), "--protocol", "affine-solvent", "--omega", OMEGA, "--out", str(out), "-q"]) == 0
     _, header, d = _csv(out)
-    ref, _ = bulk.compute_bulk_spectra(read_lammps_data(data, periodic=True), W)
+    ref, _ = compute_bulk_spectra(read_lammps_data(data, periodic=True), W)
     np.testing.assert_array_equal(d["G_storage"], ref.G_storage_w)
     assert ref.G_static < 0.9 * ref.G_A  # non-affine: a test of the numbers, not of an affine cell
-    direct, _ = bulk.compute_bulk_spectra(net, W, solver="direct")  # the generated cell, another route
+    direct, _ = compute_bulk_spectra(net, W, solver="direct")  # the generated cell, another route
     np.testing.assert_allclose(d["G_storage"], direct.G_storage_w, rtol=1e-6)
     assert "force/area, the 3D modulus" in header[1]

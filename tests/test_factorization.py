@@ -325,13 +325,13 @@ def test_bulk_static_part_takes_pardiso_in_3d_and_agrees_with_superlu(monkeypatc
     1,536-dof periodic 3D network takes PARDISO (auto), and G(0), G', G'' equal SuperLU's
     within the estimated errors."""
     from test_bulk import periodic_3d
-    from nonaffine.physics import bulk
+    from nonaffine.api import compute_bulk_spectra
 
     net = periodic_3d(n=8, amp=0.1)
     w = np.logspace(-4, 2, 7)
-    a, _ = bulk.compute_bulk_spectra(net, w, solver="krylov")
+    a, _ = compute_bulk_spectra(net, w, solver="krylov")
     monkeypatch.setattr(fz, "DEFAULT_BACKEND", "superlu")
-    b, _ = bulk.compute_bulk_spectra(net, w, solver="krylov")
+    b, _ = compute_bulk_spectra(net, w, solver="krylov")
     assert a.info.extra["static_factorization"] == "pardiso"
     assert b.info.extra["static_factorization"] == "superlu"
     assert a.G_static < 0.9 * a.G_aff  # non-affine: the static part did something

@@ -13,6 +13,7 @@ pytest.importorskip("numba")
 
 from nonaffine.errors import InputError, NetworkError  # noqa: E402
 from nonaffine.model.generators import peptide as pep  # noqa: E402
+from nonaffine.pipeline.generate import generate_peptide  # noqa: E402
 from nonaffine.model.generators import peptide_mc as mc  # noqa: E402
 from nonaffine.model.network import Network, minimum_image  # noqa: E402
 
@@ -321,11 +322,11 @@ def test_structure_stats_of_a_network_uses_its_cluster(gel):
 # generate and command line
 
 def test_generate_peptide_writes_one_file_per_snapshot(tmp_path):
-    paths = pep.generate_peptide(24, 0.525, 10.0, 300, [100], seed=1, out=tmp_path / "p.data")
+    paths = generate_peptide(24, 0.525, 10.0, 300, [100], seed=1, out=tmp_path / "p.data")
     assert [p.name for p in paths] == ["p_t100.data", "p_t300.data"]
     assert all(p.exists() for p in paths)
     with pytest.raises(InputError):
-        pep.generate_peptide(24, 0.525, 10.0, 300, [400], seed=1, out=tmp_path / "q.data")
+        generate_peptide(24, 0.525, 10.0, 300, [400], seed=1, out=tmp_path / "q.data")
 
 
 def _parser():

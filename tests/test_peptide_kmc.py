@@ -22,6 +22,7 @@ pytest.importorskip("numba")
 
 from nonaffine.errors import InputError  # noqa: E402
 from nonaffine.model.generators import peptide as pep  # noqa: E402
+from nonaffine.pipeline.generate import generate_peptide  # noqa: E402
 from nonaffine.model.generators import peptide_kmc as kmc  # noqa: E402
 from nonaffine.model.generators import peptide_mc as mc  # noqa: E402
 
@@ -392,7 +393,7 @@ def test_default_is_rejection_free_at_every_entry_point(tmp_path):
             assert main(["generate", "peptide", "--size", "20", "--coverage", "0.525", "--xi", "10",
                          "--mcs", "600", "--seed", "1", "--no-progress", "--out", str(out), *extra]) == 0
         else:
-            pep.generate_peptide(20, 0.525, 10.0, 600, seed=1, out=out, **kw)
+            generate_peptide(20, 0.525, 10.0, 600, seed=1, out=out, **kw)
         return out.read_text()
 
     for how in ("api", "cli"):

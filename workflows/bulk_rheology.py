@@ -42,7 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.physics.bulk import compute_bulk_spectra, static_modulus
+from nonaffine.physics.bulk import static_modulus
+from nonaffine.api import compute_bulk_spectra
 from nonaffine.model.generators.triangular import diluted_triangular
 from nonaffine.util.atomic import atomic_write_text
 from nonaffine.outputs.tables import format_csv

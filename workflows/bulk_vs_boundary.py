@@ -41,7 +41,7 @@ from _common import uniform_strip_control  # noqa: E402
 
 from nonaffine.observables import moduli as obs  # noqa: E402
 from nonaffine.api import compute_spectra  # noqa: E402
-from nonaffine.physics.bulk import compute_bulk_spectra  # noqa: E402
+from nonaffine.api import compute_bulk_spectra  # noqa: E402
 from nonaffine.util.atomic import atomic_write_text  # noqa: E402
 from nonaffine.outputs.tables import format_csv  # noqa: E402
 
@@ -52,7 +52,7 @@ PROBES = (1e-5, 1e-4, 1e-3, 1e-2)  # frequencies where the local exponents are t
 def materials(smoke: bool = False):
     """{name: (strip, periodic, label)}."""
     from nonaffine.model.generators.peptide import run_peptide_mc, snapshot_to_network
-    from nonaffine.model.generators.peptide_mapping import periodic_rigid_part
+    from nonaffine.physics.rigidity import periodic_rigid_part
     from nonaffine.model.generators.triangular import diluted_triangular
     from nonaffine.physics.rigidity import rigid_part
 

@@ -7,92 +7,12 @@ The command line and the workflows call these functions; nothing here parses fil
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 
-import numpy as np
-
-from .physics.drive import Drive
-from .errors import InputError
+from .observables.results import BulkSpectra, Modes, Spectra  # noqa: F401  (public result types)
+from .util.checks import check_frequencies, check_positive  # noqa: F401
 from .model.network import Network
-from .observables import moduli as obs
-from . import solvers
 from .solvers import modal, partial
 from .solvers.policy import Needs
-
-
-@dataclass(frozen=True)
-class Spectra:
-    """The frequency response of one network, in simulation units.
-
-    Arrays have shape (n_omega,), in the order the frequencies were given. ``U_wd`` (complex,
-    (n_omega, 2N)) is kept only when asked for (``keep_displacements``).
-    """
-
-    omega_w: np.ndarray
-    G_storage_w: np.ndarray
-    G_loss_w: np.ndarray
-    G_aff: float
-    gamma_w: np.ndarray
-    nonaffinity_w: np.ndarray | None
-    nonaffinity_weighted_w: np.ndarray | None
-    n_excluded_w: np.ndarray | None
-    G_storage_per_node_w: np.ndarray | None
-    G_loss_per_node_w: np.ndarray | None
-    drive: Drive
-    drag: float
-    info: solvers.SolveInfo
-    U_wd: np.ndarray | None = None
-    timings: dict = field(default_factory=dict)
-
-    def fit(self, window=(0.2, 0.8)) -> obs.SpectrumFit:
-        return obs.fit_spectrum(self.omega_w, self.G_storage_w, self.nonaffinity_w, window=window)
-
-
-@dataclass(frozen=True)
-class Modes:
-    """Normal modes of H: eigenvalues, relaxation times and (if computed) localisation.
-
-    ``ipr_a`` and ``participation_a`` are None when eigenvectors were not computed. ``note``
-    says what the eigenvalues are when they are not H's (the pencil (H, Z) of a non-scalar
-    friction: eigenvalue = zeta / tau); empty for H's own.
-    """
-
-    lambda_a: np.ndarray
-    tau_a: np.ndarray
-    ipr_a: np.ndarray | None
-    participation_a: np.ndarray | None
-    floppy_a: np.ndarray
-    floppy_tol: float
-    drag: float
-    n_nodes: int
-    note: str = ""
-
-    @property
-    def n_floppy(self) -> int:
-        return int(self.floppy_a.sum())
-
-    def distribution(self, n_bins: int = 40) -> obs.Histogram:
-        return obs.relaxation_time_distribution(self.tau_a, n_bins)
-
-    def tau_m(self, n_bins: int = 40) -> float | None:
-        """The interior maximum of the density in log tau (observables.main_peak); None if none."""
-        return obs.main_peak(self.distribution(n_bins))
-
-
-def check_positive(name: str, value: float) -> float:
-    if not (np.isfinite(value) and value > 0):
-        raise InputError(f"{name} must be positive and finite, got {value}")
-    return float(value)
-
-
-def check_frequencies(omega_w) -> np.ndarray:
-    w = np.asarray(omega_w, float).reshape(-1)
-    if w.size == 0:
-        raise InputError("no frequencies given")
-    bad = ~(np.isfinite(w) & (w > 0))
-    if bad.any():
-        raise InputError(f"frequencies must be positive and finite, got {w[bad][0]}")
-    return w
 
 
 def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
@@ -146,4 +66,36 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
                 balance=balance, floppy_tol=floppy_tol, hessian=hessian, basis=basis,
                 nonaffinity=nonaffinity, per_node=per_node, keep_displacements=keep_displacements,
                 progress=progress)
+    return a.spectra, a.basis if a.route.solver == "modal" else None
+
+
+def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_viscosity: float = 0.0,
+                         solver: str = "auto", rtol: float = 1e-6, floppy_tol: float | None = None,
+                         bending_scale: float = 1.0, hessian=None,
+                         basis: modal.ModalBasis | None = None, keep_displacements: bool = False,
+                         progress: bool = False) -> tuple[BulkSpectra, modal.ModalBasis | None]:
+    """G*(w) and Gamma_bulk(w) of a fully periodic ``net`` in an affinely flowing solvent.
+
+    A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` with ``protocol="affine-solvent"``
+    (which owns the route; the numerics are :func:`sweep`'s).
+
+    Parameters
+    ----------
+    net : Network, periodic in every direction (``box_y``)
+    omega_w : (n_omega,) float, angular frequencies (1 / time)
+    drag : zeta (force / velocity)
+    solvent_viscosity : eta_s (modulus x time); adds i w eta_s to G* (0, the default: off)
+    solver : "auto", "modal", "direct" or "krylov" (:func:`solvers.choose_solver`)
+    rtol : requested relative accuracy of G' and G'' (relative to G* itself)
+    floppy_tol, bending_scale, hessian, basis : as in :func:`nonaffine.api.compute_spectra`
+        (a given ``hessian`` serves the solves; Xi, G_A and G(0) always come from the analytic
+        group blocks, so it must be the analytic Hessian's equal)
+
+    Returns the spectra and, for the modal route, the eigen-decomposition.
+    """
+    from .pipeline.analysis import analyse
+
+    a = analyse(net, omega_w, needs=Needs(spectra=True), protocol="affine-solvent", solvent_viscosity=solvent_viscosity,
+                drag=drag, solver=solver, rtol=rtol, floppy_tol=floppy_tol, bending_scale=bending_scale,
+                hessian=hessian, basis=basis, keep_displacements=keep_displacements, progress=progress)
     return a.spectra, a.basis if a.route.solver == "modal" else None

@@ -36,7 +36,7 @@ import importlib
 import logging
 import sys
 
-from .. import __version__
+from ..util.version import __version__
 from ..errors import InputError, LammpsError, NonaffineError, SolverError, missing_extra
 from .common import Parser, global_options, log, logging_to_stderr, set_level
 

@@ -156,7 +156,7 @@ def cmd_generate_mikado3d(args) -> int:
 
 def cmd_generate_peptide(args) -> int:
     """Run the peptide model and write one data file per snapshot; print the files' names."""
-    from ..model.generators.peptide import generate_peptide
+    from ..pipeline.generate import generate_peptide
     from ..util.limits import lattice_bytes, memory_problem
 
     out = Path(args.out)

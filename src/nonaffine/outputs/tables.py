@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from ..util.version import __version__
 from ..util.atomic import atomic_path, atomic_write_text
 
 CONVENTION_LINES = (
@@ -36,6 +36,16 @@ CONVENTION_LINES_3D = (
     "nodes excluded)",
     "nonaffinity_weighted: sum_i (|U_iy|^2 + |U_iz|^2) / sum_i |U_i|^2",
 )
+
+
+@dataclass(frozen=True)
+class UnitSpec:
+    """The scene's ``[units]`` table: experimental units of the outputs (SI) and its defaults."""
+
+    experimental: bool = False
+    young_modulus: float = 1e9
+    bead_radius: float = 1e-8
+    viscosity: float = 1e-3
 
 
 @dataclass(frozen=True)
@@ -324,10 +334,8 @@ def _write_meta(g, meta: dict) -> None:
 
 
 def _units_from_scene(scene_text) -> ExperimentalUnits | None:
-    """The scene's ``[units]`` table (defaults of scene.UnitSpec) when experimental units are on."""
+    """The scene's ``[units]`` table (defaults of :class:`UnitSpec`) when experimental units are on."""
     import tomllib
-
-    from ..pipeline.scene import UnitSpec
 
     try:
         table = tomllib.loads(scene_text).get("units", {}) if scene_text else {}

@@ -42,8 +42,7 @@ Non-affinity (Head, Levine, MacKintosh): Gamma_bulk(w) = (1/N) sum_i |dU_i|^2 / 
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -52,7 +51,6 @@ from ..errors import InputError, NetworkError
 from .hessian import assemble_hessian
 from ..model.network import Network
 from .terms import TERMS
-from ..observables import moduli as obs
 from .. import solvers
 from ..solvers import factorization, krylov, modal
 from ..solvers.floppy import roundoff_level
@@ -308,53 +306,7 @@ def static_modulus(net: Network, *, solver: str = "auto", rtol: float = 1e-10,
     return _static(net, H, aff, basis, rtol, bending_scale)
 
 
-# ---------------------------------------------------------------------------------- the sweep
-@dataclass(frozen=True)
-class BulkSpectra:
-    """The bulk (affine-solvent) frequency response of one network, simulation units.
-
-    Arrays have shape (n_omega,). The fields of :class:`nonaffine.api.Spectra` that mean
-    nothing here (strain read-out, boundary per-node moduli, the boundary non-affinity) are None;
-    ``G_aff`` is G_A, the Born term (the modulus of an affine deformation, with prestress).
-    ``G_static`` is G(0), the static non-affine modulus, and ``G_static_naive`` the same as
-    G_A - Xi . u* / V in plain arithmetic (for comparison only: it cancels).
-    ``error_w`` is the estimated error of G' and of G'' relative to |G*| (the larger), per
-    frequency: the static part's, plus the solver's estimate on u* . U and u*'s last correction
-    on the part that varies with w.
-    """
-
-    omega_w: np.ndarray
-    G_storage_w: np.ndarray
-    G_loss_w: np.ndarray
-    G_aff: float
-    G_static: float
-    G_static_naive: float
-    nonaffinity_bulk_w: np.ndarray
-    error_w: np.ndarray
-    drag: float
-    solvent_viscosity: float
-    info: solvers.SolveInfo
-    affine: AffineResponse
-    protocol: str = PROTOCOL
-    dimension: int = 2
-    gamma_w: None = None
-    nonaffinity_w: None = None
-    nonaffinity_weighted_w: None = None
-    n_excluded_w: None = None
-    G_storage_per_node_w: None = None
-    G_loss_per_node_w: None = None
-    drive: None = None
-    U_wd: np.ndarray | None = None
-    timings: dict = field(default_factory=dict)
-
-    @property
-    def G_A(self) -> float:
-        return self.G_aff
-
-    def fit(self, window=(0.2, 0.8)) -> obs.SpectrumFit:
-        return obs.fit_spectrum(self.omega_w, self.G_storage_w, self.nonaffinity_bulk_w, window=window)
-
-
+# ------------------------------------------------------------------ the sweep's pieces
 def mean_bond_length(net: Network) -> float:
     return float(np.mean(net.bond_lengths()))
 
@@ -364,112 +316,12 @@ def nonaffinity_bulk(net: Network, U_wd: np.ndarray) -> np.ndarray:
     return np.sum(np.abs(U_wd) ** 2, axis=1) / (net.n_nodes * mean_bond_length(net) ** 2)
 
 
-def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_viscosity: float = 0.0,
-                         solver: str = "auto", rtol: float = 1e-6, floppy_tol: float | None = None,
-                         bending_scale: float = 1.0, hessian=None,
-                         basis: modal.ModalBasis | None = None, keep_displacements: bool = False,
-                         progress: bool = False) -> tuple[BulkSpectra, modal.ModalBasis | None]:
-    """G*(w) and Gamma_bulk(w) of a fully periodic ``net`` in an affinely flowing solvent.
-
-    A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` with ``protocol="affine-solvent"``
-    (which owns the route; the numerics are :func:`sweep`'s).
-
-    Parameters
-    ----------
-    net : Network, periodic in every direction (``box_y``)
-    omega_w : (n_omega,) float, angular frequencies (1 / time)
-    drag : zeta (force / velocity)
-    solvent_viscosity : eta_s (modulus x time); adds i w eta_s to G* (0, the default: off)
-    solver : "auto", "modal", "direct" or "krylov" (:func:`solvers.choose_solver`)
-    rtol : requested relative accuracy of G' and G'' (relative to G* itself)
-    floppy_tol, bending_scale, hessian, basis : as in :func:`nonaffine.api.compute_spectra`
-        (a given ``hessian`` serves the solves; Xi, G_A and G(0) always come from the analytic
-        group blocks, so it must be the analytic Hessian's equal)
-
-    Returns the spectra and, for the modal route, the eigen-decomposition.
-    """
-    from ..pipeline.analysis import analyse
-    from ..solvers.policy import Needs
-
-    a = analyse(net, omega_w, needs=Needs(spectra=True), protocol=PROTOCOL, solvent_viscosity=solvent_viscosity,
-                drag=drag, solver=solver, rtol=rtol, floppy_tol=floppy_tol, bending_scale=bending_scale,
-                hessian=hessian, basis=basis, keep_displacements=keep_displacements, progress=progress)
-    return a.spectra, a.basis if a.route.solver == "modal" else None
-
-
 def check_solvent_viscosity(eta_s: float) -> float:
     if not (np.isfinite(eta_s) and eta_s >= 0):
         raise InputError(f"solvent viscosity must be >= 0 and finite, got {eta_s}")
     return float(eta_s)
 
 
-def sweep(net: Network, H, aff: AffineResponse, omega_w: np.ndarray, *, solver: str, drag: float,
-          solvent_viscosity: float = 0.0, rtol: float = 1e-6, floppy_tol: float | None = None,
-          bending_scale: float = 1.0, basis: modal.ModalBasis | None = None,
-          keep_displacements: bool = False, progress: bool = False):
-    """The bulk sweep on a route already chosen (``solver``: "modal" with its ``basis`` of H,
-    with vectors; "direct" or "krylov"): the static part u*, G(0), then the response to Xi read
-    out on u*. Called by :func:`nonaffine.pipeline.analysis.analyse`. Returns (BulkSpectra, the
-    ResponseProblem solved: drive Xi, read-out u*)."""
-    from .problem import bulk_problem
-
-    timings = {}
-    V, xi = aff.volume, aff.xi_d
-    name = solver
-    if name == "modal" and basis is None:
-        raise InputError("the modal route of the affine-solvent sweep needs the eigen-decomposition of H")
-    t = time.perf_counter()
-    wz = omega_w * drag
-    st = _static(net, H, aff, basis if name == "modal" else None, rtol, bending_scale)
-    u, du, G0, g0_err_abs = st.u_d, st.du_d, st.G_static, st.error_abs
-    eps = np.finfo(float).eps
-    timings["static"] = time.perf_counter() - t
-    t = time.perf_counter()
-    problem = bulk_problem(H, xi, drag=drag, u_d=u, dimension=net.dimension, floppy_tol=floppy_tol)
-    U_wd, info, basis_out = _solve(problem, name, omega_w, rtol=rtol, basis=basis, progress=progress)
-    timings["solve"] = time.perf_counter() - t
-    if name == "modal":
-        live = ~basis.floppy_a
-        lam = basis.lambda_a[live]
-        x2 = (basis.h_da[:, live].T @ xi) ** 2
-        den = lam[None, :] ** 2 + wz[:, None] ** 2
-        dG1 = (x2[None, :] * wz[:, None] ** 2 / (lam[None, :] * den)).sum(axis=1) / V
-        dG2 = (x2[None, :] * wz[:, None] / den).sum(axis=1) / V
-    else:
-        c = U_wd @ u  # u* . (H + i w zeta)^-1 Xi
-        dG1 = -wz * c.imag / V
-        dG2 = wz * c.real / V
-    G1 = G0 + dG1
-    G2 = dG2 + omega_w * solvent_viscosity
-    # relative errors: the static part, the solver's (on u* . U, module docstring) and u*'s own
-    rel_u = float(np.linalg.norm(du) / max(np.linalg.norm(u), np.finfo(float).tiny))
-    sol_err = info.extra.get("error_w", np.full(omega_w.size, info.error_estimate))
-    sol_err = np.broadcast_to(np.asarray(sol_err, float), omega_w.shape)
-    # absolute error bounds of G' and G'', relative to |G*| (the contract: rtol of |G*| itself)
-    a1 = g0_err_abs + (sol_err + rel_u) * np.abs(dG1)
-    a2 = (sol_err + rel_u) * np.abs(dG2)
-    if np.linalg.norm(xi) == 0:
-        a1, a2 = np.full(omega_w.size, 10 * eps * abs(G0 or aff.G_A)), np.zeros(omega_w.size)
-    mag = np.hypot(G1, G2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        error_w = np.where(mag > 0, np.maximum(a1, a2) / mag, np.inf)
-    info = replace(info, extra={**info.extra, "protocol": PROTOCOL, "G_static_error": g0_err_abs,
-                                "pseudo_inverse_correction": rel_u,
-                                "static_factorization": st.backend})
-    spectra = BulkSpectra(
-        omega_w=omega_w, G_storage_w=G1, G_loss_w=G2, G_aff=aff.G_A, G_static=G0,
-        G_static_naive=st.G_naive,
-        nonaffinity_bulk_w=nonaffinity_bulk(net, U_wd), error_w=error_w, drag=drag,
-        solvent_viscosity=float(solvent_viscosity), info=info, affine=aff, dimension=net.dimension,
-        U_wd=U_wd if keep_displacements else None, timings=timings)
-    if name != "modal" and error_w.max() > rtol:
-        import warnings
-
-        warnings.warn(f"affine-solvent: estimated error {error_w.max():.1e} is above rtol {rtol:g}",
-                      RuntimeWarning, stacklevel=2)
-    return spectra, problem
-
-
-__all__ = ["AffineResponse", "BulkSpectra", "PROTOCOL", "affine_response", "check_periodic",
-           "compute_bulk_spectra", "nonaffinity_bulk", "relaxed_energy", "sheared", "static_modulus",
-           "StaticModulus", "check_solvent_viscosity", "check_spans", "sweep"]
+__all__ = ["AffineResponse", "PROTOCOL", "affine_response", "check_periodic", "nonaffinity_bulk",
+           "relaxed_energy", "sheared", "static_modulus", "StaticModulus", "check_solvent_viscosity",
+           "check_spans"]

@@ -452,3 +452,48 @@ def _check_boundaries(pruned: Network, n_in: int) -> None:
         raise NetworkError(
             f"the rigid part of the network ({pruned.n_nodes} of {n_in} nodes) lost its "
             f"{'top' if pruned.top_n.size == 0 else 'bottom'} boundary: nothing rigid spans the box")
+
+
+def periodic_rigid_part(net: Network, *, floppy_tol: float | None = None) -> tuple[Network, dict]:
+    """The rigid part of a fully periodic gel: :func:`rigid_part`'s rounds
+    (remove every node that moves in a floppy mode other than the translations, keep the largest
+    component), with "still winds around the cell in y" in place of "keeps its top and bottom".
+
+    Returns the network and ``{"n_nodes_in", "removed", "floppy"}`` (nodes removed and floppy
+    modes counted per round; the last count is 2, the translations). NetworkError when the
+    rigid part no longer winds in y.
+    """
+    from ..model.generators.peptide_mapping import winds_in_y
+
+    n_in, removed, floppy = net.n_nodes, [], []
+    current = net
+    for _ in range(MAX_ITERATIONS):
+        F_da, _ = floppy_subspace(assemble_hessian(current), floppy_tol=floppy_tol)
+        T_dk = trivial_modes(current)
+        floppy.append(int(F_da.shape[1]))
+        if F_da.shape[1] <= T_dk.shape[1]:
+            break
+        moving = relative_motion(current, F_da, T_dk, DEFAULT_MOTION_TOL) > DEFAULT_MOTION_TOL
+        if not moving.any():
+            break
+        if moving.all():
+            raise NetworkError("every node moves in a floppy mode: the periodic gel has no rigid part")
+        pruned = current.subnetwork(~moving).largest_component()
+        removed.append(current.n_nodes - pruned.n_nodes)
+        if not winds_in_y(pruned):
+            raise NetworkError(f"the rigid part of the periodic gel ({pruned.n_nodes} of {n_in} nodes) "
+                               "no longer winds around the cell in y: nothing rigid percolates")
+        current = pruned
+    else:
+        raise NetworkError(f"the rigid part did not converge in {MAX_ITERATIONS} rounds")
+    report = {"n_nodes_in": n_in, "removed": removed, "floppy": floppy}
+    if current is not net:
+        from dataclasses import replace
+
+        meta = {**current.meta, "rigid_part": report}
+        kept = current.atom_id_n - net.atom_id_n[0]  # subnetwork keeps the atom IDs
+        for key in ("site_n", "orient_n"):  # per-node lattice data follow the nodes kept
+            if key in meta and len(meta[key]) == n_in:
+                meta[key] = np.asarray(meta[key])[kept]
+        current = replace(current, meta=meta)
+    return current, report

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from ..util.version import __version__
 from ..outputs.tables import ExperimentalUnits, format_csv
 from ..util.atomic import atomic_write_text
 

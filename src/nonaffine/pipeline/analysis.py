@@ -18,7 +18,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..api import Modes, Spectra, check_frequencies, check_positive
+from ..observables.results import Modes, Spectra
+from ..util.checks import check_frequencies, check_positive
 from ..physics.drive import affine_modulus, shear_drive
 from ..errors import InputError
 from ..physics.hessian import assemble_hessian
@@ -165,7 +166,7 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     f0, balance : the boundary drive (:func:`drive.shear_drive`; f0 None: 1).
     protocol : "boundary" (the paper's boundary drive) or "affine-solvent" (a fully periodic
         network in an affinely flowing solvent, :mod:`nonaffine.physics.bulk`: the spectra are then a
-        :class:`bulk.BulkSpectra`; the boundary-drive arguments f0, balance, per_node, a
+        :class:`~nonaffine.observables.results.BulkSpectra`; the boundary-drive arguments f0, balance, per_node, a
         non-scalar friction and the network picture are refused).
     solvent_viscosity : eta_s of the affine-solvent protocol (adds i w eta_s to G*; 0: off);
         refused under the boundary drive (its solvent is at rest).
@@ -229,10 +230,12 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     spectra = U_picture = None
     if needs.spectra and bulk_:
         _say(report, f"affine-solvent response at {omega_w.size} frequencies by the {route.solver} solver")
-        spectra, problem = bulk.sweep(net, H, aff, omega_w, solver=route.solver, drag=drag,
-                                      solvent_viscosity=solvent_viscosity, rtol=rtol, floppy_tol=floppy_tol,
-                                      bending_scale=bending_scale, basis=basis,
-                                      keep_displacements=keep_displacements, progress=progress)
+        from .bulk_sweep import sweep
+
+        spectra, problem = sweep(net, H, aff, omega_w, solver=route.solver, drag=drag,
+                                 solvent_viscosity=solvent_viscosity, rtol=rtol, floppy_tol=floppy_tol,
+                                 bending_scale=bending_scale, basis=basis,
+                                 keep_displacements=keep_displacements, progress=progress)
         spectra = replace(spectra, timings={"hessian": t_hessian, **spectra.timings})
         _say(report, f"{spectra.info.solver} solver: achieved error estimate {spectra.error_w.max():.2e} of "
                      f"|G*| (requested rtol {rtol:g})")

@@ -360,7 +360,7 @@ def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers
     (the resumable store), ``scene.toml`` and the aggregates are an output set, committed whole
     at the end (:class:`nonaffine.outputs.outputset.OutputSet`).
     """
-    from .. import __version__
+    from ..util.version import __version__
     from ..outputs.outputset import OutputSet
     from .run import scene_inputs
 
@@ -467,9 +467,3 @@ def _run_dask(scene, todo, store, scheduler, workers, say):
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-if __name__ == "__main__":  # ``python -m nonaffine.pipeline.ensemble ...`` = ``nonaffine ensemble ...`` (the CLI
-    from ..cli import main  # is imported only here: importing this module does not import it)
-
-    sys.exit(main(["ensemble", *sys.argv[1:]]))

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..observables import moduli as obs
 from .analysis import analyse_scene
-from ..api import Modes, Spectra
+from ..observables.results import Modes, Spectra
 from ..model.generators import diluted_triangular
 from ..errors import InputError, NetworkError, SceneError
 from ..model.network import Network
@@ -134,7 +134,7 @@ def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> 
     import hashlib
     import sys
 
-    from .. import __version__
+    from ..util.version import __version__
     from ..outputs.outputset import OutputSet
 
     out_dir = Path(out_dir)

@@ -112,6 +112,7 @@ from typing import get_type_hints
 
 import numpy as np
 
+from ..outputs.tables import UnitSpec
 from ..errors import SceneError
 from ..model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
 from ..util.limits import (
@@ -229,14 +230,6 @@ class OutputSpec:
     network_omega: float = -1.0  # negative: the lowest swept frequency
     per_node: bool = False
     relaxation_bins: int = 40
-
-
-@dataclass(frozen=True)
-class UnitSpec:
-    experimental: bool = False
-    young_modulus: float = 1e9
-    bead_radius: float = 1e-8
-    viscosity: float = 1e-3
 
 
 @dataclass(frozen=True)

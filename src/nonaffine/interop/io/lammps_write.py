@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ... import __version__
+from ...util.version import __version__
 from ...model.network import Network
 from .lammps_coeffs import _g
 

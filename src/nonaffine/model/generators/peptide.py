@@ -20,7 +20,8 @@ Energy in kT, per occupied nearest-neighbour pair:
 The module is split by concern; everything public is importable from here:
 
 - :mod:`.peptide` (this module): the driver, :func:`run_peptide_mc` (kernel selection) and
-  :func:`generate_peptide` (run, map, write);
+  :func:`map_snapshot` (the mapping by name); run, map and write is
+  :func:`nonaffine.pipeline.generate.generate_peptide`;
 - :mod:`.peptide_lattice`: constants and argument checks; :mod:`.peptide_snapshot`:
   :class:`LatticeSnapshot` and its ``.npz`` persistence; :mod:`.peptide_mapping`:
   :func:`lattice_contacts`, :func:`snapshot_to_network`; :mod:`.peptide_stats`:
@@ -51,7 +52,7 @@ from .peptide_snapshot import LatticeSnapshot
 from .peptide_stats import StructureStats, structure_stats  # noqa: F401
 
 __all__ = ["DEFAULT_KERNEL", "KERNELS", "MAPPINGS", "LatticeSnapshot", "map_snapshot", "StructureStats",
-           "generate_peptide", "largest_block", "lattice_contacts", "n_peptides_for", "run_peptide_mc",
+           "largest_block", "lattice_contacts", "n_peptides_for", "run_peptide_mc",
            "snapshot_paths", "snapshot_to_network", "structure_stats"]
 
 CHUNK_MOVES = 1 << 22  # moves per compiled call: keeps the progress bar alive
@@ -202,59 +203,3 @@ def snapshot_paths(out, times) -> list[Path]:
     if len(times) == 1:
         return [out]
     return [out.with_name(f"{out.stem}_t{t}{out.suffix}") for t in times]
-
-
-def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=None,
-                     seed: int = 0, out="peptide.data", *, psi_h: float = 1.0, E_f: float = 1.0,
-                     prune: bool = False, rigid: bool = False, progress: bool = False,
-                     kernel: str = DEFAULT_KERNEL, mapping: str = "contact", fibre=None,
-                     periodic: bool = False) -> list[Path]:
-    """Run the model, map each snapshot to a network, write one LAMMPS data file per snapshot.
-
-    The snapshot times are ``snapshots`` (each at most ``mcs``) together with ``mcs``. Nothing
-    is written unless every snapshot has a spanning cluster. ``mapping``, ``E_f``, ``prune`` and
-    ``fibre`` (a dict of the fibre mapping's parameters: crosslink, crosslink_bending, bundle,
-    dangling) are passed to :func:`map_snapshot`; ``rigid`` then keeps only the rigid part of
-    each network (:func:`nonaffine.physics.rigidity.rigid_part`: no floppy mode but the two translations).
-    ``periodic``: the gel without the cut across y (:func:`snapshot_to_network`, contact mapping
-    only), for the affine-solvent protocol; ``rigid`` then keeps the rigid part that still winds
-    around the cell in y (:func:`peptide_mapping.periodic_rigid_part`).
-
-    Returns
-    -------
-    list of Path, the files written, in time order.
-    """
-    from ...interop.io.lammps_data import write_lammps_data
-
-    if mapping not in MAPPINGS:
-        raise InputError(f"mapping must be one of {', '.join(MAPPINGS)}, got {mapping!r}")
-    fibre = dict(fibre or {})
-    unknown = set(fibre) - {"crosslink", "crosslink_bending", "bundle", "dangling"}
-    if unknown:
-        raise InputError(f"unknown fibre mapping parameters: {', '.join(sorted(unknown))}")
-    mcs = _check_int("mcs", mcs)
-    extra = [] if snapshots is None else [_check_int("snapshot time", t) for t in snapshots]
-    late = [t for t in extra if t > mcs]
-    if late:
-        raise InputError(f"snapshot times {late} are after the end of the run (mcs={mcs})")
-    times = sorted(set(extra) | {mcs})
-    snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress,
-                           kernel=kernel)
-    if periodic and mapping != "contact":
-        raise InputError("periodic applies to the contact mapping only (a periodic fibre mapping "
-                         "is not implemented)")
-    nets = [snapshot_to_network(s, E_f=E_f, prune=prune, periodic=True) for s in snaps] if periodic else \
-        [map_snapshot(s, mapping, E_f=E_f, prune=prune, **fibre) for s in snaps]
-    if rigid and periodic:
-        from .peptide_mapping import periodic_rigid_part
-
-        nets = [periodic_rigid_part(net)[0] for net in nets]
-    elif rigid:
-        from ...physics.rigidity import rigid_part
-
-        nets = [rigid_part(net)[0] for net in nets]
-    paths = snapshot_paths(out, times)
-    for net, path in zip(nets, paths):
-        write_lammps_data(net, path)
-    return paths
-

@@ -41,7 +41,9 @@ import numpy as np
 
 from ...errors import InputError, NetworkError
 from ..network import Network
-from .peptide import AXIAL_D2, OFFSETS_K2, SQRT3_2, LatticeSnapshot, lattice_contacts
+from .peptide_lattice import AXIAL_D2, OFFSETS_K2, SQRT3_2
+from .peptide_mapping import lattice_contacts
+from .peptide_snapshot import LatticeSnapshot
 
 CROSSLINKS = ("hinged", "welded", "elastic")
 BUNDLE_LAWS = {"coupled": 3, "decoupled": 1}  # exponent of n in the bending rigidity

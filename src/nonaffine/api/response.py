@@ -8,11 +8,11 @@ The command line and the workflows call these functions; nothing here parses fil
 from __future__ import annotations
 
 
-from .observables.results import BulkSpectra, Modes, Spectra  # noqa: F401  (public result types)
-from .util.checks import check_frequencies, check_positive  # noqa: F401
-from .model.network import Network
-from .solvers import modal, partial
-from .solvers.policy import Needs
+from ..observables.results import BulkSpectra, Modes, Spectra  # noqa: F401  (public result types)
+from ..util.checks import check_frequencies, check_positive  # noqa: F401
+from ..model.network import Network
+from ..solvers import modal, partial
+from ..solvers.policy import Needs
 
 
 def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
@@ -21,7 +21,7 @@ def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
     """All modes of the network by dense eigen-decomposition (eigenvalues only if not ``vectors``).
 
     A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="all")``)."""
-    from .pipeline.analysis import analyse
+    from ..pipeline.analysis import analyse
 
     a = analyse(net, needs=Needs(spectra=False, modes="all", vectors=vectors), drag=drag,
                 floppy_tol=floppy_tol, hessian=hessian, basis=basis, protocol=protocol)
@@ -36,7 +36,7 @@ def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: f
     is then the distribution of these modes only; the full one is
     :func:`solvers.spectral_density.relaxation_time_density`. A thin wrapper of
     :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="slowest", slowest=k)``)."""
-    from .pipeline.analysis import analyse
+    from ..pipeline.analysis import analyse
 
     a = analyse(net, needs=Needs(spectra=False, modes="slowest", vectors=True, slowest=int(k)), drag=drag,
                 floppy_tol=floppy_tol, hessian=hessian, progress=progress, protocol=protocol)
@@ -60,7 +60,7 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
     that also wants modes does not decompose twice). A thin wrapper of
     :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=True)``).
     """
-    from .pipeline.analysis import analyse
+    from ..pipeline.analysis import analyse
 
     a = analyse(net, omega_w, needs=Needs(spectra=True), rtol=rtol, solver=solver, drag=drag, f0=f0,
                 balance=balance, floppy_tol=floppy_tol, hessian=hessian, basis=basis,
@@ -93,7 +93,7 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
 
     Returns the spectra and, for the modal route, the eigen-decomposition.
     """
-    from .pipeline.analysis import analyse
+    from ..pipeline.analysis import analyse
 
     a = analyse(net, omega_w, needs=Needs(spectra=True), protocol="affine-solvent", solvent_viscosity=solvent_viscosity,
                 drag=drag, solver=solver, rtol=rtol, floppy_tol=floppy_tol, bending_scale=bending_scale,

@@ -8,7 +8,11 @@ unexpected library error. Messages and
 warnings (the library's ``warnings.warn`` included) go through the ``nonaffine`` logger, with one
 handler installed by :func:`main`; each problem is warned about once; ``-q`` leaves errors only,
 ``-v`` adds debug lines. ``--blas-threads N`` sets the BLAS threads of every stage
-(:func:`nonaffine.util.threads.set_blas_threads`).
+(:func:`nonaffine.api.tools.set_blas_threads`).
+
+The command line imports only the public API (:mod:`nonaffine.api` and its modules, such as
+:mod:`nonaffine.api.tools` and :mod:`nonaffine.api.lammps`), :mod:`nonaffine.errors` and its own
+modules (tests/test_layers.py): no physics and no choice of route here.
 
 Layout: one module per command group, each with ``register(subparsers)``:
 
@@ -25,7 +29,7 @@ Adding a command is a one-file change: in the module of its group (or a new modu
 command line and the function ``cmd_x(args) -> int`` that runs it; that gives it ``-q``, ``-v``,
 ``--blas-threads``, the defaults in its help and the example in the epilog. Options take their
 ``type`` from :mod:`.numbers`; output paths named ``--out``, ``--distribution`` or ``-o`` are
-checked before any work (:func:`nonaffine.outputs.outputset.check_cli_paths`). A test
+checked before any work (:func:`check_cli_paths`). A test
 (tests/test_cli_package.py) checks every registered command for defaults and an example.
 """
 
@@ -36,7 +40,7 @@ import importlib
 import logging
 import sys
 
-from ..util.version import __version__
+from ..api.tools import __version__
 from ..errors import InputError, LammpsError, NonaffineError, SolverError, missing_extra
 from .common import Parser, global_options, log, logging_to_stderr, set_level
 
@@ -59,17 +63,24 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def check_cli_paths(args) -> None:
+    """The output paths of a parsed command line (every command that writes), before any work."""
+    from ..api.tools import check_output_paths
+
+    inputs = [getattr(args, k, None) for k in ("network", "coeffs", "hessian", "scene")]
+    outputs = [getattr(args, k, None) for k in ("out", "distribution")]
+    check_output_paths(inputs=inputs, outputs=outputs, dirs=[getattr(args, "output", None)])
+
+
 def main(argv=None) -> int:
     """Run one command line (``argv``: the words after ``nonaffine``); return the exit status."""
-    from ..util.threads import set_blas_threads
+    from ..api.tools import set_blas_threads
 
     threads = None
     with logging_to_stderr():
         try:
             args = build_parser().parse_args(argv)
             set_level(args)
-            from ..outputs.outputset import check_cli_paths
-
             check_cli_paths(args)  # every output path, before any work
             threads = getattr(args, "blas_threads", None)
             if threads is not None:

@@ -122,13 +122,9 @@ def protocol_refusals(args) -> None:
 
 def coefficients_from_args(args):
     """The Coefficients the options name, or None (then the data file's own are used)."""
-    from ..interop.io.lammps_data import parse_coeff_options, read_coefficients
+    from ..api.tools import read_coefficients
 
-    if args.coeffs:
-        return read_coefficients(args.coeffs)
-    if args.bond_coeff or args.angle_coeff:
-        return parse_coeff_options(args.bond_coeff, args.angle_coeff)
-    return None
+    return read_coefficients(args.coeffs, bond_coeff=args.bond_coeff, angle_coeff=args.angle_coeff)
 
 
 # ------------------------------------------------------------------------------------ logging

@@ -65,7 +65,9 @@ def register(sub) -> None:
 
 
 def _register_peptide(gsub) -> None:
-    from ..model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS, MIN_SIZE  # (no numba needed)
+    from ..api.tools import peptide_choices  # (no numba needed)
+
+    KERNELS, DEFAULT_KERNEL, MIN_SIZE = peptide_choices()
 
     p = add_command(
         gsub, "peptide", help="peptide gel network from the self-assembly lattice Monte Carlo",
@@ -114,41 +116,37 @@ def _register_peptide(gsub) -> None:
 
 # ---------------------------------------------------------------------------------- commands
 def cmd_generate_triangular(args) -> int:
-    from ..model.generators import diluted_triangular
-    from ..interop.io.lammps_data import write_lammps_data
-    from ..util.limits import lattice_bytes, memory_problem
+    from ..api.tools import generate_triangular, lattice_memory_problem, write_network_file
 
-    problem = memory_problem(lattice_bytes(args.nx * args.ny), f"a {args.nx} x {args.ny} lattice")
+    problem = lattice_memory_problem(args.nx * args.ny, f"a {args.nx} x {args.ny} lattice")
     if problem:
         raise InputError(f"--nx {args.nx} --ny {args.ny}: {problem}")
     if args.periodic and args.intact_boundary:
         raise InputError("--intact-boundary means nothing for a --periodic lattice (it has no boundary rows)")
-    net = diluted_triangular(args.nx, args.ny, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
-                             cut_fibres=args.cut_fibres, prune=args.prune,
-                             intact_boundary=args.intact_boundary, periodic=args.periodic)
-    write_lammps_data(net, args.out)
+    net = generate_triangular(args.nx, args.ny, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
+                              cut_fibres=args.cut_fibres, prune=args.prune,
+                              intact_boundary=args.intact_boundary, periodic=args.periodic)
+    write_network_file(net, args.out)
     say(f"{args.out}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
 
 
 def cmd_generate_fcc(args) -> int:
-    from ..model.generators.fcc import diluted_fcc
-    from ..interop.io.lammps_data import write_lammps_data
+    from ..api.tools import generate_fcc, write_network_file
 
-    net = diluted_fcc(args.nx, args.ny, args.nz, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
-                      prune=args.prune, intact_boundary=args.intact_boundary)
-    write_lammps_data(net, args.out)
+    net = generate_fcc(args.nx, args.ny, args.nz, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
+                       prune=args.prune, intact_boundary=args.intact_boundary)
+    write_network_file(net, args.out)
     say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
 
 
 def cmd_generate_mikado3d(args) -> int:
-    from ..model.generators.mikado3d import mikado3d
-    from ..interop.io.lammps_data import write_lammps_data
+    from ..api.tools import generate_mikado3d, write_network_file
 
-    net = mikado3d(args.box, args.length, args.density, mu=args.mu, kappa=args.kappa, seed=args.seed,
-                   capture=args.capture, prune=args.prune)
-    write_lammps_data(net, args.out)
+    net = generate_mikado3d(args.box, args.length, args.density, mu=args.mu, kappa=args.kappa, seed=args.seed,
+                            capture=args.capture, prune=args.prune)
+    write_network_file(net, args.out)
     say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.meta['n_rods']} rods, "
         f"{net.meta['crosslinks_per_rod']:.3g} crosslinks per rod")
     return 0
@@ -156,21 +154,20 @@ def cmd_generate_mikado3d(args) -> int:
 
 def cmd_generate_peptide(args) -> int:
     """Run the peptide model and write one data file per snapshot; print the files' names."""
-    from ..pipeline.generate import generate_peptide
-    from ..util.limits import lattice_bytes, memory_problem
+    from ..api.tools import generate_peptide_files, lattice_memory_problem
 
     out = Path(args.out)
     if out.suffix == "":
         raise InputError(f"option --out must name a file such as pep.data, got {args.out!r}")
     size = args.size
-    problem = memory_problem(lattice_bytes(size * size * args.coverage), f"a gel of {size} x {size} sites")
+    problem = lattice_memory_problem(size * size * args.coverage, f"a gel of {size} x {size} sites")
     if problem:
         raise InputError(f"--size {size}: {problem}")
     fibre = _fibre_options(args)
-    paths = generate_peptide(size, args.coverage, args.xi, args.mcs, args.snapshots, args.seed, out,
-                             psi_h=args.psi_h, E_f=args.young, prune=args.prune_dangling, rigid=args.rigid,
-                             progress=not args.no_progress and progress_enabled(args), kernel=args.kernel,
-                             mapping=args.mapping, fibre=fibre, periodic=args.periodic)
+    paths = generate_peptide_files(size, args.coverage, args.xi, args.mcs, args.snapshots, args.seed, out,
+                                   psi_h=args.psi_h, E_f=args.young, prune=args.prune_dangling, rigid=args.rigid,
+                                   progress=not args.no_progress and progress_enabled(args), kernel=args.kernel,
+                                   mapping=args.mapping, fibre=fibre, periodic=args.periodic)
     for p in paths:
         print(p)  # the command's result: the files written, one per line on stdout
     return 0

@@ -22,7 +22,7 @@ from .numbers import count, finite, integer, positive
 
 def register(subparsers) -> None:
     """Register ``relax``, ``hessian``, ``crossval`` and ``renumber``."""
-    from ..interop.routes import ROUTES
+    from ..api.lammps import HESSIAN_ROUTES as ROUTES
 
     r = add_command(subparsers, "relax", help="minimise a network with LAMMPS -> relaxed data file",
                     func=cmd_relax, example="nonaffine relax net.data --out relaxed.data --np 2")
@@ -81,32 +81,12 @@ def register(subparsers) -> None:
 def _load(args):
     """(network, data file for LAMMPS): LAMMPS reads the user's file itself unless the
     coefficients come from options (then a data file is written from the network)."""
-    from ..interop.io.lammps_data import read_lammps_data
+    from ..api.tools import read_network_file
 
     coeffs = coefficients_from_args(args)
-    net = read_lammps_data(args.network, coeffs=coeffs,
-                           boundary_tol=getattr(args, "boundary_tol", None),
-                           dimension=getattr(args, "dimension", None))
+    net = read_network_file(args.network, coeffs=coeffs, boundary_tol=getattr(args, "boundary_tol", None),
+                            dimension=getattr(args, "dimension", None))
     return net, (Path(args.network) if coeffs is None else None)
-
-
-def _coeff_include(args, tmp: Path) -> Path | None:
-    """A LAMMPS include file for the coefficient options (LAMMPS reads the data file itself)."""
-    if args.coeffs:
-        p = Path(args.coeffs)
-        if not p.is_file():
-            raise InputError(f"{p}: no such coefficients file")
-        return p.resolve()
-    if not (args.bond_coeff or args.angle_coeff):
-        return None
-    from ..interop.io.lammps_data import format_coefficients, parse_coeff_options
-
-    text = format_coefficients(parse_coeff_options(args.bond_coeff, args.angle_coeff))
-    # coefficient lines only: re-issuing angle_style would drop the file's angle coefficients
-    lines = [ln for ln in text.splitlines() if ln.split()[:1] in (["bond_coeff"], ["angle_coeff"])]
-    p = tmp / "coeffs.lmp"
-    p.write_text("\n".join(lines) + "\n")
-    return p
 
 
 def _say(text: str, rank: int = 0) -> None:
@@ -114,80 +94,27 @@ def _say(text: str, rank: int = 0) -> None:
         print(text, flush=True)
 
 
-def _check_out(path) -> Path:
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{p}: is a folder, not an output file")
-    if not p.parent.exists():
-        raise InputError(f"{p.parent}: no such folder for the output")
-    return p
-
-
 # ------------------------------------------------------------------------------- relax
 def cmd_relax(args) -> int:
-    """Minimise ``args.network`` with LAMMPS; write ``args.out``; report energy and force norm.
+    """Minimise ``args.network`` with LAMMPS; write ``args.out``; report energy and force norm
+    (:func:`nonaffine.api.lammps.relax_data_file`: ``--writer nonaffine``, the default, keeps
+    full-precision coefficients; ``--writer lammps`` LAMMPS's own file)."""
+    from ..api.lammps import relax_data_file
 
-    The relaxed file is written by nonaffine's writer (``--writer nonaffine``, the default) from
-    the network as read plus LAMMPS's relaxed positions: LAMMPS's ``write_data`` prints bond
-    and angle coefficients with ``%g`` (6 significant digits), so a network with disordered
-    rest lengths would no longer be force-free after a round trip. ``--writer lammps`` keeps
-    LAMMPS's own file.
-    """
-    from ..interop.io.lammps_data import read_lammps_data, write_lammps_data
-    from ..interop.lammps.session import LammpsSession, box_holding_nodes
-
-    out = _check_out(args.out)
-    data = Path(args.network)
-    if not data.is_file():
-        raise InputError(f"{data}: no such data file")
-    net = None
-    if args.writer == "nonaffine":
-        net, _ = _load(args)
-    dim = net.dimension if net is not None else (getattr(args, "dimension", None) or 2)
-    from ..outputs.outputset import work_dir
-
-    with work_dir(out, "relax") as tmp:  # beside the output; a killed run's is removed next time
-        coeffs = _coeff_include(args, Path(tmp))
-        lammps_out = Path(tmp) / "relaxed.data"
-        rank = 0
-        if args.nprocs > 1:
-            from ..interop.lammps.deck import run_deck
-            from ..interop.lammps.paths import deck_path
-
-            v = {"data": data.resolve(), "out": lammps_out.resolve(), "etol": args.etol,
-                 "ftol": args.ftol, "maxiter": args.maxiter, "maxeval": args.maxeval, "dim": dim}
-            if coeffs is not None:
-                v["coeffs"] = coeffs
-            res = run_deck(deck_path("minimize.lmp"), v, nprocs=args.nprocs)
-            line = (res.printed("nonaffine: relaxed") or ["nonaffine: (no report)"])[-1]
-            report = (f"{line.removeprefix('nonaffine: ')} ({args.nprocs} MPI ranks, "
-                      f"{res.seconds:.2f} s)")
-            r_nc = read_lammps_data(lammps_out).r_nc if net is not None else None
-        else:
-            with LammpsSession(data, coeffs=coeffs, dimension=dim) as s:
-                e0 = s.energy()
-                m = s.minimize(etol=args.etol, ftol=args.ftol, maxiter=args.maxiter,
-                               maxeval=args.maxeval)
-                if net is None:
-                    s.write_data(lammps_out)
-                rank, r_nc = s.rank, m.r_nc
-            report = (f"relaxed energy {m.energy:.10g} (from {e0:.10g}), force norm "
-                      f"{m.fnorm:.3e}, max force {m.fmax:.3e}, {m.iterations} iterations")
-        if rank == 0:
-            if net is not None:
-                write_lammps_data(box_holding_nodes(net.with_positions(r_nc)), out)
-            else:
-                os.replace(lammps_out, out)
-        _say(f"{out}: {report}", rank)
+    res = relax_data_file(args.network, args.out, coeffs_file=args.coeffs, bond_coeff=args.bond_coeff,
+                          angle_coeff=args.angle_coeff, dimension=getattr(args, "dimension", None),
+                          etol=args.etol, ftol=args.ftol, maxiter=args.maxiter, maxeval=args.maxeval,
+                          nprocs=args.nprocs, writer=args.writer)
+    _say(f"{res.path}: {res.report}", res.rank)
     return 0
 
 
 # ------------------------------------------------------------------------------- hessian
 def _relaunch_mpi(args, argv_tail: list[str]) -> int:
     """Run ``nonaffine <argv_tail>`` under ``mpiexec -n args.nprocs`` and pass on its report."""
-    from ..interop.lammps.library import find_executable
+    from ..api.lammps import mpiexec_path
 
-    cmd = [find_executable("mpiexec"), "-n", str(args.nprocs), sys.executable, "-m",
+    cmd = [mpiexec_path(), "-n", str(args.nprocs), sys.executable, "-m",
            "nonaffine.cli", *argv_tail]
     env = dict(os.environ, NONAFFINE_MPI_CHILD="1")
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL)
@@ -221,9 +148,9 @@ def _hessian_argv(args) -> list[str]:
 
 def cmd_hessian(args) -> int:
     """Compute the Hessian by ``args.source`` and save it as ``.npz``."""
-    from ..interop.routes import hessian_from_route, save_npz_atomic
+    from ..api.lammps import check_out_file, hessian_by_route, save_hessian
 
-    out = _check_out(args.out)
+    out = check_out_file(args.out)
     if args.nprocs > 1 and args.source in ("ase", "phonopy", "analytic"):
         raise InputError(f"--np: the {args.source} route runs on one process")
     if args.nprocs > 1 and args.source == "lammps-colored" and not os.environ.get(
@@ -234,10 +161,10 @@ def cmd_hessian(args) -> int:
     net, data = _load(args)
     nprocs = args.nprocs if args.source == "lammps" else 1
     with spinner(f"Hessian by the {args.source} route", progress_enabled(args) and args.source != "analytic"):
-        H, info = hessian_from_route(net, args.source, data=data, nprocs=nprocs, delta=args.delta,
-                                     max_nodes=args.max_nodes)
+        H, info = hessian_by_route(net, args.source, data=data, nprocs=nprocs, delta=args.delta,
+                                   max_nodes=args.max_nodes)
     if info.rank == 0:
-        save_npz_atomic(out, H)
+        save_hessian(out, H)
     extra = ""
     if info.n_force_calls is not None:
         extra = f", {info.n_force_calls} force evaluations"
@@ -255,7 +182,7 @@ def cmd_hessian(args) -> int:
 def cmd_crossval(args) -> int:
     """Print the cross-validation table; exit 1 if any route exceeds its tolerance or fails,
     or if no route was compared with analytic at all (all skipped: a pass would be empty)."""
-    from ..interop.routes import ROUTES, crossval
+    from ..api.lammps import HESSIAN_ROUTES as ROUTES, crossval
 
     routes = [r.strip() for r in args.routes.split(",") if r.strip()]
     bad = [r for r in routes if r not in ROUTES]
@@ -263,12 +190,9 @@ def cmd_crossval(args) -> int:
         raise InputError(f"--routes: unknown route(s) {', '.join(bad) or '(none)'} "
                          f"(choose from {', '.join(ROUTES)})")
     net, data = _load(args)
-    limits = None
-    if args.max_nodes is not None:
-        limits = {r: (args.max_nodes or None) for r in ("lammps", "ase", "phonopy")}
     with spinner(f"Hessian routes {', '.join(routes)}", progress_enabled(args)):
-        cv = crossval(net, routes=tuple(routes), data=data, nprocs=args.nprocs, delta=args.delta,
-                      max_nodes=limits)
+        cv = crossval(net, routes=routes, data=data, nprocs=args.nprocs, delta=args.delta,
+                      max_nodes=args.max_nodes)
     _say(f"{args.network}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} "
          f"triplets; Hessian routes against analytic (relative max-norm error)", cv.rank)
     _say(cv.format(), cv.rank)
@@ -289,17 +213,10 @@ def cmd_renumber(args) -> int:
     """Write the data file with atom IDs 1..N (the k-th smallest ID becomes k), nothing else
     changed: LAMMPS ``dynamical_matrix`` run on the result (``inputs/dynmat.lmp``) gives a
     matrix that ``spectra OUT --hessian`` reads for the same atoms, in the same order."""
-    from ..util.atomic import atomic_path
-    from ..interop.io.lammps_data import read_lammps_data
-    from ..interop.lammps.renumber import renumber_data_file
+    from ..api.lammps import renumber
 
-    out = _check_out(args.out)
-    src = Path(args.network)
-    net = read_lammps_data(src)  # a file that does not read is refused before anything is written
-    if out.exists() and out.resolve() == src.resolve():
-        raise InputError(f"{out}: is the input file; choose another name for the output")
-    with atomic_path(out) as tmp:
-        renumber_data_file(src, tmp, net.atom_id_n)
+    out = Path(args.out)
+    net = renumber(args.network, out)  # refused before anything is written if it does not read
     ids = net.atom_id_n
     _say(f"{out}: {net.n_nodes} atoms, IDs {ids.min()}..{ids.max()} renumbered 1..{net.n_nodes}")
     return 0
@@ -309,8 +226,8 @@ def cmd_static_shear(args) -> int:
     """Shear the periodic box in LAMMPS (inputs/static_shear.lmp: change_box xy, minimize, the
     xy virial stress at +-strain) and print its modulus beside G(0) of the affine-solvent
     protocol (docs/bulk.md)."""
-    from ..interop.lammps.static_shear import static_shear
+    from ..api.lammps import static_shear
 
-    res = static_shear(Path(args.network), strain=args.strain, ftol=args.ftol, nprocs=args.nprocs)
+    res = static_shear(args.network, strain=args.strain, ftol=args.ftol, nprocs=args.nprocs)
     print(res.summary())
     return 0

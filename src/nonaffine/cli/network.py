@@ -19,7 +19,7 @@ from .numbers import floppy_tol_type, integer, integer_list, non_negative, posit
 
 
 def register(sub) -> None:
-    from ..solvers import SOLVERS
+    from ..api.tools import solver_names
 
     s = add_command(sub, "spectra", help="G'(w), G''(w), Gamma(w) of a network -> CSV", func=cmd_spectra,
                     example="nonaffine spectra net.data --omega-range 1e-4 10 41 --out spectra.csv")
@@ -29,7 +29,7 @@ def register(sub) -> None:
                    help="frequencies W1,W2,... (kept in this order)")
     g.add_argument("--omega-range", nargs=3, metavar=("MIN", "MAX", "N"), default=("1e-6", "1e2", "81"),
                    help="N log-spaced frequencies")
-    s.add_argument("--solver", choices=SOLVERS, default="auto",
+    s.add_argument("--solver", choices=solver_names(), default="auto",
                    help="auto picks the cheapest route that meets --rtol")
     s.add_argument("--rtol", type=rtol_type, default=1e-6,
                    help="requested relative accuracy of G' and G'' at every frequency, 0 < rtol < 1")
@@ -76,17 +76,15 @@ def _add_network_args(p):
 
 def _load_network(args):
     """The network of the data file: fully periodic (box_y, tilt) under --protocol affine-solvent."""
-    from ..interop.io.lammps_data import read_lammps_data
+    from ..api.tools import read_network_file
 
     if args.protocol == "affine-solvent":
-        from ..physics.bulk import check_spans
-
-        net = read_lammps_data(args.network, coeffs=coefficients_from_args(args), dimension=args.dimension,
-                               periodic=True)
-        check_spans(net)  # a strip file read as periodic is refused (NetworkError, exit 2)
+        # a strip file read as periodic is refused (NetworkError, exit 2)
+        net = read_network_file(args.network, coeffs=coefficients_from_args(args), dimension=args.dimension,
+                                periodic=True)
         return net.largest_component() if args.prune else net
-    net = read_lammps_data(args.network, coeffs=coefficients_from_args(args), boundary_tol=args.boundary_tol,
-                           dimension=args.dimension)
+    net = read_network_file(args.network, coeffs=coefficients_from_args(args), boundary_tol=args.boundary_tol,
+                            dimension=args.dimension)
     if (args.top is None) != (args.bottom is None):
         raise InputError("--top and --bottom go together")
     if args.top is not None:
@@ -104,22 +102,12 @@ def _omega(args) -> np.ndarray:
         raise InputError(f"--omega-range needs MIN MAX N, got {' '.join(args.omega_range)}") from None
     if not (0 < lo < hi and np.isfinite(hi) and n >= 1):
         raise InputError(f"--omega-range needs 0 < MIN < MAX (finite) and N >= 1, got {lo} {hi} {n}")
-    from ..util.limits import frequencies_bytes, memory_problem
+    from ..api.tools import frequencies_memory_problem
 
-    problem = memory_problem(frequencies_bytes(n), f"{n} frequencies")
+    problem = frequencies_memory_problem(n)
     if problem:
         raise InputError(f"--omega-range: {problem}")
     return np.logspace(np.log10(lo), np.log10(hi), n)
-
-
-def _modal_route(solver: str, n_dof: int, rtol: float) -> bool:
-    """Whether ``spectra`` will take the modal route (a dense eigen-decomposition, no bar of its own)."""
-    try:
-        from ..solvers import choose_solver
-
-        return choose_solver(solver, n_dof, rtol=rtol) == "modal"
-    except (ImportError, ValueError, InputError):  # hydro-krylov: no scalar route
-        return solver == "modal"
 
 
 # ---------------------------------------------------------------------------------- commands
@@ -147,44 +135,26 @@ def _hydro_refusals(args) -> None:
 
 
 def cmd_spectra(args) -> int:
-    from ..api import compute_spectra
-    from ..outputs.tables import ExperimentalUnits, write_spectra_csv
+    from ..api.tools import compute_spectra_general, will_decompose_densely, write_spectra_csv
 
     protocol_refusals(args)
     net = _load_network(args)
     hessian = None
     if args.hessian:
-        from ..interop.io.lammps_dynmat import load_hessian_file
+        from ..api.lammps import read_hessian_file
 
-        hessian = load_hessian_file(args.hessian, net)
+        hessian = read_hessian_file(args.hessian, net)
     omega = _omega(args)
     progress = progress_enabled(args)
     _hydro_refusals(args)
-    dense = _modal_route(args.solver, net.n_dof, args.rtol) or (args.hydrodynamics != "none" and args.solver == "pencil")
+    dense = will_decompose_densely(args.solver, net.n_dof, args.rtol, args.hydrodynamics)
     with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress and dense):
-        if args.protocol == "affine-solvent":
-            from ..pipeline.analysis import analyse
-            from ..solvers.policy import Needs
-
-            spectra = analyse(net, omega, needs=Needs(spectra=True), rtol=args.rtol, solver=args.solver,
-                              drag=args.drag, floppy_tol=args.floppy_tol, hessian=hessian,
-                              protocol="affine-solvent", solvent_viscosity=args.solvent_viscosity or 0.0,
-                              progress=progress and not dense).spectra
-        elif args.hydrodynamics == "none":
-            spectra, _ = compute_spectra(net, omega, drag=args.drag, f0=1.0 if args.f0 is None else args.f0,
-                                         balance=args.balance,
-                                         solver=args.solver, rtol=args.rtol, floppy_tol=args.floppy_tol,
-                                         hessian=hessian, per_node=args.per_node, progress=progress and not dense)
-        else:
-            from ..pipeline.analysis import analyse
-            from ..solvers.policy import Needs
-
-            spectra = analyse(net, omega, needs=Needs(spectra=True), rtol=args.rtol, solver=args.solver,
-                              drag=args.drag, hydrodynamics=args.hydrodynamics, bead_radius=args.bead_radius,
-                              f0=args.f0, balance=args.balance, floppy_tol=args.floppy_tol, hessian=hessian,
-                              per_node=args.per_node).spectra
-    units = ExperimentalUnits() if args.experimental_units else None
-    write_spectra_csv(args.out, spectra, args.network, units, rtol=args.rtol)
+        spectra = compute_spectra_general(
+            net, omega, protocol=args.protocol, hydrodynamics=args.hydrodynamics, bead_radius=args.bead_radius,
+            drag=args.drag, f0=args.f0, balance=args.balance, solver=args.solver, rtol=args.rtol,
+            floppy_tol=args.floppy_tol, hessian=hessian, per_node=args.per_node,
+            solvent_viscosity=args.solvent_viscosity or 0.0, progress=progress and not dense)
+    write_spectra_csv(args.out, spectra, args.network, experimental_units=args.experimental_units, rtol=args.rtol)
     i = spectra.info
     floppy = (f"drive share on floppy modes {i.floppy_force_fraction:.1e}" if i.solver == "krylov"
               else f"{i.n_floppy} floppy modes (drive share {i.floppy_force_fraction:.1e})")
@@ -199,8 +169,7 @@ def cmd_spectra(args) -> int:
 
 
 def cmd_modes(args) -> int:
-    from ..api import compute_modes
-    from ..outputs.tables import write_distribution_csv, write_modes_csv
+    from ..api.tools import compute_modes_general, write_distribution_csv, write_modes_csv
 
     protocol_refusals(args)
     _hydro_refusals(args)
@@ -209,16 +178,9 @@ def cmd_modes(args) -> int:
         modes, what = _slowest(args, net)
     else:
         with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress_enabled(args)):
-            if args.hydrodynamics == "none":
-                modes = compute_modes(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol,
-                                      protocol=args.protocol)
-            else:
-                from ..pipeline.analysis import analyse
-                from ..solvers.policy import Needs
-
-                modes = analyse(net, needs=Needs(spectra=False, modes="all", vectors=not args.no_vectors),
-                                drag=args.drag, hydrodynamics=args.hydrodynamics, bead_radius=args.bead_radius,
-                                balance=True, floppy_tol=args.floppy_tol).modes
+            modes = compute_modes_general(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol,
+                                          protocol=args.protocol, hydrodynamics=args.hydrodynamics,
+                                          bead_radius=args.bead_radius)
         what = f"{modes.lambda_a.size} modes, {modes.n_floppy} floppy"
         if args.distribution:
             write_distribution_csv(args.distribution, modes.distribution(), args.network, [
@@ -231,30 +193,25 @@ def cmd_modes(args) -> int:
 
 def _slowest(args, net):
     """``modes --slowest K``: the K slowest modes (and, with --distribution, the KPM density)."""
-    from ..api import compute_slow_modes
+    from ..api.tools import compute_slow_modes_with_density, slow_modes_memory_problem, write_distribution_csv
     from ..errors import SolverError
-    from ..physics.hessian import assemble_hessian
-    from ..util.limits import memory_problem, slow_modes_bytes
-    from ..outputs.tables import write_distribution_csv
-    from ..solvers import spectral_density
 
     k = args.slowest
     if not 1 <= k < net.n_dof - 2:
         raise InputError(f"--slowest needs 1 <= K < {net.n_dof - 2} (the network has {net.n_dof} "
                          f"degrees of freedom), got {k}")
-    problem = memory_problem(slow_modes_bytes(k, net.n_dof), f"{k} mode vectors of {net.n_dof} dof")
+    problem = slow_modes_memory_problem(k, net.n_dof)
     if problem:
         raise InputError(f"--slowest {k}: {problem}")
-    H = assemble_hessian(net)
     try:
-        modes, pm = compute_slow_modes(net, k, drag=args.drag, floppy_tol=args.floppy_tol, hessian=H,
-                                       progress=progress_enabled(args), protocol=args.protocol)
+        modes, pm, dens = compute_slow_modes_with_density(
+            net, k, drag=args.drag, floppy_tol=args.floppy_tol, progress=progress_enabled(args),
+            protocol=args.protocol, density=bool(args.distribution))
     except SolverError as exc:
         if str(exc).startswith("need 0 < k <"):  # K too large once the floppy modes are counted
             raise InputError(f"--slowest {k}: {exc}") from None
         raise
     if args.distribution:
-        dens = spectral_density.relaxation_time_density(H, args.drag, slow=pm)
         write_distribution_csv(args.distribution, dens.histogram, args.network, [
             f"all {net.n_dof - pm.n_floppy} non-floppy modes: the {dens.n_exact} slowest exact, the rest by "
             f"the kernel polynomial method ({dens.moments.mu_k.size} moments, "

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 
-from ..errors import SceneError
 from .common import add_command, progress_enabled, report_line, spinner
 from .numbers import integer
 
@@ -49,25 +48,19 @@ class _StepReport:
 
 
 def cmd_run(args) -> int:
-    from ..pipeline.run import run_scene
-    from ..pipeline.scene import load_scene
+    from ..api.tools import run_scene_file
 
-    scene = load_scene(args.scene)
     report = _StepReport(progress_enabled(args))
     try:
-        run_scene(scene, args.output, report=report, progress=progress_enabled(args))
+        run_scene_file(args.scene, args.output, report=report, progress=progress_enabled(args))
     finally:
         report.close()
     return 0
 
 
 def cmd_ensemble(args) -> int:
-    from ..pipeline.ensemble import run_ensemble
-    from ..pipeline.scene import load_scene
+    from ..api.tools import run_ensemble_file
 
-    scene = load_scene(args.scene)
-    if not scene.text.strip():
-        raise SceneError(args.scene, None, "empty scene")
-    run_ensemble(scene, args.output, scheduler=args.scheduler, workers=args.workers, serial=args.serial,
-                 report=report_line, progress=progress_enabled(args))
+    run_ensemble_file(args.scene, args.output, scheduler=args.scheduler, workers=args.workers, serial=args.serial,
+                      report=report_line, progress=progress_enabled(args))
     return 0

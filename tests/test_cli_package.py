@@ -166,10 +166,11 @@ def test_ensemble_imports_without_the_cli():
     assert r.returncode == 0, r.stderr
 
 
-# modules that know about fibres and networks: the numerics below them must not import them
-FIBRE_MODULES = ("network", "observables", "drive", "hessian", "terms", "generators", "api", "run",
-                 "ensemble", "scene", "io", "rigidity", "outputs", "plotting", "routes", "lammps", "cli",
-                 "aggregate", "analysis")
+# modules that know about fibres and networks: the numerics below them must not import them (the
+# layer folders above solvers, and the deprecated top-level shims and old top-level names)
+FIBRE_MODULES = ("model", "physics", "observables", "interop", "outputs", "pipeline", "api", "cli",
+                 "network", "drive", "hessian", "bulk", "verdicts", "rigidity", "terms", "generators", "run",
+                 "ensemble", "scene", "io", "plotting", "routes", "lammps", "aggregate", "analysis")
 
 
 def _imports(path: Path, package: str) -> set[str]:
@@ -213,6 +214,15 @@ def test_solvers_import_nothing_about_fibres():
     assert not bad, bad
 
 
+def test_the_fibre_check_sees_the_layers_above_solvers(tmp_path):
+    """The check above can fail: an import of any layer above solvers is a fibre module."""
+    path = tmp_path / "probe.py"  # as if it were src/nonaffine/solvers/probe.py
+    path.write_text("def f():\n    from ..model.network import Network\nfrom ..physics import hessian\n")
+    mods = _imports(path, "nonaffine.solvers")
+    tops = {m.split(".")[1] for m in mods if m.startswith("nonaffine.")}
+    assert tops == {"model", "physics"} and tops <= set(FIBRE_MODULES)
+
+
 def test_histogram_moved_and_re_exported():
     from nonaffine.util import histogram
     from nonaffine.observables import moduli as observables
@@ -232,7 +242,7 @@ def test_peptide_public_names_still_import_from_peptide():
     assert peptide.snapshot_to_network is peptide_mapping.snapshot_to_network
     assert peptide.StructureStats is peptide_stats.StructureStats
     for f in ("peptide.py", "peptide_lattice.py", "peptide_mapping.py", "peptide_snapshot.py", "peptide_stats.py"):
-        assert len((SRC / "generators" / f).read_text().splitlines()) < 500, f
+        assert len((SRC / "model" / "generators" / f).read_text().splitlines()) < 500, f
 
 
 def test_dead_code_is_gone():

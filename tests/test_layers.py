@@ -153,3 +153,107 @@ def test_workflows_use_only_the_public_api(path):
                 if a.name.startswith("nonaffine."):
                     bad.append(f"{path.name}:{node.lineno}: import {a.name}")
     assert not bad, "\n".join(bad)
+
+
+# ------------------------------------------------------------------ the command line is thin
+CLI_ALLOWED = ("nonaffine.api", "nonaffine.errors", "nonaffine.cli")
+
+
+def _cli_violations(text: str, package: str) -> tuple[list[str], set[str]]:
+    """(imports of nonaffine modules outside CLI_ALLOWED, every nonaffine module imported) of one
+    source file whose package is ``package``; imports inside functions and ``importlib.import_module``
+    count (a dynamic name that cannot be resolved is a violation)."""
+    bad, seen = [], set()
+
+    def check(line: int, full: str) -> None:
+        if full != "nonaffine" and not full.startswith("nonaffine."):
+            return
+        seen.add(full)
+        if not any(full == a or full.startswith(a + ".") for a in CLI_ALLOWED):
+            bad.append(f"{line}: {full}")
+
+    def relative(level: int, module: str | None) -> str:
+        base = package.split(".")
+        base = base[: len(base) - level + 1]
+        return ".".join(base + ([module] if module else []))
+
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.ImportFrom):
+            target = relative(node.level, node.module) if node.level else (node.module or "")
+            if target == "nonaffine":  # from .. import X: X is the module (or a name of the package)
+                for a in node.names:
+                    check(node.lineno, f"nonaffine.{a.name}")
+            else:
+                check(node.lineno, target)
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                check(node.lineno, a.name)
+        elif isinstance(node, ast.Call) and (
+                (isinstance(node.func, ast.Attribute) and node.func.attr == "import_module")
+                or (isinstance(node.func, ast.Name) and node.func.id in ("import_module", "__import__"))):
+            arg = node.args[0] if node.args else None
+            relative_to_me = len(node.args) > 1 and isinstance(node.args[1], ast.Name) \
+                and node.args[1].id in ("__name__", "__package__")
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                name = arg.value
+            elif isinstance(arg, ast.JoinedStr) and arg.values and isinstance(arg.values[0], ast.Constant):
+                name = str(arg.values[0].value) + "?"  # the fixed prefix of an f-string
+            else:
+                bad.append(f"{node.lineno}: a dynamic import of an unknown module")
+                continue
+            if name.startswith("."):  # relative to this module: it stays in its package if one dot
+                if not relative_to_me or name.startswith(".."):
+                    bad.append(f"{node.lineno}: a relative dynamic import that may leave the package")
+                    continue
+                name = package + name
+            if name.endswith("?"):  # an f-string: its fixed prefix must lie in an allowed package
+                prefix = name[:-1]
+                if any(prefix.startswith(a + ".") for a in CLI_ALLOWED):
+                    check(node.lineno, prefix.rstrip("."))
+                else:
+                    bad.append(f"{node.lineno}: a dynamic import of {prefix}...")
+                continue
+            check(node.lineno, name)
+    return bad, seen
+
+
+def test_cli_uses_only_the_public_api():
+    """The command line parses options, calls the public API (nonaffine.api and its modules) and
+    reports: it imports no other nonaffine module, not even lazily inside a function."""
+    files = sorted((SRC / "cli").glob("*.py")) + [SRC / "__main__.py"]
+    bad, seen = [], set()
+    for path in files:
+        package = "nonaffine.cli" if path.parent.name == "cli" else "nonaffine"
+        b, s = _cli_violations(path.read_text(encoding="utf-8"), package)
+        bad += [f"{path.relative_to(ROOT)}:{x}" for x in b]
+        seen |= s
+    assert len(files) >= 8
+    assert {"nonaffine.api.lammps", "nonaffine.api.tools", "nonaffine.errors", "nonaffine.cli.common"} <= seen
+    assert not bad, "the command line imports below the public API:\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("snippet,fails", [
+    ("from ..solvers import SOLVERS", True),
+    ("def register(sub):\n    from ..interop.routes import ROUTES\n", True),
+    ("def f():\n    if True:\n        from ..pipeline.analysis import analyse\n", True),
+    ("from .. import __version__", True),
+    ("from .. import physics", True),
+    ("import nonaffine", True),
+    ("import nonaffine.physics.hessian", True),
+    ("from nonaffine.util.version import __version__", True),
+    ("from ..api.tools import solver_names\nfrom ..outputs.tables import write_modes_csv", True),
+    ("import importlib\nimportlib.import_module('nonaffine.pipeline.run')", True),
+    ("import importlib\nimportlib.import_module(f'..{name}', __name__)", True),
+    ("import importlib\nimportlib.import_module(f'nonaffine.{name}')", True),
+    ("from ..api.tools import solver_names", False),
+    ("def f():\n    from ..api.lammps import crossval\n", False),
+    ("from ..api import compute_spectra", False),
+    ("from .. import api", False),
+    ("import nonaffine.api.tools", False),
+    ("from ..errors import InputError", False),
+    ("from .common import say\nimport numpy as np", False),
+    ("import importlib\nimportlib.import_module(f'.{name}', __name__)", False),
+])
+def test_the_cli_rule_can_fail(snippet, fails):
+    bad, _ = _cli_violations(snippet, "nonaffine.cli")
+    assert bool(bad) is fails, bad

@@ -224,9 +224,9 @@ def test_the_fibre_check_sees_the_layers_above_solvers(tmp_path):
 
 
 def test_histogram_moved_and_re_exported():
-    from nonaffine.util import histogram
     from nonaffine.observables import moduli as observables
     from nonaffine.solvers import spectral_density
+    from nonaffine.util import histogram
 
     assert observables.Histogram is histogram.Histogram is spectral_density.Histogram
     assert observables.log_bins is histogram.log_bins

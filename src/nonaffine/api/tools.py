@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ..util.version import __version__  # noqa: F401  (nonaffine --version)
 from ..model.network import Network
+from ..util.version import __version__  # noqa: F401  (nonaffine --version)
 
 
 # ---------------------------------------------------------------------- names for the options
@@ -132,7 +132,8 @@ def read_coefficients(path=None, *, bond_coeff=(), angle_coeff=()):
     -------
     Coefficients, or None when neither a file nor a line is given (the data file's own are used).
     """
-    from ..interop.io.lammps_data import parse_coeff_options, read_coefficients as _read
+    from ..interop.io.lammps_data import parse_coeff_options
+    from ..interop.io.lammps_data import read_coefficients as _read
 
     if path:
         return _read(path)
@@ -187,7 +188,8 @@ def write_spectra_csv(path, spectra, source: str, *, experimental_units: bool = 
         :class:`nonaffine.outputs.tables.ExperimentalUnits`)
     rtol : the requested accuracy, named in the header
     """
-    from ..outputs.tables import ExperimentalUnits, write_spectra_csv as _write
+    from ..outputs.tables import ExperimentalUnits
+    from ..outputs.tables import write_spectra_csv as _write
 
     _write(path, spectra, source, ExperimentalUnits() if experimental_units else None, rtol=rtol)
 

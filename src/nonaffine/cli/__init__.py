@@ -38,7 +38,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
-import sys
 
 from ..api.tools import __version__
 from ..errors import InputError, LammpsError, NonaffineError, SolverError, missing_extra

@@ -182,7 +182,8 @@ def cmd_hessian(args) -> int:
 def cmd_crossval(args) -> int:
     """Print the cross-validation table; exit 1 if any route exceeds its tolerance or fails,
     or if no route was compared with analytic at all (all skipped: a pass would be empty)."""
-    from ..api.lammps import HESSIAN_ROUTES as ROUTES, crossval
+    from ..api.lammps import HESSIAN_ROUTES as ROUTES
+    from ..api.lammps import crossval
 
     routes = [r.strip() for r in args.routes.split(",") if r.strip()]
     bad = [r for r in routes if r not in ROUTES]

@@ -228,8 +228,9 @@ def test_cli_uses_only_the_public_api():
         bad += [f"{path.relative_to(ROOT)}:{x}" for x in b]
         seen |= s
     assert len(files) >= 8
-    assert {"nonaffine.api.lammps", "nonaffine.api.tools", "nonaffine.errors", "nonaffine.cli.common"} <= seen
     assert not bad, "the command line imports below the public API:\n" + "\n".join(bad)
+    # the walk sees imports inside functions (cli/lammps.py imports api.lammps in its commands only)
+    assert {"nonaffine.api.lammps", "nonaffine.api.tools", "nonaffine.errors", "nonaffine.cli.common"} <= seen
 
 
 @pytest.mark.parametrize("snippet,fails", [

@@ -1,8 +1,9 @@
 """The public pipeline: network -> Hessian -> response -> observables.
 
-The result types (:class:`Spectra`, :class:`Modes`) and the classic entry points; each
-``compute_*`` is a thin wrapper of :func:`nonaffine.pipeline.analysis.analyse`, which owns the route.
-The command line and the workflows call these functions; nothing here parses files or options.
+:func:`spectra` and :func:`modes` (``na.spectra``, ``na.modes``), the static modulus of the bulk
+protocol, and the classic entry points ``compute_*`` (kept; they also return the reusable
+decomposition). Each is a thin wrapper of :func:`nonaffine.pipeline.analysis.analyse`, which owns
+the route; nothing here parses files or options.
 """
 
 from __future__ import annotations
@@ -13,6 +14,168 @@ from ..util.checks import check_frequencies, check_positive  # noqa: F401
 from ..model.network import Network
 from ..solvers import modal, partial
 from ..solvers.policy import Needs
+from ..physics.mobility import DEFAULT_BEAD_RADIUS
+
+
+def spectra(net: Network, omega_w, *, protocol: str = "boundary", drag: float = 1.0, f0: float | None = None,
+            balance: bool = False, hydrodynamics: str = "none", bead_radius: float = DEFAULT_BEAD_RADIUS,
+            solvent_viscosity: float = 0.0, solver: str = "auto", rtol: float = 1e-6,
+            floppy_tol: float | None = None, bending_scale: float = 1.0, hessian=None, basis=None,
+            nonaffinity: bool = True, per_node: bool = False, keep_displacements: bool = False,
+            progress: bool = False) -> Spectra | BulkSpectra:
+    """G'(w), G''(w) and the non-affinity of ``net`` under one protocol.
+
+    A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=True)``), which
+    picks the route that meets ``rtol`` (``spectra.info`` reports the route and its error).
+
+    Parameters
+    ----------
+    net : Network
+        The network; fully periodic (``box_y``) for ``protocol="affine-solvent"``.
+    omega_w : (n_omega,) array_like of float
+        Angular frequencies, 1 / time, positive and finite.
+    protocol : {"boundary", "affine-solvent"}
+        The paper's drive of the top and bottom rows in a solvent at rest, or a fully periodic
+        network in an affinely flowing solvent (docs/bulk.md).
+    drag : float
+        zeta, force / velocity.
+    f0, balance : float or None, bool
+        The boundary drive: force amplitude (None: 1) and a balanced drive (zero net force).
+        Boundary protocol only.
+    hydrodynamics : {"none", "rpy"}
+        Free-draining friction, or periodic Rotne-Prager-Yamakawa hydrodynamics (needs
+        ``balance=True``; boundary protocol only).
+    bead_radius : float
+        The RPY bead radius a, lattice spacings.
+    solvent_viscosity : float
+        eta_s of the affine-solvent protocol (modulus x time; adds i w eta_s to G*); 0: off.
+    solver : str
+        "auto" (the policy decides), "modal", "direct", "krylov", "pencil" or "hydro-krylov".
+    rtol : float
+        Requested relative accuracy of G' and G'' at every frequency.
+    floppy_tol : float or None
+        Relative floppy threshold; None: chosen from the spectrum.
+    bending_scale : float
+        Multiplies every bending term (0: central forces only).
+    hessian : scipy.sparse matrix, optional
+        (d N, d N), a ready Hessian of ``net``.
+    basis : ModalBasis or PencilBasis, optional
+        A decomposition of this Hessian to reuse (:func:`compute_spectra` returns one).
+    nonaffinity, per_node, keep_displacements : bool
+        What the spectra keep: Gamma(w), the paper's per-node moduli (boundary only), U_wd.
+    progress : bool
+        A progress bar on stderr.
+
+    Returns
+    -------
+    Spectra or BulkSpectra
+        :class:`Spectra` under the boundary drive, :class:`BulkSpectra` under the affine
+        solvent; arrays of shape (n_omega,), simulation units. Bit for bit the numbers of
+        :func:`compute_spectra` / :func:`compute_bulk_spectra` with the same arguments.
+
+    Raises
+    ------
+    InputError
+        For an argument the protocol cannot mean (e.g. ``balance`` under the affine solvent).
+    """
+    from ..pipeline.analysis import analyse
+
+    a = analyse(net, omega_w, needs=Needs(spectra=True), protocol=protocol, rtol=rtol, solver=solver, drag=drag,
+                hydrodynamics=hydrodynamics, bead_radius=bead_radius, f0=f0, balance=balance,
+                solvent_viscosity=solvent_viscosity, bending_scale=bending_scale, floppy_tol=floppy_tol,
+                hessian=hessian, basis=basis, nonaffinity=nonaffinity, per_node=per_node,
+                keep_displacements=keep_displacements, progress=progress)
+    return a.spectra
+
+
+def modes(net: Network, *, slowest: int | None = None, drag: float = 1.0, vectors: bool = True,
+          floppy_tol: float | None = None, bending_scale: float = 1.0, protocol: str = "boundary",
+          hydrodynamics: str = "none", bead_radius: float = DEFAULT_BEAD_RADIUS, balance: bool = False,
+          hessian=None, basis=None, progress: bool = False) -> Modes:
+    """The normal modes of ``net``: all of them, or the ``slowest`` k.
+
+    A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse`: all modes by dense
+    eigen-decomposition (``Needs(modes="all")``, as :func:`compute_modes`), or the k slowest
+    non-floppy modes (and every floppy one) by shift-invert block Krylov
+    (``Needs(modes="slowest")``, as :func:`compute_slow_modes`).
+
+    Parameters
+    ----------
+    net : Network
+    slowest : int, optional
+        Only the k slowest non-floppy modes (for sizes where the dense decomposition does not
+        fit); None: all modes.
+    drag : float
+        zeta, force / velocity: tau = zeta / lambda.
+    vectors : bool
+        Compute eigenvectors (then IPR and participation); always True with ``slowest``.
+    floppy_tol : float or None
+        Relative floppy threshold; None: chosen from the spectrum.
+    bending_scale : float
+        Multiplies every bending term (0: central forces only).
+    protocol : {"boundary", "affine-solvent"}
+        How the network is read (fully periodic for "affine-solvent"); the modes are H's.
+    hydrodynamics, bead_radius, balance : str, float, bool
+        With ``hydrodynamics="rpy"`` (and ``balance=True``) the modes of the pencil (H, Z):
+        eigenvalue = zeta / tau (``Modes.note`` says so). All modes only.
+    hessian : scipy.sparse matrix, optional
+        (d N, d N), a ready Hessian of ``net``.
+    basis : ModalBasis or PencilBasis, optional
+        A decomposition to read the modes from (no new one is made).
+    progress : bool
+        A progress bar on stderr (``slowest``).
+
+    Returns
+    -------
+    Modes
+        Arrays of shape (n_modes,): eigenvalues (energy / length^2), tau (time), IPR, floppy.
+        ``Modes.distribution`` of the slowest k is the distribution of those modes only.
+    """
+    from ..pipeline.analysis import analyse
+
+    if slowest is None:
+        needs = Needs(spectra=False, modes="all", vectors=vectors)
+    else:
+        needs = Needs(spectra=False, modes="slowest", vectors=True, slowest=int(slowest))
+    a = analyse(net, needs=needs, drag=drag, floppy_tol=floppy_tol, bending_scale=bending_scale, hessian=hessian,
+                basis=basis, protocol=protocol, hydrodynamics=hydrodynamics, bead_radius=bead_radius,
+                balance=balance, progress=progress)
+    return a.modes
+
+
+def static_modulus(net: Network, *, solver: str = "auto", rtol: float = 1e-10, bending_scale: float = 1.0,
+                   floppy_tol: float | None = None, hessian=None):
+    """The static non-affine shear modulus G(0) of a fully periodic network (no frequency sweep).
+
+    The affine-solvent protocol's G(0) = E_2(u*) / V by the relaxed-energy route
+    (:func:`nonaffine.physics.bulk.static_modulus`): modal for small networks, one sparse
+    factorisation above.
+
+    Parameters
+    ----------
+    net : Network
+        Fully periodic (``box_y``).
+    solver : {"auto", "modal", "direct", "krylov"}
+    rtol : float
+        Requested relative accuracy (at least 1e-10 is used for the route choice).
+    bending_scale : float
+        Multiplies every bending term.
+    floppy_tol : float or None
+        Relative floppy threshold of the modal route; None: chosen from the spectrum.
+    hessian : scipy.sparse matrix, optional
+        (d N, d N), a ready Hessian of ``net``.
+
+    Returns
+    -------
+    StaticModulus
+        ``G_static`` (G(0), modulus units), ``error_abs`` (its estimated absolute error),
+        ``G_A`` (the Born term), ``G_naive``, ``u_d`` and ``du_d`` ((d N,), u* and its last
+        correction), ``backend``.
+    """
+    from ..physics.bulk import static_modulus as _static_modulus
+
+    return _static_modulus(net, solver=solver, rtol=rtol, bending_scale=bending_scale, floppy_tol=floppy_tol,
+                           hessian=hessian)
 
 
 def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
@@ -20,7 +183,29 @@ def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
                   basis: modal.ModalBasis | None = None, protocol: str = "boundary") -> Modes:
     """All modes of the network by dense eigen-decomposition (eigenvalues only if not ``vectors``).
 
-    A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="all")``)."""
+    A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="all")``);
+    :func:`modes` is the same with more options.
+
+    Parameters
+    ----------
+    net : Network
+    drag : float
+        zeta, force / velocity.
+    vectors : bool
+        Compute eigenvectors (then IPR and participation).
+    floppy_tol : float or None
+        Relative floppy threshold; None: chosen from the spectrum.
+    hessian : scipy.sparse matrix, optional
+        (d N, d N), a ready Hessian of ``net``.
+    basis : ModalBasis, optional
+        A decomposition to read the modes from.
+    protocol : {"boundary", "affine-solvent"}
+
+    Returns
+    -------
+    Modes
+        Arrays of shape (d N,).
+    """
     from ..pipeline.analysis import analyse
 
     a = analyse(net, needs=Needs(spectra=False, modes="all", vectors=vectors), drag=drag,
@@ -31,11 +216,35 @@ def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
 def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: float | None = None,
                        hessian=None, progress: bool = False,
                        protocol: str = "boundary") -> tuple[Modes, partial.PartialModes]:
-    """The k slowest non-floppy modes (and all floppy ones) by shift-invert block Krylov: relaxation
-    times and IPR at sizes where the dense decomposition does not fit. ``Modes.distribution``
-    is then the distribution of these modes only; the full one is
-    :func:`solvers.spectral_density.relaxation_time_density`. A thin wrapper of
-    :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="slowest", slowest=k)``)."""
+    """The k slowest non-floppy modes (and all floppy ones) by shift-invert block Krylov.
+
+    Relaxation times and IPR at sizes where the dense decomposition does not fit.
+    ``Modes.distribution`` is then the distribution of these modes only; the full one is
+    :func:`nonaffine.api.numerics.relaxation_time_density`. A thin wrapper of
+    :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="slowest", slowest=k)``);
+    ``modes(net, slowest=k)`` gives the same Modes.
+
+    Parameters
+    ----------
+    net : Network
+    k : int
+        Non-floppy modes wanted.
+    drag : float
+        zeta, force / velocity.
+    floppy_tol : float or None
+        Relative floppy threshold; None: chosen from the spectrum.
+    hessian : scipy.sparse matrix, optional
+        (d N, d N), a ready Hessian of ``net``.
+    progress : bool
+        A progress bar on stderr.
+    protocol : {"boundary", "affine-solvent"}
+
+    Returns
+    -------
+    (Modes, PartialModes)
+        The modes (n_floppy + k of them) and the decomposition (``lambda_max``, ``h_da``
+        (d N, n_floppy + k), residual).
+    """
     from ..pipeline.analysis import analyse
 
     a = analyse(net, needs=Needs(spectra=False, modes="slowest", vectors=True, slowest=int(k)), drag=drag,
@@ -50,15 +259,43 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
                     progress: bool = False, rtol: float = 1e-6) -> tuple[Spectra, modal.ModalBasis | None]:
     """G'(w), G''(w), Gamma(w) of ``net`` driven by the boundary shear force.
 
-    ``rtol`` is the requested relative accuracy of G' and G'' (each, at every frequency);
-    ``floppy_tol`` the relative floppy threshold (None, the default: chosen from the spectrum by
-    :func:`solvers.floppy.floppy_threshold`; ``spectra.info.floppy_tol`` reports the one used);
-    ``solver="auto"`` picks the cheapest route that meets it (:func:`solvers.choose_route`),
-    and ``spectra.info`` reports the route taken and its achieved error estimate.
+    A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=True)``);
+    :func:`spectra` gives the same numbers (without the decomposition) and takes every protocol.
 
-    Returns the spectra and, for the modal route, the eigen-decomposition (so that a caller
-    that also wants modes does not decompose twice). A thin wrapper of
-    :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=True)``).
+    Parameters
+    ----------
+    net : Network
+    omega_w : (n_omega,) array_like of float
+        Angular frequencies, 1 / time.
+    drag : float
+        zeta, force / velocity.
+    f0 : float
+        Force per boundary node.
+    balance : bool
+        A balanced drive (zero net force).
+    solver : str
+        "auto" picks the cheapest route that meets ``rtol`` (:func:`nonaffine.solvers.choose_route`);
+        or "modal", "direct", "krylov".
+    floppy_tol : float or None
+        Relative floppy threshold (None: chosen from the spectrum; ``spectra.info.floppy_tol``
+        reports the one used).
+    hessian : scipy.sparse matrix, optional
+        (d N, d N), a ready Hessian.
+    nonaffinity, per_node, keep_displacements : bool
+        What the spectra keep.
+    basis : ModalBasis, optional
+        A decomposition of this Hessian to reuse.
+    progress : bool
+        A progress bar on stderr.
+    rtol : float
+        Requested relative accuracy of G' and G'' (each, at every frequency); ``spectra.info``
+        reports the route taken and its achieved error estimate.
+
+    Returns
+    -------
+    (Spectra, ModalBasis or None)
+        The spectra (arrays (n_omega,)) and, for the modal route, the eigen-decomposition (so
+        that a caller that also wants modes does not decompose twice).
     """
     from ..pipeline.analysis import analyse
 
@@ -77,7 +314,8 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
     """G*(w) and Gamma_bulk(w) of a fully periodic ``net`` in an affinely flowing solvent.
 
     A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` with ``protocol="affine-solvent"``
-    (which owns the route; the numerics are :func:`sweep`'s).
+    (which owns the route; the numerics are :func:`nonaffine.pipeline.bulk_sweep.sweep`'s);
+    ``spectra(net, omega_w, protocol="affine-solvent")`` gives the same numbers.
 
     Parameters
     ----------
@@ -91,7 +329,10 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
         (a given ``hessian`` serves the solves; Xi, G_A and G(0) always come from the analytic
         group blocks, so it must be the analytic Hessian's equal)
 
-    Returns the spectra and, for the modal route, the eigen-decomposition.
+    Returns
+    -------
+    (BulkSpectra, ModalBasis or None)
+        The spectra (arrays (n_omega,)) and, for the modal route, the eigen-decomposition.
     """
     from ..pipeline.analysis import analyse
 

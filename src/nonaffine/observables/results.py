@@ -2,7 +2,9 @@
 
 :class:`Spectra` (the boundary drive), :class:`BulkSpectra` (the affine-solvent protocol) and
 :class:`Modes`. Built by :func:`nonaffine.pipeline.analysis.analyse`; read by the writers of
-:mod:`nonaffine.outputs` and by users (``to_pandas``).
+:mod:`nonaffine.outputs` and by users (``to_pandas``, ``to_xarray``: the tables of spectra.csv
+and modes.csv, their columns from :mod:`nonaffine.observables.columns`, the writers' own).
+pandas and xarray are optional: imported when a table is asked for, never before.
 """
 
 from __future__ import annotations
@@ -15,14 +17,117 @@ from .. import solvers
 from ..physics.bulk import PROTOCOL, AffineResponse
 from ..physics.drive import Drive
 from . import moduli as obs
+from .columns import modes_columns, spectra_columns
+
+
+def _need(module: str):
+    """Import the optional ``module`` (pandas, xarray), or ImportError saying how to install it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ImportError(f"this table needs {module}, which is not installed: pip install {module}") from None
+
+
+def _frame(cols: dict, index: str):
+    """A pandas DataFrame of ``cols`` (column order kept), default integer index named ``index``."""
+    pd = _need("pandas")
+    df = pd.DataFrame({k: np.asarray(v) for k, v in cols.items()})
+    df.index.name = index
+    return df
+
+
+def _dataset(cols: dict, dim: str, coord: str | None, attrs: dict):
+    """An xarray Dataset of ``cols`` along ``dim`` (``coord``, if given, its coordinate)."""
+    xr = _need("xarray")
+    coords = {dim: np.asarray(cols[coord])} if coord else {dim: np.arange(len(next(iter(cols.values()))))}
+    data = {k: (dim, np.asarray(v)) for k, v in cols.items() if k != coord}
+    return xr.Dataset(data, coords=coords, attrs={k: v for k, v in attrs.items() if v is not None})
+
+
+class _SpectraTables:
+    """``to_pandas`` and ``to_xarray`` of a spectra value (the columns of spectra.csv)."""
+
+    def to_pandas(self, units=None):
+        """The spectra as a table, one row per frequency: spectra.csv's columns.
+
+        Parameters
+        ----------
+        units : ExperimentalUnits, optional
+            Also the columns in experimental units (``omega_rad_per_s``, ``G_storage_Pa``,
+            ``G_loss_Pa``), as spectra.csv has them when the scene asks for experimental units.
+
+        Returns
+        -------
+        pandas.DataFrame
+            (n_omega rows); columns named and ordered exactly as in spectra.csv
+            (:func:`nonaffine.observables.columns.spectra_columns`), simulation units.
+
+        Raises
+        ------
+        ImportError
+            When pandas is not installed (``pip install pandas``).
+        """
+        return _frame(spectra_columns(self, units), "frequency")
+
+    def to_xarray(self, units=None):
+        """The spectra as an ``xarray.Dataset`` along the dimension ``omega``.
+
+        Parameters
+        ----------
+        units : ExperimentalUnits, optional
+            As in :meth:`to_pandas`.
+
+        Returns
+        -------
+        xarray.Dataset
+            The coordinate ``omega`` (n_omega,), 1 / time, and one variable per other column of
+            spectra.csv; attributes ``G_aff``, ``drag``, ``protocol``, ``solver``.
+
+        Raises
+        ------
+        ImportError
+            When xarray is not installed (``pip install xarray``).
+        """
+        attrs = {"G_aff": float(self.G_aff), "drag": float(self.drag),
+                 "protocol": getattr(self, "protocol", "boundary"), "solver": self.info.solver}
+        return _dataset(spectra_columns(self, units), "omega", "omega", attrs)
 
 
 @dataclass(frozen=True)
-class Spectra:
-    """The frequency response of one network, in simulation units.
+class Spectra(_SpectraTables):
+    """The frequency response of one network under the boundary drive, in simulation units.
 
-    Arrays have shape (n_omega,), in the order the frequencies were given. ``U_wd`` (complex,
-    (n_omega, 2N)) is kept only when asked for (``keep_displacements``).
+    Arrays have shape (n_omega,), in the order the frequencies were given.
+
+    Attributes
+    ----------
+    omega_w : (n_omega,) float
+        Angular frequencies, 1 / time.
+    G_storage_w, G_loss_w : (n_omega,) float
+        G'(w) and G''(w): force / length in 2D (the 2D modulus), force / area in 3D.
+    G_aff : float
+        The affine modulus of the drive, in the units of G'.
+    gamma_w : (n_omega,) complex
+        The complex strain per unit stress read out at the boundary rows.
+    nonaffinity_w, nonaffinity_weighted_w : (n_omega,) float or None
+        Gamma(w), the mean over nodes of |U_perp|^2 / |U|^2, and its |U|^2-weighted form
+        (dimensionless; None when not computed).
+    n_excluded_w : (n_omega,) int or None
+        Nodes left out of Gamma as round-off.
+    G_storage_per_node_w, G_loss_per_node_w : (n_omega,) float or None
+        The paper's per-node moduli (``per_node``), else None.
+    drive : Drive
+        The boundary drive (forces, read-out, stress).
+    drag : float
+        zeta, force / velocity.
+    info : SolveInfo
+        The route taken and its error estimate.
+    U_wd : (n_omega, d N) complex or None
+        Displacements per unit drive, kept only with ``keep_displacements``.
+    timings : dict
+        Seconds per stage.
     """
 
     omega_w: np.ndarray
@@ -42,6 +147,18 @@ class Spectra:
     timings: dict = field(default_factory=dict)
 
     def fit(self, window=(0.2, 0.8)) -> obs.SpectrumFit:
+        """The plateau G0, the threshold w* and the exponent of G' over its rise.
+
+        Parameters
+        ----------
+        window : (float, float)
+            The fraction of the rise of ln G' that the power-law fit uses.
+
+        Returns
+        -------
+        SpectrumFit
+            :func:`nonaffine.observables.moduli.fit_spectrum` of these spectra.
+        """
         return obs.fit_spectrum(self.omega_w, self.G_storage_w, self.nonaffinity_w, window=window)
 
 
@@ -49,9 +166,25 @@ class Spectra:
 class Modes:
     """Normal modes of H: eigenvalues, relaxation times and (if computed) localisation.
 
-    ``ipr_a`` and ``participation_a`` are None when eigenvectors were not computed. ``note``
-    says what the eigenvalues are when they are not H's (the pencil (H, Z) of a non-scalar
-    friction: eigenvalue = zeta / tau); empty for H's own.
+    Attributes
+    ----------
+    lambda_a : (n_modes,) float
+        Eigenvalues, energy / length^2, ascending; floppy ones reported as 0.
+    tau_a : (n_modes,) float
+        Relaxation times zeta / lambda (time; inf for floppy modes).
+    ipr_a, participation_a : (n_modes,) float or None
+        Inverse participation ratio and PR = 1 / (N IPR); None without eigenvectors.
+    floppy_a : (n_modes,) bool
+        The floppy modes (eigenvalue at most ``floppy_tol`` times the largest).
+    floppy_tol : float
+        The relative floppy threshold used.
+    drag : float
+        zeta, force / velocity.
+    n_nodes : int
+        Nodes of the network.
+    note : str
+        What the eigenvalues are when they are not H's (the pencil (H, Z) of a non-scalar
+        friction: eigenvalue = zeta / tau); empty for H's own.
     """
 
     lambda_a: np.ndarray
@@ -66,22 +199,73 @@ class Modes:
 
     @property
     def n_floppy(self) -> int:
+        """The number of floppy modes."""
         return int(self.floppy_a.sum())
 
     def distribution(self, n_bins: int = 40) -> obs.Histogram:
+        """The relaxation-time distribution P(log10 tau) of the non-floppy modes.
+
+        Parameters
+        ----------
+        n_bins : int
+            Log-spaced bins between the shortest and the longest finite tau.
+
+        Returns
+        -------
+        Histogram
+            ``edges`` (n_bins + 1,), ``centres`` and ``values`` (n_bins,): fraction per decade.
+        """
         return obs.relaxation_time_distribution(self.tau_a, n_bins)
 
     def tau_m(self, n_bins: int = 40) -> float | None:
-        """The interior maximum of the density in log tau (observables.main_peak); None if none."""
+        """The interior maximum of the density in log tau (observables.main_peak), time; None if none."""
         return obs.main_peak(self.distribution(n_bins))
+
+    def to_pandas(self):
+        """The modes as a table, one row per mode: modes.csv's columns.
+
+        Returns
+        -------
+        pandas.DataFrame
+            (n_modes rows); columns named and ordered exactly as in modes.csv
+            (:func:`nonaffine.observables.columns.modes_columns`): ``eigenvalue``, ``tau``,
+            ``ipr`` and ``participation`` (with eigenvectors), ``floppy`` (bool).
+
+        Raises
+        ------
+        ImportError
+            When pandas is not installed (``pip install pandas``).
+        """
+        return _frame(modes_columns(self), "mode")
+
+    def to_xarray(self):
+        """The modes as an ``xarray.Dataset`` along the dimension ``mode`` (0, 1, ...).
+
+        Returns
+        -------
+        xarray.Dataset
+            One variable per column of modes.csv; attributes ``floppy_tol``, ``drag``,
+            ``n_nodes`` and ``note``.
+
+        Raises
+        ------
+        ImportError
+            When xarray is not installed (``pip install xarray``).
+        """
+        attrs = {"floppy_tol": float(self.floppy_tol), "drag": float(self.drag), "n_nodes": int(self.n_nodes),
+                 "note": self.note}
+        return _dataset(modes_columns(self), "mode", None, attrs)
 
 
 @dataclass(frozen=True)
-class BulkSpectra:
+class BulkSpectra(_SpectraTables):
     """The bulk (affine-solvent) frequency response of one network, simulation units.
 
-    Arrays have shape (n_omega,). The fields of :class:`nonaffine.api.Spectra` that mean
-    nothing here (strain read-out, boundary per-node moduli, the boundary non-affinity) are None;
+    Arrays have shape (n_omega,); moduli in force / length (2D) or force / area (3D),
+    ``omega_w`` in 1 / time, ``drag`` zeta in force / velocity, ``solvent_viscosity`` eta_s in
+    modulus x time, ``U_wd`` (n_omega, d N) complex or None. The fields of :class:`Spectra`
+    that mean nothing here (strain read-out, boundary per-node moduli, the boundary
+    non-affinity) are None;
     ``G_aff`` is G_A, the Born term (the modulus of an affine deformation, with prestress).
     ``G_static`` is G(0), the static non-affine modulus, and ``G_static_naive`` the same as
     G_A - Xi . u* / V in plain arithmetic (for comparison only: it cancels).
@@ -116,7 +300,9 @@ class BulkSpectra:
 
     @property
     def G_A(self) -> float:
+        """G_A, the Born term (the same number as ``G_aff``)."""
         return self.G_aff
 
     def fit(self, window=(0.2, 0.8)) -> obs.SpectrumFit:
+        """As :meth:`Spectra.fit`, with the bulk non-affinity as Gamma."""
         return obs.fit_spectrum(self.omega_w, self.G_storage_w, self.nonaffinity_bulk_w, window=window)

@@ -1,8 +1,8 @@
 """Shared pieces of the figure workflows: sizes per mode, the peptide scene, the ensemble run,
 the uniform-strip control, CSV writing, and experimental units.
 
-Every workflow calls the public API only (:func:`nonaffine.pipeline.ensemble.run_ensemble`,
-:func:`nonaffine.api.compute_spectra`, :mod:`nonaffine.pipeline.aggregate`).
+Every workflow calls the public API only (``import nonaffine as na``: ``na.ensemble``,
+``na.spectra``, ``na.analysis``; docs/api.md), as a script a user copies would.
 """
 
 from __future__ import annotations
@@ -13,14 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.pipeline.aggregate import groups, group_curves, units_of
-from nonaffine.pipeline.ensemble import run_ensemble
-from nonaffine.model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
-from nonaffine.util.atomic import atomic_write_text
-from nonaffine.outputs.tables import ExperimentalUnits, format_csv
-from nonaffine.pipeline.scene import parse_scene
+import nonaffine as na
 
-UNITS = ExperimentalUnits()  # E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s (docs/conventions.md)
+DEFAULT_KERNEL, KERNELS = na.generate.DEFAULT_KERNEL, na.generate.KERNELS
+run_ensemble = na.ensemble  # a module attribute: the tests put a stand-in here
+
+UNITS = na.ExperimentalUnits()  # E_f = 1e9 Pa, a = 10 nm, nu = 1e-3 Pa s (docs/conventions.md)
 PAPER_TIMES = (4**6, 4**7, 4**8, 4**9)
 KERNEL_SUFFIX = {"rejection-free": "_rf", "metropolis": ""}  # ensemble folder names (scene_text)
 TAU_SPLIT = 10.0  # simulation time: below, stretching-dominated (fast); above, bending (slow)
@@ -30,13 +28,10 @@ class _Parser(argparse.ArgumentParser):
     """Checks ``--out`` before any work: exit 2 and one line if it cannot be an output folder."""
 
     def parse_args(self, *a, **k):
-        from nonaffine.errors import InputError
-        from nonaffine.outputs.outputset import check_output_dir
-
         args = super().parse_args(*a, **k)
         try:
-            check_output_dir(args.out)  # created by the workflow if missing (not its parents)
-        except InputError as exc:
+            na.files.check_output_dir(args.out)  # created by the workflow if missing (not its parents)
+        except na.InputError as exc:
             self.exit(2, f"nonaffine: error: {exc}\n")
         return args
 
@@ -155,19 +150,17 @@ def scene_text(args, name: str, text: str) -> tuple[str, str]:
 
 def run(args, name: str, text: str):
     """Run (or resume) the ensemble ``name`` under ``args.out``; returns (scene, EnsembleRun)."""
-    from nonaffine.errors import SceneError
-
     text, name = scene_text(args, name, text)
     try:
-        scene = parse_scene(text, source=f"{name}.toml")
-    except SceneError as exc:  # e.g. a fibre option with the contact mapping: before any file
+        scene = na.load_scene(text, source=f"{name}.toml")
+    except na.SceneError as exc:  # e.g. a fibre option with the contact mapping: before any file
         print(f"nonaffine: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
     out = Path(args.out) / f"ensemble_{name}"
     out.mkdir(parents=True, exist_ok=True)
     path = out.parent / f"{name}.toml"
-    atomic_write_text(path, text)
-    scene = parse_scene(text, source=str(path))
+    na.files.atomic_write_text(path, text)
+    scene = na.load_scene(text, source=str(path))
     say = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
     res = run_ensemble(scene, out, scheduler=args.scheduler, workers=args.workers,
                        serial=args.serial, report=say, progress=sys.stderr.isatty())
@@ -177,10 +170,10 @@ def run(args, name: str, text: str):
 def curves_by_group(results):
     """{(xi, mcs): curves} over the successful members of each group."""
     out = {}
-    for key, members in groups(results).items():
+    for key, members in na.analysis.groups(results).items():
         ok = [r for r in members if r.ok]
         if ok:
-            out[key] = {**group_curves(ok, UNITS), "n_failed": len(members) - len(ok)}
+            out[key] = {**na.analysis.group_curves(ok, UNITS), "n_failed": len(members) - len(ok)}
     return out
 
 
@@ -204,14 +197,13 @@ def panel(ax, letter, title):
 
 
 def age_label(mcs) -> str:
-    from nonaffine.outputs.figures import time_label
-
-    return time_label(mcs)
+    return na.figures.time_label(mcs)
 
 
 def write_csv(path, columns: dict, comments: list[str]) -> Path:
     path = Path(path)
-    atomic_write_text(path, format_csv({k: np.asarray(v, float) for k, v in columns.items()}, comments))
+    na.files.atomic_write_text(path, na.files.format_csv({k: np.asarray(v, float) for k, v in columns.items()},
+                                                         comments))
     return path
 
 
@@ -228,11 +220,8 @@ def uniform_strip_control(nx: int, ny: int, omega_w, *, drag: float = 1.0) -> di
     disorder at all: shear diffuses in from the driven boundaries over a depth sqrt(mu / w zeta_A).
     The response is uniform in x, so a narrow periodic strip (``nx`` = 8) is exact and cheap.
     """
-    from nonaffine.api import compute_spectra
-    from nonaffine.model.generators import diluted_triangular
-
-    net = diluted_triangular(nx, ny, 1.0, kappa=0.0, seed=1)
-    s, _ = compute_spectra(net, omega_w, drag=drag, solver="modal", nonaffinity=False)
+    net = na.generate.triangular(nx, ny, 1.0, kappa=0.0, seed=1)
+    s = na.spectra(net, omega_w, drag=drag, solver="modal", nonaffinity=False)
     mu = s.G_aff
     h = s.drive.height
     x = 0.5 * h * np.sqrt(1j * np.asarray(omega_w) * drag * (2 / np.sqrt(3)) / mu)
@@ -264,9 +253,7 @@ def figure(nrows, ncols, **kw):
 def save(fig, path) -> Path:
     import matplotlib.pyplot as plt
 
-    from nonaffine.util.atomic import atomic_path
-
-    with atomic_path(path) as tmp:
+    with na.files.atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
     return Path(path)

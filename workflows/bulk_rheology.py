@@ -19,7 +19,7 @@ L x L (spacing 1, mu = 1, zeta = 1: simulation units, no experimental units).
 2. G(0) / mu against p for kappa = 0, 1e-4, (1e-3,) 1e-2 (Broedersz, Mao, Lubensky and
    MacKintosh, Nat. Phys. 2011: stretching-dominated G ~ mu above the central-force threshold
    p_cf ~ 0.651, bending-dominated G ~ kappa between the bending threshold p_b ~ 0.445 and
-   p_cf, a critical crossover near p_cf), by the relaxed-energy route (bulk.static_modulus).
+   p_cf, a critical crossover near p_cf), by the relaxed-energy route (na.static_modulus).
 
     python workflows/bulk_rheology.py --quick --out OUT   # L = 32, 64 (4 seeds); G(0) at L = 32
     python workflows/bulk_rheology.py --out OUT           # L = 32, 64, 128, 256 (8, 8, 8, 4 seeds) at
@@ -42,11 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.physics.bulk import static_modulus
-from nonaffine.api import compute_bulk_spectra
-from nonaffine.model.generators.triangular import diluted_triangular
-from nonaffine.util.atomic import atomic_write_text
-from nonaffine.outputs.tables import format_csv
+import nonaffine as na
+
+atomic_write_text, format_csv = na.files.atomic_write_text, na.files.format_csv
 
 # mode: (Delta sizes, seeds per size), (G(0) size, seeds, p values, kappa values)
 P_GRID = (0.45, 0.5, 0.55, 0.6, 0.62, 0.64, 0.66, 0.68, 0.7, 0.75, 0.8, 0.9, 1.0)
@@ -80,10 +78,10 @@ def _cached(out: Path, key: str, compute):
 def delta_member(L: int, p: float, seed: int) -> dict:
     """One lattice's bulk spectrum (cached as G'/G_A and G''/G_A; Delta is estimated from them)."""
     t0 = time.perf_counter()
-    net = diluted_triangular(L, L, p, kappa=0.0, seed=seed, periodic=True, prune=True)
+    net = na.generate.triangular(L, L, p, kappa=0.0, seed=seed, periodic=True, prune=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        s, _ = compute_bulk_spectra(net, OMEGA, solver="auto", rtol=1e-6)
+        s = na.spectra(net, OMEGA, protocol="affine-solvent", solver="auto", rtol=1e-6)
     return dict(L=L, p=p, seed=seed, n_nodes=net.n_nodes, G_static_over_G_A=s.G_static / s.G_aff,
                 max_error=float(s.error_w.max()), solver=s.info.solver, seconds=time.perf_counter() - t0,
                 G_storage_over_G_A=(s.G_storage_w / s.G_aff).tolist(),
@@ -111,8 +109,8 @@ def delta_estimates(row: dict, margin: float) -> dict:
 
 
 def static_member(L: int, p: float, kappa: float, seed: int) -> dict:
-    net = diluted_triangular(L, L, p, kappa=kappa, seed=seed, periodic=True, prune=True)
-    st = static_modulus(net, solver="direct")
+    net = na.generate.triangular(L, L, p, kappa=kappa, seed=seed, periodic=True, prune=True)
+    st = na.static_modulus(net, solver="direct")
     return dict(L=L, p=p, kappa=kappa, seed=seed, n_nodes=net.n_nodes, G_static=st.G_static,
                 G_static_error=st.error_abs, G_A=st.G_A)
 

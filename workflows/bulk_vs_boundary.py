@@ -39,11 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import uniform_strip_control  # noqa: E402
 
-from nonaffine.observables import moduli as obs  # noqa: E402
-from nonaffine.api import compute_spectra  # noqa: E402
-from nonaffine.api import compute_bulk_spectra  # noqa: E402
-from nonaffine.util.atomic import atomic_write_text  # noqa: E402
-from nonaffine.outputs.tables import format_csv  # noqa: E402
+import nonaffine as na  # noqa: E402
+
+atomic_write_text, format_csv = na.files.atomic_write_text, na.files.format_csv
 
 OMEGA = np.logspace(-9, 2, 56)
 PROBES = (1e-5, 1e-4, 1e-3, 1e-2)  # frequencies where the local exponents are tabulated
@@ -51,18 +49,14 @@ PROBES = (1e-5, 1e-4, 1e-3, 1e-2)  # frequencies where the local exponents are t
 
 def materials(smoke: bool = False):
     """{name: (strip, periodic, label)}."""
-    from nonaffine.model.generators.peptide import run_peptide_mc, snapshot_to_network
-    from nonaffine.physics.rigidity import periodic_rigid_part
-    from nonaffine.model.generators.triangular import diluted_triangular
-    from nonaffine.physics.rigidity import rigid_part
-
+    gen = na.generate
     L, mcs = 40, 4096  # the default gel (smoke too: smaller ones have no rigid spanning part)
-    snap = run_peptide_mc(L, 0.525, 10.0, [mcs], 1, kernel="metropolis")[-1]  # as the default scene
-    strip = rigid_part(snapshot_to_network(snap))[0]
-    per = periodic_rigid_part(snapshot_to_network(snap, periodic=True))[0]
+    snap = gen.peptide_snapshots(L, 0.525, 10.0, [mcs], 1, kernel="metropolis")[-1]  # as the default scene
+    strip = gen.map_snapshot(snap, rigid=True)
+    per = gen.map_snapshot(snap, periodic=True, rigid=True)
     n = 16 if smoke else 40
-    lat_s = diluted_triangular(n, n, 0.8, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
-    lat_p = diluted_triangular(n, n, 0.8, kappa=1e-3, seed=1, prune=True, periodic=True)
+    lat_s = gen.triangular(n, n, 0.8, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
+    lat_p = gen.triangular(n, n, 0.8, kappa=1e-3, seed=1, prune=True, periodic=True)
     return {"peptide": (strip, per, f"peptide gel L = {L}, t = {mcs} MCS"),
             "lattice": (lat_s, lat_p, f"diluted lattice {n} x {n}, p = 0.8, kappa = 1e-3")}
 
@@ -74,12 +68,12 @@ def local_exponent(G_w):
 def both(strip, per) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        b, _ = compute_spectra(strip, OMEGA, balance=True, solver="auto", rtol=1e-6)
-        s, _ = compute_bulk_spectra(per, OMEGA, solver="auto", rtol=1e-6, keep_displacements=True)
+        b = na.spectra(strip, OMEGA, balance=True, solver="auto", rtol=1e-6)
+        s = na.spectra(per, OMEGA, protocol="affine-solvent", solver="auto", rtol=1e-6, keep_displacements=True)
     y = per.r_nc[:, 1]
     U = np.array(s.U_wd).reshape(OMEGA.size, per.n_nodes, 2)
     U[:, :, 0] += y - y.mean()  # total displacement per unit strain
-    gamma_paper = obs.nonaffinity(U.reshape(OMEGA.size, -1), 2).mean_w
+    gamma_paper = na.analysis.nonaffinity(U.reshape(OMEGA.size, -1), 2).mean_w
     fb, fs = b.fit(), s.fit()
     return {
         "boundary": dict(G=b.G_storage_w / b.G_aff, Gl=b.G_loss_w / b.G_aff, Gamma=b.nonaffinity_w,

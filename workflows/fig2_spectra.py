@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+import nonaffine as na
+
 sys.path.insert(0, str(Path(__file__).parent))
 import _common as C  # noqa: E402
 
@@ -142,11 +144,11 @@ def _binned_taus(r, kappa0=False):
 
 
 def verdict_rows(results, scene):
-    """The issue-13 verdicts (nonaffine.observables.verdicts, criteria fixed before the runs) on the members:
-    bimodality pooled over the members of each age (and per member), softening paired by seed,
-    G0 / (nu w*) both ways beside the paper's. Returns rows of (claim, age, holds, value, detail)."""
-    from nonaffine.pipeline.aggregate import groups, member_fits
-    from nonaffine.observables.verdicts import bimodal_verdict, softening_verdict
+    """The issue-13 verdicts (na.analysis: bimodal_verdict, softening_verdict, criteria fixed before the
+    runs) on the members: bimodality pooled over the members of each age (and per member), softening
+    paired by seed, G0 / (nu w*) both ways beside the paper's. Returns rows of (claim, age, holds, value, detail)."""
+    groups, member_fits = na.analysis.groups, na.analysis.member_fits
+    bimodal_verdict, softening_verdict = na.analysis.bimodal_verdict, na.analysis.softening_verdict
 
     rows = []
     g = groups(results)
@@ -198,8 +200,6 @@ def _write_verdicts(out, results, scene, L):
     import csv
     import io
 
-    from nonaffine.util.atomic import atomic_write_text
-
     buf = io.StringIO()
     buf.write(f"# issue 13 verdicts (src/nonaffine/observables/verdicts.py), peptide gels, xi = {XI:g}, L = {L}, "
               f"mapping: {scene.network.mapping_summary() or 'contact'}\n"
@@ -209,14 +209,14 @@ def _write_verdicts(out, results, scene, L):
     for row in verdict_rows(results, scene):
         w.writerow([row[0], row[1], row[2], f"{row[3]:.6g}", row[4]])
     path = Path(out) / "fig2_verdicts.csv"
-    atomic_write_text(path, buf.getvalue())
+    na.files.atomic_write_text(path, buf.getvalue())
     for line in buf.getvalue().splitlines()[3:]:
         print(line, file=sys.stderr)
     return path
 
 
 def _plot(path, curves, strip):
-    from nonaffine.outputs.figures import band
+    band = na.figures.band
 
     fig, ax = C.figure(2, 2, figsize=(10, 8))
     (a, b), (c, d) = ax

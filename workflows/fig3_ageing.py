@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+import nonaffine as na
+
 sys.path.insert(0, str(Path(__file__).parent))
 import _common as C  # noqa: E402
 
@@ -45,7 +47,7 @@ def ageing_table(args):
     cfg, tag = C.sized(args, GRIDS[C.mode_of(args)])
     text = C.peptide_scene(cfg["size"], cfg["xi"], cfg["times"], cfg["seeds"], n_omega=cfg["n_omega"])
     scene, res = C.run(args, f"ageing_{C.mode_of(args)}{tag}", text)
-    from nonaffine.pipeline.aggregate import FIT_NAMES, groups, member_fits
+    FIT_NAMES, groups, member_fits = na.analysis.FIT_NAMES, na.analysis.groups, na.analysis.member_fits
 
     cols = {k: [] for k in ("xi", "mcs", "t_xi", "n_members", "n_failed")}
     for name in FIT_NAMES:
@@ -126,7 +128,7 @@ def collapse_test(results, name: str, xi0: float) -> list:
     tell them apart (too little ageing or too much scatter)."""
     from scipy import stats
 
-    from nonaffine.pipeline.aggregate import groups, member_fits
+    groups, member_fits = na.analysis.groups, na.analysis.member_fits
 
     X, T, Y, S = [], [], [], []
     for (xi, mcs), members in groups(results).items():
@@ -162,9 +164,7 @@ def _write_verdicts(out, results, cfg, xi0):
     tau_m (verdicts.softening_verdict: "softens" = the 95 % interval below 1, "stiffens" above;
     for Gamma0 the paper's claim is a rise, i.e. "stiffens" in that column's wording), and the
     collapse test of G0/G_aff, w* and Gamma0."""
-    from nonaffine.pipeline.aggregate import groups, member_fits
-    from nonaffine.util.atomic import atomic_write_text
-    from nonaffine.observables.verdicts import softening_verdict
+    groups, member_fits, softening_verdict = na.analysis.groups, na.analysis.member_fits, na.analysis.softening_verdict
 
     lines = [f"# issue 13 verdicts on the ageing grid, L = {cfg['size']}, xi0 = {xi0:g}",
              "kind,quantity,xi_or_model,value,low,high,n_or_dof,p,detail"]
@@ -195,7 +195,7 @@ def _write_verdicts(out, results, cfg, xi0):
                      f"{fit.slope + half:.5g},{len(ok)},{fit.pvalue:.4g},OLS slope of ln G0/G_aff on ln w* over "
                      "members (95 % t interval; members of one seed are not independent across ages); paper 2/3")
     path = Path(out) / "fig3_verdicts.csv"
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    na.files.atomic_write_text(path, "\n".join(lines) + "\n")
     return path
 
 

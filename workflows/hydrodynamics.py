@@ -32,13 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.physics.drive import shear_drive
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian
-from nonaffine.physics.mobility import friction_for
-from nonaffine.observables.moduli import moduli, nonaffinity
-from nonaffine.physics.problem import ScalarFriction
-from nonaffine.solvers import hydro_krylov, pencil
+import nonaffine as na
+
+N = na.numerics  # the routes are named here, not chosen: pencil / hydro-krylov / krylov on loose arrays
+diluted_triangular = na.generate.triangular
+assemble_hessian, shear_drive = N.assemble_hessian, N.shear_drive
+moduli, nonaffinity = na.analysis.moduli, na.analysis.nonaffinity
 
 DENSE_NODES = 1500
 OMEGA = np.logspace(-8, 2, 81)
@@ -48,10 +47,7 @@ SUBLINEAR = 0.9
 def networks(mode):
     out = []
     if mode != "smoke":
-        from nonaffine.pipeline.run import build_network_with_report
-        from nonaffine.pipeline.scene import load_scene
-
-        net, _ = build_network_with_report(load_scene())
+        net = na.build_network(na.load_scene())
         out.append(("peptide gel (default scene)", net))
     side = {"smoke": 10, "quick": 24, "full": 64}[mode]
     for p in (0.6, 0.8):
@@ -63,10 +59,10 @@ def networks(mode):
 def solve(net, H, drive, friction):
     """(U_wd, rates of the slowest modes or None, route)."""
     if net.n_nodes <= DENSE_NODES:
-        U, info, basis = pencil.solve_arrays(H, drive.f_d, OMEGA, mobility=friction, dimension=2, rtol=1e-6)
+        U, info, basis = N.solve_pencil(H, drive.f_d, OMEGA, mobility=friction, dimension=2, rtol=1e-6)
         rates = np.sort(basis.rate_a[~basis.floppy_a])[:3]
         return U, rates, "pencil"
-    U, info, basis = hydro_krylov.solve_arrays(H, drive.f_d, OMEGA, mobility=friction, rtol=1e-6, read_d=drive.r_d)
+    U, info, basis = N.solve_hydro_krylov(H, drive.f_d, OMEGA, mobility=friction, rtol=1e-6, read_d=drive.r_d)
     rates = np.sort(basis.rate_a[~basis.floppy_a])[:3]
     return U, rates, "hydro-krylov"
 
@@ -82,20 +78,18 @@ def paper(out) -> int:
     seed 1, balanced shear drive, a = 0.5; 25 frequencies 1e-8..1e2. Writes hydrodynamics_paper.csv
     (G', G'', Gamma, local exponent of G'', per friction) and hydrodynamics_paper_summary.txt.
     """
-    from nonaffine.solvers import krylov
-
     net = diluted_triangular(PAPER_SIDE, PAPER_SIDE, 0.8, kappa=1e-3, seed=1, intact_boundary=True)
     H, drive = assemble_hessian(net), shear_drive(net, balance=True)
     rows, lines = [], []
     for label in ("free-draining", "rpy"):
         t0 = time.perf_counter()
         if label == "rpy":
-            fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5, box_x=net.box_x)
-            U, info, _ = hydro_krylov.solve_arrays(H, drive.f_d, PAPER_OMEGA, mobility=fr, rtol=1e-6, read_d=drive.r_d)
+            fr = N.friction(net, drag=1.0, hydrodynamics="rpy", bead_radius=0.5)
+            U, info, _ = N.solve_hydro_krylov(H, drive.f_d, PAPER_OMEGA, mobility=fr, rtol=1e-6, read_d=drive.r_d)
         else:
-            U, info = krylov.solve_arrays(H, drive.f_d, PAPER_OMEGA, drag=1.0, rtol=1e-6, read_d=drive.r_d)[:2]
+            U, info = N.solve_krylov(H, drive.f_d, PAPER_OMEGA, drag=1.0, rtol=1e-6, read_d=drive.r_d)[:2]
         sec = time.perf_counter() - t0
-        G1, G2 = moduli(drive, U @ drive.r_d)
+        G1, G2 = moduli(drive, U)
         gam = nonaffinity(drift_free(U)).mean_w
         ex = local_exponent(PAPER_OMEGA, G2)
         for k, w in enumerate(PAPER_OMEGA):
@@ -170,13 +164,13 @@ def screening(out, mode):
         net = diluted_triangular(side, side, p, kappa=1e-3, seed=1, intact_boundary=True)
         H, drive = assemble_hessian(net), shear_drive(net, balance=True)
         if (p, side) not in fd_cache:  # free-draining by the same Galerkin route (its Ritz values too)
-            U, _, _ = hydro_krylov.solve_arrays(H, drive.f_d, SCREEN_OMEGA, mobility=ScalarFriction(1.0),
-                                                 rtol=1e-6, read_d=drive.r_d)
-            fd_cache[p, side] = moduli(drive, U @ drive.r_d)[1]
+            U, _, _ = N.solve_hydro_krylov(H, drive.f_d, SCREEN_OMEGA, mobility=N.friction(net, drag=1.0),
+                                           rtol=1e-6, read_d=drive.r_d)
+            fd_cache[p, side] = moduli(drive, U)[1]
         G2f = fd_cache[p, side]
-        fr = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=a, box_x=net.box_x)
-        U, info, _ = hydro_krylov.solve_arrays(H, drive.f_d, SCREEN_OMEGA, mobility=fr, rtol=1e-6, read_d=drive.r_d)
-        G2 = moduli(drive, U @ drive.r_d)[1]
+        fr = N.friction(net, drag=1.0, hydrodynamics="rpy", bead_radius=a)
+        U, info, _ = N.solve_hydro_krylov(H, drive.f_d, SCREEN_OMEGA, mobility=fr, rtol=1e-6, read_d=drive.r_d)
+        G2 = moduli(drive, U)[1]
         ratio = G2 / G2f
         ex, exf = local_exponent(SCREEN_OMEGA, G2), local_exponent(SCREEN_OMEGA, G2f)
         ly = side * np.sqrt(3) / 2
@@ -278,11 +272,10 @@ def main(argv=None) -> int:
         H = assemble_hessian(net)
         drive = shear_drive(net, balance=True)
         res = {}
-        for label, fr in (("free-draining", ScalarFriction(1.0)),
-                          ("rpy", friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", bead_radius=0.5,
-                                               box_x=net.box_x))):
+        for label, fr in (("free-draining", N.friction(net, drag=1.0)),
+                          ("rpy", N.friction(net, drag=1.0, hydrodynamics="rpy", bead_radius=0.5))):
             U, rates, route = solve(net, H, drive, fr)
-            G1, G2 = moduli(drive, U @ drive.r_d)
+            G1, G2 = moduli(drive, U)
             gam = nonaffinity(drift_free(U)).mean_w
             res[label] = (G1, G2, gam, local_exponent(OMEGA, G2), rates, route)
             for k, w in enumerate(OMEGA):

@@ -8,15 +8,15 @@ eigenpairs of H are computed in windows across the spectrum by shift-invert Lanc
 from the fast peak tau_m of the member's own KPM density:
 
 - the slowest modes (sigma < 0; floppy ones, the two translations, dropped by the floppy rule of
-  docs/conventions.md applied to them, :func:`nonaffine.solvers.floppy.floppy_threshold`);
+  docs/conventions.md applied to them, ``na.numerics.floppy_threshold``);
 - ``N_SLOW`` windows geometrically between the slowest window and tau = 20 tau_m (the slow tail);
 - lambda_m / 5 (between tail and peak), lambda_m / 2, lambda_m, 2 lambda_m (within a factor 2 of
   tau_m, lambda_m = zeta / tau_m), sqrt(lambda_m lambda_max), and the band edge (largest lambda).
 
 Each mode gets tau = zeta / lambda, PR = 1 / (N IPR) (docs/conventions.md "Modes"), the bending
-share h^T H_bend h / h^T H h (:mod:`nonaffine.observables.mode_energy`) and its residual. The same network's
+share h^T H_bend h / h^T H h (``na.analysis.bending_share``) and its residual. The same network's
 kappa = 0 control (bending off) is counted too: floppy modes exactly by inertia and the KPM density
-of the rest (:mod:`nonaffine.solvers.spectral_density`).
+of the rest (``na.numerics.count_floppy``, ``na.numerics.relaxation_time_density``).
 
 Verdict criterion, fixed before the runs: per member, R = median PR of the sampled modes with
 tau > 10 tau_m over the median PR of those with tau_m / 2 <= tau <= 2 tau_m. "Slow modes
@@ -48,6 +48,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+import nonaffine as na
+
 sys.path.insert(0, str(Path(__file__).parent))
 import _common as C  # noqa: E402
 
@@ -59,12 +61,10 @@ SLOW, NEAR = 10.0, 2.0  # the criterion: tau > SLOW tau_m against tau_m / NEAR <
 
 
 def scene_of(size: int, times, seeds):
-    from nonaffine.pipeline.scene import parse_scene
-
     text = C.peptide_scene(size, [XI], times, len(seeds), kappa0=True)
     text, _ = C.scene_text(SimpleNamespace(kernel="rejection-free", mapping="fibre", crosslink="welded",
                                            bundle="decoupled"), "mode_localisation", text)
-    return parse_scene(text, source="mode_localisation.toml")
+    return na.load_scene(text, source="mode_localisation.toml")
 
 
 def _eigsh(H, k, sigma=None, which="LM"):
@@ -91,30 +91,23 @@ def windows(lam_max: float, lam_slow: float, tau_m: float, n_slow: int, drag: fl
 
 def analyse_member(net, cfg, *, drag: float = 1.0) -> dict:
     """Every window's modes of ``net`` and its kappa = 0 control (module docstring)."""
-    from nonaffine.observables import moduli as obs
-    from nonaffine.physics.hessian import assemble_hessian
-    from nonaffine.observables.mode_energy import bending_share
-    from nonaffine.solvers import floppy, partial
-    from nonaffine.solvers import spectral_density as sd
-    from nonaffine.physics.terms import bend, stretch
+    A, N = na.analysis, na.numerics
 
     t0 = time.process_time()
-    H_s = assemble_hessian(net, terms=(stretch,)).tocsr()
-    H = (H_s + assemble_hessian(net, terms=(bend,))).tocsr()
+    H_s = N.assemble_hessian(net, terms=("stretch",)).tocsr()
+    H = (H_s + N.assemble_hessian(net, terms=("bend",))).tocsr()
     n = H.shape[0]
-    lam_max = partial.largest_eigenvalue(H)
+    lam_max = N.largest_eigenvalue(H)
     # the slowest window, floppy ones by the project's rule
     k0 = min(cfg["slowest"] + 4, n - 2)
     lam0, h0 = _eigsh(H, k0, sigma=-1e-7 * lam_max)
     order = np.argsort(lam0)
     lam0, h0 = lam0[order], h0[:, order]
-    tol = floppy.floppy_threshold(lam0, lam_max, n)
+    tol = N.floppy_threshold(lam0, lam_max, n)
     flop = np.abs(lam0) <= tol * lam_max
-    slow = partial.PartialModes(lambda_a=np.where(flop, 0.0, lam0), lambda_raw_a=lam0, h_da=None, floppy_a=flop,
-                                floppy_tol=tol, lambda_max=lam_max, shift=-1e-7 * lam_max, residual=np.nan,
-                                seconds=0.0)
-    dens = sd.relaxation_time_density(H, drag, slow=slow, edges=TAU_EDGES)
-    tau_m = obs.main_peak(dens.histogram)
+    dens = N.relaxation_time_density(H, drag, slow_lambda_a=np.where(flop, 0.0, lam0), slow_floppy_a=flop,
+                                     lambda_max=lam_max, edges=TAU_EDGES)
+    tau_m = A.main_peak(dens.histogram)
     if tau_m is None:
         raise RuntimeError("no interior fast peak in the member's density")
     parts = [("slowest", np.nan, lam0[~flop], h0[:, ~flop])]
@@ -131,26 +124,26 @@ def analyse_member(net, cfg, *, drag: float = 1.0) -> dict:
             ov = np.abs(h.T @ seen_h) > 0.5
             keep = ~(close & ov).any(axis=1)
             lam, h = lam[keep], h[:, keep]
-        ipr = obs.inverse_participation(h, net.dimension)
+        ipr = A.inverse_participation(h, net.dimension)
         res = np.linalg.norm(H @ h - h * lam[None, :], axis=0) / lam_max
         rows["window"] += [name] * lam.size
         rows["shift"].append(np.full(lam.size, shift))
         rows["lam"].append(lam)
-        rows["pr"].append(obs.participation_ratio(ipr, net.n_nodes))
+        rows["pr"].append(A.participation_ratio(ipr, net.n_nodes))
         rows["ipr"].append(ipr)
-        rows["bend"].append(bending_share(net, h))
+        rows["bend"].append(A.bending_share(net, h))
         rows["res"].append(res)
         seen_lam, seen_h = np.concatenate([seen_lam, lam]), np.column_stack([seen_h, h])
     out = {k: (np.array(v) if k == "window" else np.concatenate(v)) for k, v in rows.items()}
-    out["tau"] = obs.relaxation_times(out["lam"], drag)
+    out["tau"] = A.relaxation_times(out["lam"], drag)
     t_windows = time.process_time() - t0
     # the kappa = 0 control of the same network: floppy modes counted and removed, and (to show
     # what the removal does) the KPM density without it
     t1 = time.process_time()
-    fc = sd.count_floppy(H_s)
+    fc = N.count_floppy(H_s)
     t_count = time.process_time() - t1
-    d0 = sd.relaxation_time_density(H_s, drag, edges=TAU_EDGES, floppy=fc)
-    raw0 = sd.relaxation_time_density(H_s, drag, edges=TAU_EDGES)
+    d0 = N.relaxation_time_density(H_s, drag, edges=TAU_EDGES, floppy=fc)
+    raw0 = N.relaxation_time_density(H_s, drag, edges=TAU_EDGES)
     out.update(tau_m=float(tau_m), lam_max=lam_max, n_dof=n, n_nodes=net.n_nodes, n_floppy=int(flop.sum()),
                floppy_tol=tol, n_floppy0=fc.n_floppy, floppy_tol0=fc.floppy_tol,
                density_b=dens.counts_b / n / np.diff(np.log10(TAU_EDGES)),
@@ -194,9 +187,7 @@ def verdict(ratios) -> dict:
 
 
 def _npz_save(path: Path, m: dict) -> None:
-    from nonaffine.util.atomic import atomic_path
-
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+    with na.files.atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **{k: np.asarray(v) for k, v in m.items()})
 
 
@@ -206,9 +197,6 @@ def _npz_load(path: Path) -> dict:
 
 
 def compute(cfg, out: Path, *, dense_check: bool = False, stored: bool = False) -> dict:
-    from nonaffine.pipeline.ensemble import Member, member_scene
-    from nonaffine.pipeline.run import build_network_with_report
-
     sc = scene_of(cfg["size"], cfg["times"], cfg["seeds"])
     store = out / f"members_L{cfg['size']}"
     store.mkdir(parents=True, exist_ok=True)
@@ -223,7 +211,7 @@ def compute(cfg, out: Path, *, dense_check: bool = False, stored: bool = False) 
             if stored:
                 continue
             t0 = time.process_time()
-            net, _ = build_network_with_report(member_scene(sc, Member(XI, t, seed)))
+            net = na.build_network(na.member_scene(sc, XI, t, seed))
             t_net = time.process_time() - t0
             m = analyse_member(net, cfg)
             m["cpu_network"] = t_net
@@ -239,20 +227,16 @@ def compute(cfg, out: Path, *, dense_check: bool = False, stored: bool = False) 
 def _dense_reference(net, m) -> dict:
     """Quick mode: every window mode against dense eigh (eigenvalue, PR, bending share), and the
     kappa = 0 floppy count against the dense one."""
-    from nonaffine.observables import moduli as obs
-    from nonaffine.physics.hessian import assemble_hessian
-    from nonaffine.observables.mode_energy import bending_share, mode_energies
-    from nonaffine.solvers import modal
-
-    H = assemble_hessian(net)
-    b = modal.decompose(H, vectors=True)
-    pr = obs.participation_ratio(obs.inverse_participation(b.h_da, net.dimension), net.n_nodes)
+    A = na.analysis
+    H = na.numerics.assemble_hessian(net)
+    b = na.numerics.decompose(H, vectors=True)
+    pr = A.participation_ratio(A.inverse_participation(b.h_da, net.dimension), net.n_nodes)
     lam = b.lambda_a  # ascending
     j = np.abs(m["lam"][:, None] - lam[None, :]).argmin(axis=1)
     spacing = np.diff(lam)
     gap = np.minimum(spacing[np.clip(j - 1, 0, spacing.size - 1)], spacing[np.clip(j, 0, spacing.size - 1)])
-    me = mode_energies(net)
-    return dict(dense_lam=b.lambda_a[j], dense_pr=pr[j], dense_bend=bending_share(net, b.h_da[:, j]),
+    me = A.mode_energies(net)
+    return dict(dense_lam=b.lambda_a[j], dense_pr=pr[j], dense_bend=A.bending_share(net, b.h_da[:, j]),
                 dense_gap=gap, dense_n_floppy0=me.n_floppy0)
 
 
@@ -395,12 +379,9 @@ def main(argv=None) -> int:
     p.add_argument("--stored", action="store_true", help="compute nothing: write the outputs of the members "
                    "already in the store (the others are left out, and the CSVs say how many)")
     args = p.parse_args(argv)
-    from nonaffine.errors import InputError
-    from nonaffine.outputs.outputset import check_output_dir
-
     try:
-        check_output_dir(args.out)
-    except InputError as exc:
+        na.files.check_output_dir(args.out)
+    except na.InputError as exc:
         p.exit(2, f"nonaffine: error: {exc}\n")
     cfg = dict(MODES["quick" if args.quick else "full"])
     if args.seeds:

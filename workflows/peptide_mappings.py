@@ -4,12 +4,12 @@ For each seed one Monte Carlo run (xi = 10, theta = 0.525) gives snapshots at t 
 each snapshot is mapped by the contact mapping (pruned, rigid part) and by the fibre mapping
 (hinged and welded crosslinks, rigid part), and every network gets
 
-- G'(w) with the balanced drive (G0, w* two ways, G0 / (nu w*): :func:`nonaffine.observables.verdicts.units_comparison`),
-- all modes with their bending share and the kappa = 0 control (:func:`nonaffine.observables.mode_energy.mode_energies`).
+- G'(w) with the balanced drive (G0, w* two ways, G0 / (nu w*): ``na.analysis.units_comparison``),
+- all modes with their bending share and the kappa = 0 control (``na.analysis.mode_energies``).
 
 Then per mapping and age the pooled relaxation times of the members go to
-:func:`nonaffine.observables.verdicts.bimodal_verdict`, and G0 at the two ages of each seed to
-:func:`nonaffine.observables.verdicts.softening_verdict`. Writes ``members.csv`` and ``verdicts.csv`` (and
+``na.analysis.bimodal_verdict``, and G0 at the two ages of each seed to
+``na.analysis.softening_verdict``. Writes ``members.csv`` and ``verdicts.csv`` (and
 prints the verdicts) under ``--out``.
 
     python workflows/peptide_mappings.py --quick --out OUT    # L = 40, 10 seeds: 9 min here (load 15)
@@ -28,22 +28,17 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.api import compute_spectra
-from nonaffine.errors import NonaffineError
-from nonaffine.model.generators.peptide import run_peptide_mc, snapshot_to_network
-from nonaffine.model.generators.peptide_fibre import fibre_network
-from nonaffine.util.atomic import atomic_write_text
-from nonaffine.observables.mode_energy import mode_energies
-from nonaffine.physics.rigidity import rigid_part
-from nonaffine.observables.verdicts import bimodal_verdict, softening_verdict, units_comparison
+import nonaffine as na
 
+A = na.analysis
+atomic_write_text = na.files.atomic_write_text
 TIMES = (4**6, 4**9)
 MAPPINGS = {
-    "contact": lambda s: snapshot_to_network(s, prune=True),
-    "fibre-hinged": lambda s: fibre_network(s, crosslink="hinged"),
-    "fibre-welded": lambda s: fibre_network(s, crosslink="welded"),
+    "contact": lambda s: na.generate.map_snapshot(s, "contact", prune=True),
+    "fibre-hinged": lambda s: na.generate.map_snapshot(s, "fibre", crosslink="hinged"),
+    "fibre-welded": lambda s: na.generate.map_snapshot(s, "fibre", crosslink="welded"),
     # not in the default set: layers that slide freely, c = n E_f / 12 (the lower bound)
-    "fibre-welded-decoupled": lambda s: fibre_network(s, crosslink="welded", bundle="decoupled"),
+    "fibre-welded-decoupled": lambda s: na.generate.map_snapshot(s, "fibre", crosslink="welded", bundle="decoupled"),
 }
 DEFAULT_MAPPINGS = ("contact", "fibre-hinged", "fibre-welded")
 OMEGA = np.logspace(-9, 2, 45)
@@ -54,15 +49,15 @@ def member(snap, name):
     t0 = time.perf_counter()
     row = dict(mapping=name, seed=snap.seed, mcs=snap.mcs, ok=0, reason="")
     try:
-        net, rep = rigid_part(MAPPINGS[name](snap))
-    except NonaffineError as exc:
+        net = na.rigid_part(MAPPINGS[name](snap))
+    except na.NonaffineError as exc:
         row["reason"] = str(exc).split(":")[0][:60]
         return row, None
     # direct sparse solves: exact to round-off at every frequency (the modal route's error
     # estimate on these ill-conditioned networks can exceed its rtol)
-    sp, _ = compute_spectra(net, OMEGA, balance=True, solver="direct")
-    u = units_comparison(sp.omega_w, sp.G_storage_w, mcs=snap.mcs)
-    me = mode_energies(net)
+    sp = na.spectra(net, OMEGA, balance=True, solver="direct")
+    u = A.units_comparison(sp.omega_w, sp.G_storage_w, mcs=snap.mcs)
+    me = A.mode_energies(net)
     row.update(ok=1, nodes=net.n_nodes, dof=net.n_dof, G_aff=sp.G_aff, G0=u.G0_sim,
                G0_over_Gaff=u.G0_sim / sp.G_aff, w_star_fit=u.omega_star_fit,
                w_star_rise=u.omega_star_rise, w_star_disagree=int(u.disagree),
@@ -135,7 +130,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     rows, modes = [], {}
     for seed in seeds:
-        snaps = run_peptide_mc(size, 0.525, 10.0, list(TIMES), seed=seed, kernel="rejection-free")
+        snaps = na.generate.peptide_snapshots(size, 0.525, 10.0, list(TIMES), seed=seed, kernel="rejection-free")
         for snap in snaps:
             for name in names:
                 row, me = member(snap, name)
@@ -163,13 +158,13 @@ def main(argv=None) -> int:
                 continue
             tau = np.concatenate([m.tau_a for m in ms])
             tau0 = np.concatenate([m.tau0_a for m in ms])
-            v = bimodal_verdict(tau, tau0)
+            v = A.bimodal_verdict(tau, tau0)
             vrows.append((name, f"bimodal t={t}", v.holds, f"{v.reason}; significance {v.significance:.1f}; "
                           f"{len(ms)} members"))
         g0 = {(r["seed"], r["mcs"]): r.get("G0_over_Gaff", np.nan) for r in rows if r["mapping"] == name}
         early = [g0.get((s, TIMES[0]), np.nan) for s in seeds]
         late = [g0.get((s, TIMES[1]), np.nan) for s in seeds]
-        sv = softening_verdict(early, late)
+        sv = A.softening_verdict(early, late)
         vrows.append((name, "softens with age (G0/G_aff)", sv.softens,
                       f"{sv.verdict}: ratio {sv.ratio:.3g}, 95 % interval [{sv.low:.3g}, {sv.high:.3g}], n = {sv.n}"))
     text = "mapping,claim,holds,detail\n" + "".join(

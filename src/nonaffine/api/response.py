@@ -328,6 +328,8 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
     floppy_tol, bending_scale, hessian, basis : as in :func:`nonaffine.api.compute_spectra`
         (a given ``hessian`` serves the solves; Xi, G_A and G(0) always come from the analytic
         group blocks, so it must be the analytic Hessian's equal)
+    keep_displacements : keep U_wd, (n_omega, d N) complex, in the spectra
+    progress : a progress bar on stderr
 
     Returns
     -------

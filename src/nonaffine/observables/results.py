@@ -218,7 +218,18 @@ class Modes:
         return obs.relaxation_time_distribution(self.tau_a, n_bins)
 
     def tau_m(self, n_bins: int = 40) -> float | None:
-        """The interior maximum of the density in log tau (observables.main_peak), time; None if none."""
+        """tau_m, the fast peak: the interior maximum of the density in log tau (observables.main_peak).
+
+        Parameters
+        ----------
+        n_bins : int
+            Bins of :meth:`distribution`.
+
+        Returns
+        -------
+        float or None
+            tau_m (time), or None when the density has no interior maximum.
+        """
         return obs.main_peak(self.distribution(n_bins))
 
     def to_pandas(self):

@@ -186,6 +186,14 @@ def test_the_exports_point_at_or_below_the_api_layer():
         assert layer_of(module) <= api, (name, module)
 
 
+def test_no_public_name_is_also_a_submodule():
+    """A subpackage imported later becomes an attribute of the package and would hide the lazy name
+    (``na.physics`` would be the internal layer, not a namespace): no public name may be one."""
+    src = ROOT / "src" / "nonaffine"
+    clash = [n for n in na.__all__ if (src / f"{n}.py").exists() or (src / n / "__init__.py").exists()]
+    assert not clash, clash
+
+
 def test_the_compatibility_names_stay_importable():
     from nonaffine.api import check_frequencies, compute_spectra  # noqa: F401
 

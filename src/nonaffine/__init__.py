@@ -19,7 +19,6 @@ Array names carry their shape in a suffix of letters:
 
 from .api import EXPORTS as _EXPORTS
 
-# TODO(lead): re-export na.static_shear (api/lammps.py, the CLI work): one line in nonaffine.api.EXPORTS
 __all__ = ["__version__", *_EXPORTS]  # noqa: PLE0604  (strings: the keys of EXPORTS)
 
 

@@ -38,7 +38,8 @@ EXPORTS: dict[str, tuple[str, str | None]] = {
     "build_network": ("nonaffine.api.scenes", "build_network"),
     "run": ("nonaffine.api.scenes", "run"),
     "ensemble": ("nonaffine.api.scenes", "ensemble"),
-    # TODO(lead): "static_shear": ("nonaffine.api.lammps", "static_shear"), once api/lammps.py is merged
+    # LAMMPS
+    "static_shear": ("nonaffine.api.lammps", "static_shear"),
     # units and errors
     "ExperimentalUnits": ("nonaffine.outputs.tables", "ExperimentalUnits"),
     "NonaffineError": ("nonaffine.errors", "NonaffineError"),

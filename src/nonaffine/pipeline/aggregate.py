@@ -29,20 +29,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..util.version import __version__
 from ..outputs.tables import ExperimentalUnits, format_csv
 from ..util.atomic import atomic_write_text
+from ..util.version import __version__
+from .plan import AggregatePlan
+from .resolve import aggregate_plan, units_of  # noqa: F401  (units_of: re-exported, workflows/_common.py)
 
 FIT_NAMES = ("G0_over_G_aff", "G0_Pa", "omega_star", "omega_star_rad_per_s", "omega_star_rise",
              "omega_star_rise_rad_per_s", "omega_star_disagree", "G0_over_nu_omega_star",
              "G0_over_nu_omega_star_rise", "paper_G0_over_nu_omega_star", "E_f_for_paper_G0_Pa",
              "E_f_for_paper_omega_star_Pa", "k_for_paper_G0_N_per_m", "Gamma0", "delta",
              "tau_m", "tau_m_s", "plateau_variation", "n_floppy", "n_floppy_kappa0")
-
-
-def units_of(scene) -> ExperimentalUnits:
-    u = scene.units
-    return ExperimentalUnits(u.young_modulus, u.bead_radius, u.viscosity)
 
 
 def member_fits(r, units: ExperimentalUnits, *, drag: float = 1.0, E_f_sim: float = 1.0) -> dict:
@@ -65,8 +62,8 @@ def member_fits(r, units: ExperimentalUnits, *, drag: float = 1.0, E_f_sim: floa
             "n_floppy": r.n_floppy, "n_floppy_kappa0": r.n_floppy_kappa0}
 
 
-def _scene_fits(r, units, scene) -> dict:
-    return member_fits(r, units, drag=scene.physics.drag, E_f_sim=scene.network.fibre_modulus)
+def _plan_fits(r, plan: AggregatePlan) -> dict:
+    return member_fits(r, plan.units, drag=plan.drag, E_f_sim=plan.fibre_modulus)
 
 
 def _mean_std(a, axis=0):
@@ -84,31 +81,36 @@ def groups(results) -> dict:
     return out
 
 
-def _header(scene, what, units):
-    return [f"nonaffine {__version__} ensemble {what} of {scene.source}",
+def _header(plan: AggregatePlan, what):
+    return [f"nonaffine {__version__} ensemble {what} of {plan.source}",
             "mean and std (ddof 0) over the successful members of each (xi, mcs); xi and mcs are "
             "the peptide model's (ignored by other network sources)",
             "simulation units: l0 = 1, k = E_f l0 = 1, zeta = 1 unless the scene says otherwise; "
             "*_over_G_aff dimensionless; G_aff per member at its own configuration",
-            f"drive balanced = {scene.drive.balance}; network.rigid = {scene.network.rigid}; "
-            f"bending_scale = {scene.physics.bending_scale:g}"
-            + (" (1: the physical ratio c/k of the network or mapping)" if scene.physics.bending_scale == 1
+            f"drive balanced = {plan.balance}; network.rigid = {plan.rigid}; "
+            f"bending_scale = {plan.bending_scale:g}"
+            + (" (1: the physical ratio c/k of the network or mapping)" if plan.bending_scale == 1
                else " (a sensitivity study around the physical ratio c/k, which is 1)"),
-            *([scene.network.mapping_summary()] if scene.network.mapping_summary() else []),
-            units.describe()]
+            *([plan.mapping_summary] if plan.mapping_summary else []),
+            plan.units.describe()]
 
 
 def write_aggregate(scene, results, out_dir) -> list[Path]:
+    """:func:`write_aggregate_plan` of a scene (:func:`~nonaffine.pipeline.resolve.aggregate_plan`)."""
+    return write_aggregate_plan(aggregate_plan(scene), results, out_dir)
+
+
+def write_aggregate_plan(plan: AggregatePlan, results, out_dir) -> list[Path]:
     """Write the tables and figures of the ensemble; returns the files written."""
     from ..outputs import figures as plotting
 
     out_dir = Path(out_dir)
-    units = units_of(scene)
+    units = plan.units
     files = []
     cols = {k: [] for k in ("xi", "mcs", "seed", "ok", "n_nodes", "n_top", "n_bottom", *FIT_NAMES,
                             "floppy_force_fraction", "error_estimate", "seconds")}
     for r in results:
-        f = _scene_fits(r, units, scene) if r.ok else dict.fromkeys(FIT_NAMES, np.nan)
+        f = _plan_fits(r, plan) if r.ok else dict.fromkeys(FIT_NAMES, np.nan)
         row = {"xi": r.xi, "mcs": r.mcs, "seed": r.seed, "ok": int(r.ok), "n_nodes": r.n_nodes,
                "n_top": r.n_top, "n_bottom": r.n_bottom, **f,
                "floppy_force_fraction": r.floppy_force_fraction, "error_estimate": r.error_estimate,
@@ -116,14 +118,14 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
         for k in cols:
             cols[k].append(row[k])
     files.append(out_dir / "ensemble_members.csv")
-    atomic_write_text(files[-1], format_csv(cols, _header(scene, "members", units) + [
+    atomic_write_text(files[-1], format_csv(cols, _header(plan, "members") + [
         "ok: 1 computed, 0 failed (see the member file's message); omega_star in 1/time, tau_m "
         "in time (simulation), *_rad_per_s and *_s experimental; tau_m from the common bins"]))
 
     fit_cols, spec_cols, relax_cols, curves = {}, {}, {}, []
     for (xi, mcs), members in groups(results).items():
         ok = [r for r in members if r.ok]
-        fits = {k: np.array([_scene_fits(r, units, scene)[k] for r in ok], float) for k in FIT_NAMES}
+        fits = {k: np.array([_plan_fits(r, plan)[k] for r in ok], float) for k in FIT_NAMES}
         row = {"xi": xi, "mcs": mcs, "n_members": len(ok), "n_failed": len(members) - len(ok)}
         for k in FIT_NAMES:
             m, s = _mean_std(fits[k]) if ok else (np.nan, np.nan)
@@ -150,7 +152,7 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
                                       "ipr_std", "participation_mean", "participation_std")}}.items():
             relax_cols.setdefault(k, []).append(v)
     files.append(out_dir / "ensemble_fits.csv")
-    atomic_write_text(files[-1], format_csv(fit_cols, _header(scene, "fit numbers", units) + [
+    atomic_write_text(files[-1], format_csv(fit_cols, _header(plan, "fit numbers") + [
         "G0, Gamma0: G', Gamma at the lowest swept frequency; delta, omega_star: power-law fit of "
         "the rise (observables.fit_spectrum); tau_m: interior maximum of the relaxation-time density "
         "(observables.main_peak), NaN where a member's density has none (no interior peak)",
@@ -167,10 +169,10 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
     if curves:
         cat = lambda d: {k: np.concatenate(v) for k, v in d.items()}  # noqa: E731
         files.append(out_dir / "ensemble_spectra.csv")
-        atomic_write_text(files[-1], format_csv(cat(spec_cols), _header(scene, "spectra", units) + [
+        atomic_write_text(files[-1], format_csv(cat(spec_cols), _header(plan, "spectra") + [
             "omega in 1/time (simulation), omega_rad_per_s experimental; G_storage_Pa = G' E_f"]))
         files.append(out_dir / "ensemble_relaxation.csv")
-        atomic_write_text(files[-1], format_csv(cat(relax_cols), _header(scene, "relaxation times", units) + [
+        atomic_write_text(files[-1], format_csv(cat(relax_cols), _header(plan, "relaxation times") + [
             "tau: bin centre (simulation time), tau_s in s; relaxation: modes per decade of tau / 2N "
             "(2N all modes, floppy included); kappa0: bending off (NaN if not computed); "
             "ipr, participation: mean over the modes in the bin"]))

@@ -357,37 +357,25 @@ def drop_last(s: Spectra) -> Spectra:
                    U_wd=None)
 
 
+def analyse_request(request, net: Network, *, report=None, progress: bool = False, **options) -> Analysis:
+    """:func:`analyse` of ``net`` with a resolved request (:class:`~nonaffine.pipeline.plan.AnalysisRequest`:
+    a scene's ``[physics]``, ``[drive]``, ``[solver]``, ``[frequencies]`` and ``[outputs]`` as values);
+    ``options`` the arguments a request does not hold (``floppy_space``, ``hessian``, ...)."""
+    return analyse(net, **request.kwargs(), report=report, progress=progress, **options)
+
+
 def needs_of_scene(scene) -> tuple[Needs, bool]:
-    """(Needs, distribution) of a scene's outputs for ``run``: modes only for a mode output
-    (modes.csv, the relaxation or IPR figure); ``results = true`` alone takes the modes only
-    where the route's dense decomposition makes them anyway ("free")."""
-    o = scene.outputs
-    mode_outputs = o.modes or "relaxation" in o.figures or "ipr" in o.figures
-    vectors = o.modes or "ipr" in o.figures
-    k = scene.solver.slowest_modes
-    if mode_outputs:
-        needs = Needs(spectra=True, modes="slowest" if k else "all", vectors=vectors, slowest=k)
-    else:
-        needs = Needs(spectra=True, modes="free" if o.results else "none", vectors=vectors)
-    return needs, mode_outputs or o.results
+    """Deprecated here: :func:`nonaffine.pipeline.resolve.needs_of_scene`."""
+    from .resolve import needs_of_scene as needs_of
+
+    return needs_of(scene)
 
 
 def analyse_scene(scene, net: Network, *, omega_w=None, needs: Needs | None = None, report=None,
                   progress: bool = False, **options) -> Analysis:
-    """:func:`analyse` with the scene's ``[physics]``, ``[drive]``, ``[solver]`` and ``[outputs]``."""
-    ph, so, o = scene.physics, scene.solver, scene.outputs
-    if needs is None:
-        needs, dist = needs_of_scene(scene)
-        options.setdefault("distribution", dist)
-    options.setdefault("n_bins", o.relaxation_bins)
-    options.setdefault("per_node", o.per_node)
-    protocol = getattr(scene.drive, "protocol", "boundary")
-    if protocol == "boundary":
-        drive = {"f0": scene.drive.f0, "balance": scene.drive.balance}
-    else:  # the scene refused the boundary keys already (scene.py)
-        drive = {"protocol": protocol, "solvent_viscosity": getattr(ph, "solvent_viscosity", 0.0)}
-    return analyse(net, scene.frequencies.values() if omega_w is None else omega_w, needs=needs,
-                   rtol=so.rtol, solver=so.name, drag=ph.drag, hydrodynamics=getattr(ph, "hydrodynamics", "none"),
-                   bead_radius=getattr(ph, "bead_radius", DEFAULT_BEAD_RADIUS), **drive,
-                   bending_scale=ph.bending_scale, floppy_tol=so.floppy_tol,
-                   report=report, progress=progress, **options)
+    """The scene's entry into :func:`analyse` (benchmarks/bench_member.py): the scene resolved
+    (:func:`nonaffine.pipeline.resolve.analysis_request`), then ``options`` override."""
+    from .resolve import analysis_request
+
+    kw = {**analysis_request(scene, omega_w=omega_w, needs=needs).kwargs(), **options}
+    return analyse(net, **kw, report=report, progress=progress)

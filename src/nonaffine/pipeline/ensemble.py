@@ -5,6 +5,9 @@
 - Members: every (xi, mcs, seed) of the scene's ``[ensemble]`` table (``seeds`` a count or a
   list; ``xi`` and ``mcs`` grids for peptide networks; each empty entry means the scene's own
   ``network`` value). A member is the scene with those three values put into ``[network]``.
+  The scene is resolved once (:func:`nonaffine.pipeline.resolve.resolve_ensemble`) into an
+  :class:`~nonaffine.pipeline.plan.EnsemblePlan`: each member's network recipe and fingerprint,
+  the one analysis request they share; the workers receive those values, not the scene.
 - Each member computes its network (the peptide mapping of ``network.mapping``, then
   ``network.rigid`` honoured), the spectra G', G'', Gamma at the scene's frequencies, the fit
   numbers (G0, Gamma0, w* two ways, delta, tau_m), the floppy counts, and, on common log
@@ -41,63 +44,25 @@ Letters: w frequency, e bin edge, b bin, m member.
 
 from __future__ import annotations
 
-import hashlib
-import itertools
 import os
 import sys
 import time
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import SceneError, InputError, NonaffineError
-from ..model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
+from ..model.generators.peptide_lattice import DEFAULT_KERNEL
 from ..util.atomic import atomic_path, atomic_write_text
-from .scene import Scene
-
-FORMAT_VERSION = 4  # 2: tau_m is the interior maximum (observables.main_peak), NaN where none;
-# 3: tau_m the fast interior peak, the second w* (G' = 1.5 G0), floppy counts, the mapping;
-# 4: sparse members' kappa = 0 control counts its floppy modes and leaves them out of the KPM histogram
-
-
-# ------------------------------------------------------------------------------------ members
-@dataclass(frozen=True)
-class Member:
-    xi: float
-    mcs: int
-    seed: int
-
-    @property
-    def key(self) -> str:
-        return f"xi{self.xi:g}_t{self.mcs}_s{self.seed}"
-
-
-def members_of(scene: Scene) -> list[Member]:
-    """Every member of the scene's ensemble, grid order: xi, then mcs, then seed."""
-    n, e = scene.network, scene.ensemble
-    xis = e.xi or (n.xi,)
-    times = e.mcs or (n.mcs,)
-    seeds = e.seeds or (n.seed,)
-    return [Member(float(x), int(t), int(s)) for x, t, s in itertools.product(xis, times, seeds)]
-
-
-def member_scene(scene: Scene, m: Member) -> Scene:
-    return replace(scene, network=replace(scene.network, xi=m.xi, mcs=m.mcs, seed=m.seed))
-
-
-def fingerprint(scene: Scene, m: Member) -> str:
-    """sha256 of everything that determines a member's numbers (not the outputs, not the grid)."""
-    s = member_scene(scene, m)
-    e = s.ensemble
-    what = repr((s.network, s.physics, s.drive, s.frequencies.values().tolist(), s.solver,
-                 e.kappa0, e.tau_min, e.tau_max, e.bins, FORMAT_VERSION))
-    return hashlib.sha256(what.encode()).hexdigest()
-
-
-def tau_edges(scene: Scene) -> np.ndarray:
-    e = scene.ensemble
-    return np.logspace(np.log10(e.tau_min), np.log10(e.tau_max), e.bins + 1)
+from .analysis import analyse_request
+from .build import build_network
+from .plan import AGGREGATE_FILES, FORMAT_VERSION, AnalysisRequest, EnsemblePlan, Member, MemberPlan  # noqa: F401
+from .resolve import (  # noqa: F401
+    fingerprint, member_plan, member_request, member_scene, members_of, resolve_ensemble, tau_edges)
+# (Member, FORMAT_VERSION, AGGREGATE_FILES, fingerprint, member_scene, members_of, tau_edges:
+# re-exported, the names the tests and workflows import from here)
+from .scene_specs import Scene
 
 
 # ----------------------------------------------------------------------------- member result
@@ -189,34 +154,37 @@ def _nan_if_none(x) -> float:
 
 
 def compute_member(scene: Scene, m: Member) -> MemberResult:
+    """Compute one member of ``scene`` (:func:`compute_planned` of its resolved plan)."""
+    return compute_planned(member_request(scene), member_plan(scene, m))
+
+
+def compute_planned(request: AnalysisRequest, mp: MemberPlan) -> MemberResult:
     """Compute one member (runs on a dask worker). NonaffineError -> a failed result."""
     t0 = time.perf_counter()
-    base = dict(key=m.key, fingerprint=fingerprint(scene, m), xi=m.xi, mcs=m.mcs, seed=m.seed,
+    m = mp.member
+    base = dict(key=m.key, fingerprint=mp.fingerprint, xi=m.xi, mcs=m.mcs, seed=m.seed,
                 computed_at=time.time(), pid=os.getpid())
     try:
-        return _compute(member_scene(scene, m), base, t0)
+        return _compute(request, mp, base, t0)
     except NonaffineError as exc:
         return MemberResult(ok=False, message=f"{type(exc).__name__}: {exc}",
                             seconds=time.perf_counter() - t0, **base)
 
 
-def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
+def _compute(request: AnalysisRequest, mp: MemberPlan, base: dict, t0: float) -> MemberResult:
     from ..observables import moduli as obs
-    from .analysis import analyse_scene
-    from .run import build_network_with_report
-    from ..solvers.policy import Needs
     from ..observables.verdicts import omega_at_rise
 
-    net, rigid = build_network_with_report(sc)
-    edges = tau_edges(sc)
-    # all modes dense up to policy.ENSEMBLE_DENSE_MAX_DOF, else the slowest + KPM (the policy's rule)
-    a = analyse_scene(sc, net, needs=Needs(spectra=True, modes="auto", vectors=True, kappa0=sc.ensemble.kappa0),
-                      tau_edges=edges, per_node=False,
-                      floppy_space=rigid.floppy_space if rigid is not None else None)
+    net, rigid = build_network(mp.network)
+    edges = np.array(request.tau_edges, float)
+    kappa0 = request.needs.kappa0
+    # all modes dense up to policy.ENSEMBLE_DENSE_MAX_DOF, else the slowest + KPM (the policy's rule:
+    # the request's Needs(modes="auto"), resolve.member_request)
+    a = analyse_request(request, net, floppy_space=rigid.floppy_space if rigid is not None else None)
     spectra, modes = a.spectra, a.modes
     tau_a, ipr_a, pr_a = modes.tau_a, modes.ipr_a, modes.participation_a
     relax = a.per_decade(edges)
-    relax0 = a.per_decade(edges, kappa0=True) if sc.ensemble.kappa0 else None
+    relax0 = a.per_decade(edges, kappa0=True) if kappa0 else None
     fit = spectra.fit()
     hist = obs.Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), relax, "")
     n_floppy = modes.n_floppy if (a.modes_complete or (~modes.floppy_a).any()) else float("nan")
@@ -235,7 +203,7 @@ def _compute(sc: Scene, base: dict, t0: float) -> MemberResult:
         floppy_force_fraction=spectra.info.floppy_force_fraction,
         error_estimate=spectra.info.error_estimate, solver=spectra.info.solver,
         rigid_summary=rigid.summary() if rigid is not None else "",
-        mapping=sc.network.mapping_summary(), n_dof=net.n_dof, n_floppy=n_floppy, n_floppy_kappa0=n_floppy0,
+        mapping=mp.network.mapping_summary, n_dof=net.n_dof, n_floppy=n_floppy, n_floppy_kappa0=n_floppy0,
         omega_w=spectra.omega_w, G_storage_w=spectra.G_storage_w, G_loss_w=spectra.G_loss_w,
         nonaffinity_w=spectra.nonaffinity_w, tau_edges_e=edges, relaxation_b=relax,
         relaxation_kappa0_b=relax0, ipr_b=obs.binned_mean(tau_a, ipr_a, edges).values,
@@ -249,9 +217,15 @@ def member_path(out_dir, m: Member) -> Path:
 
 
 def load_finished(scene: Scene, out_dir) -> dict[str, MemberResult]:
+    """The members of ``scene`` already stored in ``out_dir`` (:func:`finished_members`)."""
+    return finished_members(resolve_ensemble(scene), out_dir)
+
+
+def finished_members(plan: EnsemblePlan, out_dir) -> dict[str, MemberResult]:
     """The members already stored in ``out_dir`` (InputError on a fingerprint mismatch)."""
     done = {}
-    for m in members_of(scene):
+    for mp in plan.members:
+        m = mp.member
         p = member_path(out_dir, m)
         if not p.exists():
             continue
@@ -259,32 +233,22 @@ def load_finished(scene: Scene, out_dir) -> dict[str, MemberResult]:
             r = MemberResult.from_npz(p)
         except Exception as exc:  # a foreign or damaged file: name it
             raise InputError(f"{p}: not a readable ensemble member file ({exc})") from None
-        if r.fingerprint != fingerprint(scene, m):
-            want = scene.network.mapping_summary()
+        if r.fingerprint != mp.fingerprint:
+            want = mp.network.mapping_summary
             if r.mapping != want and (r.mapping or want):
                 raise InputError(f"{p}: computed with {r.mapping or 'another member format'}, the scene "
                                  f"asks for {want or 'no peptide mapping'}; use a fresh output folder")
-            other = _kernel_of(r, scene, m)
+            # the other Monte Carlo kernel, if ``r`` is this member grown with it
+            other = next((k for k, fp in mp.other_kernels if r.fingerprint == fp), None)
             if other is not None:  # e.g. a store grown before the default kernel changed
                 raise InputError(f"{p}: grown with kernel = {other!r}, the scene asks for kernel = "
-                                 f"{scene.network.kernel!r} (the default is {DEFAULT_KERNEL!r}); name "
+                                 f"{plan.kernel!r} (the default is {DEFAULT_KERNEL!r}); name "
                                  f"kernel = {other!r} in [network] to resume, or use a fresh output folder")
             raise InputError(f"{p}: computed for a different scene (network, physics, drive, "
                              "frequencies, solver or bins changed, or an older member format); "
                              "use a fresh output folder")
         done[m.key] = r
     return done
-
-
-def _kernel_of(r: MemberResult, scene: Scene, m: Member) -> str | None:
-    """The other Monte Carlo kernel if ``r`` is this member grown with it, else None."""
-    if scene.network.source != "peptide":
-        return None
-    for k in KERNELS:
-        if k != scene.network.kernel and r.fingerprint == fingerprint(
-                replace(scene, network=replace(scene.network, kernel=k)), m):
-            return k
-    return None
 
 
 # --------------------------------------------------------------------------------------- run
@@ -347,11 +311,6 @@ def _client(scheduler, workers):
     return Client(cluster), cluster
 
 
-AGGREGATE_FILES = ("ensemble_members.csv", "ensemble_fits.csv", "ensemble_spectra.csv", "ensemble_relaxation.csv",
-                   "ensemble_moduli.png", "ensemble_nonaffinity.png", "ensemble_relaxation.png",
-                   "ensemble_ipr.png")
-
-
 def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers: int | None = None,
                  serial: bool = False, report=None, progress: bool = False) -> EnsembleRun:
     """Compute the unfinished members of ``scene`` into ``out_dir``, then aggregate.
@@ -360,28 +319,36 @@ def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers
     (the resumable store), ``scene.toml`` and the aggregates are an output set, committed whole
     at the end (:class:`nonaffine.outputs.outputset.OutputSet`).
     """
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    return run_ensemble_plan(resolve_ensemble(scene), out_dir, scheduler=scheduler, workers=workers,
+                             serial=serial, report=report, progress=progress)
+
+
+def run_ensemble_plan(plan: EnsemblePlan, out_dir, *, scheduler: str | None = None, workers: int | None = None,
+                      serial: bool = False, report=None, progress: bool = False) -> EnsembleRun:
+    """:func:`run_ensemble` of a resolved scene (:func:`~nonaffine.pipeline.resolve.resolve_ensemble`)."""
     from ..util.version import __version__
     from ..outputs.outputset import OutputSet
-    from .run import scene_inputs
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
-    if getattr(scene.drive, "protocol", "boundary") != "boundary":  # its tables are the boundary drive's
-        raise SceneError(scene.source, "drive.protocol", "ensembles support only the boundary protocol so far; "
+    if plan.protocol != "boundary":  # its tables are the boundary drive's
+        raise SceneError(plan.source, "drive.protocol", "ensembles support only the boundary protocol so far; "
                          "run the affine-solvent scene per seed with nonaffine run")
     out_dir = Path(out_dir)
-    prov = {"nonaffine": __version__, "scene_source": scene.source, "command": " ".join(sys.argv),
-            "scene_sha256": hashlib.sha256((scene.text or "").encode()).hexdigest()}
+    prov = {"nonaffine": __version__, "scene_source": plan.source, "command": " ".join(sys.argv),
+            "scene_sha256": plan.scene_sha256}
     with OutputSet(out_dir, "ensemble", prov, planned=("scene.toml", *AGGREGATE_FILES),
-                   inputs=scene_inputs(scene), adopt=lambda d: _legacy_set(d, scene)) as oset:
-        return _run_ensemble(scene, oset, scheduler, workers, serial, report, progress)
+                   inputs=list(plan.inputs), adopt=lambda d: _legacy_set(d, plan.text)) as oset:
+        return _run_ensemble(plan, oset, scheduler, workers, serial, report, progress)
 
 
-def _legacy_set(out_dir: Path, scene: Scene) -> list[str]:
+def _legacy_set(out_dir: Path, text: str) -> list[str]:
     """An ensemble folder of a nonaffine version before manifests, of this very scene (its
-    ``scene.toml`` is the scene's text and it has a member store): its aggregate files."""
+    ``scene.toml`` is the scene's ``text`` and it has a member store): its aggregate files."""
     try:
-        same = (out_dir / "scene.toml").read_text() == (scene.text or "# default scene\n")
+        same = (out_dir / "scene.toml").read_text() == (text or "# default scene\n")
     except (OSError, UnicodeDecodeError):
         return []
     if not (same and (out_dir / "members").is_dir()):
@@ -402,12 +369,12 @@ def _member_store(out_dir: Path) -> Path:
     return store
 
 
-def _run_ensemble(scene, oset, scheduler, workers, serial, report, progress) -> EnsembleRun:
-    from .aggregate import write_aggregate
+def _run_ensemble(plan: EnsemblePlan, oset, scheduler, workers, serial, report, progress) -> EnsembleRun:
+    from .aggregate import write_aggregate_plan
 
     t0 = time.perf_counter()
     out_dir = oset.dir
-    members = members_of(scene)
+    members = [mp.member for mp in plan.members]
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
     if not serial:
@@ -415,8 +382,8 @@ def _run_ensemble(scene, oset, scheduler, workers, serial, report, progress) -> 
             check_scheduler_address(scheduler)
         _need_dask()
     _member_store(out_dir)
-    done = load_finished(scene, out_dir)
-    todo = [m for m in members if m.key not in done]
+    done = finished_members(plan, out_dir)
+    todo = [mp for mp in plan.members if mp.member.key not in done]
     say = report or (lambda msg: None)
     say(f"ensemble: {len(members)} members, {len(done)} already finished in {out_dir}, "
         f"{len(todo)} to compute")
@@ -434,15 +401,15 @@ def _run_ensemble(scene, oset, scheduler, workers, serial, report, progress) -> 
 
     try:
         if todo and serial:
-            for m in todo:
-                store(compute_member(scene, m))
+            for mp in todo:
+                store(compute_planned(plan.analysis, mp))
         elif todo:
-            _run_dask(scene, todo, store, scheduler, workers, say)
+            _run_dask(plan.analysis, todo, store, scheduler, workers, say)
     finally:
         bar.close()
     results = [done[m.key] for m in members]
-    atomic_write_text(oset.path("scene.toml"), scene.text or "# default scene\n")
-    staged = write_aggregate(scene, results, oset.staging)
+    atomic_write_text(oset.path("scene.toml"), plan.text or "# default scene\n")
+    staged = write_aggregate_plan(plan.aggregate, results, oset.staging)
     files = oset.commit(["scene.toml", *(f.name for f in staged)])
     n_failed = sum(not r.ok for r in results)
     say(f"ensemble: {len(computed)} computed, {len(members) - len(todo)} reused, {n_failed} failed; "
@@ -451,15 +418,15 @@ def _run_ensemble(scene, oset, scheduler, workers, serial, report, progress) -> 
                        time.perf_counter() - t0)
 
 
-def _run_dask(scene, todo, store, scheduler, workers, say):
+def _run_dask(request: AnalysisRequest, todo, store, scheduler, workers, say):
     from dask.distributed import as_completed
 
     client, cluster = _client(scheduler, workers)
     try:
         say(f"dask: {len(client.scheduler_info()['workers'])} workers at {client.scheduler.address}")
-        scene_f = client.scatter(scene, broadcast=True)
-        futures = [client.submit(compute_member, scene_f, m, key=f"nonaffine-member-{m.key}-"
-                                 f"{fingerprint(scene, m)[:12]}", pure=False) for m in todo]
+        request_f = client.scatter(request, broadcast=True)
+        futures = [client.submit(compute_planned, request_f, mp, key=f"nonaffine-member-{mp.member.key}-"
+                                 f"{mp.fingerprint[:12]}", pure=False) for mp in todo]
         for fut in as_completed(futures):
             store(fut.result())
             fut.release()

@@ -1,4 +1,7 @@
-"""Scenes: a TOML file -> validated frozen dataclasses -> what to compute.
+"""Scenes: a TOML file -> validated frozen dataclasses (:mod:`nonaffine.pipeline.scene_specs`).
+
+What a scene asks for, resolved once into plain values (the network recipe, the analysis
+request, the output plan), is :func:`nonaffine.pipeline.resolve.resolve`'s.
 
 Schema (every table and key optional; defaults in brackets). Unknown or ill-typed keys are
 errors naming the key; so are numbers that are not finite or out of range, and sizes whose
@@ -105,16 +108,15 @@ memory (a lower estimate, :mod:`nonaffine.util.limits`) exceeds the machine's.
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import get_type_hints
 
 import numpy as np
 
-from ..outputs.tables import UnitSpec
 from ..errors import SceneError
-from ..model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS
+from ..model.generators.peptide_lattice import KERNELS
 from ..util.limits import (
     bins_bytes,
     frequencies_bytes,
@@ -123,155 +125,18 @@ from ..util.limits import (
     seeds_bytes,
     slow_modes_bytes,
 )
-
-FIGURES = ("moduli", "nonaffinity", "relaxation", "ipr", "network")
-
-
-@dataclass(frozen=True)
-class NetworkSpec:
-    source: str = "triangular"
-    path: str = ""
-    coeffs: str = ""
-    boundary_tol: float = -1.0  # negative: the default rule
-    prune: bool = False
-    nx: int = 24
-    ny: int = 24
-    p: float = 0.75
-    mu: float = 1.0
-    kappa: float = 1e-3
-    seed: int = 1
-    cut_fibres: bool = False
-    intact_boundary: bool = True
-    top: tuple[int, ...] = ()
-    bottom: tuple[int, ...] = ()
-    size: int = 48
-    coverage: float = 0.525
-    xi: float = 10.0
-    mcs: int = 4096
-    psi_h: float = 1.0
-    fibre_modulus: float = 1.0
-    lateral_ratio: float = 1.0
-    kernel: str = DEFAULT_KERNEL  # generators.peptide_lattice: "rejection-free"
-    rigid: bool = False
-    dimension: int = 0  # 0: from the data (file rule; 2 for triangular/peptide, 3 for fcc)
-    nz: int = 4
-    mapping: str = "contact"  # peptide: generators.peptide.map_snapshot
-    crosslink: str = "hinged"
-    crosslink_bending: float | None = None  # required for crosslink = "elastic", else absent
-    bundle: str = "coupled"
-    dangling: str = "keep"
-
-    def mapping_parameters(self) -> dict:
-        """The peptide mapping and the parameters it uses (keyword arguments of
-        :func:`nonaffine.model.generators.peptide.map_snapshot`); {} for other sources."""
-        if self.source != "peptide":
-            return {}
-        if self.mapping == "contact":
-            return {"mapping": "contact", "E_f": self.fibre_modulus, "lateral_ratio": self.lateral_ratio}
-        out = {"mapping": "fibre", "E_f": self.fibre_modulus, "crosslink": self.crosslink,
-               "bundle": self.bundle, "dangling": self.dangling}
-        if self.crosslink == "elastic":
-            out["crosslink_bending"] = self.crosslink_bending
-        return out
-
-    def mapping_summary(self) -> str:
-        """One line naming the mapping and its parameters ("" for non-peptide sources)."""
-        p = self.mapping_parameters()
-        if not p:
-            return ""
-        rest = ", ".join(f"{k} = {v!r}" if isinstance(v, str) else f"{k} = {v:g}"
-                         for k, v in p.items() if k != "mapping")
-        return f"peptide mapping = {p['mapping']!r}: {rest}"
-
-
-@dataclass(frozen=True)
-class PhysicsSpec:
-    drag: float = 1.0
-    bending_scale: float = 1.0
-    hydrodynamics: str = "none"  # friction operator: nonaffine.physics.mobility.friction_for
-    bead_radius: float = 0.5  # mobility.DEFAULT_BEAD_RADIUS (eta = drag / (6 pi a))
-    solvent_viscosity: float = 0.0  # eta_s of the affine-solvent protocol (0: off)
-
-
-@dataclass(frozen=True)
-class DriveSpec:
-    f0: float = 1.0
-    balance: bool = False
-    protocol: str = "boundary"  # or "affine-solvent" (problem.PROTOCOLS)
-
-
-@dataclass(frozen=True)
-class FrequencySpec:
-    omega: tuple[float, ...] = ()
-    min: float = 1e-6
-    max: float = 1e2
-    n: int = 81
-
-    def values(self) -> np.ndarray:
-        if self.omega:
-            return np.array(self.omega, float)
-        return np.logspace(np.log10(self.min), np.log10(self.max), self.n)
-
-
-@dataclass(frozen=True)
-class SolverSpec:
-    name: str = "auto"
-    floppy_tol: float | None = None  # None: chosen from the spectrum (solvers.floppy)
-    rtol: float = 1e-6
-    slowest_modes: int = 0
-
-
-@dataclass(frozen=True)
-class OutputSpec:
-    spectra: bool = True
-    modes: bool = True
-    results: bool = True
-    figures: tuple[str, ...] = FIGURES
-    network_omega: float = -1.0  # negative: the lowest swept frequency
-    per_node: bool = False
-    relaxation_bins: int = 40
-
-
-@dataclass(frozen=True)
-class EnsembleSpec:
-    seeds: tuple[int, ...] = ()   # empty: the scene's own network.seed
-    xi: tuple[float, ...] = ()    # empty: the scene's own network.xi
-    mcs: tuple[int, ...] = ()     # empty: the scene's own network.mcs
-    kappa0: bool = False
-    tau_min: float = 1e-2
-    tau_max: float = 1e8
-    bins: int = 50
-
-
-@dataclass(frozen=True)
-class Scene:
-    network: NetworkSpec = field(default_factory=NetworkSpec)
-    physics: PhysicsSpec = field(default_factory=PhysicsSpec)
-    drive: DriveSpec = field(default_factory=DriveSpec)
-    frequencies: FrequencySpec = field(default_factory=FrequencySpec)
-    solver: SolverSpec = field(default_factory=SolverSpec)
-    outputs: OutputSpec = field(default_factory=OutputSpec)
-    units: UnitSpec = field(default_factory=UnitSpec)
-    ensemble: EnsembleSpec = field(default_factory=EnsembleSpec)
-    source: str = "<default>"
-    text: str = ""
-    base_dir: str = "."
-
-    # ---------------------------------------------------------------- what the outputs need
-    @property
-    def needs_modes(self) -> bool:
-        o = self.outputs
-        return o.modes or "relaxation" in o.figures or "ipr" in o.figures or o.results
-
-    @property
-    def needs_vectors(self) -> bool:
-        o = self.outputs
-        return o.modes or "ipr" in o.figures
-
-    def resolve(self, relative: str) -> Path:
-        p = Path(relative)
-        return p if p.is_absolute() else Path(self.base_dir) / p
-
+from .scene_specs import (  # noqa: F401  (re-exported: ``from nonaffine.pipeline.scene import Scene, ...``)
+    FIGURES,
+    DriveSpec,
+    EnsembleSpec,
+    FrequencySpec,
+    NetworkSpec,
+    OutputSpec,
+    PhysicsSpec,
+    Scene,
+    SolverSpec,
+    UnitSpec,
+)
 
 _TABLES = {f.name: f for f in fields(Scene) if f.name not in ("source", "text", "base_dir")}
 

@@ -1,0 +1,62 @@
+"""A network from its recipe (:class:`~nonaffine.pipeline.plan.NetworkRecipe`): the generator or
+the data file, the named boundary, and with ``rigid`` the rigid part."""
+
+from __future__ import annotations
+
+from ..errors import InputError, NetworkError, SceneError
+from ..model.generators import diluted_triangular
+from ..model.network import Network
+from .plan import NetworkRecipe
+
+
+def build_network(recipe: NetworkRecipe):
+    """(network, RigidityReport or None): the recipe's network (its source, named boundary and,
+    with ``rigid``, its rigid part) and what ``rigid`` removed."""
+    net = source_network(recipe)
+    if recipe.top:
+        try:
+            net = net.with_boundary_ids(recipe.top, recipe.bottom)
+        except NetworkError as exc:
+            raise SceneError(recipe.origin, "network.top/bottom", str(exc)) from None
+    report = None
+    if recipe.rigid:
+        from ..physics.rigidity import rigid_part
+
+        net, report = rigid_part(net, floppy_tol=recipe.floppy_tol)
+    return net, report
+
+
+def source_network(recipe: NetworkRecipe) -> Network:
+    """The network of the recipe's source, before the named boundary and the rigid part."""
+    g, tol, periodic = dict(recipe.generator), recipe.boundary_tol, recipe.periodic
+    if recipe.source == "triangular":
+        try:
+            net = diluted_triangular(g["nx"], g["ny"], g["p"], mu=g["mu"], kappa=g["kappa"], seed=g["seed"],
+                                     cut_fibres=g["cut_fibres"], prune=recipe.prune,
+                                     intact_boundary=g["intact_boundary"], **({"periodic": True} if periodic else {}))
+        except InputError as exc:
+            if not periodic:
+                raise
+            raise SceneError(recipe.origin, "network.ny", str(exc)) from None
+        if periodic:
+            return net
+        return net.with_boundary(tol=tol) if tol is not None else net
+    if recipe.source == "fcc":
+        from ..model.generators.fcc import diluted_fcc
+
+        net = diluted_fcc(g["nx"], g["ny"], g["nz"], g["p"], mu=g["mu"], kappa=g["kappa"], seed=g["seed"],
+                          prune=recipe.prune, intact_boundary=g["intact_boundary"])
+        return net.with_boundary(tol=tol) if tol is not None else net
+    if recipe.source == "peptide":
+        from ..model.generators.peptide import map_snapshot, run_peptide_mc
+
+        snap = run_peptide_mc(g["size"], g["coverage"], g["xi"], [g["mcs"]], g["seed"], psi_h=g["psi_h"],
+                              kernel=g["kernel"])[-1]
+        net = map_snapshot(snap, **dict(recipe.mapping))  # contact or fibre (scene [network] mapping)
+        return net.largest_component() if recipe.prune else net
+    from ..interop.io.lammps_data import read_coefficients, read_lammps_data
+
+    coeffs = read_coefficients(g["coeffs"]) if g["coeffs"] is not None else None
+    net = read_lammps_data(g["path"], coeffs=coeffs, boundary_tol=tol, dimension=g["dimension"],
+                           **({"periodic": True} if periodic else {}))
+    return net.largest_component() if recipe.prune else net

@@ -366,9 +366,9 @@ def analyse_request(request, net: Network, *, report=None, progress: bool = Fals
 
 def needs_of_scene(scene) -> tuple[Needs, bool]:
     """Deprecated here: :func:`nonaffine.pipeline.resolve.needs_of_scene`."""
-    from .resolve import needs_of_scene as needs_of
+    from . import resolve
 
-    return needs_of(scene)
+    return resolve.needs_of_scene(scene)
 
 
 def analyse_scene(scene, net: Network, *, omega_w=None, needs: Needs | None = None, report=None,

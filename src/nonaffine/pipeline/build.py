@@ -9,7 +9,7 @@ from ..model.network import Network
 from .plan import NetworkRecipe
 
 
-def build_network(recipe: NetworkRecipe):
+def make_network(recipe: NetworkRecipe):
     """(network, RigidityReport or None): the recipe's network (its source, named boundary and,
     with ``rigid``, its rigid part) and what ``rigid`` removed."""
     net = source_network(recipe)

@@ -56,7 +56,7 @@ from ..errors import SceneError, InputError, NonaffineError
 from ..model.generators.peptide_lattice import DEFAULT_KERNEL
 from ..util.atomic import atomic_path, atomic_write_text
 from .analysis import analyse_request
-from .build import build_network
+from .build import make_network
 from .plan import AGGREGATE_FILES, FORMAT_VERSION, AnalysisRequest, EnsemblePlan, Member, MemberPlan  # noqa: F401
 from .resolve import (  # noqa: F401
     fingerprint, member_plan, member_request, member_scene, members_of, resolve_ensemble, tau_edges)
@@ -175,7 +175,7 @@ def _compute(request: AnalysisRequest, mp: MemberPlan, base: dict, t0: float) ->
     from ..observables import moduli as obs
     from ..observables.verdicts import omega_at_rise
 
-    net, rigid = build_network(mp.network)
+    net, rigid = make_network(mp.network)
     edges = np.array(request.tau_edges, float)
     kappa0 = request.needs.kappa0
     # all modes dense up to policy.ENSEMBLE_DENSE_MAX_DOF, else the slowest + KPM (the policy's rule:

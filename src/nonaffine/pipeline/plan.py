@@ -6,7 +6,7 @@ once, at the top; ``run`` and ``ensemble`` execute them, and nothing below them 
 Every value here is immutable and hashable (tuples, numbers, strings, paths, frozen dataclasses).
 
     plan = resolve(load_scene("inputs/example_scene.toml"))
-    net, rigidity = build_network(plan.network)                     # pipeline.build
+    net, rigidity = make_network(plan.network)                      # pipeline.build
     a = analyse(net, **plan.analysis.kwargs(), report=print)        # pipeline.analysis
     plan.outputs.files, plan.outputs.units, plan.outputs.figures    # what run writes
 
@@ -37,7 +37,7 @@ FORMAT_VERSION = 4  # of the member store; 2: tau_m is the interior maximum (obs
 
 @dataclass(frozen=True)
 class NetworkRecipe:
-    """How to make the network (:func:`nonaffine.pipeline.build.build_network`).
+    """How to make the network (:func:`nonaffine.pipeline.build.make_network`).
 
     Attributes
     ----------

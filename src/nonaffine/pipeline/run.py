@@ -24,7 +24,7 @@ from ..observables import moduli as obs
 from ..observables.results import Modes, Spectra
 from ..outputs.tables import provenance, write_modes_csv, write_results_h5, write_spectra_csv
 from .analysis import analyse_request
-from .build import build_network, source_network
+from .build import make_network, source_network
 from .plan import FIGURE_FILES, OutputPlan, RunPlan
 from .resolve import network_recipe, planned_files, resolve, scene_inputs  # noqa: F401  (planned_files,
 # scene_inputs: re-exported, the names the callers of run use)
@@ -71,9 +71,9 @@ def run_plan(plan: RunPlan, out_dir, *, report=None, progress: bool = False) -> 
 
 
 def build_network_with_report(scene: Scene):
-    """(network, RigidityReport or None) of a scene: :func:`nonaffine.pipeline.build.build_network`
+    """(network, RigidityReport or None) of a scene: :func:`nonaffine.pipeline.build.make_network`
     of its recipe (:func:`~nonaffine.pipeline.resolve.network_recipe`)."""
-    return build_network(network_recipe(scene))
+    return make_network(network_recipe(scene))
 
 
 def _source_network(scene: Scene) -> Network:
@@ -86,7 +86,7 @@ def _run_plan(plan: RunPlan, oset, report, progress) -> RunResult:
     t_all = time.perf_counter()
     timings = {}
     t = time.perf_counter()
-    net, rigidity = build_network(plan.network)
+    net, rigidity = make_network(plan.network)
     timings["network"] = time.perf_counter() - t
     if rigidity is not None:
         _say(report, rigidity.summary())

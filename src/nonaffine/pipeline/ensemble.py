@@ -52,16 +52,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError, InputError, NonaffineError
+from ..errors import InputError, NonaffineError, SceneError
 from ..model.generators.peptide_lattice import DEFAULT_KERNEL
 from ..util.atomic import atomic_path, atomic_write_text
 from .analysis import analyse_request
 from .build import make_network
 from .plan import AGGREGATE_FILES, FORMAT_VERSION, AnalysisRequest, EnsemblePlan, Member, MemberPlan  # noqa: F401
-from .resolve import (  # noqa: F401
-    fingerprint, member_plan, member_request, member_scene, members_of, resolve_ensemble, tau_edges)
-# (Member, FORMAT_VERSION, AGGREGATE_FILES, fingerprint, member_scene, members_of, tau_edges:
-# re-exported, the names the tests and workflows import from here)
+from .resolve import (  # noqa: F401  (re-exported: fingerprint, member_scene, members_of, tau_edges)
+    fingerprint,
+    member_plan,
+    member_request,
+    member_scene,
+    members_of,
+    resolve_ensemble,
+    tau_edges,
+)
 from .scene_specs import Scene
 
 
@@ -296,8 +301,9 @@ def _need_dask() -> None:
 
 
 def _client(scheduler, workers):
-    from dask.distributed import Client, LocalCluster
     import logging
+
+    from dask.distributed import Client, LocalCluster
 
     if scheduler:
         try:
@@ -319,8 +325,6 @@ def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers
     (the resumable store), ``scene.toml`` and the aggregates are an output set, committed whole
     at the end (:class:`nonaffine.outputs.outputset.OutputSet`).
     """
-    if workers is not None and workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
     return run_ensemble_plan(resolve_ensemble(scene), out_dir, scheduler=scheduler, workers=workers,
                              serial=serial, report=report, progress=progress)
 
@@ -328,8 +332,8 @@ def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers
 def run_ensemble_plan(plan: EnsemblePlan, out_dir, *, scheduler: str | None = None, workers: int | None = None,
                       serial: bool = False, report=None, progress: bool = False) -> EnsembleRun:
     """:func:`run_ensemble` of a resolved scene (:func:`~nonaffine.pipeline.resolve.resolve_ensemble`)."""
-    from ..util.version import __version__
     from ..outputs.outputset import OutputSet
+    from ..util.version import __version__
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")

@@ -26,8 +26,7 @@ from ..outputs.tables import provenance, write_modes_csv, write_results_h5, writ
 from .analysis import analyse_request
 from .build import make_network, source_network
 from .plan import FIGURE_FILES, OutputPlan, RunPlan
-from .resolve import network_recipe, planned_files, resolve, scene_inputs  # noqa: F401  (planned_files,
-# scene_inputs: re-exported, the names the callers of run use)
+from .resolve import network_recipe, planned_files, resolve, scene_inputs  # noqa: F401  (re-exported)
 from .scene_specs import Scene
 
 

@@ -220,7 +220,7 @@ def test_failed_run_leaves_nothing_new(tmp_path, scenes, monkeypatch):
     def fail(*args, **kw):
         raise SolverError("forced failure")
 
-    monkeypatch.setattr(run_mod, "analyse_scene", fail)  # where run computes (analysis.py)
+    monkeypatch.setattr(run_mod, "analyse_request", fail)  # where run computes (analysis.py)
     assert main(["run", str(a), "-o", str(tmp_path / "new"), "-q"]) == 2  # a refusal: exit 2
     assert not (tmp_path / "new").exists()
     d = tmp_path / "old"

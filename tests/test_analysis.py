@@ -12,7 +12,7 @@ from nonaffine.errors import InputError, SceneError, SolverError
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.physics.mobility import PerNodeFriction, RPYFriction
-from nonaffine.outputs.tables import read_results_h5
+from nonaffine.outputs.hdf5 import read_results_h5
 from nonaffine.physics.problem import ResponseProblem, ScalarFriction, boundary_problem
 from nonaffine.pipeline.scene import parse_scene
 from nonaffine.solvers import SOLVERS, Response, modal, policy

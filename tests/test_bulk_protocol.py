@@ -162,7 +162,7 @@ name = "{solver}"
 @pytest.mark.parametrize("solver", ["auto", "krylov"])
 def test_scene_run_end_to_end(tmp_path, solver):
     h5py = pytest.importorskip("h5py")
-    from nonaffine.outputs.tables import read_results_h5
+    from nonaffine.outputs.hdf5 import read_results_h5
 
     scene = tmp_path / "bulk.toml"
     scene.write_text(SCENE.format(solver=solver))
@@ -211,7 +211,7 @@ def test_scene_of_a_periodic_data_file(p08, tmp_path):
 
 
 def test_boundary_results_name_the_protocol(tmp_path):
-    from nonaffine.outputs.tables import read_results_h5
+    from nonaffine.outputs.hdf5 import read_results_h5
 
     scene = tmp_path / "b.toml"
     scene.write_text("[network]\nnx = 6\nny = 6\n[frequencies]\nn = 3\n[outputs]\nfigures = []\n")

@@ -183,7 +183,7 @@ def test_no_sentinels(runs):
 
 
 def test_contents_and_types(runs):
-    from nonaffine.outputs.tables import read_results_h5
+    from nonaffine.outputs.hdf5 import read_results_h5
 
     r = read_results_h5(runs["small"] / "results.h5")
     s, m = r["spectra"], r["modes"]
@@ -208,7 +208,7 @@ def test_contents_and_types(runs):
 
 
 def test_without_modes_the_file_says_so(runs, tmp_path):
-    from nonaffine.outputs.tables import provenance, read_results_h5, write_results_h5
+    from nonaffine.outputs.hdf5 import provenance, read_results_h5, write_results_h5
 
     with h5py.File(runs["small"] / "results.h5", "r") as h5:
         scene = h5.attrs["scene"]

@@ -84,7 +84,7 @@ def _texts(fig):
 
 @pytest.mark.parametrize("values, peaked", [(MONOTONE, False), (BIMODAL, True), (EDGE_MAX, False)])
 def test_relaxation_figure_marks_tau_m_iff_interior_peak(figs, values, peaked):
-    from nonaffine.outputs.tables import ExperimentalUnits
+    from nonaffine.outputs.common import ExperimentalUnits
 
     h = density(values)
     plotting.plot_relaxation("x.png", h, obs.main_peak(h), n_floppy=3, units=ExperimentalUnits())
@@ -111,7 +111,7 @@ def _spectra():
 
 
 def test_moduli_figure_symbols_units_and_fit_window(figs):
-    from nonaffine.outputs.tables import ExperimentalUnits
+    from nonaffine.outputs.common import ExperimentalUnits
 
     s = _spectra()
     fit = obs.fit_spectrum(s.omega_w, s.G_storage_w)

@@ -2,7 +2,7 @@
 
 Matplotlib with the Agg backend, so figures are made without a screen. Symbols are mathtext
 ($\\omega$, $G'$, $G_\\mathrm{aff}$, $\\Gamma$, $\\tau$); where experimental units are given
-(:class:`nonaffine.outputs.tables.ExperimentalUnits`) a secondary axis shows rad/s, s or Pa.
+(:class:`nonaffine.outputs.common.ExperimentalUnits`) a secondary axis shows rad/s, s or Pa.
 Plots work for 2D and 3D networks (``r_nc`` of shape (N, 2) or (N, 3)); 3D is projected onto x-y.
 """
 

@@ -41,6 +41,7 @@ import numpy as np
 
 from ...errors import InputError, NetworkError
 from ..network import Network
+from .peptide_fibre_braces import crosslink_braces, merge_parallel
 from .peptide_lattice import AXIAL_D2, OFFSETS_K2, SQRT3_2
 from .peptide_mapping import lattice_contacts
 from .peptide_snapshot import LatticeSnapshot
@@ -175,6 +176,68 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     InputError
         Bad parameters. NetworkError: no part spans the box, or a fibre wraps around it.
     """
+    E_f, c_x = _checked_parameters(periodic, E_f, crosslink, crosslink_bending, bundle, dangling)
+    L = snap.size
+    cut_row = int(cut_row) % L
+    orient = np.roll(snap.orient_yx, -cut_row, axis=0)
+    fib, ux, uy, (a, b, d, _), closed_f = fibres_of(orient)
+    nf = int(fib.max()) + 1
+    if nf == 0:
+        raise NetworkError(f"the snapshot has no fibres (L={L}, t={snap.mcs} MCS)")
+    n_f, P_f, e_f, m_lo, m_hi = _backbones(orient, fib, ux, uy, nf)
+    xl, n_dropped = _crosslinks(fib, ux, uy, a, b, d, P_f, e_f, nf, L)
+    ext_lo, ext_hi, ring_f = _chain_extents(m_lo, m_hi, xl, P_f, e_f, closed_f, dangling, L)
+    size_f, offset_f, fibre_of, site_x, site_y = _chain_sites(ext_lo, ext_hi, P_f, e_f, L)
+    node_of, sx, sy = _merge_crosslink_nodes(xl, ext_lo, ext_hi, ring_f, offset_f, site_x, site_y, L)
+    N = sx.size
+    r_nc = np.stack([np.mod(sx + 0.5 * sy, L), SQRT3_2 * sy], axis=1).astype(float)
+    shared_n = np.bincount(node_of, minlength=N)
+
+    # fibre segments and bending triplets along each chain, then the crosslink braces
+    k_f = n_f * E_f
+    c_f = n_f.astype(float) ** BUNDLE_LAWS[bundle] * E_f / 12.0
+    (i_b, j_b, k_b, fibre_b), (i_t, j_t, k_t, c_t, fibre_t) = _chain_terms(k_f, c_f, fibre_of, node_of,
+                                                                           ring_f, size_f, offset_f)
+    l0_b = np.ones(i_b.size)
+    kind_b = np.zeros(i_b.size, np.int64)
+    if crosslink != "hinged":
+        bi, bj, bk, bl = crosslink_braces(i_b, j_b, fibre_b, shared_n, r_nc, L, k_f, crosslink, c_x)
+        i_b, j_b = np.r_[i_b, bi], np.r_[j_b, bj]
+        k_b, l0_b = np.r_[k_b, bk], np.r_[l0_b, bl]
+        kind_b = np.r_[kind_b, np.ones(bi.size, np.int64)]
+        fibre_b = np.r_[fibre_b, -np.ones(bi.size, np.int64)]
+    i_b, j_b, k_b, l0_b, kind_b, fibre_b = merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b,
+                                                          r_nc.shape[0])
+    top_n, bottom_n = np.flatnonzero(sy == L - 1), np.flatnonzero(sy == 0)
+    meta = dict(generator="peptide", mapping="fibre", lattice_size=L, cut_row=cut_row,
+                mcs=snap.mcs, xi=snap.xi, psi_h=snap.psi_h, seed=snap.seed, coverage=snap.coverage,
+                E_f=E_f, crosslink=crosslink, crosslink_bending=crosslink_bending, bundle=bundle,
+                dangling=dangling, n_fibres=nf, n_crosslinks=int(xl.shape[0]),
+                n_crosslinks_dropped_at_cut=n_dropped,
+                fibre_thickness_f=n_f, k_f=k_f, c_f=c_f)
+    net = Network(r_nc=r_nc, box_x=float(L), i_b=i_b, j_b=j_b, k_b=k_b, l0_b=l0_b,
+                  i_t=i_t, j_t=j_t, k_t=k_t, c_t=c_t, top_n=top_n, bottom_n=bottom_n,
+                  box_lo=np.array([0.0, 0.0]), box_hi=np.array([float(L), SQRT3_2 * (L - 1)]),
+                  meta=meta)
+    keep = _spanning_part(net)
+    if keep is None:
+        raise NetworkError(f"no fibre cluster spans the box from bottom to top (fibre mapping, "
+                           f"L={L}, t={snap.mcs} MCS, xi={snap.xi:g})")
+    sub = net.subnetwork(keep)
+    kb = keep[net.i_b] & keep[net.j_b]
+    kt = keep[net.i_t] & keep[net.j_t] & keep[net.k_t]
+    site_n = (np.mod(sx, L) + L * sy).astype(np.int64)
+    sub_meta = {**meta, "site_n": site_n[keep], "crosslink_n": shared_n[keep],
+                "kind_b": kind_b[kb], "fibre_b": fibre_b[kb], "fibre_t": fibre_t[kt],
+                "chain_nodes_f": size_f, "n_nodes_all": N}
+    from dataclasses import replace
+
+    return replace(sub, meta=sub_meta)
+
+
+def _checked_parameters(periodic, E_f, crosslink, crosslink_bending, bundle, dangling):
+    """The parameters of :func:`fibre_network` checked: ``(E_f, c_x)``, ``c_x`` None unless
+    ``crosslink = "elastic"``; InputError for a bad one."""
     if periodic:
         raise InputError("the fibre mapping has no periodic variant (its fibres are built with the "
                          "cut across y); the periodic gel is snapshot_to_network(snap, periodic=True)")
@@ -185,20 +248,28 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
         raise InputError(f"bundle must be one of {', '.join(BUNDLE_LAWS)}, got {bundle!r}")
     if dangling not in DANGLING:
         raise InputError(f"dangling must be one of {', '.join(DANGLING)}, got {dangling!r}")
+    c_x = None
     if crosslink == "elastic":
         if crosslink_bending is None:
             raise InputError('crosslink = "elastic" needs crosslink_bending (c_x, energy)')
         c_x = _positive("crosslink_bending", crosslink_bending, allow_zero=True)
     elif crosslink_bending is not None:
         raise InputError(f'crosslink_bending applies to crosslink = "elastic" only, not {crosslink!r}')
-    L = snap.size
-    cut_row = int(cut_row) % L
-    orient = np.roll(snap.orient_yx, -cut_row, axis=0)
+    return E_f, c_x
+
+
+def _backbones(orient, fib, ux, uy, nf):
+    """Thickness, backbone and axial extent of every fibre (of :func:`fibres_of`).
+
+    Returns
+    -------
+    n_f : (F,) int          thickness: the number of distinct lattice lines (layers) of the fibre
+    P_f : (F, 2) int        base point (unwrapped lattice coordinates) on the backbone, the lower
+                            median line
+    e_f : (F, 2) int        lattice direction of the fibre's orientation
+    m_lo, m_hi : (F,) int   the fibre's axial extent in chain steps ``m`` from ``P_f`` along ``e_f``
+    """
     flat = orient.reshape(-1).astype(np.int64)
-    fib, ux, uy, (a, b, d, _), closed_f = fibres_of(orient)
-    nf = int(fib.max()) + 1
-    if nf == 0:
-        raise NetworkError(f"the snapshot has no fibres (L={L}, t={snap.mcs} MCS)")
     sites = np.flatnonzero(fib >= 0)
     f_s = fib[sites]
     o_f = np.zeros(nf, np.int64)
@@ -221,9 +292,16 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     np.maximum.at(zmax, f_s, zeta_s)
     m_lo = np.ceil(zmin - zeta_P - 0.5).astype(np.int64)
     m_hi = np.floor(zmax - zeta_P + 0.5).astype(np.int64)
-    e_f = OFFSETS_K2[o_f]
+    return n_f, P_f, OFFSETS_K2[o_f], m_lo, m_hi
 
-    # crosslinks: one per pair of touching fibres, at the crossing of their backbones
+
+def _crosslinks(fib, ux, uy, a, b, d, P_f, e_f, nf, L):
+    """One crosslink per pair of touching fibres, at the crossing of their backbones.
+
+    Returns ``xl`` (X, 4) int, rows ``(fibre A, m_A, fibre B, m_B)`` (the crossing is chain step
+    m_A of A and m_B of B), and the number of crosslinks dropped because the crossing lies
+    beyond the cut in y. ``a, b, d``: the contacts of :func:`fibres_of` (sites, slot).
+    """
     inter = (fib[a] >= 0) & (fib[b] >= 0) & (fib[a] != fib[b])
     fa, fb = fib[a[inter]], fib[b[inter]]
     pair = np.minimum(fa, fb) * nf + np.maximum(fa, fb)
@@ -242,8 +320,14 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
             n_dropped += 1
             continue
         xl.append((A, mA, B, mB))
-    xl = np.array(xl, np.int64).reshape(-1, 4)
-    # chain extents: the fibre, extended to its crosslinks; clipped to the rows 0..L-1
+    return np.array(xl, np.int64).reshape(-1, 4), n_dropped
+
+
+def _chain_extents(m_lo, m_hi, xl, P_f, e_f, closed_f, dangling, L):
+    """Chain extents ``ext_lo, ext_hi`` (F,) int in chain steps: the fibre, extended to its
+    crosslinks, clipped to the rows 0..L-1, and with ``dangling="trim"`` cut back to the
+    outermost crosslinks (or boundary rows); ``ring_f`` (F,) bool: fibres along x that cover
+    the whole periodic row."""
     ext_lo, ext_hi = m_lo.copy(), m_hi.copy()
     for col_f, col_m in ((0, 1), (2, 3)):
         np.minimum.at(ext_lo, xl[:, col_f], xl[:, col_m])
@@ -253,8 +337,8 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     ext_lo = np.where(dy > 0, np.maximum(ext_lo, -y0), ext_lo)
     ext_hi = np.where(dy > 0, np.minimum(ext_hi, L - 1 - y0), ext_hi)
     if dangling == "trim":
-        anchor_lo = np.full(nf, np.iinfo(np.int64).max)
-        anchor_hi = np.full(nf, np.iinfo(np.int64).min)
+        anchor_lo = np.full(ext_lo.size, np.iinfo(np.int64).max)
+        anchor_hi = np.full(ext_lo.size, np.iinfo(np.int64).min)
         for col_f, col_m in ((0, 1), (2, 3)):
             np.minimum.at(anchor_lo, xl[:, col_f], xl[:, col_m])
             np.maximum.at(anchor_hi, xl[:, col_f], xl[:, col_m])
@@ -270,6 +354,15 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     ring_f = (dy == 0) & (closed_f | (ext_hi - ext_lo + 1 >= L))
     ext_lo = np.where(ring_f, 0, ext_lo)
     ext_hi = np.where(ring_f, L - 1, ext_hi)
+    return ext_lo, ext_hi, ring_f
+
+
+def _chain_sites(ext_lo, ext_hi, P_f, e_f, L):
+    """The raw chain nodes, fibre after fibre (a crosslink is still two of them).
+
+    Returns ``size_f`` (F,) nodes per chain, ``offset_f`` (F + 1,) first raw node of each,
+    ``fibre_of`` (n_raw,) and the unwrapped lattice sites ``site_x, site_y`` (n_raw,) int.
+    """
     # an empty extent (a trimmed fibre with no crosslink and no boundary row: ext_lo is then
     # int64's max and ext_hi its min, whose difference would wrap around) has no node
     size_f = np.where(ext_hi >= ext_lo, ext_hi - ext_lo + 1, 0)
@@ -277,12 +370,20 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
         raise NetworkError("internal error: a fibre chain is longer than the box")
     offset_f = np.r_[0, np.cumsum(size_f)]
     n_raw = int(offset_f[-1])
-    fibre_of = np.repeat(np.arange(nf), size_f)
+    fibre_of = np.repeat(np.arange(size_f.size), size_f)
     m_of = np.arange(n_raw) - offset_f[fibre_of] + ext_lo[fibre_of]
     site_x = P_f[fibre_of, 0] + m_of * e_f[fibre_of, 0]
     site_y = P_f[fibre_of, 1] + m_of * e_f[fibre_of, 1]
+    return size_f, offset_f, fibre_of, site_x, site_y
 
-    # merge the two chain nodes of every crosslink (union-find over raw nodes)
+
+def _merge_crosslink_nodes(xl, ext_lo, ext_hi, ring_f, offset_f, site_x, site_y, L):
+    """Merge the two chain nodes of every crosslink (union-find over the raw nodes).
+
+    Returns ``node_of`` (n_raw,) the node of each raw node, and the lattice sites ``sx, sy``
+    (N,) int of the N nodes.
+    """
+    n_raw = site_x.size
     parent = np.arange(n_raw)
 
     def root(i):
@@ -306,17 +407,20 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
                 parent[max(ri, rj)] = min(ri, rj)
     roots = np.array([root(i) for i in range(n_raw)], np.int64)
     uniq_root, node_of = np.unique(roots, return_inverse=True)
-    N = uniq_root.size
     sx, sy = site_x[uniq_root], site_y[uniq_root]
     if not (np.array_equal(np.mod(site_x - sx[node_of], L), np.zeros(n_raw))
             and np.array_equal(site_y, sy[node_of])):
         raise NetworkError("internal error: merged crosslink nodes are not at one lattice site")
-    r_nc = np.stack([np.mod(sx + 0.5 * sy, L), SQRT3_2 * sy], axis=1).astype(float)
-    shared_n = np.bincount(node_of, minlength=N)
+    return node_of, sx, sy
 
-    # fibre segments and bending triplets along each chain
-    k_f = n_f * E_f
-    c_f = n_f.astype(float) ** BUNDLE_LAWS[bundle] * E_f / 12.0
+
+def _chain_terms(k_f, c_f, fibre_of, node_of, ring_f, size_f, offset_f):
+    """Fibre segments and bending triplets along every chain, a ring's closing ones included.
+
+    Returns ``(i_b, j_b, k_b, fibre_b)`` of the segments (stiffness ``k_f`` of their fibre) and
+    ``(i_t, j_t, k_t, c_t, fibre_t)`` of the triplets (bending ``c_f``).
+    """
+    n_raw = fibre_of.size
     nxt = np.arange(n_raw - 1)
     seg = fibre_of[nxt] == fibre_of[nxt + 1]
     i_b, j_b = node_of[nxt[seg]], node_of[nxt[seg] + 1]
@@ -335,63 +439,7 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     c_t = np.r_[c_t, c_f[rings], c_f[rings]]
     seg_fibre = np.r_[fibre_of[nxt[seg]], rings]
     tri_fibre = np.r_[fibre_of[mid[tri]], rings, rings]
-    l0_b = np.ones(i_b.size)
-    kind_b = np.zeros(i_b.size, np.int64)
-    fibre_b = seg_fibre
-    fibre_t = tri_fibre
-
-    if crosslink != "hinged":
-        bi, bj, bk, bl = _braces(i_b, j_b, fibre_b, shared_n, r_nc, L, k_f, crosslink,
-                                 c_x if crosslink == "elastic" else None)
-        i_b, j_b = np.r_[i_b, bi], np.r_[j_b, bj]
-        k_b, l0_b = np.r_[k_b, bk], np.r_[l0_b, bl]
-        kind_b = np.r_[kind_b, np.ones(bi.size, np.int64)]
-        fibre_b = np.r_[fibre_b, -np.ones(bi.size, np.int64)]
-    i_b, j_b, k_b, l0_b, kind_b, fibre_b = _merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b,
-                                                           r_nc.shape[0])
-    iy_n = sy
-    top_n, bottom_n = np.flatnonzero(iy_n == L - 1), np.flatnonzero(iy_n == 0)
-    site_n = (np.mod(sx, L) + L * sy).astype(np.int64)
-    meta = dict(generator="peptide", mapping="fibre", lattice_size=L, cut_row=cut_row,
-                mcs=snap.mcs, xi=snap.xi, psi_h=snap.psi_h, seed=snap.seed, coverage=snap.coverage,
-                E_f=E_f, crosslink=crosslink, crosslink_bending=crosslink_bending, bundle=bundle,
-                dangling=dangling, n_fibres=nf, n_crosslinks=int(xl.shape[0]),
-                n_crosslinks_dropped_at_cut=n_dropped,
-                fibre_thickness_f=n_f, k_f=k_f, c_f=c_f)
-    net = Network(r_nc=r_nc, box_x=float(L), i_b=i_b, j_b=j_b, k_b=k_b, l0_b=l0_b,
-                  i_t=i_t, j_t=j_t, k_t=k_t, c_t=c_t, top_n=top_n, bottom_n=bottom_n,
-                  box_lo=np.array([0.0, 0.0]), box_hi=np.array([float(L), SQRT3_2 * (L - 1)]),
-                  meta=meta)
-    keep = _spanning_part(net)
-    if keep is None:
-        raise NetworkError(f"no fibre cluster spans the box from bottom to top (fibre mapping, "
-                           f"L={L}, t={snap.mcs} MCS, xi={snap.xi:g})")
-    sub = net.subnetwork(keep)
-    kb = keep[net.i_b] & keep[net.j_b]
-    kt = keep[net.i_t] & keep[net.j_t] & keep[net.k_t]
-    sub_meta = {**meta, "site_n": site_n[keep], "crosslink_n": shared_n[keep],
-                "kind_b": kind_b[kb], "fibre_b": fibre_b[kb], "fibre_t": fibre_t[kt],
-                "chain_nodes_f": size_f, "n_nodes_all": N}
-    from dataclasses import replace
-
-    return replace(sub, meta=sub_meta)
-
-
-def _merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b, n):
-    """One spring per node pair: springs on the same pair (a brace along another fibre's
-    segment where crosslinks are next to each other) are in parallel at the same rest length,
-    so k adds. A merged spring keeps the fibre of its segment and gets kind 2."""
-    lo, hi = np.minimum(i_b, j_b), np.maximum(i_b, j_b)
-    key, first, inv = np.unique(lo * n + hi, return_index=True, return_inverse=True)
-    if key.size == lo.size:
-        return i_b, j_b, k_b, l0_b, kind_b, fibre_b
-    k = np.bincount(inv, weights=k_b, minlength=key.size)
-    multi = np.bincount(inv, minlength=key.size) > 1
-    kind = kind_b[first].copy()
-    kind[multi] = 2
-    fib = -np.ones(key.size, np.int64)
-    np.maximum.at(fib, inv, fibre_b)
-    return i_b[first], j_b[first], k, l0_b[first], kind, fib
+    return (i_b, j_b, k_b, seg_fibre), (i_t, j_t, k_t, c_t, tri_fibre)
 
 
 def _spanning_part(net: Network):
@@ -408,50 +456,3 @@ def _spanning_part(net: Network):
     sizes = np.bincount(label)
     best = both[np.argmax(sizes[both])]
     return label == best
-
-
-def _braces(i_b, j_b, fibre_b, shared_n, r_nc, L, k_f, kind, c_x):
-    """Central springs between adjacent arms of different fibres at every crosslink node.
-
-    Returns (i, j, k, l0) of the braces. Arms are the chain neighbours of the node in each fibre
-    (from the segments ``i_b, j_b`` of fibre ``fibre_b``); around the node they are sorted by
-    angle and every consecutive pair of arms of different fibres less than 180 degrees apart is
-    braced (all four pairs where two fibres cross, two where one ends on the other, one at a
-    corner).
-    """
-    bi, bj, bk, bl = [], [], [], []
-    members = {int(x): [] for x in np.flatnonzero(shared_n >= 2)}
-    if not members:
-        return (np.zeros(0, np.int64),) * 2 + (np.zeros(0),) * 2
-    for i, j, f in zip(i_b.tolist(), j_b.tolist(), fibre_b.tolist()):
-        if i in members:
-            members[i].append((f, j))
-        if j in members:
-            members[j].append((f, i))
-    for x, nbrs in members.items():
-        arms = []  # (angle, fibre, node)
-        for f, j in nbrs:
-            v = r_nc[j] - r_nc[x]
-            v[0] -= L * np.round(v[0] / L)
-            arms.append((math.atan2(v[1], v[0]), int(f), int(j)))
-        arms.sort()
-        if len(arms) < 2:
-            continue
-        seen = set()
-        for p in range(len(arms)):
-            (ang1, f1, n1), (ang2, f2, n2) = arms[p], arms[(p + 1) % len(arms)]
-            gap = (ang2 - ang1) % (2 * math.pi)
-            if f1 == f2 or not 1e-9 < gap < math.pi - 1e-9 or (min(n1, n2), max(n1, n2)) in seen:
-                continue
-            seen.add((min(n1, n2), max(n1, n2)))
-            v = r_nc[n2] - r_nc[n1]
-            v[0] -= L * np.round(v[0] / L)
-            if kind == "welded":
-                k = float(min(k_f[f1], k_f[f2]))
-            else:
-                k = c_x / math.cos(gap / 2) ** 2
-            bi.append(n1)
-            bj.append(n2)
-            bk.append(k)
-            bl.append(float(np.linalg.norm(v)))
-    return (np.array(bi, np.int64), np.array(bj, np.int64), np.array(bk, float), np.array(bl, float))

@@ -90,8 +90,14 @@ def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, l
     uint16 table of :func:`compact_neighbours`. ``counts_2 = [n_hb, n_hp]``, ``state_s``,
     ``pos_p`` and the catalogue (:func:`build_catalogue`: site words, move words, class lists)
     are updated; the environment words live in the site words (:func:`environment_of`).
-    (The loop body handles the arrays itself: numba helpers that take arrays cost reference
-    counting on every call.)
+
+    One function (~245 lines) on purpose: the loop body handles the arrays itself, because
+    numba helpers that take arrays cost reference counting on every call, even inlined. The
+    same loop split into nine ``inline="always"`` helpers (total rate, wait, move draw, hop,
+    rotation, affected sites, full and single reclassification, class changes; the same random
+    stream and catalogue to the bit) took 10-14 % more CPU: median of per-round ratios 1.10 and
+    1.14 over 40 and 30 interleaved rounds of 1024 and 2048 MCS after 4^6 MCS at L = 256,
+    xi = 10 (measured 2026-12-25, the variants loaded side by side in one process).
     """
     n_pep = pos_p.size
     n_total = float(N_ATTEMPT * n_pep)
@@ -109,8 +115,8 @@ def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, l
     hop_k = np.empty(48, np.int64)
     sgl_m = np.empty(4, np.int64)  # single rotations to reclassify and their new classes
     sgl_c = np.empty(4, np.int64)
-    cand_m = np.empty(9 * N_SLOTS + 48, np.int64)  # moves and their new classes
-    cand_c = np.empty(9 * N_SLOTS + 48, np.int64)
+    cand_m = np.empty(9 * N_SLOTS + 48 + 4, np.int64)  # moves changing class and their new classes
+    cand_c = np.empty(9 * N_SLOTS + 48 + 4, np.int64)
     tot = carry_f[0]
     since = pending_1[1]
     rate_min = rate_c[n_cls - 1]
@@ -288,29 +294,10 @@ def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, l
                 else:
                     c = np.int64(rot_x[_rot_index(eu, ou, (ou + k - 5) % 3)])
                 mj = base + k
-                vj = np.int64(cs_m[mj])
-                old = (vj & CS_MASK) - 1
-                if old == c:
-                    continue
-                # written out here and in the loop below, not a call of the catalogue's _set_class
-                # (which keeps no total rate): a call costs 36 % more CPU over 0 -> 4^9 at L = 256
-                # even inlined (29.4 s against 40.1, measured 2026-12-23 with
-                # benchmarks/bench_peptide_mc.py --kernels --long-runs --which rejection-free)
-                if old >= 0:  # swap-remove from its list, append to the new one
-                    i = vj >> CS_SHIFT
-                    last = list_cm[old, n_c[old] - 1]
-                    list_cm[old, i] = last
-                    cs_m[last] = (i << CS_SHIFT) | (old + 1)
-                    n_c[old] -= 1
-                    tot -= rate_c[old]
-                if c >= 0:
-                    i = n_c[c]
-                    list_cm[c, i] = mj
-                    cs_m[mj] = (i << CS_SHIFT) | (c + 1)
-                    n_c[c] += 1
-                    tot += rate_c[c]
-                else:
-                    cs_m[mj] = 0
+                if (np.int64(cs_m[mj]) & CS_MASK) - 1 != c:
+                    cand_m[n_cand] = mj
+                    cand_c[n_cand] = c
+                    n_cand += 1
         for j in range(n_hop):
             v = hop_v[j]
             k = hop_k[j]
@@ -324,7 +311,12 @@ def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, l
             cand_m[n_cand] = sgl_m[j]
             cand_c[n_cand] = sgl_c[j]
             n_cand += 1
-        for j in range(n_cand):  # the single hops and rotations: to their new class lists
+        # every class change of the event, in the order found: swap-remove from the old list,
+        # append to the new one. Written out here, not a call of the catalogue's _set_class
+        # (which keeps no total rate): a call costs 36 % more CPU over 0 -> 4^9 at L = 256 even
+        # inlined (29.4 s against 40.1, measured 2026-12-23 with benchmarks/bench_peptide_mc.py
+        # --kernels --long-runs --which rejection-free)
+        for j in range(n_cand):
             mj = cand_m[j]
             c = cand_c[j]
             vj = np.int64(cs_m[mj])

@@ -99,6 +99,8 @@ def _rot_index(es, o, q):
 @njit(inline="always")
 def _set_class(mid, c, cs_m, list_cm, n_c):
     """Move ``mid`` to class ``c`` (``-1``: none): swap-remove from its list, append to c's."""
+    # peptide_kmc.run writes these lines out again (with its running total rate) instead of
+    # calling this: the call costs it 36 % more CPU even inlined (the comment there)
     v = np.int64(cs_m[mid])
     old = (v & CS_MASK) - 1
     if old == c:

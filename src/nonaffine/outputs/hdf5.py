@@ -218,15 +218,20 @@ def _write_moduli(g, s, U):
     return mod, one
 
 
+def _write_si_moduli(g, s, U, units) -> None:
+    """omega in rad/s, G' and G'' in Pa (both protocols), with experimental units only."""
+    if units is not None:
+        _ds(g, "omega_rad_per_s", s.omega_w / units.time_unit, U["rad/s"], float)
+        _ds(g, "G_storage_Pa", s.G_storage_w * units.modulus_unit, U["Pa"], float)
+        _ds(g, "G_loss_Pa", s.G_loss_w * units.modulus_unit, U["Pa"], float)
+
+
 def _write_bulk_spectra(g, s, U, units) -> None:
     """``/spectra`` of the affine-solvent protocol (docs/outputs.md)."""
     mod, one = _write_moduli(g, s, U)
     _ds(g, "nonaffinity_bulk", s.nonaffinity_bulk_w, one, float)
     _ds(g, "error_estimate", s.error_w, one, float)
-    if units is not None:
-        _ds(g, "omega_rad_per_s", s.omega_w / units.time_unit, U["rad/s"], float)
-        _ds(g, "G_storage_Pa", s.G_storage_w * units.modulus_unit, U["Pa"], float)
-        _ds(g, "G_loss_Pa", s.G_loss_w * units.modulus_unit, U["Pa"], float)
+    _write_si_moduli(g, s, U, units)
     _ds(g, "G_aff", float(s.G_aff), mod, float)
     _ds(g, "G_static", float(s.G_static), mod, float)
     _ds(g, "G_static_naive", float(s.G_static_naive), mod, float)
@@ -256,10 +261,7 @@ def _write_spectra(g, s, U, units) -> None:
     if s.G_storage_per_node_w is not None:
         _ds(g, "G_storage_per_node", s.G_storage_per_node_w, mod, float)
         _ds(g, "G_loss_per_node", s.G_loss_per_node_w, mod, float)
-    if units is not None:
-        _ds(g, "omega_rad_per_s", s.omega_w / units.time_unit, U["rad/s"], float)
-        _ds(g, "G_storage_Pa", s.G_storage_w * units.modulus_unit, U["Pa"], float)
-        _ds(g, "G_loss_Pa", s.G_loss_w * units.modulus_unit, U["Pa"], float)
+    _write_si_moduli(g, s, U, units)
     _ds(g, "G_aff", float(s.G_aff), mod, float)
     _ds(g, "sigma", float(s.drive.sigma), mod, float)  # stress: force / length (2D), force / area (3D)
     i = s.info

@@ -41,7 +41,7 @@ EXPORTS: dict[str, tuple[str, str | None]] = {
     # LAMMPS
     "static_shear": ("nonaffine.api.lammps", "static_shear"),
     # units and errors
-    "ExperimentalUnits": ("nonaffine.outputs.tables", "ExperimentalUnits"),
+    "ExperimentalUnits": ("nonaffine.outputs.common", "ExperimentalUnits"),
     "NonaffineError": ("nonaffine.errors", "NonaffineError"),
     "InputError": ("nonaffine.errors", "InputError"),
     "SceneError": ("nonaffine.errors", "SceneError"),

@@ -185,10 +185,10 @@ def write_spectra_csv(path, spectra, source: str, *, experimental_units: bool = 
     spectra : the result, (n_omega,) columns omega, G', G'', Gamma, ... in simulation units
     source : named in the header (the data file)
     experimental_units : also omega in rad/s and G in Pa (the default unit scales,
-        :class:`nonaffine.outputs.tables.ExperimentalUnits`)
+        :class:`nonaffine.outputs.common.ExperimentalUnits`)
     rtol : the requested accuracy, named in the header
     """
-    from ..outputs.tables import ExperimentalUnits
+    from ..outputs.common import ExperimentalUnits
     from ..outputs.tables import write_spectra_csv as _write
 
     _write(path, spectra, source, ExperimentalUnits() if experimental_units else None, rtol=rtol)

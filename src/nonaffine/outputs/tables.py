@@ -13,17 +13,8 @@ import numpy as np
 
 from ..util.atomic import atomic_write_text
 from ..util.version import __version__
-from .common import (
-    ExperimentalUnits,
-    UnitSpec,  # noqa: F401 (a bridge: see below)
-    protocol_of,
-)
-from .hdf5 import provenance, read_results_h5, write_results_h5  # noqa: F401 (a bridge: see below)
-
-# Temporary bridges (issue 22): UnitSpec moved to .common and the results.h5 writer to .hdf5;
-# pipeline/scene.py, pipeline/run.py and docs/outputs.md still name them here. Remove once those
-# import from .common / .hdf5 (ExperimentalUnits too is read from here by pipeline/run.py,
-# pipeline/aggregate.py, cli/network.py and workflows/_common.py: its home is .common).
+from ..observables.columns import modes_columns, spectra_columns
+from .common import ExperimentalUnits, protocol_of
 
 CONVENTION_LINES = (
     "conventions: docs/conventions.md of nonaffine; (H + i w zeta) U = f, u(t) = Re[U exp(i w t)]",
@@ -76,30 +67,6 @@ def format_csv(columns: dict[str, np.ndarray], comments: list[str]) -> str:
         out.write(",".join(row) + "\n")
     return out.getvalue()
 
-
-
-def spectra_columns(spectra, units: ExperimentalUnits | None = None) -> dict[str, np.ndarray]:
-    """The columns of spectra.csv (docs/outputs.md); under the affine-solvent protocol the
-    boundary non-affinity columns are left out (not computed) and ``nonaffinity_bulk`` added."""
-    s = spectra
-    cols = {"omega": s.omega_w, "G_storage": s.G_storage_w, "G_loss": s.G_loss_w}
-    if s.nonaffinity_w is not None:  # left out, not NaN, where it was not computed
-        cols["nonaffinity"] = s.nonaffinity_w
-    if getattr(s, "nonaffinity_bulk_w", None) is not None:
-        cols["nonaffinity_bulk"] = s.nonaffinity_bulk_w
-    cols["G_storage_over_G_aff"] = s.G_storage_w / s.G_aff
-    cols["G_loss_over_G_aff"] = s.G_loss_w / s.G_aff
-    if s.nonaffinity_weighted_w is not None:
-        cols["nonaffinity_weighted"] = s.nonaffinity_weighted_w
-        cols["n_excluded_nodes"] = s.n_excluded_w
-    if s.G_storage_per_node_w is not None:
-        cols["G_storage_per_node"] = s.G_storage_per_node_w
-        cols["G_loss_per_node"] = s.G_loss_per_node_w
-    if units is not None:
-        cols["omega_rad_per_s"] = s.omega_w / units.time_unit
-        cols["G_storage_Pa"] = s.G_storage_w * units.modulus_unit
-        cols["G_loss_Pa"] = s.G_loss_w * units.modulus_unit
-    return cols
 
 
 def floppy_count_text(info) -> str:
@@ -184,10 +151,7 @@ def write_modes_csv(path, modes, source: str, *, dimension: int | None = None,
     """modes.csv: the modes of H (the same under either protocol; ``protocol`` is named in the
     header because it decides how the network was read: fully periodic for "affine-solvent")."""
     n = modes.lambda_a.size
-    cols = {"eigenvalue": modes.lambda_a, "tau": modes.tau_a}
-    if modes.ipr_a is not None:  # left out, not NaN, without eigenvectors
-        cols |= {"ipr": modes.ipr_a, "participation": modes.participation_a}
-    cols["floppy"] = np.asarray(modes.floppy_a, bool)  # written 0/1
+    cols = modes_columns(modes)  # the one definition of the names (observables/columns.py)
     comments = [f"nonaffine {__version__} modes of {source}",
                 "units: eigenvalue in energy/length^2 (simulation units), tau = zeta / eigenvalue in "
                 "simulation time units (inf for floppy modes); floppy: 1 floppy, 0 not",

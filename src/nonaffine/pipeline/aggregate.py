@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..outputs.tables import ExperimentalUnits, format_csv
+from ..outputs.common import ExperimentalUnits
+from ..outputs.tables import format_csv
 from ..util.atomic import atomic_write_text
 from ..util.version import __version__
 from .plan import AggregatePlan

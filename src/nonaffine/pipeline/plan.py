@@ -19,7 +19,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..outputs.tables import ExperimentalUnits
+from ..outputs.common import ExperimentalUnits
 from ..solvers.policy import Needs
 
 #: (name, value) pairs in call order: keyword arguments as a hashable value (``dict(params)``).

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.generators.peptide_lattice import KERNELS
-from ..outputs.tables import ExperimentalUnits
+from ..outputs.common import ExperimentalUnits
 from ..solvers.policy import Needs
 from .plan import (
     FIGURE_FILES,

@@ -22,7 +22,8 @@ import numpy as np
 from ..model.network import Network
 from ..observables import moduli as obs
 from ..observables.results import Modes, Spectra
-from ..outputs.tables import provenance, write_modes_csv, write_results_h5, write_spectra_csv
+from ..outputs.hdf5 import provenance, write_results_h5
+from ..outputs.tables import write_modes_csv, write_spectra_csv
 from .analysis import analyse_request
 from .build import make_network, source_network
 from .plan import FIGURE_FILES, OutputPlan, RunPlan

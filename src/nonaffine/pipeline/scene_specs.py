@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.generators.peptide_lattice import DEFAULT_KERNEL
-from ..outputs.tables import UnitSpec
+from ..outputs.common import UnitSpec
 
 FIGURES = ("moduli", "nonaffinity", "relaxation", "ipr", "network")
 

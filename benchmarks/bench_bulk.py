@@ -65,8 +65,7 @@ def unit_lu(H) -> float:
 
 
 def one_size(L: int, n_ref: int) -> dict:
-    from nonaffine.api import compute_spectra
-    from nonaffine.api import compute_bulk_spectra
+    from nonaffine.api import compute_bulk_spectra, compute_spectra
     from nonaffine.model.generators.triangular import diluted_triangular
     from nonaffine.physics.hessian import assemble_hessian
 

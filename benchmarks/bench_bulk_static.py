@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from nonaffine.physics import bulk
 from nonaffine.model.network import Network
+from nonaffine.physics import bulk
 from nonaffine.solvers import factorization as fz
 
 

@@ -24,8 +24,8 @@ def main(argv=None):
     ap.add_argument("--modes", type=int, default=200)
     args = ap.parse_args(argv)
 
-    from nonaffine.observables import moduli as obs
     from nonaffine.model.generators import diluted_triangular
+    from nonaffine.observables import moduli as obs
     from nonaffine.physics.hessian import assemble_hessian
     from nonaffine.solvers import partial, spectral_density
 

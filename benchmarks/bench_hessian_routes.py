@@ -28,8 +28,6 @@ from pathlib import Path
 
 import numpy as np
 
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.interop.routes import (
     ROUTES,
     _warm_up_lammps,
@@ -37,6 +35,8 @@ from nonaffine.interop.routes import (
     relative_error,
     symmetry_error,
 )
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 
 DEFAULT_SIZES = (10, 20, 30, 40, 60, 100, 184)
 #: Largest network (nodes) each route is run on here: dense routes cost N^2 time and memory.

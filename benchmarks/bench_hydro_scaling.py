@@ -26,8 +26,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from nonaffine.physics.drive import shear_drive  # noqa: E402
 from nonaffine.model.generators import diluted_triangular  # noqa: E402
+from nonaffine.physics.drive import shear_drive  # noqa: E402
 from nonaffine.physics.hessian import assemble_hessian  # noqa: E402
 from nonaffine.physics.mobility import friction_for  # noqa: E402
 from nonaffine.solvers import hydro_krylov, pencil  # noqa: E402

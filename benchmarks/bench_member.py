@@ -44,10 +44,10 @@ sys.path.insert(0, str(ROOT / "workflows"))
 
 import _common as C  # noqa: E402  (the Fig. 2 scene of the workflows)
 
+from nonaffine.physics.rigidity import rigid_part  # noqa: E402
 from nonaffine.pipeline import run as run_mod  # noqa: E402
 from nonaffine.pipeline.analysis import analyse_scene  # noqa: E402
 from nonaffine.pipeline.ensemble import Member, member_scene, tau_edges  # noqa: E402
-from nonaffine.physics.rigidity import rigid_part  # noqa: E402
 from nonaffine.pipeline.scene import parse_scene  # noqa: E402
 from nonaffine.solvers.policy import Needs  # noqa: E402
 

@@ -27,8 +27,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from nonaffine.physics.drive import shear_drive  # noqa: E402
 from nonaffine.model.generators import diluted_triangular  # noqa: E402
+from nonaffine.physics.drive import shear_drive  # noqa: E402
 from nonaffine.physics.hessian import assemble_hessian  # noqa: E402
 from nonaffine.physics.mobility import RPYFriction, rpy_mobility, translation_basis  # noqa: E402
 from nonaffine.physics.mobility_fft import LatticeMobility  # noqa: E402

@@ -20,8 +20,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 
 def timed(fn):
     t0 = time.perf_counter()
@@ -38,13 +36,13 @@ def main(argv=None):
     import h5py
     import phonopy
 
-    from nonaffine.model.generators import diluted_triangular
-    from nonaffine.physics.hessian import assemble_hessian
     from nonaffine.interop.io.phonopy_io import (
         export_force_constants,
         export_phonopy,
         force_constants_to_hessian,
     )
+    from nonaffine.model.generators import diluted_triangular
+    from nonaffine.physics.hessian import assemble_hessian
 
     net = diluted_triangular(args.nx, args.nx, 0.7, kappa=1e-3, seed=2, prune=True, intact_boundary=True)
     H = assemble_hessian(net)

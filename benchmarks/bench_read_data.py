@@ -17,8 +17,8 @@ import time
 
 import numpy as np
 
-from nonaffine.model.generators import diluted_triangular
 from nonaffine.interop.io.lammps_data import format_lammps_data, read_lammps_data
+from nonaffine.model.generators import diluted_triangular
 
 
 def best_of(fn, repeat):

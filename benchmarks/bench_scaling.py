@@ -105,11 +105,11 @@ def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    from nonaffine.observables import moduli as obs
     from nonaffine.api import compute_slow_modes, compute_spectra
     from nonaffine.model.generators import diluted_triangular
+    from nonaffine.observables import moduli as obs
     from nonaffine.physics.hessian import assemble_hessian
-    from nonaffine.solvers import modal, spectral_density
+    from nonaffine.solvers import spectral_density
 
     if isinstance(nx, str) and "x" in nx:
         from nonaffine.model.generators.fcc import diluted_fcc
@@ -149,7 +149,7 @@ def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_
     units = {k: out[f"t_lu_{k}"] for k in ("superlu", "pardiso") if f"t_lu_{k}" in out}
     out["unit_backend"] = min(units, key=units.get)
     out["t_lu"], out["mem_lu"] = out[f"t_lu_{out['unit_backend']}"], out[f"mem_lu_{out['unit_backend']}"]
-    del A
+    A = None  # free the matrix before the next stage (the lambdas above close over the name)
 
     runs = []
     for _ in range(REPEAT if n <= 30000 else 1):  # the large 3D rows: one sweep

@@ -67,8 +67,8 @@ def read_csv(path):
 
 def one_size(nx: int, repeat: int, n_ref: int, modes: int, tmp: str) -> dict:
     from nonaffine.api import compute_slow_modes, compute_spectra
-    from nonaffine.physics.hessian import assemble_hessian
     from nonaffine.interop.io.lammps_data import read_lammps_data
+    from nonaffine.physics.hessian import assemble_hessian
     from nonaffine.solvers import spectral_density
 
     data = os.path.join(tmp, f"net{nx}.data")

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from nonaffine.api import compute_spectra
-from nonaffine.physics.drive import affine_modulus, shear_drive
 from nonaffine.errors import DataFileError, InputError
+from nonaffine.interop.io.lammps_data import format_lammps_data, read_lammps_data
 from nonaffine.model.generators.fcc import SPACING, diluted_fcc
 from nonaffine.model.generators.mikado3d import mikado3d
+from nonaffine.physics.drive import affine_modulus, shear_drive
 from nonaffine.physics.hessian import assemble_hessian, finite_difference_hessian
-from nonaffine.interop.io.lammps_data import format_lammps_data, read_lammps_data
 from nonaffine.physics.rigidity import rigid_part, trivial_modes
 from nonaffine.solvers import partial
 
@@ -271,6 +271,7 @@ def test_lammps_hessian_in_3d_equals_the_analytic_one(route, state):
     """LAMMPS with ``dimension 3`` and no enforce2d: all 3N rows of dynamical_matrix kept; ASE
     and phonopy displace in x, y and z."""
     from conftest import jittered
+
     from nonaffine.interop.routes import hessian_from_route, relative_error, route_available
 
     _lammps_or_skip()
@@ -304,6 +305,7 @@ def test_lammps_hessian_of_a_mikado3d_network_equals_the_analytic_one(route, tmp
 
 def test_lammps_deck_runner_in_3d():
     from conftest import jittered
+
     from nonaffine.interop.lammps.dynmat import dynmat_hessian
     from nonaffine.interop.routes import relative_error
 

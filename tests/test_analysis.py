@@ -5,18 +5,17 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine.util import threads
-from nonaffine.pipeline.analysis import PENCIL_NOTE, analyse
-from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError, SceneError, SolverError
 from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian
-from nonaffine.physics.mobility import PerNodeFriction, RPYFriction
 from nonaffine.outputs.hdf5 import read_results_h5
+from nonaffine.physics.drive import shear_drive
+from nonaffine.physics.mobility import PerNodeFriction, RPYFriction
 from nonaffine.physics.problem import ResponseProblem, ScalarFriction, boundary_problem
+from nonaffine.pipeline.analysis import PENCIL_NOTE, analyse
 from nonaffine.pipeline.scene import parse_scene
 from nonaffine.solvers import SOLVERS, Response, modal, policy
 from nonaffine.solvers.policy import Needs, choose_route
+from nonaffine.util import threads
 
 W = np.logspace(-6, 2, 9)
 

@@ -18,9 +18,9 @@ import pytest
 import scipy.sparse as sp
 
 from nonaffine.cli import main
+from nonaffine.interop.io.lammps_data import format_lammps_data
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.physics.hessian import assemble_hessian
-from nonaffine.interop.io.lammps_data import format_lammps_data
 
 NET = diluted_triangular(4, 3, 1.0, kappa=1e-2)
 GOOD = format_lammps_data(NET)

@@ -8,14 +8,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nonaffine.physics import bulk
 from nonaffine.api import compute_bulk_spectra
-from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import DataFileError, InputError, NetworkError
-from nonaffine.model.generators.triangular import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian, energy, gradient
 from nonaffine.interop.io.lammps_data import format_lammps_data, read_lammps_data
+from nonaffine.model.generators.triangular import diluted_triangular
 from nonaffine.model.network import Network
+from nonaffine.physics import bulk
+from nonaffine.physics.drive import shear_drive
+from nonaffine.physics.hessian import assemble_hessian, energy, gradient
 
 W24 = np.logspace(-12, 12, 49)  # 24 decades
 

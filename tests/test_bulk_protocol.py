@@ -11,13 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nonaffine.physics import bulk
-from nonaffine.api import compute_bulk_spectra
-from nonaffine.pipeline.analysis import analyse
-from nonaffine.api import compute_modes
+from nonaffine.api import compute_bulk_spectra, compute_modes
 from nonaffine.cli import main
-from nonaffine.model.generators import diluted_triangular
 from nonaffine.interop.io.lammps_data import read_lammps_data
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics import bulk
+from nonaffine.pipeline.analysis import analyse
 from nonaffine.pipeline.scene import parse_scene
 from nonaffine.solvers.policy import Needs
 
@@ -239,8 +238,9 @@ def test_strip_read_as_periodic_leaves_no_output(tmp_path, capsys):
 
 def test_3d_periodic_data_file(tmp_path):
     """A 3D fully periodic, tilted, jittered cell through the command line: bulk's numbers, 3D units."""
-    from nonaffine.interop.io.lammps_data import write_lammps_data
     from test_bulk import periodic_3d
+
+    from nonaffine.interop.io.lammps_data import write_lammps_data
 
     net = periodic_3d(n=3, amp=0.1)
     data, out = tmp_path / "p3.data", tmp_path / "p3.csv"

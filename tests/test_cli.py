@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from nonaffine.cli import main
-from nonaffine.model.generators import diluted_triangular
 from nonaffine.interop.io.lammps_data import format_lammps_data, write_lammps_data
+from nonaffine.model.generators import diluted_triangular
 from nonaffine.outputs.hdf5 import read_results_h5
 
 SPECTRA_COLUMNS = "omega,G_storage,G_loss,nonaffinity,G_storage_over_G_aff,G_loss_over_G_aff"

@@ -10,11 +10,11 @@ import warnings
 import numpy as np
 import pytest
 import scipy.sparse as sp
-
 from extreme_networks import FLOWING, NETWORKS, lattice, sweep
+
 from nonaffine.api import compute_modes, compute_spectra
-from nonaffine.physics.drive import shear_drive
 from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.drive import shear_drive
 from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import floppy, partial
 from nonaffine.solvers.krylov import factorize_spd

@@ -17,10 +17,10 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from nonaffine.observables import moduli as obs
-from nonaffine.physics.drive import shear_drive
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.model.generators.peptide import map_snapshot, run_peptide_mc
+from nonaffine.observables import moduli as obs
+from nonaffine.physics.drive import shear_drive
 from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.physics.problem import ResponseProblem, ScalarFriction, boundary_problem
 from nonaffine.physics.rigidity import rigid_part

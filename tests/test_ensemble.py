@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonaffine.pipeline.ensemble import MemberResult, member_path, members_of, run_ensemble
 from nonaffine.errors import InputError, SceneError
+from nonaffine.pipeline.ensemble import MemberResult, member_path, members_of, run_ensemble
 from nonaffine.pipeline.scene import parse_scene
 
 PEPTIDE = """

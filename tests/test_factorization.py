@@ -303,6 +303,7 @@ def test_barely_definite_shift_needs_the_pivoted_factor():
     PARDISO's Cholesky (factorize_spd) stops with a zero pivot at 12,288 dof; the Bunch-Kaufman
     LDL^T of factorize_symmetric solves it to round-off."""
     from test_bulk import periodic_3d
+
     from nonaffine.solvers import krylov
     from nonaffine.solvers.floppy import roundoff_level
 
@@ -325,6 +326,7 @@ def test_bulk_static_part_takes_pardiso_in_3d_and_agrees_with_superlu(monkeypatc
     1,536-dof periodic 3D network takes PARDISO (auto), and G(0), G', G'' equal SuperLU's
     within the estimated errors."""
     from test_bulk import periodic_3d
+
     from nonaffine.api import compute_bulk_spectra
 
     net = periodic_3d(n=8, amp=0.1)

@@ -6,10 +6,10 @@ count, the eigenvalues against dense eigh, the subspaces, and the member's numbe
 import numpy as np
 import pytest
 
-from nonaffine.pipeline.analysis import analyse
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.physics.rigidity import rigid_part
+from nonaffine.pipeline.analysis import analyse
 from nonaffine.solvers import partial
 from nonaffine.solvers.floppy import FloppySpace, hessian_digest
 from nonaffine.solvers.policy import Needs

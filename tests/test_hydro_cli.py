@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from nonaffine.cli import main
-from nonaffine.model.generators import diluted_triangular
 from nonaffine.interop.io.lammps_data import write_lammps_data
+from nonaffine.model.generators import diluted_triangular
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError, SolverError
 from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.drive import shear_drive
 from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.physics.mobility import friction_for, rpy_mobility
 from nonaffine.physics.mobility_fft import LatticeMobility, lattice_indices

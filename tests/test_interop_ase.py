@@ -1,14 +1,15 @@
 """Network <-> ase.Atoms, and the ase Hessian route (ASE's Vibrations with LAMMPS forces)."""
 
-import numpy as np
-import pytest
 from dataclasses import replace
 
+import numpy as np
+import pytest
 from conftest import jittered
+
 from nonaffine.errors import InputError
+from nonaffine.interop.io.ase_io import atoms_to_network, network_to_atoms
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.physics.hessian import assemble_hessian
-from nonaffine.interop.io.ase_io import atoms_to_network, network_to_atoms
 
 ase = pytest.importorskip("ase")  # an extra (interop); CI installs it
 

@@ -4,14 +4,14 @@ with exit status 2, and no output left behind on failure."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
-
 from conftest import jittered
+
 from nonaffine.cli import main
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian, gradient
 from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
 from nonaffine.interop.io.lammps_dynmat import write_dynmat
 from nonaffine.interop.lammps.session import box_holding_nodes
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, gradient
 
 pytestmark = pytest.mark.lammps
 

@@ -1,18 +1,19 @@
 """The phonopy route, and our Hessian exported as phonopy force constants that phonopy reads."""
 
-import numpy as np
-import pytest
 from dataclasses import replace
 
+import numpy as np
+import pytest
 from conftest import jittered
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian
+
 from nonaffine.interop.io.phonopy_io import (
     export_force_constants,
     force_constants_to_hessian,
     hessian_to_force_constants,
     xy_dataset,
 )
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 
 phonopy = pytest.importorskip("phonopy")  # an extra (interop); CI installs it
 

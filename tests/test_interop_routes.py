@@ -3,11 +3,9 @@ prestressed networks with bending, and on a data file written by LAMMPS's write_
 
 import numpy as np
 import pytest
-
 from conftest import jittered
+
 from nonaffine.errors import InputError
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.interop.io.lammps_data import read_lammps_data
 from nonaffine.interop.routes import (
     ROUTES,
@@ -20,6 +18,8 @@ from nonaffine.interop.routes import (
     relative_error,
     symmetry_error,
 )
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 
 NETWORKS = {
     "stress-free": lambda: diluted_triangular(9, 7, 0.85, kappa=0.3, seed=11),

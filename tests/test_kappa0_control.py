@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine.observables import moduli as obs
-from nonaffine.pipeline.analysis import analyse
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.model.generators.peptide import run_peptide_mc
 from nonaffine.model.generators.peptide_fibre import fibre_network
+from nonaffine.observables import moduli as obs
 from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.physics.rigidity import rigid_part
+from nonaffine.pipeline.analysis import analyse
 from nonaffine.solvers import modal
 from nonaffine.solvers import spectral_density as sd
 from nonaffine.solvers.policy import Needs

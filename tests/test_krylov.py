@@ -7,12 +7,12 @@ import scipy.sparse as sp
 
 from nonaffine import solvers
 from nonaffine.api import compute_spectra
-from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError, SolverError
 from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.drive import shear_drive
 from nonaffine.physics.hessian import assemble_hessian
-from nonaffine.solvers import direct, krylov, partial
 from nonaffine.physics.problem import ResponseProblem, ScalarFriction
+from nonaffine.solvers import direct, krylov, partial
 
 
 def run(route, H, f_d, omega, *, drag=1.0, read_d=None, mobility=None, dimension=None, floppy_tol=None, **kw):

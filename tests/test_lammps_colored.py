@@ -10,10 +10,8 @@ import textwrap
 import numpy as np
 import pytest
 import scipy.sparse as sp
-
 from conftest import jittered
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian
+
 from nonaffine.interop.lammps.colored import (
     check_coloring,
     colored_hessian,
@@ -21,6 +19,8 @@ from nonaffine.interop.lammps.colored import (
     interaction_graph,
 )
 from nonaffine.interop.lammps.session import network_session
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 
 
 def _rel(H, H_ref):

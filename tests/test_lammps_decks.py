@@ -3,16 +3,16 @@ data files, binary dynamical matrices equal to the analytic Hessian, spectra fro
 
 import numpy as np
 import pytest
-
 from conftest import jittered
+
 from nonaffine.api import compute_spectra
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian, gradient
 from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
 from nonaffine.interop.io.lammps_dynmat import load_hessian_file, read_dynmat
 from nonaffine.interop.lammps.deck import run_deck
 from nonaffine.interop.lammps.paths import deck_path
 from nonaffine.interop.lammps.session import LammpsRunError, box_holding_nodes
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, gradient
 
 pytestmark = pytest.mark.lammps
 

@@ -9,8 +9,6 @@ import pytest
 import scipy.sparse as sp
 
 from nonaffine.errors import InputError
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.interop.io.lammps_dynmat import (
     DynmatError,
     detect_format,
@@ -18,6 +16,8 @@ from nonaffine.interop.io.lammps_dynmat import (
     read_dynmat,
     write_dynmat,
 )
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian
 
 
 @pytest.fixture(scope="module")

@@ -13,18 +13,18 @@ import subprocess
 import numpy as np
 import pytest
 import scipy.sparse as sp
-
 from conftest import jittered
+
 from nonaffine.api import compute_spectra
 from nonaffine.cli import main
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian, gradient
 from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
 from nonaffine.interop.lammps.deck import run_deck
 from nonaffine.interop.lammps.library import find_executable
 from nonaffine.interop.lammps.paths import deck_path
 from nonaffine.interop.lammps.session import LammpsRunError, box_holding_nodes
 from nonaffine.interop.routes import hessian_from_route
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, gradient
 
 pytestmark = pytest.mark.lammps
 

@@ -9,15 +9,15 @@ import shutil
 import numpy as np
 import pytest
 import scipy.sparse as sp
-
 from conftest import jittered
+
 from nonaffine.cli import main
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian, gradient
 from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
 from nonaffine.interop.lammps.deck import run_deck
 from nonaffine.interop.lammps.paths import SafeDir, deck_path, is_verbatim, potentials_dir
 from nonaffine.interop.lammps.session import LammpsRunError, box_holding_nodes
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, gradient
 
 pytestmark = pytest.mark.lammps
 

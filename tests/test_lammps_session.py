@@ -5,11 +5,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from conftest import jittered
+
 from nonaffine.errors import DataFileError, LammpsError
-from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian, energy, gradient
 from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
 from nonaffine.interop.lammps import library
 from nonaffine.interop.lammps.colored import colored_hessian
@@ -20,6 +18,8 @@ from nonaffine.interop.lammps.session import (
     data_file_styles,
     network_session,
 )
+from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.hessian import assemble_hessian, energy, gradient
 
 pytestmark = pytest.mark.lammps
 

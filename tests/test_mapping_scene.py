@@ -11,16 +11,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nonaffine.pipeline.aggregate import write_aggregate
 from nonaffine.cli import main
-from nonaffine.pipeline.ensemble import MemberResult, fingerprint, members_of, run_ensemble
 from nonaffine.errors import InputError
 from nonaffine.model.generators.peptide import map_snapshot, run_peptide_mc, snapshot_to_network
 from nonaffine.model.generators.peptide_fibre import fibre_network
 from nonaffine.observables.moduli import fit_spectrum
-from nonaffine.physics.rigidity import rigid_part
-from nonaffine.pipeline.scene import parse_scene
 from nonaffine.observables.verdicts import W_STAR_FACTOR, omega_at_rise
+from nonaffine.physics.rigidity import rigid_part
+from nonaffine.pipeline.aggregate import write_aggregate
+from nonaffine.pipeline.ensemble import MemberResult, fingerprint, members_of, run_ensemble
+from nonaffine.pipeline.scene import parse_scene
 
 FIBRE = """
 [network]

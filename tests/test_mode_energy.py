@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from nonaffine.model.generators import diluted_triangular
-from nonaffine.physics.hessian import assemble_hessian
-from nonaffine.observables.mode_energy import bending_share, bond_share, mode_energies
 from nonaffine.model.network import Network
-from nonaffine.solvers import modal
+from nonaffine.observables.mode_energy import bending_share, bond_share, mode_energies
 from nonaffine.observables.verdicts import bimodal_verdict
+from nonaffine.physics.hessian import assemble_hessian
+from nonaffine.solvers import modal
 
 
 def _chain(c=0.5, k=2.0):

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from nonaffine.observables import moduli as obs
 from nonaffine.api import compute_modes
 from nonaffine.model.generators import diluted_triangular
+from nonaffine.observables import moduli as obs
 
 
 def test_ipr_limits():

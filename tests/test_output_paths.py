@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from nonaffine.cli import main
-from nonaffine.model.generators import diluted_triangular
 from nonaffine.interop.io.lammps_data import write_lammps_data
+from nonaffine.model.generators import diluted_triangular
 
 SCENE = """
 [network]

@@ -2,11 +2,11 @@
 equal eigenvalues larger than the block, floppy modes, bending 1e-10), residuals within the
 tolerance, eigenvectors orthonormal, and the same pairs as one block per Gram-Schmidt."""
 
+import extreme_networks as X
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
-import extreme_networks as X
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import factorization as fz

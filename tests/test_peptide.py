@@ -13,9 +13,9 @@ pytest.importorskip("numba")
 
 from nonaffine.errors import InputError, NetworkError  # noqa: E402
 from nonaffine.model.generators import peptide as pep  # noqa: E402
-from nonaffine.pipeline.generate import generate_peptide  # noqa: E402
 from nonaffine.model.generators import peptide_mc as mc  # noqa: E402
 from nonaffine.model.network import Network, minimum_image  # noqa: E402
+from nonaffine.pipeline.generate import generate_peptide  # noqa: E402
 
 
 def _snapshot(orient_yx, **kw):

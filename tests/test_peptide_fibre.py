@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import jittered
 
 from nonaffine.errors import InputError, NetworkError
 from nonaffine.model.generators.peptide import LatticeSnapshot, run_peptide_mc, structure_stats
@@ -16,8 +17,6 @@ from nonaffine.physics.hessian import (
     finite_difference_hessian,
     gradient,
 )
-
-from conftest import jittered
 
 L = 10
 
@@ -61,7 +60,7 @@ def test_cross_has_the_expected_chains_shared_node_and_constants():
 
 def _rotate_H(net, dphi):
     """Rotate every node of the horizontal bundle (row 4, columns 5..9) about the crossing."""
-    x = _node_at(net, 4, 4)
+    _node_at(net, 4, 4)  # the crossing exists (raises otherwise)
     r = net.r_nc.copy()
     c, s = math.cos(dphi), math.sin(dphi)
     for ix in range(5, 10):

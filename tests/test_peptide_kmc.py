@@ -22,9 +22,9 @@ pytest.importorskip("numba")
 
 from nonaffine.errors import InputError  # noqa: E402
 from nonaffine.model.generators import peptide as pep  # noqa: E402
-from nonaffine.pipeline.generate import generate_peptide  # noqa: E402
 from nonaffine.model.generators import peptide_kmc as kmc  # noqa: E402
 from nonaffine.model.generators import peptide_mc as mc  # noqa: E402
+from nonaffine.pipeline.generate import generate_peptide  # noqa: E402
 
 
 def _start(L, n_pep, seed):
@@ -177,7 +177,7 @@ def test_rejection_free_stream_is_pinned():
 
 
 # ------------------------------------------------------------------------------------------------
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _exact_chain(L, n_pep, xi, psi_h):
     """States, their energies and number of hydrogen bonds, and the one-attempt matrix P."""
     states = []

@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nonaffine.physics import bulk
 from nonaffine.cli import main
 from nonaffine.errors import InputError, NetworkError
+from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
 from nonaffine.model.generators.peptide_fibre import fibre_network
 from nonaffine.model.generators.peptide_mapping import (
     _triplet_sites,
@@ -19,7 +19,7 @@ from nonaffine.model.generators.peptide_mapping import (
     winds_in_y,
 )
 from nonaffine.model.generators.peptide_snapshot import LatticeSnapshot
-from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
+from nonaffine.physics import bulk
 
 
 def snapshot(L, coverage, seed=0):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from nonaffine.physics.drive import shear_drive
 from nonaffine.errors import InputError
 from nonaffine.model.generators import diluted_triangular
+from nonaffine.physics.drive import shear_drive
 from nonaffine.physics.problem import ResponseProblem, ScalarFriction, boundary_problem
 
 

@@ -6,8 +6,8 @@ import pytest
 from nonaffine.api import compute_spectra
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.model.generators.triangular import ROW_HEIGHT
-from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.model.network import Network
+from nonaffine.physics.hessian import assemble_hessian
 
 SOLVERS = ("modal", "direct")
 OMEGA = np.logspace(-5, 4, 37)

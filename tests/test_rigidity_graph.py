@@ -14,7 +14,7 @@ import scipy.linalg as sla
 
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.physics.hessian import assemble_hessian
-from nonaffine.physics.rigidity import largest_block, constraint_graph, pendant_parts, rigid_part
+from nonaffine.physics.rigidity import constraint_graph, largest_block, pendant_parts, rigid_part
 from nonaffine.solvers import modal, partial
 
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from nonaffine.observables import moduli as obs
 from nonaffine.model.generators import diluted_triangular
+from nonaffine.observables import moduli as obs
 from nonaffine.physics.hessian import assemble_hessian
 from nonaffine.solvers import modal, partial
 from nonaffine.solvers import spectral_density as sd

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import jittered
 
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.model.generators.fcc import diluted_fcc
@@ -13,8 +14,6 @@ from nonaffine.physics.hessian import (
     gradient,
 )
 from nonaffine.physics.terms import TERMS
-
-from conftest import jittered
 
 
 def _states():

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_info
 
-from nonaffine.util import threads
 from nonaffine.errors import InputError
+from nonaffine.util import threads
 
 
 def blas_threads_now() -> set[int]:

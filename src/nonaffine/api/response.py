@@ -8,13 +8,12 @@ the route; nothing here parses files or options.
 
 from __future__ import annotations
 
-
-from ..observables.results import BulkSpectra, Modes, Spectra  # noqa: F401  (public result types)
-from ..util.checks import check_frequencies, check_positive  # noqa: F401
 from ..model.network import Network
+from ..observables.results import BulkSpectra, Modes, Spectra  # noqa: F401  (public result types)
+from ..physics.mobility import DEFAULT_BEAD_RADIUS
 from ..solvers import modal, partial
 from ..solvers.policy import Needs
-from ..physics.mobility import DEFAULT_BEAD_RADIUS
+from ..util.checks import check_frequencies, check_positive  # noqa: F401
 
 
 def spectra(net: Network, omega_w, *, protocol: str = "boundary", drag: float = 1.0, f0: float | None = None,

@@ -38,7 +38,8 @@ def load_scene(scene=None, *, source: str | None = None, base_dir: str | None = 
     SceneError
         For a file that cannot be read or a scene that is not valid, naming the file and key.
     """
-    from ..pipeline.scene import load_scene as _load, parse_scene
+    from ..pipeline.scene import load_scene as _load
+    from ..pipeline.scene import parse_scene
 
     if scene is None or isinstance(scene, Scene):
         return _load() if scene is None else scene

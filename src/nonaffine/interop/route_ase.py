@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from .io.ase_io import _need_ase, network_to_atoms
 from ..model.network import Network
+from .io.ase_io import _need_ase, network_to_atoms
 
 
 def _calculator_base():

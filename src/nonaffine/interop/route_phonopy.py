@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .io.phonopy_io import force_constants_to_hessian, network_to_phonopy, xy_dataset
 from ..model.network import Network
+from .io.phonopy_io import force_constants_to_hessian, network_to_phonopy, xy_dataset
 
 
 @dataclass(frozen=True)

@@ -28,11 +28,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..physics.hessian import assemble_hessian
 from ..model.network import Network
-from .moduli import relaxation_times
-from ..solvers import modal
+from ..physics.hessian import assemble_hessian
 from ..physics.terms import bend, stretch
+from ..solvers import modal
+from .moduli import relaxation_times
 
 
 def _quadratic(H, h_da) -> np.ndarray:

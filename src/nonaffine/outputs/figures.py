@@ -216,7 +216,6 @@ def plot_network(path, net, U_d, omega, title="", max_markers=MAX_MARKERS, max_a
         what = "node colour"
     extent = float(max(np.ptp(r[:, 0]), np.ptp(r[:, 1]), 1e-300))
     sel = _one_per_cell(r, extent / np.sqrt(max_arrows)) if n > max_arrows else np.arange(n)
-    stride = n / sel.size
     mag = np.hypot(na[:, 0], na[:, 1])
     ref = float(np.percentile(mag, 95)) or float(mag.max()) or 1.0
     key = float(f"{ref:.1g}")

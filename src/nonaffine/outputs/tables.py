@@ -11,9 +11,9 @@ import io
 
 import numpy as np
 
+from ..observables.columns import modes_columns, spectra_columns
 from ..util.atomic import atomic_write_text
 from ..util.version import __version__
-from ..observables.columns import modes_columns, spectra_columns
 from .common import ExperimentalUnits, protocol_of
 
 CONVENTION_LINES = (

@@ -47,13 +47,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import InputError, NetworkError
-from .hessian import assemble_hessian
-from ..model.network import Network
-from .terms import TERMS
 from .. import solvers
+from ..errors import InputError, NetworkError
+from ..model.network import Network
 from ..solvers import factorization, krylov, modal
 from ..solvers.floppy import roundoff_level
+from .hessian import assemble_hessian
+from .terms import TERMS
 
 PROTOCOL = "affine-solvent"
 G0_SAFETY = 10.0  # the next refinement correction of the relaxed energy, times this, bounds what is left

@@ -69,9 +69,9 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from ..errors import NetworkError
-from .hessian import assemble_hessian, gradient
 from ..model.network import Network
 from ..solvers import modal, partial, policy
+from .hessian import assemble_hessian, gradient
 from .terms import TERMS
 
 DENSE_MAX_DOF = policy.RIGIDITY_DENSE_MAX_DOF  # the limit lives in solvers/policy.py

@@ -18,18 +18,18 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..observables.results import Modes, Spectra
-from ..util.checks import check_frequencies, check_positive
-from ..physics.drive import affine_modulus, shear_drive
 from ..errors import InputError
-from ..physics.hessian import assemble_hessian
-from ..physics.mobility import DEFAULT_BEAD_RADIUS, friction_for
 from ..model.network import Network
 from ..observables import moduli as obs
+from ..observables.results import Modes, Spectra
+from ..physics.drive import affine_modulus, shear_drive
+from ..physics.hessian import assemble_hessian
+from ..physics.mobility import DEFAULT_BEAD_RADIUS, friction_for
 from ..physics.problem import ResponseProblem, boundary_problem, bulk_problem
 from ..solvers import SOLVERS, modal, partial, pencil
 from ..solvers.policy import Needs, Route, choose_route
 from ..solvers.spectral_density import Density, count_floppy, relaxation_time_density
+from ..util.checks import check_frequencies, check_positive
 
 PENCIL_NOTE = "pencil (H, Z), eigenvalue = zeta / tau"
 

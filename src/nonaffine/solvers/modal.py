@@ -40,7 +40,8 @@ from ..errors import SolverError
 from ..util.threads import in_stage
 from . import policy
 from .base import Response, SolveInfo, check_rtol, scalar_drag
-from .floppy import resolve as resolve_floppy_tol, roundoff_level
+from .floppy import resolve as resolve_floppy_tol
+from .floppy import roundoff_level
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)
 MODAL_SAFETY = 10.0  # the refinement's next correction, times this, estimates what is left

@@ -30,10 +30,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm.auto import tqdm
 
-from ..util.threads import in_stage
 from ..errors import SolverError
-from .floppy import FloppySpace, hessian_digest, resolve as resolve_floppy_tol
+from ..util.threads import in_stage
 from . import factorization as fz
+from .floppy import FloppySpace, hessian_digest
+from .floppy import resolve as resolve_floppy_tol
 from .krylov import factorize_spd
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)

@@ -13,7 +13,6 @@ network periodic in x. :func:`atoms_to_network` is the inverse (a round trip is 
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from ...errors import InputError

@@ -15,7 +15,6 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-
 from ...errors import DataFileError, InputError
 
 BOND_STYLES = {"harmonic": 2}  # style: number of coefficients (K, r0)

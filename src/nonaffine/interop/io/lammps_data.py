@@ -42,10 +42,10 @@ from .lammps_coeffs import (  # noqa: F401  (public names re-exported: the modul
     ANGLE_STYLES,
     BOND_STYLES,
     Coefficients,
+    _read_text,
     format_coefficients,
     parse_coeff_options,
     read_coefficients,
-    _read_text,
 )
 from .lammps_sections import (  # noqa: F401  (_SECTIONS: lammps/renumber.py)
     _ATOM_COLUMNS,
@@ -53,12 +53,12 @@ from .lammps_sections import (  # noqa: F401  (_SECTIONS: lammps/renumber.py)
     _SECTIONS,
     _STYLE_BY_COLUMNS,
     _UNSUPPORTED_SECTIONS,
-    _Header,
-    _Section,
-    _Table,
     _check_section_lengths,
+    _Header,
     _per_type,
     _scan,
+    _Section,
+    _Table,
     _type_labels,
 )
 from .lammps_write import (  # noqa: F401
@@ -68,7 +68,6 @@ from .lammps_write import (  # noqa: F401
     format_lammps_data,
     write_lammps_data,
 )
-
 
 Z_EXTENT_3D = 1e-9  # z extent / x box length above which a file is 3D unless told otherwise
 Z_EXTENT_WARN = 1e-3  # a 3D decision on an extent below this (relative) is said aloud

@@ -97,6 +97,7 @@ def _scan(text: str, name: str) -> tuple[_Header, dict[str, _Section], int]:
     title_end = text.find("\n") + 1 or len(text)  # LAMMPS always skips the first line
     sections: dict[str, _Section] = {}
     line, pos, header = 2, title_end, None
+    current: _Section | None = None  # the section whose body the next keyword ends
     for m in _SECTION_RE.finditer(text, title_end):
         body = text[pos:m.start()]
         if header is None:

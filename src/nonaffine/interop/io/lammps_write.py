@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...util.version import __version__
 from ...model.network import Network
+from ...util.version import __version__
 from .lammps_coeffs import _g
 
 # Atom types written by :func:`write_lammps_data`, so that decks can group the boundary.

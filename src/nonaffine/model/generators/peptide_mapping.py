@@ -182,7 +182,7 @@ def windings(L: int, site_n: np.ndarray, a_q, b_q) -> tuple[bool, bool]:
     return bool(np.any(ux[b] - ux[a] != ex)), bool(np.any(uy[b] - uy[a] != ey))
 
 
-def snapshot_to_network(snap: LatticeSnapshot, E_f: float = 1.0, *, lateral_ratio: float = 1.0,
+def snapshot_to_network(snap: LatticeSnapshot, E_f: float = 1.0, *, lateral_ratio: float = 1.0,  # noqa: F821
                         kappa: float | None = None, cut_row: int = 0,
                         prune: bool = False, periodic: bool = False) -> Network:
     """The elastic network of the largest cluster spanning the snapshot from bottom to top.

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-
 NAME = "bend"
 
 # d(a, b) / d(r_i, r_j, r_k): a = r_i - r_j, b = r_k - r_j

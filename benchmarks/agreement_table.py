@@ -48,8 +48,11 @@ def main() -> None:
                 e1, e2 = max_rel(s.G_storage_w, ref.G_storage_w), max_rel(s.G_loss_w, ref.G_loss_w)
                 i = s.info
                 label = route if route != "auto" else f"auto ({i.solver})"
-                print(f"| {name} | {label} | {e1:.1e} | {e2:.1e} | {i.error_estimate:.1e} | "
-                      f"{i.floppy_tol:.1e} | {i.n_floppy} |", flush=True)
+                print(
+                    f"| {name} | {label} | {e1:.1e} | {e2:.1e} | {i.error_estimate:.1e} | "
+                    f"{i.floppy_tol:.1e} | {i.n_floppy} |",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

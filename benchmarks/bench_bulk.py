@@ -45,9 +45,22 @@ def cut_across_y(net):
 
     kb = ~through(net.i_b, net.j_b)
     kt = ~(through(net.j_t, net.i_t) | through(net.j_t, net.k_t))
-    strip = replace(net, i_b=net.i_b[kb], j_b=net.j_b[kb], k_b=net.k_b[kb], l0_b=net.l0_b[kb],
-                    i_t=net.i_t[kt], j_t=net.j_t[kt], k_t=net.k_t[kt], c_t=net.c_t[kt],
-                    box_y=None, tilt_xy=0.0, box_lo=None, box_hi=None, meta={**net.meta, "cut_across_y": True})
+    strip = replace(
+        net,
+        i_b=net.i_b[kb],
+        j_b=net.j_b[kb],
+        k_b=net.k_b[kb],
+        l0_b=net.l0_b[kb],
+        i_t=net.i_t[kt],
+        j_t=net.j_t[kt],
+        k_t=net.k_t[kt],
+        c_t=net.c_t[kt],
+        box_y=None,
+        tilt_xy=0.0,
+        box_lo=None,
+        box_hi=None,
+        meta={**net.meta, "cut_across_y": True},
+    )
     return strip.with_boundary(tol=0.1).largest_component()
 
 
@@ -73,8 +86,15 @@ def one_size(L: int, n_ref: int) -> dict:
     cell = diluted_triangular(L, L, 0.8, kappa=1e-3, seed=1, prune=True, periodic=True)
     strip = cut_across_y(cell)
     Hs, Hc = assemble_hessian(strip).tocsc(), assemble_hessian(cell).tocsc()
-    row = dict(L=L, dof_strip=strip.n_dof, dof_cell=cell.n_dof, nnz_strip=int(Hs.nnz), nnz_cell=int(Hc.nnz),
-               unit_strip=unit_lu(Hs), unit_cell=unit_lu(Hc))
+    row = dict(
+        L=L,
+        dof_strip=strip.n_dof,
+        dof_cell=cell.n_dof,
+        nnz_strip=int(Hs.nnz),
+        nnz_cell=int(Hc.nnz),
+        unit_strip=unit_lu(Hs),
+        unit_cell=unit_lu(Hc),
+    )
     best_a = best_b = None
     for _ in range(2):
         t = time.perf_counter()
@@ -86,10 +106,15 @@ def one_size(L: int, n_ref: int) -> dict:
         best_a = min(best_a or (np.inf, None), (ta, a), key=lambda x: x[0])
         best_b = min(best_b or (np.inf, None), (tb, b), key=lambda x: x[0])
     (ta, a), (tb, b) = best_a, best_b
-    row.update(krylov_boundary=ta, krylov_boundary_factorizations=a.info.n_factorizations,
-               krylov_bulk=tb, krylov_bulk_factorizations=b.info.n_factorizations + 1,
-               bulk_static=b.timings["static"], krylov_bulk_error=float(b.error_w.max()),
-               krylov_boundary_error=float(a.info.error_estimate))
+    row.update(
+        krylov_boundary=ta,
+        krylov_boundary_factorizations=a.info.n_factorizations,
+        krylov_bulk=tb,
+        krylov_bulk_factorizations=b.info.n_factorizations + 1,
+        bulk_static=b.timings["static"],
+        krylov_bulk_error=float(b.error_w.max()),
+        krylov_boundary_error=float(a.info.error_estimate),
+    )
     sel = np.unique(np.linspace(0, W.size - 1, n_ref).round().astype(int))
     t = time.perf_counter()
     compute_spectra(strip, W[sel], solver="direct", balance=True, hessian=Hs)
@@ -102,19 +127,23 @@ def one_size(L: int, n_ref: int) -> dict:
 
 
 def print_table(rows) -> None:
-    print("| L | dof (strip / cell) | unit LU s (strip / cell) | krylov boundary s (units, real LU) | "
-          "krylov bulk s (units, real LU; static part s) | bulk / boundary | direct boundary ~s (units) | "
-          "direct bulk ~s (units) | bulk / boundary |")
+    print(
+        "| L | dof (strip / cell) | unit LU s (strip / cell) | krylov boundary s (units, real LU) | "
+        "krylov bulk s (units, real LU; static part s) | bulk / boundary | direct boundary ~s (units) | "
+        "direct bulk ~s (units) | bulk / boundary |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         us, uc = r["unit_strip"], r["unit_cell"]
-        print(f"| {r['L']} | {r['dof_strip']} / {r['dof_cell']} | {us:.3f} / {uc:.3f} | "
-              f"{r['krylov_boundary']:.2f} ({r['krylov_boundary'] / us:.1f}, {r['krylov_boundary_factorizations']}) | "
-              f"{r['krylov_bulk']:.2f} ({r['krylov_bulk'] / uc:.1f}, {r['krylov_bulk_factorizations']}; "
-              f"{r['bulk_static']:.2f}) | {(r['krylov_bulk'] / uc) / (r['krylov_boundary'] / us):.2f} | "
-              f"{r['direct_boundary']:.1f} ({r['direct_boundary'] / us:.0f}) | "
-              f"{r['direct_bulk']:.1f} ({r['direct_bulk'] / uc:.0f}) | "
-              f"{(r['direct_bulk'] / uc) / (r['direct_boundary'] / us):.2f} |")
+        print(
+            f"| {r['L']} | {r['dof_strip']} / {r['dof_cell']} | {us:.3f} / {uc:.3f} | "
+            f"{r['krylov_boundary']:.2f} ({r['krylov_boundary'] / us:.1f}, {r['krylov_boundary_factorizations']}) | "
+            f"{r['krylov_bulk']:.2f} ({r['krylov_bulk'] / uc:.1f}, {r['krylov_bulk_factorizations']}; "
+            f"{r['bulk_static']:.2f}) | {(r['krylov_bulk'] / uc) / (r['krylov_boundary'] / us):.2f} | "
+            f"{r['direct_boundary']:.1f} ({r['direct_boundary'] / us:.0f}) | "
+            f"{r['direct_bulk']:.1f} ({r['direct_bulk'] / uc:.0f}) | "
+            f"{(r['direct_bulk'] / uc) / (r['direct_boundary'] / us):.2f} |"
+        )
 
 
 def main(argv=None) -> None:

@@ -35,10 +35,23 @@ def periodic_cubic(n: int, *, amp: float = 0.1, seed: int = 0) -> Network:
     i_b = np.concatenate([idx(g) for _ in steps])
     j_b = np.concatenate([idx(g + np.array(s)) for s in steps])
     l0 = np.concatenate([np.full(len(g), np.linalg.norm(s)) for s in steps])
-    return Network(r_nc=g + amp * rng.standard_normal(g.shape), box_x=n, box_y=n, box_z=n,
-                   tilt_xy=0.3, i_b=i_b, j_b=j_b, k_b=np.ones(i_b.size), l0_b=l0,
-                   i_t=idx(g - [1, 0, 0]), j_t=idx(g), k_t=idx(g + [1, 0, 0]),
-                   c_t=np.full(len(g), 0.1), top_n=[], bottom_n=[])
+    return Network(
+        r_nc=g + amp * rng.standard_normal(g.shape),
+        box_x=n,
+        box_y=n,
+        box_z=n,
+        tilt_xy=0.3,
+        i_b=i_b,
+        j_b=j_b,
+        k_b=np.ones(i_b.size),
+        l0_b=l0,
+        i_t=idx(g - [1, 0, 0]),
+        j_t=idx(g),
+        k_t=idx(g + [1, 0, 0]),
+        c_t=np.full(len(g), 0.1),
+        top_n=[],
+        bottom_n=[],
+    )
 
 
 def timed(net, backend):
@@ -57,15 +70,19 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if fz.pardiso_available():  # MKL's one-off library load is not timed
         fz.factorize_symmetric(fz.sp.identity(4, format="csc") * 2.0, backend="pardiso").solve(np.ones(4))
-    print("| cell | dof | SuperLU [CPU s] | auto [CPU s] | auto's backend | ratio | G(0) | difference | estimated error |")
+    print(
+        "| cell | dof | SuperLU [CPU s] | auto [CPU s] | auto's backend | ratio | G(0) | difference | estimated error |"
+    )
     print("|" + "---|" * 9)
     for n in (int(v) for v in a.cells.split(",") if v):
         net = periodic_cubic(n)
         t_s, s = timed(net, "superlu")
         t_a, x = timed(net, "auto")
-        print(f"| {n}^3 | {net.n_dof} | {t_s:.2f} | {t_a:.2f} | {x.backend} | {t_s / t_a:.1f} | "
-              f"{x.G_static:.12f} | {abs(x.G_static - s.G_static):.1e} | {x.error_abs + s.error_abs:.1e} |",
-              flush=True)
+        print(
+            f"| {n}^3 | {net.n_dof} | {t_s:.2f} | {t_a:.2f} | {x.backend} | {t_s / t_a:.1f} | "
+            f"{x.G_static:.12f} | {abs(x.G_static - s.G_static):.1e} | {x.error_abs + s.error_abs:.1e} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -43,9 +43,20 @@ def main(argv=None):
     exact = obs.relaxation_time_distribution(obs.relaxation_times(lam, 1.0), edges=dens.histogram.edges)
     width = np.diff(np.log10(exact.edges))
     tv = float(0.5 * np.sum(np.abs(exact.values - dens.histogram.values) * width))
-    print(json.dumps(dict(dof=H.shape[0], modes=args.modes, t_modes=round(t_modes, 1),
-                          t_density=round(t_density, 1), t_exact=round(t_exact, 1), tv=tv,
-                          floppy_dense=int((np.abs(lam) <= 1e-10 * lam[-1]).sum()), floppy_partial=pm.n_floppy)))
+    print(
+        json.dumps(
+            dict(
+                dof=H.shape[0],
+                modes=args.modes,
+                t_modes=round(t_modes, 1),
+                t_density=round(t_density, 1),
+                t_exact=round(t_exact, 1),
+                tv=tv,
+                floppy_dense=int((np.abs(lam) <= 1e-10 * lam[-1]).sum()),
+                floppy_partial=pm.n_floppy,
+            )
+        )
+    )
 
 
 if __name__ == "__main__":

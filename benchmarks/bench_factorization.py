@@ -113,8 +113,10 @@ def _mb(b):
 
 
 def print_table(rows):
-    print("| network | dof | SPD: SuperLU [s] / MB | PARDISO [s] / MB | ratio | CHOLMOD [s] | "
-          "complex: SuperLU [s] / MB | PARDISO [s] / MB | ratio | solve ratio | max residual |")
+    print(
+        "| network | dof | SPD: SuperLU [s] / MB | PARDISO [s] / MB | ratio | CHOLMOD [s] | "
+        "complex: SuperLU [s] / MB | PARDISO [s] / MB | ratio | solve ratio | max residual |"
+    )
     print("|" + "---|" * 11)
     for r in rows:
         su, sc = r["superlu_spd"], r["superlu_complex"]
@@ -122,13 +124,23 @@ def print_table(rows):
         ch = r.get("cholmod_spd")
         resid = max(v["residual"] for k, v in r.items() if isinstance(v, dict))
         name = f"FCC {r['size']}" if r["kind"] == "fcc" else f"triangular {r['size']}^2"
-        print(f"| {name} | {r['dof']} | {su['seconds']:.3f} / {_mb(su['peak'])} | "
-              + (f"{ps['seconds']:.3f} / {_mb(ps['peak'])} | {su['seconds'] / ps['seconds']:.1f} | " if ps else "- | - | ")
-              + (f"{ch['seconds']:.2f} | " if ch else "n/a | ")
-              + f"{sc['seconds']:.3f} / {_mb(sc['peak'])} | "
-              + (f"{pc['seconds']:.3f} / {_mb(pc['peak'])} | {sc['seconds'] / pc['seconds']:.1f} | "
-                 f"{sc['solve_seconds'] / pc['solve_seconds']:.1f} | " if pc else "- | - | - | ")
-              + f"{resid:.0e} |")
+        print(
+            f"| {name} | {r['dof']} | {su['seconds']:.3f} / {_mb(su['peak'])} | "
+            + (
+                f"{ps['seconds']:.3f} / {_mb(ps['peak'])} | {su['seconds'] / ps['seconds']:.1f} | "
+                if ps
+                else "- | - | "
+            )
+            + (f"{ch['seconds']:.2f} | " if ch else "n/a | ")
+            + f"{sc['seconds']:.3f} / {_mb(sc['peak'])} | "
+            + (
+                f"{pc['seconds']:.3f} / {_mb(pc['peak'])} | {sc['seconds'] / pc['seconds']:.1f} | "
+                f"{sc['solve_seconds'] / pc['solve_seconds']:.1f} | "
+                if pc
+                else "- | - | - | "
+            )
+            + f"{resid:.0e} |"
+        )
 
 
 def main(argv=None):
@@ -144,8 +156,9 @@ def main(argv=None):
     rows = []
     for kind, sizes in (("fcc", args.fcc), ("tri", args.tri)):
         for size in filter(None, sizes.split(",")):
-            r = subprocess.run([sys.executable, __file__, "--child", kind, size], check=True,
-                               capture_output=True, text=True)
+            r = subprocess.run(
+                [sys.executable, __file__, "--child", kind, size], check=True, capture_output=True, text=True
+            )
             rows.append(json.loads(r.stdout.strip().splitlines()[-1]))
             print(f"# {kind} {size}: {json.dumps(rows[-1])}", file=sys.stderr, flush=True)
     if args.save:

@@ -40,15 +40,24 @@ from nonaffine.physics.hessian import assemble_hessian
 
 DEFAULT_SIZES = (10, 20, 30, 40, 60, 100, 184)
 #: Largest network (nodes) each route is run on here: dense routes cost N^2 time and memory.
-LIMITS = {"analytic": None, "lammps": 3600, "lammps-colored": None, "ase": 400, "phonopy": 900,
-          "lammps-colored-np2": None}
+LIMITS = {
+    "analytic": None,
+    "lammps": 3600,
+    "lammps-colored": None,
+    "ase": 400,
+    "phonopy": 900,
+    "lammps-colored-np2": None,
+}
 
 
 def network(nx: int, seed: int = 1):
     net = diluted_triangular(nx, nx, 0.8, kappa=0.01, seed=seed)
     rng = np.random.default_rng(seed)
-    return replace(net, r_nc=net.r_nc + 0.02 * rng.standard_normal(net.r_nc.shape),
-                   l0_b=net.l0_b * (1 + 0.02 * rng.standard_normal(net.n_bonds)))
+    return replace(
+        net,
+        r_nc=net.r_nc + 0.02 * rng.standard_normal(net.r_nc.shape),
+        l0_b=net.l0_b * (1 + 0.02 * rng.standard_normal(net.n_bonds)),
+    )
 
 
 def _fmt_mem(b):
@@ -70,9 +79,23 @@ def run_np2(net):
         data, out = Path(tmp) / "net.data", Path(tmp) / "H.npz"
         write_lammps_data(box_holding_nodes(net), data)
         t0 = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "nonaffine.cli", "hessian", str(data),
-                                 "--source", "lammps-colored", "--np", "2", "--out", str(out)],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "nonaffine.cli",
+                "hessian",
+                str(data),
+                "--source",
+                "lammps-colored",
+                "--np",
+                "2",
+                "--out",
+                str(out),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )
         peak = wait_watching_memory(proc)
         seconds = time.perf_counter() - t0
         if proc.returncode != 0:
@@ -82,16 +105,19 @@ def run_np2(net):
 
 
 def _why_not(route, n):
-    dense = f"{72 * n ** 2 / 1e9:.1f} GB"
-    return {"lammps": f"dense 3N x 3N file of {dense}",
-            "phonopy": f"{4 * n} force sets, dense force constants of {dense}",
-            "ase": f"{6 * n} force calls, dense 3N x 3N Hessian"}[route]
+    dense = f"{72 * n**2 / 1e9:.1f} GB"
+    return {
+        "lammps": f"dense 3N x 3N file of {dense}",
+        "phonopy": f"{4 * n} force sets, dense force constants of {dense}",
+        "ase": f"{6 * n} force calls, dense 3N x 3N Hessian",
+    }[route]
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--sizes", default=",".join(map(str, DEFAULT_SIZES)),
-                   help="lattice sizes nx (= ny), comma-separated")
+    p.add_argument(
+        "--sizes", default=",".join(map(str, DEFAULT_SIZES)), help="lattice sizes nx (= ny), comma-separated"
+    )
     p.add_argument("--routes", default=",".join(ROUTES))
     p.add_argument("--mpi", action="store_true", help="also lammps-colored on 2 MPI ranks")
     args = p.parse_args(argv)
@@ -101,10 +127,11 @@ def main(argv=None) -> int:
         routes.append("lammps-colored-np2")
     if any(r != "analytic" for r in routes):
         _warm_up_lammps()  # load the library first: its ~30 MB are no route's cost
-    print(f"# {platform.node()}: {os.cpu_count()} cores, Python {platform.python_version()}, "
-          f"command: python benchmarks/bench_hessian_routes.py {' '.join(argv or sys.argv[1:])}")
-    print("| N nodes | route | time [s] | peak memory | force calls | max rel. error | "
-          "sym. error |")
+    print(
+        f"# {platform.node()}: {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"command: python benchmarks/bench_hessian_routes.py {' '.join(argv or sys.argv[1:])}"
+    )
+    print("| N nodes | route | time [s] | peak memory | force calls | max rel. error | sym. error |")
     print("|---:|---|---:|---:|---:|---:|---:|")
     for nx in sizes:
         net = network(nx)
@@ -113,8 +140,10 @@ def main(argv=None) -> int:
         for route in routes:
             lim = LIMITS.get(route)
             if lim is not None and net.n_nodes > lim:
-                print(f"| {net.n_nodes} | {route} | not run: N > {lim} "
-                      f"({_why_not(route, net.n_nodes)}) | | | | |", flush=True)
+                print(
+                    f"| {net.n_nodes} | {route} | not run: N > {lim} ({_why_not(route, net.n_nodes)}) | | | | |",
+                    flush=True,
+                )
                 continue
             try:
                 if route == "lammps-colored-np2":
@@ -127,9 +156,11 @@ def main(argv=None) -> int:
             except Exception as exc:  # report and go on: a benchmark, not a test
                 print(f"| {net.n_nodes} | {route} | failed: {exc} | | | | |", flush=True)
                 continue
-            print(f"| {net.n_nodes} | {route} | {seconds:.2f} | {_fmt_mem(peak)} | {calls} | "
-                  f"{relative_error(H, H_ref):.1e} | {symmetry_error(H, scale):.1e} |",
-                  flush=True)
+            print(
+                f"| {net.n_nodes} | {route} | {seconds:.2f} | {_fmt_mem(peak)} | {calls} | "
+                f"{relative_error(H, H_ref):.1e} | {symmetry_error(H, scale):.1e} |",
+                flush=True,
+            )
     return 0
 
 

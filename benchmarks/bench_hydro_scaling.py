@@ -46,8 +46,9 @@ def free_draining_sweep(H, f_d, omega_w, zeta, rtol, read_d):
 
 def moduli_error(g_ref, g):
     G0, G1 = 1.0 / g_ref, 1.0 / g
-    return float(np.max(np.maximum(np.abs(G1.real - G0.real) / np.abs(G0.real),
-                                   np.abs(G1.imag - G0.imag) / np.abs(G0.imag))))
+    return float(
+        np.max(np.maximum(np.abs(G1.real - G0.real) / np.abs(G0.real), np.abs(G1.imag - G0.imag) / np.abs(G0.imag)))
+    )
 
 
 def main(argv=None):
@@ -58,8 +59,11 @@ def main(argv=None):
     ap.add_argument("--budget", type=float, default=600.0, help="seconds per sweep at most")
     ap.add_argument("--rtol", type=float, default=1e-6)
     ap.add_argument("--peptide", action="store_true", help="only the default scene's peptide gel")
-    ap.add_argument("--agreement", action="store_true",
-                    help="SOLVERS['hydro-krylov'] against SOLVERS['pencil']: error and estimate (tests/test_hydro_route.py)")
+    ap.add_argument(
+        "--agreement",
+        action="store_true",
+        help="SOLVERS['hydro-krylov'] against SOLVERS['pencil']: error and estimate (tests/test_hydro_route.py)",
+    )
     args = ap.parse_args(argv)
     if args.peptide:
         return peptide(args.rtol)
@@ -67,8 +71,10 @@ def main(argv=None):
         return agreement()
     sizes = args.sizes or ([32, 45] if args.quick else [32, 45, 64, 91, 128, 184])
     omega_w = np.logspace(-8, 2, 61)
-    print("| nodes | free-draining krylov | hydro-krylov | ratio | dim | M products (inner) | build FFT table "
-          "| dense pencil | error vs pencil | estimate |")
+    print(
+        "| nodes | free-draining krylov | hydro-krylov | ratio | dim | M products (inner) | build FFT table "
+        "| dense pencil | error vs pencil | estimate |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     last = 0.0
     for nx in sizes:
@@ -96,9 +102,12 @@ def main(argv=None):
             dense = f"{time.perf_counter() - t:.1f} s"
             err = f"{moduli_error(Up @ dr.r_d, U @ dr.r_d):.1e}"
         x = info.extra
-        print(f"| {net.n_nodes:,} | {t_fd:.2f} s | {t_hk:.1f} s | {t_hk / t_fd:.0f} | {x['dim']} | "
-              f"{x['products']} ({x['inner_products']}) | {t_tab:.2f} s | {dense} | {err} | "
-              f"{info.error_estimate:.1e} |", flush=True)
+        print(
+            f"| {net.n_nodes:,} | {t_fd:.2f} s | {t_hk:.1f} s | {t_hk / t_fd:.0f} | {x['dim']} | "
+            f"{x['products']} ({x['inner_products']}) | {t_tab:.2f} s | {dense} | {err} | "
+            f"{info.error_estimate:.1e} |",
+            flush=True,
+        )
 
 
 def agreement():
@@ -115,9 +124,16 @@ def agreement():
     from nonaffine.solvers import SOLVERS
 
     omega_w = np.logspace(-8, 2, 31)
-    cases = [(f"{nx} x {nx} p = 0.8, bending {kappa:g}",
-              lambda nx=nx, kappa=kappa: diluted_triangular(nx, nx, 0.8, kappa=kappa, seed=1, intact_boundary=True),
-              rtol) for nx in (8, 12, 18) for kappa in (1e-2, 1e-6) for rtol in (1e-6, 1e-8)]
+    cases = [
+        (
+            f"{nx} x {nx} p = 0.8, bending {kappa:g}",
+            lambda nx=nx, kappa=kappa: diluted_triangular(nx, nx, 0.8, kappa=kappa, seed=1, intact_boundary=True),
+            rtol,
+        )
+        for nx in (8, 12, 18)
+        for kappa in (1e-2, 1e-6)
+        for rtol in (1e-6, 1e-8)
+    ]
     cases += [(name, make, 1e-6) for name, make in NETWORKS.items()]
     print("| network | rtol | max rel. error of G', G'' vs pencil | estimate | n_floppy (pencil / hydro-krylov) |")
     print("|---|---|---|---|---|")
@@ -129,8 +145,11 @@ def agreement():
         ref = SOLVERS["pencil"](P, omega_w, rtol=1e-8)
         res = SOLVERS["hydro-krylov"](P, omega_w, rtol=rtol)
         err = moduli_error(ref.U_wd @ dr.r_d, res.U_wd @ dr.r_d)
-        print(f"| {name} | {rtol:g} | {err:.1e} | {res.info.error_estimate:.1e} | "
-              f"{ref.info.n_floppy} / {res.info.n_floppy} |", flush=True)
+        print(
+            f"| {name} | {rtol:g} | {err:.1e} | {res.info.error_estimate:.1e} | "
+            f"{ref.info.n_floppy} / {res.info.n_floppy} |",
+            flush=True,
+        )
 
 
 def peptide(rtol):
@@ -148,9 +167,11 @@ def peptide(rtol):
     t = time.perf_counter()
     U, info, _ = hydro_krylov.solve_arrays(H, dr.f_d, omega_w, mobility=fr, rtol=rtol, read_d=dr.r_d)
     t_k = time.perf_counter() - t
-    print(f"peptide gel, {net.n_nodes} nodes (matrix-free: {fr.matrix_free}): error "
-          f"{moduli_error(Up @ dr.r_d, U @ dr.r_d):.1e}, estimate {info.error_estimate:.1e}, dim "
-          f"{info.extra['dim']}; pencil {t_p:.1f} s, hydro-krylov {t_k:.1f} s")
+    print(
+        f"peptide gel, {net.n_nodes} nodes (matrix-free: {fr.matrix_free}): error "
+        f"{moduli_error(Up @ dr.r_d, U @ dr.r_d):.1e}, estimate {info.error_estimate:.1e}, dim "
+        f"{info.extra['dim']}; pencil {t_p:.1f} s, hydro-krylov {t_k:.1f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -70,19 +70,29 @@ def main(argv=None) -> int:
     ap.add_argument("--stop-after", choices=("mc", "rigid", "all"), default="all")
     ap.add_argument("--rigid-method", default="auto")
     ap.add_argument("--kept", type=Path, default=None)
-    ap.add_argument("--kernel", choices=C.KERNELS, default=C.DEFAULT_KERNEL,
-                    help="Monte Carlo kernel (as the workflows' --kernel; the tables of docs/solvers.md "
-                         f"Steps 1-2 name --kernel metropolis) [{C.DEFAULT_KERNEL}]")
-    ap.add_argument("--mapping", choices=("contact", "fibre"), default="contact",
-                    help="peptide mapping; the paper-size runs of docs/comparison.md use "
-                         "--mapping fibre --crosslink welded --bundle decoupled [contact]")
+    ap.add_argument(
+        "--kernel",
+        choices=C.KERNELS,
+        default=C.DEFAULT_KERNEL,
+        help="Monte Carlo kernel (as the workflows' --kernel; the tables of docs/solvers.md "
+        f"Steps 1-2 name --kernel metropolis) [{C.DEFAULT_KERNEL}]",
+    )
+    ap.add_argument(
+        "--mapping",
+        choices=("contact", "fibre"),
+        default="contact",
+        help="peptide mapping; the paper-size runs of docs/comparison.md use "
+        "--mapping fibre --crosslink welded --bundle decoupled [contact]",
+    )
     ap.add_argument("--crosslink", choices=("hinged", "welded", "elastic"))
     ap.add_argument("--bundle", choices=("coupled", "decoupled"))
     a = ap.parse_args(argv)
     sc, name = member_scene_of(a.size, a.seed, a.mcs, a)
-    print(f"# {name} L={a.size} xi=10 t={a.mcs} seed={a.seed}; {platform.node()}, "
-          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, "
-          f"nice {os.nice(0)}")
+    print(
+        f"# {name} L={a.size} xi=10 t={a.mcs} seed={a.seed}; {platform.node()}, "
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, "
+        f"nice {os.nice(0)}"
+    )
     rows = []
     t_all, c_all = time.perf_counter(), time.process_time()
     cache = a.cache / f"{name}_L{a.size}_s{a.seed}_t{a.mcs}.pkl" if a.cache else None
@@ -92,8 +102,7 @@ def main(argv=None) -> int:
         rows.append(("monte carlo (cached)", time.perf_counter() - t, time.process_time() - c, ""))
     else:
         raw = run_mod._source_network(sc)
-        rows.append(("monte carlo + mapping", time.perf_counter() - t, time.process_time() - c,
-                     f"{raw.n_nodes} nodes"))
+        rows.append(("monte carlo + mapping", time.perf_counter() - t, time.process_time() - c, f"{raw.n_nodes} nodes"))
         if cache is not None:
             cache.parent.mkdir(parents=True, exist_ok=True)
             cache.write_bytes(pickle.dumps(raw))
@@ -107,23 +116,39 @@ def main(argv=None) -> int:
             np.savetxt(a.kept, np.asarray(net.atom_id_n), fmt="%d")
     if a.stop_after == "all":
         t, c = time.perf_counter(), time.process_time()
-        an = analyse_scene(sc, net, needs=Needs(spectra=True, modes="auto", vectors=True,
-                                                kappa0=sc.ensemble.kappa0),
-                           tau_edges=tau_edges(sc), per_node=False,
-                           floppy_space=getattr(rep, "floppy_space", None))
+        an = analyse_scene(
+            sc,
+            net,
+            needs=Needs(spectra=True, modes="auto", vectors=True, kappa0=sc.ensemble.kappa0),
+            tau_edges=tau_edges(sc),
+            per_node=False,
+            floppy_space=getattr(rep, "floppy_space", None),
+        )
         t_an, c_an = time.perf_counter() - t, time.process_time() - c
         fit = an.spectra.fit()
-        rows.append(("analysis (all)", t_an, c_an, f"G0/G_aff={fit.G0 / an.spectra.G_aff:.4g}, "
-                     f"w*={fit.omega_star:.4g}, delta={fit.delta:.4g}, floppy force fraction "
-                     f"{an.spectra.info.floppy_force_fraction:.2g}"))
+        rows.append(
+            (
+                "analysis (all)",
+                t_an,
+                c_an,
+                f"G0/G_aff={fit.G0 / an.spectra.G_aff:.4g}, "
+                f"w*={fit.omega_star:.4g}, delta={fit.delta:.4g}, floppy force fraction "
+                f"{an.spectra.info.floppy_force_fraction:.2g}",
+            )
+        )
         for name in ("spectra", "slow_modes", "kappa0"):
             if name in an.timings:
                 rows.append((f"  {name.replace('_', ' ')}", an.timings[name], None, ""))
         if an.slow is not None:
             reused = " (the rigid part's floppy space)" if an.slow.floppy_reused else ""
-            rows.append(("    of which the slowest modes", an.slow.seconds, None,
-                         f"{an.slow.n_modes} modes, {an.slow.n_floppy} floppy{reused}, "
-                         f"basis {an.slow.basis_dim}"))
+            rows.append(
+                (
+                    "    of which the slowest modes",
+                    an.slow.seconds,
+                    None,
+                    f"{an.slow.n_modes} modes, {an.slow.n_floppy} floppy{reused}, basis {an.slow.basis_dim}",
+                )
+            )
     rows.append(("total", time.perf_counter() - t_all, time.process_time() - c_all, ""))
     w = max(len(r[0]) for r in rows)
     print(f"{'stage':<{w}}  {'wall':>8}    {'cpu':>8}")

@@ -41,7 +41,7 @@ def oseen_dense(r_nc, eta):
     d = r_nc[:, None, :] - r_nc[None, :, :]
     r = np.sqrt((d * d).sum(-1))
     np.fill_diagonal(r, 1.0)
-    G = (np.eye(2)[None, None] / r[..., None, None] + d[..., :, None] * d[..., None, :] / r[..., None, None] ** 3)
+    G = np.eye(2)[None, None] / r[..., None, None] + d[..., :, None] * d[..., None, :] / r[..., None, None] ** 3
     G /= 8 * np.pi * eta
     G[np.arange(N), np.arange(N)] = 0.0
     return G.transpose(0, 2, 1, 3).reshape(2 * N, 2 * N)
@@ -61,8 +61,7 @@ def fmm_product(r_nc, F_nc, eta, eps):
 
 def images(quick):
     print("\n1. periodic images: change with the cutoff K (relative, on zero-net-force vectors)")
-    net = diluted_triangular(12 if quick else 20, 12 if quick else 20, 0.8, kappa=1e-3, seed=1,
-                             intact_boundary=True)
+    net = diluted_triangular(12 if quick else 20, 12 if quick else 20, 0.8, kappa=1e-3, seed=1, intact_boundary=True)
     H, dr = assemble_hessian(net), shear_drive(net, balance=True)
     T = translation_basis(net.n_nodes, 2)
     w = np.array([1e-4, 1e-2, 1.0])
@@ -70,8 +69,14 @@ def images(quick):
     print(f"   {net.n_nodes} nodes, L = {net.box_x:g}, a = 0.5")
     print("   K     |dM| (from K/2)   |dG''| / |G''| at w = 1e-4, 1e-2, 1")
     for K in (2, 4, 8, 16, 32):
-        fr = RPYFriction(r_nc=net.r_nc, radius_n=np.full(net.n_nodes, 0.5), drag=1.0, bead_radius=0.5,
-                         box_x=net.box_x, image_cutoff=K)
+        fr = RPYFriction(
+            r_nc=net.r_nc,
+            radius_n=np.full(net.n_nodes, 0.5),
+            drag=1.0,
+            bead_radius=0.5,
+            box_x=net.box_x,
+            image_cutoff=K,
+        )
         M = fr.mobility(net.n_dof)
         PMP = M - T @ (T.T @ M) - (M @ T) @ T.T + T @ (T.T @ M @ T) @ T.T
         U, _, _ = pencil.solve_arrays(H, dr.f_d, w, mobility=fr)
@@ -81,8 +86,7 @@ def images(quick):
             dg = np.abs(g - prev[1]) / np.abs(g)
             print(f"   {K:<5d} {dM:.1e}           " + "  ".join(f"{x:.1e}" for x in dg))
         prev = (PMP, g)
-    default = RPYFriction(r_nc=net.r_nc, radius_n=np.full(net.n_nodes, 0.5), drag=1.0, bead_radius=0.5,
-                          box_x=net.box_x)
+    default = RPYFriction(r_nc=net.r_nc, radius_n=np.full(net.n_nodes, 0.5), drag=1.0, bead_radius=0.5, box_x=net.box_x)
     print(f"   default K = {default.images}, its image_change (bound) = {default.image_change:.1e}")
 
 
@@ -90,6 +94,7 @@ def products(quick):
     print("\n2./3. one mobility product, dense (numba-assembled RPY) against the free-space Stokes FMM")
     try:
         import fmm3dpy  # noqa: F401
+
         have_fmm = True
     except ImportError:
         have_fmm = False
@@ -99,8 +104,10 @@ def products(quick):
     dense_max = 2100 if quick else 4100
     rng = np.random.default_rng(0)
     rpy_mobility(np.zeros((2, 2)) + [[0, 0], [1, 0]], 0.5, 1.0)  # compile the numba loop
-    print("   nodes   assemble free  assemble periodic  dense M F    FFT table  FFT M F (periodic)  FFT error"
-          "   FMM M F    FMM rel. error")
+    print(
+        "   nodes   assemble free  assemble periodic  dense M F    FFT table  FFT M F (periodic)  FFT error"
+        "   FMM M F    FMM rel. error"
+    )
     for side in sides:
         net = diluted_triangular(side, side, 1.0)
         N = net.n_nodes
@@ -152,14 +159,13 @@ def pencil_cost(quick):
     w = np.logspace(-6, 4, 61)
     rpy_mobility(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.5, 1.0, box_x=3.0)  # compile the numba loop
     print("   nodes   modal (free-draining)   RPY: assemble M   pencil sweep   ratio (M + pencil) / modal")
-    for side in ((10, 20) if quick else (10, 20, 32, 45)):
+    for side in (10, 20) if quick else (10, 20, 32, 45):
         net = diluted_triangular(side, side, 0.8, kappa=1e-3, seed=1, intact_boundary=True)
         H, dr = assemble_hessian(net), shear_drive(net, balance=True)
         t = time.perf_counter()
         modal.solve_arrays(H, dr.f_d, w, drag=1.0)
         t_modal = time.perf_counter() - t
-        fr = RPYFriction(r_nc=net.r_nc, radius_n=np.full(net.n_nodes, 0.5), drag=1.0, bead_radius=0.5,
-                         box_x=net.box_x)
+        fr = RPYFriction(r_nc=net.r_nc, radius_n=np.full(net.n_nodes, 0.5), drag=1.0, bead_radius=0.5, box_x=net.box_x)
         t = time.perf_counter()
         fr.mobility(net.n_dof)
         t_m = time.perf_counter() - t

@@ -91,8 +91,7 @@ def median_runs(size, xi, t, kernels, repeat):
     out = {}
     for k, rows in res.items():
         rows = np.array(rows, float)
-        out[k] = (int(rows[0, 0]), float(np.median(rows[:, 1])), float(np.median(rows[:, 2])),
-                  int(rows[0, 3]))
+        out[k] = (int(rows[0, 0]), float(np.median(rows[:, 1])), float(np.median(rows[:, 2])), int(rows[0, 3]))
     return out
 
 
@@ -124,8 +123,9 @@ def time_kernel_window(size, xi, t_age, width, repeat):
             else:
                 kmc.relabel(p)
                 cat = kmc.build_catalogue(e, p, nb, hop_x, rot_x, rate_c.size)
-                accepted = kmc.run(s, p, cat[0], nb_run, g, acc, hop_x, rot_x, rate_c, *cat[1:],
-                                   c, *kmc.new_carry(), moves)
+                accepted = kmc.run(
+                    s, p, cat[0], nb_run, g, acc, hop_x, rot_x, rate_c, *cat[1:], c, *kmc.new_carry(), moves
+                )
             cpu.append(time.process_time() - c0)
             wall.append(time.perf_counter() - w0)
         out[kernel] = (moves, float(np.median(cpu)), float(np.median(wall)), accepted)
@@ -137,18 +137,25 @@ def kernels_table(args) -> int:
     pep.run_peptide_mc(12, 0.525, 10.0, [4096], seed=0, kernel="rejection-free")
     pep.run_peptide_mc(8, 0.5, 10.0, [200], seed=0, kernel="metropolis")
     size = 128 if args.quick else 256
-    print(f"# peptide MC kernels: {platform.processor() or platform.machine()}, "
-          f"python {platform.python_version()}, load {os.getloadavg()[0]:.1f}, L = {size}, "
-          f"theta = 0.525, xi = 10, seed 1, median of {args.repeat}, CPU time of this process")
-    print(f"{'what':>7} {'MCS':>14} {'kernel':>15} {'attempts':>10} {'accepted':>9} {'cpu s':>8} "
-          f"{'wall s':>8} {'attempts/s':>10} {'ratio':>6}")
+    print(
+        f"# peptide MC kernels: {platform.processor() or platform.machine()}, "
+        f"python {platform.python_version()}, load {os.getloadavg()[0]:.1f}, L = {size}, "
+        f"theta = 0.525, xi = 10, seed 1, median of {args.repeat}, CPU time of this process"
+    )
+    print(
+        f"{'what':>7} {'MCS':>14} {'kernel':>15} {'attempts':>10} {'accepted':>9} {'cpu s':>8} "
+        f"{'wall s':>8} {'attempts/s':>10} {'ratio':>6}"
+    )
 
     def row(what, span, res):
         base = res["metropolis"][0] / res["metropolis"][1] if "metropolis" in res else np.nan
         for kernel, (moves, cpu, wall, accepted) in res.items():
             rate = moves / cpu
-            print(f"{what:>7} {span:>14} {kernel:>15} {moves:10.3e} {accepted / moves:9.2e} "
-                  f"{cpu:8.2f} {wall:8.2f} {rate:10.3e} {rate / base:6.2f}", flush=True)
+            print(
+                f"{what:>7} {span:>14} {kernel:>15} {moves:10.3e} {accepted / moves:9.2e} "
+                f"{cpu:8.2f} {wall:8.2f} {rate:10.3e} {rate / base:6.2f}",
+                flush=True,
+            )
 
     kernels = tuple(args.which.split(","))
     row("run", f"0-{4**6}", median_runs(size, 10.0, 4**6, kernels, args.repeat))
@@ -161,8 +168,7 @@ def kernels_table(args) -> int:
         return 0
     for t_age in [4**6] + ([4**9] if args.long else []):
         row("window", f"{t_age}+1024", time_kernel_window(size, 10.0, t_age, 1024, args.repeat))
-    print(f"# issue 13: >= {GOAL:.0e} attempted-move equivalents per second (stretch "
-          f"{STRETCH:.0e}) over a whole run")
+    print(f"# issue 13: >= {GOAL:.0e} attempted-move equivalents per second (stretch {STRETCH:.0e}) over a whole run")
     return 0
 
 
@@ -170,17 +176,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller cases (a few seconds)")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--kernels", action="store_true",
-                    help="compare the Metropolis and rejection-free kernels")
-    ap.add_argument("--long", action="store_true",
-                    help="with --kernels: also the window after 4^9 MCS")
-    ap.add_argument("--long-runs", action="store_true",
-                    help="with --kernels: also the full runs 0 -> 4^9 (Metropolis 100-260 s)")
-    ap.add_argument("--which", default="metropolis,rejection-free",
-                    help="with --kernels: the kernels of the run rows (e.g. only rejection-free, "
-                         "to time an older source tree through PYTHONPATH)")
-    ap.add_argument("--long-repeat", type=int, default=1,
-                    help="with --long-runs: runs per kernel of 0 -> 4^9 (median)")
+    ap.add_argument("--kernels", action="store_true", help="compare the Metropolis and rejection-free kernels")
+    ap.add_argument("--long", action="store_true", help="with --kernels: also the window after 4^9 MCS")
+    ap.add_argument(
+        "--long-runs", action="store_true", help="with --kernels: also the full runs 0 -> 4^9 (Metropolis 100-260 s)"
+    )
+    ap.add_argument(
+        "--which",
+        default="metropolis,rejection-free",
+        help="with --kernels: the kernels of the run rows (e.g. only rejection-free, "
+        "to time an older source tree through PYTHONPATH)",
+    )
+    ap.add_argument("--long-repeat", type=int, default=1, help="with --long-runs: runs per kernel of 0 -> 4^9 (median)")
     args = ap.parse_args(argv)
     if args.kernels:
         return kernels_table(args)
@@ -198,11 +205,12 @@ def main(argv=None) -> int:
         ("run", big, 0.525, 10.0, 0, 256, False),
         ("run", big, 0.525, 2.0, 0, 256, False),
     ]
-    print(f"# peptide MC benchmark: {platform.processor() or platform.machine()}, "
-          f"python {platform.python_version()}, pid {os.getpid()}, best of {args.repeat}")
+    print(
+        f"# peptide MC benchmark: {platform.processor() or platform.machine()}, "
+        f"python {platform.python_version()}, pid {os.getpid()}, best of {args.repeat}"
+    )
     print(f"# target: {TARGET:.0e} attempted moves per second on one core")
-    head = (f"{'what':>6} {'L':>4} {'theta':>6} {'xi':>5} {'MCS':>11} {'moves':>10} {'s':>7} "
-            f"{'moves/s':>9} target")
+    head = f"{'what':>6} {'L':>4} {'theta':>6} {'xi':>5} {'MCS':>11} {'moves':>10} {'s':>7} {'moves/s':>9} target"
     print(head)
     worst = np.inf
     for what, size, cov, xi, t0, t, counts in cases:
@@ -215,10 +223,11 @@ def main(argv=None) -> int:
             worst = min(worst, rate)
         verdict = ("met" if rate >= TARGET else "MISSED") if counts else "(info)"
         span = f"{t0}-{t}"
-        print(f"{what:>6} {size:4d} {cov:6.3f} {xi:5.1f} {span:>11} {moves:10.3e} {sec:7.3f} "
-              f"{rate:9.3e} {verdict}")
-    print(f"# slowest case of the paper's regime: {worst:.3e} moves/s "
-          f"({'meets' if worst >= TARGET else 'misses'} the target)")
+        print(f"{what:>6} {size:4d} {cov:6.3f} {xi:5.1f} {span:>11} {moves:10.3e} {sec:7.3f} {rate:9.3e} {verdict}")
+    print(
+        f"# slowest case of the paper's regime: {worst:.3e} moves/s "
+        f"({'meets' if worst >= TARGET else 'misses'} the target)"
+    )
     return 0
 
 

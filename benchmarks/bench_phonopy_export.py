@@ -47,27 +47,33 @@ def main(argv=None):
     net = diluted_triangular(args.nx, args.nx, 0.7, kappa=1e-3, seed=2, prune=True, intact_boundary=True)
     H = assemble_hessian(net)
     scale = abs(H).max()
-    print(f"network: {net.n_nodes} nodes, {net.n_bonds} bonds; dense fc (N, N, 3, 3) "
-          f"= {72 * net.n_nodes ** 2 / 1e6:.0f} MB in memory")
+    print(
+        f"network: {net.n_nodes} nodes, {net.n_bonds} bonds; dense fc (N, N, 3, 3) "
+        f"= {72 * net.n_nodes**2 / 1e6:.0f} MB in memory"
+    )
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
         (yp, fp), t_write = timed(lambda: export_phonopy(net, H, d))
         fc, t_base = timed(lambda: h5py.File(fp, "r")["force_constants"][:])
-        ph, t_load = timed(lambda: phonopy.load(yp, force_constants_filename=fp, is_symmetry=False,
-                                                is_nac=False, log_level=0))
+        ph, t_load = timed(
+            lambda: phonopy.load(yp, force_constants_filename=fp, is_symmetry=False, is_nac=False, log_level=0)
+        )
         err = abs(force_constants_to_hessian(ph.force_constants) - H).max() / scale
         print(f"{'files':<46} {'size MB':>9} {'write s':>8} {'load s':>8} {'rel. err':>9}")
-        print(f"{'phonopy_disp.yaml + force_constants.hdf5':<46} "
-              f"{(yp.stat().st_size + fp.stat().st_size) / 1e6:9.2f} {t_write:8.2f} {t_load:8.2f} {err:9.1e}")
+        print(
+            f"{'phonopy_disp.yaml + force_constants.hdf5':<46} "
+            f"{(yp.stat().st_size + fp.stat().st_size) / 1e6:9.2f} {t_write:8.2f} {t_load:8.2f} {err:9.1e}"
+        )
         print(f"  (yaml {yp.stat().st_size / 1e6:.2f} MB, hdf5 {fp.stat().st_size / 1e6:.2f} MB)")
         print(f"baseline h5py read of force_constants: {t_base:.2f} s; load / baseline = {t_load / t_base:.1f}")
         if args.with_yaml:
             p, t_w = timed(lambda: export_force_constants(net, H, d / "phonopy_params.yaml"))
-            ph2, t_l = timed(lambda: phonopy.load(p, produce_fc=False, is_symmetry=False, is_nac=False,
-                                                  log_level=0))
+            ph2, t_l = timed(lambda: phonopy.load(p, produce_fc=False, is_symmetry=False, is_nac=False, log_level=0))
             err2 = abs(force_constants_to_hessian(ph2.force_constants) - H).max() / scale
-            print(f"{'phonopy_params.yaml (dense text, old)':<46} {p.stat().st_size / 1e6:9.2f} "
-                  f"{t_w:8.2f} {t_l:8.2f} {err2:9.1e}")
+            print(
+                f"{'phonopy_params.yaml (dense text, old)':<46} {p.stat().st_size / 1e6:9.2f} "
+                f"{t_w:8.2f} {t_l:8.2f} {err2:9.1e}"
+            )
     return 0
 
 

@@ -98,8 +98,9 @@ def _run(stage, fn, *args, **kw):
     return stage.seconds
 
 
-def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_max_dof: int = 10**9,
-             colamd: bool = True) -> dict:
+def one_size(
+    nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_max_dof: int = 10**9, colamd: bool = True
+) -> dict:
     """One row; ``nx`` an int (triangular nx x nx) or "NXxNYxNZ" (3D FCC). The SuperLU units
     only up to ``superlu_max_dof`` (COLAMD's if ``colamd``); PARDISO's whenever it is installed."""
     import scipy.sparse as sp
@@ -129,8 +130,12 @@ def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_
         if colamd:
             best = min((Stage() for _ in range(REPEAT)), key=lambda st: _run(st, spla.splu, A, permc_spec="COLAMD"))
             out["t_lu_colamd"], out["mem_lu_colamd"] = best.seconds, best.peak
-        best = min((Stage() for _ in range(REPEAT)), key=lambda st: _run(
-            st, spla.splu, A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True)))
+        best = min(
+            (Stage() for _ in range(REPEAT)),
+            key=lambda st: _run(
+                st, spla.splu, A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True)
+            ),
+        )
         out["t_lu_superlu"], out["mem_lu_superlu"] = best.seconds, best.peak
     from nonaffine.solvers import factorization as fz
 
@@ -157,20 +162,32 @@ def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_
             k, _ = compute_spectra(net, omega, solver="krylov", rtol=1e-6, hessian=H)
         runs.append(s)
     s = min(runs, key=lambda st: st.seconds)
-    out["krylov"] = dict(seconds=s.seconds, peak=s.peak, estimate=k.info.error_estimate,
-                         real_factorizations=k.info.n_factorizations, dim=k.info.extra["dim"],
-                         residual=k.info.extra["residual"], solve_seconds=k.info.seconds,
-                         backends=k.info.extra.get("backends"))
+    out["krylov"] = dict(
+        seconds=s.seconds,
+        peak=s.peak,
+        estimate=k.info.error_estimate,
+        real_factorizations=k.info.n_factorizations,
+        dim=k.info.extra["dim"],
+        residual=k.info.extra["residual"],
+        solve_seconds=k.info.seconds,
+        backends=k.info.extra.get("backends"),
+    )
     sel = np.unique(np.linspace(0, n_omega - 1, n_ref).round().astype(int))
     with Stage() as s:
         d, _ = compute_spectra(net, omega[sel], solver="direct", hessian=H)
-    out["direct"] = dict(seconds=s.seconds * n_omega / sel.size, peak=s.peak, extrapolated=sel.size < n_omega,
-                         estimate=d.info.error_estimate, backend=d.info.extra.get("factorization"),
-                         n_solved=int(sel.size))
+    out["direct"] = dict(
+        seconds=s.seconds * n_omega / sel.size,
+        peak=s.peak,
+        extrapolated=sel.size < n_omega,
+        estimate=d.info.error_estimate,
+        backend=d.info.extra.get("factorization"),
+        n_solved=int(sel.size),
+    )
 
     def err(a, b):
-        return float(max(np.max(np.abs(a.G_storage_w / b.G_storage_w - 1)),
-                         np.max(np.abs(a.G_loss_w / b.G_loss_w - 1))))
+        return float(
+            max(np.max(np.abs(a.G_storage_w / b.G_storage_w - 1)), np.max(np.abs(a.G_loss_w / b.G_loss_w - 1)))
+        )
 
     class _Sub:  # krylov at the reference frequencies
         G_storage_w = k.G_storage_w[sel]
@@ -181,8 +198,11 @@ def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_
     if n <= MODAL_MAX_DOF and n_modes > 0:
         with Stage() as s:
             m, basis = compute_spectra(net, omega, solver="modal", hessian=H)
-        out["modal"] = dict(seconds=s.seconds, peak=s.peak, err_direct=err(
-            type("M", (), dict(G_storage_w=m.G_storage_w[sel], G_loss_w=m.G_loss_w[sel])), d))
+        out["modal"] = dict(
+            seconds=s.seconds,
+            peak=s.peak,
+            err_direct=err(type("M", (), dict(G_storage_w=m.G_storage_w[sel], G_loss_w=m.G_loss_w[sel])), d),
+        )
         out["krylov"]["err_modal"] = err(k, m)
         exact_lam = basis.lambda_a
     if n_modes <= 0:  # --modes 0: no partial or density stage (the large 3D rows)
@@ -190,8 +210,14 @@ def one_size(nx, n_omega: int, n_ref: int, n_modes: int, seed: int = 1, superlu_
     n_modes = min(n_modes, n // 4)
     with Stage() as s:
         modes, pm = compute_slow_modes(net, n_modes, hessian=H)
-    out["partial"] = dict(seconds=s.seconds, peak=s.peak, k=n_modes, n_floppy=pm.n_floppy,
-                          residual=pm.residual, tau_max=float(modes.tau_a[np.isfinite(modes.tau_a)].max()))
+    out["partial"] = dict(
+        seconds=s.seconds,
+        peak=s.peak,
+        k=n_modes,
+        n_floppy=pm.n_floppy,
+        residual=pm.residual,
+        tau_max=float(modes.tau_a[np.isfinite(modes.tau_a)].max()),
+    )
     with Stage() as s:
         dens = spectral_density.relaxation_time_density(H, 1.0, slow=pm)
     out["density"] = dict(seconds=s.seconds, peak=s.peak, tau_m=obs.main_peak(dens.histogram))
@@ -206,13 +232,46 @@ def cli_run(nx: int, n_omega: int) -> dict:
     """The whole ``nonaffine spectra`` command (auto solver) on a generated data file."""
     with tempfile.TemporaryDirectory() as tmp:
         data = os.path.join(tmp, "net.data")
-        subprocess.run(["nonaffine", "generate", "triangular", "--nx", str(nx), "--ny", str(nx), "--p", "0.7",
-                        "--kappa", "1e-3", "--seed", "1", "--prune", "--intact-boundary", "--out", data],
-                       check=True, capture_output=True)
+        subprocess.run(
+            [
+                "nonaffine",
+                "generate",
+                "triangular",
+                "--nx",
+                str(nx),
+                "--ny",
+                str(nx),
+                "--p",
+                "0.7",
+                "--kappa",
+                "1e-3",
+                "--seed",
+                "1",
+                "--prune",
+                "--intact-boundary",
+                "--out",
+                data,
+            ],
+            check=True,
+            capture_output=True,
+        )
         t = time.perf_counter()
-        r = subprocess.run(["nonaffine", "spectra", data, "--omega-range", str(OMEGA_RANGE[0]),
-                            str(OMEGA_RANGE[1]), str(n_omega), "--out", os.path.join(tmp, "s.csv")],
-                           check=True, capture_output=True, text=True)
+        r = subprocess.run(
+            [
+                "nonaffine",
+                "spectra",
+                data,
+                "--omega-range",
+                str(OMEGA_RANGE[0]),
+                str(OMEGA_RANGE[1]),
+                str(n_omega),
+                "--out",
+                os.path.join(tmp, "s.csv"),
+            ],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         return dict(seconds=time.perf_counter() - t, stderr=r.stderr.strip())
 
 
@@ -221,29 +280,36 @@ def _mem(b):
 
 
 def print_table(rows):
-    print("| d | nodes | dof | t_LU (COLAMD) [s] | unit t_LU* [s] | krylov [s] | krylov / t_LU* | real LUs "
-          "| krylov mem | direct [s] | direct / t_LU* | direct mem | modal [s] | err krylov vs direct "
-          "| vs modal | krylov estimate | partial [s] (K) | density [s] | density TV vs exact |")
+    print(
+        "| d | nodes | dof | t_LU (COLAMD) [s] | unit t_LU* [s] | krylov [s] | krylov / t_LU* | real LUs "
+        "| krylov mem | direct [s] | direct / t_LU* | direct mem | modal [s] | err krylov vs direct "
+        "| vs modal | krylov estimate | partial [s] (K) | density [s] | density TV vs exact |"
+    )
     print("|" + "---|" * 19)
     for r in rows:
         kr, di, pa, de = r["krylov"], r["direct"], r["partial"], r["density"]
         mo = f"{r['modal']['seconds']:.1f}" if "modal" in r else "-"
         tilde = "~" if di["extrapolated"] else ""
-        print(f"| {r.get('dimension', 2)} | {r['nodes']} | {r['dof']} | {r.get('t_lu_colamd', float('nan')):.2f} | {r['t_lu']:.2f} | {kr['seconds']:.2f} | "
-              f"{kr['seconds'] / r['t_lu']:.1f} | {kr['real_factorizations']} | {_mem(kr['peak'])} | "
-              f"{tilde}{di['seconds']:.1f} | {tilde}{di['seconds'] / r['t_lu']:.0f} | {_mem(di['peak'])} | {mo} | "
-              f"{kr['err_direct']:.1e} | {kr.get('err_modal', float('nan')):.1e} | {kr['estimate']:.1e} | "
-              f"{pa['seconds']:.1f} ({pa['k']}) | {de['seconds']:.1f} | {de.get('tv_exact', float('nan')):.3f} |")
+        print(
+            f"| {r.get('dimension', 2)} | {r['nodes']} | {r['dof']} | {r.get('t_lu_colamd', float('nan')):.2f} | {r['t_lu']:.2f} | {kr['seconds']:.2f} | "
+            f"{kr['seconds'] / r['t_lu']:.1f} | {kr['real_factorizations']} | {_mem(kr['peak'])} | "
+            f"{tilde}{di['seconds']:.1f} | {tilde}{di['seconds'] / r['t_lu']:.0f} | {_mem(di['peak'])} | {mo} | "
+            f"{kr['err_direct']:.1e} | {kr.get('err_modal', float('nan')):.1e} | {kr['estimate']:.1e} | "
+            f"{pa['seconds']:.1f} ({pa['k']}) | {de['seconds']:.1f} | {de.get('tv_exact', float('nan')):.3f} |"
+        )
 
 
 def print_table3d(rows):
     """The 3D table: units by backend, costs in units of the best one (``unit_backend``)."""
+
     def f(r, key, fmt="{:.2f}"):
         return fmt.format(r[key]) if key in r else "-"
 
-    print("| nodes | dof | complex LU SuperLU [s] / mem | PARDISO [s] / mem | unit | krylov [s] | krylov / unit "
-          "| real LUs (backend) | krylov mem | direct [s] (solved) | direct / unit | direct mem "
-          "| err krylov vs direct | krylov estimate |")
+    print(
+        "| nodes | dof | complex LU SuperLU [s] / mem | PARDISO [s] / mem | unit | krylov [s] | krylov / unit "
+        "| real LUs (backend) | krylov mem | direct [s] (solved) | direct / unit | direct mem "
+        "| err krylov vs direct | krylov estimate |"
+    )
     print("|" + "---|" * 14)
     for r in rows:
         kr, di = r["krylov"], r["direct"]
@@ -251,11 +317,13 @@ def print_table3d(rows):
         su = f"{r['t_lu_superlu']:.2f} / {_mem(r['mem_lu_superlu'])}" if "t_lu_superlu" in r else "-"
         pa = f"{r['t_lu_pardiso']:.2f} / {_mem(r['mem_lu_pardiso'])}" if "t_lu_pardiso" in r else "-"
         be = ",".join(sorted(set(kr.get("backends") or ["superlu"])))
-        print(f"| {r['nodes']} | {r['dof']} | {su} | {pa} | {r['t_lu']:.2f} s ({r.get('unit_backend', 'superlu')}) | "
-              f"{kr['seconds']:.1f} | {kr['seconds'] / r['t_lu']:.1f} | {kr['real_factorizations']} ({be}) | "
-              f"{_mem(kr['peak'])} | {tilde}{di['seconds']:.0f} ({di.get('n_solved', '?')}, {di.get('backend', '-')}) | "
-              f"{tilde}{di['seconds'] / r['t_lu']:.0f} | {_mem(di['peak'])} | {kr['err_direct']:.1e} | "
-              f"{kr['estimate']:.1e} |")
+        print(
+            f"| {r['nodes']} | {r['dof']} | {su} | {pa} | {r['t_lu']:.2f} s ({r.get('unit_backend', 'superlu')}) | "
+            f"{kr['seconds']:.1f} | {kr['seconds'] / r['t_lu']:.1f} | {kr['real_factorizations']} ({be}) | "
+            f"{_mem(kr['peak'])} | {tilde}{di['seconds']:.0f} ({di.get('n_solved', '?')}, {di.get('backend', '-')}) | "
+            f"{tilde}{di['seconds'] / r['t_lu']:.0f} | {_mem(di['peak'])} | {kr['err_direct']:.1e} | "
+            f"{kr['estimate']:.1e} |"
+        )
 
 
 def plot(rows, path):
@@ -266,11 +334,13 @@ def plot(rows, path):
     import matplotlib.ticker
 
     N = np.array([r["dof"] for r in rows], float)
-    series = {"one complex LU (unit)": [r["t_lu"] for r in rows],
-              "krylov, 100 w": [r["krylov"]["seconds"] for r in rows],
-              "direct, 100 w (extrapolated)": [r["direct"]["seconds"] for r in rows],
-              "partial, slowest K modes": [r["partial"]["seconds"] for r in rows],
-              "KPM density": [r["density"]["seconds"] for r in rows]}
+    series = {
+        "one complex LU (unit)": [r["t_lu"] for r in rows],
+        "krylov, 100 w": [r["krylov"]["seconds"] for r in rows],
+        "direct, 100 w (extrapolated)": [r["direct"]["seconds"] for r in rows],
+        "partial, slowest K modes": [r["partial"]["seconds"] for r in rows],
+        "KPM density": [r["density"]["seconds"] for r in rows],
+    }
     modal = [(r["dof"], r["modal"]["seconds"]) for r in rows if "modal" in r]
     fig, ax = plt.subplots(figsize=(6, 4.2))
     fits = {}
@@ -304,13 +374,18 @@ def main(argv=None):
     ap.add_argument("--plot", default="")
     ap.add_argument("--save", default="", help="write the rows as JSON")
     ap.add_argument("--load", default="", help="add rows from these JSON files (comma-separated)")
-    ap.add_argument("--superlu-max-dof", type=int, default=10**9,
-                    help="time SuperLU's unit factorisations only up to this size")
+    ap.add_argument(
+        "--superlu-max-dof", type=int, default=10**9, help="time SuperLU's unit factorisations only up to this size"
+    )
     ap.add_argument("--no-colamd", action="store_true", help="skip the COLAMD unit")
     ap.add_argument("--table3d", action="store_true", help="print the 3D table (units by backend)")
-    ap.add_argument("--bulk", default="", help="bulk rows: periodic lattice sizes L, comma-separated: the "
-                    "affine-solvent sweep against the boundary sweep of the same lattice cut across y, in "
-                    "complex-factorisation units (benchmarks/bench_bulk.py)")
+    ap.add_argument(
+        "--bulk",
+        default="",
+        help="bulk rows: periodic lattice sizes L, comma-separated: the "
+        "affine-solvent sweep against the boundary sweep of the same lattice cut across y, in "
+        "complex-factorisation units (benchmarks/bench_bulk.py)",
+    )
     ap.add_argument("--child", default="", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.bulk:
@@ -322,8 +397,18 @@ def main(argv=None):
         if args.nx == ap.get_default("nx") and not args.fcc:
             return
     if args.child:
-        print(json.dumps(one_size(args.child, args.n_omega, args.n_ref, args.modes,
-                                  superlu_max_dof=args.superlu_max_dof, colamd=not args.no_colamd)))
+        print(
+            json.dumps(
+                one_size(
+                    args.child,
+                    args.n_omega,
+                    args.n_ref,
+                    args.modes,
+                    superlu_max_dof=args.superlu_max_dof,
+                    colamd=not args.no_colamd,
+                )
+            )
+        )
         return
     rows = []
     for path in filter(None, args.load.split(",")):
@@ -331,10 +416,26 @@ def main(argv=None):
             rows += json.load(fh)
     sizes = [*filter(None, args.nx.split(",")), *filter(None, args.fcc.split(","))]
     for nx in sizes:
-        r = subprocess.run([sys.executable, __file__, "--child", str(nx), "--n-omega", str(args.n_omega),
-                            "--n-ref", str(args.n_ref), "--modes", str(args.modes),
-                            "--superlu-max-dof", str(args.superlu_max_dof)] + (["--no-colamd"] if args.no_colamd else []),
-                           check=True, capture_output=True, text=True)
+        r = subprocess.run(
+            [
+                sys.executable,
+                __file__,
+                "--child",
+                str(nx),
+                "--n-omega",
+                str(args.n_omega),
+                "--n-ref",
+                str(args.n_ref),
+                "--modes",
+                str(args.modes),
+                "--superlu-max-dof",
+                str(args.superlu_max_dof),
+            ]
+            + (["--no-colamd"] if args.no_colamd else []),
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         rows.append(json.loads(r.stdout.strip().splitlines()[-1]))
         print(f"# nx={nx}: {json.dumps(rows[-1])}", file=sys.stderr, flush=True)
     rows.sort(key=lambda r: r["dof"])
@@ -347,8 +448,10 @@ def main(argv=None):
         print("\nfitted exponents (time ~ N^a): " + ", ".join(f"{k} {v:.2f}" for k, v in fits.items()))
     if args.cli:
         c = cli_run(args.cli, args.n_omega)
-        print(f"\n`nonaffine spectra` at nx={args.cli}, {args.n_omega} frequencies: {c['seconds']:.1f} s "
-              f"(stderr: {c['stderr']})")
+        print(
+            f"\n`nonaffine spectra` at nx={args.cli}, {args.n_omega} frequencies: {c['seconds']:.1f} s "
+            f"(stderr: {c['stderr']})"
+        )
 
 
 if __name__ == "__main__":

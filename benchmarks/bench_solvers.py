@@ -34,8 +34,10 @@ def main():
     ap.add_argument("--n-omega", type=int, default=41)
     args = ap.parse_args()
     omega = np.logspace(-6, 2, args.n_omega)
-    print(f"{'nodes':>6} {'dof':>6} {'t_LU [s]':>9} {'modal [s]':>10} {'direct [s]':>10} "
-          f"{'modal/LU':>9} {'direct/LU':>9} {'max rel diff':>12}")
+    print(
+        f"{'nodes':>6} {'dof':>6} {'t_LU [s]':>9} {'modal [s]':>10} {'direct [s]':>10} "
+        f"{'modal/LU':>9} {'direct/LU':>9} {'max rel diff':>12}"
+    )
     for n in (int(x) for x in args.sizes.split(",")):
         net = diluted_triangular(n, n, 0.7, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
         H = assemble_hessian(net)
@@ -47,8 +49,10 @@ def main():
         d, _ = compute_spectra(net, omega, solver="direct", hessian=H)
         t_d = time.perf_counter() - t
         diff = max(np.max(np.abs(m.G_storage_w / d.G_storage_w - 1)), np.max(np.abs(m.G_loss_w / d.G_loss_w - 1)))
-        print(f"{net.n_nodes:6d} {net.n_dof:6d} {t_lu:9.4f} {t_m:10.3f} {t_d:10.3f} {t_m / t_lu:9.1f} "
-              f"{t_d / t_lu:9.1f} {diff:12.2e}")
+        print(
+            f"{net.n_nodes:6d} {net.n_dof:6d} {t_lu:9.4f} {t_m:10.3f} {t_d:10.3f} {t_m / t_lu:9.1f} "
+            f"{t_d / t_lu:9.1f} {diff:12.2e}"
+        )
 
 
 if __name__ == "__main__":

@@ -52,8 +52,12 @@ def unit_factorisation(H, permc_spec: str) -> float:
 
 def command(data: str, out: str) -> tuple[float, str]:
     t = time.perf_counter()
-    r = subprocess.run(["nonaffine", "spectra", data, "--omega-range", *map(str, OMEGA), "--out", out],
-                       check=True, capture_output=True, text=True)
+    r = subprocess.run(
+        ["nonaffine", "spectra", data, "--omega-range", *map(str, OMEGA), "--out", out],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     return time.perf_counter() - t, r.stderr.strip().splitlines()[-1]
 
 
@@ -72,9 +76,29 @@ def one_size(nx: int, repeat: int, n_ref: int, modes: int, tmp: str) -> dict:
     from nonaffine.solvers import spectral_density
 
     data = os.path.join(tmp, f"net{nx}.data")
-    subprocess.run(["nonaffine", "generate", "triangular", "--nx", str(nx), "--ny", str(nx), "--p", "0.7",
-                    "--kappa", "1e-3", "--seed", "1", "--prune", "--intact-boundary", "--out", data],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [
+            "nonaffine",
+            "generate",
+            "triangular",
+            "--nx",
+            str(nx),
+            "--ny",
+            str(nx),
+            "--p",
+            "0.7",
+            "--kappa",
+            "1e-3",
+            "--seed",
+            "1",
+            "--prune",
+            "--intact-boundary",
+            "--out",
+            data,
+        ],
+        check=True,
+        capture_output=True,
+    )
     net = read_lammps_data(data)
     H = assemble_hessian(net).tocsc()
     out = os.path.join(tmp, f"s{nx}.csv")
@@ -91,9 +115,19 @@ def one_size(nx: int, repeat: int, n_ref: int, modes: int, tmp: str) -> dict:
     d, _ = compute_spectra(net, omega[sel], solver="direct", hessian=H)
     t_direct = (time.perf_counter() - t) / sel.size
     err = float(max(np.max(np.abs(G1[sel] / d.G_storage_w - 1)), np.max(np.abs(G2[sel] / d.G_loss_w - 1))))
-    row = dict(nx=nx, nodes=net.n_nodes, dof=net.n_dof, unit_s=units, command_s=runs, colamd_s=colamd,
-               ratio_median=statistics.median(runs) / statistics.median(units),
-               ratio_best=min(runs) / min(units), direct_per_w_s=t_direct, err_vs_direct=err, said=said)
+    row = dict(
+        nx=nx,
+        nodes=net.n_nodes,
+        dof=net.n_dof,
+        unit_s=units,
+        command_s=runs,
+        colamd_s=colamd,
+        ratio_median=statistics.median(runs) / statistics.median(units),
+        ratio_best=min(runs) / min(units),
+        direct_per_w_s=t_direct,
+        err_vs_direct=err,
+        said=said,
+    )
     if modes:
         t = time.perf_counter()
         m, pm = compute_slow_modes(net, modes, hessian=H)
@@ -118,15 +152,20 @@ def main(argv=None):
         for nx in (int(x) for x in args.nx.split(",")):
             rows.append(one_size(nx, args.repeat, args.n_ref, args.modes, tmp))
             print(f"# {json.dumps(rows[-1])}", file=sys.stderr, flush=True)
-    print("| nodes | dof | unit: complex LU [s] (median, best) | COLAMD LU [s] | `nonaffine spectra` [s] "
-          "(median, best) | command / unit (median, best) | direct per w [s] | max err vs direct "
-          + ("| slowest K modes [s] (K, floppy) | KPM density [s] " if args.modes else "") + "|")
+    print(
+        "| nodes | dof | unit: complex LU [s] (median, best) | COLAMD LU [s] | `nonaffine spectra` [s] "
+        "(median, best) | command / unit (median, best) | direct per w [s] | max err vs direct "
+        + ("| slowest K modes [s] (K, floppy) | KPM density [s] " if args.modes else "")
+        + "|"
+    )
     print("|" + "---|" * (10 if args.modes else 8))
     for r in rows:
-        line = (f"| {r['nodes']} | {r['dof']} | {statistics.median(r['unit_s']):.2f}, {min(r['unit_s']):.2f} "
-                f"| {min(r['colamd_s']):.2f} | {statistics.median(r['command_s']):.2f}, {min(r['command_s']):.2f} "
-                f"| **{r['ratio_median']:.2f}**, {r['ratio_best']:.2f} | {r['direct_per_w_s']:.2f} "
-                f"| {r['err_vs_direct']:.1e} |")
+        line = (
+            f"| {r['nodes']} | {r['dof']} | {statistics.median(r['unit_s']):.2f}, {min(r['unit_s']):.2f} "
+            f"| {min(r['colamd_s']):.2f} | {statistics.median(r['command_s']):.2f}, {min(r['command_s']):.2f} "
+            f"| **{r['ratio_median']:.2f}**, {r['ratio_best']:.2f} | {r['direct_per_w_s']:.2f} "
+            f"| {r['err_vs_direct']:.1e} |"
+        )
         if args.modes:
             line += f" {r['modes_s']:.0f} ({r['modes_k']}, {r['modes_floppy']}) | {r['density_s']:.1f} |"
         print(line)

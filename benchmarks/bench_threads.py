@@ -50,10 +50,12 @@ def stages():
     def direct_sweep():
         compute_spectra(big, np.logspace(-4, 1, 10), solver="direct", hessian=Hb, nonaffinity=False)
 
-    return [(f"README example ({small.n_dof} dof, modal)", readme_example),
-            (f"dense eigh ({Hd.shape[0]} dof)", eigh_dense),
-            (f"krylov sweep ({big.n_dof} dof, 100 w)", krylov_sweep),
-            (f"direct sweep ({big.n_dof} dof, 10 w)", direct_sweep)]
+    return [
+        (f"README example ({small.n_dof} dof, modal)", readme_example),
+        (f"dense eigh ({Hd.shape[0]} dof)", eigh_dense),
+        (f"krylov sweep ({big.n_dof} dof, 100 w)", krylov_sweep),
+        (f"direct sweep ({big.n_dof} dof, 10 w)", direct_sweep),
+    ]
 
 
 def main(argv=None):
@@ -64,8 +66,13 @@ def main(argv=None):
     counts = [int(x) for x in args.threads.split(",")]
     info = [(d["internal_api"], d["num_threads"]) for d in threadpool_info() if d["user_api"] == "blas"]
     print(f"BLAS libraries (default threads): {info}; cores: {os.cpu_count()}")
-    print("| stage | " + " | ".join(f"{n} thread(s): median, best [s]" for n in counts)
-          + " | " + " | ".join(f"{n}/1" for n in counts[1:]) + " |")
+    print(
+        "| stage | "
+        + " | ".join(f"{n} thread(s): median, best [s]" for n in counts)
+        + " | "
+        + " | ".join(f"{n}/1" for n in counts[1:])
+        + " |"
+    )
     print("|---" * (1 + 2 * len(counts) - 1) + "|")
     for name, fn in stages():
         with threadpool_limits(1, user_api="blas"):

@@ -167,8 +167,9 @@ def census(size, xi, times, seed):
     hop_x, rot_x, _ = rate_classes(acc)
     rows = []
     for snap in snaps:
-        state = np.where(np.asarray(snap.occupied_yx).reshape(-1),
-                         np.asarray(snap.orient_yx).reshape(-1), -1).astype(np.int8)
+        state = np.where(np.asarray(snap.occupied_yx).reshape(-1), np.asarray(snap.orient_yx).reshape(-1), -1).astype(
+            np.int8
+        )
         env = mc.environment(state, nb)
         pos = np.flatnonzero(state >= 0).astype(np.int64)
         rate, cls, dnh = _move_table(state, env, pos, nb, acc, hop_x, rot_x)
@@ -179,14 +180,20 @@ def census(size, xi, times, seed):
         group = _census(state.copy(), env.copy(), pos, nb, rate, cls, dnh, hop_x, rot_x)
         flip_rate = (rate * flip).sum(1)
         share = {g: flip_rate[group == i].sum() / tot for i, g in enumerate(GROUPS)}
-        rows.append(dict(
-            mcs=snap.mcs, acceptance=tot / (12 * pos.size), flip=flip_rate.sum() / tot,
-            fast_other=rate[(rate > SLOW_RATE) & ~flip].sum() / tot,
-            pooled=rate[pooled].sum() / tot, flippers=int((group >= 0).sum()),
-            **{f"n_{g}": int((group == i).sum()) for i, g in enumerate(GROUPS)},
-            **share,
-            bound_alone=1.0 / (1.0 - share["alone"]),
-            bound_cluster=1.0 / (1.0 - share["alone"] - share["coupled"])))
+        rows.append(
+            dict(
+                mcs=snap.mcs,
+                acceptance=tot / (12 * pos.size),
+                flip=flip_rate.sum() / tot,
+                fast_other=rate[(rate > SLOW_RATE) & ~flip].sum() / tot,
+                pooled=rate[pooled].sum() / tot,
+                flippers=int((group >= 0).sum()),
+                **{f"n_{g}": int((group == i).sum()) for i, g in enumerate(GROUPS)},
+                **share,
+                bound_alone=1.0 / (1.0 - share["alone"]),
+                bound_cluster=1.0 / (1.0 - share["alone"] - share["coupled"]),
+            )
+        )
     return rows
 
 
@@ -199,15 +206,22 @@ def main(argv=None):
     a = ap.parse_args(argv)
     t0 = time.process_time()
     rows = census(a.size, a.xi, a.mcs, a.seed)
-    print(f"# flicker census: L = {a.size}, theta = 0.525, xi = {a.xi:g}, seed {a.seed}, "
-          f"rejection-free kernel; shares of the total rate; {time.process_time() - t0:.1f} CPU s")
-    print(f"{'MCS':>8} {'accept':>8} {'flip':>6} {'fast':>6} {'pooled':>7} {'flippers':>8} "
-          + " ".join(f"{g:>12}" for g in GROUPS) + f" {'bound alone':>11} {'bound clus':>10}")
+    print(
+        f"# flicker census: L = {a.size}, theta = 0.525, xi = {a.xi:g}, seed {a.seed}, "
+        f"rejection-free kernel; shares of the total rate; {time.process_time() - t0:.1f} CPU s"
+    )
+    print(
+        f"{'MCS':>8} {'accept':>8} {'flip':>6} {'fast':>6} {'pooled':>7} {'flippers':>8} "
+        + " ".join(f"{g:>12}" for g in GROUPS)
+        + f" {'bound alone':>11} {'bound clus':>10}"
+    )
     for r in rows:
-        print(f"{r['mcs']:>8} {r['acceptance']:>8.2e} {r['flip']:>6.3f} {r['fast_other']:>6.3f} "
-              f"{r['pooled']:>7.4f} {r['flippers']:>8} "
-              + " ".join(f"{r['n_' + g]:>5} {r[g]:>6.3f}" for g in GROUPS)
-              + f" {r['bound_alone']:>11.2f} {r['bound_cluster']:>10.2f}")
+        print(
+            f"{r['mcs']:>8} {r['acceptance']:>8.2e} {r['flip']:>6.3f} {r['fast_other']:>6.3f} "
+            f"{r['pooled']:>7.4f} {r['flippers']:>8} "
+            + " ".join(f"{r['n_' + g]:>5} {r[g]:>6.3f}" for g in GROUPS)
+            + f" {r['bound_alone']:>11.2f} {r['bound_cluster']:>10.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -74,8 +74,9 @@ def _entry(prefix: str, name: str, obj, level: str = "###") -> list[str]:
     if isinstance(obj, type):
         kind = "exception" if issubclass(obj, BaseException) else "class"
         where = f"{obj.__module__}.{obj.__qualname__}"
-        return [f"{level} {kind} `{prefix}{name}`", "", f"Defined in `{where}`.", ""] + _block(_doc(obj)) \
-            + _methods(obj)
+        return (
+            [f"{level} {kind} `{prefix}{name}`", "", f"Defined in `{where}`.", ""] + _block(_doc(obj)) + _methods(obj)
+        )
     if callable(obj):
         return [f"{level} `{prefix}{name}{_signature(obj)}`", ""] + _block(_doc(obj))
     return [f"{level} `{prefix}{name}`", "", f"A constant: `{obj!r}`.", ""]
@@ -84,13 +85,21 @@ def _entry(prefix: str, name: str, obj, level: str = "###") -> list[str]:
 def render() -> str:
     """The text of docs/api.md."""
     nonaffine, api = _import()
-    lines = ["# The public Python API", "",
-             f"Generated from the docstrings by `{COMMAND}`; do not edit (tests/test_api_docs.py checks "
-             "that it is current).", "",
-             "```python", "import nonaffine as na", "```", "",
-             "`na.__version__` is the installed version. Every other name of `nonaffine.__all__` follows, "
-             "in the order of `nonaffine.api.EXPORTS`; the names are imported when first used, so "
-             "`import nonaffine` stays cheap. Nothing below `nonaffine.api` is public.", ""]
+    lines = [
+        "# The public Python API",
+        "",
+        f"Generated from the docstrings by `{COMMAND}`; do not edit (tests/test_api_docs.py checks "
+        "that it is current).",
+        "",
+        "```python",
+        "import nonaffine as na",
+        "```",
+        "",
+        "`na.__version__` is the installed version. Every other name of `nonaffine.__all__` follows, "
+        "in the order of `nonaffine.api.EXPORTS`; the names are imported when first used, so "
+        "`import nonaffine` stays cheap. Nothing below `nonaffine.api` is public.",
+        "",
+    ]
     names = [n for n in nonaffine.__all__ if n != "__version__"]
     lines += ["## Contents", ""] + [f"- `na.{n}`" for n in names] + [""]
     for name in names:

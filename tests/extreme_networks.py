@@ -43,8 +43,17 @@ def floating():
     group = np.where(inside, 1, 0) + np.where(lone, 2 + np.arange(net.n_nodes), 0)
     kb = group[net.i_b] == group[net.j_b]
     kt = (group[net.i_t] == group[net.j_t]) & (group[net.j_t] == group[net.k_t])
-    return replace(net, i_b=net.i_b[kb], j_b=net.j_b[kb], k_b=net.k_b[kb], l0_b=net.l0_b[kb],
-                   i_t=net.i_t[kt], j_t=net.j_t[kt], k_t=net.k_t[kt], c_t=net.c_t[kt])
+    return replace(
+        net,
+        i_b=net.i_b[kb],
+        j_b=net.j_b[kb],
+        k_b=net.k_b[kb],
+        l0_b=net.l0_b[kb],
+        i_t=net.i_t[kt],
+        j_t=net.j_t[kt],
+        k_t=net.k_t[kt],
+        c_t=net.c_t[kt],
+    )
 
 
 NETWORKS = {

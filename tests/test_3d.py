@@ -340,19 +340,76 @@ def test_cli_generates_3d_networks_and_refuses_foreign_options(tmp_path, capsys)
     from nonaffine.cli import main
 
     fcc = tmp_path / "fcc.data"
-    assert main(["generate", "fcc", "--nx", "2", "--ny", "4", "--nz", "2", "--p", "1", "--kappa", "0",
-                 "--seed", "1", "--intact-boundary", "--out", str(fcc)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "fcc",
+                "--nx",
+                "2",
+                "--ny",
+                "4",
+                "--nz",
+                "2",
+                "--p",
+                "1",
+                "--kappa",
+                "0",
+                "--seed",
+                "1",
+                "--intact-boundary",
+                "--out",
+                str(fcc),
+            ]
+        )
+        == 0
+    )
     assert read_lammps_data(fcc) == diluted_fcc(2, 4, 2, 1.0, kappa=0.0, seed=1, intact_boundary=True)
     rods = tmp_path / "rods.data"
-    assert main(["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1",
-                 "--kappa", "0", "--seed", "3", "--prune", "--out", str(rods)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "mikado3d",
+                "--box",
+                "8",
+                "8",
+                "8",
+                "--length",
+                "3",
+                "--density",
+                "1",
+                "--kappa",
+                "0",
+                "--seed",
+                "3",
+                "--prune",
+                "--out",
+                str(rods),
+            ]
+        )
+        == 0
+    )
     assert read_lammps_data(rods).dimension == 3
     capsys.readouterr()
-    for argv in (["generate", "fcc", "--length", "3"],                       # a mikado3d option
-                 ["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1",
-                  "--nx", "3"],                                               # an fcc option
-                 ["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1",
-                  "--intact-boundary"]):                                      # an fcc option
+    for argv in (
+        ["generate", "fcc", "--length", "3"],  # a mikado3d option
+        [
+            "generate",
+            "mikado3d",
+            "--box",
+            "8",
+            "8",
+            "8",
+            "--length",
+            "3",
+            "--density",
+            "1",
+            "--nx",
+            "3",
+        ],  # an fcc option
+        ["generate", "mikado3d", "--box", "8", "8", "8", "--length", "3", "--density", "1", "--intact-boundary"],
+    ):  # an fcc option
         bad = tmp_path / "bad.data"
         try:
             code = main([*argv, "--out", str(bad)])
@@ -443,8 +500,9 @@ def test_scene_fcc_source_and_dimension_reach_the_outputs(tmp_path):
         assert h5.attrs["dimension"] == 3 and h5["network"].attrs["dimension"] == 3
         assert h5["network"].attrs["box_z"] == res.network.box_z
     # a 2D run says 2
-    res2 = run_scene(parse_scene(FCC_SCENE.replace("nz = 2\n", "").format(source="triangular", extra="")),
-                     tmp_path / "out2")
+    res2 = run_scene(
+        parse_scene(FCC_SCENE.replace("nz = 2\n", "").format(source="triangular", extra="")), tmp_path / "out2"
+    )
     assert "# dimension = 2:" in (tmp_path / "out2" / "modes.csv").read_text()
     with h5py.File(tmp_path / "out2" / "results.h5") as h5:
         assert h5.attrs["dimension"] == 2 and "box_z" not in h5["network"].attrs
@@ -458,7 +516,9 @@ def test_scene_dimension_key_reaches_the_data_file_reader(tmp_path):
 
     (tmp_path / "flat.data").write_text(_flat_file(0.5))  # z extent 0.5: read as 3D by the rule
     base = FCC_SCENE.replace('source = "{source}"', 'source = "file"\npath = "flat.data"')
-    base = "\n".join(line for line in base.splitlines() if not line.startswith(("nx", "ny", "nz", "p ", "kappa", "intact")))
+    base = "\n".join(
+        line for line in base.splitlines() if not line.startswith(("nx", "ny", "nz", "p ", "kappa", "intact"))
+    )
     for extra, dim in (("", 3), ("dimension = 3", 3)):
         scene = parse_scene(base.format(extra=extra), base_dir=str(tmp_path))
         assert run_scene(scene, tmp_path / f"o{dim}{extra[:3]}").network.dimension == dim

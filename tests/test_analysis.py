@@ -36,6 +36,7 @@ def big_problem(n_nodes, friction):
 
 # --------------------------------------------------------------------------- the one signature
 
+
 @pytest.mark.parametrize("name", ["modal", "direct", "krylov", "pencil"])
 def test_every_route_takes_the_problem_and_agrees_with_modal(net, name):
     P = problem_of(net)
@@ -82,6 +83,7 @@ def test_solver_entries_run_in_their_blas_stage(net, monkeypatch):
 
 # --------------------------------------------------------------------------- the policy
 
+
 def test_policy_routes_by_size_and_need():
     scalar = ScalarFriction(1.0)
     small, mid, large = (big_problem(n, scalar) for n in (1000, 2500, 12000))
@@ -116,6 +118,7 @@ def test_policy_sends_non_scalar_friction_to_the_pencil_and_refuses_above_its_li
 
 
 # --------------------------------------------------------------------------- analyse
+
 
 def test_analyse_with_a_uniform_friction_operator_equals_the_scalar_route(net):
     """A per-node friction with every zeta equal is zeta I: the pencil route must give the
@@ -179,16 +182,21 @@ def test_results_alone_forces_no_decomposition_and_says_so(tmp_path, monkeypatch
 def test_scene_hydrodynamics_selects_the_pencil(tmp_path):
     from nonaffine.pipeline.run import run_scene
 
-    res = run_scene(parse_scene(RUN.format(physics='hydrodynamics = "rpy"\nbead_radius = 0.3', solver="auto",
-                                           modes="true")), tmp_path / "rpy")
+    res = run_scene(
+        parse_scene(RUN.format(physics='hydrodynamics = "rpy"\nbead_radius = 0.3', solver="auto", modes="true")),
+        tmp_path / "rpy",
+    )
     assert res.spectra.info.solver == "pencil" and res.spectra.info.extra["friction"] == "rpy"
     head = (tmp_path / "rpy" / "modes.csv").read_text()
     assert "pencil (H, Z), eigenvalue = zeta / tau" in head
     h5 = read_results_h5(tmp_path / "rpy" / "results.h5")
     assert h5["attrs"]["modes"] == "all modes"
     with pytest.raises(SceneError, match="balanced drive"):
-        parse_scene(RUN.format(physics='hydrodynamics = "rpy"', solver="auto", modes="true")
-                    .replace("balance = true", "balance = false"))
+        parse_scene(
+            RUN.format(physics='hydrodynamics = "rpy"', solver="auto", modes="true").replace(
+                "balance = true", "balance = false"
+            )
+        )
     with pytest.raises(SceneError, match="supports only scalar friction"):
         parse_scene(RUN.format(physics='hydrodynamics = "rpy"', solver="direct", modes="false"))
     with pytest.raises(InputError, match="route direct supports only scalar friction"):
@@ -196,8 +204,7 @@ def test_scene_hydrodynamics_selects_the_pencil(tmp_path):
 
 
 def test_rpy_friction_of_the_scene_is_the_mobility_one(net):
-    a = analyse(net, W[:3], needs=Needs(spectra=True), hydrodynamics="rpy", bead_radius=0.3, drag=1.5,
-                balance=True)
+    a = analyse(net, W[:3], needs=Needs(spectra=True), hydrodynamics="rpy", bead_radius=0.3, drag=1.5, balance=True)
     fr = a.problem.friction
     assert isinstance(fr, RPYFriction) and fr.bead_radius == 0.3 and fr.drag == 1.5 and fr.box_x == net.box_x
     with pytest.raises(InputError, match="balanced drive"):

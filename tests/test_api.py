@@ -33,9 +33,25 @@ def cell():
 
 def _same(a, b):
     """Every array field of two result values equal bit for bit (NaN where both are NaN)."""
-    for name in ("omega_w", "G_storage_w", "G_loss_w", "gamma_w", "nonaffinity_w", "nonaffinity_weighted_w",
-                 "n_excluded_w", "G_storage_per_node_w", "G_loss_per_node_w", "nonaffinity_bulk_w", "error_w",
-                 "U_wd", "lambda_a", "tau_a", "ipr_a", "participation_a", "floppy_a"):
+    for name in (
+        "omega_w",
+        "G_storage_w",
+        "G_loss_w",
+        "gamma_w",
+        "nonaffinity_w",
+        "nonaffinity_weighted_w",
+        "n_excluded_w",
+        "G_storage_per_node_w",
+        "G_loss_per_node_w",
+        "nonaffinity_bulk_w",
+        "error_w",
+        "U_wd",
+        "lambda_a",
+        "tau_a",
+        "ipr_a",
+        "participation_a",
+        "floppy_a",
+    ):
         x, y = getattr(a, name, None), getattr(b, name, None)
         assert (x is None) == (y is None), name
         if x is not None:
@@ -143,15 +159,18 @@ def test_to_xarray(strip):
 # ---------------------------------------------------------------- the import is cheap, every name resolves
 def _python(code: str) -> str:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                          check=True).stdout.strip()
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    ).stdout.strip()
 
 
 def test_import_nonaffine_loads_no_numpy_until_a_name_is_used():
-    out = _python("import sys; import nonaffine as na; "
-                  "print(sorted(m for m in sys.modules if m.startswith('nonaffine')), 'numpy' in sys.modules); "
-                  "na.__version__; print('numpy' in sys.modules); na.spectra; print('numpy' in sys.modules, "
-                  "'nonaffine.api.generate' in sys.modules)")
+    out = _python(
+        "import sys; import nonaffine as na; "
+        "print(sorted(m for m in sys.modules if m.startswith('nonaffine')), 'numpy' in sys.modules); "
+        "na.__version__; print('numpy' in sys.modules); na.spectra; print('numpy' in sys.modules, "
+        "'nonaffine.api.generate' in sys.modules)"
+    )
     lines = out.splitlines()
     assert lines[0] == "['nonaffine', 'nonaffine.api'] False"
     assert lines[1] == "False"  # the version needs no numpy either
@@ -226,19 +245,32 @@ def test_read_network_reads_a_periodic_cell(cell, tmp_path):
     assert back.box_y == pytest.approx(cell.box_y) and back.n_bonds == cell.n_bonds
 
 
-@pytest.mark.parametrize("kw", [dict(), dict(rigid=True, snapshots=[20]), dict(periodic=True, rigid=True),
-                                dict(mapping="fibre", crosslink="welded")])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(),
+        dict(rigid=True, snapshots=[20]),
+        dict(periodic=True, rigid=True),
+        dict(mapping="fibre", crosslink="welded"),
+    ],
+)
 def test_generate_peptide_is_the_generate_command(tmp_path, kw):
     """na.generate.peptide writes the files `nonaffine generate peptide` writes, byte for byte."""
     pytest.importorskip("numba")
     from nonaffine.pipeline.generate import generate_peptide
 
     fibre = {k: kw[k] for k in ("crosslink",) if k in kw}
-    args = dict(seed=2, kernel="metropolis", mapping=kw.get("mapping", "contact"), rigid=kw.get("rigid", False),
-                periodic=kw.get("periodic", False))
+    args = dict(
+        seed=2,
+        kernel="metropolis",
+        mapping=kw.get("mapping", "contact"),
+        rigid=kw.get("rigid", False),
+        periodic=kw.get("periodic", False),
+    )
     ref = generate_peptide(16, 0.7, 10.0, 50, kw.get("snapshots"), out=tmp_path / "ref.data", fibre=fibre, **args)
-    nets = na.generate.peptide(16, 0.7, 10.0, 50, snapshots=kw.get("snapshots"), out=tmp_path / "api.data",
-                               **fibre, **args)
+    nets = na.generate.peptide(
+        16, 0.7, 10.0, 50, snapshots=kw.get("snapshots"), out=tmp_path / "api.data", **fibre, **args
+    )
     nets = nets if isinstance(nets, list) else [nets]
     assert len(nets) == len(ref)
     for p, net in zip(ref, nets):
@@ -321,8 +353,12 @@ def _public_attribute_uses(tree: ast.AST, alias: str):
             t, v = node.targets[0], node.value
             pairs = zip(t.elts, v.elts) if isinstance(t, ast.Tuple) and isinstance(v, ast.Tuple) else [(t, v)]
             for name, value in pairs:
-                if (isinstance(name, ast.Name) and isinstance(value, ast.Attribute)
-                        and isinstance(value.value, ast.Name) and value.value.id == alias):
+                if (
+                    isinstance(name, ast.Name)
+                    and isinstance(value, ast.Attribute)
+                    and isinstance(value.value, ast.Name)
+                    and value.value.id == alias
+                ):
                     bound[name.id] = value.attr
     for node in ast.walk(tree):
         if not isinstance(node, ast.Attribute):
@@ -331,8 +367,11 @@ def _public_attribute_uses(tree: ast.AST, alias: str):
             yield node.lineno, node.attr, None
         elif isinstance(node.value, ast.Name) and node.value.id in bound:
             yield node.lineno, bound[node.value.id], node.attr
-        elif (isinstance(node.value, ast.Attribute) and isinstance(node.value.value, ast.Name)
-              and node.value.value.id == alias):
+        elif (
+            isinstance(node.value, ast.Attribute)
+            and isinstance(node.value.value, ast.Name)
+            and node.value.value.id == alias
+        ):
             yield node.lineno, node.value.attr, node.attr
 
 
@@ -341,8 +380,13 @@ def test_workflows_use_public_names_only(path):
     """Beyond tests/test_layers.py (which checks the imports): every ``na.X`` a workflow uses is in
     ``nonaffine.__all__``, and every ``na.ns.Y`` in that namespace's ``__all__``."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    aliases = {a.asname or a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names
-               if a.name == "nonaffine"}
+    aliases = {
+        a.asname or a.name
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Import)
+        for a in n.names
+        if a.name == "nonaffine"
+    }
     bad = []
     for alias in aliases:
         for line, top, sub in _public_attribute_uses(tree, alias):

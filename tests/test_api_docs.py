@@ -50,14 +50,20 @@ def _api_functions():
     out = []
     for name in na.__all__[1:]:
         obj = getattr(na, name)
-        members = [(f"{name}.{s}", getattr(obj, s)) for s in obj.__all__] if isinstance(obj, types.ModuleType) \
+        members = (
+            [(f"{name}.{s}", getattr(obj, s)) for s in obj.__all__]
+            if isinstance(obj, types.ModuleType)
             else [(name, obj)]
+        )
         for qual, o in members:
             if inspect.isfunction(o) and o.__module__.startswith("nonaffine.api"):
                 out.append((qual, o))
             if isinstance(o, type) and o.__module__ == "nonaffine.observables.results":  # the result values (ours)
-                out += [(f"{qual}.{m}", f) for m, f in inspect.getmembers(o, inspect.isfunction)
-                        if not m.startswith("_") and m not in ("fit",)]
+                out += [
+                    (f"{qual}.{m}", f)
+                    for m, f in inspect.getmembers(o, inspect.isfunction)
+                    if not m.startswith("_") and m not in ("fit",)
+                ]
     return out
 
 

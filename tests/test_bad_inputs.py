@@ -42,11 +42,13 @@ def _check(capsys, code, needles, outputs):
 # =========================================================================================== data
 def line(old: str, new: str):
     """Replace the first line equal to ``old`` by ``new`` (several lines: '\\n' in new)."""
+
     def edit(text):
         lines = text.split("\n")
         i = lines.index(old)
-        lines[i:i + 1] = new.split("\n") if new is not None else []
+        lines[i : i + 1] = new.split("\n") if new is not None else []
         return "\n".join(lines)
+
     return edit
 
 
@@ -54,6 +56,7 @@ def repl(old, new):
     def edit(text):
         assert old in text
         return text.replace(old, new, 1)
+
     return edit
 
 
@@ -136,11 +139,17 @@ DATA = [
     ("second section", repl("Angles\n", "Bonds\n"), ["Bonds"]),
     ("dihedrals", repl("20 angles", "20 angles\n4 dihedrals"), ["dihedrals"]),
     ("ellipsoids", repl("20 angles", "20 angles\n4 ellipsoids"), ["ellipsoids"]),
-    ("no atoms section", lambda t: t[:t.index("Atoms # angle")], ["atoms"]),
+    ("no atoms section", lambda t: t[: t.index("Atoms # angle")], ["atoms"]),
     ("no atoms", lambda t: "title\n\n0 atoms\n0.0 1.0 xlo xhi\n0.0 1.0 ylo yhi\n", ["atoms"]),
-    ("no bonds", lambda t: ("title\n\n2 atoms\n1 atom types\n0.0 4.0 xlo xhi\n0.0 2.0 ylo yhi\n\n"
-                            "Atoms # atomic\n\n1 1 0.0 0.0 0.0\n2 1 1.0 1.0 0.0\n"), ["no bonds"]),
-    ("no bond coeffs", lambda t: t[:t.index("Bond Coeffs")] + t[t.index("Angle Coeffs"):], ["bond type 1"]),
+    (
+        "no bonds",
+        lambda t: (
+            "title\n\n2 atoms\n1 atom types\n0.0 4.0 xlo xhi\n0.0 2.0 ylo yhi\n\n"
+            "Atoms # atomic\n\n1 1 0.0 0.0 0.0\n2 1 1.0 1.0 0.0\n"
+        ),
+        ["no bonds"],
+    ),
+    ("no bond coeffs", lambda t: t[: t.index("Bond Coeffs")] + t[t.index("Angle Coeffs") :], ["bond type 1"]),
     ("atom style unknown", repl("Atoms # angle", "Atoms # sphere"), ["sphere"]),
     ("empty", lambda t: "", ["empty"]),
     ("only title", lambda t: "just a title\n", ["atoms"]),
@@ -288,7 +297,7 @@ def test_bad_spectra_option(args, words, data_file, tmp_path, capsys):
 MODES_OPTS = [
     (["--slowest", "0"], ["--slowest"]),
     (["--slowest", "-3"], ["--slowest"]),
-    (["--slowest", "24"], ["--slowest"]),          # 12 nodes: 24 dof, K < n_dof needed
+    (["--slowest", "24"], ["--slowest"]),  # 12 nodes: 24 dof, K < n_dof needed
     (["--slowest", "20"], ["--slowest", "floppy"]),  # K < n_dof - n_floppy - 2 once they are counted
     (["--slowest", "1000000"], ["--slowest"]),
     (["--slowest", "two"], ["--slowest"]),
@@ -429,8 +438,9 @@ PEPTIDE_OPTS = [
 ]
 
 
-@pytest.mark.parametrize("opts,words", PEPTIDE_OPTS, ids=[" ".join(f"{k} {v}" for k, v in o.items())
-                                                          for o, _ in PEPTIDE_OPTS])
+@pytest.mark.parametrize(
+    "opts,words", PEPTIDE_OPTS, ids=[" ".join(f"{k} {v}" for k, v in o.items()) for o, _ in PEPTIDE_OPTS]
+)
 def test_bad_peptide_option(opts, words, tmp_path, capsys):
     out = tmp_path / "p.data"
     argv = ["generate", "peptide"]
@@ -505,14 +515,19 @@ SCENES = [
     ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ndangling = 'cut'\n", "network.dangling"),
     ("[network]\nsource = 'peptide'\nmapping = 'fibre'\nlateral_ratio = 0.5\n", "network.lateral_ratio"),
     ("[network]\nsource = 'peptide'\nmapping = 'fibre'\nprune = true\n", "network.prune"),
-    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\n",
-     "network.crosslink_bending"),
-    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = -1.0\n",
-     "network.crosslink_bending"),
-    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = nan\n",
-     "network.crosslink_bending"),
-    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'welded'\ncrosslink_bending = 0.1\n",
-     "network.crosslink_bending"),
+    ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\n", "network.crosslink_bending"),
+    (
+        "[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = -1.0\n",
+        "network.crosslink_bending",
+    ),
+    (
+        "[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = nan\n",
+        "network.crosslink_bending",
+    ),
+    (
+        "[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink = 'welded'\ncrosslink_bending = 0.1\n",
+        "network.crosslink_bending",
+    ),
     ("[network]\nsource = 'peptide'\nmapping = 'fibre'\ncrosslink_bending = 0.1\n", "network.crosslink_bending"),
     ("[network]\nlateral_ratio = -1.0\n", "network.lateral_ratio"),
     ("[network]\nsource = 'file'\n", "network.path"),
@@ -594,10 +609,18 @@ SCENES = [
     ("[drive]\nprotocol = 'lees-edwards'\n", "field 'drive.protocol': must be 'boundary' or 'affine-solvent'"),
     ("[drive]\nprotocol = 1\n", "field 'drive.protocol': must be a string"),
     ("[physics]\nsolvent_viscosity = 0.1\n", "field 'physics.solvent_viscosity': is only defined under"),  # boundary
-    ("[physics]\nsolvent_viscosity = -1.0\n[drive]\nprotocol = 'affine-solvent'\n",
-     "field 'physics.solvent_viscosity': must be >= 0"),
-    ("[physics]\nsolvent_viscosity = nan\n[drive]\nprotocol = 'affine-solvent'\n", "field 'physics.solvent_viscosity': must be finite"),
-    ("[physics]\nsolvent_viscosity = inf\n[drive]\nprotocol = 'affine-solvent'\n", "field 'physics.solvent_viscosity': must be finite"),
+    (
+        "[physics]\nsolvent_viscosity = -1.0\n[drive]\nprotocol = 'affine-solvent'\n",
+        "field 'physics.solvent_viscosity': must be >= 0",
+    ),
+    (
+        "[physics]\nsolvent_viscosity = nan\n[drive]\nprotocol = 'affine-solvent'\n",
+        "field 'physics.solvent_viscosity': must be finite",
+    ),
+    (
+        "[physics]\nsolvent_viscosity = inf\n[drive]\nprotocol = 'affine-solvent'\n",
+        "field 'physics.solvent_viscosity': must be finite",
+    ),
     ("[drive]\nprotocol = 'affine-solvent'\nf0 = 1.0\n", "drive.f0"),
     ("[drive]\nprotocol = 'affine-solvent'\nbalance = false\n", "drive.balance"),
     ("[drive]\nprotocol = 'affine-solvent'\n[network]\ntop = [1]\nbottom = [2]\n", "network.top"),
@@ -639,14 +662,20 @@ def test_bad_scene_bytes(case, tmp_path, capsys):
     _check(capsys, code, ["bad.toml", word], [out])
 
 
-@pytest.mark.parametrize("text,field", [
-    ("[ensemble]\nseeds = 2\n", "network.seed"),  # fine
-][:0] + [
-    ("[network]\nnx = 5\nny = 4\n[ensemble]\nseeds = [1, -7]\n", "ensemble.seeds"),
-    ("[network]\nnx = 5\nny = 4\n[ensemble]\nbins = -1\n", "ensemble.bins"),
-    ("[network]\nnx = 5\nny = 4\n[drive]\nprotocol = 'affine-solvent'\n[ensemble]\nseeds = 2\n",
-     "ensembles support only the boundary protocol"),
-])
+@pytest.mark.parametrize(
+    "text,field",
+    [
+        ("[ensemble]\nseeds = 2\n", "network.seed"),  # fine
+    ][:0]
+    + [
+        ("[network]\nnx = 5\nny = 4\n[ensemble]\nseeds = [1, -7]\n", "ensemble.seeds"),
+        ("[network]\nnx = 5\nny = 4\n[ensemble]\nbins = -1\n", "ensemble.bins"),
+        (
+            "[network]\nnx = 5\nny = 4\n[drive]\nprotocol = 'affine-solvent'\n[ensemble]\nseeds = 2\n",
+            "ensembles support only the boundary protocol",
+        ),
+    ],
+)
 def test_bad_ensemble_scene(text, field, tmp_path, capsys):
     scene = _write(tmp_path, "bad.toml", text)
     out = tmp_path / "ens"
@@ -682,6 +711,7 @@ def _dense3(H):
 def _npz(H):
     def make(path):
         sp.save_npz(path, sp.csr_matrix(H))
+
     return make
 
 
@@ -694,6 +724,7 @@ def _text(D, opener=open):
         with opener(path, "wt") as fh:
             for row in np.asarray(D).reshape(-1, 3):
                 fh.write(" ".join(f"{v:.8f}" for v in row) + "\n")
+
     return make
 
 
@@ -727,7 +758,7 @@ HESSIANS = [
     ("gzip corrupt", "H.gz", lambda: _raw(b"\x1f\x8b\x08\x00" + b"junk" * 20), ["H.gz"]),
     ("gzip truncated", "H.gz", lambda: _raw(gzip.compress(b"1.0 2.0 3.0\n" * 500)[:40]), ["H.gz"]),
     ("gzip of binary", "H.gz", lambda: _raw(gzip.compress(bytes(range(256)) * 4)), ["H.gz"]),
-    ("directory", "Hdir", lambda: (lambda path: Path(path).mkdir()), ["Hdir"]),
+    ("directory", "Hdir", lambda: lambda path: Path(path).mkdir(), ["Hdir"]),
 ]
 
 
@@ -748,8 +779,12 @@ def test_good_hessian_files_are_accepted(data_file, tmp_path):
     out = tmp_path / "s.csv"
     for name, maker in (("ok.npz", _npz(H + noise)), ("ok.bin", _binary(_dense3(H))), ("ok.txt", _text(_dense3(H)))):
         maker(tmp_path / name)
-        assert main(["spectra", str(data_file), "--omega", "1", "--hessian", str(tmp_path / name),
-                     "--out", str(out), "-q"]) == 0
+        assert (
+            main(
+                ["spectra", str(data_file), "--omega", "1", "--hessian", str(tmp_path / name), "--out", str(out), "-q"]
+            )
+            == 0
+        )
 
 
 # ===================================================================== missing optional extras
@@ -769,8 +804,7 @@ def test_missing_extra_names_it(module, argv, extra, tmp_path):
     data = _write(tmp_path, "net.data", GOOD)
     out = tmp_path / "out.x"
     argv = [a.format(scene=scene, data=data, out=out) for a in argv]
-    code = ("import sys; sys.modules[%r] = None\n"
-            "from nonaffine.cli import main\nsys.exit(main(%r))" % (module, argv))
+    code = "import sys; sys.modules[%r] = None\nfrom nonaffine.cli import main\nsys.exit(main(%r))" % (module, argv)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert proc.returncode == 2, proc.stderr
@@ -779,12 +813,16 @@ def test_missing_extra_names_it(module, argv, extra, tmp_path):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("module,test", [("lammps", "tests/test_lammps_session.py"),
-                                         ("distributed", "tests/test_ensemble.py::test_existing_scheduler")])
+@pytest.mark.parametrize(
+    "module,test",
+    [("lammps", "tests/test_lammps_session.py"), ("distributed", "tests/test_ensemble.py::test_existing_scheduler")],
+)
 def test_tests_of_a_missing_extra_are_skipped_with_the_reason(module, test):
     root = Path(__file__).resolve().parents[1]
-    code = ("import sys; sys.modules[%r] = None\nimport pytest\n"
-            "sys.exit(pytest.main(['-q', '-rs', '-p', 'no:cacheprovider', %r]))" % (module, test))
+    code = (
+        "import sys; sys.modules[%r] = None\nimport pytest\n"
+        "sys.exit(pytest.main(['-q', '-rs', '-p', 'no:cacheprovider', %r]))" % (module, test)
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=root)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "skipped" in proc.stdout and "passed" not in proc.stdout, proc.stdout

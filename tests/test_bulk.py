@@ -41,10 +41,23 @@ def periodic_3d(n=3, seed=0, amp=0.05):
     j_b = np.concatenate([idx(g + np.array(s)) for s in steps])
     l0 = np.concatenate([np.full(len(g), np.linalg.norm(s)) for s in steps])
     r = g + amp * rng.standard_normal(g.shape)
-    return Network(r_nc=r, box_x=n, i_b=i_b, j_b=j_b, k_b=np.ones(i_b.size), l0_b=l0,
-                   i_t=idx(g - [1, 0, 0]), j_t=idx(g), k_t=idx(g + [1, 0, 0]),
-                   c_t=np.full(len(g), 0.1), top_n=[], bottom_n=[], box_z=n, box_y=n,
-                   tilt_xy=0.3)
+    return Network(
+        r_nc=r,
+        box_x=n,
+        i_b=i_b,
+        j_b=j_b,
+        k_b=np.ones(i_b.size),
+        l0_b=l0,
+        i_t=idx(g - [1, 0, 0]),
+        j_t=idx(g),
+        k_t=idx(g + [1, 0, 0]),
+        c_t=np.full(len(g), 0.1),
+        top_n=[],
+        bottom_n=[],
+        box_z=n,
+        box_y=n,
+        tilt_xy=0.3,
+    )
 
 
 # ------------------------------------------------------------------------------ periodic networks
@@ -91,16 +104,19 @@ def test_data_file_periodic_round_trip_with_tilt():
     with pytest.raises(DataFileError, match="triclinic"):
         read_lammps_data(io.StringIO(text))  # not asked to be periodic: a tilt is refused
     with pytest.raises(DataFileError, match="xz and yz"):
-        read_lammps_data(io.StringIO(text.replace(" 0.0 0.0 xy xz yz", " 0.1 0.0 xy xz yz")),
-                         periodic=True)
+        read_lammps_data(io.StringIO(text.replace(" 0.0 0.0 xy xz yz", " 0.1 0.0 xy xz yz")), periodic=True)
 
 
 # ------------------------------------------------------------------------- Xi and G_A, exactly
-@pytest.mark.parametrize("make", [
-    lambda: prestressed(periodic(8, 8, 0.8, kappa=0.05, seed=3)),
-    lambda: prestressed(bulk.sheared(periodic(6, 6, 0.9, kappa=0.2, seed=2), 0.3)),
-    lambda: periodic_3d(),
-], ids=["2d-prestress", "2d-tilted-prestress", "3d-tilted-prestress"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: prestressed(periodic(8, 8, 0.8, kappa=0.05, seed=3)),
+        lambda: prestressed(bulk.sheared(periodic(6, 6, 0.9, kappa=0.2, seed=2), 0.3)),
+        lambda: periodic_3d(),
+    ],
+    ids=["2d-prestress", "2d-tilted-prestress", "3d-tilted-prestress"],
+)
 def test_xi_born_and_stress_against_finite_differences(make):
     net = make()
     aff = bulk.affine_response(net)
@@ -142,14 +158,15 @@ def test_perfect_lattice_is_affine(solver, mu, kappa):
 @pytest.fixture(scope="module")
 def sweeps():
     out = {}
-    cases = {"p0.8": (0.8, 0.0, 2), "p0.67": (0.67, 0.0, 1), "p0.67b": (0.67, 1e-3, 2),
-             "p0.67-floppy": (0.67, 0.0, 2)}
+    cases = {"p0.8": (0.8, 0.0, 2), "p0.67": (0.67, 0.0, 1), "p0.67b": (0.67, 1e-3, 2), "p0.67-floppy": (0.67, 0.0, 2)}
     for key, (p, kappa, seed) in cases.items():
         net = periodic(14, 14, p, kappa=kappa, seed=seed)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            out[key] = (net, {s: compute_bulk_spectra(net, W24, solver=s, rtol=1e-8)[0]
-                              for s in ("modal", "direct", "krylov")})
+            out[key] = (
+                net,
+                {s: compute_bulk_spectra(net, W24, solver=s, rtol=1e-8)[0] for s in ("modal", "direct", "krylov")},
+            )
     return out
 
 
@@ -279,11 +296,11 @@ def test_bulk_rheology_workflow_smoke(tmp_path):
     from pathlib import Path
 
     script = Path(__file__).resolve().parents[1] / "workflows" / "bulk_rheology.py"
-    done = subprocess.run([sys.executable, str(script), "--smoke", "--out", str(tmp_path)],
-                          capture_output=True, text=True, timeout=600)
+    done = subprocess.run(
+        [sys.executable, str(script), "--smoke", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600
+    )
     assert done.returncode == 0, done.stderr[-2000:]
-    rows = [ln.split(",") for ln in (tmp_path / "bulk_delta.csv").read_text().splitlines()
-            if not ln.startswith("#")]
+    rows = [ln.split(",") for ln in (tmp_path / "bulk_delta.csv").read_text().splitlines() if not ln.startswith("#")]
     head, body = rows[0], rows[1:]
     assert len(body) == 2 and "delta_phase" in head
     for r in body:

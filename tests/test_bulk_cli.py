@@ -11,8 +11,28 @@ from nonaffine.interop.io.lammps_data import read_lammps_data
 def test_periodic_lattice_and_lammps_static_shear_agree(tmp_path, capsys):
     pytest.importorskip("lammps")
     data = tmp_path / "per.data"
-    assert main(["generate", "triangular", "--nx", "10", "--ny", "10", "--p", "0.85", "--kappa", "0.01",
-                 "--seed", "3", "--periodic", "--out", str(data)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "triangular",
+                "--nx",
+                "10",
+                "--ny",
+                "10",
+                "--p",
+                "0.85",
+                "--kappa",
+                "0.01",
+                "--seed",
+                "3",
+                "--periodic",
+                "--out",
+                str(data),
+            ]
+        )
+        == 0
+    )
     net = read_lammps_data(data, periodic=True)
     assert net.fully_periodic
     capsys.readouterr()
@@ -22,10 +42,13 @@ def test_periodic_lattice_and_lammps_static_shear_agree(tmp_path, capsys):
     assert rel < 1e-5, out
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--ny", "10", "--periodic", "--intact-boundary"], "means nothing"),
-    (["--ny", "9", "--periodic"], "even number of rows"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--ny", "10", "--periodic", "--intact-boundary"], "means nothing"),
+        (["--ny", "9", "--periodic"], "even number of rows"),
+    ],
+)
 def test_periodic_lattice_refusals(tmp_path, capsys, argv, words):
     out = tmp_path / "x.data"
     assert main(["generate", "triangular", "--nx", "10", *argv, "--out", str(out)]) == 2

@@ -44,15 +44,30 @@ def _generate(tmp_path, name, *args):
 def p08(tmp_path_factory):
     """A fully periodic diluted lattice, p = 0.8 with bending, as a data file."""
     tmp = tmp_path_factory.mktemp("bulk")
-    return _generate(tmp, "p08.data", "--nx", "10", "--ny", "10", "--p", "0.8", "--kappa", "0.01",
-                     "--seed", "4")
+    return _generate(tmp, "p08.data", "--nx", "10", "--ny", "10", "--p", "0.8", "--kappa", "0.01", "--seed", "4")
 
 
 @pytest.mark.parametrize("solver", ROUTES)
 def test_spectra_cli_equals_compute_bulk_spectra(p08, tmp_path, solver):
     out = tmp_path / "s.csv"
-    assert main(["spectra", str(p08), "--protocol", "affine-solvent", "--omega", OMEGA, "--solver", solver,
-                 "--out", str(out), "-q"]) == 0
+    assert (
+        main(
+            [
+                "spectra",
+                str(p08),
+                "--protocol",
+                "affine-solvent",
+                "--omega",
+                OMEGA,
+                "--solver",
+                solver,
+                "--out",
+                str(out),
+                "-q",
+            ]
+        )
+        == 0
+    )
     names, header, d = _csv(out)
     net = read_lammps_data(p08, periodic=True)
     ref, _ = compute_bulk_spectra(net, W, solver=solver)
@@ -61,15 +76,15 @@ def test_spectra_cli_equals_compute_bulk_spectra(p08, tmp_path, solver):
     np.testing.assert_array_equal(d["G_loss"], ref.G_loss_w)
     np.testing.assert_array_equal(d["nonaffinity_bulk"], ref.nonaffinity_bulk_w)
     np.testing.assert_array_equal(d["G_storage_over_G_aff"], ref.G_storage_w / ref.G_A)
-    assert names == ["omega", "G_storage", "G_loss", "nonaffinity_bulk", "G_storage_over_G_aff",
-                     "G_loss_over_G_aff"]
+    assert names == ["omega", "G_storage", "G_loss", "nonaffinity_bulk", "G_storage_over_G_aff", "G_loss_over_G_aff"]
     assert "protocol = affine-solvent" in "\n".join(header)
     assert any(h.startswith("drag zeta = 1.0; solvent_viscosity = 0.0 (off)") for h in header)
     assert any(f"G_aff = G_A = {ref.G_A!r}" in h for h in header)
     route = "modal" if solver == "auto" else solver
     line = next(h for h in header if h.startswith("solver = "))
-    assert line.startswith(f"solver = {route}; error_estimate = {ref.error_w.max():.3e} of |G*| "
-                           "(requested rtol = 1e-06)")
+    assert line.startswith(
+        f"solver = {route}; error_estimate = {ref.error_w.max():.3e} of |G*| (requested rtol = 1e-06)"
+    )
     assert ref.error_w.max() <= 1e-6
     # and the routes agree within the contract, relative to |G*|
     modal, _ = compute_bulk_spectra(net, W, solver="modal")
@@ -81,11 +96,26 @@ def test_spectra_cli_equals_compute_bulk_spectra(p08, tmp_path, solver):
 @pytest.mark.parametrize("solver", ROUTES)
 def test_perfect_periodic_lattice_is_affine_at_every_frequency(tmp_path, solver):
     """G* = G_A = sqrt(3)/4 k (k = mu / l0 = 2, bending on), G'' = 0, Gamma_bulk = 0."""
-    data = _generate(tmp_path, "p1.data", "--nx", "8", "--ny", "8", "--p", "1", "--mu", "2",
-                     "--kappa", "0.3")
+    data = _generate(tmp_path, "p1.data", "--nx", "8", "--ny", "8", "--p", "1", "--mu", "2", "--kappa", "0.3")
     out = tmp_path / "s.csv"
-    assert main(["spectra", str(data), "--protocol", "affine-solvent", "--omega", OMEGA, "--solver", solver,
-                 "--out", str(out), "-q"]) == 0
+    assert (
+        main(
+            [
+                "spectra",
+                str(data),
+                "--protocol",
+                "affine-solvent",
+                "--omega",
+                OMEGA,
+                "--solver",
+                solver,
+                "--out",
+                str(out),
+                "-q",
+            ]
+        )
+        == 0
+    )
     _, header, d = _csv(out)
     np.testing.assert_allclose(d["G_storage"], 2 * SQRT3_4, rtol=1e-12)
     assert np.max(np.abs(d["G_loss"])) < 1e-12 * 2 * SQRT3_4
@@ -199,8 +229,10 @@ def test_scene_run_end_to_end(tmp_path, solver):
 def test_scene_of_a_periodic_data_file(p08, tmp_path):
     """source = "file" is read fully periodic under the protocol: the CLI's numbers."""
     scene = tmp_path / "f.toml"
-    scene.write_text(f'[network]\nsource = "file"\npath = "{p08}"\n[drive]\nprotocol = "affine-solvent"\n'
-                     f'[frequencies]\nomega = [{OMEGA}]\n[outputs]\nfigures = []\nmodes = false\nresults = false\n')
+    scene.write_text(
+        f'[network]\nsource = "file"\npath = "{p08}"\n[drive]\nprotocol = "affine-solvent"\n'
+        f"[frequencies]\nomega = [{OMEGA}]\n[outputs]\nfigures = []\nmodes = false\nresults = false\n"
+    )
     out, csv = tmp_path / "out", tmp_path / "c.csv"
     assert main(["run", str(scene), "-o", str(out), "-q"]) == 0
     assert main(["spectra", str(p08), "--protocol", "affine-solvent", "--omega", OMEGA, "--out", str(csv), "-q"]) == 0

@@ -19,8 +19,9 @@ def read_csv(path):
 
 
 def run(script, *args):
-    done = subprocess.run([sys.executable, str(ROOT / "workflows" / script), *args],
-                          capture_output=True, text=True, timeout=900)
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "workflows" / script), *args], capture_output=True, text=True, timeout=900
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     return done.stdout
 

@@ -40,8 +40,22 @@ def test_spectra_keeps_frequency_order_and_columns(data_file, tmp_path):
     np.testing.assert_array_equal(data[:, 0], omega)
     # the direct solver on the same file gives the same numbers
     out2 = tmp_path / "d.csv"
-    assert main(["spectra", str(data_file), "--omega", ",".join(map(str, omega)), "--solver", "direct",
-                 "--out", str(out2), "-q"]) == 0
+    assert (
+        main(
+            [
+                "spectra",
+                str(data_file),
+                "--omega",
+                ",".join(map(str, omega)),
+                "--solver",
+                "direct",
+                "--out",
+                str(out2),
+                "-q",
+            ]
+        )
+        == 0
+    )
     np.testing.assert_allclose(read_csv(out2)[2][:, 1:3], data[:, 1:3], rtol=1e-8)
 
 
@@ -64,12 +78,13 @@ def test_modes_slowest_and_distribution_agree_with_the_dense_route(tmp_path):
     full, slow = tmp_path / "full.csv", tmp_path / "slow.csv"
     dist_full, dist_slow = tmp_path / "df.csv", tmp_path / "ds.csv"
     assert main(["modes", str(data), "--distribution", str(dist_full), "--out", str(full), "-q"]) == 0
-    assert main(["modes", str(data), "--slowest", "20", "--distribution", str(dist_slow),
-                 "--out", str(slow), "-q"]) == 0
+    assert (
+        main(["modes", str(data), "--slowest", "20", "--distribution", str(dist_slow), "--out", str(slow), "-q"]) == 0
+    )
     f, s = read_csv(full)[2], read_csv(slow)[2]
     nf = int(s[:, 4].sum())
     assert nf == int(f[:, 4].sum()) and s.shape[0] == nf + 20
-    np.testing.assert_allclose(s[nf:, 0], f[nf:nf + 20, 0], rtol=1e-9)  # eigenvalues
+    np.testing.assert_allclose(s[nf:, 0], f[nf : nf + 20, 0], rtol=1e-9)  # eigenvalues
     for path in (dist_full, dist_slow):
         comments, header, d = read_csv(path)
         assert header == ["tau_lo", "tau_hi", "tau", "fraction_per_decade"]
@@ -80,8 +95,27 @@ def test_modes_slowest_and_distribution_agree_with_the_dense_route(tmp_path):
 
 def test_generate_triangular_round_trips(tmp_path):
     out = tmp_path / "t.data"
-    assert main(["generate", "triangular", "--nx", "6", "--ny", "5", "--p", "0.9", "--seed", "3",
-                 "--kappa", "0.01", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "triangular",
+                "--nx",
+                "6",
+                "--ny",
+                "5",
+                "--p",
+                "0.9",
+                "--seed",
+                "3",
+                "--kappa",
+                "0.01",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     from nonaffine.interop.io.lammps_data import read_lammps_data
 
     net = read_lammps_data(out)
@@ -93,8 +127,16 @@ def test_generate_triangular_round_trips(tmp_path):
 def test_run_default_writes_everything(tmp_path):
     out = tmp_path / "out"
     assert main(["run", "-o", str(out), "-q"]) == 0
-    for name in ("spectra.csv", "modes.csv", "results.h5", "moduli.png", "nonaffinity.png",
-                 "relaxation_times.png", "ipr_vs_tau.png", "network.png"):
+    for name in (
+        "spectra.csv",
+        "modes.csv",
+        "results.h5",
+        "moduli.png",
+        "nonaffinity.png",
+        "relaxation_times.png",
+        "ipr_vs_tau.png",
+        "network.png",
+    ):
         assert (out / name).stat().st_size > 0, name
     res = read_results_h5(out / "results.h5")
     assert "[network]" in res["attrs"]["scene"]
@@ -159,11 +201,12 @@ def test_scene_slowest_modes_never_decomposes_densely_and_matches_it(tmp_path, m
     """
     dense = run_scene(parse_scene(text), tmp_path / "dense")
     monkeypatch.setattr(modal, "decompose", lambda *a, **k: (_ for _ in ()).throw(AssertionError("dense")))
-    slow = run_scene(parse_scene(text.replace('name = "krylov"', 'name = "krylov"\n        slowest_modes = 30')),
-                     tmp_path / "slow")
+    slow = run_scene(
+        parse_scene(text.replace('name = "krylov"', 'name = "krylov"\n        slowest_modes = 30')), tmp_path / "slow"
+    )
     nf = dense.modes.n_floppy
     assert slow.modes.n_floppy == nf and slow.modes.lambda_a.size == nf + 30
-    np.testing.assert_allclose(slow.modes.lambda_a[nf:], dense.modes.lambda_a[nf:nf + 30], rtol=1e-9)
+    np.testing.assert_allclose(slow.modes.lambda_a[nf:], dense.modes.lambda_a[nf : nf + 30], rtol=1e-9)
     for name in ("modes.csv", "results.h5", "relaxation_times.png", "ipr_vs_tau.png"):
         assert (tmp_path / "slow" / name).exists()
     d_dense = read_results_h5(tmp_path / "dense" / "results.h5")["relaxation_time_distribution"]
@@ -218,8 +261,7 @@ def _break(kind):
     raise KeyError(kind)
 
 
-BAD_FILES = ["empty", "truncated", "count", "missing atom", "nan", "non-numeric", "style", "no coeffs",
-             "zero length"]
+BAD_FILES = ["empty", "truncated", "count", "missing atom", "nan", "non-numeric", "style", "no coeffs", "zero length"]
 
 
 def _assert_one_line_error(capsys, code, *needles):
@@ -260,16 +302,19 @@ def test_no_distinct_boundary(tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--drag", "0"], "drag"),
-    (["--drag", "-1"], "drag"),
-    (["--omega", "1,-2"], "frequenc"),
-    (["--omega", "0"], "frequenc"),
-    (["--omega", "a,b"], "omega"),
-    (["--omega-range", "1", "0.1", "5"], "omega-range"),
-    (["--solver", "magic"], "solver"),
-    (["--drag", "fast"], "drag"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--drag", "0"], "drag"),
+        (["--drag", "-1"], "drag"),
+        (["--omega", "1,-2"], "frequenc"),
+        (["--omega", "0"], "frequenc"),
+        (["--omega", "a,b"], "omega"),
+        (["--omega-range", "1", "0.1", "5"], "omega-range"),
+        (["--solver", "magic"], "solver"),
+        (["--drag", "fast"], "drag"),
+    ],
+)
 def test_bad_options(args, needle, data_file, tmp_path, capsys):
     out = tmp_path / "s.csv"
     code = main(["spectra", str(data_file), *args, "--out", str(out)])
@@ -277,16 +322,19 @@ def test_bad_options(args, needle, data_file, tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("text,field", [
-    ("[network]\nnx = 'ten'\n", "network.nx"),
-    ("[network]\nsizes = 3\n", "network.sizes"),
-    ("[physic]\ndrag = 1\n", "physic"),
-    ("[physics]\ndrag = -1.0\n", "physics.drag"),
-    ("[frequencies]\nomega = [1.0, -1.0]\n", "frequencies.omega"),
-    ("[outputs]\nfigures = ['nope']\n", "outputs.figures"),
-    ("[solver]\nname = 'fastest'\n", "solver.name"),
-    ("[network\n", "TOML"),
-])
+@pytest.mark.parametrize(
+    "text,field",
+    [
+        ("[network]\nnx = 'ten'\n", "network.nx"),
+        ("[network]\nsizes = 3\n", "network.sizes"),
+        ("[physic]\ndrag = 1\n", "physic"),
+        ("[physics]\ndrag = -1.0\n", "physics.drag"),
+        ("[frequencies]\nomega = [1.0, -1.0]\n", "frequencies.omega"),
+        ("[outputs]\nfigures = ['nope']\n", "outputs.figures"),
+        ("[solver]\nname = 'fastest'\n", "solver.name"),
+        ("[network\n", "TOML"),
+    ],
+)
 def test_bad_scene(text, field, tmp_path, capsys):
     scene = tmp_path / "bad.toml"
     scene.write_text(text)
@@ -308,7 +356,9 @@ def test_named_boundary_nodes(tmp_path, capsys):
     out = tmp_path / "s.csv"
     top = ",".join(str(i) for i in range(25, 31))
     bottom = ",".join(str(i) for i in range(7, 13))
-    assert main(["spectra", str(path), "--omega", "1e-6", "--top", top, "--bottom", bottom, "--out", str(out), "-q"]) == 0
+    assert (
+        main(["spectra", str(path), "--omega", "1e-6", "--top", top, "--bottom", bottom, "--out", str(out), "-q"]) == 0
+    )
     G = read_csv(out)[2][0, 1]
     assert G == pytest.approx(np.sqrt(3) / 4, rel=1e-6)  # static, affine: the lattice modulus
     code = main(["spectra", str(path), "--top", "999", "--bottom", bottom, "--out", str(out)])
@@ -343,8 +393,24 @@ def test_spectra_rtol_and_krylov_route(data_file, tmp_path):
     outs = {}
     for solver in ("direct", "krylov"):
         outs[solver] = tmp_path / f"{solver}.csv"
-        assert main(["spectra", str(data_file), "--omega", omega, "--solver", solver, "--rtol", "1e-8",
-                     "--out", str(outs[solver]), "-q"]) == 0
+        assert (
+            main(
+                [
+                    "spectra",
+                    str(data_file),
+                    "--omega",
+                    omega,
+                    "--solver",
+                    solver,
+                    "--rtol",
+                    "1e-8",
+                    "--out",
+                    str(outs[solver]),
+                    "-q",
+                ]
+            )
+            == 0
+        )
     comments, _, k = read_csv(outs["krylov"])
     assert any("solver = krylov" in c and "error_estimate" in c for c in comments)
     d = read_csv(outs["direct"])[2]

@@ -34,8 +34,20 @@ NAMES = [" ".join(p) for p, _ in LEAVES]
 
 
 def test_every_command_is_found():
-    assert {"spectra", "modes", "run", "ensemble", "generate triangular", "generate fcc",
-            "generate mikado3d", "generate peptide", "relax", "hessian", "crossval", "renumber"} <= set(NAMES)
+    assert {
+        "spectra",
+        "modes",
+        "run",
+        "ensemble",
+        "generate triangular",
+        "generate fcc",
+        "generate mikado3d",
+        "generate peptide",
+        "relax",
+        "hessian",
+        "crossval",
+        "renumber",
+    } <= set(NAMES)
 
 
 def test_the_generate_group_has_an_example(capsys):
@@ -70,7 +82,7 @@ def test_help_shows_defaults_and_an_example_that_parses(path, parser):
     if shown:
         assert "(default: " in text
     argv = _example(parser)
-    assert argv[:len(path)] == list(path)
+    assert argv[: len(path)] == list(path)
     args = build_parser().parse_args(argv)  # the example is a valid command line
     assert args.func is parser.get_default("func")
 
@@ -85,8 +97,9 @@ def test_quiet_and_verbose_everywhere(path, parser):
     assert build_parser().parse_args(argv).quiet is False
 
 
-@pytest.mark.parametrize("argv,where", [([], ""), (["spectra"], "spectra: "),
-                                        (["generate", "peptide"], "generate peptide: ")])
+@pytest.mark.parametrize(
+    "argv,where", [([], ""), (["spectra"], "spectra: "), (["generate", "peptide"], "generate peptide: ")]
+)
 def test_bare_command_error_has_one_prefix(argv, where, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
@@ -96,11 +109,13 @@ def test_bare_command_error_has_one_prefix(argv, where, capsys):
 
 @pytest.mark.parametrize("bad", ["nan", "inf", "-inf", "x"])
 def test_numbers_refuse_nan_inf_and_name_the_option(bad, tmp_path, capsys):
-    for argv, option in ((["generate", "fcc", "--p", bad], "--p"),
-                         (["generate", "mikado3d", "--box", "1", "1", bad, "--length", "1", "--density", "1"], "--box"),
-                         (["relax", "net.data", "--ftol", bad], "--ftol"),
-                         (["spectra", "net.data", "--drag", bad], "--drag"),
-                         (["spectra", "net.data", "--omega", f"1,{bad}"], "--omega")):
+    for argv, option in (
+        (["generate", "fcc", "--p", bad], "--p"),
+        (["generate", "mikado3d", "--box", "1", "1", bad, "--length", "1", "--density", "1"], "--box"),
+        (["relax", "net.data", "--ftol", bad], "--ftol"),
+        (["spectra", "net.data", "--drag", bad], "--drag"),
+        (["spectra", "net.data", "--omega", f"1,{bad}"], "--omega"),
+    ):
         out = tmp_path / "o.data"
         assert main([*argv, "--out", str(out)]) == 2, argv
         err = capsys.readouterr().err.strip()
@@ -113,8 +128,9 @@ def test_blas_threads_is_applied_and_restored(tmp_path, monkeypatch):
 
     seen = []
     monkeypatch.delenv(threads.ENV, raising=False)
-    monkeypatch.setattr("nonaffine.cli.generate.cmd_generate_triangular",
-                        lambda args: seen.append(threads.threads_for("sparse")) or 0)
+    monkeypatch.setattr(
+        "nonaffine.cli.generate.cmd_generate_triangular", lambda args: seen.append(threads.threads_for("sparse")) or 0
+    )
     assert main(["generate", "triangular", "--out", str(tmp_path / "t.data"), "--blas-threads", "2"]) == 0
     assert seen == [2]
     assert threads._override is None  # restored: the next call (or library use) has the defaults
@@ -125,8 +141,12 @@ def test_blas_threads_is_applied_and_restored(tmp_path, monkeypatch):
 def floppy_net(tmp_path):
     """A diluted lattice whose drive has a share on floppy modes (measured: 0.25)."""
     path = tmp_path / "t.data"
-    assert main(["generate", "triangular", "--nx", "8", "--ny", "8", "--p", "0.6", "--seed", "2",
-                 "--out", str(path), "-q"]) == 0
+    assert (
+        main(
+            ["generate", "triangular", "--nx", "8", "--ny", "8", "--p", "0.6", "--seed", "2", "--out", str(path), "-q"]
+        )
+        == 0
+    )
     return path
 
 
@@ -159,18 +179,44 @@ def test_spectra_warns_once_and_quiet_silences(floppy_net, tmp_path, capsys):
 
 
 def test_ensemble_imports_without_the_cli():
-    code = ("import sys, nonaffine.pipeline.ensemble\n"
-            "bad = [m for m in sys.modules if m == 'nonaffine.cli' or m.startswith('nonaffine.cli.')]\n"
-            "assert not bad, bad\n")
+    code = (
+        "import sys, nonaffine.pipeline.ensemble\n"
+        "bad = [m for m in sys.modules if m == 'nonaffine.cli' or m.startswith('nonaffine.cli.')]\n"
+        "assert not bad, bad\n"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
 
 
 # modules that know about fibres and networks: the numerics below them must not import them (the
 # layer folders above solvers, and the deprecated top-level shims and old top-level names)
-FIBRE_MODULES = ("model", "physics", "observables", "interop", "outputs", "pipeline", "api", "cli",
-                 "network", "drive", "hessian", "bulk", "verdicts", "rigidity", "terms", "generators", "run",
-                 "ensemble", "scene", "io", "plotting", "routes", "lammps", "aggregate", "analysis")
+FIBRE_MODULES = (
+    "model",
+    "physics",
+    "observables",
+    "interop",
+    "outputs",
+    "pipeline",
+    "api",
+    "cli",
+    "network",
+    "drive",
+    "hessian",
+    "bulk",
+    "verdicts",
+    "rigidity",
+    "terms",
+    "generators",
+    "run",
+    "ensemble",
+    "scene",
+    "io",
+    "plotting",
+    "routes",
+    "lammps",
+    "aggregate",
+    "analysis",
+)
 
 
 def _imports(path: Path, package: str) -> set[str]:
@@ -182,7 +228,7 @@ def _imports(path: Path, package: str) -> set[str]:
         elif isinstance(node, ast.ImportFrom):
             base = package.split(".")
             if node.level:
-                base = base[:len(base) - node.level + 1]
+                base = base[: len(base) - node.level + 1]
                 mod = ".".join(base + ([node.module] if node.module else []))
             else:
                 mod = node.module
@@ -206,8 +252,10 @@ def test_solvers_import_nothing_about_fibres():
             top = mod.split(".")[1]
             if top in FIBRE_MODULES:
                 bad.append(f"{rel}: {mod}")
-            for cand in (SRC.parent / Path(*mod.split("."))).with_suffix(".py"), \
-                    SRC.parent / Path(*mod.split(".")) / "__init__.py":
+            for cand in (
+                (SRC.parent / Path(*mod.split("."))).with_suffix(".py"),
+                SRC.parent / Path(*mod.split(".")) / "__init__.py",
+            ):
                 if cand.is_file():
                     todo.append(cand)
     assert any(p.name == "histogram.py" for p in seen)  # the walk follows the imports

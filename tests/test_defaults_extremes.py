@@ -63,7 +63,7 @@ def test_default_routes_agree_with_direct_and_estimate_honestly(case, route):
 def test_a_flowing_network_g_loss_agrees_and_the_estimate_covers_g_storage(route):
     """The drive moves floppy modes: G'' to rtol; G' at the lowest w depends on round-off
     eigenvalues (direct keeps them, the others set them to zero), and the estimate says so."""
-    (name, build), = FLOWING.items()
+    ((name, build),) = FLOWING.items()
     net = build()
     omega = sweep(net)
     with warnings.catch_warnings():

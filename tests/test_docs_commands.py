@@ -46,8 +46,9 @@ def sh_commands(text: str) -> tuple[list[str], list[str]]:
 
 
 def test_convention_is_parsed():
-    quick, long = sh_commands("```sh\na --x 1   # fine\nb \\\n  --y 2\nc   # long: 5 min\n```\n"
-                              "```python\nprint(1)\n```\n")
+    quick, long = sh_commands(
+        "```sh\na --x 1   # fine\nb \\\n  --y 2\nc   # long: 5 min\n```\n```python\nprint(1)\n```\n"
+    )
     assert quick == ["a --x 1   # fine", "b --y 2"] and long == ["c   # long: 5 min"]
 
 
@@ -56,8 +57,9 @@ def test_every_long_command_states_a_cost(path):
     quick, long = sh_commands(path.read_text())
     if path == README:
         assert quick and long
-    assert not re.search(r"^ {4}(\S+=\S+ )*(nonaffine|python|lmp|mpiexec|pip) ", path.read_text(), re.M), \
+    assert not re.search(r"^ {4}(\S+=\S+ )*(nonaffine|python|lmp|mpiexec|pip) ", path.read_text(), re.M), (
         f"{path.name}: a command in an indented block: put it in a ```sh block (quick, or # long: cost)"
+    )
     for line in long:
         cost = line.split("# long:", 1)[1]
         assert re.search(r"\d", cost), f"no cost stated: {line}"
@@ -88,12 +90,19 @@ def _fresh_copy(dest: Path) -> Path:
 @pytest.fixture(scope="module")
 def ran(tmp_path_factory):
     """Run every quick README command once; {command: CompletedProcess}."""
-    if shutil.which("lmp", path=os.pathsep.join([str(Path(sys.executable).parent),
-                                                  os.environ.get("PATH", "")])) is None:
+    if (
+        shutil.which("lmp", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
+        is None
+    ):
         pytest.skip("the README's LAMMPS commands need the lammps extra (lmp)")
     repo = _fresh_copy(tmp_path_factory.mktemp("clone"))
-    env = dict(os.environ, PYTHONPATH=str(repo / "src"), OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg",
-               PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
+    env = dict(
+        os.environ,
+        PYTHONPATH=str(repo / "src"),
+        OPENBLAS_NUM_THREADS="1",
+        MPLBACKEND="Agg",
+        PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]),
+    )
     text = README.read_text()
     quick, _ = sh_commands(text)
     for doc in DOCS:
@@ -103,8 +112,9 @@ def ran(tmp_path_factory):
     jobs += [(f"python block {k}", [sys.executable, "-c", code]) for k, code in enumerate(blocks(text, "python"))]
     for name, argv in jobs:
         t0 = time.perf_counter()
-        done[name] = subprocess.run(argv, cwd=repo, env=env, capture_output=True, text=True,
-                                    timeout=900)  # a hang guard, not a speed claim
+        done[name] = subprocess.run(
+            argv, cwd=repo, env=env, capture_output=True, text=True, timeout=900
+        )  # a hang guard, not a speed claim
         print(f"{time.perf_counter() - t0:7.1f} s  {name}")  # shown with pytest -s: the costs
     return repo, done
 
@@ -113,8 +123,9 @@ def ran(tmp_path_factory):
 @pytest.mark.lammps
 def test_quick_readme_commands_run_verbatim(ran):
     _, done = ran
-    failed = [f"{cmd}\n  exit {p.returncode}: {p.stderr.strip()[-400:]}"
-              for cmd, p in done.items() if p.returncode != 0]
+    failed = [
+        f"{cmd}\n  exit {p.returncode}: {p.stderr.strip()[-400:]}" for cmd, p in done.items() if p.returncode != 0
+    ]
     assert not failed, "\n".join(failed)
     assert len(done) >= 10
 
@@ -123,6 +134,7 @@ def test_quick_readme_commands_run_verbatim(ran):
 @pytest.mark.lammps
 def test_gitignore_covers_what_the_commands_leave(ran):
     repo, _ = ran
-    status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=repo,
-                            capture_output=True, text=True, check=True).stdout
+    status = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=all"], cwd=repo, capture_output=True, text=True, check=True
+    ).stdout
     assert status == "", f"left behind and not ignored, or tracked files changed:\n{status}"

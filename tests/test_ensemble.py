@@ -63,12 +63,14 @@ def test_scene_ensemble_table():
     assert len(keys) == 12 and keys[0] == "xi5_t64_s1" and keys[-1] == "xi10_t256_s3"
     assert [m.seed for m in members_of(parse_scene(TRIANGULAR))] == [3, 5, 7]
     assert len(members_of(parse_scene("[network]\nseed = 4\n"))) == 1
-    for text, field in ((PEPTIDE.format(seeds=0), "ensemble.seeds"),
-                        (PEPTIDE.format(seeds="[1, 1]"), "ensemble.seeds"),
-                        (PEPTIDE.format(seeds="2.5"), "ensemble.seeds"),
-                        (TRIANGULAR + "xi = [5.0]\n", "ensemble.xi"),
-                        (TRIANGULAR + "bins = 0\n", "ensemble.bins"),
-                        (TRIANGULAR + "colour = 1\n", "ensemble.colour")):
+    for text, field in (
+        (PEPTIDE.format(seeds=0), "ensemble.seeds"),
+        (PEPTIDE.format(seeds="[1, 1]"), "ensemble.seeds"),
+        (PEPTIDE.format(seeds="2.5"), "ensemble.seeds"),
+        (TRIANGULAR + "xi = [5.0]\n", "ensemble.xi"),
+        (TRIANGULAR + "bins = 0\n", "ensemble.bins"),
+        (TRIANGULAR + "colour = 1\n", "ensemble.colour"),
+    ):
         with pytest.raises(SceneError, match=field.replace(".", r"\.")):
             parse_scene(text)
 
@@ -86,11 +88,13 @@ def test_serial_ensemble_aggregates_mean_and_std(tmp_path):
     fits = read_csv(tmp_path / "ensemble_fits.csv")
     assert int(fits["n_members"][0]) == 3
     assert fits["omega_star_rad_per_s_mean"][0] == pytest.approx(
-        np.mean([r.omega_star for r in members]) / (3 * np.pi * 1e-3 / 1e9), rel=1e-12)
+        np.mean([r.omega_star for r in members]) / (3 * np.pi * 1e-3 / 1e9), rel=1e-12
+    )
     rel = read_csv(tmp_path / "ensemble_relaxation.csv")
     assert np.all(np.isfinite(rel["relaxation_mean"]))
-    assert any("units" in ln for ln in (tmp_path / "ensemble_spectra.csv").read_text().splitlines()
-               if ln.startswith("# "))  # the header comments state the units
+    assert any(
+        "units" in ln for ln in (tmp_path / "ensemble_spectra.csv").read_text().splitlines() if ln.startswith("# ")
+    )  # the header comments state the units
     for name in ("ensemble_moduli.png", "ensemble_relaxation.png", "ensemble_ipr.png"):
         assert (tmp_path / name).stat().st_size > 0
     again = run_ensemble(scene, tmp_path, serial=True)
@@ -130,8 +134,9 @@ def test_kill_and_resume_redoes_only_unfinished(tmp_path):
     scene.write_text(PEPTIDE.format(seeds=8))
     n_members = 8
     out = tmp_path / "killed"
-    proc = subprocess.Popen(_ensemble_cmd(scene, out), start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        _ensemble_cmd(scene, out), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
     members = out / "members"
     deadline = time.time() + 120
     while time.time() < deadline and len(list(members.glob("*.npz"))) < 2 and proc.poll() is None:

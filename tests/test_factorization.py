@@ -124,8 +124,7 @@ def test_cheap_mkl_lookup_finds_the_recursive_searchs_library(monkeypatch):
     assert os.path.realpath(fast) == os.path.realpath(slow)
 
 
-@pytest.mark.skipif(not (fz.pardiso_available() and _has_mkl_distribution()),
-                    reason="no pip-installed mkl")
+@pytest.mark.skipif(not (fz.pardiso_available() and _has_mkl_distribution()), reason="no pip-installed mkl")
 def test_mkl_lookup_outside_the_prefix_reads_the_distribution(monkeypatch, tmp_path):
     """With nothing under the prefixes' lib folders the mkl distribution's file list gives the
     same library; with neither, the recursive search is the fallback."""
@@ -317,7 +316,9 @@ def test_barely_definite_shift_needs_the_pivoted_factor():
     b = np.random.default_rng(0).standard_normal((n, 2))
     x = lu.solve(b)
     assert _backward(A, x, b) < 1e-14
-    assert fz.factorize_symmetric(sp.csc_matrix(np.diag([1.0, 2.0])), dimension=3).backend == "superlu"  # below the threshold
+    assert (
+        fz.factorize_symmetric(sp.csc_matrix(np.diag([1.0, 2.0])), dimension=3).backend == "superlu"
+    )  # below the threshold
 
 
 @pytest.mark.skipif(not fz.pardiso_available(), reason="pypardiso not installed")

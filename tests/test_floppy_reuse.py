@@ -37,15 +37,16 @@ def test_reused_space_gives_dense_eighs_modes_without_searching(monkeypatch):
     lam, U = np.linalg.eigh(H.toarray())
     nf = int((lam <= reused.floppy_tol * lam[-1]).sum())
     assert reused.n_floppy == fresh.n_floppy == nf
-    np.testing.assert_allclose(reused.lambda_raw_a[~reused.floppy_a], lam[nf:nf + 40], rtol=1e-9,
-                               atol=1e-13 * lam[-1])
+    np.testing.assert_allclose(
+        reused.lambda_raw_a[~reused.floppy_a], lam[nf : nf + 40], rtol=1e-9, atol=1e-13 * lam[-1]
+    )
     np.testing.assert_allclose(reused.lambda_a, fresh.lambda_a, rtol=1e-9, atol=1e-14 * lam[-1])
     h = reused.h_da
     assert np.abs(h.T @ h - np.eye(h.shape[1])).max() < 1e-12
     assert reused.residual <= partial.DEFAULT_RES_TOL
     F = U[:, :nf]  # eigh's floppy space, and the slow modes' subspace
     assert np.linalg.norm(h[:, reused.floppy_a] - F @ (F.T @ h[:, reused.floppy_a]), 2) < 1e-8
-    P = U[:, :nf + 40]
+    P = U[:, : nf + 40]
     assert np.linalg.norm(h - P @ (P.T @ h), axis=0).max() < 1e-8
 
 
@@ -94,8 +95,9 @@ def test_rigid_part_hands_its_space_to_the_analysis(monkeypatch):
     """The rigid part's last floppy space is that of the analysis' H (bending 1): the slowest
     modes take it; the analysis with bending_scale 0.5 or the kappa = 0 control do not; the
     numbers equal those of the analysis that finds it again."""
-    net, rep = rigid_part(diluted_triangular(16, 16, 0.7, kappa=1e-3, seed=3, prune=True,
-                                             intact_boundary=True), method="shift-invert")
+    net, rep = rigid_part(
+        diluted_triangular(16, 16, 0.7, kappa=1e-3, seed=3, prune=True, intact_boundary=True), method="shift-invert"
+    )
     space = rep.floppy_space
     assert isinstance(space, FloppySpace) and space.digest == hessian_digest(assemble_hessian(net))
     omega = np.logspace(-6, 1, 15)

@@ -27,9 +27,11 @@ def run(route, H, f_d, omega, *, drag=1.0, read_d=None, mobility=None, dimension
     """``route.solve`` (the one signature: problem, omegas) on loose arrays; the old tuple back."""
     friction = ScalarFriction(drag) if mobility is None else mobility
     d = dimension or getattr(friction, "dimension", None) or 2
-    r = route.solve(ResponseProblem(H=H, f_d=f_d, r_d=read_d, friction=friction, dimension=d,
-                                    floppy_tol=floppy_tol), omega, **kw)
+    r = route.solve(
+        ResponseProblem(H=H, f_d=f_d, r_d=read_d, friction=friction, dimension=d, floppy_tol=floppy_tol), omega, **kw
+    )
     return (r.U_wd, r.info) if route.__name__.endswith(("direct", "krylov")) else (r.U_wd, r.info, r.basis)
+
 
 W = np.logspace(-8, 4, 13)
 
@@ -132,7 +134,7 @@ def test_image_sum_converges_with_the_cutoff():
             changes.append(np.abs(Mk - prev).max() / np.abs(Mk).max())
         prev = Mk
     print("image cutoff K = 8..64, relative change from K/2:", ["%.1e" % c for c in changes])
-    assert all(c1 / c2 > 2 ** 5 for c1, c2 in zip(changes, changes[1:]))
+    assert all(c1 / c2 > 2**5 for c1, c2 in zip(changes, changes[1:]))
     fr = RPYFriction(r_nc=r, radius_n=np.full(N, 0.5), drag=3 * np.pi, bead_radius=0.5, box_x=L)
     assert fr.images >= 16 and fr.image_change < 1e-5
 
@@ -229,8 +231,7 @@ def test_per_node_drag_equals_a_scaled_direct_solve():
 
 
 def periodic_rpy(net, a=0.5, drag=2.0, radius_n=None):
-    return friction_for(net.r_nc, drag=drag, hydrodynamics="rpy", bead_radius=a, box_x=net.box_x,
-                        radius_n=radius_n)
+    return friction_for(net.r_nc, drag=drag, hydrodynamics="rpy", bead_radius=a, box_x=net.box_x, radius_n=radius_n)
 
 
 def test_rpy_pencil_against_a_dense_solve_per_frequency():
@@ -288,8 +289,9 @@ def test_small_bead_limit_recovers_free_draining():
     assert np.abs(b2.lambda_a[~b2.floppy_a] - lam0).max() > 1e-2 * lam0.max()
 
 
-@pytest.mark.parametrize("r, a1, a2, d", [(3.0, 0.5, 0.5, 2), (0.7, 0.5, 0.5, 2), (1.1, 0.3, 0.9, 3),
-                                          (0.4, 0.3, 0.9, 3)])
+@pytest.mark.parametrize(
+    "r, a1, a2, d", [(3.0, 0.5, 0.5, 2), (0.7, 0.5, 0.5, 2), (1.1, 0.3, 0.9, 3), (0.4, 0.3, 0.9, 3)]
+)
 def test_two_beads_one_spring_relaxation_rate(r, a1, a2, d):
     """rate = k (mu_11 + mu_22 - 2 mu_12,parallel) for the bond direction (2 k (mu_s - mu_par) if equal)."""
     rng = np.random.default_rng(0)

@@ -37,11 +37,14 @@ def test_rpy_modes_are_the_pencil_modes(net_file, tmp_path):
     assert np.all(m["eigenvalue"] > 0)
 
 
-@pytest.mark.parametrize("extra, words", [
-    ([], "needs --balance"),
-    (["--balance", "--solver", "krylov"], "supports only scalar friction"),
-    (["--balance", "--bead-radius", "0"], "--bead-radius"),
-])
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        ([], "needs --balance"),
+        (["--balance", "--solver", "krylov"], "supports only scalar friction"),
+        (["--balance", "--bead-radius", "0"], "--bead-radius"),
+    ],
+)
 def test_rpy_refusals(net_file, tmp_path, capsys, extra, words):
     out = tmp_path / "x.csv"
     assert main(["spectra", str(net_file), "--hydrodynamics", "rpy", *extra, "--out", str(out)]) == 2

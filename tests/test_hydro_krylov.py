@@ -23,8 +23,9 @@ def lattice(nx=10, ny=10, p=0.8, kappa=1e-3, seed=2):
 
 def moduli_error(g_ref, g):
     G0, G1 = 1.0 / g_ref, 1.0 / g
-    return float(np.max(np.maximum(np.abs(G1.real - G0.real) / np.abs(G0.real),
-                                   np.abs(G1.imag - G0.imag) / np.abs(G0.imag))))
+    return float(
+        np.max(np.maximum(np.abs(G1.real - G0.real) / np.abs(G0.real), np.abs(G1.imag - G0.imag) / np.abs(G0.imag)))
+    )
 
 
 def balanced(rng, n, d=2):
@@ -66,8 +67,9 @@ def test_lattice_detection_and_the_dense_fallback():
     assert not fr.matrix_free
     F = balanced(rng, net.n_dof)
     assert np.array_equal(fr.mobility_operator(net.n_dof)(F), fr.mobility(net.n_dof) @ F)
-    poly = friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", box_x=net.box_x,
-                        radius_n=0.4 + 0.2 * rng.random(net.n_nodes))
+    poly = friction_for(
+        net.r_nc, drag=1.0, hydrodynamics="rpy", box_x=net.box_x, radius_n=0.4 + 0.2 * rng.random(net.n_nodes)
+    )
     assert not poly.matrix_free  # unequal radii: not a convolution
     assert friction_for(net.r_nc, drag=1.0, hydrodynamics="rpy", box_x=net.box_x).matrix_free
 
@@ -84,8 +86,7 @@ def test_free_draining_equals_modal():
     assert info.solver == "hydro-krylov" and info.extra["friction"] == "free-draining"
 
 
-@pytest.mark.parametrize("p,kappa,rtol", [(0.8, 1e-3, 1e-6), (0.6, 1e-3, 1e-6), (0.6, 1e-2, 1e-8),
-                                          (1.0, 0.0, 1e-6)])
+@pytest.mark.parametrize("p,kappa,rtol", [(0.8, 1e-3, 1e-6), (0.6, 1e-3, 1e-6), (0.6, 1e-2, 1e-8), (1.0, 0.0, 1e-6)])
 def test_rpy_against_the_dense_pencil(p, kappa, rtol):
     """Above (p = 0.8, 1.0) and below (0.6, held by bending) the central-force threshold: G', G''
     within rtol of the dense pencil at every w, and the estimate never below the true error;
@@ -163,8 +164,14 @@ def test_hydrodynamics_workflow_smoke(tmp_path):
     wf = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(wf)
     assert wf.main(["--smoke", "--out", str(tmp_path)]) == 0
-    for name in ("hydrodynamics.csv", "hydrodynamics_summary.csv", "hydrodynamics_moduli.png",
-                 "hydrodynamics_exponent.png", "hydrodynamics_screening.csv", "hydrodynamics_screening.png"):
+    for name in (
+        "hydrodynamics.csv",
+        "hydrodynamics_summary.csv",
+        "hydrodynamics_moduli.png",
+        "hydrodynamics_exponent.png",
+        "hydrodynamics_screening.csv",
+        "hydrodynamics_screening.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0
     rows = [r.split(",") for r in (tmp_path / "hydrodynamics.csv").read_text().splitlines()[2:]]
     first = {(r[0], r[1]): float(r[4]) for r in rows if float(r[3]) == wf.OMEGA[0]}

@@ -111,8 +111,11 @@ def test_named_routes_with_a_non_scalar_friction():
 
 def test_above_the_pencil_limit_modes_and_a_named_pencil_are_refused():
     n = policy.PENCIL_MAX_DOF // 2 + 1
-    with pytest.raises(InputError, match=r"modes with per-node friction come only from the dense pencil.*"
-                                          r"limit 12000 dof.*hydro-krylov"):
+    with pytest.raises(
+        InputError,
+        match=r"modes with per-node friction come only from the dense pencil.*"
+        r"limit 12000 dof.*hydro-krylov",
+    ):
         choose_route(fake(n, per_node(n)), 1e-6, Needs(modes="all"))
     with pytest.raises(InputError, match="modes with"):
         choose_route(fake(n, per_node(n)), 1e-6, Needs(spectra=False, modes="all"))
@@ -162,8 +165,15 @@ def test_pencil_floppy_threshold_from_the_spectrum(make):
     assert res.info.floppy_tol == basis.floppy_tol and res.info.n_floppy == basis.n_floppy
 
 
-@pytest.mark.parametrize("name", ["lattice 20x20 p=0.8, bending 1e-10", "lattice 20x20 p=0.8, bending 0",
-                                  "dangling floppy parts (p=0.7, bending 0)", "floating pieces (bending 1e-6)"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "lattice 20x20 p=0.8, bending 1e-10",
+        "lattice 20x20 p=0.8, bending 0",
+        "dangling floppy parts (p=0.7, bending 0)",
+        "floating pieces (bending 1e-6)",
+    ],
+)
 def test_hydro_krylov_on_the_extreme_networks(name):
     """The networks of docs/solvers.md's agreement table (floppy dangling parts, floating pieces,
     bending 1e-10 and 0) with RPY: hydro-krylov's estimate bounds its error against the pencil,

@@ -48,13 +48,21 @@ def test_auto_above_the_pencil_limit_takes_hydro_krylov(files, tmp_path, capsys)
     assert np.all(np.isfinite(r["G_loss"])) and np.all(r["G_loss"] > 0)
 
 
-@pytest.mark.parametrize("which, args, words, code", [
-    (0, ["spectra", "--balance", "--solver", "hydro-krylov"], "--solver hydro-krylov is for --hydrodynamics rpy", 2),
-    (0, ["spectra", *BASE, "--solver", "krylov"], "use auto, pencil or hydro-krylov", 2),
-    (2, ["modes", "--hydrodynamics", "rpy"], "modes with rpy friction come only from the dense pencil", 2),
-    # a named dense route above its memory limit: a SolverError, a refusal like the others
-    (2, ["spectra", *BASE, "--solver", "pencil"], "for spectra use solver = \"hydro-krylov\"", 2),
-])
+@pytest.mark.parametrize(
+    "which, args, words, code",
+    [
+        (
+            0,
+            ["spectra", "--balance", "--solver", "hydro-krylov"],
+            "--solver hydro-krylov is for --hydrodynamics rpy",
+            2,
+        ),
+        (0, ["spectra", *BASE, "--solver", "krylov"], "use auto, pencil or hydro-krylov", 2),
+        (2, ["modes", "--hydrodynamics", "rpy"], "modes with rpy friction come only from the dense pencil", 2),
+        # a named dense route above its memory limit: a SolverError, a refusal like the others
+        (2, ["spectra", *BASE, "--solver", "pencil"], 'for spectra use solver = "hydro-krylov"', 2),
+    ],
+)
 def test_refusals(files, tmp_path, capsys, which, args, words, code):
     out = tmp_path / "x.csv"
     assert main([args[0], str(files[which]), *args[1:], "--out", str(out)]) == code

@@ -18,8 +18,7 @@ pytestmark = pytest.mark.lammps
 
 @pytest.fixture
 def data(tmp_path):
-    net = jittered(diluted_triangular(9, 7, 0.85, kappa=0.3, seed=12), 0.05, seed=1,
-                   rest_scale=0.1)
+    net = jittered(diluted_triangular(9, 7, 0.85, kappa=0.3, seed=12), 0.05, seed=1, rest_scale=0.1)
     path = tmp_path / "net.data"
     write_lammps_data(box_holding_nodes(net), path)
     return path
@@ -68,8 +67,7 @@ def test_hessian(data, tmp_path, capsys, source):
 
 def test_hessian_colored_under_two_ranks(data, tmp_path, capsys):
     out = tmp_path / "H.npz"
-    assert main(["hessian", str(data), "--source", "lammps-colored", "--np", "2",
-                 "--out", str(out)]) == 0
+    assert main(["hessian", str(data), "--source", "lammps-colored", "--np", "2", "--out", str(out)]) == 0
     report = capsys.readouterr().out.strip().splitlines()
     assert len(report) == 1 and "on 2 MPI ranks" in report[0]
     H, H_ref = sp.load_npz(out), assemble_hessian(read_lammps_data(data))
@@ -90,8 +88,7 @@ def test_relax_with_a_bond_coefficient_option(data, tmp_path, capsys):
 def test_crossval_passes_and_prints_the_table(data, capsys):
     assert main(["crossval", str(data), "--routes", "analytic,lammps,lammps-colored"]) == 0
     out = capsys.readouterr().out
-    for word in ("route", "time [s]", "peak mem", "rel. error", "sym. error", "lammps-colored",
-                 "all routes agree"):
+    for word in ("route", "time [s]", "peak mem", "rel. error", "sym. error", "lammps-colored", "all routes agree"):
         assert word in out
 
 
@@ -134,8 +131,7 @@ def test_spectra_rejects_wrong_size_and_truncated_dynmat(data, tmp_path, capsys)
     (tmp_path / "trunc.bin").write_bytes(full.read_bytes()[:-4096])
     out = tmp_path / "s.csv"
     for name, needle in (("small.bin", "but the network has"), ("trunc.bin", "truncated")):
-        code = main(["spectra", str(data), "--omega", "1", "-q", "--hessian",
-                     str(tmp_path / name), "--out", str(out)])
+        code = main(["spectra", str(data), "--omega", "1", "-q", "--hessian", str(tmp_path / name), "--out", str(out)])
         assert code == 2
         _one_error_line(capsys, name, needle)
     assert not out.exists()
@@ -156,16 +152,17 @@ def test_lammps_error_in_relax_is_one_line(data, tmp_path, capsys):
     bad = tmp_path / "bad.lmp"
     bad.write_text("bond_coeff 99999 1.0 1.0\n")
     out = tmp_path / "r.data"
-    assert main(["relax", str(data), "--coeffs", str(bad), "--out", str(out), "--writer",
-                 "lammps"]) == 2
+    assert main(["relax", str(data), "--coeffs", str(bad), "--out", str(out), "--writer", "lammps"]) == 2
     _one_error_line(capsys, "LAMMPS", "bond_coeff 99999")
     _only(tmp_path, "net.data", "bad.lmp")
 
 
 def test_deck_error_under_mpiexec_is_one_line(tmp_path, capsys):
     bad = tmp_path / "bad.data"
-    bad.write_text("not a data file\n\n1 atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n"
-                   "-0.5 0.5 zlo zhi\n\nAtoms # angle\n\n1 1 1 0.5 0.5\n")
+    bad.write_text(
+        "not a data file\n\n1 atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n"
+        "-0.5 0.5 zlo zhi\n\nAtoms # angle\n\n1 1 1 0.5 0.5\n"
+    )
     out = tmp_path / "r.data"
     assert main(["relax", str(bad), "--out", str(out), "--np", "2", "--writer", "lammps"]) == 2
     _one_error_line(capsys, "LAMMPS failed running minimize.lmp")
@@ -176,8 +173,7 @@ def test_missing_lammps(data, tmp_path, capsys, monkeypatch):
     import importlib.util
 
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == "lammps" else real(name, *a))
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "lammps" else real(name, *a))
     out = tmp_path / "H.npz"
     assert main(["hessian", str(data), "--source", "lammps-colored", "--out", str(out)]) == 2
     _one_error_line(capsys, "lammps is not installed", "pip install")
@@ -192,7 +188,6 @@ def test_bad_options(data, tmp_path, capsys):
     _one_error_line(capsys, "runs on one process")
     assert main(["crossval", str(data), "--routes", "analytic,magic"]) == 2
     _one_error_line(capsys, "unknown route(s) magic")
-    assert main(["hessian", str(data), "--source", "lammps", "--max-nodes", "5",
-                 "--out", str(out)]) == 2
+    assert main(["hessian", str(data), "--source", "lammps", "--max-nodes", "5", "--out", str(out)]) == 2
     _one_error_line(capsys, "limited to 5 nodes")
     _only(tmp_path, "net.data")

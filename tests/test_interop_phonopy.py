@@ -84,8 +84,7 @@ def test_compact_export_loads_in_phonopy_and_gives_the_hessian(which, request, t
     yaml_path, fc_path = export_phonopy(net, H, tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["force_constants.hdf5", "phonopy_disp.yaml"]
     assert "force_constants" not in yaml_path.read_text()  # the structure only
-    ph = phonopy.load(yaml_path, force_constants_filename=fc_path, is_symmetry=False, is_nac=False,
-                      log_level=0)
+    ph = phonopy.load(yaml_path, force_constants_filename=fc_path, is_symmetry=False, is_nac=False, log_level=0)
     assert len(ph.supercell) == net.n_nodes
     assert np.allclose(ph.supercell.masses, net.mass_n)
     assert abs(force_constants_to_hessian(ph.force_constants, d) - H).max() <= 1e-10 * abs(H).max()

@@ -23,8 +23,7 @@ from nonaffine.physics.hessian import assemble_hessian
 
 NETWORKS = {
     "stress-free": lambda: diluted_triangular(9, 7, 0.85, kappa=0.3, seed=11),
-    "prestressed": lambda: jittered(diluted_triangular(9, 7, 0.85, kappa=0.3, seed=11), 0.06,
-                                    seed=5, rest_scale=0.1),
+    "prestressed": lambda: jittered(diluted_triangular(9, 7, 0.85, kappa=0.3, seed=11), 0.06, seed=5, rest_scale=0.1),
 }
 
 
@@ -92,9 +91,11 @@ def test_network_without_triplets():
 
 
 def test_a_wrong_route_fails_the_crossval():
-    rows = (CrossvalRow("analytic", "ok", rel_error=0.0, sym_error=0.0, tolerance=1e-12),
-            CrossvalRow("lammps", "FAIL", rel_error=1e-3, sym_error=0.0, tolerance=1e-6),
-            CrossvalRow("ase", "skipped", tolerance=1e-6, note="ase is not installed"))
+    rows = (
+        CrossvalRow("analytic", "ok", rel_error=0.0, sym_error=0.0, tolerance=1e-12),
+        CrossvalRow("lammps", "FAIL", rel_error=1e-3, sym_error=0.0, tolerance=1e-6),
+        CrossvalRow("ase", "skipped", tolerance=1e-6, note="ase is not installed"),
+    )
     cv = Crossval(rows=rows, n_nodes=3)
     assert not cv.passed
     text = format_table(cv)
@@ -113,8 +114,7 @@ def test_route_missing_lammps_is_skipped_in_crossval(monkeypatch):
     import importlib.util
 
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == "lammps" else real(name, *a))
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "lammps" else real(name, *a))
     cv = crossval(NETWORKS["stress-free"](), routes=("analytic", "lammps-colored"))
     assert cv.row("lammps-colored").status == "skipped" and cv.passed
     assert "lammps is not installed" in cv.row("lammps-colored").note

@@ -103,10 +103,16 @@ def test_kappa0_density_has_no_floppy_hump_and_matches_the_exact_histogram(fibre
 def test_sparse_route_kappa0_counts_floppy_modes_like_the_dense_route(fibre_net):
     edges = np.logspace(-2, 8, 41)
     omega = np.logspace(-6, 1, 5)
-    dense = analyse(fibre_net, omega, needs=Needs(spectra=True, modes="all", kappa0=True), tau_edges=edges,
-                    balance=True)
-    sparse = analyse(fibre_net, omega, needs=Needs(spectra=True, modes="slowest", slowest=40, kappa0=True),
-                     tau_edges=edges, balance=True)
+    dense = analyse(
+        fibre_net, omega, needs=Needs(spectra=True, modes="all", kappa0=True), tau_edges=edges, balance=True
+    )
+    sparse = analyse(
+        fibre_net,
+        omega,
+        needs=Needs(spectra=True, modes="slowest", slowest=40, kappa0=True),
+        tau_edges=edges,
+        balance=True,
+    )
     assert sparse.route.modes == "slowest" and sparse.kappa0_density is not None
     n_f0 = int(np.count_nonzero(~np.isfinite(dense.kappa0_tau_a)))
     assert sparse.kappa0_density.n_floppy == n_f0 > 0

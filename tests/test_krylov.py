@@ -19,9 +19,11 @@ def run(route, H, f_d, omega, *, drag=1.0, read_d=None, mobility=None, dimension
     """``route.solve`` (the one signature: problem, omegas) on loose arrays; the old tuple back."""
     friction = ScalarFriction(drag) if mobility is None else mobility
     d = dimension or getattr(friction, "dimension", None) or 2
-    r = route.solve(ResponseProblem(H=H, f_d=f_d, r_d=read_d, friction=friction, dimension=d,
-                                    floppy_tol=floppy_tol), omega, **kw)
+    r = route.solve(
+        ResponseProblem(H=H, f_d=f_d, r_d=read_d, friction=friction, dimension=d, floppy_tol=floppy_tol), omega, **kw
+    )
     return (r.U_wd, r.info) if route.__name__.endswith(("direct", "krylov")) else (r.U_wd, r.info, r.basis)
+
 
 OMEGA = np.logspace(-7, 3, 100)
 
@@ -179,8 +181,7 @@ def test_acceptance_25000_nodes_two_real_factorisations_at_1e_6():
     assert sum(k.info.extra["powers"]) <= 60 and k.info.extra["series"] > 0
     sel = np.array([0, 55, 70, 99])
     d, _ = compute_spectra(net, OMEGA[sel], solver="direct", hessian=H)
-    err = max(np.max(np.abs(k.G_storage_w[sel] / d.G_storage_w - 1)),
-              np.max(np.abs(k.G_loss_w[sel] / d.G_loss_w - 1)))
+    err = max(np.max(np.abs(k.G_storage_w[sel] / d.G_storage_w - 1)), np.max(np.abs(k.G_loss_w[sel] / d.G_loss_w - 1)))
     assert err <= 1e-6 and err <= k.info.error_estimate
 
 

@@ -44,8 +44,7 @@ def test_interaction_graph_covers_the_hessian_pattern():
     H = assemble_hessian(net)
     g = interaction_graph(net) + sp.identity(net.n_nodes, format="csr")
     n = net.n_nodes
-    node_pattern = sp.csr_matrix((np.ones(H.nnz), (H.tocoo().row // 2, H.tocoo().col // 2)),
-                                 shape=(n, n))
+    node_pattern = sp.csr_matrix((np.ones(H.nnz), (H.tocoo().row // 2, H.tocoo().col // 2)), shape=(n, n))
     assert (node_pattern.astype(bool) > g.astype(bool)).nnz == 0
 
 
@@ -67,8 +66,7 @@ def test_ten_thousand_nodes_with_force_calls_independent_of_n():
     of force evaluations as a 400-node network of the same lattice."""
     calls = {}
     for nx in (20, 100):
-        net = jittered(diluted_triangular(nx, nx, 1.0, kappa=0.2, seed=5), 0.03, seed=6,
-                       rest_scale=0.05)
+        net = jittered(diluted_triangular(nx, nx, 1.0, kappa=0.2, seed=5), 0.03, seed=6, rest_scale=0.05)
         with network_session(net) as s:
             H, info = colored_hessian(s, net)
         calls[net.n_nodes] = info.n_force_calls
@@ -103,8 +101,12 @@ def test_colored_under_mpiexec_two_ranks():
     from nonaffine.interop.lammps.library import find_executable
 
     script = MPI_SCRIPT.format(tests=str(Path(__file__).parent))
-    proc = subprocess.run([find_executable("mpiexec"), "-n", "2", sys.executable, "-c", script],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [find_executable("mpiexec"), "-n", "2", sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     found = re.findall(r"rank (\d) of (\d) err ([0-9.e+-]+\d)", proc.stdout)
     assert sorted(int(r) for r, _, _ in found) == [0, 1], proc.stdout

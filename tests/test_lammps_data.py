@@ -53,8 +53,24 @@ def triangular(nx: int, ny: int, *, seed: int | None = None, ids=None, box_lo=(0
         mass = rng.choice([1.0, 2.5], n)
     lo = np.array([box_lo[0], r[:, 1].min() - 0.5 + box_lo[1]])
     hi = np.array([box_lo[0] + nx, r[:, 1].max() + 0.5 + box_lo[1]])
-    net = Network(r + [box_lo[0], box_lo[1]], float(nx), i_b, j_b, k_b, l0_b, i_t, j_t, k_t, c_t, [], [],
-                  atom_id_n=ids, mass_n=mass, box_lo=lo, box_hi=hi)
+    net = Network(
+        r + [box_lo[0], box_lo[1]],
+        float(nx),
+        i_b,
+        j_b,
+        k_b,
+        l0_b,
+        i_t,
+        j_t,
+        k_t,
+        c_t,
+        [],
+        [],
+        atom_id_n=ids,
+        mass_n=mass,
+        box_lo=lo,
+        box_hi=hi,
+    )
     return net.with_boundary()
 
 
@@ -184,26 +200,33 @@ Angles
 """
 
 ATOMS = {  # id, type, x, y: atom 1 at the bottom, 5 at the top, 7 a non-contiguous ID
-    1: (2, 19.5, 0.0), 2: (1, 10.25, 0.5), 7: (1, 11.0, 1.0), 4: (1, 11.5, 1.5), 5: (2, 12.0, 2.0)}
+    1: (2, 19.5, 0.0),
+    2: (1, 10.25, 0.5),
+    7: (1, 11.0, 1.0),
+    4: (1, 11.5, 1.5),
+    5: (2, 12.0, 2.0),
+}
 
 
-def handwritten(style="angle", image=False, angle_comment=" # cosine", angle_lines="1 0.25",
-                order=(4, 1, 7, 5, 2)) -> str:
+def handwritten(
+    style="angle", image=False, angle_comment=" # cosine", angle_lines="1 0.25", order=(4, 1, 7, 5, 2)
+) -> str:
     rows = []
     for i in order:
         t, x, y = ATOMS[i]
-        cols = {"atomic": f"{i} {t} {x} {y} 0.0", "charge": f"{i} {t} 0.0 {x} {y} 0.0",
-                "full": f"{i} 1 {t} -0.5 {x} {y} 0.0"}.get(style, f"{i}\t1  {t} {x} {y} 0.0")
+        cols = {
+            "atomic": f"{i} {t} {x} {y} 0.0",
+            "charge": f"{i} {t} 0.0 {x} {y} 0.0",
+            "full": f"{i} 1 {t} -0.5 {x} {y} 0.0",
+        }.get(style, f"{i}\t1  {t} {x} {y} 0.0")
         rows.append(cols + (" 0 0 0" if image else ""))
-    return HANDWRITTEN.format(style=style, atoms="\n".join(rows), angle_comment=angle_comment,
-                              angle_lines=angle_lines)
+    return HANDWRITTEN.format(style=style, atoms="\n".join(rows), angle_comment=angle_comment, angle_lines=angle_lines)
 
 
 def test_handwritten_mapping():
     net = read_lammps_data(io.StringIO(handwritten()))
     np.testing.assert_array_equal(net.atom_id_n, [1, 2, 4, 5, 7])
-    np.testing.assert_array_equal(net.r_nc, [[19.5, 0.0], [10.25, 0.5], [11.5, 1.5], [12.0, 2.0],
-                                             [11.0, 1.0]])
+    np.testing.assert_array_equal(net.r_nc, [[19.5, 0.0], [10.25, 0.5], [11.5, 1.5], [12.0, 2.0], [11.0, 1.0]])
     np.testing.assert_array_equal(net.mass_n, [3.0, 1.5, 1.5, 3.0, 1.5])
     assert net.box_x == 10.0
     np.testing.assert_array_equal(net.box_lo, [10.0, -1.0])
@@ -281,8 +304,9 @@ def test_no_style_comment_means_harmonic_bonds_and_cosine_angles():
 
 
 def test_line_endings_pair_coeffs_and_title():
-    text = handwritten().replace("Velocities", "PairIJ Coeffs # lj/cut\n\n1 1 1.0 1.0\n1 2 1.0 1.0\n"
-                                 "2 2 1.0 1.0\n\nVelocities")
+    text = handwritten().replace(
+        "Velocities", "PairIJ Coeffs # lj/cut\n\n1 1 1.0 1.0\n1 2 1.0 1.0\n2 2 1.0 1.0\n\nVelocities"
+    )
     want = read_lammps_data(io.StringIO(text))
     assert want.n_bonds == 4
     assert read_lammps_data(io.StringIO(text.replace("\n", "\r\n"))) == want
@@ -324,8 +348,7 @@ def test_lammps_write_data_output():
 
     def triplets(n):
         ids = n.atom_id_n
-        return sorted(zip(ids[n.j_t], np.minimum(ids[n.i_t], ids[n.k_t]),
-                          np.maximum(ids[n.i_t], ids[n.k_t]), n.c_t))
+        return sorted(zip(ids[n.j_t], np.minimum(ids[n.i_t], ids[n.k_t]), np.maximum(ids[n.i_t], ids[n.k_t]), n.c_t))
 
     assert bonds(out) == bonds(src) and triplets(out) == triplets(src)
     np.testing.assert_array_equal(out.top_n, src.top_n)
@@ -340,12 +363,13 @@ def test_lammps_reads_what_we_write(tmp_path):
     net = NETWORKS["sparse_ids"]()
     net = replace(net, k_b=np.round(net.k_b, 3), l0_b=np.round(net.l0_b, 3), c_t=np.round(net.c_t, 5))
     write_lammps_data(net, tmp_path / "in.data")
-    deck = ("units lj\ndimension 2\nboundary p s p\natom_style angle\nbond_style harmonic\n"
-            "angle_style cosine\nread_data in.data\npair_style zero 3.0\npair_coeff * *\n"
-            "write_data out.data\n")
+    deck = (
+        "units lj\ndimension 2\nboundary p s p\natom_style angle\nbond_style harmonic\n"
+        "angle_style cosine\nread_data in.data\npair_style zero 3.0\npair_coeff * *\n"
+        "write_data out.data\n"
+    )
     (tmp_path / "in.deck").write_text(deck)
-    subprocess.run(["lmp", "-in", "in.deck", "-log", "none", "-screen", "none"], cwd=tmp_path,
-                   check=True, timeout=120)
+    subprocess.run(["lmp", "-in", "in.deck", "-log", "none", "-screen", "none"], cwd=tmp_path, check=True, timeout=120)
     out = read_lammps_data(tmp_path / "out.data")
     assert out.n_bonds == net.n_bonds and out.n_triplets == net.n_triplets
     np.testing.assert_array_equal(out.atom_id_n, net.atom_id_n)
@@ -404,33 +428,39 @@ def test_parse_coeff_options():
     assert h.angle(5) == (0.02, 180.0) and not h.has_bonds
 
 
-@pytest.mark.parametrize("bonds, angles, kw, match", [
-    (["1 0.5"], [], {}, "expects TYPE K R0"),
-    (["1 0.5 1 2"], [], {}, "expects TYPE K R0"),
-    (["x 0.5 1"], [], {}, "bond type 'x' is not an integer"),
-    (["0 0.5 1"], [], {}, "must be positive"),
-    (["1 nan 1"], [], {}, "not finite"),
-    (["1 0.5 one"], [], {}, "not a number"),
-    (["3* 0.5 1"], [], {}, "upper bound"),
-    ([], ["1 0.01 180"], {}, "expects TYPE K"),
-    ([], ["1 0.01"], {"angle_style": "harmonic"}, "TYPE K THETA0"),
-    ([], [], {"angle_style": "cosine/squared"}, "unsupported angle_style 'cosine/squared'"),
-    (["1 0.5 1"], [], {"bond_style": "fene"}, "unsupported bond_style 'fene'"),
-    ([""], [], {}, "empty bond"),
-])
+@pytest.mark.parametrize(
+    "bonds, angles, kw, match",
+    [
+        (["1 0.5"], [], {}, "expects TYPE K R0"),
+        (["1 0.5 1 2"], [], {}, "expects TYPE K R0"),
+        (["x 0.5 1"], [], {}, "bond type 'x' is not an integer"),
+        (["0 0.5 1"], [], {}, "must be positive"),
+        (["1 nan 1"], [], {}, "not finite"),
+        (["1 0.5 one"], [], {}, "not a number"),
+        (["3* 0.5 1"], [], {}, "upper bound"),
+        ([], ["1 0.01 180"], {}, "expects TYPE K"),
+        ([], ["1 0.01"], {"angle_style": "harmonic"}, "TYPE K THETA0"),
+        ([], [], {"angle_style": "cosine/squared"}, "unsupported angle_style 'cosine/squared'"),
+        (["1 0.5 1"], [], {"bond_style": "fene"}, "unsupported bond_style 'fene'"),
+        ([""], [], {}, "empty bond"),
+    ],
+)
 def test_parse_coeff_options_errors(bonds, angles, kw, match):
     with pytest.raises(DataFileError, match=match) as e:
         parse_coeff_options(bonds, angles, **kw)
     assert e.value.path == "command line"
 
 
-@pytest.mark.parametrize("text, line, match", [
-    ("bond_style fene\n", 1, "unsupported bond_style 'fene'"),
-    ("angle_style hybrid cosine harmonic\n", 1, "hybrid"),
-    ("# c\nbond_coeff 1 ${k} 1.0\n", 2, "not a number"),
-    ("angle_coeff 1 0.1\nangle_style harmonic\n", 2, "changes after"),
-    ("\n\nangle_coeff 1 0.1 180\n", 3, "expects TYPE K"),
-])
+@pytest.mark.parametrize(
+    "text, line, match",
+    [
+        ("bond_style fene\n", 1, "unsupported bond_style 'fene'"),
+        ("angle_style hybrid cosine harmonic\n", 1, "hybrid"),
+        ("# c\nbond_coeff 1 ${k} 1.0\n", 2, "not a number"),
+        ("angle_coeff 1 0.1\nangle_style harmonic\n", 2, "changes after"),
+        ("\n\nangle_coeff 1 0.1 180\n", 3, "expects TYPE K"),
+    ],
+)
 def test_read_coefficients_errors(tmp_path, text, line, match):
     (tmp_path / "pot.in").write_text(text)
     with pytest.raises(DataFileError, match=match) as e:
@@ -513,11 +543,18 @@ BAD = [
     ("short section", lambda t: t.replace("7 0 0 0\n", ""), "has 4 lines, fewer than the 5", "Velocities"),
     ("long section", lambda t: t.replace("5 atoms", "4 atoms"), "has 5 lines, more than the 4", "2\t1"),
     ("no bonds keyword", lambda t: t.replace("Bonds\n", "\n"), "'Velocities' section has 9 lines", "1 1 1 2"),
-    ("unknown section", lambda t: t.replace("Velocities", "Accelerations"), "unknown section 'Accelerations'",
-     "Accelerations"),
-    ("unknown header", lambda t: t.replace("2 atom types", "2 atom kinds"),
-     "unknown header keyword or section 'atom kinds'",
-     "      2 atom kinds"),
+    (
+        "unknown section",
+        lambda t: t.replace("Velocities", "Accelerations"),
+        "unknown section 'Accelerations'",
+        "Accelerations",
+    ),
+    (
+        "unknown header",
+        lambda t: t.replace("2 atom types", "2 atom kinds"),
+        "unknown header keyword or section 'atom kinds'",
+        "      2 atom kinds",
+    ),
     ("count not int", lambda t: t.replace("4 bonds", "4.5 bonds"), "not an integer", "      4.5 bonds"),
     ("header twice", lambda t: t.replace("0 impropers", "6 atoms"), "'atoms' given twice", "      6 atoms"),
     ("missing atom", lambda t: t.replace("3 1 7 4\n", "3 1 7 40\n"), "atom ID 40", "3 1 7 40"),
@@ -527,8 +564,12 @@ BAD = [
     ("text coordinate", lambda t: t.replace("11.5 1.5", "11.5 y"), "'y' is not a number", "4\t1"),
     ("float id", lambda t: t.replace("2 1 2 7", "2 1 2.0 7"), "'2.0' is not an integer", "2 1 2.0 7"),
     ("duplicate id", lambda t: t.replace("5\t1  2 12.0", "7\t1  2 12.0"), "duplicate atom ID 7", None),
-    ("zero id", lambda t: t.replace("4\t1  1", "0\t1  1").replace(" 7 4\n", " 7 0\n").replace(" 4 5", " 0 5"),
-     "atom ID 0 must be positive", "0\t1"),
+    (
+        "zero id",
+        lambda t: t.replace("4\t1  1", "0\t1  1").replace(" 7 4\n", " 7 0\n").replace(" 4 5", " 0 5"),
+        "atom ID 0 must be positive",
+        "0\t1",
+    ),
     ("atom type range", lambda t: t.replace("7\t1  1", "7\t1  3"), "atom type 3 is outside 1..2", "7\t1  3"),
     ("bond type range", lambda t: t.replace("2 2 2 7", "2 3 2 7"), "bond type 3 is outside 1..2", "2 3 2 7"),
     ("angle type range", lambda t: t.replace("2 1 2 7 4", "2 0 2 7 4"), "angle type 0 is outside", "2 0 2 7 4"),
@@ -541,24 +582,45 @@ BAD = [
     ("duplicate bond", lambda t: t.replace("4 2 4 5", "4 2 7 2"), "duplicate bond between atoms 2 and 7", None),
     ("bad mass", lambda t: t.replace("1 1.5\n", "1 -1.5\n"), "must be positive", "1 -1.5"),
     ("mass twice", lambda t: t.replace("2 3.0   #", "1 3.0   #"), "atom type 1 is listed twice", "1 1.5"),
-    ("bad atom style", lambda t: t.replace("Atoms # angle", "Atoms # sphere"), "unsupported atom style 'sphere'",
-     "Atoms"),
-    ("bad bond style", lambda t: t.replace("Coeffs # harmonic", "Coeffs # morse"), "bond_style 'morse'",
-     "Bond Coeffs"),
-    ("bad angle style", lambda t: t.replace("Coeffs # cosine", "Coeffs # cosine/squared"),
-     "angle_style 'cosine/squared'", "Angle Coeffs"),
+    (
+        "bad atom style",
+        lambda t: t.replace("Atoms # angle", "Atoms # sphere"),
+        "unsupported atom style 'sphere'",
+        "Atoms",
+    ),
+    ("bad bond style", lambda t: t.replace("Coeffs # harmonic", "Coeffs # morse"), "bond_style 'morse'", "Bond Coeffs"),
+    (
+        "bad angle style",
+        lambda t: t.replace("Coeffs # cosine", "Coeffs # cosine/squared"),
+        "angle_style 'cosine/squared'",
+        "Angle Coeffs",
+    ),
     ("zero box", lambda t: t.replace("10.0 20.0 xlo", "10.0 10.0 xlo"), "positive size", "     10.0 10.0"),
     ("negative box", lambda t: t.replace("-1.0 3.0 ylo", "3.0 -1.0 ylo"), "positive size", "     3.0 -1.0"),
     ("no x box", lambda t: t.replace("10.0 20.0 xlo xhi", ""), "no 'xlo xhi'", None),
     ("nan box", lambda t: t.replace("10.0 20.0 xlo", "nan 20.0 xlo"), "not finite", "     nan"),
     ("tilt", lambda t: t.replace("0.0 0.0 0.0 xy", "0.5 0.0 0.0 xy"), "triclinic", "     0.5 0.0"),
-    ("dihedrals", lambda t: t.replace("0 dihedrals", "2 dihedrals"), "dihedrals are not supported", "      2 dihedrals"),
+    (
+        "dihedrals",
+        lambda t: t.replace("0 dihedrals", "2 dihedrals"),
+        "dihedrals are not supported",
+        "      2 dihedrals",
+    ),
     ("dihedral section", lambda t: t + "\nDihedrals\n\n", "'Dihedrals' sections are not supported", "Dihedrals"),
     ("second section", lambda t: t + "\nMasses\n\n1 1.0\n2 1.0\n", "second 'Masses'", None),
     ("no atoms", lambda t: t.replace("5 atoms", "0 atoms"), "more than the 0", None),
-    ("atomic with bonds", lambda t: t.replace("Atoms # angle", "Atoms # atomic"), "'atomic' cannot hold bonds",
-     "      4 bonds"),
-    ("bond style with angles", lambda t: t.replace("Atoms # angle", "Atoms # bond"), "cannot hold angles", "      3 angles"),
+    (
+        "atomic with bonds",
+        lambda t: t.replace("Atoms # angle", "Atoms # atomic"),
+        "'atomic' cannot hold bonds",
+        "      4 bonds",
+    ),
+    (
+        "bond style with angles",
+        lambda t: t.replace("Atoms # angle", "Atoms # bond"),
+        "cannot hold angles",
+        "      3 angles",
+    ),
     ("no type count", lambda t: t.replace("2 bond types", ""), "no 'bond types' line", "Bond Coeffs"),
 ]
 
@@ -609,8 +671,27 @@ def test_fuzz_corrupted_tokens():
     """Replacing random tokens by junk gives a network or a DataFileError, nothing else."""
     rng = np.random.default_rng(0)
     base = handwritten(image=True).splitlines()
-    junk = ["x", "nan", "-inf", "1e999", "-1", "0", "99", "1.5", "", "#", "1 2", "Atoms",
-            "999999999999999999999999", "Bonds", "*", "\t", "0x1", "1_0", "\u00e9"]
+    junk = [
+        "x",
+        "nan",
+        "-inf",
+        "1e999",
+        "-1",
+        "0",
+        "99",
+        "1.5",
+        "",
+        "#",
+        "1 2",
+        "Atoms",
+        "999999999999999999999999",
+        "Bonds",
+        "*",
+        "\t",
+        "0x1",
+        "1_0",
+        "\u00e9",
+    ]
     errors = 0
     for _ in range(1500):
         lines = list(base)

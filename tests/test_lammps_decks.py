@@ -22,8 +22,7 @@ def files(tmp_path_factory):
     """A prestressed network with bending (package-written) and the same network relaxed by
     LAMMPS's own write_data (a file carrying LAMMPS's Coeffs, Pair Coeffs, image flags)."""
     d = tmp_path_factory.mktemp("decks")
-    net = jittered(diluted_triangular(10, 8, 0.85, kappa=0.2, seed=6), 0.05, seed=3,
-                   rest_scale=0.05)
+    net = jittered(diluted_triangular(10, 8, 0.85, kappa=0.2, seed=6), 0.05, seed=3, rest_scale=0.05)
     pre = d / "pre.data"
     write_lammps_data(box_holding_nodes(net), pre)
     lmp_written = d / "lammps_written.data"
@@ -50,11 +49,10 @@ def test_dynmat_deck_matches_analytic_and_gives_the_same_spectra(files, nprocs, 
     """The deck minimises (default) and writes the matrix; compare at the relaxed state."""
     d = files["dir"]
     out, relaxed = d / f"dm_{which}_{nprocs}.bin", d / f"relaxed_{which}_{nprocs}.data"
-    run_deck(deck_path("dynmat.lmp"), {"data": files[which], "out": out, "relaxed": relaxed},
-             nprocs=nprocs)
+    run_deck(deck_path("dynmat.lmp"), {"data": files[which], "out": out, "relaxed": relaxed}, nprocs=nprocs)
     # relaxed positions with the original coefficients (write_data rounds them to 6 digits)
     net = read_lammps_data(files[which]).with_positions(read_lammps_data(relaxed).r_nc)
-    assert out.stat().st_size == 72 * net.n_nodes ** 2
+    assert out.stat().st_size == 72 * net.n_nodes**2
     H_ref = assemble_hessian(net)
     H = read_dynmat(out, net.n_nodes, masses=net.mass_n)
     assert abs(H - H_ref).max() <= 1e-6 * abs(H_ref).max()
@@ -80,11 +78,13 @@ def test_deck_cutoff_is_measured_for_long_bonds(tmp_path):
     from dataclasses import replace
 
     net = diluted_triangular(8, 6, 0.9, kappa=0.1, seed=1)
-    big = replace(net, r_nc=4 * net.r_nc, box_x=4 * net.box_x, l0_b=4 * net.l0_b,
-                  box_lo=4 * net.box_lo, box_hi=4 * net.box_hi)
+    big = replace(
+        net, r_nc=4 * net.r_nc, box_x=4 * net.box_x, l0_b=4 * net.l0_b, box_lo=4 * net.box_lo, box_hi=4 * net.box_hi
+    )
     write_lammps_data(big, tmp_path / "big.data")
-    res = run_deck(deck_path("dynmat.lmp"), {"data": tmp_path / "big.data",
-                                            "out": tmp_path / "dm.bin", "minimize": "no"})
+    res = run_deck(
+        deck_path("dynmat.lmp"), {"data": tmp_path / "big.data", "out": tmp_path / "dm.bin", "minimize": "no"}
+    )
     assert any("cutoff 12" in ln for ln in res.printed())
     H = read_dynmat(tmp_path / "dm.bin", big.n_nodes)
     H_ref = assemble_hessian(big)
@@ -103,16 +103,18 @@ def test_dynmat_deck_with_coefficients_in_a_separate_file(tmp_path, nprocs):
     assert "Coeffs" not in bare
     (tmp_path / "bare.data").write_text(bare)
     (tmp_path / "coeffs.lmp").write_text("bond_coeff 1 0.5 1.0\nangle_coeff 1 0.2\n")
-    run_deck(deck_path("dynmat.lmp"), {"data": tmp_path / "bare.data", "out": tmp_path / "d.bin",
-                                      "coeffs": tmp_path / "coeffs.lmp"}, nprocs=nprocs)
+    run_deck(
+        deck_path("dynmat.lmp"),
+        {"data": tmp_path / "bare.data", "out": tmp_path / "d.bin", "coeffs": tmp_path / "coeffs.lmp"},
+        nprocs=nprocs,
+    )
     H, H_ref = read_dynmat(tmp_path / "d.bin", net.n_nodes), assemble_hessian(net)
     assert abs(H - H_ref).max() <= 1e-6 * abs(H_ref).max()
 
 
 def test_deck_error_is_one_line_with_lammps_text(tmp_path):
     with pytest.raises(LammpsRunError) as exc:
-        run_deck(deck_path("minimize.lmp"), {"data": tmp_path / "missing.data",
-                                            "out": tmp_path / "o.data"})
+        run_deck(deck_path("minimize.lmp"), {"data": tmp_path / "missing.data", "out": tmp_path / "o.data"})
     msg = str(exc.value)
     assert "minimize.lmp" in msg and "Cannot open file" in msg and "\n" not in msg
     assert not (tmp_path / "o.data").exists()

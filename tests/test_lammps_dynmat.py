@@ -58,11 +58,14 @@ def test_wrong_size_and_truncated(net, tmp_path):
     H = assemble_hessian(net)
     write_dynmat(H, tmp_path / "d.bin")
     data = (tmp_path / "d.bin").read_bytes()
-    with pytest.raises(DynmatError, match=rf"holds a {3 * net.n_nodes} x {3 * net.n_nodes} "
-                                          rf"matrix \({net.n_nodes} atoms\) but the network has "
-                                          rf"{net.n_nodes + 1} nodes"):
+    with pytest.raises(
+        DynmatError,
+        match=rf"holds a {3 * net.n_nodes} x {3 * net.n_nodes} "
+        rf"matrix \({net.n_nodes} atoms\) but the network has "
+        rf"{net.n_nodes + 1} nodes",
+    ):
         read_dynmat(tmp_path / "d.bin", net.n_nodes + 1)
-    (tmp_path / "t.bin").write_bytes(data[:-8 * 10])
+    (tmp_path / "t.bin").write_bytes(data[: -8 * 10])
     with pytest.raises(DynmatError, match="is truncated"):
         read_dynmat(tmp_path / "t.bin", net.n_nodes)
     (tmp_path / "odd.bin").write_bytes(data[:-3])
@@ -72,7 +75,7 @@ def test_wrong_size_and_truncated(net, tmp_path):
     with pytest.raises(DynmatError, match="empty"):
         load_hessian_file(tmp_path / "empty.bin", net)
     D = np.fromfile(tmp_path / "d.bin").reshape(3 * net.n_nodes, -1)
-    (tmp_path / "t.txt").write_text(_text(D)[: -200])
+    (tmp_path / "t.txt").write_text(_text(D)[:-200])
     with pytest.raises(DynmatError, match="is truncated"):
         read_dynmat(tmp_path / "t.txt", net.n_nodes)
     with pytest.raises(DynmatError, match="no such"):
@@ -100,7 +103,7 @@ def test_lammps_dynmat_with_masses_equals_analytic(net):
 
     H_ref = assemble_hessian(net)
     H, info = dynmat_hessian(net)
-    assert info.file_bytes == 72 * net.n_nodes ** 2 and info.n_force_calls == 6 * net.n_nodes
+    assert info.file_bytes == 72 * net.n_nodes**2 and info.n_force_calls == 6 * net.n_nodes
     assert abs(H - H_ref).max() <= 1e-8 * abs(H_ref).max()
 
 

@@ -57,10 +57,29 @@ def _shuffle_section(text: str, name: str, rng) -> str:
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("ids")
     pruned = d / "pruned.data"
-    assert main(["generate", "triangular", "--nx", "10", "--ny", "10", "--p", "0.55",
-                 "--kappa", "0.01", "--seed", "2", "--prune", "--out", str(pruned)]) == 0
-    net = jittered(diluted_triangular(8, 7, 0.8, kappa=0.2, seed=4), 0.05, seed=2,
-                   rest_scale=0.1)
+    assert (
+        main(
+            [
+                "generate",
+                "triangular",
+                "--nx",
+                "10",
+                "--ny",
+                "10",
+                "--p",
+                "0.55",
+                "--kappa",
+                "0.01",
+                "--seed",
+                "2",
+                "--prune",
+                "--out",
+                str(pruned),
+            ]
+        )
+        == 0
+    )
+    net = jittered(diluted_triangular(8, 7, 0.8, kappa=0.2, seed=4), 0.05, seed=2, rest_scale=0.1)
     rng = np.random.default_rng(7)
     from dataclasses import replace
 
@@ -97,8 +116,7 @@ def _spectra_agree(net, H):
         assert np.abs(g - r).max() <= 1e-6 * np.abs(r).max(), a
 
 
-ROUTES = [("lammps", "1"), ("lammps", "2"), ("lammps-colored", "1"), ("ase", "1"),
-          ("phonopy", "1")]
+ROUTES = [("lammps", "1"), ("lammps", "2"), ("lammps-colored", "1"), ("ase", "1"), ("phonopy", "1")]
 
 
 @pytest.mark.parametrize("which", ["pruned", "permuted"])
@@ -108,8 +126,7 @@ def test_hessian_route_equals_analytic_for_any_ids(files, which, source, np_, tm
     if source in ("ase", "phonopy"):
         pytest.importorskip(source)
     out = tmp_path / "H.npz"
-    assert main(["hessian", str(files[which]), "--source", source, "--out", str(out),
-                 "--np", np_]) == 0
+    assert main(["hessian", str(files[which]), "--source", source, "--out", str(out), "--np", np_]) == 0
     net = read_lammps_data(files[which])
     H, H_ref = sp.load_npz(out), assemble_hessian(net)
     assert _close(H, H_ref), abs(H - H_ref).max() / abs(H_ref).max()
@@ -128,8 +145,7 @@ def test_crossval_passes_for_any_ids(files, which, capsys):
     assert "all routes agree" in out
 
 
-@pytest.mark.parametrize("np_,writer", [("1", "nonaffine"), ("2", "nonaffine"),
-                                        ("1", "lammps"), ("2", "lammps")])
+@pytest.mark.parametrize("np_,writer", [("1", "nonaffine"), ("2", "nonaffine"), ("1", "lammps"), ("2", "lammps")])
 def test_relax_maps_positions_back_to_the_right_atoms(files, tmp_path, np_, writer):
     """The relaxed positions belong to the atoms they are written for: with the input's
     coefficients the relaxed network is force-free atom by atom, and the IDs are the input's."""
@@ -149,8 +165,7 @@ def test_crossval_fails_when_nothing_was_compared(files, capsys):
 
     assert main(["crossval", str(files["pruned"]), "--routes", "analytic"]) == 1
     assert "nothing was compared" in capsys.readouterr().out
-    assert main(["crossval", str(files["pruned"]), "--routes", "analytic,lammps,ase,phonopy",
-                 "--max-nodes", "5"]) == 1
+    assert main(["crossval", str(files["pruned"]), "--routes", "analytic,lammps,ase,phonopy", "--max-nodes", "5"]) == 1
     out = capsys.readouterr().out
     assert "nothing was compared" in out and "skipped" in out
     net = read_lammps_data(files["pruned"])
@@ -159,8 +174,7 @@ def test_crossval_fails_when_nothing_was_compared(files, capsys):
 
 
 def _deck_dynmat(data, out, nprocs=1, **extra):
-    run_deck(deck_path("dynmat.lmp"), {"data": data, "out": out, "minimize": "no", **extra},
-             nprocs=nprocs)
+    run_deck(deck_path("dynmat.lmp"), {"data": data, "out": out, "minimize": "no", **extra}, nprocs=nprocs)
 
 
 def test_the_dynmat_deck_refuses_ids_other_than_1_to_n(files, tmp_path):
@@ -269,8 +283,10 @@ def test_the_advised_renumbering_works(files, tmp_path):
     the renumbered file agree with the analytic route."""
     renum = tmp_path / "renumbered.data"
     deck = tmp_path / "renumber.lmp"
-    deck.write_text("include ${pot}/fibre_styles.lmp\nread_data ${data}\n"
-                    "include ${pot}/fibre_settings.lmp\nreset_atoms id\nwrite_data ${out}\n")
+    deck.write_text(
+        "include ${pot}/fibre_styles.lmp\nread_data ${data}\n"
+        "include ${pot}/fibre_settings.lmp\nreset_atoms id\nwrite_data ${out}\n"
+    )
     run_deck(deck, {"data": files["pruned"], "out": renum})
     ids = _atom_ids_in_file(renum)
     assert sorted(ids) == list(range(1, len(ids) + 1))
@@ -293,8 +309,7 @@ def test_huge_atom_ids_relax_with_a_hashed_atom_map(tmp_path):
 
     from nonaffine.interop.lammps.session import LammpsSession
 
-    net = jittered(diluted_triangular(6, 5, 0.9, kappa=0.2, seed=1), 0.05, seed=1,
-                   rest_scale=0.1)
+    net = jittered(diluted_triangular(6, 5, 0.9, kappa=0.2, seed=1), 0.05, seed=1, rest_scale=0.1)
     net = replace(box_holding_nodes(net), atom_id_n=10**9 + 1000 * np.arange(net.n_nodes))
     data, out = tmp_path / "huge.data", tmp_path / "relaxed.data"
     write_lammps_data(net, data)

@@ -26,8 +26,7 @@ ODD = ["odd dir #1 $pot 'q' \"dq\" &x", "${data} $(1+1)", 'tri"""ple # $x']
 
 @pytest.fixture(scope="module")
 def net():
-    return jittered(diluted_triangular(7, 6, 0.85, kappa=0.2, seed=3), 0.05, seed=1,
-                    rest_scale=0.1)
+    return jittered(diluted_triangular(7, 6, 0.85, kappa=0.2, seed=3), 0.05, seed=1, rest_scale=0.1)
 
 
 def _place(tmp_path, name, net):
@@ -83,8 +82,7 @@ def test_relax_with_odd_names_and_an_odd_coefficient_file(tmp_path, net, name, n
     src = read_lammps_data(data)
     coeffs.write_text(_coeff_commands(data))
     out = d / f"relaxed {name}.data"
-    assert main(["relax", str(data), "--coeffs", str(coeffs), "--out", str(out), "--np", np_,
-                 "--writer", writer]) == 0
+    assert main(["relax", str(data), "--coeffs", str(coeffs), "--out", str(out), "--np", np_, "--writer", writer]) == 0
     relaxed = src.with_positions(read_lammps_data(out).r_nc)
     assert np.abs(gradient(src)).max() > 1e-2
     assert np.abs(gradient(relaxed)).max() < (1e-8 if writer == "nonaffine" else 1e-3)
@@ -102,8 +100,7 @@ def test_potentials_folder_with_an_odd_name(tmp_path, net, monkeypatch):
     H_ref = assemble_hessian(read_lammps_data(data))
     for np_ in ("1", "2"):  # in-process session, then the dynmat deck under mpiexec
         out = tmp_path / f"H{np_}.npz"
-        assert main(["hessian", str(data), "--source", "lammps", "--np", np_,
-                     "--out", str(out)]) == 0
+        assert main(["hessian", str(data), "--source", "lammps", "--np", np_, "--out", str(out)]) == 0
         assert abs(sp.load_npz(out) - H_ref).max() <= 1e-6 * abs(H_ref).max()
 
 

@@ -73,8 +73,10 @@ def test_lammps_error_text_is_one_line(prestressed):
 
 
 def test_clean_lammps_message():
-    raw = ("ERROR: Bond atoms missing at step 0\nFor more information see https://x "
-           "(src/src/ntopo.cpp:61)\nLast input line: run 0")
+    raw = (
+        "ERROR: Bond atoms missing at step 0\nFor more information see https://x "
+        "(src/src/ntopo.cpp:61)\nLast input line: run 0"
+    )
     assert library.clean_lammps_message(raw) == "Bond atoms missing at step 0 (last input line: run 0)"
 
 

@@ -93,8 +93,10 @@ def test_imports_only_go_down():
     for m, deps in GRAPH.items():
         for line, t in deps:
             if layer_of(t) > layer_of(m):
-                bad.append(f"{MODS[m].relative_to(ROOT)}:{line}: {m} ({LAYERS[layer_of(m)][0]}) imports "
-                           f"{t} ({LAYERS[layer_of(t)][0]})")
+                bad.append(
+                    f"{MODS[m].relative_to(ROOT)}:{line}: {m} ({LAYERS[layer_of(m)][0]}) imports "
+                    f"{t} ({LAYERS[layer_of(t)][0]})"
+                )
     assert not bad, "imports up the layers:\n" + "\n".join(bad)
 
 
@@ -108,7 +110,7 @@ def test_no_import_cycle():
         stack.append(u)
         for v in sorted(graph[u]):
             if colour.get(v) == 1:
-                cycles.append(" -> ".join(stack[stack.index(v):] + [v]))
+                cycles.append(" -> ".join(stack[stack.index(v) :] + [v]))
             elif v not in colour:
                 visit(v)
         stack.pop()
@@ -189,11 +191,15 @@ def _cli_violations(text: str, package: str) -> tuple[list[str], set[str]]:
             for a in node.names:
                 check(node.lineno, a.name)
         elif isinstance(node, ast.Call) and (
-                (isinstance(node.func, ast.Attribute) and node.func.attr == "import_module")
-                or (isinstance(node.func, ast.Name) and node.func.id in ("import_module", "__import__"))):
+            (isinstance(node.func, ast.Attribute) and node.func.attr == "import_module")
+            or (isinstance(node.func, ast.Name) and node.func.id in ("import_module", "__import__"))
+        ):
             arg = node.args[0] if node.args else None
-            relative_to_me = len(node.args) > 1 and isinstance(node.args[1], ast.Name) \
+            relative_to_me = (
+                len(node.args) > 1
+                and isinstance(node.args[1], ast.Name)
                 and node.args[1].id in ("__name__", "__package__")
+            )
             if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
                 name = arg.value
             elif isinstance(arg, ast.JoinedStr) and arg.values and isinstance(arg.values[0], ast.Constant):
@@ -233,28 +239,31 @@ def test_cli_uses_only_the_public_api():
     assert {"nonaffine.api.lammps", "nonaffine.api.tools", "nonaffine.errors", "nonaffine.cli.common"} <= seen
 
 
-@pytest.mark.parametrize("snippet,fails", [
-    ("from ..solvers import SOLVERS", True),
-    ("def register(sub):\n    from ..interop.routes import ROUTES\n", True),
-    ("def f():\n    if True:\n        from ..pipeline.analysis import analyse\n", True),
-    ("from .. import __version__", True),
-    ("from .. import physics", True),
-    ("import nonaffine", True),
-    ("import nonaffine.physics.hessian", True),
-    ("from nonaffine.util.version import __version__", True),
-    ("from ..api.tools import solver_names\nfrom ..outputs.tables import write_modes_csv", True),
-    ("import importlib\nimportlib.import_module('nonaffine.pipeline.run')", True),
-    ("import importlib\nimportlib.import_module(f'..{name}', __name__)", True),
-    ("import importlib\nimportlib.import_module(f'nonaffine.{name}')", True),
-    ("from ..api.tools import solver_names", False),
-    ("def f():\n    from ..api.lammps import crossval\n", False),
-    ("from ..api import compute_spectra", False),
-    ("from .. import api", False),
-    ("import nonaffine.api.tools", False),
-    ("from ..errors import InputError", False),
-    ("from .common import say\nimport numpy as np", False),
-    ("import importlib\nimportlib.import_module(f'.{name}', __name__)", False),
-])
+@pytest.mark.parametrize(
+    "snippet,fails",
+    [
+        ("from ..solvers import SOLVERS", True),
+        ("def register(sub):\n    from ..interop.routes import ROUTES\n", True),
+        ("def f():\n    if True:\n        from ..pipeline.analysis import analyse\n", True),
+        ("from .. import __version__", True),
+        ("from .. import physics", True),
+        ("import nonaffine", True),
+        ("import nonaffine.physics.hessian", True),
+        ("from nonaffine.util.version import __version__", True),
+        ("from ..api.tools import solver_names\nfrom ..outputs.tables import write_modes_csv", True),
+        ("import importlib\nimportlib.import_module('nonaffine.pipeline.run')", True),
+        ("import importlib\nimportlib.import_module(f'..{name}', __name__)", True),
+        ("import importlib\nimportlib.import_module(f'nonaffine.{name}')", True),
+        ("from ..api.tools import solver_names", False),
+        ("def f():\n    from ..api.lammps import crossval\n", False),
+        ("from ..api import compute_spectra", False),
+        ("from .. import api", False),
+        ("import nonaffine.api.tools", False),
+        ("from ..errors import InputError", False),
+        ("from .common import say\nimport numpy as np", False),
+        ("import importlib\nimportlib.import_module(f'.{name}', __name__)", False),
+    ],
+)
 def test_the_cli_rule_can_fail(snippet, fails):
     bad, _ = _cli_violations(snippet, "nonaffine.cli")
     assert bool(bad) is fails, bad

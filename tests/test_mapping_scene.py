@@ -53,21 +53,31 @@ def snap():
 
 
 # ------------------------------------------------------------------------------- scene keys
-@pytest.mark.parametrize("extra,want", [
-    ("", dict(mapping="contact", E_f=1.0, lateral_ratio=1.0)),
-    ("lateral_ratio = 0.5\nfibre_modulus = 2.0\n", dict(mapping="contact", E_f=2.0, lateral_ratio=0.5)),
-    ("mapping = 'contact'\n", dict(mapping="contact", E_f=1.0, lateral_ratio=1.0)),
-    ("mapping = 'fibre'\n", dict(mapping="fibre", E_f=1.0, crosslink="hinged", bundle="coupled",
-                                 dangling="keep")),
-    ("mapping = 'fibre'\ncrosslink = 'welded'\nbundle = 'decoupled'\ndangling = 'trim'\nfibre_modulus = 3.0\n",
-     dict(mapping="fibre", E_f=3.0, crosslink="welded", bundle="decoupled", dangling="trim")),
-    ("mapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = 0.25\n",
-     dict(mapping="fibre", E_f=1.0, crosslink="elastic", bundle="coupled", dangling="keep",
-          crosslink_bending=0.25)),
-    ("mapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = 0\n",  # c_x = 0 is hinged, allowed
-     dict(mapping="fibre", E_f=1.0, crosslink="elastic", bundle="coupled", dangling="keep",
-          crosslink_bending=0.0)),
-])
+@pytest.mark.parametrize(
+    "extra,want",
+    [
+        ("", dict(mapping="contact", E_f=1.0, lateral_ratio=1.0)),
+        ("lateral_ratio = 0.5\nfibre_modulus = 2.0\n", dict(mapping="contact", E_f=2.0, lateral_ratio=0.5)),
+        ("mapping = 'contact'\n", dict(mapping="contact", E_f=1.0, lateral_ratio=1.0)),
+        ("mapping = 'fibre'\n", dict(mapping="fibre", E_f=1.0, crosslink="hinged", bundle="coupled", dangling="keep")),
+        (
+            "mapping = 'fibre'\ncrosslink = 'welded'\nbundle = 'decoupled'\ndangling = 'trim'\nfibre_modulus = 3.0\n",
+            dict(mapping="fibre", E_f=3.0, crosslink="welded", bundle="decoupled", dangling="trim"),
+        ),
+        (
+            "mapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = 0.25\n",
+            dict(
+                mapping="fibre", E_f=1.0, crosslink="elastic", bundle="coupled", dangling="keep", crosslink_bending=0.25
+            ),
+        ),
+        (
+            "mapping = 'fibre'\ncrosslink = 'elastic'\ncrosslink_bending = 0\n",  # c_x = 0 is hinged, allowed
+            dict(
+                mapping="fibre", E_f=1.0, crosslink="elastic", bundle="coupled", dangling="keep", crosslink_bending=0.0
+            ),
+        ),
+    ],
+)
 def test_mapping_keys_round_trip(extra, want):
     sc = parse_scene("[network]\nsource = 'peptide'\n" + extra)
     assert sc.network.mapping_parameters() == want
@@ -86,11 +96,12 @@ def test_non_peptide_sources_have_no_mapping():
 def test_map_snapshot_is_each_mapping_and_refuses_the_others_parameters(snap):
     a, b = map_snapshot(snap), snapshot_to_network(snap)
     assert np.array_equal(a.r_nc, b.r_nc) and np.array_equal(a.k_b, b.k_b)
-    f, g = map_snapshot(snap, "fibre", crosslink="welded", bundle="decoupled"), \
-        fibre_network(snap, crosslink="welded", bundle="decoupled")
+    f, g = (
+        map_snapshot(snap, "fibre", crosslink="welded", bundle="decoupled"),
+        fibre_network(snap, crosslink="welded", bundle="decoupled"),
+    )
     assert np.array_equal(f.r_nc, g.r_nc) and np.array_equal(f.k_b, g.k_b) and np.array_equal(f.c_t, g.c_t)
-    for bad in (dict(crosslink="welded"), dict(bundle="decoupled"), dict(dangling="trim"),
-                dict(crosslink_bending=0.1)):
+    for bad in (dict(crosslink="welded"), dict(bundle="decoupled"), dict(dangling="trim"), dict(crosslink_bending=0.1)):
         with pytest.raises(InputError):
             map_snapshot(snap, "contact", **bad)
     with pytest.raises(InputError):
@@ -155,9 +166,30 @@ def test_generate_fibre_data_file_is_the_mapped_rigid_network(snap, tmp_path, ca
     from nonaffine.interop.io.lammps_data import read_lammps_data
 
     out = tmp_path / "f.data"
-    code = main(["generate", "peptide", "--size", "40", "--coverage", "0.525", "--xi", "10", "--mcs", "4096",
-                 "--seed", "1", "--mapping", "fibre", "--crosslink", "welded", "--rigid", "--out", str(out),
-                 "--no-progress"])
+    code = main(
+        [
+            "generate",
+            "peptide",
+            "--size",
+            "40",
+            "--coverage",
+            "0.525",
+            "--xi",
+            "10",
+            "--mcs",
+            "4096",
+            "--seed",
+            "1",
+            "--mapping",
+            "fibre",
+            "--crosslink",
+            "welded",
+            "--rigid",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert code == 0, capsys.readouterr().err
     got = read_lammps_data(out)
     hand, _ = rigid_part(fibre_network(snap, crosslink="welded"))
@@ -170,15 +202,34 @@ def test_generate_fibre_data_file_is_the_mapped_rigid_network(snap, tmp_path, ca
 
 def test_generate_fibre_refuses_prune_dangling(tmp_path, capsys):
     out = tmp_path / "f.data"
-    code = main(["generate", "peptide", "--size", "12", "--coverage", "0.5", "--xi", "10", "--mcs", "4",
-                 "--mapping", "fibre", "--prune-dangling", "--out", str(out), "--no-progress"])
+    code = main(
+        [
+            "generate",
+            "peptide",
+            "--size",
+            "12",
+            "--coverage",
+            "0.5",
+            "--xi",
+            "10",
+            "--mcs",
+            "4",
+            "--mapping",
+            "fibre",
+            "--prune-dangling",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "prune-dangling" in err[0] and not out.exists()
 
 
 # ----------------------------------------------------------------------------- ensemble
 ENS = FIBRE.replace("[outputs]", "[ensemble]\nseeds = [1]\nkappa0 = true\n[outputs]").replace(
-    "omega = [1e-8, 1e-4, 1e-2, 1.0]", "min = 1e-9\nmax = 1e2\nn = 23")
+    "omega = [1e-8, 1e-4, 1e-2, 1.0]", "min = 1e-9\nmax = 1e2\nn = 23"
+)
 
 
 def test_ensemble_fibre_member_matches_by_hand_and_counts_floppy_modes(snap, tmp_path):
@@ -206,17 +257,30 @@ def test_ensemble_fibre_member_matches_by_hand_and_counts_floppy_modes(snap, tmp
     assert "peptide mapping = 'fibre'" in members
 
 
-@pytest.mark.parametrize("change", [('crosslink = "welded"', 'crosslink = "hinged"'),
-                                    ('crosslink = "welded"', 'crosslink = "welded"\nbundle = "decoupled"'),
-                                    ('mapping = "fibre"\ncrosslink = "welded"\n', "")])
+@pytest.mark.parametrize(
+    "change",
+    [
+        ('crosslink = "welded"', 'crosslink = "hinged"'),
+        ('crosslink = "welded"', 'crosslink = "welded"\nbundle = "decoupled"'),
+        ('mapping = "fibre"\ncrosslink = "welded"\n', ""),
+    ],
+)
 def test_store_refuses_to_resume_with_other_mapping_parameters(change, tmp_path, monkeypatch):
     import nonaffine.pipeline.ensemble as ens
 
     sc = parse_scene(ENS)
     (m,) = members_of(sc)
     # a stored member of this scene (computing it is not the point here)
-    fake = MemberResult(key=m.key, fingerprint=fingerprint(sc, m), xi=m.xi, mcs=m.mcs, seed=m.seed, ok=False,
-                        message="stored", mapping=sc.network.mapping_summary())
+    fake = MemberResult(
+        key=m.key,
+        fingerprint=fingerprint(sc, m),
+        xi=m.xi,
+        mcs=m.mcs,
+        seed=m.seed,
+        ok=False,
+        message="stored",
+        mapping=sc.network.mapping_summary(),
+    )
     (tmp_path / "members").mkdir()
     fake.to_npz(ens.member_path(tmp_path, m))
     assert ens.load_finished(sc, tmp_path)[m.key].message == "stored"
@@ -232,8 +296,15 @@ def test_cli_refuses_resume_with_other_mapping_one_line(tmp_path, capsys):
     sc = parse_scene(ENS)
     (m,) = members_of(sc)
     (tmp_path / "ens" / "members").mkdir(parents=True)
-    MemberResult(key=m.key, fingerprint=fingerprint(sc, m), xi=m.xi, mcs=m.mcs, seed=m.seed, ok=False,
-                 mapping=sc.network.mapping_summary()).to_npz(ens.member_path(tmp_path / "ens", m))
+    MemberResult(
+        key=m.key,
+        fingerprint=fingerprint(sc, m),
+        xi=m.xi,
+        mcs=m.mcs,
+        seed=m.seed,
+        ok=False,
+        mapping=sc.network.mapping_summary(),
+    ).to_npz(ens.member_path(tmp_path / "ens", m))
     scene = tmp_path / "s.toml"
     scene.write_text(ENS.replace('crosslink = "welded"', 'crosslink = "hinged"'))
     code = main(["ensemble", str(scene), "-o", str(tmp_path / "ens"), "--serial", "-q"])
@@ -272,22 +343,47 @@ def _member(seed, w, G, mcs=4**6, edges=None, relax=None):
     fit = fit_spectrum(w, G)
     edges = np.logspace(-2, 8, 51) if edges is None else edges
     relax = np.full(50, 0.02) if relax is None else relax
-    return MemberResult(key=f"s{seed}", fingerprint="", xi=10.0, mcs=mcs, seed=seed, ok=True, n_nodes=10,
-                        G_aff=1.0, G0=fit.G0, Gamma0=0.5, omega_star=fit.omega_star,
-                        omega_star_rise=omega_at_rise(w, G), delta=fit.delta, plateau_variation=0.0,
-                        tau_m=float("nan"), omega_w=w, G_storage_w=G, G_loss_w=G, nonaffinity_w=0 * w + 0.5,
-                        tau_edges_e=edges, relaxation_b=relax, relaxation_kappa0_b=relax, ipr_b=relax,
-                        participation_b=relax, n_floppy=2, n_floppy_kappa0=7)
+    return MemberResult(
+        key=f"s{seed}",
+        fingerprint="",
+        xi=10.0,
+        mcs=mcs,
+        seed=seed,
+        ok=True,
+        n_nodes=10,
+        G_aff=1.0,
+        G0=fit.G0,
+        Gamma0=0.5,
+        omega_star=fit.omega_star,
+        omega_star_rise=omega_at_rise(w, G),
+        delta=fit.delta,
+        plateau_variation=0.0,
+        tau_m=float("nan"),
+        omega_w=w,
+        G_storage_w=G,
+        G_loss_w=G,
+        nonaffinity_w=0 * w + 0.5,
+        tau_edges_e=edges,
+        relaxation_b=relax,
+        relaxation_kappa0_b=relax,
+        ipr_b=relax,
+        participation_b=relax,
+        n_floppy=2,
+        n_floppy_kappa0=7,
+    )
 
 
 def test_ensemble_fits_report_both_omega_star_and_flag_disagreement(tmp_path):
     sc = parse_scene("[network]\nsource = 'peptide'\n[units]\nexperimental = true\n")
-    rs = [_member(1, *_broken_power_law(2e-3, 1e-3, 0.8)), _member(2, *_broken_power_law(2e-3, 1e-3, 0.5)),
-          _member(3, *_broken_power_law(4e-3, 1e-3, 0.5))]
+    rs = [
+        _member(1, *_broken_power_law(2e-3, 1e-3, 0.8)),
+        _member(2, *_broken_power_law(2e-3, 1e-3, 0.5)),
+        _member(3, *_broken_power_law(4e-3, 1e-3, 0.5)),
+    ]
     write_aggregate(sc, rs, tmp_path)
     f = _csv(tmp_path / "ensemble_fits.csv")
     assert f["omega_star_mean"] == pytest.approx(1e-3)
-    rises = [1e-3 * 1.5 ** (1 / 0.8), 1e-3 * 1.5 ** 2, 1e-3 * 1.5 ** 2]
+    rises = [1e-3 * 1.5 ** (1 / 0.8), 1e-3 * 1.5**2, 1e-3 * 1.5**2]
     assert f["omega_star_rise_mean"] == pytest.approx(np.mean(rises))
     assert f["n_omega_star_disagree"] == 2 and f["omega_star_disagree_mean"] == pytest.approx(2 / 3)
     assert f["G0_over_nu_omega_star_mean"] == pytest.approx(np.mean([3 * np.pi * g / 1e-3 for g in (2e-3, 2e-3, 4e-3)]))
@@ -299,8 +395,14 @@ def test_ensemble_fits_report_both_omega_star_and_flag_disagreement(tmp_path):
 
 def test_paper_numbers_only_at_the_paper_ages(tmp_path):
     sc = parse_scene("[network]\nsource = 'peptide'\n")
-    write_aggregate(sc, [_member(1, *_broken_power_law(2e-3, 1e-3, 0.8), mcs=4**9),
-                         _member(2, *_broken_power_law(2e-3, 1e-3, 0.8), mcs=1000)], tmp_path)
+    write_aggregate(
+        sc,
+        [
+            _member(1, *_broken_power_law(2e-3, 1e-3, 0.8), mcs=4**9),
+            _member(2, *_broken_power_law(2e-3, 1e-3, 0.8), mcs=1000),
+        ],
+        tmp_path,
+    )
     f = _csv(tmp_path / "ensemble_fits.csv")
     assert f["paper_G0_over_nu_omega_star_mean"][0] == pytest.approx(400 / 0.09)
     assert f["E_f_for_paper_G0_Pa_mean"][0] == pytest.approx(400 / 2e-3)

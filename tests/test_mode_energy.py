@@ -16,14 +16,26 @@ from nonaffine.solvers import modal
 def _chain(c=0.5, k=2.0):
     """Three nodes on a straight line along x, two bonds, one bending triplet."""
     r = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
-    return Network(r_nc=r, box_x=None, i_b=[0, 1], j_b=[1, 2], k_b=[k, k], l0_b=[1.0, 1.0],
-                   i_t=[0], j_t=[1], k_t=[2], c_t=[c], top_n=[2], bottom_n=[0])
+    return Network(
+        r_nc=r,
+        box_x=None,
+        i_b=[0, 1],
+        j_b=[1, 2],
+        k_b=[k, k],
+        l0_b=[1.0, 1.0],
+        i_t=[0],
+        j_t=[1],
+        k_t=[2],
+        c_t=[c],
+        top_n=[2],
+        bottom_n=[0],
+    )
 
 
 def test_pure_stretching_and_pure_bending_displacements():
     net = _chain()
     stretch_mode = np.array([-1.0, 0, 0, 0, 1.0, 0])  # ends pulled apart along the chain
-    bend_mode = np.array([0, 1.0, 0, -2.0, 0, 1.0])   # centre out of line, lengths kept to 1st order
+    bend_mode = np.array([0, 1.0, 0, -2.0, 0, 1.0])  # centre out of line, lengths kept to 1st order
     s = bending_share(net, np.stack([stretch_mode, bend_mode], axis=1))
     assert s[0] == pytest.approx(0.0, abs=1e-14)
     assert s[1] == pytest.approx(1.0, abs=1e-14)

@@ -40,8 +40,12 @@ def test_window_modes_are_dense_eigenpairs_with_their_pr_and_bending_share(quick
 
 
 def test_outputs_state_units_and_the_criterion(quick):
-    for name in ("mode_localisation_L40_modes.csv", "mode_localisation_L40_windows.csv", "mode_localisation_L40_members.csv",
-                 "mode_localisation_L40_verdict.csv"):
+    for name in (
+        "mode_localisation_L40_modes.csv",
+        "mode_localisation_L40_windows.csv",
+        "mode_localisation_L40_members.csv",
+        "mode_localisation_L40_verdict.csv",
+    ):
         text = (quick / name).read_text()
         assert "E_f = 1e+09 Pa" in text
     assert "fixed before the runs" in (quick / "mode_localisation_L40_verdict.csv").read_text()

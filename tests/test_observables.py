@@ -49,8 +49,8 @@ def test_fit_reports_nan_without_a_rise():
 def test_nonaffinity_of_pure_shear_and_pure_transverse():
     U = np.zeros((2, 8), complex)
     U[0, 0::2] = 1 + 1j  # x only
-    U[1, 1::2] = 2.0     # y only
-    U[1, 2] = 1e-20      # a round-off node is still counted in the y-only state
+    U[1, 1::2] = 2.0  # y only
+    U[1, 2] = 1e-20  # a round-off node is still counted in the y-only state
     na = obs.nonaffinity(U)
     assert na.mean_w[0] == 0 and na.mean_w[1] == pytest.approx(1.0)
     U2 = np.zeros((1, 6), complex)

@@ -105,8 +105,20 @@ def _commands(out):
         "modes": ["modes", "net.data", "--out", out],
         "modes-distribution": ["modes", "net.data", "--out", "ok.csv", "--distribution", out],
         "generate": ["generate", "triangular", "--nx", "4", "--ny", "4", "--out", out],
-        "generate-peptide": ["generate", "peptide", "--size", "8", "--coverage", "0.3", "--xi", "1",
-                             "--mcs", "1", "--out", out],
+        "generate-peptide": [
+            "generate",
+            "peptide",
+            "--size",
+            "8",
+            "--coverage",
+            "0.3",
+            "--xi",
+            "1",
+            "--mcs",
+            "1",
+            "--out",
+            out,
+        ],
         "hessian": ["hessian", "net.data", "--out", out],
         "relax": ["relax", "net.data", "--out", out],
     }
@@ -150,10 +162,12 @@ def readonly_dir(tmp_path):
 
 
 def test_unwritable_folder(ws, readonly_dir, capsys, monkeypatch):
-    for argv in (["spectra", "net.data", "--omega", "1", "--out", str(readonly_dir / "s.csv")],
-                 ["generate", "triangular", "--out", str(readonly_dir / "n.data")],
-                 ["run", "scene.toml", "-o", str(readonly_dir)],
-                 ["run", "scene.toml", "-o", str(readonly_dir / "new")]):
+    for argv in (
+        ["spectra", "net.data", "--omega", "1", "--out", str(readonly_dir / "s.csv")],
+        ["generate", "triangular", "--out", str(readonly_dir / "n.data")],
+        ["run", "scene.toml", "-o", str(readonly_dir)],
+        ["run", "scene.toml", "-o", str(readonly_dir / "new")],
+    ):
         _refused(argv, capsys, ws, monkeypatch, "cannot")
 
 
@@ -169,13 +183,16 @@ def _same_file_cases(ws):
         "a ../ spelling": (["hessian", "net.data", "--out", "sub/../net.data"], "sub/../net.data"),
         "an absolute spelling": (["modes", "net.data", "--out", str(ws / "net.data")], "net.data"),
         "a ./ and // spelling": (["generate", "triangular", "--out", "x"], None),  # no inputs: fine
-        "the Hessian input": (["spectra", "net.data", "--hessian", "H.npz", "--omega", "1",
-                               "--out", "link.npz"], "H.npz"),
-        "the coefficients input": (["spectra", "net.data", "--coeffs", "pot.lmp", "--omega", "1",
-                                    "--out", ".//pot.lmp"], "pot.lmp"),
+        "the Hessian input": (
+            ["spectra", "net.data", "--hessian", "H.npz", "--omega", "1", "--out", "link.npz"],
+            "H.npz",
+        ),
+        "the coefficients input": (
+            ["spectra", "net.data", "--coeffs", "pot.lmp", "--omega", "1", "--out", ".//pot.lmp"],
+            "pot.lmp",
+        ),
         "the relax input": (["relax", "hard.data", "--out", "./net.data"], "net.data"),
-        "the distribution": (["modes", "net.data", "--out", "ok.csv", "--distribution", "link.data"],
-                             "link.data"),
+        "the distribution": (["modes", "net.data", "--out", "ok.csv", "--distribution", "link.data"], "link.data"),
     }
 
 
@@ -196,8 +213,13 @@ def test_two_outputs_on_one_file(ws, capsys, monkeypatch):
     (ws / "d.csv").write_text("old\n")
     os.link(ws / "d.csv", ws / "d-hard.csv")
     for other in ("d.csv", "./d.csv", "sub/../d.csv", "d-link.csv", "d-hard.csv", str(ws / "d.csv")):
-        _refused(["modes", "net.data", "--out", "d.csv", "--distribution", other], capsys, ws, monkeypatch,
-                 f"d.csv and {other}: two outputs on the same file")
+        _refused(
+            ["modes", "net.data", "--out", "d.csv", "--distribution", other],
+            capsys,
+            ws,
+            monkeypatch,
+            f"d.csv and {other}: two outputs on the same file",
+        )
     assert (ws / "d.csv").read_text() == "old\n"
 
 
@@ -229,9 +251,11 @@ def test_good_paths_pass(ws):
     from nonaffine.outputs.outputset import check_output_paths
 
     (ws / "old.csv").write_text("x")
-    check_output_paths(inputs=["net.data"], outputs=["new.csv", "old.csv", "sub/new.csv",
-                                                     str(ws / "sub" / "b.csv"), "/dev/shm/nonaffine-x.csv"],
-                       dirs=["sub", "newdir", "sub/new"])
+    check_output_paths(
+        inputs=["net.data"],
+        outputs=["new.csv", "old.csv", "sub/new.csv", str(ws / "sub" / "b.csv"), "/dev/shm/nonaffine-x.csv"],
+        dirs=["sub", "newdir", "sub/new"],
+    )
     assert not (ws / "new.csv").exists() and not (ws / "newdir").exists()
     assert [p.name for p in (ws / "sub").iterdir()] == []
 
@@ -273,8 +297,13 @@ def test_workflow_bad_out_folder(ws, out):
 
     wf = Path(__file__).resolve().parent.parent / "workflows" / "fig2_spectra.py"
     before = _listing(ws)
-    r = subprocess.run([sys.executable, str(wf), "--smoke", "--serial", "--out", out], capture_output=True,
-                       text=True, timeout=300, cwd=ws)
+    r = subprocess.run(
+        [sys.executable, str(wf), "--smoke", "--serial", "--out", out],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ws,
+    )
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("nonaffine: error: "), r.stderr
     assert _listing(ws) == before
@@ -302,8 +331,7 @@ def test_kill_before_the_rename_keeps_the_old_file_and_a_rerun_cleans(tmp_path):
 
     out = tmp_path / "net.data"
     out.write_text("the previous file\n")
-    cmd = [sys.executable, "-m", "nonaffine.cli", "generate", "triangular", "--nx", "4", "--ny", "4",
-           "--out", str(out)]
+    cmd = [sys.executable, "-m", "nonaffine.cli", "generate", "triangular", "--nx", "4", "--ny", "4", "--out", str(out)]
     r = subprocess.run(cmd, env=dict(os.environ, NONAFFINE_TEST_KILL_AT="file-written"), capture_output=True)
     assert r.returncode == -signal.SIGKILL
     assert out.read_text() == "the previous file\n"  # whole old file

@@ -87,10 +87,19 @@ def schema_rows() -> list[dict]:
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]  # "\|" is text
         if len(cells) == 6 and cells[1] == "dataset":
             path = cells[0].strip("`")
-            rows.append({"path": path, "dtype": cells[2], "units": set(cells[3].split(" or ")),
-                         "present": cells[4],
-                         "regex": re.compile("^" + re.sub(r"<[a-z]+>", "[^/]+", re.escape(path)
-                                                          .replace(r"\<", "<").replace(r"\>", ">")) + "$")})
+            rows.append(
+                {
+                    "path": path,
+                    "dtype": cells[2],
+                    "units": set(cells[3].split(" or ")),
+                    "present": cells[4],
+                    "regex": re.compile(
+                        "^"
+                        + re.sub(r"<[a-z]+>", "[^/]+", re.escape(path).replace(r"\<", "<").replace(r"\>", ">"))
+                        + "$"
+                    ),
+                }
+            )
     return rows
 
 
@@ -107,15 +116,21 @@ def _run(tmp_path: Path, text: str, name: str) -> Path:
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("schema")
-    return {"small": _run(tmp, SMALL, "small"), "peptide": _run(tmp, PEPTIDE, "peptide"),
-            "bulk": _run(tmp, BULK, "bulk")}
+    return {
+        "small": _run(tmp, SMALL, "small"),
+        "peptide": _run(tmp, PEPTIDE, "peptide"),
+        "bulk": _run(tmp, BULK, "bulk"),
+    }
 
 
 def _datasets(path: Path) -> dict:
     out = {}
     with h5py.File(path, "r") as h5:
-        h5.visititems(lambda n, o: out.__setitem__("/" + n, (o.dtype, dict(o.attrs), o[()]))
-                      if isinstance(o, h5py.Dataset) else None)
+        h5.visititems(
+            lambda n, o: (
+                out.__setitem__("/" + n, (o.dtype, dict(o.attrs), o[()])) if isinstance(o, h5py.Dataset) else None
+            )
+        )
     return out
 
 
@@ -126,7 +141,9 @@ def _match(rows, path):
 
 def test_schema_table_parses():
     rows = schema_rows()
-    assert len(rows) == DOC.read_text().count("| dataset |") and all(r["dtype"] in ("float64", "int64", "bool", "complex128") for r in rows)
+    assert len(rows) == DOC.read_text().count("| dataset |") and all(
+        r["dtype"] in ("float64", "int64", "bool", "complex128") for r in rows
+    )
     assert _match(rows, "/spectra/omega_rad_per_s") and _match(rows, "/timings/eigen")
     assert _match(rows, "/spectra/nonaffinity_weighted") and _match(rows, "/modes/floppy")  # rows with "\|"
     assert _match(rows, "/spectra/made_up") is None
@@ -220,6 +237,7 @@ def test_without_modes_the_file_says_so(runs, tmp_path):
 
 # ---------------------------------------------------------------- CSV: one documented call each
 
+
 def _read_both(path: Path):
     a = np.genfromtxt(path, delimiter=",", names=True, comments="#")
     pandas = pytest.importorskip("pandas")
@@ -260,10 +278,31 @@ def test_distribution_csv_reads_in_one_call(tmp_path):
     from nonaffine.cli import main
 
     data = tmp_path / "net.data"
-    assert main(["generate", "triangular", "--nx", "10", "--ny", "10", "--p", "0.8", "--seed", "2",
-                 "--prune", "--intact-boundary", "--out", str(data)]) == 0
-    assert main(["modes", str(data), "--distribution", str(tmp_path / "dist.csv"),
-                 "--out", str(tmp_path / "modes.csv")]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "triangular",
+                "--nx",
+                "10",
+                "--ny",
+                "10",
+                "--p",
+                "0.8",
+                "--seed",
+                "2",
+                "--prune",
+                "--intact-boundary",
+                "--out",
+                str(data),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(["modes", str(data), "--distribution", str(tmp_path / "dist.csv"), "--out", str(tmp_path / "modes.csv")])
+        == 0
+    )
     a, _ = _read_both(tmp_path / "dist.csv")
     assert a.dtype.names[:4] == ("tau_lo", "tau_hi", "tau", "fraction_per_decade")
     widths = np.log10(a["tau_hi"] / a["tau_lo"])

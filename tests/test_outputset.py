@@ -35,7 +35,7 @@ figures = []
 seeds = [1, 2]
 """
 SCENE_B = SCENE_A.replace("p = 0.9", "p = 0.95").replace("modes = true", "modes = false")
-STAGES_BEFORE = ("locked", "staged")                        # before the commit point
+STAGES_BEFORE = ("locked", "staged")  # before the commit point
 STAGES_AFTER = ("journal", "moved-one", "moved", "manifest")  # after it
 
 
@@ -63,8 +63,7 @@ def _data_lines(path: Path) -> list[str]:
 
 def _visible(d: Path) -> dict:
     """{name: bytes} of the files of the folder that are not nonaffine's bookkeeping."""
-    return {p.name: p.read_bytes() for p in d.iterdir()
-            if p.is_file() and p.name not in (LOCK, MANIFEST, JOURNAL)}
+    return {p.name: p.read_bytes() for p in d.iterdir() if p.is_file() and p.name not in (LOCK, MANIFEST, JOURNAL)}
 
 
 def _assert_whole(d: Path, names):
@@ -86,8 +85,9 @@ def _default_signals():
 def _paused(argv, flag: Path, stage="locked"):
     """Start a run paused at ``stage``; returns the process once it waits there."""
     env = dict(os.environ, NONAFFINE_TEST_PAUSE_AT=stage, NONAFFINE_TEST_PAUSE_FILE=str(flag))
-    proc = subprocess.Popen(_cmd(*argv), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_default_signals)
+    proc = subprocess.Popen(
+        _cmd(*argv), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals
+    )
     while not flag.exists():
         assert proc.poll() is None, proc.stderr.read()
         time.sleep(0.02)
@@ -161,9 +161,14 @@ def test_lock_is_released_by_kill_9_and_ctrl_c_cleans_up(tmp_path, scenes):
         status = Path(f"/proc/{proc.pid}/status").read_text()
         proc.kill()
         _, err = proc.communicate()
-        pytest.fail("Ctrl-C did not end the run: " + " ".join(
-            ln for ln in status.splitlines() if ln.startswith(("State", "SigBlk", "SigIgn", "SigCgt", "SigPnd")))
-            + " | stderr: " + err[-2000:])
+        pytest.fail(
+            "Ctrl-C did not end the run: "
+            + " ".join(
+                ln for ln in status.splitlines() if ln.startswith(("State", "SigBlk", "SigIgn", "SigCgt", "SigPnd"))
+            )
+            + " | stderr: "
+            + err[-2000:]
+        )
     assert proc.returncode == 130, err
     flag.unlink()
     assert _visible(d) == old and not any(p.name.startswith(STAGING_PREFIX) for p in d.iterdir())
@@ -249,9 +254,13 @@ def test_an_input_inside_the_folder_is_refused(tmp_path, scenes, capsys):
 
 def test_damaged_bookkeeping_is_refused(tmp_path, scenes, capsys):
     a, _ = scenes
-    for name, text in ((MANIFEST, "{not json"), (MANIFEST, '{"files": ["../x"]}'), (JOURNAL, "[]"),
-                       (JOURNAL, '{"staging": ".nonaffine-staging-1", "files": [], "remove": []}'),
-                       (JOURNAL, '{"staging": "../x", "files": [], "remove": [], "manifest": {}}')):
+    for name, text in (
+        (MANIFEST, "{not json"),
+        (MANIFEST, '{"files": ["../x"]}'),
+        (JOURNAL, "[]"),
+        (JOURNAL, '{"staging": ".nonaffine-staging-1", "files": [], "remove": []}'),
+        (JOURNAL, '{"staging": "../x", "files": [], "remove": [], "manifest": {}}'),
+    ):
         d = tmp_path / f"d{len(list(tmp_path.iterdir()))}"
         d.mkdir()
         (d / name).write_text(text)
@@ -263,8 +272,13 @@ def test_damaged_bookkeeping_is_refused(tmp_path, scenes, capsys):
 
 def _ensemble_killed(stage, scene, out):
     env = dict(os.environ, NONAFFINE_TEST_KILL_AT=stage)
-    proc = subprocess.run([sys.executable, "-m", "nonaffine", "ensemble", str(scene), "-o", str(out), "--serial",
-                           "-q"], env=env, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "nonaffine", "ensemble", str(scene), "-o", str(out), "--serial", "-q"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == -signal.SIGKILL, proc.stderr
 
 
@@ -284,8 +298,7 @@ def test_ensemble_store_stays_resumable_after_kill(tmp_path, scenes, stage):
     assert res.computed == [] and len(res.reused) == 2  # nothing recomputed
     assert {p.name: p.stat().st_mtime_ns for p in (d / "members").iterdir()} == stamps  # stray tmp gone
     m = json.loads((d / MANIFEST).read_text())
-    assert sorted(m["files"]) == sorted(p.name for p in d.iterdir()
-                                        if p.is_file() and p.name not in (LOCK, MANIFEST))
+    assert sorted(m["files"]) == sorted(p.name for p in d.iterdir() if p.is_file() and p.name not in (LOCK, MANIFEST))
     assert not (d / JOURNAL).exists() and not any(p.name.startswith(STAGING_PREFIX) for p in d.iterdir())
 
 

@@ -56,8 +56,18 @@ def test_binned_taus_give_back_the_histogram_counts():
     counts = np.zeros(40)
     counts[5], counts[30] = 70, 30
     n_dof = 200
-    r = MemberResult(key="k", fingerprint="f", xi=10.0, mcs=4096, seed=1, ok=True, n_dof=n_dof,
-                     tau_edges_e=edges, relaxation_b=counts / (0.1 * n_dof), relaxation_kappa0_b=counts * 0)
+    r = MemberResult(
+        key="k",
+        fingerprint="f",
+        xi=10.0,
+        mcs=4096,
+        seed=1,
+        ok=True,
+        n_dof=n_dof,
+        tau_edges_e=edges,
+        relaxation_b=counts / (0.1 * n_dof),
+        relaxation_kappa0_b=counts * 0,
+    )
     tau = F._binned_taus(r)
     assert tau.size == 100
     assert np.count_nonzero(tau > 1) == 30 and np.allclose(np.unique(tau), np.sqrt(edges[[5, 30]] * edges[[6, 31]]))
@@ -71,15 +81,30 @@ def _grid(law, seed=3):
         for t in (4**6, 4**7, 4**8, 4**9):
             for s in range(10):
                 g0 = np.exp(law(xi, np.log(t)) + 0.3 * rng.standard_normal())
-                out.append(MemberResult(key=f"{xi}{t}{s}", fingerprint="f", xi=xi, mcs=t, seed=s, ok=True,
-                                        G0=g0, G_aff=1.0, omega_star=np.exp(1.5 * law(xi, np.log(t))), omega_star_rise=1.0))
+                out.append(
+                    MemberResult(
+                        key=f"{xi}{t}{s}",
+                        fingerprint="f",
+                        xi=xi,
+                        mcs=t,
+                        seed=s,
+                        ok=True,
+                        G0=g0,
+                        G_aff=1.0,
+                        omega_star=np.exp(1.5 * law(xi, np.log(t))),
+                        omega_star_rise=1.0,
+                    )
+                )
     return out
 
 
-@pytest.mark.parametrize("law, collapses", [
-    (lambda xi, lt: -0.4 * (lt - (xi - 5.0)), True),   # a function of ln t_xi only
-    (lambda xi, lt: -0.4 * lt, False),                  # ages alike for every xi: no collapse in t_xi
-])
+@pytest.mark.parametrize(
+    "law, collapses",
+    [
+        (lambda xi, lt: -0.4 * (lt - (xi - 5.0)), True),  # a function of ln t_xi only
+        (lambda xi, lt: -0.4 * lt, False),  # ages alike for every xi: no collapse in t_xi
+    ],
+)
 def test_collapse_test_tells_a_t_xi_law_from_a_t_law(law, collapses):
     F = _mod("fig3_ageing")
     rows = {m: (c2, dof, p) for m, c2, dof, p in F.collapse_test(_grid(law), "G0_over_G_aff", 5.0)}

@@ -19,7 +19,7 @@ def test_slowest_modes_match_dense(kappa):
     pm = partial.slowest_modes(H, k)
     nf = dense.n_floppy
     assert pm.n_floppy == nf and pm.n_modes == k
-    np.testing.assert_allclose(pm.lambda_a[nf:], dense.lambda_a[nf:nf + k], rtol=1e-9)
+    np.testing.assert_allclose(pm.lambda_a[nf:], dense.lambda_a[nf : nf + k], rtol=1e-9)
     assert np.all(pm.lambda_a[:nf] == 0)
     assert pm.residual < 1e-10
     assert pm.lambda_max == pytest.approx(dense.lambda_a[-1], rel=1e-8)
@@ -34,7 +34,7 @@ def test_many_floppy_modes_grow_the_request():
     pm = partial.slowest_modes(H, 10)
     assert pm.n_floppy == dense.n_floppy
     nf = dense.n_floppy
-    np.testing.assert_allclose(pm.lambda_a[nf:], dense.lambda_a[nf:nf + 10], rtol=1e-8)
+    np.testing.assert_allclose(pm.lambda_a[nf:], dense.lambda_a[nf : nf + 10], rtol=1e-8)
 
 
 def test_compute_slow_modes_gives_times_and_ipr_as_the_dense_route(floppy_network):
@@ -43,12 +43,12 @@ def test_compute_slow_modes_gives_times_and_ipr_as_the_dense_route(floppy_networ
     slow, pm = compute_slow_modes(net, 12, drag=0.5)
     nf = full.n_floppy
     assert slow.n_floppy == nf
-    np.testing.assert_allclose(slow.tau_a[nf:], full.tau_a[nf:nf + 12], rtol=1e-9)
+    np.testing.assert_allclose(slow.tau_a[nf:], full.tau_a[nf : nf + 12], rtol=1e-9)
     # IPR is defined per mode: compare the non-degenerate ones
-    lam = full.lambda_a[nf:nf + 13]
+    lam = full.lambda_a[nf : nf + 13]
     gap = np.minimum(np.diff(lam)[:-1], np.diff(lam)[1:]) if lam.size > 2 else lam
     ok = np.concatenate([[np.diff(lam)[0] > 1e-6 * lam[0]], gap > 1e-6 * lam[1:-1]])
-    np.testing.assert_allclose(slow.ipr_a[nf:][ok], full.ipr_a[nf:nf + 12][ok], rtol=1e-6)
+    np.testing.assert_allclose(slow.ipr_a[nf:][ok], full.ipr_a[nf : nf + 12][ok], rtol=1e-6)
     assert np.all(np.isinf(slow.tau_a[:nf]))
 
 
@@ -68,7 +68,7 @@ def test_block_krylov_many_modes_with_a_small_block_and_its_limit():
     dense = modal.decompose(H)
     nf = dense.n_floppy
     pm = partial.slowest_modes(H, 200, block=5)
-    np.testing.assert_allclose(pm.lambda_a[nf:], dense.lambda_a[nf:nf + 200], rtol=1e-9)
+    np.testing.assert_allclose(pm.lambda_a[nf:], dense.lambda_a[nf : nf + 200], rtol=1e-9)
     assert pm.residual < 1e-10 and pm.basis_dim >= 200
     lam_max = dense.lambda_a[-1]
     lu = partial.factorize_spd((H + 1e-7 * lam_max * partial.sp.identity(H.shape[0])).tocsc())

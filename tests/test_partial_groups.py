@@ -24,7 +24,7 @@ def _check_against_dense(H, k, pm):
     assert nf == int((lam <= pm.floppy_tol * lam_max).sum())
     assert pm.n_modes == k
     got = pm.lambda_raw_a[~pm.floppy_a]
-    np.testing.assert_allclose(got, lam[nf:nf + k], rtol=1e-9, atol=1e-13 * lam_max)
+    np.testing.assert_allclose(got, lam[nf : nf + k], rtol=1e-9, atol=1e-13 * lam_max)
     h = pm.h_da
     assert np.abs(h.T @ h - np.eye(h.shape[1])).max() < 1e-12
     res = np.linalg.norm(A @ h - h * pm.lambda_raw_a[None, :], axis=0)
@@ -80,8 +80,9 @@ def test_groups_keep_the_space_of_single_blocks():
     F = partial.floppy_space(H, lu.solve, lam_max)
     out = {}
     for steps, norm in ((1, None), (8, -1.0 / sigma)):
-        theta, V, res, _ = partial.block_krylov_slowest(H.tocsr(), lu.solve, 120, F, res_tol=1e-11 * lam_max,
-                                                        steps=steps, solve_norm=norm)
+        theta, V, res, _ = partial.block_krylov_slowest(
+            H.tocsr(), lu.solve, 120, F, res_tol=1e-11 * lam_max, steps=steps, solve_norm=norm
+        )
         assert res.max() <= 1e-11 * lam_max
         assert np.abs(V.T @ V - np.eye(V.shape[1])).max() < 1e-12
         assert np.abs(F.T @ V).max() < 1e-12

@@ -21,14 +21,22 @@ from nonaffine.pipeline.generate import generate_peptide  # noqa: E402
 def _snapshot(orient_yx, **kw):
     o = np.asarray(orient_yx, np.int8)
     _, _, _, hb = pep.lattice_contacts(o)
-    args = dict(mcs=0, xi=10.0, psi_h=1.0, coverage=float((o >= 0).mean()), seed=0,
-                n_hbond=int(hb.sum()), n_hydrophobic=int((~hb).sum()))
+    args = dict(
+        mcs=0,
+        xi=10.0,
+        psi_h=1.0,
+        coverage=float((o >= 0).mean()),
+        seed=0,
+        n_hbond=int(hb.sum()),
+        n_hydrophobic=int((~hb).sum()),
+    )
     args.update(kw)
     return pep.LatticeSnapshot(orient_yx=o, **args)
 
 
 # ------------------------------------------------------------------------------------------------
 # Monte Carlo
+
 
 def _exact_boltzmann(L, n_pep, psi, psi_h):
     """Boltzmann probabilities of every state of n_pep peptides on an L x L lattice, by code."""
@@ -123,8 +131,7 @@ def test_random_stream_is_stable_across_versions():
     import zlib
 
     s = pep.run_peptide_mc(16, 0.5, 5.0, [50], seed=1, kernel="metropolis")[0]  # not the default
-    assert (zlib.crc32(s.orient_yx.tobytes()), s.n_accepted, s.n_hbond, s.n_hydrophobic) == (
-        1589848100, 932, 94, 139)
+    assert (zlib.crc32(s.orient_yx.tobytes()), s.n_accepted, s.n_hbond, s.n_hydrophobic) == (1589848100, 932, 94, 139)
 
 
 def test_progress_bar_reports_mcs(capsys):
@@ -141,10 +148,19 @@ def test_higher_xi_gives_longer_fibres():
     assert high > 1.5 * low, (low, high)
 
 
-@pytest.mark.parametrize("kw", [
-    dict(size=2), dict(coverage=0.0), dict(coverage=1.5), dict(xi=float("nan")),
-    dict(mcs_times=[10, 5]), dict(mcs_times=[]), dict(seed=-1), dict(size=8.5),
-])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(size=2),
+        dict(coverage=0.0),
+        dict(coverage=1.5),
+        dict(xi=float("nan")),
+        dict(mcs_times=[10, 5]),
+        dict(mcs_times=[]),
+        dict(seed=-1),
+        dict(size=8.5),
+    ],
+)
 def test_bad_parameters_raise_input_error(kw):
     args = dict(size=8, coverage=0.5, xi=3.0, mcs_times=[1], seed=0)
     args.update(kw)
@@ -157,8 +173,7 @@ def test_snapshot_npz_round_trip(tmp_path):
     s.to_npz(tmp_path / "s.npz")
     r = pep.LatticeSnapshot.from_npz(tmp_path / "s.npz")
     np.testing.assert_array_equal(r.orient_yx, s.orient_yx)
-    assert (r.mcs, r.xi, r.seed, r.n_hbond, r.n_accepted) == (s.mcs, s.xi, s.seed, s.n_hbond,
-                                                              s.n_accepted)
+    assert (r.mcs, r.xi, r.seed, r.n_hbond, r.n_accepted) == (s.mcs, s.xi, s.seed, s.n_hbond, s.n_accepted)
     (tmp_path / "bad.npz").write_text("nope")
     with pytest.raises(InputError):
         pep.LatticeSnapshot.from_npz(tmp_path / "bad.npz")
@@ -166,6 +181,7 @@ def test_snapshot_npz_round_trip(tmp_path):
 
 # ------------------------------------------------------------------------------------------------
 # mapping to a network
+
 
 def test_single_vertical_chain_maps_to_a_chain_network():
     L = 6
@@ -287,6 +303,7 @@ def test_gel_writes_a_lammps_data_file(gel, tmp_path):
 # ------------------------------------------------------------------------------------------------
 # structure statistics
 
+
 def test_structure_stats_of_a_hand_built_bundle_and_two_crosslinks():
     L = 12
     o = -np.ones((L, L), np.int8)
@@ -321,6 +338,7 @@ def test_structure_stats_of_a_network_uses_its_cluster(gel):
 # ------------------------------------------------------------------------------------------------
 # generate and command line
 
+
 def test_generate_peptide_writes_one_file_per_snapshot(tmp_path):
     paths = generate_peptide(24, 0.525, 10.0, 300, [100], seed=1, out=tmp_path / "p.data")
     assert [p.name for p in paths] == ["p_t100.data", "p_t300.data"]
@@ -337,21 +355,43 @@ def _parser():
 
 def test_cli_generate_peptide(tmp_path, capsys):
     out = tmp_path / "pep.data"
-    args = _parser().parse_args(["generate", "peptide", "--size", "20", "--coverage", "0.525",
-                                 "--xi", "10", "--mcs", "200", "--seed", "1", "--out", str(out),
-                                 "--young", "2"])
+    args = _parser().parse_args(
+        [
+            "generate",
+            "peptide",
+            "--size",
+            "20",
+            "--coverage",
+            "0.525",
+            "--xi",
+            "10",
+            "--mcs",
+            "200",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--young",
+            "2",
+        ]
+    )
     assert args.func(args) == 0
     assert out.exists() and str(out) in capsys.readouterr().out
     assert "Bond Coeffs" in out.read_text() and "\n1 1.0 1.0\n" in out.read_text()  # K = k/2
 
 
-@pytest.mark.parametrize("bad", [
-    ["--size", "x"], ["--coverage", "2"], ["--snapshots", "10,a"], ["--mcs", "-3"],
-    ["--young", "0"],
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        ["--size", "x"],
+        ["--coverage", "2"],
+        ["--snapshots", "10,a"],
+        ["--mcs", "-3"],
+        ["--young", "0"],
+    ],
+)
 def test_cli_bad_options_raise_input_error(tmp_path, bad):
-    opts = {"--size": "10", "--coverage": "0.5", "--xi": "3", "--mcs": "5",
-            "--out": str(tmp_path / "p.data")}
+    opts = {"--size": "10", "--coverage": "0.5", "--xi": "3", "--mcs": "5", "--out": str(tmp_path / "p.data")}
     argv = ["generate", "peptide"]
     for k, v in opts.items():
         if k not in bad:

@@ -11,8 +11,23 @@ from nonaffine.interop.io.lammps_data import read_lammps_data
 @pytest.mark.parametrize("rigid", [False, True])
 def test_paper_like_gel_is_nonaffine_and_stiffens(tmp_path, rigid):
     out = tmp_path / "pep.data"
-    args = ["generate", "peptide", "--size", "64", "--coverage", "0.525", "--xi", "10", "--mcs", "4096",
-            "--seed", "1", "--out", str(out), "--no-progress"]
+    args = [
+        "generate",
+        "peptide",
+        "--size",
+        "64",
+        "--coverage",
+        "0.525",
+        "--xi",
+        "10",
+        "--mcs",
+        "4096",
+        "--seed",
+        "1",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     assert main(args + (["--rigid"] if rigid else [])) == 0
     net = read_lammps_data(out)
     omega = np.logspace(-8, 2, 11)

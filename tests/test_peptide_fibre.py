@@ -28,8 +28,7 @@ def _cross_snapshot():
     o[:, 4] = 1
     o[4, 5:9] = 0
     o[5, 5:9] = 0
-    return LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=0.2, seed=0,
-                           n_hbond=0, n_hydrophobic=0)
+    return LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=0.2, seed=0, n_hbond=0, n_hydrophobic=0)
 
 
 def _node_at(net, ix, iy):
@@ -136,8 +135,7 @@ def test_trimmed_ends_on_grown_gels(seed):
 def test_no_spanning_fibre_is_an_error():
     o = -np.ones((L, L), np.int8)
     o[4, 2:7] = 0
-    snap = LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=0.05, seed=0,
-                           n_hbond=0, n_hydrophobic=0)
+    snap = LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=0.05, seed=0, n_hbond=0, n_hydrophobic=0)
     with pytest.raises(NetworkError, match="spans"):
         fibre_network(snap)
 
@@ -153,8 +151,7 @@ def test_fibre_around_the_box_is_a_ring(closed):
     else:  # two staggered layers, not closed, together as long as the box: axial 3..11.5
         o[4, 1:8] = 0
         o[5, 5:10] = 0
-    snap = LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=0.2, seed=0,
-                           n_hbond=0, n_hydrophobic=0)
+    snap = LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=0.2, seed=0, n_hbond=0, n_hydrophobic=0)
     net = fibre_network(snap, crosslink="welded")
     assert bool(fibres_of(o)[4].any()) is closed
     ring = np.flatnonzero(np.isclose(net.r_nc[:, 1], 4 * np.sqrt(3) / 2))
@@ -176,8 +173,16 @@ def grown():
 def test_fibres_match_structure_stats_when_nothing_crosses_the_cut(grown):
     o = np.array(grown.orient_yx)
     o[-1, :] = -1  # an empty top row: the cut and the periodic analyses see the same fibres
-    snap = LatticeSnapshot(orient_yx=o, mcs=grown.mcs, xi=grown.xi, psi_h=grown.psi_h,
-                           coverage=grown.coverage, seed=grown.seed, n_hbond=0, n_hydrophobic=0)
+    snap = LatticeSnapshot(
+        orient_yx=o,
+        mcs=grown.mcs,
+        xi=grown.xi,
+        psi_h=grown.psi_h,
+        coverage=grown.coverage,
+        seed=grown.seed,
+        n_hbond=0,
+        n_hydrophobic=0,
+    )
     fib, ux, uy, _, closed = fibres_of(o)
     assert not closed.any()
     st = structure_stats(snap)
@@ -185,16 +190,14 @@ def test_fibres_match_structure_stats_when_nothing_crosses_the_cut(grown):
     assert nf == st.fibre_size_f.size
     flat = o.reshape(-1).astype(int)
     sites = np.flatnonzero(fib >= 0)
-    line = np.where(flat[sites] == 0, uy[sites], np.where(flat[sites] == 1, ux[sites],
-                                                           ux[sites] + uy[sites]))
+    line = np.where(flat[sites] == 0, uy[sites], np.where(flat[sites] == 1, ux[sites], ux[sites] + uy[sites]))
     thick = np.bincount(np.unique(np.stack([fib[sites], line]), axis=1)[0], minlength=nf)
     assert sorted(thick) == sorted(st.fibre_thickness_f)
 
 
 @pytest.mark.parametrize("kind", ["hinged", "welded", "elastic"])
 def test_grown_network_invariants(grown, kind):
-    net = fibre_network(grown, E_f=1.5, crosslink=kind,
-                        crosslink_bending=0.05 if kind == "elastic" else None)
+    net = fibre_network(grown, E_f=1.5, crosslink=kind, crosslink_bending=0.05 if kind == "elastic" else None)
     m = net.meta
     thick = m["fibre_thickness_f"]
     seg = m["kind_b"] == 0
@@ -227,8 +230,7 @@ def test_node_count_is_chain_nodes_less_merges(grown):
 
 @pytest.mark.parametrize("kind", ["hinged", "welded", "elastic"])
 def test_energy_gradient_hessian_against_finite_differences(kind):
-    net = fibre_network(_cross_snapshot(), crosslink=kind,
-                        crosslink_bending=0.2 if kind == "elastic" else None)
+    net = fibre_network(_cross_snapshot(), crosslink=kind, crosslink_bending=0.2 if kind == "elastic" else None)
     for state in (jittered(net, 0.05, seed=1, rest_scale=0.05), jittered(net, 0.15, seed=2)):
         g = gradient(state)
         g_fd = finite_difference_gradient(state, h=1e-6)

@@ -45,27 +45,47 @@ class _Kmc:
         self.nb, self.state, self.pos, self.rng, self.env, self.counts = _start(L, n_pep, seed)
         self.acc = mc.acceptance_table(xi * psi_h, psi_h)
         self.hop_x, self.rot_x, self.rate_c = kmc.rate_classes(self.acc, slow_rate)
-        self.cat = kmc.build_catalogue(self.env, self.pos, self.nb, self.hop_x, self.rot_x,
-                                       self.rate_c.size)
+        self.cat = kmc.build_catalogue(self.env, self.pos, self.nb, self.hop_x, self.rot_x, self.rate_c.size)
         self.pending, self.carry = kmc.new_carry()
         # the table the production path uses (uint16 up to L = 256; int32 beyond)
         self.nb_run = kmc.compact_neighbours(self.nb) if compact else self.nb
 
     def advance(self, n):
-        return kmc.run(self.state, self.pos, self.cat[0], self.nb_run, self.rng, self.acc,
-                       self.hop_x, self.rot_x, self.rate_c, *self.cat[1:], self.counts,
-                       self.pending, self.carry, n)
+        return kmc.run(
+            self.state,
+            self.pos,
+            self.cat[0],
+            self.nb_run,
+            self.rng,
+            self.acc,
+            self.hop_x,
+            self.rot_x,
+            self.rate_c,
+            *self.cat[1:],
+            self.counts,
+            self.pending,
+            self.carry,
+            n,
+        )
 
     def rebuild(self):
-        return kmc.build_catalogue(mc.environment(self.state, self.nb), self.pos, self.nb,
-                                   self.hop_x, self.rot_x, self.rate_c.size)
+        return kmc.build_catalogue(
+            mc.environment(self.state, self.nb), self.pos, self.nb, self.hop_x, self.rot_x, self.rate_c.size
+        )
 
 
-@pytest.mark.parametrize("L,n_pep,xi,psi_h,compact,slow_rate", [
-    (3, 4, 2.0, 1.0, True, kmc.SLOW_RATE), (4, 9, 1.0, 1.0, True, kmc.SLOW_RATE),
-    (16, 140, 10.0, 1.0, True, kmc.SLOW_RATE), (12, 70, 0.5, 2.0, True, kmc.SLOW_RATE),
-    (16, 140, 10.0, 1.0, False, kmc.SLOW_RATE), (16, 140, 10.0, 1.0, True, 0.0),
-    (16, 140, 5.0, 1.0, True, 1.0)])
+@pytest.mark.parametrize(
+    "L,n_pep,xi,psi_h,compact,slow_rate",
+    [
+        (3, 4, 2.0, 1.0, True, kmc.SLOW_RATE),
+        (4, 9, 1.0, 1.0, True, kmc.SLOW_RATE),
+        (16, 140, 10.0, 1.0, True, kmc.SLOW_RATE),
+        (12, 70, 0.5, 2.0, True, kmc.SLOW_RATE),
+        (16, 140, 10.0, 1.0, False, kmc.SLOW_RATE),
+        (16, 140, 10.0, 1.0, True, 0.0),
+        (16, 140, 5.0, 1.0, True, 1.0),
+    ],
+)
 def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h, compact, slow_rate):
     k = _Kmc(L, n_pep, xi, psi_h, seed=5, compact=compact, slow_rate=slow_rate)
     assert k.nb_run.dtype == (np.uint16 if compact else np.int32)
@@ -88,7 +108,7 @@ def test_catalogue_matches_a_rebuild(L, n_pep, xi, psi_h, compact, slow_rate):
         # the running total rate is the sum over the classes (no drift beyond rounding)
         assert k.carry[0] == pytest.approx(float(n_c @ k.rate_c), rel=1e-12, abs=1e-300)
         for c in range(k.rate_c.size):
-            ids = list_cm[c, :n_c[c]]
+            ids = list_cm[c, : n_c[c]]
             assert np.all((cs_m[ids] & kmc.CS_MASK) == c + 1)
             assert np.array_equal(cs_m[ids] >> kmc.CS_SHIFT, np.arange(n_c[c]))
     assert total > 50  # moves were made
@@ -172,8 +192,7 @@ def test_rejection_free_stream_is_pinned():
     import zlib
 
     s = pep.run_peptide_mc(16, 0.5, 10.0, [1500], seed=1, kernel="rejection-free")[0]
-    assert (zlib.crc32(s.orient_yx.tobytes()), s.n_accepted, s.n_hbond, s.n_hydrophobic) == (
-        2505239375, 4189, 107, 142)
+    assert (zlib.crc32(s.orient_yx.tobytes()), s.n_accepted, s.n_hbond, s.n_hydrophobic) == (2505239375, 4189, 107, 142)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -250,19 +269,18 @@ def test_transient_distribution_is_exact_on_a_tiny_lattice(kernel, monkeypatch):
     h_rt = np.empty((runs, len(times)))
     for r in range(runs):
         if kernel in ("rejection-free", "pooled"):
-            k = _Kmc(L, n_pep, xi, psi_h, seed=1000 + r,
-                     slow_rate=1.0 if kernel == "pooled" else kmc.SLOW_RATE)
+            k = _Kmc(L, n_pep, xi, psi_h, seed=1000 + r, slow_rate=1.0 if kernel == "pooled" else kmc.SLOW_RATE)
             state, counts, advance = k.state, k.counts, k.advance
         elif kernel == "hybrid":
             nb, state, pos, rng, env, counts = _start(L, n_pep, 1000 + r)
-            advance = kmc.rejection_free(state, env, pos, nb, rng,
-                                         mc.acceptance_table(xi * psi_h, psi_h), counts)
+            advance = kmc.rejection_free(state, env, pos, nb, rng, mc.acceptance_table(xi * psi_h, psi_h), counts)
         else:
             nb, state, pos, rng, env, counts = _start(L, n_pep, 1000 + r)
             acc = mc.acceptance_table(xi * psi_h, psi_h)
 
             def advance(n, nb=nb, state=state, env=env, pos=pos, rng=rng, acc=acc, counts=counts):
                 return mc.sweep(state, env, pos, nb, rng, acc, counts, n)
+
         now = 0
         for j, t in enumerate(times):
             advance(t - now)
@@ -307,7 +325,7 @@ def _assert_same_means(e_m, f_m, e_k, f_k, fibre_steps=True):
         diff = np.abs(a.mean(axis=0) - b.mean(axis=0))
         assert np.all(diff < 4 * combined), (name, a.mean(axis=0), b.mean(axis=0), combined)
     # ageing is resolved: consecutive times differ by far more than 4 SE, in both observables
-    for a in (e_m, f_m) if fibre_steps else (e_m, f_m[:, ::f_m.shape[1] - 1]):
+    for a in (e_m, f_m) if fibre_steps else (e_m, f_m[:, :: f_m.shape[1] - 1]):
         step = np.abs(np.diff(a.mean(axis=0)))
         assert np.all(step > 4 * np.hypot(se(a)[1:], se(a)[:-1]))
 
@@ -353,17 +371,50 @@ def test_cli_and_scene_select_the_kernel(tmp_path):
     nets = {}
     for kernel in ("metropolis", "rejection-free"):
         out = tmp_path / f"{kernel}.data"
-        args = parser.parse_args(["generate", "peptide", "--size", "20", "--coverage", "0.525",
-                                  "--xi", "10", "--mcs", "600", "--seed", "1", "--out", str(out),
-                                  "--kernel", kernel])
+        args = parser.parse_args(
+            [
+                "generate",
+                "peptide",
+                "--size",
+                "20",
+                "--coverage",
+                "0.525",
+                "--xi",
+                "10",
+                "--mcs",
+                "600",
+                "--seed",
+                "1",
+                "--out",
+                str(out),
+                "--kernel",
+                kernel,
+            ]
+        )
         assert args.kernel == kernel and args.func(args) == 0
         assert read_lammps_data(out).n_nodes > 0
         nets[kernel] = out.read_text()
     # other random numbers after the Metropolis start (switch near 320 MCS): another network
     assert nets["metropolis"] != nets["rejection-free"]
     with pytest.raises(InputError):  # the nonaffine parser raises InputError (exit 2 in main)
-        parser.parse_args(["generate", "peptide", "--size", "8", "--coverage", "0.5", "--xi", "3",
-                           "--mcs", "5", "--out", "x.data", "--kernel", "kmc"])
+        parser.parse_args(
+            [
+                "generate",
+                "peptide",
+                "--size",
+                "8",
+                "--coverage",
+                "0.5",
+                "--xi",
+                "3",
+                "--mcs",
+                "5",
+                "--out",
+                "x.data",
+                "--kernel",
+                "kmc",
+            ]
+        )
     scene = parse_scene('[network]\nsource = "peptide"\nkernel = "rejection-free"\n')
     assert scene.network.kernel == "rejection-free"
     assert parse_scene('[network]\nsource = "peptide"\n').network.kernel == "rejection-free"
@@ -390,8 +441,29 @@ def test_default_is_rejection_free_at_every_entry_point(tmp_path):
         out = tmp_path / f"{how}{kw.get('kernel', '')}.data"
         if how == "cli":
             extra = ["--kernel", kw["kernel"]] if kw else []
-            assert main(["generate", "peptide", "--size", "20", "--coverage", "0.525", "--xi", "10",
-                         "--mcs", "600", "--seed", "1", "--no-progress", "--out", str(out), *extra]) == 0
+            assert (
+                main(
+                    [
+                        "generate",
+                        "peptide",
+                        "--size",
+                        "20",
+                        "--coverage",
+                        "0.525",
+                        "--xi",
+                        "10",
+                        "--mcs",
+                        "600",
+                        "--seed",
+                        "1",
+                        "--no-progress",
+                        "--out",
+                        str(out),
+                        *extra,
+                    ]
+                )
+                == 0
+            )
         else:
             generate_peptide(20, 0.525, 10.0, 600, seed=1, out=out, **kw)
         return out.read_text()

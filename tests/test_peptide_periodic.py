@@ -27,8 +27,9 @@ def snapshot(L, coverage, seed=0):
     rng = np.random.default_rng(seed)
     o = rng.integers(0, 3, (L, L)).astype(np.int8)
     o[rng.random((L, L)) >= coverage] = -1
-    return LatticeSnapshot(orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=coverage, seed=seed,
-                           n_hbond=0, n_hydrophobic=0)
+    return LatticeSnapshot(
+        orient_yx=o, mcs=0, xi=10.0, psi_h=1.0, coverage=coverage, seed=seed, n_hbond=0, n_hydrophobic=0
+    )
 
 
 def seam_contacts(orient, sites):
@@ -51,8 +52,9 @@ def test_full_lattice_has_every_contact():
     periodic; cut, 3 L^2 - 2 L contacts (the two oblique directions across the seam) and
     L^2 - 2 L triplets (those centred on the rows next to the cut)."""
     L = 6
-    snap = LatticeSnapshot(orient_yx=np.ones((L, L), np.int8),
-                           mcs=0, xi=10, psi_h=1, coverage=1.0, seed=0, n_hbond=0, n_hydrophobic=0)
+    snap = LatticeSnapshot(
+        orient_yx=np.ones((L, L), np.int8), mcs=0, xi=10, psi_h=1, coverage=1.0, seed=0, n_hbond=0, n_hydrophobic=0
+    )
     per, cut = snapshot_to_network(snap, periodic=True), snapshot_to_network(snap)
     assert per.n_nodes == cut.n_nodes == L * L
     assert per.n_bonds == 3 * L * L and cut.n_bonds == 3 * L * L - 2 * L
@@ -111,13 +113,14 @@ def test_no_winding_cluster_is_refused():
     o = -np.ones((8, 8), np.int8)
     o[:, 2] = 1
     o[3, 2] = -1  # a column with a gap: spans nothing
-    snap = LatticeSnapshot(orient_yx=o, mcs=0, xi=10, psi_h=1, coverage=0.1, seed=0, n_hbond=0,
-                           n_hydrophobic=0)
+    snap = LatticeSnapshot(orient_yx=o, mcs=0, xi=10, psi_h=1, coverage=0.1, seed=0, n_hbond=0, n_hydrophobic=0)
     with pytest.raises(NetworkError, match="winds around"):
         snapshot_to_network(snap, periodic=True)
     o[3, 2] = 1
-    net = snapshot_to_network(LatticeSnapshot(orient_yx=o, mcs=0, xi=10, psi_h=1, coverage=0.1,
-                                              seed=0, n_hbond=0, n_hydrophobic=0), periodic=True)
+    net = snapshot_to_network(
+        LatticeSnapshot(orient_yx=o, mcs=0, xi=10, psi_h=1, coverage=0.1, seed=0, n_hbond=0, n_hydrophobic=0),
+        periodic=True,
+    )
     assert net.n_nodes == 8 and net.n_bonds == 8 and net.n_triplets == 8  # a ring through the seam
 
 
@@ -137,6 +140,7 @@ def test_pruned_periodic_gel_is_a_biconnected_winding_block():
     assert set(pr.meta["site_n"]) <= set(full.meta["site_n"])
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
+
     # no node whose removal disconnects (bonds plus the triplet braces i - k)
     n = pr.n_nodes
     i = np.r_[pr.i_b, pr.i_t]
@@ -183,8 +187,29 @@ def test_static_modulus_of_periodic_gel_against_lammps(L, seed):
 
 def test_cli_generate_peptide_periodic_and_static_shear(tmp_path, capsys):
     out = tmp_path / "pep.data"
-    assert main(["generate", "peptide", "--size", "16", "--coverage", "0.6", "--xi", "10", "--mcs", "50",
-                 "--seed", "2", "--periodic", "--no-progress", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "peptide",
+                "--size",
+                "16",
+                "--coverage",
+                "0.6",
+                "--xi",
+                "10",
+                "--mcs",
+                "50",
+                "--seed",
+                "2",
+                "--periodic",
+                "--no-progress",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     net = read_lammps_data(out, periodic=True)
     assert net.fully_periodic and net.tilt_xy == 8.0
     assert np.allclose(net.bond_lengths(), 1.0, atol=1e-12)
@@ -208,8 +233,20 @@ def test_cli_generate_peptide_periodic_rigid(tmp_path):
     from nonaffine.solvers import modal
 
     full, rigid = tmp_path / "full.data", tmp_path / "rigid.data"
-    common = ["--size", "24", "--coverage", "0.525", "--xi", "10", "--mcs", "600", "--seed", "1",
-              "--periodic", "--no-progress"]
+    common = [
+        "--size",
+        "24",
+        "--coverage",
+        "0.525",
+        "--xi",
+        "10",
+        "--mcs",
+        "600",
+        "--seed",
+        "1",
+        "--periodic",
+        "--no-progress",
+    ]
     assert main(["generate", "peptide", *common, "--out", str(full)]) == 0
     assert main(["generate", "peptide", *common, "--rigid", "--out", str(rigid)]) == 0
     a, b = read_lammps_data(full, periodic=True), read_lammps_data(rigid, periodic=True)
@@ -230,8 +267,8 @@ def test_winds_in_y():
     raw = cell.r_nc[cell.j_b] - cell.r_nc[cell.i_b]
     inside = np.abs(raw[:, 1] - cell.minimum_image(raw)[:, 1]) < 1e-9  # not through the seam
     assert inside.sum() == cell.n_bonds - 2 * 8  # the two oblique bonds of every column
-    cut = replace(cell, i_b=cell.i_b[inside], j_b=cell.j_b[inside], k_b=cell.k_b[inside],
-                  l0_b=cell.l0_b[inside])
+    cut = replace(cell, i_b=cell.i_b[inside], j_b=cell.j_b[inside], k_b=cell.k_b[inside], l0_b=cell.l0_b[inside])
     assert not winds_in_y(cut)
-    assert winds_in_y(replace(cell, i_b=cell.i_b[~inside][:1], j_b=cell.j_b[~inside][:1], k_b=[1.0],
-                              l0_b=[1.0])) is False  # one bond through the seam closes no cycle
+    assert (
+        winds_in_y(replace(cell, i_b=cell.i_b[~inside][:1], j_b=cell.j_b[~inside][:1], k_b=[1.0], l0_b=[1.0])) is False
+    )  # one bond through the seam closes no cycle

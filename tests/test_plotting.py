@@ -105,9 +105,16 @@ def _spectra():
     G0, ws, d = 1e-3, 1e-4, 0.7
     Gp = G0 * (1 + (w / ws) ** d)
     excl = np.where(w > 1, 100 * np.log10(w + 1), 0).astype(int)
-    return SimpleNamespace(omega_w=w, G_storage_w=Gp, G_loss_w=0.5 * Gp * (w / ws) ** 0.3, G_aff=0.4,
-                           nonaffinity_w=0.8 - 0.3 * (w > ws), nonaffinity_weighted_w=0.7 - 0.5 * (w > ws),
-                           n_excluded_w=excl, drive=SimpleNamespace(r_d=np.zeros(2 * 300)))
+    return SimpleNamespace(
+        omega_w=w,
+        G_storage_w=Gp,
+        G_loss_w=0.5 * Gp * (w / ws) ** 0.3,
+        G_aff=0.4,
+        nonaffinity_w=0.8 - 0.3 * (w > ws),
+        nonaffinity_weighted_w=0.7 - 0.5 * (w > ws),
+        n_excluded_w=excl,
+        drive=SimpleNamespace(r_d=np.zeros(2 * 300)),
+    )
 
 
 def test_moduli_figure_symbols_units_and_fit_window(figs):
@@ -157,8 +164,14 @@ def _lattice(nx, ny, dim=2):
     i_b = np.r_[idx[:-1].ravel(), idx[:, :-1].ravel()]
     j_b = np.r_[idx[1:].ravel(), idx[:, 1:].ravel()]
     y = r[:, 1]
-    net = SimpleNamespace(r_nc=r, i_b=i_b, j_b=j_b, top_n=np.flatnonzero(y == y.max()),
-                          bottom_n=np.flatnonzero(y == y.min()), n_nodes=len(r))
+    net = SimpleNamespace(
+        r_nc=r,
+        i_b=i_b,
+        j_b=j_b,
+        top_n=np.flatnonzero(y == y.max()),
+        bottom_n=np.flatnonzero(y == y.min()),
+        n_nodes=len(r),
+    )
     net.bond_vectors = lambda: r[j_b] - r[i_b]
     return net
 
@@ -205,9 +218,14 @@ def _curves(n_ok=5, n_failed=2):
     tau = np.logspace(-2, 4, 30)
     rel = np.abs(rng.normal(1, 0.3, (n_ok, tau.size))) * np.exp(-np.log10(tau))
     c = {"omega_rad_per_s": w, "tau_s": tau, "n_members": n_ok, "n_failed": n_failed}
-    for name, a in (("G_storage_over_G_aff", G1), ("G_loss_over_G_aff", 0.3 * G1),
-                    ("nonaffinity", rng.uniform(0.2, 0.8, (n_ok, w.size))), ("relaxation", rel),
-                    ("relaxation_kappa0", rel * 0.5), ("participation", rel)):
+    for name, a in (
+        ("G_storage_over_G_aff", G1),
+        ("G_loss_over_G_aff", 0.3 * G1),
+        ("nonaffinity", rng.uniform(0.2, 0.8, (n_ok, w.size))),
+        ("relaxation", rel),
+        ("relaxation_kappa0", rel * 0.5),
+        ("participation", rel),
+    ):
         c[f"{name}_mean"], c[f"{name}_std"], c[f"{name}_members"] = np.nanmean(a, 0), np.nanstd(a, 0), a
     return [((10.0, 4**6), c)]
 

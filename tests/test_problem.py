@@ -34,16 +34,19 @@ def test_read_out_defaults_to_the_drive():
     np.testing.assert_array_equal(p.read_d, p.f_d)
 
 
-@pytest.mark.parametrize("kw, match", [
-    (dict(H=sp.identity(6, format="csr")[:, :5]), "square"),
-    (dict(f_d=np.ones(5)), "f_d has shape"),
-    (dict(r_d=np.full(6, np.nan)), "r_d has non-finite"),
-    (dict(dimension=4), "dimension must be 2 or 3"),
-    (dict(dimension=3, H=sp.identity(8, format="csr"), f_d=np.ones(8)), "multiple of d"),
-    (dict(floppy_tol=1.0), "floppy tolerance"),
-    (dict(floppy_tol=-1e-3), "floppy tolerance"),
-    (dict(protocol="sideways"), "unknown protocol"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(H=sp.identity(6, format="csr")[:, :5]), "square"),
+        (dict(f_d=np.ones(5)), "f_d has shape"),
+        (dict(r_d=np.full(6, np.nan)), "r_d has non-finite"),
+        (dict(dimension=4), "dimension must be 2 or 3"),
+        (dict(dimension=3, H=sp.identity(8, format="csr"), f_d=np.ones(8)), "multiple of d"),
+        (dict(floppy_tol=1.0), "floppy tolerance"),
+        (dict(floppy_tol=-1e-3), "floppy tolerance"),
+        (dict(protocol="sideways"), "unknown protocol"),
+    ],
+)
 def test_invalid_problems_are_refused(kw, match):
     with pytest.raises(InputError, match=match):
         small_problem(**kw)

@@ -15,8 +15,20 @@ OMEGA = np.logspace(-5, 4, 37)
 
 def two_node_spring(k=3.0, l0=0.8, h=1.0, box_x=2.5):
     """A vertical spring under tension between a bottom and a top node."""
-    return Network(r_nc=[[0.3, 0.0], [0.3, h]], box_x=box_x, i_b=[0], j_b=[1], k_b=[k], l0_b=[l0],
-                   i_t=[], j_t=[], k_t=[], c_t=[], top_n=[1], bottom_n=[0])
+    return Network(
+        r_nc=[[0.3, 0.0], [0.3, h]],
+        box_x=box_x,
+        i_b=[0],
+        j_b=[1],
+        k_b=[k],
+        l0_b=[l0],
+        i_t=[],
+        j_t=[],
+        k_t=[],
+        c_t=[],
+        top_n=[1],
+        bottom_n=[0],
+    )
 
 
 @pytest.mark.parametrize("solver", SOLVERS)

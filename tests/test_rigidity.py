@@ -17,9 +17,18 @@ def _with_dangling_node(net):
     """``net`` plus one node hanging from node 0 by a single spring (a one-node floppy part)."""
     n = net.n_nodes
     r = np.vstack([net.r_nc, net.r_nc[0] + [0.3, 0.4]])
-    return replace(net, r_nc=r, i_b=np.append(net.i_b, 0), j_b=np.append(net.j_b, n),
-                   k_b=np.append(net.k_b, 1.0), l0_b=np.append(net.l0_b, 0.5),
-                   atom_id_n=np.arange(1, n + 2), mass_n=None, box_lo=None, box_hi=None)
+    return replace(
+        net,
+        r_nc=r,
+        i_b=np.append(net.i_b, 0),
+        j_b=np.append(net.j_b, n),
+        k_b=np.append(net.k_b, 1.0),
+        l0_b=np.append(net.l0_b, 0.5),
+        atom_id_n=np.arange(1, n + 2),
+        mass_n=None,
+        box_lo=None,
+        box_hi=None,
+    )
 
 
 def test_rigid_network_is_left_alone():
@@ -41,15 +50,15 @@ def test_dangling_node_is_removed_exactly():
 def test_flowing_network_gets_a_plateau(flowing_network, method):
     with pytest.warns(RuntimeWarning, match="floppy"):
         before, _ = compute_spectra(flowing_network, OMEGA, balance=True, solver="modal")
-    assert before.info.floppy_force_fraction > 1e-3           # the drive pushes floppy parts
-    assert before.G_storage_w[0] / before.G_aff < 1e-6         # so G' -> 0 as w -> 0
+    assert before.info.floppy_force_fraction > 1e-3  # the drive pushes floppy parts
+    assert before.G_storage_w[0] / before.G_aff < 1e-6  # so G' -> 0 as w -> 0
     net, rep = rigid_part(flowing_network, method=method)
     assert rep.changed and rep.n_floppy_final == rep.n_trivial == 2
     after, _ = compute_spectra(net, OMEGA, balance=True, solver="modal")
     fit = after.fit()
     assert after.info.floppy_force_fraction < 1e-10
     assert fit.plateau_variation < 1e-6 and fit.G0 / after.G_aff > 1e-3
-    assert after.G_storage_w[-1] > 10 * fit.G0                 # and the rise above w*
+    assert after.G_storage_w[-1] > 10 * fit.G0  # and the rise above w*
 
 
 def test_peptide_network_rigid_part_has_plateau():
@@ -59,7 +68,7 @@ def test_peptide_network_rigid_part_has_plateau():
     # point here, not the kernel (with the rejection-free default this seed's rigid part loses
     # the bottom boundary, as about one seed in three does at L = 32 with either kernel)
     snap = run_peptide_mc(32, 0.525, 10.0, [1024], 1, kernel="metropolis")[-1]
-    raw = snapshot_to_network(snap)                    # dangling peptides, n_top != n_bottom
+    raw = snapshot_to_network(snap)  # dangling peptides, n_top != n_bottom
     assert raw.top_n.size != raw.bottom_n.size
     with pytest.warns(RuntimeWarning, match="floppy"):
         plain, _ = compute_spectra(raw, OMEGA, solver="modal")
@@ -87,9 +96,31 @@ def test_generate_peptide_rigid_writes_the_rigid_part(tmp_path):
     from nonaffine.interop.io.lammps_data import read_lammps_data
 
     out = tmp_path / "pep.data"  # the network of the test above (its seed: Metropolis's stream)
-    assert main(["generate", "peptide", "--size", "32", "--coverage", "0.525", "--xi", "10", "--mcs",
-                 "1024", "--seed", "1", "--kernel", "metropolis", "--out", str(out), "--rigid",
-                 "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "peptide",
+                "--size",
+                "32",
+                "--coverage",
+                "0.525",
+                "--xi",
+                "10",
+                "--mcs",
+                "1024",
+                "--seed",
+                "1",
+                "--kernel",
+                "metropolis",
+                "--out",
+                str(out),
+                "--rigid",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     net = read_lammps_data(out)
     again, rep = rigid_part(net)
     assert not rep.changed and rep.n_floppy_final == 2

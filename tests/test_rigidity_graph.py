@@ -26,11 +26,22 @@ def _extend(net, r_new, bonds, triplets=(), l0_scale=1.0, kappa=1e-3):
     d = net.minimum_image(r[j] - r[i])
     l0 = l0_scale * np.linalg.norm(d, axis=1)
     t = np.array(triplets, int).reshape(-1, 3).T
-    return replace(net, r_nc=r, i_b=np.append(net.i_b, i), j_b=np.append(net.j_b, j),
-                   k_b=np.append(net.k_b, np.ones(i.size)), l0_b=np.append(net.l0_b, l0),
-                   i_t=np.append(net.i_t, t[0]), j_t=np.append(net.j_t, t[1]), k_t=np.append(net.k_t, t[2]),
-                   c_t=np.append(net.c_t, np.full(t.shape[1], kappa)),
-                   atom_id_n=np.arange(1, r.shape[0] + 1), mass_n=None, box_lo=None, box_hi=None)
+    return replace(
+        net,
+        r_nc=r,
+        i_b=np.append(net.i_b, i),
+        j_b=np.append(net.j_b, j),
+        k_b=np.append(net.k_b, np.ones(i.size)),
+        l0_b=np.append(net.l0_b, l0),
+        i_t=np.append(net.i_t, t[0]),
+        j_t=np.append(net.j_t, t[1]),
+        k_t=np.append(net.k_t, t[2]),
+        c_t=np.append(net.c_t, np.full(t.shape[1], kappa)),
+        atom_id_n=np.arange(1, r.shape[0] + 1),
+        mass_n=None,
+        box_lo=None,
+        box_hi=None,
+    )
 
 
 def _bulk():
@@ -48,20 +59,36 @@ def _decorated():
     triangle braced by two bulk nodes (rigid, kept)."""
     net = _bulk()
     n = net.n_nodes
-    a, b = _node_near(net, 5, 4.33), _node_near(net, 6, 4.33)       # a bulk bond, interior
+    a, b = _node_near(net, 5, 4.33), _node_near(net, 6, 4.33)  # a bulk bond, interior
     c = _node_near(net, 2, 2.6)
     e, f = _node_near(net, 7, 6.06), _node_near(net, 8, 6.06)
     ra, rb, rc = net.r_nc[a], net.r_nc[b], net.r_nc[c]
-    new = [rc + [0.31, 0.52], rc + [0.62, 1.04], rc + [0.93, 1.56],   # chain n, n+1, n+2 from c
-           ra + [0.2, -0.45], ra + [-0.3, -0.5],                       # triangle n+3, n+4 on a
-           ra + [0.0, 0.47], rb + [0.0, 0.47],                         # square n+5, n+6 on a-b
-           (net.r_nc[e] + net.r_nc[f]) / 2 + [0.0, -0.4]]              # braced node n+7 on e, f
-    bonds = [(c, n), (n, n + 1), (n + 1, n + 2),
-             (a, n + 3), (a, n + 4), (n + 3, n + 4),
-             (a, n + 5), (n + 5, n + 6), (n + 6, b),
-             (e, n + 7), (f, n + 7)]
-    return _extend(net, new, bonds), dict(chain=[n, n + 1, n + 2], triangle=[n + 3, n + 4],
-                                          square=[n + 5, n + 6], braced=[n + 7])
+    new = [
+        rc + [0.31, 0.52],
+        rc + [0.62, 1.04],
+        rc + [0.93, 1.56],  # chain n, n+1, n+2 from c
+        ra + [0.2, -0.45],
+        ra + [-0.3, -0.5],  # triangle n+3, n+4 on a
+        ra + [0.0, 0.47],
+        rb + [0.0, 0.47],  # square n+5, n+6 on a-b
+        (net.r_nc[e] + net.r_nc[f]) / 2 + [0.0, -0.4],
+    ]  # braced node n+7 on e, f
+    bonds = [
+        (c, n),
+        (n, n + 1),
+        (n + 1, n + 2),
+        (a, n + 3),
+        (a, n + 4),
+        (n + 3, n + 4),
+        (a, n + 5),
+        (n + 5, n + 6),
+        (n + 6, b),
+        (e, n + 7),
+        (f, n + 7),
+    ]
+    return _extend(net, new, bonds), dict(
+        chain=[n, n + 1, n + 2], triangle=[n + 3, n + 4], square=[n + 5, n + 6], braced=[n + 7]
+    )
 
 
 def _same(a, b):
@@ -173,7 +200,7 @@ def test_sparse_floppy_counts_equal_dense_eigh(case, flowing_network):
     F, tol = partial.floppy_modes(H, max_floppy=H.shape[0] // 2)
     assert F.shape[1] == dense.n_floppy > 2
     E = dense.h_da[:, dense.floppy_a]
-    assert np.linalg.svd(E.T @ F, compute_uv=False).min() > 1 - 1e-8      # the same subspace
+    assert np.linalg.svd(E.T @ F, compute_uv=False).min() > 1 - 1e-8  # the same subspace
     np.testing.assert_allclose(F.T @ F, np.eye(F.shape[1]), atol=1e-12)
     below = int((dense.lambda_raw_a < partial.CLUSTER_REL * dense.lambda_a[-1]).sum())
     assert partial.count_below(H, partial.CLUSTER_REL * dense.lambda_a[-1]) == below

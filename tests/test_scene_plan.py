@@ -47,17 +47,26 @@ def scene_arrows(tree: ast.AST) -> list[str]:
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
             a = node.args
             params = [*a.posonlyargs, *a.args, *a.kwonlyargs, *(x for x in (a.vararg, a.kwarg) if x)]
-            out += [f"{node.lineno}: parameter scene of {getattr(node, 'name', 'lambda')}"
-                    for p in params if p.arg == "scene"]
+            out += [
+                f"{node.lineno}: parameter scene of {getattr(node, 'name', 'lambda')}"
+                for p in params
+                if p.arg == "scene"
+            ]
         elif isinstance(node, ast.ImportFrom):
             mod = node.module or ""
             if mod.split(".")[-1] in ("scene", "scene_specs"):
                 out.append(f"{node.lineno}: from {mod} import ...")
-            out += [f"{node.lineno}: import {a.name} from {mod}" for a in node.names
-                    if a.name in ("Scene", "scene", "scene_specs")]
+            out += [
+                f"{node.lineno}: import {a.name} from {mod}"
+                for a in node.names
+                if a.name in ("Scene", "scene", "scene_specs")
+            ]
         elif isinstance(node, ast.Import):
-            out += [f"{node.lineno}: import {a.name}" for a in node.names
-                    if a.name.split(".")[-1] in ("scene", "scene_specs")]
+            out += [
+                f"{node.lineno}: import {a.name}"
+                for a in node.names
+                if a.name.split(".")[-1] in ("scene", "scene_specs")
+            ]
     return out
 
 
@@ -77,14 +86,24 @@ def test_nothing_below_the_pipeline_receives_a_scene():
 
 
 def test_the_walk_can_fail():
-    code = ("from ..pipeline.scene import load_scene\nfrom nonaffine.pipeline.scene_specs import Scene\n"
-            "import nonaffine.pipeline.scene\ndef f(net, *, scene=None): pass\ng = lambda scene: 0\n")
+    code = (
+        "from ..pipeline.scene import load_scene\nfrom nonaffine.pipeline.scene_specs import Scene\n"
+        "import nonaffine.pipeline.scene\ndef f(net, *, scene=None): pass\ng = lambda scene: 0\n"
+    )
     assert {int(x.split(":")[0]) for x in scene_arrows(ast.parse(code))} == {1, 2, 3, 4, 5}
     assert scene_arrows(ast.parse("def f(scene_text, net): return scene_text\n")) == []
 
 
-RESOLVERS = {"resolve", "resolve_ensemble", "network_recipe", "analysis_request", "aggregate_plan",
-             "member_plan", "member_request", "needs_of_scene"}
+RESOLVERS = {
+    "resolve",
+    "resolve_ensemble",
+    "network_recipe",
+    "analysis_request",
+    "aggregate_plan",
+    "member_plan",
+    "member_request",
+    "needs_of_scene",
+}
 
 
 def scene_reads(tree: ast.AST) -> list[str]:
@@ -97,9 +116,11 @@ def scene_reads(tree: ast.AST) -> list[str]:
             name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
             if name in RESOLVERS:
                 allowed |= {id(a) for a in node.args if isinstance(a, ast.Name) and a.id == "scene"}
-    return [f"{n.lineno}: scene used outside a resolve call" for n in ast.walk(tree)
-            if isinstance(n, ast.Name) and n.id == "scene" and id(n) not in allowed
-            and not isinstance(n.ctx, ast.Store)]
+    return [
+        f"{n.lineno}: scene used outside a resolve call"
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Name) and n.id == "scene" and id(n) not in allowed and not isinstance(n.ctx, ast.Store)
+    ]
 
 
 def test_inside_the_pipeline_only_resolve_reads_a_scene():
@@ -147,12 +168,24 @@ def _old_analyse_kwargs(scene, *, omega_w=None, needs=None, **options) -> dict:
         drive = {"f0": scene.drive.f0, "balance": scene.drive.balance}
     else:
         drive = {"protocol": protocol, "solvent_viscosity": getattr(ph, "solvent_viscosity", 0.0)}
-    kw = dict(omega_w=scene.frequencies.values() if omega_w is None else omega_w, needs=needs,
-              rtol=so.rtol, solver=so.name, drag=ph.drag, hydrodynamics=ph.hydrodynamics,
-              bead_radius=ph.bead_radius, **drive, bending_scale=ph.bending_scale, floppy_tol=so.floppy_tol,
-              **options)
-    defaults = {k: p.default for k, p in inspect.signature(analyse).parameters.items()
-                if p.default is not inspect.Parameter.empty}
+    kw = dict(
+        omega_w=scene.frequencies.values() if omega_w is None else omega_w,
+        needs=needs,
+        rtol=so.rtol,
+        solver=so.name,
+        drag=ph.drag,
+        hydrodynamics=ph.hydrodynamics,
+        bead_radius=ph.bead_radius,
+        **drive,
+        bending_scale=ph.bending_scale,
+        floppy_tol=so.floppy_tol,
+        **options,
+    )
+    defaults = {
+        k: p.default
+        for k, p in inspect.signature(analyse).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
     return {**defaults, **kw}
 
 
@@ -179,8 +212,11 @@ def _assert_same_arguments(new: dict, old: dict):
         else:
             assert v == old[k] and type(v) is type(old[k]), (k, v, old[k])
     # what the request leaves out is at analyse's default, there and before
-    defaults = {k: p.default for k, p in inspect.signature(analyse).parameters.items()
-                if p.default is not inspect.Parameter.empty}
+    defaults = {
+        k: p.default
+        for k, p in inspect.signature(analyse).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
     rest = {k: old[k] for k in set(old) - set(new) - {"report", "progress", "floppy_space"}}
     assert all(rest[k] is defaults[k] or rest[k] == defaults[k] for k in rest), rest
 
@@ -214,8 +250,10 @@ def test_member_fingerprints_are_those_of_the_stores_before_the_plan():
     are the old code's, digit for digit (computed with commit 1ae4219)."""
     from nonaffine.pipeline.scene import parse_scene
 
-    sc = parse_scene('[network]\nsource = "peptide"\nsize = 24\nkernel = "metropolis"\n'
-                     "[ensemble]\nseeds = [3, 4]\nmcs = [64, 256]\nkappa0 = true\n")
+    sc = parse_scene(
+        '[network]\nsource = "peptide"\nsize = 24\nkernel = "metropolis"\n'
+        "[ensemble]\nseeds = [3, 4]\nmcs = [64, 256]\nkappa0 = true\n"
+    )
     plan = resolve_ensemble(sc)
     got = {mp.member.key: mp.fingerprint for mp in plan.members}
     assert got == PINNED
@@ -223,10 +261,12 @@ def test_member_fingerprints_are_those_of_the_stores_before_the_plan():
     assert other[0] == "rejection-free" and other[1] != plan.members[0].fingerprint
 
 
-PINNED = {"xi10_t64_s3": "123a4a5355482529c92eab8b83c8dff3daf1673fa83c70cc4bf3bd1e5fcbfbfd",
-          "xi10_t64_s4": "4da4d5519056a7125e100c74f5559ba67c4b3267cde5390525863dd00256d660",
-          "xi10_t256_s3": "d84e375a3a3a8dd91b90d031c14335e500c3429e1023494eca7c3bda9988049a",
-          "xi10_t256_s4": "2c6a9136bfec1b0ff1f26ff0241132a89245f10394f14406088fb2196a4dbc58"}
+PINNED = {
+    "xi10_t64_s3": "123a4a5355482529c92eab8b83c8dff3daf1673fa83c70cc4bf3bd1e5fcbfbfd",
+    "xi10_t64_s4": "4da4d5519056a7125e100c74f5559ba67c4b3267cde5390525863dd00256d660",
+    "xi10_t256_s3": "d84e375a3a3a8dd91b90d031c14335e500c3429e1023494eca7c3bda9988049a",
+    "xi10_t256_s4": "2c6a9136bfec1b0ff1f26ff0241132a89245f10394f14406088fb2196a4dbc58",
+}
 
 
 def test_output_plan_is_what_run_wrote_with(tmp_path):

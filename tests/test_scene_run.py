@@ -59,8 +59,9 @@ def test_rigid_key_removes_floppy_parts(tmp_path):
     assert "rigid part:" in (tmp_path / "b" / "spectra.csv").read_text()
 
 
-@pytest.mark.parametrize("text, field", [("[solver]\nrtol = 0\n", "solver.rtol"),
-                                         ("[network]\nrigid = 1\n", "network.rigid")])
+@pytest.mark.parametrize(
+    "text, field", [("[solver]\nrtol = 0\n", "solver.rtol"), ("[network]\nrigid = 1\n", "network.rigid")]
+)
 def test_bad_keys(text, field):
     with pytest.raises(SceneError, match=field.replace(".", r"\.")):
         parse_scene(text)

@@ -104,18 +104,22 @@ def with_floating_pieces(net):
     n = net.n_nodes
     y = 0.5 * (net.y_top + net.y_bottom)
     extra = np.array([[0.3, y + 0.2], [1.3, y + 0.2], [0.8, y + 0.2 + np.sqrt(3) / 2], [2.6, y - 0.4]])
-    return replace(net, r_nc=np.vstack([net.r_nc, extra]),
-                   i_b=np.concatenate([net.i_b, [n, n + 1, n + 2]]),
-                   j_b=np.concatenate([net.j_b, [n + 1, n + 2, n]]),
-                   k_b=np.concatenate([net.k_b, [1.0, 1.0, 1.0]]),
-                   l0_b=np.concatenate([net.l0_b, [1.0, 1.0, 1.0]]), atom_id_n=None, mass_n=None)
+    return replace(
+        net,
+        r_nc=np.vstack([net.r_nc, extra]),
+        i_b=np.concatenate([net.i_b, [n, n + 1, n + 2]]),
+        j_b=np.concatenate([net.j_b, [n + 1, n + 2, n]]),
+        k_b=np.concatenate([net.k_b, [1.0, 1.0, 1.0]]),
+        l0_b=np.concatenate([net.l0_b, [1.0, 1.0, 1.0]]),
+        atom_id_n=None,
+        mass_n=None,
+    )
 
 
 @pytest.mark.parametrize("solver", FAST)
 def test_disconnected_pieces_and_floppy_parts(solver):
     """Not pruned, plus floating pieces: rigid-body modes and dangling parts, none driven."""
-    net = with_floating_pieces(diluted_triangular(20, 20, 0.62, kappa=1e-3, seed=2, prune=False,
-                                                  intact_boundary=True))
+    net = with_floating_pieces(diluted_triangular(20, 20, 0.62, kappa=1e-3, seed=2, prune=False, intact_boundary=True))
     assert net.largest_component().n_nodes == net.n_nodes - 4
     omega = sweep(net, decades=10, n=41)
     ref, basis = no_warnings_compute(net, omega, solver="modal")

@@ -58,6 +58,7 @@ def test_moments_are_traces_of_chebyshev_polynomials(net_exact):
     lam = np.array([0.0, 0.1, 0.5, 1.0, 2.0, 3.9])
     H = np.diag(lam)
     import scipy.sparse as sp
+
     m = sd.chebyshev_moments(sp.csr_matrix(H), n_moments=10, n_vectors=4000, lambda_max=4.0, seed=3)
     x = (lam - m.centre) / m.centre
     exact = np.array([np.mean(np.cos(k * np.arccos(x))) for k in range(10)])

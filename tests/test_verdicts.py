@@ -23,8 +23,7 @@ def _lognormal(rng, centre, n, sigma=0.3):
 def _two_peaks(slow_fraction=0.2, slow_at=1e3, n=4000, seed=0, sigma=0.3):
     rng = np.random.default_rng(seed)
     n_slow = int(round(slow_fraction * n))
-    return np.r_[_lognormal(rng, 1.0, n - n_slow, sigma),
-                 _lognormal(rng, slow_at, n_slow, sigma)], n_slow
+    return np.r_[_lognormal(rng, 1.0, n - n_slow, sigma), _lognormal(rng, slow_at, n_slow, sigma)], n_slow
 
 
 def test_density_is_normalised_to_all_modes():
@@ -50,7 +49,7 @@ def test_loss_threshold_is_80_percent(kept, holds):
     tau, n_slow = _two_peaks()
     tau0 = tau.copy()
     k = int(round(kept * n_slow))
-    tau0[-n_slow + k:] = np.inf  # all but a fraction `kept` of the slow modes become floppy
+    tau0[-n_slow + k :] = np.inf  # all but a fraction `kept` of the slow modes become floppy
     v = bimodal_verdict(tau, tau0)
     assert v.holds is holds, v.reason
 

@@ -21,11 +21,22 @@ def _csv_columns(path):
     return lines[0].split(","), len(lines) - 1
 
 
-@pytest.mark.parametrize("script, outputs", [
-    ("fig2_spectra.py", ["fig2_spectra.png", "fig2_spectra.csv", "fig2_relaxation.csv",
-                         "fig2_strip_control.csv", "fig2_summary.csv"]),
-    ("fig3_ageing.py", ["fig3_ageing.png", "fig3_ageing.csv"]),
-])
+@pytest.mark.parametrize(
+    "script, outputs",
+    [
+        (
+            "fig2_spectra.py",
+            [
+                "fig2_spectra.png",
+                "fig2_spectra.csv",
+                "fig2_relaxation.csv",
+                "fig2_strip_control.csv",
+                "fig2_summary.csv",
+            ],
+        ),
+        ("fig3_ageing.py", ["fig3_ageing.png", "fig3_ageing.csv"]),
+    ],
+)
 def test_workflow_writes_figures_and_csv(tmp_path, script, outputs):
     _run(script, tmp_path)
     for name in outputs:

@@ -46,20 +46,32 @@ def parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of a running dask scheduler")
     p.add_argument("--serial", action="store_true", help="no dask: compute in this process")
     p.add_argument("--size", type=int, metavar="L", help="lattice size, overriding the mode's (own ensemble folder)")
-    p.add_argument("--seeds", type=int, metavar="N", help="seeds per point, overriding the mode's (the store "
-                   "resumes: raising N computes only the new seeds)")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        metavar="N",
+        help="seeds per point, overriding the mode's (the store resumes: raising N computes only the new seeds)",
+    )
     m = p.add_argument_group("peptide mapping (docs/peptide_model.md, 'Mappings')")
-    m.add_argument("--mapping", choices=("contact", "fibre"), default="contact",
-                   help="contact: every contact a spring (default); fibre: bundles as beams")
+    m.add_argument(
+        "--mapping",
+        choices=("contact", "fibre"),
+        default="contact",
+        help="contact: every contact a spring (default); fibre: bundles as beams",
+    )
     m.add_argument("--crosslink", choices=("hinged", "welded", "elastic"), help="fibre mapping [hinged]")
     m.add_argument("--crosslink-bending", type=float, metavar="C_X", help="fibre mapping, elastic crosslinks")
     m.add_argument("--bundle", choices=("coupled", "decoupled"), help="fibre mapping [coupled]")
     m.add_argument("--dangling", choices=("keep", "trim"), help="fibre mapping [keep]")
-    p.add_argument("--kernel", choices=KERNELS, default=DEFAULT_KERNEL,
-                   help="peptide Monte Carlo kernel (docs/peptide_model.md, 4b): the same process in "
-                        "distribution, other snapshots per seed; rejection-free is ~4x faster at "
-                        "t >= 4^8 (ensemble folder suffix _rf; metropolis: no suffix, the stores "
-                        f"of before) [{DEFAULT_KERNEL}]")
+    p.add_argument(
+        "--kernel",
+        choices=KERNELS,
+        default=DEFAULT_KERNEL,
+        help="peptide Monte Carlo kernel (docs/peptide_model.md, 4b): the same process in "
+        "distribution, other snapshots per seed; rejection-free is ~4x faster at "
+        "t >= 4^8 (ensemble folder suffix _rf; metropolis: no suffix, the stores "
+        f"of before) [{DEFAULT_KERNEL}]",
+    )
     return p
 
 
@@ -73,7 +85,8 @@ def mapping_lines(args) -> tuple[str, str]:
     if mapping == "contact" and not keys:
         return "", ""
     lines = f'mapping = "{mapping}"\n' + "".join(
-        f'{k} = "{v}"\n' if isinstance(v, str) else f"{k} = {v!r}\n" for k, v in keys.items())
+        f'{k} = "{v}"\n' if isinstance(v, str) else f"{k} = {v!r}\n" for k, v in keys.items()
+    )
     tag = "_" + "_".join([mapping, *(str(v) for v in keys.values())])
     return lines, tag
 
@@ -94,8 +107,9 @@ def sized(args, cfg: dict) -> tuple[dict, str]:
     return cfg, tag
 
 
-def peptide_scene(size, xis, times, n_seeds, *, kappa0=False, n_omega=41, omega_min=1e-9,
-                  omega_max=1e2, bins=100) -> str:
+def peptide_scene(
+    size, xis, times, n_seeds, *, kappa0=False, n_omega=41, omega_min=1e-9, omega_max=1e2, bins=100
+) -> str:
     """TOML of a peptide-gel ensemble: rigid part, balanced drive, experimental units."""
     return f"""# written by workflows/_common.py
 [network]
@@ -162,8 +176,15 @@ def run(args, name: str, text: str):
     na.files.atomic_write_text(path, text)
     scene = na.load_scene(text, source=str(path))
     say = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
-    res = run_ensemble(scene, out, scheduler=args.scheduler, workers=args.workers,
-                       serial=args.serial, report=say, progress=sys.stderr.isatty())
+    res = run_ensemble(
+        scene,
+        out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        serial=args.serial,
+        report=say,
+        progress=sys.stderr.isatty(),
+    )
     return scene, res
 
 
@@ -202,8 +223,9 @@ def age_label(mcs) -> str:
 
 def write_csv(path, columns: dict, comments: list[str]) -> Path:
     path = Path(path)
-    na.files.atomic_write_text(path, na.files.format_csv({k: np.asarray(v, float) for k, v in columns.items()},
-                                                         comments))
+    na.files.atomic_write_text(
+        path, na.files.format_csv({k: np.asarray(v, float) for k, v in columns.items()}, comments)
+    )
     return path
 
 
@@ -227,9 +249,15 @@ def uniform_strip_control(nx: int, ny: int, omega_w, *, drag: float = 1.0) -> di
     x = 0.5 * h * np.sqrt(1j * np.asarray(omega_w) * drag * (2 / np.sqrt(3)) / mu)
     with np.errstate(over="ignore", invalid="ignore"):
         G = mu * x / np.tanh(x)
-    return {"omega": np.asarray(omega_w), "G_storage_over_G_aff": s.G_storage_w / mu,
-            "G_loss_over_G_aff": s.G_loss_w / mu, "continuum_G_storage_over_G_aff": G.real / mu,
-            "continuum_G_loss_over_G_aff": G.imag / mu, "height": h, "G_aff": mu}
+    return {
+        "omega": np.asarray(omega_w),
+        "G_storage_over_G_aff": s.G_storage_w / mu,
+        "G_loss_over_G_aff": s.G_loss_w / mu,
+        "continuum_G_storage_over_G_aff": G.real / mu,
+        "continuum_G_loss_over_G_aff": G.imag / mu,
+        "height": h,
+        "G_aff": mu,
+    }
 
 
 def loglog_slope(x, y):

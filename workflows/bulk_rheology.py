@@ -52,9 +52,10 @@ P = 0.66
 MODES = {  # (Delta groups (L, p, seeds), G(0): (L, seeds, p values, kappa values))
     "smoke": (((16, P, 2),), (12, 1, (0.7, 0.9), (0.0, 1e-2))),
     "quick": (((32, P, 4), (64, P, 4)), (32, 2, (0.5, 0.6, 0.64, 0.66, 0.7, 0.8, 0.9, 1.0), (0.0, 1e-4, 1e-2))),
-    "full": (((32, P, 8), (64, P, 8), (128, P, 8), (256, P, 4),
-              (128, 0.65, 8), (256, 0.65, 8), (128, 0.67, 8)),
-             (64, 4, P_GRID, (0.0, 1e-4, 1e-3, 1e-2))),
+    "full": (
+        ((32, P, 8), (64, P, 8), (128, P, 8), (256, P, 4), (128, 0.65, 8), (256, 0.65, 8), (128, 0.67, 8)),
+        (64, 4, P_GRID, (0.0, 1e-4, 1e-3, 1e-2)),
+    ),
 }
 MARGINS = {"": 3.0, "_narrow": 5.0}  # Delta windows: margin G(0) < |G*| < G_A / margin
 OMEGA = np.logspace(-9, 2, 45)
@@ -82,10 +83,18 @@ def delta_member(L: int, p: float, seed: int) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         s = na.spectra(net, OMEGA, protocol="affine-solvent", solver="auto", rtol=1e-6)
-    return dict(L=L, p=p, seed=seed, n_nodes=net.n_nodes, G_static_over_G_A=s.G_static / s.G_aff,
-                max_error=float(s.error_w.max()), solver=s.info.solver, seconds=time.perf_counter() - t0,
-                G_storage_over_G_A=(s.G_storage_w / s.G_aff).tolist(),
-                G_loss_over_G_A=(s.G_loss_w / s.G_aff).tolist())
+    return dict(
+        L=L,
+        p=p,
+        seed=seed,
+        n_nodes=net.n_nodes,
+        G_static_over_G_A=s.G_static / s.G_aff,
+        max_error=float(s.error_w.max()),
+        solver=s.info.solver,
+        seconds=time.perf_counter() - t0,
+        G_storage_over_G_A=(s.G_storage_w / s.G_aff).tolist(),
+        G_loss_over_G_A=(s.G_loss_w / s.G_aff).tolist(),
+    )
 
 
 def delta_estimates(row: dict, margin: float) -> dict:
@@ -95,24 +104,35 @@ def delta_estimates(row: dict, margin: float) -> dict:
     g0 = row["G_static_over_G_A"]
     rigid = g0 > RIGID
     resolved = row["max_error"] <= RESOLVED
-    win = ((np.abs(G) > margin * g0) & (np.abs(G) < 1 / margin) if rigid and resolved
-           else np.zeros(G.size, bool))
+    win = (np.abs(G) > margin * g0) & (np.abs(G) < 1 / margin) if rigid and resolved else np.zeros(G.size, bool)
     phase = 2 * np.angle(G) / np.pi
     slope = np.gradient(np.log(np.abs(G)), np.log(OMEGA))
     ok = win.sum() >= 2
     nan = float("nan")
     # an error e of G' and G'' relative to |G*| turns arg G* by at most about e: the phase's bound
-    return dict(rigid=float(rigid), resolved=float(resolved), phase_bound=2 * row["max_error"] / np.pi,
-                n_window=float(win.sum()),
-                delta_phase=float(phase[win].mean()) if ok else nan,
-                delta_slope=float(slope[win].mean()) if ok else nan)
+    return dict(
+        rigid=float(rigid),
+        resolved=float(resolved),
+        phase_bound=2 * row["max_error"] / np.pi,
+        n_window=float(win.sum()),
+        delta_phase=float(phase[win].mean()) if ok else nan,
+        delta_slope=float(slope[win].mean()) if ok else nan,
+    )
 
 
 def static_member(L: int, p: float, kappa: float, seed: int) -> dict:
     net = na.generate.triangular(L, L, p, kappa=kappa, seed=seed, periodic=True, prune=True)
     st = na.static_modulus(net, solver="direct")
-    return dict(L=L, p=p, kappa=kappa, seed=seed, n_nodes=net.n_nodes, G_static=st.G_static,
-                G_static_error=st.error_abs, G_A=st.G_A)
+    return dict(
+        L=L,
+        p=p,
+        kappa=kappa,
+        seed=seed,
+        n_nodes=net.n_nodes,
+        G_static=st.G_static,
+        G_static_error=st.error_abs,
+        G_A=st.G_A,
+    )
 
 
 def delta_summary(cols) -> dict:
@@ -196,18 +216,28 @@ def plot_delta(rows, summ, path: Path, mode: str) -> None:
     c.set_xlabel("|G*| / G_A")
     c.set_ylabel("phase (2/pi) arg G*")
     c.set_ylim(0, 1.05)
-    c.set_title("(b) local phase against |G*|; windows end at G_A/3 (solid), G_A/5 (dashed)",
-                fontsize=9)
+    c.set_title("(b) local phase against |G*|; windows end at G_A/3 (solid), G_A/5 (dashed)", fontsize=9)
     c.legend(fontsize=7, loc="upper right")
     m = (summ["p"] == P) & np.isfinite(summ["delta_phase_mean"])
-    for name, fmt, dx, lab in (("delta_phase", "o-", 1.0, "phase, 3 G(0) < |G*| < G_A/3"),
-                               ("delta_phase_narrow", "s-", 1.05, "phase, 5 G(0) < |G*| < G_A/5"),
-                               ("delta_slope", "^:", 0.95, "slope d ln|G*|/d ln w, 3 G(0)..G_A/3")):
-        b.errorbar(summ["L"][m] * dx, summ[f"{name}_mean"][m], yerr=summ[f"{name}_stderr"][m], fmt=fmt,
-                   capsize=3, ms=4, mfc="none" if "slope" in name else None, label=lab)
+    for name, fmt, dx, lab in (
+        ("delta_phase", "o-", 1.0, "phase, 3 G(0) < |G*| < G_A/3"),
+        ("delta_phase_narrow", "s-", 1.05, "phase, 5 G(0) < |G*| < G_A/5"),
+        ("delta_slope", "^:", 0.95, "slope d ln|G*|/d ln w, 3 G(0)..G_A/3"),
+    ):
+        b.errorbar(
+            summ["L"][m] * dx,
+            summ[f"{name}_mean"][m],
+            yerr=summ[f"{name}_stderr"][m],
+            fmt=fmt,
+            capsize=3,
+            ms=4,
+            mfc="none" if "slope" in name else None,
+            label=lab,
+        )
     others = (summ["p"] != P) & np.isfinite(summ["delta_phase_mean"])
-    for L, p, d, e in zip(summ["L"][others], summ["p"][others], summ["delta_phase_mean"][others],
-                          summ["delta_phase_stderr"][others]):
+    for L, p, d, e in zip(
+        summ["L"][others], summ["p"][others], summ["delta_phase_mean"][others], summ["delta_phase_stderr"][others]
+    ):
         b.errorbar([L * (1.1 if p > P else 0.9)], [d], yerr=[e], fmt="D", color="0.4", ms=4, capsize=3)
         b.annotate(f"p = {p:g}", (L * (1.1 if p > P else 0.9), d + e + 0.004), ha="center", fontsize=7)
     for L, n, k in zip(summ["L"][m], summ["n_used"][m], summ["n_members"][m]):
@@ -274,49 +304,85 @@ def main(argv=None) -> int:
     out.mkdir(exist_ok=True)
     command = f"command: python workflows/bulk_rheology.py --{mode}"
 
-    rows = [_cached(out, f"delta_L{L}_p{p:g}_s{seed}", lambda L=L, p=p, seed=seed: delta_member(L, p, seed))
-            for L, p, n in delta_groups for seed in range(1, n + 1)]
-    est = [{f"{k}{suffix}": v for suffix, margin in MARGINS.items()
+    rows = [
+        _cached(out, f"delta_L{L}_p{p:g}_s{seed}", lambda L=L, p=p, seed=seed: delta_member(L, p, seed))
+        for L, p, n in delta_groups
+        for seed in range(1, n + 1)
+    ]
+    est = [
+        {
+            f"{k}{suffix}": v
+            for suffix, margin in MARGINS.items()
             for k, v in delta_estimates(r, margin).items()
-            if not (suffix and k in ("rigid", "resolved", "phase_bound"))} for r in rows]
+            if not (suffix and k in ("rigid", "resolved", "phase_bound"))
+        }
+        for r in rows
+    ]
     scalar = ("L", "p", "seed", "n_nodes", "G_static_over_G_A", "max_error", "seconds")
     cols = {k: np.array([r[k] for r in rows], float) for k in scalar}
     cols.update({k: np.array([e[k] for e in est], float) for k in est[0]})
-    comments = ["bulk (affine-solvent) protocol, diluted periodic triangular lattices L x L, "
-                "kappa = 0, mu = 1, zeta = 1 (simulation units)",
-                "delta_phase: mean (2/pi) arg G* over 3 G(0) < |G*| < G_A/3 (_narrow: 5 G(0) < |G*| < "
-                "G_A/5); delta_slope: mean d ln|G*| / d ln w there; rigid = 0 (G(0) <= 1e-8 G_A): no "
-                "static plateau, not used; resolved = 0 (max_error, the estimated error of G* relative "
-                f"to |G*|, above {RESOLVED:g}): not used; phase_bound = (2/pi) max_error bounds the "
-                "solver's part of delta_phase", command]
+    comments = [
+        "bulk (affine-solvent) protocol, diluted periodic triangular lattices L x L, "
+        "kappa = 0, mu = 1, zeta = 1 (simulation units)",
+        "delta_phase: mean (2/pi) arg G* over 3 G(0) < |G*| < G_A/3 (_narrow: 5 G(0) < |G*| < "
+        "G_A/5); delta_slope: mean d ln|G*| / d ln w there; rigid = 0 (G(0) <= 1e-8 G_A): no "
+        "static plateau, not used; resolved = 0 (max_error, the estimated error of G* relative "
+        f"to |G*|, above {RESOLVED:g}): not used; phase_bound = (2/pi) max_error bounds the "
+        "solver's part of delta_phase",
+        command,
+    ]
     atomic_write_text(out / "bulk_delta.csv", format_csv(cols, comments))
     summ = delta_summary(cols)
-    atomic_write_text(out / "bulk_delta_summary.csv", format_csv(summ, comments + [
-        "per (L, p): mean and standard error (std / sqrt(n)) over the members used (rigid and "
-        "resolved); phase_bound_max: the largest solver bound on delta_phase among them",
-        f"Yucht, Sheinman and Broedersz 2013: Delta = {YUCHT}; effective medium: {EMT}"]))
+    atomic_write_text(
+        out / "bulk_delta_summary.csv",
+        format_csv(
+            summ,
+            comments
+            + [
+                "per (L, p): mean and standard error (std / sqrt(n)) over the members used (rigid and "
+                "resolved); phase_bound_max: the largest solver bound on delta_phase among them",
+                f"Yucht, Sheinman and Broedersz 2013: Delta = {YUCHT}; effective medium: {EMT}",
+            ],
+        ),
+    )
     for i in range(summ["L"].size):
         g = {k: v[i] for k, v in summ.items()}
-        print(f"L = {int(g['L'])}, p = {g['p']:g}: Delta = {g['delta_phase_mean']:.3f} +- "
-              f"{g['delta_phase_stderr']:.3f} (phase; narrow window {g['delta_phase_narrow_mean']:.3f} +- "
-              f"{g['delta_phase_narrow_stderr']:.3f}; slope {g['delta_slope_mean']:.3f} +- "
-              f"{g['delta_slope_stderr']:.3f}; standard error, {int(g['n_used'])} of {int(g['n_members'])} "
-              f"members used, {int(g['n_rigid'])} rigid; solver bound {g['phase_bound_max']:.1e})")
+        print(
+            f"L = {int(g['L'])}, p = {g['p']:g}: Delta = {g['delta_phase_mean']:.3f} +- "
+            f"{g['delta_phase_stderr']:.3f} (phase; narrow window {g['delta_phase_narrow_mean']:.3f} +- "
+            f"{g['delta_phase_narrow_stderr']:.3f}; slope {g['delta_slope_mean']:.3f} +- "
+            f"{g['delta_slope_stderr']:.3f}; standard error, {int(g['n_used'])} of {int(g['n_members'])} "
+            f"members used, {int(g['n_rigid'])} rigid; solver bound {g['phase_bound_max']:.1e})"
+        )
 
-    srows = [_cached(out, f"static_L{L_s}_p{p:g}_k{kappa:g}_s{seed}",
-                     lambda p=p, kappa=kappa, seed=seed: static_member(L_s, p, kappa, seed))
-             for kappa in kappas for p in p_grid for seed in range(1, n_s + 1)]
+    srows = [
+        _cached(
+            out,
+            f"static_L{L_s}_p{p:g}_k{kappa:g}_s{seed}",
+            lambda p=p, kappa=kappa, seed=seed: static_member(L_s, p, kappa, seed),
+        )
+        for kappa in kappas
+        for p in p_grid
+        for seed in range(1, n_s + 1)
+    ]
     scols = {k: np.array([r[k] for r in srows], float) for k in srows[0]}
-    scomm = [f"bulk protocol static modulus G(0) (bulk.static_modulus, relaxed-energy route), periodic "
-             f"diluted triangular L = {L_s}, mu = 1, pruned to the largest component", command]
+    scomm = [
+        f"bulk protocol static modulus G(0) (bulk.static_modulus, relaxed-energy route), periodic "
+        f"diluted triangular L = {L_s}, mu = 1, pruned to the largest component",
+        command,
+    ]
     atomic_write_text(out / "bulk_static.csv", format_csv(scols, scomm))
     ssum = static_summary(srows)
-    atomic_write_text(out / "bulk_static_summary.csv", format_csv(ssum, scomm + [
-        "per (kappa, p): n lattices, G(0) quantiles 16/50/84 % and the median of G(0)/G_A"]))
+    atomic_write_text(
+        out / "bulk_static_summary.csv",
+        format_csv(ssum, scomm + ["per (kappa, p): n lattices, G(0) quantiles 16/50/84 % and the median of G(0)/G_A"]),
+    )
     for kappa in kappas:
         m = ssum["kappa"] == kappa
-        print(f"kappa = {kappa:g}: G(0) median " + ", ".join(
-            f"p {p:g}: {g:.3g}" for p, g in zip(ssum["p"][m], ssum["G_q50"][m])))
+        print(
+            f"kappa = {kappa:g}: G(0) median "
+            + ", ".join(f"p {p:g}: {g:.3g}" for p, g in zip(ssum["p"][m], ssum["G_q50"][m]))
+        )
     if not args.no_figures and mode != "smoke":
         plot_delta(rows, summ, out / "bulk_delta.png", mode)
         plot_static(ssum, L_s, n_s, out / "bulk_static.png")

@@ -57,8 +57,10 @@ def materials(smoke: bool = False):
     n = 16 if smoke else 40
     lat_s = gen.triangular(n, n, 0.8, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
     lat_p = gen.triangular(n, n, 0.8, kappa=1e-3, seed=1, prune=True, periodic=True)
-    return {"peptide": (strip, per, f"peptide gel L = {L}, t = {mcs} MCS"),
-            "lattice": (lat_s, lat_p, f"diluted lattice {n} x {n}, p = 0.8, kappa = 1e-3")}
+    return {
+        "peptide": (strip, per, f"peptide gel L = {L}, t = {mcs} MCS"),
+        "lattice": (lat_s, lat_p, f"diluted lattice {n} x {n}, p = 0.8, kappa = 1e-3"),
+    }
 
 
 def local_exponent(G_w):
@@ -76,13 +78,28 @@ def both(strip, per) -> dict:
     gamma_paper = na.analysis.nonaffinity(U.reshape(OMEGA.size, -1), 2).mean_w
     fb, fs = b.fit(), s.fit()
     return {
-        "boundary": dict(G=b.G_storage_w / b.G_aff, Gl=b.G_loss_w / b.G_aff, Gamma=b.nonaffinity_w,
-                         exponent=local_exponent(b.G_storage_w), fit=fb, G_aff=b.G_aff,
-                         nodes=strip.n_nodes, solver=b.info.solver),
-        "bulk": dict(G=s.G_storage_w / s.G_aff, Gl=s.G_loss_w / s.G_aff, Gamma=gamma_paper,
-                     Gamma_hlm=s.nonaffinity_bulk_w, exponent=local_exponent(s.G_storage_w), fit=fs,
-                     G_aff=s.G_aff, nodes=per.n_nodes, solver=s.info.solver,
-                     G_static=s.G_static),
+        "boundary": dict(
+            G=b.G_storage_w / b.G_aff,
+            Gl=b.G_loss_w / b.G_aff,
+            Gamma=b.nonaffinity_w,
+            exponent=local_exponent(b.G_storage_w),
+            fit=fb,
+            G_aff=b.G_aff,
+            nodes=strip.n_nodes,
+            solver=b.info.solver,
+        ),
+        "bulk": dict(
+            G=s.G_storage_w / s.G_aff,
+            Gl=s.G_loss_w / s.G_aff,
+            Gamma=gamma_paper,
+            Gamma_hlm=s.nonaffinity_bulk_w,
+            exponent=local_exponent(s.G_storage_w),
+            fit=fs,
+            G_aff=s.G_aff,
+            nodes=per.n_nodes,
+            solver=s.info.solver,
+            G_static=s.G_static,
+        ),
     }
 
 
@@ -98,20 +115,34 @@ def plot(res, labels, control, path: Path) -> None:
         for proto, (c, lab) in style.items():
             r = res[name][proto]
             f = r["fit"]
-            ax[0, j].loglog(OMEGA, r["G"], "-", color=c, label=f"{lab}: G'/G_aff" if proto == "boundary"
-                            else f"{lab}: G'/G_A")
+            ax[0, j].loglog(
+                OMEGA, r["G"], "-", color=c, label=f"{lab}: G'/G_aff" if proto == "boundary" else f"{lab}: G'/G_A"
+            )
             ax[0, j].loglog(OMEGA, r["Gl"], ":", color=c, lw=1)
             if np.isfinite(f.delta):
                 w = np.geomspace(f.fit_omega_min, f.fit_omega_max, 8)
                 k = np.interp(np.log(w[0]), np.log(OMEGA), np.log(r["G"]))
-                ax[0, j].loglog(w, np.exp(k) * (w / w[0]) ** f.delta * 1.8, "--", color=c, lw=1,
-                                label=f"fit delta = {f.delta:.2f}")
+                ax[0, j].loglog(
+                    w, np.exp(k) * (w / w[0]) ** f.delta * 1.8, "--", color=c, lw=1, label=f"fit delta = {f.delta:.2f}"
+                )
             ax[1, j].semilogx(OMEGA, r["exponent"], "-", color=c, label=lab)
             ax[2, j].semilogx(OMEGA, r["Gamma"], "-", color=c, label=lab)
-        ax[0, j].loglog(control["omega"], control["G_storage_over_G_aff"], "-", color="0.6", lw=1,
-                        label="uniform strip (no disorder)")
-        ax[1, j].semilogx(control["omega"], local_exponent(control["G_storage_over_G_aff"]), "-",
-                          color="0.6", lw=1, label="uniform strip")
+        ax[0, j].loglog(
+            control["omega"],
+            control["G_storage_over_G_aff"],
+            "-",
+            color="0.6",
+            lw=1,
+            label="uniform strip (no disorder)",
+        )
+        ax[1, j].semilogx(
+            control["omega"],
+            local_exponent(control["G_storage_over_G_aff"]),
+            "-",
+            color="0.6",
+            lw=1,
+            label="uniform strip",
+        )
         ax[1, j].axhline(0.5, color="k", ls=":", lw=0.8)
         ax[0, j].set_title(f"({'ab'[j]}) {labels[name]}", fontsize=9)
         ax[0, j].set_ylabel("G' (solid), G'' (dotted) / G_aff (bulk: G_A)")
@@ -148,14 +179,29 @@ def main(argv=None) -> int:
             if proto == "bulk":
                 cols[f"{name}_bulk_nonaffinity_bulk"] = v["Gamma_hlm"]
     cols["uniform_strip_G_storage_over_G_aff"] = control["G_storage_over_G_aff"]
-    comments = ["boundary: balanced boundary drive on the strip (G_aff the affine modulus); bulk: "
-                "affine-solvent protocol on the periodic cell (G_aff read as G_A, the Born term)",
-                "nonaffinity: <|U_y|^2/|U|^2> (bulk: total displacement (y - <y>) x + dU); "
-                "nonaffinity_bulk: <|dU|^2>/lbar^2", command]
+    comments = [
+        "boundary: balanced boundary drive on the strip (G_aff the affine modulus); bulk: "
+        "affine-solvent protocol on the periodic cell (G_aff read as G_A, the Born term)",
+        "nonaffinity: <|U_y|^2/|U|^2> (bulk: total displacement (y - <y>) x + dU); nonaffinity_bulk: <|dU|^2>/lbar^2",
+        command,
+    ]
     atomic_write_text(out / "bulk_vs_boundary.csv", format_csv(cols, comments))
-    summ = {k: [] for k in ("material", "protocol", "nodes", "G_aff", "G0_over_G_aff", "delta",
-                            "fit_omega_min", "fit_omega_max", "omega_star", "Gamma0",
-                            *[f"exponent_at_{w:g}" for w in PROBES])}
+    summ = {
+        k: []
+        for k in (
+            "material",
+            "protocol",
+            "nodes",
+            "G_aff",
+            "G0_over_G_aff",
+            "delta",
+            "fit_omega_min",
+            "fit_omega_max",
+            "omega_star",
+            "Gamma0",
+            *[f"exponent_at_{w:g}" for w in PROBES],
+        )
+    }
     for m, (name, r) in enumerate(res.items()):
         for q, (proto, v) in enumerate(r.items()):
             f = v["fit"]
@@ -169,15 +215,24 @@ def main(argv=None) -> int:
             summ["Gamma0"].append(v["Gamma"][0])
             for w in PROBES:
                 summ[f"exponent_at_{w:g}"].append(float(np.interp(np.log(w), np.log(OMEGA), v["exponent"])))
-            print(f"{name:8s} {proto:8s}: {v['nodes']} nodes ({v['solver']}), G_aff {v['G_aff']:.4g}, "
-                  f"G0/G_aff {v['G'][0]:.3g}, delta {f.delta:.3f} over {f.fit_omega_min:.2g}-"
-                  f"{f.fit_omega_max:.2g}, w* {f.omega_star:.2g}, Gamma0 {v['Gamma'][0]:.3f}, local exponent "
-                  + ", ".join(f"{e:.2f}" for e in (summ[f'exponent_at_{w:g}'][-1] for w in PROBES))
-                  + f" at w = {', '.join(f'{w:g}' for w in PROBES)}")
-    atomic_write_text(out / "bulk_vs_boundary_summary.csv", format_csv(
-        {k: np.array(v, float) for k, v in summ.items()},
-        comments + ["material 0 = peptide gel, 1 = diluted lattice; protocol 0 = boundary, 1 = bulk; "
-                    "delta: SpectrumFit (20-80 % rise window of ln G')"]))
+            print(
+                f"{name:8s} {proto:8s}: {v['nodes']} nodes ({v['solver']}), G_aff {v['G_aff']:.4g}, "
+                f"G0/G_aff {v['G'][0]:.3g}, delta {f.delta:.3f} over {f.fit_omega_min:.2g}-"
+                f"{f.fit_omega_max:.2g}, w* {f.omega_star:.2g}, Gamma0 {v['Gamma'][0]:.3f}, local exponent "
+                + ", ".join(f"{e:.2f}" for e in (summ[f"exponent_at_{w:g}"][-1] for w in PROBES))
+                + f" at w = {', '.join(f'{w:g}' for w in PROBES)}"
+            )
+    atomic_write_text(
+        out / "bulk_vs_boundary_summary.csv",
+        format_csv(
+            {k: np.array(v, float) for k, v in summ.items()},
+            comments
+            + [
+                "material 0 = peptide gel, 1 = diluted lattice; protocol 0 = boundary, 1 = bulk; "
+                "delta: SpectrumFit (20-80 % rise window of ln G')"
+            ],
+        ),
+    )
     if not args.smoke:
         plot(res, labels, control, out / "bulk_vs_boundary.png")
         print(f"figure: {out / 'bulk_vs_boundary.png'}")

@@ -33,8 +33,11 @@ import nonaffine as na
 sys.path.insert(0, str(Path(__file__).parent))
 import _common as C  # noqa: E402
 
-SIZES = {"smoke": dict(size=24, seeds=3, n_omega=31), "quick": dict(size=40, seeds=6, n_omega=41),
-         "full": dict(size=256, seeds=25, n_omega=61)}
+SIZES = {
+    "smoke": dict(size=24, seeds=3, n_omega=31),
+    "quick": dict(size=40, seeds=6, n_omega=41),
+    "full": dict(size=256, seeds=25, n_omega=61),
+}
 TIMES = (4**6, 4**9)
 XI = 10.0
 
@@ -52,8 +55,12 @@ def main(argv=None) -> int:
     omega = next(iter(curves.values()))["omega"]
     L = cfg["size"]
     strip = C.uniform_strip_control(8, L, omega)
-    files = [_write_csvs(out, curves, strip, res.results, L), _plot(out / "fig2_spectra.png", curves, strip),
-             _plot_slopes(out / "fig2_slopes.png", curves, strip), _write_verdicts(out, res.results, scene, L)]
+    files = [
+        _write_csvs(out, curves, strip, res.results, L),
+        _plot(out / "fig2_spectra.png", curves, strip),
+        _plot_slopes(out / "fig2_slopes.png", curves, strip),
+        _write_verdicts(out, res.results, scene, L),
+    ]
     for f in files:
         print(f)
     return 0
@@ -65,10 +72,28 @@ def _nanmean(v) -> float:
 
 
 def _summary_rows(curves, results):
-    rows = {k: [] for k in ("xi", "mcs", "n_members", "n_failed", "G0_over_G_aff", "G0_over_G_aff_std",
-                            "omega_star_rad_per_s", "delta", "Gamma0", "tau_m_s", "n_with_tau_m", "slow_fraction",
-                            "slow_fraction_kappa0", "fast_fraction", "fast_fraction_kappa0",
-                            "participation_slow", "participation_fast")}
+    rows = {
+        k: []
+        for k in (
+            "xi",
+            "mcs",
+            "n_members",
+            "n_failed",
+            "G0_over_G_aff",
+            "G0_over_G_aff_std",
+            "omega_star_rad_per_s",
+            "delta",
+            "Gamma0",
+            "tau_m_s",
+            "n_with_tau_m",
+            "slow_fraction",
+            "slow_fraction_kappa0",
+            "fast_fraction",
+            "fast_fraction_kappa0",
+            "participation_slow",
+            "participation_fast",
+        )
+    }
     for (xi, mcs), c in curves.items():
         ok = [r for r in results if r.ok and (r.xi, r.mcs) == (xi, mcs)]
         n_all = sum(1 for r in results if (r.xi, r.mcs) == (xi, mcs))
@@ -78,33 +103,73 @@ def _summary_rows(curves, results):
         frac = lambda h, sel: float(np.nansum(h[sel] * dlog[sel]))  # noqa: E731
         pr = c["participation_mean"]
         cnt = np.array([r.relaxation_b for r in ok]).mean(axis=0) * dlog
-        wmean = lambda sel: float(np.nansum(pr[sel] * cnt[sel]) / max(np.nansum(cnt[sel] * np.isfinite(pr[sel])), 1e-300))  # noqa: E731
-        vals = {"xi": xi, "mcs": mcs, "n_members": len(ok), "n_failed": n_all - len(ok),
-                "G0_over_G_aff": np.mean([r.G0 / r.G_aff for r in ok]),
-                "G0_over_G_aff_std": np.std([r.G0 / r.G_aff for r in ok]),
-                "omega_star_rad_per_s": np.nanmean([r.omega_star for r in ok]) / C.UNITS.time_unit,
-                "delta": np.nanmean([r.delta for r in ok]), "Gamma0": np.mean([r.Gamma0 for r in ok]),
-                "tau_m_s": _nanmean([r.tau_m for r in ok]) * C.UNITS.time_unit,
-                "n_with_tau_m": int(np.isfinite([r.tau_m for r in ok]).sum()),
-                "slow_fraction": frac(c["relaxation_mean"], slow),
-                "slow_fraction_kappa0": frac(c["relaxation_kappa0_mean"], slow),
-                "fast_fraction": frac(c["relaxation_mean"], fast),
-                "fast_fraction_kappa0": frac(c["relaxation_kappa0_mean"], fast),
-                "participation_slow": wmean(slow), "participation_fast": wmean(fast)}
+        wmean = lambda sel: float(  # noqa: E731
+            np.nansum(pr[sel] * cnt[sel]) / max(np.nansum(cnt[sel] * np.isfinite(pr[sel])), 1e-300)
+        )
+        vals = {
+            "xi": xi,
+            "mcs": mcs,
+            "n_members": len(ok),
+            "n_failed": n_all - len(ok),
+            "G0_over_G_aff": np.mean([r.G0 / r.G_aff for r in ok]),
+            "G0_over_G_aff_std": np.std([r.G0 / r.G_aff for r in ok]),
+            "omega_star_rad_per_s": np.nanmean([r.omega_star for r in ok]) / C.UNITS.time_unit,
+            "delta": np.nanmean([r.delta for r in ok]),
+            "Gamma0": np.mean([r.Gamma0 for r in ok]),
+            "tau_m_s": _nanmean([r.tau_m for r in ok]) * C.UNITS.time_unit,
+            "n_with_tau_m": int(np.isfinite([r.tau_m for r in ok]).sum()),
+            "slow_fraction": frac(c["relaxation_mean"], slow),
+            "slow_fraction_kappa0": frac(c["relaxation_kappa0_mean"], slow),
+            "fast_fraction": frac(c["relaxation_mean"], fast),
+            "fast_fraction_kappa0": frac(c["relaxation_kappa0_mean"], fast),
+            "participation_slow": wmean(slow),
+            "participation_fast": wmean(fast),
+        }
         for k in rows:
             rows[k].append(vals[k])
     return rows
 
 
 def _write_csvs(out, curves, strip, results, L):
-    head = [C.units_line(), "moduli normalised by each member's G_aff; error columns: std over seeds",
-            f"peptide gel: theta = 0.525, xi = {XI:g}, L = {L}, rigid part, balanced drive"]
-    cols = {k: [] for k in ("xi", "mcs", "omega", "omega_rad_per_s", "G_storage_over_G_aff_mean",
-                            "G_storage_over_G_aff_std", "G_loss_over_G_aff_mean", "G_loss_over_G_aff_std",
-                            "nonaffinity_mean", "nonaffinity_std", "G_storage_Pa_mean", "G_storage_Pa_std")}
-    rel = {k: [] for k in ("xi", "mcs", "tau", "tau_s", "relaxation_mean", "relaxation_std",
-                           "relaxation_kappa0_mean", "relaxation_kappa0_std", "ipr_mean", "ipr_std",
-                           "participation_mean", "participation_std")}
+    head = [
+        C.units_line(),
+        "moduli normalised by each member's G_aff; error columns: std over seeds",
+        f"peptide gel: theta = 0.525, xi = {XI:g}, L = {L}, rigid part, balanced drive",
+    ]
+    cols = {
+        k: []
+        for k in (
+            "xi",
+            "mcs",
+            "omega",
+            "omega_rad_per_s",
+            "G_storage_over_G_aff_mean",
+            "G_storage_over_G_aff_std",
+            "G_loss_over_G_aff_mean",
+            "G_loss_over_G_aff_std",
+            "nonaffinity_mean",
+            "nonaffinity_std",
+            "G_storage_Pa_mean",
+            "G_storage_Pa_std",
+        )
+    }
+    rel = {
+        k: []
+        for k in (
+            "xi",
+            "mcs",
+            "tau",
+            "tau_s",
+            "relaxation_mean",
+            "relaxation_std",
+            "relaxation_kappa0_mean",
+            "relaxation_kappa0_std",
+            "ipr_mean",
+            "ipr_std",
+            "participation_mean",
+            "participation_std",
+        )
+    }
     for (xi, mcs), c in curves.items():
         for d, n in ((cols, c["omega"].size), (rel, c["tau"].size)):
             d["xi"].append(np.full(n, xi))
@@ -113,24 +178,54 @@ def _write_csvs(out, curves, strip, results, L):
                 if k not in ("xi", "mcs"):
                     d[k].append(c[k])
     cat = lambda d: {k: np.concatenate(v) for k, v in d.items()}  # noqa: E731
-    C.write_csv(out / "fig2_spectra.csv", cat(cols), head + [
-        "omega in 1/time (simulation, zeta/k) and rad/s; G_storage_Pa = G' E_f"])
-    C.write_csv(out / "fig2_relaxation.csv", cat(rel), head + [
-        "tau: bin centre (simulation), tau_s in s; relaxation: modes per decade / 2N, kappa0 with "
-        "bending off; ipr = sum |h_i|^4 (1: one node), participation = 1/(N ipr) (high: delocalised)"])
-    C.write_csv(out / "fig2_strip_control.csv",
-                {"omega": strip["omega"], "omega_rad_per_s": strip["omega"] / C.UNITS.time_unit,
-                 **{k: strip[k] for k in ("G_storage_over_G_aff", "G_loss_over_G_aff",
-                                          "continuum_G_storage_over_G_aff", "continuum_G_loss_over_G_aff")}},
-                [C.units_line(), f"uniform control: perfect triangular strip 8 x {L} (uniform in x), k = 1, no bending, "
-                 f"no disorder, same boundary drive; height h = {strip['height']:.4g}",
-                 "continuum: G* = mu x coth x, x = (h/2) sqrt(i w zeta (2/sqrt 3) / mu), mu = G_aff"])
-    return C.write_csv(out / "fig2_summary.csv", _summary_rows(curves, results), head + [
-        f"slow: tau > {C.TAU_SPLIT:g} (simulation) = {C.TAU_SPLIT * C.UNITS.time_unit:.3g} s; fractions "
-        "of all 2N modes; participation_*: mode-weighted mean PR in the slow / fast range",
-        "omega_star, delta: mean over members of fit_spectrum; tau_m: interior maximum of the density "
-        "(observables.main_peak, common bins), mean over the n_with_tau_m members that have one "
-        "(NaN: no member has an interior peak)"])
+    C.write_csv(
+        out / "fig2_spectra.csv",
+        cat(cols),
+        head + ["omega in 1/time (simulation, zeta/k) and rad/s; G_storage_Pa = G' E_f"],
+    )
+    C.write_csv(
+        out / "fig2_relaxation.csv",
+        cat(rel),
+        head
+        + [
+            "tau: bin centre (simulation), tau_s in s; relaxation: modes per decade / 2N, kappa0 with "
+            "bending off; ipr = sum |h_i|^4 (1: one node), participation = 1/(N ipr) (high: delocalised)"
+        ],
+    )
+    C.write_csv(
+        out / "fig2_strip_control.csv",
+        {
+            "omega": strip["omega"],
+            "omega_rad_per_s": strip["omega"] / C.UNITS.time_unit,
+            **{
+                k: strip[k]
+                for k in (
+                    "G_storage_over_G_aff",
+                    "G_loss_over_G_aff",
+                    "continuum_G_storage_over_G_aff",
+                    "continuum_G_loss_over_G_aff",
+                )
+            },
+        },
+        [
+            C.units_line(),
+            f"uniform control: perfect triangular strip 8 x {L} (uniform in x), k = 1, no bending, "
+            f"no disorder, same boundary drive; height h = {strip['height']:.4g}",
+            "continuum: G* = mu x coth x, x = (h/2) sqrt(i w zeta (2/sqrt 3) / mu), mu = G_aff",
+        ],
+    )
+    return C.write_csv(
+        out / "fig2_summary.csv",
+        _summary_rows(curves, results),
+        head
+        + [
+            f"slow: tau > {C.TAU_SPLIT:g} (simulation) = {C.TAU_SPLIT * C.UNITS.time_unit:.3g} s; fractions "
+            "of all 2N modes; participation_*: mode-weighted mean PR in the slow / fast range",
+            "omega_star, delta: mean over members of fit_spectrum; tau_m: interior maximum of the density "
+            "(observables.main_peak, common bins), mean over the n_with_tau_m members that have one "
+            "(NaN: no member has an interior peak)",
+        ],
+    )
 
 
 def _binned_taus(r, kappa0=False):
@@ -160,22 +255,43 @@ def verdict_rows(results, scene):
         tau0 = np.concatenate([_binned_taus(r, True) for r in ok])
         v = bimodal_verdict(tau, tau0, n_modes=int(sum(r.n_dof for r in ok)))
         each = [bimodal_verdict(_binned_taus(r), _binned_taus(r, True), n_modes=r.n_dof).holds for r in ok]
-        rows.append(("bimodal, slow peak gone at kappa = 0 (pooled)", mcs, int(v.holds), v.slow_weight,
-                     f"{v.reason}; significance {v.significance:.1f}; fast peak interior: {v.fast_interior}; "
-                     f"{len(ok)} members pooled; holds in {sum(each)} of {len(ok)} members alone"))
+        rows.append(
+            (
+                "bimodal, slow peak gone at kappa = 0 (pooled)",
+                mcs,
+                int(v.holds),
+                v.slow_weight,
+                f"{v.reason}; significance {v.significance:.1f}; fast peak interior: {v.fast_interior}; "
+                f"{len(ok)} members pooled; holds in {sum(each)} of {len(ok)} members alone",
+            )
+        )
         fits = [member_fits(r, C.UNITS, drag=scene.physics.drag, E_f_sim=scene.network.fibre_modulus) for r in ok]
         for key, what in (("G0_over_nu_omega_star", "fit crossing"), ("G0_over_nu_omega_star_rise", "G' = 1.5 G0")):
             v = np.array([f[key] for f in fits], float)
             v = v[np.isfinite(v) & (v > 0)]
             if v.size:
                 gm, se = np.exp(np.log(v).mean()), np.log(v).std(ddof=1) / np.sqrt(v.size) if v.size > 1 else np.nan
-                rows.append((f"G0 / (nu w*), w* = {what}", mcs, -1, float(gm),
-                             f"geometric mean of {v.size} members, x/ {np.exp(1.96 * se):.3g} (95 %); median "
-                             f"{np.median(v):.4g}; paper {fits[0]['paper_G0_over_nu_omega_star']:.4g}"))
+                rows.append(
+                    (
+                        f"G0 / (nu w*), w* = {what}",
+                        mcs,
+                        -1,
+                        float(gm),
+                        f"geometric mean of {v.size} members, x/ {np.exp(1.96 * se):.3g} (95 %); median "
+                        f"{np.median(v):.4g}; paper {fits[0]['paper_G0_over_nu_omega_star']:.4g}",
+                    )
+                )
         nd = int(np.nansum([f["omega_star_disagree"] for f in fits]))
         rows.append(("w* two ways differ > 2x", mcs, -1, nd, f"{nd} of {len(ok)} members"))
-        for key in ("G0_over_G_aff", "G0_Pa", "omega_star_rad_per_s", "delta", "Gamma0",
-                    "E_f_for_paper_G0_Pa", "E_f_for_paper_omega_star_Pa"):
+        for key in (
+            "G0_over_G_aff",
+            "G0_Pa",
+            "omega_star_rad_per_s",
+            "delta",
+            "Gamma0",
+            "E_f_for_paper_G0_Pa",
+            "E_f_for_paper_omega_star_Pa",
+        ):
             v = np.array([f[key] for f in fits], float)
             v = v[np.isfinite(v)]
             if v.size:
@@ -187,12 +303,20 @@ def verdict_rows(results, scene):
         seeds = sorted({r.seed for r in results})
         by = {(r.seed, r.mcs): r for r in results if r.ok}
         for key, lab in (("G_aff", "G0/G_aff"), ("one", "G0")):
-            val = lambda s, t: (by[(s, t)].G0 / (by[(s, t)].G_aff if key == "G_aff" else 1.0)  # noqa: E731
-                                if (s, t) in by else np.nan)
+            val = lambda s, t: (  # noqa: E731
+                by[(s, t)].G0 / (by[(s, t)].G_aff if key == "G_aff" else 1.0) if (s, t) in by else np.nan
+            )
             sv = softening_verdict([val(s, early) for s in seeds], [val(s, late) for s in seeds])
-            rows.append((f"softens with age ({lab}({late}) / {lab}({early}))", late, int(sv.softens), sv.ratio,
-                         f"{sv.verdict}: ratio {sv.ratio:.3g}, 95 % interval [{sv.low:.3g}, {sv.high:.3g}], "
-                         f"n = {sv.n} paired seeds"))
+            rows.append(
+                (
+                    f"softens with age ({lab}({late}) / {lab}({early}))",
+                    late,
+                    int(sv.softens),
+                    sv.ratio,
+                    f"{sv.verdict}: ratio {sv.ratio:.3g}, 95 % interval [{sv.low:.3g}, {sv.high:.3g}], "
+                    f"n = {sv.n} paired seeds",
+                )
+            )
     return rows
 
 
@@ -201,9 +325,11 @@ def _write_verdicts(out, results, scene, L):
     import io
 
     buf = io.StringIO()
-    buf.write(f"# issue 13 verdicts (src/nonaffine/observables/verdicts.py), peptide gels, xi = {XI:g}, L = {L}, "
-              f"mapping: {scene.network.mapping_summary() or 'contact'}\n"
-              "# holds: 1 yes, 0 no, -1 a number, not a claim; value: the slow weight, the ratio or the median\n")
+    buf.write(
+        f"# issue 13 verdicts (src/nonaffine/observables/verdicts.py), peptide gels, xi = {XI:g}, L = {L}, "
+        f"mapping: {scene.network.mapping_summary() or 'contact'}\n"
+        "# holds: 1 yes, 0 no, -1 a number, not a claim; value: the slow weight, the ratio or the median\n"
+    )
     w = csv.writer(buf)
     w.writerow(["claim", "mcs", "holds", "value", "detail"])
     for row in verdict_rows(results, scene):
@@ -242,8 +368,12 @@ def _plot(path, curves, strip):
     C.panel(a, "a", r"storage and loss moduli ($\xi$ = %g)" % XI)
     b.set(xscale="log", ylim=(0, 1.02), xlabel=r"$\omega$ (rad/s)", ylabel=r"non-affinity $\Gamma$")
     C.panel(b, "b", "non-affinity")
-    c.set(xscale="log", yscale="log", xlabel=r"relaxation time $\tau$ (s)",
-          ylabel=r"$P(\log_{10}\tau)$: modes per decade / $2N$")
+    c.set(
+        xscale="log",
+        yscale="log",
+        xlabel=r"relaxation time $\tau$ (s)",
+        ylabel=r"$P(\log_{10}\tau)$: modes per decade / $2N$",
+    )
     C.panel(c, "c", r"relaxation-time density (dotted: bending off, $\kappa = 0$)")
     d.set(xscale="log", yscale="log", xlabel=r"relaxation time $\tau$ (s)", ylabel="IPR, PR")
     C.panel(d, "d", "localisation of modes")
@@ -265,15 +395,25 @@ def _plot_slopes(path, curves, strip):
     fig, ax = C.figure(1, 1, figsize=(5.6, 4.2))
     for i, ((xi, mcs), cv) in enumerate(curves.items()):
         wm, sl = local_slope(cv["omega_rad_per_s"], cv["G_storage_over_G_aff_mean"])
-        ax.semilogx(wm, sl, "o-", ms=3, color=f"C{i}",
-                    label=f"peptide gel, {C.age_label(mcs)} (mean curve, n = {cv['n_members']})")
+        ax.semilogx(
+            wm,
+            sl,
+            "o-",
+            ms=3,
+            color=f"C{i}",
+            label=f"peptide gel, {C.age_label(mcs)} (mean curve, n = {cv['n_members']})",
+        )
     wm, sl = local_slope(strip["omega"] / C.UNITS.time_unit, strip["G_storage_over_G_aff"])
     ax.semilogx(wm, sl, "k-", label="uniform strip (no disorder)")
     wm, sl = local_slope(strip["omega"] / C.UNITS.time_unit, strip["continuum_G_storage_over_G_aff"])
     ax.semilogx(wm, sl, "k:", label=r"$\mu\, x \coth x$ (continuum)")
     ax.axhline(0.5, color="grey", lw=0.6)
-    ax.set(xlabel=r"$\omega$ (rad/s)", ylabel=r"$d \ln G' / d \ln \omega$", ylim=(-0.1, 1.2),
-           title=r"local exponent of $G'$ (grey: 1/2)")
+    ax.set(
+        xlabel=r"$\omega$ (rad/s)",
+        ylabel=r"$d \ln G' / d \ln \omega$",
+        ylim=(-0.1, 1.2),
+        title=r"local exponent of $G'$ (grey: 1/2)",
+    )
     ax.legend(frameon=False, fontsize=7)
     return C.save(fig, path)
 

@@ -51,8 +51,12 @@ def networks(mode):
         out.append(("peptide gel (default scene)", net))
     side = {"smoke": 10, "quick": 24, "full": 64}[mode]
     for p in (0.6, 0.8):
-        out.append((f"triangular {side}x{side} p={p}", diluted_triangular(
-            side, side, p, kappa=1e-3, seed=1, intact_boundary=True)))
+        out.append(
+            (
+                f"triangular {side}x{side} p={p}",
+                diluted_triangular(side, side, p, kappa=1e-3, seed=1, intact_boundary=True),
+            )
+        )
     return out
 
 
@@ -95,13 +99,16 @@ def paper(out) -> int:
         for k, w in enumerate(PAPER_OMEGA):
             rows.append(f"{label},{info.solver},{w:.6e},{G1[k]:.8e},{G2[k]:.8e},{gam[k]:.6e},{ex[k]:.5f}")
         i = int(np.argmin(ex))
-        lines.append(f"{label}: route {info.solver}, {sec:.0f} s, error estimate {info.error_estimate:.1e}, "
-                     f"min exponent of G'' {ex.min():.3f} at w = {PAPER_OMEGA[i]:.2e}")
+        lines.append(
+            f"{label}: route {info.solver}, {sec:.0f} s, error estimate {info.error_estimate:.1e}, "
+            f"min exponent of G'' {ex.min():.3f} at w = {PAPER_OMEGA[i]:.2e}"
+        )
         print(lines[-1], flush=True)
     (out / "hydrodynamics_paper.csv").write_text(
         f"# diluted triangular {PAPER_SIDE}x{PAPER_SIDE} ({net.n_nodes} nodes), p = 0.8, bending 1e-3, seed 1, "
         "balanced shear drive, a = 0.5, zeta = 1\n"
-        "friction,route,omega,G_storage,G_loss,Gamma,exponent_G_loss\n" + "\n".join(rows) + "\n")
+        "friction,route,omega,G_storage,G_loss,Gamma,exponent_G_loss\n" + "\n".join(rows) + "\n"
+    )
     (out / "hydrodynamics_paper_summary.txt").write_text("\n".join(lines) + "\n")
     paper_figure(out / "hydrodynamics_paper.csv", out / "hydrodynamics_paper.png")
     return 0
@@ -137,9 +144,11 @@ def paper_figure(csv, png):
 
 
 SCREEN_OMEGA = np.logspace(-8, 2, 41)
-SCREEN = {"smoke": dict(side=10, radii=(0.05, 0.5), sides=(8, 10)),
-          "quick": dict(side=24, radii=(0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5), sides=(12, 24, 48)),
-          "full": dict(side=48, radii=(0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5), sides=(12, 24, 48, 96))}
+SCREEN = {
+    "smoke": dict(side=10, radii=(0.05, 0.5), sides=(8, 10)),
+    "quick": dict(side=24, radii=(0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5), sides=(12, 24, 48)),
+    "full": dict(side=48, radii=(0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5), sides=(12, 24, 48, 96)),
+}
 
 
 def screening(out, mode):
@@ -164,8 +173,9 @@ def screening(out, mode):
         net = diluted_triangular(side, side, p, kappa=1e-3, seed=1, intact_boundary=True)
         H, drive = assemble_hessian(net), shear_drive(net, balance=True)
         if (p, side) not in fd_cache:  # free-draining by the same Galerkin route (its Ritz values too)
-            U, _, _ = N.solve_hydro_krylov(H, drive.f_d, SCREEN_OMEGA, mobility=N.friction(net, drag=1.0),
-                                           rtol=1e-6, read_d=drive.r_d)
+            U, _, _ = N.solve_hydro_krylov(
+                H, drive.f_d, SCREEN_OMEGA, mobility=N.friction(net, drag=1.0), rtol=1e-6, read_d=drive.r_d
+            )
             fd_cache[p, side] = moduli(drive, U)[1]
         G2f = fd_cache[p, side]
         fr = N.friction(net, drag=1.0, hydrodynamics="rpy", bead_radius=a)
@@ -174,21 +184,35 @@ def screening(out, mode):
         ratio = G2 / G2f
         ex, exf = local_exponent(SCREEN_OMEGA, G2), local_exponent(SCREEN_OMEGA, G2f)
         ly = side * np.sqrt(3) / 2
-        row = dict(p=p, side=side, nodes=net.n_nodes, a=a, Ly=ly, l_h=1.0 / (3 * np.pi * a),
-                   dev=float(np.max(np.abs(np.log(ratio)))), ratio_min=float(ratio.min()),
-                   ratio_max=float(ratio.max()), ex_min=float(ex.min()), ex_min_fd=float(exf.min()),
-                   at=float(SCREEN_OMEGA[int(np.argmin(ex))]),
-                   visc_ratio=float(G2[0] / G2[-1] * SCREEN_OMEGA[-1] / SCREEN_OMEGA[0]),
-                   visc_ratio_fd=float(G2f[0] / G2f[-1] * SCREEN_OMEGA[-1] / SCREEN_OMEGA[0]),
-                   est=info.error_estimate)
+        row = dict(
+            p=p,
+            side=side,
+            nodes=net.n_nodes,
+            a=a,
+            Ly=ly,
+            l_h=1.0 / (3 * np.pi * a),
+            dev=float(np.max(np.abs(np.log(ratio)))),
+            ratio_min=float(ratio.min()),
+            ratio_max=float(ratio.max()),
+            ex_min=float(ex.min()),
+            ex_min_fd=float(exf.min()),
+            at=float(SCREEN_OMEGA[int(np.argmin(ex))]),
+            visc_ratio=float(G2[0] / G2[-1] * SCREEN_OMEGA[-1] / SCREEN_OMEGA[0]),
+            visc_ratio_fd=float(G2f[0] / G2f[-1] * SCREEN_OMEGA[-1] / SCREEN_OMEGA[0]),
+            est=info.error_estimate,
+        )
         data.append((row, ratio, ex, exf))
         rows.append(",".join(f"{row[k]:.6g}" for k in row))
-        print(f"screening p={p} {side}x{side} a={a}: |ln G''_rpy/G''_fd| <= {row['dev']:.3f}, min exponent "
-              f"{row['ex_min']:.3f} (free-draining {row['ex_min_fd']:.3f})", flush=True)
+        print(
+            f"screening p={p} {side}x{side} a={a}: |ln G''_rpy/G''_fd| <= {row['dev']:.3f}, min exponent "
+            f"{row['ex_min']:.3f} (free-draining {row['ex_min_fd']:.3f})",
+            flush=True,
+        )
     (out / "hydrodynamics_screening.csv").write_text(
         "# G'' with RPY (bead radius a, lattice spacing 1) against free-draining at the same zeta; dev = max_w "
         "|ln(G''_rpy / G''_fd)|; ex_min = smallest d ln G'' / d ln w (RPY), ex_min_fd free-draining; "
-        "l_h = 1 / (3 pi a); Ly the strip height\n" + ",".join(data[0][0]) + "\n" + "\n".join(rows) + "\n")
+        "l_h = 1 / (3 pi a); Ly the strip height\n" + ",".join(data[0][0]) + "\n" + "\n".join(rows) + "\n"
+    )
     screening_figure(out, data, cfg)
     return data
 
@@ -221,14 +245,36 @@ def screening_figure(out, data, cfg):
         x = np.array([r["a"] for r in A])
         ax[2].semilogx(x, [r["ex_min"] for r in A], m + "-", color=col, label=f"p = {p} RPY")
         ax[2].axhline(A[0]["ex_min_fd"], ls="--", color=col, lw=0.8, label=f"p = {p} free-draining")
-        ax[3].loglog([r["Ly"] / r["l_h"] for r in A], [r["dev"] for r in A], m + "-", color=col,
-                     label=f"p = {p}, a varied ({cfg['side']} x {cfg['side']})")
-        ax[3].loglog([r["Ly"] / r["l_h"] for r in S], [r["dev"] for r in S], m + ":", mfc="none", color=col,
-                     label=f"p = {p}, size varied (a = 0.5)")
-        ax[4].semilogx([r["visc_ratio"] for r in A + S], [r["ex_min"] for r in A + S], m, color=col,
-                       label=f"p = {p} RPY (a and size varied)")
-        ax[4].semilogx([r["visc_ratio_fd"] for r in [A[0]] + S], [r["ex_min_fd"] for r in [A[0]] + S], m,
-                       mfc="none", color=col, label=f"p = {p} free-draining (size varied)")
+        ax[3].loglog(
+            [r["Ly"] / r["l_h"] for r in A],
+            [r["dev"] for r in A],
+            m + "-",
+            color=col,
+            label=f"p = {p}, a varied ({cfg['side']} x {cfg['side']})",
+        )
+        ax[3].loglog(
+            [r["Ly"] / r["l_h"] for r in S],
+            [r["dev"] for r in S],
+            m + ":",
+            mfc="none",
+            color=col,
+            label=f"p = {p}, size varied (a = 0.5)",
+        )
+        ax[4].semilogx(
+            [r["visc_ratio"] for r in A + S],
+            [r["ex_min"] for r in A + S],
+            m,
+            color=col,
+            label=f"p = {p} RPY (a and size varied)",
+        )
+        ax[4].semilogx(
+            [r["visc_ratio_fd"] for r in [A[0]] + S],
+            [r["ex_min_fd"] for r in [A[0]] + S],
+            m,
+            mfc="none",
+            color=col,
+            label=f"p = {p} free-draining (size varied)",
+        )
     ax[4].set_xlabel("eta_0 / eta_inf = (G''/w at w -> 0) / (G''/w at w -> inf)")
     ax[4].set_ylabel("smallest local exponent of G''")
     ax[2].set_xlabel("a / l (bead radius / lattice spacing)")
@@ -272,32 +318,42 @@ def main(argv=None) -> int:
         H = assemble_hessian(net)
         drive = shear_drive(net, balance=True)
         res = {}
-        for label, fr in (("free-draining", N.friction(net, drag=1.0)),
-                          ("rpy", N.friction(net, drag=1.0, hydrodynamics="rpy", bead_radius=0.5))):
+        for label, fr in (
+            ("free-draining", N.friction(net, drag=1.0)),
+            ("rpy", N.friction(net, drag=1.0, hydrodynamics="rpy", bead_radius=0.5)),
+        ):
             U, rates, route = solve(net, H, drive, fr)
             G1, G2 = moduli(drive, U)
             gam = nonaffinity(drift_free(U)).mean_w
             res[label] = (G1, G2, gam, local_exponent(OMEGA, G2), rates, route)
             for k, w in enumerate(OMEGA):
-                rows.append(f"{name},{label},{route},{w:.6e},{G1[k]:.8e},{G2[k]:.8e},{gam[k]:.6e},"
-                            f"{res[label][3][k]:.5f}")
+                rows.append(
+                    f"{name},{label},{route},{w:.6e},{G1[k]:.8e},{G2[k]:.8e},{gam[k]:.6e},{res[label][3][k]:.5f}"
+                )
         curves.append((name, net.n_nodes, res))
         for label, (G1, G2, gam, ex, rates, route) in res.items():
             i = int(np.argmin(ex))
             sub = OMEGA[ex < SUBLINEAR]
             span = f"{sub.min():.1e}..{sub.max():.1e}" if sub.size else "-"
-            summary.append(f"{name},{net.n_nodes},{label},{ex.min():.3f},{OMEGA[i]:.2e},{span},"
-                           f"{rates[0]:.3e},{G2[0] / OMEGA[0]:.4e}")
+            summary.append(
+                f"{name},{net.n_nodes},{label},{ex.min():.3f},{OMEGA[i]:.2e},{span},"
+                f"{rates[0]:.3e},{G2[0] / OMEGA[0]:.4e}"
+            )
         r = res["rpy"][1] / res["free-draining"][1]
-        print(f"{name} ({net.n_nodes} nodes, {time.perf_counter() - t0:.0f} s): min exponent of G'' "
-              f"free-draining {res['free-draining'][3].min():.3f}, rpy {res['rpy'][3].min():.3f}; "
-              f"G''_rpy / G''_fd from {r.min():.3f} to {r.max():.3f}", flush=True)
+        print(
+            f"{name} ({net.n_nodes} nodes, {time.perf_counter() - t0:.0f} s): min exponent of G'' "
+            f"free-draining {res['free-draining'][3].min():.3f}, rpy {res['rpy'][3].min():.3f}; "
+            f"G''_rpy / G''_fd from {r.min():.3f} to {r.max():.3f}",
+            flush=True,
+        )
     (out / "hydrodynamics.csv").write_text(
         "# G', G'' (simulation units, zeta = 1), Gamma (mean over nodes, drift removed), local exponent of G''\n"
-        "network,friction,route,omega,G_storage,G_loss,Gamma,exponent_G_loss\n" + "\n".join(rows) + "\n")
+        "network,friction,route,omega,G_storage,G_loss,Gamma,exponent_G_loss\n" + "\n".join(rows) + "\n"
+    )
     (out / "hydrodynamics_summary.csv").write_text(
         "network,nodes,friction,min_exponent_G_loss,at_omega,omega_range_exponent_below_0.9,"
-        "slowest_rate,G_loss_over_omega_at_omega_min\n" + "\n".join(summary) + "\n")
+        "slowest_rate,G_loss_over_omega_at_omega_min\n" + "\n".join(summary) + "\n"
+    )
     figures(out, curves)
     screening(out, mode)
     return 0
@@ -330,7 +386,7 @@ def figures(out, curves):
     plt.close(fig)
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for name, nodes, res in curves:
-        line, = ax[0].semilogx(OMEGA, res["rpy"][3], "-", label=f"{name} rpy")
+        (line,) = ax[0].semilogx(OMEGA, res["rpy"][3], "-", label=f"{name} rpy")
         ax[0].semilogx(OMEGA, res["free-draining"][3], "--", color=line.get_color(), label=f"{name} free-draining")
         ax[1].semilogx(OMEGA, res["rpy"][1] / res["free-draining"][1], color=line.get_color(), label=name)
     ax[0].axhline(1.0, color="k", lw=0.5)

@@ -54,16 +54,21 @@ sys.path.insert(0, str(Path(__file__).parent))
 import _common as C  # noqa: E402
 
 XI = 10.0
-MODES = {"quick": dict(size=40, times=(4**6,), seeds=(1, 2), per_window=16, slowest=24, n_slow=3),
-         "full": dict(size=256, times=(4**6, 4**9), seeds=(1, 2, 3), per_window=60, slowest=100, n_slow=4)}
+MODES = {
+    "quick": dict(size=40, times=(4**6,), seeds=(1, 2), per_window=16, slowest=24, n_slow=3),
+    "full": dict(size=256, times=(4**6, 4**9), seeds=(1, 2, 3), per_window=60, slowest=100, n_slow=4),
+}
 TAU_EDGES = np.logspace(-2, 8, 101)  # the ensemble's bins (workflows/_common.py peptide_scene)
 SLOW, NEAR = 10.0, 2.0  # the criterion: tau > SLOW tau_m against tau_m / NEAR <= tau <= NEAR tau_m
 
 
 def scene_of(size: int, times, seeds):
     text = C.peptide_scene(size, [XI], times, len(seeds), kappa0=True)
-    text, _ = C.scene_text(SimpleNamespace(kernel="rejection-free", mapping="fibre", crosslink="welded",
-                                           bundle="decoupled"), "mode_localisation", text)
+    text, _ = C.scene_text(
+        SimpleNamespace(kernel="rejection-free", mapping="fibre", crosslink="welded", bundle="decoupled"),
+        "mode_localisation",
+        text,
+    )
     return na.load_scene(text, source="mode_localisation.toml")
 
 
@@ -84,8 +89,13 @@ def windows(lam_max: float, lam_slow: float, tau_m: float, n_slow: int, drag: fl
     lo, hi = 3 * lam_slow, lam_m / (2 * SLOW)
     if hi > lo:
         out += [(f"slow tail {i}", s) for i, s in enumerate(np.geomspace(lo, hi, n_slow))]
-    out += [("lambda_m/5", lam_m / 5), ("lambda_m/2", lam_m / 2), ("lambda_m", lam_m), ("2 lambda_m", lam_m * 2),
-            ("sqrt(lambda_m lambda_max)", np.sqrt(lam_m * lam_max))]
+    out += [
+        ("lambda_m/5", lam_m / 5),
+        ("lambda_m/2", lam_m / 2),
+        ("lambda_m", lam_m),
+        ("2 lambda_m", lam_m * 2),
+        ("sqrt(lambda_m lambda_max)", np.sqrt(lam_m * lam_max)),
+    ]
     return [(n, float(s)) for n, s in out if s < lam_max]
 
 
@@ -105,8 +115,9 @@ def analyse_member(net, cfg, *, drag: float = 1.0) -> dict:
     lam0, h0 = lam0[order], h0[:, order]
     tol = N.floppy_threshold(lam0, lam_max, n)
     flop = np.abs(lam0) <= tol * lam_max
-    dens = N.relaxation_time_density(H, drag, slow_lambda_a=np.where(flop, 0.0, lam0), slow_floppy_a=flop,
-                                     lambda_max=lam_max, edges=TAU_EDGES)
+    dens = N.relaxation_time_density(
+        H, drag, slow_lambda_a=np.where(flop, 0.0, lam0), slow_floppy_a=flop, lambda_max=lam_max, edges=TAU_EDGES
+    )
     tau_m = A.main_peak(dens.histogram)
     if tau_m is None:
         raise RuntimeError("no interior fast peak in the member's density")
@@ -144,13 +155,23 @@ def analyse_member(net, cfg, *, drag: float = 1.0) -> dict:
     t_count = time.process_time() - t1
     d0 = N.relaxation_time_density(H_s, drag, edges=TAU_EDGES, floppy=fc)
     raw0 = N.relaxation_time_density(H_s, drag, edges=TAU_EDGES)
-    out.update(tau_m=float(tau_m), lam_max=lam_max, n_dof=n, n_nodes=net.n_nodes, n_floppy=int(flop.sum()),
-               floppy_tol=tol, n_floppy0=fc.n_floppy, floppy_tol0=fc.floppy_tol,
-               density_b=dens.counts_b / n / np.diff(np.log10(TAU_EDGES)),
-               density0_b=d0.counts_b / n / np.diff(np.log10(TAU_EDGES)),
-               density0_raw_b=raw0.counts_b / n / np.diff(np.log10(TAU_EDGES)),
-               ladder0=np.array(fc.ladder, float), cpu_count0=t_count, cpu_windows=t_windows,
-               cpu_seconds=time.process_time() - t0)
+    out.update(
+        tau_m=float(tau_m),
+        lam_max=lam_max,
+        n_dof=n,
+        n_nodes=net.n_nodes,
+        n_floppy=int(flop.sum()),
+        floppy_tol=tol,
+        n_floppy0=fc.n_floppy,
+        floppy_tol0=fc.floppy_tol,
+        density_b=dens.counts_b / n / np.diff(np.log10(TAU_EDGES)),
+        density0_b=d0.counts_b / n / np.diff(np.log10(TAU_EDGES)),
+        density0_raw_b=raw0.counts_b / n / np.diff(np.log10(TAU_EDGES)),
+        ladder0=np.array(fc.ladder, float),
+        cpu_count0=t_count,
+        cpu_windows=t_windows,
+        cpu_seconds=time.process_time() - t0,
+    )
     return out
 
 
@@ -161,14 +182,18 @@ def member_summary(m: dict) -> dict:
     dlog = np.diff(np.log10(TAU_EDGES))
     centres = np.sqrt(TAU_EDGES[1:] * TAU_EDGES[:-1])
     tail = centres > SLOW
-    return dict(n_slow=int(s.sum()), n_near=int(f.sum()), pr_slow=float(np.median(pr[s])) if s.any() else np.nan,
-                pr_near=float(np.median(pr[f])) if f.any() else np.nan,
-                bend_slow=float(np.nanmedian(bend[s])) if s.any() else np.nan,
-                bend_near=float(np.nanmedian(bend[f])) if f.any() else np.nan,
-                ratio=(float(np.median(pr[s]) / np.median(pr[f])) if s.any() and f.any() else np.nan),
-                slow_fraction=float(np.sum(m["density_b"][tail] * dlog[tail])),
-                slow_fraction_kappa0=float(np.sum(m["density0_b"][tail] * dlog[tail])),
-                floppy_fraction_kappa0=m["n_floppy0"] / m["n_dof"])
+    return dict(
+        n_slow=int(s.sum()),
+        n_near=int(f.sum()),
+        pr_slow=float(np.median(pr[s])) if s.any() else np.nan,
+        pr_near=float(np.median(pr[f])) if f.any() else np.nan,
+        bend_slow=float(np.nanmedian(bend[s])) if s.any() else np.nan,
+        bend_near=float(np.nanmedian(bend[f])) if f.any() else np.nan,
+        ratio=(float(np.median(pr[s]) / np.median(pr[f])) if s.any() and f.any() else np.nan),
+        slow_fraction=float(np.sum(m["density_b"][tail] * dlog[tail])),
+        slow_fraction_kappa0=float(np.sum(m["density0_b"][tail] * dlog[tail])),
+        floppy_fraction_kappa0=m["n_floppy0"] / m["n_dof"],
+    )
 
 
 def verdict(ratios) -> dict:
@@ -177,8 +202,13 @@ def verdict(ratios) -> dict:
     r = np.asarray(ratios, float)
     r = r[np.isfinite(r) & (r > 0)]
     if r.size < 2:
-        return dict(n=int(r.size), gmean=float(np.exp(np.log(r).mean())) if r.size else np.nan, low=np.nan,
-                    high=np.nan, verdict="inconclusive (fewer than 2 members)")
+        return dict(
+            n=int(r.size),
+            gmean=float(np.exp(np.log(r).mean())) if r.size else np.nan,
+            low=np.nan,
+            high=np.nan,
+            verdict="inconclusive (fewer than 2 members)",
+        )
     lg = np.log(r)
     half = stats.t.ppf(0.975, r.size - 1) * lg.std(ddof=1) / np.sqrt(r.size)
     lo, hi = np.exp(lg.mean() - half), np.exp(lg.mean() + half)
@@ -219,8 +249,12 @@ def compute(cfg, out: Path, *, dense_check: bool = False, stored: bool = False) 
                 m.update(_dense_reference(net, m))
             _npz_save(p, m)
             done[(t, seed)] = m
-            print(f"member {key}: {m['n_dof']} dof, {m['lam'].size} modes, tau_m = {m['tau_m']:.3g}, "
-                  f"{t_net:.0f} + {m['cpu_seconds']:.0f} CPU s", file=sys.stderr, flush=True)
+            print(
+                f"member {key}: {m['n_dof']} dof, {m['lam'].size} modes, tau_m = {m['tau_m']:.3g}, "
+                f"{t_net:.0f} + {m['cpu_seconds']:.0f} CPU s",
+                file=sys.stderr,
+                flush=True,
+            )
     return done
 
 
@@ -236,17 +270,57 @@ def _dense_reference(net, m) -> dict:
     spacing = np.diff(lam)
     gap = np.minimum(spacing[np.clip(j - 1, 0, spacing.size - 1)], spacing[np.clip(j, 0, spacing.size - 1)])
     me = A.mode_energies(net)
-    return dict(dense_lam=b.lambda_a[j], dense_pr=pr[j], dense_bend=A.bending_share(net, b.h_da[:, j]),
-                dense_gap=gap, dense_n_floppy0=me.n_floppy0)
+    return dict(
+        dense_lam=b.lambda_a[j],
+        dense_pr=pr[j],
+        dense_bend=A.bending_share(net, b.h_da[:, j]),
+        dense_gap=gap,
+        dense_n_floppy0=me.n_floppy0,
+    )
 
 
 def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
     U = C.UNITS
-    cols = {k: [] for k in ("mcs", "seed", "window", "tau", "tau_s", "tau_over_tau_m", "participation",
-                            "ipr", "bending_share", "residual")}
-    mem = {k: [] for k in ("mcs", "seed", "n_nodes", "n_dof", "tau_m", "tau_m_s", "n_modes", "n_slow", "n_near",
-                           "pr_slow", "pr_near", "ratio", "bend_slow", "bend_near", "n_floppy", "n_floppy_kappa0",
-                           "floppy_fraction_kappa0", "slow_fraction", "slow_fraction_kappa0", "cpu_seconds")}
+    cols = {
+        k: []
+        for k in (
+            "mcs",
+            "seed",
+            "window",
+            "tau",
+            "tau_s",
+            "tau_over_tau_m",
+            "participation",
+            "ipr",
+            "bending_share",
+            "residual",
+        )
+    }
+    mem = {
+        k: []
+        for k in (
+            "mcs",
+            "seed",
+            "n_nodes",
+            "n_dof",
+            "tau_m",
+            "tau_m_s",
+            "n_modes",
+            "n_slow",
+            "n_near",
+            "pr_slow",
+            "pr_near",
+            "ratio",
+            "bend_slow",
+            "bend_near",
+            "n_floppy",
+            "n_floppy_kappa0",
+            "floppy_fraction_kappa0",
+            "slow_fraction",
+            "slow_fraction_kappa0",
+            "cpu_seconds",
+        )
+    }
     win_names = []
     for (t, seed), m in sorted(done.items()):
         nm = m["lam"].size
@@ -264,25 +338,54 @@ def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
         cols["bending_share"].append(m["bend"])
         cols["residual"].append(m["res"])
         s = member_summary(m)
-        vals = dict(mcs=t, seed=seed, n_nodes=m["n_nodes"], n_dof=m["n_dof"], tau_m=m["tau_m"],
-                    tau_m_s=m["tau_m"] * U.time_unit, n_modes=nm, n_floppy=m["n_floppy"],
-                    n_floppy_kappa0=m["n_floppy0"], cpu_seconds=m["cpu_seconds"] + m.get("cpu_network", 0.0), **s)
+        vals = dict(
+            mcs=t,
+            seed=seed,
+            n_nodes=m["n_nodes"],
+            n_dof=m["n_dof"],
+            tau_m=m["tau_m"],
+            tau_m_s=m["tau_m"] * U.time_unit,
+            n_modes=nm,
+            n_floppy=m["n_floppy"],
+            n_floppy_kappa0=m["n_floppy0"],
+            cpu_seconds=m["cpu_seconds"] + m.get("cpu_network", 0.0),
+            **s,
+        )
         for k in mem:
             mem[k].append(vals[k])
-    head = [C.units_line(), f"peptide gel, fibre mapping (welded, decoupled), xi = {XI:g}, theta = 0.525, L = {size}, "
-            "rigid part; eigenpairs in windows (workflows/mode_localisation.py)"]
-    files = [C.write_csv(out / f"mode_localisation_L{size}_modes.csv", {k: np.concatenate(v) for k, v in cols.items()}, head + [
-        "window: " + ", ".join(f"{i} = {w}" for i, w in enumerate(win_names)),
-        "tau = zeta / lambda (simulation, zeta/k), tau_s in s; participation = 1/(N ipr) (high: delocalised); "
-        "bending_share = h^T H_bend h / h^T H h; residual = |H h - lambda h| / lambda_max"])]
+    head = [
+        C.units_line(),
+        f"peptide gel, fibre mapping (welded, decoupled), xi = {XI:g}, theta = 0.525, L = {size}, "
+        "rigid part; eigenpairs in windows (workflows/mode_localisation.py)",
+    ]
+    files = [
+        C.write_csv(
+            out / f"mode_localisation_L{size}_modes.csv",
+            {k: np.concatenate(v) for k, v in cols.items()},
+            head
+            + [
+                "window: " + ", ".join(f"{i} = {w}" for i, w in enumerate(win_names)),
+                "tau = zeta / lambda (simulation, zeta/k), tau_s in s; participation = 1/(N ipr) (high: delocalised); "
+                "bending_share = h^T H_bend h / h^T H h; residual = |H h - lambda h| / lambda_max",
+            ],
+        )
+    ]
     files.append(_write_windows(out / f"mode_localisation_L{size}_windows.csv", done, win_names, head))
-    files.append(C.write_csv(out / f"mode_localisation_L{size}_members.csv", mem, head + [
-        f"tau_m: fast interior peak of the member's density (KPM, slowest modes exact, the ensemble's bins); "
-        f"slow: sampled modes with tau > {SLOW:g} tau_m, near: tau_m/{NEAR:g} <= tau <= {NEAR:g} tau_m; "
-        "pr_*, bend_*: medians; ratio = pr_slow / pr_near",
-        "n_floppy_kappa0: floppy modes with bending off (inertia count, spectral_density.count_floppy); "
-        "slow_fraction(_kappa0): modes with tau > 10 zeta/k over all 2N, with bending / at kappa = 0 (non-floppy "
-        "modes only, KPM with the floppy delta removed)"]))
+    files.append(
+        C.write_csv(
+            out / f"mode_localisation_L{size}_members.csv",
+            mem,
+            head
+            + [
+                f"tau_m: fast interior peak of the member's density (KPM, slowest modes exact, the ensemble's bins); "
+                f"slow: sampled modes with tau > {SLOW:g} tau_m, near: tau_m/{NEAR:g} <= tau <= {NEAR:g} tau_m; "
+                "pr_*, bend_*: medians; ratio = pr_slow / pr_near",
+                "n_floppy_kappa0: floppy modes with bending off (inertia count, spectral_density.count_floppy); "
+                "slow_fraction(_kappa0): modes with tau > 10 zeta/k over all 2N, with bending / at kappa = 0 (non-floppy "
+                "modes only, KPM with the floppy delta removed)",
+            ],
+        )
+    )
     vrows = {k: [] for k in ("mcs", "n", "gmean_ratio", "low95", "high95", "verdict_code")}
     lines = []
     for t in sorted({t for t, _ in done}) + [0]:
@@ -292,11 +395,19 @@ def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
         for k, x in zip(vrows, (t, v["n"], v["gmean"], v["low"], v["high"], code)):
             vrows[k].append(x)
         lines.append(f"mcs {t or 'all'}: {v['verdict']}")
-    files.append(C.write_csv(out / f"mode_localisation_L{size}_verdict.csv", vrows, head + [
-        "criterion (fixed before the runs): R = median PR (tau > 10 tau_m) / median PR (tau within x2 of tau_m) per "
-        "member; reproduced (1) if R > 1 in every member and the 95 % t-interval of the geometric mean of R lies above "
-        "1, not reproduced (0) if it lies at or below 1, else inconclusive (-1); mcs = 0: all members pooled",
-        "; ".join(lines)]))
+    files.append(
+        C.write_csv(
+            out / f"mode_localisation_L{size}_verdict.csv",
+            vrows,
+            head
+            + [
+                "criterion (fixed before the runs): R = median PR (tau > 10 tau_m) / median PR (tau within x2 of tau_m) per "
+                "member; reproduced (1) if R > 1 in every member and the 95 % t-interval of the geometric mean of R lies above "
+                "1, not reproduced (0) if it lies at or below 1, else inconclusive (-1); mcs = 0: all members pooled",
+                "; ".join(lines),
+            ],
+        )
+    )
     files.append(_plot(out / f"mode_localisation_L{size}.png", done, size))
     return files
 
@@ -304,22 +415,44 @@ def write_outputs(done: dict, out: Path, size: int) -> list[Path]:
 def _write_windows(path, done, win_names, head):
     """One row per (member, window): the medians and 16-84 % quantiles of tau, PR, bending share."""
     U = C.UNITS
-    cols = {k: [] for k in ("mcs", "seed", "window", "n_modes", "tau_median", "tau_s_median", "tau_over_tau_m_median",
-                            "participation_q16", "participation_median", "participation_q84", "bending_share_q16",
-                            "bending_share_median", "bending_share_q84")}
+    cols = {
+        k: []
+        for k in (
+            "mcs",
+            "seed",
+            "window",
+            "n_modes",
+            "tau_median",
+            "tau_s_median",
+            "tau_over_tau_m_median",
+            "participation_q16",
+            "participation_median",
+            "participation_q84",
+            "bending_share_q16",
+            "bending_share_median",
+            "bending_share_q84",
+        )
+    }
     for (t, seed), m in sorted(done.items()):
         for w in dict.fromkeys(str(x) for x in m["window"]):
             sel = np.array([str(x) == w for x in m["window"]])
             tau = np.median(m["tau"][sel])
             pr = np.percentile(m["pr"][sel], [16, 50, 84])
             b = np.nanpercentile(m["bend"][sel], [16, 50, 84])
-            for k, v in zip(cols, (t, seed, win_names.index(w), sel.sum(), tau, tau * U.time_unit, tau / m["tau_m"],
-                                   *pr, *b)):
+            for k, v in zip(
+                cols, (t, seed, win_names.index(w), sel.sum(), tau, tau * U.time_unit, tau / m["tau_m"], *pr, *b)
+            ):
                 cols[k].append(v)
-    return C.write_csv(path, cols, head + [
-        "window: " + ", ".join(f"{i} = {w}" for i, w in enumerate(win_names)),
-        "per (member, window): medians and 16/84 % quantiles over its modes; tau in zeta/k, tau_s in s; "
-        "participation = 1/(N ipr); bending_share = h^T H_bend h / h^T H h (every mode: ..._modes.csv)"])
+    return C.write_csv(
+        path,
+        cols,
+        head
+        + [
+            "window: " + ", ".join(f"{i} = {w}" for i, w in enumerate(win_names)),
+            "per (member, window): medians and 16/84 % quantiles over its modes; tau in zeta/k, tau_s in s; "
+            "participation = 1/(N ipr); bending_share = h^T H_bend h / h^T H h (every mode: ..._modes.csv)",
+        ],
+    )
 
 
 def _plot(path, done, size):
@@ -341,11 +474,24 @@ def _plot(path, done, size):
             axes[1].scatter(tw, np.nanmedian(m["bend"][sel]), s=28, color=c, edgecolor="k", zorder=3)
         centres = np.sqrt(TAU_EDGES[1:] * TAU_EDGES[:-1]) * U.time_unit
         axes[2].plot(centres, np.where(m["density_b"] > 0, m["density_b"], np.nan), color=c, lw=1, label=lab)
-        axes[2].plot(centres, np.where(m["density0_b"] > 0, m["density0_b"], np.nan), color=c, lw=1, ls="--",
-                     label=None if lab is None else f"{lab}, kappa = 0 (non-floppy)")
+        axes[2].plot(
+            centres,
+            np.where(m["density0_b"] > 0, m["density0_b"], np.nan),
+            color=c,
+            lw=1,
+            ls="--",
+            label=None if lab is None else f"{lab}, kappa = 0 (non-floppy)",
+        )
         if "density0_raw_b" in m:
-            axes[2].plot(centres, np.where(m["density0_raw_b"] > 0, m["density0_raw_b"], np.nan), color=c, lw=0.6,
-                         ls=":", alpha=0.7, label=None if lab is None else f"{lab}, kappa = 0, KPM alone (floppy hump)")
+            axes[2].plot(
+                centres,
+                np.where(m["density0_raw_b"] > 0, m["density0_raw_b"], np.nan),
+                color=c,
+                lw=0.6,
+                ls=":",
+                alpha=0.7,
+                label=None if lab is None else f"{lab}, kappa = 0, KPM alone (floppy hump)",
+            )
         for ax in axes:
             ax.axvline(m["tau_m"] * U.time_unit, color=c, lw=0.5, ls=":")
     lo, hi = [], []
@@ -376,8 +522,12 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder")
     p.add_argument("--seeds", type=int, nargs="+", help="seeds (default: the mode's)")
     p.add_argument("--times", type=int, nargs="+", help="ages in MCS (default: the mode's)")
-    p.add_argument("--stored", action="store_true", help="compute nothing: write the outputs of the members "
-                   "already in the store (the others are left out, and the CSVs say how many)")
+    p.add_argument(
+        "--stored",
+        action="store_true",
+        help="compute nothing: write the outputs of the members "
+        "already in the store (the others are left out, and the CSVs say how many)",
+    )
     args = p.parse_args(argv)
     try:
         na.files.check_output_dir(args.out)

@@ -58,13 +58,26 @@ def member(snap, name):
     sp = na.spectra(net, OMEGA, balance=True, solver="direct")
     u = A.units_comparison(sp.omega_w, sp.G_storage_w, mcs=snap.mcs)
     me = A.mode_energies(net)
-    row.update(ok=1, nodes=net.n_nodes, dof=net.n_dof, G_aff=sp.G_aff, G0=u.G0_sim,
-               G0_over_Gaff=u.G0_sim / sp.G_aff, w_star_fit=u.omega_star_fit,
-               w_star_rise=u.omega_star_rise, w_star_disagree=int(u.disagree),
-               ratio_fit=u.ratio_fit, ratio_rise=u.ratio_rise, E_f_for_G0_Pa=u.E_f_for_G0,
-               E_f_for_w_star_Pa=u.E_f_for_omega, n_floppy=me.n_floppy, n_floppy_kappa0=me.n_floppy0,
-               mean_degree=2 * net.n_bonds / net.n_nodes, solve_error=sp.info.error_estimate,
-               floppy_force_fraction=getattr(sp.info, "floppy_force_fraction", np.nan))
+    row.update(
+        ok=1,
+        nodes=net.n_nodes,
+        dof=net.n_dof,
+        G_aff=sp.G_aff,
+        G0=u.G0_sim,
+        G0_over_Gaff=u.G0_sim / sp.G_aff,
+        w_star_fit=u.omega_star_fit,
+        w_star_rise=u.omega_star_rise,
+        w_star_disagree=int(u.disagree),
+        ratio_fit=u.ratio_fit,
+        ratio_rise=u.ratio_rise,
+        E_f_for_G0_Pa=u.E_f_for_G0,
+        E_f_for_w_star_Pa=u.E_f_for_omega,
+        n_floppy=me.n_floppy,
+        n_floppy_kappa0=me.n_floppy0,
+        mean_degree=2 * net.n_bonds / net.n_nodes,
+        solve_error=sp.info.error_estimate,
+        floppy_force_fraction=getattr(sp.info, "floppy_force_fraction", np.nan),
+    )
     for lo, hi in BANDS:
         n, share = me.band_share(lo, hi)
         row[f"modes_tau_{lo:g}_{hi:g}"] = n
@@ -73,10 +86,23 @@ def member(snap, name):
     return row, me
 
 
-SUMMARY = ("nodes", "mean_degree", "G0_over_Gaff", "w_star_fit", "w_star_rise", "ratio_fit",
-           "ratio_rise", "E_f_for_G0_Pa", "E_f_for_w_star_Pa", "n_floppy_kappa0_share",
-           "bending_share_tau_0_1", "bending_share_tau_1_10", "bending_share_tau_10_100",
-           "bending_share_tau_100_inf", "slow_mode_share")
+SUMMARY = (
+    "nodes",
+    "mean_degree",
+    "G0_over_Gaff",
+    "w_star_fit",
+    "w_star_rise",
+    "ratio_fit",
+    "ratio_rise",
+    "E_f_for_G0_Pa",
+    "E_f_for_w_star_Pa",
+    "n_floppy_kappa0_share",
+    "bending_share_tau_0_1",
+    "bending_share_tau_1_10",
+    "bending_share_tau_10_100",
+    "bending_share_tau_100_inf",
+    "slow_mode_share",
+)
 
 
 def summarise(rows) -> str:
@@ -91,8 +117,7 @@ def summarise(rows) -> str:
                 if k == "n_floppy_kappa0_share":
                     v = [float(r["n_floppy_kappa0"]) / float(r["dof"]) for r in ok]
                 elif k == "slow_mode_share":  # modes with tau >= 10 among all modes
-                    v = [(float(r["modes_tau_10_100"]) + float(r["modes_tau_100_inf"])) / float(r["dof"])
-                         for r in ok]
+                    v = [(float(r["modes_tau_10_100"]) + float(r["modes_tau_100_inf"])) / float(r["dof"]) for r in ok]
                 else:
                     v = [float(r[k]) if r[k] not in ("", None) else np.nan for r in ok]
                 v = np.asarray(v, float)
@@ -109,10 +134,12 @@ def main(argv=None) -> int:
     p.add_argument("--size", type=int, help="lattice side (default 40 with --quick, else 64)")
     p.add_argument("--seeds", type=int, help="seeds 1..S (default 10)")
     p.add_argument("--out", default="peptide_mappings_out", help="output folder")
-    p.add_argument("--mappings", default=",".join(DEFAULT_MAPPINGS),
-                   help=f"comma-separated subset of {', '.join(MAPPINGS)} (default: %(default)s)")
-    p.add_argument("--summarise", metavar="MEMBERS_CSV",
-                   help="only print the medians of an existing members.csv")
+    p.add_argument(
+        "--mappings",
+        default=",".join(DEFAULT_MAPPINGS),
+        help=f"comma-separated subset of {', '.join(MAPPINGS)} (default: %(default)s)",
+    )
+    p.add_argument("--summarise", metavar="MEMBERS_CSV", help="only print the medians of an existing members.csv")
     args = p.parse_args(argv)
     if args.summarise:
         with open(args.summarise) as fh:
@@ -122,8 +149,11 @@ def main(argv=None) -> int:
     names = [m for m in args.mappings.split(",") if m]
     bad = [m for m in names if m not in MAPPINGS]
     if bad or not names:
-        p.exit(2, f"nonaffine: error: --mappings: unknown {', '.join(bad) or '(none given)'} "
-                  f"(known: {', '.join(MAPPINGS)})\n")
+        p.exit(
+            2,
+            f"nonaffine: error: --mappings: unknown {', '.join(bad) or '(none given)'} "
+            f"(known: {', '.join(MAPPINGS)})\n",
+        )
     size = args.size or (40 if args.quick else 64)
     seeds = range(1, (args.seeds or 10) + 1)
     out = Path(args.out)
@@ -137,15 +167,23 @@ def main(argv=None) -> int:
                 rows.append(row)
                 if me is not None:
                     modes[(name, snap.mcs, seed)] = me
-                print(f"seed {seed} t {snap.mcs} {name}: "
-                      + (f"{row['nodes']} nodes, G0/Gaff {row['G0_over_Gaff']:.3g}, "
-                         f"{row['seconds']:.1f} s" if row["ok"] else f"failed ({row['reason']})"),
-                      file=sys.stderr, flush=True)
+                print(
+                    f"seed {seed} t {snap.mcs} {name}: "
+                    + (
+                        f"{row['nodes']} nodes, G0/Gaff {row['G0_over_Gaff']:.3g}, {row['seconds']:.1f} s"
+                        if row["ok"]
+                        else f"failed ({row['reason']})"
+                    ),
+                    file=sys.stderr,
+                    flush=True,
+                )
     keys = list(dict.fromkeys(k for r in rows for k in r))
     buf = io.StringIO()
-    buf.write(f"# peptide mappings, L = {size}, xi = 10, theta = 0.525, seeds {seeds.start}..{seeds.stop - 1}\n"
-              "# simulation units: lattice spacing 1, k = E_f = 1 per layer, zeta = 1; ratio = G0 / (nu w*)\n"
-              "# (E_f-free, docs/conventions.md Units); E_f_for_* in Pa reproduce the paper's 700 Pa / 240 rad/s\n")
+    buf.write(
+        f"# peptide mappings, L = {size}, xi = 10, theta = 0.525, seeds {seeds.start}..{seeds.stop - 1}\n"
+        "# simulation units: lattice spacing 1, k = E_f = 1 per layer, zeta = 1; ratio = G0 / (nu w*)\n"
+        "# (E_f-free, docs/conventions.md Units); E_f_for_* in Pa reproduce the paper's 700 Pa / 240 rad/s\n"
+    )
     w = csv.DictWriter(buf, fieldnames=keys, restval="")
     w.writeheader()
     w.writerows(rows)
@@ -159,19 +197,24 @@ def main(argv=None) -> int:
             tau = np.concatenate([m.tau_a for m in ms])
             tau0 = np.concatenate([m.tau0_a for m in ms])
             v = A.bimodal_verdict(tau, tau0)
-            vrows.append((name, f"bimodal t={t}", v.holds, f"{v.reason}; significance {v.significance:.1f}; "
-                          f"{len(ms)} members"))
+            vrows.append(
+                (name, f"bimodal t={t}", v.holds, f"{v.reason}; significance {v.significance:.1f}; {len(ms)} members")
+            )
         g0 = {(r["seed"], r["mcs"]): r.get("G0_over_Gaff", np.nan) for r in rows if r["mapping"] == name}
         early = [g0.get((s, TIMES[0]), np.nan) for s in seeds]
         late = [g0.get((s, TIMES[1]), np.nan) for s in seeds]
         sv = A.softening_verdict(early, late)
-        vrows.append((name, "softens with age (G0/G_aff)", sv.softens,
-                      f"{sv.verdict}: ratio {sv.ratio:.3g}, 95 % interval [{sv.low:.3g}, {sv.high:.3g}], n = {sv.n}"))
-    text = "mapping,claim,holds,detail\n" + "".join(
-        f"{a},{b},{int(c)},\"{d}\"\n" for a, b, c, d in vrows)
+        vrows.append(
+            (
+                name,
+                "softens with age (G0/G_aff)",
+                sv.softens,
+                f"{sv.verdict}: ratio {sv.ratio:.3g}, 95 % interval [{sv.low:.3g}, {sv.high:.3g}], n = {sv.n}",
+            )
+        )
+    text = "mapping,claim,holds,detail\n" + "".join(f'{a},{b},{int(c)},"{d}"\n' for a, b, c, d in vrows)
     atomic_write_text(out / "verdicts.csv", text)
-    summary = summarise([{k: ("" if v is None else v) for k, v in r.items()} | {"ok": r["ok"]}
-                         for r in rows])
+    summary = summarise([{k: ("" if v is None else v) for k, v in r.items()} | {"ok": r["ok"]} for r in rows])
     atomic_write_text(out / "summary.csv", summary)
     print(text)
     print(summary)

@@ -16,5 +16,8 @@ from .pipeline.bulk_sweep import sweep  # noqa: F401
 
 __all__ = [*_physics_all, "BulkSpectra", "compute_bulk_spectra", "sweep"]
 
-warnings.warn("nonaffine.bulk is deprecated: import nonaffine.physics.bulk (CHANGELOG.md, 0.2.0)",
-              DeprecationWarning, stacklevel=2)
+warnings.warn(
+    "nonaffine.bulk is deprecated: import nonaffine.physics.bulk (CHANGELOG.md, 0.2.0)",
+    DeprecationWarning,
+    stacklevel=2,
+)

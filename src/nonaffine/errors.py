@@ -49,8 +49,14 @@ class SolverError(NonaffineError):
 
 
 #: The optional dependencies and the extra of ``pyproject.toml`` that installs each.
-EXTRAS = {"dask": "dask", "distributed": "dask", "lammps": "lammps", "mpi4py": "lammps", "ase": "ase",
-          "phonopy": "phonopy"}
+EXTRAS = {
+    "dask": "dask",
+    "distributed": "dask",
+    "lammps": "lammps",
+    "mpi4py": "lammps",
+    "ase": "ase",
+    "phonopy": "phonopy",
+}
 
 
 def missing_extra(exc: ImportError) -> str | None:

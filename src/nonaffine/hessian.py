@@ -7,5 +7,8 @@ import warnings
 
 from .physics.hessian import *  # noqa: F401,F403
 
-warnings.warn("nonaffine.hessian is deprecated: import nonaffine.physics.hessian (CHANGELOG.md, 0.2.0)",
-              DeprecationWarning, stacklevel=2)
+warnings.warn(
+    "nonaffine.hessian is deprecated: import nonaffine.physics.hessian (CHANGELOG.md, 0.2.0)",
+    DeprecationWarning,
+    stacklevel=2,
+)

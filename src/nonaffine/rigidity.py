@@ -7,5 +7,8 @@ import warnings
 
 from .physics.rigidity import *  # noqa: F401,F403
 
-warnings.warn("nonaffine.rigidity is deprecated: import nonaffine.physics.rigidity (CHANGELOG.md, 0.2.0)",
-              DeprecationWarning, stacklevel=2)
+warnings.warn(
+    "nonaffine.rigidity is deprecated: import nonaffine.physics.rigidity (CHANGELOG.md, 0.2.0)",
+    DeprecationWarning,
+    stacklevel=2,
+)

@@ -7,5 +7,8 @@ import warnings
 
 from .observables.verdicts import *  # noqa: F401,F403
 
-warnings.warn("nonaffine.verdicts is deprecated: import nonaffine.observables.verdicts (CHANGELOG.md, 0.2.0)",
-              DeprecationWarning, stacklevel=2)
+warnings.warn(
+    "nonaffine.verdicts is deprecated: import nonaffine.observables.verdicts (CHANGELOG.md, 0.2.0)",
+    DeprecationWarning,
+    stacklevel=2,
+)

@@ -222,8 +222,16 @@ def softening_verdict(G0_early, G0_late, *, min_seeds: int | None = None, level:
     return verdicts.softening_verdict(G0_early, G0_late, **kw)
 
 
-def units_comparison(omega_w, G_w, *, mcs: int = 4**6, drag: float = 1.0, E_f_sim: float = 1.0,
-                     viscosity: float = 1e-3, bead_radius: float = 1e-8):
+def units_comparison(
+    omega_w,
+    G_w,
+    *,
+    mcs: int = 4**6,
+    drag: float = 1.0,
+    E_f_sim: float = 1.0,
+    viscosity: float = 1e-3,
+    bead_radius: float = 1e-8,
+):
     """One G'(w) sweep in simulation units against the paper's plateau and threshold at ``mcs``.
 
     Parameters
@@ -311,6 +319,20 @@ def member_fits(member, units, *, drag: float = 1.0, E_f_sim: float = 1.0) -> di
     return _member_fits(member, units, drag=drag, E_f_sim=E_f_sim)
 
 
-__all__ = ["FIT_NAMES", "bending_share", "bimodal_verdict", "group_curves", "groups", "inverse_participation",
-           "main_peak", "member_fits", "mode_energies", "moduli", "nonaffinity", "participation_ratio",
-           "relaxation_times", "softening_verdict", "units_comparison"]
+__all__ = [
+    "FIT_NAMES",
+    "bending_share",
+    "bimodal_verdict",
+    "group_curves",
+    "groups",
+    "inverse_participation",
+    "main_peak",
+    "member_fits",
+    "mode_energies",
+    "moduli",
+    "nonaffinity",
+    "participation_ratio",
+    "relaxation_times",
+    "softening_verdict",
+    "units_comparison",
+]

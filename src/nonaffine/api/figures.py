@@ -24,8 +24,9 @@ def time_label(mcs) -> str:
     return _time_label(mcs)
 
 
-def band(ax, x, curves: dict, name: str, color, *, log: bool = True, label=None, fmt: str = "o-",
-         fill: bool = True, **kw):
+def band(
+    ax, x, curves: dict, name: str, color, *, log: bool = True, label=None, fmt: str = "o-", fill: bool = True, **kw
+):
     """Draw the median over members and the shaded 16-84 % band of one ensemble curve.
 
     Parameters

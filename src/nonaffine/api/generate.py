@@ -32,9 +32,20 @@ def _write(net: Network, out) -> None:
         write_lammps_data(net, out)
 
 
-def triangular(nx: int, ny: int, p: float = 1.0, *, mu: float = 1.0, kappa: float = 0.0, seed: int = 0,
-               cut_fibres: bool = False, prune: bool = False, intact_boundary: bool = False,
-               periodic: bool = False, out=None) -> Network:
+def triangular(
+    nx: int,
+    ny: int,
+    p: float = 1.0,
+    *,
+    mu: float = 1.0,
+    kappa: float = 0.0,
+    seed: int = 0,
+    cut_fibres: bool = False,
+    prune: bool = False,
+    intact_boundary: bool = False,
+    periodic: bool = False,
+    out=None,
+) -> Network:
     """A diluted triangular lattice (Broedersz et al. 2011), ``nx`` x ``ny`` nodes.
 
     Parameters
@@ -66,14 +77,35 @@ def triangular(nx: int, ny: int, p: float = 1.0, *, mu: float = 1.0, kappa: floa
     """
     from ..model.generators.triangular import diluted_triangular
 
-    net = diluted_triangular(nx, ny, p, mu=mu, kappa=kappa, seed=seed, cut_fibres=cut_fibres, prune=prune,
-                             intact_boundary=intact_boundary, periodic=periodic)
+    net = diluted_triangular(
+        nx,
+        ny,
+        p,
+        mu=mu,
+        kappa=kappa,
+        seed=seed,
+        cut_fibres=cut_fibres,
+        prune=prune,
+        intact_boundary=intact_boundary,
+        periodic=periodic,
+    )
     _write(net, out)
     return net
 
 
-def fcc(nx: int, ny: int, nz: int, p: float = 1.0, *, mu: float = 1.0, kappa: float = 0.0, seed: int = 0,
-        prune: bool = False, intact_boundary: bool = False, out=None) -> Network:
+def fcc(
+    nx: int,
+    ny: int,
+    nz: int,
+    p: float = 1.0,
+    *,
+    mu: float = 1.0,
+    kappa: float = 0.0,
+    seed: int = 0,
+    prune: bool = False,
+    intact_boundary: bool = False,
+    out=None,
+) -> Network:
     """A diluted face-centred cubic lattice, 3D (Broedersz et al. 2011).
 
     Parameters
@@ -107,8 +139,18 @@ def fcc(nx: int, ny: int, nz: int, p: float = 1.0, *, mu: float = 1.0, kappa: fl
     return net
 
 
-def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: float = 0.0, seed: int = 0,
-             capture: float | None = None, prune: bool = False, out=None) -> Network:
+def mikado3d(
+    box,
+    length: float,
+    density: float,
+    *,
+    mu: float = 1.0,
+    kappa: float = 0.0,
+    seed: int = 0,
+    capture: float | None = None,
+    prune: bool = False,
+    out=None,
+) -> Network:
     """Random straight rods in a box, crosslinked at their close approaches, 3D.
 
     Parameters
@@ -142,8 +184,17 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     return net
 
 
-def peptide_snapshots(size: int, coverage: float, xi: float, times, seed: int = 0, *, psi_h: float = 1.0,
-                      kernel: str = DEFAULT_KERNEL, progress: bool = False) -> list:
+def peptide_snapshots(
+    size: int,
+    coverage: float,
+    xi: float,
+    times,
+    seed: int = 0,
+    *,
+    psi_h: float = 1.0,
+    kernel: str = DEFAULT_KERNEL,
+    progress: bool = False,
+) -> list:
     """Run the peptide self-assembly lattice Monte Carlo; the lattice at each of ``times``.
 
     Wraps :func:`nonaffine.model.generators.peptide.run_peptide_mc`.
@@ -177,10 +228,19 @@ def peptide_snapshots(size: int, coverage: float, xi: float, times, seed: int = 
     return run_peptide_mc(size, coverage, xi, list(times), seed, psi_h=psi_h, progress=progress, kernel=kernel)
 
 
-def map_snapshot(snap, mapping: str = "contact", *, E_f: float = 1.0, prune: bool = False,
-                 periodic: bool = False, rigid: bool = False, crosslink: str | None = None,
-                 crosslink_bending: float | None = None, bundle: str | None = None,
-                 dangling: str | None = None) -> Network:
+def map_snapshot(
+    snap,
+    mapping: str = "contact",
+    *,
+    E_f: float = 1.0,
+    prune: bool = False,
+    periodic: bool = False,
+    rigid: bool = False,
+    crosslink: str | None = None,
+    crosslink_bending: float | None = None,
+    bundle: str | None = None,
+    dangling: str | None = None,
+) -> Network:
     """The elastic network of one peptide snapshot (docs/peptide_model.md, "Mappings").
 
     As ``nonaffine generate peptide`` maps each snapshot: :func:`nonaffine.model.generators.peptide.map_snapshot`
@@ -219,12 +279,12 @@ def map_snapshot(snap, mapping: str = "contact", *, E_f: float = 1.0, prune: boo
     from ..model.generators.peptide import map_snapshot as _map_snapshot
     from ..model.generators.peptide import snapshot_to_network
 
-    fibre = {"crosslink": crosslink, "crosslink_bending": crosslink_bending, "bundle": bundle,
-             "dangling": dangling}
+    fibre = {"crosslink": crosslink, "crosslink_bending": crosslink_bending, "bundle": bundle, "dangling": dangling}
     if periodic:
         if mapping != "contact":
-            raise InputError("periodic applies to the contact mapping only (a periodic fibre mapping "
-                             "is not implemented)")
+            raise InputError(
+                "periodic applies to the contact mapping only (a periodic fibre mapping is not implemented)"
+            )
         given = [k for k, v in fibre.items() if v is not None]
         if given:
             raise InputError(f"{', '.join(given)} apply to the fibre mapping only, not mapping = 'contact'")
@@ -238,11 +298,28 @@ def map_snapshot(snap, mapping: str = "contact", *, E_f: float = 1.0, prune: boo
     return net
 
 
-def peptide(size: int, coverage: float, xi: float, mcs: int, *, snapshots=None, seed: int = 0,
-            psi_h: float = 1.0, E_f: float = 1.0, prune: bool = False, rigid: bool = False,
-            kernel: str = DEFAULT_KERNEL, mapping: str = "contact", periodic: bool = False,
-            crosslink: str | None = None, crosslink_bending: float | None = None, bundle: str | None = None,
-            dangling: str | None = None, progress: bool = False, out=None):
+def peptide(
+    size: int,
+    coverage: float,
+    xi: float,
+    mcs: int,
+    *,
+    snapshots=None,
+    seed: int = 0,
+    psi_h: float = 1.0,
+    E_f: float = 1.0,
+    prune: bool = False,
+    rigid: bool = False,
+    kernel: str = DEFAULT_KERNEL,
+    mapping: str = "contact",
+    periodic: bool = False,
+    crosslink: str | None = None,
+    crosslink_bending: float | None = None,
+    bundle: str | None = None,
+    dangling: str | None = None,
+    progress: bool = False,
+    out=None,
+):
     """A peptide gel network: the self-assembly Monte Carlo, then its snapshots mapped to networks.
 
     The steps of ``nonaffine generate peptide`` (:func:`peptide_snapshots`, then
@@ -288,8 +365,7 @@ def peptide(size: int, coverage: float, xi: float, mcs: int, *, snapshots=None, 
     if mapping not in MAPPINGS:
         raise InputError(f"mapping must be one of {', '.join(MAPPINGS)}, got {mapping!r}")
     if periodic and mapping != "contact":  # before the Monte Carlo, not after it
-        raise InputError("periodic applies to the contact mapping only (a periodic fibre mapping "
-                         "is not implemented)")
+        raise InputError("periodic applies to the contact mapping only (a periodic fibre mapping is not implemented)")
     mcs = _check_int("mcs", mcs)
     extra = [] if snapshots is None else [_check_int("snapshot time", t) for t in snapshots]
     late = [t for t in extra if t > mcs]
@@ -297,13 +373,35 @@ def peptide(size: int, coverage: float, xi: float, mcs: int, *, snapshots=None, 
         raise InputError(f"snapshot times {late} are after the end of the run (mcs={mcs})")
     times = sorted(set(extra) | {mcs})
     snaps = peptide_snapshots(size, coverage, xi, times, seed, psi_h=psi_h, kernel=kernel, progress=progress)
-    nets = [map_snapshot(s, mapping, E_f=E_f, prune=prune, periodic=periodic, rigid=rigid, crosslink=crosslink,
-                         crosslink_bending=crosslink_bending, bundle=bundle, dangling=dangling) for s in snaps]
+    nets = [
+        map_snapshot(
+            s,
+            mapping,
+            E_f=E_f,
+            prune=prune,
+            periodic=periodic,
+            rigid=rigid,
+            crosslink=crosslink,
+            crosslink_bending=crosslink_bending,
+            bundle=bundle,
+            dangling=dangling,
+        )
+        for s in snaps
+    ]
     if out is not None:
         for net, path in zip(nets, snapshot_paths(Path(out), times)):
             _write(net, path)
     return nets if snapshots is not None else nets[0]
 
 
-__all__ = ["DEFAULT_KERNEL", "FIBRE_OPTIONS", "KERNELS", "fcc", "map_snapshot", "mikado3d", "peptide",
-           "peptide_snapshots", "triangular"]
+__all__ = [
+    "DEFAULT_KERNEL",
+    "FIBRE_OPTIONS",
+    "KERNELS",
+    "fcc",
+    "map_snapshot",
+    "mikado3d",
+    "peptide",
+    "peptide_snapshots",
+    "triangular",
+]

@@ -81,9 +81,21 @@ def _coeff_include(coeffs_file, bond_coeff, angle_coeff, tmp: Path) -> Path | No
     return p
 
 
-def relax_data_file(data, out, *, coeffs_file=None, bond_coeff=(), angle_coeff=(), dimension: int | None = None,
-                    etol: float = 0.0, ftol: float = 1e-10, maxiter: int = 100000, maxeval: int = 1000000,
-                    nprocs: int = 1, writer: str = "nonaffine") -> RelaxResult:
+def relax_data_file(
+    data,
+    out,
+    *,
+    coeffs_file=None,
+    bond_coeff=(),
+    angle_coeff=(),
+    dimension: int | None = None,
+    etol: float = 0.0,
+    ftol: float = 1e-10,
+    maxiter: int = 100000,
+    maxeval: int = 1000000,
+    nprocs: int = 1,
+    writer: str = "nonaffine",
+) -> RelaxResult:
     """Minimise the network of the data file ``data`` with LAMMPS and write the relaxed file ``out``.
 
     ``writer="nonaffine"`` (the default) writes ``out`` from the network as read plus LAMMPS's
@@ -116,9 +128,12 @@ def relax_data_file(data, out, *, coeffs_file=None, bond_coeff=(), angle_coeff=(
         raise InputError(f"{data}: no such data file")
     net = None
     if writer == "nonaffine":
-        net = read_lammps_data(source, coeffs=read_coefficients(coeffs_file, bond_coeff=bond_coeff,
-                                                              angle_coeff=angle_coeff),
-                               boundary_tol=None, dimension=dimension)
+        net = read_lammps_data(
+            source,
+            coeffs=read_coefficients(coeffs_file, bond_coeff=bond_coeff, angle_coeff=angle_coeff),
+            boundary_tol=None,
+            dimension=dimension,
+        )
     dim = net.dimension if net is not None else (dimension or 2)
     from ..outputs.outputset import work_dir
 
@@ -130,8 +145,15 @@ def relax_data_file(data, out, *, coeffs_file=None, bond_coeff=(), angle_coeff=(
             from ..interop.lammps.deck import run_deck
             from ..interop.lammps.paths import deck_path
 
-            v = {"data": data.resolve(), "out": lammps_out.resolve(), "etol": etol,
-                 "ftol": ftol, "maxiter": maxiter, "maxeval": maxeval, "dim": dim}
+            v = {
+                "data": data.resolve(),
+                "out": lammps_out.resolve(),
+                "etol": etol,
+                "ftol": ftol,
+                "maxiter": maxiter,
+                "maxeval": maxeval,
+                "dim": dim,
+            }
             if coeffs is not None:
                 v["coeffs"] = coeffs
             res = run_deck(deck_path("minimize.lmp"), v, nprocs=nprocs)
@@ -145,8 +167,10 @@ def relax_data_file(data, out, *, coeffs_file=None, bond_coeff=(), angle_coeff=(
                 if net is None:
                     s.write_data(lammps_out)
                 rank, r_nc = s.rank, m.r_nc
-            report = (f"relaxed energy {m.energy:.10g} (from {e0:.10g}), force norm "
-                      f"{m.fnorm:.3e}, max force {m.fmax:.3e}, {m.iterations} iterations")
+            report = (
+                f"relaxed energy {m.energy:.10g} (from {e0:.10g}), force norm "
+                f"{m.fnorm:.3e}, max force {m.fmax:.3e}, {m.iterations} iterations"
+            )
         if rank == 0:
             if net is not None:
                 write_lammps_data(box_holding_nodes(net.with_positions(r_nc)), out)
@@ -156,8 +180,9 @@ def relax_data_file(data, out, *, coeffs_file=None, bond_coeff=(), angle_coeff=(
 
 
 # ------------------------------------------------------------------------------- Hessians
-def hessian_by_route(net: Network, route: str, *, data=None, nprocs: int = 1, delta: float | None = None,
-                     max_nodes: int | None = None):
+def hessian_by_route(
+    net: Network, route: str, *, data=None, nprocs: int = 1, delta: float | None = None, max_nodes: int | None = None
+):
     """The Hessian of ``net`` by one route, and how it was made.
 
     Parameters
@@ -203,8 +228,15 @@ def read_hessian_file(path, net: Network):
     return load_hessian_file(path, net)
 
 
-def crossval(net: Network, *, routes=HESSIAN_ROUTES, data=None, nprocs: int = 1, delta: float | None = None,
-             max_nodes: int | None = None):
+def crossval(
+    net: Network,
+    *,
+    routes=HESSIAN_ROUTES,
+    data=None,
+    nprocs: int = 1,
+    delta: float | None = None,
+    max_nodes: int | None = None,
+):
     """Every route in ``routes`` against ``analytic`` (relative max-norm error of H).
 
     Parameters

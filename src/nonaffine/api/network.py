@@ -11,9 +11,16 @@ from pathlib import Path
 from ..model.network import Network
 
 
-def read_network(path, *, coeffs=None, periodic: bool = False, dimension: int | None = None,
-                 boundary_tol: float | None = None, atom_style: str | None = None,
-                 allow_no_bonds: bool = False) -> Network:
+def read_network(
+    path,
+    *,
+    coeffs=None,
+    periodic: bool = False,
+    dimension: int | None = None,
+    boundary_tol: float | None = None,
+    atom_style: str | None = None,
+    allow_no_bonds: bool = False,
+) -> Network:
     """Read a LAMMPS data file as a :class:`Network`.
 
     A thin wrapper of :func:`nonaffine.interop.io.lammps_data.read_lammps_data` (the same
@@ -55,8 +62,15 @@ def read_network(path, *, coeffs=None, periodic: bool = False, dimension: int | 
 
     if isinstance(coeffs, (str, Path)):
         coeffs = read_coefficients(coeffs)
-    return read_lammps_data(path, coeffs=coeffs, boundary_tol=boundary_tol, atom_style=atom_style,
-                            allow_no_bonds=allow_no_bonds, dimension=dimension, periodic=periodic)
+    return read_lammps_data(
+        path,
+        coeffs=coeffs,
+        boundary_tol=boundary_tol,
+        atom_style=atom_style,
+        allow_no_bonds=allow_no_bonds,
+        dimension=dimension,
+        periodic=periodic,
+    )
 
 
 def write_network(net: Network, path, *, atom_style: str = "angle") -> Path:
@@ -81,8 +95,7 @@ def write_network(net: Network, path, *, atom_style: str = "angle") -> Path:
     return Path(path)
 
 
-def rigid_part(net: Network, *, periodic: bool = False, floppy_tol: float | None = None,
-               report: bool = False):
+def rigid_part(net: Network, *, periodic: bool = False, floppy_tol: float | None = None, report: bool = False):
     """The largest rigid part of ``net``: every node that moves in a floppy mode other than
     the rigid translations removed, round after round.
 

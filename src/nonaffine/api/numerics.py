@@ -99,12 +99,10 @@ def friction(net, *, drag: float = 1.0, hydrodynamics: str = "none", bead_radius
     """
     from ..physics.mobility import friction_for
 
-    return friction_for(net.r_nc, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius,
-                        box_x=net.box_x)
+    return friction_for(net.r_nc, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius, box_x=net.box_x)
 
 
-def solve_pencil(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimension: int | None = None,
-                 **options):
+def solve_pencil(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimension: int | None = None, **options):
     """(M H + i w) U = M f at every frequency by the dense pencil (H, Z): any friction, exact.
 
     Wraps :func:`nonaffine.solvers.pencil.solve_arrays`.
@@ -291,8 +289,17 @@ def count_floppy(H, *, lambda_max: float | None = None, floppy_tol: float | None
     return _count(H, lambda_max=lambda_max, floppy_tol=floppy_tol)
 
 
-def relaxation_time_density(H, drag: float = 1.0, *, edges=None, n_bins: int = 40, slow_lambda_a=None,
-                            slow_floppy_a=None, lambda_max: float | None = None, floppy=None):
+def relaxation_time_density(
+    H,
+    drag: float = 1.0,
+    *,
+    edges=None,
+    n_bins: int = 40,
+    slow_lambda_a=None,
+    slow_floppy_a=None,
+    lambda_max: float | None = None,
+    floppy=None,
+):
     """P(log10 tau) of all modes of H (tau = zeta / lambda) by the kernel polynomial method.
 
     Wraps :func:`nonaffine.solvers.spectral_density.relaxation_time_density`; the slowest
@@ -331,12 +338,31 @@ def relaxation_time_density(H, drag: float = 1.0, *, edges=None, n_bins: int = 4
         if lambda_max is None or slow_floppy_a is None:
             raise ValueError("slow_lambda_a needs slow_floppy_a and lambda_max")
         lam = np.asarray(slow_lambda_a, float)
-        slow = partial.PartialModes(lambda_a=lam, lambda_raw_a=lam, h_da=None,
-                                    floppy_a=np.asarray(slow_floppy_a, bool), floppy_tol=np.nan,
-                                    lambda_max=float(lambda_max), shift=np.nan, residual=np.nan, seconds=0.0)
+        slow = partial.PartialModes(
+            lambda_a=lam,
+            lambda_raw_a=lam,
+            h_da=None,
+            floppy_a=np.asarray(slow_floppy_a, bool),
+            floppy_tol=np.nan,
+            lambda_max=float(lambda_max),
+            shift=np.nan,
+            residual=np.nan,
+            seconds=0.0,
+        )
     return _density(H, drag, slow=slow, edges=edges, n_bins=n_bins, floppy=floppy)
 
 
-__all__ = ["TERM_NAMES", "assemble_hessian", "count_floppy", "decompose", "floppy_threshold", "friction",
-           "largest_eigenvalue", "relaxation_time_density", "shear_drive", "solve_hydro_krylov", "solve_krylov",
-           "solve_pencil"]
+__all__ = [
+    "TERM_NAMES",
+    "assemble_hessian",
+    "count_floppy",
+    "decompose",
+    "floppy_threshold",
+    "friction",
+    "largest_eigenvalue",
+    "relaxation_time_density",
+    "shear_drive",
+    "solve_hydro_krylov",
+    "solve_krylov",
+    "solve_pencil",
+]

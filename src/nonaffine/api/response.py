@@ -16,12 +16,28 @@ from ..solvers.policy import Needs
 from ..util.checks import check_frequencies, check_positive  # noqa: F401
 
 
-def spectra(net: Network, omega_w, *, protocol: str = "boundary", drag: float = 1.0, f0: float | None = None,
-            balance: bool = False, hydrodynamics: str = "none", bead_radius: float = DEFAULT_BEAD_RADIUS,
-            solvent_viscosity: float = 0.0, solver: str = "auto", rtol: float = 1e-6,
-            floppy_tol: float | None = None, bending_scale: float = 1.0, hessian=None, basis=None,
-            nonaffinity: bool = True, per_node: bool = False, keep_displacements: bool = False,
-            progress: bool = False) -> Spectra | BulkSpectra:
+def spectra(
+    net: Network,
+    omega_w,
+    *,
+    protocol: str = "boundary",
+    drag: float = 1.0,
+    f0: float | None = None,
+    balance: bool = False,
+    hydrodynamics: str = "none",
+    bead_radius: float = DEFAULT_BEAD_RADIUS,
+    solvent_viscosity: float = 0.0,
+    solver: str = "auto",
+    rtol: float = 1e-6,
+    floppy_tol: float | None = None,
+    bending_scale: float = 1.0,
+    hessian=None,
+    basis=None,
+    nonaffinity: bool = True,
+    per_node: bool = False,
+    keep_displacements: bool = False,
+    progress: bool = False,
+) -> Spectra | BulkSpectra:
     """G'(w), G''(w) and the non-affinity of ``net`` under one protocol.
 
     A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=True)``), which
@@ -79,18 +95,47 @@ def spectra(net: Network, omega_w, *, protocol: str = "boundary", drag: float = 
     """
     from ..pipeline.analysis import analyse
 
-    a = analyse(net, omega_w, needs=Needs(spectra=True), protocol=protocol, rtol=rtol, solver=solver, drag=drag,
-                hydrodynamics=hydrodynamics, bead_radius=bead_radius, f0=f0, balance=balance,
-                solvent_viscosity=solvent_viscosity, bending_scale=bending_scale, floppy_tol=floppy_tol,
-                hessian=hessian, basis=basis, nonaffinity=nonaffinity, per_node=per_node,
-                keep_displacements=keep_displacements, progress=progress)
+    a = analyse(
+        net,
+        omega_w,
+        needs=Needs(spectra=True),
+        protocol=protocol,
+        rtol=rtol,
+        solver=solver,
+        drag=drag,
+        hydrodynamics=hydrodynamics,
+        bead_radius=bead_radius,
+        f0=f0,
+        balance=balance,
+        solvent_viscosity=solvent_viscosity,
+        bending_scale=bending_scale,
+        floppy_tol=floppy_tol,
+        hessian=hessian,
+        basis=basis,
+        nonaffinity=nonaffinity,
+        per_node=per_node,
+        keep_displacements=keep_displacements,
+        progress=progress,
+    )
     return a.spectra
 
 
-def modes(net: Network, *, slowest: int | None = None, drag: float = 1.0, vectors: bool = True,
-          floppy_tol: float | None = None, bending_scale: float = 1.0, protocol: str = "boundary",
-          hydrodynamics: str = "none", bead_radius: float = DEFAULT_BEAD_RADIUS, balance: bool = False,
-          hessian=None, basis=None, progress: bool = False) -> Modes:
+def modes(
+    net: Network,
+    *,
+    slowest: int | None = None,
+    drag: float = 1.0,
+    vectors: bool = True,
+    floppy_tol: float | None = None,
+    bending_scale: float = 1.0,
+    protocol: str = "boundary",
+    hydrodynamics: str = "none",
+    bead_radius: float = DEFAULT_BEAD_RADIUS,
+    balance: bool = False,
+    hessian=None,
+    basis=None,
+    progress: bool = False,
+) -> Modes:
     """The normal modes of ``net``: all of them, or the ``slowest`` k.
 
     A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse`: all modes by dense
@@ -136,14 +181,32 @@ def modes(net: Network, *, slowest: int | None = None, drag: float = 1.0, vector
         needs = Needs(spectra=False, modes="all", vectors=vectors)
     else:
         needs = Needs(spectra=False, modes="slowest", vectors=True, slowest=int(slowest))
-    a = analyse(net, needs=needs, drag=drag, floppy_tol=floppy_tol, bending_scale=bending_scale, hessian=hessian,
-                basis=basis, protocol=protocol, hydrodynamics=hydrodynamics, bead_radius=bead_radius,
-                balance=balance, progress=progress)
+    a = analyse(
+        net,
+        needs=needs,
+        drag=drag,
+        floppy_tol=floppy_tol,
+        bending_scale=bending_scale,
+        hessian=hessian,
+        basis=basis,
+        protocol=protocol,
+        hydrodynamics=hydrodynamics,
+        bead_radius=bead_radius,
+        balance=balance,
+        progress=progress,
+    )
     return a.modes
 
 
-def static_modulus(net: Network, *, solver: str = "auto", rtol: float = 1e-10, bending_scale: float = 1.0,
-                   floppy_tol: float | None = None, hessian=None):
+def static_modulus(
+    net: Network,
+    *,
+    solver: str = "auto",
+    rtol: float = 1e-10,
+    bending_scale: float = 1.0,
+    floppy_tol: float | None = None,
+    hessian=None,
+):
     """The static non-affine shear modulus G(0) of a fully periodic network (no frequency sweep).
 
     The affine-solvent protocol's G(0) = E_2(u*) / V by the relaxed-energy route
@@ -173,13 +236,21 @@ def static_modulus(net: Network, *, solver: str = "auto", rtol: float = 1e-10, b
     """
     from ..physics.bulk import static_modulus as _static_modulus
 
-    return _static_modulus(net, solver=solver, rtol=rtol, bending_scale=bending_scale, floppy_tol=floppy_tol,
-                           hessian=hessian)
+    return _static_modulus(
+        net, solver=solver, rtol=rtol, bending_scale=bending_scale, floppy_tol=floppy_tol, hessian=hessian
+    )
 
 
-def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
-                  floppy_tol: float | None = None, hessian=None,
-                  basis: modal.ModalBasis | None = None, protocol: str = "boundary") -> Modes:
+def compute_modes(
+    net: Network,
+    *,
+    drag: float = 1.0,
+    vectors: bool = True,
+    floppy_tol: float | None = None,
+    hessian=None,
+    basis: modal.ModalBasis | None = None,
+    protocol: str = "boundary",
+) -> Modes:
     """All modes of the network by dense eigen-decomposition (eigenvalues only if not ``vectors``).
 
     A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=False, modes="all")``);
@@ -207,14 +278,28 @@ def compute_modes(net: Network, *, drag: float = 1.0, vectors: bool = True,
     """
     from ..pipeline.analysis import analyse
 
-    a = analyse(net, needs=Needs(spectra=False, modes="all", vectors=vectors), drag=drag,
-                floppy_tol=floppy_tol, hessian=hessian, basis=basis, protocol=protocol)
+    a = analyse(
+        net,
+        needs=Needs(spectra=False, modes="all", vectors=vectors),
+        drag=drag,
+        floppy_tol=floppy_tol,
+        hessian=hessian,
+        basis=basis,
+        protocol=protocol,
+    )
     return a.modes
 
 
-def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: float | None = None,
-                       hessian=None, progress: bool = False,
-                       protocol: str = "boundary") -> tuple[Modes, partial.PartialModes]:
+def compute_slow_modes(
+    net: Network,
+    k: int,
+    *,
+    drag: float = 1.0,
+    floppy_tol: float | None = None,
+    hessian=None,
+    progress: bool = False,
+    protocol: str = "boundary",
+) -> tuple[Modes, partial.PartialModes]:
     """The k slowest non-floppy modes (and all floppy ones) by shift-invert block Krylov.
 
     Relaxation times and IPR at sizes where the dense decomposition does not fit.
@@ -246,16 +331,35 @@ def compute_slow_modes(net: Network, k: int, *, drag: float = 1.0, floppy_tol: f
     """
     from ..pipeline.analysis import analyse
 
-    a = analyse(net, needs=Needs(spectra=False, modes="slowest", vectors=True, slowest=int(k)), drag=drag,
-                floppy_tol=floppy_tol, hessian=hessian, progress=progress, protocol=protocol)
+    a = analyse(
+        net,
+        needs=Needs(spectra=False, modes="slowest", vectors=True, slowest=int(k)),
+        drag=drag,
+        floppy_tol=floppy_tol,
+        hessian=hessian,
+        progress=progress,
+        protocol=protocol,
+    )
     return a.modes, a.slow
 
 
-def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0,
-                    balance: bool = False, solver: str = "auto", floppy_tol: float | None = None,
-                    hessian=None, nonaffinity: bool = True, per_node: bool = False,
-                    keep_displacements: bool = False, basis: modal.ModalBasis | None = None,
-                    progress: bool = False, rtol: float = 1e-6) -> tuple[Spectra, modal.ModalBasis | None]:
+def compute_spectra(
+    net: Network,
+    omega_w,
+    *,
+    drag: float = 1.0,
+    f0: float = 1.0,
+    balance: bool = False,
+    solver: str = "auto",
+    floppy_tol: float | None = None,
+    hessian=None,
+    nonaffinity: bool = True,
+    per_node: bool = False,
+    keep_displacements: bool = False,
+    basis: modal.ModalBasis | None = None,
+    progress: bool = False,
+    rtol: float = 1e-6,
+) -> tuple[Spectra, modal.ModalBasis | None]:
     """G'(w), G''(w), Gamma(w) of ``net`` driven by the boundary shear force.
 
     A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` (``Needs(spectra=True)``);
@@ -298,18 +402,41 @@ def compute_spectra(net: Network, omega_w, *, drag: float = 1.0, f0: float = 1.0
     """
     from ..pipeline.analysis import analyse
 
-    a = analyse(net, omega_w, needs=Needs(spectra=True), rtol=rtol, solver=solver, drag=drag, f0=f0,
-                balance=balance, floppy_tol=floppy_tol, hessian=hessian, basis=basis,
-                nonaffinity=nonaffinity, per_node=per_node, keep_displacements=keep_displacements,
-                progress=progress)
+    a = analyse(
+        net,
+        omega_w,
+        needs=Needs(spectra=True),
+        rtol=rtol,
+        solver=solver,
+        drag=drag,
+        f0=f0,
+        balance=balance,
+        floppy_tol=floppy_tol,
+        hessian=hessian,
+        basis=basis,
+        nonaffinity=nonaffinity,
+        per_node=per_node,
+        keep_displacements=keep_displacements,
+        progress=progress,
+    )
     return a.spectra, a.basis if a.route.solver == "modal" else None
 
 
-def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_viscosity: float = 0.0,
-                         solver: str = "auto", rtol: float = 1e-6, floppy_tol: float | None = None,
-                         bending_scale: float = 1.0, hessian=None,
-                         basis: modal.ModalBasis | None = None, keep_displacements: bool = False,
-                         progress: bool = False) -> tuple[BulkSpectra, modal.ModalBasis | None]:
+def compute_bulk_spectra(
+    net: Network,
+    omega_w,
+    *,
+    drag: float = 1.0,
+    solvent_viscosity: float = 0.0,
+    solver: str = "auto",
+    rtol: float = 1e-6,
+    floppy_tol: float | None = None,
+    bending_scale: float = 1.0,
+    hessian=None,
+    basis: modal.ModalBasis | None = None,
+    keep_displacements: bool = False,
+    progress: bool = False,
+) -> tuple[BulkSpectra, modal.ModalBasis | None]:
     """G*(w) and Gamma_bulk(w) of a fully periodic ``net`` in an affinely flowing solvent.
 
     A thin wrapper of :func:`nonaffine.pipeline.analysis.analyse` with ``protocol="affine-solvent"``
@@ -337,7 +464,20 @@ def compute_bulk_spectra(net: Network, omega_w, *, drag: float = 1.0, solvent_vi
     """
     from ..pipeline.analysis import analyse
 
-    a = analyse(net, omega_w, needs=Needs(spectra=True), protocol="affine-solvent", solvent_viscosity=solvent_viscosity,
-                drag=drag, solver=solver, rtol=rtol, floppy_tol=floppy_tol, bending_scale=bending_scale,
-                hessian=hessian, basis=basis, keep_displacements=keep_displacements, progress=progress)
+    a = analyse(
+        net,
+        omega_w,
+        needs=Needs(spectra=True),
+        protocol="affine-solvent",
+        solvent_viscosity=solvent_viscosity,
+        drag=drag,
+        solver=solver,
+        rtol=rtol,
+        floppy_tol=floppy_tol,
+        bending_scale=bending_scale,
+        hessian=hessian,
+        basis=basis,
+        keep_displacements=keep_displacements,
+        progress=progress,
+    )
     return a.spectra, a.basis if a.route.solver == "modal" else None

@@ -122,8 +122,16 @@ def run(scene, out, *, report=None, progress: bool = False):
     return run_scene(load_scene(scene), out, report=report, progress=progress)
 
 
-def ensemble(scene, out, *, scheduler: str | None = None, workers: int | None = None, serial: bool = False,
-             report=None, progress: bool = False):
+def ensemble(
+    scene,
+    out,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    serial: bool = False,
+    report=None,
+    progress: bool = False,
+):
     """Compute the unfinished members of a scene's ensemble into ``out``, then aggregate (as ``nonaffine ensemble``).
 
     A thin wrapper of :func:`nonaffine.pipeline.ensemble.run_ensemble`. Members are stored in
@@ -154,8 +162,9 @@ def ensemble(scene, out, *, scheduler: str | None = None, workers: int | None = 
     """
     from ..pipeline.ensemble import run_ensemble
 
-    return run_ensemble(load_scene(scene), out, scheduler=scheduler, workers=workers, serial=serial,
-                        report=report, progress=progress)
+    return run_ensemble(
+        load_scene(scene), out, scheduler=scheduler, workers=workers, serial=serial, report=report, progress=progress
+    )
 
 
 __all__ = ["Scene", "build_network", "ensemble", "load_scene", "member_scene", "run"]

@@ -142,8 +142,9 @@ def read_coefficients(path=None, *, bond_coeff=(), angle_coeff=()):
     return None
 
 
-def read_network_file(path, *, coeffs=None, boundary_tol: float | None = None, dimension: int | None = None,
-                      periodic: bool = False) -> Network:
+def read_network_file(
+    path, *, coeffs=None, boundary_tol: float | None = None, dimension: int | None = None, periodic: bool = False
+) -> Network:
     """A network from a LAMMPS data file.
 
     Parameters
@@ -175,8 +176,9 @@ def write_network_file(net: Network, path) -> None:
     write_lammps_data(net, path)
 
 
-def write_spectra_csv(path, spectra, source: str, *, experimental_units: bool = False,
-                      rtol: float | None = None) -> None:
+def write_spectra_csv(
+    path, spectra, source: str, *, experimental_units: bool = False, rtol: float | None = None
+) -> None:
     """spectra.csv of a :class:`Spectra` or :class:`BulkSpectra` (atomically).
 
     Parameters
@@ -211,11 +213,24 @@ def write_distribution_csv(path, histogram, source: str, notes=()) -> None:
 
 
 # ------------------------------------------------------------------------------- response
-def compute_spectra_general(net: Network, omega_w, *, protocol: str = "boundary", hydrodynamics: str = "none",
-                            bead_radius: float = 0.5, drag: float = 1.0, f0: float | None = None,
-                            balance: bool = False, solver: str = "auto", rtol: float = 1e-6,
-                            floppy_tol: float | None = None, hessian=None, per_node: bool = False,
-                            solvent_viscosity: float = 0.0, progress: bool = False):
+def compute_spectra_general(
+    net: Network,
+    omega_w,
+    *,
+    protocol: str = "boundary",
+    hydrodynamics: str = "none",
+    bead_radius: float = 0.5,
+    drag: float = 1.0,
+    f0: float | None = None,
+    balance: bool = False,
+    solver: str = "auto",
+    rtol: float = 1e-6,
+    floppy_tol: float | None = None,
+    hessian=None,
+    per_node: bool = False,
+    solvent_viscosity: float = 0.0,
+    progress: bool = False,
+):
     """G'(w), G''(w), Gamma(w) under either protocol and either friction.
 
     The boundary drive with free-draining friction is :func:`nonaffine.api.compute_spectra`; the
@@ -245,25 +260,65 @@ def compute_spectra_general(net: Network, omega_w, *, protocol: str = "boundary"
     if protocol == "affine-solvent":
         from ..pipeline.analysis import analyse
 
-        return analyse(net, omega_w, needs=Needs(spectra=True), rtol=rtol, solver=solver, drag=drag,
-                       floppy_tol=floppy_tol, hessian=hessian, protocol="affine-solvent",
-                       solvent_viscosity=solvent_viscosity, progress=progress).spectra
+        return analyse(
+            net,
+            omega_w,
+            needs=Needs(spectra=True),
+            rtol=rtol,
+            solver=solver,
+            drag=drag,
+            floppy_tol=floppy_tol,
+            hessian=hessian,
+            protocol="affine-solvent",
+            solvent_viscosity=solvent_viscosity,
+            progress=progress,
+        ).spectra
     if hydrodynamics == "none":
         from .response import compute_spectra
 
-        spectra, _ = compute_spectra(net, omega_w, drag=drag, f0=1.0 if f0 is None else f0, balance=balance,
-                                     solver=solver, rtol=rtol, floppy_tol=floppy_tol, hessian=hessian,
-                                     per_node=per_node, progress=progress)
+        spectra, _ = compute_spectra(
+            net,
+            omega_w,
+            drag=drag,
+            f0=1.0 if f0 is None else f0,
+            balance=balance,
+            solver=solver,
+            rtol=rtol,
+            floppy_tol=floppy_tol,
+            hessian=hessian,
+            per_node=per_node,
+            progress=progress,
+        )
         return spectra
     from ..pipeline.analysis import analyse
 
-    return analyse(net, omega_w, needs=Needs(spectra=True), rtol=rtol, solver=solver, drag=drag,
-                   hydrodynamics=hydrodynamics, bead_radius=bead_radius, f0=f0, balance=balance,
-                   floppy_tol=floppy_tol, hessian=hessian, per_node=per_node).spectra
+    return analyse(
+        net,
+        omega_w,
+        needs=Needs(spectra=True),
+        rtol=rtol,
+        solver=solver,
+        drag=drag,
+        hydrodynamics=hydrodynamics,
+        bead_radius=bead_radius,
+        f0=f0,
+        balance=balance,
+        floppy_tol=floppy_tol,
+        hessian=hessian,
+        per_node=per_node,
+    ).spectra
 
 
-def compute_modes_general(net: Network, *, drag: float = 1.0, vectors: bool = True, floppy_tol: float | None = None,
-                          protocol: str = "boundary", hydrodynamics: str = "none", bead_radius: float = 0.5):
+def compute_modes_general(
+    net: Network,
+    *,
+    drag: float = 1.0,
+    vectors: bool = True,
+    floppy_tol: float | None = None,
+    protocol: str = "boundary",
+    hydrodynamics: str = "none",
+    bead_radius: float = 0.5,
+):
     """All modes by a dense decomposition, with either friction.
 
     Free-draining friction: :func:`nonaffine.api.compute_modes` (the modes of H); with
@@ -281,12 +336,27 @@ def compute_modes_general(net: Network, *, drag: float = 1.0, vectors: bool = Tr
     from ..pipeline.analysis import analyse
     from ..solvers.policy import Needs
 
-    return analyse(net, needs=Needs(spectra=False, modes="all", vectors=vectors), drag=drag,
-                   hydrodynamics=hydrodynamics, bead_radius=bead_radius, balance=True, floppy_tol=floppy_tol).modes
+    return analyse(
+        net,
+        needs=Needs(spectra=False, modes="all", vectors=vectors),
+        drag=drag,
+        hydrodynamics=hydrodynamics,
+        bead_radius=bead_radius,
+        balance=True,
+        floppy_tol=floppy_tol,
+    ).modes
 
 
-def compute_slow_modes_with_density(net: Network, k: int, *, drag: float = 1.0, floppy_tol: float | None = None,
-                                    progress: bool = False, protocol: str = "boundary", density: bool = False):
+def compute_slow_modes_with_density(
+    net: Network,
+    k: int,
+    *,
+    drag: float = 1.0,
+    floppy_tol: float | None = None,
+    progress: bool = False,
+    protocol: str = "boundary",
+    density: bool = False,
+):
     """The k slowest non-floppy modes (and the floppy ones) and, with ``density``, the
     relaxation-time density of all modes: these k exact, the rest by the kernel polynomial method.
 
@@ -309,8 +379,9 @@ def compute_slow_modes_with_density(net: Network, k: int, *, drag: float = 1.0, 
     from .response import compute_slow_modes
 
     H = assemble_hessian(net)
-    modes, pm = compute_slow_modes(net, k, drag=drag, floppy_tol=floppy_tol, hessian=H, progress=progress,
-                                   protocol=protocol)
+    modes, pm = compute_slow_modes(
+        net, k, drag=drag, floppy_tol=floppy_tol, hessian=H, progress=progress, protocol=protocol
+    )
     if not density:
         return modes, pm, None
     from ..solvers import spectral_density
@@ -343,8 +414,9 @@ def generate_mikado3d(box, length: float, density: float, **options) -> Network:
     return mikado3d(box, length, density, **options)
 
 
-def generate_peptide_files(size: int, coverage: float, xi: float, mcs: int, snapshots, seed: int, out,
-                           **options) -> list:
+def generate_peptide_files(
+    size: int, coverage: float, xi: float, mcs: int, snapshots, seed: int, out, **options
+) -> list:
     """Grow a peptide gel and write one LAMMPS data file per snapshot
     (:func:`nonaffine.pipeline.generate.generate_peptide`, whose keyword ``options`` these are).
 
@@ -373,8 +445,16 @@ def run_scene_file(path, out_dir, *, report=None, progress: bool = False):
     return run_scene(scene, out_dir, report=report, progress=progress)
 
 
-def run_ensemble_file(path, out_dir, *, scheduler: str | None = None, workers: int | None = None,
-                      serial: bool = False, report=None, progress: bool = False):
+def run_ensemble_file(
+    path,
+    out_dir,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    serial: bool = False,
+    report=None,
+    progress: bool = False,
+):
     """Run the ``[ensemble]`` of the TOML scene at ``path`` into ``out_dir``, on dask unless
     ``serial`` (:func:`nonaffine.pipeline.ensemble.run_ensemble`); an empty scene is refused
     (SceneError).
@@ -390,5 +470,6 @@ def run_ensemble_file(path, out_dir, *, scheduler: str | None = None, workers: i
     scene = load_scene(path)
     if not scene.text.strip():
         raise SceneError(path, None, "empty scene")
-    return run_ensemble(scene, out_dir, scheduler=scheduler, workers=workers, serial=serial,
-                        report=report, progress=progress)
+    return run_ensemble(
+        scene, out_dir, scheduler=scheduler, workers=workers, serial=serial, report=report, progress=progress
+    )

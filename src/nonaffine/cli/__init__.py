@@ -49,11 +49,14 @@ COMMAND_MODULES = ("network", "generate", "run", "lammps")
 
 def build_parser() -> argparse.ArgumentParser:
     """The whole ``nonaffine`` parser: every command group registers its commands."""
-    p = Parser(prog="nonaffine", description="Linear viscoelastic response of disordered fibre "
-               "networks from their normal modes (Rizzi, Auer, Head, arXiv:1512.06738).",
-               epilog="example:\n  nonaffine run -o out   (the embedded default scene)\n"
-                      "'nonaffine COMMAND --help' shows a command's options, defaults and an example.",
-               formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(
+        prog="nonaffine",
+        description="Linear viscoelastic response of disordered fibre "
+        "networks from their normal modes (Rizzi, Auer, Head, arXiv:1512.06738).",
+        epilog="example:\n  nonaffine run -o out   (the embedded default scene)\n"
+        "'nonaffine COMMAND --help' shows a command's options, defaults and an example.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--version", action="version", version=f"nonaffine {__version__}")
     global_options(p, leaf=False)
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")

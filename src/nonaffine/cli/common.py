@@ -41,8 +41,14 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
     def _get_help_string(self, action):
         text = action.help or ""
         d = action.default
-        if (d is None or d is False or d is argparse.SUPPRESS or "default" in text
-                or action.option_strings == [] or isinstance(action, argparse._HelpAction)):
+        if (
+            d is None
+            or d is False
+            or d is argparse.SUPPRESS
+            or "default" in text
+            or action.option_strings == []
+            or isinstance(action, argparse._HelpAction)
+        ):
             return text
         shown = " ".join(map(str, d)) if isinstance(d, (list, tuple)) else d
         return f"{text} (default: {shown})".strip()
@@ -53,18 +59,28 @@ def global_options(p: argparse.ArgumentParser, *, leaf: bool) -> None:
     copy has no default of its own, so ``nonaffine -q spectra ...`` and ``... spectra -q`` agree)."""
     flag = {"default": argparse.SUPPRESS if leaf else False}
     g = p.add_argument_group("output and threads")
-    g.add_argument("-q", "--quiet", action="store_true", help="errors only: no messages, warnings or "
-                   "progress bars", **flag)
+    g.add_argument(
+        "-q", "--quiet", action="store_true", help="errors only: no messages, warnings or progress bars", **flag
+    )
     g.add_argument("-v", "--verbose", action="store_true", help="also debug messages", **flag)
-    g.add_argument("--blas-threads", type=integer(1), metavar="N",
-                   help="BLAS threads for every stage (default: chosen per stage, nonaffine.util.threads)",
-                   **({"default": argparse.SUPPRESS} if leaf else {}))
+    g.add_argument(
+        "--blas-threads",
+        type=integer(1),
+        metavar="N",
+        help="BLAS threads for every stage (default: chosen per stage, nonaffine.util.threads)",
+        **({"default": argparse.SUPPRESS} if leaf else {}),
+    )
 
 
 def add_command(sub, name: str, *, help: str, example: str, func, description: str | None = None):
     """Register one command: ``example`` is a command line shown in the help's epilog."""
-    p = sub.add_parser(name, help=help, description=description or help[:1].upper() + help[1:] + ".",
-                       epilog=f"example:\n  {example}", formatter_class=HelpFormatter)
+    p = sub.add_parser(
+        name,
+        help=help,
+        description=description or help[:1].upper() + help[1:] + ".",
+        epilog=f"example:\n  {example}",
+        formatter_class=HelpFormatter,
+    )
     global_options(p, leaf=True)
     p.set_defaults(func=func)
     return p
@@ -74,29 +90,53 @@ def add_command(sub, name: str, *, help: str, example: str, func, description: s
 def add_data_file_args(p) -> None:
     """The data file and where its coefficients come from when it has no Coeffs sections."""
     p.add_argument("network", help="LAMMPS data file of the network")
-    p.add_argument("--coeffs", help="potentials file with bond_coeff / angle_coeff lines, for "
-                                    "data files without Coeffs sections")
-    p.add_argument("--bond-coeff", action="append", default=[], metavar="'TYPE K R0'",
-                   help="bond_style harmonic coefficients of one bond type (repeatable)")
-    p.add_argument("--angle-coeff", action="append", default=[], metavar="'TYPE K'",
-                   help="angle_style cosine coefficients of one angle type (repeatable)")
-    p.add_argument("--dimension", type=int, choices=(2, 3), default=None,
-                   help="read the network as 2D or 3D (default: 3D when the nodes' z extent "
-                        "exceeds 1e-9 of the x box length)")
+    p.add_argument(
+        "--coeffs", help="potentials file with bond_coeff / angle_coeff lines, for data files without Coeffs sections"
+    )
+    p.add_argument(
+        "--bond-coeff",
+        action="append",
+        default=[],
+        metavar="'TYPE K R0'",
+        help="bond_style harmonic coefficients of one bond type (repeatable)",
+    )
+    p.add_argument(
+        "--angle-coeff",
+        action="append",
+        default=[],
+        metavar="'TYPE K'",
+        help="angle_style cosine coefficients of one angle type (repeatable)",
+    )
+    p.add_argument(
+        "--dimension",
+        type=int,
+        choices=(2, 3),
+        default=None,
+        help="read the network as 2D or 3D (default: 3D when the nodes' z extent exceeds 1e-9 of the x box length)",
+    )
 
 
 PROTOCOLS = ("boundary", "affine-solvent")  # problem.PROTOCOLS (not imported: --help stays light)
 #: Options of the boundary drive: (attribute, option, given?) refused under --protocol affine-solvent.
-BOUNDARY_OPTIONS = (("f0", "--f0", lambda v: v is not None), ("balance", "--balance", bool),
-                    ("top", "--top", lambda v: v is not None), ("bottom", "--bottom", lambda v: v is not None),
-                    ("boundary_tol", "--boundary-tol", lambda v: v is not None), ("per_node", "--per-node", bool))
+BOUNDARY_OPTIONS = (
+    ("f0", "--f0", lambda v: v is not None),
+    ("balance", "--balance", bool),
+    ("top", "--top", lambda v: v is not None),
+    ("bottom", "--bottom", lambda v: v is not None),
+    ("boundary_tol", "--boundary-tol", lambda v: v is not None),
+    ("per_node", "--per-node", bool),
+)
 
 
 def add_protocol_arg(p) -> None:
     """``--protocol boundary | affine-solvent`` (docs/bulk.md)."""
-    p.add_argument("--protocol", choices=PROTOCOLS, default="boundary",
-                   help="boundary: the paper's drive of the top and bottom rows; affine-solvent: the data "
-                        "file read as fully periodic, sheared (Lees-Edwards) in an affinely flowing solvent")
+    p.add_argument(
+        "--protocol",
+        choices=PROTOCOLS,
+        default="boundary",
+        help="boundary: the paper's drive of the top and bottom rows; affine-solvent: the data "
+        "file read as fully periodic, sheared (Lees-Edwards) in an affinely flowing solvent",
+    )
 
 
 def protocol_refusals(args) -> None:
@@ -105,19 +145,25 @@ def protocol_refusals(args) -> None:
     eta = getattr(args, "solvent_viscosity", None)
     if args.protocol == "boundary":
         if eta is not None:
-            raise InputError("--solvent-viscosity needs --protocol affine-solvent (the boundary drive's "
-                             "solvent is at rest)")
+            raise InputError(
+                "--solvent-viscosity needs --protocol affine-solvent (the boundary drive's solvent is at rest)"
+            )
         return
     for attr, opt, given in BOUNDARY_OPTIONS:
         if hasattr(args, attr) and given(getattr(args, attr)):
-            raise InputError(f"{opt} belongs to the boundary drive and means nothing under "
-                             "--protocol affine-solvent (the network is periodic: no boundary nodes)")
+            raise InputError(
+                f"{opt} belongs to the boundary drive and means nothing under "
+                "--protocol affine-solvent (the network is periodic: no boundary nodes)"
+            )
     if getattr(args, "hydrodynamics", "none") != "none":
-        raise InputError("--hydrodynamics rpy is not available with --protocol affine-solvent "
-                         "(free-draining friction only)")
+        raise InputError(
+            "--hydrodynamics rpy is not available with --protocol affine-solvent (free-draining friction only)"
+        )
     if getattr(args, "solver", "auto") == "pencil":
-        raise InputError("--solver pencil is the route of non-scalar friction; --protocol affine-solvent "
-                         "takes auto, modal, direct or krylov")
+        raise InputError(
+            "--solver pencil is the route of non-scalar friction; --protocol affine-solvent "
+            "takes auto, modal, direct or krylov"
+        )
 
 
 def coefficients_from_args(args):

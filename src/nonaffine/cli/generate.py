@@ -10,32 +10,51 @@ from .numbers import finite, integer, integer_list, non_negative, positive, real
 
 
 def register(sub) -> None:
-    gen = sub.add_parser("generate", help="generate a network -> LAMMPS data file",
-                         description="Generate a network and write it as a LAMMPS data file.",
-                         epilog="example:\n  nonaffine generate triangular --nx 24 --ny 24 --out net.data\n"
-                                "'nonaffine generate KIND --help' shows a generator's options and defaults.",
-                         formatter_class=HelpFormatter)
+    gen = sub.add_parser(
+        "generate",
+        help="generate a network -> LAMMPS data file",
+        description="Generate a network and write it as a LAMMPS data file.",
+        epilog="example:\n  nonaffine generate triangular --nx 24 --ny 24 --out net.data\n"
+        "'nonaffine generate KIND --help' shows a generator's options and defaults.",
+        formatter_class=HelpFormatter,
+    )
     gsub = gen.add_subparsers(dest="generator", required=True, parser_class=Parser)
 
-    t = add_command(gsub, "triangular", help="diluted triangular lattice (Broedersz et al. 2011)",
-                    func=cmd_generate_triangular,
-                    example="nonaffine generate triangular --nx 24 --ny 24 --p 0.75 --seed 1 --out net.data")
+    t = add_command(
+        gsub,
+        "triangular",
+        help="diluted triangular lattice (Broedersz et al. 2011)",
+        func=cmd_generate_triangular,
+        example="nonaffine generate triangular --nx 24 --ny 24 --p 0.75 --seed 1 --out net.data",
+    )
     t.add_argument("--nx", type=integer(3), default=24, help="nodes per row (x periodic), at least 3")
     t.add_argument("--ny", type=integer(2), default=24, help="rows (y free), at least 2")
     t.add_argument("--p", type=real(0.0, 1.0, high_open=False), default=0.75, help="bond probability, 0 < p <= 1")
     t.add_argument("--mu", type=positive, default=1.0, help="stretching modulus, k = mu / l0 (> 0)")
-    t.add_argument("--kappa", type=non_negative, default=1e-3,
-                   help="bending rigidity, c = kappa / l0 (>= 0: kappa = 0 is central forces only)")
+    t.add_argument(
+        "--kappa",
+        type=non_negative,
+        default=1e-3,
+        help="bending rigidity, c = kappa / l0 (>= 0: kappa = 0 is central forces only)",
+    )
     t.add_argument("--seed", type=integer(0), default=1, help="random seed, >= 0")
     t.add_argument("--cut-fibres", action="store_true", help="remove one random bond per fibre")
     t.add_argument("--prune", action="store_true", help="keep the largest connected component")
     t.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary rows")
-    t.add_argument("--periodic", action="store_true",
-                   help="periodic in y too (Lees-Edwards cell for the affine-solvent protocol; --ny even)")
+    t.add_argument(
+        "--periodic",
+        action="store_true",
+        help="periodic in y too (Lees-Edwards cell for the affine-solvent protocol; --ny even)",
+    )
     t.add_argument("--out", required=True, help="output LAMMPS data file")
 
-    f = add_command(gsub, "fcc", help="diluted FCC lattice, 3D (Broedersz et al. 2011)", func=cmd_generate_fcc,
-                    example="nonaffine generate fcc --nx 4 --ny 8 --nz 4 --p 0.75 --seed 1 --out fcc.data")
+    f = add_command(
+        gsub,
+        "fcc",
+        help="diluted FCC lattice, 3D (Broedersz et al. 2011)",
+        func=cmd_generate_fcc,
+        example="nonaffine generate fcc --nx 4 --ny 8 --nz 4 --p 0.75 --seed 1 --out fcc.data",
+    )
     f.add_argument("--nx", type=integer(), default=4, help="cubic cells along x (periodic)")
     f.add_argument("--ny", type=integer(), default=8, help="(010) atomic layers along y (free)")
     f.add_argument("--nz", type=integer(), default=4, help="cubic cells along z (periodic)")
@@ -47,16 +66,28 @@ def register(sub) -> None:
     f.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary layers")
     f.add_argument("--out", required=True, help="output LAMMPS data file")
 
-    k = add_command(gsub, "mikado3d", help="random rods crosslinked at close approaches, 3D",
-                    func=cmd_generate_mikado3d,
-                    example="nonaffine generate mikado3d --box 10 10 10 --length 4 --density 0.5 --out rods.data")
-    k.add_argument("--box", type=finite, nargs=3, required=True, metavar=("LX", "LY", "LZ"),
-                   help="box lengths (x, z periodic; y free)")
+    k = add_command(
+        gsub,
+        "mikado3d",
+        help="random rods crosslinked at close approaches, 3D",
+        func=cmd_generate_mikado3d,
+        example="nonaffine generate mikado3d --box 10 10 10 --length 4 --density 0.5 --out rods.data",
+    )
+    k.add_argument(
+        "--box",
+        type=finite,
+        nargs=3,
+        required=True,
+        metavar=("LX", "LY", "LZ"),
+        help="box lengths (x, z periodic; y free)",
+    )
     k.add_argument("--length", type=finite, required=True, help="rod length L")
     k.add_argument("--density", type=finite, required=True, help="rods per unit volume")
     k.add_argument("--capture", type=finite, default=None, help="crosslink capture distance (default L/20)")
     k.add_argument("--mu", type=finite, default=1.0, help="stretching modulus, k = mu / l")
-    k.add_argument("--kappa", type=non_negative, default=0.0, help="bending rigidity along each rod (>= 0; generators/mikado3d.py)")
+    k.add_argument(
+        "--kappa", type=non_negative, default=0.0, help="bending rigidity along each rod (>= 0; generators/mikado3d.py)"
+    )
     k.add_argument("--seed", type=integer(), default=1, help="random seed")
     k.add_argument("--prune", action="store_true", help="keep the largest connected component")
     k.add_argument("--out", required=True, help="output LAMMPS data file")
@@ -70,47 +101,90 @@ def _register_peptide(gsub) -> None:
     KERNELS, DEFAULT_KERNEL, MIN_SIZE = peptide_choices()
 
     p = add_command(
-        gsub, "peptide", help="peptide gel network from the self-assembly lattice Monte Carlo",
+        gsub,
+        "peptide",
+        help="peptide gel network from the self-assembly lattice Monte Carlo",
         func=cmd_generate_peptide,
         description="Grow a peptide gel on an L x L triangular lattice by Monte Carlo and write "
-                    "the spanning cluster of each snapshot as a LAMMPS data file.",
-        example="nonaffine generate peptide --size 64 --coverage 0.525 --xi 10 --mcs 4096 --out pep.data")
+        "the spanning cluster of each snapshot as a LAMMPS data file.",
+        example="nonaffine generate peptide --size 64 --coverage 0.525 --xi 10 --mcs 4096 --out pep.data",
+    )
     p.add_argument("--size", required=True, type=integer(MIN_SIZE, 4096), metavar="L", help="lattice side L")
-    p.add_argument("--coverage", required=True, type=real(0.0, 1.0, high_open=False), metavar="THETA",
-                   help="fraction of occupied sites, 0 < THETA <= 1")
+    p.add_argument(
+        "--coverage",
+        required=True,
+        type=real(0.0, 1.0, high_open=False),
+        metavar="THETA",
+        help="fraction of occupied sites, 0 < THETA <= 1",
+    )
     p.add_argument("--xi", required=True, type=real(0.0), metavar="XI", help="anisotropy psi / psi_h, > 0")
     p.add_argument("--mcs", required=True, type=integer(0), metavar="T", help="run length in Monte Carlo steps")
-    p.add_argument("--snapshots", type=integer_list(0, what="snapshot times"), metavar="T1,T2,...",
-                   help="further snapshot times (each <= T); files get a _t{T} suffix")
+    p.add_argument(
+        "--snapshots",
+        type=integer_list(0, what="snapshot times"),
+        metavar="T1,T2,...",
+        help="further snapshot times (each <= T); files get a _t{T} suffix",
+    )
     p.add_argument("--seed", type=integer(0, 2**63 - 1), default=0, metavar="S", help="random seed")
     p.add_argument("--out", required=True, metavar="FILE.data", help="output LAMMPS data file")
     p.add_argument("--psi-h", type=real(0.0), default=1.0, metavar="PSI_H", help="hydrophobic bond strength in kT")
-    p.add_argument("--young", type=real(0.0), default=1.0, metavar="E_F",
-                   help="fibre Young's modulus in simulation units")
-    p.add_argument("--prune-dangling", action="store_true",
-                   help="keep only the largest biconnected block (drops parts hanging by one node)")
-    p.add_argument("--rigid", action="store_true",
-                   help="keep only the rigid part: drop every node that moves in a floppy mode other "
-                        "than the translations (G' then has a plateau with a balanced drive)")
-    p.add_argument("--periodic", action="store_true",
-                   help="the gel without the cut across y: periodic in x and y, a rhombic cell "
-                        "(tilt xy = L/2), for the affine-solvent protocol (with --rigid: the rigid part "
-                        "that still winds around the cell in y)")
-    p.add_argument("--kernel", default=DEFAULT_KERNEL, choices=KERNELS,
-                   help="Monte Carlo kernel: the rejection-free n-fold way (faster once few moves are "
-                        "accepted), or Metropolis attempts throughout (the default before): the same "
-                        f"process in distribution, other snapshots for one seed [{DEFAULT_KERNEL}]")
-    p.add_argument("--mapping", default="contact", choices=("contact", "fibre"),
-                   help="contact: every contact a spring; fibre: bundles as beams, crosslinks as shared "
-                        "nodes (docs/peptide_model.md, 'Mappings')")
-    p.add_argument("--crosslink", choices=("hinged", "welded", "elastic"),
-                   help="fibre mapping: angular constraint at a crosslink [hinged]")
-    p.add_argument("--crosslink-bending", type=non_negative, metavar="C_X",
-                   help="fibre mapping, --crosslink elastic (required there): crosslink bending c_x")
-    p.add_argument("--bundle", choices=("coupled", "decoupled"),
-                   help="fibre mapping: bundle bending n^3 E_f / 12 (coupled) or n E_f / 12 [coupled]")
-    p.add_argument("--dangling", choices=("keep", "trim"),
-                   help="fibre mapping: keep or trim the fibre ends beyond the outer crosslinks [keep]")
+    p.add_argument(
+        "--young", type=real(0.0), default=1.0, metavar="E_F", help="fibre Young's modulus in simulation units"
+    )
+    p.add_argument(
+        "--prune-dangling",
+        action="store_true",
+        help="keep only the largest biconnected block (drops parts hanging by one node)",
+    )
+    p.add_argument(
+        "--rigid",
+        action="store_true",
+        help="keep only the rigid part: drop every node that moves in a floppy mode other "
+        "than the translations (G' then has a plateau with a balanced drive)",
+    )
+    p.add_argument(
+        "--periodic",
+        action="store_true",
+        help="the gel without the cut across y: periodic in x and y, a rhombic cell "
+        "(tilt xy = L/2), for the affine-solvent protocol (with --rigid: the rigid part "
+        "that still winds around the cell in y)",
+    )
+    p.add_argument(
+        "--kernel",
+        default=DEFAULT_KERNEL,
+        choices=KERNELS,
+        help="Monte Carlo kernel: the rejection-free n-fold way (faster once few moves are "
+        "accepted), or Metropolis attempts throughout (the default before): the same "
+        f"process in distribution, other snapshots for one seed [{DEFAULT_KERNEL}]",
+    )
+    p.add_argument(
+        "--mapping",
+        default="contact",
+        choices=("contact", "fibre"),
+        help="contact: every contact a spring; fibre: bundles as beams, crosslinks as shared "
+        "nodes (docs/peptide_model.md, 'Mappings')",
+    )
+    p.add_argument(
+        "--crosslink",
+        choices=("hinged", "welded", "elastic"),
+        help="fibre mapping: angular constraint at a crosslink [hinged]",
+    )
+    p.add_argument(
+        "--crosslink-bending",
+        type=non_negative,
+        metavar="C_X",
+        help="fibre mapping, --crosslink elastic (required there): crosslink bending c_x",
+    )
+    p.add_argument(
+        "--bundle",
+        choices=("coupled", "decoupled"),
+        help="fibre mapping: bundle bending n^3 E_f / 12 (coupled) or n E_f / 12 [coupled]",
+    )
+    p.add_argument(
+        "--dangling",
+        choices=("keep", "trim"),
+        help="fibre mapping: keep or trim the fibre ends beyond the outer crosslinks [keep]",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -123,9 +197,18 @@ def cmd_generate_triangular(args) -> int:
         raise InputError(f"--nx {args.nx} --ny {args.ny}: {problem}")
     if args.periodic and args.intact_boundary:
         raise InputError("--intact-boundary means nothing for a --periodic lattice (it has no boundary rows)")
-    net = generate_triangular(args.nx, args.ny, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
-                              cut_fibres=args.cut_fibres, prune=args.prune,
-                              intact_boundary=args.intact_boundary, periodic=args.periodic)
+    net = generate_triangular(
+        args.nx,
+        args.ny,
+        args.p,
+        mu=args.mu,
+        kappa=args.kappa,
+        seed=args.seed,
+        cut_fibres=args.cut_fibres,
+        prune=args.prune,
+        intact_boundary=args.intact_boundary,
+        periodic=args.periodic,
+    )
     write_network_file(net, args.out)
     say(f"{args.out}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
@@ -134,8 +217,17 @@ def cmd_generate_triangular(args) -> int:
 def cmd_generate_fcc(args) -> int:
     from ..api.tools import generate_fcc, write_network_file
 
-    net = generate_fcc(args.nx, args.ny, args.nz, args.p, mu=args.mu, kappa=args.kappa, seed=args.seed,
-                       prune=args.prune, intact_boundary=args.intact_boundary)
+    net = generate_fcc(
+        args.nx,
+        args.ny,
+        args.nz,
+        args.p,
+        mu=args.mu,
+        kappa=args.kappa,
+        seed=args.seed,
+        prune=args.prune,
+        intact_boundary=args.intact_boundary,
+    )
     write_network_file(net, args.out)
     say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
@@ -144,11 +236,21 @@ def cmd_generate_fcc(args) -> int:
 def cmd_generate_mikado3d(args) -> int:
     from ..api.tools import generate_mikado3d, write_network_file
 
-    net = generate_mikado3d(args.box, args.length, args.density, mu=args.mu, kappa=args.kappa, seed=args.seed,
-                            capture=args.capture, prune=args.prune)
+    net = generate_mikado3d(
+        args.box,
+        args.length,
+        args.density,
+        mu=args.mu,
+        kappa=args.kappa,
+        seed=args.seed,
+        capture=args.capture,
+        prune=args.prune,
+    )
     write_network_file(net, args.out)
-    say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.meta['n_rods']} rods, "
-        f"{net.meta['crosslinks_per_rod']:.3g} crosslinks per rod")
+    say(
+        f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.meta['n_rods']} rods, "
+        f"{net.meta['crosslinks_per_rod']:.3g} crosslinks per rod"
+    )
     return 0
 
 
@@ -164,10 +266,24 @@ def cmd_generate_peptide(args) -> int:
     if problem:
         raise InputError(f"--size {size}: {problem}")
     fibre = _fibre_options(args)
-    paths = generate_peptide_files(size, args.coverage, args.xi, args.mcs, args.snapshots, args.seed, out,
-                                   psi_h=args.psi_h, E_f=args.young, prune=args.prune_dangling, rigid=args.rigid,
-                                   progress=not args.no_progress and progress_enabled(args), kernel=args.kernel,
-                                   mapping=args.mapping, fibre=fibre, periodic=args.periodic)
+    paths = generate_peptide_files(
+        size,
+        args.coverage,
+        args.xi,
+        args.mcs,
+        args.snapshots,
+        args.seed,
+        out,
+        psi_h=args.psi_h,
+        E_f=args.young,
+        prune=args.prune_dangling,
+        rigid=args.rigid,
+        progress=not args.no_progress and progress_enabled(args),
+        kernel=args.kernel,
+        mapping=args.mapping,
+        fibre=fibre,
+        periodic=args.periodic,
+    )
     for p in paths:
         print(p)  # the command's result: the files written, one per line on stdout
     return 0
@@ -176,8 +292,11 @@ def cmd_generate_peptide(args) -> int:
 def _fibre_options(args) -> dict:
     """The fibre mapping's options given (checked before any work: each means nothing for the
     contact mapping, and an elastic crosslink needs its bending stiffness)."""
-    given = {k: getattr(args, k) for k in ("crosslink", "crosslink_bending", "bundle", "dangling")
-             if getattr(args, k) is not None}
+    given = {
+        k: getattr(args, k)
+        for k in ("crosslink", "crosslink_bending", "bundle", "dangling")
+        if getattr(args, k) is not None
+    }
     if args.mapping == "contact":
         if given:
             opt = "--" + next(iter(given)).replace("_", "-")

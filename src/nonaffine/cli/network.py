@@ -21,41 +21,75 @@ from .numbers import floppy_tol_type, integer, integer_list, non_negative, posit
 def register(sub) -> None:
     from ..api.tools import solver_names
 
-    s = add_command(sub, "spectra", help="G'(w), G''(w), Gamma(w) of a network -> CSV", func=cmd_spectra,
-                    example="nonaffine spectra net.data --omega-range 1e-4 10 41 --out spectra.csv")
+    s = add_command(
+        sub,
+        "spectra",
+        help="G'(w), G''(w), Gamma(w) of a network -> CSV",
+        func=cmd_spectra,
+        example="nonaffine spectra net.data --omega-range 1e-4 10 41 --out spectra.csv",
+    )
     _add_network_args(s)
     g = s.add_mutually_exclusive_group()
-    g.add_argument("--omega", type=real_list(0.0, what="frequencies"),
-                   help="frequencies W1,W2,... (kept in this order)")
-    g.add_argument("--omega-range", nargs=3, metavar=("MIN", "MAX", "N"), default=("1e-6", "1e2", "81"),
-                   help="N log-spaced frequencies")
-    s.add_argument("--solver", choices=solver_names(), default="auto",
-                   help="auto picks the cheapest route that meets --rtol")
-    s.add_argument("--rtol", type=rtol_type, default=1e-6,
-                   help="requested relative accuracy of G' and G'' at every frequency, 0 < rtol < 1")
-    s.add_argument("--f0", type=positive, default=None, help="force on each boundary node (default: 1; "
-                   "boundary protocol only)")
+    g.add_argument(
+        "--omega", type=real_list(0.0, what="frequencies"), help="frequencies W1,W2,... (kept in this order)"
+    )
+    g.add_argument(
+        "--omega-range",
+        nargs=3,
+        metavar=("MIN", "MAX", "N"),
+        default=("1e-6", "1e2", "81"),
+        help="N log-spaced frequencies",
+    )
+    s.add_argument(
+        "--solver", choices=solver_names(), default="auto", help="auto picks the cheapest route that meets --rtol"
+    )
+    s.add_argument(
+        "--rtol",
+        type=rtol_type,
+        default=1e-6,
+        help="requested relative accuracy of G' and G'' at every frequency, 0 < rtol < 1",
+    )
+    s.add_argument(
+        "--f0", type=positive, default=None, help="force on each boundary node (default: 1; boundary protocol only)"
+    )
     s.add_argument("--balance", action="store_true", help="bottom nodes get -f0 n_top/n_bottom (no net force)")
     s.add_argument("--per-node", action="store_true", help="also the paper's literal per-node moduli")
     s.add_argument("--hessian", help="use this Hessian (LAMMPS dynamical matrix, binary or text, or .npz)")
     s.add_argument("--experimental-units", action="store_true", help="add omega in rad/s and G in Pa")
     _add_friction_args(s)
-    s.add_argument("--solvent-viscosity", type=non_negative, default=None, metavar="ETA",
-                   help="eta_s of the affine solvent (modulus x time), adds i w eta_s to G* (default: 0, "
-                        "off; --protocol affine-solvent only)")
+    s.add_argument(
+        "--solvent-viscosity",
+        type=non_negative,
+        default=None,
+        metavar="ETA",
+        help="eta_s of the affine solvent (modulus x time), adds i w eta_s to G* (default: 0, "
+        "off; --protocol affine-solvent only)",
+    )
     s.add_argument("--out", required=True, help="output CSV")
 
-    m = add_command(sub, "modes", help="normal modes: eigenvalue, tau, IPR, participation -> CSV",
-                    func=cmd_modes, example="nonaffine modes net.data --out modes.csv --distribution tau.csv")
+    m = add_command(
+        sub,
+        "modes",
+        help="normal modes: eigenvalue, tau, IPR, participation -> CSV",
+        func=cmd_modes,
+        example="nonaffine modes net.data --out modes.csv --distribution tau.csv",
+    )
     _add_network_args(m)
     m.add_argument("--no-vectors", action="store_true", help="eigenvalues only (no IPR)")
     _add_friction_args(m)
-    m.add_argument("--slowest", type=integer(1), metavar="K",
-                   help="only the K slowest modes (and the floppy ones), by shift-invert Krylov: "
-                        "for networks too large for the dense decomposition")
-    m.add_argument("--distribution", metavar="CSV",
-                   help="also the relaxation-time distribution P(log10 tau) of all modes (with "
-                        "--slowest: the slow ones exact, the rest by the kernel polynomial method)")
+    m.add_argument(
+        "--slowest",
+        type=integer(1),
+        metavar="K",
+        help="only the K slowest modes (and the floppy ones), by shift-invert Krylov: "
+        "for networks too large for the dense decomposition",
+    )
+    m.add_argument(
+        "--distribution",
+        metavar="CSV",
+        help="also the relaxation-time distribution P(log10 tau) of all modes (with "
+        "--slowest: the slow ones exact, the rest by the kernel polynomial method)",
+    )
     m.add_argument("--out", required=True, help="output CSV")
 
 
@@ -63,15 +97,23 @@ def _add_network_args(p):
     add_data_file_args(p)
     add_protocol_arg(p)
     p.add_argument("--drag", type=positive, default=1.0, help="zeta = 6 pi a nu, simulation units")
-    p.add_argument("--boundary-tol", type=non_negative, help="boundary nodes lie within this distance of the "
-                                                        "largest / smallest y (default 1e-3 median bond)")
+    p.add_argument(
+        "--boundary-tol",
+        type=non_negative,
+        help="boundary nodes lie within this distance of the largest / smallest y (default 1e-3 median bond)",
+    )
     p.add_argument("--prune", action="store_true", help="keep only the largest connected component")
-    p.add_argument("--top", type=integer_list(what="atom IDs"),
-                   help="atom IDs of the top boundary (instead of the height rule)")
+    p.add_argument(
+        "--top", type=integer_list(what="atom IDs"), help="atom IDs of the top boundary (instead of the height rule)"
+    )
     p.add_argument("--bottom", type=integer_list(what="atom IDs"), help="atom IDs of the bottom boundary")
-    p.add_argument("--floppy-tol", type=floppy_tol_type, default=None,
-                   help="a mode is floppy if |lambda| <= tol * lambda_max, 0 <= tol < 1 "
-                        "(default: chosen from the spectrum, docs/solvers.md)")
+    p.add_argument(
+        "--floppy-tol",
+        type=floppy_tol_type,
+        default=None,
+        help="a mode is floppy if |lambda| <= tol * lambda_max, 0 <= tol < 1 "
+        "(default: chosen from the spectrum, docs/solvers.md)",
+    )
 
 
 def _load_network(args):
@@ -80,11 +122,13 @@ def _load_network(args):
 
     if args.protocol == "affine-solvent":
         # a strip file read as periodic is refused (NetworkError, exit 2)
-        net = read_network_file(args.network, coeffs=coefficients_from_args(args), dimension=args.dimension,
-                                periodic=True)
+        net = read_network_file(
+            args.network, coeffs=coefficients_from_args(args), dimension=args.dimension, periodic=True
+        )
         return net.largest_component() if args.prune else net
-    net = read_network_file(args.network, coeffs=coefficients_from_args(args), boundary_tol=args.boundary_tol,
-                            dimension=args.dimension)
+    net = read_network_file(
+        args.network, coeffs=coefficients_from_args(args), boundary_tol=args.boundary_tol, dimension=args.dimension
+    )
     if (args.top is None) != (args.bottom is None):
         raise InputError("--top and --bottom go together")
     if args.top is not None:
@@ -112,22 +156,34 @@ def _omega(args) -> np.ndarray:
 
 # ---------------------------------------------------------------------------------- commands
 def _add_friction_args(p) -> None:
-    p.add_argument("--hydrodynamics", choices=("none", "rpy"), default="none",
-                   help="friction: free-draining zeta I, or Rotne-Prager-Yamakawa hydrodynamics (needs "
-                        "--balance for spectra; the dense pencil up to 1,000 nodes, hydro-krylov above: docs/hydrodynamics.md)")
-    p.add_argument("--bead-radius", type=positive, default=0.5,
-                   help="bead radius a for --hydrodynamics rpy (length units; eta = zeta / (6 pi a))")
+    p.add_argument(
+        "--hydrodynamics",
+        choices=("none", "rpy"),
+        default="none",
+        help="friction: free-draining zeta I, or Rotne-Prager-Yamakawa hydrodynamics (needs "
+        "--balance for spectra; the dense pencil up to 1,000 nodes, hydro-krylov above: docs/hydrodynamics.md)",
+    )
+    p.add_argument(
+        "--bead-radius",
+        type=positive,
+        default=0.5,
+        help="bead radius a for --hydrodynamics rpy (length units; eta = zeta / (6 pi a))",
+    )
 
 
 def _hydro_refusals(args) -> None:
     if args.hydrodynamics == "none":
         if getattr(args, "solver", "auto") == "hydro-krylov":
-            raise InputError("--solver hydro-krylov is for --hydrodynamics rpy; with a scalar friction use "
-                             "auto, modal, direct or krylov")
+            raise InputError(
+                "--solver hydro-krylov is for --hydrodynamics rpy; with a scalar friction use "
+                "auto, modal, direct or krylov"
+            )
         return
     if getattr(args, "solver", "auto") not in ("auto", "pencil", "hydro-krylov"):
-        raise InputError(f"--solver {args.solver} supports only scalar friction; with --hydrodynamics rpy "
-                         "use auto, pencil or hydro-krylov")
+        raise InputError(
+            f"--solver {args.solver} supports only scalar friction; with --hydrodynamics rpy "
+            "use auto, pencil or hydro-krylov"
+        )
     if hasattr(args, "balance") and not args.balance:
         raise InputError("--hydrodynamics rpy needs --balance (a drive with zero net force)")
     if getattr(args, "slowest", None) is not None:
@@ -150,21 +206,40 @@ def cmd_spectra(args) -> int:
     dense = will_decompose_densely(args.solver, net.n_dof, args.rtol, args.hydrodynamics)
     with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress and dense):
         spectra = compute_spectra_general(
-            net, omega, protocol=args.protocol, hydrodynamics=args.hydrodynamics, bead_radius=args.bead_radius,
-            drag=args.drag, f0=args.f0, balance=args.balance, solver=args.solver, rtol=args.rtol,
-            floppy_tol=args.floppy_tol, hessian=hessian, per_node=args.per_node,
-            solvent_viscosity=args.solvent_viscosity or 0.0, progress=progress and not dense)
+            net,
+            omega,
+            protocol=args.protocol,
+            hydrodynamics=args.hydrodynamics,
+            bead_radius=args.bead_radius,
+            drag=args.drag,
+            f0=args.f0,
+            balance=args.balance,
+            solver=args.solver,
+            rtol=args.rtol,
+            floppy_tol=args.floppy_tol,
+            hessian=hessian,
+            per_node=args.per_node,
+            solvent_viscosity=args.solvent_viscosity or 0.0,
+            progress=progress and not dense,
+        )
     write_spectra_csv(args.out, spectra, args.network, experimental_units=args.experimental_units, rtol=args.rtol)
     i = spectra.info
-    floppy = (f"drive share on floppy modes {i.floppy_force_fraction:.1e}" if i.solver == "krylov"
-              else f"{i.n_floppy} floppy modes (drive share {i.floppy_force_fraction:.1e})")
+    floppy = (
+        f"drive share on floppy modes {i.floppy_force_fraction:.1e}"
+        if i.solver == "krylov"
+        else f"{i.n_floppy} floppy modes (drive share {i.floppy_force_fraction:.1e})"
+    )
     if args.protocol == "affine-solvent":
-        say(f"{args.out}: {spectra.omega_w.size} frequencies, protocol affine-solvent, solver {i.solver}, "
+        say(
+            f"{args.out}: {spectra.omega_w.size} frequencies, protocol affine-solvent, solver {i.solver}, "
             f"error estimate {spectra.error_w.max():.1e} of |G*|, G_A = {spectra.G_aff:.6g}, "
-            f"G(0) = {spectra.G_static:.6g}, {floppy}")
+            f"G(0) = {spectra.G_static:.6g}, {floppy}"
+        )
         return 0
-    say(f"{args.out}: {spectra.omega_w.size} frequencies, solver {i.solver}, "
-        f"error estimate {i.error_estimate:.1e}, {floppy}")
+    say(
+        f"{args.out}: {spectra.omega_w.size} frequencies, solver {i.solver}, "
+        f"error estimate {i.error_estimate:.1e}, {floppy}"
+    )
     return 0
 
 
@@ -178,14 +253,26 @@ def cmd_modes(args) -> int:
         modes, what = _slowest(args, net)
     else:
         with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress_enabled(args)):
-            modes = compute_modes_general(net, drag=args.drag, vectors=not args.no_vectors, floppy_tol=args.floppy_tol,
-                                          protocol=args.protocol, hydrodynamics=args.hydrodynamics,
-                                          bead_radius=args.bead_radius)
+            modes = compute_modes_general(
+                net,
+                drag=args.drag,
+                vectors=not args.no_vectors,
+                floppy_tol=args.floppy_tol,
+                protocol=args.protocol,
+                hydrodynamics=args.hydrodynamics,
+                bead_radius=args.bead_radius,
+            )
         what = f"{modes.lambda_a.size} modes, {modes.n_floppy} floppy"
         if args.distribution:
-            write_distribution_csv(args.distribution, modes.distribution(), args.network, [
-                f"all {modes.lambda_a.size - modes.n_floppy} non-floppy modes, exact (dense decomposition)",
-                f"{modes.n_floppy} floppy modes (tau = inf) left out"])
+            write_distribution_csv(
+                args.distribution,
+                modes.distribution(),
+                args.network,
+                [
+                    f"all {modes.lambda_a.size - modes.n_floppy} non-floppy modes, exact (dense decomposition)",
+                    f"{modes.n_floppy} floppy modes (tau = inf) left out",
+                ],
+            )
     write_modes_csv(args.out, modes, args.network, protocol=args.protocol)
     say(f"{args.out}: {what}" + (f"; distribution in {args.distribution}" if args.distribution else ""))
     return 0
@@ -198,23 +285,36 @@ def _slowest(args, net):
 
     k = args.slowest
     if not 1 <= k < net.n_dof - 2:
-        raise InputError(f"--slowest needs 1 <= K < {net.n_dof - 2} (the network has {net.n_dof} "
-                         f"degrees of freedom), got {k}")
+        raise InputError(
+            f"--slowest needs 1 <= K < {net.n_dof - 2} (the network has {net.n_dof} degrees of freedom), got {k}"
+        )
     problem = slow_modes_memory_problem(k, net.n_dof)
     if problem:
         raise InputError(f"--slowest {k}: {problem}")
     try:
         modes, pm, dens = compute_slow_modes_with_density(
-            net, k, drag=args.drag, floppy_tol=args.floppy_tol, progress=progress_enabled(args),
-            protocol=args.protocol, density=bool(args.distribution))
+            net,
+            k,
+            drag=args.drag,
+            floppy_tol=args.floppy_tol,
+            progress=progress_enabled(args),
+            protocol=args.protocol,
+            density=bool(args.distribution),
+        )
     except SolverError as exc:
         if str(exc).startswith("need 0 < k <"):  # K too large once the floppy modes are counted
             raise InputError(f"--slowest {k}: {exc}") from None
         raise
     if args.distribution:
-        write_distribution_csv(args.distribution, dens.histogram, args.network, [
-            f"all {net.n_dof - pm.n_floppy} non-floppy modes: the {dens.n_exact} slowest exact, the rest by "
-            f"the kernel polynomial method ({dens.moments.mu_k.size} moments, "
-            f"{dens.moments.n_vectors} random vectors)",
-            f"{pm.n_floppy} floppy modes (tau = inf) left out"])
+        write_distribution_csv(
+            args.distribution,
+            dens.histogram,
+            args.network,
+            [
+                f"all {net.n_dof - pm.n_floppy} non-floppy modes: the {dens.n_exact} slowest exact, the rest by "
+                f"the kernel polynomial method ({dens.moments.mu_k.size} moments, "
+                f"{dens.moments.n_vectors} random vectors)",
+                f"{pm.n_floppy} floppy modes (tau = inf) left out",
+            ],
+        )
     return modes, f"the {pm.n_modes} slowest modes and {pm.n_floppy} floppy"

@@ -12,8 +12,7 @@ import argparse
 import math
 
 
-def real(low: float | None = None, high: float | None = None, *, low_open: bool = True,
-         high_open: bool = True):
+def real(low: float | None = None, high: float | None = None, *, low_open: bool = True, high_open: bool = True):
     """A finite float in the interval (low, high); ``low_open``/``high_open`` choose the ends."""
     lo_s = "" if low is None else ("(" if low_open else "[") + f"{low:g}"
     hi_s = "" if high is None else f"{high:g}" + (")" if high_open else "]")
@@ -88,6 +87,6 @@ def _items(text: str, one, what: str) -> list:
 finite = real()
 positive = real(0.0)
 non_negative = real(0.0, low_open=False)
-rtol_type = real(0.0, 1.0)                        # rtol in (0, 1)
+rtol_type = real(0.0, 1.0)  # rtol in (0, 1)
 floppy_tol_type = real(0.0, 1.0, low_open=False)  # floppy tolerance in [0, 1)
 count = integer(1)

@@ -9,23 +9,36 @@ from .numbers import integer
 
 
 def register(sub) -> None:
-    r = add_command(sub, "run", help="run a TOML scene (or the embedded default) -> CSV, HDF5, PNG",
-                    func=cmd_run, example="nonaffine run inputs/example_scene.toml -o out")
+    r = add_command(
+        sub,
+        "run",
+        help="run a TOML scene (or the embedded default) -> CSV, HDF5, PNG",
+        func=cmd_run,
+        example="nonaffine run inputs/example_scene.toml -o out",
+    )
     r.add_argument("scene", nargs="?", help="scene file (default: the embedded default scene)")
     r.add_argument("-o", "--output", required=True, help="output folder")
 
     e = add_command(
-        sub, "ensemble", help="run a scene over independent seeds (and xi, t grids) on dask -> DIR",
-        func=cmd_ensemble, example="nonaffine ensemble inputs/ensemble_peptide.toml -o ens --workers 2",
+        sub,
+        "ensemble",
+        help="run a scene over independent seeds (and xi, t grids) on dask -> DIR",
+        func=cmd_ensemble,
+        example="nonaffine ensemble inputs/ensemble_peptide.toml -o ens --workers 2",
         description="Run the scene's [ensemble] members (seeds x xi x mcs) in parallel on "
-                    "dask.distributed, each stored at once (resumable after any interruption), "
-                    "then write mean and standard deviation over seeds as CSV and figures.")
+        "dask.distributed, each stored at once (resumable after any interruption), "
+        "then write mean and standard deviation over seeds as CSV and figures.",
+    )
     e.add_argument("scene", help="scene file with an [ensemble] table")
     e.add_argument("-o", "--output", required=True, help="output folder (members/ and aggregates)")
-    e.add_argument("--scheduler", metavar="ADDRESS", help="address of a running dask scheduler "
-                                                          "(default: a LocalCluster on this machine)")
-    e.add_argument("--workers", type=integer(), metavar="N", help="LocalCluster worker processes "
-                                                                   "(default: one per core)")
+    e.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="address of a running dask scheduler (default: a LocalCluster on this machine)",
+    )
+    e.add_argument(
+        "--workers", type=integer(), metavar="N", help="LocalCluster worker processes (default: one per core)"
+    )
     e.add_argument("--serial", action="store_true", help="compute in this process, without dask")
 
 
@@ -61,6 +74,13 @@ def cmd_run(args) -> int:
 def cmd_ensemble(args) -> int:
     from ..api.tools import run_ensemble_file
 
-    run_ensemble_file(args.scene, args.output, scheduler=args.scheduler, workers=args.workers, serial=args.serial,
-                      report=report_line, progress=progress_enabled(args))
+    run_ensemble_file(
+        args.scene,
+        args.output,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        serial=args.serial,
+        report=report_line,
+        progress=progress_enabled(args),
+    )
     return 0

@@ -49,8 +49,7 @@ class LammpsNetworkCalculator:
                 self.session = session
                 self.n_calls = 0
 
-            def calculate(self, atoms=None, properties=("energy", "forces"),
-                          system_changes=all_changes):
+            def calculate(self, atoms=None, properties=("energy", "forces"), system_changes=all_changes):
                 super().calculate(atoms, properties, system_changes)
                 d = self.session.dim
                 f_nd = self.session.forces(self.atoms.positions[:, :d])
@@ -72,8 +71,7 @@ class AseInfo:
     seconds: float
 
 
-def ase_hessian(net: Network, *, data=None, coeffs=None,
-                delta: float | None = None) -> tuple[sp.csr_matrix, AseInfo]:
+def ase_hessian(net: Network, *, data=None, coeffs=None, delta: float | None = None) -> tuple[sp.csr_matrix, AseInfo]:
     """The dN x dN Hessian from ``ase.vibrations.Vibrations`` with LAMMPS forces.
 
     ``delta`` defaults to 1e-5 times the median bond length. ASE symmetrises its Hessian. Its
@@ -87,8 +85,10 @@ def ase_hessian(net: Network, *, data=None, coeffs=None,
     if delta is None:
         delta = 1e-5 * (float(np.median(net.bond_lengths())) if net.n_bonds else 1.0)
     atoms = network_to_atoms(net)
-    with network_session(net, data=data, coeffs=coeffs) as s, \
-            tempfile.TemporaryDirectory(prefix="nonaffine-ase-") as tmp:
+    with (
+        network_session(net, data=data, coeffs=coeffs) as s,
+        tempfile.TemporaryDirectory(prefix="nonaffine-ase-") as tmp,
+    ):
         atoms.calc = LammpsNetworkCalculator(s)
         t0 = time.perf_counter()
         vib = Vibrations(atoms, delta=delta, nfree=2, name=str(Path(tmp) / "vib"))

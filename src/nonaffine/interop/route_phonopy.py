@@ -26,8 +26,9 @@ class PhonopyInfo:
     seconds: float
 
 
-def phonopy_hessian(net: Network, *, data=None, coeffs=None,
-                    delta: float | None = None) -> tuple[sp.csr_matrix, PhonopyInfo]:
+def phonopy_hessian(
+    net: Network, *, data=None, coeffs=None, delta: float | None = None
+) -> tuple[sp.csr_matrix, PhonopyInfo]:
     """The 2N x 2N Hessian from phonopy force constants with LAMMPS forces (Gamma point,
     symmetry off, x/y displacements only). ``delta`` defaults to 1e-5 x the median bond."""
     from .lammps.session import network_session
@@ -49,4 +50,5 @@ def phonopy_hessian(net: Network, *, data=None, coeffs=None,
     ph.produce_force_constants(show_drift=False)
     seconds = time.perf_counter() - t0
     return force_constants_to_hessian(ph.force_constants, d), PhonopyInfo(
-        delta=float(delta), n_force_calls=calls, seconds=seconds)
+        delta=float(delta), n_force_calls=calls, seconds=seconds
+    )

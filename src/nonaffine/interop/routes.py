@@ -39,15 +39,17 @@ from ..errors import InputError, LammpsError, NonaffineError
 ROUTES = ("analytic", "lammps", "lammps-colored", "ase", "phonopy")
 
 #: Largest relative deviation from ``analytic`` each route may show.
-TOLERANCE = {"analytic": 1e-12, "lammps": 1e-6, "lammps-colored": 1e-6, "ase": 1e-6,
-             "phonopy": 1e-6}
+TOLERANCE = {"analytic": 1e-12, "lammps": 1e-6, "lammps-colored": 1e-6, "ase": 1e-6, "phonopy": 1e-6}
 
 #: Largest network each route runs by default (the dense routes grow as N^2 in time and memory).
-MAX_NODES = {"analytic": None, "lammps": 6000, "lammps-colored": None, "ase": 1000,
-             "phonopy": 1600}
+MAX_NODES = {"analytic": None, "lammps": 6000, "lammps-colored": None, "ase": 1000, "phonopy": 1600}
 
-_NEEDS = {"lammps": ("lammps",), "lammps-colored": ("lammps",), "ase": ("lammps", "ase"),
-          "phonopy": ("lammps", "phonopy")}
+_NEEDS = {
+    "lammps": ("lammps",),
+    "lammps-colored": ("lammps",),
+    "ase": ("lammps", "ase"),
+    "phonopy": ("lammps", "phonopy"),
+}
 
 
 @dataclass(frozen=True)
@@ -148,9 +150,16 @@ def route_available(route: str) -> str | None:
     return None
 
 
-def hessian_from_route(net, route: str, *, data=None, nprocs: int = 1, delta: float | None = None,
-                       runner: str | None = None,
-                       max_nodes: int | None = None) -> tuple[sp.csr_matrix, RouteInfo]:
+def hessian_from_route(
+    net,
+    route: str,
+    *,
+    data=None,
+    nprocs: int = 1,
+    delta: float | None = None,
+    runner: str | None = None,
+    max_nodes: int | None = None,
+) -> tuple[sp.csr_matrix, RouteInfo]:
     """The Hessian of ``net`` by ``route``, and how it was made.
 
     Parameters
@@ -177,8 +186,10 @@ def hessian_from_route(net, route: str, *, data=None, nprocs: int = 1, delta: fl
         raise LammpsError(f"route '{route}' cannot run: {why}")
     limit = MAX_NODES[route] if max_nodes is None else (max_nodes or None)
     if limit is not None and net.n_nodes > limit:
-        raise InputError(f"route '{route}' is limited to {limit} nodes (the network has "
-                         f"{net.n_nodes}): its cost grows as N^2; use lammps-colored")
+        raise InputError(
+            f"route '{route}' is limited to {limit} nodes (the network has "
+            f"{net.n_nodes}): its cost grows as N^2; use lammps-colored"
+        )
     t0 = time.perf_counter()
     rank, size, calls, detail, sub_peak = 0, 1, None, None, None
     with PeakMemory() as mem:
@@ -212,8 +223,15 @@ def hessian_from_route(net, route: str, *, data=None, nprocs: int = 1, delta: fl
     peak = mem.peak_bytes
     if sub_peak is not None:
         peak = max(peak or 0, sub_peak)
-    info = RouteInfo(route=route, seconds=time.perf_counter() - t0, peak_bytes=peak,
-                     n_force_calls=calls, detail=detail, rank=rank, nprocs=size)
+    info = RouteInfo(
+        route=route,
+        seconds=time.perf_counter() - t0,
+        peak_bytes=peak,
+        n_force_calls=calls,
+        detail=detail,
+        rank=rank,
+        nprocs=size,
+    )
     return sp.csr_matrix(H), info
 
 
@@ -275,8 +293,16 @@ class Crossval:
         return format_table(self)
 
 
-def crossval(net, *, routes=ROUTES, data=None, nprocs: int = 1, delta: float | None = None,
-             tolerance: dict | None = None, max_nodes: dict | None = None) -> Crossval:
+def crossval(
+    net,
+    *,
+    routes=ROUTES,
+    data=None,
+    nprocs: int = 1,
+    delta: float | None = None,
+    tolerance: dict | None = None,
+    max_nodes: dict | None = None,
+) -> Crossval:
     """Run every route in ``routes`` and compare each with ``analytic``.
 
     A route that cannot run here (package missing) or exceeds its size limit is 'skipped'; one
@@ -302,21 +328,30 @@ def crossval(net, *, routes=ROUTES, data=None, nprocs: int = 1, delta: float | N
             rows.append(CrossvalRow(route, "skipped", tolerance=tol[route], note=why))
             continue
         try:
-            H, info = hessian_from_route(net, route, data=data, nprocs=nprocs, delta=delta,
-                                         max_nodes=0)
+            H, info = hessian_from_route(net, route, data=data, nprocs=nprocs, delta=delta, max_nodes=0)
         except (NonaffineError, OSError, ValueError, MemoryError) as exc:
-            rows.append(CrossvalRow(route, "error", tolerance=tol[route],
-                                    note=f"{type(exc).__name__}: {exc}"))
+            rows.append(CrossvalRow(route, "error", tolerance=tol[route], note=f"{type(exc).__name__}: {exc}"))
             continue
         rank = max(rank, info.rank)
         err = relative_error(H, H_ref)
-        rows.append(CrossvalRow(
-            route, "ok" if err <= tol[route] else "FAIL", seconds=info.seconds,
-            peak_bytes=info.peak_bytes, rel_error=err, sym_error=symmetry_error(H, scale),
-            tolerance=tol[route], n_force_calls=info.n_force_calls,
-        ))
-    return Crossval(rows=tuple(rows), n_nodes=net.n_nodes, rank=rank,
-                    meta={"data": None if data is None else str(data), "nprocs": nprocs})
+        rows.append(
+            CrossvalRow(
+                route,
+                "ok" if err <= tol[route] else "FAIL",
+                seconds=info.seconds,
+                peak_bytes=info.peak_bytes,
+                rel_error=err,
+                sym_error=symmetry_error(H, scale),
+                tolerance=tol[route],
+                n_force_calls=info.n_force_calls,
+            )
+        )
+    return Crossval(
+        rows=tuple(rows),
+        n_nodes=net.n_nodes,
+        rank=rank,
+        meta={"data": None if data is None else str(data), "nprocs": nprocs},
+    )
 
 
 def _warm_up_lammps() -> None:
@@ -339,19 +374,21 @@ def _fmt_bytes(b) -> str:
 def format_table(cv: Crossval) -> str:
     """The table as fixed-width text: route, status, time, peak memory, force calls,
     max |H - H_analytic| / max |H_analytic|, symmetry error, tolerance."""
-    head = ("route", "status", "time [s]", "peak mem", "forces", "rel. error", "sym. error",
-            "tolerance")
+    head = ("route", "status", "time [s]", "peak mem", "forces", "rel. error", "sym. error", "tolerance")
     lines = []
     for r in cv.rows:
-        lines.append((
-            r.route, r.status,
-            "-" if r.seconds is None else f"{r.seconds:.3f}",
-            _fmt_bytes(r.peak_bytes),
-            "-" if r.n_force_calls is None else str(r.n_force_calls),
-            "-" if r.rel_error is None else f"{r.rel_error:.2e}",
-            "-" if r.sym_error is None else f"{r.sym_error:.2e}",
-            "-" if r.tolerance is None else f"{r.tolerance:.0e}",
-        ))
+        lines.append(
+            (
+                r.route,
+                r.status,
+                "-" if r.seconds is None else f"{r.seconds:.3f}",
+                _fmt_bytes(r.peak_bytes),
+                "-" if r.n_force_calls is None else str(r.n_force_calls),
+                "-" if r.rel_error is None else f"{r.rel_error:.2e}",
+                "-" if r.sym_error is None else f"{r.sym_error:.2e}",
+                "-" if r.tolerance is None else f"{r.tolerance:.0e}",
+            )
+        )
     w = [max(len(h), *(len(x[k]) for x in lines)) if lines else len(h) for k, h in enumerate(head)]
     out = ["  ".join(h.ljust(w[k]) for k, h in enumerate(head)).rstrip()]
     out.append("  ".join("-" * x for x in w))
@@ -371,6 +408,19 @@ def save_npz_atomic(path, H) -> None:
         sp.save_npz(fh, sp.csr_matrix(H))
 
 
-__all__ = ["ROUTES", "TOLERANCE", "MAX_NODES", "RouteInfo", "Crossval", "CrossvalRow",
-           "hessian_from_route", "crossval", "format_table", "relative_error", "symmetry_error",
-           "route_available", "save_npz_atomic", "PeakMemory"]
+__all__ = [
+    "ROUTES",
+    "TOLERANCE",
+    "MAX_NODES",
+    "RouteInfo",
+    "Crossval",
+    "CrossvalRow",
+    "hessian_from_route",
+    "crossval",
+    "format_table",
+    "relative_error",
+    "symmetry_error",
+    "route_available",
+    "save_npz_atomic",
+    "PeakMemory",
+]

@@ -33,8 +33,9 @@ def _frozen_array(a, dtype) -> np.ndarray:
     return a
 
 
-def minimum_image(d_bc: np.ndarray, box_x: float | None, box_z: float | None = None,
-                  box_y: float | None = None, tilt_xy: float = 0.0) -> np.ndarray:
+def minimum_image(
+    d_bc: np.ndarray, box_x: float | None, box_z: float | None = None, box_y: float | None = None, tilt_xy: float = 0.0
+) -> np.ndarray:
     """Return bond vectors ``d_bc`` (..., d) wrapped to the minimum image in x (and in z, 3D).
 
     ``box_z`` applies only to 3D vectors (last axis of length 3); ``None`` means not periodic.
@@ -346,13 +347,18 @@ class Network:
         return replace(
             self,
             r_nc=self.r_nc[keep],
-            i_b=new_index[self.i_b[kb]], j_b=new_index[self.j_b[kb]],
-            k_b=self.k_b[kb], l0_b=self.l0_b[kb],
-            i_t=new_index[self.i_t[kt]], j_t=new_index[self.j_t[kt]], k_t=new_index[self.k_t[kt]],
+            i_b=new_index[self.i_b[kb]],
+            j_b=new_index[self.j_b[kb]],
+            k_b=self.k_b[kb],
+            l0_b=self.l0_b[kb],
+            i_t=new_index[self.i_t[kt]],
+            j_t=new_index[self.j_t[kt]],
+            k_t=new_index[self.k_t[kt]],
             c_t=self.c_t[kt],
             top_n=new_index[self.top_n[keep[self.top_n]]],
             bottom_n=new_index[self.bottom_n[keep[self.bottom_n]]],
-            atom_id_n=self.atom_id_n[keep], mass_n=self.mass_n[keep],
+            atom_id_n=self.atom_id_n[keep],
+            mass_n=self.mass_n[keep],
         )
 
     def largest_component(self) -> Network:
@@ -369,12 +375,31 @@ class Network:
     def __eq__(self, other) -> bool:
         if not isinstance(other, Network):
             return NotImplemented
-        names = ("r_nc", "i_b", "j_b", "k_b", "l0_b", "i_t", "j_t", "k_t", "c_t", "top_n",
-                 "bottom_n", "atom_id_n", "mass_n", "box_lo", "box_hi")
-        return (self.box_x == other.box_x and self.box_z == other.box_z
-                and self.box_y == other.box_y and self.tilt_xy == other.tilt_xy
-                and self.bending_form == other.bending_form
-                and all(np.array_equal(getattr(self, a), getattr(other, a)) for a in names))
+        names = (
+            "r_nc",
+            "i_b",
+            "j_b",
+            "k_b",
+            "l0_b",
+            "i_t",
+            "j_t",
+            "k_t",
+            "c_t",
+            "top_n",
+            "bottom_n",
+            "atom_id_n",
+            "mass_n",
+            "box_lo",
+            "box_hi",
+        )
+        return (
+            self.box_x == other.box_x
+            and self.box_z == other.box_z
+            and self.box_y == other.box_y
+            and self.tilt_xy == other.tilt_xy
+            and self.bending_form == other.bending_form
+            and all(np.array_equal(getattr(self, a), getattr(other, a)) for a in names)
+        )
 
     __hash__ = None
 

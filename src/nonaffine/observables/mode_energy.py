@@ -130,7 +130,12 @@ def mode_energies(net: Network, *, drag: float = 1.0, floppy_tol: float | None =
     share = np.where(basis.floppy_a, np.nan, share)
     basis0 = modal.decompose(H_s, floppy_tol=floppy_tol, vectors=False)
     return ModeEnergies(
-        tau_a=relaxation_times(basis.lambda_a, drag), bending_share_a=share,
-        n_floppy=basis.n_floppy, tau0_a=relaxation_times(basis0.lambda_a, drag),
-        n_floppy0=basis0.n_floppy, floppy_tol=basis.floppy_tol, floppy_tol0=basis0.floppy_tol,
-        n_dof=net.n_dof)
+        tau_a=relaxation_times(basis.lambda_a, drag),
+        bending_share_a=share,
+        n_floppy=basis.n_floppy,
+        tau0_a=relaxation_times(basis0.lambda_a, drag),
+        n_floppy0=basis0.n_floppy,
+        floppy_tol=basis.floppy_tol,
+        floppy_tol0=basis0.floppy_tol,
+        n_dof=net.n_dof,
+    )

@@ -165,9 +165,9 @@ def main_peak(hist: Histogram, *, rise: float = PEAK_RISE) -> float | None:
         if w[k] < w[i0]:
             continue
         low = w[k] / (1.0 + rise)
-        if not w[i0 + 1:k].size or w[i0 + 1:k].min() >= low:
+        if not w[i0 + 1 : k].size or w[i0 + 1 : k].min() >= low:
             continue
-        after = w[k + 1:i1]
+        after = w[k + 1 : i1]
         higher = np.flatnonzero(after > w[k])
         stop = int(higher[0]) if higher.size else after.size
         if stop and after[:stop].min() < low:
@@ -221,5 +221,14 @@ def fit_spectrum(omega_w, G_storage_w, Gamma_w=None, *, window=(0.2, 0.8)) -> Sp
         return SpectrumFit(G0, Gamma0, plateau_var, nan, nan, nan, nan, int(sel.sum()), tuple(window))
     delta, b = np.polyfit(np.log(w[sel]), lg[sel], 1)
     omega_star = float(np.exp((lg0 - b) / delta))
-    return SpectrumFit(G0, Gamma0, plateau_var, float(delta), omega_star, float(w[sel].min()),
-                       float(w[sel].max()), int(sel.sum()), tuple(window))
+    return SpectrumFit(
+        G0,
+        Gamma0,
+        plateau_var,
+        float(delta),
+        omega_star,
+        float(w[sel].min()),
+        float(w[sel].max()),
+        int(sel.sum()),
+        tuple(window),
+    )

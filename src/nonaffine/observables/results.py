@@ -90,8 +90,12 @@ class _SpectraTables:
         ImportError
             When xarray is not installed (``pip install xarray``).
         """
-        attrs = {"G_aff": float(self.G_aff), "drag": float(self.drag),
-                 "protocol": getattr(self, "protocol", "boundary"), "solver": self.info.solver}
+        attrs = {
+            "G_aff": float(self.G_aff),
+            "drag": float(self.drag),
+            "protocol": getattr(self, "protocol", "boundary"),
+            "solver": self.info.solver,
+        }
         return _dataset(spectra_columns(self, units), "omega", "omega", attrs)
 
 
@@ -263,8 +267,12 @@ class Modes:
         ImportError
             When xarray is not installed (``pip install xarray``).
         """
-        attrs = {"floppy_tol": float(self.floppy_tol), "drag": float(self.drag), "n_nodes": int(self.n_nodes),
-                 "note": self.note}
+        attrs = {
+            "floppy_tol": float(self.floppy_tol),
+            "drag": float(self.drag),
+            "n_nodes": int(self.n_nodes),
+            "note": self.note,
+        }
         return _dataset(modes_columns(self), "mode", None, attrs)
 
 

@@ -55,8 +55,7 @@ MIN_SEEDS = 10
 LEVEL = 0.95
 
 
-def log_tau_density(tau_a, n_modes: int | None = None, *, bandwidth: float = BANDWIDTH_DECADES,
-                    grid=None):
+def log_tau_density(tau_a, n_modes: int | None = None, *, bandwidth: float = BANDWIDTH_DECADES, grid=None):
     """Kernel density of log10 tau as fraction of ``n_modes`` per decade.
 
     Parameters
@@ -112,13 +111,13 @@ def density_peaks(tau_a, n_modes: int | None = None) -> list[Peak]:
     finite = np.log10(tau[np.isfinite(tau) & (tau > 0)])
     bounds = [-np.inf]
     for p, q in zip(idx[:-1], idx[1:]):
-        bounds.append(g[p + int(np.argmin(dens[p:q + 1]))])
+        bounds.append(g[p + int(np.argmin(dens[p : q + 1]))])
     bounds.append(np.inf)
     peaks = []
     for k, p in enumerate(idx):
         lo, hi = bounds[k], bounds[k + 1]
         w = np.count_nonzero((finite >= lo) & (finite < hi)) / max(n, 1)
-        peaks.append(Peak(tau=float(10 ** g[p]), lo=float(10 ** lo), hi=float(10 ** hi), weight=float(w)))
+        peaks.append(Peak(tau=float(10 ** g[p]), lo=float(10**lo), hi=float(10**hi), weight=float(w)))
     return peaks
 
 
@@ -166,9 +165,17 @@ def bimodal_verdict(tau_a, tau0_a, *, n_modes: int | None = None) -> BimodalVerd
     edge = "" if interior else " (the band edge: no interior fast peak)"
     slow = [p for p in big if p.tau > SLOW_FACTOR * fast.tau]
     if not slow:
-        return BimodalVerdict(False, f"no peak holding >= {MIN_WEIGHT:.0%} of the modes at tau > "
-                              f"{SLOW_FACTOR:g} x the fast peak ({fast.tau:.3g}{edge})", fast.tau, nan, nan,
-                              nan, tuple(peaks), fast_interior=interior)
+        return BimodalVerdict(
+            False,
+            f"no peak holding >= {MIN_WEIGHT:.0%} of the modes at tau > "
+            f"{SLOW_FACTOR:g} x the fast peak ({fast.tau:.3g}{edge})",
+            fast.tau,
+            nan,
+            nan,
+            nan,
+            tuple(peaks),
+            fast_interior=interior,
+        )
     s = max(slow, key=lambda p: p.weight)
     t0 = tau0[np.isfinite(tau0) & (tau0 > 0)]
     w0 = np.count_nonzero((t0 >= s.lo) & (t0 < s.hi)) / max(n, 1)
@@ -179,12 +186,14 @@ def bimodal_verdict(tau_a, tau0_a, *, n_modes: int | None = None) -> BimodalVerd
     dip = float(dens[between].min()) if between.any() else top
     rk = 1.0 / (2.0 * np.sqrt(np.pi))
     z = (top - dip) / np.sqrt(max(top + dip, 1e-300) * rk / (max(n, 1) * BANDWIDTH_DECADES))
-    reason = (f"fast peak at tau = {fast.tau:.3g}{edge}; "
-              f"slow peak at tau = {s.tau:.3g} ({s.weight:.1%} of the modes in "
-              f"[{s.lo:.3g}, {s.hi:.3g})) keeps {w0:.1%} at kappa = 0: "
-              + ("loses >= 80 %" if ok else "loses less than 80 %"))
-    return BimodalVerdict(bool(ok), reason, fast.tau, s.tau, s.weight, float(w0), tuple(peaks),
-                          float(z), fast_interior=interior)
+    reason = (
+        f"fast peak at tau = {fast.tau:.3g}{edge}; "
+        f"slow peak at tau = {s.tau:.3g} ({s.weight:.1%} of the modes in "
+        f"[{s.lo:.3g}, {s.hi:.3g})) keeps {w0:.1%} at kappa = 0: " + ("loses >= 80 %" if ok else "loses less than 80 %")
+    )
+    return BimodalVerdict(
+        bool(ok), reason, fast.tau, s.tau, s.weight, float(w0), tuple(peaks), float(z), fast_interior=interior
+    )
 
 
 def fast_peak_is_interior(tau_a, n_modes: int, fast_tau: float) -> bool:
@@ -210,7 +219,7 @@ def fast_peak_is_interior(tau_a, n_modes: int, fast_tau: float) -> bool:
 class SofteningVerdict:
     """Outcome of :func:`softening_verdict`: ratio = exp(mean log ratio) and its 95 % interval."""
 
-    verdict: str          # "softens", "stiffens", "undecided" or "too few seeds"
+    verdict: str  # "softens", "stiffens", "undecided" or "too few seeds"
     ratio: float
     low: float
     high: float
@@ -221,8 +230,7 @@ class SofteningVerdict:
         return self.verdict == "softens"
 
 
-def softening_verdict(G0_early, G0_late, *, min_seeds: int = MIN_SEEDS,
-                      level: float = LEVEL) -> SofteningVerdict:
+def softening_verdict(G0_early, G0_late, *, min_seeds: int = MIN_SEEDS, level: float = LEVEL) -> SofteningVerdict:
     """Does G0 fall from the early to the late age? Paired by seed (module docstring).
 
     ``G0_early``, ``G0_late`` (S,): G0 of the same seeds at the two ages (NaN or <= 0 for a
@@ -248,9 +256,9 @@ def softening_verdict(G0_early, G0_late, *, min_seeds: int = MIN_SEEDS,
 
 
 # ------------------------------------------------------------------------------------ units
-PAPER_G0_PA = {4**6: 700.0, 4**9: 400.0}       # plateau, Pa (3D-scaled by the paper)
-PAPER_OMEGA_STAR = {4**6: 240.0, 4**9: 90.0}   # rad/s
-W_STAR_FACTOR = 1.5   # second definition: the frequency where G' = 1.5 G0
+PAPER_G0_PA = {4**6: 700.0, 4**9: 400.0}  # plateau, Pa (3D-scaled by the paper)
+PAPER_OMEGA_STAR = {4**6: 240.0, 4**9: 90.0}  # rad/s
+W_STAR_FACTOR = 1.5  # second definition: the frequency where G' = 1.5 G0
 W_STAR_DISAGREE = 2.0  # flag when the two w* differ by more than this factor
 
 
@@ -293,17 +301,25 @@ class UnitsComparison:
     ratio_fit: float
     ratio_rise: float
     paper_ratio: float
-    E_f_for_G0: float        # Pa: E_f that gives the paper's plateau
-    E_f_for_omega: float     # Pa: E_f that gives the paper's w* (from the fit crossing)
-    k_for_G0: float          # N/m: k = E_f 2a of one contact (layer) at E_f_for_G0
-    disagree: bool           # the two w* differ by more than W_STAR_DISAGREE
+    E_f_for_G0: float  # Pa: E_f that gives the paper's plateau
+    E_f_for_omega: float  # Pa: E_f that gives the paper's w* (from the fit crossing)
+    k_for_G0: float  # N/m: k = E_f 2a of one contact (layer) at E_f_for_G0
+    disagree: bool  # the two w* differ by more than W_STAR_DISAGREE
 
     def row(self) -> dict:
         return dict(self.__dict__)
 
 
-def units_comparison(omega_w, G_w, *, mcs: int = 4**6, drag: float = 1.0, E_f_sim: float = 1.0,
-                     viscosity: float = 1e-3, bead_radius: float = 1e-8) -> UnitsComparison:
+def units_comparison(
+    omega_w,
+    G_w,
+    *,
+    mcs: int = 4**6,
+    drag: float = 1.0,
+    E_f_sim: float = 1.0,
+    viscosity: float = 1e-3,
+    bead_radius: float = 1e-8,
+) -> UnitsComparison:
     """Compare one G'(w) sweep (simulation units) with the paper's plateau and w* at ``mcs``.
 
     ``omega_w`` (W,) in 1 / time, ``G_w`` (W,) in the network's modulus units; ``drag`` zeta_sim,
@@ -312,13 +328,29 @@ def units_comparison(omega_w, G_w, *, mcs: int = 4**6, drag: float = 1.0, E_f_si
     from .moduli import fit_spectrum
 
     fit = fit_spectrum(omega_w, G_w)
-    return units_from_fit(float(fit.G0), float(fit.omega_star), omega_at_rise(omega_w, G_w), mcs=mcs,
-                          drag=drag, E_f_sim=E_f_sim, viscosity=viscosity, bead_radius=bead_radius)
+    return units_from_fit(
+        float(fit.G0),
+        float(fit.omega_star),
+        omega_at_rise(omega_w, G_w),
+        mcs=mcs,
+        drag=drag,
+        E_f_sim=E_f_sim,
+        viscosity=viscosity,
+        bead_radius=bead_radius,
+    )
 
 
-def units_from_fit(G0: float, omega_star_fit: float, omega_star_rise: float, *, mcs: int = 4**6,
-                   drag: float = 1.0, E_f_sim: float = 1.0, viscosity: float = 1e-3,
-                   bead_radius: float = 1e-8) -> UnitsComparison:
+def units_from_fit(
+    G0: float,
+    omega_star_fit: float,
+    omega_star_rise: float,
+    *,
+    mcs: int = 4**6,
+    drag: float = 1.0,
+    E_f_sim: float = 1.0,
+    viscosity: float = 1e-3,
+    bead_radius: float = 1e-8,
+) -> UnitsComparison:
     """:class:`UnitsComparison` from a sweep's plateau ``G0`` and its two w* (simulation units).
 
     The paper's numbers exist at t = 4^6 and 4^9 only: at other ``mcs`` the paper ratio and the
@@ -330,9 +362,18 @@ def units_from_fit(G0: float, omega_star_fit: float, omega_star_rise: float, *, 
     G_paper, w_paper = PAPER_G0_PA.get(int(mcs), nan), PAPER_OMEGA_STAR.get(int(mcs), nan)
     E_G = G_paper * E_f_sim / G0 if G0 > 0 else nan
     E_w = w_paper * 3 * np.pi * viscosity * E_f_sim / (w_fit * drag) if w_fit > 0 else nan
-    return UnitsComparison(G0, w_fit, w_rise, ratio(w_fit), ratio(w_rise),
-                           G_paper / (viscosity * w_paper), E_G, E_w, E_G * 2 * bead_radius,
-                           omega_star_disagree(w_fit, w_rise))
+    return UnitsComparison(
+        G0,
+        w_fit,
+        w_rise,
+        ratio(w_fit),
+        ratio(w_rise),
+        G_paper / (viscosity * w_paper),
+        E_G,
+        E_w,
+        E_G * 2 * bead_radius,
+        omega_star_disagree(w_fit, w_rise),
+    )
 
 
 def omega_star_disagree(w_fit: float, w_rise: float) -> bool:

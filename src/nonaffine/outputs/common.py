@@ -47,9 +47,11 @@ class ExperimentalUnits:
         return self.young_modulus
 
     def describe(self) -> str:
-        return (f"experimental units: E_f = {self.young_modulus:g} Pa, a = {self.bead_radius:g} m, "
-                f"nu = {self.viscosity:g} Pa s; l0 = slab thickness = 2a, k = E_f 2a; "
-                f"time unit zeta/k = 3 pi nu / E_f = {self.time_unit:.6g} s; modulus unit E_f")
+        return (
+            f"experimental units: E_f = {self.young_modulus:g} Pa, a = {self.bead_radius:g} m, "
+            f"nu = {self.viscosity:g} Pa s; l0 = slab thickness = 2a, k = E_f 2a; "
+            f"time unit zeta/k = 3 pi nu / E_f = {self.time_unit:.6g} s; modulus unit E_f"
+        )
 
 
 def protocol_of(spectra) -> str:

@@ -58,10 +58,17 @@ def plot_moduli(path, spectra, fit=None, title="", units=None):
     ax.axhline(1.0, color="grey", lw=0.8, label=GAFF + " (affine modulus)")
     if fit is not None and np.isfinite(fit.delta):
         ws = np.logspace(np.log10(fit.fit_omega_min), np.log10(fit.fit_omega_max), 30)
-        ax.loglog(ws, fit.G0 / Ga * (ws / fit.omega_star) ** fit.delta, "k-", lw=2.2, alpha=0.55,
-                  label=rf"fit $\propto\omega^{{{fit.delta:.2f}}}$ (over its window)")
-        ax.hlines(fit.G0 / Ga, w.min(), fit.omega_star, color="k", ls=":", lw=1,
-                  label=rf"$G_0$ = {fit.G0 / Ga:.2g} {GAFF}")
+        ax.loglog(
+            ws,
+            fit.G0 / Ga * (ws / fit.omega_star) ** fit.delta,
+            "k-",
+            lw=2.2,
+            alpha=0.55,
+            label=rf"fit $\propto\omega^{{{fit.delta:.2f}}}$ (over its window)",
+        )
+        ax.hlines(
+            fit.G0 / Ga, w.min(), fit.omega_star, color="k", ls=":", lw=1, label=rf"$G_0$ = {fit.G0 / Ga:.2g} {GAFF}"
+        )
         ax.axvline(fit.omega_star, color="grey", lw=0.8, ls=":")
         ax.annotate(r" $\omega^*$", (fit.omega_star, 0.05), xycoords=("data", "axes fraction"), color="0.3")
     ax.set_xlabel(_omega_label(units))
@@ -79,8 +86,13 @@ def plot_nonaffinity(path, spectra, title="", units=None, n_nodes=None):
     the affine-solvent protocol its Gamma_bulk (docs/conventions.md "Bulk protocol")."""
     if getattr(spectra, "nonaffinity_bulk_w", None) is not None:
         fig, ax = _figure(figsize=(5.6, 4.2))
-        ax.loglog(spectra.omega_w, spectra.nonaffinity_bulk_w, "o-", ms=3,
-                  label=r"$\Gamma_\mathrm{bulk} = \sum_i |\delta U_i|^2 / (N \bar l^2)$ per unit strain")
+        ax.loglog(
+            spectra.omega_w,
+            spectra.nonaffinity_bulk_w,
+            "o-",
+            ms=3,
+            label=r"$\Gamma_\mathrm{bulk} = \sum_i |\delta U_i|^2 / (N \bar l^2)$ per unit strain",
+        )
         ax.set_ylabel(r"non-affinity $\Gamma_\mathrm{bulk}$")
         ax.set_xlabel(_omega_label(units))
         ax.set_title(title or "non-affinity (affine-solvent protocol)")
@@ -88,15 +100,15 @@ def plot_nonaffinity(path, spectra, title="", units=None, n_nodes=None):
         return _save(fig, path)
     excl = spectra.n_excluded_w
     if excl is not None:
-        fig, (ax, bx) = _figure(nrows=2, figsize=(5.6, 5.2), sharex=True,
-                                gridspec_kw={"height_ratios": [3, 1.3], "hspace": 0.08})
+        fig, (ax, bx) = _figure(
+            nrows=2, figsize=(5.6, 5.2), sharex=True, gridspec_kw={"height_ratios": [3, 1.3], "hspace": 0.08}
+        )
     else:
         fig, ax = _figure(figsize=(5.6, 4.2))
     w = spectra.omega_w
     ax.semilogx(w, spectra.nonaffinity_w, "o-", ms=3, label=r"$\Gamma$ = mean$_i\,|U_{iy}|^2/|U_i|^2$")
     if spectra.nonaffinity_weighted_w is not None:
-        ax.semilogx(w, spectra.nonaffinity_weighted_w, "--",
-                    label=r"$\sum_i |U_{iy}|^2 / \sum_i |U_i|^2$")
+        ax.semilogx(w, spectra.nonaffinity_weighted_w, "--", label=r"$\sum_i |U_{iy}|^2 / \sum_i |U_i|^2$")
     ax.set_ylabel(r"non-affinity $\Gamma$")
     ax.set_ylim(0, 1.02)
     if units is not None:
@@ -112,8 +124,14 @@ def plot_nonaffinity(path, spectra, title="", units=None, n_nodes=None):
         bx.axhline(n, color="grey", lw=0.6)
         bx.set_ylabel(f"nodes left out\n(of {n})", fontsize=8)
         bx.set_xlabel(_omega_label(units))
-        bx.text(0.02, 0.9, r"$|U_i| < 10^{-12}\,\max_j |U_j|$: not in the mean", transform=bx.transAxes,
-                fontsize=7, va="top")
+        bx.text(
+            0.02,
+            0.9,
+            r"$|U_i| < 10^{-12}\,\max_j |U_j|$: not in the mean",
+            transform=bx.transAxes,
+            fontsize=7,
+            va="top",
+        )
     _save(fig, path)
 
 
@@ -204,15 +222,26 @@ def plot_network(path, net, U_d, omega, title="", max_markers=MAX_MARKERS, max_a
     many = n > max_markers
     lw = float(np.clip(60.0 / np.sqrt(max(len(seg), 1)), 0.15, 0.8))
     if many:
-        lc = LineCollection(seg, array=0.5 * (ratio[net.i_b] + ratio[net.j_b]), cmap="viridis",
-                            linewidths=lw, rasterized=True)
+        lc = LineCollection(
+            seg, array=0.5 * (ratio[net.i_b] + ratio[net.j_b]), cmap="viridis", linewidths=lw, rasterized=True
+        )
         lc.set_clim(0, 1)
         ax.add_collection(lc)
         mappable, what = lc, "bond colour: mean over its two nodes"
     else:
         ax.add_collection(LineCollection(seg, colors="0.75", linewidths=lw, rasterized=True))
-        mappable = ax.scatter(r[:, 0], r[:, 1], c=ratio, s=float(np.clip(4000 / n, 1, 12)), cmap="viridis",
-                              vmin=0, vmax=1, zorder=3, linewidths=0, rasterized=True)
+        mappable = ax.scatter(
+            r[:, 0],
+            r[:, 1],
+            c=ratio,
+            s=float(np.clip(4000 / n, 1, 12)),
+            cmap="viridis",
+            vmin=0,
+            vmax=1,
+            zorder=3,
+            linewidths=0,
+            rasterized=True,
+        )
         what = "node colour"
     extent = float(max(np.ptp(r[:, 0]), np.ptp(r[:, 1]), 1e-300))
     sel = _one_per_cell(r, extent / np.sqrt(max_arrows)) if n > max_arrows else np.arange(n)
@@ -222,11 +251,37 @@ def plot_network(path, net, U_d, omega, title="", max_markers=MAX_MARKERS, max_a
     scale = ref / (extent / np.sqrt(sel.size))  # the 95th percentile arrow: the arrows' mean spacing
     clip = np.minimum(1.0, ARROW_CLIP * ref / np.where(mag > 0, mag, 1.0))[sel, None]  # outliers: capped
     n_clipped = int((clip < 1).sum())
-    q = ax.quiver(r[sel, 0], r[sel, 1], na[sel, 0] * clip[:, 0], na[sel, 1] * clip[:, 0], angles="xy",
-                  scale_units="xy", scale=scale, width=0.0022, color="crimson", zorder=4)
-    ax.quiverkey(q, 0.80, 1.015, key, f"{key:g} (Re U minus affine, length units)", labelpos="W",
-                 coordinates="axes", fontproperties={"size": 7})
-    fig.colorbar(mappable, ax=ax, shrink=0.75, label=(r"$|U_y|^2/|U|^2$" if np.asarray(net.r_nc).shape[1] == 2 else r"$(|U_y|^2+|U_z|^2)/|U|^2$") + " (" + what + ")")
+    q = ax.quiver(
+        r[sel, 0],
+        r[sel, 1],
+        na[sel, 0] * clip[:, 0],
+        na[sel, 1] * clip[:, 0],
+        angles="xy",
+        scale_units="xy",
+        scale=scale,
+        width=0.0022,
+        color="crimson",
+        zorder=4,
+    )
+    ax.quiverkey(
+        q,
+        0.80,
+        1.015,
+        key,
+        f"{key:g} (Re U minus affine, length units)",
+        labelpos="W",
+        coordinates="axes",
+        fontproperties={"size": 7},
+    )
+    fig.colorbar(
+        mappable,
+        ax=ax,
+        shrink=0.75,
+        label=(r"$|U_y|^2/|U|^2$" if np.asarray(net.r_nc).shape[1] == 2 else r"$(|U_y|^2+|U_z|^2)/|U|^2$")
+        + " ("
+        + what
+        + ")",
+    )
     ax.set_aspect("equal")
     ax.autoscale()
     ax.set_xlabel(r"$x$ (length units)")
@@ -262,8 +317,11 @@ def band(ax, x, c, name, color, *, log=True, label=None, fmt="o-", fill=True, **
     if m is None or len(m) == 0:
         mid = np.asarray(c[f"{name}_mean"], float)
         sd = np.asarray(c[f"{name}_std"], float)
-        lo, hi = (mid / np.exp(sd / np.where(mid > 0, mid, np.nan)), mid * np.exp(sd / np.where(mid > 0, mid, np.nan))) \
-            if log else (mid - sd, mid + sd)
+        lo, hi = (
+            (mid / np.exp(sd / np.where(mid > 0, mid, np.nan)), mid * np.exp(sd / np.where(mid > 0, mid, np.nan)))
+            if log
+            else (mid - sd, mid + sd)
+        )
         n = None
     else:
         m = np.asarray(m, float)  # zeros (an empty bin of a density) are data; NaN is "no value"
@@ -347,8 +405,12 @@ def plot_ensemble_relaxation(path, curves, units, title=""):
     ax.set_yscale("log")  # the slow tail is orders of magnitude below the fast peak
     ax.set_xlabel(r"relaxation time $\tau$ (s)")
     ax.set_ylabel(r"$P(\log_{10}\tau)$: modes per decade / $2N$")
-    _finish_ensemble(fig, ax, title or "ensemble distribution of relaxation times" +
-                     (r" (dashed: $\kappa = 0$)" if any0 else ""), "floppy modes (tau = inf) not drawn, but counted in 2N")
+    _finish_ensemble(
+        fig,
+        ax,
+        title or "ensemble distribution of relaxation times" + (r" (dashed: $\kappa = 0$)" if any0 else ""),
+        "floppy modes (tau = inf) not drawn, but counted in 2N",
+    )
     _save(fig, path)
 
 

@@ -45,10 +45,21 @@ RESULTS_SCHEMA_VERSION = 2  # docs/outputs.md
 
 def _units_strings(three: bool) -> dict:
     """The ``units`` attribute of each kind of quantity (docs/outputs.md, "Units")."""
-    return {"omega": "1/time", "modulus": "force/area" if three else "force/length", "time": "time",
-            "length": "length", "stiffness": "energy/length^2", "energy": "energy", "mass": "mass",
-            "drag": "force*time/length", "force": "force", "one": "1", "s": "s", "rad/s": "rad/s",
-            "Pa": "Pa"}
+    return {
+        "omega": "1/time",
+        "modulus": "force/area" if three else "force/length",
+        "time": "time",
+        "length": "length",
+        "stiffness": "energy/length^2",
+        "energy": "energy",
+        "mass": "mass",
+        "drag": "force*time/length",
+        "force": "force",
+        "one": "1",
+        "s": "s",
+        "rad/s": "rad/s",
+        "Pa": "Pa",
+    }
 
 
 def _skip(v) -> bool:
@@ -106,8 +117,18 @@ def _units_from_scene(scene_text) -> ExperimentalUnits | None:
     return ExperimentalUnits(spec.young_modulus, spec.bead_radius, spec.viscosity) if spec.experimental else None
 
 
-def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, prov: dict,
-                     distribution=None, ipr_binned=None, units: ExperimentalUnits | None = None) -> None:
+def write_results_h5(
+    path,
+    *,
+    spectra=None,
+    modes=None,
+    fit=None,
+    network=None,
+    prov: dict,
+    distribution=None,
+    ipr_binned=None,
+    units: ExperimentalUnits | None = None,
+) -> None:
     """One HDF5 file holding everything of a run: spectra, modes, fits, network, provenance.
 
     The schema (every group, dataset, attribute, dtype and unit) is docs/outputs.md; every
@@ -118,9 +139,9 @@ def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, 
 
     if units is None:
         units = _units_from_scene(prov.get("scene"))
-    three = (network is not None and network.dimension == 3) or \
-        (spectra is not None and (getattr(spectra.drive, "dimension", 2) == 3
-                                  or getattr(spectra, "dimension", 2) == 3))
+    three = (network is not None and network.dimension == 3) or (
+        spectra is not None and (getattr(spectra.drive, "dimension", 2) == 3 or getattr(spectra, "dimension", 2) == 3)
+    )
     U = _units_strings(three)
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as h5:
         root = {k: v for k, v in prov.items() if not isinstance(v, dict)}
@@ -152,8 +173,9 @@ def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, 
             if modes.ipr_a is not None:
                 _ds(g, "ipr", modes.ipr_a, U["one"], float)
                 _ds(g, "participation", modes.participation_a, U["one"], float)
-            _attrs(g, {"floppy_tol": float(modes.floppy_tol), "n_floppy": int(modes.n_floppy),
-                       "drag": float(modes.drag)})
+            _attrs(
+                g, {"floppy_tol": float(modes.floppy_tol), "n_floppy": int(modes.n_floppy), "drag": float(modes.drag)}
+            )
         if distribution is not None:
             g = h5.create_group("relaxation_time_distribution")
             _ds(g, "edges", distribution.edges, U["time"], float)
@@ -172,9 +194,11 @@ def write_results_h5(path, *, spectra=None, modes=None, fit=None, network=None, 
             _attrs(g, {"label": ipr_binned.label})
         if fit is not None:
             g = h5.create_group("fit")
-            _attrs(g, {k: (float(v) if isinstance(v, (float, np.floating)) else v)
-                       for k, v in asdict(fit).items()},
-                   "the sweep shows no rise (fewer than 3 points in the fit window)")
+            _attrs(
+                g,
+                {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in asdict(fit).items()},
+                "the sweep shows no rise (fewer than 3 points in the fit window)",
+            )
 
 
 def _write_network(g, net, U) -> None:
@@ -187,8 +211,13 @@ def _write_network(g, net, U) -> None:
     _ds(g, "mass_n", net.mass_n, U["mass"], float)
     _ds(g, "box_lo", net.box_lo, U["length"], float)
     _ds(g, "box_hi", net.box_hi, U["length"], float)
-    items = {"dimension": int(net.dimension), "n_nodes": int(net.n_nodes), "n_bonds": int(net.n_bonds),
-             "n_triplets": int(net.n_triplets), "box_x": net.box_x}
+    items = {
+        "dimension": int(net.dimension),
+        "n_nodes": int(net.n_nodes),
+        "n_bonds": int(net.n_bonds),
+        "n_triplets": int(net.n_triplets),
+        "box_x": net.box_x,
+    }
     if net.dimension == 3:
         items["box_z"] = net.box_z
     if getattr(net, "box_y", None) is not None:  # fully periodic (the affine-solvent protocol)
@@ -199,9 +228,14 @@ def _write_network(g, net, U) -> None:
 
 def _info_attrs(i) -> dict:
     """``info_*`` attributes of ``/spectra`` from a SolveInfo (None where the route does not know)."""
-    info = {"solver": i.solver, "error_estimate": i.error_estimate, "n_factorizations": int(i.n_factorizations),
-            "floppy_tol": i.floppy_tol, "floppy_force_fraction": i.floppy_force_fraction,
-            "seconds": float(i.seconds)}
+    info = {
+        "solver": i.solver,
+        "error_estimate": i.error_estimate,
+        "n_factorizations": int(i.n_factorizations),
+        "floppy_tol": i.floppy_tol,
+        "floppy_force_fraction": i.floppy_force_fraction,
+        "seconds": float(i.seconds),
+    }
     info["n_floppy_reached" if i.solver == "krylov" else "n_floppy"] = int(i.n_floppy) if i.n_floppy >= 0 else None
     return {f"info_{k}": v for k, v in info.items()}
 
@@ -240,12 +274,20 @@ def _write_bulk_spectra(g, s, U, units) -> None:
     i = s.info
     # info_error_estimate: the contract's number, of G' and G'' relative to |G*| (the solver's own,
     # on u* . dU, beside it), as the CSV header says
-    _attrs(g, {**_info_attrs(i), "info_error_estimate": float(np.max(s.error_w)),
-               "info_solver_error_estimate": i.error_estimate,
-               **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
-               "protocol": s.protocol, "drag": float(s.drag), "solvent_viscosity": float(s.solvent_viscosity),
-               "G_static_error": float(i.extra.get("G_static_error", float("nan")))},
-           "not known to this route")
+    _attrs(
+        g,
+        {
+            **_info_attrs(i),
+            "info_error_estimate": float(np.max(s.error_w)),
+            "info_solver_error_estimate": i.error_estimate,
+            **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
+            "protocol": s.protocol,
+            "drag": float(s.drag),
+            "solvent_viscosity": float(s.solvent_viscosity),
+            "G_static_error": float(i.extra.get("G_static_error", float("nan"))),
+        },
+        "not known to this route",
+    )
 
 
 def _write_spectra(g, s, U, units) -> None:
@@ -265,10 +307,20 @@ def _write_spectra(g, s, U, units) -> None:
     _ds(g, "G_aff", float(s.G_aff), mod, float)
     _ds(g, "sigma", float(s.drive.sigma), mod, float)  # stress: force / length (2D), force / area (3D)
     i = s.info
-    _attrs(g, {**_info_attrs(i), **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
-               "protocol": "boundary", "drag": float(s.drag), "f0": float(s.drive.f0), "n_top": int(s.drive.n_top),
-               "n_bottom": int(s.drive.n_bottom), "balanced": bool(s.drive.balanced)},
-           "not known to this route")
+    _attrs(
+        g,
+        {
+            **_info_attrs(i),
+            **{f"seconds_{k}": float(v) for k, v in s.timings.items()},
+            "protocol": "boundary",
+            "drag": float(s.drag),
+            "f0": float(s.drive.f0),
+            "n_top": int(s.drive.n_top),
+            "n_bottom": int(s.drive.n_bottom),
+            "balanced": bool(s.drive.balanced),
+        },
+        "not known to this route",
+    )
 
 
 def read_results_h5(path) -> dict:

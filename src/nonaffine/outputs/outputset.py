@@ -86,8 +86,7 @@ def stage_hook(stage: str) -> None:
 def _special(p: Path) -> str | None:
     real = os.path.realpath(p)
     for root in _SPECIAL:
-        if (real == root or real.startswith(root + "/")) and not (
-                real == "/dev/shm" or real.startswith("/dev/shm/")):
+        if (real == root or real.startswith(root + "/")) and not (real == "/dev/shm" or real.startswith("/dev/shm/")):
             return root
     return None
 
@@ -112,8 +111,9 @@ def _missing_parent(parent: Path, shown) -> InputError:
         anc = anc.parent
     if anc.exists() and not anc.is_dir():
         return InputError(f"{shown}: {anc} is a file, not a folder")
-    return InputError(f"{shown}: no such folder {parent} (nonaffine does not create missing "
-                      "parent folders; create it first)")
+    return InputError(
+        f"{shown}: no such folder {parent} (nonaffine does not create missing parent folders; create it first)"
+    )
 
 
 def _common_checks(text, what: str) -> Path:
@@ -242,8 +242,11 @@ def read_manifest(out_dir) -> dict | None:
         return None
     try:
         m = json.loads(p.read_text())
-        if not (isinstance(m, dict) and isinstance(m.get("files"), list)
-                and all(isinstance(f, str) and "/" not in f for f in m["files"])):
+        if not (
+            isinstance(m, dict)
+            and isinstance(m.get("files"), list)
+            and all(isinstance(f, str) and "/" not in f for f in m["files"])
+        ):
             raise ValueError("no list of file names")
     except (ValueError, OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{p}: not a nonaffine manifest ({exc}); move it away") from None
@@ -357,9 +360,11 @@ class OutputSet:
             except OSError:
                 holder = ""
             os.close(fd)
-            raise InputError(f"{self.dir}: another nonaffine run is writing into this folder"
-                             + (f" (pid {holder})" if holder else "")
-                             + "; wait for it to finish or choose another output folder") from None
+            raise InputError(
+                f"{self.dir}: another nonaffine run is writing into this folder"
+                + (f" (pid {holder})" if holder else "")
+                + "; wait for it to finish or choose another output folder"
+            ) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, str(os.getpid()).encode(), 0)
         self._lock_fd = fd
@@ -371,17 +376,22 @@ class OutputSet:
             target = self.dir / name
             for i in self.inputs:
                 if os.path.lexists(target) and same_file(target, i):
-                    raise InputError(f"{target}: is an input of this run ({i}) and would be replaced; "
-                                     "choose another output folder")
+                    raise InputError(
+                        f"{target}: is an input of this run ({i}) and would be replaced; choose another output folder"
+                    )
             if os.path.lexists(target) and (name not in old_files or not target.is_file()):
-                raise InputError(f"{target}: exists and was not written by nonaffine (not in {MANIFEST}); "
-                                 "nonaffine leaves it alone: move it or choose another output folder")
+                raise InputError(
+                    f"{target}: exists and was not written by nonaffine (not in {MANIFEST}); "
+                    "nonaffine leaves it alone: move it or choose another output folder"
+                )
         for name in old_files - set(self.planned):
             for i in self.inputs:
                 if os.path.lexists(self.dir / name) and same_file(self.dir / name, i):
-                    raise InputError(f"{self.dir / name}: is an input of this run ({i}) and, as a file "
-                                     "of the previous run in this folder, would be removed; "
-                                     "choose another output folder")
+                    raise InputError(
+                        f"{self.dir / name}: is an input of this run ({i}) and, as a file "
+                        "of the previous run in this folder, would be removed; "
+                        "choose another output folder"
+                    )
 
     # -- writing -----------------------------------------------------------------------------
     def path(self, name: str) -> Path:
@@ -402,11 +412,19 @@ class OutputSet:
             raise RuntimeError(f"not staged: {missing}")
         fsync_dir(self.staging)
         stage_hook("staged")
-        manifest = {"format": MANIFEST_FORMAT, "kind": self.kind, "files": names,
-                    "provenance": self.provenance,
-                    "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-        journal = {"staging": self.staging.name, "files": names,
-                   "remove": [f for f in old_files if f not in names], "manifest": manifest}
+        manifest = {
+            "format": MANIFEST_FORMAT,
+            "kind": self.kind,
+            "files": names,
+            "provenance": self.provenance,
+            "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+        journal = {
+            "staging": self.staging.name,
+            "files": names,
+            "remove": [f for f in old_files if f not in names],
+            "manifest": manifest,
+        }
         atomic_write_text(self.dir / JOURNAL, json.dumps(journal, indent=1))  # the commit point
         self._journal = True
         stage_hook("journal")
@@ -476,11 +494,15 @@ def recover(out_dir) -> bool:
     if jp.exists():
         try:
             journal = json.loads(jp.read_text())
-            ok = (isinstance(journal, dict) and isinstance(journal.get("manifest"), dict)
-                  and str(journal.get("staging", "")).startswith(STAGING_PREFIX)
-                  and "/" not in journal["staging"]
-                  and all(isinstance(f, str) and "/" not in f
-                          for f in journal.get("files", []) + journal.get("remove", [])))
+            ok = (
+                isinstance(journal, dict)
+                and isinstance(journal.get("manifest"), dict)
+                and str(journal.get("staging", "")).startswith(STAGING_PREFIX)
+                and "/" not in journal["staging"]
+                and all(
+                    isinstance(f, str) and "/" not in f for f in journal.get("files", []) + journal.get("remove", [])
+                )
+            )
         except (ValueError, OSError, UnicodeDecodeError, TypeError):
             ok = False
         if not ok:

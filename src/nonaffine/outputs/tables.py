@@ -28,13 +28,13 @@ CONVENTION_LINES_3D = (
     "dimension = 3 (x and z periodic, y free); drive: +f0 x on each top node, -f0 x on each bottom "
     "node; stress sigma = f0 n_top / (L_x L_z)",
     CONVENTION_LINES[2],
-    "nonaffinity: mean over nodes of (|U_iy|^2 + |U_iz|^2) / |U_i|^2 (complex amplitudes; round-off "
-    "nodes excluded)",
+    "nonaffinity: mean over nodes of (|U_iy|^2 + |U_iz|^2) / |U_i|^2 (complex amplitudes; round-off nodes excluded)",
     "nonaffinity_weighted: sum_i (|U_iy|^2 + |U_iz|^2) / sum_i |U_i|^2",
 )
 
-CSV_READ_HINT = ('read with pandas.read_csv(path, comment="#") or numpy.genfromtxt(path, '
-                 'delimiter=",", names=True, comments="#")')
+CSV_READ_HINT = (
+    'read with pandas.read_csv(path, comment="#") or numpy.genfromtxt(path, delimiter=",", names=True, comments="#")'
+)
 
 
 def _column_strings(col: np.ndarray) -> list[str]:
@@ -68,7 +68,6 @@ def format_csv(columns: dict[str, np.ndarray], comments: list[str]) -> str:
     return out.getvalue()
 
 
-
 def floppy_count_text(info) -> str:
     """The floppy count as far as the route knows it: all of H's (modal), or only those the
     drive's Krylov subspace reaches (krylov; the whole count is `nonaffine modes --slowest`'s)."""
@@ -77,8 +76,9 @@ def floppy_count_text(info) -> str:
     return f"n_floppy = {info.n_floppy}"
 
 
-PROTOCOL_BOUNDARY_LINE = ("protocol = boundary: the paper's drive of the top and bottom rows in a "
-                          "solvent at rest (docs/conventions.md)")
+PROTOCOL_BOUNDARY_LINE = (
+    "protocol = boundary: the paper's drive of the top and bottom rows in a solvent at rest (docs/conventions.md)"
+)
 
 
 def _bulk_comments(s, source: str, units, rtol, extra) -> list[str]:
@@ -86,81 +86,90 @@ def _bulk_comments(s, source: str, units, rtol, extra) -> list[str]:
     i, a = s.info, s.affine
     three = s.dimension == 3
     eta = s.solvent_viscosity
-    lines = [f"nonaffine {__version__} spectra of {source}",
-             "units: simulation units of the input (omega in 1/time, moduli in "
-             + ("force/area, the 3D modulus" if three else "force/length, i.e. the 2D modulus")
-             + "); *_over_G_aff are dimensionless, G_aff read as G_A (the Born term)",
-             "protocol = affine-solvent: a fully periodic network (Lees-Edwards shear across y) in a solvent "
-             "flowing affinely (docs/conventions.md \"Bulk protocol\")",
-             "conventions: docs/conventions.md of nonaffine; u_i = gamma y_i x + dU_i, (H + i w zeta) dU = Xi gamma, "
-             "G* = G_A - (1/V) Xi . (H + i w zeta)^-1 Xi + i w eta_s; G' = G(0) + the positive mode sum "
-             "(no cancellation)",
-             "nonaffinity_bulk: (1/N) sum_i |dU_i|^2 / (|gamma|^2 lbar^2), lbar the mean bond length "
-             "(Head, Levine, MacKintosh); 0 for an affine response",
-             f"drag zeta = {s.drag!r}; solvent_viscosity = {eta!r}"
-             + (" (off)" if eta == 0 else " (adds i w eta_s to G'')")
-             + f"; volume V = {a.volume!r}; prestress stress_xy = {a.stress_xy!r}",
-             f"G_aff = G_A = {s.G_aff!r}; G_static = G(0) = {s.G_static!r} "
-             f"(relaxed-energy route, absolute error {i.extra.get('G_static_error', float('nan')):.3e}); "
-             f"G_A - Xi.u*/V = {s.G_static_naive!r} (plain arithmetic, for comparison)",
-             f"solver = {i.solver}; error_estimate = {float(np.max(s.error_w)):.3e} of |G*|"
-             + (f" (requested rtol = {rtol:g})" if rtol is not None else "")
-             + f"; solver_error_estimate = {i.error_estimate:.3e} (on u* . dU); "
-             f"n_factorizations = {i.n_factorizations}; {floppy_count_text(i)}; floppy_tol = {i.floppy_tol:g}; "
-             f"floppy_force_fraction = {i.floppy_force_fraction:.3e}"]
+    lines = [
+        f"nonaffine {__version__} spectra of {source}",
+        "units: simulation units of the input (omega in 1/time, moduli in "
+        + ("force/area, the 3D modulus" if three else "force/length, i.e. the 2D modulus")
+        + "); *_over_G_aff are dimensionless, G_aff read as G_A (the Born term)",
+        "protocol = affine-solvent: a fully periodic network (Lees-Edwards shear across y) in a solvent "
+        'flowing affinely (docs/conventions.md "Bulk protocol")',
+        "conventions: docs/conventions.md of nonaffine; u_i = gamma y_i x + dU_i, (H + i w zeta) dU = Xi gamma, "
+        "G* = G_A - (1/V) Xi . (H + i w zeta)^-1 Xi + i w eta_s; G' = G(0) + the positive mode sum "
+        "(no cancellation)",
+        "nonaffinity_bulk: (1/N) sum_i |dU_i|^2 / (|gamma|^2 lbar^2), lbar the mean bond length "
+        "(Head, Levine, MacKintosh); 0 for an affine response",
+        f"drag zeta = {s.drag!r}; solvent_viscosity = {eta!r}"
+        + (" (off)" if eta == 0 else " (adds i w eta_s to G'')")
+        + f"; volume V = {a.volume!r}; prestress stress_xy = {a.stress_xy!r}",
+        f"G_aff = G_A = {s.G_aff!r}; G_static = G(0) = {s.G_static!r} "
+        f"(relaxed-energy route, absolute error {i.extra.get('G_static_error', float('nan')):.3e}); "
+        f"G_A - Xi.u*/V = {s.G_static_naive!r} (plain arithmetic, for comparison)",
+        f"solver = {i.solver}; error_estimate = {float(np.max(s.error_w)):.3e} of |G*|"
+        + (f" (requested rtol = {rtol:g})" if rtol is not None else "")
+        + f"; solver_error_estimate = {i.error_estimate:.3e} (on u* . dU); "
+        f"n_factorizations = {i.n_factorizations}; {floppy_count_text(i)}; floppy_tol = {i.floppy_tol:g}; "
+        f"floppy_force_fraction = {i.floppy_force_fraction:.3e}",
+    ]
     lines.extend(extra)
     if units is not None:
         lines.append(units.describe())
     return lines
 
 
-def spectra_comments(spectra, source: str, units: ExperimentalUnits | None = None, *,
-                     rtol: float | None = None, extra=()) -> list[str]:
+def spectra_comments(
+    spectra, source: str, units: ExperimentalUnits | None = None, *, rtol: float | None = None, extra=()
+) -> list[str]:
     if protocol_of(spectra) == "affine-solvent":
         return _bulk_comments(spectra, source, units, rtol, extra)
     s, i = spectra, spectra.info
     three = getattr(s.drive, "dimension", 2) == 3
-    lines = [f"nonaffine {__version__} spectra of {source}",
-             "units: simulation units of the input (omega in 1/time, moduli in force/length, "
-             "i.e. the 2D modulus); *_over_G_aff are dimensionless" if not three else
-             "units: simulation units of the input (omega in 1/time, moduli in force/area, "
-             "the 3D modulus); *_over_G_aff are dimensionless",
-             PROTOCOL_BOUNDARY_LINE,
-             *(CONVENTION_LINES_3D if three else CONVENTION_LINES),
-             f"drag zeta = {s.drag!r}; f0 = {s.drive.f0!r}; n_top = {s.drive.n_top}; "
-             f"n_bottom = {s.drive.n_bottom}; balanced = {s.drive.balanced}; sigma = {s.drive.sigma!r}",
-             f"G_aff = {s.G_aff!r}",
-             f"solver = {i.solver}; error_estimate = {i.error_estimate:.3e}"
-             + (f" (requested rtol = {rtol:g})" if rtol is not None else "") + "; "
-             f"n_factorizations = {i.n_factorizations}; {floppy_count_text(i)}; "
-             f"floppy_tol = {i.floppy_tol:g}; floppy_force_fraction = {i.floppy_force_fraction:.3e}"]
+    lines = [
+        f"nonaffine {__version__} spectra of {source}",
+        "units: simulation units of the input (omega in 1/time, moduli in force/length, "
+        "i.e. the 2D modulus); *_over_G_aff are dimensionless"
+        if not three
+        else "units: simulation units of the input (omega in 1/time, moduli in force/area, "
+        "the 3D modulus); *_over_G_aff are dimensionless",
+        PROTOCOL_BOUNDARY_LINE,
+        *(CONVENTION_LINES_3D if three else CONVENTION_LINES),
+        f"drag zeta = {s.drag!r}; f0 = {s.drive.f0!r}; n_top = {s.drive.n_top}; "
+        f"n_bottom = {s.drive.n_bottom}; balanced = {s.drive.balanced}; sigma = {s.drive.sigma!r}",
+        f"G_aff = {s.G_aff!r}",
+        f"solver = {i.solver}; error_estimate = {i.error_estimate:.3e}"
+        + (f" (requested rtol = {rtol:g})" if rtol is not None else "")
+        + "; "
+        f"n_factorizations = {i.n_factorizations}; {floppy_count_text(i)}; "
+        f"floppy_tol = {i.floppy_tol:g}; floppy_force_fraction = {i.floppy_force_fraction:.3e}",
+    ]
     lines.extend(extra)
     if units is not None:
         lines.append(units.describe())
     return lines
 
 
-def write_spectra_csv(path, spectra, source: str, units: ExperimentalUnits | None = None, *,
-                      rtol: float | None = None, extra=()) -> None:
+def write_spectra_csv(
+    path, spectra, source: str, units: ExperimentalUnits | None = None, *, rtol: float | None = None, extra=()
+) -> None:
     comments = spectra_comments(spectra, source, units, rtol=rtol, extra=extra)
     atomic_write_text(path, format_csv(spectra_columns(spectra, units), comments))
 
 
-def write_modes_csv(path, modes, source: str, *, dimension: int | None = None,
-                    protocol: str = "boundary") -> None:
+def write_modes_csv(path, modes, source: str, *, dimension: int | None = None, protocol: str = "boundary") -> None:
     """modes.csv: the modes of H (the same under either protocol; ``protocol`` is named in the
     header because it decides how the network was read: fully periodic for "affine-solvent")."""
     n = modes.lambda_a.size
     cols = modes_columns(modes)  # the one definition of the names (observables/columns.py)
-    comments = [f"nonaffine {__version__} modes of {source}",
-                "units: eigenvalue in energy/length^2 (simulation units), tau = zeta / eigenvalue in "
-                "simulation time units (inf for floppy modes); floppy: 1 floppy, 0 not",
-                "ipr = sum_i |h_ai|^4 / (sum_i |h_ai|^2)^2 (1: one node, 1/N: uniform); "
-                "participation = 1 / (N ipr) (high for delocalised modes)",
-                f"drag zeta = {modes.drag!r}; n_floppy = {modes.n_floppy}; floppy_tol = {modes.floppy_tol:g} "
-                "(relative to the largest eigenvalue); floppy eigenvalues are reported as 0",
-                f"protocol = {protocol}: the modes are those of H, the same under either protocol"
-                + ("; the network is fully periodic (its bonds across y in H)" if protocol == "affine-solvent" else "")]
+    comments = [
+        f"nonaffine {__version__} modes of {source}",
+        "units: eigenvalue in energy/length^2 (simulation units), tau = zeta / eigenvalue in "
+        "simulation time units (inf for floppy modes); floppy: 1 floppy, 0 not",
+        "ipr = sum_i |h_ai|^4 / (sum_i |h_ai|^2)^2 (1: one node, 1/N: uniform); "
+        "participation = 1 / (N ipr) (high for delocalised modes)",
+        f"drag zeta = {modes.drag!r}; n_floppy = {modes.n_floppy}; floppy_tol = {modes.floppy_tol:g} "
+        "(relative to the largest eigenvalue); floppy eigenvalues are reported as 0",
+        f"protocol = {protocol}: the modes are those of H, the same under either protocol"
+        + ("; the network is fully periodic (its bonds across y in H)" if protocol == "affine-solvent" else ""),
+    ]
     d = dimension or (n // modes.n_nodes if modes.n_nodes and n % modes.n_nodes == 0 else None)
     if d in (2, 3):  # known when given, or when every one of the d N modes is listed
         comments.append(f"dimension = {d}: {d} displacement components per node, {d} x {modes.n_nodes} modes in all")
@@ -171,10 +180,16 @@ def write_modes_csv(path, modes, source: str, *, dimension: int | None = None,
 
 def write_distribution_csv(path, hist, source: str, notes=()) -> None:
     """A relaxation-time histogram: bin edges, centre, and the fraction of modes per decade."""
-    cols = {"tau_lo": hist.edges[:-1], "tau_hi": hist.edges[1:], "tau": hist.centres,
-            "fraction_per_decade": hist.values}
-    comments = [f"nonaffine {__version__} relaxation-time distribution of {source}",
-                "units: tau = zeta / eigenvalue in simulation time units; fraction_per_decade: "
-                "fraction of the non-floppy modes per decade of tau (sums to 1 with the log10 bin widths)",
-                *notes]
+    cols = {
+        "tau_lo": hist.edges[:-1],
+        "tau_hi": hist.edges[1:],
+        "tau": hist.centres,
+        "fraction_per_decade": hist.values,
+    }
+    comments = [
+        f"nonaffine {__version__} relaxation-time distribution of {source}",
+        "units: tau = zeta / eigenvalue in simulation time units; fraction_per_decade: "
+        "fraction of the non-floppy modes per decade of tau (sums to 1 with the log10 bin widths)",
+        *notes,
+    ]
     atomic_write_text(path, format_csv(cols, comments))

@@ -70,8 +70,10 @@ def _reference_node(term) -> int:
 def check_periodic(net: Network) -> None:
     """NetworkError unless ``net`` is periodic in every direction (the bulk protocol's networks)."""
     if not net.fully_periodic:
-        raise NetworkError("the affine-solvent protocol needs a network periodic in every direction "
-                           "(box_y; generate triangular --periodic, or read the data file as periodic)")
+        raise NetworkError(
+            "the affine-solvent protocol needs a network periodic in every direction "
+            "(box_y; generate triangular --periodic, or read the data file as periodic)"
+        )
 
 
 def check_spans(net: Network) -> None:
@@ -85,10 +87,12 @@ def check_spans(net: Network) -> None:
         raise NetworkError("the affine-solvent protocol needs a network with bonds")
     d = net.r_nc[net.j_b] - net.r_nc[net.i_b]
     if not np.any(np.abs(d[:, 1] - net.minimum_image(d)[:, 1]) > 0.5 * net.box_y):
-        raise NetworkError("the affine-solvent protocol needs a network periodic in every direction, "
-                           "and no bond of this one crosses the cell boundary in y: it is a strip in a "
-                           "periodic box (a boundary-drive data file?); generate triangular --periodic, "
-                           "or a data file of a periodic cell")
+        raise NetworkError(
+            "the affine-solvent protocol needs a network periodic in every direction, "
+            "and no bond of this one crosses the cell boundary in y: it is a strip in a "
+            "periodic box (a boundary-drive data file?); generate triangular --periodic, "
+            "or a data file of a periodic cell"
+        )
 
 
 def sheared(net: Network, gamma: float) -> Network:
@@ -160,8 +164,7 @@ def affine_response(net: Network, *, bending_scale: float = 1.0, terms=TERMS) ->
     return AffineResponse(xi_d=xi, G_A=born / V, stress_xy=stress / V, volume=V)
 
 
-def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0,
-                   terms=TERMS) -> tuple[float, float]:
+def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0, terms=TERMS) -> tuple[float, float]:
     """E_2 = sum_g v_g . H_g v_g of the deformation gamma = 1 plus non-affine u (dN,), group by
     group as sums of mu_k (q_k . v_g)^2 (module docstring); eigenvalues at the round-off level
     of their block (|mu| <= 8 eps max |mu|: the exact zeros of translations, rotations of an
@@ -190,8 +193,9 @@ def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0,
 def _solve(problem, name, omega_w, *, rtol, basis, progress):
     """The one place this module calls the solvers: ``solvers.SOLVERS[name]`` on the
     affine-solvent ResponseProblem (drive Xi, read-out u*). Returns (U_wd, SolveInfo, basis)."""
-    res = solvers.SOLVERS[name](problem, omega_w, rtol=rtol, progress=progress,
-                                basis=basis if name == "modal" else None)
+    res = solvers.SOLVERS[name](
+        problem, omega_w, rtol=rtol, progress=progress, basis=basis if name == "modal" else None
+    )
     return res.U_wd, res.info, res.basis
 
 
@@ -228,8 +232,7 @@ def _remove_null(lu, s: float, x, *, max_steps: int = 8):
     return x - z
 
 
-def pseudo_solve_sparse(H, xi_d, *, rtol: float, max_refine: int = MAX_REFINE,
-                        dimension: int | None = None):
+def pseudo_solve_sparse(H, xi_d, *, rtol: float, max_refine: int = MAX_REFINE, dimension: int | None = None):
     """u* = H^+ Xi from one real factorisation of H + s (s = n eps times the Gershgorin bound;
     :func:`.solvers.factorization.factorize_symmetric`, its backend chosen by ``dimension``),
     refined until the relaxed energy's correction r . (H + s)^-1 r is below rtol / 1000 of
@@ -288,13 +291,26 @@ def _static(net, H, aff, basis, rtol, bending_scale) -> StaticModulus:
     E2, E2_abs = relaxed_energy(net, u, bending_scale=bending_scale)
     eps = np.finfo(float).eps
     err = G0_SAFETY * abs(du @ (xi - H @ u)) / V + 16 * eps * E2_abs / V
-    return StaticModulus(G_static=E2 / V, error_abs=err, G_naive=aff.G_A - float(xi @ u) / V,
-                         G_A=aff.G_A, u_d=u, du_d=du, backend=backend)
+    return StaticModulus(
+        G_static=E2 / V,
+        error_abs=err,
+        G_naive=aff.G_A - float(xi @ u) / V,
+        G_A=aff.G_A,
+        u_d=u,
+        du_d=du,
+        backend=backend,
+    )
 
 
-def static_modulus(net: Network, *, solver: str = "auto", rtol: float = 1e-10,
-                   bending_scale: float = 1.0, floppy_tol: float | None = None,
-                   hessian=None) -> StaticModulus:
+def static_modulus(
+    net: Network,
+    *,
+    solver: str = "auto",
+    rtol: float = 1e-10,
+    bending_scale: float = 1.0,
+    floppy_tol: float | None = None,
+    hessian=None,
+) -> StaticModulus:
     """The static non-affine shear modulus G(0) of a fully periodic ``net`` (no sweep):
     modal (dense, small networks) or one sparse factorisation ("direct"/"krylov"/"auto" above
     solvers.AUTO_MODAL_MAX_DOF)."""
@@ -322,6 +338,16 @@ def check_solvent_viscosity(eta_s: float) -> float:
     return float(eta_s)
 
 
-__all__ = ["AffineResponse", "PROTOCOL", "affine_response", "check_periodic", "nonaffinity_bulk",
-           "relaxed_energy", "sheared", "static_modulus", "StaticModulus", "check_solvent_viscosity",
-           "check_spans"]
+__all__ = [
+    "AffineResponse",
+    "PROTOCOL",
+    "affine_response",
+    "check_periodic",
+    "nonaffinity_bulk",
+    "relaxed_energy",
+    "sheared",
+    "static_modulus",
+    "StaticModulus",
+    "check_solvent_viscosity",
+    "check_spans",
+]

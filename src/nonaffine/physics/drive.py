@@ -53,7 +53,7 @@ class Drive:
 
     @property
     def net_force(self) -> float:
-        return float(self.f_d[0::self.dimension].sum())
+        return float(self.f_d[0 :: self.dimension].sum())
 
 
 def shear_drive(net: Network, f0: float = 1.0, *, balance: bool = False) -> Drive:
@@ -82,9 +82,20 @@ def shear_drive(net: Network, f0: float = 1.0, *, balance: bool = False) -> Driv
     r_d = np.zeros(net.n_dof)
     np.add.at(r_d, d * boundary, 1.0 / (dy * boundary.size))
     sigma = f0 * top.size / net.box_x if d == 2 else f0 * top.size / (net.box_x * length_z)
-    return Drive(f_d=f_d, r_d=r_d, sigma=sigma, f0=f0, y_mid=y_mid,
-                 height=y_top - y_bot, length_x=net.box_x, n_top=top.size, n_bottom=bot.size,
-                 balanced=balance, length_z=length_z, dimension=d)
+    return Drive(
+        f_d=f_d,
+        r_d=r_d,
+        sigma=sigma,
+        f0=f0,
+        y_mid=y_mid,
+        height=y_top - y_bot,
+        length_x=net.box_x,
+        n_top=top.size,
+        n_bottom=bot.size,
+        balanced=balance,
+        length_z=length_z,
+        dimension=d,
+    )
 
 
 def affine_modulus(net: Network, drive: Drive) -> float:

@@ -44,6 +44,7 @@ from .mobility_kernels import (  # noqa: F401
 # Friction operators (the ScalarFriction interface of problem.py)
 # --------------------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True, eq=False)
 class PerNodeFriction:
     """Free-draining friction with one drag per node, Z = diag(zeta_i) (x) I_d.
@@ -101,8 +102,9 @@ class PerNodeFriction:
         return lambda F: (m * F.T).T
 
     def describe(self) -> str:
-        return (f"per-node drag, zeta_i in [{self.zeta_n.min():g}, {self.zeta_n.max():g}] "
-                f"(reference zeta = {self.drag:g})")
+        return (
+            f"per-node drag, zeta_i in [{self.zeta_n.min():g}, {self.zeta_n.max():g}] (reference zeta = {self.drag:g})"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,8 +205,10 @@ class RPYFriction:
         """Z = M^-1, dense (n, n). Free space only: a periodic M has no inverse on all of R^n."""
         self._check_n(n)
         if self.needs_balanced_drive:
-            raise SolverError("with periodic images the RPY friction exists only on zero-net-force "
-                              "distributions: use the pencil route, which never forms Z")
+            raise SolverError(
+                "with periodic images the RPY friction exists only on zero-net-force "
+                "distributions: use the pencil route, which never forms Z"
+            )
         return np.linalg.inv(self._M)
 
     def apply(self, X):
@@ -212,8 +216,10 @@ class RPYFriction:
         X = np.asarray(X)
         self._check_n(X.shape[0])
         if self.needs_balanced_drive:
-            raise SolverError("with periodic images the RPY friction exists only on zero-net-force "
-                              "distributions: use the pencil route, which never forms Z")
+            raise SolverError(
+                "with periodic images the RPY friction exists only on zero-net-force "
+                "distributions: use the pencil route, which never forms Z"
+            )
         return np.linalg.solve(self._M, X)
 
     def apply_mobility(self, F):
@@ -232,8 +238,12 @@ class RPYFriction:
         from .mobility_fft import LatticeMobility, lattice_indices
 
         a = self.radius_n
-        if (self.box_x is None or self.dimension != 2 or not np.all(a == a[0])
-                or lattice_indices(self.r_nc, self.box_x) is None):
+        if (
+            self.box_x is None
+            or self.dimension != 2
+            or not np.all(a == a[0])
+            or lattice_indices(self.r_nc, self.box_x) is None
+        ):
             return None
         return LatticeMobility(self.r_nc, float(a[0]), self.eta, self.box_x, self.images)
 
@@ -252,8 +262,16 @@ class RPYFriction:
         return f"RPY hydrodynamics, {radii}, zeta = {self.drag:g}, eta = {self.eta:g}{images}"
 
 
-def friction_for(r_nc, *, drag: float, hydrodynamics: str = "none", bead_radius: float = DEFAULT_BEAD_RADIUS,
-                 radius_n=None, box_x: float | None = None, image_cutoff: int | None = None):
+def friction_for(
+    r_nc,
+    *,
+    drag: float,
+    hydrodynamics: str = "none",
+    bead_radius: float = DEFAULT_BEAD_RADIUS,
+    radius_n=None,
+    box_x: float | None = None,
+    image_cutoff: int | None = None,
+):
     """The friction operator of a scene's ``[physics]`` (``hydrodynamics``, ``drag``, ``bead_radius``).
 
     ``"none"`` with no per-node radii: ScalarFriction(drag) (today's numbers); ``"none"`` with
@@ -268,9 +286,14 @@ def friction_for(r_nc, *, drag: float, hydrodynamics: str = "none", bead_radius:
     r_nc = np.asarray(r_nc, float)
     if hydrodynamics == "rpy":
         a_n = bead_radius if radius_n is None else radius_n
-        return RPYFriction(r_nc=r_nc, radius_n=np.broadcast_to(np.asarray(a_n, float), (len(r_nc),)),
-                           drag=float(drag), bead_radius=float(bead_radius), box_x=box_x,
-                           image_cutoff=image_cutoff)
+        return RPYFriction(
+            r_nc=r_nc,
+            radius_n=np.broadcast_to(np.asarray(a_n, float), (len(r_nc),)),
+            drag=float(drag),
+            bead_radius=float(bead_radius),
+            box_x=box_x,
+            image_cutoff=image_cutoff,
+        )
     if radius_n is None:
         return ScalarFriction(float(drag))
     a_n = np.broadcast_to(np.asarray(radius_n, float), (len(r_nc),))

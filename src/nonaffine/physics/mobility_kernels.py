@@ -72,6 +72,7 @@ _ROW_BLOCK = 256  # rows of pairs evaluated at once (bounds the temporaries to ~
 # The pair tensor
 # --------------------------------------------------------------------------------------------
 
+
 def grpy_coefficients(r, a_i, a_j, eta: float):
     """alpha, beta of M_ij = alpha I + beta rh rh^T for pair distances ``r`` (> 0).
 
@@ -93,9 +94,9 @@ def grpy_coefficients(r, a_i, a_j, eta: float):
         far_a = (1.0 + s2 / (3.0 * r * r)) / (8.0 * np.pi * eta * r)
         far_b = (1.0 - s2 / (r * r)) / (8.0 * np.pi * eta * r)
         d2 = (a_i - a_j) ** 2
-        r3 = 32.0 * r ** 3
+        r3 = 32.0 * r**3
         pre = 1.0 / (6.0 * np.pi * eta * a_i * a_j)
-        close_a = pre * (16.0 * r ** 3 * (a_i + a_j) - (d2 + 3.0 * r * r) ** 2) / r3
+        close_a = pre * (16.0 * r**3 * (a_i + a_j) - (d2 + 3.0 * r * r) ** 2) / r3
         close_b = pre * 3.0 * (d2 - r * r) ** 2 / r3
         inside_a = 1.0 / (6.0 * np.pi * eta * np.maximum(a_i, a_j))
     far = r > a_i + a_j
@@ -129,14 +130,16 @@ def _image_tail(d_pc, a_i, a_j, eta, box_x, K, shell, out):
     eye = np.eye(d)
     exx = np.outer(ex, ex)
     s2 = (a_i * a_i + a_j * a_j) / 3.0
-    g2 = ((1.5 * x * x - 0.5 * r2 + s2)[..., None, None] * eye
-          + (7.5 * x * x - 1.5 * r2 - 3.0 * s2)[..., None, None] * exx
-          - 3.0 * x[..., None, None] * (ex[:, None] * d_pc[..., None, :] + d_pc[..., :, None] * ex[None, :])
-          + d_pc[..., :, None] * d_pc[..., None, :])
+    g2 = (
+        (1.5 * x * x - 0.5 * r2 + s2)[..., None, None] * eye
+        + (7.5 * x * x - 1.5 * r2 - 3.0 * s2)[..., None, None] * exx
+        - 3.0 * x[..., None, None] * (ex[:, None] * d_pc[..., None, :] + d_pc[..., :, None] * ex[None, :])
+        + d_pc[..., :, None] * d_pc[..., None, :]
+    )
     g2 = g2 / (8.0 * np.pi * eta)
     sK = K * box_x
-    out += (2.0 * hurwitz_zeta(3.0, K + 1) / box_x ** 3) * g2
-    out += (K ** 5 * hurwitz_zeta(5.0, K + 1)) * (shell - 2.0 * g2 / sK ** 3)
+    out += (2.0 * hurwitz_zeta(3.0, K + 1) / box_x**3) * g2
+    out += (K**5 * hurwitz_zeta(5.0, K + 1)) * (shell - 2.0 * g2 / sK**3)
 
 
 def default_image_cutoff(r_nc, box_x: float) -> int:
@@ -146,8 +149,9 @@ def default_image_cutoff(r_nc, box_x: float) -> int:
     return int(max(MIN_IMAGE_CUTOFF, np.ceil(IMAGE_REACH * max(span, box_x) / box_x)))
 
 
-def rpy_mobility(r_nc, radius_n, eta: float, *, box_x: float | None = None,
-                 image_cutoff: int | None = None, engine: str = "auto") -> np.ndarray:
+def rpy_mobility(
+    r_nc, radius_n, eta: float, *, box_x: float | None = None, image_cutoff: int | None = None, engine: str = "auto"
+) -> np.ndarray:
     """The dense RPY mobility M (n x n, n = d N, dof order x0, y0, [z0,] x1, ...).
 
     Parameters
@@ -199,8 +203,8 @@ def _rpy_mobility(r_nc, radius_n, eta, box_x, image_cutoff, engine):
         tails = np.zeros(4)
         if periodic:
             for k, KK in enumerate((K, K // 2)):
-                tails[2 * k] = 2.0 * hurwitz_zeta(3.0, KK + 1) / L ** 3
-                tails[2 * k + 1] = KK ** 5 * hurwitz_zeta(5.0, KK + 1)
+                tails[2 * k] = 2.0 * hurwitz_zeta(3.0, KK + 1) / L**3
+                tails[2 * k + 1] = KK**5 * hurwitz_zeta(5.0, KK + 1)
         change = kernel(np.ascontiguousarray(r_nc), a_n, float(eta), L, K, K // 2, tails, M)
         return M, change / (1.0 / (6.0 * np.pi * eta * a_n.min()))
     M = _numpy_mobility(r_nc, a_n, eta, box_x, K)
@@ -308,8 +312,8 @@ def _fill_mobility(r_nc, a_n, eta, L, K, K2, tails, M):  # pragma: no cover - co
                         alpha = 1.0 / (6.0 * np.pi * eta * max(ai, aj))
                     else:
                         d2 = (ai - aj) ** 2
-                        pre = 1.0 / (6.0 * np.pi * eta * ai * aj) / (32.0 * r ** 3)
-                        alpha = pre * (16.0 * r ** 3 * (ai + aj) - (d2 + 3.0 * r * r) ** 2)
+                        pre = 1.0 / (6.0 * np.pi * eta * ai * aj) / (32.0 * r**3)
+                        alpha = pre * (16.0 * r**3 * (ai + aj) - (d2 + 3.0 * r * r) ** 2)
                         beta = pre * 3.0 * (d2 - r * r) ** 2
                     br = beta / (r * r) if r > 0.0 else 0.0
                     for p in range(d):

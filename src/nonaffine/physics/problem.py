@@ -112,8 +112,9 @@ class ResponseProblem:
         if self.protocol not in PROTOCOLS:
             raise InputError(f"unknown protocol {self.protocol!r}; choose from {', '.join(PROTOCOLS)}")
         if self.protocol == "affine-solvent" and not self.friction.is_scalar:
-            raise InputError(f"the affine-solvent protocol supports only a scalar friction, got "
-                             f"{self.friction.describe()}")
+            raise InputError(
+                f"the affine-solvent protocol supports only a scalar friction, got {self.friction.describe()}"
+            )
 
     @property
     def n_dof(self) -> int:
@@ -136,8 +137,9 @@ class ResponseProblem:
         return self.f_d if self.r_d is None else self.r_d
 
 
-def boundary_problem(net, drive, *, H=None, drag: float = 1.0, floppy_tol: float | None = None,
-                     bending_scale: float = 1.0, friction=None) -> ResponseProblem:
+def boundary_problem(
+    net, drive, *, H=None, drag: float = 1.0, floppy_tol: float | None = None, bending_scale: float = 1.0, friction=None
+) -> ResponseProblem:
     """The paper's problem for ``net`` under ``drive`` (:func:`drive.shear_drive`).
 
     ``friction``: a friction operator (:mod:`nonaffine.physics.mobility`); default ScalarFriction(drag)."""
@@ -149,14 +151,21 @@ def boundary_problem(net, drive, *, H=None, drag: float = 1.0, floppy_tol: float
         raise InputError(f"Hessian has shape {H.shape}, the network needs {(net.n_dof, net.n_dof)}")
     d = net.n_dof // net.n_nodes if net.n_nodes else 2
     friction = ScalarFriction(float(drag)) if friction is None else friction
-    return ResponseProblem(H=H, f_d=drive.f_d, r_d=drive.r_d, friction=friction,
-                           dimension=d, floppy_tol=floppy_tol)
+    return ResponseProblem(H=H, f_d=drive.f_d, r_d=drive.r_d, friction=friction, dimension=d, floppy_tol=floppy_tol)
 
 
-def bulk_problem(H, xi_d, *, drag: float = 1.0, u_d=None, dimension: int = 2,
-                 floppy_tol: float | None = None) -> ResponseProblem:
+def bulk_problem(
+    H, xi_d, *, drag: float = 1.0, u_d=None, dimension: int = 2, floppy_tol: float | None = None
+) -> ResponseProblem:
     """The affine-solvent problem (docs/conventions.md "Bulk protocol"): drive Xi (force per unit
     strain, (n,)), read-out u* = H^+ Xi (``u_d``, (n,); None before the static solve), scalar
     friction zeta = ``drag``. G*(w) - G(0) = i w zeta u* . U(w) / V (:mod:`nonaffine.physics.bulk`)."""
-    return ResponseProblem(H=H, f_d=xi_d, r_d=u_d, friction=ScalarFriction(float(drag)),
-                           dimension=dimension, floppy_tol=floppy_tol, protocol="affine-solvent")
+    return ResponseProblem(
+        H=H,
+        f_d=xi_d,
+        r_d=u_d,
+        friction=ScalarFriction(float(drag)),
+        dimension=dimension,
+        floppy_tol=floppy_tol,
+        protocol="affine-solvent",
+    )

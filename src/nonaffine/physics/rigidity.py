@@ -129,15 +129,21 @@ class RigidityReport:
         return self.n_nodes_out != self.n_nodes_in
 
     def summary(self) -> str:
-        graph = (f", {sum(self.removed_by_graph_per_iteration)} of them removed by the graph first"
-                 if self.removed_by_graph_per_iteration else "")
-        return (f"rigid part: {self.n_nodes_out} of {self.n_nodes_in} nodes kept in {self.iterations} "
-                f"rounds ({self.method}); floppy modes {list(self.floppy_per_iteration)}, "
-                f"{self.n_trivial} trivial{graph}")
+        graph = (
+            f", {sum(self.removed_by_graph_per_iteration)} of them removed by the graph first"
+            if self.removed_by_graph_per_iteration
+            else ""
+        )
+        return (
+            f"rigid part: {self.n_nodes_out} of {self.n_nodes_in} nodes kept in {self.iterations} "
+            f"rounds ({self.method}); floppy modes {list(self.floppy_per_iteration)}, "
+            f"{self.n_trivial} trivial{graph}"
+        )
 
 
-def floppy_subspace(H, *, floppy_tol: float | None = None, method: str = "auto",
-                    return_tol: bool = False, return_space: bool = False):
+def floppy_subspace(
+    H, *, floppy_tol: float | None = None, method: str = "auto", return_tol: bool = False, return_space: bool = False
+):
     """Orthonormal basis (2N, M) of the floppy modes of H and the method used (and the relative
     threshold used, given or chosen from the spectrum, with ``return_tol``; and with
     ``return_space`` last the :class:`~nonaffine.solvers.floppy.FloppySpace` that
@@ -228,8 +234,9 @@ def largest_block(A: sp.csr_matrix) -> np.ndarray:
     return mask
 
 
-def pendant_parts(net: Network, A: sp.csr_matrix | None = None, *,
-                  equilibrium_tol: float = EQUILIBRIUM_TOL) -> tuple[np.ndarray, int]:
+def pendant_parts(
+    net: Network, A: sp.csr_matrix | None = None, *, equilibrium_tol: float = EQUILIBRIUM_TOL
+) -> tuple[np.ndarray, int]:
     """The nodes the constraint graph proves floppy, and the size of the largest such part.
 
     Returns ``(mask (N,) bool, largest)``: every node outside the largest biconnected block of
@@ -256,8 +263,13 @@ def pendant_parts(net: Network, A: sp.csr_matrix | None = None, *,
     # unwrap every part from its attachment node: BFS from a virtual root joined to them
     a_n = np.flatnonzero(attach)
     root = n
-    Bx = sp.csr_matrix((np.ones(i.size + 2 * a_n.size), (np.r_[i, a_n, np.full(a_n.size, root)],
-                        np.r_[j, np.full(a_n.size, root), a_n])), shape=(n + 1, n + 1))
+    Bx = sp.csr_matrix(
+        (
+            np.ones(i.size + 2 * a_n.size),
+            (np.r_[i, a_n, np.full(a_n.size, root)], np.r_[j, np.full(a_n.size, root), a_n]),
+        ),
+        shape=(n + 1, n + 1),
+    )
     order, pred = breadth_first_order(Bx, root, directed=False, return_predecessors=True)
     r = np.asarray(net.r_nc, float)
     pos = r.copy()
@@ -313,11 +325,10 @@ def bulk_displacement(P_nk: np.ndarray, tol: float) -> np.ndarray:
     s_sorted = s_n[order]
     end = np.searchsorted(s_sorted, s_sorted + np.sqrt(tol), side="right")
     start = int(np.argmax(end - np.arange(n)))
-    return np.median(P_nk[order[start:end[start]]], axis=0)
+    return np.median(P_nk[order[start : end[start]]], axis=0)
 
 
-def relative_motion(net: Network, F_da: np.ndarray, T_dk: np.ndarray,
-                    tol: float = DEFAULT_MOTION_TOL) -> np.ndarray:
+def relative_motion(net: Network, F_da: np.ndarray, T_dk: np.ndarray, tol: float = DEFAULT_MOTION_TOL) -> np.ndarray:
     """Summed squared motion of each node relative to the rigid bulk over the floppy basis, (N,).
 
     The translations are projected out first; what is left of the bulk's translation in each
@@ -332,10 +343,15 @@ def relative_motion(net: Network, F_da: np.ndarray, T_dk: np.ndarray,
     return (P_nk**2).sum(axis=1)
 
 
-def rigid_part(net: Network, *, floppy_tol: float | None = None,
-               motion_tol: float = DEFAULT_MOTION_TOL, method: str = "auto",
-               max_iterations: int = MAX_ITERATIONS, graph: bool | None = None
-               ) -> tuple[Network, RigidityReport]:
+def rigid_part(
+    net: Network,
+    *,
+    floppy_tol: float | None = None,
+    motion_tol: float = DEFAULT_MOTION_TOL,
+    method: str = "auto",
+    max_iterations: int = MAX_ITERATIONS,
+    graph: bool | None = None,
+) -> tuple[Network, RigidityReport]:
     """The largest rigid part of ``net``: only trivial floppy modes are left.
 
     Parameters
@@ -383,24 +399,48 @@ def rigid_part(net: Network, *, floppy_tol: float | None = None,
         out = _prune(net, floppy_tol, motion_tol, method, max_iterations, False)
     current, info = out
     if current is not net:
-        current = replace(current, meta={**current.meta, "rigid_part": {
-            "n_nodes_in": net.n_nodes, "removed": list(info["removed"]), "floppy": list(info["floppy"])}})
-    report = RigidityReport(n_nodes_in=net.n_nodes, n_nodes_out=current.n_nodes,
-                            removed_per_iteration=tuple(info["removed"]),
-                            floppy_per_iteration=tuple(info["floppy"]), n_trivial=info["n_trivial"],
-                            method=info["method"], floppy_tol=float(max(info["tols"])),
-                            motion_tol=motion_tol, seconds=time.perf_counter() - t0,
-                            removed_by_graph_per_iteration=tuple(info["by_graph"]),
-                            timings=dict(info["timings"]), floppy_space=info["floppy_space"])
+        current = replace(
+            current,
+            meta={
+                **current.meta,
+                "rigid_part": {
+                    "n_nodes_in": net.n_nodes,
+                    "removed": list(info["removed"]),
+                    "floppy": list(info["floppy"]),
+                },
+            },
+        )
+    report = RigidityReport(
+        n_nodes_in=net.n_nodes,
+        n_nodes_out=current.n_nodes,
+        removed_per_iteration=tuple(info["removed"]),
+        floppy_per_iteration=tuple(info["floppy"]),
+        n_trivial=info["n_trivial"],
+        method=info["method"],
+        floppy_tol=float(max(info["tols"])),
+        motion_tol=motion_tol,
+        seconds=time.perf_counter() - t0,
+        removed_by_graph_per_iteration=tuple(info["by_graph"]),
+        timings=dict(info["timings"]),
+        floppy_space=info["floppy_space"],
+    )
     return current, report
 
 
 def _prune(net, floppy_tol, motion_tol, method, max_iterations, graph):
     """The rounds of :func:`rigid_part`: (rigid part, what was done) or NetworkError."""
     n_in = net.n_nodes
-    info = dict(removed=[], floppy=[], by_graph=[], tols=[], n_trivial=2, method=method,
-                largest_pendant=0, floppy_space=None, timings={"graph": 0.0, "hessian": 0.0, "floppy space": 0.0,
-                                            "motion": 0.0})
+    info = dict(
+        removed=[],
+        floppy=[],
+        by_graph=[],
+        tols=[],
+        n_trivial=2,
+        method=method,
+        largest_pendant=0,
+        floppy_space=None,
+        timings={"graph": 0.0, "hessian": 0.0, "floppy space": 0.0, "motion": 0.0},
+    )
     clock = info["timings"]
     current = net
     for _ in range(max_iterations):
@@ -420,7 +460,8 @@ def _prune(net, floppy_tol, motion_tol, method, max_iterations, graph):
         t = time.perf_counter()
         # the last round's space is that of the returned network (nothing is removed after it)
         F_da, info["method"], tol, info["floppy_space"] = floppy_subspace(
-            H, floppy_tol=floppy_tol, method=method, return_tol=True, return_space=True)
+            H, floppy_tol=floppy_tol, method=method, return_tol=True, return_space=True
+        )
         clock["floppy space"] += time.perf_counter() - t
         info["tols"].append(tol)
         T_dk = trivial_modes(current)
@@ -451,7 +492,8 @@ def _check_boundaries(pruned: Network, n_in: int) -> None:
     if pruned.top_n.size == 0 or pruned.bottom_n.size == 0:
         raise NetworkError(
             f"the rigid part of the network ({pruned.n_nodes} of {n_in} nodes) lost its "
-            f"{'top' if pruned.top_n.size == 0 else 'bottom'} boundary: nothing rigid spans the box")
+            f"{'top' if pruned.top_n.size == 0 else 'bottom'} boundary: nothing rigid spans the box"
+        )
 
 
 def periodic_rigid_part(net: Network, *, floppy_tol: float | None = None) -> tuple[Network, dict]:
@@ -481,8 +523,10 @@ def periodic_rigid_part(net: Network, *, floppy_tol: float | None = None) -> tup
         pruned = current.subnetwork(~moving).largest_component()
         removed.append(current.n_nodes - pruned.n_nodes)
         if not winds_in_y(pruned):
-            raise NetworkError(f"the rigid part of the periodic gel ({pruned.n_nodes} of {n_in} nodes) "
-                               "no longer winds around the cell in y: nothing rigid percolates")
+            raise NetworkError(
+                f"the rigid part of the periodic gel ({pruned.n_nodes} of {n_in} nodes) "
+                "no longer winds around the cell in y: nothing rigid percolates"
+            )
         current = pruned
     else:
         raise NetworkError(f"the rigid part did not converge in {MAX_ITERATIONS} rounds")

@@ -93,8 +93,14 @@ def _say(report, msg):
         report(msg)
 
 
-def make_friction(net: Network, *, drag: float, hydrodynamics: str = "none",
-                  bead_radius: float = DEFAULT_BEAD_RADIUS, balance: bool = True):
+def make_friction(
+    net: Network,
+    *,
+    drag: float,
+    hydrodynamics: str = "none",
+    bead_radius: float = DEFAULT_BEAD_RADIUS,
+    balance: bool = True,
+):
     """The friction operator of ``[physics]`` for ``net`` (:func:`mobility.friction_for`).
 
     ``"rpy"`` needs a balanced drive (the periodic image sum defines M only on zero-net-force
@@ -102,13 +108,15 @@ def make_friction(net: Network, *, drag: float, hydrodynamics: str = "none",
     """
     if hydrodynamics == "rpy":
         if not balance:
-            raise InputError("hydrodynamics = \"rpy\" needs a balanced drive (zero net force): "
-                             "set [drive] balance = true (CLI --balance)")
+            raise InputError(
+                'hydrodynamics = "rpy" needs a balanced drive (zero net force): '
+                "set [drive] balance = true (CLI --balance)"
+            )
         if getattr(net, "box_z", None) is not None:
-            raise InputError("hydrodynamics = \"rpy\" supports networks periodic in x only, this one "
-                             "is also periodic in z")
-    return friction_for(net.r_nc, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius,
-                        box_x=net.box_x)
+            raise InputError(
+                'hydrodynamics = "rpy" supports networks periodic in x only, this one is also periodic in z'
+            )
+    return friction_for(net.r_nc, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius, box_x=net.box_x)
 
 
 def _modes_of(net: Network, basis, drag: float, vectors: bool) -> Modes:
@@ -119,16 +127,25 @@ def _modes_of(net: Network, basis, drag: float, vectors: bool) -> Modes:
         ipr = obs.inverse_participation(h, net.dimension)
         pr = obs.participation_ratio(ipr, net.n_nodes)
     note = PENCIL_NOTE if isinstance(basis, pencil.PencilBasis) else ""
-    return Modes(lambda_a=basis.lambda_a, tau_a=obs.relaxation_times(basis.lambda_a, drag),
-                 ipr_a=ipr, participation_a=pr, floppy_a=basis.floppy_a,
-                 floppy_tol=basis.floppy_tol, drag=drag, n_nodes=net.n_nodes, note=note)
+    return Modes(
+        lambda_a=basis.lambda_a,
+        tau_a=obs.relaxation_times(basis.lambda_a, drag),
+        ipr_a=ipr,
+        participation_a=pr,
+        floppy_a=basis.floppy_a,
+        floppy_tol=basis.floppy_tol,
+        drag=drag,
+        n_nodes=net.n_nodes,
+        note=note,
+    )
 
 
 def _decompose(problem: ResponseProblem, H, route: Route, balanced: bool):
     if route.solver == "pencil" or route.modes == "pencil":
         tol = pencil.DEFAULT_FLOPPY_TOL if problem.floppy_tol is None else problem.floppy_tol
-        return pencil.decompose(H, problem.friction, dimension=problem.dimension, floppy_tol=tol,
-                                reduce=None if balanced else False)
+        return pencil.decompose(
+            H, problem.friction, dimension=problem.dimension, floppy_tol=tol, reduce=None if balanced else False
+        )
     return modal.decompose(H, floppy_tol=problem.floppy_tol, vectors=route.vectors)
 
 
@@ -140,14 +157,36 @@ def _is_balanced(f_d, d: int) -> bool:
     return True
 
 
-def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float = 1e-6, solver: str = "auto",
-            drag: float = 1.0, hydrodynamics: str = "none", bead_radius: float = DEFAULT_BEAD_RADIUS,
-            friction=None, f0: float | None = None, balance: bool = False, bending_scale: float = 1.0,
-            floppy_tol: float | None = None, hessian=None, basis=None, nonaffinity: bool = True,
-            per_node: bool = False, keep_displacements: bool = False, picture_omega: float | None = None,
-            tau_edges=None, n_bins: int = 40, distribution: bool = False, progress: bool = False,
-            report=None, protocol: str = "boundary", solvent_viscosity: float = 0.0,
-            floppy_space=None) -> Analysis:
+def analyse(
+    net: Network,
+    omega_w=None,
+    *,
+    needs: Needs = Needs(),
+    rtol: float = 1e-6,
+    solver: str = "auto",
+    drag: float = 1.0,
+    hydrodynamics: str = "none",
+    bead_radius: float = DEFAULT_BEAD_RADIUS,
+    friction=None,
+    f0: float | None = None,
+    balance: bool = False,
+    bending_scale: float = 1.0,
+    floppy_tol: float | None = None,
+    hessian=None,
+    basis=None,
+    nonaffinity: bool = True,
+    per_node: bool = False,
+    keep_displacements: bool = False,
+    picture_omega: float | None = None,
+    tau_edges=None,
+    n_bins: int = 40,
+    distribution: bool = False,
+    progress: bool = False,
+    report=None,
+    protocol: str = "boundary",
+    solvent_viscosity: float = 0.0,
+    floppy_space=None,
+) -> Analysis:
     """Compute what ``needs`` asks for ``net`` under ``protocol``, by the policy's route.
 
     Parameters
@@ -190,9 +229,18 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     if not (np.isfinite(rtol) and rtol > 0):
         raise InputError(f"rtol must be positive and finite, got {rtol}")
     bulk_ = protocol == "affine-solvent"
-    _check_protocol(net, protocol, solvent_viscosity, f0=f0, balance=balance, per_node=per_node,
-                    hydrodynamics=hydrodynamics, friction=friction, solver=solver,
-                    picture_omega=picture_omega)
+    _check_protocol(
+        net,
+        protocol,
+        solvent_viscosity,
+        f0=f0,
+        balance=balance,
+        per_node=per_node,
+        hydrodynamics=hydrodynamics,
+        friction=friction,
+        solver=solver,
+        picture_omega=picture_omega,
+    )
     if needs.spectra:
         omega_w = check_frequencies(omega_w)
     timings: dict = {}
@@ -209,8 +257,9 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
     else:
         drive = shear_drive(net, 1.0 if f0 is None else f0, balance=balance)
         if friction is None:
-            friction = make_friction(net, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius,
-                                     balance=balance)
+            friction = make_friction(
+                net, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius, balance=balance
+            )
         problem = boundary_problem(net, drive, H=H, drag=drag, floppy_tol=floppy_tol, friction=friction)
     t_hessian = time.perf_counter() - t
     if basis is not None:
@@ -221,8 +270,11 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
         route = choose_route(problem, rtol, needs, solver=solver)
     balanced = True if bulk_ else _is_balanced(drive.f_d, problem.dimension)
     if route.dense:
-        what = "pencil (H, Z)" if route.modes == "pencil" or route.solver == "pencil" else \
-            f"{net.n_dof} x {net.n_dof} Hessian (dense, {'with' if route.vectors else 'no'} vectors)"
+        what = (
+            "pencil (H, Z)"
+            if route.modes == "pencil" or route.solver == "pencil"
+            else f"{net.n_dof} x {net.n_dof} Hessian (dense, {'with' if route.vectors else 'no'} vectors)"
+        )
         _say(report, f"eigen-decomposition of the {what}" if "Hessian" in what else f"decomposition of the {what}")
         t = time.perf_counter()
         basis = _decompose(problem, H, route, balanced)
@@ -232,17 +284,45 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
         _say(report, f"affine-solvent response at {omega_w.size} frequencies by the {route.solver} solver")
         from .bulk_sweep import sweep
 
-        spectra, problem = sweep(net, H, aff, omega_w, solver=route.solver, drag=drag,
-                                 solvent_viscosity=solvent_viscosity, rtol=rtol, floppy_tol=floppy_tol,
-                                 bending_scale=bending_scale, basis=basis,
-                                 keep_displacements=keep_displacements, progress=progress)
+        spectra, problem = sweep(
+            net,
+            H,
+            aff,
+            omega_w,
+            solver=route.solver,
+            drag=drag,
+            solvent_viscosity=solvent_viscosity,
+            rtol=rtol,
+            floppy_tol=floppy_tol,
+            bending_scale=bending_scale,
+            basis=basis,
+            keep_displacements=keep_displacements,
+            progress=progress,
+        )
         spectra = replace(spectra, timings={"hessian": t_hessian, **spectra.timings})
-        _say(report, f"{spectra.info.solver} solver: achieved error estimate {spectra.error_w.max():.2e} of "
-                     f"|G*| (requested rtol {rtol:g})")
+        _say(
+            report,
+            f"{spectra.info.solver} solver: achieved error estimate {spectra.error_w.max():.2e} of "
+            f"|G*| (requested rtol {rtol:g})",
+        )
         timings["spectra"] = spectra.timings["static"] + spectra.timings["solve"]
     elif needs.spectra:
-        spectra, U_picture = _spectra(net, problem, drive, omega_w, route, basis, rtol, nonaffinity, per_node,
-                                      keep_displacements, picture_omega, progress, report, t_hessian)
+        spectra, U_picture = _spectra(
+            net,
+            problem,
+            drive,
+            omega_w,
+            route,
+            basis,
+            rtol,
+            nonaffinity,
+            per_node,
+            keep_displacements,
+            picture_omega,
+            progress,
+            report,
+            t_hessian,
+        )
         timings["spectra"] = spectra.timings["solve"]
     modes, complete, slow, dens = None, False, None, None
     uses_basis = route.solver in ("modal", "pencil") or route.modes in ("dense", "pencil")
@@ -250,15 +330,22 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
         modes, complete = _modes_of(net, basis, drag, route.vectors or needs.vectors), True
     elif route.modes == "slowest":
         k = route.slowest
-        _say(report, f"the {k} slowest modes by shift-invert block Krylov, the relaxation-time "
-                     "distribution by KPM")
+        _say(report, f"the {k} slowest modes by shift-invert block Krylov, the relaxation-time distribution by KPM")
         t = time.perf_counter()
-        slow = partial.slowest_modes(H, int(k), floppy_tol=floppy_tol, vectors=True, progress=progress,
-                                     floppy=floppy_space)
+        slow = partial.slowest_modes(
+            H, int(k), floppy_tol=floppy_tol, vectors=True, progress=progress, floppy=floppy_space
+        )
         ipr = obs.inverse_participation(slow.h_da, net.dimension)
-        modes = Modes(lambda_a=slow.lambda_a, tau_a=obs.relaxation_times(slow.lambda_a, drag), ipr_a=ipr,
-                      participation_a=obs.participation_ratio(ipr, net.n_nodes), floppy_a=slow.floppy_a,
-                      floppy_tol=slow.floppy_tol, drag=drag, n_nodes=net.n_nodes)
+        modes = Modes(
+            lambda_a=slow.lambda_a,
+            tau_a=obs.relaxation_times(slow.lambda_a, drag),
+            ipr_a=ipr,
+            participation_a=obs.participation_ratio(ipr, net.n_nodes),
+            floppy_a=slow.floppy_a,
+            floppy_tol=slow.floppy_tol,
+            drag=drag,
+            n_nodes=net.n_nodes,
+        )
         if distribution or tau_edges is not None:
             dens = relaxation_time_density(H, drag, slow=slow, edges=tau_edges, n_bins=n_bins)
         timings["slow_modes"] = time.perf_counter() - t
@@ -277,16 +364,30 @@ def analyse(net: Network, omega_w=None, *, needs: Needs = Needs(), rtol: float =
             b0 = _decompose(p0, H0, replace(route, vectors=False), balanced)
             tau0 = obs.relaxation_times(b0.lambda_a, drag)
         else:  # floppy modes counted by inertia, their delta at lambda = 0 removed before the kernel
-            dens0 = relaxation_time_density(H0, drag, edges=tau_edges, n_bins=n_bins,
-                                            floppy=count_floppy(H0, floppy_tol=floppy_tol))
+            dens0 = relaxation_time_density(
+                H0, drag, edges=tau_edges, n_bins=n_bins, floppy=count_floppy(H0, floppy_tol=floppy_tol)
+            )
         timings["kappa0"] = time.perf_counter() - t
-    return Analysis(problem=problem, route=route, spectra=spectra, modes=modes, modes_complete=complete,
-                    slow=slow, density=dens, distribution=hist, kappa0_tau_a=tau0, kappa0_density=dens0,
-                    basis=basis if uses_basis else None, U_picture_d=U_picture, timings=timings)
+    return Analysis(
+        problem=problem,
+        route=route,
+        spectra=spectra,
+        modes=modes,
+        modes_complete=complete,
+        slow=slow,
+        density=dens,
+        distribution=hist,
+        kappa0_tau_a=tau0,
+        kappa0_density=dens0,
+        basis=basis if uses_basis else None,
+        U_picture_d=U_picture,
+        timings=timings,
+    )
 
 
-def _check_protocol(net, protocol, solvent_viscosity, *, f0, balance, per_node, hydrodynamics, friction,
-                    solver, picture_omega) -> None:
+def _check_protocol(
+    net, protocol, solvent_viscosity, *, f0, balance, per_node, hydrodynamics, friction, solver, picture_omega
+) -> None:
     """InputError for what ``protocol`` cannot mean (docs/bulk.md): under the affine solvent
     every boundary-drive argument; under the boundary drive a solvent viscosity."""
     from ..physics.problem import PROTOCOLS
@@ -298,27 +399,57 @@ def _check_protocol(net, protocol, solvent_viscosity, *, f0, balance, per_node, 
     eta = check_solvent_viscosity(solvent_viscosity)
     if protocol == "boundary":
         if eta != 0:
-            raise InputError("a solvent viscosity is only defined under the affine-solvent protocol "
-                             "(the boundary drive's solvent is at rest)")
+            raise InputError(
+                "a solvent viscosity is only defined under the affine-solvent protocol "
+                "(the boundary drive's solvent is at rest)"
+            )
         return
-    bad = [name for name, on in (("f0", f0 is not None), ("balance", balance), ("per_node", per_node),
-                                 ("the network picture", picture_omega is not None)) if on]
+    bad = [
+        name
+        for name, on in (
+            ("f0", f0 is not None),
+            ("balance", balance),
+            ("per_node", per_node),
+            ("the network picture", picture_omega is not None),
+        )
+        if on
+    ]
     if bad:
-        raise InputError(f"{bad[0]} belongs to the boundary drive and means nothing under the "
-                         "affine-solvent protocol (there are no boundary nodes)")
+        raise InputError(
+            f"{bad[0]} belongs to the boundary drive and means nothing under the "
+            "affine-solvent protocol (there are no boundary nodes)"
+        )
     if hydrodynamics != "none" or (friction is not None and not friction.is_scalar):
-        raise InputError("the affine-solvent protocol supports only free-draining friction "
-                         "(hydrodynamics = \"none\"): RPY is not implemented for it")
+        raise InputError(
+            "the affine-solvent protocol supports only free-draining friction "
+            '(hydrodynamics = "none"): RPY is not implemented for it'
+        )
     if solver == "pencil":
-        raise InputError("the pencil route is for non-scalar friction; the affine-solvent protocol "
-                         "takes auto, modal, direct or krylov")
+        raise InputError(
+            "the pencil route is for non-scalar friction; the affine-solvent protocol "
+            "takes auto, modal, direct or krylov"
+        )
     from ..physics.bulk import check_spans
 
     check_spans(net)
 
 
-def _spectra(net, problem, drive, omega_w, route, basis, rtol, nonaffinity, per_node, keep_displacements,
-             picture_omega, progress, report, t_hessian):
+def _spectra(
+    net,
+    problem,
+    drive,
+    omega_w,
+    route,
+    basis,
+    rtol,
+    nonaffinity,
+    per_node,
+    keep_displacements,
+    picture_omega,
+    progress,
+    report,
+    t_hessian,
+):
     """(Spectra, U at picture_omega or None) by the route's solver."""
     omega_all = np.append(omega_w, picture_omega) if picture_omega is not None else omega_w
     _say(report, f"response at {omega_w.size} frequencies by the {route.solver} solver")
@@ -326,8 +457,10 @@ def _spectra(net, problem, drive, omega_w, route, basis, rtol, nonaffinity, per_
     reuse = basis if route.solver in ("modal", "pencil") else None
     res = SOLVERS[route.solver](problem, omega_all, rtol=rtol, progress=progress, basis=reuse)
     t_solve = time.perf_counter() - t
-    _say(report, f"{res.info.solver} solver: achieved error estimate {res.info.error_estimate:.2e} "
-                 f"(requested rtol {rtol:g})")
+    _say(
+        report,
+        f"{res.info.solver} solver: achieved error estimate {res.info.error_estimate:.2e} (requested rtol {rtol:g})",
+    )
     U_wd = res.U_wd
     gamma_w = obs.complex_strain(drive, U_wd)
     G1, G2 = obs.moduli(drive, gamma_w)
@@ -335,11 +468,22 @@ def _spectra(net, problem, drive, omega_w, route, basis, rtol, nonaffinity, per_
     pn = obs.per_node_moduli(net, drive, U_wd) if per_node else (None, None)
     keep = keep_displacements or picture_omega is not None
     spectra = Spectra(
-        omega_w=omega_all, G_storage_w=G1, G_loss_w=G2, G_aff=affine_modulus(net, drive), gamma_w=gamma_w,
-        nonaffinity_w=na.mean_w if na else None, nonaffinity_weighted_w=na.weighted_w if na else None,
-        n_excluded_w=na.n_excluded_w if na else None, G_storage_per_node_w=pn[0], G_loss_per_node_w=pn[1],
-        drive=drive, drag=problem.friction.zeta if problem.friction.is_scalar else problem.friction.drag,
-        info=res.info, U_wd=U_wd if keep else None, timings={"hessian": t_hessian, "solve": t_solve})
+        omega_w=omega_all,
+        G_storage_w=G1,
+        G_loss_w=G2,
+        G_aff=affine_modulus(net, drive),
+        gamma_w=gamma_w,
+        nonaffinity_w=na.mean_w if na else None,
+        nonaffinity_weighted_w=na.weighted_w if na else None,
+        n_excluded_w=na.n_excluded_w if na else None,
+        G_storage_per_node_w=pn[0],
+        G_loss_per_node_w=pn[1],
+        drive=drive,
+        drag=problem.friction.zeta if problem.friction.is_scalar else problem.friction.drag,
+        info=res.info,
+        U_wd=U_wd if keep else None,
+        timings={"hessian": t_hessian, "solve": t_solve},
+    )
     if picture_omega is None:
         return spectra, None
     U_picture = spectra.U_wd[-1]
@@ -350,11 +494,19 @@ def _spectra(net, problem, drive, omega_w, route, basis, rtol, nonaffinity, per_
 def drop_last(s: Spectra) -> Spectra:
     """The spectra without their last frequency (the network picture's)."""
     cut = lambda a: None if a is None else a[:-1]  # noqa: E731
-    return replace(s, omega_w=s.omega_w[:-1], G_storage_w=s.G_storage_w[:-1], G_loss_w=s.G_loss_w[:-1],
-                   gamma_w=s.gamma_w[:-1], nonaffinity_w=cut(s.nonaffinity_w),
-                   nonaffinity_weighted_w=cut(s.nonaffinity_weighted_w), n_excluded_w=cut(s.n_excluded_w),
-                   G_storage_per_node_w=cut(s.G_storage_per_node_w), G_loss_per_node_w=cut(s.G_loss_per_node_w),
-                   U_wd=None)
+    return replace(
+        s,
+        omega_w=s.omega_w[:-1],
+        G_storage_w=s.G_storage_w[:-1],
+        G_loss_w=s.G_loss_w[:-1],
+        gamma_w=s.gamma_w[:-1],
+        nonaffinity_w=cut(s.nonaffinity_w),
+        nonaffinity_weighted_w=cut(s.nonaffinity_weighted_w),
+        n_excluded_w=cut(s.n_excluded_w),
+        G_storage_per_node_w=cut(s.G_storage_per_node_w),
+        G_loss_per_node_w=cut(s.G_loss_per_node_w),
+        U_wd=None,
+    )
 
 
 def analyse_request(request, net: Network, *, report=None, progress: bool = False, **options) -> Analysis:
@@ -371,8 +523,9 @@ def needs_of_scene(scene) -> tuple[Needs, bool]:
     return resolve.needs_of_scene(scene)
 
 
-def analyse_scene(scene, net: Network, *, omega_w=None, needs: Needs | None = None, report=None,
-                  progress: bool = False, **options) -> Analysis:
+def analyse_scene(
+    scene, net: Network, *, omega_w=None, needs: Needs | None = None, report=None, progress: bool = False, **options
+) -> Analysis:
     """The scene's entry into :func:`analyse` (benchmarks/bench_member.py): the scene resolved
     (:func:`nonaffine.pipeline.resolve.analysis_request`), then ``options`` override."""
     from .resolve import analysis_request

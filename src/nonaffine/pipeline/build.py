@@ -31,9 +31,18 @@ def source_network(recipe: NetworkRecipe) -> Network:
     g, tol, periodic = dict(recipe.generator), recipe.boundary_tol, recipe.periodic
     if recipe.source == "triangular":
         try:
-            net = diluted_triangular(g["nx"], g["ny"], g["p"], mu=g["mu"], kappa=g["kappa"], seed=g["seed"],
-                                     cut_fibres=g["cut_fibres"], prune=recipe.prune,
-                                     intact_boundary=g["intact_boundary"], **({"periodic": True} if periodic else {}))
+            net = diluted_triangular(
+                g["nx"],
+                g["ny"],
+                g["p"],
+                mu=g["mu"],
+                kappa=g["kappa"],
+                seed=g["seed"],
+                cut_fibres=g["cut_fibres"],
+                prune=recipe.prune,
+                intact_boundary=g["intact_boundary"],
+                **({"periodic": True} if periodic else {}),
+            )
         except InputError as exc:
             if not periodic:
                 raise
@@ -44,19 +53,30 @@ def source_network(recipe: NetworkRecipe) -> Network:
     if recipe.source == "fcc":
         from ..model.generators.fcc import diluted_fcc
 
-        net = diluted_fcc(g["nx"], g["ny"], g["nz"], g["p"], mu=g["mu"], kappa=g["kappa"], seed=g["seed"],
-                          prune=recipe.prune, intact_boundary=g["intact_boundary"])
+        net = diluted_fcc(
+            g["nx"],
+            g["ny"],
+            g["nz"],
+            g["p"],
+            mu=g["mu"],
+            kappa=g["kappa"],
+            seed=g["seed"],
+            prune=recipe.prune,
+            intact_boundary=g["intact_boundary"],
+        )
         return net.with_boundary(tol=tol) if tol is not None else net
     if recipe.source == "peptide":
         from ..model.generators.peptide import map_snapshot, run_peptide_mc
 
-        snap = run_peptide_mc(g["size"], g["coverage"], g["xi"], [g["mcs"]], g["seed"], psi_h=g["psi_h"],
-                              kernel=g["kernel"])[-1]
+        snap = run_peptide_mc(
+            g["size"], g["coverage"], g["xi"], [g["mcs"]], g["seed"], psi_h=g["psi_h"], kernel=g["kernel"]
+        )[-1]
         net = map_snapshot(snap, **dict(recipe.mapping))  # contact or fibre (scene [network] mapping)
         return net.largest_component() if recipe.prune else net
     from ..interop.io.lammps_data import read_coefficients, read_lammps_data
 
     coeffs = read_coefficients(g["coeffs"]) if g["coeffs"] is not None else None
-    net = read_lammps_data(g["path"], coeffs=coeffs, boundary_tol=tol, dimension=g["dimension"],
-                           **({"periodic": True} if periodic else {}))
+    net = read_lammps_data(
+        g["path"], coeffs=coeffs, boundary_tol=tol, dimension=g["dimension"], **({"periodic": True} if periodic else {})
+    )
     return net.largest_component() if recipe.prune else net

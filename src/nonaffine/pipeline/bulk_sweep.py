@@ -19,10 +19,22 @@ from ..physics.bulk import PROTOCOL, AffineResponse, _solve, _static, nonaffinit
 from ..solvers import modal
 
 
-def sweep(net: Network, H, aff: AffineResponse, omega_w: np.ndarray, *, solver: str, drag: float,
-          solvent_viscosity: float = 0.0, rtol: float = 1e-6, floppy_tol: float | None = None,
-          bending_scale: float = 1.0, basis: modal.ModalBasis | None = None,
-          keep_displacements: bool = False, progress: bool = False):
+def sweep(
+    net: Network,
+    H,
+    aff: AffineResponse,
+    omega_w: np.ndarray,
+    *,
+    solver: str,
+    drag: float,
+    solvent_viscosity: float = 0.0,
+    rtol: float = 1e-6,
+    floppy_tol: float | None = None,
+    bending_scale: float = 1.0,
+    basis: modal.ModalBasis | None = None,
+    keep_displacements: bool = False,
+    progress: bool = False,
+):
     """The bulk sweep on a route already chosen (``solver``: "modal" with its ``basis`` of H,
     with vectors; "direct" or "krylov"): the static part u*, G(0), then the response to Xi read
     out on u*. Called by :func:`nonaffine.pipeline.analysis.analyse`. Returns (BulkSpectra, the
@@ -69,20 +81,39 @@ def sweep(net: Network, H, aff: AffineResponse, omega_w: np.ndarray, *, solver: 
     mag = np.hypot(G1, G2)
     with np.errstate(divide="ignore", invalid="ignore"):
         error_w = np.where(mag > 0, np.maximum(a1, a2) / mag, np.inf)
-    info = replace(info, extra={**info.extra, "protocol": PROTOCOL, "G_static_error": g0_err_abs,
-                                "pseudo_inverse_correction": rel_u,
-                                "static_factorization": st.backend})
+    info = replace(
+        info,
+        extra={
+            **info.extra,
+            "protocol": PROTOCOL,
+            "G_static_error": g0_err_abs,
+            "pseudo_inverse_correction": rel_u,
+            "static_factorization": st.backend,
+        },
+    )
     spectra = BulkSpectra(
-        omega_w=omega_w, G_storage_w=G1, G_loss_w=G2, G_aff=aff.G_A, G_static=G0,
+        omega_w=omega_w,
+        G_storage_w=G1,
+        G_loss_w=G2,
+        G_aff=aff.G_A,
+        G_static=G0,
         G_static_naive=st.G_naive,
-        nonaffinity_bulk_w=nonaffinity_bulk(net, U_wd), error_w=error_w, drag=drag,
-        solvent_viscosity=float(solvent_viscosity), info=info, affine=aff, dimension=net.dimension,
-        U_wd=U_wd if keep_displacements else None, timings=timings)
+        nonaffinity_bulk_w=nonaffinity_bulk(net, U_wd),
+        error_w=error_w,
+        drag=drag,
+        solvent_viscosity=float(solvent_viscosity),
+        info=info,
+        affine=aff,
+        dimension=net.dimension,
+        U_wd=U_wd if keep_displacements else None,
+        timings=timings,
+    )
     if name != "modal" and error_w.max() > rtol:
         import warnings
 
-        warnings.warn(f"affine-solvent: estimated error {error_w.max():.1e} is above rtol {rtol:g}",
-                      RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            f"affine-solvent: estimated error {error_w.max():.1e} is above rtol {rtol:g}", RuntimeWarning, stacklevel=2
+        )
     return spectra, problem
 
 

@@ -143,8 +143,17 @@ class MemberResult:
                     continue  # a member of an older format: its fingerprint will not match
                 v = z[f.name]
                 kw[f.name] = v.item() if v.ndim == 0 else v
-        for name in ("omega_w", "G_storage_w", "G_loss_w", "nonaffinity_w", "tau_edges_e",
-                     "relaxation_b", "relaxation_kappa0_b", "ipr_b", "participation_b"):
+        for name in (
+            "omega_w",
+            "G_storage_w",
+            "G_loss_w",
+            "nonaffinity_w",
+            "tau_edges_e",
+            "relaxation_b",
+            "relaxation_kappa0_b",
+            "ipr_b",
+            "participation_b",
+        ):
             if not isinstance(kw.get(name), np.ndarray):
                 kw[name] = None
         kw["ok"] = bool(kw["ok"])
@@ -167,13 +176,13 @@ def compute_planned(request: AnalysisRequest, mp: MemberPlan) -> MemberResult:
     """Compute one member (runs on a dask worker). NonaffineError -> a failed result."""
     t0 = time.perf_counter()
     m = mp.member
-    base = dict(key=m.key, fingerprint=mp.fingerprint, xi=m.xi, mcs=m.mcs, seed=m.seed,
-                computed_at=time.time(), pid=os.getpid())
+    base = dict(
+        key=m.key, fingerprint=mp.fingerprint, xi=m.xi, mcs=m.mcs, seed=m.seed, computed_at=time.time(), pid=os.getpid()
+    )
     try:
         return _compute(request, mp, base, t0)
     except NonaffineError as exc:
-        return MemberResult(ok=False, message=f"{type(exc).__name__}: {exc}",
-                            seconds=time.perf_counter() - t0, **base)
+        return MemberResult(ok=False, message=f"{type(exc).__name__}: {exc}", seconds=time.perf_counter() - t0, **base)
 
 
 def _compute(request: AnalysisRequest, mp: MemberPlan, base: dict, t0: float) -> MemberResult:
@@ -200,20 +209,39 @@ def _compute(request: AnalysisRequest, mp: MemberPlan, base: dict, t0: float) ->
     else:
         n_floppy0 = float("nan")
     return MemberResult(
-        ok=True, n_nodes=net.n_nodes, n_bonds=net.n_bonds, n_top=int(net.top_n.size),
-        n_bottom=int(net.bottom_n.size), G_aff=spectra.G_aff, G0=fit.G0, Gamma0=fit.Gamma0,
-        omega_star=fit.omega_star, omega_star_rise=omega_at_rise(spectra.omega_w, spectra.G_storage_w),
-        delta=fit.delta, plateau_variation=fit.plateau_variation,
+        ok=True,
+        n_nodes=net.n_nodes,
+        n_bonds=net.n_bonds,
+        n_top=int(net.top_n.size),
+        n_bottom=int(net.bottom_n.size),
+        G_aff=spectra.G_aff,
+        G0=fit.G0,
+        Gamma0=fit.Gamma0,
+        omega_star=fit.omega_star,
+        omega_star_rise=omega_at_rise(spectra.omega_w, spectra.G_storage_w),
+        delta=fit.delta,
+        plateau_variation=fit.plateau_variation,
         tau_m=_nan_if_none(obs.main_peak(hist)) if relax.any() else float("nan"),
         floppy_force_fraction=spectra.info.floppy_force_fraction,
-        error_estimate=spectra.info.error_estimate, solver=spectra.info.solver,
+        error_estimate=spectra.info.error_estimate,
+        solver=spectra.info.solver,
         rigid_summary=rigid.summary() if rigid is not None else "",
-        mapping=mp.network.mapping_summary, n_dof=net.n_dof, n_floppy=n_floppy, n_floppy_kappa0=n_floppy0,
-        omega_w=spectra.omega_w, G_storage_w=spectra.G_storage_w, G_loss_w=spectra.G_loss_w,
-        nonaffinity_w=spectra.nonaffinity_w, tau_edges_e=edges, relaxation_b=relax,
-        relaxation_kappa0_b=relax0, ipr_b=obs.binned_mean(tau_a, ipr_a, edges).values,
+        mapping=mp.network.mapping_summary,
+        n_dof=net.n_dof,
+        n_floppy=n_floppy,
+        n_floppy_kappa0=n_floppy0,
+        omega_w=spectra.omega_w,
+        G_storage_w=spectra.G_storage_w,
+        G_loss_w=spectra.G_loss_w,
+        nonaffinity_w=spectra.nonaffinity_w,
+        tau_edges_e=edges,
+        relaxation_b=relax,
+        relaxation_kappa0_b=relax0,
+        ipr_b=obs.binned_mean(tau_a, ipr_a, edges).values,
         participation_b=obs.binned_mean(tau_a, pr_a, edges).values,
-        seconds=time.perf_counter() - t0, **base)
+        seconds=time.perf_counter() - t0,
+        **base,
+    )
 
 
 # ------------------------------------------------------------------------------------ storage
@@ -241,17 +269,23 @@ def finished_members(plan: EnsemblePlan, out_dir) -> dict[str, MemberResult]:
         if r.fingerprint != mp.fingerprint:
             want = mp.network.mapping_summary
             if r.mapping != want and (r.mapping or want):
-                raise InputError(f"{p}: computed with {r.mapping or 'another member format'}, the scene "
-                                 f"asks for {want or 'no peptide mapping'}; use a fresh output folder")
+                raise InputError(
+                    f"{p}: computed with {r.mapping or 'another member format'}, the scene "
+                    f"asks for {want or 'no peptide mapping'}; use a fresh output folder"
+                )
             # the other Monte Carlo kernel, if ``r`` is this member grown with it
             other = next((k for k, fp in mp.other_kernels if r.fingerprint == fp), None)
             if other is not None:  # e.g. a store grown before the default kernel changed
-                raise InputError(f"{p}: grown with kernel = {other!r}, the scene asks for kernel = "
-                                 f"{plan.kernel!r} (the default is {DEFAULT_KERNEL!r}); name "
-                                 f"kernel = {other!r} in [network] to resume, or use a fresh output folder")
-            raise InputError(f"{p}: computed for a different scene (network, physics, drive, "
-                             "frequencies, solver or bins changed, or an older member format); "
-                             "use a fresh output folder")
+                raise InputError(
+                    f"{p}: grown with kernel = {other!r}, the scene asks for kernel = "
+                    f"{plan.kernel!r} (the default is {DEFAULT_KERNEL!r}); name "
+                    f"kernel = {other!r} in [network] to resume, or use a fresh output folder"
+                )
+            raise InputError(
+                f"{p}: computed for a different scene (network, physics, drive, "
+                "frequencies, solver or bins changed, or an older member format); "
+                "use a fresh output folder"
+            )
         done[m.key] = r
     return done
 
@@ -259,18 +293,19 @@ def finished_members(plan: EnsemblePlan, out_dir) -> dict[str, MemberResult]:
 # --------------------------------------------------------------------------------------- run
 @dataclass(frozen=True)
 class EnsembleRun:
-    results: list          # MemberResult per member, grid order
-    computed: list         # keys computed by this call
-    reused: list           # keys loaded from DIR
-    files: list            # aggregate files written
+    results: list  # MemberResult per member, grid order
+    computed: list  # keys computed by this call
+    reused: list  # keys loaded from DIR
+    files: list  # aggregate files written
     seconds: float
 
 
 def _progress_bar(total, enabled):
     from tqdm import tqdm
 
-    return tqdm(total=total, desc="ensemble members", unit="member", disable=not enabled,
-                file=sys.stderr, dynamic_ncols=True)
+    return tqdm(
+        total=total, desc="ensemble members", unit="member", disable=not enabled, file=sys.stderr, dynamic_ncols=True
+    )
 
 
 _SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
@@ -284,11 +319,13 @@ def check_scheduler_address(address: str) -> None:
         return  # in-process address (ip/pid/n): not host:port
     m = re.fullmatch(r"(?:([a-z]+)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", address.strip())
     if m is None:
-        raise InputError(f"--scheduler: {address!r} is not a dask scheduler address "
-                         "([tcp://]HOST:PORT, such as tcp://10.0.0.5:8786)")
+        raise InputError(
+            f"--scheduler: {address!r} is not a dask scheduler address ([tcp://]HOST:PORT, such as tcp://10.0.0.5:8786)"
+        )
     if m.group(1) and m.group(1) not in _SCHEDULER_PROTOCOLS:
-        raise InputError(f"--scheduler: unknown protocol {m.group(1)!r} in {address!r} "
-                         f"(known: {', '.join(_SCHEDULER_PROTOCOLS)})")
+        raise InputError(
+            f"--scheduler: unknown protocol {m.group(1)!r} in {address!r} (known: {', '.join(_SCHEDULER_PROTOCOLS)})"
+        )
     if not 1 <= int(m.group(3)) <= 65535:
         raise InputError(f"--scheduler: port {m.group(3)} of {address!r} is outside 1..65535")
 
@@ -312,25 +349,54 @@ def _client(scheduler, workers):
             raise InputError(f"cannot connect to the dask scheduler at {scheduler!r}: {exc}") from None
     n = workers or os.cpu_count() or 1
     # no dashboard, HTTP on a free port: other users of the machine may hold 8787
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
+    cluster = LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":0",
+        scheduler_kwargs={"dashboard": False},
+        silence_logs=logging.ERROR,
+    )
     return Client(cluster), cluster
 
 
-def run_ensemble(scene: Scene, out_dir, *, scheduler: str | None = None, workers: int | None = None,
-                 serial: bool = False, report=None, progress: bool = False) -> EnsembleRun:
+def run_ensemble(
+    scene: Scene,
+    out_dir,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    serial: bool = False,
+    report=None,
+    progress: bool = False,
+) -> EnsembleRun:
     """Compute the unfinished members of ``scene`` into ``out_dir``, then aggregate.
 
     ``out_dir`` is locked for the whole run; members go to ``out_dir/members/`` as they finish
     (the resumable store), ``scene.toml`` and the aggregates are an output set, committed whole
     at the end (:class:`nonaffine.outputs.outputset.OutputSet`).
     """
-    return run_ensemble_plan(resolve_ensemble(scene), out_dir, scheduler=scheduler, workers=workers,
-                             serial=serial, report=report, progress=progress)
+    return run_ensemble_plan(
+        resolve_ensemble(scene),
+        out_dir,
+        scheduler=scheduler,
+        workers=workers,
+        serial=serial,
+        report=report,
+        progress=progress,
+    )
 
 
-def run_ensemble_plan(plan: EnsemblePlan, out_dir, *, scheduler: str | None = None, workers: int | None = None,
-                      serial: bool = False, report=None, progress: bool = False) -> EnsembleRun:
+def run_ensemble_plan(
+    plan: EnsemblePlan,
+    out_dir,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    serial: bool = False,
+    report=None,
+    progress: bool = False,
+) -> EnsembleRun:
     """:func:`run_ensemble` of a resolved scene (:func:`~nonaffine.pipeline.resolve.resolve_ensemble`)."""
     from ..outputs.outputset import OutputSet
     from ..util.version import __version__
@@ -338,13 +404,27 @@ def run_ensemble_plan(plan: EnsemblePlan, out_dir, *, scheduler: str | None = No
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
     if plan.protocol != "boundary":  # its tables are the boundary drive's
-        raise SceneError(plan.source, "drive.protocol", "ensembles support only the boundary protocol so far; "
-                         "run the affine-solvent scene per seed with nonaffine run")
+        raise SceneError(
+            plan.source,
+            "drive.protocol",
+            "ensembles support only the boundary protocol so far; "
+            "run the affine-solvent scene per seed with nonaffine run",
+        )
     out_dir = Path(out_dir)
-    prov = {"nonaffine": __version__, "scene_source": plan.source, "command": " ".join(sys.argv),
-            "scene_sha256": plan.scene_sha256}
-    with OutputSet(out_dir, "ensemble", prov, planned=("scene.toml", *AGGREGATE_FILES),
-                   inputs=list(plan.inputs), adopt=lambda d: _legacy_set(d, plan.text)) as oset:
+    prov = {
+        "nonaffine": __version__,
+        "scene_source": plan.source,
+        "command": " ".join(sys.argv),
+        "scene_sha256": plan.scene_sha256,
+    }
+    with OutputSet(
+        out_dir,
+        "ensemble",
+        prov,
+        planned=("scene.toml", *AGGREGATE_FILES),
+        inputs=list(plan.inputs),
+        adopt=lambda d: _legacy_set(d, plan.text),
+    ) as oset:
         return _run_ensemble(plan, oset, scheduler, workers, serial, report, progress)
 
 
@@ -389,8 +469,7 @@ def _run_ensemble(plan: EnsemblePlan, oset, scheduler, workers, serial, report, 
     done = finished_members(plan, out_dir)
     todo = [mp for mp in plan.members if mp.member.key not in done]
     say = report or (lambda msg: None)
-    say(f"ensemble: {len(members)} members, {len(done)} already finished in {out_dir}, "
-        f"{len(todo)} to compute")
+    say(f"ensemble: {len(members)} members, {len(done)} already finished in {out_dir}, {len(todo)} to compute")
     computed = []
     bar = _progress_bar(len(members), progress)
     bar.update(len(done))
@@ -416,10 +495,11 @@ def _run_ensemble(plan: EnsemblePlan, oset, scheduler, workers, serial, report, 
     staged = write_aggregate_plan(plan.aggregate, results, oset.staging)
     files = oset.commit(["scene.toml", *(f.name for f in staged)])
     n_failed = sum(not r.ok for r in results)
-    say(f"ensemble: {len(computed)} computed, {len(members) - len(todo)} reused, {n_failed} failed; "
-        f"wrote {len(files)} files in {time.perf_counter() - t0:.1f} s")
-    return EnsembleRun(results, computed, [k for k in done if k not in computed], files[1:],
-                       time.perf_counter() - t0)
+    say(
+        f"ensemble: {len(computed)} computed, {len(members) - len(todo)} reused, {n_failed} failed; "
+        f"wrote {len(files)} files in {time.perf_counter() - t0:.1f} s"
+    )
+    return EnsembleRun(results, computed, [k for k in done if k not in computed], files[1:], time.perf_counter() - t0)
 
 
 def _run_dask(request: AnalysisRequest, todo, store, scheduler, workers, say):
@@ -429,8 +509,16 @@ def _run_dask(request: AnalysisRequest, todo, store, scheduler, workers, say):
     try:
         say(f"dask: {len(client.scheduler_info()['workers'])} workers at {client.scheduler.address}")
         request_f = client.scatter(request, broadcast=True)
-        futures = [client.submit(compute_planned, request_f, mp, key=f"nonaffine-member-{mp.member.key}-"
-                                 f"{mp.fingerprint[:12]}", pure=False) for mp in todo]
+        futures = [
+            client.submit(
+                compute_planned,
+                request_f,
+                mp,
+                key=f"nonaffine-member-{mp.member.key}-{mp.fingerprint[:12]}",
+                pure=False,
+            )
+            for mp in todo
+        ]
         for fut in as_completed(futures):
             store(fut.result())
             fut.release()

@@ -24,11 +24,25 @@ from ..model.generators.peptide import (
 from ..physics.rigidity import periodic_rigid_part, rigid_part
 
 
-def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=None,
-                     seed: int = 0, out="peptide.data", *, psi_h: float = 1.0, E_f: float = 1.0,
-                     prune: bool = False, rigid: bool = False, progress: bool = False,
-                     kernel: str = DEFAULT_KERNEL, mapping: str = "contact", fibre=None,
-                     periodic: bool = False) -> list[Path]:
+def generate_peptide(
+    size: int,
+    coverage: float,
+    xi: float,
+    mcs: int,
+    snapshots=None,
+    seed: int = 0,
+    out="peptide.data",
+    *,
+    psi_h: float = 1.0,
+    E_f: float = 1.0,
+    prune: bool = False,
+    rigid: bool = False,
+    progress: bool = False,
+    kernel: str = DEFAULT_KERNEL,
+    mapping: str = "contact",
+    fibre=None,
+    periodic: bool = False,
+) -> list[Path]:
     """Run the model, map each snapshot to a network, write one LAMMPS data file per snapshot.
 
     The snapshot times are ``snapshots`` (each at most ``mcs``) together with ``mcs``. Nothing
@@ -56,13 +70,14 @@ def generate_peptide(size: int, coverage: float, xi: float, mcs: int, snapshots=
     if late:
         raise InputError(f"snapshot times {late} are after the end of the run (mcs={mcs})")
     times = sorted(set(extra) | {mcs})
-    snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress,
-                           kernel=kernel)
+    snaps = run_peptide_mc(size, coverage, xi, times, seed, psi_h=psi_h, progress=progress, kernel=kernel)
     if periodic and mapping != "contact":
-        raise InputError("periodic applies to the contact mapping only (a periodic fibre mapping "
-                         "is not implemented)")
-    nets = [snapshot_to_network(s, E_f=E_f, prune=prune, periodic=True) for s in snaps] if periodic else \
-        [map_snapshot(s, mapping, E_f=E_f, prune=prune, **fibre) for s in snaps]
+        raise InputError("periodic applies to the contact mapping only (a periodic fibre mapping is not implemented)")
+    nets = (
+        [snapshot_to_network(s, E_f=E_f, prune=prune, periodic=True) for s in snaps]
+        if periodic
+        else [map_snapshot(s, mapping, E_f=E_f, prune=prune, **fibre) for s in snaps]
+    )
     if rigid and periodic:
         nets = [periodic_rigid_part(net)[0] for net in nets]
     elif rigid:

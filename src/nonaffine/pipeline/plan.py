@@ -25,11 +25,23 @@ from ..solvers.policy import Needs
 #: (name, value) pairs in call order: keyword arguments as a hashable value (``dict(params)``).
 Params = tuple[tuple[str, object], ...]
 
-FIGURE_FILES = {"moduli": "moduli.png", "nonaffinity": "nonaffinity.png", "relaxation": "relaxation_times.png",
-                "ipr": "ipr_vs_tau.png", "network": "network.png"}
-AGGREGATE_FILES = ("ensemble_members.csv", "ensemble_fits.csv", "ensemble_spectra.csv", "ensemble_relaxation.csv",
-                   "ensemble_moduli.png", "ensemble_nonaffinity.png", "ensemble_relaxation.png",
-                   "ensemble_ipr.png")
+FIGURE_FILES = {
+    "moduli": "moduli.png",
+    "nonaffinity": "nonaffinity.png",
+    "relaxation": "relaxation_times.png",
+    "ipr": "ipr_vs_tau.png",
+    "network": "network.png",
+}
+AGGREGATE_FILES = (
+    "ensemble_members.csv",
+    "ensemble_fits.csv",
+    "ensemble_spectra.csv",
+    "ensemble_relaxation.csv",
+    "ensemble_moduli.png",
+    "ensemble_nonaffinity.png",
+    "ensemble_relaxation.png",
+    "ensemble_ipr.png",
+)
 FORMAT_VERSION = 4  # of the member store; 2: tau_m is the interior maximum (observables.main_peak), NaN where
 # none; 3: tau_m the fast interior peak, the second w* (G' = 1.5 G0), floppy counts, the mapping;
 # 4: sparse members' kappa = 0 control counts its floppy modes and leaves them out of the KPM histogram

@@ -41,8 +41,7 @@ def resolve(scene: Scene) -> RunPlan:
     o = scene.outputs
     omega = scene.frequencies.values()
     w_net = o.network_omega if o.network_omega > 0 else float(omega.min())
-    request = analysis_request(scene, omega_w=omega,
-                               picture_omega=w_net if "network" in o.figures else None)
+    request = analysis_request(scene, omega_w=omega, picture_omega=w_net if "network" in o.figures else None)
     return RunPlan(network=network_recipe(scene), analysis=request, outputs=output_plan(scene, w_net))
 
 
@@ -51,23 +50,42 @@ def network_recipe(scene: Scene) -> NetworkRecipe:
     """The ``[network]`` table (with the drive's periodicity and the solver's floppy rule)."""
     n = scene.network
     if n.source == "triangular":
-        gen = dict(nx=n.nx, ny=n.ny, p=n.p, mu=n.mu, kappa=n.kappa, seed=n.seed, cut_fibres=n.cut_fibres,
-                   intact_boundary=n.intact_boundary)
+        gen = dict(
+            nx=n.nx,
+            ny=n.ny,
+            p=n.p,
+            mu=n.mu,
+            kappa=n.kappa,
+            seed=n.seed,
+            cut_fibres=n.cut_fibres,
+            intact_boundary=n.intact_boundary,
+        )
     elif n.source == "fcc":
-        gen = dict(nx=n.nx, ny=n.ny, nz=n.nz, p=n.p, mu=n.mu, kappa=n.kappa, seed=n.seed,
-                   intact_boundary=n.intact_boundary)
+        gen = dict(
+            nx=n.nx, ny=n.ny, nz=n.nz, p=n.p, mu=n.mu, kappa=n.kappa, seed=n.seed, intact_boundary=n.intact_boundary
+        )
     elif n.source == "peptide":
-        gen = dict(size=n.size, coverage=n.coverage, xi=n.xi, mcs=n.mcs, seed=n.seed, psi_h=n.psi_h,
-                   kernel=n.kernel)
+        gen = dict(size=n.size, coverage=n.coverage, xi=n.xi, mcs=n.mcs, seed=n.seed, psi_h=n.psi_h, kernel=n.kernel)
     else:  # "file" (scene.py validated the source)
-        gen = dict(path=scene.resolve(n.path), coeffs=scene.resolve(n.coeffs) if n.coeffs else None,
-                   dimension=n.dimension or None)
+        gen = dict(
+            path=scene.resolve(n.path),
+            coeffs=scene.resolve(n.coeffs) if n.coeffs else None,
+            dimension=n.dimension or None,
+        )
     return NetworkRecipe(
-        origin=scene.source, source=n.source, generator=tuple(gen.items()),
-        mapping=tuple(n.mapping_parameters().items()), mapping_summary=n.mapping_summary(),
-        boundary_tol=n.boundary_tol if n.boundary_tol >= 0 else None, prune=n.prune,
+        origin=scene.source,
+        source=n.source,
+        generator=tuple(gen.items()),
+        mapping=tuple(n.mapping_parameters().items()),
+        mapping_summary=n.mapping_summary(),
+        boundary_tol=n.boundary_tol if n.boundary_tol >= 0 else None,
+        prune=n.prune,
         periodic=scene.drive.protocol == "affine-solvent",  # fully periodic (scene.PERIODIC_SOURCES)
-        top=n.top, bottom=n.bottom, rigid=n.rigid, floppy_tol=scene.solver.floppy_tol)
+        top=n.top,
+        bottom=n.bottom,
+        rigid=n.rigid,
+        floppy_tol=scene.solver.floppy_tol,
+    )
 
 
 # ----------------------------------------------------------------------------------- analysis
@@ -100,10 +118,20 @@ def analysis_request(scene: Scene, *, omega_w=None, needs: Needs | None = None, 
     else:  # the scene refused the boundary keys already (scene.py)
         drive = {"f0": None, "balance": False, "protocol": dr.protocol, "solvent_viscosity": ph.solvent_viscosity}
     request = AnalysisRequest(
-        omega_w=tuple(float(w) for w in np.asarray(omega_w, float).ravel()), needs=needs, rtol=so.rtol,
-        solver=so.name, drag=ph.drag, hydrodynamics=ph.hydrodynamics, bead_radius=ph.bead_radius, **drive,
-        bending_scale=ph.bending_scale, floppy_tol=so.floppy_tol, per_node=o.per_node, n_bins=o.relaxation_bins,
-        distribution=distribution)
+        omega_w=tuple(float(w) for w in np.asarray(omega_w, float).ravel()),
+        needs=needs,
+        rtol=so.rtol,
+        solver=so.name,
+        drag=ph.drag,
+        hydrodynamics=ph.hydrodynamics,
+        bead_radius=ph.bead_radius,
+        **drive,
+        bending_scale=ph.bending_scale,
+        floppy_tol=so.floppy_tol,
+        per_node=o.per_node,
+        n_bins=o.relaxation_bins,
+        distribution=distribution,
+    )
     return replace(request, **fields) if fields else request
 
 
@@ -113,12 +141,24 @@ def output_plan(scene: Scene, network_omega: float) -> OutputPlan:
     o, u, n = scene.outputs, scene.units, scene.network
     protocol = scene.drive.protocol
     return OutputPlan(
-        spectra=o.spectra, modes=o.modes, results=o.results, figures=o.figures, network_omega=network_omega,
+        spectra=o.spectra,
+        modes=o.modes,
+        results=o.results,
+        figures=o.figures,
+        network_omega=network_omega,
         units=ExperimentalUnits(u.young_modulus, u.bead_radius, u.viscosity) if u.experimental else None,
-        source=scene.source, text=scene.text, seed=n.seed, rtol=scene.solver.rtol, protocol=protocol,
+        source=scene.source,
+        text=scene.text,
+        seed=n.seed,
+        rtol=scene.solver.rtol,
+        protocol=protocol,
         solvent_viscosity=scene.physics.solvent_viscosity if protocol == "affine-solvent" else None,
-        mapping=tuple(n.mapping_parameters().items()), mapping_summary=n.mapping_summary(),
-        files=tuple(planned_files(scene)), inputs=tuple(scene_inputs(scene)), scene_sha256=scene_sha256(scene))
+        mapping=tuple(n.mapping_parameters().items()),
+        mapping_summary=n.mapping_summary(),
+        files=tuple(planned_files(scene)),
+        inputs=tuple(scene_inputs(scene)),
+        scene_sha256=scene_sha256(scene),
+    )
 
 
 def planned_files(scene: Scene) -> list[str]:
@@ -153,9 +193,16 @@ def resolve_ensemble(scene: Scene) -> EnsemblePlan:
     """The ensemble of ``scene``: every member's network and fingerprint, the shared analysis
     request (``Needs(modes="auto")``, the common tau bins), the aggregate's words."""
     return EnsemblePlan(
-        source=scene.source, text=scene.text, protocol=scene.drive.protocol, kernel=scene.network.kernel,
-        members=tuple(member_plan(scene, m) for m in members_of(scene)), analysis=member_request(scene),
-        aggregate=aggregate_plan(scene), inputs=tuple(scene_inputs(scene)), scene_sha256=scene_sha256(scene))
+        source=scene.source,
+        text=scene.text,
+        protocol=scene.drive.protocol,
+        kernel=scene.network.kernel,
+        members=tuple(member_plan(scene, m) for m in members_of(scene)),
+        analysis=member_request(scene),
+        aggregate=aggregate_plan(scene),
+        inputs=tuple(scene_inputs(scene)),
+        scene_sha256=scene_sha256(scene),
+    )
 
 
 def members_of(scene: Scene) -> list[Member]:
@@ -175,8 +222,20 @@ def fingerprint(scene: Scene, m: Member) -> str:
     """sha256 of everything that determines a member's numbers (not the outputs, not the grid)."""
     s = member_scene(scene, m)
     e = s.ensemble
-    what = repr((s.network, s.physics, s.drive, s.frequencies.values().tolist(), s.solver,
-                 e.kappa0, e.tau_min, e.tau_max, e.bins, FORMAT_VERSION))
+    what = repr(
+        (
+            s.network,
+            s.physics,
+            s.drive,
+            s.frequencies.values().tolist(),
+            s.solver,
+            e.kappa0,
+            e.tau_min,
+            e.tau_max,
+            e.bins,
+            FORMAT_VERSION,
+        )
+    )
     return hashlib.sha256(what.encode()).hexdigest()
 
 
@@ -187,22 +246,35 @@ def tau_edges(scene: Scene) -> np.ndarray:
 
 def member_plan(scene: Scene, m: Member) -> MemberPlan:
     n = scene.network
-    others = tuple((k, fingerprint(replace(scene, network=replace(n, kernel=k)), m))
-                   for k in KERNELS if k != n.kernel) if n.source == "peptide" else ()
-    return MemberPlan(member=m, network=network_recipe(member_scene(scene, m)), fingerprint=fingerprint(scene, m),
-                      other_kernels=others)
+    others = (
+        tuple((k, fingerprint(replace(scene, network=replace(n, kernel=k)), m)) for k in KERNELS if k != n.kernel)
+        if n.source == "peptide"
+        else ()
+    )
+    return MemberPlan(
+        member=m,
+        network=network_recipe(member_scene(scene, m)),
+        fingerprint=fingerprint(scene, m),
+        other_kernels=others,
+    )
 
 
 def member_request(scene: Scene) -> AnalysisRequest:
     """A member's analysis: all modes dense up to ``policy.ENSEMBLE_DENSE_MAX_DOF``, else the
     slowest + KPM (the policy's rule), on the common bins, without per-node moduli."""
     needs = Needs(spectra=True, modes="auto", vectors=True, kappa0=scene.ensemble.kappa0)
-    return analysis_request(scene, needs=needs, tau_edges=tuple(float(t) for t in tau_edges(scene)),
-                            per_node=False)
+    return analysis_request(scene, needs=needs, tau_edges=tuple(float(t) for t in tau_edges(scene)), per_node=False)
 
 
 def aggregate_plan(scene: Scene) -> AggregatePlan:
     n, ph = scene.network, scene.physics
-    return AggregatePlan(source=scene.source, units=units_of(scene), drag=ph.drag, fibre_modulus=n.fibre_modulus,
-                         balance=scene.drive.balance, rigid=n.rigid, bending_scale=ph.bending_scale,
-                         mapping_summary=n.mapping_summary())
+    return AggregatePlan(
+        source=scene.source,
+        units=units_of(scene),
+        drag=ph.drag,
+        fibre_modulus=n.fibre_modulus,
+        balance=scene.drive.balance,
+        rigid=n.rigid,
+        bending_scale=ph.bending_scale,
+        mapping_summary=n.mapping_summary(),
+    )

@@ -64,8 +64,12 @@ def run_plan(plan: RunPlan, out_dir, *, report=None, progress: bool = False) -> 
     from ..util.version import __version__
 
     o = plan.outputs
-    prov = {"nonaffine": __version__, "scene_source": o.source, "command": " ".join(sys.argv),
-            "scene_sha256": o.scene_sha256}
+    prov = {
+        "nonaffine": __version__,
+        "scene_source": o.source,
+        "command": " ".join(sys.argv),
+        "scene_sha256": o.scene_sha256,
+    }
     with OutputSet(Path(out_dir), "run", prov, planned=list(o.files), inputs=list(o.inputs)) as oset:
         return _run_plan(plan, oset, report, progress)
 
@@ -91,26 +95,55 @@ def _run_plan(plan: RunPlan, oset, report, progress) -> RunResult:
     if rigidity is not None:
         _say(report, rigidity.summary())
     if plan.analysis.protocol == "affine-solvent":
-        _say(report, f"network: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} bending triplets, "
-                     f"fully periodic cell {net.box_x:g} x {net.box_y:g} (tilt xy {net.tilt_xy:g}); "
-                     f"protocol affine-solvent")
+        _say(
+            report,
+            f"network: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} bending triplets, "
+            f"fully periodic cell {net.box_x:g} x {net.box_y:g} (tilt xy {net.tilt_xy:g}); "
+            f"protocol affine-solvent",
+        )
     else:
-        _say(report, f"network: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} bending triplets, "
-                     f"{net.top_n.size} top / {net.bottom_n.size} bottom boundary nodes")
-    a = analyse_request(plan.analysis, net, report=report, progress=progress,
-                        floppy_space=rigidity.floppy_space if rigidity is not None else None)
+        _say(
+            report,
+            f"network: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} bending triplets, "
+            f"{net.top_n.size} top / {net.bottom_n.size} bottom boundary nodes",
+        )
+    a = analyse_request(
+        plan.analysis,
+        net,
+        report=report,
+        progress=progress,
+        floppy_space=rigidity.floppy_space if rigidity is not None else None,
+    )
     timings.update(a.timings)
     spectra, modes, dist, solver = a.spectra, a.modes, a.distribution, a.route.solver
     U_picture = a.U_picture_d
     fit = spectra.fit()
     if spectra.drive is not None and spectra.info.floppy_force_fraction > 1e-6:
-        _say(report, f"warning: {spectra.info.floppy_force_fraction:.2e} of the drive acts on floppy modes: "
-                     "the network flows (G' -> 0 as omega -> 0)")
+        _say(
+            report,
+            f"warning: {spectra.info.floppy_force_fraction:.2e} of the drive acts on floppy modes: "
+            "the network flows (G' -> 0 as omega -> 0)",
+        )
     if spectra.drive is not None and spectra.drive.net_force != 0 and not spectra.drive.balanced:
-        _say(report, f"warning: n_top = {spectra.drive.n_top} != n_bottom = {spectra.drive.n_bottom}: "
-                     "the drive has a net force and the network drifts (set drive.balance = true)")
-    staged = _write_outputs(plan.outputs, oset.staging, net, spectra, modes, fit, U_picture, timings, solver,
-                            rigidity, dist, complete=a.modes_complete)
+        _say(
+            report,
+            f"warning: n_top = {spectra.drive.n_top} != n_bottom = {spectra.drive.n_bottom}: "
+            "the drive has a net force and the network drifts (set drive.balance = true)",
+        )
+    staged = _write_outputs(
+        plan.outputs,
+        oset.staging,
+        net,
+        spectra,
+        modes,
+        fit,
+        U_picture,
+        timings,
+        solver,
+        rigidity,
+        dist,
+        complete=a.modes_complete,
+    )
     files = oset.commit([f.name for f in staged])
     timings["total"] = time.perf_counter() - t_all
     _say(report, f"wrote {len(files)} files to {out_dir} in {timings['total']:.1f} s")
@@ -125,8 +158,20 @@ def _tau_m(dist):
     return tau_m if tau_m is not None else "no interior peak"
 
 
-def _write_outputs(o: OutputPlan, out_dir, net, spectra, modes, fit, U_picture, timings, solver,
-                   rigidity=None, dist=None, complete=True):
+def _write_outputs(
+    o: OutputPlan,
+    out_dir,
+    net,
+    spectra,
+    modes,
+    fit,
+    U_picture,
+    timings,
+    solver,
+    rigidity=None,
+    dist=None,
+    complete=True,
+):
     """``dist``: the relaxation-time distribution (of all modes: dense, or slowest + KPM);
     ``complete``: ``modes`` holds every mode (else the slowest K)."""
     from ..outputs import figures as plotting
@@ -138,9 +183,14 @@ def _write_outputs(o: OutputPlan, out_dir, net, spectra, modes, fit, U_picture, 
             ipr_binned = obs.binned_mean(modes.tau_a, modes.ipr_a, dist.edges)
     if o.spectra:
         files.append(out_dir / "spectra.csv")
-        write_spectra_csv(files[-1], spectra, source, units, rtol=o.rtol,
-                          extra=[x for x in (o.mapping_summary,
-                                             rigidity.summary() if rigidity is not None else "") if x])
+        write_spectra_csv(
+            files[-1],
+            spectra,
+            source,
+            units,
+            rtol=o.rtol,
+            extra=[x for x in (o.mapping_summary, rigidity.summary() if rigidity is not None else "") if x],
+        )
     if o.modes and modes is not None:
         files.append(out_dir / "modes.csv")
         write_modes_csv(files[-1], modes, source, protocol=o.protocol)
@@ -153,8 +203,9 @@ def _write_outputs(o: OutputPlan, out_dir, net, spectra, modes, fit, U_picture, 
         plotting.plot_nonaffinity(files[-1], spectra, units=units, n_nodes=net.n_nodes)
     if "relaxation" in figs and dist is not None:
         files.append(out_dir / "relaxation_times.png")
-        plotting.plot_relaxation(files[-1], dist, obs.main_peak(dist), units=units,
-                                 n_floppy=modes.n_floppy if modes is not None else None)
+        plotting.plot_relaxation(
+            files[-1], dist, obs.main_peak(dist), units=units, n_floppy=modes.n_floppy if modes is not None else None
+        )
     if "ipr" in figs and ipr_binned is not None:
         files.append(out_dir / "ipr_vs_tau.png")
         plotting.plot_ipr(files[-1], modes, ipr_binned, units=units)
@@ -163,14 +214,30 @@ def _write_outputs(o: OutputPlan, out_dir, net, spectra, modes, fit, U_picture, 
         plotting.plot_network(files[-1], net, U_picture, w_net)
     if o.results:
         files.append(out_dir / "results.h5")
-        extra = {"solver": solver, "seed": o.seed, "source": source,
-                 "timings": timings, "tau_m": _tau_m(dist),
-                 "rtol": o.rtol, "protocol": o.protocol, "solvent_viscosity": o.solvent_viscosity,
-                 "rigid_part": rigidity.summary() if rigidity is not None else "not asked for",
-                 **({"network_mapping": dict(o.mapping)} if o.mapping else {}),
-                 "modes": ("all modes" if complete else f"the {modes.lambda_a.size} slowest modes")
-                 if modes is not None else "not computed: no mode output asked for (outputs.modes, "
-                 "figures relaxation / ipr) and the solver route makes none"}
-        write_results_h5(files[-1], spectra=spectra, modes=modes, fit=fit, network=net,
-                         prov=provenance(o.text, extra), distribution=dist, ipr_binned=ipr_binned)
+        extra = {
+            "solver": solver,
+            "seed": o.seed,
+            "source": source,
+            "timings": timings,
+            "tau_m": _tau_m(dist),
+            "rtol": o.rtol,
+            "protocol": o.protocol,
+            "solvent_viscosity": o.solvent_viscosity,
+            "rigid_part": rigidity.summary() if rigidity is not None else "not asked for",
+            **({"network_mapping": dict(o.mapping)} if o.mapping else {}),
+            "modes": ("all modes" if complete else f"the {modes.lambda_a.size} slowest modes")
+            if modes is not None
+            else "not computed: no mode output asked for (outputs.modes, "
+            "figures relaxation / ipr) and the solver route makes none",
+        }
+        write_results_h5(
+            files[-1],
+            spectra=spectra,
+            modes=modes,
+            fit=fit,
+            network=net,
+            prov=provenance(o.text, extra),
+            distribution=dist,
+            ipr_binned=ipr_binned,
+        )
     return files

@@ -220,11 +220,16 @@ def _validate(scene: Scene) -> Scene:
     if ph.hydrodynamics not in ("none", "rpy"):
         raise SceneError(p, "physics.hydrodynamics", f"must be 'none' or 'rpy', got {ph.hydrodynamics!r}")
     if ph.hydrodynamics == "rpy" and not scene.drive.balance:
-        raise SceneError(p, "physics.hydrodynamics", "'rpy' needs a balanced drive (zero net force): "
-                         "set [drive] balance = true")
+        raise SceneError(
+            p, "physics.hydrodynamics", "'rpy' needs a balanced drive (zero net force): set [drive] balance = true"
+        )
     if ph.hydrodynamics == "rpy" and so.name not in ("auto", "pencil"):
-        raise SceneError(p, "solver.name", f"route {so.name!r} supports only scalar friction; with "
-                         "hydrodynamics = 'rpy' use 'auto' or 'pencil' (the dense pencil route)")
+        raise SceneError(
+            p,
+            "solver.name",
+            f"route {so.name!r} supports only scalar friction; with "
+            "hydrodynamics = 'rpy' use 'auto' or 'pencil' (the dense pencil route)",
+        )
     if n.kernel not in KERNELS:
         raise SceneError(p, "network.kernel", f"must be one of {', '.join(map(repr, KERNELS))}, got {n.kernel!r}")
     if n.source == "file" and not n.path:
@@ -234,42 +239,59 @@ def _validate(scene: Scene) -> Scene:
     if n.coeffs and not scene.resolve(n.coeffs).is_file():
         raise SceneError(p, "network.coeffs", f"no such potentials file: {scene.resolve(n.coeffs)}")
     if bool(n.top) != bool(n.bottom):
-        raise SceneError(p, "network.top" if not n.top else "network.bottom",
-                         "name both the top and the bottom boundary, or neither")
+        raise SceneError(
+            p, "network.top" if not n.top else "network.bottom", "name both the top and the bottom boundary, or neither"
+        )
     for key, ids in (("network.top", n.top), ("network.bottom", n.bottom)):
         if any(i < 1 for i in ids):
             raise SceneError(p, key, f"atom IDs are positive, got {min(ids)}")
-    _ranges(p, [  # (key, value, low, high, low_open, high_open)
-        ("network.nx", n.nx, 3, None, False, True), ("network.ny", n.ny, 2, None, False, True),
-        ("network.p", n.p, 0.0, 1.0, True, False), ("network.mu", n.mu, 0.0, None, True, True),
-        ("network.kappa", n.kappa, 0.0, None, False, True),  # kappa = 0: central forces, legitimate
-        ("network.seed", n.seed, 0, 2**63 - 1, False, False),
-        ("network.size", n.size, 3, 4096, False, False),
-        ("network.coverage", n.coverage, 0.0, 1.0, True, False), ("network.xi", n.xi, 0.0, None, True, True),
-        ("network.mcs", n.mcs, 0, None, False, True), ("network.psi_h", n.psi_h, 0.0, None, True, True),
-        ("network.fibre_modulus", n.fibre_modulus, 0.0, None, True, True),
-        ("network.lateral_ratio", n.lateral_ratio, 0.0, None, False, True),
-        ("physics.drag", ph.drag, 0.0, None, True, True), ("drive.f0", scene.drive.f0, 0.0, None, True, True),
-        ("physics.bending_scale", ph.bending_scale, 0.0, None, False, True),
-        ("physics.bead_radius", ph.bead_radius, 0.0, None, True, True),
-        ("solver.rtol", so.rtol, 0.0, 1.0, True, True),
-        *([("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True)]  # None: from the spectrum
-          if so.floppy_tol is not None else []),
-        ("units.young_modulus", scene.units.young_modulus, 0.0, None, True, True),
-        ("units.bead_radius", scene.units.bead_radius, 0.0, None, True, True),
-        ("units.viscosity", scene.units.viscosity, 0.0, None, True, True),
-    ])
+    _ranges(
+        p,
+        [  # (key, value, low, high, low_open, high_open)
+            ("network.nx", n.nx, 3, None, False, True),
+            ("network.ny", n.ny, 2, None, False, True),
+            ("network.p", n.p, 0.0, 1.0, True, False),
+            ("network.mu", n.mu, 0.0, None, True, True),
+            ("network.kappa", n.kappa, 0.0, None, False, True),  # kappa = 0: central forces, legitimate
+            ("network.seed", n.seed, 0, 2**63 - 1, False, False),
+            ("network.size", n.size, 3, 4096, False, False),
+            ("network.coverage", n.coverage, 0.0, 1.0, True, False),
+            ("network.xi", n.xi, 0.0, None, True, True),
+            ("network.mcs", n.mcs, 0, None, False, True),
+            ("network.psi_h", n.psi_h, 0.0, None, True, True),
+            ("network.fibre_modulus", n.fibre_modulus, 0.0, None, True, True),
+            ("network.lateral_ratio", n.lateral_ratio, 0.0, None, False, True),
+            ("physics.drag", ph.drag, 0.0, None, True, True),
+            ("drive.f0", scene.drive.f0, 0.0, None, True, True),
+            ("physics.bending_scale", ph.bending_scale, 0.0, None, False, True),
+            ("physics.bead_radius", ph.bead_radius, 0.0, None, True, True),
+            ("solver.rtol", so.rtol, 0.0, 1.0, True, True),
+            *(
+                [("solver.floppy_tol", so.floppy_tol, 0.0, 1.0, False, True)]  # None: from the spectrum
+                if so.floppy_tol is not None
+                else []
+            ),
+            ("units.young_modulus", scene.units.young_modulus, 0.0, None, True, True),
+            ("units.bead_radius", scene.units.bead_radius, 0.0, None, True, True),
+            ("units.viscosity", scene.units.viscosity, 0.0, None, True, True),
+        ],
+    )
     for key, v in (("network.boundary_tol", n.boundary_tol), ("outputs.network_omega", out.network_omega)):
         if v < 0 and v != -1.0:  # -1: the default rule
             raise SceneError(p, key, f"must be positive (or left out for the default), got {v:g}")
     if n.source == "triangular":
         _memory(p, "network.nx", lattice_bytes(n.nx * n.ny), f"a {n.nx} x {n.ny} lattice")
     if n.source == "fcc":  # N = 2 nx ny nz nodes, 3 x 3 blocks (9/4 of a 2D node's)
-        _memory(p, "network.nx", lattice_bytes(2.0 * n.nx * n.ny * n.nz * 9 / 4),
-                f"an fcc slab of {n.nx} x {n.ny} x {n.nz}")
+        _memory(
+            p, "network.nx", lattice_bytes(2.0 * n.nx * n.ny * n.nz * 9 / 4), f"an fcc slab of {n.nx} x {n.ny} x {n.nz}"
+        )
     if n.source == "peptide":
-        _memory(p, "network.size", lattice_bytes(n.size * n.size * n.coverage),
-                f"a gel of {n.size} x {n.size} sites at coverage {n.coverage:g}")
+        _memory(
+            p,
+            "network.size",
+            lattice_bytes(n.size * n.size * n.coverage),
+            f"a gel of {n.size} x {n.size} sites at coverage {n.coverage:g}",
+        )
     if fr.omega:
         bad = [w for w in fr.omega if not (np.isfinite(w) and w > 0)]
         if bad:
@@ -299,8 +321,9 @@ def _validate(scene: Scene) -> Scene:
     if any(not 0 <= s < 2**63 for s in e.seeds):
         raise SceneError(p, "ensemble.seeds", f"seeds must be >= 0, got {min(e.seeds)}")
     if (e.xi or e.mcs) and n.source != "peptide":
-        raise SceneError(p, "ensemble.xi" if e.xi else "ensemble.mcs",
-                         "grids of xi and mcs need network.source = 'peptide'")
+        raise SceneError(
+            p, "ensemble.xi" if e.xi else "ensemble.mcs", "grids of xi and mcs need network.source = 'peptide'"
+        )
     if any(not x > 0 for x in e.xi):
         raise SceneError(p, "ensemble.xi", "must be positive")
     if any(t < 0 for t in e.mcs):
@@ -316,8 +339,11 @@ def _validate(scene: Scene) -> Scene:
 MAPPINGS = ("contact", "fibre")  # generators.peptide.MAPPINGS (that import needs numba)
 FIBRE_KEYS = ("crosslink", "crosslink_bending", "bundle", "dangling")  # fibre mapping only
 CONTACT_KEYS = ("lateral_ratio",)  # contact mapping only
-FIBRE_CHOICES = {"crosslink": ("hinged", "welded", "elastic"), "bundle": ("coupled", "decoupled"),
-                 "dangling": ("keep", "trim")}  # generators.peptide_fibre.CROSSLINKS, BUNDLE_LAWS, DANGLING
+FIBRE_CHOICES = {
+    "crosslink": ("hinged", "welded", "elastic"),
+    "bundle": ("coupled", "decoupled"),
+    "dangling": ("keep", "trim"),
+}  # generators.peptide_fibre.CROSSLINKS, BUNDLE_LAWS, DANGLING
 
 
 def _validate_mapping(scene: Scene, given: frozenset) -> Scene:
@@ -333,29 +359,46 @@ def _validate_mapping(scene: Scene, given: frozenset) -> Scene:
         return scene
     for key, choices in FIBRE_CHOICES.items():
         if getattr(n, key) not in choices:
-            raise SceneError(p, f"network.{key}", f"must be one of {', '.join(map(repr, choices))}, "
-                             f"got {getattr(n, key)!r}")
+            raise SceneError(
+                p, f"network.{key}", f"must be one of {', '.join(map(repr, choices))}, got {getattr(n, key)!r}"
+            )
     if n.mapping == "contact":
         for key in FIBRE_KEYS:
             if key in given:
-                raise SceneError(p, f"network.{key}", "means nothing for mapping = 'contact' "
-                                 "(a fibre mapping key: set mapping = 'fibre')")
+                raise SceneError(
+                    p,
+                    f"network.{key}",
+                    "means nothing for mapping = 'contact' (a fibre mapping key: set mapping = 'fibre')",
+                )
         return scene
     for key in CONTACT_KEYS:
         if key in given:
-            raise SceneError(p, f"network.{key}", "means nothing for mapping = 'fibre' (a contact "
-                             "mapping key: bundle stiffness follows from fibre_modulus and bundle)")
+            raise SceneError(
+                p,
+                f"network.{key}",
+                "means nothing for mapping = 'fibre' (a contact "
+                "mapping key: bundle stiffness follows from fibre_modulus and bundle)",
+            )
     if n.prune:
-        raise SceneError(p, "network.prune", "means nothing for mapping = 'fibre' (the fibre mapping "
-                         "keeps one connected spanning part already)")
+        raise SceneError(
+            p,
+            "network.prune",
+            "means nothing for mapping = 'fibre' (the fibre mapping keeps one connected spanning part already)",
+        )
     if n.crosslink == "elastic":
         if n.crosslink_bending is None:
-            raise SceneError(p, "network.crosslink_bending", "is required for crosslink = 'elastic' "
-                             "(c_x, energy of an arm-angle change (c_x / 2) dphi^2)")
+            raise SceneError(
+                p,
+                "network.crosslink_bending",
+                "is required for crosslink = 'elastic' (c_x, energy of an arm-angle change (c_x / 2) dphi^2)",
+            )
         _ranges(p, [("network.crosslink_bending", n.crosslink_bending, 0.0, None, False, True)])
     elif n.crosslink_bending is not None:
-        raise SceneError(p, "network.crosslink_bending", f"means nothing for crosslink = {n.crosslink!r} "
-                         "(only an 'elastic' crosslink has a bending stiffness)")
+        raise SceneError(
+            p,
+            "network.crosslink_bending",
+            f"means nothing for crosslink = {n.crosslink!r} (only an 'elastic' crosslink has a bending stiffness)",
+        )
     return scene
 
 
@@ -378,8 +421,15 @@ def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Sce
 
 
 #: Keys of the boundary drive: refused under the affine-solvent protocol when a scene names them.
-BOUNDARY_KEYS = (("drive", "f0"), ("drive", "balance"), ("network", "top"), ("network", "bottom"),
-                 ("network", "boundary_tol"), ("network", "intact_boundary"), ("outputs", "per_node"))
+BOUNDARY_KEYS = (
+    ("drive", "f0"),
+    ("drive", "balance"),
+    ("network", "top"),
+    ("network", "bottom"),
+    ("network", "boundary_tol"),
+    ("network", "intact_boundary"),
+    ("outputs", "per_node"),
+)
 #: Network sources that can be made fully periodic (the affine-solvent protocol's networks).
 PERIODIC_SOURCES = ("triangular", "file")
 
@@ -393,37 +443,59 @@ def _protocol(scene: Scene, data: dict) -> Scene:
 
     p, dr, ph = scene.source, scene.drive, scene.physics
     if dr.protocol not in PROTOCOLS:
-        raise SceneError(p, "drive.protocol", f"must be {' or '.join(repr(x) for x in PROTOCOLS)}, "
-                                              f"got {dr.protocol!r}")
+        raise SceneError(p, "drive.protocol", f"must be {' or '.join(repr(x) for x in PROTOCOLS)}, got {dr.protocol!r}")
     if ph.solvent_viscosity < 0:
         raise SceneError(p, "physics.solvent_viscosity", f"must be >= 0, got {ph.solvent_viscosity:g}")
     if dr.protocol == "boundary":
         if ph.solvent_viscosity != 0:
-            raise SceneError(p, "physics.solvent_viscosity", "is only defined under drive.protocol = "
-                             "'affine-solvent' (the boundary drive's solvent is at rest)")
+            raise SceneError(
+                p,
+                "physics.solvent_viscosity",
+                "is only defined under drive.protocol = 'affine-solvent' (the boundary drive's solvent is at rest)",
+            )
         return scene
     why = "belongs to the boundary drive and means nothing under drive.protocol = 'affine-solvent'"
     for table, key in BOUNDARY_KEYS:
         if key in data.get(table, {}):
             raise SceneError(p, f"{table}.{key}", why)
     if scene.network.source not in PERIODIC_SOURCES:
-        raise SceneError(p, "network.source", f"drive.protocol = 'affine-solvent' needs a fully periodic "
-                         f"network: source {' or '.join(repr(x) for x in PERIODIC_SOURCES)} (a "
-                         f"periodic '{scene.network.source}' is not available in scenes yet)")
+        raise SceneError(
+            p,
+            "network.source",
+            f"drive.protocol = 'affine-solvent' needs a fully periodic "
+            f"network: source {' or '.join(repr(x) for x in PERIODIC_SOURCES)} (a "
+            f"periodic '{scene.network.source}' is not available in scenes yet)",
+        )
     if scene.network.rigid:
-        raise SceneError(p, "network.rigid", "the rigid-part cut keeps what spans the top and bottom "
-                         "boundaries; it is not available under drive.protocol = 'affine-solvent' yet")
+        raise SceneError(
+            p,
+            "network.rigid",
+            "the rigid-part cut keeps what spans the top and bottom "
+            "boundaries; it is not available under drive.protocol = 'affine-solvent' yet",
+        )
     if ph.hydrodynamics != "none":
-        raise SceneError(p, "physics.hydrodynamics", "drive.protocol = 'affine-solvent' supports only "
-                         "'none' (free-draining friction): RPY is not implemented for it")
+        raise SceneError(
+            p,
+            "physics.hydrodynamics",
+            "drive.protocol = 'affine-solvent' supports only "
+            "'none' (free-draining friction): RPY is not implemented for it",
+        )
     if scene.solver.name == "pencil":
-        raise SceneError(p, "solver.name", "'pencil' is the route of non-scalar friction; "
-                         "drive.protocol = 'affine-solvent' takes auto, modal, direct or krylov")
+        raise SceneError(
+            p,
+            "solver.name",
+            "'pencil' is the route of non-scalar friction; "
+            "drive.protocol = 'affine-solvent' takes auto, modal, direct or krylov",
+        )
     out = scene.outputs
     if "figures" in data.get("outputs", {}):
         if "network" in out.figures:
-            raise SceneError(p, "outputs.figures", "the 'network' figure draws the boundary drive's "
-                             "non-affine field; it is not available under drive.protocol = 'affine-solvent'")
+            raise SceneError(
+                p,
+                "outputs.figures",
+                "the 'network' figure draws the boundary drive's "
+                "non-affine field; it is not available under drive.protocol = 'affine-solvent'",
+            )
     else:
         out = replace(out, figures=tuple(f for f in out.figures if f != "network"))
     return replace(scene, outputs=out, network=replace(scene.network, intact_boundary=False))
@@ -440,6 +512,7 @@ def load_scene(path=None) -> Scene:
     except OSError as exc:
         raise SceneError(path, None, f"cannot read: {exc.strerror}") from None
     except UnicodeDecodeError as exc:
-        raise SceneError(path, None, f"not UTF-8 text (TOML files are UTF-8): byte {exc.start} "
-                                     f"is {exc.object[exc.start]:#04x}") from None
+        raise SceneError(
+            path, None, f"not UTF-8 text (TOML files are UTF-8): byte {exc.start} is {exc.object[exc.start]:#04x}"
+        ) from None
     return parse_scene(text, source=str(path), base_dir=str(path.parent))

@@ -59,8 +59,13 @@ class NetworkSpec:
             return {}
         if self.mapping == "contact":
             return {"mapping": "contact", "E_f": self.fibre_modulus, "lateral_ratio": self.lateral_ratio}
-        out = {"mapping": "fibre", "E_f": self.fibre_modulus, "crosslink": self.crosslink,
-               "bundle": self.bundle, "dangling": self.dangling}
+        out = {
+            "mapping": "fibre",
+            "E_f": self.fibre_modulus,
+            "crosslink": self.crosslink,
+            "bundle": self.bundle,
+            "dangling": self.dangling,
+        }
         if self.crosslink == "elastic":
             out["crosslink_bending"] = self.crosslink_bending
         return out
@@ -70,8 +75,9 @@ class NetworkSpec:
         p = self.mapping_parameters()
         if not p:
             return ""
-        rest = ", ".join(f"{k} = {v!r}" if isinstance(v, str) else f"{k} = {v:g}"
-                         for k, v in p.items() if k != "mapping")
+        rest = ", ".join(
+            f"{k} = {v!r}" if isinstance(v, str) else f"{k} = {v:g}" for k, v in p.items() if k != "mapping"
+        )
         return f"peptide mapping = {p['mapping']!r}: {rest}"
 
 
@@ -125,9 +131,9 @@ class OutputSpec:
 
 @dataclass(frozen=True)
 class EnsembleSpec:
-    seeds: tuple[int, ...] = ()   # empty: the scene's own network.seed
-    xi: tuple[float, ...] = ()    # empty: the scene's own network.xi
-    mcs: tuple[int, ...] = ()     # empty: the scene's own network.mcs
+    seeds: tuple[int, ...] = ()  # empty: the scene's own network.seed
+    xi: tuple[float, ...] = ()  # empty: the scene's own network.xi
+    mcs: tuple[int, ...] = ()  # empty: the scene's own network.mcs
     kappa0: bool = False
     tau_min: float = 1e-2
     tau_max: float = 1e8

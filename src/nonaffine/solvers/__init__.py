@@ -23,17 +23,26 @@ from .policy import AUTO_MODAL_MAX_DOF, KRYLOV_MIN_RTOL, Needs, Route, choose_ro
 
 def _auto(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis=None) -> Response:
     """The route :func:`choose_route` picks for the response alone (modal when ``basis`` is given)."""
-    name = "modal" if basis is not None and problem.friction.is_scalar else \
-        choose_route(problem, rtol, Needs()).solver
+    name = "modal" if basis is not None and problem.friction.is_scalar else choose_route(problem, rtol, Needs()).solver
     return SOLVERS[name](problem, omega_w, rtol=rtol, progress=progress, basis=basis)
 
 
 #: name -> solve(problem, omega_w, *, rtol, progress, basis) -> Response ("auto" asks the policy).
 #: Every route solves on the complement of the rigid translations when the drive has no net force
 #: (:mod:`.deflation`: exact, and it keeps round-off on them out of the read-out).
-SOLVERS = {"auto": _auto, **{name: deflating(route) for name, route in
-                             (("modal", modal.solve), ("direct", direct.solve), ("krylov", krylov.solve),
-                              ("pencil", pencil.solve), ("hydro-krylov", hydro_krylov.solve))}}
+SOLVERS = {
+    "auto": _auto,
+    **{
+        name: deflating(route)
+        for name, route in (
+            ("modal", modal.solve),
+            ("direct", direct.solve),
+            ("krylov", krylov.solve),
+            ("pencil", pencil.solve),
+            ("hydro-krylov", hydro_krylov.solve),
+        )
+    },
+}
 
 
 def choose_solver(name: str, n_dof: int, rtol: float = 1e-6) -> str:
@@ -41,13 +50,30 @@ def choose_solver(name: str, n_dof: int, rtol: float = 1e-6) -> str:
     return policy.choose_solver(name, n_dof, rtol)
 
 
-def solve(problem, omega_w, *, solver: str = "auto", rtol: float = 1e-6, progress: bool = False,
-          basis=None) -> Response:
+def solve(
+    problem, omega_w, *, solver: str = "auto", rtol: float = 1e-6, progress: bool = False, basis=None
+) -> Response:
     """``SOLVERS[solver](problem, omega_w, ...)``, with a clear error for an unknown name."""
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose from {', '.join(SOLVERS)}")
     return SOLVERS[solver](problem, omega_w, rtol=rtol, progress=progress, basis=basis)
 
 
-__all__ = ["AUTO_MODAL_MAX_DOF", "KRYLOV_MIN_RTOL", "Needs", "Response", "Route", "SOLVERS", "SolveInfo",
-           "choose_route", "choose_solver", "direct", "hydro_krylov", "krylov", "modal", "pencil", "policy", "solve"]
+__all__ = [
+    "AUTO_MODAL_MAX_DOF",
+    "KRYLOV_MIN_RTOL",
+    "Needs",
+    "Response",
+    "Route",
+    "SOLVERS",
+    "SolveInfo",
+    "choose_route",
+    "choose_solver",
+    "direct",
+    "hydro_krylov",
+    "krylov",
+    "modal",
+    "pencil",
+    "policy",
+    "solve",
+]

@@ -45,8 +45,11 @@ def check_rtol(info: SolveInfo, rtol: float | None) -> SolveInfo:
     """Warn when a route's achieved error estimate is above the requested ``rtol`` (the exact
     routes cannot do better than their round-off; krylov raises instead of returning)."""
     if rtol is not None and info.error_estimate > rtol:
-        warnings.warn(f"{info.solver}: achieved error estimate {info.error_estimate:.1e} is above the "
-                      f"requested rtol {rtol:g}", RuntimeWarning, stacklevel=3)
+        warnings.warn(
+            f"{info.solver}: achieved error estimate {info.error_estimate:.1e} is above the requested rtol {rtol:g}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
     return info
 
 
@@ -75,6 +78,8 @@ def scalar_drag(problem, route: str) -> float:
     from ..errors import SolverError
 
     if not problem.friction.is_scalar:
-        raise SolverError(f"route {route} supports only scalar friction, this problem has "
-                          f"{problem.friction.describe()}: use solver = \"auto\", \"pencil\" or \"hydro-krylov\"")
+        raise SolverError(
+            f"route {route} supports only scalar friction, this problem has "
+            f'{problem.friction.describe()}: use solver = "auto", "pencil" or "hydro-krylov"'
+        )
     return float(problem.friction.zeta)

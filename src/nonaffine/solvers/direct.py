@@ -41,13 +41,20 @@ def factorize(A):
     SuperLU backend of :func:`.factorization.factorize_complex`, which the route calls (PARDISO
     mtype 6 where it is installed and wins: 3D from 1,000 dof, 2D from 10,000).
     """
-    return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                     options=dict(SymmetricMode=True))
+    return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
 
 
 @in_stage("sparse")
-def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False, basis=None,
-          split: bool = True, factorization: str | None = None) -> Response:
+def solve(
+    problem,
+    omega_w,
+    *,
+    rtol: float | None = None,
+    progress: bool = False,
+    basis=None,
+    split: bool = True,
+    factorization: str | None = None,
+) -> Response:
     """U_wd of ``problem`` (scalar friction) by one sparse LU per frequency (``basis``: unused,
     the route keeps nothing reusable). ``split`` as in :func:`solve_arrays`, judged on the
     compliance f . U (as every caller did before the problem value existed: judging on the
@@ -55,15 +62,34 @@ def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False
     drive with n_top != n_bottom). The affine-solvent problem is judged on its read-out u*, the
     number its G* is made of (nonaffine.physics.bulk)."""
     drag = scalar_drag(problem, "direct")
-    U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, progress=progress,
-                              split=split, read_d=problem.r_d if problem.protocol == "affine-solvent" else None,
-                              factorization=factorization, dimension=problem.dimension)
+    U_wd, info = solve_arrays(
+        problem.H,
+        problem.f_d,
+        omega_w,
+        drag=drag,
+        rtol=rtol,
+        progress=progress,
+        split=split,
+        read_d=problem.r_d if problem.protocol == "affine-solvent" else None,
+        factorization=factorization,
+        dimension=problem.dimension,
+    )
     return Response(U_wd=U_wd, info=info, basis=None)
 
 
-def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float | None = None, progress: bool = False,
-                 split: bool = True, read_d=None, factorization: str | None = None,
-                 dimension: int | None = None):
+def solve_arrays(
+    H,
+    f_d,
+    omega_w,
+    *,
+    drag: float,
+    rtol: float | None = None,
+    progress: bool = False,
+    split: bool = True,
+    read_d=None,
+    factorization: str | None = None,
+    dimension: int | None = None,
+):
     """U_wd by sparse solves, on loose arrays. Returns (U_wd, SolveInfo).
 
     ``rtol``: exact up to round-off; a RuntimeWarning if the residual is above it.
@@ -94,9 +120,13 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float | None = None, pro
             U = _split_parts(H, lu, U, omega * drag, f if read_d is None else read_d)
         U_wd[w] = U
         worst = max(worst, float(np.linalg.norm(A @ U_wd[w] - f) / nf))
-    info = SolveInfo(solver="direct", error_estimate=worst, n_factorizations=omega_w.size,
-                     seconds=time.perf_counter() - t0,
-                     extra=dict(factorization=", ".join(sorted(backends))))
+    info = SolveInfo(
+        solver="direct",
+        error_estimate=worst,
+        n_factorizations=omega_w.size,
+        seconds=time.perf_counter() - t0,
+        extra=dict(factorization=", ".join(sorted(backends))),
+    )
     return U_wd, check_rtol(info, rtol)
 
 
@@ -116,4 +146,3 @@ def _split_parts(H, lu, U, wz, r_d):
     if small_real:
         return (H @ y).real + 1j * U.imag
     return U.real - 1j * wz * y
-

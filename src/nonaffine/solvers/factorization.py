@@ -67,11 +67,19 @@ PARDISO_MIN_DOF_COMPLEX = {2: 10000, 3: 1000}
 DEFAULT_BACKEND = os.environ.get("NONAFFINE_FACTORIZATION", "auto").strip().lower() or "auto"
 """The backend the routes ask for: "auto" unless NONAFFINE_FACTORIZATION says otherwise."""
 
-_ERRORS = {-1: "input inconsistent", -2: "not enough memory", -3: "reordering problem",
-           -4: "zero pivot (the matrix is singular or not positive definite)",
-           -5: "unclassified internal error", -6: "reordering failed", -7: "diagonal matrix is singular",
-           -8: "32-bit integer overflow", -9: "not enough memory for out-of-core",
-           -10: "cannot open out-of-core files", -11: "out-of-core read/write error"}
+_ERRORS = {
+    -1: "input inconsistent",
+    -2: "not enough memory",
+    -3: "reordering problem",
+    -4: "zero pivot (the matrix is singular or not positive definite)",
+    -5: "unclassified internal error",
+    -6: "reordering failed",
+    -7: "diagonal matrix is singular",
+    -8: "32-bit integer overflow",
+    -9: "not enough memory for out-of-core",
+    -10: "cannot open out-of-core files",
+    -11: "out-of-core read/write error",
+}
 
 
 def _find_mkl_rt() -> str | None:
@@ -130,8 +138,24 @@ def _mkl():
     except OSError:
         return None
     p_i32 = ctypes.POINTER(ctypes.c_int32)
-    lib.pardiso.argtypes = [ctypes.c_void_p, p_i32, p_i32, p_i32, p_i32, p_i32, ctypes.c_void_p, p_i32,
-                            p_i32, p_i32, p_i32, p_i32, p_i32, ctypes.c_void_p, ctypes.c_void_p, p_i32]
+    lib.pardiso.argtypes = [
+        ctypes.c_void_p,
+        p_i32,
+        p_i32,
+        p_i32,
+        p_i32,
+        p_i32,
+        ctypes.c_void_p,
+        p_i32,
+        p_i32,
+        p_i32,
+        p_i32,
+        p_i32,
+        p_i32,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+        p_i32,
+    ]
     lib.pardiso.restype = None
     lib.MKL_Set_Num_Threads_Local.argtypes = [ctypes.c_int]
     lib.MKL_Set_Num_Threads_Local.restype = ctypes.c_int
@@ -149,8 +173,13 @@ def _csr_upper(A, dtype):
     n = A.shape[0]
     up = A.row <= A.col
     d = np.arange(n)
-    M = sp.coo_matrix((np.concatenate([A.data[up], np.zeros(n, dtype)]),
-                       (np.concatenate([A.row[up], d]), np.concatenate([A.col[up], d]))), shape=A.shape).tocsr()
+    M = sp.coo_matrix(
+        (
+            np.concatenate([A.data[up], np.zeros(n, dtype)]),
+            (np.concatenate([A.row[up], d]), np.concatenate([A.col[up], d])),
+        ),
+        shape=A.shape,
+    ).tocsr()
     M.sum_duplicates()
     M.sort_indices()
     return M
@@ -162,8 +191,12 @@ class _SuperLU:
     def __init__(self, A, dtype):
         self.dtype = dtype
         try:
-            self._lu = spla.splu(sp.csc_matrix(A, dtype=dtype), permc_spec="MMD_AT_PLUS_A",
-                                 diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+            self._lu = spla.splu(
+                sp.csc_matrix(A, dtype=dtype),
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options=dict(SymmetricMode=True),
+            )
         except RuntimeError as exc:  # "Factor is exactly singular"
             raise SolverError(f"SuperLU: {exc} (the matrix is singular)") from None
         self.memory = None
@@ -213,11 +246,24 @@ class _Pardiso:
         nrhs = 1 if b.ndim == 1 else b.shape[1]
         old = lib.MKL_Set_Num_Threads_Local(self.threads)
         try:
-            lib.pardiso(self._pt.ctypes.data, ctypes.byref(i32(1)), ctypes.byref(i32(1)),
-                        ctypes.byref(i32(self.mtype)), ctypes.byref(i32(phase)), ctypes.byref(i32(self.n)),
-                        self._a.ctypes.data, self._ia.ctypes.data_as(p_i32), self._ja.ctypes.data_as(p_i32),
-                        None, ctypes.byref(i32(nrhs)), self.iparm.ctypes.data_as(p_i32),
-                        ctypes.byref(i32(0)), b.ctypes.data, x.ctypes.data, ctypes.byref(err))
+            lib.pardiso(
+                self._pt.ctypes.data,
+                ctypes.byref(i32(1)),
+                ctypes.byref(i32(1)),
+                ctypes.byref(i32(self.mtype)),
+                ctypes.byref(i32(phase)),
+                ctypes.byref(i32(self.n)),
+                self._a.ctypes.data,
+                self._ia.ctypes.data_as(p_i32),
+                self._ja.ctypes.data_as(p_i32),
+                None,
+                ctypes.byref(i32(nrhs)),
+                self.iparm.ctypes.data_as(p_i32),
+                ctypes.byref(i32(0)),
+                b.ctypes.data,
+                x.ctypes.data,
+                ctypes.byref(err),
+            )
         finally:
             lib.MKL_Set_Num_Threads_Local(old)
         if err.value != 0:

@@ -129,7 +129,6 @@ class FloppySpace:
         """True if this is the floppy space of exactly ``H`` with the same requested threshold
         (anything else, e.g. the kappa = 0 control's H or another bending_scale: False)."""
         same_tol = (floppy_tol is None and self.requested_tol is None) or (
-            floppy_tol is not None and self.requested_tol is not None
-            and float(floppy_tol) == float(self.requested_tol))
-        return (same_tol and H.shape == (self.basis_da.shape[0],) * 2
-                and hessian_digest(H) == self.digest)
+            floppy_tol is not None and self.requested_tol is not None and float(floppy_tol) == float(self.requested_tol)
+        )
+        return same_tol and H.shape == (self.basis_da.shape[0],) * 2 and hessian_digest(H) == self.digest

@@ -225,17 +225,40 @@ def solve(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis
     ``progress``: unused (the sweep reports through its SolveInfo).
     """
     if problem.friction.is_scalar:
-        raise InputError("route hydro-krylov is for a non-scalar friction (hydrodynamics = \"rpy\"); "
-                         "with a scalar friction use auto, modal, direct or krylov")
-    U_wd, info, _ = solve_arrays(problem.H, problem.f_d, omega_w, mobility=problem.friction, rtol=rtol,
-                                 dimension=problem.dimension, floppy_tol=problem.floppy_tol, basis=basis,
-                                 read_d=problem.r_d, **options)
+        raise InputError(
+            'route hydro-krylov is for a non-scalar friction (hydrodynamics = "rpy"); '
+            "with a scalar friction use auto, modal, direct or krylov"
+        )
+    U_wd, info, _ = solve_arrays(
+        problem.H,
+        problem.f_d,
+        omega_w,
+        mobility=problem.friction,
+        rtol=rtol,
+        dimension=problem.dimension,
+        floppy_tol=problem.floppy_tol,
+        basis=basis,
+        read_d=problem.r_d,
+        **options,
+    )
     return Response(U_wd=U_wd, info=info, basis=None)
 
 
-def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimension: int | None = None,
-          floppy_tol: float | None = DEFAULT_FLOPPY_TOL, basis=None, read_d=None, max_dim: int = MAX_DIM,
-          residual: bool = True, strict: bool = True):
+def solve_arrays(
+    H,
+    f_d,
+    omega_w,
+    *,
+    mobility,
+    rtol: float | None = 1e-6,
+    dimension: int | None = None,
+    floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+    basis=None,
+    read_d=None,
+    max_dim: int = MAX_DIM,
+    residual: bool = True,
+    strict: bool = True,
+):
     """U_wd of (M H + i w) U = M f for all frequencies from mobility products. Returns
     (U_wd, SolveInfo, RitzBasis), like :func:`.pencil.solve`.
 
@@ -284,8 +307,10 @@ def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimens
         T1[c::d, c] = 1.0
     leak = abs(H @ T1).max() / max(abs(H).max(), np.finfo(float).tiny)
     if leak > 1e-9:
-        raise SolverError(f"the Hessian is not translation invariant (|H t| / |H| = {leak:.1e}): the "
-                          "zero-net-force formulation of the hydro-krylov route does not apply")
+        raise SolverError(
+            f"the Hessian is not translation invariant (|H t| / |H| = {leak:.1e}): the "
+            "zero-net-force formulation of the hydro-krylov route does not apply"
+        )
     apply_m, drag, kind = mobility_operator(mobility, n)
     read_d = f_d if read_d is None else np.asarray(read_d, float)
     lam_top = float(abs(H).sum(axis=1).max())  # Gershgorin bound of H
@@ -300,8 +325,15 @@ def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimens
         block = space.add(space.HY[:, poly])
         poly = space.last
     I = sp.identity(n, format="csc")
-    lus = [spla.splu(sp.csc_matrix(H + s * I), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                     options=dict(SymmetricMode=True)) for s in poles]
+    lus = [
+        spla.splu(
+            sp.csc_matrix(H + s * I),
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options=dict(SymmetricMode=True),
+        )
+        for s in poles
+    ]
     nxt = [start.copy() for _ in poles]  # per pole: the forces its next power acts on
     inner = 0
     history, g_old, est, invariant = [], None, np.inf, False
@@ -329,8 +361,11 @@ def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimens
             history.append(float(_moduli_change(g, g_old).max()))
             # the larger of the last two changes (one step can change G* by accident little)
             last = max(history[-2:])
-            rho = RHO_MAX if len(history) < 2 or history[-2] == 0 else float(
-                np.clip(history[-1] / history[-2], RHO_MIN, RHO_MAX))
+            rho = (
+                RHO_MAX
+                if len(history) < 2 or history[-2] == 0
+                else float(np.clip(history[-1] / history[-2], RHO_MIN, RHO_MAX))
+            )
             est = last * rho / (1.0 - rho)
             if len(history) >= 2 and est <= SAFETY * rtol:
                 break
@@ -349,15 +384,31 @@ def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = 1e-6, dimens
     if invariant:  # exact up to round-off: the residual (and the last change, if any) bound it
         est = max(history[-1] if history else 0.0, res, 100 * np.finfo(float).eps)
     c_frac = float(np.linalg.norm(b[floppy]) / (np.linalg.norm(b) or 1.0))
-    info = SolveInfo(solver="hydro-krylov", error_estimate=float(est), n_factorizations=len(lus),
-                     n_floppy=int(floppy.sum()), floppy_tol=tol, floppy_force_fraction=c_frac,
-                     seconds=time.perf_counter() - t0,
-                     extra=dict(residual=res, dim=space.dim, products=space.products, inner_products=inner,
-                                poles=poles.tolist(), friction=kind, drag=drag, steps=len(history) + 1,
-                                changes=history))
+    info = SolveInfo(
+        solver="hydro-krylov",
+        error_estimate=float(est),
+        n_factorizations=len(lus),
+        n_floppy=int(floppy.sum()),
+        floppy_tol=tol,
+        floppy_force_fraction=c_frac,
+        seconds=time.perf_counter() - t0,
+        extra=dict(
+            residual=res,
+            dim=space.dim,
+            products=space.products,
+            inner_products=inner,
+            poles=poles.tolist(),
+            friction=kind,
+            drag=drag,
+            steps=len(history) + 1,
+            changes=history,
+        ),
+    )
     if not np.isfinite(est) or est > rtol:
-        msg = (f"hydro-krylov did not reach rtol {rtol:g}: error estimate {est:.1e} at subspace "
-               f"dimension {space.dim} (max_dim {max_dim}); raise max_dim or use the pencil route")
+        msg = (
+            f"hydro-krylov did not reach rtol {rtol:g}: error estimate {est:.1e} at subspace "
+            f"dimension {space.dim} (max_dim {max_dim}); raise max_dim or use the pencil route"
+        )
         if strict:
             raise SolverError(msg)
         warnings.warn(msg, RuntimeWarning, stacklevel=2)

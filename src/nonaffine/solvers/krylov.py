@@ -89,8 +89,9 @@ def factorize_spd(A):
     A symmetric ordering and diagonal pivots make this several times cheaper than the default
     COLAMD ordering (measured at 50,000 dof: 0.6 s against 1.5 s).
     """
-    return spla.splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                     options=dict(SymmetricMode=True))
+    return spla.splu(
+        sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True)
+    )
 
 
 def gershgorin_bound(H) -> float:
@@ -98,8 +99,9 @@ def gershgorin_bound(H) -> float:
     return float(abs(H).sum(axis=1).max())
 
 
-def initial_poles(omega_w, drag: float, lambda_top: float, ratio: float = POLE_RATIO,
-                  floor: float = 1e-14) -> np.ndarray:
+def initial_poles(
+    omega_w, drag: float, lambda_top: float, ratio: float = POLE_RATIO, floor: float = 1e-14
+) -> np.ndarray:
     """Real poles for the swept w zeta, clipped to [floor lambda_top, lambda_top]: the band cut
     into log-intervals of at most ``ratio``, a pole at each one's geometric centre (the solver
     passes its floppy threshold as ``floor``: slower modes count as floppy). A pole at the top
@@ -122,8 +124,7 @@ def _moduli_shape(gamma_w):
     return g1 / mag2, g2 / mag2
 
 
-def high_frequency_series(H, f_d, omega_w, drag, lam_top, *, chunk: int = 32,
-                          max_terms: int = 400):
+def high_frequency_series(H, f_d, omega_w, drag, lam_top, *, chunk: int = 32, max_terms: int = 400):
     """U_wd at w zeta > lam_top >= lambda_max by the Neumann series
 
         U = (H + i w zeta)^-1 f = (1 / (i w zeta)) sum_k (i q B)^k f,   B = H / lam_top,
@@ -202,16 +203,39 @@ def solve(problem, omega_w, *, rtol: float = 1e-6, progress: bool = False, basis
     """
     drag = scalar_drag(problem, "krylov")
     options.setdefault("dimension", problem.dimension)
-    U_wd, info = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol, read_d=problem.r_d,
-                              floppy_tol=problem.floppy_tol, progress=progress, **options)
+    U_wd, info = solve_arrays(
+        problem.H,
+        problem.f_d,
+        omega_w,
+        drag=drag,
+        rtol=rtol,
+        read_d=problem.r_d,
+        floppy_tol=problem.floppy_tol,
+        progress=progress,
+        **options,
+    )
     return Response(U_wd=U_wd, info=info, basis=None)
 
 
-def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=None,
-                 floppy_tol: float | None = DEFAULT_FLOPPY_TOL, poles=None, pole_ratio: float = POLE_RATIO,
-                 max_power: int = 30, max_poles: int = 12, max_dim: int = 600,
-                 series_ratio: float | None = SERIES_RATIO, progress: bool = False,
-                 factorization: str | None = None, dimension: int | None = None):
+def solve_arrays(
+    H,
+    f_d,
+    omega_w,
+    *,
+    drag: float,
+    rtol: float = 1e-6,
+    read_d=None,
+    floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+    poles=None,
+    pole_ratio: float = POLE_RATIO,
+    max_power: int = 30,
+    max_poles: int = 12,
+    max_dim: int = 600,
+    series_ratio: float | None = SERIES_RATIO,
+    progress: bool = False,
+    factorization: str | None = None,
+    dimension: int | None = None,
+):
     """U_wd for all frequencies from one rational Krylov subspace, on loose arrays. Returns (U_wd, SolveInfo).
 
     Parameters
@@ -272,8 +296,7 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=Non
     wz_w = omega_w * drag
     # the subspace leaves to the series the frequencies above series_ratio times the Gershgorin
     # bound; at the end the series takes over down to series_ratio times the sharper Ritz bound
-    series_w = (wz_w >= series_ratio * lam_bound) if series_ratio is not None \
-        else np.zeros(omega_w.size, bool)
+    series_w = (wz_w >= series_ratio * lam_bound) if series_ratio is not None else np.zeros(omega_w.size, bool)
     lam_top = lam_bound
     loop_w = ~series_w  # the frequencies the subspace's stopping test watches
     omega_sub = omega_w[loop_w] if loop_w.any() else omega_w[:1]
@@ -335,8 +358,10 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=Non
             if est_s.max() <= target:
                 break
             if basis.m >= max_dim:
-                raise SolverError(f"krylov: rtol {rtol:g} not met with {basis.m} vectors and "
-                                  f"{len(lus)} poles (largest error estimate {est_s.max():.2e})")
+                raise SolverError(
+                    f"krylov: rtol {rtol:g} not met with {basis.m} vectors and "
+                    f"{len(lus)} poles (largest error estimate {est_s.max():.2e})"
+                )
         first = prev is None
         prev = (G1, G2)
         if not first and min(powers) >= max_power and len(lus) < max_poles:
@@ -382,20 +407,42 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float = 1e-6, read_d=Non
     err_w[series_w] = SERIES_ERROR
     floppy_frac = proj.floppy_force(norm_f)
     if not drop_floppy:
-        warnings.warn(f"the drive has a share {floppy_frac:.2e} on floppy modes: the network flows "
-                      "(G' -> 0 as w -> 0)", RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            f"the drive has a share {floppy_frac:.2e} on floppy modes: the network flows (G' -> 0 as w -> 0)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     if err_w.max() > rtol:
-        warnings.warn(f"krylov: achieved error estimate {err_w.max():.1e} is above the requested rtol "
-                      f"{rtol:g} (round-off, or floppy modes driven at w zeta near their threshold "
-                      f"{proj.floppy_tol:.1e} lambda_max)", RuntimeWarning, stacklevel=2)
-    info = SolveInfo(solver="krylov", error_estimate=float(err_w.max()), n_factorizations=len(lus),
-                     n_floppy=int(proj.floppy_j.sum()), floppy_tol=proj.floppy_tol,
-                     floppy_force_fraction=floppy_frac, seconds=time.perf_counter() - t0,
-                     extra=dict(residual=float(res_w.max()), residual_w=res_w, error_w=err_w,
-                                poles=poles, powers=list(powers), dim=basis.m, history=history,
-                                invariant=invariant, series=int(series_w.sum()),
-                                series_terms=n_terms, lambda_top=lam_top,
-                                backends=[lu.backend for lu in lus],
-                                factorization="real SPD factorisation of H + s, one per pole: "
-                                + ", ".join(sorted(set(lu.backend for lu in lus)))))
+        warnings.warn(
+            f"krylov: achieved error estimate {err_w.max():.1e} is above the requested rtol "
+            f"{rtol:g} (round-off, or floppy modes driven at w zeta near their threshold "
+            f"{proj.floppy_tol:.1e} lambda_max)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    info = SolveInfo(
+        solver="krylov",
+        error_estimate=float(err_w.max()),
+        n_factorizations=len(lus),
+        n_floppy=int(proj.floppy_j.sum()),
+        floppy_tol=proj.floppy_tol,
+        floppy_force_fraction=floppy_frac,
+        seconds=time.perf_counter() - t0,
+        extra=dict(
+            residual=float(res_w.max()),
+            residual_w=res_w,
+            error_w=err_w,
+            poles=poles,
+            powers=list(powers),
+            dim=basis.m,
+            history=history,
+            invariant=invariant,
+            series=int(series_w.sum()),
+            series_terms=n_terms,
+            lambda_top=lam_top,
+            backends=[lu.backend for lu in lus],
+            factorization="real SPD factorisation of H + s, one per pole: "
+            + ", ".join(sorted(set(lu.backend for lu in lus))),
+        ),
+    )
     return U_wd, info

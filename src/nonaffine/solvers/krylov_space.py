@@ -31,7 +31,7 @@ class Basis:
         norms0 = np.linalg.norm(X, axis=0)
         for _ in range(2):
             if self.m:
-                Vm = self.V[:, :self.m]
+                Vm = self.V[:, : self.m]
                 X -= Vm @ (Vm.T @ X)
         first = self.m
         for c in range(X.shape[1]):
@@ -48,12 +48,12 @@ class Basis:
             self.V[:, self.m] = x / nx
             self.m += 1
         if self.m > first:
-            self.HV[:, first:self.m] = self.H @ self.V[:, first:self.m]
-        return self.V[:, first:self.m]
+            self.HV[:, first : self.m] = self.H @ self.V[:, first : self.m]
+        return self.V[:, first : self.m]
 
     @property
     def active(self):
-        return self.V[:, :self.m]
+        return self.V[:, : self.m]
 
 
 def ritz_lambda_max(H, w_top, theta_top) -> float:
@@ -66,7 +66,7 @@ class Projection:
     """T = V^T H V = Q Theta Q^T; the Ritz coefficients of U(w), cancellation-free."""
 
     def __init__(self, basis: Basis, f_d, r_d, floppy_tol, lam_top):
-        V, HV = basis.active, basis.HV[:, :basis.m]
+        V, HV = basis.active, basis.HV[:, : basis.m]
         T = V.T @ HV
         T = 0.5 * (T + T.T)
         self.theta_j, self.Q = sla.eigh(T)
@@ -90,8 +90,13 @@ class Projection:
             d1 = np.zeros(wz.size)
             d2 = float(np.sum(np.abs(self.r_j[fl] * self.g_j[fl]))) / wz
         else:
-            d1, d2 = floppy_error(floppy_bound(self.theta_j[fl], self.lam_scale, self.basis.H.shape[0]),
-                                  self.r_j[fl], self.g_j[fl], omega_w, drag)
+            d1, d2 = floppy_error(
+                floppy_bound(self.theta_j[fl], self.lam_scale, self.basis.H.shape[0]),
+                self.r_j[fl],
+                self.g_j[fl],
+                omega_w,
+                drag,
+            )
         C = self.coefficients(omega_w, drag, False)
         eps = np.finfo(float).eps
         d1 = d1 + eps * (np.abs(C.real) @ np.abs(self.r_j))
@@ -127,7 +132,7 @@ class Projection:
         """
         V = self.basis.active
         W = V @ self.Q
-        E = self.basis.HV[:, :self.basis.m] @ self.Q - W * self.theta_j[None, :]
+        E = self.basis.HV[:, : self.basis.m] @ self.Q - W * self.theta_j[None, :]
         R_E = np.linalg.qr(E, mode="r")
         wz = (np.asarray(omega_w, float) * drag)[:, None]
         inside = C_wj * (self.theta_j[None, :] + 1j * wz) - self.g_j[None, :]

@@ -97,7 +97,9 @@ def decompose(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, vectors: bool
         warnings.warn(
             f"{int(unstable.sum())} negative eigenvalues below -{floppy_tol:g} lambda_max "
             f"(most negative {lam.min():.3e}): the configuration is not a stable minimum",
-            RuntimeWarning, stacklevel=2)
+            RuntimeWarning,
+            stacklevel=2,
+        )
     lam_used = np.where(floppy, 0.0, lam)
     return ModalBasis(lambda_a=lam_used, lambda_raw_a=lam, h_da=h, floppy_a=floppy, floppy_tol=floppy_tol)
 
@@ -111,8 +113,15 @@ def mode_coefficients(basis: ModalBasis, f_a: np.ndarray, omega_w: np.ndarray, d
 
 
 @in_stage("dense")
-def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False,
-          basis: ModalBasis | None = None, refine: bool = True) -> Response:
+def solve(
+    problem,
+    omega_w,
+    *,
+    rtol: float | None = None,
+    progress: bool = False,
+    basis: ModalBasis | None = None,
+    refine: bool = True,
+) -> Response:
     """U_wd of ``problem`` (a scalar-friction ResponseProblem) for all ``omega_w`` by the mode sum.
 
     ``basis``: a ModalBasis of ``problem.H`` to reuse (returned in ``Response.basis``);
@@ -120,15 +129,32 @@ def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False
     signature (the mode sum has no long loop to report).
     """
     drag = scalar_drag(problem, "modal")
-    U_wd, info, basis = solve_arrays(problem.H, problem.f_d, omega_w, drag=drag, rtol=rtol,
-                                     floppy_tol=problem.floppy_tol, basis=basis, refine=refine,
-                                     read_d=problem.r_d)
+    U_wd, info, basis = solve_arrays(
+        problem.H,
+        problem.f_d,
+        omega_w,
+        drag=drag,
+        rtol=rtol,
+        floppy_tol=problem.floppy_tol,
+        basis=basis,
+        refine=refine,
+        read_d=problem.r_d,
+    )
     return Response(U_wd=U_wd, info=info, basis=basis)
 
 
-def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float | None = None,
-                 floppy_tol: float | None = DEFAULT_FLOPPY_TOL, basis: ModalBasis | None = None,
-                 refine: bool = True, read_d=None):
+def solve_arrays(
+    H,
+    f_d,
+    omega_w,
+    *,
+    drag: float,
+    rtol: float | None = None,
+    floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+    basis: ModalBasis | None = None,
+    refine: bool = True,
+    read_d=None,
+):
     """The kernel of :func:`solve` on loose arrays. Returns (U_wd, SolveInfo, basis).
 
     ``rtol``: exact up to round-off; a RuntimeWarning if the error estimate (of G' and G'',
@@ -164,12 +190,22 @@ def solve_arrays(H, f_d, omega_w, *, drag: float, rtol: float | None = None,
     err_w = _error_estimate(basis, f_a, r_d, R_wd, U_wd, omega_w, drag)
     floppy_frac = float(np.linalg.norm(f_a[basis.floppy_a]) / norm_f)
     if floppy_frac > NEGLIGIBLE_FLOPPY_FORCE:
-        warnings.warn(f"the drive has a share {floppy_frac:.2e} on {basis.n_floppy} floppy modes: the "
-                      "network flows (G' -> 0 as w -> 0)", RuntimeWarning, stacklevel=2)
-    info = SolveInfo(solver="modal", error_estimate=float(err_w.max()), n_factorizations=0,
-                     n_floppy=basis.n_floppy, floppy_tol=basis.floppy_tol,
-                     floppy_force_fraction=floppy_frac, seconds=time.perf_counter() - t0,
-                     extra=dict(residual=float(residual_w.max()), residual_w=residual_w, error_w=err_w))
+        warnings.warn(
+            f"the drive has a share {floppy_frac:.2e} on {basis.n_floppy} floppy modes: the "
+            "network flows (G' -> 0 as w -> 0)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    info = SolveInfo(
+        solver="modal",
+        error_estimate=float(err_w.max()),
+        n_factorizations=0,
+        n_floppy=basis.n_floppy,
+        floppy_tol=basis.floppy_tol,
+        floppy_force_fraction=floppy_frac,
+        seconds=time.perf_counter() - t0,
+        extra=dict(residual=float(residual_w.max()), residual_w=residual_w, error_w=err_w),
+    )
     return U_wd, check_rtol(info, rtol), basis
 
 
@@ -239,8 +275,7 @@ def _error_estimate(basis: ModalBasis, f_a, r_d, R_wd, U_wd, omega_w, drag):
     C_wa = mode_coefficients(basis, f_a, omega_w, drag)
     scale = max(float(np.abs(basis.lambda_raw_a).max()), np.finfo(float).tiny)
     fl = basis.floppy_a
-    f1, f2 = floppy_error(floppy_bound(basis.lambda_raw_a[fl], scale, r_d.size), r_a[fl], f_a[fl],
-                          omega_w, drag)
+    f1, f2 = floppy_error(floppy_bound(basis.lambda_raw_a[fl], scale, r_d.size), r_a[fl], f_a[fl], omega_w, drag)
     d1 = MODAL_SAFETY * np.abs(corr_w.real) + eps * (np.abs(C_wa.real) @ np.abs(r_a)) + f1
     d2 = MODAL_SAFETY * np.abs(corr_w.imag) + eps * (np.abs(C_wa.imag) @ np.abs(r_a)) + f2
     e1, e2 = moduli_error(gamma_w, d1, d2)

@@ -190,8 +190,14 @@ def floppy_block(H, lam_max: float, *, minimum: int = 32, margin: int = 16) -> i
 
 
 @in_stage("sparse")
-def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel: float = FLOPPY_SHIFT_REL,
-                 max_floppy: int | None = None, return_space: bool = False):
+def floppy_modes(
+    H,
+    *,
+    floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+    shift_rel: float = FLOPPY_SHIFT_REL,
+    max_floppy: int | None = None,
+    return_space: bool = False,
+):
     """The floppy space of H alone: (orthonormal basis (n, n_floppy), relative threshold used),
     or with ``return_space`` a :class:`.floppy.FloppySpace` (the same, with lambda_max and H's
     digest: :func:`slowest_modes` of the same H takes it instead of finding it again).
@@ -210,18 +216,27 @@ def floppy_modes(H, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL, shift_rel:
     lam_max = largest_eigenvalue(H)
     # PARDISO where available (from 10,000 dof): its solves of wide blocks are 3x cheaper
     lu = fz.factorize_spd(H + shift_rel * lam_max * sp.identity(n, format="csc"))
-    F, tol = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
-                          check_every=1, return_tol=True)
+    F, tol = floppy_space(
+        H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy, check_every=1, return_tol=True
+    )
     if return_space:
-        return FloppySpace(basis_da=F, floppy_tol=tol, requested_tol=floppy_tol, lambda_max=lam_max,
-                           digest=digest)
+        return FloppySpace(basis_da=F, floppy_tol=tol, requested_tol=floppy_tol, lambda_max=lam_max, digest=digest)
     return F, tol
 
 
-def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
-                 block: int | None = None, check_every: int = 2,
-                 max_iter: int = 60, max_floppy: int | None = None, seed: int = 2,
-                 return_tol: bool = False):
+def floppy_space(
+    H,
+    solve,
+    lam_max: float,
+    *,
+    floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+    block: int | None = None,
+    check_every: int = 2,
+    max_iter: int = 60,
+    max_floppy: int | None = None,
+    seed: int = 2,
+    return_tol: bool = False,
+):
     """An orthonormal basis (n, n_floppy) of the floppy space, ||H z|| <= floppy_tol lambda_max
     (and the relative threshold used, with ``return_tol``).
 
@@ -277,8 +292,7 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
         # converged: the floppy pairs to the threshold, the count settled, and the pairs just
         # above the threshold resolved well enough to be sure they are not floppy
         near = ~floppy & (theta <= 1e4 * thresh)
-        if (n_f == previous and np.all(res[floppy] <= thresh)
-                and np.all(res[near] <= 1e-2 * theta[near])):
+        if n_f == previous and np.all(res[floppy] <= thresh) and np.all(res[near] <= 1e-2 * theta[near]):
             # two more steps on the floppy block alone: the rest shrinks by
             # -sigma / (lambda_1 - sigma) per step, so that the slow modes found on the
             # complement are not limited by the threshold's 1e-10 leak
@@ -291,9 +305,21 @@ def floppy_space(H, solve, lam_max: float, *, floppy_tol: float | None = DEFAULT
     raise SolverError(f"floppy space not converged in {max_iter} block iterations")
 
 
-def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DEFAULT_BLOCK,
-                         steps: int = DEFAULT_STEPS, solve_norm: float | None = None, seed: int = 1,
-                         max_dim: int | None = None, progress: bool = False, with_hx: bool = False):
+def block_krylov_slowest(
+    H,
+    solve,
+    k: int,
+    F,
+    *,
+    res_tol: float,
+    block: int = DEFAULT_BLOCK,
+    steps: int = DEFAULT_STEPS,
+    solve_norm: float | None = None,
+    seed: int = 1,
+    max_dim: int | None = None,
+    progress: bool = False,
+    with_hx: bool = False,
+):
     """The k smallest eigenpairs of H on the complement of the floppy space F, from the block
     Krylov space of the shift-inverted operator ``solve`` = (H - sigma)^-1, by Rayleigh-Ritz
     with H itself. Returns (theta (k,), X (n, k), residual norms (k,), basis size).
@@ -353,10 +379,10 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
             X = _cholesky_qr(X) if again else _qr_keep(X, 1e-10 * norm0)
         b = min(X.shape[1], max_dim - m)
         X = X[:, :b]
-        V[:, m:m + b] = X
-        HV[:, m:m + b] = H @ X
-        T[:m + b, m:m + b] = V[:, :m + b].T @ HV[:, m:m + b]
-        T[m:m + b, :m] = T[:m, m:m + b].T
+        V[:, m : m + b] = X
+        HV[:, m : m + b] = H @ X
+        T[: m + b, m : m + b] = V[:, : m + b].T @ HV[:, m : m + b]
+        T[m : m + b, :m] = T[:m, m : m + b].T
         m += b
         return X
 
@@ -376,8 +402,7 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
     prev = X[:, :0]
     next_check = min(max(2 * k, k + 2 * block), max_dim)
     # the basis typically ends near 2.2k vectors: the bar's total is a guess, its count is exact
-    bar = tqdm(total=min(5 * k, max_dim), desc=f"{k} slowest modes: Krylov basis", unit="vec",
-               disable=not progress)
+    bar = tqdm(total=min(5 * k, max_dim), desc=f"{k} slowest modes: Krylov basis", unit="vec", disable=not progress)
     while True:
         made, Q, P, growth, factor = [], X, prev, np.finfo(float).eps, np.inf
         for _ in range(s_max if m + group <= max_dim else 1):
@@ -396,16 +421,16 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
         X = add(np.column_stack(made)) if made else X[:, :0]
         bar.update(X.shape[1])
         # the next solves act on the newest directions: the last block of the group
-        prev = X[:, max(X.shape[1] - 2 * block, 0):max(X.shape[1] - block, 0)]
-        X = X[:, max(X.shape[1] - block, 0):]
+        prev = X[:, max(X.shape[1] - 2 * block, 0) : max(X.shape[1] - block, 0)]
+        X = X[:, max(X.shape[1] - block, 0) :]
         if m >= next_check or X.shape[1] == 0 or m >= max_dim:
             theta, Y = np.linalg.eigh(0.5 * (T[:m, :m] + T[:m, :m].T))
             last = X.shape[1] == 0 or m >= max_dim
             # the highest wanted pairs converge last (smallest 1/(lambda - sigma)): test them
             # first, with a few columns, and form all k pairs only once they pass
             q = min(k, PRECHECK)
-            Xq = V[:, :m] @ Y[:, k - q:k]
-            res_q = np.linalg.norm(H @ Xq - Xq * theta[None, k - q:k], axis=0)
+            Xq = V[:, :m] @ Y[:, k - q : k]
+            res_q = np.linalg.norm(H @ Xq - Xq * theta[None, k - q : k], axis=0)
             if res_q.max() <= res_tol or last:
                 Xk = V[:, :m] @ Y[:, :k]
                 HXk = H @ Xk
@@ -413,17 +438,28 @@ def block_krylov_slowest(H, solve, k: int, F, *, res_tol: float, block: int = DE
                 if res.max() <= res_tol or last:
                     bar.close()
                     if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
-                        raise SolverError(f"slowest modes: not converged with {m} vectors (largest "
-                                          f"residual {res.max():.1e}, wanted {res_tol:.1e})")
+                        raise SolverError(
+                            f"slowest modes: not converged with {m} vectors (largest "
+                            f"residual {res.max():.1e}, wanted {res_tol:.1e})"
+                        )
                     return (theta[:k], Xk, res, m) + ((HXk,) if with_hx else ())
             next_check = min(max(int(CHECK_GROWTH * m), m + block), max_dim)
 
 
 @in_stage("sparse")
-def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
-                  shift_rel: float = DEFAULT_SHIFT_REL, vectors: bool = True, tol: float = DEFAULT_RES_TOL,
-                  max_floppy: int | None = None, block: int = DEFAULT_BLOCK,
-                  progress: bool = False, floppy: FloppySpace | None = None) -> PartialModes:
+def slowest_modes(
+    H,
+    k: int,
+    *,
+    floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+    shift_rel: float = DEFAULT_SHIFT_REL,
+    vectors: bool = True,
+    tol: float = DEFAULT_RES_TOL,
+    max_floppy: int | None = None,
+    block: int = DEFAULT_BLOCK,
+    progress: bool = False,
+    floppy: FloppySpace | None = None,
+) -> PartialModes:
     """The k slowest non-floppy eigenpairs of H, and every floppy mode.
 
     The floppy space comes first, by block inverse iteration (:func:`floppy_space`); the block
@@ -461,18 +497,20 @@ def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
     if reuse:
         F, floppy_tol = floppy.basis_da, floppy.floppy_tol
         if F.shape[1] > (n // 4 if max_floppy is None else max_floppy):  # as floppy_space refuses
-            raise SolverError(f"more than {n // 4 if max_floppy is None else max_floppy} floppy modes: "
-                              "use the modal route")
+            raise SolverError(
+                f"more than {n // 4 if max_floppy is None else max_floppy} floppy modes: use the modal route"
+            )
     else:
-        F, floppy_tol = floppy_space(H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy,
-                                     return_tol=True)
+        F, floppy_tol = floppy_space(
+            H, lu.solve, lam_max, floppy_tol=floppy_tol, max_floppy=max_floppy, return_tol=True
+        )
     n_floppy = F.shape[1]
     if not 0 < k < n - n_floppy - 2:
-        raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes ({n_floppy} floppy), "
-                          f"got k={k}: use the modal route")
+        raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes ({n_floppy} floppy), got k={k}: use the modal route")
     Hr = H.tocsr()
-    _, h, _, dim, Hh = block_krylov_slowest(Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block,
-                                            solve_norm=-1.0 / sigma, progress=progress, with_hx=True)
+    _, h, _, dim, Hh = block_krylov_slowest(
+        Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block, solve_norm=-1.0 / sigma, progress=progress, with_hx=True
+    )
     h = np.column_stack([F, h])
     floppy = np.arange(h.shape[1]) < n_floppy
     # H h: the slow columns' product from the last check (the CSR kernel makes every column on
@@ -482,11 +520,23 @@ def slowest_modes(H, k: int, *, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
     order = np.argsort(lam)
     lam, h, Hh, floppy = lam[order], h[:, order], Hh[:, order], floppy[order]
     if (lam < -floppy_tol * lam_max).any():
-        warnings.warn(f"negative eigenvalues below -{floppy_tol:g} lambda_max (most negative "
-                      f"{lam.min():.3e}): the configuration is not a stable minimum",
-                      RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            f"negative eigenvalues below -{floppy_tol:g} lambda_max (most negative "
+            f"{lam.min():.3e}): the configuration is not a stable minimum",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     res = float(np.max(np.linalg.norm(Hh - h * lam[None, :], axis=0)) / lam_max)
-    return PartialModes(lambda_a=np.where(floppy, 0.0, lam), lambda_raw_a=lam,
-                        h_da=h if vectors else None, floppy_a=floppy, floppy_tol=floppy_tol,
-                        lambda_max=lam_max, shift=sigma, residual=res,
-                        seconds=time.perf_counter() - t0, basis_dim=dim, floppy_reused=reuse)
+    return PartialModes(
+        lambda_a=np.where(floppy, 0.0, lam),
+        lambda_raw_a=lam,
+        h_da=h if vectors else None,
+        floppy_a=floppy,
+        floppy_tol=floppy_tol,
+        lambda_max=lam_max,
+        shift=sigma,
+        residual=res,
+        seconds=time.perf_counter() - t0,
+        basis_dim=dim,
+        floppy_reused=reuse,
+    )

@@ -104,8 +104,12 @@ def _mobility_of(friction, n: int, dimension: int | None):
     if getattr(friction, "kind", None) == "free-draining":
         return np.eye(n) / friction.zeta, float(friction.zeta), False, dimension or 2
     dim = getattr(friction, "dimension", None) or dimension or 2
-    return (np.asarray(friction.mobility(n), float), float(friction.drag),
-            bool(getattr(friction, "needs_balanced_drive", False)), dim)
+    return (
+        np.asarray(friction.mobility(n), float),
+        float(friction.drag),
+        bool(getattr(friction, "needs_balanced_drive", False)),
+        dim,
+    )
 
 
 def _reflector(n: int, d: int):
@@ -140,14 +144,22 @@ def check_balanced(f_d, dimension: int) -> None:
     net = np.abs(f.sum(axis=0)).max()
     scale = np.sqrt(len(f)) * (np.abs(f).max() or 1.0)
     if net > BALANCE_TOL * scale:
-        raise InputError(f"hydrodynamics with periodic images needs a balanced drive (zero net force), "
-                         f"this one has a net force {net:.3g}: balance the bottom forces "
-                         "(drive.shear_drive(net, balance=True))")
+        raise InputError(
+            f"hydrodynamics with periodic images needs a balanced drive (zero net force), "
+            f"this one has a net force {net:.3g}: balance the bottom forces "
+            "(drive.shear_drive(net, balance=True))"
+        )
 
 
 @in_stage("dense")
-def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
-              reduce: bool | None = None) -> PencilBasis:
+def decompose(
+    H,
+    mobility,
+    *,
+    dimension: int | None = None,
+    floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+    reduce: bool | None = None,
+) -> PencilBasis:
     """Decompose the pencil (H, M^-1) once (module docstring, steps 1-2).
 
     ``floppy_tol``: |lambda_a| <= floppy_tol lambda_max is floppy; None (default): chosen from the
@@ -171,8 +183,10 @@ def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float | 
     leak = np.abs(Hd @ T).max() / max(np.abs(Hd).max(), np.finfo(float).tiny)
     invariant = leak <= 1e-9
     if needed and not invariant:
-        raise SolverError(f"the Hessian is not translation invariant (|H t| / |H| = {leak:.1e}): the "
-                          "zero-net-force reduction of periodic hydrodynamics does not apply")
+        raise SolverError(
+            f"the Hessian is not translation invariant (|H t| / |H| = {leak:.1e}): the "
+            "zero-net-force reduction of periodic hydrodynamics does not apply"
+        )
     if needed and reduce is False:
         raise InputError("periodic hydrodynamics needs the translations removed (reduce=False refused)")
     reduce = invariant if reduce is None else bool(reduce)
@@ -191,8 +205,10 @@ def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float | 
     try:
         L = sla.cholesky(m, lower=True, check_finite=False)
     except sla.LinAlgError as exc:
-        raise SolverError("the mobility is not positive definite on the zero-net-force subspace "
-                          f"({exc}); check the bead radii and the image treatment") from exc
+        raise SolverError(
+            "the mobility is not positive definite on the zero-net-force subspace "
+            f"({exc}); check the bead radii and the image treatment"
+        ) from exc
     A = L.T @ h @ L
     A = 0.5 * (A + A.T)
     rate, V = sla.eigh(A, overwrite_a=True, check_finite=False)
@@ -201,8 +217,12 @@ def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float | 
     floppy = np.abs(rate) <= floppy_tol * scale
     unstable = rate < -floppy_tol * scale
     if unstable.any():
-        warnings.warn(f"{int(unstable.sum())} negative pencil eigenvalues below -{floppy_tol:g} lambda_max: "
-                      "the configuration is not a stable minimum", RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            f"{int(unstable.sum())} negative pencil eigenvalues below -{floppy_tol:g} lambda_max: "
+            "the configuration is not a stable minimum",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     Y = L @ V
     if reduce:
         full = np.zeros((n, Y.shape[1]))
@@ -213,8 +233,17 @@ def decompose(H, mobility, *, dimension: int | None = None, floppy_tol: float | 
     else:
         h_da = w_da = Y
     rate_used = np.where(floppy, 0.0, rate)
-    return PencilBasis(lambda_a=drag * rate_used, rate_a=rate_used, rate_raw_a=rate, h_da=h_da, w_da=w_da,
-                       floppy_a=floppy, floppy_tol=floppy_tol, drag=drag, reduced=reduce)
+    return PencilBasis(
+        lambda_a=drag * rate_used,
+        rate_a=rate_used,
+        rate_raw_a=rate,
+        h_da=h_da,
+        w_da=w_da,
+        floppy_a=floppy,
+        floppy_tol=floppy_tol,
+        drag=drag,
+        reduced=reduce,
+    )
 
 
 def mode_coefficients(basis: PencilBasis, c_a, omega_w) -> np.ndarray:
@@ -225,20 +254,38 @@ def mode_coefficients(basis: PencilBasis, c_a, omega_w) -> np.ndarray:
 
 
 @in_stage("dense")
-def solve(problem, omega_w, *, rtol: float | None = None, progress: bool = False,
-          basis: PencilBasis | None = None) -> Response:
+def solve(
+    problem, omega_w, *, rtol: float | None = None, progress: bool = False, basis: PencilBasis | None = None
+) -> Response:
     """U_wd of ``problem`` (any friction operator: ``problem.friction`` is the mobility's source)
     for all ``omega_w`` from one decomposition of the pencil (H, Z). ``basis``: a PencilBasis of
     the same problem to reuse. The floppy threshold is ``problem.floppy_tol``, or
     chosen from the pencil's spectrum where the problem leaves it to the solver (None)."""
     tol = problem.floppy_tol
-    U_wd, info, basis = solve_arrays(problem.H, problem.f_d, omega_w, mobility=problem.friction, rtol=rtol,
-                                     dimension=problem.dimension, floppy_tol=tol, basis=basis)
+    U_wd, info, basis = solve_arrays(
+        problem.H,
+        problem.f_d,
+        omega_w,
+        mobility=problem.friction,
+        rtol=rtol,
+        dimension=problem.dimension,
+        floppy_tol=tol,
+        basis=basis,
+    )
     return Response(U_wd=U_wd, info=info, basis=basis)
 
 
-def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimension: int | None = None,
-                 floppy_tol: float | None = DEFAULT_FLOPPY_TOL, basis: PencilBasis | None = None):
+def solve_arrays(
+    H,
+    f_d,
+    omega_w,
+    *,
+    mobility,
+    rtol: float | None = None,
+    dimension: int | None = None,
+    floppy_tol: float | None = DEFAULT_FLOPPY_TOL,
+    basis: PencilBasis | None = None,
+):
     """U_wd of (M H + i w) U = M f for all frequencies, on loose arrays. Returns (U_wd, SolveInfo, PencilBasis).
 
     Parameters
@@ -279,8 +326,7 @@ def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimens
     except InputError:
         balanced = False
     if basis is None:
-        basis = decompose(H, mobility, dimension=dimension, floppy_tol=floppy_tol,
-                          reduce=None if balanced else False)
+        basis = decompose(H, mobility, dimension=dimension, floppy_tol=floppy_tol, reduce=None if balanced else False)
     elif basis.reduced and not balanced:
         raise InputError("this basis has the translations removed; a drive with a net force needs reduce=False")
     c_a = basis.h_da.T @ f_d  # y_a . f_S (h_da is in S, so f's T part drops out)
@@ -291,11 +337,20 @@ def solve_arrays(H, f_d, omega_w, *, mobility, rtol: float | None = None, dimens
     total = float(np.sqrt(np.sum(c_a * c_a))) or 1.0
     floppy_frac = float(np.linalg.norm(c_a[basis.floppy_a]) / total)
     if floppy_frac > NEGLIGIBLE_FLOPPY_FORCE:
-        warnings.warn(f"the drive has a share {floppy_frac:.2e} on {basis.n_floppy} floppy modes: the "
-                      "network flows (G' -> 0 as w -> 0)", RuntimeWarning, stacklevel=2)
-    info = SolveInfo(solver="pencil", error_estimate=err, n_factorizations=0, n_floppy=basis.n_floppy,
-                     floppy_tol=basis.floppy_tol, floppy_force_fraction=floppy_frac,
-                     seconds=time.perf_counter() - t0,
-                     extra=dict(friction=getattr(mobility, "kind", "mobility matrix"), reduced=basis.reduced,
-                                drag=basis.drag))
+        warnings.warn(
+            f"the drive has a share {floppy_frac:.2e} on {basis.n_floppy} floppy modes: the "
+            "network flows (G' -> 0 as w -> 0)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    info = SolveInfo(
+        solver="pencil",
+        error_estimate=err,
+        n_factorizations=0,
+        n_floppy=basis.n_floppy,
+        floppy_tol=basis.floppy_tol,
+        floppy_force_fraction=floppy_frac,
+        seconds=time.perf_counter() - t0,
+        extra=dict(friction=getattr(mobility, "kind", "mobility matrix"), reduced=basis.reduced, drag=basis.drag),
+    )
     return U_wd, check_rtol(info, rtol), basis

@@ -140,8 +140,10 @@ def choose_solver(name: str, n_dof: int, rtol: float = 1e-6) -> str:
     if not rtol > 0:
         raise ValueError(f"rtol must be positive, got {rtol}")
     if name == "hydro-krylov":
-        raise InputError("route hydro-krylov is for a non-scalar friction (hydrodynamics = \"rpy\"); "
-                         "with a scalar friction use auto, modal, direct or krylov")
+        raise InputError(
+            'route hydro-krylov is for a non-scalar friction (hydrodynamics = "rpy"); '
+            "with a scalar friction use auto, modal, direct or krylov"
+        )
     if name == "auto":
         if n_dof <= AUTO_MODAL_MAX_DOF:
             return "modal"
@@ -160,14 +162,16 @@ def check_dense(n_dof: int, kind: str = "eigh") -> None:
         if n_dof > PENCIL_MAX_DOF:
             raise SolverError(
                 f"the dense pencil (H, Z) of {n_dof} degrees of freedom needs about {_gb(n_dof, 'pencil')} "
-                f"(limit {PENCIL_MAX_DOF} dof): for spectra use solver = \"hydro-krylov\" (or \"auto\"); "
-                "modes with hydrodynamics exist only from the pencil: use hydrodynamics = \"none\" "
-                "for modes, or a smaller network")
+                f'(limit {PENCIL_MAX_DOF} dof): for spectra use solver = "hydro-krylov" (or "auto"); '
+                'modes with hydrodynamics exist only from the pencil: use hydrodynamics = "none" '
+                "for modes, or a smaller network"
+            )
     elif n_dof > DENSE_EIGEN_MAX_DOF:
         raise SolverError(
             f"a dense eigen-decomposition of {n_dof} degrees of freedom needs about {_gb(n_dof, kind)} "
             f"(limit {DENSE_EIGEN_MAX_DOF} dof): use a sparse solver, and for modes the slowest K "
-            "(scene [solver] slowest_modes = K, or nonaffine modes --slowest K)")
+            "(scene [solver] slowest_modes = K, or nonaffine modes --slowest K)"
+        )
 
 
 def choose_route(problem, rtol: float, needs: Needs = Needs(), *, solver: str = "auto") -> Route:
@@ -205,10 +209,20 @@ def choose_route(problem, rtol: float, needs: Needs = Needs(), *, solver: str = 
     if dense:
         check_dense(n, kind)
     why = f"{n} dof, rtol {rtol:g}: solver {name or 'none'}"
-    why += {"none": "", "dense": f", all modes dense ({'with' if vectors else 'no'} vectors)",
-            "slowest": f", the {k} slowest modes + KPM"}[modes]
-    return Route(solver=name, modes=modes, slowest=k, dense=dense, vectors=vectors,
-                 memory_bytes=dense_bytes(n, kind) if dense else 0.0, reason=why)
+    why += {
+        "none": "",
+        "dense": f", all modes dense ({'with' if vectors else 'no'} vectors)",
+        "slowest": f", the {k} slowest modes + KPM",
+    }[modes]
+    return Route(
+        solver=name,
+        modes=modes,
+        slowest=k,
+        dense=dense,
+        vectors=vectors,
+        memory_bytes=dense_bytes(n, kind) if dense else 0.0,
+        reason=why,
+    )
 
 
 def _non_scalar_route(problem, rtol: float, needs: Needs, solver: str, want_modes: bool) -> Route:
@@ -222,8 +236,10 @@ def _non_scalar_route(problem, rtol: float, needs: Needs, solver: str, want_mode
     n = problem.n_dof
     kind = problem.friction.kind
     if solver not in NON_SCALAR_ROUTES:  # the request is wrong, not the numerics: InputError
-        raise InputError(f"route {solver} supports only scalar friction, this problem has "
-                         f"{problem.friction.describe()}: use solver = \"auto\", \"pencil\" or \"hydro-krylov\"")
+        raise InputError(
+            f"route {solver} supports only scalar friction, this problem has "
+            f'{problem.friction.describe()}: use solver = "auto", "pencil" or "hydro-krylov"'
+        )
     if not rtol > 0:
         raise ValueError(f"rtol must be positive, got {rtol}")
     name = ""
@@ -238,23 +254,36 @@ def _non_scalar_route(problem, rtol: float, needs: Needs, solver: str, want_mode
         raise InputError(  # a request no route serves at this size: exit 2
             f"modes with {kind} friction come only from the dense pencil (H, Z), and {n} degrees of "
             f"freedom need about {_gb(n, 'pencil')} (limit {PENCIL_MAX_DOF} dof): for spectra alone use "
-            "solver = \"auto\" or \"hydro-krylov\"; for modes, hydrodynamics = \"none\" or a smaller network")
-    if name == "hydro-krylov" and getattr(problem.friction, "matrix_free", True) is False \
-            and n > DENSE_EIGEN_MAX_DOF:
+            'solver = "auto" or "hydro-krylov"; for modes, hydrodynamics = "none" or a smaller network'
+        )
+    if name == "hydro-krylov" and getattr(problem.friction, "matrix_free", True) is False and n > DENSE_EIGEN_MAX_DOF:
         raise InputError(
             f"{problem.friction.describe()} has no matrix-free mobility product here (it needs a 2D "
             f"network periodic in x, one bead radius, beads on lattice sites), and the dense mobility of "
             f"{n} degrees of freedom needs {8.0 * n * n / 1e9:.1f} GB (limit {DENSE_EIGEN_MAX_DOF} dof): "
-            "use hydrodynamics = \"none\" or a smaller network")
+            'use hydrodynamics = "none" or a smaller network'
+        )
     dense = name == "pencil" or want_modes
     if dense:
         check_dense(n, "pencil")
     modes = "pencil" if want_modes else "none"
     if name == "hydro-krylov":
-        why = (f"{kind} friction, {n} dof: the matrix-free hydro-krylov route"
-               + (" (named)" if solver == "hydro-krylov" else f" (above the pencil's auto limit {AUTO_PENCIL_MAX_DOF} dof)")
-               + (", modes from the dense pencil" if want_modes else ""))
+        why = (
+            f"{kind} friction, {n} dof: the matrix-free hydro-krylov route"
+            + (
+                " (named)"
+                if solver == "hydro-krylov"
+                else f" (above the pencil's auto limit {AUTO_PENCIL_MAX_DOF} dof)"
+            )
+            + (", modes from the dense pencil" if want_modes else "")
+        )
     else:
         why = f"{kind} friction: the dense pencil (H, Z), {n} <= {PENCIL_MAX_DOF} dof"
-    return Route(solver=name, modes=modes, dense=dense, vectors=dense,
-                 memory_bytes=dense_bytes(n, "pencil") if dense else 0.0, reason=why)
+    return Route(
+        solver=name,
+        modes=modes,
+        dense=dense,
+        vectors=dense,
+        memory_bytes=dense_bytes(n, "pencil") if dense else 0.0,
+        reason=why,
+    )

@@ -70,8 +70,9 @@ def jackson(n_moments: int) -> np.ndarray:
 
 
 @in_stage("sparse")
-def chebyshev_moments(H, *, n_moments: int = 400, n_vectors: int = 24, lambda_max: float | None = None,
-                      seed: int = 0) -> ChebyshevMoments:
+def chebyshev_moments(
+    H, *, n_moments: int = 400, n_vectors: int = 24, lambda_max: float | None = None, seed: int = 0
+) -> ChebyshevMoments:
     """Stochastic Chebyshev moments of H's spectral density (n_moments even; cost n_moments / 2
     block products with an (n, n_vectors) block)."""
     t0 = time.perf_counter()
@@ -112,15 +113,19 @@ def _chebyshev_step(X2, T1: np.ndarray, T0: np.ndarray) -> np.ndarray:
     ``X2 @ T1``), so no (n, v) temporary is allocated and zeroed and no extra passes are made
     (measured at 62,862 dof with 32 vectors: 9.5 ms a step against 13.3 for (X @ T1) * 2 - T0).
     Falls back to the plain products where scipy's private kernel is not there."""
-    if (_csr_matvecs is None or not (T0.flags.c_contiguous and T1.flags.c_contiguous)
-            or T0.dtype != np.float64 or T1.dtype != np.float64 or X2.dtype != np.float64
-            or X2.indptr.dtype != X2.indices.dtype):
+    if (
+        _csr_matvecs is None
+        or not (T0.flags.c_contiguous and T1.flags.c_contiguous)
+        or T0.dtype != np.float64
+        or T1.dtype != np.float64
+        or X2.dtype != np.float64
+        or X2.indptr.dtype != X2.indices.dtype
+    ):
         T2 = X2 @ T1
         T2 -= T0
         return T2
     np.negative(T0, out=T0)
-    _csr_matvecs(X2.shape[0], X2.shape[1], T1.shape[1], X2.indptr, X2.indices, X2.data,
-                 T1.ravel(), T0.ravel())
+    _csr_matvecs(X2.shape[0], X2.shape[1], T1.shape[1], X2.indptr, X2.indices, X2.data, T1.ravel(), T0.ravel())
     return T0
 
 
@@ -136,8 +141,9 @@ def remove_zero_modes(moments: ChebyshevMoments, n_zero: int) -> ChebyshevMoment
         raise ValueError(f"n_zero must be in 0..{moments.n}, got {n_zero}")
     k = np.arange(moments.mu_k.size)
     mu = moments.mu_k - (n_zero / moments.n) * np.where(k % 2 == 0, 1.0, -1.0)
-    return ChebyshevMoments(mu_k=mu, centre=moments.centre, n=moments.n, n_vectors=moments.n_vectors,
-                            seconds=moments.seconds)
+    return ChebyshevMoments(
+        mu_k=mu, centre=moments.centre, n=moments.n, n_vectors=moments.n_vectors, seconds=moments.seconds
+    )
 
 
 @dataclass(frozen=True)
@@ -255,9 +261,18 @@ class Density:
 
 
 @in_stage("sparse")
-def relaxation_time_density(H, drag: float = 1.0, *, slow: PartialModes | None = None, edges=None,
-                            n_bins: int = 40, n_moments: int = 400, n_vectors: int = 32,
-                            seed: int = 0, floppy: FloppyCount | None = None) -> Density:
+def relaxation_time_density(
+    H,
+    drag: float = 1.0,
+    *,
+    slow: PartialModes | None = None,
+    edges=None,
+    n_bins: int = 40,
+    n_moments: int = 400,
+    n_vectors: int = 32,
+    seed: int = 0,
+    floppy: FloppyCount | None = None,
+) -> Density:
     """P(log10 tau) of all modes of H, tau = zeta / lambda, by KPM with the slow modes exact.
 
     Parameters
@@ -276,8 +291,9 @@ def relaxation_time_density(H, drag: float = 1.0, *, slow: PartialModes | None =
     n = H.shape[0]
     if slow is not None and floppy is not None:
         raise ValueError("give slow modes or a floppy count, not both (the slow modes count the floppy ones)")
-    lam_max = slow.lambda_max if slow is not None else floppy.lambda_max if floppy is not None else \
-        largest_eigenvalue(H)
+    lam_max = (
+        slow.lambda_max if slow is not None else floppy.lambda_max if floppy is not None else largest_eigenvalue(H)
+    )
     mom = chebyshev_moments(H, n_moments=n_moments, n_vectors=n_vectors, lambda_max=lam_max, seed=seed)
     if floppy is not None:
         mom = remove_zero_modes(mom, floppy.n_floppy)
@@ -300,9 +316,25 @@ def relaxation_time_density(H, drag: float = 1.0, *, slow: PartialModes | None =
     counts_b = count_e[:-1] - count_e[1:]
     n_nonfloppy = max(n - n_floppy, 1)
     width = np.diff(np.log10(edges))
-    how = "slow modes exact" if slow is not None else \
-        f"{n_floppy} floppy modes counted and removed" if floppy is not None else "KPM alone"
-    hist = Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), counts_b / n_nonfloppy / width,
-                     f"fraction of non-floppy modes per decade of tau (KPM, {how})")
-    return Density(histogram=hist, counts_b=counts_b, lambda_cut=lam_cut, n_exact=int(lam_slow.size),
-                   n_floppy=n_floppy, moments=mom, floppy_count=floppy)
+    how = (
+        "slow modes exact"
+        if slow is not None
+        else f"{n_floppy} floppy modes counted and removed"
+        if floppy is not None
+        else "KPM alone"
+    )
+    hist = Histogram(
+        edges,
+        np.sqrt(edges[1:] * edges[:-1]),
+        counts_b / n_nonfloppy / width,
+        f"fraction of non-floppy modes per decade of tau (KPM, {how})",
+    )
+    return Density(
+        histogram=hist,
+        counts_b=counts_b,
+        lambda_cut=lam_cut,
+        n_exact=int(lam_slow.size),
+        n_floppy=n_floppy,
+        moments=mom,
+        floppy_count=floppy,
+    )

@@ -36,8 +36,9 @@ def _pid_alive(pid: int) -> bool:
 def stale_temporaries(folder, name: str = "*") -> list[Path]:
     """Temporary files of atomic writes in ``folder`` whose writing process is gone."""
     stale = []
-    pattern = os.path.join(glob.escape(str(folder)),
-                           f".{glob.escape(name[:_TMP_NAME]) if name != '*' else '*'}.nonaffine-*-*.tmp")
+    pattern = os.path.join(
+        glob.escape(str(folder)), f".{glob.escape(name[:_TMP_NAME]) if name != '*' else '*'}.nonaffine-*-*.tmp"
+    )
     for p in glob.glob(pattern):
         try:
             pid = int(Path(p).name.rsplit(".nonaffine-", 1)[1].split("-", 1)[0])

@@ -97,10 +97,13 @@ def blas_threads(stage: str):
 
 def in_stage(stage: str):
     """Decorator: run the function inside :func:`blas_threads` of ``stage``."""
+
     def wrap(fn):
         @functools.wraps(fn)
         def inner(*args, **kwargs):
             with blas_threads(stage):
                 return fn(*args, **kwargs)
+
         return inner
+
     return wrap

@@ -50,8 +50,23 @@ def small_network() -> Network:
     l0_b = np.where(np.arange(nb) % 2 == 0, 1.0, 1.125)
     c_t = np.where(np.arange(nt) % 2 == 0, 0.01, 0.02)
     ids = 10 + 3 * np.arange(nx * ny)
-    net = Network(r, float(nx), i_b, j_b, k_b, l0_b, i_t, j_t, k_t, c_t, [], [], atom_id_n=ids,
-                  box_lo=[0.0, -0.5], box_hi=[float(nx), 3.5])
+    net = Network(
+        r,
+        float(nx),
+        i_b,
+        j_b,
+        k_b,
+        l0_b,
+        i_t,
+        j_t,
+        k_t,
+        c_t,
+        [],
+        [],
+        atom_id_n=ids,
+        box_lo=[0.0, -0.5],
+        box_hi=[float(nx), 3.5],
+    )
     return net.with_boundary()
 
 

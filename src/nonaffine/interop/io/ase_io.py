@@ -18,8 +18,19 @@ import numpy as np
 from ...errors import InputError
 from ...model.network import Network
 
-_INFO_KEYS = ("bond_i", "bond_j", "bond_k", "bond_l0", "triplet_i", "triplet_j", "triplet_k",
-              "triplet_c", "box_x", "box_lo", "box_hi")
+_INFO_KEYS = (
+    "bond_i",
+    "bond_j",
+    "bond_k",
+    "bond_l0",
+    "triplet_i",
+    "triplet_j",
+    "triplet_k",
+    "triplet_c",
+    "box_x",
+    "box_lo",
+    "box_hi",
+)
 
 
 def _need_ase():
@@ -41,8 +52,9 @@ def network_to_atoms(net: Network):
     ly = float(net.box_hi[1] - net.box_lo[1])
     lz = 1.0 if d == 2 else (net.box_z if net.box_z is not None else float(net.box_hi[2] - net.box_lo[2]))
     cell = np.diag([lx, ly if ly > 0 else 1.0, lz if lz > 0 else 1.0])
-    atoms = Atoms(symbols=["X"] * n, positions=pos, cell=cell,
-                  pbc=(net.box_x is not None, False, net.box_z is not None))
+    atoms = Atoms(
+        symbols=["X"] * n, positions=pos, cell=cell, pbc=(net.box_x is not None, False, net.box_z is not None)
+    )
     atoms.set_masses(net.mass_n)
     atoms.set_array("atom_id", np.array(net.atom_id_n))
     top = np.zeros(n, bool)
@@ -52,10 +64,18 @@ def network_to_atoms(net: Network):
     atoms.set_array("top", top)
     atoms.set_array("bottom", bottom)
     atoms.info.update(
-        bond_i=np.array(net.i_b), bond_j=np.array(net.j_b), bond_k=np.array(net.k_b),
-        bond_l0=np.array(net.l0_b), triplet_i=np.array(net.i_t), triplet_j=np.array(net.j_t),
-        triplet_k=np.array(net.k_t), triplet_c=np.array(net.c_t), box_x=net.box_x,
-        box_lo=np.array(net.box_lo), box_hi=np.array(net.box_hi), bending_form=net.bending_form,
+        bond_i=np.array(net.i_b),
+        bond_j=np.array(net.j_b),
+        bond_k=np.array(net.k_b),
+        bond_l0=np.array(net.l0_b),
+        triplet_i=np.array(net.i_t),
+        triplet_j=np.array(net.j_t),
+        triplet_k=np.array(net.k_t),
+        triplet_c=np.array(net.c_t),
+        box_x=net.box_x,
+        box_lo=np.array(net.box_lo),
+        box_hi=np.array(net.box_hi),
+        bending_form=net.bending_form,
     )
     if d == 3:
         atoms.info.update(dimension=3, box_z=net.box_z)
@@ -77,11 +97,22 @@ def atoms_to_network(atoms) -> Network:
     bottom = np.flatnonzero(arrays["bottom"]) if "bottom" in arrays else np.zeros(0, int)
     d = int(info.get("dimension", 2))
     return Network(
-        r_nc=np.array(atoms.positions[:, :d]), box_x=info["box_x"], box_z=info.get("box_z"),
-        i_b=info["bond_i"], j_b=info["bond_j"], k_b=info["bond_k"], l0_b=info["bond_l0"],
-        i_t=info["triplet_i"], j_t=info["triplet_j"], k_t=info["triplet_k"],
-        c_t=info["triplet_c"], top_n=top, bottom_n=bottom,
+        r_nc=np.array(atoms.positions[:, :d]),
+        box_x=info["box_x"],
+        box_z=info.get("box_z"),
+        i_b=info["bond_i"],
+        j_b=info["bond_j"],
+        k_b=info["bond_k"],
+        l0_b=info["bond_l0"],
+        i_t=info["triplet_i"],
+        j_t=info["triplet_j"],
+        k_t=info["triplet_k"],
+        c_t=info["triplet_c"],
+        top_n=top,
+        bottom_n=bottom,
         atom_id_n=arrays["atom_id"] if "atom_id" in arrays else np.arange(1, n + 1),
-        mass_n=atoms.get_masses(), box_lo=info["box_lo"], box_hi=info["box_hi"],
+        mass_n=atoms.get_masses(),
+        box_lo=info["box_lo"],
+        box_hi=info["box_hi"],
         bending_form=info.get("bending_form", "cosine"),
     )

@@ -65,8 +65,9 @@ class Coefficients:
             default = None if default is None else tuple(float(v) for v in default)
             for t, c in list(table.items()) + ([("*", default)] if default is not None else []):
                 if len(c) != styles[style] or not all(math.isfinite(v) for v in c):
-                    raise InputError(f"{kind} type {t}: {kind}_style {style} needs "
-                                     f"{styles[style]} finite coefficients, got {c}")
+                    raise InputError(
+                        f"{kind} type {t}: {kind}_style {style} needs {styles[style]} finite coefficients, got {c}"
+                    )
                 if isinstance(t, int) and t < 1:
                     raise InputError(f"{kind} type {t} must be a positive integer")
             s(self, f"{kind}_coeffs", table)
@@ -102,20 +103,19 @@ class _CoeffBuilder:
         styles = BOND_STYLES if kind == "bond" else ANGLE_STYLES
         style = self.style[kind]
         if style not in styles:
-            raise DataFileError(*where, f"unsupported {kind}_style '{style}' "
-                                        f"(supported: {', '.join(styles)})")
+            raise DataFileError(*where, f"unsupported {kind}_style '{style}' (supported: {', '.join(styles)})")
         if len(words) != 1 + styles[style]:
             names = "TYPE K R0" if kind == "bond" else ("TYPE K" if style == "cosine" else "TYPE K THETA0")
-            raise DataFileError(*where, f"{kind} coefficients '{' '.join(words)}': {kind}_style "
-                                        f"{style} expects {names}")
+            raise DataFileError(
+                *where, f"{kind} coefficients '{' '.join(words)}': {kind}_style {style} expects {names}"
+            )
         values = tuple(_finite(w, where, f"{kind} coefficient") for w in words[1:])
         if kind == "bond" and values[0] <= 0:
             raise DataFileError(*where, f"bond type {words[0]}: stiffness K must be positive, got {values[0]:g}")
         if kind == "bond" and values[1] < 0:
             raise DataFileError(*where, f"bond type {words[0]} has negative rest length {values[1]:g}")
         if kind == "angle" and values[0] < 0:  # K = 0 is kappa = 0: central forces, allowed
-            raise DataFileError(*where, f"angle type {words[0]}: bending constant K must be >= 0, "
-                                        f"got {values[0]:g}")
+            raise DataFileError(*where, f"angle type {words[0]}: bending constant K must be >= 0, got {values[0]:g}")
         lo, hi = _type_range(words[0], where, kind)
         if lo is None:  # '*': every type, overriding what came before
             self.table[kind].clear()
@@ -126,8 +126,14 @@ class _CoeffBuilder:
 
     def build(self, where) -> Coefficients:
         try:
-            return Coefficients(self.table["bond"], self.style["bond"], self.table["angle"],
-                                self.style["angle"], self.default["bond"], self.default["angle"])
+            return Coefficients(
+                self.table["bond"],
+                self.style["bond"],
+                self.table["angle"],
+                self.style["angle"],
+                self.default["bond"],
+                self.default["angle"],
+            )
         except InputError as e:
             raise DataFileError(*where, str(e)) from None
 
@@ -202,12 +208,14 @@ def read_coefficients(path) -> Coefficients:
         if cmd in ("bond_style", "angle_style"):
             kind = cmd.split("_")[0]
             if len(words) != 2:
-                raise DataFileError(name, n, f"'{' '.join(words)}': expected '{cmd} STYLE' "
-                                             "(hybrid and style arguments are not supported)")
+                raise DataFileError(
+                    name,
+                    n,
+                    f"'{' '.join(words)}': expected '{cmd} STYLE' (hybrid and style arguments are not supported)",
+                )
             styles = BOND_STYLES if kind == "bond" else ANGLE_STYLES
             if words[1] not in styles:
-                raise DataFileError(name, n, f"unsupported {cmd} '{words[1]}' "
-                                             f"(supported: {', '.join(styles)})")
+                raise DataFileError(name, n, f"unsupported {cmd} '{words[1]}' (supported: {', '.join(styles)})")
             if seen_coeff[kind] and words[1] != b.style[kind]:
                 raise DataFileError(name, n, f"{cmd} changes after {kind}_coeff lines")
             b.style[kind] = words[1]
@@ -218,8 +226,14 @@ def read_coefficients(path) -> Coefficients:
     return b.build((name, None))
 
 
-def parse_coeff_options(bond_coeffs: list[str], angle_coeffs: list[str], bond_style: str = "harmonic",
-                        angle_style: str = "cosine", *, source: str = "command line") -> Coefficients:
+def parse_coeff_options(
+    bond_coeffs: list[str],
+    angle_coeffs: list[str],
+    bond_style: str = "harmonic",
+    angle_style: str = "cosine",
+    *,
+    source: str = "command line",
+) -> Coefficients:
     """Coefficients from option strings: bonds ``"TYPE K R0"``, angles ``"TYPE K [THETA0]"``.
 
     TYPE may be ``N``, ``N*M``, ``*M`` or ``*``. Errors are :class:`DataFileError` with
@@ -245,8 +259,6 @@ def format_coefficients(coeffs: Coefficients) -> str:
         for t, c in sorted(getattr(coeffs, f"{kind}_coeffs").items()):
             out.append(f"{kind}_coeff {t} " + " ".join(map(_g, c)))
     return "\n".join(out) + "\n"
-
-
 
 
 def _read_text(source) -> tuple[str, str]:

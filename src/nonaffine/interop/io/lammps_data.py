@@ -90,15 +90,19 @@ def _atom_style(sec: _Section, requested: str | None, name: str) -> str:
     if style is None:
         first = sec.text_l[0].split() if sec.text_l else []
         if len(first) not in _STYLE_BY_COLUMNS:
-            raise DataFileError(name, int(sec.line_l[0]) if len(sec.line_l) else sec.line,
-                                f"cannot infer the atom style from {len(first)} columns; "
-                                "name it as 'Atoms # STYLE'")
+            raise DataFileError(
+                name,
+                int(sec.line_l[0]) if len(sec.line_l) else sec.line,
+                f"cannot infer the atom style from {len(first)} columns; name it as 'Atoms # STYLE'",
+            )
         return _STYLE_BY_COLUMNS[len(first)]
     if style not in _ATOM_COLUMNS:
         where = "requested" if requested else f"named on line {sec.line}"
-        raise DataFileError(name, None if requested else sec.line,
-                            f"unsupported atom style '{style}' ({where}; supported: "
-                            f"{', '.join(_ATOM_COLUMNS)})")
+        raise DataFileError(
+            name,
+            None if requested else sec.line,
+            f"unsupported atom style '{style}' ({where}; supported: {', '.join(_ATOM_COLUMNS)})",
+        )
     return style
 
 
@@ -116,12 +120,14 @@ def _check_free_direction(tab, ids: np.ndarray, y: np.ndarray, header: _Header, 
     out = np.flatnonzero((y < lo - tol) | (y > hi + tol))
     if out.size:
         i = int(out[0])
-        raise DataFileError(name, tab.line(i), f"atom {ids[i]} at y = {y[i]:g} is outside the box "
-                                               f"({lo:g} {hi:g} ylo yhi) in y, its free direction")
+        raise DataFileError(
+            name,
+            tab.line(i),
+            f"atom {ids[i]} at y = {y[i]:g} is outside the box ({lo:g} {hi:g} ylo yhi) in y, its free direction",
+        )
 
 
-def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str,
-                 periodic: bool = False) -> _Atoms:
+def _parse_atoms(sec: _Section, header: _Header, style: str, labels, name: str, periodic: bool = False) -> _Atoms:
     cols = _ATOM_COLUMNS[style]
     nc = len(cols)
     tab = _Table(sec, (nc, nc + 3), name)
@@ -175,8 +181,9 @@ def _atom_index(tab: _Table, ids: np.ndarray, sorted_ids: np.ndarray, what: str)
     bad = sorted_ids[idx_c] != ids
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise DataFileError(tab.name, tab.line(i), f"{what} refers to atom ID {ids[i]}, "
-                                                   "which is not in the Atoms section")
+        raise DataFileError(
+            tab.name, tab.line(i), f"{what} refers to atom ID {ids[i]}, which is not in the Atoms section"
+        )
     return idx_c
 
 
@@ -199,8 +206,7 @@ def _topology(sections, key: str, natoms: int, header: _Header, atoms: _Atoms, l
     return t, idx, tab
 
 
-def _check_bond_lengths(tab, i_b, j_b, r_nc, box_x, name, box_z=None, box_y=None,
-                        tilt_xy=0.0) -> None:
+def _check_bond_lengths(tab, i_b, j_b, r_nc, box_x, name, box_z=None, box_y=None, tilt_xy=0.0) -> None:
     """No bond of zero length, which Network would refuse without naming the line."""
     if tab is None:
         return
@@ -221,9 +227,13 @@ def _check_not_a_cell(tab, i_b, j_b, r_nc, box_y, name) -> None:
     dy = np.abs(r_nc[j_b, 1] - r_nc[i_b, 1])
     far = np.flatnonzero(dy > 0.5 * box_y)
     if far.size:
-        raise DataFileError(name, tab.line(int(far[0])), "the box is triclinic (an 'xy xz yz' line) and this "
-                            "bond crosses it in y: a fully periodic cell, read it as periodic "
-                            "(--protocol affine-solvent, [drive] protocol = \"affine-solvent\", periodic=True)")
+        raise DataFileError(
+            name,
+            tab.line(int(far[0])),
+            "the box is triclinic (an 'xy xz yz' line) and this "
+            "bond crosses it in y: a fully periodic cell, read it as periodic "
+            '(--protocol affine-solvent, [drive] protocol = "affine-solvent", periodic=True)',
+        )
 
 
 # ================================================================================================
@@ -247,8 +257,9 @@ def _file_coefficients(sections, kind: str, header: _Header, labels, name: str) 
     styles = BOND_STYLES if kind == "bond" else ANGLE_STYLES
     style = sec.style or ("harmonic" if kind == "bond" else "cosine")
     if style not in styles:
-        raise DataFileError(name, sec.line, f"unsupported {kind}_style '{style}' in '{sec.name}' "
-                                            f"(supported: {', '.join(styles)})")
+        raise DataFileError(
+            name, sec.line, f"unsupported {kind}_style '{style}' in '{sec.name}' (supported: {', '.join(styles)})"
+        )
     tab = _Table(sec, (1 + styles[style],), name)
     t = tab.types(0, kind, header.counts.get(f"{kind} types", 0), labels)
     _per_type(tab, t, kind)
@@ -283,9 +294,13 @@ def _constants(kind: str, source, t: np.ndarray, tab, name: str):
     style, c_uk, missing = _coefficient_rows(source, kind, used)
     if missing.any():
         i = int(np.flatnonzero(missing)[0])
-        raise DataFileError(name, tab.line(first[i]), f"no coefficients for {kind} type {used[i]} "
-                                                      f"(give a '{kind.capitalize()} Coeffs' section "
-                                                      f"or {kind}_coeff lines)")
+        raise DataFileError(
+            name,
+            tab.line(first[i]),
+            f"no coefficients for {kind} type {used[i]} "
+            f"(give a '{kind.capitalize()} Coeffs' section "
+            f"or {kind}_coeff lines)",
+        )
     values = _convert_coeffs(kind, style, c_uk, used, tab.line_l[first], name)
     table = np.zeros((int(used.max()) + 1, len(values)))
     table[used] = np.stack(values, axis=1)
@@ -306,17 +321,20 @@ def _convert_coeffs(kind, style, c_uk, used, line_u, name) -> tuple[np.ndarray, 
         bad = np.flatnonzero(c_uk[:, 1] < 0)
         if bad.size:
             u = bad[0]
-            raise DataFileError(name, int(line_u[u]), f"bond type {used[u]} has negative rest "
-                                                      f"length {c_uk[u, 1]}")
+            raise DataFileError(name, int(line_u[u]), f"bond type {used[u]} has negative rest length {c_uk[u, 1]}")
         return 2.0 * c_uk[:, 0], c_uk[:, 1]
     if style == "cosine":  # E = K (1 + cos theta)
         return (c_uk[:, 0],)
     bad = np.flatnonzero(np.abs(c_uk[:, 1] - 180.0) > 1e-9)  # harmonic: E = K (theta - theta0)^2
     if bad.size:
         u = bad[0]
-        raise DataFileError(name, int(line_u[u]), f"angle type {used[u]} has theta0 = {c_uk[u, 1]} "
-                                                  "degrees; only straight fibres (theta0 = 180) "
-                                                  "are supported")
+        raise DataFileError(
+            name,
+            int(line_u[u]),
+            f"angle type {used[u]} has theta0 = {c_uk[u, 1]} "
+            "degrees; only straight fibres (theta0 = 180) "
+            "are supported",
+        )
     return (2.0 * c_uk[:, 0],)
 
 
@@ -340,16 +358,16 @@ def _box(header: _Header, name: str, periodic: bool = False) -> tuple[np.ndarray
             raise DataFileError(name, None, f"the header has no '{key}' line")
     for key, (lo, hi) in ((k, header.box[k]) for k in ("xlo xhi", "ylo yhi", "zlo zhi") if k in header.box):
         if not hi > lo:
-            raise DataFileError(name, header.line[key], f"'{lo} {hi} {key}': the box must have "
-                                                        "positive size")
+            raise DataFileError(name, header.line[key], f"'{lo} {hi} {key}': the box must have positive size")
     tilt = header.box.get("xy xz yz", (0.0, 0.0, 0.0))
     if periodic and any(v != 0 for v in tilt[1:]):
-        raise DataFileError(name, header.line["xy xz yz"], "only an xy tilt is supported (xz and "
-                                                           "yz must be 0)")
+        raise DataFileError(name, header.line["xy xz yz"], "only an xy tilt is supported (xz and yz must be 0)")
     if not periodic and any(v != 0 for v in tilt):
-        raise DataFileError(name, header.line["xy xz yz"], "triclinic boxes (non-zero xy xz yz "
-                                                           "tilt) are only read as fully periodic "
-                                                           "networks (periodic=True)")
+        raise DataFileError(
+            name,
+            header.line["xy xz yz"],
+            "triclinic boxes (non-zero xy xz yz tilt) are only read as fully periodic networks (periodic=True)",
+        )
     (xlo, xhi), (ylo, yhi) = header.box["xlo xhi"], header.box["ylo yhi"]
     zlo, zhi = header.box.get("zlo zhi", (-0.5, 0.5))
     return np.array([xlo, ylo, zlo]), np.array([xhi, yhi, zhi])
@@ -362,18 +380,25 @@ def _dimension(r_n3: np.ndarray, box_x: float, requested: int | None, header: _H
         if requested not in (2, 3):
             raise InputError(f"dimension must be 2 or 3, got {requested}")
         if requested == 2 and extent > Z_EXTENT_3D * box_x:
-            raise DataFileError(name, None, f"read as 2D, but the nodes' z extent is {extent:g} "
-                                            f"({extent / box_x:.1e} of the x box length): "
-                                            "read it as 3D, or flatten z in the file")
+            raise DataFileError(
+                name,
+                None,
+                f"read as 2D, but the nodes' z extent is {extent:g} "
+                f"({extent / box_x:.1e} of the x box length): "
+                "read it as 3D, or flatten z in the file",
+            )
         return requested
     if extent <= Z_EXTENT_3D * box_x:
         return 2
     if extent < Z_EXTENT_WARN * box_x:
         import warnings
 
-        warnings.warn(f"{name}: read as 3D because the nodes' z extent is {extent:g} "
-                      f"({extent / box_x:.1e} of the x box length); if this is z jitter in a 2D "
-                      "file, flatten z or read it with dimension 2", stacklevel=3)
+        warnings.warn(
+            f"{name}: read as 3D because the nodes' z extent is {extent:g} "
+            f"({extent / box_x:.1e} of the x box length); if this is z jitter in a 2D "
+            "file, flatten z or read it with dimension 2",
+            stacklevel=3,
+        )
     return 3
 
 
@@ -381,8 +406,9 @@ def _check_supported(header: _Header, sections, name: str) -> None:
     """Atoms present; no dihedrals, impropers or extended particles (their energy would be lost)."""
     for key in ("dihedrals", "impropers", "ellipsoids", "lines", "triangles", "bodies"):
         if header.counts.get(key, 0) > 0:
-            raise DataFileError(name, header.line[key], f"{key} are not supported (the header "
-                                                        f"declares {header.counts[key]})")
+            raise DataFileError(
+                name, header.line[key], f"{key} are not supported (the header declares {header.counts[key]})"
+            )
     for key in _UNSUPPORTED_SECTIONS:
         if key in sections:
             raise DataFileError(name, sections[key].line, f"'{key}' sections are not supported")
@@ -398,9 +424,16 @@ def _check_topology(header: _Header, style: str, name: str) -> None:
             raise DataFileError(name, header.line[key], f"atom style '{style}' cannot hold {key}")
 
 
-def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol: float | None = None,
-                     atom_style: str | None = None, allow_no_bonds: bool = False,
-                     dimension: int | None = None, periodic: bool = False) -> Network:
+def read_lammps_data(
+    source,
+    *,
+    coeffs: Coefficients | None = None,
+    boundary_tol: float | None = None,
+    atom_style: str | None = None,
+    allow_no_bonds: bool = False,
+    dimension: int | None = None,
+    periodic: bool = False,
+) -> Network:
     """Read a LAMMPS data file as a :class:`Network`.
 
     Parameters
@@ -461,17 +494,40 @@ def read_lammps_data(source, *, coeffs: Coefficients | None = None, boundary_tol
     ac = _choose(coeffs, sections, "angle", header, labels["angle"], name)
     k_b, l0_b = _constants("bond", bc, bt, btab, name)
     (c_t,) = _constants("angle", ac, at, atab, name)
-    meta = {"source": name, "title": header.title, "atom_style": style,
-            "bond_style": _style_of(bc, "bond"), "angle_style": _style_of(ac, "angle")}
+    meta = {
+        "source": name,
+        "title": header.title,
+        "atom_style": style,
+        "bond_style": _style_of(bc, "bond"),
+        "angle_style": _style_of(ac, "angle"),
+    }
     if d == 3:
         meta["dimension"] = 3
     if periodic:
         meta["periodic"] = True
     try:
-        net = Network(r_nc, box_x, i_b, j_b, k_b, l0_b, i_t, j_t, k_t, c_t,
-                      top_n=np.zeros(0, np.int64), bottom_n=np.zeros(0, np.int64),
-                      atom_id_n=atoms.id_n, mass_n=mass_n, box_lo=lo, box_hi=hi, meta=meta,
-                      box_z=box_z, box_y=box_y, tilt_xy=tilt_xy)
+        net = Network(
+            r_nc,
+            box_x,
+            i_b,
+            j_b,
+            k_b,
+            l0_b,
+            i_t,
+            j_t,
+            k_t,
+            c_t,
+            top_n=np.zeros(0, np.int64),
+            bottom_n=np.zeros(0, np.int64),
+            atom_id_n=atoms.id_n,
+            mass_n=mass_n,
+            box_lo=lo,
+            box_hi=hi,
+            meta=meta,
+            box_z=box_z,
+            box_y=box_y,
+            tilt_xy=tilt_xy,
+        )
         return net if periodic else net.with_boundary(tol=boundary_tol)
     except NetworkError as e:
         raise DataFileError(name, None, str(e)) from None
@@ -481,5 +537,3 @@ def _style_of(source, kind: str) -> str | None:
     if isinstance(source, _TypeTable):
         return source.style
     return getattr(source, f"{kind}_style", None)
-
-

@@ -54,11 +54,12 @@ def _size_message(n_values: int, n_atoms: int, what: str) -> str:
     m3 = int(round(np.sqrt(n_values)))
     if m3 * m3 == n_values and m3 % 3 == 0 and n_values != expected:
         m = m3 // 3
-        return (f"holds a {m3} x {m3} matrix ({m} atoms) but the network has {n_atoms} nodes "
-                f"(expected {3 * n_atoms} x {3 * n_atoms})")
+        return (
+            f"holds a {m3} x {m3} matrix ({m} atoms) but the network has {n_atoms} nodes "
+            f"(expected {3 * n_atoms} x {3 * n_atoms})"
+        )
     if n_values < expected:
-        return (f"is truncated: {what} {n_values} values, a 3N x 3N matrix for N = {n_atoms} "
-                f"needs {expected}")
+        return f"is truncated: {what} {n_values} values, a 3N x 3N matrix for N = {n_atoms} needs {expected}"
     return f"has {n_values} values, not a 3N x 3N matrix for N = {n_atoms} ({expected} values)"
 
 
@@ -83,8 +84,9 @@ def _weighting(n_atoms: int, masses, dim: int = 2) -> np.ndarray:
     return np.repeat(np.sqrt(m), dim)
 
 
-def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
-                block_atoms: int | None = None, dim: int = 2) -> sp.csr_matrix:
+def read_dynmat(
+    source, n_atoms: int, *, masses=None, fmt: str = "auto", block_atoms: int | None = None, dim: int = 2
+) -> sp.csr_matrix:
     """Read a LAMMPS dynamical matrix as the dN x dN Hessian (sparse, not symmetrised).
 
     Parameters
@@ -116,13 +118,16 @@ def read_dynmat(source, n_atoms: int, *, masses=None, fmt: str = "auto",
     if fmt == "binary":
         size = path.stat().st_size
         if size % 8:
-            raise DynmatError(path, None, f"is {size} bytes, not a whole number of float64 values "
-                              "(truncated, or not a binary dynamical matrix)")
+            raise DynmatError(
+                path,
+                None,
+                f"is {size} bytes, not a whole number of float64 values (truncated, or not a binary dynamical matrix)",
+            )
         if size // 8 != expected:
             raise DynmatError(path, None, _size_message(size // 8, n, "found"))
         D = np.memmap(path, dtype=np.float64, mode="r", shape=(3 * n, 3 * n))
         step = block_atoms or max(1, int(2e7 // max(9 * n, 1)))  # ~160 MB of rows at a time
-        pieces = [_reduce_xy(D[3 * a0:3 * min(a0 + step, n)], a0, n, dim) for a0 in range(0, n, step)]
+        pieces = [_reduce_xy(D[3 * a0 : 3 * min(a0 + step, n)], a0, n, dim) for a0 in range(0, n, step)]
         del D
     elif fmt in ("text", "gzip"):
         opener = gzip.open if fmt == "gzip" else open
@@ -182,11 +187,14 @@ def check_dynmat_ids(net, path) -> None:
         return
     what = f"IDs {ids.min()}..{ids.max()} for {ids.size} atoms" if ids.size else "no atoms"
     raise DynmatError(
-        path, None, f"a LAMMPS dynamical matrix is indexed as if the atom IDs were 1..N, but "
+        path,
+        None,
+        f"a LAMMPS dynamical matrix is indexed as if the atom IDs were 1..N, but "
         f"the network has {what}: renumber them (nonaffine renumber IN --out OUT), run the "
         "deck and this command on OUT (or run inputs/dynmat.lmp with -var renumber yes -var "
         "relaxed OUT; LAMMPS: reset_atoms id), or pass a matrix from nonaffine hessian --source "
-        "lammps --out H.npz, which renumbers by itself")
+        "lammps --out H.npz, which renumbers by itself",
+    )
 
 
 #: Largest relative asymmetry max|H - H^T| / max|H| of a Hessian file: finite differences
@@ -204,8 +212,11 @@ def check_hessian(H, path) -> None:
     scale = abs(H).max() if H.nnz else 0.0
     asym = abs(H - H.T).max() if H.nnz else 0.0
     if asym > SYMMETRY_TOL * scale:
-        raise DynmatError(path, None, f"is not symmetric: max|H - H^T| / max|H| = {asym / scale:.2e}, "
-                                      f"above the tolerance {SYMMETRY_TOL:g}")
+        raise DynmatError(
+            path,
+            None,
+            f"is not symmetric: max|H - H^T| / max|H| = {asym / scale:.2e}, above the tolerance {SYMMETRY_TOL:g}",
+        )
 
 
 def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
@@ -237,8 +248,11 @@ def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
         except Exception as exc:  # numpy/scipy raise several kinds for a bad archive
             raise DynmatError(path, None, f"is not a scipy.sparse .npz file ({exc})") from None
         if H.shape != (d * n, d * n):
-            raise DynmatError(path, None, f"holds a {H.shape[0]} x {H.shape[1]} matrix, but the "
-                              f"network needs {d * n} x {d * n} ({n} nodes)")
+            raise DynmatError(
+                path,
+                None,
+                f"holds a {H.shape[0]} x {H.shape[1]} matrix, but the network needs {d * n} x {d * n} ({n} nodes)",
+            )
     else:
         check_dynmat_ids(net, path)
         H = read_dynmat(path, n, masses=net.mass_n, dim=d)

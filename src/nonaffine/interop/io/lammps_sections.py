@@ -21,29 +21,61 @@ from .lammps_coeffs import _finite
 
 # Header keywords that carry a count, and box keywords with their number of values.
 _HEADER_COUNTS = (
-    "atoms", "bonds", "angles", "dihedrals", "impropers", "atom types", "bond types",
-    "angle types", "dihedral types", "improper types", "extra bond per atom",
-    "extra angle per atom", "extra dihedral per atom", "extra improper per atom",
-    "extra special per atom", "ellipsoids", "lines", "triangles", "bodies",
+    "atoms",
+    "bonds",
+    "angles",
+    "dihedrals",
+    "impropers",
+    "atom types",
+    "bond types",
+    "angle types",
+    "dihedral types",
+    "improper types",
+    "extra bond per atom",
+    "extra angle per atom",
+    "extra dihedral per atom",
+    "extra improper per atom",
+    "extra special per atom",
+    "ellipsoids",
+    "lines",
+    "triangles",
+    "bodies",
 )
 _HEADER_BOX = {"xlo xhi": 2, "ylo yhi": 2, "zlo zhi": 2, "xy xz yz": 3}
 _HEADER_GENERAL_TRICLINIC = ("avec", "bvec", "cvec", "abc origin")
 
 # Sections and the header count that gives their number of lines.
 _SECTIONS = {
-    "Atoms": "atoms", "Velocities": "atoms", "Masses": "atom types", "Bonds": "bonds",
-    "Angles": "angles", "Dihedrals": "dihedrals", "Impropers": "impropers",
-    "Pair Coeffs": "atom types", "PairIJ Coeffs": "atom type pairs",
-    "Bond Coeffs": "bond types", "Angle Coeffs": "angle types",
-    "Dihedral Coeffs": "dihedral types", "Improper Coeffs": "improper types",
-    "BondBond Coeffs": "angle types", "BondAngle Coeffs": "angle types",
-    "MiddleBondTorsion Coeffs": "dihedral types", "EndBondTorsion Coeffs": "dihedral types",
-    "AngleTorsion Coeffs": "dihedral types", "AngleAngleTorsion Coeffs": "dihedral types",
-    "BondBond13 Coeffs": "dihedral types", "AngleAngle Coeffs": "improper types",
-    "Atom Type Labels": "atom types", "Bond Type Labels": "bond types",
-    "Angle Type Labels": "angle types", "Dihedral Type Labels": "dihedral types",
+    "Atoms": "atoms",
+    "Velocities": "atoms",
+    "Masses": "atom types",
+    "Bonds": "bonds",
+    "Angles": "angles",
+    "Dihedrals": "dihedrals",
+    "Impropers": "impropers",
+    "Pair Coeffs": "atom types",
+    "PairIJ Coeffs": "atom type pairs",
+    "Bond Coeffs": "bond types",
+    "Angle Coeffs": "angle types",
+    "Dihedral Coeffs": "dihedral types",
+    "Improper Coeffs": "improper types",
+    "BondBond Coeffs": "angle types",
+    "BondAngle Coeffs": "angle types",
+    "MiddleBondTorsion Coeffs": "dihedral types",
+    "EndBondTorsion Coeffs": "dihedral types",
+    "AngleTorsion Coeffs": "dihedral types",
+    "AngleAngleTorsion Coeffs": "dihedral types",
+    "BondBond13 Coeffs": "dihedral types",
+    "AngleAngle Coeffs": "improper types",
+    "Atom Type Labels": "atom types",
+    "Bond Type Labels": "bond types",
+    "Angle Type Labels": "angle types",
+    "Dihedral Type Labels": "dihedral types",
     "Improper Type Labels": "improper types",
-    "Ellipsoids": "ellipsoids", "Lines": "lines", "Triangles": "triangles", "Bodies": "bodies",
+    "Ellipsoids": "ellipsoids",
+    "Lines": "lines",
+    "Triangles": "triangles",
+    "Bodies": "bodies",
 }
 _UNSUPPORTED_SECTIONS = ("Dihedrals", "Impropers", "Ellipsoids", "Lines", "Triangles", "Bodies")
 
@@ -80,8 +112,11 @@ class _Header:
 
 
 _SECTION_RE = re.compile(
-    r"^[ \t]*(" + "|".join(k.replace(" ", r"[ \t]+") for k in sorted(_SECTIONS, key=len, reverse=True))
-    + r")[ \t]*(?:#([^\n]*))?$", re.MULTILINE)
+    r"^[ \t]*("
+    + "|".join(k.replace(" ", r"[ \t]+") for k in sorted(_SECTIONS, key=len, reverse=True))
+    + r")[ \t]*(?:#([^\n]*))?$",
+    re.MULTILINE,
+)
 
 
 def _scan(text: str, name: str) -> tuple[_Header, dict[str, _Section], int]:
@@ -99,7 +134,7 @@ def _scan(text: str, name: str) -> tuple[_Header, dict[str, _Section], int]:
     line, pos, header = 2, title_end, None
     current: _Section | None = None  # the section whose body the next keyword ends
     for m in _SECTION_RE.finditer(text, title_end):
-        body = text[pos:m.start()]
+        body = text[pos : m.start()]
         if header is None:
             header = _parse_header(_block(body, line), text[:title_end].strip(), name)
         else:
@@ -107,8 +142,7 @@ def _scan(text: str, name: str) -> tuple[_Header, dict[str, _Section], int]:
         line += body.count("\n")
         key = " ".join(m.group(1).split())
         if key in sections:
-            raise DataFileError(name, line, f"second '{key}' section "
-                                            f"(the first is at line {sections[key].line})")
+            raise DataFileError(name, line, f"second '{key}' section (the first is at line {sections[key].line})")
         words = (m.group(2) or "").split()
         current = sections[key] = _Section(key, words[0] if words else None, line)
         pos = m.end() + 1
@@ -151,8 +185,9 @@ def _parse_header(header_l: tuple[np.ndarray, list[str]], title: str, name: str)
             target = counts
         elif key in _HEADER_BOX:
             if len(values) != _HEADER_BOX[key]:
-                raise DataFileError(name, n, f"header line '{content}': expected "
-                                             f"{_HEADER_BOX[key]} numbers before '{key}'")
+                raise DataFileError(
+                    name, n, f"header line '{content}': expected {_HEADER_BOX[key]} numbers before '{key}'"
+                )
             v = tuple(_finite(w, (name, n), f"'{key}' value") for w in values)
             target = box
         elif key in _HEADER_GENERAL_TRICLINIC:
@@ -197,17 +232,32 @@ def _check_section_lengths(header: _Header, sections: dict[str, _Section], eof: 
             extra = sec.text_l[want]
             if extra[0].isalpha():
                 raise DataFileError(name, n, f"unknown section '{extra}'")
-            raise DataFileError(name, n, f"'{sec.name}' section has {have} lines, more than the "
-                                         f"{want} the header declares ('{_SECTIONS[sec.name]}')")
+            raise DataFileError(
+                name,
+                n,
+                f"'{sec.name}' section has {have} lines, more than the "
+                f"{want} the header declares ('{_SECTIONS[sec.name]}')",
+            )
         if sec is last:
-            raise DataFileError(name, eof, f"the file ends after {have} of the {want} lines of "
-                                           f"the '{sec.name}' section (line {sec.line}): truncated?")
-        raise DataFileError(name, sec.line, f"'{sec.name}' section has {have} lines, fewer than the "
-                                            f"{want} the header declares ('{_SECTIONS[sec.name]}')")
+            raise DataFileError(
+                name,
+                eof,
+                f"the file ends after {have} of the {want} lines of "
+                f"the '{sec.name}' section (line {sec.line}): truncated?",
+            )
+        raise DataFileError(
+            name,
+            sec.line,
+            f"'{sec.name}' section has {have} lines, fewer than the "
+            f"{want} the header declares ('{_SECTIONS[sec.name]}')",
+        )
     for key, section in (("atoms", "Atoms"), ("bonds", "Bonds"), ("angles", "Angles")):
         if header.counts.get(key, 0) > 0 and section not in sections:
-            raise DataFileError(name, eof, f"the header declares {header.counts[key]} {key} "
-                                           f"but there is no '{section}' section: truncated?")
+            raise DataFileError(
+                name,
+                eof,
+                f"the header declares {header.counts[key]} {key} but there is no '{section}' section: truncated?",
+            )
 
 
 # ================================================================================================
@@ -226,8 +276,9 @@ class _Table:
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             expect = " or ".join(map(str, allowed))
-            raise DataFileError(name, int(sec.line_l[i]), f"'{sec.name}' line has {lengths[i]} values, "
-                                                     f"expected {expect}")
+            raise DataFileError(
+                name, int(sec.line_l[i]), f"'{sec.name}' line has {lengths[i]} values, expected {expect}"
+            )
         self.lengths = lengths
         self.line_l = np.asarray(sec.line_l, dtype=np.int64)
 
@@ -271,8 +322,11 @@ class _Table:
             return np.array(list(map(int, words)), dtype=np.int64)
         except (ValueError, OverflowError):
             i = self._first_bad(words, lambda w: np.int64(int(w)))
-            raise DataFileError(self.name, self.line(i), f"{what} '{words[i]}' is not an integer"
-                                + (" or a type label" if labels else "")) from None
+            raise DataFileError(
+                self.name,
+                self.line(i),
+                f"{what} '{words[i]}' is not an integer" + (" or a type label" if labels else ""),
+            ) from None
 
     def image_flags(self, ncol: int) -> None:
         """Check the optional image flags after column ``ncol`` are integers (they are unused)."""
@@ -282,8 +336,9 @@ class _Table:
                 try:
                     int(self.words[i][j])
                 except ValueError:
-                    raise DataFileError(self.name, self.line(i), f"image flag '{self.words[i][j]}' "
-                                                                 "is not an integer") from None
+                    raise DataFileError(
+                        self.name, self.line(i), f"image flag '{self.words[i][j]}' is not an integer"
+                    ) from None
 
     def types(self, j: int, kind: str, ntypes: int, labels) -> np.ndarray:
         """Column ``j`` as types in 1..ntypes (``kind`` names them: atom, bond, angle)."""
@@ -291,8 +346,11 @@ class _Table:
         bad = (t < 1) | (t > ntypes)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise DataFileError(self.name, self.line(i), f"{kind} type {t[i]} is outside 1..{ntypes} "
-                                                         f"(the header declares {ntypes} {kind} types)")
+            raise DataFileError(
+                self.name,
+                self.line(i),
+                f"{kind} type {t[i]} is outside 1..{ntypes} (the header declares {ntypes} {kind} types)",
+            )
         return t
 
 
@@ -313,5 +371,3 @@ def _per_type(tab: _Table, types: np.ndarray, kind: str) -> None:
         dup = types[first[counts > 1][0]]
         i = int(np.flatnonzero(types == dup)[1])
         raise DataFileError(tab.name, tab.line(i), f"{kind} type {dup} is listed twice in '{tab.sec.name}'")
-
-

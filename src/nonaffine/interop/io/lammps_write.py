@@ -93,18 +93,31 @@ def format_lammps_data(net: Network, *, atom_style: str = "angle", title: str | 
     w(f"\nAtoms # {atom_style}\n\n")
     x_n, y_n = net.r_nc[:, 0].tolist(), net.r_nc[:, 1].tolist()
     z_n = net.r_nc[:, 2].tolist() if net.dimension == 3 else [0.0] * n
-    w("".join(f"{i} 1 {t} {x!r} {y!r} {z!r}\n"
-              for i, t, x, y, z in zip(ids.tolist(), atype.tolist(), x_n, y_n, z_n)))
+    w("".join(f"{i} 1 {t} {x!r} {y!r} {z!r}\n" for i, t, x, y, z in zip(ids.tolist(), atype.tolist(), x_n, y_n, z_n)))
     if net.n_bonds:
         w("\nBonds\n\n")
-        w("".join(f"{b} {t} {i} {j}\n" for b, t, i, j in
-                  zip(range(1, net.n_bonds + 1), btype.tolist(), ids[net.i_b].tolist(),
-                      ids[net.j_b].tolist())))
+        w(
+            "".join(
+                f"{b} {t} {i} {j}\n"
+                for b, t, i, j in zip(
+                    range(1, net.n_bonds + 1), btype.tolist(), ids[net.i_b].tolist(), ids[net.j_b].tolist()
+                )
+            )
+        )
     if atom_style != "bond" and net.n_triplets:
         w("\nAngles\n\n")
-        w("".join(f"{a} {t} {i} {j} {k}\n" for a, t, i, j, k in
-                  zip(range(1, net.n_triplets + 1), ttype.tolist(), ids[net.i_t].tolist(),
-                      ids[net.j_t].tolist(), ids[net.k_t].tolist())))
+        w(
+            "".join(
+                f"{a} {t} {i} {j} {k}\n"
+                for a, t, i, j, k in zip(
+                    range(1, net.n_triplets + 1),
+                    ttype.tolist(),
+                    ids[net.i_t].tolist(),
+                    ids[net.j_t].tolist(),
+                    ids[net.k_t].tolist(),
+                )
+            )
+        )
     return out.getvalue()
 
 

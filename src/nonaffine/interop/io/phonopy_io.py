@@ -62,10 +62,10 @@ def network_to_phonopy(net: Network, *, is_symmetry: bool = False):
     pos[:, :d] = net.r_nc + shift
     if d == 2:
         pos[:, 2] = 0.5 * cell[2, 2]
-    unit = PhonopyAtoms(symbols=["H"] * net.n_nodes, cell=cell, positions=pos,
-                        masses=np.array(net.mass_n))
-    return Phonopy(unit, supercell_matrix=np.eye(3, dtype=int), primitive_matrix="P",
-                   is_symmetry=is_symmetry, log_level=0)
+    unit = PhonopyAtoms(symbols=["H"] * net.n_nodes, cell=cell, positions=pos, masses=np.array(net.mass_n))
+    return Phonopy(
+        unit, supercell_matrix=np.eye(3, dtype=int), primitive_matrix="P", is_symmetry=is_symmetry, log_level=0
+    )
 
 
 def xy_dataset(n_atoms: int, delta: float, dim: int = 2) -> dict:
@@ -98,8 +98,9 @@ def hessian_to_force_constants(H, dim: int = 2) -> np.ndarray:
     return fc
 
 
-def export_phonopy(net: Network, H, folder, *, yaml_name: str = "phonopy_disp.yaml",
-                  fc_name: str = "force_constants.hdf5") -> tuple[Path, Path]:
+def export_phonopy(
+    net: Network, H, folder, *, yaml_name: str = "phonopy_disp.yaml", fc_name: str = "force_constants.hdf5"
+) -> tuple[Path, Path]:
     """Write ``H`` for phonopy in its compact pair of files, atomically, into ``folder``.
 
     ``phonopy_disp.yaml``: the structure only (unit cell = supercell = the network, masses; no
@@ -121,8 +122,9 @@ def export_phonopy(net: Network, H, folder, *, yaml_name: str = "phonopy_disp.ya
     fc = _checked_fc(net, H)
     yaml_path, fc_path = folder / yaml_name, folder / fc_name
     with atomic_path(yaml_path) as tmp:
-        network_to_phonopy(net).save(filename=str(tmp), settings={
-            "force_constants": False, "displacements": False, "force_sets": False})
+        network_to_phonopy(net).save(
+            filename=str(tmp), settings={"force_constants": False, "displacements": False, "force_sets": False}
+        )
     try:
         with atomic_path(fc_path) as tmp:
             tmp.unlink()
@@ -136,8 +138,7 @@ def export_phonopy(net: Network, H, folder, *, yaml_name: str = "phonopy_disp.ya
 def _checked_fc(net: Network, H) -> np.ndarray:
     H = sp.csr_matrix(H)
     if H.shape != (net.n_dof, net.n_dof):
-        raise InputError(f"a {H.shape[0]} x {H.shape[1]} Hessian does not fit a network of "
-                         f"{net.n_nodes} nodes")
+        raise InputError(f"a {H.shape[0]} x {H.shape[1]} Hessian does not fit a network of {net.n_nodes} nodes")
     return hessian_to_force_constants(H, net.dimension)
 
 

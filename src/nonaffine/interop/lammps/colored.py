@@ -34,8 +34,7 @@ def interaction_graph(net) -> sp.csr_matrix:
     n = net.n_nodes
     pairs = [np.stack([net.i_b, net.j_b], 1)]
     if net.n_triplets:
-        pairs += [np.stack([net.i_t, net.j_t], 1), np.stack([net.j_t, net.k_t], 1),
-                  np.stack([net.i_t, net.k_t], 1)]
+        pairs += [np.stack([net.i_t, net.j_t], 1), np.stack([net.j_t, net.k_t], 1), np.stack([net.i_t, net.k_t], 1)]
     p = np.concatenate(pairs)
     p = p[p[:, 0] != p[:, 1]]
     g = sp.coo_matrix((np.ones(len(p), bool), (p[:, 0], p[:, 1])), shape=(n, n))
@@ -58,7 +57,7 @@ def distance2_coloring(graph: sp.csr_matrix) -> np.ndarray:
     colour = np.full(n, -1, np.int64)
     taken = np.full(max(n, 1), -1, np.int64)  # taken[c] == i: colour c is used near node i
     for i in range(n):
-        nb = indices[indptr[i]:indptr[i + 1]]
+        nb = indices[indptr[i] : indptr[i + 1]]
         cn = colour[nb]
         taken[cn[cn >= 0]] = i
         c = 0
@@ -92,8 +91,9 @@ class ColoredInfo:
     rank: int
 
 
-def colored_hessian(session, net, *, step: float | None = None, r_nc=None,
-                    colour_n: np.ndarray | None = None) -> tuple[sp.csr_matrix, ColoredInfo]:
+def colored_hessian(
+    session, net, *, step: float | None = None, r_nc=None, colour_n: np.ndarray | None = None
+) -> tuple[sp.csr_matrix, ColoredInfo]:
     """The Hessian (2N, 2N) by coloured central differences of ``session``'s forces.
 
     Parameters
@@ -142,9 +142,16 @@ def colored_hessian(session, net, *, step: float | None = None, r_nc=None,
             rows.append(d * i + b)
             cols.append(d * j + a)
             vals.append(-dF_cand[cj, a, i, b])
-    H = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(d * n, d * n)).tocsr()
+    H = sp.coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(d * n, d * n)
+    ).tocsr()
     H.eliminate_zeros()
-    info = ColoredInfo(n_colours=n_col, n_force_calls=session.n_force_calls - calls0, step=step,
-                       seconds=seconds, nprocs=session.nprocs, rank=session.rank)
+    info = ColoredInfo(
+        n_colours=n_col,
+        n_force_calls=session.n_force_calls - calls0,
+        step=step,
+        seconds=seconds,
+        nprocs=session.nprocs,
+        rank=session.rank,
+    )
     return H, info

@@ -41,8 +41,7 @@ def _hwm_kb(pid: int) -> int | None:
     return None
 
 
-def wait_watching_memory(proc: subprocess.Popen, *, interval: float = 0.02,
-                         timeout: float | None = None) -> int | None:
+def wait_watching_memory(proc: subprocess.Popen, *, interval: float = 0.02, timeout: float | None = None) -> int | None:
     """Wait for ``proc``; return the summed peak resident set (bytes) of its process tree.
 
     Each process's high-water mark (``VmHWM``) is sampled every ``interval`` seconds while it
@@ -97,7 +96,7 @@ def _first_error(text: str) -> str | None:
     lines = text.splitlines()
     for k, ln in enumerate(lines):
         if re.match(r"^\s*ERROR", ln):
-            block = [ln] + [x for x in lines[k + 1:k + 3] if x.startswith("Last input line")]
+            block = [ln] + [x for x in lines[k + 1 : k + 3] if x.startswith("Last input line")]
             return clean_lammps_message("\n".join(block))
     return None
 
@@ -127,14 +126,15 @@ def _safe_variables(variables: dict, safe: SafeDir, cwd) -> tuple[dict, list]:
             continue
         text = str(v)
         if not is_verbatim(text):
-            raise LammpsRunError(f"LAMMPS variable {k} = {text!r} would be read as LAMMPS "
-                                 "syntax (blank, quote, '#' or '$'); pass file names as Path")
+            raise LammpsRunError(
+                f"LAMMPS variable {k} = {text!r} would be read as LAMMPS "
+                "syntax (blank, quote, '#' or '$'); pass file names as Path"
+            )
         out[k] = text
     return out, moves
 
 
-def run_deck(deck, variables: dict, *, nprocs: int = 1, cwd=None,
-             timeout: float | None = None) -> DeckResult:
+def run_deck(deck, variables: dict, *, nprocs: int = 1, cwd=None, timeout: float | None = None) -> DeckResult:
     """Run ``lmp -in deck -var ...`` (under ``mpiexec -n nprocs`` if nprocs > 1).
 
     ``variables`` gains ``pot`` (the shared include files) unless given. File names are passed
@@ -148,13 +148,12 @@ def run_deck(deck, variables: dict, *, nprocs: int = 1, cwd=None,
         tmp = safe.path
         log = Path(tmp) / "log.lammps"
         cmd = lammps_command(deck, variables, nprocs=nprocs)
-        cmd[cmd.index("-in"):cmd.index("-in")] = ["-log", str(log)]
+        cmd[cmd.index("-in") : cmd.index("-in")] = ["-log", str(log)]
         out_path = Path(tmp) / "screen.txt"
         t0 = time.perf_counter()
         with open(out_path, "wb") as out:
             try:
-                proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, cwd=cwd,
-                                        stdin=subprocess.DEVNULL)
+                proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, cwd=cwd, stdin=subprocess.DEVNULL)
             except OSError as exc:
                 raise LammpsRunError(f"cannot start LAMMPS ({cmd[0]}): {exc.strerror}") from None
             try:
@@ -162,8 +161,7 @@ def run_deck(deck, variables: dict, *, nprocs: int = 1, cwd=None,
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
-                raise LammpsRunError(f"LAMMPS did not finish {Path(deck).name} within "
-                                     f"{timeout:g} s") from None
+                raise LammpsRunError(f"LAMMPS did not finish {Path(deck).name} within {timeout:g} s") from None
             except BaseException:
                 proc.kill()
                 proc.wait()
@@ -172,8 +170,7 @@ def run_deck(deck, variables: dict, *, nprocs: int = 1, cwd=None,
         output = out_path.read_text(errors="replace")
         if proc.returncode != 0 or _first_error(output):
             err = _first_error(output) or (output.strip().splitlines() or ["no output"])[-1]
-            raise LammpsRunError(f"LAMMPS failed running {Path(deck).name} "
-                                 f"(exit status {proc.returncode}): {err}")
+            raise LammpsRunError(f"LAMMPS failed running {Path(deck).name} (exit status {proc.returncode}): {err}")
         for written, dest in moves:
             if written.exists():
                 SafeDir.deliver(written, dest)

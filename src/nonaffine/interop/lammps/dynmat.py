@@ -46,7 +46,7 @@ class DynmatInfo:
 
 def check_dense_size(net, max_bytes: float = DEFAULT_MAX_BYTES) -> None:
     """Raise InputError if the 3N x 3N dynamical matrix of ``net`` would exceed ``max_bytes``."""
-    need = 72 * net.n_nodes ** 2
+    need = 72 * net.n_nodes**2
     if need > max_bytes:
         raise InputError(
             f"the dense dynamical matrix of {net.n_nodes} nodes needs {need / 1e9:.1f} GB "
@@ -54,9 +54,16 @@ def check_dense_size(net, max_bytes: float = DEFAULT_MAX_BYTES) -> None:
         )
 
 
-def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nprocs: int = 1,
-                   delta: float | None = None,
-                   max_bytes: float = DEFAULT_MAX_BYTES) -> tuple[sp.csr_matrix, DynmatInfo]:
+def dynmat_hessian(
+    net,
+    *,
+    data=None,
+    coeffs=None,
+    runner: str = "python",
+    nprocs: int = 1,
+    delta: float | None = None,
+    max_bytes: float = DEFAULT_MAX_BYTES,
+) -> tuple[sp.csr_matrix, DynmatInfo]:
     """The dN x dN Hessian of ``net`` at its own positions from LAMMPS ``dynamical_matrix``.
 
     Parameters
@@ -80,8 +87,7 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
     if delta is None:
         delta = DEFAULT_DELTA * (float(np.median(net.bond_lengths())) if net.n_bonds else 1.0)
     if runner == "python" and nprocs != 1:
-        raise InputError("the in-process dynamical matrix runs serially; use runner='deck' "
-                         "for MPI")
+        raise InputError("the in-process dynamical matrix runs serially; use runner='deck' for MPI")
     with tempfile.TemporaryDirectory(prefix="nonaffine-dynmat-") as tmp:
         out = Path(tmp) / "dynmat.bin"
         t0 = time.perf_counter()
@@ -89,8 +95,10 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
         if runner == "python":
             with network_session(net, data=data, coeffs=coeffs) as s:
                 if s.nprocs != 1:
-                    raise LammpsError("the in-process dynamical matrix needs one MPI rank; "
-                                      "run the deck with mpiexec instead (runner='deck')")
+                    raise LammpsError(
+                        "the in-process dynamical matrix needs one MPI rank; "
+                        "run the deck with mpiexec instead (runner='deck')"
+                    )
                 s.dynamical_matrix(out, delta=delta)
         elif runner == "deck":
             from .renumber import ids_are_consecutive, renumber_data_file
@@ -101,14 +109,18 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
                 from ..io.lammps_data import write_lammps_data
 
                 data = Path(tmp) / "network.data"
-                write_lammps_data(replace(box_holding_nodes(net),
-                                          atom_id_n=np.arange(1, net.n_nodes + 1)), data)
+                write_lammps_data(replace(box_holding_nodes(net), atom_id_n=np.arange(1, net.n_nodes + 1)), data)
             elif not ids_are_consecutive(net.atom_id_n):
                 # dynamical_matrix indexes atoms as if their IDs were 1..N (renumber.py)
                 data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
-            variables = {"data": Path(data).resolve(), "out": out, "minimize": "no",
-                         "delta": repr(float(delta)), "cut": repr(cutoff_for(net)),
-                         "dim": net.dimension}
+            variables = {
+                "data": Path(data).resolve(),
+                "out": out,
+                "minimize": "no",
+                "delta": repr(float(delta)),
+                "cut": repr(cutoff_for(net)),
+                "dim": net.dimension,
+            }
             if coeffs is not None:
                 variables["coeffs"] = Path(coeffs).resolve()
             res = run_deck(deck_path("dynmat.lmp"), variables, nprocs=nprocs)
@@ -120,7 +132,13 @@ def dynmat_hessian(net, *, data=None, coeffs=None, runner: str = "python", nproc
             raise LammpsError("LAMMPS finished but wrote no dynamical matrix")
         size = out.stat().st_size
         H = read_dynmat(out, net.n_nodes, masses=net.mass_n, fmt="binary", dim=net.dimension)
-    info = DynmatInfo(runner=runner, nprocs=nprocs, delta=float(delta),
-                      n_force_calls=6 * net.n_nodes, file_bytes=size, seconds=seconds,
-                      peak_rss_bytes=rss)
+    info = DynmatInfo(
+        runner=runner,
+        nprocs=nprocs,
+        delta=float(delta),
+        n_force_calls=6 * net.n_nodes,
+        file_bytes=size,
+        seconds=seconds,
+        peak_rss_bytes=rss,
+    )
     return H, info

@@ -21,8 +21,14 @@ import numpy as np
 from ...errors import DataFileError
 
 #: Data-file sections holding atom IDs, and the columns (0-based) they occupy.
-ID_COLUMNS = {"Atoms": (0,), "Velocities": (0,), "Bonds": (2, 3), "Angles": (2, 3, 4),
-              "Dihedrals": (2, 3, 4, 5), "Impropers": (2, 3, 4, 5)}
+ID_COLUMNS = {
+    "Atoms": (0,),
+    "Velocities": (0,),
+    "Bonds": (2, 3),
+    "Angles": (2, 3, 4),
+    "Dihedrals": (2, 3, 4, 5),
+    "Impropers": (2, 3, 4, 5),
+}
 
 
 def ids_are_consecutive(atom_id_n) -> bool:
@@ -82,8 +88,9 @@ def renumber_data_file(source, dest, atom_id_n) -> Path:
                 try:
                     words[c] = str(new_of[int(words[c])])
                 except (KeyError, ValueError):
-                    raise DataFileError(source, lineno, f"atom ID '{words[c]}' in {section} is "
-                                        "not one of the network's atoms") from None
+                    raise DataFileError(
+                        source, lineno, f"atom ID '{words[c]}' in {section} is not one of the network's atoms"
+                    ) from None
         out.append(" ".join(words) + (f" {hash_}{comment}" if hash_ else ""))
     dest.write_text("\n".join(out))
     return dest

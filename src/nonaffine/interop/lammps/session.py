@@ -79,16 +79,21 @@ def data_file_styles(path) -> dict:
             style = style[0] if style else ""
             if head == "Atoms" and style:
                 if style not in ATOM_STYLES:
-                    raise DataFileError(path, lineno, f"atom style '{style}' is not supported "
-                                        f"(use one of {', '.join(ATOM_STYLES)})")
+                    raise DataFileError(
+                        path, lineno, f"atom style '{style}' is not supported (use one of {', '.join(ATOM_STYLES)})"
+                    )
                 styles["atom_style"] = style
             elif head == "Bond Coeffs" and style and style != "harmonic":
-                raise DataFileError(path, lineno, f"bond style '{style}' is not supported "
-                                    "(fibre networks use bond_style harmonic)")
+                raise DataFileError(
+                    path, lineno, f"bond style '{style}' is not supported (fibre networks use bond_style harmonic)"
+                )
             elif head == "Angle Coeffs" and style:
                 if style not in ANGLE_STYLES:
-                    raise DataFileError(path, lineno, f"angle style '{style}' is not supported "
-                                        "(use cosine; harmonic is read for old files)")
+                    raise DataFileError(
+                        path,
+                        lineno,
+                        f"angle style '{style}' is not supported (use cosine; harmonic is read for old files)",
+                    )
                 styles["angle_style"] = style
     return styles
 
@@ -142,8 +147,9 @@ class LammpsSession:
     Use as a context manager, or call :meth:`close`.
     """
 
-    def __init__(self, data, *, cut: float | None = None, coeffs=None, styles: dict | None = None,
-                 log=None, dimension: int = 2):
+    def __init__(
+        self, data, *, cut: float | None = None, coeffs=None, styles: dict | None = None, log=None, dimension: int = 2
+    ):
         self.data = Path(data)
         self.dim = int(dimension)  # LAMMPS ``dimension``; positions and forces are (N, dim)
         if not self.data.is_file():
@@ -154,8 +160,10 @@ class LammpsSession:
         # linked into a private folder (paths.SafeDir), never parsed as LAMMPS syntax
         self._safe = SafeDir()
         try:
-            variables = {"pot": str(self._safe.input(potentials_dir(), "potentials")),
-                         **{k: str(v) for k, v in st.items()}}
+            variables = {
+                "pot": str(self._safe.input(potentials_dir(), "potentials")),
+                **{k: str(v) for k, v in st.items()},
+            }
             bad = [f"{k} = {v!r}" for k, v in variables.items() if not is_verbatim(v)]
             if bad:
                 raise LammpsError(f"LAMMPS settings must be plain words: {', '.join(bad)}")
@@ -220,13 +228,13 @@ class LammpsSession:
     def positions(self) -> np.ndarray:
         """Current positions, (N, 2), ascending atom ID."""
         x = self.lmp.gather_atoms_subset("x", 1, 3, self.n_atoms, self._ids_ptr)
-        return np.ctypeslib.as_array(x).reshape(self.n_atoms, 3)[:, :self.dim].copy()
+        return np.ctypeslib.as_array(x).reshape(self.n_atoms, 3)[:, : self.dim].copy()
 
     def set_positions(self, r_nc: np.ndarray) -> None:
         r = np.asarray(r_nc, dtype=float)
         if r.shape != (self.n_atoms, self.dim):
             raise ValueError(f"positions must have shape ({self.n_atoms}, {self.dim}), got {r.shape}")
-        self._x_buf[:, :self.dim] = r
+        self._x_buf[:, : self.dim] = r
         if self.dim == 2:
             self._x_buf[:, 2] = 0.0
         ptr = self._x_buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
@@ -249,14 +257,21 @@ class LammpsSession:
             f = self.lmp.gather_atoms_subset("f", 1, 3, self.n_atoms, self._ids_ptr)
         except Exception as exc:
             raise LammpsRunError(f"LAMMPS: {clean_lammps_message(str(exc))}") from None
-        return np.ctypeslib.as_array(f).reshape(self.n_atoms, 3)[:, :self.dim].copy()
+        return np.ctypeslib.as_array(f).reshape(self.n_atoms, 3)[:, : self.dim].copy()
 
     def energy(self) -> float:
         """Total potential energy at the last run (not normalised by N)."""
         return float(self.lmp.get_thermo("pe"))
 
-    def minimize(self, *, etol: float = 0.0, ftol: float = 1e-10, maxiter: int = 100000,
-                 maxeval: int = 1000000, min_style: str = "cg") -> MinimizeResult:
+    def minimize(
+        self,
+        *,
+        etol: float = 0.0,
+        ftol: float = 1e-10,
+        maxiter: int = 100000,
+        maxeval: int = 1000000,
+        min_style: str = "cg",
+    ) -> MinimizeResult:
         """Minimise the energy with LAMMPS's ``minimize`` (no clamped nodes, no boundary force)."""
         step0 = int(self.lmp.extract_global("ntimestep"))
         self.command(f"min_style {min_style}")
@@ -264,8 +279,11 @@ class LammpsSession:
         iters = int(self.lmp.extract_global("ntimestep")) - step0
         self.command("run 0 post no")
         return MinimizeResult(
-            energy=self.energy(), fnorm=float(self.lmp.get_thermo("fnorm")),
-            fmax=float(self.lmp.get_thermo("fmax")), iterations=iters, r_nc=self.positions(),
+            energy=self.energy(),
+            fnorm=float(self.lmp.get_thermo("fnorm")),
+            fmax=float(self.lmp.get_thermo("fmax")),
+            iterations=iters,
+            r_nc=self.positions(),
         )
 
     def _written(self, path, name: str):
@@ -310,17 +328,18 @@ class LammpsSession:
         for other IDs (:func:`network_session` renumbers them on the way in).
         """
         if not np.array_equal(self.atom_id_n, np.arange(1, self.n_atoms + 1)):
-            raise LammpsError("LAMMPS dynamical_matrix needs atom IDs 1..N (it indexes rows "
-                              "by ID); read the network through network_session, which "
-                              "renumbers them")
+            raise LammpsError(
+                "LAMMPS dynamical_matrix needs atom IDs 1..N (it indexes rows "
+                "by ID); read the network through network_session, which "
+                "renumbers them"
+            )
         if binary not in ("yes", "no", "gzip"):
             raise ValueError(f"binary must be yes, no or gzip, not {binary!r}")
         path = Path(path).absolute()
         tmp = path if is_verbatim(path) else self._safe.output("dynmat.bin")
         gz = ".gz" if binary == "gzip" else ""
         try:
-            self.command(f"dynamical_matrix all regular {float(delta)!r} file {tmp} "
-                         f"binary {binary}")
+            self.command(f"dynamical_matrix all regular {float(delta)!r} file {tmp} binary {binary}")
         except BaseException:
             self._deliver_failed(Path(str(tmp) + gz))
             raise
@@ -385,21 +404,17 @@ def network_session(net, *, data=None, coeffs=None, log=None):
         n = net.n_nodes
         if data is None:
             data = Path(tmp) / "network.data"
-            write_lammps_data(replace(box_holding_nodes(net), atom_id_n=np.arange(1, n + 1)),
-                              data)
+            write_lammps_data(replace(box_holding_nodes(net), atom_id_n=np.arange(1, n + 1)), data)
             if net.n_triplets == 0 and coeffs is None:
                 # the writer declares one angle (bond) type even when there are none, and
                 # LAMMPS refuses to run with a type whose coefficients are not set
                 coeffs = Path(tmp) / "empty_types.lmp"
-                coeffs.write_text("angle_coeff * 0.0\n" + ("" if net.n_bonds else
-                                                            "bond_coeff * 0.0 1.0\n"))
+                coeffs.write_text("angle_coeff * 0.0\n" + ("" if net.n_bonds else "bond_coeff * 0.0 1.0\n"))
         elif not ids_are_consecutive(net.atom_id_n):
             data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
-        with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log,
-                           dimension=net.dimension) as s:
+        with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log, dimension=net.dimension) as s:
             if s.n_atoms != n or not ids_are_consecutive(s.atom_id_n):
                 raise LammpsError(
-                    f"LAMMPS read {s.n_atoms} atoms from {data}, but the network has "
-                    f"{n} nodes (or other atom IDs)"
+                    f"LAMMPS read {s.n_atoms} atoms from {data}, but the network has {n} nodes (or other atom IDs)"
                 )
             yield s

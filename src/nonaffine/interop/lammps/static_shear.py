@@ -57,13 +57,22 @@ class StaticShearResult:
         return abs(self.G_lammps - self.G_static) / abs(self.G_static)
 
     def summary(self) -> str:
-        return (f"G(0) nonaffine {self.G_static:.12g} (error <= {self.G_static_error:.1e}), "
-                f"LAMMPS box shear {self.G_lammps:.12g} (strain +-{self.strain:g}), relative "
-                f"difference {self.relative_difference:.2e}; G_A {self.G_A:.12g}")
+        return (
+            f"G(0) nonaffine {self.G_static:.12g} (error <= {self.G_static_error:.1e}), "
+            f"LAMMPS box shear {self.G_lammps:.12g} (strain +-{self.strain:g}), relative "
+            f"difference {self.relative_difference:.2e}; G_A {self.G_A:.12g}"
+        )
 
 
-def run_static_shear(data, *, strain: float = DEFAULT_STRAIN, ftol: float = DEFAULT_FTOL,
-                     dimension: int = 2, nprocs: int = 1, timeout: float | None = None):
+def run_static_shear(
+    data,
+    *,
+    strain: float = DEFAULT_STRAIN,
+    ftol: float = DEFAULT_FTOL,
+    dimension: int = 2,
+    nprocs: int = 1,
+    timeout: float | None = None,
+):
     """Run ``inputs/static_shear.lmp`` on the data file ``data``.
 
     Returns (G_lammps, pxy at 0, +g, -g, fnorm at 0, +g, -g, seconds). Raises LammpsError when
@@ -71,9 +80,12 @@ def run_static_shear(data, *, strain: float = DEFAULT_STRAIN, ftol: float = DEFA
     """
     if not (strain > 0):
         raise LammpsError(f"the strain must be positive, got {strain}")
-    res = run_deck(deck_path("static_shear.lmp"),
-                   {"data": Path(data), "strain": repr(float(strain)), "ftol": repr(float(ftol)),
-                    "dim": str(int(dimension))}, nprocs=nprocs, timeout=timeout)
+    res = run_deck(
+        deck_path("static_shear.lmp"),
+        {"data": Path(data), "strain": repr(float(strain)), "ftol": repr(float(ftol)), "dim": str(int(dimension))},
+        nprocs=nprocs,
+        timeout=timeout,
+    )
     pxy, fnorm = {}, {}
     for line in res.printed():
         m = _LINE.match(line)
@@ -87,9 +99,15 @@ def run_static_shear(data, *, strain: float = DEFAULT_STRAIN, ftol: float = DEFA
     return G, (pxy["0"], pxy["+"], pxy["-"]), (fnorm["0"], fnorm["+"], fnorm["-"]), res.seconds
 
 
-def static_shear(source, *, strain: float = DEFAULT_STRAIN, ftol: float = DEFAULT_FTOL,
-                 bending_scale: float = 1.0, nprocs: int = 1,
-                 timeout: float | None = None) -> StaticShearResult:
+def static_shear(
+    source,
+    *,
+    strain: float = DEFAULT_STRAIN,
+    ftol: float = DEFAULT_FTOL,
+    bending_scale: float = 1.0,
+    nprocs: int = 1,
+    timeout: float | None = None,
+) -> StaticShearResult:
     """LAMMPS's static modulus of a fully periodic network beside G(0) of the bulk protocol.
 
     ``source``: a data file (read with ``periodic=True``; it must carry an ``xy xz yz`` line)
@@ -110,9 +128,17 @@ def static_shear(source, *, strain: float = DEFAULT_STRAIN, ftol: float = DEFAUL
                 raise LammpsError("bending_scale applies to a Network, not to a data file")
             path = Path(source)
             net = read_lammps_data(path, periodic=True)
-        G, pxy, fnorm, seconds = run_static_shear(path, strain=strain, ftol=ftol,
-                                                  dimension=net.dimension, nprocs=nprocs,
-                                                  timeout=timeout)
+        G, pxy, fnorm, seconds = run_static_shear(
+            path, strain=strain, ftol=ftol, dimension=net.dimension, nprocs=nprocs, timeout=timeout
+        )
     st = static_modulus(net)
-    return StaticShearResult(G_lammps=G, G_static=st.G_static, G_static_error=st.error_abs,
-                             G_A=st.G_A, strain=strain, pxy_w=pxy, fnorm_w=fnorm, seconds=seconds)
+    return StaticShearResult(
+        G_lammps=G,
+        G_static=st.G_static,
+        G_static_error=st.error_abs,
+        G_A=st.G_A,
+        strain=strain,
+        pxy_w=pxy,
+        fnorm_w=fnorm,
+        seconds=seconds,
+    )

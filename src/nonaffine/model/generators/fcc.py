@@ -41,8 +41,7 @@ def _lattice(nx: int, ny: int, nz: int):
         t = g + e
         ok = (t[:, 1] >= 0) & (t[:, 1] < ny)
         t = t[ok]
-        ends.append(np.stack([np.flatnonzero(ok), index[t[:, 0] % (2 * nx), t[:, 1], t[:, 2] % (2 * nz)]],
-                             axis=1))
+        ends.append(np.stack([np.flatnonzero(ok), index[t[:, 0] % (2 * nx), t[:, 1], t[:, 2] % (2 * nz)]], axis=1))
         direction.append(np.full(int(ok.sum()), d))
     return g, np.concatenate(ends), np.concatenate(direction)
 
@@ -58,8 +57,18 @@ def _collinear_pairs(n: int, ends_b2: np.ndarray, dir_b: np.ndarray):
     return centre, b_in[centre, d], b_out[centre, d]
 
 
-def diluted_fcc(nx: int, ny: int, nz: int, p: float = 1.0, *, mu: float = 1.0, kappa: float = 0.0,
-                seed: int = 0, prune: bool = False, intact_boundary: bool = False) -> Network:
+def diluted_fcc(
+    nx: int,
+    ny: int,
+    nz: int,
+    p: float = 1.0,
+    *,
+    mu: float = 1.0,
+    kappa: float = 0.0,
+    seed: int = 0,
+    prune: bool = False,
+    intact_boundary: bool = False,
+) -> Network:
     """A diluted FCC network (see the module docstring). Lengths in nearest-neighbour spacings.
 
     Parameters
@@ -92,12 +101,32 @@ def diluted_fcc(nx: int, ny: int, nz: int, p: float = 1.0, *, mu: float = 1.0, k
     centre, b_in, b_out = _collinear_pairs(n, ends, dir_b)
     lx, lz = 2 * nx * SPACING, 2 * nz * SPACING
     net = Network(
-        r_nc=g * SPACING, box_x=lx, box_z=lz,
-        i_b=ends[:, 0], j_b=ends[:, 1], k_b=np.full(len(ends), float(mu)), l0_b=np.ones(len(ends)),
-        i_t=ends[b_in, 0], j_t=centre, k_t=ends[b_out, 1], c_t=np.full(centre.size, float(kappa)),
-        top_n=np.flatnonzero(layer == ny - 1), bottom_n=np.flatnonzero(layer == 0),
-        box_lo=np.zeros(3), box_hi=np.array([lx, (ny - 1) * SPACING, lz]),
-        meta=dict(generator="fcc", nx=int(nx), ny=int(ny), nz=int(nz), p=p, mu=mu, kappa=kappa,
-                  seed=seed, prune=prune, intact_boundary=intact_boundary),
+        r_nc=g * SPACING,
+        box_x=lx,
+        box_z=lz,
+        i_b=ends[:, 0],
+        j_b=ends[:, 1],
+        k_b=np.full(len(ends), float(mu)),
+        l0_b=np.ones(len(ends)),
+        i_t=ends[b_in, 0],
+        j_t=centre,
+        k_t=ends[b_out, 1],
+        c_t=np.full(centre.size, float(kappa)),
+        top_n=np.flatnonzero(layer == ny - 1),
+        bottom_n=np.flatnonzero(layer == 0),
+        box_lo=np.zeros(3),
+        box_hi=np.array([lx, (ny - 1) * SPACING, lz]),
+        meta=dict(
+            generator="fcc",
+            nx=int(nx),
+            ny=int(ny),
+            nz=int(nz),
+            p=p,
+            mu=mu,
+            kappa=kappa,
+            seed=seed,
+            prune=prune,
+            intact_boundary=intact_boundary,
+        ),
     )
     return net.largest_component() if prune else net

@@ -182,13 +182,24 @@ def _project(c, u, ia, ib, shift, L, *, tol=1e-12, max_iter=50):
         u += step[:, 3:] * (2.0 / L)  # q = (L / 2) u
         u /= np.linalg.norm(u, axis=1, keepdims=True)
     else:
-        raise NetworkError(f"mikado3d: projecting the rods onto their contacts did not converge "
-                           f"(max line distance {np.max(np.abs(g)):.1e})")
+        raise NetworkError(
+            f"mikado3d: projecting the rods onto their contacts did not converge "
+            f"(max line distance {np.max(np.abs(g)):.1e})"
+        )
     return c, u, float(np.max(np.abs(g), initial=0.0))
 
 
-def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: float = 0.0,
-             seed: int = 0, capture: float | None = None, prune: bool = False) -> Network:
+def mikado3d(
+    box,
+    length: float,
+    density: float,
+    *,
+    mu: float = 1.0,
+    kappa: float = 0.0,
+    seed: int = 0,
+    capture: float | None = None,
+    prune: bool = False,
+) -> Network:
     """A 3D Mikado network (see the module docstring), at mechanical equilibrium for any kappa.
 
     Parameters
@@ -218,8 +229,7 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     if not all(np.isfinite(v) and v > 0 for v in (lx, ly, lz, L, density)):
         raise InputError("mikado3d needs a positive box, length and density")
     if not L < 0.5 * min(lx, lz):
-        raise InputError(f"rod length {L:g} must be below half the periodic box lengths "
-                         f"(LX = {lx:g}, LZ = {lz:g})")
+        raise InputError(f"rod length {L:g} must be below half the periodic box lengths (LX = {lx:g}, LZ = {lz:g})")
     if not (mu > 0 and kappa >= 0 and np.isfinite(kappa)):
         raise InputError(f"need mu > 0 and kappa >= 0, got mu={mu}, kappa={kappa}")
     delta = L / 20.0 if capture is None else float(capture)
@@ -239,15 +249,18 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     ia, ib = pairs[:, 0], pairs[:, 1]
     shift = minimum_image(c[ib] - c[ia], lx, lz) - (c[ib] - c[ia])  # image of b near a
     # every close approach: the distance of the two rod segments (inside the slab) below delta
-    sa, sb, dist = _segment_closest(c[ia] + tau_lo[ia, None] * u[ia], (tau_hi - tau_lo)[ia, None] * u[ia],
-                                    c[ib] + shift + tau_lo[ib, None] * u[ib],
-                                    (tau_hi - tau_lo)[ib, None] * u[ib])
+    sa, sb, dist = _segment_closest(
+        c[ia] + tau_lo[ia, None] * u[ia],
+        (tau_hi - tau_lo)[ia, None] * u[ia],
+        c[ib] + shift + tau_lo[ib, None] * u[ib],
+        (tau_hi - tau_lo)[ib, None] * u[ib],
+    )
     hit = dist < delta
     ia, ib, shift = ia[hit], ib[hit], shift[hit]
     sin = np.linalg.norm(np.cross(u[ia], u[ib]), axis=1)
     ta, tb, _, _, g = _line_closest(c[ia], u[ia], c[ib] + shift, u[ib])
     # projected to a shared node: the closest points of the lines inside both rods, not near-parallel
-    line = ((sin > SIN_MIN) & (ta > tau_lo[ia]) & (ta < tau_hi[ia]) & (tb > tau_lo[ib]) & (tb < tau_hi[ib]))
+    line = (sin > SIN_MIN) & (ta > tau_lo[ia]) & (ta < tau_hi[ia]) & (tb > tau_lo[ib]) & (tb < tau_hi[ib])
     n_contacts = int(ia.size)
     n_ends = int((~line).sum())  # end caps and near-parallel pairs: crosslink bonds
     keep = line.copy()
@@ -266,7 +279,7 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     hi1 = np.minimum(h, np.nan_to_num(np.maximum(t0, t1), nan=np.inf))
     pad = 1e-6 * L
     ta, tb, pa, pb, _ = _line_closest(c1[ia], u1[ia], c1[ib] + shift, u1[ib])
-    inside = ((ta > lo1[ia] + pad) & (ta < hi1[ia] - pad) & (tb > lo1[ib] + pad) & (tb < hi1[ib] - pad))
+    inside = (ta > lo1[ia] + pad) & (ta < hi1[ia] - pad) & (tb > lo1[ib] + pad) & (tb < hi1[ib] - pad)
     n_x = int(inside.sum())
     x_c = 0.5 * (pa + pb)[inside]
     # the other contacts (triangle-closing, or moved off the rods by the projection): a node on each
@@ -275,9 +288,18 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     ib_d = np.concatenate([ib_d, ib[~inside]])
     shift_d = np.concatenate([shift_d, shift[~inside]])
     ia, ib, ta, tb = ia[inside], ib[inside], ta[inside], tb[inside]
-    lo_a, w_a, lo_b, w_b = lo1[ia_d] + pad, hi1[ia_d] - lo1[ia_d] - 2 * pad, lo1[ib_d] + pad, hi1[ib_d] - lo1[ib_d] - 2 * pad
-    sa, sb, _ = _segment_closest(c1[ia_d] + lo_a[:, None] * u1[ia_d], w_a[:, None] * u1[ia_d],
-                                 c1[ib_d] + shift_d + lo_b[:, None] * u1[ib_d], w_b[:, None] * u1[ib_d])
+    lo_a, w_a, lo_b, w_b = (
+        lo1[ia_d] + pad,
+        hi1[ia_d] - lo1[ia_d] - 2 * pad,
+        lo1[ib_d] + pad,
+        hi1[ib_d] - lo1[ib_d] - 2 * pad,
+    )
+    sa, sb, _ = _segment_closest(
+        c1[ia_d] + lo_a[:, None] * u1[ia_d],
+        w_a[:, None] * u1[ia_d],
+        c1[ib_d] + shift_d + lo_b[:, None] * u1[ib_d],
+        w_b[:, None] * u1[ib_d],
+    )
     ta_d, tb_d = lo_a + sa * w_a, lo_b + sb * w_b
     pa_d = c1[ia_d] + ta_d[:, None] * u1[ia_d]
     pb_d = c1[ib_d] + shift_d + tb_d[:, None] * u1[ib_d]
@@ -301,8 +323,9 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     j_x = list(n_x + n_bx + np.arange(n_bx))
     rod_of = np.concatenate([ia, ib, ia_d, ib_d, end_rod]).astype(np.int64)
     s_of = np.concatenate([ta, tb, ta_d, tb_d, end_tau])
-    node_of = np.concatenate([np.arange(n_x), np.arange(n_x), n_x + np.arange(2 * n_bx),
-                              n_xn + np.arange(end_rod.size)]).astype(np.int64)
+    node_of = np.concatenate(
+        [np.arange(n_x), np.arange(n_x), n_x + np.arange(2 * n_bx), n_xn + np.arange(end_rod.size)]
+    ).astype(np.int64)
     order = np.lexsort((s_of, rod_of))
     rod_of, node_of, s_of = rod_of[order], node_of[order], s_of[order]
     # along each rod, a node closer than MERGE delta to the previous one is left off this rod's
@@ -374,25 +397,56 @@ def mikado3d(box, length: float, density: float, *, mu: float = 1.0, kappa: floa
     la = np.linalg.norm(minimum_image(r_nc[i_t] - r_nc[j_t], lx, lz), axis=1)
     lb = np.linalg.norm(minimum_image(r_nc[k_t] - r_nc[j_t], lx, lz), axis=1)
     if i_t.size:  # every rod straight: the guard of the equilibrium (module docstring, 3-4)
-        cos = np.einsum("pc,pc->p", minimum_image(r_nc[i_t] - r_nc[j_t], lx, lz),
-                        minimum_image(r_nc[k_t] - r_nc[j_t], lx, lz)) / (la * lb)
+        cos = np.einsum(
+            "pc,pc->p", minimum_image(r_nc[i_t] - r_nc[j_t], lx, lz), minimum_image(r_nc[k_t] - r_nc[j_t], lx, lz)
+        ) / (la * lb)
         if np.max(1 + cos) > 1e-10:
-            raise NetworkError(f"mikado3d: a rod is kinked after the projection (1 + cos theta = "
-                               f"{np.max(1 + cos):.1e}); use another seed")
+            raise NetworkError(
+                f"mikado3d: a rod is kinked after the projection (1 + cos theta = "
+                f"{np.max(1 + cos):.1e}); use another seed"
+            )
     y = r_nc[:, 1]
     net = Network(
-        r_nc=r_nc, box_x=lx, box_z=lz, i_b=i_b, j_b=j_b, k_b=k_b, l0_b=l_b,
-        i_t=i_t, j_t=j_t, k_t=k_t, c_t=kappa / (0.5 * (la + lb)),
-        top_n=np.flatnonzero(y >= ly - 1e-9 * ly), bottom_n=np.flatnonzero(y <= 1e-9 * ly),
-        box_lo=np.zeros(3), box_hi=np.array([lx, ly, lz]),
-        meta=dict(generator="mikado3d", box=[lx, ly, lz], length=L, density=float(density),
-                  mu=mu, kappa=kappa, seed=seed, capture=delta, prune=prune, n_rods=m,
-                  n_contacts=n_contacts, n_crosslinks=int(n_x + n_bx),
-                  crosslinks_per_rod=2.0 * (n_x + n_bx) / max(m, 1),
-                  n_node_crosslinks=n_x, n_bond_crosslinks=n_bx - n_met, n_met_crosslinks=n_met, n_close_bonds=n_close,
-                  triangle_contacts=n_triangle, end_contacts=n_ends, dropped_contacts=n_contacts - int(n_x + n_bx),
-                  projection_max_move=moved, projection_residual=g_max,
-                  dropped_triangle_contacts=0),
+        r_nc=r_nc,
+        box_x=lx,
+        box_z=lz,
+        i_b=i_b,
+        j_b=j_b,
+        k_b=k_b,
+        l0_b=l_b,
+        i_t=i_t,
+        j_t=j_t,
+        k_t=k_t,
+        c_t=kappa / (0.5 * (la + lb)),
+        top_n=np.flatnonzero(y >= ly - 1e-9 * ly),
+        bottom_n=np.flatnonzero(y <= 1e-9 * ly),
+        box_lo=np.zeros(3),
+        box_hi=np.array([lx, ly, lz]),
+        meta=dict(
+            generator="mikado3d",
+            box=[lx, ly, lz],
+            length=L,
+            density=float(density),
+            mu=mu,
+            kappa=kappa,
+            seed=seed,
+            capture=delta,
+            prune=prune,
+            n_rods=m,
+            n_contacts=n_contacts,
+            n_crosslinks=int(n_x + n_bx),
+            crosslinks_per_rod=2.0 * (n_x + n_bx) / max(m, 1),
+            n_node_crosslinks=n_x,
+            n_bond_crosslinks=n_bx - n_met,
+            n_met_crosslinks=n_met,
+            n_close_bonds=n_close,
+            triangle_contacts=n_triangle,
+            end_contacts=n_ends,
+            dropped_contacts=n_contacts - int(n_x + n_bx),
+            projection_max_move=moved,
+            projection_residual=g_max,
+            dropped_triangle_contacts=0,
+        ),
     )
     used = np.zeros(net.n_nodes, bool)
     used[net.i_b] = used[net.j_b] = True

@@ -51,9 +51,21 @@ from .peptide_mapping import largest_block, lattice_contacts, snapshot_to_networ
 from .peptide_snapshot import LatticeSnapshot
 from .peptide_stats import StructureStats, structure_stats  # noqa: F401
 
-__all__ = ["DEFAULT_KERNEL", "KERNELS", "MAPPINGS", "LatticeSnapshot", "map_snapshot", "StructureStats",
-           "largest_block", "lattice_contacts", "n_peptides_for", "run_peptide_mc",
-           "snapshot_paths", "snapshot_to_network", "structure_stats"]
+__all__ = [
+    "DEFAULT_KERNEL",
+    "KERNELS",
+    "MAPPINGS",
+    "LatticeSnapshot",
+    "map_snapshot",
+    "StructureStats",
+    "largest_block",
+    "lattice_contacts",
+    "n_peptides_for",
+    "run_peptide_mc",
+    "snapshot_paths",
+    "snapshot_to_network",
+    "structure_stats",
+]
 
 CHUNK_MOVES = 1 << 22  # moves per compiled call: keeps the progress bar alive
 MAPPINGS = ("contact", "fibre")  # docs/peptide_model.md, "Mappings"
@@ -64,7 +76,8 @@ def _mc():
         from . import peptide_mc
     except ImportError as exc:  # numba is a core dependency: a broken installation
         raise InputError(
-            f"the peptide Monte Carlo needs numba ({exc}): pip install 'nonaffine' (numba>=0.59)") from None
+            f"the peptide Monte Carlo needs numba ({exc}): pip install 'nonaffine' (numba>=0.59)"
+        ) from None
     return peptide_mc
 
 
@@ -75,11 +88,17 @@ def n_peptides_for(size: int, coverage: float) -> int:
     return max(1, int(round(coverage * size * size)))
 
 
-
 # ------------------------------------------------------------------------------------------------
-def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
-                   psi_h: float = 1.0, progress: bool = False,
-                   kernel: str = DEFAULT_KERNEL) -> list[LatticeSnapshot]:
+def run_peptide_mc(
+    size: int,
+    coverage: float,
+    xi: float,
+    mcs_times,
+    seed: int,
+    psi_h: float = 1.0,
+    progress: bool = False,
+    kernel: str = DEFAULT_KERNEL,
+) -> list[LatticeSnapshot]:
     """Run the lattice Monte Carlo and return snapshots at the requested times.
 
     Parameters
@@ -135,6 +154,7 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
     acc = k.acceptance_table(xi * psi_h, psi_h)
     params = dict(xi=xi, psi_h=psi_h, coverage=float(coverage), seed=seed)
     if kernel == "metropolis":
+
         def advance(n):
             return k.sweep(state, env, pos, nb, rng, acc, counts, n)
     else:
@@ -148,25 +168,39 @@ def run_peptide_mc(size: int, coverage: float, xi: float, mcs_times, seed: int,
     now = 0
     accepted = 0
     mcs_per_chunk = max(1, CHUNK_MOVES // n_pep)
-    with tqdm(total=times[-1], unit="MCS", disable=not progress, desc="peptide MC",
-              file=sys.stderr) as bar:
+    with tqdm(total=times[-1], unit="MCS", disable=not progress, desc="peptide MC", file=sys.stderr) as bar:
         for t_snap in times:
             while now < t_snap:
                 step = min(mcs_per_chunk, t_snap - now)
                 accepted += int(advance(step * n_pep))
                 now += step
                 bar.update(step)
-            snaps.append(LatticeSnapshot(
-                orient_yx=state.reshape(size, size), mcs=now, n_hbond=int(counts[0]),
-                n_hydrophobic=int(counts[1]), n_accepted=accepted, **params))
+            snaps.append(
+                LatticeSnapshot(
+                    orient_yx=state.reshape(size, size),
+                    mcs=now,
+                    n_hbond=int(counts[0]),
+                    n_hydrophobic=int(counts[1]),
+                    n_accepted=accepted,
+                    **params,
+                )
+            )
     return snaps
 
 
 # ------------------------------------------------------------------------------------------------
-def map_snapshot(snap: LatticeSnapshot, mapping: str = "contact", *, E_f: float = 1.0,
-                 lateral_ratio: float | None = None, prune: bool = False, crosslink: str | None = None,
-                 crosslink_bending: float | None = None, bundle: str | None = None,
-                 dangling: str | None = None):
+def map_snapshot(
+    snap: LatticeSnapshot,
+    mapping: str = "contact",
+    *,
+    E_f: float = 1.0,
+    lateral_ratio: float | None = None,
+    prune: bool = False,
+    crosslink: str | None = None,
+    crosslink_bending: float | None = None,
+    bundle: str | None = None,
+    dangling: str | None = None,
+):
     """A snapshot's elastic network by the chosen mapping (docs/peptide_model.md, "Mappings").
 
     ``"contact"``: :func:`snapshot_to_network` (every contact a central spring, ``lateral_ratio``
@@ -178,19 +212,21 @@ def map_snapshot(snap: LatticeSnapshot, mapping: str = "contact", *, E_f: float 
     """
     if mapping not in MAPPINGS:
         raise InputError(f"mapping must be one of {', '.join(MAPPINGS)}, got {mapping!r}")
-    fibre = {"crosslink": crosslink, "crosslink_bending": crosslink_bending, "bundle": bundle,
-             "dangling": dangling}
+    fibre = {"crosslink": crosslink, "crosslink_bending": crosslink_bending, "bundle": bundle, "dangling": dangling}
     if mapping == "contact":
         given = [k for k, v in fibre.items() if v is not None]
         if given:
             raise InputError(f"{', '.join(given)} apply to the fibre mapping only, not mapping = 'contact'")
-        return snapshot_to_network(snap, E_f=E_f, prune=prune,
-                                   lateral_ratio=1.0 if lateral_ratio is None else lateral_ratio)
+        return snapshot_to_network(
+            snap, E_f=E_f, prune=prune, lateral_ratio=1.0 if lateral_ratio is None else lateral_ratio
+        )
     if lateral_ratio is not None:
         raise InputError("lateral_ratio applies to the contact mapping only, not mapping = 'fibre'")
     if prune:
-        raise InputError("prune (largest biconnected block) applies to the contact mapping only; "
-                         "the fibre mapping has dangling = 'trim'")
+        raise InputError(
+            "prune (largest biconnected block) applies to the contact mapping only; "
+            "the fibre mapping has dangling = 'trim'"
+        )
     from .peptide_fibre import fibre_network
 
     kw = {k: v for k, v in fibre.items() if v is not None and k != "crosslink_bending"}

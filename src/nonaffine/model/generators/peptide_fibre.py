@@ -103,9 +103,9 @@ def fibres_of(orient_yx: np.ndarray):
     roots = np.full(uniq.size, n, np.int64)
     np.minimum.at(roots, fib_sites, sites)
     gc, virtual, one = g.tocoo(), np.full(roots.size, n), np.ones(roots.size, np.int64)
-    g_all = coo_matrix((np.r_[gc.data, one, one],
-                        (np.r_[gc.row, virtual, roots], np.r_[gc.col, roots, virtual])),
-                       shape=(n + 1, n + 1)).tocsr()
+    g_all = coo_matrix(
+        (np.r_[gc.data, one, one], (np.r_[gc.row, virtual, roots], np.r_[gc.col, roots, virtual])), shape=(n + 1, n + 1)
+    ).tocsr()
     order, pred = breadth_first_order(g_all, n, directed=False, return_predecessors=True)
     child = order[1:][pred[order[1:]] != n]  # every site but the roots, parents first
     code = np.asarray(g[pred[child], child]).reshape(-1).astype(np.int64)  # +-(d + 1)
@@ -130,9 +130,17 @@ def _solve_crossing(PA, eA, PB, eB):
     return int(m), int(q)
 
 
-def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "hinged",
-                  crosslink_bending: float | None = None, bundle: str = "coupled",
-                  dangling: str = "keep", cut_row: int = 0, periodic: bool = False) -> Network:
+def fibre_network(
+    snap: LatticeSnapshot,
+    *,
+    E_f: float = 1.0,
+    crosslink: str = "hinged",
+    crosslink_bending: float | None = None,
+    bundle: str = "coupled",
+    dangling: str = "keep",
+    cut_row: int = 0,
+    periodic: bool = False,
+) -> Network:
     """Elastic network of a snapshot at the fibre level (module docstring; docs/peptide_model.md).
 
     Parameters
@@ -196,8 +204,9 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
     # fibre segments and bending triplets along each chain, then the crosslink braces
     k_f = n_f * E_f
     c_f = n_f.astype(float) ** BUNDLE_LAWS[bundle] * E_f / 12.0
-    (i_b, j_b, k_b, fibre_b), (i_t, j_t, k_t, c_t, fibre_t) = _chain_terms(k_f, c_f, fibre_of, node_of,
-                                                                           ring_f, size_f, offset_f)
+    (i_b, j_b, k_b, fibre_b), (i_t, j_t, k_t, c_t, fibre_t) = _chain_terms(
+        k_f, c_f, fibre_of, node_of, ring_f, size_f, offset_f
+    )
     l0_b = np.ones(i_b.size)
     kind_b = np.zeros(i_b.size, np.int64)
     if crosslink != "hinged":
@@ -206,30 +215,67 @@ def fibre_network(snap: LatticeSnapshot, *, E_f: float = 1.0, crosslink: str = "
         k_b, l0_b = np.r_[k_b, bk], np.r_[l0_b, bl]
         kind_b = np.r_[kind_b, np.ones(bi.size, np.int64)]
         fibre_b = np.r_[fibre_b, -np.ones(bi.size, np.int64)]
-    i_b, j_b, k_b, l0_b, kind_b, fibre_b = merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b,
-                                                          r_nc.shape[0])
+    i_b, j_b, k_b, l0_b, kind_b, fibre_b = merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b, r_nc.shape[0])
     top_n, bottom_n = np.flatnonzero(sy == L - 1), np.flatnonzero(sy == 0)
-    meta = dict(generator="peptide", mapping="fibre", lattice_size=L, cut_row=cut_row,
-                mcs=snap.mcs, xi=snap.xi, psi_h=snap.psi_h, seed=snap.seed, coverage=snap.coverage,
-                E_f=E_f, crosslink=crosslink, crosslink_bending=crosslink_bending, bundle=bundle,
-                dangling=dangling, n_fibres=nf, n_crosslinks=int(xl.shape[0]),
-                n_crosslinks_dropped_at_cut=n_dropped,
-                fibre_thickness_f=n_f, k_f=k_f, c_f=c_f)
-    net = Network(r_nc=r_nc, box_x=float(L), i_b=i_b, j_b=j_b, k_b=k_b, l0_b=l0_b,
-                  i_t=i_t, j_t=j_t, k_t=k_t, c_t=c_t, top_n=top_n, bottom_n=bottom_n,
-                  box_lo=np.array([0.0, 0.0]), box_hi=np.array([float(L), SQRT3_2 * (L - 1)]),
-                  meta=meta)
+    meta = dict(
+        generator="peptide",
+        mapping="fibre",
+        lattice_size=L,
+        cut_row=cut_row,
+        mcs=snap.mcs,
+        xi=snap.xi,
+        psi_h=snap.psi_h,
+        seed=snap.seed,
+        coverage=snap.coverage,
+        E_f=E_f,
+        crosslink=crosslink,
+        crosslink_bending=crosslink_bending,
+        bundle=bundle,
+        dangling=dangling,
+        n_fibres=nf,
+        n_crosslinks=int(xl.shape[0]),
+        n_crosslinks_dropped_at_cut=n_dropped,
+        fibre_thickness_f=n_f,
+        k_f=k_f,
+        c_f=c_f,
+    )
+    net = Network(
+        r_nc=r_nc,
+        box_x=float(L),
+        i_b=i_b,
+        j_b=j_b,
+        k_b=k_b,
+        l0_b=l0_b,
+        i_t=i_t,
+        j_t=j_t,
+        k_t=k_t,
+        c_t=c_t,
+        top_n=top_n,
+        bottom_n=bottom_n,
+        box_lo=np.array([0.0, 0.0]),
+        box_hi=np.array([float(L), SQRT3_2 * (L - 1)]),
+        meta=meta,
+    )
     keep = _spanning_part(net)
     if keep is None:
-        raise NetworkError(f"no fibre cluster spans the box from bottom to top (fibre mapping, "
-                           f"L={L}, t={snap.mcs} MCS, xi={snap.xi:g})")
+        raise NetworkError(
+            f"no fibre cluster spans the box from bottom to top (fibre mapping, "
+            f"L={L}, t={snap.mcs} MCS, xi={snap.xi:g})"
+        )
     sub = net.subnetwork(keep)
     kb = keep[net.i_b] & keep[net.j_b]
     kt = keep[net.i_t] & keep[net.j_t] & keep[net.k_t]
     site_n = (np.mod(sx, L) + L * sy).astype(np.int64)
-    sub_meta = {**meta, "site_n": site_n[keep], "crosslink_n": shared_n[keep],
-                "kind_b": kind_b[kb], "fibre_b": fibre_b[kb], "fibre_t": fibre_t[kt],
-                "chain_nodes_f": size_f, "n_nodes_all": N}
+    sub_meta = {
+        **meta,
+        "site_n": site_n[keep],
+        "crosslink_n": shared_n[keep],
+        "kind_b": kind_b[kb],
+        "fibre_b": fibre_b[kb],
+        "fibre_t": fibre_t[kt],
+        "chain_nodes_f": size_f,
+        "n_nodes_all": N,
+    }
     from dataclasses import replace
 
     return replace(sub, meta=sub_meta)
@@ -239,8 +285,10 @@ def _checked_parameters(periodic, E_f, crosslink, crosslink_bending, bundle, dan
     """The parameters of :func:`fibre_network` checked: ``(E_f, c_x)``, ``c_x`` None unless
     ``crosslink = "elastic"``; InputError for a bad one."""
     if periodic:
-        raise InputError("the fibre mapping has no periodic variant (its fibres are built with the "
-                         "cut across y); the periodic gel is snapshot_to_network(snap, periodic=True)")
+        raise InputError(
+            "the fibre mapping has no periodic variant (its fibres are built with the "
+            "cut across y); the periodic gel is snapshot_to_network(snap, periodic=True)"
+        )
     E_f = _positive("E_f", E_f)
     if crosslink not in CROSSLINKS:
         raise InputError(f"crosslink must be one of {', '.join(CROSSLINKS)}, got {crosslink!r}")
@@ -408,8 +456,7 @@ def _merge_crosslink_nodes(xl, ext_lo, ext_hi, ring_f, offset_f, site_x, site_y,
     roots = np.array([root(i) for i in range(n_raw)], np.int64)
     uniq_root, node_of = np.unique(roots, return_inverse=True)
     sx, sy = site_x[uniq_root], site_y[uniq_root]
-    if not (np.array_equal(np.mod(site_x - sx[node_of], L), np.zeros(n_raw))
-            and np.array_equal(site_y, sy[node_of])):
+    if not (np.array_equal(np.mod(site_x - sx[node_of], L), np.zeros(n_raw)) and np.array_equal(site_y, sy[node_of])):
         raise NetworkError("internal error: merged crosslink nodes are not at one lattice site")
     return node_of, sx, sy
 

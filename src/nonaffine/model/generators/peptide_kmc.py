@@ -80,8 +80,24 @@ RECOMPUTE_EVENTS = 256  # the running total rate is recomputed from the counts t
 
 
 @njit(cache=True)
-def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, list_cm, n_c,
-        counts_2, pending_1, carry_f, n_attempts):
+def run(
+    state_s,
+    pos_p,
+    word_s,
+    nb_s6,
+    rng,
+    acc_x,
+    hop_x,
+    rot_x,
+    rate_c,
+    cs_m,
+    list_cm,
+    n_c,
+    counts_2,
+    pending_1,
+    carry_f,
+    n_attempts,
+):
     """Advance the process by ``n_attempts`` Metropolis attempts; return the accepted moves.
 
     ``pending_1`` (2,) int64 and ``carry_f`` (1,) float (from :func:`new_carry`) are carried
@@ -302,8 +318,7 @@ def run(state_s, pos_p, word_s, nb_s6, rng, acc_x, hop_x, rot_x, rate_c, cs_m, l
             v = hop_v[j]
             k = hop_k[j]
             ev = np.int64(word_s[v]) & ENV_MASK
-            ixk = _hop_index(ev, (ev >> SELF_SHIFT) - 1,
-                             np.int64(word_s[nb_s6[v, k]]) & ENV_MASK, k)
+            ixk = _hop_index(ev, (ev >> SELF_SHIFT) - 1, np.int64(word_s[nb_s6[v, k]]) & ENV_MASK, k)
             cand_m[n_cand] = N_SLOTS * hop_q[j] + k
             cand_c[n_cand] = hop_x[ixk] if ixk >= 0 else -1
             n_cand += 1
@@ -390,8 +405,9 @@ def rejection_free(state, env, pos, nb, rng, acc, counts):
                 st["acc_block"] = 0
         if n > 0:
             cat = st["cat"]
-            done += run(state, pos, cat[0], nb_small, rng, acc, hop_x, rot_x, rate_c, *cat[1:],
-                        counts, pending, carry, n)
+            done += run(
+                state, pos, cat[0], nb_small, rng, acc, hop_x, rot_x, rate_c, *cat[1:], counts, pending, carry, n
+            )
             environment_of(cat[0], env)  # keep the caller's environment words current
         return done
 

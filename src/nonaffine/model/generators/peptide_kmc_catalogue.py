@@ -26,6 +26,7 @@ def _near_table() -> np.ndarray:
     ``t + e_(m-1)``, ``t + e_(m+1)``, with ``t = s + e_m``) one of s, t or the affected sites?
     Offsets on the infinite lattice: such a site is one of them on any periodic lattice too."""
     from .peptide_mc import OFFSETS_K2 as e
+
     out = np.zeros((6, 8, 6), np.bool_)
     for m in range(6):
         aff = [e[j] for j in range(6) if j != m]
@@ -41,8 +42,7 @@ def _near_table() -> np.ndarray:
 NEAR_MJK = _near_table()
 
 
-def rate_classes(acc_x: np.ndarray, slow_rate: float = SLOW_RATE
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def rate_classes(acc_x: np.ndarray, slow_rate: float = SLOW_RATE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Lists of moves with equal rate, and one list pooling the slow rates.
 
     Parameters
@@ -69,12 +69,12 @@ def rate_classes(acc_x: np.ndarray, slow_rate: float = SLOW_RATE
     rate_c = np.unique(rates[rates > 0.0])[::-1].copy()
     n_fast = int(np.sum(rate_c > slow_rate))
     if n_fast < rate_c.size - 1:
-        rate_c = rate_c[:n_fast + 1].copy()  # the largest slow rate bounds the pooled list
+        rate_c = rate_c[: n_fast + 1].copy()  # the largest slow rate bounds the pooled list
     cls = np.full(rates.size, -1, np.int8)
     for c, v in enumerate(rate_c):
         cls[rates == v] = c
     cls[(rates > 0.0) & (rates <= slow_rate)] = rate_c.size - 1
-    return cls[:acc_x.size].copy(), cls[acc_x.size:].copy(), rate_c
+    return cls[: acc_x.size].copy(), cls[acc_x.size :].copy(), rate_c
 
 
 @njit(inline="always")

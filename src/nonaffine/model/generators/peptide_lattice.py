@@ -28,6 +28,7 @@ DEFAULT_KERNEL = KERNELS[0]
 # ------------------------------------------------------------------------------------------------
 # validation
 
+
 def _check_size(size) -> int:
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)):
         raise InputError(f"size must be an integer, got {size!r}")
@@ -56,4 +57,3 @@ def _check_int(name, value, *, low=0) -> int:
     if value < low:
         raise InputError(f"{name} must be >= {low}, got {value}")
     return int(value)
-

@@ -49,7 +49,6 @@ def lattice_contacts(orient_yx: np.ndarray, *, cut_y: bool = False):
     return tuple(np.concatenate(x) for x in zip(*out))
 
 
-
 def _components(n: int, a, b) -> np.ndarray:
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -182,9 +181,16 @@ def windings(L: int, site_n: np.ndarray, a_q, b_q) -> tuple[bool, bool]:
     return bool(np.any(ux[b] - ux[a] != ex)), bool(np.any(uy[b] - uy[a] != ey))
 
 
-def snapshot_to_network(snap: LatticeSnapshot, E_f: float = 1.0, *, lateral_ratio: float = 1.0,  # noqa: F821
-                        kappa: float | None = None, cut_row: int = 0,
-                        prune: bool = False, periodic: bool = False) -> Network:
+def snapshot_to_network(
+    snap: LatticeSnapshot,  # noqa: F821 (a name only: peptide_snapshot imports this module)
+    E_f: float = 1.0,
+    *,
+    lateral_ratio: float = 1.0,
+    kappa: float | None = None,
+    cut_row: int = 0,
+    prune: bool = False,
+    periodic: bool = False,
+) -> Network:
     """The elastic network of the largest cluster spanning the snapshot from bottom to top.
 
     The y periodicity is cut below lattice row ``cut_row`` (that row becomes the bottom row,
@@ -264,7 +270,8 @@ def snapshot_to_network(snap: LatticeSnapshot, E_f: float = 1.0, *, lateral_rati
     if spanning.size == 0:
         raise NetworkError(
             f"no peptide cluster spans the box from bottom to top (L={L}, t={snap.mcs} MCS, "
-            f"xi={snap.xi:g}, {snap.n_peptides} peptides)")
+            f"xi={snap.xi:g}, {snap.n_peptides} peptides)"
+        )
     sizes = np.bincount(label[occupied], minlength=label.max() + 1)
     best = spanning[np.argmax(sizes[spanning])]
     site_n = np.flatnonzero(occupied & (label == best))
@@ -274,26 +281,48 @@ def snapshot_to_network(snap: LatticeSnapshot, E_f: float = 1.0, *, lateral_rati
         if not (np.any(rows == 0) and np.any(rows == L - 1)):
             raise NetworkError(
                 f"after pruning dangling parts no block spans the box from bottom to top "
-                f"(L={L}, t={snap.mcs} MCS, xi={snap.xi:g})")
+                f"(L={L}, t={snap.mcs} MCS, xi={snap.xi:g})"
+            )
     # triplets: centre j with hydrogen bonds to j - e_o and j + e_o (not across the cut)
     i_b, j_b, k_b, i_t, j_t, k_t = _bonds_and_triplets(orient, site_n, a_q, b_q, hb_q, True, E_f, lateral_ratio)
 
     iy, ix = np.divmod(site_n, L)
     o_n = flat[site_n].astype(np.int64)
     r_nc = np.stack([np.mod(ix + 0.5 * iy, L), SQRT3_2 * iy], axis=1)
-    meta = dict(generator="peptide", lattice_size=L, cut_row=cut_row, pruned=bool(prune),
-                site_n=site_n, orient_n=o_n, mcs=snap.mcs, xi=snap.xi, psi_h=snap.psi_h, seed=snap.seed,
-                coverage=snap.coverage, E_f=E_f, k_hbond=E_f, k_hydrophobic=lateral_ratio * E_f,
-                kappa=kappa)
+    meta = dict(
+        generator="peptide",
+        lattice_size=L,
+        cut_row=cut_row,
+        pruned=bool(prune),
+        site_n=site_n,
+        orient_n=o_n,
+        mcs=snap.mcs,
+        xi=snap.xi,
+        psi_h=snap.psi_h,
+        seed=snap.seed,
+        coverage=snap.coverage,
+        E_f=E_f,
+        k_hbond=E_f,
+        k_hydrophobic=lateral_ratio * E_f,
+        kappa=kappa,
+    )
     return Network(
-        r_nc=r_nc, box_x=float(L),
-        i_b=i_b, j_b=j_b, k_b=k_b, l0_b=np.ones(i_b.size),
-        i_t=i_t, j_t=j_t, k_t=k_t, c_t=np.full(j_t.size, kappa),
-        top_n=np.flatnonzero(iy == L - 1), bottom_n=np.flatnonzero(iy == 0),
-        box_lo=np.array([0.0, 0.0]), box_hi=np.array([float(L), SQRT3_2 * (L - 1)]),
+        r_nc=r_nc,
+        box_x=float(L),
+        i_b=i_b,
+        j_b=j_b,
+        k_b=k_b,
+        l0_b=np.ones(i_b.size),
+        i_t=i_t,
+        j_t=j_t,
+        k_t=k_t,
+        c_t=np.full(j_t.size, kappa),
+        top_n=np.flatnonzero(iy == L - 1),
+        bottom_n=np.flatnonzero(iy == 0),
+        box_lo=np.array([0.0, 0.0]),
+        box_hi=np.array([float(L), SQRT3_2 * (L - 1)]),
         meta=meta,
     )
-
 
 
 def _bonds_and_triplets(orient, site_n, a_q, b_q, hb_q, cut_y, E_f, lateral_ratio):
@@ -330,30 +359,56 @@ def _periodic_network(snap, E_f, lateral_ratio, kappa, prune) -> Network:
     if site_n is None:
         raise NetworkError(
             f"no peptide cluster winds around the periodic lattice in y (L={L}, t={snap.mcs} MCS, "
-            f"xi={snap.xi:g}, {snap.n_peptides} peptides)")
+            f"xi={snap.xi:g}, {snap.n_peptides} peptides)"
+        )
     if prune:
         site_n = _prune_to_block(orient, site_n, a_q, b_q, cut_y=False)
         winds = windings(L, site_n, a_q, b_q)
         if not winds[1]:
             raise NetworkError(
                 f"after pruning dangling parts no block winds around the periodic lattice in y "
-                f"(L={L}, t={snap.mcs} MCS, xi={snap.xi:g})")
-    i_b, j_b, k_b, i_t, j_t, k_t = _bonds_and_triplets(orient, site_n, a_q, b_q, hb_q, False,
-                                                       E_f, lateral_ratio)
+                f"(L={L}, t={snap.mcs} MCS, xi={snap.xi:g})"
+            )
+    i_b, j_b, k_b, i_t, j_t, k_t = _bonds_and_triplets(orient, site_n, a_q, b_q, hb_q, False, E_f, lateral_ratio)
     iy, ix = np.divmod(site_n, L)
     r_nc = np.stack([np.mod(ix + 0.5 * iy, L), SQRT3_2 * iy], axis=1)
-    meta = dict(generator="peptide", lattice_size=L, cut_row=0, pruned=bool(prune), periodic=True,
-                winds_x=winds[0], site_n=site_n, orient_n=flat[site_n].astype(np.int64),
-                mcs=snap.mcs, xi=snap.xi, psi_h=snap.psi_h, seed=snap.seed,
-                coverage=snap.coverage, E_f=E_f, k_hbond=E_f, k_hydrophobic=lateral_ratio * E_f,
-                kappa=kappa)
+    meta = dict(
+        generator="peptide",
+        lattice_size=L,
+        cut_row=0,
+        pruned=bool(prune),
+        periodic=True,
+        winds_x=winds[0],
+        site_n=site_n,
+        orient_n=flat[site_n].astype(np.int64),
+        mcs=snap.mcs,
+        xi=snap.xi,
+        psi_h=snap.psi_h,
+        seed=snap.seed,
+        coverage=snap.coverage,
+        E_f=E_f,
+        k_hbond=E_f,
+        k_hydrophobic=lateral_ratio * E_f,
+        kappa=kappa,
+    )
     return Network(
-        r_nc=r_nc, box_x=float(L),
-        i_b=i_b, j_b=j_b, k_b=k_b, l0_b=np.ones(i_b.size),
-        i_t=i_t, j_t=j_t, k_t=k_t, c_t=np.full(j_t.size, kappa),
-        top_n=np.zeros(0, np.int64), bottom_n=np.zeros(0, np.int64),
-        box_lo=np.array([0.0, 0.0]), box_hi=np.array([float(L), SQRT3_2 * L]),
-        box_y=SQRT3_2 * L, tilt_xy=0.5 * L, meta=meta,
+        r_nc=r_nc,
+        box_x=float(L),
+        i_b=i_b,
+        j_b=j_b,
+        k_b=k_b,
+        l0_b=np.ones(i_b.size),
+        i_t=i_t,
+        j_t=j_t,
+        k_t=k_t,
+        c_t=np.full(j_t.size, kappa),
+        top_n=np.zeros(0, np.int64),
+        bottom_n=np.zeros(0, np.int64),
+        box_lo=np.array([0.0, 0.0]),
+        box_hi=np.array([float(L), SQRT3_2 * L]),
+        box_y=SQRT3_2 * L,
+        tilt_xy=0.5 * L,
+        meta=meta,
     )
 
 

@@ -240,8 +240,7 @@ def sweep(state_s, env_s, pos_p, nb_s6, rng, acc_x, counts_2, n_moves):
 
 
 @njit(cache=True)
-def sample_state_histogram(state_s, env_s, pos_p, nb_s6, rng, acc_x, counts_2, n_samples,
-                           moves_between, hist_c):
+def sample_state_histogram(state_s, env_s, pos_p, nb_s6, rng, acc_x, counts_2, n_samples, moves_between, hist_c):
     """Diagnostic for tiny lattices: histogram the state code every ``moves_between`` moves.
 
     The code of a state is ``sum_s (state_s + 1) 4**s``; ``hist_c`` must have ``4**n_sites``

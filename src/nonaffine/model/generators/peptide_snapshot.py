@@ -92,8 +92,7 @@ class LatticeSnapshot:
         from ...util.atomic import atomic_path
 
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez_compressed(fh, orient_yx=self.orient_yx, **{
-                k: np.asarray(getattr(self, k)) for k in _SCALARS})
+            np.savez_compressed(fh, orient_yx=self.orient_yx, **{k: np.asarray(getattr(self, k)) for k in _SCALARS})
 
     @classmethod
     def from_npz(cls, path) -> LatticeSnapshot:

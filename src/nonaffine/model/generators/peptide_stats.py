@@ -47,11 +47,13 @@ class StructureStats:
 
     def summary(self) -> dict:
         """Means of the distributions (NaN where a distribution is empty)."""
+
         def mean(a):
             return float(np.mean(a)) if len(a) else float("nan")
 
         return dict(
-            n_peptides=self.n_peptides, n_fibres=len(self.fibre_size_f),
+            n_peptides=self.n_peptides,
+            n_fibres=len(self.fibre_size_f),
             n_crosslinks=len(self.crosslink_connectivity_c),
             free_fraction=self.n_free / self.n_peptides if self.n_peptides else float("nan"),
             mean_chain_length=mean(self.chain_length_h),
@@ -76,8 +78,10 @@ def structure_stats(obj) -> StructureStats:
     if isinstance(obj, Network):
         m = obj.meta
         if m.get("generator") != "peptide" or "site_n" not in m:
-            raise InputError("structure_stats needs a snapshot or a network made by "
-                             "snapshot_to_network (its meta holds the lattice sites)")
+            raise InputError(
+                "structure_stats needs a snapshot or a network made by "
+                "snapshot_to_network (its meta holds the lattice sites)"
+            )
         L = int(m["lattice_size"])
         orient = -np.ones(L * L, np.int8)
         orient[np.asarray(m["site_n"])] = np.asarray(m["orient_n"])
@@ -148,11 +152,17 @@ def _lattice_stats(orient_yx: np.ndarray, *, cut_y: bool) -> StructureStats:
         per_fibre = np.zeros(nf, np.int64)
         gaps = np.zeros(0)
     return StructureStats(
-        n_peptides=int(occ.sum()), n_free=int((occ & ~in_chain).sum()),
-        chain_length_h=chain_length, fibre_size_f=fibre_size, fibre_length_f=length,
-        fibre_thickness_f=thickness, fibre_orientation_f=fibre_orient,
-        fibre_crosslinks_f=per_fibre, crosslink_connectivity_c=conn,
-        crosslink_separation_x=gaps, meta=dict(size=L, cut_y=cut_y),
+        n_peptides=int(occ.sum()),
+        n_free=int((occ & ~in_chain).sum()),
+        chain_length_h=chain_length,
+        fibre_size_f=fibre_size,
+        fibre_length_f=length,
+        fibre_thickness_f=thickness,
+        fibre_orientation_f=fibre_orient,
+        fibre_crosslinks_f=per_fibre,
+        crosslink_connectivity_c=conn,
+        crosslink_separation_x=gaps,
+        meta=dict(size=L, cut_y=cut_y),
     )
 
 
@@ -174,7 +184,7 @@ def _unwrap(n: int, L: int, a, b, sites):
         stack = [int(root)]
         while stack:
             s = stack.pop()
-            for t in indices[indptr[s]:indptr[s + 1]]:
+            for t in indices[indptr[s] : indptr[s + 1]]:
                 if seen[t]:
                     continue
                 seen[t] = True
@@ -184,4 +194,3 @@ def _unwrap(n: int, L: int, a, b, sites):
                 uy[t] = uy[s] + ddy
                 stack.append(int(t))
     return ux, uy
-

@@ -35,7 +35,7 @@ def _lattice(nx: int, ny: int, periodic: bool = False):
     j, i = np.divmod(np.arange(nx * ny), nx)
     offset = 0.5 * (j % 2)
     r_nc = np.stack([i + offset, j * ROW_HEIGHT], axis=1)
-    node = lambda ii, jj: ((jj % ny) * nx + (ii % nx))  # noqa: E731
+    node = lambda ii, jj: (jj % ny) * nx + (ii % nx)  # noqa: E731
     ends, direction = [], []
     ends.append(np.stack([node(i, j), node(i + 1, j)], axis=1))
     direction.append(np.zeros(nx * ny, int))
@@ -65,9 +65,19 @@ def _fibre_labels(n_bonds: int, b_in: np.ndarray, b_out: np.ndarray) -> np.ndarr
     return connected_components(g, directed=False)[1]
 
 
-def diluted_triangular(nx: int, ny: int, p: float = 1.0, *, mu: float = 1.0, kappa: float = 0.0,
-                       seed: int = 0, cut_fibres: bool = False, prune: bool = False,
-                       intact_boundary: bool = False, periodic: bool = False) -> Network:
+def diluted_triangular(
+    nx: int,
+    ny: int,
+    p: float = 1.0,
+    *,
+    mu: float = 1.0,
+    kappa: float = 0.0,
+    seed: int = 0,
+    cut_fibres: bool = False,
+    prune: bool = False,
+    intact_boundary: bool = False,
+    periodic: bool = False,
+) -> Network:
     """A diluted triangular network (see the module docstring). Lengths in lattice spacings.
 
     ``periodic``: periodic in x and y (``box_y = ny sqrt(3)/2``, tilt 0; ``ny`` even, at least
@@ -79,8 +89,7 @@ def diluted_triangular(nx: int, ny: int, p: float = 1.0, *, mu: float = 1.0, kap
         if ny % 2 or ny < 4:
             raise InputError(f"a periodic triangular lattice needs an even number of rows >= 4, got {ny}")
         if intact_boundary:
-            raise InputError("intact_boundary means nothing for a periodic lattice (it has no "
-                             "top and bottom rows)")
+            raise InputError("intact_boundary means nothing for a periodic lattice (it has no top and bottom rows)")
     if not 0.0 < p <= 1.0:
         raise InputError(f"bond probability p must be in (0, 1], got {p}")
     if not (np.isfinite(mu) and np.isfinite(kappa) and mu > 0 and kappa >= 0):  # kappa = 0: central forces
@@ -104,16 +113,33 @@ def diluted_triangular(nx: int, ny: int, p: float = 1.0, *, mu: float = 1.0, kap
     ends, dir_b = ends[keep], dir_b[keep]
     centre, b_in, b_out = _collinear_pairs(n, ends, dir_b)
     net = Network(
-        r_nc=r_nc, box_x=float(nx),
-        i_b=ends[:, 0], j_b=ends[:, 1], k_b=np.full(len(ends), mu), l0_b=np.ones(len(ends)),
-        i_t=ends[b_in, 0], j_t=centre, k_t=ends[b_out, 1], c_t=np.full(centre.size, kappa),
+        r_nc=r_nc,
+        box_x=float(nx),
+        i_b=ends[:, 0],
+        j_b=ends[:, 1],
+        k_b=np.full(len(ends), mu),
+        l0_b=np.ones(len(ends)),
+        i_t=ends[b_in, 0],
+        j_t=centre,
+        k_t=ends[b_out, 1],
+        c_t=np.full(centre.size, kappa),
         top_n=np.zeros(0, int) if periodic else np.flatnonzero(rows == ny - 1),
         bottom_n=np.zeros(0, int) if periodic else np.flatnonzero(rows == 0),
         box_lo=np.array([0.0, 0.0]),
         box_hi=np.array([float(nx), (ny if periodic else ny - 1) * ROW_HEIGHT]),
-        meta=dict(generator="triangular", nx=nx, ny=ny, p=p, mu=mu, kappa=kappa, seed=seed,
-                  cut_fibres=cut_fibres, prune=prune, intact_boundary=intact_boundary,
-                  **(dict(periodic=True) if periodic else {})),
+        meta=dict(
+            generator="triangular",
+            nx=nx,
+            ny=ny,
+            p=p,
+            mu=mu,
+            kappa=kappa,
+            seed=seed,
+            cut_fibres=cut_fibres,
+            prune=prune,
+            intact_boundary=intact_boundary,
+            **(dict(periodic=True) if periodic else {}),
+        ),
         box_y=ny * ROW_HEIGHT if periodic else None,
     )
     return net.largest_component() if prune else net

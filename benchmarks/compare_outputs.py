@@ -7,7 +7,8 @@
 e.g. ``git worktree add /tmp/old layout-base``); ``OLD_SRC`` / ``NEW_SRC`` are ``src`` folders
 (e.g. ``git archive main src | tar -x -C /tmp/old``): the tree is then the folder above ``src``
 if it holds ``workflows/``, else this script's repository (its workflows and inputs run on both
-sides, so only ``src`` is compared). ``--after`` defaults to this repository.
+sides, so only ``src`` is compared; so do its LAMMPS decks, ``NONAFFINE_LAMMPS_DIR``). ``--after``
+defaults to this repository.
 
 Each command runs once per tree into ``DIR/before`` and ``DIR/after`` with the interpreter that
 runs this script, ``PYTHONPATH=TREE/src`` (ahead of site-packages, so an editable install of
@@ -34,39 +35,48 @@ difference, one only after is listed):
   provenance and JSON, are skipped);
 - every JSON file (the workflows' member caches), leaf by leaf (a number by its value, which is
   its printed text: JSON floats round-trip);
-- the LAMMPS data files the commands generate and the stdout of ``static-shear`` and ``crossval``
-  (saved as ``stdout/NAME.txt``), token by token (the data file's first line is its comment;
-  crossval's fixed-width table column by column);
+- the LAMMPS data files the commands generate, the scenes (``.toml``, comment lines reported, not
+  counted) and the stdout of ``static-shear`` and ``crossval`` (saved as ``stdout/NAME.txt``),
+  token by token (the data file's first line is its comment; crossval's fixed-width table
+  column by column);
 - the exit status of every command (a change counts as a difference).
 
-Not compared: timings, measured, not computed: CSV columns, JSON keys and h5 datasets whose name
-contains one of TIMING_NAMES ("seconds", "time_s", "wall", "elapsed", "cpu", "timing": results.h5's
-``timings/`` group of wall seconds per stage), crossval's
-"time [s]" and "peak mem" columns (memory is measured too, and differs from run to run); they
-are listed. Ensemble member stores (``members/*.npz``, ``members_L*/*.npz``) and figures (PNG)
-are not compared, the aggregates computed from them are. Paths of the run folder and of the tree
-are replaced by ``{d}`` and ``{tree}`` before text is compared. Exit status 1 if any number differs.
+Not compared, measured rather than computed (and listed at the end): CSV columns, JSON keys and
+h5 datasets whose name contains one of TIMING_NAMES ("seconds", "time_s", "wall", "elapsed",
+"cpu", and "timing": results.h5's ``timings/`` group of wall seconds per stage), crossval's
+"time [s]" and "peak mem" columns (peak memory differs from run to run). Nor are ensemble member
+stores (``members/*.npz``, ``members_L*/*.npz``; the aggregates computed from them are),
+figures (PNG), the hidden files of an output set (``.nonaffine-manifest.json``: file list,
+provenance and the time it was written) and this script's ``_*`` files. The run folder's and the
+tree's paths are replaced by ``{d}``, ``{src}`` and ``{tree}`` before text is compared. Exit
+status 1 if any number differs.
 
-Commands (``--quick`` skips the example scene, which takes a few minutes), in this order:
+Commands (``--quick`` skips the example scene), in this order; ``--list`` prints them. Times are
+the before stage's on the baseline (2 cores, shared), about 6 minutes in all, the workflows 5 of them:
 
-1. ``nonaffine run -o A`` (the embedded default scene);
+1. ``nonaffine run -o A`` (the embedded default scene; 7 s);
 2. ``nonaffine spectra`` (auto, krylov and direct routes) and ``nonaffine modes`` (all, and
-   --slowest) on a generated 20 x 20 lattice (``gen20``);
-3. ``nonaffine ensemble`` on a tiny triangular-lattice scene (2 seeds, kappa0 control);
+   --slowest) on a generated 20 x 20 lattice (``gen20``; about 1 s each);
+3. ``nonaffine ensemble`` on a tiny triangular-lattice scene (2 seeds, kappa0 control; 4 s);
 4. ``nonaffine static-shear`` (LAMMPS box shear beside G(0)) on README's periodic 10 x 10 lattice
-   (``gen_per10``) and docs/bulk.md's periodic peptide gel L = 16 (``gen_pep16``);
+   (``gen_per10``; 10 s) and docs/bulk.md's periodic peptide gel L = 16 (``gen_pep16``; 8 s);
 5. ``nonaffine crossval`` (every Hessian route against analytic: analytic, lammps,
-   lammps-colored, ase, phonopy) on a pruned 12 x 12 lattice (``gen12``) and a pruned 3D FCC
-   slab (``gen_fcc``);
+   lammps-colored, ase, phonopy) on a pruned 12 x 12 lattice (``gen12``; 5 s) and a pruned 3D
+   FCC slab (``gen_fcc``; 3 s);
 6. ``nonaffine run inputs/example_scene.toml`` on the network the scene's header names
-   (``gen40``; not with ``--quick``);
+   (``gen40``; 5 s; not with ``--quick``);
 7. every workflow, ``TREE/workflows/*.py`` except ``_common.py``, found in each tree and named by
    its file: ``python TREE/workflows/NAME.py --quick --out DIR/wf/NAME`` (the output flag and
    ``--quick`` as its ``--help`` shows them; a workflow without ``--quick``, bulk_vs_boundary,
-   runs its default, about a minute). fig4_plateau_vs_threshold runs in fig3_ageing's folder
-   after it: the two share one ensemble (same grid, same folder), as their docstrings say.
-   peptide_mappings --quick takes about 9 minutes, the others a few minutes at most; together
-   the workflows are most of the run time (the before stage prints each command's time).
+   runs its default). fig4_plateau_vs_threshold runs in fig3_ageing's folder after it: the two
+   share one ensemble (same grid, same folder), as their docstrings say. Measured: bulk_rheology
+   19 s, bulk_vs_boundary 7 s, fig2_spectra 53 s, fig3_ageing 41 s, fig4_plateau_vs_threshold
+   11 s (on fig3's stored members), hydrodynamics 68 s, mode_localisation 12 s, peptide_mappings
+   81 s; all of them take several times longer when the machine is loaded.
+
+A self-test, the same tree on both sides (``--before-tree X --after-tree X``), compares about
+160,000 numbers and finds 0 differing: with the exclusions above, every output is deterministic
+(dask's worker order included: each member is stored under its key, aggregated in scene order).
 """
 
 from __future__ import annotations
@@ -95,7 +105,7 @@ MEASURED_COLUMNS = {"time [s]": "wall time", "peak mem": "peak memory, measured 
 #: workflows that write into another one's folder: they share its ensemble (computed once)
 SHARED_OUT = {"fig4_plateau_vs_threshold": "fig3_ageing"}
 #: file kinds compared
-SUFFIXES = (".csv", ".h5", ".json", ".txt", ".data")
+SUFFIXES = (".csv", ".h5", ".json", ".txt", ".data", ".toml")
 
 TINY_ENSEMBLE = """\
 [network]
@@ -237,6 +247,8 @@ def side_env(tree: Tree) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith("NONAFFINE_")}
     env.update(PYTHONPATH=str(tree.src), OPENBLAS_NUM_THREADS="1", NONAFFINE_BLAS_THREADS="1",
                MPLBACKEND="Agg")
+    if tree.src.parent != tree.root:  # a bare src folder: the LAMMPS decks of the tree used for the rest
+        env["NONAFFINE_LAMMPS_DIR"] = str(tree.root)
     return env
 
 
@@ -270,7 +282,7 @@ def run_tree(tree: Tree, folder: Path, quick: bool, only: set, skip: set) -> dic
     for n in tree.notes:
         print(f"  note: {n}")
     (folder / "_provenance.txt").write_text(
-        f"tree {tree.root}\nsrc {tree.src}\ncommit {_git(tree.root, 'rev-parse', 'HEAD')}\n"
+        f"folder {folder.resolve()}\ntree {tree.root}\nsrc {tree.src}\ncommit {_git(tree.root, 'rev-parse', 'HEAD')}\n"
         f"uncommitted changes: {len(_git(tree.root, 'status', '--porcelain').splitlines())} paths\n"
         f"nonaffine imported from {imported}\npython {sys.executable} {sys.version.split()[0]}\n"
         f"started {time.strftime('%Y-%m-%d %H:%M:%S')}\n" + "".join(f"note {n}\n" for n in tree.notes))
@@ -309,16 +321,17 @@ def is_timing(name: str) -> bool:
 
 
 class Norm:
-    """Replaces the run folder's and the tree's paths in text by {d} and {tree}."""
+    """Replaces the run folder's and the tree's paths in text by {d}, {src} and {tree} (as the
+    side's _provenance.txt names them: the folder may have been moved since)."""
 
     def __init__(self, folder: Path):
         self.pairs = [(str(folder), "{d}")]
         prov = folder / "_provenance.txt"
         if prov.exists():
             for line in prov.read_text().splitlines():
-                if line.startswith(("src ", "tree ")):
+                if line.startswith(("folder ", "src ", "tree ")):
                     key, path = line.split(" ", 1)
-                    self.pairs.append((path, "{" + key + "}"))
+                    self.pairs.append((path, "{d}" if key == "folder" else "{" + key + "}"))
         self.pairs.sort(key=lambda p: -len(p[0]))  # longest first: src inside tree
 
     def __call__(self, text: str) -> str:
@@ -471,9 +484,14 @@ def compare_text(a: Path, b: Path, na=str, nb=str) -> tuple[int, int, list[str]]
     """Token by token (data files, saved stdout); numbers are tokens with a digit, every token
     that differs counts; crossval's measured columns are skipped."""
     first = a.suffix == ".data"  # the LAMMPS data file's first line is its comment
-    fa = _text_fields(na(a.read_text()).splitlines(), first)
-    fb = _text_fields(nb(b.read_text()).splitlines(), first)
+    la, lb = na(a.read_text()).splitlines(), nb(b.read_text()).splitlines()
     notes = []
+    if a.suffix == ".toml":  # scenes: comment lines reported, not counted (as a CSV's)
+        ca, cb = [x for x in la if x.startswith("#")], [x for x in lb if x.startswith("#")]
+        if ca != cb:
+            notes.append(f"comment lines differ: {ca[:2]} != {cb[:2]}")
+        la, lb = [x for x in la if not x.startswith("#")], [x for x in lb if not x.startswith("#")]
+    fa, fb = _text_fields(la, first), _text_fields(lb, first)
     if len(fa) != len(fb):
         notes.append(f"token count {len(fa)} != {len(fb)}")
     skipped = sorted({lab.split("[", 1)[1][:-1] for lab, _ in fa + fb
@@ -495,7 +513,7 @@ def compare_text(a: Path, b: Path, na=str, nb=str) -> tuple[int, int, list[str]]
 
 
 COMPARE = {".csv": compare_csv, ".h5": compare_h5, ".json": compare_json, ".txt": compare_text,
-           ".data": compare_text}
+           ".data": compare_text, ".toml": compare_text}
 
 
 def compared_files(folder: Path) -> list[Path]:
@@ -563,7 +581,7 @@ def main(argv=None) -> int:
     ap.add_argument("--before-tree", type=Path, help="the old repository tree (src/, workflows/, inputs/)")
     ap.add_argument("--after-tree", type=Path, help="the new repository tree (default: this repo)")
     ap.add_argument("--work", required=True, type=Path, help="folder for before/ and after/")
-    ap.add_argument("--quick", action="store_true", help="skip the example scene (minutes)")
+    ap.add_argument("--quick", action="store_true", help="skip the example scene (gen40, example_run)")
     ap.add_argument("--stage", choices=("both", "before", "after", "compare"), default="both",
                     help="run only one tree, or only diff existing before/ and after/ folders")
     ap.add_argument("--only", action="append", metavar="NAME", help="run only these commands (and what they need)")

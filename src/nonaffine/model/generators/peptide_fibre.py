@@ -31,6 +31,10 @@ assumes and why is in docs/peptide_model.md, section "Fibre mapping".
   switches off fibre bending only, as the paper's kappa = 0 does.
 
 Letters: f fibre, n node, b bond, t triplet, s lattice site, m chain step along a backbone.
+
+Size (about 500 lines, a third of them this documentation): :func:`fibre_network` and the named
+steps it calls, in the order it calls them, are one recipe read top to bottom; the braces and
+the parallel-spring merge, which stand alone, are in :mod:`.peptide_fibre_braces`.
 """
 
 from __future__ import annotations

@@ -286,16 +286,26 @@ def snapshot_to_network(
     # triplets: centre j with hydrogen bonds to j - e_o and j + e_o (not across the cut)
     i_b, j_b, k_b, i_t, j_t, k_t = _bonds_and_triplets(orient, site_n, a_q, b_q, hb_q, True, E_f, lateral_ratio)
 
+    head = dict(cut_row=cut_row, pruned=bool(prune))
+    return _gel_network(
+        snap, orient, site_n, (i_b, j_b, k_b, i_t, j_t, k_t), E_f, lateral_ratio, kappa, head, periodic=False
+    )
+
+
+def _gel_network(snap, orient, site_n, terms, E_f, lateral_ratio, kappa, head: dict, *, periodic: bool) -> Network:
+    """The Network of the gel's sites ``site_n`` of the (cut-rolled) lattice ``orient`` with its bonds and triplets ``terms``: the strip
+    (boundary rows 0 and L - 1) or the periodic cell (tilted by L / 2, the lattice's own shear);
+    ``head`` are the meta keys of the one mapping (cut row, pruning, windings), in their order."""
+    L = snap.size
+    i_b, j_b, k_b, i_t, j_t, k_t = terms
     iy, ix = np.divmod(site_n, L)
-    o_n = flat[site_n].astype(np.int64)
     r_nc = np.stack([np.mod(ix + 0.5 * iy, L), SQRT3_2 * iy], axis=1)
     meta = dict(
         generator="peptide",
         lattice_size=L,
-        cut_row=cut_row,
-        pruned=bool(prune),
+        **head,
         site_n=site_n,
-        orient_n=o_n,
+        orient_n=np.asarray(orient).reshape(-1)[site_n].astype(np.int64),
         mcs=snap.mcs,
         xi=snap.xi,
         psi_h=snap.psi_h,
@@ -306,6 +316,17 @@ def snapshot_to_network(
         k_hydrophobic=lateral_ratio * E_f,
         kappa=kappa,
     )
+    if periodic:
+        none = np.zeros(0, np.int64)
+        cell = dict(
+            top_n=none, bottom_n=none, box_hi=np.array([float(L), SQRT3_2 * L]), box_y=SQRT3_2 * L, tilt_xy=0.5 * L
+        )
+    else:
+        cell = dict(
+            top_n=np.flatnonzero(iy == L - 1),
+            bottom_n=np.flatnonzero(iy == 0),
+            box_hi=np.array([float(L), SQRT3_2 * (L - 1)]),
+        )
     return Network(
         r_nc=r_nc,
         box_x=float(L),
@@ -317,11 +338,9 @@ def snapshot_to_network(
         j_t=j_t,
         k_t=k_t,
         c_t=np.full(j_t.size, kappa),
-        top_n=np.flatnonzero(iy == L - 1),
-        bottom_n=np.flatnonzero(iy == 0),
         box_lo=np.array([0.0, 0.0]),
-        box_hi=np.array([float(L), SQRT3_2 * (L - 1)]),
         meta=meta,
+        **cell,
     )
 
 
@@ -370,45 +389,9 @@ def _periodic_network(snap, E_f, lateral_ratio, kappa, prune) -> Network:
                 f"(L={L}, t={snap.mcs} MCS, xi={snap.xi:g})"
             )
     i_b, j_b, k_b, i_t, j_t, k_t = _bonds_and_triplets(orient, site_n, a_q, b_q, hb_q, False, E_f, lateral_ratio)
-    iy, ix = np.divmod(site_n, L)
-    r_nc = np.stack([np.mod(ix + 0.5 * iy, L), SQRT3_2 * iy], axis=1)
-    meta = dict(
-        generator="peptide",
-        lattice_size=L,
-        cut_row=0,
-        pruned=bool(prune),
-        periodic=True,
-        winds_x=winds[0],
-        site_n=site_n,
-        orient_n=flat[site_n].astype(np.int64),
-        mcs=snap.mcs,
-        xi=snap.xi,
-        psi_h=snap.psi_h,
-        seed=snap.seed,
-        coverage=snap.coverage,
-        E_f=E_f,
-        k_hbond=E_f,
-        k_hydrophobic=lateral_ratio * E_f,
-        kappa=kappa,
-    )
-    return Network(
-        r_nc=r_nc,
-        box_x=float(L),
-        i_b=i_b,
-        j_b=j_b,
-        k_b=k_b,
-        l0_b=np.ones(i_b.size),
-        i_t=i_t,
-        j_t=j_t,
-        k_t=k_t,
-        c_t=np.full(j_t.size, kappa),
-        top_n=np.zeros(0, np.int64),
-        bottom_n=np.zeros(0, np.int64),
-        box_lo=np.array([0.0, 0.0]),
-        box_hi=np.array([float(L), SQRT3_2 * L]),
-        box_y=SQRT3_2 * L,
-        tilt_xy=0.5 * L,
-        meta=meta,
+    head = dict(cut_row=0, pruned=bool(prune), periodic=True, winds_x=winds[0])
+    return _gel_network(
+        snap, orient, site_n, (i_b, j_b, k_b, i_t, j_t, k_t), E_f, lateral_ratio, kappa, head, periodic=True
     )
 
 

@@ -189,64 +189,43 @@ def _register_peptide(gsub) -> None:
 
 
 # ---------------------------------------------------------------------------------- commands
+def _generated(args, make, positional: tuple[str, ...], keywords: tuple[str, ...]):
+    """``make`` called with the options named (positional ones first), its network written to --out."""
+    from ..api.tools import write_network_file
+
+    net = make(*(getattr(args, n) for n in positional), **{n: getattr(args, n) for n in keywords})
+    write_network_file(net, args.out)
+    return net
+
+
 def cmd_generate_triangular(args) -> int:
-    from ..api.tools import generate_triangular, lattice_memory_problem, write_network_file
+    from ..api.tools import generate_triangular, lattice_memory_problem
 
     problem = lattice_memory_problem(args.nx * args.ny, f"a {args.nx} x {args.ny} lattice")
     if problem:
         raise InputError(f"--nx {args.nx} --ny {args.ny}: {problem}")
     if args.periodic and args.intact_boundary:
         raise InputError("--intact-boundary means nothing for a --periodic lattice (it has no boundary rows)")
-    net = generate_triangular(
-        args.nx,
-        args.ny,
-        args.p,
-        mu=args.mu,
-        kappa=args.kappa,
-        seed=args.seed,
-        cut_fibres=args.cut_fibres,
-        prune=args.prune,
-        intact_boundary=args.intact_boundary,
-        periodic=args.periodic,
-    )
-    write_network_file(net, args.out)
+    keywords = ("mu", "kappa", "seed", "cut_fibres", "prune", "intact_boundary", "periodic")
+    net = _generated(args, generate_triangular, ("nx", "ny", "p"), keywords)
     say(f"{args.out}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
 
 
 def cmd_generate_fcc(args) -> int:
-    from ..api.tools import generate_fcc, write_network_file
+    from ..api.tools import generate_fcc
 
-    net = generate_fcc(
-        args.nx,
-        args.ny,
-        args.nz,
-        args.p,
-        mu=args.mu,
-        kappa=args.kappa,
-        seed=args.seed,
-        prune=args.prune,
-        intact_boundary=args.intact_boundary,
-    )
-    write_network_file(net, args.out)
+    keywords = ("mu", "kappa", "seed", "prune", "intact_boundary")
+    net = _generated(args, generate_fcc, ("nx", "ny", "nz", "p"), keywords)
     say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
 
 
 def cmd_generate_mikado3d(args) -> int:
-    from ..api.tools import generate_mikado3d, write_network_file
+    from ..api.tools import generate_mikado3d
 
-    net = generate_mikado3d(
-        args.box,
-        args.length,
-        args.density,
-        mu=args.mu,
-        kappa=args.kappa,
-        seed=args.seed,
-        capture=args.capture,
-        prune=args.prune,
-    )
-    write_network_file(net, args.out)
+    keywords = ("mu", "kappa", "seed", "capture", "prune")
+    net = _generated(args, generate_mikado3d, ("box", "length", "density"), keywords)
     say(
         f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.meta['n_rods']} rods, "
         f"{net.meta['crosslinks_per_rod']:.3g} crosslinks per rod"

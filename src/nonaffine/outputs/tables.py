@@ -8,8 +8,10 @@ half-written.
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..observables.columns import modes_columns, spectra_columns
 from ..util.atomic import atomic_write_text
@@ -45,7 +47,7 @@ def _column_strings(col: np.ndarray) -> list[str]:
     return [repr(float(v)) for v in col]
 
 
-def format_csv(columns: dict[str, np.ndarray], comments: list[str]) -> str:
+def format_csv(columns: Mapping[str, ArrayLike], comments: list[str]) -> str:
     """CSV text: one line of column names, then ``# `` comment lines (units, conventions, the
     run's numbers; the last one says how to read the file), then the rows. The names come
     first because ``numpy.genfromtxt(names=True)`` takes them from the first line even when it

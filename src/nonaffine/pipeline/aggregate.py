@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -112,7 +113,7 @@ def _mean_std(a, axis=0):
 
 def groups(results) -> dict:
     """{(xi, mcs): [MemberResult, ...]} in grid order."""
-    out = {}
+    out: dict[tuple[float, int], list[Any]] = {}
     for r in results:
         out.setdefault((float(r.xi), int(r.mcs)), []).append(r)
     return out
@@ -149,7 +150,7 @@ def write_aggregate_plan(plan: AggregatePlan, results, out_dir) -> list[Path]:
     out_dir = Path(out_dir)
     units = plan.units
     files = []
-    cols = {
+    cols: dict[str, list[Any]] = {
         k: []
         for k in (
             "xi",
@@ -195,7 +196,11 @@ def write_aggregate_plan(plan: AggregatePlan, results, out_dir) -> list[Path]:
         ),
     )
 
-    fit_cols, spec_cols, relax_cols, curves = {}, {}, {}, []
+    # column name -> one value (fit_cols) or one array per (xi, mcs) (spec_cols, relax_cols)
+    fit_cols: dict[str, list[Any]] = {}
+    spec_cols: dict[str, list[Any]] = {}
+    relax_cols: dict[str, list[Any]] = {}
+    curves = []
     for (xi, mcs), members in groups(results).items():
         ok = [r for r in members if r.ok]
         fits = {k: np.array([_plan_fits(r, plan)[k] for r in ok], float) for k in FIT_NAMES}

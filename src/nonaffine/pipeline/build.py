@@ -3,6 +3,8 @@ the data file, the named boundary, and with ``rigid`` the rigid part."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..errors import InputError, NetworkError, SceneError
 from ..model.generators import diluted_triangular
 from ..model.network import Network
@@ -28,7 +30,9 @@ def make_network(recipe: NetworkRecipe):
 
 def source_network(recipe: NetworkRecipe) -> Network:
     """The network of the recipe's source, before the named boundary and the rigid part."""
-    g, tol, periodic = dict(recipe.generator), recipe.boundary_tol, recipe.periodic
+    # the generator's parameters, of the types the scene checked (NetworkRecipe's docstring names them)
+    g: dict[str, Any] = dict(recipe.generator)
+    tol, periodic = recipe.boundary_tol, recipe.periodic
     if recipe.source == "triangular":
         try:
             net = diluted_triangular(
@@ -71,12 +75,11 @@ def source_network(recipe: NetworkRecipe) -> Network:
         snap = run_peptide_mc(
             g["size"], g["coverage"], g["xi"], [g["mcs"]], g["seed"], psi_h=g["psi_h"], kernel=g["kernel"]
         )[-1]
-        net = map_snapshot(snap, **dict(recipe.mapping))  # contact or fibre (scene [network] mapping)
+        mapping: dict[str, Any] = dict(recipe.mapping)  # map_snapshot's keyword arguments, scene-checked
+        net = map_snapshot(snap, **mapping)  # contact or fibre (scene [network] mapping)
         return net.largest_component() if recipe.prune else net
     from ..interop.io.lammps_data import read_coefficients, read_lammps_data
 
     coeffs = read_coefficients(g["coeffs"]) if g["coeffs"] is not None else None
-    net = read_lammps_data(
-        g["path"], coeffs=coeffs, boundary_tol=tol, dimension=g["dimension"], **({"periodic": True} if periodic else {})
-    )
+    net = read_lammps_data(g["path"], coeffs=coeffs, boundary_tol=tol, dimension=g["dimension"], periodic=periodic)
     return net.largest_component() if recipe.prune else net

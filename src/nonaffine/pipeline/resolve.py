@@ -49,6 +49,7 @@ def resolve(scene: Scene) -> RunPlan:
 def network_recipe(scene: Scene) -> NetworkRecipe:
     """The ``[network]`` table (with the drive's periodicity and the solver's floppy rule)."""
     n = scene.network
+    gen: dict[str, object]  # the generator's parameters (NetworkRecipe.generator): numbers, flags, paths
     if n.source == "triangular":
         gen = dict(
             nx=n.nx,
@@ -113,10 +114,11 @@ def analysis_request(scene: Scene, *, omega_w=None, needs: Needs | None = None, 
     if needs is None:
         needs, distribution = needs_of_scene(scene)
     omega_w = scene.frequencies.values() if omega_w is None else omega_w
+    f0: float | None
     if dr.protocol == "boundary":
-        drive = {"f0": dr.f0, "balance": dr.balance, "protocol": "boundary", "solvent_viscosity": 0.0}
+        f0, balance, protocol, eta_s = dr.f0, dr.balance, "boundary", 0.0
     else:  # the scene refused the boundary keys already (scene.py)
-        drive = {"f0": None, "balance": False, "protocol": dr.protocol, "solvent_viscosity": ph.solvent_viscosity}
+        f0, balance, protocol, eta_s = None, False, dr.protocol, ph.solvent_viscosity
     request = AnalysisRequest(
         omega_w=tuple(float(w) for w in np.asarray(omega_w, float).ravel()),
         needs=needs,
@@ -125,7 +127,10 @@ def analysis_request(scene: Scene, *, omega_w=None, needs: Needs | None = None, 
         drag=ph.drag,
         hydrodynamics=ph.hydrodynamics,
         bead_radius=ph.bead_radius,
-        **drive,
+        f0=f0,
+        balance=balance,
+        protocol=protocol,
+        solvent_viscosity=eta_s,
         bending_scale=ph.bending_scale,
         floppy_tol=so.floppy_tol,
         per_node=o.per_node,

@@ -111,7 +111,7 @@ import tomllib
 from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
-from typing import get_type_hints
+from typing import Any, get_type_hints
 
 import numpy as np
 
@@ -410,7 +410,7 @@ def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Sce
         raise SceneError(source, None, f"not valid TOML: {exc}") from None
     except RecursionError:
         raise SceneError(source, None, "not a scene: arrays or tables nested too deeply") from None
-    kwargs = {}
+    kwargs: dict[str, Any] = {}  # table name -> that table's spec (NetworkSpec, PhysicsSpec, ...)
     for table, value in data.items():
         if table not in _TABLES:
             raise SceneError(source, table, f"unknown table (known: {', '.join(_TABLES)})")

@@ -117,6 +117,7 @@ def spectra(
         keep_displacements=keep_displacements,
         progress=progress,
     )
+    assert a.spectra is not None  # needs.spectra: analyse computed them
     return a.spectra
 
 
@@ -195,6 +196,7 @@ def modes(
         balance=balance,
         progress=progress,
     )
+    assert a.modes is not None  # needs.modes: analyse computed them
     return a.modes
 
 
@@ -287,6 +289,7 @@ def compute_modes(
         basis=basis,
         protocol=protocol,
     )
+    assert a.modes is not None  # needs.modes: analyse computed them
     return a.modes
 
 
@@ -340,6 +343,7 @@ def compute_slow_modes(
         progress=progress,
         protocol=protocol,
     )
+    assert a.modes is not None and a.slow is not None  # needs.modes = "slowest": analyse computed both
     return a.modes, a.slow
 
 
@@ -419,7 +423,10 @@ def compute_spectra(
         keep_displacements=keep_displacements,
         progress=progress,
     )
-    return a.spectra, a.basis if a.route.solver == "modal" else None
+    assert isinstance(a.spectra, Spectra)  # needs.spectra under the boundary drive
+    basis_out = a.basis if a.route.solver == "modal" else None
+    assert basis_out is None or isinstance(basis_out, modal.ModalBasis)  # the modal route's: H's
+    return a.spectra, basis_out
 
 
 def compute_bulk_spectra(
@@ -480,4 +487,7 @@ def compute_bulk_spectra(
         keep_displacements=keep_displacements,
         progress=progress,
     )
-    return a.spectra, a.basis if a.route.solver == "modal" else None
+    assert isinstance(a.spectra, BulkSpectra)  # needs.spectra under the affine solvent
+    basis_out = a.basis if a.route.solver == "modal" else None
+    assert basis_out is None or isinstance(basis_out, modal.ModalBasis)  # the modal route's: H's
+    return a.spectra, basis_out

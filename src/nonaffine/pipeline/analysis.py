@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import InputError
 from ..model.network import Network
 from ..observables import moduli as obs
-from ..observables.results import Modes, Spectra
+from ..observables.results import BulkSpectra, Modes, Spectra
 from ..physics.drive import affine_modulus, shear_drive
 from ..physics.hessian import assemble_hessian
 from ..physics.mobility import DEFAULT_BEAD_RADIUS, friction_for
@@ -42,7 +42,7 @@ class Analysis:
     ----------
     problem : ResponseProblem        the linear problem solved
     route : Route                    the policy's decision (solver, modes, memory, reason)
-    spectra : Spectra or None        G', G'', Gamma over the frequencies (``needs.spectra``)
+    spectra : Spectra, BulkSpectra or None   G', G'', Gamma over the frequencies (``needs.spectra``)
     modes : Modes or None            all modes (``modes_complete``), or the slowest K
     modes_complete : bool            True when ``modes`` holds every mode
     slow : PartialModes or None      the slowest-K decomposition (route.modes == "slowest")
@@ -59,7 +59,7 @@ class Analysis:
 
     problem: ResponseProblem
     route: Route
-    spectra: Spectra | None = None
+    spectra: Spectra | BulkSpectra | None = None
     modes: Modes | None = None
     modes_complete: bool = False
     slow: partial.PartialModes | None = None
@@ -67,7 +67,7 @@ class Analysis:
     distribution: obs.Histogram | None = None
     kappa0_tau_a: np.ndarray | None = None
     kappa0_density: Density | None = None
-    basis: object = None
+    basis: modal.ModalBasis | pencil.PencilBasis | None = None
     U_picture_d: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
 
@@ -268,7 +268,7 @@ def analyse(
         route = replace(route, dense=False)  # the given basis serves: no decomposition
     else:
         route = choose_route(problem, rtol, needs, solver=solver)
-    balanced = True if bulk_ else _is_balanced(drive.f_d, problem.dimension)
+    balanced = True if drive is None else _is_balanced(drive.f_d, problem.dimension)  # None: bulk_
     if route.dense:
         what = (
             "pencil (H, Z)"
@@ -351,7 +351,7 @@ def analyse(
         timings["slow_modes"] = time.perf_counter() - t
     hist = None
     if distribution:
-        if complete and np.isfinite(modes.tau_a).any():
+        if complete and modes is not None and np.isfinite(modes.tau_a).any():  # complete: modes set
             hist = obs.relaxation_time_distribution(modes.tau_a, n_bins, edges=tau_edges)
         elif dens is not None:
             hist = dens.histogram

@@ -57,6 +57,8 @@ def sweep(
     U_wd, info, basis_out = _solve(problem, name, omega_w, rtol=rtol, basis=basis, progress=progress)
     timings["solve"] = time.perf_counter() - t
     if name == "modal":
+        # refused above without a basis; the modal solve refused one without vectors (SolverError)
+        assert basis is not None and basis.h_da is not None
         live = ~basis.floppy_a
         lam = basis.lambda_a[live]
         x2 = (basis.h_da[:, live].T @ xi) ** 2

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..model.network import Network
 from ..observables import moduli as obs
-from ..observables.results import Modes, Spectra
+from ..observables.results import BulkSpectra, Modes, Spectra
 from ..outputs.hdf5 import provenance, write_results_h5
 from ..outputs.tables import write_modes_csv, write_spectra_csv
 from .analysis import analyse_request
@@ -39,9 +39,9 @@ def _say(report, msg):
 @dataclass(frozen=True)
 class RunResult:
     network: Network
-    spectra: Spectra | None
+    spectra: Spectra | BulkSpectra
     modes: Modes | None
-    fit: obs.SpectrumFit | None
+    fit: obs.SpectrumFit
     files: list[Path]
     timings: dict = field(default_factory=dict)
 
@@ -117,6 +117,7 @@ def _run_plan(plan: RunPlan, oset, report, progress) -> RunResult:
     timings.update(a.timings)
     spectra, modes, dist, solver = a.spectra, a.modes, a.distribution, a.route.solver
     U_picture = a.U_picture_d
+    assert spectra is not None  # a run's needs always ask for the spectra (resolve.needs_of_scene)
     fit = spectra.fit()
     if spectra.drive is not None and spectra.info.floppy_force_fraction > 1e-6:
         _say(

@@ -49,6 +49,7 @@ import sys
 import time
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -115,19 +116,19 @@ class MemberResult:
     seconds: float = 0.0
     computed_at: float = 0.0
     pid: int = 0
-    omega_w: np.ndarray = None
-    G_storage_w: np.ndarray = None
-    G_loss_w: np.ndarray = None
-    nonaffinity_w: np.ndarray = None
-    tau_edges_e: np.ndarray = None
-    relaxation_b: np.ndarray = None
-    relaxation_kappa0_b: np.ndarray = None
-    ipr_b: np.ndarray = None
-    participation_b: np.ndarray = None
+    omega_w: np.ndarray | None = None
+    G_storage_w: np.ndarray | None = None
+    G_loss_w: np.ndarray | None = None
+    nonaffinity_w: np.ndarray | None = None
+    tau_edges_e: np.ndarray | None = None
+    relaxation_b: np.ndarray | None = None
+    relaxation_kappa0_b: np.ndarray | None = None
+    ipr_b: np.ndarray | None = None
+    participation_b: np.ndarray | None = None
 
     def to_npz(self, path) -> None:
         """Write atomically (temporary file beside ``path``, then rename)."""
-        data = {}
+        data: dict[str, Any] = {}  # field name -> its value as an array (numbers, strings, NaN for None)
         for f in fields(self):
             v = getattr(self, f.name)
             data[f.name] = np.asarray(np.nan if v is None else v)
@@ -137,7 +138,7 @@ class MemberResult:
     @classmethod
     def from_npz(cls, path) -> MemberResult:
         with np.load(path, allow_pickle=False) as z:
-            kw = {}
+            kw: dict[str, Any] = {}  # field name -> its value (numbers, strings, arrays)
             for f in fields(cls):
                 if f.name not in z.files and f.name in _ADDED_FIELDS:
                     continue  # a member of an older format: its fingerprint will not match
@@ -176,7 +177,7 @@ def compute_planned(request: AnalysisRequest, mp: MemberPlan) -> MemberResult:
     """Compute one member (runs on a dask worker). NonaffineError -> a failed result."""
     t0 = time.perf_counter()
     m = mp.member
-    base = dict(
+    base: dict[str, Any] = dict(  # the fields of MemberResult that do not depend on the outcome
         key=m.key, fingerprint=mp.fingerprint, xi=m.xi, mcs=m.mcs, seed=m.seed, computed_at=time.time(), pid=os.getpid()
     )
     try:
@@ -196,12 +197,17 @@ def _compute(request: AnalysisRequest, mp: MemberPlan, base: dict, t0: float) ->
     # the request's Needs(modes="auto"), resolve.member_request)
     a = analyse_request(request, net, floppy_space=rigid.floppy_space if rigid is not None else None)
     spectra, modes = a.spectra, a.modes
+    # the member's needs (resolve.member_request): the spectra and the modes with their vectors
+    assert spectra is not None and modes is not None
+    assert modes.ipr_a is not None and modes.participation_a is not None
     tau_a, ipr_a, pr_a = modes.tau_a, modes.ipr_a, modes.participation_a
     relax = a.per_decade(edges)
+    assert relax is not None  # from the complete modes or the KPM density on these bins (tau_edges)
     relax0 = a.per_decade(edges, kappa0=True) if kappa0 else None
     fit = spectra.fit()
     hist = obs.Histogram(edges, np.sqrt(edges[1:] * edges[:-1]), relax, "")
     n_floppy = modes.n_floppy if (a.modes_complete or (~modes.floppy_a).any()) else float("nan")
+    n_floppy0: float  # a count, or NaN where not counted (MemberResult.n_floppy_kappa0)
     if a.kappa0_tau_a is not None:  # dense: tau = inf for the floppy modes
         n_floppy0 = int(np.count_nonzero(~np.isfinite(a.kappa0_tau_a)))
     elif a.kappa0_density is not None:  # sparse: counted by inertia (spectral_density.count_floppy)

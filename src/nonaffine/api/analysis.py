@@ -218,8 +218,12 @@ def softening_verdict(G0_early, G0_late, *, min_seeds: int | None = None, level:
     """
     from ..observables import verdicts
 
-    kw = {k: v for k, v in (("min_seeds", min_seeds), ("level", level)) if v is not None}
-    return verdicts.softening_verdict(G0_early, G0_late, **kw)
+    return verdicts.softening_verdict(
+        G0_early,
+        G0_late,
+        min_seeds=verdicts.MIN_SEEDS if min_seeds is None else min_seeds,
+        level=verdicts.LEVEL if level is None else level,
+    )
 
 
 def units_comparison(

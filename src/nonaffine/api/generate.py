@@ -290,7 +290,16 @@ def map_snapshot(
             raise InputError(f"{', '.join(given)} apply to the fibre mapping only, not mapping = 'contact'")
         net = snapshot_to_network(snap, E_f=E_f, prune=prune, periodic=True)
     else:
-        net = _map_snapshot(snap, mapping, E_f=E_f, prune=prune, **fibre)
+        net = _map_snapshot(
+            snap,
+            mapping,
+            E_f=E_f,
+            prune=prune,
+            crosslink=crosslink,
+            crosslink_bending=crosslink_bending,
+            bundle=bundle,
+            dangling=dangling,
+        )
     if rigid:
         from .network import rigid_part
 

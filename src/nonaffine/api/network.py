@@ -127,6 +127,7 @@ def rigid_part(net: Network, *, periodic: bool = False, floppy_tol: float | None
     """
     from ..physics import rigidity
 
+    out: tuple[Network, rigidity.RigidityReport | dict]  # the report: strip or periodic (docstring)
     if periodic:
         out = rigidity.periodic_rigid_part(net, floppy_tol=floppy_tol)
     else:

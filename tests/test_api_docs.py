@@ -14,9 +14,8 @@ import nonaffine as na
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: public names defined outside nonaffine.api whose docstring is missing or not numpydoc; reported
-#: to their owners (the scene types belong to pipeline/scene.py)
-NO_DOCSTRING_YET = {"Scene"}
+#: public names defined outside nonaffine.api whose docstring is missing or not numpydoc
+NO_DOCSTRING_YET: set[str] = set()
 
 
 def _generator():

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import hashlib
 import inspect
 import pickle
 import shutil
@@ -246,8 +247,12 @@ def test_member_request_is_what_analyse_was_given(tmp_path):
 
 
 def test_member_fingerprints_are_those_of_the_stores_before_the_plan():
-    """A member store grown before the plan resumes: the fingerprints (sha256 of the scene's specs)
-    are the old code's, digit for digit (computed with commit 1ae4219)."""
+    """A member store grown before the plan resumes: the fingerprint is the old code's recipe
+    (commit 1ae4219: sha256 of the repr of the member scene's specs, its frequencies, the
+    distribution's settings and the store format), with the specs' texts as that commit printed
+    them. The frequencies enter as this machine's numpy computes them (np.logspace's last bits
+    depend on the CPU's SIMD kernels, so a store moved to another machine may be recomputed:
+    never a wrong resume); a renamed, added or reordered spec field fails here."""
     from nonaffine.pipeline.scene import parse_scene
 
     sc = parse_scene(
@@ -255,18 +260,30 @@ def test_member_fingerprints_are_those_of_the_stores_before_the_plan():
         "[ensemble]\nseeds = [3, 4]\nmcs = [64, 256]\nkappa0 = true\n"
     )
     plan = resolve_ensemble(sc)
-    got = {mp.member.key: mp.fingerprint for mp in plan.members}
-    assert got == PINNED
+    omega = np.logspace(np.log10(1e-06), np.log10(100.0), 81).tolist()
+    for mp in plan.members:
+        net = OLD_NETWORK_REPR.replace("seed=3", f"seed={mp.member.seed}").replace("mcs=64", f"mcs={mp.member.mcs}")
+        text = f"({net}, {OLD_PHYSICS_REPR}, {OLD_DRIVE_REPR}, {omega!r}, {OLD_SOLVER_REPR}, True, 0.01, 100000000.0, 50, 4)"
+        assert mp.fingerprint == hashlib.sha256(text.encode()).hexdigest(), mp.member.key
+    assert len({mp.fingerprint for mp in plan.members}) == 4
     (other,) = plan.members[0].other_kernels
     assert other[0] == "rejection-free" and other[1] != plan.members[0].fingerprint
 
 
-PINNED = {
-    "xi10_t64_s3": "123a4a5355482529c92eab8b83c8dff3daf1673fa83c70cc4bf3bd1e5fcbfbfd",
-    "xi10_t64_s4": "4da4d5519056a7125e100c74f5559ba67c4b3267cde5390525863dd00256d660",
-    "xi10_t256_s3": "d84e375a3a3a8dd91b90d031c14335e500c3429e1023494eca7c3bda9988049a",
-    "xi10_t256_s4": "2c6a9136bfec1b0ff1f26ff0241132a89245f10394f14406088fb2196a4dbc58",
-}
+# the specs of member xi10_t64_s3 as commit 1ae4219 printed them (repr)
+OLD_NETWORK_REPR = (
+    "NetworkSpec(source='peptide', path='', coeffs='', boundary_tol=-1.0, prune=False, nx=24, "
+    "ny=24, p=0.75, mu=1.0, kappa=0.001, seed=3, cut_fibres=False, intact_boundary=True, "
+    "top=(), bottom=(), size=24, coverage=0.525, xi=10.0, mcs=64, psi_h=1.0, "
+    "fibre_modulus=1.0, lateral_ratio=1.0, kernel='metropolis', rigid=False, dimension=0, "
+    "nz=4, mapping='contact', crosslink='hinged', crosslink_bending=None, bundle='coupled', "
+    "dangling='keep')"
+)
+OLD_PHYSICS_REPR = (
+    "PhysicsSpec(drag=1.0, bending_scale=1.0, hydrodynamics='none', bead_radius=0.5, solvent_viscosity=0.0)"
+)
+OLD_DRIVE_REPR = "DriveSpec(f0=1.0, balance=False, protocol='boundary')"
+OLD_SOLVER_REPR = "SolverSpec(name='auto', floppy_tol=None, rtol=1e-06, slowest_modes=0)"
 
 
 def test_output_plan_is_what_run_wrote_with(tmp_path):

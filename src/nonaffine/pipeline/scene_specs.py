@@ -142,6 +142,27 @@ class EnsembleSpec:
 
 @dataclass(frozen=True)
 class Scene:
+    """A validated scene: the tables of a TOML scene file as frozen specs.
+
+    Made by :func:`nonaffine.load_scene` (a file) or :func:`nonaffine.pipeline.scene.parse_scene`
+    (text), never by hand in a run: every field has been checked against its table's keys,
+    types and ranges (README.md, "Scenes"). :func:`nonaffine.run` and :func:`nonaffine.ensemble`
+    resolve it once, at the top, into the values the lower layers take (the network recipe,
+    the analysis request, the output plan); nothing below the pipeline receives a Scene.
+
+    Attributes
+    ----------
+    network, physics, drive, frequencies, solver, outputs, units, ensemble : specs
+        The tables ``[network]``, ``[physics]``, ``[drive]``, ``[frequencies]``, ``[solver]``,
+        ``[outputs]``, ``[units]`` and ``[ensemble]``, each with its defaults filled in.
+    source : str
+        Where the scene came from (a path, or ``"<default>"`` for the embedded default).
+    text : str
+        The scene's TOML text as read (written into results.h5 for provenance).
+    base_dir : str
+        The folder relative paths in the scene are taken from (the scene file's folder).
+    """
+
     network: NetworkSpec = field(default_factory=NetworkSpec)
     physics: PhysicsSpec = field(default_factory=PhysicsSpec)
     drive: DriveSpec = field(default_factory=DriveSpec)
@@ -155,5 +176,7 @@ class Scene:
     base_dir: str = "."
 
     def resolve(self, relative: str) -> Path:
+        """The path ``relative`` as the scene means it: absolute paths as they are, others
+        taken from :attr:`base_dir`."""
         p = Path(relative)
         return p if p.is_absolute() else Path(self.base_dir) / p

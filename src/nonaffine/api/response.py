@@ -93,30 +93,8 @@ def spectra(
     InputError
         For an argument the protocol cannot mean (e.g. ``balance`` under the affine solvent).
     """
-    from ..pipeline.analysis import analyse
-
-    a = analyse(
-        net,
-        omega_w,
-        needs=Needs(spectra=True),
-        protocol=protocol,
-        rtol=rtol,
-        solver=solver,
-        drag=drag,
-        hydrodynamics=hydrodynamics,
-        bead_radius=bead_radius,
-        f0=f0,
-        balance=balance,
-        solvent_viscosity=solvent_viscosity,
-        bending_scale=bending_scale,
-        floppy_tol=floppy_tol,
-        hessian=hessian,
-        basis=basis,
-        nonaffinity=nonaffinity,
-        per_node=per_node,
-        keep_displacements=keep_displacements,
-        progress=progress,
-    )
+    params = dict(locals())  # the parameters, as given: forwarded to analyse by name
+    a = _analysed(net, omega_w, Needs(spectra=True), params)
     assert a.spectra is not None  # needs.spectra: analyse computed them
     return a.spectra
 
@@ -404,25 +382,8 @@ def compute_spectra(
         The spectra (arrays (n_omega,)) and, for the modal route, the eigen-decomposition (so
         that a caller that also wants modes does not decompose twice).
     """
-    from ..pipeline.analysis import analyse
-
-    a = analyse(
-        net,
-        omega_w,
-        needs=Needs(spectra=True),
-        rtol=rtol,
-        solver=solver,
-        drag=drag,
-        f0=f0,
-        balance=balance,
-        floppy_tol=floppy_tol,
-        hessian=hessian,
-        basis=basis,
-        nonaffinity=nonaffinity,
-        per_node=per_node,
-        keep_displacements=keep_displacements,
-        progress=progress,
-    )
+    params = dict(locals())  # the parameters, as given: forwarded to analyse by name
+    a = _analysed(net, omega_w, Needs(spectra=True), params)
     assert isinstance(a.spectra, Spectra)  # needs.spectra under the boundary drive
     basis_out = a.basis if a.route.solver == "modal" else None
     assert basis_out is None or isinstance(basis_out, modal.ModalBasis)  # the modal route's: H's
@@ -469,25 +430,19 @@ def compute_bulk_spectra(
     (BulkSpectra, ModalBasis or None)
         The spectra (arrays (n_omega,)) and, for the modal route, the eigen-decomposition.
     """
-    from ..pipeline.analysis import analyse
-
-    a = analyse(
-        net,
-        omega_w,
-        needs=Needs(spectra=True),
-        protocol="affine-solvent",
-        solvent_viscosity=solvent_viscosity,
-        drag=drag,
-        solver=solver,
-        rtol=rtol,
-        floppy_tol=floppy_tol,
-        bending_scale=bending_scale,
-        hessian=hessian,
-        basis=basis,
-        keep_displacements=keep_displacements,
-        progress=progress,
-    )
+    params = dict(locals())  # the parameters, as given: forwarded to analyse by name
+    a = _analysed(net, omega_w, Needs(spectra=True), params, protocol="affine-solvent")
     assert isinstance(a.spectra, BulkSpectra)  # needs.spectra under the affine solvent
     basis_out = a.basis if a.route.solver == "modal" else None
     assert basis_out is None or isinstance(basis_out, modal.ModalBasis)  # the modal route's: H's
     return a.spectra, basis_out
+
+
+def _analysed(net: Network, omega_w, needs: Needs, params: dict, **fixed):
+    """:func:`nonaffine.pipeline.analysis.analyse` called with a wrapper's parameters (its
+    ``locals()`` on entry, ``net`` and ``omega_w`` aside) and the ``fixed`` ones: the wrappers'
+    parameter names are analyse's, so each passes its own without listing them again."""
+    from ..pipeline.analysis import analyse
+
+    options = {k: v for k, v in params.items() if k not in ("net", "omega_w")}
+    return analyse(net, omega_w, needs=needs, **options, **fixed)

@@ -255,58 +255,18 @@ def compute_spectra_general(
     -------
     Spectra (BulkSpectra under the affine-solvent protocol); ``.info`` names the route taken.
     """
-    from ..solvers.policy import Needs
+    from .response import spectra
 
+    # each branch passes what its route reads (the rest are analyse's defaults, which spectra shares)
+    common = dict(drag=drag, solver=solver, rtol=rtol, floppy_tol=floppy_tol, hessian=hessian)
     if protocol == "affine-solvent":
-        from ..pipeline.analysis import analyse
-
-        return analyse(
-            net,
-            omega_w,
-            needs=Needs(spectra=True),
-            rtol=rtol,
-            solver=solver,
-            drag=drag,
-            floppy_tol=floppy_tol,
-            hessian=hessian,
-            protocol="affine-solvent",
-            solvent_viscosity=solvent_viscosity,
-            progress=progress,
-        ).spectra
-    if hydrodynamics == "none":
-        from .response import compute_spectra
-
-        spectra, _ = compute_spectra(
-            net,
-            omega_w,
-            drag=drag,
-            f0=1.0 if f0 is None else f0,
-            balance=balance,
-            solver=solver,
-            rtol=rtol,
-            floppy_tol=floppy_tol,
-            hessian=hessian,
-            per_node=per_node,
-            progress=progress,
+        return spectra(
+            net, omega_w, protocol=protocol, solvent_viscosity=solvent_viscosity, progress=progress, **common
         )
-        return spectra
-    from ..pipeline.analysis import analyse
-
-    return analyse(
-        net,
-        omega_w,
-        needs=Needs(spectra=True),
-        rtol=rtol,
-        solver=solver,
-        drag=drag,
-        hydrodynamics=hydrodynamics,
-        bead_radius=bead_radius,
-        f0=f0,
-        balance=balance,
-        floppy_tol=floppy_tol,
-        hessian=hessian,
-        per_node=per_node,
-    ).spectra
+    boundary = dict(balance=balance, per_node=per_node, **common)
+    if hydrodynamics == "none":
+        return spectra(net, omega_w, f0=1.0 if f0 is None else f0, progress=progress, **boundary)
+    return spectra(net, omega_w, hydrodynamics=hydrodynamics, bead_radius=bead_radius, f0=f0, **boundary)
 
 
 def compute_modes_general(

@@ -58,6 +58,7 @@ from ..model.generators.peptide_lattice import DEFAULT_KERNEL
 from ..util.atomic import atomic_path, atomic_write_text
 from .analysis import analyse_request
 from .build import make_network
+from .ensemble_dask import check_scheduler_address, need_dask, run_dask
 from .plan import AGGREGATE_FILES, FORMAT_VERSION, AnalysisRequest, EnsemblePlan, Member, MemberPlan  # noqa: F401
 from .resolve import (  # noqa: F401  (re-exported: fingerprint, member_scene, members_of, tau_edges)
     fingerprint,
@@ -314,58 +315,6 @@ def _progress_bar(total, enabled):
     )
 
 
-_SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
-
-
-def check_scheduler_address(address: str) -> None:
-    """Refuse a dask scheduler address that is not ``[PROTOCOL://]HOST:PORT`` (before connecting)."""
-    import re
-
-    if address.startswith("inproc://") and len(address) > len("inproc://"):
-        return  # in-process address (ip/pid/n): not host:port
-    m = re.fullmatch(r"(?:([a-z]+)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", address.strip())
-    if m is None:
-        raise InputError(
-            f"--scheduler: {address!r} is not a dask scheduler address ([tcp://]HOST:PORT, such as tcp://10.0.0.5:8786)"
-        )
-    if m.group(1) and m.group(1) not in _SCHEDULER_PROTOCOLS:
-        raise InputError(
-            f"--scheduler: unknown protocol {m.group(1)!r} in {address!r} (known: {', '.join(_SCHEDULER_PROTOCOLS)})"
-        )
-    if not 1 <= int(m.group(3)) <= 65535:
-        raise InputError(f"--scheduler: port {m.group(3)} of {address!r} is outside 1..65535")
-
-
-def _need_dask() -> None:
-    try:
-        import dask.distributed  # noqa: F401
-    except ImportError:
-        raise InputError("dask is not installed: pip install 'nonaffine[dask]' (or run with --serial)") from None
-
-
-def _client(scheduler, workers):
-    import logging
-
-    from dask.distributed import Client, LocalCluster
-
-    if scheduler:
-        try:
-            return Client(scheduler, timeout="10s"), None
-        except (OSError, TimeoutError) as exc:
-            raise InputError(f"cannot connect to the dask scheduler at {scheduler!r}: {exc}") from None
-    n = workers or os.cpu_count() or 1
-    # no dashboard, HTTP on a free port: other users of the machine may hold 8787
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=":0",
-        scheduler_kwargs={"dashboard": False},
-        silence_logs=logging.ERROR,
-    )
-    return Client(cluster), cluster
-
-
 def run_ensemble(
     scene: Scene,
     out_dir,
@@ -470,7 +419,7 @@ def _run_ensemble(plan: EnsemblePlan, oset, scheduler, workers, serial, report, 
     if not serial:
         if scheduler:
             check_scheduler_address(scheduler)
-        _need_dask()
+        need_dask()
     _member_store(out_dir)
     done = finished_members(plan, out_dir)
     todo = [mp for mp in plan.members if mp.member.key not in done]
@@ -493,7 +442,7 @@ def _run_ensemble(plan: EnsemblePlan, oset, scheduler, workers, serial, report, 
             for mp in todo:
                 store(compute_planned(plan.analysis, mp))
         elif todo:
-            _run_dask(plan.analysis, todo, store, scheduler, workers, say)
+            run_dask(compute_planned, plan.analysis, todo, store, scheduler, workers, say)
     finally:
         bar.close()
     results = [done[m.key] for m in members]
@@ -506,29 +455,3 @@ def _run_ensemble(plan: EnsemblePlan, oset, scheduler, workers, serial, report, 
         f"wrote {len(files)} files in {time.perf_counter() - t0:.1f} s"
     )
     return EnsembleRun(results, computed, [k for k in done if k not in computed], files[1:], time.perf_counter() - t0)
-
-
-def _run_dask(request: AnalysisRequest, todo, store, scheduler, workers, say):
-    from dask.distributed import as_completed
-
-    client, cluster = _client(scheduler, workers)
-    try:
-        say(f"dask: {len(client.scheduler_info()['workers'])} workers at {client.scheduler.address}")
-        request_f = client.scatter(request, broadcast=True)
-        futures = [
-            client.submit(
-                compute_planned,
-                request_f,
-                mp,
-                key=f"nonaffine-member-{mp.member.key}-{mp.fingerprint[:12]}",
-                pure=False,
-            )
-            for mp in todo
-        ]
-        for fut in as_completed(futures):
-            store(fut.result())
-            fut.release()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()

@@ -104,6 +104,7 @@ def fcc(
     seed: int = 0,
     prune: bool = False,
     intact_boundary: bool = False,
+    periodic: bool = False,
     out=None,
 ) -> Network:
     """A diluted face-centred cubic lattice, 3D (Broedersz et al. 2011).
@@ -124,6 +125,9 @@ def fcc(
         Keep the largest connected component.
     intact_boundary : bool
         Never dilute the boundary layers.
+    periodic : bool
+        Periodic in y too (``ny`` even, at least 4): the Lees-Edwards cell of the
+        affine-solvent protocol.
     out : str or Path, optional
         Also write the network there as a LAMMPS data file.
 
@@ -134,7 +138,9 @@ def fcc(
     """
     from ..model.generators.fcc import diluted_fcc
 
-    net = diluted_fcc(nx, ny, nz, p, mu=mu, kappa=kappa, seed=seed, prune=prune, intact_boundary=intact_boundary)
+    net = diluted_fcc(
+        nx, ny, nz, p, mu=mu, kappa=kappa, seed=seed, prune=prune, intact_boundary=intact_boundary, periodic=periodic
+    )
     _write(net, out)
     return net
 
@@ -149,6 +155,7 @@ def mikado3d(
     seed: int = 0,
     capture: float | None = None,
     prune: bool = False,
+    periodic: bool = False,
     out=None,
 ) -> Network:
     """Random straight rods in a box, crosslinked at their close approaches, 3D.
@@ -169,6 +176,9 @@ def mikado3d(
         Capture distance of a crosslink (default L / 20).
     prune : bool
         Keep the largest connected component.
+    periodic : bool
+        Periodic in y too (L below half of LY as well): the Lees-Edwards cell of the
+        affine-solvent protocol.
     out : str or Path, optional
         Also write the network there as a LAMMPS data file.
 
@@ -179,7 +189,9 @@ def mikado3d(
     """
     from ..model.generators.mikado3d import mikado3d as _mikado3d
 
-    net = _mikado3d(box, length, density, mu=mu, kappa=kappa, seed=seed, capture=capture, prune=prune)
+    net = _mikado3d(
+        box, length, density, mu=mu, kappa=kappa, seed=seed, capture=capture, prune=prune, periodic=periodic
+    )
     _write(net, out)
     return net
 

@@ -13,6 +13,12 @@ collinear bonds that both survive). The top and bottom layers (largest and small
 boundary; with ``intact_boundary`` their in-layer bonds (directions (1, 0, +-1)) are never
 removed, so that they act as shear plates. ``prune`` keeps the largest connected component.
 
+With ``periodic=True`` y is periodic too (box ``sqrt(2) nx`` x ``ny / sqrt(2)`` x ``sqrt(2) nz``,
+tilt 0; ``ny`` even so that the parity i + j + k matches across y, and at least 4 so that no
+two bonds join the same pair of nodes): the bulk protocol's network (docs/conventions.md "Bulk
+protocol"), without boundary sets. The periodicity is data: each axis has its grid period and
+whether it wraps, and one rule makes the bonds of every axis.
+
 The perfect lattice (p = 1) is stress-free and every node is a centre of inversion, so under the
 boundary shear drive its response is affine: G'(w -> 0) = G_aff = k / sqrt(2) and Gamma = 0.
 """
@@ -28,8 +34,12 @@ SPACING = 1.0 / np.sqrt(2.0)  # grid unit: nearest neighbours are (1, 1, 0) grid
 DIRECTIONS = np.array([[1, 1, 0], [1, -1, 0], [1, 0, 1], [1, 0, -1], [0, 1, 1], [0, 1, -1]])
 
 
-def _lattice(nx: int, ny: int, nz: int):
-    """Grid points (M, 3) int, and for each bond its ends (B, 2) and direction index (B,)."""
+def _lattice(nx: int, ny: int, nz: int, periodic_y: bool = False):
+    """Grid points (M, 3) int, and for each bond its ends (B, 2) and direction index (B,).
+
+    x and z wrap (grid periods 2 nx, 2 nz), y wraps when ``periodic_y`` (period ny)."""
+    size = np.array([2 * nx, ny, 2 * nz])
+    wraps = np.array([True, bool(periodic_y), True])
     i, j, k = np.meshgrid(np.arange(2 * nx), np.arange(ny), np.arange(2 * nz), indexing="ij")
     g = np.stack([i.ravel(), j.ravel(), k.ravel()], axis=1)
     g = g[(g.sum(axis=1) % 2) == 0]
@@ -39,9 +49,9 @@ def _lattice(nx: int, ny: int, nz: int):
     ends, direction = [], []
     for d, e in enumerate(DIRECTIONS):
         t = g + e
-        ok = (t[:, 1] >= 0) & (t[:, 1] < ny)
-        t = t[ok]
-        ends.append(np.stack([np.flatnonzero(ok), index[t[:, 0] % (2 * nx), t[:, 1], t[:, 2] % (2 * nz)]], axis=1))
+        ok = np.all(wraps | ((t >= 0) & (t < size)), axis=1)  # inside along every free axis
+        t = t[ok] % size
+        ends.append(np.stack([np.flatnonzero(ok), index[t[:, 0], t[:, 1], t[:, 2]]], axis=1))
         direction.append(np.full(int(ok.sum()), d))
     return g, np.concatenate(ends), np.concatenate(direction)
 
@@ -68,6 +78,7 @@ def diluted_fcc(
     seed: int = 0,
     prune: bool = False,
     intact_boundary: bool = False,
+    periodic: bool = False,
 ) -> Network:
     """A diluted FCC network (see the module docstring). Lengths in nearest-neighbour spacings.
 
@@ -76,21 +87,27 @@ def diluted_fcc(
     nx, nz : int >= 2
         Conventional cubic cells along the periodic x and z.
     ny : int >= 2
-        Atomic (010) layers along the free y.
+        Atomic (010) layers along the free y (``periodic``: along the periodic y, even, >= 4).
     p : float in (0, 1]
         Probability that a bond is kept.
     mu, kappa : float
         Stretching modulus (k = mu / l0, l0 = 1) and bending rigidity (c = kappa / l0).
+    periodic : bool
+        Periodic in y too (``box_y = ny / sqrt(2)``), without boundary sets.
     """
     for name, v, lo in (("nx", nx, 2), ("ny", ny, 2), ("nz", nz, 2)):
         if int(v) != v or v < lo:
             raise InputError(f"fcc lattice needs {name} >= {lo} (an integer), got {name}={v}")
     if not 0.0 < p <= 1.0:
         raise InputError(f"bond probability p must be in (0, 1], got {p}")
+    if periodic and (ny % 2 or ny < 4):
+        raise InputError(f"a periodic fcc lattice needs an even number of layers ny >= 4, got {ny}")
+    if periodic and intact_boundary:
+        raise InputError("intact_boundary means nothing for a periodic lattice (it has no top and bottom layers)")
     if not (mu > 0 and kappa >= 0):
         raise InputError(f"need mu > 0 and kappa >= 0, got mu={mu}, kappa={kappa}")
     rng = np.random.default_rng(seed)
-    g, ends, dir_b = _lattice(int(nx), int(ny), int(nz))
+    g, ends, dir_b = _lattice(int(nx), int(ny), int(nz), periodic)
     n = len(g)
     keep = rng.random(len(dir_b)) < p
     layer = g[:, 1]
@@ -112,10 +129,11 @@ def diluted_fcc(
         j_t=centre,
         k_t=ends[b_out, 1],
         c_t=np.full(centre.size, float(kappa)),
-        top_n=np.flatnonzero(layer == ny - 1),
-        bottom_n=np.flatnonzero(layer == 0),
+        top_n=np.zeros(0, int) if periodic else np.flatnonzero(layer == ny - 1),
+        bottom_n=np.zeros(0, int) if periodic else np.flatnonzero(layer == 0),
         box_lo=np.zeros(3),
-        box_hi=np.array([lx, (ny - 1) * SPACING, lz]),
+        box_hi=np.array([lx, (ny if periodic else ny - 1) * SPACING, lz]),
+        box_y=ny * SPACING if periodic else None,
         meta=dict(
             generator="fcc",
             nx=int(nx),
@@ -127,6 +145,7 @@ def diluted_fcc(
             seed=seed,
             prune=prune,
             intact_boundary=intact_boundary,
+            **(dict(periodic=True) if periodic else {}),
         ),
     )
     return net.largest_component() if prune else net

@@ -55,7 +55,10 @@ Construction (every choice here is part of the model):
    plane, which are the boundary nodes. A guard checks that every rod is straight
    (1 + cos theta < 1e-10) and raises NetworkError otherwise, as it does when two nodes joined
    by a bond coincide (1e-9 L); another seed then works.
-5. ``prune`` keeps the largest connected component (by bonds). Rigidity: with kappa = 0 the
+5. ``periodic``: y is periodic too (box LX x LY x LZ, tilt 0, the bulk protocol's network,
+   docs/conventions.md "Bulk protocol"): no rod is cut, so there are no boundary nodes and
+   every dangling end is dropped; every minimum image is that of the fully periodic cell.
+6. ``prune`` keeps the largest connected component (by bonds). Rigidity: with kappa = 0 the
    rods are chains of freely jointed straight bonds, and every node of a straight chain
    moves perpendicular to it at no linear cost, so these networks are floppy at any density
    (about half of the dof). With kappa > 0 rods are stiff and the ~10/3 crosslinks per rod of
@@ -83,20 +86,28 @@ SIN_MIN = 0.1
 """Pairs with |sin angle| below this are not crosslinked (closest points ill-conditioned)."""
 
 
-def _rods(rng, n, box, L):
+def _in_slab(c, u, L, slab):
+    """The parameter range [tau_lo, tau_hi] of rods c + tau u, |tau| <= L / 2, inside
+    0 <= y <= ``slab`` (None: y periodic, the whole rod)."""
+    h = 0.5 * L
+    if slab is None:
+        return np.full(len(c), -h), np.full(len(c), h)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0, t1 = (0.0 - c[:, 1]) / u[:, 1], (slab - c[:, 1]) / u[:, 1]
+    lo = np.nan_to_num(np.minimum(t0, t1), nan=-np.inf)
+    hi = np.nan_to_num(np.maximum(t0, t1), nan=np.inf)
+    return np.maximum(-h, lo), np.minimum(h, hi)
+
+
+def _rods(rng, n, box, L, slab):
     """Random rods: centres c (n, 3), unit directions u (n, 3), and the parameter range
-    [tau_lo, tau_hi] (distance from the centre along u) inside 0 <= y <= LY, with flags for the
-    ends cut by a plane; rods that miss the slab are dropped."""
-    lx, ly, lz = box
-    c = rng.random((n, 3)) * np.array([lx, ly, lz])
+    [tau_lo, tau_hi] (distance from the centre along u) inside 0 <= y <= ``slab`` (None: y
+    periodic), with flags for the ends cut by a plane; rods that miss the slab are dropped."""
+    c = rng.random((n, 3)) * np.asarray(box, float)
     u = rng.standard_normal((n, 3))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     h = 0.5 * L
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t0, t1 = (0.0 - c[:, 1]) / u[:, 1], (ly - c[:, 1]) / u[:, 1]
-    lo = np.nan_to_num(np.minimum(t0, t1), nan=-np.inf)
-    hi = np.nan_to_num(np.maximum(t0, t1), nan=np.inf)
-    tau_lo, tau_hi = np.maximum(-h, lo), np.minimum(h, hi)
+    tau_lo, tau_hi = _in_slab(c, u, L, slab)
     keep = tau_hi - tau_lo > 1e-9 * L
     return c[keep], u[keep], tau_lo[keep] > -h, tau_hi[keep] < h, tau_lo[keep], tau_hi[keep]
 
@@ -199,6 +210,7 @@ def mikado3d(
     seed: int = 0,
     capture: float | None = None,
     prune: bool = False,
+    periodic: bool = False,
 ) -> Network:
     """A 3D Mikado network (see the module docstring), at mechanical equilibrium for any kappa.
 
@@ -218,6 +230,9 @@ def mikado3d(
         Capture distance delta of a crosslink (default L / 20), 0 < delta < L.
     prune : bool
         Keep only the largest connected component.
+    periodic : bool
+        Periodic in y too (``box_y = LY``, tilt 0): no rod is cut, no boundary sets, and L
+        must be below half of LY as well.
 
     Returns
     -------
@@ -228,8 +243,14 @@ def mikado3d(
     L = float(length)
     if not all(np.isfinite(v) and v > 0 for v in (lx, ly, lz, L, density)):
         raise InputError("mikado3d needs a positive box, length and density")
-    if not L < 0.5 * min(lx, lz):
-        raise InputError(f"rod length {L:g} must be below half the periodic box lengths (LX = {lx:g}, LZ = {lz:g})")
+    if not L < 0.5 * min(lx, lz, ly if periodic else lx):
+        raise InputError(f"rod length {L:g} must be below half the periodic box lengths ({lx:g}, {ly:g}, {lz:g})")
+    slab = None if periodic else ly  # y free: the rods are cut at 0 and LY
+    box_y = ly if periodic else None
+
+    def mi(d):
+        return minimum_image(d, lx, lz, box_y)
+
     if not (mu > 0 and kappa >= 0 and np.isfinite(kappa)):
         raise InputError(f"need mu > 0 and kappa >= 0, got mu={mu}, kappa={kappa}")
     delta = L / 20.0 if capture is None else float(capture)
@@ -237,17 +258,17 @@ def mikado3d(
         raise InputError(f"capture distance must be in (0, L), got {delta:g}")
     rng = np.random.default_rng(seed)
     n_rods = int(round(density * lx * ly * lz))
-    c, u, cut_lo, cut_hi, tau_lo, tau_hi = _rods(rng, n_rods, (lx, ly, lz), L)
+    c, u, cut_lo, cut_hi, tau_lo, tau_hi = _rods(rng, n_rods, (lx, ly, lz), L, slab)
     m = len(c)
     from scipy.spatial import cKDTree
 
     cw = c.copy()
     cw[:, 0] %= lx
     cw[:, 2] %= lz
-    tree = cKDTree(cw, boxsize=[lx, ly + 4 * L, lz])
+    tree = cKDTree(cw, boxsize=[lx, ly if periodic else ly + 4 * L, lz])
     pairs = tree.query_pairs(L + delta, output_type="ndarray").reshape(-1, 2)
     ia, ib = pairs[:, 0], pairs[:, 1]
-    shift = minimum_image(c[ib] - c[ia], lx, lz) - (c[ib] - c[ia])  # image of b near a
+    shift = mi(c[ib] - c[ia]) - (c[ib] - c[ia])  # image of b near a
     # every close approach: the distance of the two rod segments (inside the slab) below delta
     sa, sb, dist = _segment_closest(
         c[ia] + tau_lo[ia, None] * u[ia],
@@ -272,11 +293,7 @@ def mikado3d(
         raise NetworkError("mikado3d: no rod is crosslinked; raise the density or the capture distance")
     c1, u1, g_max = _project(c, u, ia, ib, shift, L)
     moved = float(np.max(np.linalg.norm(c1 - c, axis=1)[:, None] + 0.5 * L * np.linalg.norm(u1 - u, axis=1)[:, None]))
-    h = 0.5 * L
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t0, t1 = (0.0 - c1[:, 1]) / u1[:, 1], (ly - c1[:, 1]) / u1[:, 1]
-    lo1 = np.maximum(-h, np.nan_to_num(np.minimum(t0, t1), nan=-np.inf))  # moved rod in the slab
-    hi1 = np.minimum(h, np.nan_to_num(np.maximum(t0, t1), nan=np.inf))
+    lo1, hi1 = _in_slab(c1, u1, L, slab)  # the moved rods in the slab
     pad = 1e-6 * L
     ta, tb, pa, pb, _ = _line_closest(c1[ia], u1[ia], c1[ib] + shift, u1[ib])
     inside = (ta > lo1[ia] + pad) & (ta < hi1[ia] - pad) & (tb > lo1[ib] + pad) & (tb < hi1[ib] - pad)
@@ -366,9 +383,11 @@ def mikado3d(
     i_t, j_t, k_t = node_of[:-2][three], node_of[1:-1][three], node_of[2:][three]
     r_nc[:, 0] %= lx
     r_nc[:, 2] %= lz
+    if periodic:
+        r_nc[:, 1] %= ly
     # crosslink bonds between points that coincide (rods the projection made meet there, as
     # three concurrent rods): one node
-    l_b = np.linalg.norm(minimum_image(r_nc[j_b] - r_nc[i_b], lx, lz), axis=1)
+    l_b = np.linalg.norm(mi(r_nc[j_b] - r_nc[i_b]), axis=1)
     zero = np.flatnonzero((np.arange(i_b.size) >= n_rod_bonds) & (l_b < 1e-9 * L))
     n_met = int(zero.size)
     if n_met:
@@ -389,17 +408,15 @@ def mikado3d(
     first.sort()
     n_rod_bonds = int(np.sum(first < n_rod_bonds))
     i_b, j_b = i_b[first], j_b[first]
-    l_b = np.linalg.norm(minimum_image(r_nc[j_b] - r_nc[i_b], lx, lz), axis=1)
+    l_b = np.linalg.norm(mi(r_nc[j_b] - r_nc[i_b]), axis=1)
     k_b = mu / l_b
     k_b[n_rod_bonds:] = mu / delta  # a crosslink bond: the stiffness of a rod piece of length delta
     if l_b.min() < 1e-9 * L:
         raise NetworkError("mikado3d: two crosslinks coincide; use another seed")
-    la = np.linalg.norm(minimum_image(r_nc[i_t] - r_nc[j_t], lx, lz), axis=1)
-    lb = np.linalg.norm(minimum_image(r_nc[k_t] - r_nc[j_t], lx, lz), axis=1)
+    la = np.linalg.norm(mi(r_nc[i_t] - r_nc[j_t]), axis=1)
+    lb = np.linalg.norm(mi(r_nc[k_t] - r_nc[j_t]), axis=1)
     if i_t.size:  # every rod straight: the guard of the equilibrium (module docstring, 3-4)
-        cos = np.einsum(
-            "pc,pc->p", minimum_image(r_nc[i_t] - r_nc[j_t], lx, lz), minimum_image(r_nc[k_t] - r_nc[j_t], lx, lz)
-        ) / (la * lb)
+        cos = np.einsum("pc,pc->p", mi(r_nc[i_t] - r_nc[j_t]), mi(r_nc[k_t] - r_nc[j_t])) / (la * lb)
         if np.max(1 + cos) > 1e-10:
             raise NetworkError(
                 f"mikado3d: a rod is kinked after the projection (1 + cos theta = "
@@ -418,8 +435,9 @@ def mikado3d(
         j_t=j_t,
         k_t=k_t,
         c_t=kappa / (0.5 * (la + lb)),
-        top_n=np.flatnonzero(y >= ly - 1e-9 * ly),
-        bottom_n=np.flatnonzero(y <= 1e-9 * ly),
+        top_n=np.zeros(0, int) if periodic else np.flatnonzero(y >= ly - 1e-9 * ly),
+        bottom_n=np.zeros(0, int) if periodic else np.flatnonzero(y <= 1e-9 * ly),
+        box_y=box_y,
         box_lo=np.zeros(3),
         box_hi=np.array([lx, ly, lz]),
         meta=dict(
@@ -432,6 +450,7 @@ def mikado3d(
             seed=seed,
             capture=delta,
             prune=prune,
+            **(dict(periodic=True) if periodic else {}),
             n_rods=m,
             n_contacts=n_contacts,
             n_crosslinks=int(n_x + n_bx),

@@ -310,15 +310,19 @@ def static_modulus(
     bending_scale: float = 1.0,
     floppy_tol: float | None = None,
     hessian=None,
+    basis: modal.ModalBasis | None = None,
+    affine: AffineResponse | None = None,
 ) -> StaticModulus:
     """The static non-affine shear modulus G(0) of a fully periodic ``net`` (no sweep):
     modal (dense, small networks) or one sparse factorisation ("direct"/"krylov"/"auto" above
-    solvers.AUTO_MODAL_MAX_DOF)."""
+    solvers.AUTO_MODAL_MAX_DOF). ``hessian``, ``basis`` (the modal decomposition of that H,
+    with vectors) and ``affine`` may be passed when the caller has them already."""
     check_periodic(net)
     H = assemble_hessian(net, bending_scale=bending_scale) if hessian is None else hessian
-    aff = affine_response(net, bending_scale=bending_scale)
-    name = solvers.choose_solver(solver, net.n_dof, rtol=max(rtol, 1e-10))
-    basis = modal.decompose(H, floppy_tol=floppy_tol, vectors=True) if name == "modal" else None
+    aff = affine_response(net, bending_scale=bending_scale) if affine is None else affine
+    if basis is None:
+        name = solvers.choose_solver(solver, net.n_dof, rtol=max(rtol, 1e-10))
+        basis = modal.decompose(H, floppy_tol=floppy_tol, vectors=True) if name == "modal" else None
     return _static(net, H, aff, basis, rtol, bending_scale)
 
 

@@ -8,10 +8,13 @@ of g and p (they are exact null modes of a periodic network: the mean over nodes
 component is removed). The shift mu is the trust-region parameter: it starts at the round-off
 level n eps ||H|| (the Newton step itself), and a step is taken only when it is a descent
 direction of the quadratic model (g . p < 0 and a positive predicted decrease, which an
-indefinite H + mu I fails along its negative directions), moves no node by more than
-``max_step`` and achieves at least RHO_ACCEPT of the predicted decrease; otherwise mu grows by
-MU_GROW and the step is solved again. After a good step (ratio above RHO_GOOD) mu shrinks by
-MU_GROW, back towards Newton, so the convergence near a minimum is quadratic.
+indefinite H + mu I fails along its negative directions); it is shortened so that no node moves
+by more than ``max_step`` (the trust radius), then backtracked (halved up to BACKTRACK - 1
+times) until the energy falls by at least RHO_ACCEPT of the model's prediction; if no length
+does, mu grows by MU_GROW and the step is solved again. After a full step mu shrinks by
+MU_GROW, back towards Newton, so the convergence near a minimum is quadratic. The backtracking
+matters for nearly floppy networks: a Newton step along a soft bending mode rotates bonds,
+which stretches them at second order in the step, so full steps overshoot by far.
 
 Round-off regime: once the predicted decrease is below the round-off of the energy
 (ENERGY_NOISE eps E, every term being non-negative), the energy cannot judge a step and the
@@ -41,7 +44,7 @@ MAX_STEP = 0.25  # the largest node displacement of one step, in units of l0
 MU_GROW = 10.0
 MU_MAX = 1e8  # relative to ||H||: beyond it no step helps (a stalled minimisation)
 RHO_ACCEPT = 1e-4
-RHO_GOOD = 0.5
+BACKTRACK = 6  # step halvings along one direction before the shift grows
 ENERGY_NOISE = 1e3
 
 
@@ -111,24 +114,40 @@ def minimise(
         mu = mu_min if mu is None else max(mu, mu_min)
         while True:
             step = _step(H, g, mu, eye, backend, d)
-            if step is not None and np.abs(step).max() <= step_max:
-                r_new = r + step
-                E_new = energy(net, r_new)
-                g_new = gauge(gradient(net, r_new))
-                pred = -(g.ravel() @ step.ravel() + 0.5 * step.ravel() @ (H @ step.ravel()))
-                if pred <= ENERGY_NOISE * np.finfo(float).eps * max(abs(E), abs(E_new)):
-                    rho = 1.0 if np.abs(g_new).max() < g_max else -1.0  # the round-off regime
-                else:
-                    rho = (E - E_new) / pred
-                if rho >= RHO_ACCEPT:
-                    r, E, g = r_new, E_new, g_new
-                    if rho >= RHO_GOOD:
+            if step is not None:
+                step *= min(1.0, step_max / np.abs(step).max())  # the trust radius
+                found = _line_search(net, r, E, g, H, step)
+                if found is not None:
+                    r, E, g, full = found
+                    if full:
                         mu = max(mu / MU_GROW, mu_min)
                     break
             mu = max(mu, mu_min) * MU_GROW
             if mu > MU_MAX * top:
                 return Minimum(r, E, g_max, it, False, "stalled")
     return Minimum(r, E, float(np.abs(g).max()), max_iter, False, "max-iterations")
+
+
+def _line_search(net, r, E, g, H, step):
+    """Backtracking along ``step``: the first of alpha = 1, 1/2, ... 2^-(BACKTRACK - 1) whose
+    energy decrease is at least RHO_ACCEPT of the quadratic model's (in the round-off regime:
+    which lowers max |g|). Returns (r, E, g, alpha == 1) or None."""
+    gs = float(g.ravel() @ step.ravel())
+    sHs = float(step.ravel() @ (H @ step.ravel()))
+    g_max = np.abs(g).max()
+    noise = ENERGY_NOISE * np.finfo(float).eps * abs(E)
+    for k in range(BACKTRACK):
+        alpha = 0.5**k
+        r_new = r + alpha * step
+        E_new = energy(net, r_new)
+        pred = -(alpha * gs + 0.5 * alpha**2 * sHs)
+        if pred <= noise:  # the round-off regime: the gradient judges
+            g_new = gauge(gradient(net, r_new))
+            if np.abs(g_new).max() < g_max:
+                return r_new, E_new, g_new, k == 0
+        elif (E - E_new) >= RHO_ACCEPT * pred:
+            return r_new, E_new, gauge(gradient(net, r_new)), k == 0
+    return None
 
 
 def _step(H, g_nc, mu, eye, backend, d):

@@ -34,8 +34,10 @@ Per state (:class:`StrainState`):
   mode by :func:`nonaffine.solvers.partial.slowest_modes`).
 
 Failures are values (``status``): "not-converged" (the minimiser's rule failed), "saddle" (an
-eigenvalue below -tol_floppy lambda_max: no response is computed about it, K is NaN); either
-ends the path, the state being its last row. A state that is not the smooth continuation of
+eigenvalue below -tol_floppy lambda_max: no response is computed about it, K is NaN; the
+minimiser, which converges to any stationary point near its start, is first restarted up to
+ESCAPES times from the point moved off the saddle along its most negative eigenvector, so what
+is reported is a saddle it could not leave); either ends the path, the state being its last row. A state that is not the smooth continuation of
 the previous one is a jump: the energy change must equal the corrected trapezoid rule
 V dg (sigma_0 + sigma_1) / 2 + V dg^2 (K_0 - K_1) / 12 (error O(dg^5)) to ``jump_rtol`` of
 V dg max |sigma|; otherwise the interval is halved (an "inserted" state) down to ``min_step``,
@@ -56,11 +58,12 @@ from ..model.network import Network
 from ..solvers import AUTO_MODAL_MAX_DOF, modal, partial
 from ..solvers.floppy import roundoff_level
 from . import bulk
-from .hessian import assemble_hessian, gradient
+from .hessian import assemble_hessian, energy, gradient
 from .minimise import GTOL, MAX_ITER, Minimum, gauge, minimise
 from .terms import TERMS
 
-JUMP_RTOL = 1e-3
+JUMP_RTOL = 1e-2
+ESCAPES = 3  # tries to leave a saddle along its negative curvature before reporting it
 MIN_STEP = 1e-5
 RTOL = 1e-6
 PREDICTORS = ("affine", "tangent")
@@ -280,6 +283,15 @@ def follow_strain_path(
         found = minimise(start, r, gtol=gtol, max_iter=max_iter, backend=backend)
         state_net = start.with_positions(found.r_nc)
         state, u = state_response(state_net, gamma, found, rtol=rtol)
+        for _ in range(ESCAPES):
+            if state.status != "saddle":
+                break
+            r_off = _off_saddle(state_net, l0)
+            if r_off is None:
+                break
+            found = minimise(start, r_off, gtol=gtol, max_iter=max_iter, backend=backend)
+            state_net = start.with_positions(found.r_nc)
+            state, u = state_response(state_net, gamma, found, rtol=rtol)
         flags = ["inserted"] if gamma in inserted else []
         if prev is not None and not state.failed and is_jump(prev[0], state, net.volume, jump_rtol):
             half = 0.5 * (gamma - prev[0].strain)
@@ -297,6 +309,25 @@ def follow_strain_path(
             return StrainPath(tuple(states), tuple(nets), complete=False)
         prev = (state, state_net, u)
     return StrainPath(tuple(states), tuple(nets), complete=True)
+
+
+def _off_saddle(net: Network, l0: float):
+    """Positions moved off the saddle ``net`` along its most negative eigenvector, by the
+    smallest of 1e-3, 1e-2, 1e-1 l0 (largest node move) that lowers the energy; None if none."""
+    H = assemble_hessian(net)
+    if H.shape[0] <= AUTO_MODAL_MAX_DOF:
+        v = np.linalg.eigh(H.toarray())[1][:, 0]
+    else:
+        v = spla.eigsh(H, k=1, which="SA")[1][:, 0]
+    v = gauge(v.reshape(net.r_nc.shape))
+    v /= np.abs(v).max()
+    E0 = energy(net)
+    for a in (1e-3, 1e-2, 1e-1):
+        for sign in (1.0, -1.0):
+            r = net.r_nc + sign * a * l0 * v
+            if energy(net, r) < E0:
+                return r
+    return None
 
 
 def _with_flags(state: StrainState, flags) -> StrainState:

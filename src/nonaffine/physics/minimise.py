@@ -16,9 +16,11 @@ MU_GROW, back towards Newton, so the convergence near a minimum is quadratic. Th
 matters for nearly floppy networks: a Newton step along a soft bending mode rotates bonds,
 which stretches them at second order in the step, so full steps overshoot by far.
 
-Round-off regime: once the predicted decrease is below the round-off of the energy
-(ENERGY_NOISE eps E, every term being non-negative), the energy cannot judge a step and the
-largest gradient component does instead (the step is taken if it lowers it).
+Round-off regime: once the predicted decrease is below the round-off of the energy, the energy
+cannot judge a step and the largest gradient component does instead (the step is taken if it
+lowers it). That round-off is ENERGY_NOISE eps (|E| + sum_t c_t): a bend's c (1 + cos theta)
+is computed with an error eps c however straight the triplet (measured: a periodic FCC stuck
+at max |g| = 6e-11 when the noise was taken as eps |E| alone).
 
 Convergence rule (docs/conventions.md "Prestrain"): max_i |dE/dr_i| <= gtol k l0, k and l0 the
 median bond stiffness and rest length; the default gtol is 1e-10.
@@ -135,7 +137,7 @@ def _line_search(net, r, E, g, H, step):
     gs = float(g.ravel() @ step.ravel())
     sHs = float(step.ravel() @ (H @ step.ravel()))
     g_max = np.abs(g).max()
-    noise = ENERGY_NOISE * np.finfo(float).eps * abs(E)
+    noise = ENERGY_NOISE * np.finfo(float).eps * (abs(E) + float(np.sum(net.c_t)))
     for k in range(BACKTRACK):
         alpha = 0.5**k
         r_new = r + alpha * step

@@ -99,10 +99,11 @@ def _in_slab(c, u, L, slab):
     return np.maximum(-h, lo), np.minimum(h, hi)
 
 
-def _rods(rng, n, box, L, slab):
+def _rods(rng, n, box, L, periodic=False):
     """Random rods: centres c (n, 3), unit directions u (n, 3), and the parameter range
-    [tau_lo, tau_hi] (distance from the centre along u) inside 0 <= y <= ``slab`` (None: y
-    periodic), with flags for the ends cut by a plane; rods that miss the slab are dropped."""
+    [tau_lo, tau_hi] (distance from the centre along u) inside 0 <= y <= LY (``periodic``: the
+    whole rod), with flags for the ends cut by a plane; rods that miss the slab are dropped."""
+    slab = None if periodic else float(box[1])
     c = rng.random((n, 3)) * np.asarray(box, float)
     u = rng.standard_normal((n, 3))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
@@ -258,7 +259,7 @@ def mikado3d(
         raise InputError(f"capture distance must be in (0, L), got {delta:g}")
     rng = np.random.default_rng(seed)
     n_rods = int(round(density * lx * ly * lz))
-    c, u, cut_lo, cut_hi, tau_lo, tau_hi = _rods(rng, n_rods, (lx, ly, lz), L, slab)
+    c, u, cut_lo, cut_hi, tau_lo, tau_hi = _rods(rng, n_rods, (lx, ly, lz), L, periodic)
     m = len(c)
     from scipy.spatial import cKDTree
 

@@ -15,10 +15,15 @@ Lengths in lattice (nearest-neighbour) spacings, moduli in simulation units.
 
 from __future__ import annotations
 
+import functools
+import inspect
 from pathlib import Path
 
 from ..errors import InputError
+from ..model.generators.fcc import diluted_fcc as _diluted_fcc
+from ..model.generators.mikado3d import mikado3d as _mikado3d
 from ..model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS, _check_int  # (no numba needed)
+from ..model.generators.triangular import diluted_triangular as _diluted_triangular
 from ..model.network import Network
 
 #: the fibre mapping's options (:func:`map_snapshot`)
@@ -32,20 +37,30 @@ def _write(net: Network, out) -> None:
         write_lammps_data(net, out)
 
 
-def triangular(
-    nx: int,
-    ny: int,
-    p: float = 1.0,
-    *,
-    mu: float = 1.0,
-    kappa: float = 0.0,
-    seed: int = 0,
-    cut_fibres: bool = False,
-    prune: bool = False,
-    intact_boundary: bool = False,
-    periodic: bool = False,
-    out=None,
-) -> Network:
+def _with_out(make, name: str, doc: str):
+    """The model generator ``make`` as ``na.generate.<name>``: the same parameters (its signature,
+    which stays written once, in the model layer) and ``out=`` (also write the network there as a
+    LAMMPS data file); ``doc`` is the public docstring."""
+
+    @functools.wraps(make)
+    def public(*args, out=None, **kwargs) -> Network:
+        net = make(*args, **kwargs)
+        _write(net, out)
+        return net
+
+    sig = inspect.signature(make)
+    out = inspect.Parameter("out", inspect.Parameter.KEYWORD_ONLY, default=None)
+    public.__signature__ = sig.replace(parameters=[*sig.parameters.values(), out])  # type: ignore[attr-defined]
+    public.__name__ = public.__qualname__ = name
+    public.__module__ = __name__
+    public.__doc__ = doc
+    del public.__wrapped__  # inspect and help() read __signature__ and this docstring, not make's
+    return public
+
+
+triangular = _with_out(
+    _diluted_triangular,
+    "triangular",
     """A diluted triangular lattice (Broedersz et al. 2011), ``nx`` x ``ny`` nodes.
 
     Parameters
@@ -74,39 +89,13 @@ def triangular(
     -------
     Network
         Positions (nx ny, 2), spacing 1.
-    """
-    from ..model.generators.triangular import diluted_triangular
-
-    net = diluted_triangular(
-        nx,
-        ny,
-        p,
-        mu=mu,
-        kappa=kappa,
-        seed=seed,
-        cut_fibres=cut_fibres,
-        prune=prune,
-        intact_boundary=intact_boundary,
-        periodic=periodic,
-    )
-    _write(net, out)
-    return net
+    """,
+)
 
 
-def fcc(
-    nx: int,
-    ny: int,
-    nz: int,
-    p: float = 1.0,
-    *,
-    mu: float = 1.0,
-    kappa: float = 0.0,
-    seed: int = 0,
-    prune: bool = False,
-    intact_boundary: bool = False,
-    periodic: bool = False,
-    out=None,
-) -> Network:
+fcc = _with_out(
+    _diluted_fcc,
+    "fcc",
     """A diluted face-centred cubic lattice, 3D (Broedersz et al. 2011).
 
     Parameters
@@ -135,29 +124,13 @@ def fcc(
     -------
     Network
         Positions (N, 3), nearest-neighbour spacing 1.
-    """
-    from ..model.generators.fcc import diluted_fcc
-
-    net = diluted_fcc(
-        nx, ny, nz, p, mu=mu, kappa=kappa, seed=seed, prune=prune, intact_boundary=intact_boundary, periodic=periodic
-    )
-    _write(net, out)
-    return net
+    """,
+)
 
 
-def mikado3d(
-    box,
-    length: float,
-    density: float,
-    *,
-    mu: float = 1.0,
-    kappa: float = 0.0,
-    seed: int = 0,
-    capture: float | None = None,
-    prune: bool = False,
-    periodic: bool = False,
-    out=None,
-) -> Network:
+mikado3d = _with_out(
+    _mikado3d,
+    "mikado3d",
     """Random straight rods in a box, crosslinked at their close approaches, 3D.
 
     Parameters
@@ -186,14 +159,8 @@ def mikado3d(
     -------
     Network
         Positions (N, 3); ``meta`` holds ``n_rods`` and ``crosslinks_per_rod``.
-    """
-    from ..model.generators.mikado3d import mikado3d as _mikado3d
-
-    net = _mikado3d(
-        box, length, density, mu=mu, kappa=kappa, seed=seed, capture=capture, prune=prune, periodic=periodic
-    )
-    _write(net, out)
-    return net
+    """,
+)
 
 
 def peptide_snapshots(

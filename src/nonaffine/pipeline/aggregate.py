@@ -143,6 +143,41 @@ def write_aggregate(scene, results, out_dir) -> list[Path]:
     return write_aggregate_plan(aggregate_plan(scene), results, out_dir)
 
 
+#: the group curves' columns of ensemble_spectra.csv and ensemble_relaxation.csv, after xi and mcs
+SPECTRA_COLUMNS = (
+    "omega",
+    "omega_rad_per_s",
+    "G_storage_over_G_aff_mean",
+    "G_storage_over_G_aff_std",
+    "G_loss_over_G_aff_mean",
+    "G_loss_over_G_aff_std",
+    "nonaffinity_mean",
+    "nonaffinity_std",
+    "G_storage_Pa_mean",
+    "G_storage_Pa_std",
+)
+RELAXATION_COLUMNS = (
+    "tau",
+    "tau_s",
+    "relaxation_mean",
+    "relaxation_std",
+    "relaxation_kappa0_mean",
+    "relaxation_kappa0_std",
+    "ipr_mean",
+    "ipr_std",
+    "participation_mean",
+    "participation_std",
+)
+
+
+def _append_block(cols: dict, xi, mcs, curve: dict, names) -> None:
+    """One group's block of a long table: xi and mcs repeated, then the curve's columns ``names``
+    (all of the length of the first)."""
+    n = curve[names[0]].size
+    for k, v in {"xi": np.full(n, xi), "mcs": np.full(n, mcs), **{k: curve[k] for k in names}}.items():
+        cols.setdefault(k, []).append(v)
+
+
 def write_aggregate_plan(plan: AggregatePlan, results, out_dir) -> list[Path]:
     """Write the tables and figures of the ensemble; returns the files written."""
     from ..outputs import figures as plotting
@@ -217,47 +252,8 @@ def write_aggregate_plan(plan: AggregatePlan, results, out_dir) -> list[Path]:
             continue
         curve = {**group_curves(ok, units), "n_failed": len(members) - len(ok)}
         curves.append(((xi, mcs), curve))
-        nw, nb = curve["omega"].size, curve["tau"].size
-        for k, v in {
-            "xi": np.full(nw, xi),
-            "mcs": np.full(nw, mcs),
-            **{
-                k: curve[k]
-                for k in (
-                    "omega",
-                    "omega_rad_per_s",
-                    "G_storage_over_G_aff_mean",
-                    "G_storage_over_G_aff_std",
-                    "G_loss_over_G_aff_mean",
-                    "G_loss_over_G_aff_std",
-                    "nonaffinity_mean",
-                    "nonaffinity_std",
-                    "G_storage_Pa_mean",
-                    "G_storage_Pa_std",
-                )
-            },
-        }.items():
-            spec_cols.setdefault(k, []).append(v)
-        for k, v in {
-            "xi": np.full(nb, xi),
-            "mcs": np.full(nb, mcs),
-            **{
-                k: curve[k]
-                for k in (
-                    "tau",
-                    "tau_s",
-                    "relaxation_mean",
-                    "relaxation_std",
-                    "relaxation_kappa0_mean",
-                    "relaxation_kappa0_std",
-                    "ipr_mean",
-                    "ipr_std",
-                    "participation_mean",
-                    "participation_std",
-                )
-            },
-        }.items():
-            relax_cols.setdefault(k, []).append(v)
+        _append_block(spec_cols, xi, mcs, curve, SPECTRA_COLUMNS)
+        _append_block(relax_cols, xi, mcs, curve, RELAXATION_COLUMNS)
     files.append(out_dir / "ensemble_fits.csv")
     atomic_write_text(
         files[-1],

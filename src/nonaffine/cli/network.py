@@ -137,11 +137,13 @@ def _load_network(args):
 
 
 def _omega(args) -> np.ndarray:
+    from ..util.strict_numbers import strict_float, strict_int
+
     if args.omega is not None:
         return np.array(args.omega)
     lo, hi, n = args.omega_range
     try:
-        lo, hi, n = float(lo), float(hi), int(n)
+        lo, hi, n = strict_float(lo), strict_float(hi), strict_int(n)
     except ValueError:
         raise InputError(f"--omega-range needs MIN MAX N, got {' '.join(args.omega_range)}") from None
     if not (0 < lo < hi and np.isfinite(hi) and n >= 1):

@@ -3,13 +3,16 @@
 Each function returns an argparse ``type``: it turns the option's text into a value or raises
 ``argparse.ArgumentTypeError``, which the parser turns into one line naming the option
 (``nonaffine spectra: argument --drag: must be > 0, got -1``). NaN and infinities are refused
-everywhere; integers have no float spelling ('1e3' and '2.5' are refused).
+everywhere; integers have no float spelling ('1e3' and '2.5' are refused). The syntax is the one
+of :mod:`nonaffine.util.strict_numbers` (ASCII digits only: no '1_0', no fullwidth digits).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+
+from ..util.strict_numbers import strict_float, strict_int
 
 
 def real(low: float | None = None, high: float | None = None, *, low_open: bool = True, high_open: bool = True):
@@ -19,7 +22,7 @@ def real(low: float | None = None, high: float | None = None, *, low_open: bool 
 
     def parse(text: str) -> float:
         try:
-            v = float(text)
+            v = strict_float(text.strip(" \t"))
         except ValueError:
             raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
         if not math.isfinite(v):
@@ -39,7 +42,7 @@ def integer(low: int | None = None, high: int | None = None):
 
     def parse(text: str) -> int:
         try:
-            v = int(text)
+            v = strict_int(text.strip(" \t"))
         except ValueError:
             raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
         if low is not None and v < low:
@@ -75,9 +78,11 @@ def integer_list(low: int | None = None, *, what: str = "integers"):
 
 
 def _items(text: str, one, what: str) -> list:
-    words = [w.strip() for w in text.split(",") if w.strip()]
-    if not words:
+    words = [w.strip(" \t") for w in text.split(",")]
+    if not any(words):
         raise argparse.ArgumentTypeError(f"empty list of {what}")
+    if not all(words):  # '1,,2', '1,', ',2': a typo, not a list of two
+        raise argparse.ArgumentTypeError(f"{what}: empty item in {text!r}")
     try:
         return [one(w) for w in words]
     except argparse.ArgumentTypeError as exc:

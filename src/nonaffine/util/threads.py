@@ -31,6 +31,7 @@ import functools
 import os
 
 from ..errors import InputError
+from .strict_numbers import strict_int
 
 ENV = "NONAFFINE_BLAS_THREADS"
 
@@ -51,7 +52,7 @@ STAGE_THREADS: dict[str, int | None] = {"dense": 1, "sparse": 1}
 
 def _parse(value, what: str) -> int:
     try:
-        n = int(str(value).strip())
+        n = value if isinstance(value, int) and not isinstance(value, bool) else strict_int(str(value).strip())
     except ValueError:
         raise InputError(f"{what} must be a positive integer, got {value!r}") from None
     if n < 1:

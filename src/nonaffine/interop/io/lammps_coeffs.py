@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ...errors import DataFileError, InputError
+from ...util.strict_numbers import strict_float, strict_int
 
 BOND_STYLES = {"harmonic": 2}  # style: number of coefficients (K, r0)
 ANGLE_STYLES = {"cosine": 1, "harmonic": 2}  # (K,) or (K, theta0 in degrees)
@@ -140,7 +141,7 @@ class _CoeffBuilder:
 
 def _finite(word: str, where, what: str) -> float:
     try:
-        v = float(word)
+        v = strict_float(word)
     except ValueError:
         raise DataFileError(*where, f"{what} '{word}' is not a number") from None
     if not math.isfinite(v):
@@ -150,7 +151,7 @@ def _finite(word: str, where, what: str) -> float:
 
 def _positive_int(word: str, where, what: str) -> int:
     try:
-        v = int(word)
+        v = strict_int(word)
     except ValueError:
         raise DataFileError(*where, f"{what} '{word}' is not an integer") from None
     if v < 1:

@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...errors import DataFileError
+from ...util.strict_numbers import strict_floats
 
 _TEXT_BYTES = frozenset(b"0123456789+-.eEinfaINFA \t\r\n")
 
@@ -137,7 +138,7 @@ def read_dynmat(
         except (OSError, EOFError, UnicodeDecodeError, zlib.error) as exc:
             raise DynmatError(path, None, f"cannot read the text dynamical matrix: {exc}") from None
         try:
-            vals = np.array(text.split(), dtype=float)
+            vals = strict_floats(text.split())
         except ValueError as exc:
             raise DynmatError(path, None, f"is not a text dynamical matrix ({exc})") from None
         if vals.size != expected:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import DataFileError
+from ...util.strict_numbers import NumberSyntaxError, is_float, strict_floats, strict_int, strict_ints
 from .lammps_coeffs import _finite
 
 # ================================================================================================
@@ -177,7 +178,7 @@ def _parse_header(header_l: tuple[np.ndarray, list[str]], title: str, name: str)
             if len(values) != 1:
                 raise DataFileError(name, n, f"header line '{content}': expected 'N {key}'")
             try:
-                v = int(values[0])
+                v = strict_int(values[0])
             except ValueError:
                 raise DataFileError(name, n, f"'{values[0]} {key}': the count is not an integer") from None
             if v < 0:
@@ -203,11 +204,7 @@ def _parse_header(header_l: tuple[np.ndarray, list[str]], title: str, name: str)
 
 
 def _is_number(word: str) -> bool:
-    try:
-        float(word)
-    except ValueError:
-        return False
-    return True
+    return is_float(word)
 
 
 def _expected_lines(sec: _Section, header: _Header, name: str) -> int:
@@ -291,22 +288,13 @@ class _Table:
     def _words(self, j: int) -> list[str]:
         return [w[j] for w in self.words]
 
-    def _first_bad(self, words: list[str], convert) -> int:
-        for i, w in enumerate(words):
-            try:
-                convert(w)
-            except (ValueError, OverflowError):
-                return i
-        return 0
-
     def floats(self, j: int, what: str) -> np.ndarray:
         """Column ``j`` as finite floats."""
         words = self._words(j)
         try:
-            v = np.array(list(map(float, words)), dtype=float)
-        except ValueError:
-            i = self._first_bad(words, float)
-            raise DataFileError(self.name, self.line(i), f"{what} '{words[i]}' is not a number") from None
+            v = strict_floats(words)
+        except NumberSyntaxError as e:
+            raise DataFileError(self.name, self.line(e.index), f"{what} '{e.word}' is not a number") from None
         bad = ~np.isfinite(v)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
@@ -319,9 +307,9 @@ class _Table:
         if labels:
             words = [str(labels.get(w, w)) for w in words]
         try:
-            return np.array(list(map(int, words)), dtype=np.int64)
-        except (ValueError, OverflowError):
-            i = self._first_bad(words, lambda w: np.int64(int(w)))
+            return strict_ints(words)
+        except (NumberSyntaxError, OverflowError) as e:
+            i = e.index if isinstance(e, NumberSyntaxError) else _first_overflow(words)
             raise DataFileError(
                 self.name,
                 self.line(i),
@@ -334,7 +322,7 @@ class _Table:
         for j in range(ncol, ncol + 3):
             for i in rows:
                 try:
-                    int(self.words[i][j])
+                    strict_int(self.words[i][j])
                 except ValueError:
                     raise DataFileError(
                         self.name, self.line(i), f"image flag '{self.words[i][j]}' is not an integer"
@@ -352,6 +340,12 @@ class _Table:
                 f"{kind} type {t[i]} is outside 1..{ntypes} (the header declares {ntypes} {kind} types)",
             )
         return t
+
+
+def _first_overflow(words: list[str]) -> int:
+    """The first of ``words`` (integers, all) that does not fit an int64."""
+    lim = np.iinfo(np.int64)
+    return next((i for i, w in enumerate(words) if not lim.min <= int(w) <= lim.max), 0)
 
 
 def _type_labels(sections, kind: str, header: _Header, name: str) -> dict[str, int]:

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import DataFileError
+from ...util.strict_numbers import strict_int
 
 #: Data-file sections holding atom IDs, and the columns (0-based) they occupy.
 ID_COLUMNS = {
@@ -86,7 +87,7 @@ def renumber_data_file(source, dest, atom_id_n) -> Path:
         for c in cols:
             if c < len(words):
                 try:
-                    words[c] = str(new_of[int(words[c])])
+                    words[c] = str(new_of[strict_int(words[c])])
                 except (KeyError, ValueError):
                     raise DataFileError(
                         source, lineno, f"atom ID '{words[c]}' in {section} is not one of the network's atoms"

@@ -150,23 +150,22 @@ def test_missing_network_file(tmp_path, capsys):
 
 def test_lammps_error_in_relax_is_one_line(data, tmp_path, capsys):
     bad = tmp_path / "bad.lmp"
-    bad.write_text("bond_coeff 99999 1.0 1.0\n")
+    bad.write_text("bond_coeff * 1.0 1.0\nbond_coeff 99999 1.0 1.0\n")  # nonaffine reads it; LAMMPS refuses type 99999
     out = tmp_path / "r.data"
     assert main(["relax", str(data), "--coeffs", str(bad), "--out", str(out), "--writer", "lammps"]) == 2
     _one_error_line(capsys, "LAMMPS", "bond_coeff 99999")
     _only(tmp_path, "net.data", "bad.lmp")
 
 
-def test_deck_error_under_mpiexec_is_one_line(tmp_path, capsys):
-    bad = tmp_path / "bad.data"
-    bad.write_text(
-        "not a data file\n\n1 atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n"
-        "-0.5 0.5 zlo zhi\n\nAtoms # angle\n\n1 1 1 0.5 0.5\n"
-    )
+def test_deck_error_under_mpiexec_is_one_line(data, tmp_path, capsys):
+    # relax reads (checks) the data file itself before LAMMPS does, so the LAMMPS error comes
+    # from a coefficient type that nonaffine reads but LAMMPS refuses (the data file has 1 type)
+    bad = tmp_path / "bad.lmp"
+    bad.write_text("bond_coeff * 1.0 1.0\nbond_coeff 99999 1.0 1.0\n")
     out = tmp_path / "r.data"
-    assert main(["relax", str(bad), "--out", str(out), "--np", "2", "--writer", "lammps"]) == 2
+    assert main(["relax", str(data), "--coeffs", str(bad), "--out", str(out), "--np", "2", "--writer", "lammps"]) == 2
     _one_error_line(capsys, "LAMMPS failed running minimize.lmp")
-    _only(tmp_path, "bad.data")
+    _only(tmp_path, "net.data", "bad.lmp")
 
 
 def test_missing_lammps(data, tmp_path, capsys, monkeypatch):

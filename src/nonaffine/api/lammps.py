@@ -62,23 +62,16 @@ class RelaxResult:
     rank: int = 0
 
 
-def _coeff_include(coeffs_file, bond_coeff, angle_coeff, tmp: Path) -> Path | None:
-    """A LAMMPS include file for the coefficients given (LAMMPS reads the data file itself)."""
-    if coeffs_file:
-        p = Path(coeffs_file)
-        if not p.is_file():
-            raise InputError(f"{p}: no such coefficients file")
-        return p.resolve()
-    if not (bond_coeff or angle_coeff):
+def _coeff_include(coeffs, data: Path, tmp: Path) -> Path | None:
+    """The include file LAMMPS reads for ``coeffs`` (None: the data file's own): the
+    ``bond_coeff`` / ``angle_coeff`` lines written from the parsed numbers, never the user's
+    potentials file itself (docs/interop.md, "What reaches LAMMPS")."""
+    if coeffs is None:
         return None
-    from ..interop.io.lammps_data import format_coefficients, parse_coeff_options
+    from ..interop.lammps.coeff_include import write_coefficient_include
+    from ..interop.lammps.session import data_file_styles
 
-    text = format_coefficients(parse_coeff_options(list(bond_coeff), list(angle_coeff)))
-    # coefficient lines only: re-issuing angle_style would drop the file's angle coefficients
-    lines = [ln for ln in text.splitlines() if ln.split()[:1] in (["bond_coeff"], ["angle_coeff"])]
-    p = tmp / "coeffs.lmp"
-    p.write_text("\n".join(lines) + "\n")
-    return p
+    return write_coefficient_include(coeffs, tmp / "coeffs.lmp", angle_style=data_file_styles(data)["angle_style"])
 
 
 def relax_data_file(
@@ -126,19 +119,16 @@ def relax_data_file(
     source, data = data, Path(data)
     if not data.is_file():
         raise InputError(f"{data}: no such data file")
-    net = None
-    if writer == "nonaffine":
-        net = read_lammps_data(
-            source,
-            coeffs=read_coefficients(coeffs_file, bond_coeff=bond_coeff, angle_coeff=angle_coeff),
-            boundary_tol=None,
-            dimension=dimension,
-        )
-    dim = net.dimension if net is not None else (dimension or 2)
+    coeffs = read_coefficients(coeffs_file, bond_coeff=bond_coeff, angle_coeff=angle_coeff)
+    # the data file is read (and so checked) on every route, before LAMMPS sees it
+    net = read_lammps_data(source, coeffs=coeffs, boundary_tol=None, dimension=dimension)
+    dim = net.dimension if writer == "nonaffine" else (dimension or 2)
+    if writer != "nonaffine":
+        net = None
     from ..outputs.outputset import work_dir
 
     with work_dir(out, "relax") as tmp:  # beside the output; a killed run's is removed next time
-        coeffs = _coeff_include(coeffs_file, bond_coeff, angle_coeff, Path(tmp))
+        include = _coeff_include(coeffs, data, Path(tmp))
         lammps_out = Path(tmp) / "relaxed.data"
         rank = 0
         if nprocs > 1:
@@ -154,8 +144,8 @@ def relax_data_file(
                 "maxeval": maxeval,
                 "dim": dim,
             }
-            if coeffs is not None:
-                v["coeffs"] = coeffs
+            if include is not None:
+                v["coeffs"] = include
             res = run_deck(deck_path("minimize.lmp"), v, nprocs=nprocs)
             line = (res.printed("nonaffine: relaxed") or ["nonaffine: (no report)"])[-1]
             report = f"{line.removeprefix('nonaffine: ')} ({nprocs} MPI ranks, {res.seconds:.2f} s)"

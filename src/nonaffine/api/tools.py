@@ -132,9 +132,15 @@ def read_coefficients(path=None, *, bond_coeff=(), angle_coeff=()):
     -------
     Coefficients, or None when neither a file nor a line is given (the data file's own are used).
     """
+    from ..errors import InputError
     from ..interop.io.lammps_data import parse_coeff_options
     from ..interop.io.lammps_data import read_coefficients as _read
 
+    if path and (bond_coeff or angle_coeff):
+        raise InputError(
+            f"{path}: coefficients come from a potentials file or from bond_coeff / angle_coeff "
+            "lines (--coeffs or --bond-coeff / --angle-coeff), not both"
+        )
     if path:
         return _read(path)
     if bond_coeff or angle_coeff:

@@ -159,6 +159,10 @@ def _positive_int(word: str, where, what: str) -> int:
     return v
 
 
+#: Widest ``N*M`` type range read (each type is stored): '*' covers any number of types.
+MAX_RANGE_TYPES = 10**6
+
+
 def _type_range(word: str, where, kind: str) -> tuple[int | None, int | None]:
     """LAMMPS type ranges: ``N``, ``N*M``, ``*M`` (1..M), ``*`` (all: returns None, None)."""
     if word == "*":
@@ -173,6 +177,10 @@ def _type_range(word: str, where, kind: str) -> tuple[int | None, int | None]:
     hi = _positive_int(hi, where, f"{kind} type")
     if hi < lo:
         raise DataFileError(*where, f"{kind} type range '{word}' is empty")
+    if hi - lo >= MAX_RANGE_TYPES:
+        raise DataFileError(
+            *where, f"{kind} type range '{word}' spans more than {MAX_RANGE_TYPES} types (use '*' for every type)"
+        )
     return lo, hi
 
 
@@ -193,20 +201,54 @@ def _logical_lines(text: str) -> Iterable[tuple[int, list[str]]]:
         yield start, pending
 
 
+#: Commands a potentials file may hold besides the coefficient ones: settings that the shared
+#: include files (``potentials/``) make themselves, so they are read as data and then ignored.
+#: Any other command (``shell``, ``include``, ``variable``, ``python``, ``if``, ``jump``, ...)
+#: is refused: LAMMPS is never handed a user's file, only the coefficient lines nonaffine
+#: writes from the numbers read here (docs/interop.md, "What reaches LAMMPS").
+IGNORED_SETTINGS = {
+    "units": ("lj",),
+    "pair_style": None,
+    "pair_coeff": None,
+    "comm_modify": None,
+    "neighbor": None,
+    "neigh_modify": None,
+}
+
+
+def _ignored_setting(words: list[str], name, n) -> None:
+    cmd = words[0]
+    if cmd not in IGNORED_SETTINGS:
+        raise DataFileError(
+            name,
+            n,
+            f"'{cmd}' is not a coefficient command: a potentials file holds bond_style, angle_style, "
+            "bond_coeff and angle_coeff lines (and the ignored settings "
+            f"{', '.join(IGNORED_SETTINGS)}); nothing else is read or passed to LAMMPS",
+        )
+    allowed = IGNORED_SETTINGS[cmd]
+    if allowed is not None and words[1:] != list(allowed[:1]):
+        raise DataFileError(name, n, f"'{' '.join(words)}': only '{cmd} {allowed[0]}' is supported")
+
+
 def read_coefficients(path) -> Coefficients:
     """Coefficients from a LAMMPS potentials / include file.
 
     Understands ``bond_style harmonic``, ``angle_style cosine|harmonic``, ``bond_coeff TYPE K R0``
-    and ``angle_coeff TYPE K [THETA0]`` (TYPE may be ``N``, ``N*M``, ``*M`` or ``*``); other
-    commands are ignored. A ``*_coeff`` line is read with the style in force at that point
-    (default harmonic bonds, cosine angles); a later style command that changes it is an error.
+    and ``angle_coeff TYPE K [THETA0]`` (TYPE may be ``N``, ``N*M``, ``*M`` or ``*``); the
+    settings of :data:`IGNORED_SETTINGS` are ignored and every other command is refused. A
+    ``*_coeff`` line is read with the style in force at that point (default harmonic bonds,
+    cosine angles); a later style command that changes it is an error. Later lines override
+    earlier ones for the same type, as in LAMMPS.
     """
     text, name = _read_text(path)
     b = _CoeffBuilder()
     seen_coeff = {"bond": False, "angle": False}
     for n, words in _logical_lines(text):
         cmd = words[0]
-        if cmd in ("bond_style", "angle_style"):
+        if cmd not in ("bond_style", "angle_style", "bond_coeff", "angle_coeff"):
+            _ignored_setting(words, name, n)
+        elif cmd in ("bond_style", "angle_style"):
             kind = cmd.split("_")[0]
             if len(words) != 2:
                 raise DataFileError(
@@ -237,16 +279,30 @@ def parse_coeff_options(
 ) -> Coefficients:
     """Coefficients from option strings: bonds ``"TYPE K R0"``, angles ``"TYPE K [THETA0]"``.
 
-    TYPE may be ``N``, ``N*M``, ``*M`` or ``*``. Errors are :class:`DataFileError` with
-    ``source`` in place of a file name.
+    TYPE may be ``N``, ``N*M``, ``*M`` or ``*``; ``*`` sets the types no other option names,
+    whatever the order. A type given twice (also through overlapping ranges, or ``*`` twice) is
+    refused: options have no "later wins". Errors are :class:`DataFileError` with ``source`` in
+    place of a file name.
     """
     b = _CoeffBuilder(bond_style, angle_style)
     for kind, opts in (("bond", bond_coeffs or ()), ("angle", angle_coeffs or ())):
+        given: dict[int | None, str] = {}  # type (None: '*') -> the option that set it
         for s in opts:
             words = str(s).replace(",", " ").split()
             if not words:
                 raise DataFileError(source, None, f"empty {kind} coefficient option")
+            lo, hi = _type_range(words[0], (source, None), kind)
+            for t in [None] if lo is None else range(lo, hi + 1):
+                if t in given:
+                    what = "every type ('*')" if t is None else f"{kind} type {t}"
+                    raise DataFileError(
+                        source, None, f"{what} is given twice: '{given[t]}' and '{' '.join(words)}' (give each once)"
+                    )
+                given[t] = " ".join(words)
+            table = dict(b.table[kind])
             b.add(kind, words, (source, None))
+            if lo is None:  # '*' is the default for the types not given: order does not matter
+                b.table[kind].update(table)
     return b.build((source, None))
 
 

@@ -121,8 +121,13 @@ def dynmat_hessian(
                 "cut": repr(cutoff_for(net)),
                 "dim": net.dimension,
             }
-            if coeffs is not None:
-                variables["coeffs"] = Path(coeffs).resolve()
+            if coeffs is not None:  # the lines nonaffine writes, never the user's file (coeff_include)
+                from .coeff_include import write_coefficient_include
+                from .session import data_file_styles
+
+                variables["coeffs"] = write_coefficient_include(
+                    coeffs, Path(tmp) / "coeffs.lmp", angle_style=data_file_styles(data)["angle_style"]
+                )
             res = run_deck(deck_path("dynmat.lmp"), variables, nprocs=nprocs)
             rss = res.peak_rss_bytes
         else:

@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import DataFileError, LammpsError
+from ..io.lammps_coeffs import Coefficients
+from .coeff_include import write_coefficient_include
 from .library import clean_lammps_message, new_lammps
 from .paths import SafeDir, is_verbatim, potentials_dir
 
@@ -137,8 +139,10 @@ class LammpsSession:
     cut : float, optional
         Pair and communication cutoff (length units); default: 3x the longest bond, measured by
         LAMMPS (``potentials/fibre_cutoff.lmp``).
-    coeffs : path, optional
-        A file of ``bond_coeff`` / ``angle_coeff`` commands, included after ``read_data``.
+    coeffs : Coefficients or path, optional
+        Coefficients for after ``read_data``: a potentials file is read (and checked) by
+        ``read_coefficients``, and LAMMPS includes only the ``bond_coeff`` / ``angle_coeff``
+        lines written from the numbers read (:mod:`.coeff_include`), never the file itself.
     styles : dict, optional
         ``atom_style``, ``angle_style``, ``units``; default from :func:`data_file_styles`.
     log : path, optional
@@ -171,8 +175,10 @@ class LammpsSession:
                 variables["dim"] = str(self.dim)
             if cut is not None:
                 variables["cut"] = repr(float(cut))
-            if coeffs is not None:
-                variables["coeffs"] = str(self._safe.input(Path(coeffs), "coeffs.lmp"))
+            if coeffs is not None:  # never the user's file: the lines nonaffine writes from it
+                dest = self._safe.output("coeffs.lmp")
+                write_coefficient_include(coeffs, dest, angle_style=st.get("angle_style", "cosine"))
+                variables["coeffs"] = str(dest)
             args = ["-nocite", "-screen", "none", "-log", "none" if log is None else str(log)]
             for k, v in variables.items():
                 args += ["-var", k, v]
@@ -408,8 +414,7 @@ def network_session(net, *, data=None, coeffs=None, log=None):
             if net.n_triplets == 0 and coeffs is None:
                 # the writer declares one angle (bond) type even when there are none, and
                 # LAMMPS refuses to run with a type whose coefficients are not set
-                coeffs = Path(tmp) / "empty_types.lmp"
-                coeffs.write_text("angle_coeff * 0.0\n" + ("" if net.n_bonds else "bond_coeff * 0.0 1.0\n"))
+                coeffs = Coefficients(angle_default=(0.0,), bond_default=None if net.n_bonds else (0.0, 1.0))
         elif not ids_are_consecutive(net.atom_id_n):
             data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
         with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log, dimension=net.dimension) as s:

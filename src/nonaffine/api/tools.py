@@ -479,3 +479,11 @@ def run_ensemble_file(
     return run_ensemble(
         scene, out_dir, scheduler=scheduler, workers=workers, serial=serial, report=report, progress=progress
     )
+
+
+def connects_boundaries(net: Network) -> bool:
+    """True if a path of bonds joins the bottom and top boundary of ``net`` (True without
+    boundary rows): a generated lattice that fails this has nothing to shear."""
+    from ..model.network import connects_boundaries as _connects
+
+    return _connects(net)

@@ -189,6 +189,23 @@ def _register_peptide(gsub) -> None:
 
 
 # ---------------------------------------------------------------------------------- commands
+def _check_bonds(net, p: float, n_sites: int) -> None:
+    """A lattice diluted to no bond at all, or to no path of bonds from the bottom to the top
+    boundary, is no network to shear: refused, naming --p (nothing written)."""
+    from ..api.tools import connects_boundaries
+
+    if net.n_bonds == 0:
+        raise InputError(
+            f"--p {p:g}: the diluted lattice kept no bond (of about {n_sites} bond sites, {p * n_sites:.2g} "
+            "expected): nothing to shear; raise --p"
+        )
+    if not connects_boundaries(net):
+        raise InputError(
+            f"--p {p:g}: no path of the {net.n_bonds} bonds kept joins the bottom and top boundaries "
+            "(below percolation: no rigid part to shear); raise --p"
+        )
+
+
 def cmd_generate_triangular(args) -> int:
     from ..api.tools import generate_triangular, lattice_memory_problem, write_network_file
 
@@ -209,6 +226,7 @@ def cmd_generate_triangular(args) -> int:
         intact_boundary=args.intact_boundary,
         periodic=args.periodic,
     )
+    _check_bonds(net, args.p, 3 * args.nx * args.ny)
     write_network_file(net, args.out)
     say(f"{args.out}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
@@ -228,6 +246,7 @@ def cmd_generate_fcc(args) -> int:
         prune=args.prune,
         intact_boundary=args.intact_boundary,
     )
+    _check_bonds(net, args.p, 6 * 4 * args.nx * args.nz * args.ny // 2)
     write_network_file(net, args.out)
     say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0

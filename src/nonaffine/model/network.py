@@ -404,6 +404,21 @@ class Network:
     __hash__ = None
 
 
+def connects_boundaries(net: Network) -> bool:
+    """True if some path of bonds joins a bottom node to a top one (the boundary drive can load
+    the network); True for a network without boundary rows (fully periodic)."""
+    if net.top_n.size == 0 or net.bottom_n.size == 0:
+        return True
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if net.n_bonds == 0:
+        return False
+    g = coo_matrix((np.ones(net.n_bonds), (net.i_b, net.j_b)), shape=(net.n_nodes, net.n_nodes))
+    _, label_n = connected_components(g, directed=False)
+    return bool(np.intersect1d(label_n[net.top_n], label_n[net.bottom_n]).size)
+
+
 def default_boundary_tol(net: Network) -> float:
     """Default tolerance for boundary detection: 1e-3 of the median bond length."""
     if net.n_bonds == 0:

@@ -18,12 +18,34 @@ def make_network(recipe: NetworkRecipe):
             net = net.with_boundary_ids(recipe.top, recipe.bottom)
         except NetworkError as exc:
             raise SceneError(recipe.origin, "network.top/bottom", str(exc)) from None
+    _refuse_unloadable(recipe, net, "kept no bond")
     report = None
     if recipe.rigid:
         from ..physics.rigidity import rigid_part
 
         net, report = rigid_part(net, floppy_tol=recipe.floppy_tol)
+        _refuse_unloadable(recipe, net, "has no rigid part (rigid = true removed every bond)")
     return net, report
+
+
+def _refuse_unloadable(recipe: NetworkRecipe, net: Network, what: str) -> None:
+    """A generated lattice without bonds, or with no path of bonds from the bottom to the top
+    boundary, has no modulus to compute (G' = 0, an infinite error estimate): SceneError
+    naming network.p (a network of other sources: 'network')."""
+    from ..model.network import connects_boundaries
+
+    p = dict(recipe.generator).get("p") if recipe.source in ("triangular", "fcc") else None
+    key = "network.p" if p is not None else "network"
+    at = f" at p = {p:g}" if p is not None else ""
+    if net.n_bonds == 0:
+        raise SceneError(recipe.origin, key, f"the {recipe.source} network {what}{at}")
+    if p is not None and not connects_boundaries(net):
+        raise SceneError(
+            recipe.origin,
+            key,
+            f"no path of bonds joins the bottom and top boundaries of the {recipe.source} network{at} "
+            "(below percolation: no rigid part to shear); raise p",
+        )
 
 
 def source_network(recipe: NetworkRecipe) -> Network:

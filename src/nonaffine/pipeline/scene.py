@@ -402,6 +402,23 @@ def _validate_mapping(scene: Scene, given: frozenset) -> Scene:
     return scene
 
 
+def _frequency_keys(source, table) -> None:
+    """``[frequencies]``: a list ``omega`` (not empty) or the sweep ``min``, ``max``, ``n``; not
+    both (``n`` beside ``omega`` was ignored), and ``omega = []`` is not the default sweep."""
+    if not isinstance(table, dict) or "omega" not in table:
+        return
+    if table["omega"] == []:
+        raise SceneError(source, "frequencies.omega", "is empty: list at least one frequency, or leave omega out")
+    sweep = [k for k in ("min", "max", "n") if k in table]
+    if sweep:
+        raise SceneError(
+            source,
+            "frequencies.omega",
+            f"together with {', '.join(f'frequencies.{k}' for k in sweep)}: give the list omega or the "
+            "sweep min, max, n, not both",
+        )
+
+
 def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Scene:
     """Parse and validate a scene from TOML text."""
     try:
@@ -416,6 +433,7 @@ def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Sce
             raise SceneError(source, table, f"unknown table (known: {', '.join(_TABLES)})")
         cls = _TABLES[table].default_factory
         kwargs[table] = _build(source, table, cls, value)
+    _frequency_keys(source, data.get("frequencies"))
     scene = _protocol(Scene(**kwargs, source=source, text=text, base_dir=base_dir), data)
     return _validate_mapping(_validate(scene), frozenset(data.get("network", {})))
 

@@ -31,6 +31,11 @@ from ...util.strict_numbers import strict_floats
 _TEXT_BYTES = frozenset(b"0123456789+-.eEinfaINFA \t\r\n")
 
 
+#: Largest x-z / y-z entry of a dynamical matrix read for a 2D network, relative to the largest
+#: in-plane entry: LAMMPS's own (``fix enforce2d``) are exactly 0; above this, refused.
+OUT_OF_PLANE_TOL = 1e-9
+
+
 class DynmatError(DataFileError):
     """A dynamical-matrix (or Hessian) file that is unreadable, truncated or of the wrong size."""
 
@@ -71,9 +76,13 @@ def _reduce_xy(D_rows, row0: int, n_atoms: int, dim: int = 2):
     ``D_rows`` holds full 3N-rows of atoms row0, row0 + 1, ...; the result indexes the dN matrix.
     """
     na = D_rows.shape[0] // 3
-    blk = np.asarray(D_rows).reshape(na, 3, n_atoms, 3)[:, :dim, :, :dim].reshape(dim * na, dim * n_atoms)
+    D4 = np.asarray(D_rows).reshape(na, 3, n_atoms, 3)
+    blk = D4[:, :dim, :, :dim].reshape(dim * na, dim * n_atoms)
     r, c = np.nonzero(blk)
-    return r + dim * row0, c, blk[r, c]
+    coupling = 0.0  # largest in-plane / out-of-plane (x-z, y-z) entry that dropping z would lose
+    if dim == 2:
+        coupling = max(float(np.abs(D4[:, :2, :, 2]).max(initial=0.0)), float(np.abs(D4[:, 2, :, :2]).max(initial=0.0)))
+    return r + dim * row0, c, blk[r, c], coupling
 
 
 def _weighting(n_atoms: int, masses, dim: int = 2) -> np.ndarray:
@@ -148,9 +157,20 @@ def read_dynmat(
         raise ValueError(f"unknown dynamical matrix format {fmt!r}")
     rows = np.concatenate([p[0] for p in pieces])
     cols = np.concatenate([p[1] for p in pieces])
-    vals = np.concatenate([p[2] for p in pieces]) * w_d[rows] * w_d[cols]
+    raw = np.concatenate([p[2] for p in pieces])
+    vals = raw * w_d[rows] * w_d[cols]
     if not np.all(np.isfinite(vals)):
         raise DynmatError(path, None, "holds non-finite values")
+    coupling = max(p[3] for p in pieces)
+    in_plane = float(np.abs(raw).max(initial=0.0))
+    if not coupling <= OUT_OF_PLANE_TOL * in_plane:  # also catches nan
+        raise DynmatError(
+            path,
+            None,
+            f"couples the in-plane x, y to the out-of-plane z (largest x-z / y-z entry {coupling:.3e}, "
+            f"{coupling / in_plane if in_plane else float('inf'):.1e} of the largest in-plane one): dropping z for "
+            "a 2D network would lose that coupling (a 2D network's matrix has zero z coupling: fix enforce2d)",
+        )
     return sp.csr_matrix((vals, (rows, cols)), shape=(dim * n, dim * n))
 
 
@@ -220,6 +240,57 @@ def check_hessian(H, path) -> None:
         )
 
 
+#: A Hessian file is the Hessian of a stable network only if it has no eigenvalue below
+#: ``-STABILITY_TOL * max_i H_ii`` (round-off of finite differences and of the 8-decimal text
+#: format stays far above -1e-6 of the scale) and some positive stiffness (max H_ii > 0).
+STABILITY_TOL = 1e-6
+
+
+def check_stable(H, path) -> None:
+    """Refuse a symmetric Hessian with no positive stiffness, or with a negative eigenvalue
+    below ``-STABILITY_TOL * max H_ii``: G' of such a "network" is no modulus (a zero matrix
+    gave G' = 0, -H gave G' < 0, both with exit 0 and a warning).
+
+    The test is the inertia of ``H + s I`` (s = STABILITY_TOL max H_ii): an LDL^T
+    factorisation without pivoting (SuperLU, symmetric ordering, diagonal pivots) has only
+    positive pivots exactly when ``H + s I`` is positive definite (Sylvester's law of inertia);
+    a zero or negative pivot, or a pivot off the diagonal, means an eigenvalue of H below -s.
+    One sparse factorisation, about the cost of one frequency of the direct solver.
+    """
+    from scipy.sparse.linalg import splu
+
+    H = sp.csr_matrix(H)
+    d = H.diagonal()
+    top = float(d.max(initial=0.0))
+    if not top > 0:
+        raise DynmatError(
+            path, None, "has no positive stiffness (no diagonal entry is > 0): not the Hessian of a stable network"
+        )
+    shift = STABILITY_TOL * top
+    i = int(np.argmin(d))
+    if d[i] < -shift:
+        raise DynmatError(
+            path,
+            None,
+            f"has a negative diagonal entry H[{i},{i}] = {d[i]:.3e} (max {top:.3e}), so a negative eigenvalue: "
+            "not the Hessian of a stable network (a minimum of the energy)",
+        )
+    A = (H + sp.identity(H.shape[0], format="csr") * shift).tocsc()
+    try:
+        lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        pivots = lu.U.diagonal()
+        definite = bool(np.array_equal(lu.perm_r, lu.perm_c) and np.all(pivots > 0))
+    except RuntimeError:  # an exactly zero pivot: H + s I is singular
+        definite = False
+    if not definite:
+        raise DynmatError(
+            path,
+            None,
+            f"has an eigenvalue below -{STABILITY_TOL:g} max H_ii = {-shift:.3e}: not the Hessian of a "
+            "stable network (a minimum of the energy; relax it first, nonaffine relax)",
+        )
+
+
 def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
     """The Hessian of ``net`` from a file: a LAMMPS dynamical matrix (binary, text or gzip),
     or a ``.npz`` of ``scipy.sparse.save_npz``.
@@ -236,8 +307,9 @@ def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
     ------
     DynmatError
         Missing, unreadable, truncated, sized for a different network, complex, non-finite,
-        asymmetric beyond :data:`SYMMETRY_TOL` (relative), or a dynamical matrix for a network
-        whose atom IDs are not 1..N.
+        asymmetric beyond :data:`SYMMETRY_TOL` (relative), not stable (:func:`check_stable`),
+        x-z coupled for a 2D network, or a dynamical matrix for a network whose atom IDs are
+        not 1..N.
     """
     path = Path(path)
     if not path.is_file():
@@ -258,6 +330,6 @@ def load_hessian_file(path, net, *, symmetrize: bool = True) -> sp.csr_matrix:
         check_dynmat_ids(net, path)
         H = read_dynmat(path, n, masses=net.mass_n, dim=d)
     check_hessian(H, path)
-    if symmetrize:
-        H = ((H + H.T) * 0.5).tocsr()
-    return H
+    Hs = ((H + H.T) * 0.5).tocsr()
+    check_stable(Hs, path)
+    return Hs if symmetrize else H

@@ -155,6 +155,44 @@ DATA = [
     ("only title", lambda t: "just a title\n", ["atoms"]),
     ("truncated", lambda t: t[: t.index("Bonds")], ["Bonds"]),
     ("truncated mid atoms", lambda t: t[: t.index("7 1 1 2.5")], ["Atoms"]),
+    # numbers LAMMPS would not read (issue 21, item 7): one strict ASCII syntax
+    ("x digit separator", line(A1, "1 1 2 1_0.0 0.0 0.0"), ["1_0.0"]),
+    ("y digit separator", line(A1, "1 1 2 0.0 0.0_1 0.0"), ["0.0_1"]),
+    ("x fullwidth digits", line(A1, "1 1 2 \uff11.\uff10 0.0 0.0"), ["non-ascii", "U+FF11"]),
+    ("x arabic-indic digit", line(A1, "1 1 2 \u0661 0.0 0.0"), ["non-ascii", "U+0661"]),
+    ("no-break space between values", line(A1, "1 1 2 0.0\u00a00.0 0.0"), ["non-ascii", "U+00A0"]),
+    ("x plus minus", line(A1, "1 1 2 +-1.0 0.0 0.0"), ["+-1.0"]),
+    ("x bare exponent", line(A1, "1 1 2 1.0e 0.0 0.0"), ["1.0e"]),
+    ("x nan payload", line(A1, "1 1 2 nan(1) 0.0 0.0"), ["nan(1)"]),
+    ("x Infinity", line(A1, "1 1 2 Infinity 0.0 0.0"), ["infinity", "finite"]),
+    ("atom id separator", line(A1, "1_0 1 2 0.0 0.0 0.0"), ["1_0"]),
+    ("atom id exponent", line(A1, "1e0 1 2 0.0 0.0 0.0"), ["1e0"]),
+    ("atom type separator", line(A1, "1 1 0_2 0.0 0.0 0.0"), ["0_2"]),
+    ("molecule separator", line(A1, "1 1_1 2 0.0 0.0 0.0"), ["1_1"]),
+    ("image flag separator", line(A1, "1 1 2 0.0 0.0 0.0 0 0 1_0"), ["image"]),
+    ("bond atom separator", line(B1, "1 1 1 0_2"), ["0_2"]),
+    ("bond type separator", line(B1, "1 0_1 1 2"), ["0_1"]),
+    ("angle atom separator", line(ANG1, "1 1 4 1 0_2"), ["0_2"]),
+    ("atoms count separator", repl("12 atoms", "1_2 atoms"), ["1_2"]),
+    ("atoms count fullwidth", repl("12 atoms", "\uff11\uff12 atoms"), ["non-ascii"]),
+    ("bonds count separator", repl("28 bonds", "2_8 bonds"), ["2_8"]),
+    ("xhi separator", repl("0.0 4.0 xlo xhi", "0.0 4_0.0 xlo xhi"), ["4_0.0"]),
+    ("ylo hex", repl("0.0 1.7320508075688772 ylo yhi", "0x0 1.7320508075688772 ylo yhi"), ["0x0"]),
+    ("mass separator", line("1 1.0", "1 1_0.0"), ["1_0.0"]),
+    ("bond K separator", line("1 0.5 1.0", "1 0_5 1.0"), ["0_5"]),
+    ("bond r0 fullwidth", line("1 0.5 1.0", "1 0.5 \uff11.0"), ["non-ascii"]),
+    ("angle K separator", line("1 0.01", "1 0.0_1"), ["0.0_1"]),
+    # duplicate types in Coeffs sections (issue 21): the last one does not win
+    (
+        "bond coeffs duplicate type",
+        lambda t: t.replace("1 bond types", "2 bond types").replace("\n1 0.5 1.0\n", "\n1 0.5 1.0\n1 0.7 1.0\n"),
+        ["bond type 1", "twice"],
+    ),
+    (
+        "angle coeffs duplicate type",
+        lambda t: t.replace("1 angle types", "2 angle types").replace("\n1 0.01\n", "\n1 0.01\n1 0.02\n"),
+        ["angle type 1", "twice"],
+    ),
 ]
 
 
@@ -215,6 +253,35 @@ COEFF_FILES = [  # a potentials file given with --coeffs: (text, words)
     ("bond_style harmonic\nbond_coeff 1 1.0 1.0\nbond_style morse\n", ["bond_style"]),
     ("bond_style harmonic\nbond_coeff 0 1.0 1.0\n", ["type"]),
     ("bond_style harmonic\nbond_coeff 1 1.0 1.0 # caf\xe9\n".encode("latin-1"), ["text"]),
+    # inputs are data, never scripts (issue 21, item 5): only coefficient commands are read
+    ("bond_coeff 1 0.5 1.0\nshell touch PWNED\n", ["shell", "not a coefficient command"]),
+    ("include other.lmp\nbond_coeff 1 0.5 1.0\n", ["include", "not a coefficient command"]),
+    ("variable k equal 0.5\nbond_coeff 1 ${k} 1.0\n", ["variable", "not a coefficient command"]),
+    ("python f source 'import os'\n", ["python", "not a coefficient command"]),
+    ('if "1 > 0" then "shell touch PWNED"\n', ["if", "not a coefficient command"]),
+    ("jump SELF\n", ["jump"]),
+    ("label loop\n", ["label"]),
+    ("log pwned.log\n", ["log"]),
+    ("print 'hello'\n", ["print"]),
+    ("shell &\n  touch PWNED\n", ["shell"]),
+    ("${cmd} touch PWNED\n", ["${cmd}"]),
+    ("mass 1 1.0\n", ["mass"]),
+    ("units real\nbond_coeff 1 0.5 1.0\n", ["units lj"]),
+    ("bond_coeff 1 ${k} 1.0\n", ["${k}", "not a number"]),
+    ("bond_coeff 1 $k 1.0\n", ["$k", "not a number"]),
+    ("bond_coeff 1 v_k 1.0\n", ["v_k", "not a number"]),
+    ("bond_coeff 1 $(0.5) 1.0\n", ["not a number"]),
+    ('bond_coeff 1 "0.5" 1.0\n', ["not a number"]),
+    ("bond_coeff ${t} 0.5 1.0\n", ["${t}"]),
+    ("bond_coeff 1 0.5 1.0 &\n  shell touch PWNED\n", ["bond"]),
+    # numbers LAMMPS would not read (issue 21, item 7)
+    ("bond_coeff 1 0_5 1.0\n", ["0_5"]),
+    ("bond_coeff 1 0.5 1_0\n", ["1_0"]),
+    ("bond_coeff 1_0 0.5 1.0\n", ["1_0"]),
+    ("bond_coeff 1 \uff10.5 1.0\n", ["non-ascii"]),
+    ("bond_coeff 1 0.5\u00a01.0\n", ["non-ascii"]),
+    ("angle_coeff 1 0x1p-3\n", ["0x1p-3"]),
+    ("bond_coeff 1*99999999 0.5 1.0\n", ["spans more than"]),
 ]
 
 
@@ -225,6 +292,65 @@ def test_bad_coeffs_file(text, words, tmp_path, capsys):
     out = tmp_path / "s.csv"
     code = main(["spectra", str(data), "--coeffs", str(pot), "--omega", "1", "--out", str(out), "-q"])
     _check(capsys, code, ["pot.lmp", *words], [out])
+
+
+# Potentials files that would be scripts if LAMMPS included them (issue 21, item 5): through
+# every LAMMPS route (in-process session, the lmp deck under mpiexec, the dynmat route) they are
+# refused by nonaffine's reader before LAMMPS starts, and no PWNED file appears.
+HOSTILE = [
+    "bond_coeff * 0.5 1.0\nangle_coeff * 0.01\nshell touch PWNED\n",
+    "bond_coeff * 0.5 1.0\ninclude PWNED.lmp\n",
+    "variable p string PWNED\nbond_coeff * 0.5 1.0\n",
+    'python pwn source \'open("PWNED", "w")\'\nbond_coeff * 0.5 1.0\n',
+    'bond_coeff * 0.5 1.0\nif "1 > 0" then "shell touch PWNED"\n',
+    "bond_coeff * 0.5 1.0 &\n\nshell touch PWNED\n",
+    "bond_coeff * 0.5 1.0\nshell &\n touch PWNED\n",
+    "bond_coeff * ${x} 1.0\n",
+    "bond_coeff * 0.5 1.0\nwrite_dump all atom PWNED\n",
+]
+LAMMPS_ROUTES = [
+    ["relax", "--out", "{out}"],
+    ["relax", "--out", "{out}", "--np", "2"],
+    ["relax", "--out", "{out}", "--writer", "lammps"],
+    ["hessian", "--source", "lammps", "--out", "{out}"],
+    ["hessian", "--source", "lammps", "--np", "2", "--out", "{out}"],
+    ["hessian", "--source", "lammps-colored", "--out", "{out}"],
+]
+
+
+@pytest.mark.parametrize(
+    "route", LAMMPS_ROUTES, ids=[" ".join(r[:3]) + (" np2" if "2" in r else "") for r in LAMMPS_ROUTES]
+)
+@pytest.mark.parametrize("text", HOSTILE, ids=[t.split("\n")[-2][:30] for t in HOSTILE])
+def test_bad_potentials_never_reach_lammps(text, route, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a 'shell touch PWNED' that ran would create tmp_path/PWNED
+    (tmp_path / "PWNED.lmp").write_text("shell touch PWNED\n")
+    data = _write(tmp_path, "net.data", GOOD)
+    pot = _write(tmp_path, "pot.lmp", text)
+    out = tmp_path / "out.x"
+    argv = [route[0], str(data), "--coeffs", str(pot), *(a.format(out=out) for a in route[1:])]
+    code = main(argv)
+    _check(capsys, code, ["pot.lmp"], [out, tmp_path / "PWNED"])
+
+
+ODD_POTENTIALS = ["pot $x.lmp", "pot ${y} #z.lmp", "pot 'q' \"d\".lmp", "pot & v_x $(1+1).lmp"]
+
+
+@pytest.mark.parametrize("name", ODD_POTENTIALS)
+def test_potentials_files_with_odd_names_reach_lammps_as_data(name, tmp_path, monkeypatch):
+    """A potentials file with '$', blanks, quotes, '&' and ignored settings in its name and text:
+    LAMMPS relaxes with the coefficients read from it (never the file), nothing else is created."""
+    monkeypatch.chdir(tmp_path)
+    data = _write(tmp_path, "net.data", GOOD)
+    pot = _write(
+        tmp_path,
+        name,
+        "units lj\npair_style zero 3.0 # ${x} $y\npair_coeff * *\nbond_coeff * 0.5 1.0  # shell touch PWNED\n"
+        "angle_coeff * &\n 0.01\n",
+    )
+    out = tmp_path / f"relaxed {name}.data"
+    assert main(["relax", str(data), "--coeffs", str(pot), "--out", str(out)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([data.name, pot.name, out.name])
 
 
 # ======================================================================================== options
@@ -284,6 +410,33 @@ SPECTRA_OPTS = [
     (["--coeffs", "/nonexistent/pot.lmp"], ["pot.lmp"]),
     (["--hessian", "/nonexistent/H.npz"], ["H.npz"]),
     (["--unknown-option"], ["unknown"]),
+    # issue 21, item 7: numbers LAMMPS would not read, empty list items, duplicate coefficients
+    (["--omega", "1,,2"], ["omega", "empty item"]),
+    (["--omega", "1,"], ["omega", "empty item"]),
+    (["--omega", ",1"], ["omega", "empty item"]),
+    (["--omega", "1_0"], ["omega", "1_0"]),
+    (["--omega", "\uff11"], ["omega"]),
+    (["--omega", "\u0661"], ["omega"]),
+    (["--omega", "1e"], ["omega"]),
+    (["--omega", "0x10"], ["omega"]),
+    (["--drag", "1_0"], ["drag"]),
+    (["--drag", "\uff11.\uff10"], ["drag"]),
+    (["--f0", "1_0"], ["f0"]),
+    (["--rtol", "1e-6_0"], ["rtol"]),
+    (["--floppy-tol", "1e-1_0"], ["floppy-tol"]),
+    (["--omega-range", "1_0", "100", "5"], ["omega-range"]),
+    (["--omega-range", "1e-3", "1", "1_0"], ["omega-range"]),
+    (["--omega-range", "1e-3", "\uff11", "5"], ["omega-range"]),
+    (["--top", "1_0", "--bottom", "2"], ["--top"]),
+    (["--top", "1,,2", "--bottom", "3"], ["--top", "empty item"]),
+    (["--bond-coeff", "1 0_5 1"], ["0_5"]),
+    (["--angle-coeff", "1 0.0_1"], ["0.0_1"]),
+    (["--bond-coeff", "1 1 1", "--bond-coeff", "1 2 1"], ["bond type 1", "twice"]),
+    (["--bond-coeff", "1*2 1 1", "--bond-coeff", "2 2 1"], ["bond type 2", "twice"]),
+    (["--bond-coeff", "* 1 1", "--bond-coeff", "* 2 1"], ["every type", "twice"]),
+    (["--angle-coeff", "1 0.1", "--angle-coeff", "1 0.2"], ["angle type 1", "twice"]),
+    (["--bond-coeff", "1*99999999 1 1"], ["spans more than"]),
+    (["--coeffs", "/nonexistent/pot.lmp", "--bond-coeff", "1 1 1"], ["not both"]),
 ]
 
 
@@ -390,6 +543,15 @@ TRIANGULAR_OPTS = [
     (["--kappa", "inf"], ["kappa"]),
     (["--seed", "-1"], ["seed"]),
     (["--seed", "1.5"], ["seed"]),
+    # issue 21, item 7: nothing to shear; numbers in the strict syntax
+    (["--p", "1e-300"], ["--p", "no bond"]),
+    (["--p", "1e-300", "--intact-boundary"], ["--p", "bottom and top"]),
+    (["--p", "0.05", "--nx", "8", "--ny", "8"], ["--p", "bottom and top"]),
+    (["--nx", "1_0"], ["nx"]),
+    (["--ny", "\uff11\uff10"], ["ny"]),
+    (["--seed", "\u0661"], ["seed"]),
+    (["--p", "0.5_0"], ["p"]),
+    (["--kappa", "1e-3_0"], ["kappa"]),
 ]
 
 
@@ -435,6 +597,10 @@ PEPTIDE_OPTS = [
     ({"--mapping": "fibre", "--crosslink-bending": "0.1"}, ["crosslink-bending"]),
     ({"--mapping": "fibre", "--bundle": "solid"}, ["bundle"]),
     ({"--mapping": "fibre", "--dangling": "cut"}, ["dangling"]),
+    ({"--size": "1_2"}, ["size"]),
+    ({"--xi": "1_0"}, ["xi"]),
+    ({"--coverage": "0.5_0"}, ["coverage"]),
+    ({"--mcs": "\uff14"}, ["mcs"]),
 ]
 
 
@@ -634,6 +800,16 @@ SCENES = [
     ("[drive]\nprotocol = 'affine-solvent'\n[network]\nsource = 'fcc'\n", "network.source"),
     ("[drive]\nprotocol = 'affine-solvent'\n[network]\nny = 9\n", "network.ny"),  # a periodic lattice: even rows
     ("[drive]\nprotocol = 'affine-solvent'\n[network]\nrigid = true\n", "network.rigid"),
+    # issue 21, item 7: an empty list is not the default sweep; a list and a sweep are not both
+    ("[frequencies]\nomega = []\n", "frequencies.omega"),
+    ("[frequencies]\nomega = [1.0]\nn = 5\n", "frequencies.omega"),
+    ("[frequencies]\nomega = [1.0]\nmin = 1e-3\n", "frequencies.omega"),
+    ("[frequencies]\nomega = [1.0]\nmax = 10.0\n", "frequencies.omega"),
+    ("[frequencies]\nn = 5\nomega = [1.0, 2.0]\n", "frequencies.omega"),
+    # a generated lattice with nothing to shear
+    ("[network]\nsource = 'triangular'\nnx = 5\nny = 4\np = 1e-300\n", "network.p"),
+    ("[network]\nsource = 'triangular'\nnx = 8\nny = 8\np = 0.05\nintact_boundary = false\n", "network.p"),
+    ("[network]\nsource = 'fcc'\nnx = 3\nny = 3\nnz = 3\np = 1e-300\n", "network.p"),
 ]
 
 
@@ -728,6 +904,36 @@ def _text(D, opener=open):
     return make
 
 
+def _shifted(H, frac):
+    return (H + frac * H.diagonal().max() * sp.identity(H.shape[0])).tocsr()
+
+
+def _negative_mode(H):
+    """H with its stiffest mode turned negative: every diagonal entry stays positive."""
+    A = H.toarray()
+    lam, V = np.linalg.eigh(A)
+    v = V[:, -1]
+    return sp.csr_matrix(A - (lam[-1] + 0.1 * lam[-1]) * np.outer(v, v))
+
+
+def _coupled(D, i, j):
+    """A 3N matrix with a symmetric in-plane / z entry at (i, j): one of i, j is a z index."""
+    D = np.array(D)
+    D[i, j] = D[j, i] = 0.1 * np.abs(D).max()
+    return D
+
+
+def _text_edit(D, word):
+    """A text dynamical matrix whose last value is ``word`` (past the 512 bytes of detection)."""
+
+    def make(path):
+        rows = [" ".join(f"{v:.8f}" for v in row) for row in np.asarray(D).reshape(-1, 3)]
+        rows[-1] = " ".join(rows[-1].split()[:2] + [word])
+        Path(path).write_text("\n".join(rows) + "\n", encoding="utf-8")
+
+    return make
+
+
 def _raw(data: bytes):
     return lambda path: Path(path).write_bytes(data)
 
@@ -759,6 +965,23 @@ HESSIANS = [
     ("gzip truncated", "H.gz", lambda: _raw(gzip.compress(b"1.0 2.0 3.0\n" * 500)[:40]), ["H.gz"]),
     ("gzip of binary", "H.gz", lambda: _raw(gzip.compress(bytes(range(256)) * 4)), ["H.gz"]),
     ("directory", "Hdir", lambda: lambda path: Path(path).mkdir(), ["Hdir"]),
+    # issue 21, item 7: not the Hessian of a stable network; z coupling that a 2D read would lose
+    ("npz zeros", "H.npz", lambda: _npz(sp.csr_matrix(_H().shape)), ["no positive stiffness"]),
+    ("npz -H", "H.npz", lambda: _npz(-_H()), ["stable network"]),
+    ("npz shifted below zero", "H.npz", lambda: _npz(_shifted(_H(), -0.01)), ["stable network"]),
+    ("npz one negative mode", "H.npz", lambda: _npz(_negative_mode(_H())), ["stable network"]),
+    ("binary zeros", "H.bin", lambda: _binary(np.zeros((36, 36))), ["no positive stiffness"]),
+    ("binary -H", "H.bin", lambda: _binary(_dense3(-_H())), ["stable network"]),
+    ("binary one negative mode", "H.bin", lambda: _binary(_dense3(_negative_mode(_H()))), ["stable network"]),
+    ("text -H", "H.txt", lambda: _text(_dense3(-_H())), ["stable network"]),
+    ("binary x-z coupling", "H.bin", lambda: _binary(_coupled(_dense3(_H()), 0, 2)), ["couples", "z"]),
+    ("binary y-z coupling", "H.bin", lambda: _binary(_coupled(_dense3(_H()), 4, 5)), ["couples"]),
+    ("binary z-x coupling", "H.bin", lambda: _binary(_coupled(_dense3(_H()), 8, 9)), ["couples"]),
+    ("text x-z coupling", "H.txt", lambda: _text(_coupled(_dense3(_H()), 0, 2)), ["couples"]),
+    ("gzip x-z coupling", "H.gz", lambda: _text(_coupled(_dense3(_H()), 3, 5), gzip.open), ["couples"]),
+    ("text digit separator", "H.txt", lambda: _text_edit(_dense3(_H()), "0.0000_000"), ["0.0000_000"]),
+    ("text fullwidth digit", "H.txt", lambda: _text_edit(_dense3(_H()), "\uff10.00000000"), ["H.txt"]),
+    ("text hex", "H.txt", lambda: _text_edit(_dense3(_H()), "0x0"), ["0x0"]),
 ]
 
 

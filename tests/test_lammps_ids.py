@@ -91,7 +91,15 @@ def files(tmp_path_factory):
     for sec in ("Atoms", "Bonds", "Angles"):
         text = _shuffle_section(text, sec, rng)
     permuted.write_text(text)
-    return {"dir": d, "pruned": pruned, "permuted": permuted}
+    # the permuted network without prestress (rest lengths = lengths): a stable minimum, whose
+    # Hessian file spectra --hessian takes (a prestressed one has a negative eigenvalue: refused)
+    stable = d / "stable.data"
+    write_lammps_data(replace(net, l0_b=net.bond_lengths()), stable)
+    text = stable.read_text()
+    for sec in ("Atoms", "Bonds", "Angles"):
+        text = _shuffle_section(text, sec, rng)
+    stable.write_text(text)
+    return {"dir": d, "pruned": pruned, "permuted": permuted, "stable": stable}
 
 
 @pytest.mark.parametrize("which", ["pruned", "permuted"])
@@ -214,7 +222,7 @@ def _spectra_match(data, dm, tmp_path):
 
 
 def test_spectra_takes_a_deck_matrix_for_ids_1_to_n_in_any_order(files, tmp_path):
-    net = read_lammps_data(files["permuted"])
+    net = read_lammps_data(files["stable"])
     from dataclasses import replace
 
     shuffled = tmp_path / "shuffled_1n.data"
@@ -254,7 +262,20 @@ def test_the_deck_renumbers_when_asked(files, tmp_path, which, nprocs):
     assert _close(read_dynmat(dm, net.n_nodes), H_ref)
 
 
-@pytest.mark.parametrize("which", ["pruned", "permuted"])
+def test_spectra_refuses_the_deck_matrix_of_a_prestressed_network(files, tmp_path, capsys):
+    """A network away from its minimum (jittered, rest lengths off) has a negative eigenvalue:
+    its dynamical matrix is no stable network's Hessian, so spectra --hessian refuses it."""
+    ren, dm, out = tmp_path / "renumbered.data", tmp_path / "dynmat.bin", tmp_path / "s.csv"
+    assert main(["renumber", str(files["permuted"]), "--out", str(ren)]) == 0
+    _deck_dynmat(ren, dm)
+    capsys.readouterr()
+    assert main(["spectra", str(ren), "--hessian", str(dm), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not the Hessian of a stable network" in err[0], err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("which", ["pruned", "stable"])
 def test_nonaffine_renumber_then_the_deck_then_spectra(files, tmp_path, capsys, which):
     """The refusal's first advice: nonaffine renumber is exact (only the IDs change, in order),
     so the deck's matrix and spectra --hessian on the renumbered file agree with analytic."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from ..model.network import Network
+from ..util.strict_numbers import strict_float, strict_int  # noqa: F401  (the options' number syntax)
 from ..util.version import __version__  # noqa: F401  (nonaffine --version)
 
 

@@ -137,7 +137,7 @@ def _load_network(args):
 
 
 def _omega(args) -> np.ndarray:
-    from ..util.strict_numbers import strict_float, strict_int
+    from ..api.tools import strict_float, strict_int
 
     if args.omega is not None:
         return np.array(args.omega)

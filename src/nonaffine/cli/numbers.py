@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..util.strict_numbers import strict_float, strict_int
+from ..api.tools import strict_float, strict_int
 
 
 def real(low: float | None = None, high: float | None = None, *, low_open: bool = True, high_open: bool = True):

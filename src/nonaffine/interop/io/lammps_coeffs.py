@@ -242,6 +242,9 @@ def read_coefficients(path) -> Coefficients:
     earlier ones for the same type, as in LAMMPS.
     """
     text, name = _read_text(path)
+    for n, raw in enumerate(text.splitlines() if not text.isascii() else (), start=1):
+        if not raw.split("#", 1)[0].isascii():  # LAMMPS splits on ASCII blanks, reads ASCII digits
+            raise DataFileError(name, n, f"non-ASCII character in '{raw.strip()}' (outside a comment)")
     b = _CoeffBuilder()
     seen_coeff = {"bond": False, "angle": False}
     for n, words in _logical_lines(text):

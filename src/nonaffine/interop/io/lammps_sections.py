@@ -131,6 +131,8 @@ def _scan(text: str, name: str) -> tuple[_Header, dict[str, _Section], int]:
     if not text.strip():
         raise DataFileError(name, None, "the file is empty")
     title_end = text.find("\n") + 1 or len(text)  # LAMMPS always skips the first line
+    if not text.isascii():
+        _refuse_non_ascii(text, title_end, name)
     sections: dict[str, _Section] = {}
     line, pos, header = 2, title_end, None
     current: _Section | None = None  # the section whose body the next keyword ends
@@ -154,6 +156,21 @@ def _scan(text: str, name: str) -> tuple[_Header, dict[str, _Section], int]:
     else:
         current.line_l, current.text_l = _block(body, line)
     return header, sections, text.count("\n", 0, len(text.rstrip("\n"))) + 1
+
+
+def _refuse_non_ascii(text: str, title_end: int, name: str) -> None:
+    """Outside the title and ``#`` comments a data file is ASCII: LAMMPS splits words on ASCII
+    blanks only and reads ASCII digits only (a no-break space or a fullwidth digit is no blank
+    and no digit to it; Python's split and float would take them)."""
+    for n, raw in enumerate(text[title_end:].split("\n"), start=2):
+        data = raw.split("#", 1)[0]
+        if not data.isascii():
+            ch = next(c for c in data if not c.isascii())
+            raise DataFileError(
+                name,
+                n,
+                f"non-ASCII character {ch!r} (U+{ord(ch):04X}) in '{data.strip()}': numbers and words are ASCII",
+            )
 
 
 def _block(body: str, first_line: int) -> tuple[np.ndarray, list[str]]:

@@ -30,6 +30,7 @@ from .paths import SafeDir, is_verbatim, potentials_dir
 #: Bond and angle styles that the shared settings can run (docs/conventions.md, LAMMPS mapping).
 ANGLE_STYLES = ("cosine", "harmonic")
 ATOM_STYLES = ("bond", "angle", "molecular", "full")
+MIN_STYLES = ("cg", "sd", "hftn", "quickmin", "fire")
 
 
 class LammpsRunError(LammpsError):
@@ -279,6 +280,8 @@ class LammpsSession:
         min_style: str = "cg",
     ) -> MinimizeResult:
         """Minimise the energy with LAMMPS's ``minimize`` (no clamped nodes, no boundary force)."""
+        if min_style not in MIN_STYLES:  # a word that becomes part of a LAMMPS command
+            raise LammpsError(f"min_style must be one of {', '.join(MIN_STYLES)}, got {min_style!r}")
         step0 = int(self.lmp.extract_global("ntimestep"))
         self.command(f"min_style {min_style}")
         self.command(f"minimize {etol!r} {ftol!r} {int(maxiter)} {int(maxeval)}")

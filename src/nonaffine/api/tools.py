@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from ..model.network import Network
+from ..util.strict_numbers import strict_float, strict_int  # noqa: F401  (the options' number syntax)
 from ..util.version import __version__  # noqa: F401  (nonaffine --version)
 
 
@@ -132,9 +133,15 @@ def read_coefficients(path=None, *, bond_coeff=(), angle_coeff=()):
     -------
     Coefficients, or None when neither a file nor a line is given (the data file's own are used).
     """
+    from ..errors import InputError
     from ..interop.io.lammps_data import parse_coeff_options
     from ..interop.io.lammps_data import read_coefficients as _read
 
+    if path and (bond_coeff or angle_coeff):
+        raise InputError(
+            f"{path}: coefficients come from a potentials file or from bond_coeff / angle_coeff "
+            "lines (--coeffs or --bond-coeff / --angle-coeff), not both"
+        )
     if path:
         return _read(path)
     if bond_coeff or angle_coeff:
@@ -433,3 +440,11 @@ def run_ensemble_file(
     return run_ensemble(
         scene, out_dir, scheduler=scheduler, workers=workers, serial=serial, report=report, progress=progress
     )
+
+
+def connects_boundaries(net: Network) -> bool:
+    """True if a path of bonds joins the bottom and top boundary of ``net`` (True without
+    boundary rows): a generated lattice that fails this has nothing to shear."""
+    from ..model.network import connects_boundaries as _connects
+
+    return _connects(net)

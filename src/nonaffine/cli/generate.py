@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 from ..errors import InputError
@@ -189,13 +190,33 @@ def _register_peptide(gsub) -> None:
 
 
 # ---------------------------------------------------------------------------------- commands
-def _generated(args, make, positional: tuple[str, ...], keywords: tuple[str, ...]):
-    """``make`` called with the options named (positional ones first), its network written to --out."""
+def _generated(args, make, positional: tuple[str, ...], keywords: tuple[str, ...], check=None):
+    """``make`` called with the options named (positional ones first), ``check(net)`` (it may
+    refuse), then the network written to --out."""
     from ..api.tools import write_network_file
 
     net = make(*(getattr(args, n) for n in positional), **{n: getattr(args, n) for n in keywords})
+    if check is not None:
+        check(net)
     write_network_file(net, args.out)
     return net
+
+
+def _check_bonds(net, p: float, n_sites: int) -> None:
+    """A lattice diluted to no bond at all, or to no path of bonds from the bottom to the top
+    boundary, is no network to shear: refused, naming --p (nothing written)."""
+    from ..api.tools import connects_boundaries
+
+    if net.n_bonds == 0:
+        raise InputError(
+            f"--p {p:g}: the diluted lattice kept no bond (of about {n_sites} bond sites, {p * n_sites:.2g} "
+            "expected): nothing to shear; raise --p"
+        )
+    if not connects_boundaries(net):
+        raise InputError(
+            f"--p {p:g}: no path of the {net.n_bonds} bonds kept joins the bottom and top boundaries "
+            "(below percolation: no rigid part to shear); raise --p"
+        )
 
 
 def cmd_generate_triangular(args) -> int:
@@ -207,7 +228,8 @@ def cmd_generate_triangular(args) -> int:
     if args.periodic and args.intact_boundary:
         raise InputError("--intact-boundary means nothing for a --periodic lattice (it has no boundary rows)")
     keywords = ("mu", "kappa", "seed", "cut_fibres", "prune", "intact_boundary", "periodic")
-    net = _generated(args, generate_triangular, ("nx", "ny", "p"), keywords)
+    check = partial(_check_bonds, p=args.p, n_sites=3 * args.nx * args.ny)
+    net = _generated(args, generate_triangular, ("nx", "ny", "p"), keywords, check)
     say(f"{args.out}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
 
@@ -216,7 +238,8 @@ def cmd_generate_fcc(args) -> int:
     from ..api.tools import generate_fcc
 
     keywords = ("mu", "kappa", "seed", "prune", "intact_boundary")
-    net = _generated(args, generate_fcc, ("nx", "ny", "nz", "p"), keywords)
+    check = partial(_check_bonds, p=args.p, n_sites=6 * 4 * args.nx * args.nz * args.ny // 2)
+    net = _generated(args, generate_fcc, ("nx", "ny", "nz", "p"), keywords, check)
     say(f"{args.out}: 3D, {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")
     return 0
 

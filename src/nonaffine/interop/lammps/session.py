@@ -22,12 +22,15 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import DataFileError, LammpsError
+from ..io.lammps_coeffs import Coefficients
+from .coeff_include import write_coefficient_include
 from .library import clean_lammps_message, new_lammps
 from .paths import SafeDir, is_verbatim, potentials_dir
 
 #: Bond and angle styles that the shared settings can run (docs/conventions.md, LAMMPS mapping).
 ANGLE_STYLES = ("cosine", "harmonic")
 ATOM_STYLES = ("bond", "angle", "molecular", "full")
+MIN_STYLES = ("cg", "sd", "hftn", "quickmin", "fire")
 
 
 class LammpsRunError(LammpsError):
@@ -137,8 +140,10 @@ class LammpsSession:
     cut : float, optional
         Pair and communication cutoff (length units); default: 3x the longest bond, measured by
         LAMMPS (``potentials/fibre_cutoff.lmp``).
-    coeffs : path, optional
-        A file of ``bond_coeff`` / ``angle_coeff`` commands, included after ``read_data``.
+    coeffs : Coefficients or path, optional
+        Coefficients for after ``read_data``: a potentials file is read (and checked) by
+        ``read_coefficients``, and LAMMPS includes only the ``bond_coeff`` / ``angle_coeff``
+        lines written from the numbers read (:mod:`.coeff_include`), never the file itself.
     styles : dict, optional
         ``atom_style``, ``angle_style``, ``units``; default from :func:`data_file_styles`.
     log : path, optional
@@ -171,8 +176,10 @@ class LammpsSession:
                 variables["dim"] = str(self.dim)
             if cut is not None:
                 variables["cut"] = repr(float(cut))
-            if coeffs is not None:
-                variables["coeffs"] = str(self._safe.input(Path(coeffs), "coeffs.lmp"))
+            if coeffs is not None:  # never the user's file: the lines nonaffine writes from it
+                dest = self._safe.output("coeffs.lmp")
+                write_coefficient_include(coeffs, dest, angle_style=st.get("angle_style", "cosine"))
+                variables["coeffs"] = str(dest)
             args = ["-nocite", "-screen", "none", "-log", "none" if log is None else str(log)]
             for k, v in variables.items():
                 args += ["-var", k, v]
@@ -273,6 +280,8 @@ class LammpsSession:
         min_style: str = "cg",
     ) -> MinimizeResult:
         """Minimise the energy with LAMMPS's ``minimize`` (no clamped nodes, no boundary force)."""
+        if min_style not in MIN_STYLES:  # a word that becomes part of a LAMMPS command
+            raise LammpsError(f"min_style must be one of {', '.join(MIN_STYLES)}, got {min_style!r}")
         step0 = int(self.lmp.extract_global("ntimestep"))
         self.command(f"min_style {min_style}")
         self.command(f"minimize {etol!r} {ftol!r} {int(maxiter)} {int(maxeval)}")
@@ -408,8 +417,7 @@ def network_session(net, *, data=None, coeffs=None, log=None):
             if net.n_triplets == 0 and coeffs is None:
                 # the writer declares one angle (bond) type even when there are none, and
                 # LAMMPS refuses to run with a type whose coefficients are not set
-                coeffs = Path(tmp) / "empty_types.lmp"
-                coeffs.write_text("angle_coeff * 0.0\n" + ("" if net.n_bonds else "bond_coeff * 0.0 1.0\n"))
+                coeffs = Coefficients(angle_default=(0.0,), bond_default=None if net.n_bonds else (0.0, 1.0))
         elif not ids_are_consecutive(net.atom_id_n):
             data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
         with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log, dimension=net.dimension) as s:

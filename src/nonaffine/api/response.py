@@ -154,26 +154,12 @@ def modes(
         Arrays of shape (n_modes,): eigenvalues (energy / length^2), tau (time), IPR, floppy.
         ``Modes.distribution`` of the slowest k is the distribution of those modes only.
     """
-    from ..pipeline.analysis import analyse
-
+    params = dict(locals())  # the parameters, as given: forwarded to analyse by name
     if slowest is None:
         needs = Needs(spectra=False, modes="all", vectors=vectors)
     else:
         needs = Needs(spectra=False, modes="slowest", vectors=True, slowest=int(slowest))
-    a = analyse(
-        net,
-        needs=needs,
-        drag=drag,
-        floppy_tol=floppy_tol,
-        bending_scale=bending_scale,
-        hessian=hessian,
-        basis=basis,
-        protocol=protocol,
-        hydrodynamics=hydrodynamics,
-        bead_radius=bead_radius,
-        balance=balance,
-        progress=progress,
-    )
+    a = _analysed(net, None, needs, {k: v for k, v in params.items() if k not in ("slowest", "vectors")})
     assert a.modes is not None  # needs.modes: analyse computed them
     return a.modes
 

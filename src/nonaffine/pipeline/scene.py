@@ -3,6 +3,9 @@
 What a scene asks for, resolved once into plain values (the network recipe, the analysis
 request, the output plan), is :func:`nonaffine.pipeline.resolve.resolve`'s.
 
+Size: over 500 lines because a fifth of them is the schema below, the reference of every key
+next to the checks that enforce it; the specs themselves are in :mod:`.scene_specs`.
+
 Schema (every table and key optional; defaults in brackets). Unknown or ill-typed keys are
 errors naming the key; so are numbers that are not finite or out of range, and sizes whose
 memory (a lower estimate, :mod:`nonaffine.util.limits`) exceeds the machine's.

@@ -100,6 +100,9 @@ def main(argv=None) -> int:
         except NonaffineError as exc:
             log.error("%s", exc)
             return 1
+        except MemoryError:  # an allocation no estimate foresaw: one line, never a traceback
+            log.error("out of memory (an allocation failed); use fewer frequencies or a smaller network")
+            return 2
         except KeyboardInterrupt:
             log.setLevel(logging.INFO)
             log.info("nonaffine: interrupted")

@@ -30,6 +30,7 @@ from ..solvers import modal, partial, pencil
 from ..solvers.policy import Needs, Route, choose_route
 from ..solvers.spectral_density import Density, count_floppy, relaxation_time_density
 from ..util.checks import check_frequencies, check_positive
+from ..util.limits import memory_problem, response_bytes
 from .boundary_spectra import boundary_spectra
 
 PENCIL_NOTE = "pencil (H, Z), eigenvalue = zeta / tau"
@@ -269,6 +270,14 @@ def analyse(
         route = replace(route, dense=False)  # the given basis serves: no decomposition
     else:
         route = choose_route(problem, rtol, needs, solver=solver)
+    if needs.spectra:  # every allocation that grows with the frequencies, before any is made
+        modal_ = route.solver in ("modal", "pencil")
+        problem_ = memory_problem(
+            response_bytes(omega_w.size, net.n_dof, modal=modal_),
+            f"the response at {omega_w.size} frequencies of {net.n_dof} degrees of freedom ({route.solver} route)",
+        )
+        if problem_:
+            raise InputError(f"{problem_}: use fewer frequencies")
     balanced = True if drive is None else _is_balanced(drive.f_d, problem.dimension)  # None: bulk_
     if route.dense:
         what = (

@@ -59,6 +59,14 @@ def frequencies_bytes(n: float) -> float:
     return float(n) * FREQUENCY_BYTES
 
 
+def response_bytes(n_omega: float, n_dof: float, *, modal: bool) -> float:
+    """The arrays of a response at ``n_omega`` frequencies for ``n_dof`` degrees of freedom: every
+    route forms U (n_omega, n_dof) complex (16 bytes each); the modal and pencil routes also form
+    the in-phase and out-of-phase amplitudes and their denominator, (n_omega, n_modes) floats."""
+    per = 16.0 + (3 * 8.0 if modal else 0.0)
+    return per * float(n_omega) * float(n_dof)
+
+
 def bins_bytes(n: float) -> float:
     return float(n) * BIN_BYTES
 

@@ -138,7 +138,8 @@ class MemberResult:
 
     @classmethod
     def from_npz(cls, path) -> MemberResult:
-        with np.load(path, allow_pickle=False) as z:
+        # the file opened here, not by np.load: numpy leaks its own handle when the zip is corrupt
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
             kw: dict[str, Any] = {}  # field name -> its value (numbers, strings, arrays)
             for f in fields(cls):
                 if f.name not in z.files and f.name in _ADDED_FIELDS:

@@ -99,7 +99,7 @@ class LatticeSnapshot:
         from ...errors import DataFileError
 
         try:
-            with np.load(path) as z:
+            with open(path, "rb") as fh, np.load(fh) as z:  # our handle: numpy leaks its own on a bad zip
                 kw = {k: z[k][()] for k in ("orient_yx", *_SCALARS)}
         except (OSError, KeyError, ValueError) as exc:
             raise DataFileError(path, None, f"not a peptide lattice snapshot ({exc})") from None

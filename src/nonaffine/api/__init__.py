@@ -31,6 +31,9 @@ EXPORTS: dict[str, tuple[str, str | None]] = {
     "compute_bulk_spectra": ("nonaffine.api.response", "compute_bulk_spectra"),
     "compute_modes": ("nonaffine.api.response", "compute_modes"),
     "compute_slow_modes": ("nonaffine.api.response", "compute_slow_modes"),
+    # strained networks
+    "prestrain": ("nonaffine.api.prestrain", "prestrain"),
+    "PrestrainResult": ("nonaffine.observables.results", "PrestrainResult"),
     # scenes
     "Scene": ("nonaffine.pipeline.scene", "Scene"),
     "load_scene": ("nonaffine.api.scenes", "load_scene"),

@@ -19,6 +19,7 @@ Layout: one module per command group, each with ``register(subparsers)``:
 - :mod:`.network`   ``spectra``, ``modes``
 - :mod:`.generate`  ``generate triangular | fcc | mikado3d | peptide``
 - :mod:`.run`       ``run``, ``ensemble``
+- :mod:`.prestrain` ``prestrain``
 - :mod:`.lammps`    ``relax``, ``hessian``, ``crossval``, ``renumber``
 - :mod:`.numbers`   the one style of number parsing (argparse types: finite floats in an
   interval, integers, comma-separated lists; NaN/inf refused, the option named in the error)
@@ -44,7 +45,7 @@ from ..errors import InputError, LammpsError, NonaffineError, SolverError, missi
 from .common import Parser, global_options, log, logging_to_stderr, set_level
 
 #: the command groups, in the order of ``nonaffine --help``
-COMMAND_MODULES = ("network", "generate", "run", "lammps")
+COMMAND_MODULES = ("network", "generate", "run", "prestrain", "lammps")
 
 
 def build_parser() -> argparse.ArgumentParser:

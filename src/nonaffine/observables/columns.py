@@ -75,4 +75,73 @@ def modes_columns(modes) -> dict[str, np.ndarray]:
     return cols
 
 
-__all__ = ["modes_columns", "spectra_columns"]
+#: strain_sweep.csv's columns, in file order (docs/prestrain.md), and the kind of unit of each
+SWEEP_COLUMNS = (
+    ("strain", "one"),
+    ("shear_stress", "modulus"),
+    ("normal_stress", "modulus"),
+    ("differential_modulus", "modulus"),
+    ("energy_density", "modulus"),
+    ("n_floppy", "count"),
+    ("lowest_eigenvalue", "stiffness"),
+    ("nonaffinity_differential", "one"),
+    ("excess_viscosity", "viscosity"),
+    ("minimiser_iterations", "count"),
+    ("gradient_norm", "force"),
+    ("status", "text"),
+)
+
+
+def sweep_columns(states, *, n_nodes: int, volume: float, drag: float) -> dict[str, np.ndarray]:
+    """The columns of strain_sweep.csv, in file order (:data:`SWEEP_COLUMNS`).
+
+    Parameters
+    ----------
+    states : sequence of StrainState
+        The states of a strain path (:class:`nonaffine.physics.prestrain.StrainState`), one row each.
+    n_nodes, volume, drag : int, float, float
+        N, the cell's volume V (area in 2D) and zeta.
+
+    Returns
+    -------
+    dict of str to (n_states,) ndarray
+        As the state's fields, with ``differential_modulus`` K, ``minimiser_iterations`` and
+        ``nonaffinity_differential`` = |u*|^2 / (N lbar^2) (lbar the mean bond length at the
+        state), ``excess_viscosity`` = (zeta / V) |u*|^2 (the w -> 0 limit of G''/w - eta_s);
+        both NaN at a failed state (not converged, saddle: no u* is computed about it).
+    """
+    cols: dict[str, np.ndarray] = {}
+    failed = np.array([s.status.split(";")[0] != "ok" for s in states], bool)
+    u2 = np.array([s.nonaffine_norm2 for s in states], float)
+    lbar = np.array([s.mean_bond_length for s in states], float)
+    derived = {
+        "nonaffinity_differential": np.where(failed, np.nan, u2 / (n_nodes * lbar**2)),
+        "excess_viscosity": np.where(failed, np.nan, drag * u2 / volume),
+    }
+    field = {"minimiser_iterations": "iterations"}
+    for name, kind in SWEEP_COLUMNS:
+        if name in derived:
+            cols[name] = derived[name]
+            continue
+        values = [getattr(s, field.get(name, name)) for s in states]
+        cols[name] = np.array(values, dtype=object if kind == "text" else int if kind == "count" else float)
+    return cols
+
+
+def long_spectra_columns(name: str, values, spectra) -> dict[str, np.ndarray]:
+    """spectra.csv in long form: the column ``name`` (e.g. "strain", one value per spectra
+    value, repeated over its frequencies) then the :func:`spectra_columns` of each, one block
+    after the other. Every block must have the same columns."""
+    blocks = [spectra_columns(s) for s in spectra]
+    if not blocks:
+        return {name: np.zeros(0)}
+    keys = list(blocks[0])
+    if any(list(b) != keys for b in blocks):
+        raise ValueError("spectra with different columns cannot share one long table")
+    cols = {name: np.concatenate([np.full(b["omega"].size, float(v)) for v, b in zip(values, blocks)])}
+    for k in keys:
+        cols[k] = np.concatenate([b[k] for b in blocks])
+    return cols
+
+
+__all__ = ["SWEEP_COLUMNS", "long_spectra_columns", "modes_columns", "spectra_columns", "sweep_columns"]

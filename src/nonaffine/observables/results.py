@@ -1,7 +1,7 @@
 """The result values of a response computation: small frozen records, in simulation units.
 
 :class:`Spectra` (the boundary drive), :class:`BulkSpectra` (the affine-solvent protocol) and
-:class:`Modes`. Built by :func:`nonaffine.pipeline.analysis.analyse`; read by the writers of
+:class:`Modes`, and :class:`PrestrainResult` (a strain path with the response about each state). Built by :func:`nonaffine.pipeline.analysis.analyse`; read by the writers of
 :mod:`nonaffine.outputs` and by users (``to_pandas``, ``to_xarray``: the tables of spectra.csv
 and modes.csv, their columns from :mod:`nonaffine.observables.columns`, the writers' own).
 pandas and xarray are optional: imported when a table is asked for, never before.
@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import solvers
+from ..model.network import Network
 from ..physics.bulk import PROTOCOL, AffineResponse
 from ..physics.drive import Drive
 from . import moduli as obs
-from .columns import modes_columns, spectra_columns
+from .columns import long_spectra_columns, modes_columns, spectra_columns, sweep_columns
 
 
 def _need(module: str):
@@ -325,3 +326,109 @@ class BulkSpectra(_SpectraTables):
     def fit(self, window=(0.2, 0.8)) -> obs.SpectrumFit:
         """As :meth:`Spectra.fit`, with the bulk non-affinity as Gamma."""
         return obs.fit_spectrum(self.omega_w, self.G_storage_w, self.nonaffinity_bulk_w, window=window)
+
+
+#: exit status of a prestrain run whose path a failure ended (docs/prestrain.md)
+EXIT_FAILED_STATE = 3
+
+
+@dataclass(frozen=True, eq=False)
+class PrestrainResult:
+    """A quasi-static strain path and the linear response about each of its states.
+
+    Made by :func:`nonaffine.pipeline.prestrain.execute` (``na.prestrain``); the tables of
+    strain_sweep.csv and spectra.csv are :meth:`to_pandas` and :meth:`spectra_to_pandas`
+    (docs/prestrain.md). Simulation units: moduli and stresses in force / length (2D) or
+    force / area (3D), like the spectra.
+
+    Attributes
+    ----------
+    reference : Network            the input network (state 0 is it, minimised)
+    states : tuple of StrainState  one per row, in increasing strain (inserted states included)
+    networks : tuple of Network    each state's minimised network, with its tilt
+    spectra : tuple                each state's BulkSpectra, or None (no frequencies asked for,
+                                   or a failed state: no response about a saddle)
+    complete : bool                False when a failure (not converged, saddle) ended the path:
+                                   the last row is that state
+    protocol : str                 "affine-solvent"
+    minimiser : str                the minimiser's name ("newton")
+    drag : float                   zeta
+    solvent_viscosity : float      eta_s (0: off)
+    rtol : float                   the requested accuracy of K and of the spectra
+    """
+
+    reference: Network
+    states: tuple
+    networks: tuple
+    spectra: tuple
+    complete: bool
+    protocol: str = PROTOCOL
+    minimiser: str = "newton"
+    drag: float = 1.0
+    solvent_viscosity: float = 0.0
+    rtol: float = 1e-6
+
+    @property
+    def strains(self) -> np.ndarray:
+        """(n_states,) the states' strains."""
+        return np.array([s.strain for s in self.states], float)
+
+    @property
+    def exit_status(self) -> int:
+        """0 for a whole path, :data:`EXIT_FAILED_STATE` (3) when a failure ended it."""
+        return 0 if self.complete else EXIT_FAILED_STATE
+
+    def columns(self) -> dict:
+        """strain_sweep.csv's columns.
+
+        Returns
+        -------
+        dict of str to (n_states,) ndarray
+            :func:`nonaffine.observables.columns.sweep_columns`, in file order.
+        """
+        net = self.reference
+        return sweep_columns(self.states, n_nodes=net.n_nodes, volume=net.volume, drag=self.drag)
+
+    def spectra_columns(self) -> dict:
+        """spectra.csv's columns: ``strain``, then the spectra columns, one block per state
+        with a response.
+
+        Returns
+        -------
+        dict of str to (n_rows,) ndarray
+            :func:`nonaffine.observables.columns.long_spectra_columns`.
+        """
+        done = [(st.strain, sp) for st, sp in zip(self.states, self.spectra) if sp is not None]
+        return long_spectra_columns("strain", [g for g, _ in done], [sp for _, sp in done])
+
+    def to_pandas(self):
+        """The strain sweep as a table, one row per state: strain_sweep.csv's columns.
+
+        Returns
+        -------
+        pandas.DataFrame
+            (n_states rows) ``strain, shear_stress, normal_stress, differential_modulus,
+            energy_density, n_floppy, lowest_eigenvalue, nonaffinity_differential,
+            excess_viscosity, minimiser_iterations, gradient_norm, status``.
+
+        Raises
+        ------
+        ImportError
+            When pandas is not installed (``pip install pandas``).
+        """
+        return _frame(self.columns(), "state")
+
+    def spectra_to_pandas(self):
+        """The spectra of every state in long form: spectra.csv's columns.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per (state, frequency): ``strain`` then the bulk spectra columns.
+
+        Raises
+        ------
+        ImportError
+            When pandas is not installed (``pip install pandas``).
+        """
+        return _frame(self.spectra_columns(), "row")

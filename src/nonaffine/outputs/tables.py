@@ -41,7 +41,13 @@ CSV_READ_HINT = (
 
 def _column_strings(col: np.ndarray) -> list[str]:
     """One column as text: integers and booleans as integers (booleans 0/1), floats by repr
-    (round-trip exact; nan where a value does not apply, inf for the tau of a floppy mode)."""
+    (round-trip exact; nan where a value does not apply, inf for the tau of a floppy mode);
+    text (a ``status`` column) as it is, without ',', '#' or a line break."""
+    if col.dtype.kind in "OUS":
+        words = [str(v) for v in col]
+        if any(set(w) & set(",#\n\r") for w in words):
+            raise ValueError(f"a CSV text value holds ',', '#' or a line break: {words}")
+        return words
     if col.dtype.kind in "biu":
         return [str(int(v)) for v in col]
     return [repr(float(v)) for v in col]

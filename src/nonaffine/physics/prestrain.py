@@ -250,19 +250,24 @@ def follow_strain_path(
     jump_rtol: float = JUMP_RTOL,
     min_step: float = MIN_STEP,
     backend: str | None = None,
+    minimiser=None,
 ) -> StrainPath:
     """Follow the quasi-static simple-shear path of the fully periodic ``net`` (module docstring).
 
     ``perturbation``: every state's starting guess gets a random displacement of this rms
     amplitude (in units of the median rest length; numpy default_rng(``seed``)), so that each
     state needs a real minimisation (the tests' non-affine start). ``backend``: the
-    factorisation backend of the minimiser (:mod:`nonaffine.solvers.factorization`)."""
+    factorisation backend of the minimiser (:mod:`nonaffine.solvers.factorization`).
+    ``minimiser``: ``minimiser(net, r_nc, *, gtol, max_iter, backend) -> Minimum`` minimising
+    ``net`` at its box from ``r_nc`` (None: the in-process Newton, :func:`.minimise.minimise`);
+    the pipeline chooses it by name (:data:`nonaffine.pipeline.prestrain.MINIMISERS`)."""
     bulk.check_spans(net)
     if predictor not in PREDICTORS:
         raise InputError(f"unknown predictor {predictor!r} ({', '.join(PREDICTORS)})")
     if not (np.isfinite(perturbation) and perturbation >= 0):
         raise InputError(f"perturbation must be >= 0 and finite, got {perturbation}")
     pending = list(strain_list(strains))
+    minimise_ = minimise if minimiser is None else minimiser
     rng = np.random.default_rng(seed)
     l0 = float(np.median(net.l0_b))
     states, nets = [], []
@@ -280,7 +285,7 @@ def follow_strain_path(
                 r += dg * prev[2].reshape(r.shape)
         if perturbation:
             r += perturbation * l0 * rng.standard_normal(r.shape)
-        found = minimise(start, r, gtol=gtol, max_iter=max_iter, backend=backend)
+        found = minimise_(start, r, gtol=gtol, max_iter=max_iter, backend=backend)
         state_net = start.with_positions(found.r_nc)
         state, u = state_response(state_net, gamma, found, rtol=rtol)
         for _ in range(ESCAPES):
@@ -289,7 +294,7 @@ def follow_strain_path(
             r_off = _off_saddle(state_net, l0)
             if r_off is None:
                 break
-            found = minimise(start, r_off, gtol=gtol, max_iter=max_iter, backend=backend)
+            found = minimise_(start, r_off, gtol=gtol, max_iter=max_iter, backend=backend)
             state_net = start.with_positions(found.r_nc)
             state, u = state_response(state_net, gamma, found, rtol=rtol)
         flags = ["inserted"] if gamma in inserted else []

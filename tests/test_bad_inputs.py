@@ -371,6 +371,44 @@ def test_strip_file_under_the_bulk_protocol(data_file, tmp_path, capsys):
     _check(capsys, code, ["periodic in every direction", "crosses the cell boundary in y"], [out])
 
 
+# the prestrain command (issue 20): DIR must not exist afterwards (nothing written)
+PRESTRAIN_OPTS = [  # (args, words)
+    (["--protocol", "boundary", "--strain", "0.1"], ["--strain", "--prestress", "coming"]),
+    (["--protocol", "boundary", "--prestress", "0.01"], ["boundary", "not implemented"]),
+    (["--prestress", "0.01"], ["--prestress", "affine-solvent"]),
+    (["--protocol", "affine-solvent", "--strain", "0.1", "--prestress", "0.01"], ["--prestress"]),
+    ([], ["--strain"]),
+    (["--strain", "0.2,0.1"], ["strictly increasing"]),
+    (["--strain", "0.1,0.1"], ["strictly increasing"]),
+    (["--strain", "0,0.2,0.1"], ["strictly increasing"]),
+    (["--strain", "nan"], ["--strain", "nan"]),
+    (["--strain", "0.1,inf"], ["--strain", "inf"]),
+    (["--strain", "-0.1"], ["--strain", "-0.1"]),
+    (["--strain", ","], ["--strain"]),
+    (["--strain", "0.1", "--minimiser", "simplex"], ["minimiser", "simplex"]),
+    (["--strain", "0.1", "--gtol", "0"], ["--gtol"]),
+    (["--strain", "0.1", "--max-iter", "0"], ["--max-iter"]),
+    (["--strain", "0.1", "--drag", "nan"], ["--drag"]),
+    (["--strain", "0.1", "--omega", "1,-1"], ["--omega"]),
+    (["--strain", "0.1", "--perturbation", "inf"], ["--perturbation"]),
+]
+
+
+@pytest.mark.parametrize("args,words", PRESTRAIN_OPTS, ids=[" ".join(a) or "no strain" for a, _ in PRESTRAIN_OPTS])
+def test_bad_prestrain_option(args, words, tmp_path, capsys):
+    data = _write(tmp_path, "per.data", PERIODIC)
+    out = tmp_path / "strained"
+    code = main(["prestrain", str(data), *args, "--out", str(out), "-q"])
+    _check(capsys, code, words, [out])
+
+
+def test_bad_prestrain_of_a_strip(data_file, tmp_path, capsys):
+    """A boundary-drive data file (free in y) under the affine-solvent protocol: not periodic."""
+    out = tmp_path / "strained"
+    code = main(["prestrain", str(data_file), "--strain", "0.1", "--out", str(out), "-q"])
+    _check(capsys, code, ["periodic in every direction"], [out])
+
+
 TRIANGULAR_OPTS = [
     (["--nx", "0"], ["nx"]),
     (["--nx", "2"], ["nx"]),

@@ -121,7 +121,8 @@ def minimiser_named(name: str):
 def _response(plan: PrestrainPlan, net: Network) -> BulkSpectra:
     """The affine-solvent spectra about one state (the same call as ``nonaffine spectra``)."""
     with warnings.catch_warnings():  # an estimate above rtol is flagged in the row's status
-        warnings.filterwarnings("ignore", message="affine-solvent: estimated error", category=RuntimeWarning)
+        for msg in ("affine-solvent: estimated error", r".*achieved error estimate"):
+            warnings.filterwarnings("ignore", message=msg, category=RuntimeWarning)
         a = analyse(
             net,
             np.asarray(plan.omega, float),

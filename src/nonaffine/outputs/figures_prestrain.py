@@ -24,6 +24,7 @@ def _points(ax, x, y, flagged, **kw):
     keep = _positive(x, y)
     x, y, flagged = np.asarray(x, float)[keep], np.asarray(y, float)[keep], np.asarray(flagged, bool)[keep]
     (line,) = ax.loglog(x, y, "-", **kw)
+    ax.tick_params(axis="x", which="minor", labelsize=7, labelrotation=35)  # narrow ranges label minor ticks
     ax.loglog(x[~flagged], y[~flagged], "o", ms=3.5, color=line.get_color())
     if flagged.any():
         ax.loglog(x[flagged], y[flagged], "o", ms=5, mfc="none", color=line.get_color(), label="flagged state")

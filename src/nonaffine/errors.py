@@ -40,6 +40,11 @@ class NetworkError(InputError):
     """A network that violates an invariant (dangling bond end, zero-length bond, no boundary)."""
 
 
+class WriteError(InputError):
+    """An output that could not be written (no space left, a file-size limit, a name too long);
+    the message says what was left as it was."""
+
+
 class LammpsError(NonaffineError):
     """LAMMPS is missing or failed; the message carries LAMMPS's own words."""
 

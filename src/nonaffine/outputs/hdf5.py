@@ -143,7 +143,9 @@ def write_results_h5(
         spectra is not None and (getattr(spectra.drive, "dimension", 2) == 3 or getattr(spectra, "dimension", 2) == 3)
     )
     U = _units_strings(three)
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as h5:
+    # through a Python file object: a write error (a full disk, a size limit) is then an OSError
+    # that leaves HDF5 no half-open file to flush at exit (with a path, h5py crashes later)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh, h5py.File(fh, "w") as h5:
         root = {k: v for k, v in prov.items() if not isinstance(v, dict)}
         root["schema_version"] = RESULTS_SCHEMA_VERSION
         if modes is None:

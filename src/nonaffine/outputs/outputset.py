@@ -18,19 +18,22 @@ created if its parent exists (never a chain of missing parents). Then:
    run into ``DIR`` is refused at once. The operating system releases the lock when the process
    dies, also by ``kill -9``. The lock file stays (an empty file; removing it would race).
 2. *Recover and clean.* A commit interrupted by a kill (a journal ``DIR/.nonaffine-commit.json``
-   exists) is finished first; staging folders ``DIR/.nonaffine-staging-<pid>`` of killed runs
-   are removed.
+   exists) is finished first; staging folders ``DIR/.nonaffine-staging-<pid>-<random>`` of
+   killed runs are removed. Every bookkeeping file is untrusted input (:mod:`.bookkeeping`): a
+   symbolic link, a foreign name or a digest that does not match is refused, never followed.
 3. *Check.* A file of ``DIR`` that this run would write, or that the previous set's manifest
    lists (and this run would remove), must not be an input of the run. A file of ``DIR`` that
    this run would write must be listed in the manifest ``DIR/.nonaffine-manifest.json``, i.e.
-   written by an earlier nonaffine run: otherwise the run is refused (nonaffine never touches
-   a file it did not write).
-4. *Stage.* Every file of the set is written into the staging folder.
+   written by an earlier nonaffine run, and unchanged since (its sha256): otherwise the run is
+   refused (nonaffine never touches a file it did not write).
+4. *Stage.* Every file of the set, and the new manifest with its digests, is written into the
+   staging folder.
 5. *Commit.* The journal (the new file list, the files of the previous set to remove, the new
    manifest) is written atomically: this is the commit point. The staged files are renamed
    into ``DIR`` one by one, the previous set's files that this run did not write are removed
-   (other provenance), the manifest is written atomically, the journal and the staging folder
-   are removed.
+   if their digest still matches (other provenance), the staged manifest is renamed in, the
+   journal and the staging folder are removed. A full disk, a file-size limit or a name too long
+   before the commit point is a :class:`~nonaffine.errors.WriteError` (one line, exit 2).
 
 The guarantee: a run that ends before the commit point (an error, Ctrl-C, ``kill -9``) leaves
 the previous set of ``DIR`` exactly as it was (files and manifest), plus at most a hidden
@@ -59,15 +62,14 @@ import signal
 import time
 from pathlib import Path
 
-from ..errors import InputError
-from ..util.atomic import atomic_write_text, fsync_dir, stale_temporaries
+from ..errors import InputError, WriteError
+from ..util.atomic import atomic_write_text, fsync_dir, write_problem
+from . import bookkeeping as bk
+from .bookkeeping import JOURNAL, LOCK, MANIFEST, NAME_MAX, STAGING_PREFIX, read_manifest, same_file
 
-LOCK = ".nonaffine-lock"
-MANIFEST = ".nonaffine-manifest.json"
-JOURNAL = ".nonaffine-commit.json"
-STAGING_PREFIX = ".nonaffine-staging-"
-MANIFEST_FORMAT = 1
-NAME_MAX = 255
+__all__ = ["JOURNAL", "LOCK", "MANIFEST", "STAGING_PREFIX", "OutputSet", "read_manifest", "recover", "same_file"]
+PATH_MAX = 4096  # bytes of a path the kernel takes (Linux), with its NUL
+_RESERVE = 320  # bytes under an output folder that nonaffine adds (staging folder, temporary name)
 _SPECIAL = ("/proc", "/sys", "/dev")
 
 
@@ -116,15 +118,21 @@ def _missing_parent(parent: Path, shown) -> InputError:
     )
 
 
-def _common_checks(text, what: str) -> Path:
+def _common_checks(text, what: str, reserve: int = 64) -> Path:
     if text is None or not str(text).strip():
         raise InputError(f"empty {what} name")
     s = str(text)
     if "\0" in s:
         raise InputError(f"{s!r}: {what} name contains a NUL byte")
     p = Path(s)
-    if len(os.fsencode(p.name)) > NAME_MAX:
-        raise InputError(f"{s[:60]}...: {what} name longer than {NAME_MAX} bytes")
+    if any(len(os.fsencode(part)) > NAME_MAX for part in p.parts):
+        long = max(p.parts, key=lambda part: len(os.fsencode(part)))
+        raise InputError(f"{s[:60]}...: {what} name has a part longer than {NAME_MAX} bytes ({long[:20]}...)")
+    if len(os.fsencode(s)) + reserve >= PATH_MAX:
+        raise InputError(
+            f"{s[:60]}...: {what} path of {len(os.fsencode(s))} bytes, too long for the system "
+            f"({PATH_MAX} bytes with the {reserve} nonaffine adds); choose a shorter path"
+        )
     root = _special(p)
     if root is not None:
         raise InputError(f"{s}: under {root}, not a place for {what}s")
@@ -151,7 +159,7 @@ def check_output_file(path, what: str = "output file") -> Path:
 
 def check_output_dir(path, what: str = "output folder") -> Path:
     """``path`` as an output folder: existing and writable, or creatable (its parent exists)."""
-    p = _common_checks(path, what)
+    p = _common_checks(path, what, reserve=_RESERVE)
     s = str(path)
     if os.path.lexists(p) and not p.is_dir():
         raise InputError(f"{s}: is a file, not a folder")
@@ -165,22 +173,6 @@ def check_output_dir(path, what: str = "output folder") -> Path:
     if not _probe_writable(parent):
         raise InputError(f"{s}: cannot create it in the folder {parent}")
     return p
-
-
-def _identity(p) -> tuple | None:
-    try:
-        st = os.stat(p)
-    except (OSError, ValueError):
-        return None
-    return st.st_dev, st.st_ino
-
-
-def same_file(a, b) -> bool:
-    """Are ``a`` and ``b`` one file (one inode, or one resolved path)?"""
-    ia, ib = _identity(a), _identity(b)
-    if ia is not None and ia == ib:
-        return True
-    return os.path.realpath(a) == os.path.realpath(b)
 
 
 def check_output_paths(inputs=(), outputs=(), dirs=()) -> None:
@@ -235,24 +227,6 @@ def work_dir(beside, what: str):
 
 
 # ------------------------------------------------------------------------------ output sets
-def read_manifest(out_dir) -> dict | None:
-    """The manifest of ``out_dir`` (None if there is none); InputError if it is not ours."""
-    p = Path(out_dir) / MANIFEST
-    if not p.exists():
-        return None
-    try:
-        m = json.loads(p.read_text())
-        if not (
-            isinstance(m, dict)
-            and isinstance(m.get("files"), list)
-            and all(isinstance(f, str) and "/" not in f for f in m["files"])
-        ):
-            raise ValueError("no list of file names")
-    except (ValueError, OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: not a nonaffine manifest ({exc}); move it away") from None
-    return m
-
-
 class OutputSet:
     """A set of files written into ``out_dir`` whole or not at all (module docstring).
 
@@ -298,7 +272,7 @@ class OutputSet:
         if self.dir.is_dir():  # refuse what can be refused without leaving even a lock file
             try:
                 self._read_old()
-                self._check(also=_journal_files(self.dir))
+                self._check(also=bk.journal_files(self.dir))
             except InputError:
                 if self._held_by_other():  # a run in progress: say that, not what it is changing
                     self._lock()
@@ -315,29 +289,33 @@ class OutputSet:
         try:
             self._lock()
             stage_hook("locked")
-            recover(self.dir)
+            bk.recover(self.dir, self.inputs, stage_hook)
             self._read_old()
             self._check()
-            self.staging = self.dir / f"{STAGING_PREFIX}{os.getpid()}"
-            self.staging.mkdir()
-        except BaseException:
+            self.staging = bk.new_staging(self.dir)
+        except BaseException as exc:
             self._release(remove_dir=True)
+            self._raise_write_error(exc)
             raise
         return self
 
     def _read_old(self) -> None:
-        self.old = read_manifest(self.dir)
-        if self.old is None and self.adopt is not None and not (self.dir / JOURNAL).exists():
-            names = [n for n in self.adopt(self.dir) if (self.dir / n).is_file()]
+        self.old = bk.read_manifest(self.dir)
+        if self.old is None and self.adopt is not None and not os.path.lexists(self.dir / bk.JOURNAL):
+            names = [n for n in self.adopt(self.dir) if not bk.plain_name_problem(n)]
+            names = [n for n in names if os.path.isfile(self.dir / n) and not os.path.islink(self.dir / n)]
             if names:
-                self.old = {"files": names, "provenance": {"adopted": "written before manifests"}}
+                legacy = {"format": 1, "files": names, "provenance": {"adopted": "written before manifests"}}
+                self.old = bk.check_manifest(self.dir / bk.MANIFEST, legacy)
 
     def _held_by_other(self) -> bool:
         import fcntl
 
         try:
-            fd = os.open(self.dir / LOCK, os.O_RDWR)
-        except OSError:
+            fd = bk.open_lock(self.dir, create=False)
+        except InputError:
+            return False
+        if fd is None:
             return False
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -350,8 +328,7 @@ class OutputSet:
     def _lock(self) -> None:
         import fcntl
 
-        path = self.dir / LOCK
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = bk.open_lock(self.dir)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -370,66 +347,81 @@ class OutputSet:
         self._lock_fd = fd
 
     def _check(self, also=()) -> None:
-        old_files = set(self.old["files"]) if self.old else set()
-        old_files |= set(also)
+        """Refuse before any work: an input that is a file of the set or of the bookkeeping, and
+        a file this run would replace or remove that is not unchanged since nonaffine wrote it."""
+        top = os.path.realpath(self.dir)
+        for i in self.inputs:
+            real = os.path.realpath(i)
+            if os.path.dirname(real) == top and bk.is_bookkeeping(os.path.basename(real)):
+                raise InputError(
+                    f"{i}: an input of this run is nonaffine's bookkeeping in {self.dir}; copy it out first"
+                )
         for name in self.planned:
             target = self.dir / name
             for i in self.inputs:
-                if os.path.lexists(target) and same_file(target, i):
+                if os.path.lexists(target) and bk.same_file(target, i):
                     raise InputError(
                         f"{target}: is an input of this run ({i}) and would be replaced; choose another output folder"
                     )
-            if os.path.lexists(target) and (name not in old_files or not target.is_file()):
-                raise InputError(
-                    f"{target}: exists and was not written by nonaffine (not in {MANIFEST}); "
-                    "nonaffine leaves it alone: move it or choose another output folder"
-                )
-        for name in old_files - set(self.planned):
+            problem = None if name in also else bk.replace_problem(self.dir, name, self.old)
+            if problem:  # names an interrupted commit moves in are checked with its journal
+                raise InputError(problem)
+        for name in self.old["files"] if self.old else ():
+            if name in self.planned:
+                continue
             for i in self.inputs:
-                if os.path.lexists(self.dir / name) and same_file(self.dir / name, i):
+                if os.path.lexists(self.dir / name) and bk.same_file(self.dir / name, i):
                     raise InputError(
                         f"{self.dir / name}: is an input of this run ({i}) and, as a file "
                         "of the previous run in this folder, would be removed; "
                         "choose another output folder"
                     )
+            problem = bk.replace_problem(self.dir, name, self.old) if self.old["sha256"][name] else None
+            if problem:  # a file the new set lacks is removed only if it is unchanged
+                raise InputError(problem)
 
     # -- writing -----------------------------------------------------------------------------
     def path(self, name: str) -> Path:
         """Where to write the file ``name`` of the set (inside the staging folder)."""
-        if "/" in name or name in ("", ".", ".."):
+        if bk.plain_name_problem(name):
             raise ValueError(f"not a plain file name: {name!r}")
         return self.staging / name
 
     def commit(self, names) -> list[Path]:
         """Move the staged files ``names`` into the folder with the manifest; the final paths."""
         names = list(dict.fromkeys(names))
-        old_files = self.old["files"] if self.old else []
-        for n in names:  # a name not planned was not checked on entering: check it now
-            if n not in self.planned and os.path.lexists(self.dir / n) and n not in old_files:
-                raise InputError(f"{self.dir / n}: exists and was not written by nonaffine; left alone")
-        missing = [n for n in names if not (self.staging / n).is_file()]
+        for n in names:
+            self.path(n)
+            problem = bk.replace_problem(self.dir, n, self.old)  # again: changed during the run?
+            if problem:
+                raise InputError(problem)
+        missing = [n for n in names if bk.file_sha256(self.staging / n) is None]
         if missing:
             raise RuntimeError(f"not staged: {missing}")
-        fsync_dir(self.staging)
         stage_hook("staged")
         manifest = {
-            "format": MANIFEST_FORMAT,
+            "format": bk.MANIFEST_FORMAT,
             "kind": self.kind,
             "files": names,
+            "sha256": {n: bk.file_sha256(self.staging / n) for n in names},
             "provenance": self.provenance,
             "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
+        old = self.old or {"files": [], "sha256": {}}
         journal = {
             "staging": self.staging.name,
             "files": names,
-            "remove": [f for f in old_files if f not in names],
+            "remove": {f: old["sha256"][f] for f in old["files"] if f not in names and old["sha256"][f]},
             "manifest": manifest,
         }
-        atomic_write_text(self.dir / JOURNAL, json.dumps(journal, indent=1))  # the commit point
+        atomic_write_text(self.staging / bk.MANIFEST, json.dumps(manifest, indent=1))
+        fsync_dir(self.staging)
+        atomic_write_text(self.dir / bk.JOURNAL, json.dumps(journal, indent=1))  # the commit point
         self._journal = True
         stage_hook("journal")
-        _apply(self.dir, journal)
+        bk.apply_journal(self.dir, journal, stage_hook)
         self.committed = True
+        bk.warn_kept(self.dir, bk.unverifiable(self.old, names))
         self.files = [self.dir / n for n in names]
         return self.files
 
@@ -437,82 +429,38 @@ class OutputSet:
     def __exit__(self, exc_type, exc, tb) -> None:
         if self._journal and not self.committed:
             with contextlib.suppress(Exception):
-                recover(self.dir)  # past the commit point: finish the set
-        if self.staging is not None and self.staging.exists():
+                bk.recover(self.dir, (), stage_hook)  # past the commit point: finish the set
+        if self.staging is not None and self.staging.is_dir() and not self.staging.is_symlink():
             shutil.rmtree(self.staging, ignore_errors=True)
         self._release(remove_dir=not self.committed)
+        self._raise_write_error(exc)
+
+    def _raise_write_error(self, exc) -> None:
+        """A full disk, a file-size limit or a long name as one line saying what was kept."""
+        why = getattr(exc, "reason", None) if isinstance(exc, WriteError) else write_problem(exc)
+        if why is None:
+            return
+        kept = (
+            f"the commit is unfinished: rerun into {self.dir} to complete it"
+            if self._journal and not self.committed
+            else f"the previous files of {self.dir} are left as they were"
+        )
+        raise WriteError(f"{self.dir}: cannot write the outputs: {why}; {kept}") from None
 
     def _release(self, remove_dir: bool) -> None:
         if self._lock_fd is not None:
             if remove_dir and self.created:
                 with contextlib.suppress(OSError):
-                    os.unlink(self.dir / LOCK)
+                    os.unlink(self.dir / bk.LOCK)
                 with contextlib.suppress(OSError):
                     self.dir.rmdir()  # only if empty: members stored by an ensemble stay
             os.close(self._lock_fd)
             self._lock_fd = None
 
 
-def _apply(out_dir: Path, journal: dict) -> None:
-    """Carry out a journal: rename the staged files in, remove the old ones, write the manifest."""
-    staging = out_dir / journal["staging"]
-    for k, name in enumerate(journal["files"]):
-        src = staging / name
-        if src.exists():
-            os.replace(src, out_dir / name)
-        if k == 0:
-            stage_hook("moved-one")
-    for name in journal["remove"]:
-        with contextlib.suppress(FileNotFoundError):
-            (out_dir / name).unlink()
-    fsync_dir(out_dir)
-    stage_hook("moved")
-    atomic_write_text(out_dir / MANIFEST, json.dumps(journal["manifest"], indent=1))
-    stage_hook("manifest")
-    (out_dir / JOURNAL).unlink()
-    shutil.rmtree(staging, ignore_errors=True)
-    fsync_dir(out_dir)
-
-
-def _journal_files(out_dir) -> list[str]:
-    """The files an interrupted commit in ``out_dir`` is moving in (checked again under the lock)."""
-    try:
-        files = json.loads((Path(out_dir) / JOURNAL).read_text())["files"]
-        return [f for f in files if isinstance(f, str)]
-    except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
-        return []
-
-
-def recover(out_dir) -> bool:
+def recover(out_dir, inputs=()) -> bool:
     """Finish an interrupted commit and remove stale staging folders (call under the lock).
 
-    Returns True if an interrupted commit was finished.
+    Returns True if an interrupted commit was finished (:func:`.bookkeeping.recover`).
     """
-    out_dir = Path(out_dir)
-    done = False
-    jp = out_dir / JOURNAL
-    if jp.exists():
-        try:
-            journal = json.loads(jp.read_text())
-            ok = (
-                isinstance(journal, dict)
-                and isinstance(journal.get("manifest"), dict)
-                and str(journal.get("staging", "")).startswith(STAGING_PREFIX)
-                and "/" not in journal["staging"]
-                and all(
-                    isinstance(f, str) and "/" not in f for f in journal.get("files", []) + journal.get("remove", [])
-                )
-            )
-        except (ValueError, OSError, UnicodeDecodeError, TypeError):
-            ok = False
-        if not ok:
-            raise InputError(f"{jp}: not a nonaffine commit journal; move it away")
-        _apply(out_dir, journal)
-        done = True
-    for p in out_dir.glob(f"{STAGING_PREFIX}*"):
-        if p.is_dir() and not p.is_symlink():
-            shutil.rmtree(p, ignore_errors=True)
-    for p in stale_temporaries(out_dir):
-        with contextlib.suppress(OSError):
-            p.unlink()
-    return done
+    return bk.recover(out_dir, inputs, stage_hook)

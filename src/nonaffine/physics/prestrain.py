@@ -144,11 +144,14 @@ class StrainState:
 @dataclass(frozen=True)
 class StrainPath:
     """A followed strain path: ``states`` (StrainState) and ``networks`` (each state's minimised
-    network, with its tilt), one per row; ``complete`` when no failure ended it."""
+    network, with its tilt), one per row; ``complete`` when no failure ended it; ``minima`` the
+    minimiser's outcome of each state (a :class:`.minimise.Minimum`, or what the ``minimiser``
+    of :func:`follow_strain_path` returned)."""
 
     states: tuple
     networks: tuple
     complete: bool
+    minima: tuple = ()
 
     def column(self, name: str) -> np.ndarray:
         return np.array([getattr(s, name) for s in self.states])
@@ -250,22 +253,32 @@ def follow_strain_path(
     jump_rtol: float = JUMP_RTOL,
     min_step: float = MIN_STEP,
     backend: str | None = None,
+    minimiser=None,
 ) -> StrainPath:
     """Follow the quasi-static simple-shear path of the fully periodic ``net`` (module docstring).
 
     ``perturbation``: every state's starting guess gets a random displacement of this rms
     amplitude (in units of the median rest length; numpy default_rng(``seed``)), so that each
     state needs a real minimisation (the tests' non-affine start). ``backend``: the
-    factorisation backend of the minimiser (:mod:`nonaffine.solvers.factorization`)."""
+    factorisation backend of the minimiser (:mod:`nonaffine.solvers.factorization`).
+    ``minimiser``: another minimiser, ``minimiser(start, r_nc) -> Minimum`` (``start`` the
+    network at the state's box, ``r_nc`` the starting guess; e.g. LAMMPS,
+    :mod:`nonaffine.interop.lammps.prestrain`), in place of :func:`.minimise.minimise` with
+    ``gtol``, ``max_iter`` and ``backend``; the path, the response and the flags are the same."""
     bulk.check_spans(net)
     if predictor not in PREDICTORS:
         raise InputError(f"unknown predictor {predictor!r} ({', '.join(PREDICTORS)})")
     if not (np.isfinite(perturbation) and perturbation >= 0):
         raise InputError(f"perturbation must be >= 0 and finite, got {perturbation}")
+    if minimiser is None:
+
+        def minimiser(start, r):
+            return minimise(start, r, gtol=gtol, max_iter=max_iter, backend=backend)
+
     pending = list(strain_list(strains))
     rng = np.random.default_rng(seed)
     l0 = float(np.median(net.l0_b))
-    states, nets = [], []
+    states, nets, minima = [], [], []
     prev = None  # (state, network, u*) of the last accepted state
     inserted = set()
     while pending:
@@ -280,7 +293,7 @@ def follow_strain_path(
                 r += dg * prev[2].reshape(r.shape)
         if perturbation:
             r += perturbation * l0 * rng.standard_normal(r.shape)
-        found = minimise(start, r, gtol=gtol, max_iter=max_iter, backend=backend)
+        found = minimiser(start, r)
         state_net = start.with_positions(found.r_nc)
         state, u = state_response(state_net, gamma, found, rtol=rtol)
         for _ in range(ESCAPES):
@@ -289,7 +302,7 @@ def follow_strain_path(
             r_off = _off_saddle(state_net, l0)
             if r_off is None:
                 break
-            found = minimise(start, r_off, gtol=gtol, max_iter=max_iter, backend=backend)
+            found = minimiser(start, r_off)
             state_net = start.with_positions(found.r_nc)
             state, u = state_response(state_net, gamma, found, rtol=rtol)
         flags = ["inserted"] if gamma in inserted else []
@@ -304,11 +317,12 @@ def follow_strain_path(
             state = _with_flags(state, flags)
         states.append(state)
         nets.append(state_net)
+        minima.append(found)
         pending.pop(0)
         if state.failed:
-            return StrainPath(tuple(states), tuple(nets), complete=False)
+            return StrainPath(tuple(states), tuple(nets), complete=False, minima=tuple(minima))
         prev = (state, state_net, u)
-    return StrainPath(tuple(states), tuple(nets), complete=True)
+    return StrainPath(tuple(states), tuple(nets), complete=True, minima=tuple(minima))
 
 
 def _off_saddle(net: Network, l0: float):

@@ -31,6 +31,10 @@ from .paths import SafeDir, is_verbatim, potentials_dir
 ANGLE_STYLES = ("cosine", "harmonic")
 ATOM_STYLES = ("bond", "angle", "molecular", "full")
 MIN_STYLES = ("cg", "sd", "hftn", "quickmin", "fire")
+LINE_SEARCHES = ("backtrack", "quadratic", "forcezero")
+#: LAMMPS stopping criteria of a converged ``minimize`` (every other one is a failure)
+CONVERGED_STOPS = ("energy tolerance", "force tolerance", "forces are zero")
+_STOP = "Stopping criterion ="
 
 
 class LammpsRunError(LammpsError):
@@ -51,6 +55,10 @@ class MinimizeResult:
         Minimiser iterations taken.
     r_nc : (N, 2) float
         Final positions in ascending atom-ID order (wrapped into the periodic box in x).
+    stop : str
+        LAMMPS's "Stopping criterion" ("energy tolerance", "force tolerance", "max
+        iterations", "linesearch alpha is zero", ...; read from the log of the ``minimize``),
+        "" when it could not be read (a session whose own log name is not plain).
     """
 
     energy: float
@@ -58,6 +66,12 @@ class MinimizeResult:
     fmax: float
     iterations: int
     r_nc: np.ndarray
+    stop: str = ""
+
+    @property
+    def converged(self) -> bool:
+        """Whether ``minimize`` stopped on its energy or force tolerance (or zero forces)."""
+        return self.stop in CONVERGED_STOPS
 
 
 def data_file_styles(path) -> dict:
@@ -148,14 +162,27 @@ class LammpsSession:
         ``atom_style``, ``angle_style``, ``units``; default from :func:`data_file_styles`.
     log : path, optional
         LAMMPS log file (default: none).
+    periodic : bool
+        Read the box periodic in every direction (``boundary p p p``: fully periodic networks,
+        triclinic data files with an ``xy xz yz`` line); default ``boundary p s p`` (x and z
+        periodic, y shrink-wrapped, potentials/fibre_styles.lmp).
 
     Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(
-        self, data, *, cut: float | None = None, coeffs=None, styles: dict | None = None, log=None, dimension: int = 2
+        self,
+        data,
+        *,
+        cut: float | None = None,
+        coeffs=None,
+        styles: dict | None = None,
+        log=None,
+        dimension: int = 2,
+        periodic: bool = False,
     ):
         self.data = Path(data)
+        self._log = None if log is None else Path(log)
         self.dim = int(dimension)  # LAMMPS ``dimension``; positions and forces are (N, dim)
         if not self.data.is_file():
             raise DataFileError(self.data, None, "no such data file")
@@ -187,6 +214,8 @@ class LammpsSession:
             self.n_force_calls = 0
             pot = variables["pot"]
             self.command(f"include {pot}/fibre_styles.lmp")
+            if periodic:
+                self.command("boundary p p p")
             self.command(f"read_data {self._safe.input(self.data, 'input.data')}")
             self.command(f"include {pot}/fibre_settings.lmp")
             self.command("run 0 post no")
@@ -278,21 +307,41 @@ class LammpsSession:
         maxiter: int = 100000,
         maxeval: int = 1000000,
         min_style: str = "cg",
+        line: str | None = None,
     ) -> MinimizeResult:
-        """Minimise the energy with LAMMPS's ``minimize`` (no clamped nodes, no boundary force)."""
+        """Minimise the energy with LAMMPS's ``minimize`` (no clamped nodes, no boundary force).
+
+        The ``minimize`` is logged to a private file (then the session's own log, if any, is
+        reopened in append mode) to read its stopping criterion; the velocities are zeroed
+        afterwards (``fire`` and ``quickmin`` leave them non-zero, and they would enter the
+        pressure). ``line``: ``min_modify line`` (LAMMPS's default: backtrack)."""
         if min_style not in MIN_STYLES:  # a word that becomes part of a LAMMPS command
             raise LammpsError(f"min_style must be one of {', '.join(MIN_STYLES)}, got {min_style!r}")
+        if line is not None and line not in LINE_SEARCHES:
+            raise LammpsError(f"line must be one of {', '.join(LINE_SEARCHES)}, got {line!r}")
         step0 = int(self.lmp.extract_global("ntimestep"))
         self.command(f"min_style {min_style}")
-        self.command(f"minimize {etol!r} {ftol!r} {int(maxiter)} {int(maxeval)}")
+        if line is not None:  # after min_style, which resets the min_modify settings
+            self.command(f"min_modify line {line}")
+        stop_log = None
+        if self._log is None or is_verbatim(self._log.absolute()):
+            stop_log = self._safe.output("minimize.log")
+            self.command(f"log {stop_log}")
+        try:
+            self.command(f"minimize {etol!r} {ftol!r} {int(maxiter)} {int(maxeval)}")
+        finally:
+            if stop_log is not None:  # closes the private log (rank 0 writes it)
+                self.command("log none" if self._log is None else f"log {self._log.absolute()} append")
         iters = int(self.lmp.extract_global("ntimestep")) - step0
-        self.command("run 0 post no")
+        self.command("velocity all set 0.0 0.0 0.0")
+        self.command("run 0 post no")  # collective: rank 0 has closed the log when it returns
         return MinimizeResult(
             energy=self.energy(),
             fnorm=float(self.lmp.get_thermo("fnorm")),
             fmax=float(self.lmp.get_thermo("fmax")),
             iterations=iters,
             r_nc=self.positions(),
+            stop=_stopping_criterion(stop_log),
         )
 
     def _written(self, path, name: str):
@@ -375,6 +424,18 @@ class LammpsSession:
         return False
 
 
+def _stopping_criterion(log) -> str:
+    """The last "Stopping criterion = ..." of a LAMMPS log ("" if none or no log)."""
+    if log is None:
+        return ""
+    try:
+        lines = Path(log).read_text(errors="replace").splitlines()
+    except OSError:
+        return ""
+    found = [ln.split(_STOP, 1)[1].strip() for ln in lines if _STOP in ln]
+    return found[-1] if found else ""
+
+
 def box_holding_nodes(net):
     """``net`` with its y bounds widened to hold every node.
 
@@ -403,7 +464,8 @@ def network_session(net, *, data=None, coeffs=None, log=None):
     LAMMPS always sees atom IDs 1..N, in ``net``'s node order (ascending atom ID): a file with
     gaps or another numbering is renumbered on the way in (:mod:`.renumber`; ``dynamical_matrix``
     needs it, and ``atom_modify map`` then stays N long). The session's IDs are therefore
-    1..N, and its arrays (node order) map to ``net``'s nodes one to one."""
+    1..N, and its arrays (node order) map to ``net``'s nodes one to one. A fully periodic ``net``
+    is read ``boundary p p p`` (its data file is a triclinic cell)."""
     from dataclasses import replace
 
     from ..io.lammps_data import write_lammps_data
@@ -420,7 +482,9 @@ def network_session(net, *, data=None, coeffs=None, log=None):
                 coeffs = Coefficients(angle_default=(0.0,), bond_default=None if net.n_bonds else (0.0, 1.0))
         elif not ids_are_consecutive(net.atom_id_n):
             data = renumber_data_file(data, Path(tmp) / "renumbered.data", net.atom_id_n)
-        with LammpsSession(data, cut=cutoff_for(net), coeffs=coeffs, log=log, dimension=net.dimension) as s:
+        with LammpsSession(
+            data, cut=cutoff_for(net), coeffs=coeffs, log=log, dimension=net.dimension, periodic=net.fully_periodic
+        ) as s:
             if s.n_atoms != n or not ids_are_consecutive(s.atom_id_n):
                 raise LammpsError(
                     f"LAMMPS read {s.n_atoms} atoms from {data}, but the network has {n} nodes (or other atom IDs)"

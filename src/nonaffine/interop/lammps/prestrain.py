@@ -8,7 +8,7 @@ session gets the state's box by ``change_box all xy final TILT remap`` (TILT = t
 L_y, exact to the bit: ``repr`` of the float), the path's starting guess (the previous state
 sheared affinely, plus the optional random perturbation; the same guess Newton gets) by
 ``scatter_atoms``, then ``minimize ETOL FTOL MAXITER MAXEVAL`` with ``min_style`` cg (``min_modify
-line quadratic``) or fire. Everything else (saddle escapes, jump refinement, inserted states,
+line forcezero``) or fire. Everything else (saddle escapes, jump refinement, inserted states,
 the response) is the physics layer's, computed from LAMMPS's positions by
 :func:`~nonaffine.physics.prestrain.state_response`, so only the minimisation differs from
 ``newton``.
@@ -23,18 +23,23 @@ LAMMPS's pe, -pxy, -pyy, iterations and largest force component (``gradient_norm
 K, spectrum, non-affinity and stress error are those of the analytic Hessian at LAMMPS's
 positions.
 
-Convergence: the stopping criterion must be LAMMPS's energy or force tolerance (or zero
-forces, :data:`.session.CONVERGED_STOPS`); any other ("max iterations", "max force
-evaluations", "linesearch alpha is zero", "quadratic factors are zero") makes the state
-"not-converged", which ends the path as for Newton, unless the final force 2-norm is at or
-below FTOL: LAMMPS tests its force criterion only after an iteration that lowered the energy,
-so a start that is already relaxed (state 0 of a minimised file, forces 2e-14) stops on
-"linesearch alpha is zero" (cg, measured) or "quadratic factors are zero" with its forces
-below the tolerance; the criterion is kept in ``stop``. The default FTOL (a force 2-norm in LAMMPS)
-is ``GTOL`` k l0 = 1e-10 k l0, k and l0 the median bond stiffness and rest length, so a
-converged state meets the Newton rule max |dE/dr_i| <= 1e-10 k l0 too (the 2-norm bounds every
-component); ETOL = 0 (the energy criterion off: it stops on a relative energy change, not on
-the forces).
+Convergence. LAMMPS's FTOL is a force 2-norm; the default is FTOL_REL k l0 = 1e-12 k l0 (k, l0
+the median bond stiffness and rest length), 100 times below the Newton rule max |dE/dr_i| <=
+GTOL k l0 = 1e-10 k l0, because CG stops just below its tolerance while Newton overshoots it
+quadratically (measured, 12 x 12 diluted lattice, kappa 1e-2: with FTOL 1e-10 the central
+difference of -pxy at step 1e-5 met K to 1.5e-7, with 1e-12 to 1.6e-9). ETOL = 0: the energy
+criterion off. A state is converged when its final force 2-norm is at or below max(FTOL,
+GTOL k l0) (so it meets the Newton rule: the 2-norm bounds every component), or when ETOL > 0
+and LAMMPS stopped on its energy tolerance; otherwise it is "not-converged", which ends the
+path as for Newton, whatever LAMMPS's stopping criterion says (kept in ``stop``). The final
+forces decide, not the criterion's name, because (measured, LAMMPS 22 Jul 2025): LAMMPS tests
+its force criterion only after an iteration that lowered the energy, so an already relaxed
+start (state 0 of a minimised file, forces 2e-14) stops on "linesearch alpha is zero" (cg) or
+"quadratic factors are zero"; CG stalls on "linesearch alpha is zero" at its round-off floor
+(about 1e-13 on the perfect lattice); and ``min_modify line backtrack`` reported "energy
+tolerance" with ETOL = 0 and a force norm of 1e-4 (a diluted lattice). Line search: forcezero
+by default (quadratic stalled at a force norm of 7e-9 on that lattice, where forcezero and
+fire reached 1e-10).
 
 Positions: LAMMPS returns them wrapped into its cell; they are unwrapped to the image nearest
 the starting guess (``Network.minimum_image`` of the displacement), so a state's network is
@@ -53,10 +58,12 @@ from ...errors import InputError
 from ...model.network import Network
 from ...physics import bulk
 from ...physics.minimise import GTOL, Minimum, force_scale
-from ...physics.prestrain import JUMP_RTOL, MIN_STEP, RTOL, StrainPath, follow_strain_path
+from ...physics.prestrain import JUMP_RTOL, MIN_STEP, RTOL, StrainPath, follow_strain_path, strain_list
 from .session import network_session
 
 MIN_STYLES = ("cg", "fire")
+LINE_SEARCHES = ("forcezero", "quadratic", "backtrack")
+FTOL_REL = 1e-12  # LAMMPS's ftol: 1e-12 k l0 (module docstring)
 MAXITER = 200000
 MAXEVAL = 2000000
 THERMO = "thermo_style custom step pe pxx pyy pzz pxy fnorm fmax"
@@ -86,12 +93,23 @@ class LammpsMinimiser:
     """``minimiser(start, r_nc) -> LammpsMinimum`` for :func:`follow_strain_path`, on the open
     ``session`` holding ``net`` (module docstring). Options as :func:`follow_strain_path_lammps`."""
 
-    def __init__(self, session, net: Network, *, min_style="cg", etol=0.0, ftol=None, maxiter=MAXITER, maxeval=MAXEVAL):
+    def __init__(
+        self,
+        session,
+        net: Network,
+        *,
+        min_style="cg",
+        etol=0.0,
+        ftol=None,
+        maxiter=MAXITER,
+        maxeval=MAXEVAL,
+        line="forcezero",
+    ):
         if min_style not in MIN_STYLES:
             raise InputError(
                 f"the LAMMPS minimiser's min_style must be one of {', '.join(MIN_STYLES)}, got {min_style!r}"
             )
-        self.ftol = GTOL * force_scale(net) if ftol is None else float(ftol)
+        self.ftol = FTOL_REL * force_scale(net) if ftol is None else float(ftol)
         self.etol = float(etol)
         for name, v in (("etol", self.etol), ("ftol", self.ftol)):
             if not (np.isfinite(v) and v >= 0):
@@ -100,7 +118,11 @@ class LammpsMinimiser:
             if int(v) != v or v < 1:
                 raise InputError(f"the LAMMPS {name} must be a positive integer, got {v}")
         self.maxiter, self.maxeval = int(maxiter), int(maxeval)
+        self.accept = max(self.ftol, GTOL * force_scale(net))  # the final 2-norm that passes
         self.min_style = min_style
+        if line not in LINE_SEARCHES:
+            raise InputError(f"the LAMMPS line search must be one of {', '.join(LINE_SEARCHES)}, got {line!r}")
+        self.line = line
         self.session = session
         self.tilt = float(net.tilt_xy)  # the tilt LAMMPS read from the data file
         self.n_calls = 0
@@ -121,7 +143,7 @@ class LammpsMinimiser:
             maxiter=self.maxiter,
             maxeval=self.maxeval,
             min_style=self.min_style,
-            line="quadratic" if self.min_style == "cg" else None,
+            line=self.line if self.min_style == "cg" else None,
         )
         self.n_calls += 1
         r = r0 + start.minimum_image(m.r_nc - r0)  # LAMMPS wraps into its cell: the nearest image
@@ -131,7 +153,7 @@ class LammpsMinimiser:
             energy=m.energy,
             gradient_max=m.fmax,
             iterations=m.iterations,
-            converged=m.converged or m.fnorm <= self.ftol,
+            converged=bool(m.fnorm <= self.accept or (self.etol > 0 and m.stop == "energy tolerance")),
             status=m.stop or "unknown",
             shear_stress=-float(lmp.get_thermo("pxy")) / self.nktv2p,
             normal_stress=-float(lmp.get_thermo("pyy")) / self.nktv2p,
@@ -150,6 +172,7 @@ def follow_strain_path_lammps(
     ftol: float | None = None,
     maxiter: int = MAXITER,
     maxeval: int = MAXEVAL,
+    line: str = "forcezero",
     rtol: float = RTOL,
     perturbation: float = 0.0,
     seed: int = 0,
@@ -169,8 +192,11 @@ def follow_strain_path_lammps(
     spectrum, status from the analytic Hessian at LAMMPS's positions); ``minima`` holds each
     state's :class:`LammpsMinimum`."""
     bulk.check_spans(net)
+    strain_list(strains)  # refused before LAMMPS starts
     with network_session(net, data=data, coeffs=coeffs) as session:
-        run = LammpsMinimiser(session, net, min_style=min_style, etol=etol, ftol=ftol, maxiter=maxiter, maxeval=maxeval)
+        run = LammpsMinimiser(
+            session, net, min_style=min_style, etol=etol, ftol=ftol, maxiter=maxiter, maxeval=maxeval, line=line
+        )
         path = follow_strain_path(
             net,
             strains,

@@ -131,3 +131,20 @@ def test_bad_lammps_minimiser_options_are_refused():
         follow_strain_path_lammps(net, [0.2, 0.1])
     with pytest.raises(NetworkError, match="periodic"):
         follow_strain_path_lammps(diluted_triangular(6, 6), [0.1])
+
+
+def test_a_data_file_with_its_own_tilt_follows_the_same_path(tmp_path):
+    """The path from a cell with a reference tilt (tilt_0 + gamma L_y), LAMMPS reading the
+    data file the network was read from."""
+    from nonaffine.interop.io.lammps_data import read_lammps_data, write_lammps_data
+
+    write_lammps_data(bulk.sheared(diluted("triangular"), 0.3), tmp_path / "tilted.data")
+    net = read_lammps_data(tmp_path / "tilted.data", periodic=True)
+    assert net.tilt_xy == pytest.approx(0.3 * net.box_y)
+    newton = prestrain.follow_strain_path(net, [0.05, 0.1])
+    lmp = follow_strain_path_lammps(net, [0.05, 0.1], data=tmp_path / "tilted.data", perturbation=1e-3)
+    assert lmp.complete and len(lmp.states) == 3
+    for a, b, m, n in zip(newton.states, lmp.states, lmp.minima, lmp.networks):
+        assert m.tilt == n.tilt_xy == pytest.approx(net.tilt_xy + a.strain * net.box_y, abs=1e-13)
+        assert abs(a.shear_stress - b.shear_stress) <= 1e-8 * abs(a.shear_stress)
+        assert b.status == "ok" and b.iterations > 0

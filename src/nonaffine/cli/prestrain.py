@@ -47,7 +47,12 @@ def register(sub) -> None:
         help="affine-solvent: the data file read as fully periodic, strain-controlled (--strain); "
         "boundary: the strip under prestress (--prestress, not implemented yet)",
     )
-    p.add_argument("--minimiser", default="newton", metavar="NAME", help="newton: in-process trust-region Newton")
+    p.add_argument(
+        "--minimiser",
+        default="newton",
+        choices=("newton", "lammps"),
+        help="newton: the in-process Newton; lammps: the in-process LAMMPS session (change_box, minimize) [newton]",
+    )
     g = p.add_mutually_exclusive_group()
     g.add_argument("--omega", type=real_list(0.0, what="frequencies"), help="frequencies W1,W2,... of each response")
     g.add_argument(

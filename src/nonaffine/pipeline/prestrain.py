@@ -10,10 +10,11 @@ state is :func:`nonaffine.pipeline.analysis.analyse` with ``protocol="affine-sol
 state's network, the same call as ``nonaffine spectra --protocol affine-solvent`` makes on a
 data file, so a state file written here reproduces its spectra.
 
-The minimiser is chosen by name (:data:`MINIMISERS`): "newton" is the in-process trust-region
-Newton of :mod:`nonaffine.physics.minimise`. A new one (LAMMPS, in the interop layer) is an
-entry ``name -> "module:function"`` whose function has the signature ``f(net, r_nc, *, gtol,
-max_iter, backend) -> physics.minimise.Minimum`` (minimise ``net`` at its own box from ``r_nc``).
+The minimiser is chosen by name (:data:`MINIMISERS`), here and nowhere else: "newton" is the
+in-process Newton of :mod:`nonaffine.physics.minimise` (the path
+:func:`nonaffine.physics.prestrain.follow_strain_path`), "lammps" the in-process LAMMPS session
+(:func:`nonaffine.interop.lammps.prestrain.follow_strain_path_lammps`: the same path, the same
+response and flags, only the minimisation differs).
 """
 
 from __future__ import annotations
@@ -35,8 +36,11 @@ from ..solvers.policy import Needs
 from ..util.checks import check_frequencies, check_positive
 from .analysis import analyse
 
-#: minimiser name -> "module:function" (imported when chosen)
-MINIMISERS: dict[str, str] = {"newton": "nonaffine.physics.minimise:minimise"}
+#: minimiser name -> "module:function" of its strain-path follower (imported when chosen)
+MINIMISERS: dict[str, str] = {
+    "newton": "nonaffine.physics.prestrain:follow_strain_path",
+    "lammps": "nonaffine.interop.lammps.prestrain:follow_strain_path_lammps",
+}
 #: the protocols the sweep supports today; the strip's stress-controlled "boundary" is to come
 PROTOCOLS = ("affine-solvent",)
 RESPONSE_FLAG = "response-error"
@@ -111,7 +115,7 @@ def check(plan: PrestrainPlan) -> None:
 
 
 def minimiser_named(name: str):
-    """The minimiser function of :data:`MINIMISERS` ``name``."""
+    """The strain-path follower of :data:`MINIMISERS` ``name``."""
     if name not in MINIMISERS:
         raise InputError(f"unknown minimiser {name!r}; choose from {', '.join(MINIMISERS)}")
     module, attr = MINIMISERS[name].split(":")
@@ -150,19 +154,18 @@ def execute(plan: PrestrainPlan, *, report=None) -> PrestrainResult:
     ``rtol`` is flagged ``response-error`` in its status, not dropped; a failure (not converged,
     saddle) ends the path with that state as the last row and no response about it.
     ``report`` receives one line per state."""
-    path = physics.follow_strain_path(
-        plan.network,
-        plan.strains,
-        gtol=plan.gtol,
-        max_iter=int(plan.max_iter),
+    follow = minimiser_named(plan.minimiser)
+    path_options = dict(
         rtol=plan.rtol,
         perturbation=plan.perturbation,
         seed=plan.seed,
         predictor=plan.predictor,
         jump_rtol=plan.jump_rtol,
         min_step=plan.min_step,
-        minimiser=minimiser_named(plan.minimiser),
     )
+    if plan.minimiser == "newton":  # its convergence rule (LAMMPS's: its module's defaults)
+        path_options.update(gtol=plan.gtol, max_iter=int(plan.max_iter))
+    path = follow(plan.network, plan.strains, **path_options)
     states, spectra = [], []
     for k, (state, net) in enumerate(zip(path.states, path.networks)):
         sp = None

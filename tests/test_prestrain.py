@@ -254,3 +254,19 @@ def test_the_plan_is_checked_before_any_work():
     plan = PrestrainPlan(net, (0.1,))
     with pytest.raises(na.InputError, match="minimiser"):
         replace(plan, minimiser="lbfgs")
+
+
+@pytest.mark.parametrize("make", [_lattice, _fcc])
+def test_newton_and_lammps_sweeps_agree(make):
+    """The same sweep through the public API with either minimiser (the pipeline's one choice):
+    sigma to 1e-8 and K to 1e-6 of their largest values, the same statuses."""
+    net = make()
+    strains = (0.05, 0.1, 0.15)
+    a = na.prestrain(net, strains, minimiser="newton", figures=False)
+    b = na.prestrain(net, strains, minimiser="lammps", figures=False)
+    sa, sb = (np.array([s.shear_stress for s in r.states]) for r in (a, b))
+    ka, kb = (np.array([s.differential_modulus for s in r.states]) for r in (a, b))
+    assert np.abs(sa - sb).max() <= 1e-8 * np.abs(sa).max()
+    assert np.abs(ka - kb).max() <= 1e-6 * np.abs(ka).max()
+    assert [s.status for s in a.states] == [s.status for s in b.states]
+    assert b.minimiser == "lammps" and all(s.iterations > 0 for s in b.states)

@@ -47,7 +47,16 @@ def test_every_command_is_found():
         "hessian",
         "crossval",
         "renumber",
+        "prestrain",
     } <= set(NAMES)
+
+
+@pytest.mark.parametrize("words, parser", LEAVES, ids=NAMES)
+def test_every_command_that_writes_takes_o_and_out(words, parser):
+    """One convention (issue 23 item 3): the output of every command is ``-o`` or ``--out``."""
+    options = {s for a in parser._actions for s in a.option_strings}
+    if {"-o", "--out", "--output"} & options:
+        assert {"-o", "--out"} <= options, words
 
 
 def test_the_generate_group_has_an_example(capsys):

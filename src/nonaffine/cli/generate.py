@@ -47,7 +47,7 @@ def register(sub) -> None:
         action="store_true",
         help="periodic in y too (Lees-Edwards cell for the affine-solvent protocol; --ny even)",
     )
-    t.add_argument("--out", required=True, help="output LAMMPS data file")
+    t.add_argument("-o", "--out", required=True, help="output LAMMPS data file")
 
     f = add_command(
         gsub,
@@ -65,7 +65,7 @@ def register(sub) -> None:
     f.add_argument("--seed", type=integer(), default=1, help="random seed")
     f.add_argument("--prune", action="store_true", help="keep the largest connected component")
     f.add_argument("--intact-boundary", action="store_true", help="never dilute the boundary layers")
-    f.add_argument("--out", required=True, help="output LAMMPS data file")
+    f.add_argument("-o", "--out", required=True, help="output LAMMPS data file")
 
     k = add_command(
         gsub,
@@ -91,7 +91,7 @@ def register(sub) -> None:
     )
     k.add_argument("--seed", type=integer(), default=1, help="random seed")
     k.add_argument("--prune", action="store_true", help="keep the largest connected component")
-    k.add_argument("--out", required=True, help="output LAMMPS data file")
+    k.add_argument("-o", "--out", required=True, help="output LAMMPS data file")
 
     _register_peptide(gsub)
 
@@ -127,7 +127,7 @@ def _register_peptide(gsub) -> None:
         help="further snapshot times (each <= T); files get a _t{T} suffix",
     )
     p.add_argument("--seed", type=integer(0, 2**63 - 1), default=0, metavar="S", help="random seed")
-    p.add_argument("--out", required=True, metavar="FILE.data", help="output LAMMPS data file")
+    p.add_argument("-o", "--out", required=True, metavar="FILE.data", help="output LAMMPS data file")
     p.add_argument("--psi-h", type=real(0.0), default=1.0, metavar="PSI_H", help="hydrophobic bond strength in kT")
     p.add_argument(
         "--young", type=real(0.0), default=1.0, metavar="E_F", help="fibre Young's modulus in simulation units"

@@ -32,7 +32,7 @@ def register(subparsers) -> None:
         example="nonaffine relax net.data --out relaxed.data --np 2",
     )
     add_data_file_args(r)
-    r.add_argument("--out", required=True, help="relaxed LAMMPS data file (LAMMPS write_data)")
+    r.add_argument("-o", "--out", required=True, help="relaxed LAMMPS data file (LAMMPS write_data)")
     r.add_argument("--etol", type=finite, default=0.0, help="minimize etol")
     r.add_argument("--ftol", type=finite, default=1e-10, help="minimize ftol")
     r.add_argument("--maxiter", type=count, default=100000, help="minimize maxiter")
@@ -62,7 +62,7 @@ def register(subparsers) -> None:
     add_data_file_args(h)
     h.add_argument("--boundary-tol", type=finite, help="boundary height tolerance (reader)")
     h.add_argument("--source", choices=ROUTES, default="analytic", help="Hessian route")
-    h.add_argument("--out", required=True, help="output .npz (scipy.sparse.save_npz)")
+    h.add_argument("-o", "--out", required=True, help="output .npz (scipy.sparse.save_npz)")
     h.add_argument("--delta", type=positive, help="finite-difference displacement (default 1e-5 x median bond length)")
     h.add_argument(
         "--np", type=count, default=1, dest="nprocs", help="MPI ranks for lammps (the dynmat deck) or lammps-colored"
@@ -91,7 +91,7 @@ def register(subparsers) -> None:
         example="nonaffine renumber pruned.data --out renumbered.data",
     )
     n.add_argument("network", help="LAMMPS data file of the network")
-    n.add_argument("--out", required=True, help="the renumbered data file")
+    n.add_argument("-o", "--out", required=True, help="the renumbered data file")
 
     g = add_command(
         subparsers,

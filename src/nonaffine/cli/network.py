@@ -65,7 +65,7 @@ def register(sub) -> None:
         help="eta_s of the affine solvent (modulus x time), adds i w eta_s to G* (default: 0, "
         "off; --protocol affine-solvent only)",
     )
-    s.add_argument("--out", required=True, help="output CSV")
+    s.add_argument("-o", "--out", required=True, help="output CSV")
 
     m = add_command(
         sub,
@@ -90,7 +90,7 @@ def register(sub) -> None:
         help="also the relaxation-time distribution P(log10 tau) of all modes (with "
         "--slowest: the slow ones exact, the rest by the kernel polynomial method)",
     )
-    m.add_argument("--out", required=True, help="output CSV")
+    m.add_argument("-o", "--out", required=True, help="output CSV")
 
 
 def _add_network_args(p):

@@ -80,7 +80,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=integer(0), default=0, help="seed of the random starts")
     p.add_argument("--min-step", type=positive, default=1e-5, help="smallest strain step of the jump refinement")
     p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
-    p.add_argument("--out", dest="output", required=True, metavar="DIR", help="output folder")
+    p.add_argument("-o", "--out", dest="output", required=True, metavar="DIR", help="output folder")
 
 
 def _refusals(args) -> None:

@@ -17,7 +17,7 @@ def register(sub) -> None:
         example="nonaffine run inputs/example_scene.toml -o out",
     )
     r.add_argument("scene", nargs="?", help="scene file (default: the embedded default scene)")
-    r.add_argument("-o", "--output", required=True, help="output folder")
+    r.add_argument("-o", "--out", "--output", dest="output", required=True, help="output folder")
 
     e = add_command(
         sub,
@@ -30,7 +30,9 @@ def register(sub) -> None:
         "then write mean and standard deviation over seeds as CSV and figures.",
     )
     e.add_argument("scene", help="scene file with an [ensemble] table")
-    e.add_argument("-o", "--output", required=True, help="output folder (members/ and aggregates)")
+    e.add_argument(
+        "-o", "--out", "--output", dest="output", required=True, help="output folder (members/ and aggregates)"
+    )
     e.add_argument(
         "--scheduler",
         metavar="ADDRESS",

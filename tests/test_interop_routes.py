@@ -119,3 +119,18 @@ def test_route_missing_lammps_is_skipped_in_crossval(monkeypatch):
     assert cv.row("lammps-colored").status == "skipped" and cv.passed
     assert "lammps is not installed" in cv.row("lammps-colored").note
     assert np.isfinite(cv.row("analytic").rel_error)
+
+
+def test_missing_extras_are_named_together(monkeypatch):
+    """Issue 23 item 3: one line names every package the skipped routes need, not one at a time."""
+    import importlib.util
+
+    from nonaffine.interop import routes
+    from nonaffine.model.generators import diluted_triangular
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda m, *a: None if m in ("ase", "phonopy") else real(m, *a))
+    assert routes.route_available("ase") == "ase is not installed (pip install 'nonaffine[ase]')"
+    cv = routes.crossval(diluted_triangular(4, 4, 1.0, kappa=0.1), routes=("analytic", "ase", "phonopy"))
+    assert [r.status for r in cv.rows[1:]] == ["skipped", "skipped"]
+    assert cv.format().splitlines()[-1] == "to run the skipped routes: pip install 'nonaffine[ase,phonopy]'"

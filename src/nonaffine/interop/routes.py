@@ -143,11 +143,17 @@ def route_available(route: str) -> str | None:
     """None if ``route`` can run here, else why not (a missing package)."""
     if route not in ROUTES:
         raise InputError(f"unknown Hessian route '{route}' (choose from {', '.join(ROUTES)})")
-    for mod in _NEEDS.get(route, ()):
-        if importlib.util.find_spec(mod) is None:
-            extra = mod  # the extras of pyproject.toml: lammps, ase, phonopy
-            return f"{mod} is not installed (pip install 'nonaffine[{extra}]')"
-    return None
+    missing = missing_packages([route])
+    if not missing:
+        return None
+    return f"{' and '.join(missing)} {'is' if len(missing) == 1 else 'are'} not installed (pip install 'nonaffine[{','.join(missing)}]')"
+
+
+def missing_packages(routes) -> list[str]:
+    """The packages the ``routes`` need that are not installed, in one list (each is also the
+    name of its extra in pyproject.toml: lammps, ase, phonopy), so that one line names them all."""
+    needed = dict.fromkeys(mod for r in routes for mod in _NEEDS.get(r, ()))
+    return [mod for mod in needed if importlib.util.find_spec(mod) is None]
 
 
 def hessian_from_route(
@@ -397,6 +403,9 @@ def format_table(cv: Crossval) -> str:
     notes = [f"  {r.route}: {r.note}" for r in cv.rows if r.note]
     if notes:
         out += ["notes:"] + notes
+    missing = missing_packages(r.route for r in cv.rows if r.status == "skipped")
+    if missing:  # every skipped route's packages, named together
+        out.append(f"to run the skipped routes: pip install 'nonaffine[{','.join(missing)}]'")
     return "\n".join(out)
 
 

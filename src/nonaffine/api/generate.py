@@ -27,7 +27,7 @@ from ..model.generators.triangular import diluted_triangular as _diluted_triangu
 from ..model.network import Network
 
 #: the fibre mapping's options (:func:`map_snapshot`)
-FIBRE_OPTIONS = ("crosslink", "crosslink_bending", "bundle", "dangling")
+FIBRE_OPTIONS = ("crosslink", "crosslink_bending", "bundle", "dangling", "brace_scale")
 
 
 def _write(net: Network, out) -> None:
@@ -219,6 +219,7 @@ def map_snapshot(
     crosslink_bending: float | None = None,
     bundle: str | None = None,
     dangling: str | None = None,
+    brace_scale: float | None = None,
 ) -> Network:
     """The elastic network of one peptide snapshot (docs/peptide_model.md, "Mappings").
 
@@ -244,6 +245,11 @@ def map_snapshot(
     crosslink, crosslink_bending, bundle, dangling : optional
         The fibre mapping's options ("hinged" / "welded" / "elastic", c_x, "coupled" /
         "decoupled", "keep" / "trim"); None: the mapping's default.
+    brace_scale : float, optional
+        Fibre mapping: multiplier (> 0) of the crosslink braces' stiffness at assembly (1, the
+        default: the mapping's own). With ``rigid``, the rigid part is that of the network at
+        this brace_scale; for one node set at several values take the rigid part at 1 and
+        rescale it (``nonaffine.model.generators.peptide_fibre_braces.with_brace_scale``).
 
     Returns
     -------
@@ -259,6 +265,7 @@ def map_snapshot(
     from ..model.generators.peptide import snapshot_to_network
 
     fibre = {"crosslink": crosslink, "crosslink_bending": crosslink_bending, "bundle": bundle, "dangling": dangling}
+    fibre["brace_scale"] = brace_scale
     if periodic:
         if mapping != "contact":
             raise InputError(
@@ -278,6 +285,7 @@ def map_snapshot(
             crosslink_bending=crosslink_bending,
             bundle=bundle,
             dangling=dangling,
+            brace_scale=brace_scale,
         )
     if rigid:
         from .network import rigid_part
@@ -305,6 +313,7 @@ def peptide(
     crosslink_bending: float | None = None,
     bundle: str | None = None,
     dangling: str | None = None,
+    brace_scale: float | None = None,
     progress: bool = False,
     out=None,
 ):
@@ -328,7 +337,7 @@ def peptide(
         Hydrophobic bond strength, kT.
     E_f : float
         Fibre Young's modulus, simulation units.
-    prune, rigid, mapping, periodic, crosslink, crosslink_bending, bundle, dangling
+    prune, rigid, mapping, periodic, crosslink, crosslink_bending, bundle, dangling, brace_scale
         As in :func:`map_snapshot`.
     kernel : {"rejection-free", "metropolis"}
         The Monte Carlo kernel.
@@ -373,6 +382,7 @@ def peptide(
             crosslink_bending=crosslink_bending,
             bundle=bundle,
             dangling=dangling,
+            brace_scale=brace_scale,
         )
         for s in snaps
     ]

@@ -186,6 +186,12 @@ def _register_peptide(gsub) -> None:
         choices=("keep", "trim"),
         help="fibre mapping: keep or trim the fibre ends beyond the outer crosslinks [keep]",
     )
+    p.add_argument(
+        "--brace-scale",
+        type=positive,
+        metavar="S",
+        help="fibre mapping, welded or elastic crosslinks: multiplier of the braces' stiffness [1]",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -296,7 +302,7 @@ def _fibre_options(args) -> dict:
     contact mapping, and an elastic crosslink needs its bending stiffness)."""
     given = {
         k: getattr(args, k)
-        for k in ("crosslink", "crosslink_bending", "bundle", "dangling")
+        for k in ("crosslink", "crosslink_bending", "bundle", "dangling", "brace_scale")
         if getattr(args, k) is not None
     }
     if args.mapping == "contact":
@@ -310,4 +316,8 @@ def _fibre_options(args) -> dict:
         raise InputError("--crosslink elastic needs --crosslink-bending C_X")
     if "crosslink_bending" in given and given.get("crosslink") != "elastic":
         raise InputError("--crosslink-bending means nothing without --crosslink elastic")
+    if "brace_scale" in given and given.get("crosslink", "hinged") == "hinged":
+        raise InputError(
+            "--brace-scale means nothing for hinged crosslinks (no braces): use --crosslink welded or elastic"
+        )
     return given

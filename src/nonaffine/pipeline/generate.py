@@ -48,7 +48,7 @@ def generate_peptide(
     The snapshot times are ``snapshots`` (each at most ``mcs``) together with ``mcs``. Nothing
     is written unless every snapshot has a spanning cluster. ``mapping``, ``E_f``, ``prune`` and
     ``fibre`` (a dict of the fibre mapping's parameters: crosslink, crosslink_bending, bundle,
-    dangling) are passed to :func:`map_snapshot`; ``rigid`` then keeps only the rigid part of
+    dangling, brace_scale) are passed to :func:`map_snapshot`; ``rigid`` then keeps only the rigid part of
     each network (:func:`nonaffine.physics.rigidity.rigid_part`: no floppy mode but the two translations).
     ``periodic``: the gel without the cut across y (:func:`snapshot_to_network`, contact mapping
     only), for the affine-solvent protocol; ``rigid`` then keeps the rigid part that still winds
@@ -61,7 +61,7 @@ def generate_peptide(
     if mapping not in MAPPINGS:
         raise InputError(f"mapping must be one of {', '.join(MAPPINGS)}, got {mapping!r}")
     fibre = dict(fibre or {})
-    unknown = set(fibre) - {"crosslink", "crosslink_bending", "bundle", "dangling"}
+    unknown = set(fibre) - {"crosslink", "crosslink_bending", "bundle", "dangling", "brace_scale"}
     if unknown:
         raise InputError(f"unknown fibre mapping parameters: {', '.join(sorted(unknown))}")
     mcs = _check_int("mcs", mcs)

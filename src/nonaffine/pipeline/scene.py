@@ -44,6 +44,7 @@ memory (a lower estimate, :mod:`nonaffine.util.limits`) exceeds the machine's.
     bundle = "coupled"        # fibre mapping: bending of n layers n^3 E_f / 12 ("coupled") or
                               # n E_f / 12 ("decoupled")                                [coupled]
     dangling = "keep"         # fibre mapping: "keep" | "trim" the ends beyond the outer crosslinks [keep]
+    brace_scale = 1.0         # fibre mapping, welded / elastic: multiplier of the braces' k [1]
     kernel = "rejection-free" # peptide: Monte Carlo kernel, or "metropolis"           [rejection-free]
     rigid = false             # keep only the rigid part: drop every node that moves in a
                               # non-trivial floppy mode (nonaffine.physics.rigidity)           [false]
@@ -340,7 +341,7 @@ def _validate(scene: Scene) -> Scene:
 
 
 MAPPINGS = ("contact", "fibre")  # generators.peptide.MAPPINGS (that import needs numba)
-FIBRE_KEYS = ("crosslink", "crosslink_bending", "bundle", "dangling")  # fibre mapping only
+FIBRE_KEYS = ("crosslink", "crosslink_bending", "bundle", "dangling", "brace_scale")  # fibre mapping only
 CONTACT_KEYS = ("lateral_ratio",)  # contact mapping only
 FIBRE_CHOICES = {
     "crosslink": ("hinged", "welded", "elastic"),
@@ -402,6 +403,9 @@ def _validate_mapping(scene: Scene, given: frozenset) -> Scene:
             "network.crosslink_bending",
             f"means nothing for crosslink = {n.crosslink!r} (only an 'elastic' crosslink has a bending stiffness)",
         )
+    _ranges(p, [("network.brace_scale", n.brace_scale, 0.0, None, True, False)])
+    if n.crosslink == "hinged" and "brace_scale" in given:
+        raise SceneError(p, "network.brace_scale", "means nothing for crosslink = 'hinged' (no braces)")
     return scene
 
 

@@ -51,6 +51,7 @@ class NetworkSpec:
     crosslink_bending: float | None = None  # required for crosslink = "elastic", else absent
     bundle: str = "coupled"
     dangling: str = "keep"
+    brace_scale: float = 1.0  # fibre mapping, welded / elastic: multiplier of the braces' k
 
     def mapping_parameters(self) -> dict:
         """The peptide mapping and the parameters it uses (keyword arguments of
@@ -68,6 +69,8 @@ class NetworkSpec:
         }
         if self.crosslink == "elastic":
             out["crosslink_bending"] = self.crosslink_bending
+        if self.brace_scale != 1.0:  # named only when not the mapping's own (stores of before resume)
+            out["brace_scale"] = self.brace_scale
         return out
 
     def mapping_summary(self) -> str:

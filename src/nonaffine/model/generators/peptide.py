@@ -200,19 +200,21 @@ def map_snapshot(
     crosslink_bending: float | None = None,
     bundle: str | None = None,
     dangling: str | None = None,
+    brace_scale: float | None = None,
 ):
     """A snapshot's elastic network by the chosen mapping (docs/peptide_model.md, "Mappings").
 
     ``"contact"``: :func:`snapshot_to_network` (every contact a central spring, ``lateral_ratio``
     and ``prune`` = largest biconnected block). ``"fibre"``:
     :func:`nonaffine.model.generators.peptide_fibre.fibre_network` (bundles as beams, crosslinks as
-    shared nodes: ``crosslink``, ``crosslink_bending``, ``bundle``, ``dangling``). ``E_f`` is the
+    shared nodes: ``crosslink``, ``crosslink_bending``, ``bundle``, ``dangling``, ``brace_scale``). ``E_f`` is the
     fibre modulus of both. A parameter of the other mapping is an InputError (it would mean
     nothing); None means the mapping's default.
     """
     if mapping not in MAPPINGS:
         raise InputError(f"mapping must be one of {', '.join(MAPPINGS)}, got {mapping!r}")
     fibre = {"crosslink": crosslink, "crosslink_bending": crosslink_bending, "bundle": bundle, "dangling": dangling}
+    fibre["brace_scale"] = brace_scale
     if mapping == "contact":
         given = [k for k, v in fibre.items() if v is not None]
         if given:

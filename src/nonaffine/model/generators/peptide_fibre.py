@@ -34,35 +34,30 @@ Letters: f fibre, n node, b bond, t triplet, s lattice site, m chain step along 
 
 Size (about 500 lines, a third of them this documentation): :func:`fibre_network` and the named
 steps it calls, in the order it calls them, are one recipe read top to bottom; the braces and
-the parallel-spring merge, which stand alone, are in :mod:`.peptide_fibre_braces`.
+the parallel-spring merge, which stand alone, are in :mod:`.peptide_fibre_braces`, with the
+parameter checks and the later changes of the braces (``with_brace_scale``,
+``central_force_control``).
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from ...errors import InputError, NetworkError
 from ..network import Network
-from .peptide_fibre_braces import crosslink_braces, merge_parallel
+from .peptide_fibre_braces import (  # noqa: F401  (CROSSLINKS, BUNDLE_LAWS, DANGLING: re-exported)
+    BUNDLE_LAWS,
+    CROSSLINKS,
+    DANGLING,
+    checked_parameters,
+    crosslink_braces,
+    merge_parallel,
+    positive,
+    scaled_k,
+)
 from .peptide_lattice import AXIAL_D2, OFFSETS_K2, SQRT3_2
 from .peptide_mapping import lattice_contacts
 from .peptide_snapshot import LatticeSnapshot
-
-CROSSLINKS = ("hinged", "welded", "elastic")
-BUNDLE_LAWS = {"coupled": 3, "decoupled": 1}  # exponent of n in the bending rigidity
-DANGLING = ("keep", "trim")
-
-
-def _positive(name, value, *, allow_zero=False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise InputError(f"{name} must be {'>= 0' if allow_zero else '> 0'} and finite, got {value!r}")
-    return v
 
 
 def _transverse(o, ux, uy):
@@ -144,6 +139,7 @@ def fibre_network(
     dangling: str = "keep",
     cut_row: int = 0,
     periodic: bool = False,
+    brace_scale: float = 1.0,
 ) -> Network:
     """Elastic network of a snapshot at the fibre level (module docstring; docs/peptide_model.md).
 
@@ -171,6 +167,12 @@ def fibre_network(
         backbones and crosslinks are built with the y periodicity cut (a fibre crossing the cut
         would be a chain wrapping the tilted cell); the periodic gel is the contact mapping's,
         ``snapshot_to_network(snap, periodic=True)``.
+    brace_scale : float
+        Multiplier (> 0) of every crosslink brace's stiffness at assembly (welded or elastic;
+        1: the mapping's own, bit for bit). ``meta`` keeps each bond's segment and unscaled
+        brace part (``k_fibre_b``, ``k_brace_b``, by ``bond_atoms_b``), so
+        :func:`.peptide_fibre_braces.with_brace_scale` rescales any part of the network exactly
+        and :func:`.peptide_fibre_braces.central_force_control` removes the braces.
 
     Returns
     -------
@@ -188,7 +190,10 @@ def fibre_network(
     InputError
         Bad parameters. NetworkError: no part spans the box, or a fibre wraps around it.
     """
-    E_f, c_x = _checked_parameters(periodic, E_f, crosslink, crosslink_bending, bundle, dangling)
+    E_f, c_x = checked_parameters(periodic, E_f, crosslink, crosslink_bending, bundle, dangling)
+    brace_scale = positive("brace_scale", brace_scale)
+    if brace_scale != 1.0 and crosslink == "hinged":
+        raise InputError("brace_scale applies to crosslinks with braces (welded, elastic), not 'hinged'")
     L = snap.size
     cut_row = int(cut_row) % L
     orient = np.roll(snap.orient_yx, -cut_row, axis=0)
@@ -219,7 +224,10 @@ def fibre_network(
         k_b, l0_b = np.r_[k_b, bk], np.r_[l0_b, bl]
         kind_b = np.r_[kind_b, np.ones(bi.size, np.int64)]
         fibre_b = np.r_[fibre_b, -np.ones(bi.size, np.int64)]
-    i_b, j_b, k_b, l0_b, kind_b, fibre_b = merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b, r_nc.shape[0])
+    merged = merge_parallel(i_b, j_b, k_b, l0_b, kind_b, fibre_b, r_nc.shape[0])
+    i_b, j_b, k_b, l0_b, kind_b, fibre_b, k_fibre_b, k_brace_b = merged
+    if brace_scale != 1.0:  # at 1 the merged sum itself, as before
+        k_b = scaled_k(k_fibre_b, k_brace_b, brace_scale)
     top_n, bottom_n = np.flatnonzero(sy == L - 1), np.flatnonzero(sy == 0)
     meta = dict(
         generator="peptide",
@@ -236,6 +244,7 @@ def fibre_network(
         crosslink_bending=crosslink_bending,
         bundle=bundle,
         dangling=dangling,
+        brace_scale=brace_scale,
         n_fibres=nf,
         n_crosslinks=int(xl.shape[0]),
         n_crosslinks_dropped_at_cut=n_dropped,
@@ -276,6 +285,9 @@ def fibre_network(
         "crosslink_n": shared_n[keep],
         "kind_b": kind_b[kb],
         "fibre_b": fibre_b[kb],
+        "k_fibre_b": k_fibre_b[kb],
+        "k_brace_b": k_brace_b[kb],
+        "bond_atoms_b": np.stack([sub.atom_id_n[sub.i_b], sub.atom_id_n[sub.j_b]], axis=1),
         "fibre_t": fibre_t[kt],
         "chain_nodes_f": size_f,
         "n_nodes_all": N,
@@ -283,31 +295,6 @@ def fibre_network(
     from dataclasses import replace
 
     return replace(sub, meta=sub_meta)
-
-
-def _checked_parameters(periodic, E_f, crosslink, crosslink_bending, bundle, dangling):
-    """The parameters of :func:`fibre_network` checked: ``(E_f, c_x)``, ``c_x`` None unless
-    ``crosslink = "elastic"``; InputError for a bad one."""
-    if periodic:
-        raise InputError(
-            "the fibre mapping has no periodic variant (its fibres are built with the "
-            "cut across y); the periodic gel is snapshot_to_network(snap, periodic=True)"
-        )
-    E_f = _positive("E_f", E_f)
-    if crosslink not in CROSSLINKS:
-        raise InputError(f"crosslink must be one of {', '.join(CROSSLINKS)}, got {crosslink!r}")
-    if bundle not in BUNDLE_LAWS:
-        raise InputError(f"bundle must be one of {', '.join(BUNDLE_LAWS)}, got {bundle!r}")
-    if dangling not in DANGLING:
-        raise InputError(f"dangling must be one of {', '.join(DANGLING)}, got {dangling!r}")
-    c_x = None
-    if crosslink == "elastic":
-        if crosslink_bending is None:
-            raise InputError('crosslink = "elastic" needs crosslink_bending (c_x, energy)')
-        c_x = _positive("crosslink_bending", crosslink_bending, allow_zero=True)
-    elif crosslink_bending is not None:
-        raise InputError(f'crosslink_bending applies to crosslink = "elastic" only, not {crosslink!r}')
-    return E_f, c_x
 
 
 def _backbones(orient, fib, ux, uy, nf):

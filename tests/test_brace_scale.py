@@ -174,3 +174,11 @@ def test_cli_and_scene_take_brace_scale(tmp_path, capsys):
     assert "brace_scale" not in na.load_scene(text % "1.0").network.mapping_parameters()  # stores of before
     with pytest.raises(na.SceneError, match="brace_scale"):
         na.load_scene(text.replace("welded", "hinged") % "0.3")
+
+
+def test_public_api_gives_the_same_networks(gel):
+    snap, net = gel
+    rigid = na.generate.map_snapshot(snap, "fibre", crosslink="welded", bundle="decoupled", rigid=True)
+    assert _same(na.generate.with_brace_scale(rigid, 0.1), with_brace_scale(na.rigid_part(net), 0.1))
+    assert _bonds(na.generate.central_force_control(rigid)) == _bonds(central_force_control(na.rigid_part(net)))
+    assert "brace_scale" in na.generate.FIBRE_OPTIONS

@@ -392,14 +392,67 @@ def peptide(
     return nets if snapshots is not None else nets[0]
 
 
+def with_brace_scale(net: Network, brace_scale: float) -> Network:
+    """A fibre-mapping network (or its rigid part) with the crosslink braces' k at ``brace_scale``
+    times the mapping's own (docs/peptide_model.md 2c): the same nodes, bonds and triplets, the
+    constants exactly those :func:`map_snapshot` assembles at that ``brace_scale``.
+
+    Parameters
+    ----------
+    net : Network
+        From the fibre mapping (``crosslink = "welded"`` or ``"elastic"``), or a part of one.
+    brace_scale : float
+        > 0; absolute (relative to the mapping's braces, not to ``net``'s).
+
+    Returns
+    -------
+    Network
+
+    Raises
+    ------
+    InputError
+        For a bad ``brace_scale``; NetworkError for a network not from the fibre mapping.
+    """
+    from ..model.generators.peptide_fibre_braces import with_brace_scale as _scale
+
+    return _scale(net, brace_scale)
+
+
+def central_force_control(net: Network) -> Network:
+    """The pure kappa = 0 control of a fibre-mapping network: fibre bending and crosslink braces
+    off, central forces of the fibre segments only, on the same nodes (a bond merged from a
+    brace and a segment keeps the segment's k exactly). Count its floppy modes with
+    :func:`nonaffine.api.numerics.count_floppy`.
+
+    Parameters
+    ----------
+    net : Network
+        From the fibre mapping, or a part of one.
+
+    Returns
+    -------
+    Network
+
+    Raises
+    ------
+    NetworkError
+        For a network not from the fibre mapping.
+    """
+    from ..model.generators.peptide_fibre_braces import central_force_control as _control
+
+    return _control(net)
+
+
 __all__ = [
     "DEFAULT_KERNEL",
     "FIBRE_OPTIONS",
     "KERNELS",
+    "central_force_control",
     "fcc",
     "map_snapshot",
     "mikado3d",
     "peptide",
     "peptide_snapshots",
     "triangular",
+    "with_brace_scale",
 ]

@@ -27,7 +27,7 @@ from ..model.generators.triangular import diluted_triangular as _diluted_triangu
 from ..model.network import Network
 
 #: the fibre mapping's options (:func:`map_snapshot`)
-FIBRE_OPTIONS = ("crosslink", "crosslink_bending", "bundle", "dangling")
+FIBRE_OPTIONS = ("crosslink", "crosslink_bending", "bundle", "dangling", "brace_scale")
 
 
 def _write(net: Network, out) -> None:
@@ -219,6 +219,7 @@ def map_snapshot(
     crosslink_bending: float | None = None,
     bundle: str | None = None,
     dangling: str | None = None,
+    brace_scale: float | None = None,
 ) -> Network:
     """The elastic network of one peptide snapshot (docs/peptide_model.md, "Mappings").
 
@@ -244,6 +245,11 @@ def map_snapshot(
     crosslink, crosslink_bending, bundle, dangling : optional
         The fibre mapping's options ("hinged" / "welded" / "elastic", c_x, "coupled" /
         "decoupled", "keep" / "trim"); None: the mapping's default.
+    brace_scale : float, optional
+        Fibre mapping: multiplier (> 0) of the crosslink braces' stiffness at assembly (1, the
+        default: the mapping's own). With ``rigid``, the rigid part is that of the network at
+        this brace_scale; for one node set at several values take the rigid part at 1 and
+        rescale it (``nonaffine.model.generators.peptide_fibre_braces.with_brace_scale``).
 
     Returns
     -------
@@ -259,6 +265,7 @@ def map_snapshot(
     from ..model.generators.peptide import snapshot_to_network
 
     fibre = {"crosslink": crosslink, "crosslink_bending": crosslink_bending, "bundle": bundle, "dangling": dangling}
+    fibre["brace_scale"] = brace_scale
     if periodic:
         if mapping != "contact":
             raise InputError(
@@ -278,6 +285,7 @@ def map_snapshot(
             crosslink_bending=crosslink_bending,
             bundle=bundle,
             dangling=dangling,
+            brace_scale=brace_scale,
         )
     if rigid:
         from .network import rigid_part
@@ -305,6 +313,7 @@ def peptide(
     crosslink_bending: float | None = None,
     bundle: str | None = None,
     dangling: str | None = None,
+    brace_scale: float | None = None,
     progress: bool = False,
     out=None,
 ):
@@ -328,7 +337,7 @@ def peptide(
         Hydrophobic bond strength, kT.
     E_f : float
         Fibre Young's modulus, simulation units.
-    prune, rigid, mapping, periodic, crosslink, crosslink_bending, bundle, dangling
+    prune, rigid, mapping, periodic, crosslink, crosslink_bending, bundle, dangling, brace_scale
         As in :func:`map_snapshot`.
     kernel : {"rejection-free", "metropolis"}
         The Monte Carlo kernel.
@@ -373,6 +382,7 @@ def peptide(
             crosslink_bending=crosslink_bending,
             bundle=bundle,
             dangling=dangling,
+            brace_scale=brace_scale,
         )
         for s in snaps
     ]
@@ -382,14 +392,67 @@ def peptide(
     return nets if snapshots is not None else nets[0]
 
 
+def with_brace_scale(net: Network, brace_scale: float) -> Network:
+    """A fibre-mapping network (or its rigid part) with the crosslink braces' k at ``brace_scale``
+    times the mapping's own (docs/peptide_model.md 2c): the same nodes, bonds and triplets, the
+    constants exactly those :func:`map_snapshot` assembles at that ``brace_scale``.
+
+    Parameters
+    ----------
+    net : Network
+        From the fibre mapping (``crosslink = "welded"`` or ``"elastic"``), or a part of one.
+    brace_scale : float
+        > 0; absolute (relative to the mapping's braces, not to ``net``'s).
+
+    Returns
+    -------
+    Network
+
+    Raises
+    ------
+    InputError
+        For a bad ``brace_scale``; NetworkError for a network not from the fibre mapping.
+    """
+    from ..model.generators.peptide_fibre_braces import with_brace_scale as _scale
+
+    return _scale(net, brace_scale)
+
+
+def central_force_control(net: Network) -> Network:
+    """The pure kappa = 0 control of a fibre-mapping network: fibre bending and crosslink braces
+    off, central forces of the fibre segments only, on the same nodes (a bond merged from a
+    brace and a segment keeps the segment's k exactly). Count its floppy modes with
+    :func:`nonaffine.api.numerics.count_floppy`.
+
+    Parameters
+    ----------
+    net : Network
+        From the fibre mapping, or a part of one.
+
+    Returns
+    -------
+    Network
+
+    Raises
+    ------
+    NetworkError
+        For a network not from the fibre mapping.
+    """
+    from ..model.generators.peptide_fibre_braces import central_force_control as _control
+
+    return _control(net)
+
+
 __all__ = [
     "DEFAULT_KERNEL",
     "FIBRE_OPTIONS",
     "KERNELS",
+    "central_force_control",
     "fcc",
     "map_snapshot",
     "mikado3d",
     "peptide",
     "peptide_snapshots",
     "triangular",
+    "with_brace_scale",
 ]

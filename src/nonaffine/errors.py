@@ -40,6 +40,12 @@ class NetworkError(InputError):
     """A network that violates an invariant (dangling bond end, zero-length bond, no boundary)."""
 
 
+class RangeError(InputError):
+    """A number beyond double precision: a result that overflows in the input's units, or a
+    dimensionless group of the input (bending against stretching, w zeta / lambda_max) that
+    double precision cannot resolve. The message names the quantity."""
+
+
 class LammpsError(NonaffineError):
     """LAMMPS is missing or failed; the message carries LAMMPS's own words."""
 

@@ -24,11 +24,18 @@ def complex_strain(drive: Drive, U_wd: np.ndarray) -> np.ndarray:
 
 
 def moduli(drive: Drive, gamma_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(G'(w), G''(w)) from the complex strain."""
-    g1 = gamma_w.real
-    g2 = -gamma_w.imag
+    """(G'(w), G''(w)) from the complex strain.
+
+    gamma is first brought to [1/2, 1) by the power of two of its larger part (exact), so
+    |gamma|^2 neither over- nor underflows where G itself is a finite double."""
+    gamma_w = np.asarray(gamma_w)
+    big = np.maximum(np.abs(gamma_w.real), np.abs(gamma_w.imag))
+    e = np.frexp(np.where(np.isfinite(big) & (big > 0), big, 1.0))[1]
+    g1 = np.ldexp(gamma_w.real, -e)
+    g2 = -np.ldexp(gamma_w.imag, -e)
     mag2 = g1 * g1 + g2 * g2
-    return drive.sigma * g1 / mag2, drive.sigma * g2 / mag2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.ldexp(drive.sigma * g1 / mag2, -e), np.ldexp(drive.sigma * g2 / mag2, -e)
 
 
 def per_node_moduli(net, drive: Drive, U_wd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -325,3 +325,38 @@ class BulkSpectra(_SpectraTables):
     def fit(self, window=(0.2, 0.8)) -> obs.SpectrumFit:
         """As :meth:`Spectra.fit`, with the bulk non-affinity as Gamma."""
         return obs.fit_spectrum(self.omega_w, self.G_storage_w, self.nonaffinity_bulk_w, window=window)
+
+
+def check_finite(spectra=None, modes: Modes | None = None) -> None:
+    """RangeError naming the first reported number that is not a finite double (an overflow in
+    the input's units, or a computation that lost it): no such number is ever written."""
+    from ..errors import RangeError
+
+    cols = []
+    if spectra is not None:
+        w = spectra.omega_w
+        cols += [
+            ("G'", spectra.G_storage_w, w),
+            ("G''", spectra.G_loss_w, w),
+            ("the complex strain gamma*", spectra.gamma_w, w),
+            ("the non-affinity Gamma", spectra.nonaffinity_w, w),
+            ("the weighted non-affinity", spectra.nonaffinity_weighted_w, w),
+            ("the bulk non-affinity Gamma_bulk", getattr(spectra, "nonaffinity_bulk_w", None), w),
+            ("the error estimate", getattr(spectra, "error_w", None), w),
+            ("G_aff", np.array([spectra.G_aff]), None),
+            ("G(0)", np.array([getattr(spectra, "G_static", 0.0)]), None),
+        ]
+    if modes is not None:
+        live = ~np.asarray(modes.floppy_a, bool)
+        cols += [("the eigenvalue", modes.lambda_a, None), ("the relaxation time tau", modes.tau_a[live], None)]
+    for name, x, w in cols:
+        if x is None:
+            continue
+        bad = ~np.isfinite(np.asarray(x))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            at = f" at w = {w[i]:g}" if w is not None else ""
+            raise RangeError(
+                f"{name}{at} is {np.asarray(x).flat[i]} in the units of the input: beyond double precision "
+                f"(|x| <= {np.finfo(float).max:.3g}); choose units that bring it into range"
+            )

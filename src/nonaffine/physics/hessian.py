@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import RangeError
 from ..model.network import Network
 from .terms import TERMS
 
@@ -66,6 +67,22 @@ def assemble_hessian(net: Network, r_nc=None, *, terms=TERMS, bending_scale: flo
     H = H.tocsr()
     H.sum_duplicates()
     return H
+
+
+def check_bending_resolved(net: Network, bending_scale: float = 1.0) -> None:
+    """RangeError when the bending group c / (k l^2) (largest c_t, largest k_b, median bond
+    length l) is positive but below the round-off of stretching (eps): its blocks would vanish
+    in the sum of the Hessian, and the answer would be that of no bending."""
+    if net.n_bonds == 0 or np.size(net.c_t) == 0 or bending_scale == 0:
+        return
+    length = float(np.median(net.bond_lengths()))
+    ratio = bending_scale * float(np.max(np.abs(net.c_t))) / length / length / float(np.max(np.abs(net.k_b)))
+    eps = np.finfo(float).eps
+    if 0 < ratio < eps:
+        raise RangeError(
+            f"bending c / (k l^2) = {ratio:.3g} is below the round-off of stretching ({eps:.3g}): double "
+            "precision cannot resolve it beside the bonds; set the bending to 0, or coefficients within range"
+        )
 
 
 def finite_difference_gradient(net: Network, r_nc=None, *, h: float = 1e-6, terms=TERMS) -> np.ndarray:

@@ -21,11 +21,11 @@ import numpy as np
 from ..errors import InputError
 from ..model.network import Network
 from ..observables import moduli as obs
-from ..observables.results import BulkSpectra, Modes, Spectra
+from ..observables.results import BulkSpectra, Modes, Spectra, check_finite
 from ..physics.drive import shear_drive
-from ..physics.hessian import assemble_hessian
+from ..physics.hessian import assemble_hessian, check_bending_resolved
 from ..physics.mobility import DEFAULT_BEAD_RADIUS, friction_for
-from ..physics.problem import ResponseProblem, boundary_problem, bulk_problem
+from ..physics.problem import ResponseProblem, boundary_problem, bulk_problem, check_frequency_group
 from ..solvers import modal, partial, pencil
 from ..solvers.policy import Needs, Route, choose_route
 from ..solvers.spectral_density import Density, count_floppy, relaxation_time_density
@@ -246,6 +246,8 @@ def analyse(
         omega_w = check_frequencies(omega_w)
     timings: dict = {}
     t = time.perf_counter()
+    if hessian is None:
+        check_bending_resolved(net, bending_scale)
     H = assemble_hessian(net, bending_scale=bending_scale) if hessian is None else hessian
     if H.shape != (net.n_dof, net.n_dof):
         raise InputError(f"Hessian has shape {H.shape}, the network needs {(net.n_dof, net.n_dof)}")
@@ -262,6 +264,9 @@ def analyse(
                 net, drag=drag, hydrodynamics=hydrodynamics, bead_radius=bead_radius, balance=balance
             )
         problem = boundary_problem(net, drive, H=H, drag=drag, floppy_tol=floppy_tol, friction=friction)
+    scaled, scaling = problem.scaled()  # solved in its own units, reported in the user's
+    if needs.spectra:
+        check_frequency_group(scaled, scaling.omega(omega_w))
     t_hessian = time.perf_counter() - t
     if basis is not None:
         name = "pencil" if isinstance(basis, pencil.PencilBasis) else "modal"
@@ -278,7 +283,7 @@ def analyse(
         )
         _say(report, f"eigen-decomposition of the {what}" if "Hessian" in what else f"decomposition of the {what}")
         t = time.perf_counter()
-        basis = _decompose(problem, H, route, balanced)
+        basis = scaling.basis(_decompose(scaled, scaled.H, route, balanced))
         timings["eigen"] = time.perf_counter() - t
     spectra = U_picture = None
     if needs.spectra and bulk_:
@@ -310,7 +315,19 @@ def analyse(
     elif needs.spectra:
         kept = (nonaffinity, per_node, keep_displacements)
         spectra, U_picture = boundary_spectra(
-            net, problem, drive, omega_w, route, basis, rtol, kept, picture_omega, progress, report, t_hessian
+            net,
+            scaled,
+            drive,
+            omega_w,
+            route,
+            scaling.basis(basis, to_user=False),
+            rtol,
+            kept,
+            picture_omega,
+            progress,
+            report,
+            t_hessian,
+            scaling,
         )
         timings["spectra"] = spectra.timings["solve"]
     modes, complete, slow, dens = None, False, None, None
@@ -349,14 +366,15 @@ def analyse(
         t = time.perf_counter()
         H0 = assemble_hessian(net, bending_scale=0.0)
         if route.modes in ("dense", "pencil"):
-            p0 = replace(problem, H=H0)
-            b0 = _decompose(p0, H0, replace(route, vectors=False), balanced)
+            p0, s0 = replace(problem, H=H0).scaled()
+            b0 = s0.basis(_decompose(p0, p0.H, replace(route, vectors=False), balanced))
             tau0 = obs.relaxation_times(b0.lambda_a, drag)
         else:  # floppy modes counted by inertia, their delta at lambda = 0 removed before the kernel
             dens0 = relaxation_time_density(
                 H0, drag, edges=tau_edges, n_bins=n_bins, floppy=count_floppy(H0, floppy_tol=floppy_tol)
             )
         timings["kappa0"] = time.perf_counter() - t
+    check_finite(spectra, modes)
     return Analysis(
         problem=problem,
         route=route,

@@ -25,42 +25,48 @@ def _say(report, msg):
 
 
 def boundary_spectra(
-    net, problem, drive, omega_w, route, basis, rtol, kept, picture_omega, progress, report, t_hessian
+    net, problem, drive, omega_w, route, basis, rtol, kept, picture_omega, progress, report, t_hessian, scaling
 ):
     """(Spectra, U at picture_omega or None) by the route's solver; ``kept`` = (nonaffinity,
-    per_node, keep_displacements): what the spectra keep besides G' and G''."""
+    per_node, keep_displacements): what the spectra keep besides G' and G''.
+
+    ``problem`` and ``basis`` are in the scaled units of ``scaling`` (:meth:`ResponseProblem.scaled`),
+    ``drive`` and ``omega_w`` in the user's: the solve and every observable are formed in the
+    scaled units, and only the reported numbers are scaled back (exactly: powers of two)."""
     nonaffinity, per_node, keep_displacements = kept
     omega_all = np.append(omega_w, picture_omega) if picture_omega is not None else omega_w
     _say(report, f"response at {omega_w.size} frequencies by the {route.solver} solver")
     t = time.perf_counter()
     reuse = basis if route.solver in ("modal", "pencil") else None
-    res = SOLVERS[route.solver](problem, omega_all, rtol=rtol, progress=progress, basis=reuse)
+    res = SOLVERS[route.solver](problem, scaling.omega(omega_all), rtol=rtol, progress=progress, basis=reuse)
     t_solve = time.perf_counter() - t
     _say(
         report,
         f"{res.info.solver} solver: achieved error estimate {res.info.error_estimate:.2e} (requested rtol {rtol:g})",
     )
-    U_wd = res.U_wd
-    gamma_w = obs.complex_strain(drive, U_wd)
-    G1, G2 = obs.moduli(drive, gamma_w)
+    U_wd = res.U_wd  # scaled units
+    unit = scaling.drive(drive)
+    gamma_w = obs.complex_strain(unit, U_wd)
+    G1, G2 = (scaling.modulus(G) for G in obs.moduli(unit, gamma_w))
     na = obs.nonaffinity(U_wd, net.dimension) if nonaffinity else None
-    pn = obs.per_node_moduli(net, drive, U_wd) if per_node else (None, None)
+    pn = obs.per_node_moduli(net, unit, U_wd) if per_node else (None, None)
+    pn = tuple(None if G is None else scaling.modulus(G, read_out=False) for G in pn)
     keep = keep_displacements or picture_omega is not None
     spectra = Spectra(
         omega_w=omega_all,
         G_storage_w=G1,
         G_loss_w=G2,
         G_aff=affine_modulus(net, drive),
-        gamma_w=gamma_w,
+        gamma_w=scaling.strain(gamma_w),
         nonaffinity_w=na.mean_w if na else None,
         nonaffinity_weighted_w=na.weighted_w if na else None,
         n_excluded_w=na.n_excluded_w if na else None,
         G_storage_per_node_w=pn[0],
         G_loss_per_node_w=pn[1],
         drive=drive,
-        drag=problem.friction.zeta if problem.friction.is_scalar else problem.friction.drag,
+        drag=_user_drag(problem, scaling),
         info=res.info,
-        U_wd=U_wd if keep else None,
+        U_wd=scaling.displacement(U_wd) if keep else None,
         timings={"hessian": t_hessian, "solve": t_solve},
     )
     if picture_omega is None:
@@ -68,6 +74,12 @@ def boundary_spectra(
     U_picture = spectra.U_wd[-1]
     spectra = drop_last(spectra)
     return (replace(spectra, U_wd=U_wd[:-1]) if keep_displacements else spectra), U_picture
+
+
+def _user_drag(problem, scaling) -> float:
+    """zeta in the user's units (the reference drag of a friction operator, which is not scaled)."""
+    fr = problem.friction
+    return float(np.ldexp(fr.zeta, scaling.e_Z)) if fr.is_scalar else fr.drag
 
 
 def drop_last(s: Spectra) -> Spectra:

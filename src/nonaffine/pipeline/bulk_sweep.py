@@ -16,6 +16,7 @@ from ..errors import InputError
 from ..model.network import Network
 from ..observables.results import BulkSpectra
 from ..physics.bulk import PROTOCOL, AffineResponse, _solve, _static, nonaffinity_bulk
+from ..physics.problem import ldexp
 from ..solvers import modal
 
 
@@ -47,28 +48,36 @@ def sweep(
     if name == "modal" and basis is None:
         raise InputError("the modal route of the affine-solvent sweep needs the eigen-decomposition of H")
     t = time.perf_counter()
-    wz = omega_w * drag
     st = _static(net, H, aff, basis if name == "modal" else None, rtol, bending_scale)
     u, du, G0, g0_err_abs = st.u_d, st.du_d, st.G_static, st.error_abs
     eps = np.finfo(float).eps
     timings["static"] = time.perf_counter() - t
     t = time.perf_counter()
     problem = bulk_problem(H, xi, drag=drag, u_d=u, dimension=net.dimension, floppy_tol=floppy_tol)
-    U_wd, info, basis_out = _solve(problem, name, omega_w, rtol=rtol, basis=basis, progress=progress)
+    # solved and read out in the problem's own units (ResponseProblem.scaled), scaled back once
+    scaled, sc = problem.scaled()
+    basis_s = sc.basis(basis, to_user=False)
+    U_wd, info, basis_out = _solve(scaled, name, sc.omega(omega_w), rtol=rtol, basis=basis_s, progress=progress)
     timings["solve"] = time.perf_counter() - t
+    wz = sc.omega(omega_w) * scaled.friction.zeta  # w' zeta' = w zeta / 2^e_H
     if name == "modal":
         # refused above without a basis; the modal solve refused one without vectors (SolverError)
-        assert basis is not None and basis.h_da is not None
-        live = ~basis.floppy_a
-        lam = basis.lambda_a[live]
-        x2 = (basis.h_da[:, live].T @ xi) ** 2
+        assert basis_s is not None and basis_s.h_da is not None
+        live = ~basis_s.floppy_a
+        lam = basis_s.lambda_a[live]
+        x2 = (basis_s.h_da[:, live].T @ scaled.f_d) ** 2
         den = lam[None, :] ** 2 + wz[:, None] ** 2
-        dG1 = (x2[None, :] * wz[:, None] ** 2 / (lam[None, :] * den)).sum(axis=1) / V
-        dG2 = (x2[None, :] * wz[:, None] / den).sum(axis=1) / V
+        dG1 = (x2[None, :] * wz[:, None] ** 2 / (lam[None, :] * den)).sum(axis=1)
+        dG2 = (x2[None, :] * wz[:, None] / den).sum(axis=1)
+        e = 2 * sc.e_f - sc.e_H  # Xi . (H + i w zeta)^-1 Xi = 2^(2 e_f - e_H) of the scaled one
     else:
-        c = U_wd @ u  # u* . (H + i w zeta)^-1 Xi
-        dG1 = -wz * c.imag / V
-        dG2 = wz * c.real / V
+        c = U_wd @ scaled.r_d  # u*' . (H' + i w' zeta')^-1 Xi'
+        dG1, dG2 = -wz * c.imag, wz * c.real
+        e = sc.e_f + sc.e_r  # w zeta u* . U = 2^(e_H + e_f - e_H + e_r) of the scaled one
+    dG1, dG2 = ldexp(dG1, e) / V, ldexp(dG2, e) / V
+    # |dU|^2 = 2^(2 (e_f - e_H)) |dU'|^2, scaled back on its square root (no overflow on the way)
+    gamma_bulk = ldexp(np.sqrt(nonaffinity_bulk(net, U_wd)), sc.e_f - sc.e_H) ** 2
+    U_wd = sc.displacement(U_wd)
     G1 = G0 + dG1
     G2 = dG2 + omega_w * solvent_viscosity
     # relative errors: the static part, the solver's (on u* . U, module docstring) and u*'s own
@@ -100,7 +109,7 @@ def sweep(
         G_aff=aff.G_A,
         G_static=G0,
         G_static_naive=st.G_naive,
-        nonaffinity_bulk_w=nonaffinity_bulk(net, U_wd),
+        nonaffinity_bulk_w=gamma_bulk,
         error_w=error_w,
         drag=drag,
         solvent_viscosity=float(solvent_viscosity),

@@ -329,34 +329,47 @@ class BulkSpectra(_SpectraTables):
 
 def check_finite(spectra=None, modes: Modes | None = None) -> None:
     """RangeError naming the first reported number that is not a finite double (an overflow in
-    the input's units, or a computation that lost it): no such number is ever written."""
-    from ..errors import RangeError
-
-    cols = []
+    the input's units, or a computation that lost it), or that underflowed (G'' and the times
+    of non-floppy modes are positive; a non-zero G' or eigenvalue below the smallest normal
+    double has lost its digits): no such number is ever written."""
+    cols = []  # (name, values, frequencies or None, must be positive)
     if spectra is not None:
         w = spectra.omega_w
         cols += [
-            ("G'", spectra.G_storage_w, w),
-            ("G''", spectra.G_loss_w, w),
-            ("the complex strain gamma*", spectra.gamma_w, w),
-            ("the non-affinity Gamma", spectra.nonaffinity_w, w),
-            ("the weighted non-affinity", spectra.nonaffinity_weighted_w, w),
-            ("the bulk non-affinity Gamma_bulk", getattr(spectra, "nonaffinity_bulk_w", None), w),
-            ("the error estimate", getattr(spectra, "error_w", None), w),
-            ("G_aff", np.array([spectra.G_aff]), None),
-            ("G(0)", np.array([getattr(spectra, "G_static", 0.0)]), None),
+            ("G'", spectra.G_storage_w, w, False),
+            ("G''", spectra.G_loss_w, w, True),
+            ("the complex strain gamma*", spectra.gamma_w, w, False),
+            ("the non-affinity Gamma", spectra.nonaffinity_w, w, False),
+            ("the weighted non-affinity", spectra.nonaffinity_weighted_w, w, False),
+            ("the bulk non-affinity Gamma_bulk", getattr(spectra, "nonaffinity_bulk_w", None), w, False),
+            ("the error estimate", getattr(spectra, "error_w", None), w, False),
+            ("G_aff", np.array([spectra.G_aff]), None, False),
+            ("G(0)", np.array([getattr(spectra, "G_static", 0.0)]), None, False),
         ]
     if modes is not None:
         live = ~np.asarray(modes.floppy_a, bool)
-        cols += [("the eigenvalue", modes.lambda_a, None), ("the relaxation time tau", modes.tau_a[live], None)]
-    for name, x, w in cols:
-        if x is None:
-            continue
-        bad = ~np.isfinite(np.asarray(x))
+        cols += [
+            ("the eigenvalue", modes.lambda_a, None, False),
+            ("the relaxation time tau", modes.tau_a[live], None, True),
+        ]
+    for name, x, w, positive in cols:
+        if x is not None:
+            _check_column(name, np.asarray(x), w, positive)
+
+
+def _check_column(name, x, w, positive: bool) -> None:
+    from ..errors import RangeError
+
+    tiny = np.finfo(float).tiny
+    a = np.abs(x)
+    kinds = (
+        (~np.isfinite(x), "beyond double precision (|x| <= 1.8e308)"),
+        (((a > 0) & (a < tiny)) | ((a == 0) & positive), "below the smallest normal double (2.2e-308): underflowed"),
+    )
+    for bad, why in kinds:
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             at = f" at w = {w[i]:g}" if w is not None else ""
             raise RangeError(
-                f"{name}{at} is {np.asarray(x).flat[i]} in the units of the input: beyond double precision "
-                f"(|x| <= {np.finfo(float).max:.3g}); choose units that bring it into range"
+                f"{name}{at} is {x.flat[i]:.3g} in the units of the input, {why}: choose units that bring it into range"
             )

@@ -279,7 +279,7 @@ def check_frequency_group(problem: ResponseProblem, omega_w) -> None:
         if bad.any():
             raise RangeError(
                 f"w zeta / lambda_max = {g[bad][0]:.3g} is {side} {limit:.3g}, beyond what double precision "
-                "resolves (the drag against the stiffest modes): choose frequencies within that range"
+                "resolves (the drag against the stiffest modes): choose w and zeta within that range"
             )
 
 

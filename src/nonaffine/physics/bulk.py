@@ -164,15 +164,41 @@ def affine_response(net: Network, *, bending_scale: float = 1.0, terms=TERMS) ->
     return AffineResponse(xi_d=xi, G_A=born / V, stress_xy=stress / V, volume=V)
 
 
-def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0, terms=TERMS) -> tuple[float, float]:
+def _exponent(x) -> int:
+    m = float(np.max(np.abs(x))) if np.size(x) else 0.0
+    return int(np.frexp(m)[1]) if np.isfinite(m) and m > 0 else 0
+
+
+def scaled_dot(x, y, per: float = 1.0) -> float:
+    """x . y / per with x, y and per first brought to [1/2, 1) by powers of two (exact), so no
+    intermediate over- or underflows where the answer is a normal double."""
+    ex, ey, ep = _exponent(x), _exponent(y), _exponent(per)
+    dot = float(np.dot(np.ldexp(x, -ex), np.ldexp(y, -ey)))
+    return float(np.ldexp(dot / np.ldexp(per, -ep), ex + ey - ep))
+
+
+def scaled_norm(x) -> float:
+    """||x||, with x first brought to [1/2, 1) by a power of two (its squares may not underflow)."""
+    e = _exponent(x)
+    return float(np.ldexp(np.linalg.norm(np.ldexp(np.asarray(x, float), -e)), e))
+
+
+def relaxed_energy(
+    net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0, terms=TERMS, per: float = 1.0
+) -> tuple[float, float]:
     """E_2 = sum_g v_g . H_g v_g of the deformation gamma = 1 plus non-affine u (dN,), group by
     group as sums of mu_k (q_k . v_g)^2 (module docstring); eigenvalues at the round-off level
     of their block (|mu| <= 8 eps max |mu|: the exact zeros of translations, rotations of an
-    unstressed bond) are set to zero. Returns (E_2, bound): ``bound`` = sum_g max|mu_g| |v_g|^2
-    sets the round-off of E_2 (eps times it: the eigen-decompositions are backward stable)."""
+    unstressed bond) are set to zero. Returns (E_2, bound) / ``per`` (the volume, for G(0)):
+    ``bound`` = sum_g max|mu_g| |v_g|^2 sets the round-off of E_2 (eps times it: the
+    eigen-decompositions are backward stable). Each term is summed with its stiffnesses and
+    deformations brought to [1/2, 1) by powers of two and scaled back once (exact), so neither
+    k l^2 nor the division by ``per`` leaves the doubles on the way."""
     d = net.dimension
     eps = np.finfo(float).eps
     u_nc = np.asarray(u_d, float).reshape(-1, d)
+    e_per = _exponent(per)
+    per_s = float(np.ldexp(per, -e_per))
     total, bound = 0.0, 0.0
     for term in terms:
         idx, H_g, a_g = _group_data(net, term, bending_scale)
@@ -181,11 +207,14 @@ def relaxed_energy(net: Network, u_d: np.ndarray, *, bending_scale: float = 1.0,
         ref = _reference_node(term)
         du = (u_nc[idx] - u_nc[idx[:, ref]][:, None, :]).reshape(idx.shape[0], -1)
         v = du + a_g
-        mu, q = np.linalg.eigh(H_g)
+        e_v, e_k = _exponent(v), _exponent(H_g)
+        v = np.ldexp(v, -e_v)
+        mu, q = np.linalg.eigh(np.ldexp(H_g, -e_k))
         top = np.abs(mu).max(axis=1, keepdims=True)
         mu = np.where(np.abs(mu) <= 8 * eps * top, 0.0, mu)
-        total += float((mu * np.einsum("gkl,gk->gl", q, v) ** 2).sum())
-        bound += float((top[:, 0] * np.einsum("gk,gk->g", v, v)).sum())
+        e = e_k + 2 * e_v - e_per
+        total += float(np.ldexp((mu * np.einsum("gkl,gk->gl", q, v) ** 2).sum() / per_s, e))
+        bound += float(np.ldexp((top[:, 0] * np.einsum("gk,gk->g", v, v)).sum() / per_s, e))
     return total, bound
 
 
@@ -221,13 +250,13 @@ def _remove_null(lu, s: float, x, *, max_steps: int = 8):
     (factor s / (lambda + s) per step: 1 on floppy modes, -> 0 on the others), x - z. At most
     ``max_steps`` (8: a mode ten times above the shift keeps 1e-8 of itself in z)."""
     z = np.array(x, float)
-    scale = np.linalg.norm(x)
+    scale = scaled_norm(x)
     for _ in range(max_steps):
         z_new = s * lu.solve(z)
-        change = np.linalg.norm(z_new - z)
+        change = scaled_norm(z_new - z)
         z = z_new
         # converged: to 1e-6 of itself (each solve adds round-off, so the change stalls there)
-        if change <= max(1e-15 * scale, 1e-6 * np.linalg.norm(z)):
+        if change <= max(1e-15 * scale, 1e-6 * scaled_norm(z)):
             break
     return x - z
 
@@ -286,15 +315,15 @@ def _static(net, H, aff, basis, rtol, bending_scale) -> StaticModulus:
         backend = "modal"
     else:
         u, du, _, backend = pseudo_solve_sparse(H, xi, rtol=rtol, dimension=net.dimension)
-    if not np.linalg.norm(xi) > 0:  # an affine network (a perfect lattice): nothing relaxes
+    if not np.abs(xi).max() > 0:  # an affine network (a perfect lattice): nothing relaxes
         u, du = np.zeros_like(xi), np.zeros_like(xi)
-    E2, E2_abs = relaxed_energy(net, u, bending_scale=bending_scale)
+    G0, G0_abs = relaxed_energy(net, u, bending_scale=bending_scale, per=V)
     eps = np.finfo(float).eps
-    err = G0_SAFETY * abs(du @ (xi - H @ u)) / V + 16 * eps * E2_abs / V
+    err = G0_SAFETY * abs(scaled_dot(du, xi - H @ u, V)) + 16 * eps * G0_abs
     return StaticModulus(
-        G_static=E2 / V,
+        G_static=G0,
         error_abs=err,
-        G_naive=aff.G_A - float(xi @ u) / V,
+        G_naive=aff.G_A - scaled_dot(xi, u, V),
         G_A=aff.G_A,
         u_d=u,
         du_d=du,

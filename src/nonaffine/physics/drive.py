@@ -105,7 +105,8 @@ def affine_modulus(net: Network, drive: Drive) -> float:
     """
     d_bc = net.bond_vectors()
     l2_b = np.einsum("bc,bc->b", d_bc, d_bc)
-    nxny2_b = (d_bc[:, 0] * d_bc[:, 1]) ** 2 / l2_b**2
+    n_bc = d_bc / np.sqrt(l2_b)[:, None]  # unit vectors first: l^4 would leave the doubles sooner
+    nxny2_b = (n_bc[:, 0] * n_bc[:, 1]) ** 2
     volume = drive.length_x * drive.height
     if drive.dimension == 3:
         volume = volume * drive.length_z

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import InputError
 from ..model.network import Network
 from ..observables.results import BulkSpectra
-from ..physics.bulk import PROTOCOL, AffineResponse, _solve, _static, nonaffinity_bulk
+from ..physics.bulk import PROTOCOL, AffineResponse, _solve, _static, nonaffinity_bulk, scaled_norm
 from ..physics.problem import ldexp
 from ..solvers import modal
 
@@ -81,13 +81,13 @@ def sweep(
     G1 = G0 + dG1
     G2 = dG2 + omega_w * solvent_viscosity
     # relative errors: the static part, the solver's (on u* . U, module docstring) and u*'s own
-    rel_u = float(np.linalg.norm(du) / max(np.linalg.norm(u), np.finfo(float).tiny))
+    rel_u = float(scaled_norm(du) / max(scaled_norm(u), np.finfo(float).tiny))
     sol_err = info.extra.get("error_w", np.full(omega_w.size, info.error_estimate))
     sol_err = np.broadcast_to(np.asarray(sol_err, float), omega_w.shape)
     # absolute error bounds of G' and G'', relative to |G*| (the contract: rtol of |G*| itself)
     a1 = g0_err_abs + (sol_err + rel_u) * np.abs(dG1)
     a2 = (sol_err + rel_u) * np.abs(dG2)
-    if np.linalg.norm(xi) == 0:
+    if not np.abs(xi).max() > 0:
         a1, a2 = np.full(omega_w.size, 10 * eps * abs(G0 or aff.G_A)), np.zeros(omega_w.size)
     mag = np.hypot(G1, G2)
     with np.errstate(divide="ignore", invalid="ignore"):

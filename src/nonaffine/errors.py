@@ -45,6 +45,12 @@ class WriteError(InputError):
     the message says what was left as it was."""
 
 
+class RangeError(InputError):
+    """A number beyond double precision: a result that overflows in the input's units, or a
+    dimensionless group of the input (bending against stretching, w zeta / lambda_max) that
+    double precision cannot resolve. The message names the quantity."""
+
+
 class LammpsError(NonaffineError):
     """LAMMPS is missing or failed; the message carries LAMMPS's own words."""
 

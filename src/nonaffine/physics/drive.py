@@ -9,6 +9,11 @@
   and L_x L_z (y_top - y_bot) in 3D.
 
 Dimension is data: d = ``net.dimension``; node i's x displacement is ``U[d * i]``.
+
+Read-out heights: y_i are the nodes' positions, unless ``net.meta[READOUT_KEY]`` maps the atom ID
+of every boundary node to a height (a state of the strip under prestress carries its reference
+state's heights so, :mod:`.prestress`; its data file keeps them): then y_i, y_top, y_bot and
+the height are those.
 """
 
 from __future__ import annotations
@@ -19,6 +24,8 @@ import numpy as np
 
 from ..errors import InputError, NetworkError
 from ..model.network import Network
+
+READOUT_KEY = "readout_heights"  # meta: {atom ID: the read-out height y} of the boundary nodes
 
 
 @dataclass(frozen=True)
@@ -72,13 +79,14 @@ def shear_drive(net: Network, f0: float = 1.0, *, balance: bool = False) -> Driv
     d = net.dimension
     length_z = net.length_z
     top, bot = net.top_n, net.bottom_n
-    y_top, y_bot = net.y_top, net.y_bottom
+    y_n = readout_heights(net)
+    y_top, y_bot = float(y_n[top].mean()), float(y_n[bot].mean())
     y_mid = 0.5 * (y_top + y_bot)
     f_d = np.zeros(net.n_dof)
     f_d[d * top] += f0
     f_d[d * bot] -= f0 * (top.size / bot.size if balance else 1.0)
     boundary = np.concatenate([top, bot])
-    dy = net.r_nc[boundary, 1] - y_mid
+    dy = y_n[boundary] - y_mid
     r_d = np.zeros(net.n_dof)
     np.add.at(r_d, d * boundary, 1.0 / (dy * boundary.size))
     sigma = f0 * top.size / net.box_x if d == 2 else f0 * top.size / (net.box_x * length_z)
@@ -96,6 +104,19 @@ def shear_drive(net: Network, f0: float = 1.0, *, balance: bool = False) -> Driv
         length_z=length_z,
         dimension=d,
     )
+
+
+def readout_heights(net: Network) -> np.ndarray:
+    """(N,) the heights y_i of the strain read-out (module docstring): the positions' y, with
+    the boundary nodes' carried heights where ``net.meta[READOUT_KEY]`` names every one of them."""
+    y_n = np.array(net.r_nc[:, 1], dtype=float)
+    carried = net.meta.get(READOUT_KEY)
+    if carried:
+        boundary = np.concatenate([net.top_n, net.bottom_n])
+        ids = net.atom_id_n[boundary]
+        if all(int(i) in carried for i in ids):
+            y_n[boundary] = [float(carried[int(i)]) for i in ids]
+    return y_n
 
 
 def affine_modulus(net: Network, drive: Drive) -> float:

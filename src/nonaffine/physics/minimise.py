@@ -24,6 +24,12 @@ at max |g| = 6e-11 when the noise was taken as eps |E| alone).
 
 Convergence rule (docs/conventions.md "Prestrain"): max_i |dE/dr_i| <= gtol k l0, k and l0 the
 median bond stiffness and rest length; the default gtol is 1e-10.
+
+Dead load (the strip under prestress, :mod:`.prestress`): with ``load`` f (N, d) the function
+minimised is E(r) - f . (r - r_net), r_net the positions of the network passed (its work term
+measured from them), gradient dE/dr - f, the same Hessian; the convergence rule applies to that
+gradient, and ``Minimum.energy`` includes the work term. The translations stay gauged out, so a
+load must have no net force (the balanced drive has none).
 """
 
 from __future__ import annotations
@@ -92,16 +98,19 @@ def minimise(
     max_iter: int = MAX_ITER,
     max_step: float = MAX_STEP,
     backend: str | None = None,
+    load=None,
 ) -> Minimum:
     """Minimise the energy of ``net`` over its node positions at fixed box (module docstring),
-    from ``r_nc`` (default: the network's own positions)."""
+    from ``r_nc`` (default: the network's own positions); ``load``: a dead load (N, d), its work
+    term included (module docstring)."""
     r = np.array(net.r_nc if r_nc is None else r_nc, dtype=float)
     n, d = r.size, r.shape[1]
     l0 = float(np.median(net.l0_b)) if net.n_bonds else 1.0
     g_abs = gtol * force_scale(net)
     step_max = max_step * l0
-    E = energy(net, r)
-    g = gauge(gradient(net, r))
+    model = _Plain(net) if load is None else _Loaded(net, load)
+    E = model.energy(r)
+    g = gauge(model.gradient(r))
     mu = None
     eye = sp.identity(n, format="csr")
     for it in range(max_iter + 1):
@@ -118,7 +127,7 @@ def minimise(
             step = _step(H, g, mu, eye, backend, d)
             if step is not None:
                 step *= min(1.0, step_max / np.abs(step).max())  # the trust radius
-                found = _line_search(net, r, E, g, H, step)
+                found = _line_search(model, r, E, g, H, step)
                 if found is not None:
                     r, E, g, full = found
                     if full:
@@ -130,26 +139,61 @@ def minimise(
     return Minimum(r, E, float(np.abs(g).max()), max_iter, False, "max-iterations")
 
 
-def _line_search(net, r, E, g, H, step):
+def _line_search(model, r, E, g, H, step):
     """Backtracking along ``step``: the first of alpha = 1, 1/2, ... 2^-(BACKTRACK - 1) whose
     energy decrease is at least RHO_ACCEPT of the quadratic model's (in the round-off regime:
     which lowers max |g|). Returns (r, E, g, alpha == 1) or None."""
     gs = float(g.ravel() @ step.ravel())
     sHs = float(step.ravel() @ (H @ step.ravel()))
     g_max = np.abs(g).max()
-    noise = ENERGY_NOISE * np.finfo(float).eps * (abs(E) + float(np.sum(net.c_t)))
+    noise = ENERGY_NOISE * np.finfo(float).eps * (abs(E) + model.noise(r))
     for k in range(BACKTRACK):
         alpha = 0.5**k
         r_new = r + alpha * step
-        E_new = energy(net, r_new)
+        E_new = model.energy(r_new)
         pred = -(alpha * gs + 0.5 * alpha**2 * sHs)
         if pred <= noise:  # the round-off regime: the gradient judges
-            g_new = gauge(gradient(net, r_new))
+            g_new = gauge(model.gradient(r_new))
             if np.abs(g_new).max() < g_max:
                 return r_new, E_new, g_new, k == 0
         elif (E - E_new) >= RHO_ACCEPT * pred:
-            return r_new, E_new, gauge(gradient(net, r_new)), k == 0
+            return r_new, E_new, gauge(model.gradient(r_new)), k == 0
     return None
+
+
+class _Plain:
+    """The energy, gradient and energy round-off scale of ``net`` (no load)."""
+
+    def __init__(self, net: Network):
+        self.net = net
+
+    def energy(self, r):
+        return energy(self.net, r)
+
+    def gradient(self, r):
+        return gradient(self.net, r)
+
+    def noise(self, r) -> float:
+        return float(np.sum(self.net.c_t))
+
+
+class _Loaded(_Plain):
+    """E(r) - f . (r - r_net) and its gradient (module docstring, "Dead load"); its round-off
+    adds sum |f| |r| (the difference r - r_net loses eps |r| per component)."""
+
+    def __init__(self, net: Network, load):
+        super().__init__(net)
+        self.f = np.asarray(load, dtype=float).reshape(net.r_nc.shape)
+        self.r0 = np.asarray(net.r_nc)
+
+    def energy(self, r):
+        return energy(self.net, r) - float(np.sum(self.f * (r - self.r0)))
+
+    def gradient(self, r):
+        return gradient(self.net, r) - self.f
+
+    def noise(self, r) -> float:
+        return super().noise(r) + float(np.sum(np.abs(self.f) * np.abs(r)))
 
 
 def _step(H, g_nc, mu, eye, backend, d):

@@ -350,8 +350,10 @@ class PrestrainResult:
                                    or a failed state: no response about a saddle)
     complete : bool                False when a failure (not converged, saddle) ended the path:
                                    the last row is that state
-    protocol : str                 "affine-solvent"
-    minimiser : str                the minimiser's name ("newton")
+    protocol : str                 "affine-solvent", or "boundary" (the strip under prestress:
+                                   the states are PrestressState, ``prestress`` columns beside
+                                   ``strain``, the spectra the boundary drive's Spectra)
+    minimiser : str                the minimiser's name ("newton", "lammps")
     drag : float                   zeta
     solvent_viscosity : float      eta_s (0: off)
     rtol : float                   the requested accuracy of K and of the spectra
@@ -387,7 +389,10 @@ class PrestrainResult:
             :func:`nonaffine.observables.columns.sweep_columns`, in file order.
         """
         net = self.reference
-        return sweep_columns(self.states, n_nodes=net.n_nodes, volume=net.volume, drag=self.drag)
+        cols = sweep_columns(self.states, n_nodes=net.n_nodes, volume=net.volume, drag=self.drag)
+        if self.protocol == "boundary":  # the strip: the prestress (the control) beside the strain
+            cols = {"prestress": np.array([s.prestress for s in self.states], float), **cols}
+        return cols
 
     def spectra_columns(self) -> dict:
         """spectra.csv's columns: ``strain``, then the spectra columns, one block per state
@@ -398,8 +403,12 @@ class PrestrainResult:
         dict of str to (n_rows,) ndarray
             :func:`nonaffine.observables.columns.long_spectra_columns`.
         """
-        done = [(st.strain, sp) for st, sp in zip(self.states, self.spectra) if sp is not None]
-        return long_spectra_columns("strain", [g for g, _ in done], [sp for _, sp in done])
+        done = [(st, sp) for st, sp in zip(self.states, self.spectra) if sp is not None]
+        cols = long_spectra_columns("strain", [st.strain for st, _ in done], [sp for _, sp in done])
+        if self.protocol == "boundary":
+            first = long_spectra_columns("prestress", [st.prestress for st, _ in done], [sp for _, sp in done])
+            cols = {"prestress": first["prestress"], **cols}
+        return cols
 
     def to_pandas(self):
         """The strain sweep as a table, one row per state: strain_sweep.csv's columns.

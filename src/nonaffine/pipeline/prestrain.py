@@ -15,6 +15,12 @@ in-process Newton of :mod:`nonaffine.physics.minimise` (the path
 :func:`nonaffine.physics.prestrain.follow_strain_path`), "lammps" the in-process LAMMPS session
 (:func:`nonaffine.interop.lammps.prestrain.follow_strain_path_lammps`: the same path, the same
 response and flags, only the minimisation differs).
+
+The boundary protocol (the strip under prestress, :mod:`nonaffine.physics.prestress`) takes a
+prestress list instead of strains; its followers are :data:`BOUNDARY_MINIMISERS` (same names),
+and the response about a state is ``analyse(..., protocol="boundary", balance=True)`` on the
+state's network, which carries the reference read-out heights (``nonaffine spectra
+state_NNN.data --balance`` on its data file is the same call).
 """
 
 from __future__ import annotations
@@ -28,8 +34,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..model.network import Network
-from ..observables.results import BulkSpectra, PrestrainResult
+from ..observables.results import BulkSpectra, PrestrainResult, Spectra
 from ..physics import prestrain as physics
+from ..physics import prestress
 from ..physics.bulk import check_spans
 from ..physics.minimise import GTOL, MAX_ITER
 from ..solvers.policy import Needs
@@ -41,8 +48,13 @@ MINIMISERS: dict[str, str] = {
     "newton": "nonaffine.physics.prestrain:follow_strain_path",
     "lammps": "nonaffine.interop.lammps.prestrain:follow_strain_path_lammps",
 }
-#: the protocols the sweep supports today; the strip's stress-controlled "boundary" is to come
-PROTOCOLS = ("affine-solvent",)
+#: the same names for the strip under prestress (the boundary protocol)
+BOUNDARY_MINIMISERS: dict[str, str] = {
+    "newton": "nonaffine.physics.prestress:follow_prestress_path",
+    "lammps": "nonaffine.interop.lammps.prestrain:follow_prestress_path_lammps",
+}
+#: strain-controlled periodic cell; stress-controlled strip
+PROTOCOLS = ("affine-solvent", "boundary")
 RESPONSE_FLAG = "response-error"
 DEFAULT_PERTURBATION = 1e-6  # rms of the random start of every state, in median rest lengths
 
@@ -53,9 +65,10 @@ class PrestrainPlan:
 
     Attributes
     ----------
-    network : Network         fully periodic (the affine-solvent protocol)
-    strains : tuple of float  non-negative, strictly increasing (0 prepended if absent)
-    protocol : str            "affine-solvent"
+    network : Network         fully periodic (affine-solvent), a strip with boundary rows (boundary)
+    strains : tuple of float  non-negative, strictly increasing (0 prepended if absent);
+                              the affine-solvent protocol only
+    protocol : str            "affine-solvent" or "boundary"
     minimiser : str           a key of :data:`MINIMISERS`
     gtol, max_iter            the convergence rule max |grad| <= gtol k l0, and the step limit
     jump_rtol, min_step       the jump rule and the smallest refined step (physics.prestrain)
@@ -67,7 +80,7 @@ class PrestrainPlan:
     """
 
     network: Network
-    strains: tuple[float, ...]
+    strains: tuple[float, ...] = ()
     protocol: str = "affine-solvent"
     minimiser: str = "newton"
     gtol: float = GTOL
@@ -82,6 +95,12 @@ class PrestrainPlan:
     solvent_viscosity: float = 0.0
     solver: str = "auto"
     rtol: float = physics.RTOL
+    prestresses: tuple[float, ...] = ()
+
+    @property
+    def values(self) -> tuple[float, ...]:
+        """The states' controls: strains (affine-solvent) or prestresses (boundary)."""
+        return self.prestresses if self.protocol == "boundary" else self.strains
 
     def __post_init__(self):
         check(self)
@@ -89,10 +108,16 @@ class PrestrainPlan:
 
 def check(plan: PrestrainPlan) -> None:
     """InputError (or NetworkError) for what the plan cannot mean, before any work."""
-    if plan.protocol == "boundary":
+    boundary = plan.protocol == "boundary"
+    if boundary and len(plan.strains):
         raise InputError(
             "a strain list needs the affine-solvent protocol; the boundary protocol (the strip) "
-            "is stress-controlled and takes --prestress, which is not implemented yet"
+            "is stress-controlled: give a prestress list"
+        )
+    if plan.protocol == "affine-solvent" and len(plan.prestresses):
+        raise InputError(
+            "a prestress list belongs to the boundary protocol (the stress-controlled strip); "
+            "the affine-solvent protocol is strain-controlled: give a strain list"
         )
     if plan.protocol not in PROTOCOLS:
         raise InputError(f"unknown prestrain protocol {plan.protocol!r}; choose from {', '.join(PROTOCOLS)}")
@@ -100,7 +125,12 @@ def check(plan: PrestrainPlan) -> None:
         raise InputError(f"unknown minimiser {plan.minimiser!r}; choose from {', '.join(MINIMISERS)}")
     if plan.predictor not in physics.PREDICTORS:
         raise InputError(f"unknown predictor {plan.predictor!r}; choose from {', '.join(physics.PREDICTORS)}")
-    physics.strain_list(plan.strains)
+    if boundary:
+        prestress.prestress_list(plan.prestresses)
+        if plan.solvent_viscosity != 0:
+            raise InputError("a solvent viscosity belongs to the affine-solvent protocol (the strip's solvent is at rest)")
+    else:
+        physics.strain_list(plan.strains)
     for name in ("gtol", "min_step", "jump_rtol", "drag", "rtol"):
         check_positive(name, getattr(plan, name))
     if not (np.isfinite(plan.perturbation) and plan.perturbation >= 0):
@@ -111,15 +141,40 @@ def check(plan: PrestrainPlan) -> None:
         raise InputError(f"max_iter must be a positive integer, got {plan.max_iter}")
     if plan.omega is not None:
         check_frequencies(np.asarray(plan.omega, float))
-    check_spans(plan.network)  # a network that is not fully periodic: NetworkError
+    if boundary:
+        if plan.network.box_y is not None:
+            raise InputError("the boundary protocol needs a strip (free in y, with boundary rows), not a periodic cell")
+        plan.network.check_boundary()
+    else:
+        check_spans(plan.network)  # a network that is not fully periodic: NetworkError
 
 
-def minimiser_named(name: str):
-    """The strain-path follower of :data:`MINIMISERS` ``name``."""
-    if name not in MINIMISERS:
-        raise InputError(f"unknown minimiser {name!r}; choose from {', '.join(MINIMISERS)}")
-    module, attr = MINIMISERS[name].split(":")
+def minimiser_named(name: str, protocol: str = "affine-solvent"):
+    """The path follower of :data:`MINIMISERS` (:data:`BOUNDARY_MINIMISERS`) ``name``."""
+    table = BOUNDARY_MINIMISERS if protocol == "boundary" else MINIMISERS
+    if name not in table:
+        raise InputError(f"unknown minimiser {name!r}; choose from {', '.join(table)}")
+    module, attr = table[name].split(":")
     return getattr(importlib.import_module(module), attr)
+
+
+def _boundary_response(plan: PrestrainPlan, net: Network) -> Spectra:
+    """The balanced boundary drive's spectra about one state of the strip (the same call as
+    ``nonaffine spectra STATE --balance``; the state carries the reference read-out heights)."""
+    with warnings.catch_warnings():  # an estimate above rtol is flagged in the row's status
+        warnings.filterwarnings("ignore", message=r".*achieved error estimate", category=RuntimeWarning)
+        a = analyse(
+            net,
+            np.asarray(plan.omega, float),
+            needs=Needs(spectra=True),
+            protocol="boundary",
+            balance=True,
+            drag=plan.drag,
+            solver=plan.solver,
+            rtol=plan.rtol,
+        )
+    assert isinstance(a.spectra, Spectra)
+    return a.spectra
 
 
 def _response(plan: PrestrainPlan, net: Network) -> BulkSpectra:
@@ -141,6 +196,11 @@ def _response(plan: PrestrainPlan, net: Network) -> BulkSpectra:
     return a.spectra
 
 
+def spectra_error(sp) -> float:
+    """The largest error estimate of a state's spectra, relative to |G*|."""
+    return float(np.max(sp.error_w)) if isinstance(sp, BulkSpectra) else float(sp.info.error_estimate)
+
+
 def _flag(state, flag: str):
     if flag in state.status.split(";"):
         return state
@@ -154,7 +214,8 @@ def execute(plan: PrestrainPlan, *, report=None) -> PrestrainResult:
     ``rtol`` is flagged ``response-error`` in its status, not dropped; a failure (not converged,
     saddle) ends the path with that state as the last row and no response about it.
     ``report`` receives one line per state."""
-    follow = minimiser_named(plan.minimiser)
+    follow = minimiser_named(plan.minimiser, plan.protocol)
+    respond = _boundary_response if plan.protocol == "boundary" else _response
     path_options = dict(
         rtol=plan.rtol,
         perturbation=plan.perturbation,
@@ -165,19 +226,20 @@ def execute(plan: PrestrainPlan, *, report=None) -> PrestrainResult:
     )
     if plan.minimiser == "newton":  # its convergence rule (LAMMPS's: its module's defaults)
         path_options.update(gtol=plan.gtol, max_iter=int(plan.max_iter))
-    path = follow(plan.network, plan.strains, **path_options)
+    path = follow(plan.network, plan.values, **path_options)
     states, spectra = [], []
     for k, (state, net) in enumerate(zip(path.states, path.networks)):
         sp = None
         if plan.omega is not None and not state.failed:
-            sp = _response(plan, net)
-            if not float(np.max(sp.error_w)) <= plan.rtol:
+            sp = respond(plan, net)
+            if not spectra_error(sp) <= plan.rtol:
                 state = _flag(state, RESPONSE_FLAG)
         states.append(state)
         spectra.append(sp)
         if report is not None:
+            control = f"prestress {state.prestress:.6g}, " if plan.protocol == "boundary" else ""
             report(
-                f"state {k}: strain {state.strain:.6g}, sigma {state.shear_stress:.6g}, "
+                f"state {k}: {control}strain {state.strain:.6g}, sigma {state.shear_stress:.6g}, "
                 f"K {state.differential_modulus:.6g}, {state.iterations} iterations, {state.status}"
             )
     return PrestrainResult(
@@ -206,4 +268,4 @@ def run_prestrain(plan: PrestrainPlan, out_dir, *, source: str, inputs=(), repor
     return result
 
 
-__all__ = ["MINIMISERS", "PROTOCOLS", "PrestrainPlan", "check", "execute", "minimiser_named", "run_prestrain"]
+__all__ = ["BOUNDARY_MINIMISERS", "MINIMISERS", "PROTOCOLS", "PrestrainPlan", "check", "execute", "minimiser_named", "run_prestrain"]

@@ -42,6 +42,7 @@ def _provenance(plan, source: str) -> dict:
         "protocol": plan.protocol,
         "minimiser": plan.minimiser,
         "strains": [float(g) for g in plan.strains],
+        **({"prestresses": [float(v) for v in plan.prestresses]} if plan.protocol == "boundary" else {}),
     }
 
 
@@ -61,7 +62,7 @@ def output_sets(out_dir: Path, plan, *, source: str, inputs=()):
     files the run read (never replaced)."""
     prov = _provenance(plan, source)
     planned = [SWEEP_CSV, SPECTRA_CSV, RESULTS_H5, *FIGURES.values()]
-    n_guess = len(plan.strains) + 1
+    n_guess = len(plan.values) + 1
     with OutputSet(out_dir, "prestrain", prov, planned=planned, inputs=list(inputs)) as top:
         states_dir = top.dir / STATES
         with OutputSet(
@@ -92,8 +93,9 @@ def write_into(sets, result, plan, *, source: str, figures: bool = True, report=
         if SPECTRA_CSV in out:
             figs.plot_state_moduli(top.path(FIGURES["moduli"]), result)
             out.append(FIGURES["moduli"])
-        figs.plot_sweep_nonaffinity(top.path(FIGURES["nonaffinity"]), result)
-        out.append(FIGURES["nonaffinity"])
+        if result.protocol != "boundary":  # NaN in the strip's protocol: no figure
+            figs.plot_sweep_nonaffinity(top.path(FIGURES["nonaffinity"]), result)
+            out.append(FIGURES["nonaffinity"])
     files = states.commit(names)
     files += top.commit(out)
     if report is not None:

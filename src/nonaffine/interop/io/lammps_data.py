@@ -6,7 +6,9 @@ E = K (theta - theta0)^2 is read with c_t = 2 K (theta0 must be 180 degrees). An
 centre atom second.
 
 Atoms are stored in ascending atom ID; x is periodic with box_x = xhi - xlo; the boundary sets
-are found by height (:meth:`Network.with_boundary`). Dimension (docs/conventions.md, "Three
+are found by height (:meth:`Network.with_boundary`), or named in the header comments ``# nonaffine
+top|bottom ID Y`` with the strain read-out heights (a state of the strip under prestress;
+:mod:`.lammps_write`). Dimension (docs/conventions.md, "Three
 dimensions"): a file is read as 3D when the caller says so (``dimension=3``) or when the z extent
 of its nodes exceeds ``Z_EXTENT_3D`` (1e-9) of the x box length; a 3D network is also periodic in
 z, box_z = zhi - zlo. Otherwise z is dropped (2D). A 3D decision on a z extent below
@@ -33,12 +35,14 @@ from here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ...errors import DataFileError, InputError, NetworkError
 from ...model.network import Network, minimum_image
+from ...physics.drive import READOUT_KEY
 from .lammps_coeffs import (  # noqa: F401  (public names re-exported: the module's API)
     ANGLE_STYLES,
     BOND_STYLES,
@@ -310,6 +314,20 @@ def _check_topology(header: _Header, style: str, name: str) -> None:
             raise DataFileError(name, header.line[key], f"atom style '{style}' cannot hold {key}")
 
 
+_CARRIED_RE = re.compile(r"^# nonaffine (top|bottom) (\d+) (\S+)[ \t]*$", re.MULTILINE)
+
+
+def _carried_boundary(text: str):
+    """(top IDs, bottom IDs, {ID: height}) from the header comments of a carried boundary
+    (:func:`.lammps_write._carried_boundary_lines`), or None when the file has none."""
+    rows = _CARRIED_RE.findall(text)
+    if not rows:
+        return None
+    top = [int(i) for role, i, _ in rows if role == "top"]
+    bottom = [int(i) for role, i, _ in rows if role == "bottom"]
+    return top, bottom, {int(i): float(y) for _, i, y in rows}
+
+
 def read_lammps_data(
     source,
     *,
@@ -414,6 +432,12 @@ def read_lammps_data(
             box_y=box_y,
             tilt_xy=tilt_xy,
         )
-        return net if periodic else net.with_boundary(tol=boundary_tol)
+        if periodic:
+            return net
+        carried = _carried_boundary(text)
+        if carried is None:
+            return net.with_boundary(tol=boundary_tol)
+        top, bottom, heights = carried
+        return replace(net.with_boundary_ids(top, bottom), meta={**net.meta, READOUT_KEY: heights})
     except NetworkError as e:
         raise DataFileError(name, None, str(e)) from None

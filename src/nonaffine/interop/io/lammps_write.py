@@ -1,7 +1,10 @@
 """Writing LAMMPS data files (the reader is :mod:`nonaffine.interop.io.lammps_data`, which re-exports
 :func:`format_lammps_data` and :func:`write_lammps_data`).
 
-Atom types 1 interior, 2 bottom, 3 top (``TYPE_*``); 2D networks are written with z = 0 and
+Atom types 1 interior, 2 bottom, 3 top (``TYPE_*``). A network carrying strain read-out heights
+(``meta[physics.drive.READOUT_KEY]``, the states of the strip under prestress) also gets one
+header comment per boundary atom, ``# nonaffine top|bottom ID Y``: LAMMPS skips comments, the
+reader takes the boundary sets and the heights from them. 2D networks are written with z = 0 and
 ``-0.5 0.5 zlo zhi``, 3D ones with their z and z bounds (docs/conventions.md).
 """
 
@@ -82,6 +85,7 @@ def format_lammps_data(net: Network, *, atom_style: str = "angle", title: str | 
     w(f"\n{_g(lo[0])} {_g(hi[0])} xlo xhi\n{_g(lo[1])} {_g(hi[1])} ylo yhi\n{zlohi} zlo zhi\n")
     if net.fully_periodic:  # a triclinic box (LAMMPS shears only those): the cell's own tilt
         w(f"{_g(net.tilt_xy)} 0.0 0.0 xy xz yz\n")
+    w(_carried_boundary_lines(net))
     w("\nMasses\n\n")
     w("".join(f"{t} {_g(masses[t])}\n" for t in sorted(masses)))
     if len(bond_uniq):
@@ -119,6 +123,27 @@ def format_lammps_data(net: Network, *, atom_style: str = "angle", title: str | 
             )
         )
     return out.getvalue()
+
+
+#: header comment lines of a carried boundary: ``# nonaffine top|bottom ID Y`` (module docstring)
+CARRIED_PREFIX = "# nonaffine"
+
+
+def _carried_boundary_lines(net: Network) -> str:
+    """Header comments naming each boundary atom and its read-out height, when ``net`` carries
+    read-out heights (a state of the strip under prestress, :mod:`nonaffine.physics.prestress`);
+    LAMMPS skips them, the reader takes the boundary sets and heights from them."""
+    from ...physics.drive import READOUT_KEY
+
+    carried = net.meta.get(READOUT_KEY)
+    if not carried or net.fully_periodic:
+        return ""
+    rows = [("top", i) for i in net.top_n.tolist()] + [("bottom", i) for i in net.bottom_n.tolist()]
+    ids = net.atom_id_n
+    if not all(int(ids[i]) in carried for _, i in rows):
+        return ""
+    head = f"\n{CARRIED_PREFIX} boundary sets and strain read-out heights (reference state), one atom a line\n"
+    return head + "".join(f"{CARRIED_PREFIX} {role} {int(ids[i])} {float(carried[int(ids[i])])!r}\n" for role, i in rows)
 
 
 def write_lammps_data(net: Network, path, *, atom_style: str = "angle") -> None:

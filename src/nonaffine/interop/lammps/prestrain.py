@@ -41,6 +41,13 @@ tolerance" with ETOL = 0 and a force norm of 1e-4 (a diluted lattice). Line sear
 by default (quadratic stalled at a force norm of 7e-9 on that lattice, where forcezero and
 fire reached 1e-10).
 
+The strip under prestress (the boundary protocol): :func:`follow_prestress_path_lammps`, the
+path of :func:`nonaffine.physics.prestress.follow_prestress_path` with the dead boundary load
+as ``fix addforce`` on the top and bottom rows and ``fix_modify ... energy yes`` (so that
+``minimize`` minimises E - f . x; :class:`StripLoadMinimiser`); the strip is read ``boundary
+p s p``. Its rows' strain, K and energy are computed from LAMMPS's positions (the prestress is
+the input there); LAMMPS's -pxy of a shrink-wrapped box means nothing for it and is not used.
+
 Positions: LAMMPS returns them wrapped into its cell; they are unwrapped to the image nearest
 the starting guess (``Network.minimum_image`` of the displacement), so a state's network is
 its starting network (:func:`~nonaffine.physics.bulk.sheared`) with the relaxed positions
@@ -215,4 +222,84 @@ def follow_strain_path_lammps(
     return replace(path, states=states)
 
 
-__all__ = ["LammpsMinimiser", "LammpsMinimum", "follow_strain_path_lammps"]
+class StripLoadMinimiser(LammpsMinimiser):
+    """``minimiser(start, r_nc, load)`` for :func:`~nonaffine.physics.prestress.follow_prestress_path`:
+    the dead load as two ``fix addforce`` (the top and the bottom rows, each row's force per
+    atom), with ``fix_modify ... energy yes`` so that ``minimize`` sees the work term -f . x
+    (LAMMPS's unwrapped coordinates: the same function as E - f . (r - r_ref) up to a
+    constant). The rows are groups of atom IDs (the session's IDs are 1..N in node order)."""
+
+    def __init__(self, session, net: Network, **options):
+        super().__init__(session, net, **options)
+        self.rows = {"nonaffine_top": net.top_n, "nonaffine_bottom": net.bottom_n}
+        for name, nodes in self.rows.items():
+            session.command(f"group {name} id {' '.join(str(int(i) + 1) for i in nodes)}")
+        self.fixed = False
+
+    def __call__(self, start: Network, r_nc, load) -> LammpsMinimum:
+        f = np.asarray(load, dtype=float).reshape(start.r_nc.shape)
+        for name, nodes in self.rows.items():
+            row = f[nodes]
+            if not np.all(row == row[0]):
+                raise InputError("the LAMMPS strip minimiser takes one force per boundary row")
+            if self.fixed:
+                self.session.command(f"unfix {name}")
+            forces = " ".join(repr(float(c)) for c in (*row[0], 0.0)[:3])
+            self.session.command(f"fix {name} {name} addforce {forces}")
+            self.session.command(f"fix_modify {name} energy yes")
+        self.fixed = True
+        return super().__call__(start, r_nc)
+
+
+def follow_prestress_path_lammps(
+    net: Network,
+    prestresses,
+    *,
+    min_style: str = "cg",
+    etol: float = 0.0,
+    ftol: float | None = None,
+    maxiter: int = MAXITER,
+    maxeval: int = MAXEVAL,
+    line: str = "forcezero",
+    rtol: float = RTOL,
+    perturbation: float = 0.0,
+    seed: int = 0,
+    predictor: str = "affine",
+    jump_rtol: float = JUMP_RTOL,
+    min_step: float = MIN_STEP,
+    coeffs=None,
+) -> StrainPath:
+    """The strip ``net`` under increasing prestress with LAMMPS minimising each state
+    (:class:`StripLoadMinimiser`, ``boundary p s p``); the options as
+    :func:`follow_strain_path_lammps`, the path, strain, K and flags those of
+    :func:`~nonaffine.physics.prestress.follow_prestress_path` at LAMMPS's positions."""
+    from ...physics.prestress import follow_prestress_path, prestress_list
+
+    prestress_list(prestresses)  # refused before LAMMPS starts
+    if net.box_y is not None:
+        raise InputError("the boundary protocol needs a strip (free in y, with boundary rows), not a periodic cell")
+    net.check_boundary()
+    with network_session(net, coeffs=coeffs) as session:
+        run = StripLoadMinimiser(
+            session, net, min_style=min_style, etol=etol, ftol=ftol, maxiter=maxiter, maxeval=maxeval, line=line
+        )
+        return follow_prestress_path(
+            net,
+            prestresses,
+            rtol=rtol,
+            perturbation=perturbation,
+            seed=seed,
+            predictor=predictor,
+            jump_rtol=jump_rtol,
+            min_step=min_step,
+            minimiser=run,
+        )
+
+
+__all__ = [
+    "LammpsMinimiser",
+    "LammpsMinimum",
+    "StripLoadMinimiser",
+    "follow_prestress_path_lammps",
+    "follow_strain_path_lammps",
+]

@@ -9,8 +9,9 @@ from ..observables.results import PrestrainResult
 
 def prestrain(
     net: Network,
-    strains,
+    strains=None,
     *,
+    prestress=None,
     protocol: str = "affine-solvent",
     minimiser: str = "newton",
     omega=None,
@@ -31,8 +32,8 @@ def prestrain(
     figures: bool = True,
     report=None,
 ) -> PrestrainResult:
-    """Follow a simple-shear strain path of a fully periodic network and compute the response
-    about each state.
+    """Follow a simple-shear strain path of a fully periodic network (or a prestress path of a
+    strip, ``protocol="boundary"``) and compute the response about each state.
 
     Each state is the energy minimum reached from the previous one sheared affinely to the next
     strain (Lees-Edwards tilt xy = tilt_0 + gamma L_y, constant box); about each state that is a
@@ -44,12 +45,20 @@ def prestrain(
     net : Network
         Fully periodic (``box_y``; ``generate ... periodic=True`` or a data file read as periodic).
     strains : sequence of float
-        Non-negative, strictly increasing and finite; 0 is prepended if absent.
-    protocol : {"affine-solvent"}
-        The strain-controlled periodic cell. The strip's stress-controlled "boundary" protocol
-        (a prestress list) is not implemented yet and is refused.
-    minimiser : {"newton"}
-        The minimiser, by name: the in-process trust-region Newton.
+        Non-negative, strictly increasing and finite; 0 is prepended if absent. The
+        affine-solvent protocol only.
+    prestress : sequence of float or None
+        The boundary protocol's static shear stresses sigma_0 (non-negative, strictly
+        increasing, finite; 0 prepended): a dead load along x on the strip's boundary rows in
+        the balanced drive's pattern, sigma_0 = f_s n_top / L_x. Each state's strain is the
+        drive's read-out with the reference heights, K = d sigma / d gamma, and the response
+        about it is the balanced boundary drive's (docs/prestrain.md).
+    protocol : {"affine-solvent", "boundary"}
+        The strain-controlled periodic cell (``strains``), or the stress-controlled strip
+        (``prestress``; refused when the load has a part on a floppy mode).
+    minimiser : {"newton", "lammps"}
+        The minimiser, by name: the in-process trust-region Newton, or the in-process LAMMPS
+        session.
     omega : sequence of float or None
         Frequencies (1 / time) of the response about each state; None: no spectra (the static
         quantities of each state only).
@@ -97,9 +106,13 @@ def prestrain(
 
     from ..pipeline.prestrain import PrestrainPlan, execute, run_prestrain
 
+    def values(v):
+        return () if v is None else tuple(float(g) for g in np.atleast_1d(np.asarray(v, dtype=float)).reshape(-1))
+
     plan = PrestrainPlan(
         network=net,
-        strains=tuple(float(g) for g in np.atleast_1d(np.asarray(strains, dtype=float)).reshape(-1)),
+        strains=values(strains),
+        prestresses=values(prestress),
         protocol=protocol,
         minimiser=minimiser,
         gtol=gtol,

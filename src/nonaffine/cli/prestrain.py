@@ -1,4 +1,6 @@
-"""``prestrain``: a strain path of a periodic network and the response about each state -> DIR.
+"""``prestrain``: a strain path of a periodic network (``--protocol affine-solvent --strain``) or a
+prestress path of a strip (``--protocol boundary --prestress``) and the response about each
+state -> DIR.
 
 Exit status 0 for a whole sweep; 3 when a state that is not a minimum (a saddle) or that did
 not converge ended it (the set in DIR is still whole: the states reached and that row); 2 for
@@ -18,11 +20,13 @@ def register(sub) -> None:
     p = add_command(
         sub,
         "prestrain",
-        help="shear a periodic network step by step; the response about each strained state -> DIR",
+        help="shear a periodic network (or load a strip) step by step; the response about each state -> DIR",
         func=cmd_prestrain,
         example="nonaffine prestrain per.data --strain 0.05,0.1,0.2 --omega-range 1e-6 1 13 --out strained",
         description="Follow a quasi-static simple-shear path (each state minimised from the previous "
-        "one at the strained box) and compute the affine-solvent response about each state: "
+        "one at the strained box) and compute the affine-solvent response about each state, or load a "
+        "strip with static shear stresses on its boundary rows (--protocol boundary --prestress) and compute "
+        "the boundary drive's response about each state: "
         "strain_sweep.csv, spectra.csv, results.h5, figures and states/state_NNN.data in DIR. Exit "
         "status 3 when a saddle or a state that did not converge ended the sweep (docs/prestrain.md).",
     )
@@ -38,14 +42,15 @@ def register(sub) -> None:
         "--prestress",
         type=real_list(what="prestresses"),
         metavar="S1,S2,...",
-        help="static shear stresses of the boundary protocol's states (stress-controlled strip; not implemented yet)",
+        help="static shear stresses of the boundary protocol's states (the stress-controlled strip): "
+        "non-negative, strictly increasing (0 is prepended if absent)",
     )
     p.add_argument(
         "--protocol",
         choices=PROTOCOLS,
         default="affine-solvent",
         help="affine-solvent: the data file read as fully periodic, strain-controlled (--strain); "
-        "boundary: the strip under prestress (--prestress, not implemented yet)",
+        "boundary: the strip under a dead shear load on its boundary rows, stress-controlled (--prestress)",
     )
     p.add_argument(
         "--minimiser",
@@ -89,12 +94,13 @@ def _refusals(args) -> None:
         if args.strain is not None:
             raise InputError(
                 "--strain needs --protocol affine-solvent: the boundary protocol (the strip) is "
-                "stress-controlled and takes --prestress, which is coming (not implemented yet)"
+                "stress-controlled and takes --prestress LIST"
             )
-        raise InputError(
-            "--protocol boundary (the strip under --prestress) is not implemented yet; "
-            "use --protocol affine-solvent --strain LIST on a periodic network"
-        )
+        if args.prestress is None:
+            raise InputError("--prestress LIST is required with --protocol boundary (e.g. --prestress 0.001,0.01)")
+        if args.solvent_viscosity != 0:
+            raise InputError("--solvent-viscosity belongs to --protocol affine-solvent (the strip's solvent is at rest)")
+        return
     if args.prestress is not None:
         raise InputError(
             "--prestress belongs to --protocol boundary (the stress-controlled strip); "
@@ -111,12 +117,16 @@ def cmd_prestrain(args) -> int:
 
     _refusals(args)
     omega = _omega(args)
-    net = read_network_file(args.network, coeffs=coefficients_from_args(args), dimension=args.dimension, periodic=True)
+    boundary = args.protocol == "boundary"
+    net = read_network_file(
+        args.network, coeffs=coefficients_from_args(args), dimension=args.dimension, periodic=not boundary
+    )
     if args.prune:
         net = net.largest_component()
     result = prestrain(
         net,
-        args.strain,
+        None if boundary else args.strain,
+        prestress=args.prestress if boundary else None,
         protocol=args.protocol,
         minimiser=args.minimiser,
         omega=omega,
@@ -138,7 +148,8 @@ def cmd_prestrain(args) -> int:
     )
     last = result.states[-1]
     flagged = sum(1 for s in result.states if s.status != "ok")
-    say(f"{args.output}: {len(result.states)} states up to strain {last.strain:.6g}, {flagged} flagged")
+    upto = f"prestress {last.prestress:.6g} (strain {last.strain:.6g})" if boundary else f"strain {last.strain:.6g}"
+    say(f"{args.output}: {len(result.states)} states up to {upto}, {flagged} flagged")
     if not result.complete:
         log.warning(
             "the sweep ended at state %d (strain %.6g): %s; the set written holds the states reached (exit status %d)",

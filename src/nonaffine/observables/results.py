@@ -376,6 +376,16 @@ class PrestrainResult:
         return np.array([s.strain for s in self.states], float)
 
     @property
+    def volume(self) -> float:
+        """V: the periodic cell's volume, or the strip's L_x (y_top - y_bot) (L_z too in 3D) of its
+        reference state (the read-out heights)."""
+        if self.protocol != "boundary":
+            return self.reference.volume
+        from ..physics.prestress import strip_volume
+
+        return strip_volume(self.networks[0] if self.networks else self.reference)
+
+    @property
     def exit_status(self) -> int:
         """0 for a whole path, :data:`EXIT_FAILED_STATE` (3) when a failure ended it."""
         return 0 if self.complete else EXIT_FAILED_STATE
@@ -389,7 +399,8 @@ class PrestrainResult:
             :func:`nonaffine.observables.columns.sweep_columns`, in file order.
         """
         net = self.reference
-        cols = sweep_columns(self.states, n_nodes=net.n_nodes, volume=net.volume, drag=self.drag)
+        volume = self.volume if self.protocol != "boundary" else float("nan")  # its u* columns are NaN
+        cols = sweep_columns(self.states, n_nodes=net.n_nodes, volume=volume, drag=self.drag)
         if self.protocol == "boundary":  # the strip: the prestress (the control) beside the strain
             cols = {"prestress": np.array([s.prestress for s in self.states], float), **cols}
         return cols

@@ -75,7 +75,7 @@ def sweep_comments(result, source: str, extra=()) -> list[str]:
         "floppy threshold; gradient_norm = max_i |dE/dr_i| at the state (translations gauged out)",
         STATUS_LINE,
         f"minimiser = {result.minimiser}; drag zeta = {result.drag!r}; solvent_viscosity = "
-        f"{result.solvent_viscosity!r}; volume V = {net.volume!r}; N = {net.n_nodes}; rtol = {result.rtol:g}; "
+        f"{result.solvent_viscosity!r}; volume V = {result.volume!r}; N = {net.n_nodes}; rtol = {result.rtol:g}; "
         f"complete = {str(result.complete).lower()} ({len(result.states)} states)",
         *extra,
     ]

@@ -16,7 +16,8 @@ plus d s u^_n with ``predictor="tangent"`` (u^ = H^+ f^, the linear response per
 Per state (:class:`PrestressState`, a :class:`.prestrain.StrainState` with ``prestress``):
 
 * strain gamma = r_d . gauge(r - r_ref): the paper's read-out with the reference state's heights
-  (r_d of the reference drive; :func:`.drive.readout_heights`), so that
+  (r_d of the reference drive; :func:`.drive.readout_heights`; an input that carries heights
+  of an earlier path starts a new one: its state 0's own heights are the reference), so that
 * K = d sigma_0 / d gamma = 1 / (r_d . u^), H at the state (prestress terms included; the load
   is dead, so it adds nothing to H). The state's network carries the reference heights in its
   ``meta`` (:data:`.drive.READOUT_KEY`), so the usual balanced boundary drive about it has the
@@ -51,7 +52,7 @@ from ..errors import InputError
 from ..model.network import Network
 from ..solvers import AUTO_MODAL_MAX_DOF
 from . import bulk
-from .drive import READOUT_KEY, readout_heights, shear_drive
+from .drive import READOUT_KEY, shear_drive
 from .hessian import assemble_hessian, energy
 from .minimise import GTOL, MAX_ITER, gauge, minimise
 from .prestrain import JUMP_RTOL, MIN_STEP, PREDICTORS, RTOL, StrainPath, StrainState, _spectrum, is_jump
@@ -101,20 +102,30 @@ class StripLoad:
 
 
 def carry_readout(net: Network, reference: Network) -> Network:
-    """``net`` with the read-out heights of ``reference``'s boundary nodes in its meta."""
-    y = readout_heights(reference)
+    """``net`` with the heights of ``reference``'s boundary nodes (their positions' y: the
+    reference of a new path, whatever heights it carried) as its read-out heights."""
+    y = reference.r_nc[:, 1]
     b = np.concatenate([reference.top_n, reference.bottom_n])
     heights = {int(i): float(v) for i, v in zip(reference.atom_id_n[b], y[b])}
     return replace(net, meta={**net.meta, READOUT_KEY: heights})
+
+
+def drive_volume(drive) -> float:
+    """V = L_x (y_top - y_bot) (2D), L_x L_z (y_top - y_bot) (3D) of a drive."""
+    return float(drive.length_x * drive.height * (drive.length_z if drive.dimension == 3 else 1.0))
+
+
+def strip_volume(net: Network) -> float:
+    """V of the strip ``net`` (with its carried read-out heights, if any)."""
+    return drive_volume(shear_drive(net, 1.0, balance=True))
 
 
 def strip_load(reference: Network) -> StripLoad:
     """The load per unit stress and the read-out of the minimised strip ``reference``."""
     ref = carry_readout(reference, reference)
     drive = shear_drive(ref, 1.0, balance=True)
-    volume = drive.length_x * drive.height * (drive.length_z if drive.dimension == 3 else 1.0)
     f_nc = (drive.f_d / drive.sigma).reshape(ref.r_nc.shape)
-    return StripLoad(ref, f_nc, drive.r_d, float(volume))
+    return StripLoad(ref, f_nc, drive.r_d, drive_volume(drive))
 
 
 def unit_response(H, basis, f_d, *, rtol: float, dimension: int):
@@ -281,4 +292,5 @@ __all__ = [
     "prestress_list",
     "state_response",
     "strip_load",
+    "strip_volume",
 ]

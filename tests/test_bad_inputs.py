@@ -526,8 +526,10 @@ def test_strip_file_under_the_bulk_protocol(data_file, tmp_path, capsys):
 
 # the prestrain command (issue 20): DIR must not exist afterwards (nothing written)
 PRESTRAIN_OPTS = [  # (args, words)
-    (["--protocol", "boundary", "--strain", "0.1"], ["--strain", "--prestress", "coming"]),
-    (["--protocol", "boundary", "--prestress", "0.01"], ["boundary", "not implemented"]),
+    (["--protocol", "boundary", "--strain", "0.1"], ["--strain", "--prestress", "stress-controlled"]),
+    (["--protocol", "boundary", "--strain", "0.1", "--prestress", "0.01"], ["--strain", "--prestress"]),
+    (["--protocol", "boundary"], ["--prestress", "required"]),
+    (["--protocol", "boundary", "--prestress", "0.01", "--solvent-viscosity", "1"], ["--solvent-viscosity"]),
     (["--prestress", "0.01"], ["--prestress", "affine-solvent"]),
     (["--protocol", "affine-solvent", "--strain", "0.1", "--prestress", "0.01"], ["--prestress"]),
     ([], ["--strain"]),
@@ -553,6 +555,32 @@ def test_bad_prestrain_option(args, words, tmp_path, capsys):
     out = tmp_path / "strained"
     code = main(["prestrain", str(data), *args, "--out", str(out), "-q"])
     _check(capsys, code, words, [out])
+
+
+# the strip under prestress (--protocol boundary) on a strip file
+PRESTRESS_OPTS = [
+    (["--prestress", "0.02,0.01"], ["strictly increasing"]),
+    (["--prestress", "0.01,0.01"], ["strictly increasing"]),
+    (["--prestress", "nan"], ["--prestress", "nan"]),
+    (["--prestress", "0.01,inf"], ["--prestress", "inf"]),
+    (["--prestress", "-0.01"], ["--prestress", "-0.01"]),
+    (["--prestress", "0.01", "--minimiser", "simplex"], ["minimiser", "simplex"]),
+]
+
+
+@pytest.mark.parametrize("args,words", PRESTRESS_OPTS, ids=[" ".join(a) for a, _ in PRESTRESS_OPTS])
+def test_bad_prestress_option(args, words, data_file, tmp_path, capsys):
+    out = tmp_path / "loaded"
+    code = main(["prestrain", str(data_file), "--protocol", "boundary", *args, "--out", str(out), "-q"])
+    _check(capsys, code, words, [out])
+
+
+def test_bad_prestress_of_a_periodic_cell(tmp_path, capsys):
+    """A fully periodic data file under the boundary protocol: read as a strip, refused."""
+    data = _write(tmp_path, "per.data", PERIODIC)
+    out = tmp_path / "loaded"
+    code = main(["prestrain", str(data), "--protocol", "boundary", "--prestress", "0.01", "--out", str(out), "-q"])
+    _check(capsys, code, [], [out])
 
 
 def test_bad_prestrain_of_a_strip(data_file, tmp_path, capsys):

@@ -40,7 +40,7 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--prestress",
-        type=real_list(what="prestresses"),
+        type=real_list(0.0, low_open=False, what="prestresses"),
         metavar="S1,S2,...",
         help="static shear stresses of the boundary protocol's states (the stress-controlled strip): "
         "non-negative, strictly increasing (0 is prepended if absent)",
@@ -99,7 +99,9 @@ def _refusals(args) -> None:
         if args.prestress is None:
             raise InputError("--prestress LIST is required with --protocol boundary (e.g. --prestress 0.001,0.01)")
         if args.solvent_viscosity != 0:
-            raise InputError("--solvent-viscosity belongs to --protocol affine-solvent (the strip's solvent is at rest)")
+            raise InputError(
+                "--solvent-viscosity belongs to --protocol affine-solvent (the strip's solvent is at rest)"
+            )
         return
     if args.prestress is not None:
         raise InputError(

@@ -128,7 +128,9 @@ def check(plan: PrestrainPlan) -> None:
     if boundary:
         prestress.prestress_list(plan.prestresses)
         if plan.solvent_viscosity != 0:
-            raise InputError("a solvent viscosity belongs to the affine-solvent protocol (the strip's solvent is at rest)")
+            raise InputError(
+                "a solvent viscosity belongs to the affine-solvent protocol (the strip's solvent is at rest)"
+            )
     else:
         physics.strain_list(plan.strains)
     for name in ("gtol", "min_step", "jump_rtol", "drag", "rtol"):
@@ -268,4 +270,13 @@ def run_prestrain(plan: PrestrainPlan, out_dir, *, source: str, inputs=(), repor
     return result
 
 
-__all__ = ["BOUNDARY_MINIMISERS", "MINIMISERS", "PROTOCOLS", "PrestrainPlan", "check", "execute", "minimiser_named", "run_prestrain"]
+__all__ = [
+    "BOUNDARY_MINIMISERS",
+    "MINIMISERS",
+    "PROTOCOLS",
+    "PrestrainPlan",
+    "check",
+    "execute",
+    "minimiser_named",
+    "run_prestrain",
+]

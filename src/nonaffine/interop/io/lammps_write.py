@@ -143,7 +143,9 @@ def _carried_boundary_lines(net: Network) -> str:
     if not all(int(ids[i]) in carried for _, i in rows):
         return ""
     head = f"\n{CARRIED_PREFIX} boundary sets and strain read-out heights (reference state), one atom a line\n"
-    return head + "".join(f"{CARRIED_PREFIX} {role} {int(ids[i])} {float(carried[int(ids[i])])!r}\n" for role, i in rows)
+    return head + "".join(
+        f"{CARRIED_PREFIX} {role} {int(ids[i])} {float(carried[int(ids[i])])!r}\n" for role, i in rows
+    )
 
 
 def write_lammps_data(net: Network, path, *, atom_style: str = "angle") -> None:

@@ -240,6 +240,14 @@ def is_jump(a: StrainState, b: StrainState, volume: float, jump_rtol: float = JU
     return bool(mismatch > jump_rtol * volume * dg * max(abs(a.shear_stress), abs(b.shear_stress)) + noise)
 
 
+def check_start(predictor: str, perturbation: float) -> None:
+    """InputError for an unknown predictor or a bad perturbation of the starts."""
+    if predictor not in PREDICTORS:
+        raise InputError(f"unknown predictor {predictor!r} ({', '.join(PREDICTORS)})")
+    if not (np.isfinite(perturbation) and perturbation >= 0):
+        raise InputError(f"perturbation must be >= 0 and finite, got {perturbation}")
+
+
 def follow_strain_path(
     net: Network,
     strains,
@@ -266,10 +274,7 @@ def follow_strain_path(
     :mod:`nonaffine.interop.lammps.prestrain`), in place of :func:`.minimise.minimise` with
     ``gtol``, ``max_iter`` and ``backend``; the path, the response and the flags are the same."""
     bulk.check_spans(net)
-    if predictor not in PREDICTORS:
-        raise InputError(f"unknown predictor {predictor!r} ({', '.join(PREDICTORS)})")
-    if not (np.isfinite(perturbation) and perturbation >= 0):
-        raise InputError(f"perturbation must be >= 0 and finite, got {perturbation}")
+    check_start(predictor, perturbation)
     if minimiser is None:
 
         def minimiser(start, r):

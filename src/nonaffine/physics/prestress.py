@@ -55,7 +55,7 @@ from . import bulk
 from .drive import READOUT_KEY, shear_drive
 from .hessian import assemble_hessian, energy
 from .minimise import GTOL, MAX_ITER, gauge, minimise
-from .prestrain import JUMP_RTOL, MIN_STEP, PREDICTORS, RTOL, StrainPath, StrainState, _spectrum, is_jump
+from .prestrain import JUMP_RTOL, MIN_STEP, RTOL, StrainPath, StrainState, _spectrum, check_start, is_jump
 
 FLOPPY_LOAD = 1e-6  # a load whose floppy part exceeds this fraction of it has no equilibrium
 
@@ -232,10 +232,7 @@ def follow_prestress_path(
     if net.box_y is not None:
         raise InputError("the boundary protocol needs a strip (free in y, with boundary rows), not a periodic cell")
     net.check_boundary()
-    if predictor not in PREDICTORS:
-        raise InputError(f"unknown predictor {predictor!r} ({', '.join(PREDICTORS)})")
-    if not (np.isfinite(perturbation) and perturbation >= 0):
-        raise InputError(f"perturbation must be >= 0 and finite, got {perturbation}")
+    check_start(predictor, perturbation)
     pending = list(prestress_list(prestresses))
     if minimiser is None:
 

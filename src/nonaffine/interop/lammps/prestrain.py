@@ -73,6 +73,7 @@ LINE_SEARCHES = ("forcezero", "quadratic", "backtrack")
 FTOL_REL = 1e-12  # LAMMPS's ftol: 1e-12 k l0 (module docstring)
 MAXITER = 200000
 MAXEVAL = 2000000
+LAMMPS_OPTIONS = ("min_style", "etol", "ftol", "maxiter", "maxeval", "line")  # the minimiser's own
 THERMO = "thermo_style custom step pe pxx pyy pzz pxy fnorm fmax"
 
 
@@ -251,28 +252,13 @@ class StripLoadMinimiser(LammpsMinimiser):
         return super().__call__(start, r_nc)
 
 
-def follow_prestress_path_lammps(
-    net: Network,
-    prestresses,
-    *,
-    min_style: str = "cg",
-    etol: float = 0.0,
-    ftol: float | None = None,
-    maxiter: int = MAXITER,
-    maxeval: int = MAXEVAL,
-    line: str = "forcezero",
-    rtol: float = RTOL,
-    perturbation: float = 0.0,
-    seed: int = 0,
-    predictor: str = "affine",
-    jump_rtol: float = JUMP_RTOL,
-    min_step: float = MIN_STEP,
-    coeffs=None,
-) -> StrainPath:
+def follow_prestress_path_lammps(net: Network, prestresses, *, coeffs=None, **options) -> StrainPath:
     """The strip ``net`` under increasing prestress with LAMMPS minimising each state
-    (:class:`StripLoadMinimiser`, ``boundary p s p``); the options as
-    :func:`follow_strain_path_lammps`, the path, strain, K and flags those of
-    :func:`~nonaffine.physics.prestress.follow_prestress_path` at LAMMPS's positions."""
+    (:class:`StripLoadMinimiser`, ``boundary p s p``); ``options``: LAMMPS's (:data:`LAMMPS_OPTIONS`,
+    as in :func:`follow_strain_path_lammps`) and the path's (``rtol``, ``perturbation``, ``seed``,
+    ``predictor``, ``jump_rtol``, ``min_step`` of
+    :func:`~nonaffine.physics.prestress.follow_prestress_path`); the path, strain, K and flags
+    are the physics layer's at LAMMPS's positions."""
     from ...physics.prestress import follow_prestress_path, prestress_list
 
     prestress_list(prestresses)  # refused before LAMMPS starts
@@ -280,20 +266,9 @@ def follow_prestress_path_lammps(
         raise InputError("the boundary protocol needs a strip (free in y, with boundary rows), not a periodic cell")
     net.check_boundary()
     with network_session(net, coeffs=coeffs) as session:
-        run = StripLoadMinimiser(
-            session, net, min_style=min_style, etol=etol, ftol=ftol, maxiter=maxiter, maxeval=maxeval, line=line
-        )
-        return follow_prestress_path(
-            net,
-            prestresses,
-            rtol=rtol,
-            perturbation=perturbation,
-            seed=seed,
-            predictor=predictor,
-            jump_rtol=jump_rtol,
-            min_step=min_step,
-            minimiser=run,
-        )
+        lammps = {k: options.pop(k) for k in LAMMPS_OPTIONS if k in options}
+        run = StripLoadMinimiser(session, net, **lammps)
+        return follow_prestress_path(net, prestresses, minimiser=run, **options)
 
 
 __all__ = [

@@ -105,16 +105,16 @@ def test_krylov_matches_modal_with_floppy_parts(floppy_network):
     np.testing.assert_allclose(k.G_storage_w, m.G_storage_w, rtol=1e-8)
     np.testing.assert_allclose(k.G_loss_w, m.G_loss_w, rtol=1e-8)
     # the non-affinity uses the whole field: where the high-frequency series serves
-    # (w zeta >= 1.2 lambda_max) node by node to round-off; between the relaxation rates only
-    # as well as the subspace's absolute accuracy (the deep nodes' tiny amplitudes; measured
-    # 1.6e-3 just below 1.2 lambda_max, 4e-5 below lambda_max / 5: docs/solvers.md)
+    # (w zeta >= 1.2 lambda_max) node by node to round-off; elsewhere the subspace converges the
+    # field until the bound of Gamma's error is below rtol, or solves exactly (it was off by
+    # 1.6e-3 just below 1.2 lambda_max before issue 21)
     dG = np.abs(k.nonaffinity_w - m.nonaffinity_w)
     lam_max = partial.largest_eigenvalue(assemble_hessian(net))
     series = omega >= krylov.SERIES_RATIO * lam_max * (1 + 1e-6)
     assert k.info.extra["series"] == series.sum() > 0
     assert dG[series].max() < 1e-12
-    assert dG.max() < 5e-3
-    assert dG[omega < lam_max / 5].max() < 1e-4
+    assert (dG <= k.info.extra["field_error_w"]).all() and dG.max() <= 1e-8
+    np.testing.assert_array_equal(k.n_excluded_w, m.n_excluded_w)
 
 
 def test_krylov_warns_when_the_drive_has_floppy_modes(flowing_network):
@@ -176,7 +176,9 @@ def test_acceptance_25000_nodes_two_real_factorisations_at_1e_6():
     net = diluted_triangular(158, 158, 0.7, kappa=1e-3, seed=1, prune=True, intact_boundary=True)
     assert 24_000 < net.n_nodes < 26_000
     H = assemble_hessian(net).tocsc()
-    k, _ = compute_spectra(net, OMEGA, solver="auto", rtol=1e-6, hessian=H)
+    # G* alone: asked for the per-node non-affinity too, krylov also converges the field and
+    # solves exactly where it cannot (49 of these 100 frequencies, tests/test_columns_rtol.py)
+    k, _ = compute_spectra(net, OMEGA, solver="auto", rtol=1e-6, hessian=H, nonaffinity=False)
     assert k.info.solver == "krylov" and k.info.n_factorizations == 2
     assert sum(k.info.extra["powers"]) <= 60 and k.info.extra["series"] > 0
     sel = np.array([0, 55, 70, 99])

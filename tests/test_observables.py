@@ -55,9 +55,41 @@ def test_nonaffinity_of_pure_shear_and_pure_transverse():
     assert na.mean_w[0] == 0 and na.mean_w[1] == pytest.approx(1.0)
     U2 = np.zeros((1, 6), complex)
     U2[0, 0] = 1.0
-    U2[0, 3] = 1e-14  # below 1e-12 of the largest: left out and counted
+    U2[0, 3] = 1e-14  # far below c = 1e-6 of the largest: weight (1e-14 / c)^2, and counted
     na2 = obs.nonaffinity(U2)
-    assert na2.n_excluded_w[0] == 2 and na2.mean_w[0] == 0.0
+    assert na2.n_excluded_w[0] == 2 and na2.mean_w[0] == pytest.approx(1e-16, rel=1e-9)
+
+
+def test_a_node_crossing_the_cut_moves_gamma_continuously():
+    """The weights are smooth: a node moving through c max|U| changes Gamma by a little per
+    step, never by a jump of 1/N (the old hard cut), and the count flips exactly at c."""
+    c = obs.NONAFFINITY_FLOOR
+    amps = c * np.geomspace(0.5, 2.0, 201)
+    U = np.zeros((amps.size, 6), complex)
+    U[:, 0] = U[:, 2] = 1.0  # two nodes moving along x
+    U[:, 5] = amps  # the third moves along y, near the cut
+    na = obs.nonaffinity(U)
+    assert np.abs(np.diff(na.mean_w)).max() < 2e-3  # a hard cut jumps by 1/3 here
+    assert na.mean_w[0] == pytest.approx(0.2 / 2.2) and na.mean_w[-1] == pytest.approx(0.8 / 2.8)
+    np.testing.assert_array_equal(na.n_excluded_w, (amps < c).astype(int))
+
+
+def test_nonaffinity_error_bounds_a_perturbed_field():
+    """nonaffinity_error(U, e) bounds |Gamma(U + dU) - Gamma(U)| for every node's |dU_i| <= e."""
+    rng = np.random.default_rng(3)
+    n = 200
+    scale = np.geomspace(1, 1e-9, n)  # amplitudes over nine decades, across the cut
+    U = (rng.standard_normal((3, 2 * n)) + 1j * rng.standard_normal((3, 2 * n))) * np.repeat(scale, 2)
+    for e in (1e-12, 1e-9, 1e-6):
+        bound = obs.nonaffinity_error(U, np.full(3, e))
+        for _ in range(20):
+            dU = rng.standard_normal(U.shape) + 1j * rng.standard_normal(U.shape)
+            dU *= e / np.linalg.norm(dU.reshape(3, n, 2), axis=2).repeat(2, axis=1)
+            a, b = obs.nonaffinity(U), obs.nonaffinity(U + dU)
+            assert (np.abs(b.mean_w - a.mean_w) <= bound.mean_w).all()
+            assert (np.abs(b.weighted_w - a.weighted_w) <= bound.weighted_w).all()
+            exact = bound.n_uncertain_w == 0
+            assert (b.n_excluded_w[exact] == a.n_excluded_w[exact]).all()
 
 
 def test_modes_without_vectors_have_same_eigenvalues():

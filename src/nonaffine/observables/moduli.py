@@ -14,7 +14,8 @@ import numpy as np
 from ..physics.drive import Drive
 from ..util.histogram import Histogram, log_bins  # noqa: F401  (moved; re-exported)
 
-ROUND_OFF_FRACTION = 1e-12
+NONAFFINITY_FLOOR = 1e-6  # c of the non-affinity's node weights (docs/conventions.md)
+ROUND_OFF_FRACTION = NONAFFINITY_FLOOR  # the old name
 
 
 # ------------------------------------------------------------------------------------ moduli
@@ -46,10 +47,12 @@ def per_node_moduli(net, drive: Drive, U_wd: np.ndarray) -> tuple[np.ndarray, np
 
 @dataclass(frozen=True)
 class NonAffinity:
-    """Gamma(w) = mean_i |U_i,perp|^2 / |U_i|^2 and the weighted sum_i |U_i,perp|^2 / sum_i |U_i|^2.
+    """Gamma(w) = sum_i s_i rho_i / sum_i s_i and the weighted sum_i |U_i,perp|^2 / sum_i |U_i|^2.
 
-    U_i,perp is the part transverse to the drive: U_iy in 2D, (U_iy, U_iz) in 3D.
-    ``n_excluded_w`` counts the nodes left out as round-off (|U_i| < 1e-12 max_j |U_j|).
+    rho_i = |U_i,perp|^2 / |U_i|^2, U_i,perp the part transverse to the drive: U_iy in 2D,
+    (U_iy, U_iz) in 3D; s_i = |U_i|^2 / (|U_i|^2 + c^2 max_j |U_j|^2) with c = NONAFFINITY_FLOOR
+    (docs/conventions.md): 1 for every node that moves, going smoothly to 0 for nodes below c of
+    the largest amplitude. ``n_excluded_w`` counts the nodes with s_i < 1/2 (|U_i| < c max_j |U_j|).
     """
 
     mean_w: np.ndarray
@@ -57,18 +60,99 @@ class NonAffinity:
     n_excluded_w: np.ndarray
 
 
+def _amplitudes(U_wd: np.ndarray, dim: int):
+    """(|U_i|^2, |U_i,perp|^2), each (n_omega, N)."""
+    U = U_wd.reshape(U_wd.shape[0], -1, dim)
+    perp2 = (np.abs(U[:, :, 1:]) ** 2).sum(axis=2)  # transverse to the drive: y (and z)
+    return np.abs(U[:, :, 0]) ** 2 + perp2, perp2
+
+
+def _weights(tot, top):
+    """s_i = a_i^2 / (a_i^2 + c^2 M^2), M = max_j a_j (``top``, (n_omega, 1)); 0 where M = 0."""
+    floor2 = (NONAFFINITY_FLOOR * top) ** 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(floor2 > 0, tot / (tot + floor2), 0.0)
+
+
 def nonaffinity(U_wd: np.ndarray, dim: int = 2) -> NonAffinity:
     """Gamma(w) of responses ``U_wd`` (n_omega, dN) with ``dim`` = d components per node."""
-    nw = U_wd.shape[0]
-    U = U_wd.reshape(nw, -1, dim)
-    ax2 = np.abs(U[:, :, 0]) ** 2
-    ay2 = (np.abs(U[:, :, 1:]) ** 2).sum(axis=2)  # transverse to the drive: y (and z)
-    tot = ax2 + ay2
-    keep = tot > (ROUND_OFF_FRACTION**2) * tot.max(axis=1, keepdims=True)
-    ratio = np.where(keep, ay2 / np.where(keep, tot, 1.0), 0.0)
-    mean = ratio.sum(axis=1) / np.maximum(keep.sum(axis=1), 1)
-    weighted = ay2.sum(axis=1) / np.where(tot.sum(axis=1) > 0, tot.sum(axis=1), 1.0)
-    return NonAffinity(mean_w=mean, weighted_w=weighted, n_excluded_w=(~keep).sum(axis=1))
+    tot, perp2 = _amplitudes(np.asarray(U_wd), dim)
+    top = np.sqrt(tot.max(axis=1, keepdims=True)) if tot.size else np.zeros((tot.shape[0], 1))
+    s = _weights(tot, top)
+    ratio = np.where(tot > 0, perp2 / np.where(tot > 0, tot, 1.0), 0.0)
+    sum_s = s.sum(axis=1)
+    mean = (s * ratio).sum(axis=1) / np.where(sum_s > 0, sum_s, 1.0)
+    weighted = perp2.sum(axis=1) / np.where(tot.sum(axis=1) > 0, tot.sum(axis=1), 1.0)
+    excluded = (tot < (NONAFFINITY_FLOOR * top) ** 2).sum(axis=1)
+    return NonAffinity(mean_w=mean, weighted_w=weighted, n_excluded_w=excluded)
+
+
+@dataclass(frozen=True)
+class NonAffinityError:
+    """Bounds of the errors of :func:`nonaffinity` given a bound ``e_w`` of every node's error.
+
+    - ``mean_w``: of Gamma (absolute; Gamma is a fraction in [0, 1]);
+    - ``weighted_w``: of the weighted non-affinity (absolute);
+    - ``n_uncertain_w``: nodes whose side of the cut |U_i| = c max_j |U_j| the bound leaves open
+      (``n_excluded_w`` is exact where this is 0).
+    """
+
+    mean_w: np.ndarray
+    weighted_w: np.ndarray
+    n_uncertain_w: np.ndarray
+
+    def worst(self) -> np.ndarray:
+        """One number per frequency: the larger bound, or 1 where the count is uncertain."""
+        return np.where(self.n_uncertain_w > 0, 1.0, np.maximum(self.mean_w, self.weighted_w))
+
+
+def nonaffinity_error(U_wd: np.ndarray, e_w, dim: int = 2) -> NonAffinityError:
+    """How far :func:`nonaffinity` of ``U_wd`` may be from that of the exact field, if no node's
+    displacement (a d-vector) is off by more than ``e_w`` (n_omega,) at each frequency.
+
+    Per node, a change delta of u_i changes rho_i by at most 4 |delta| / |u_i| (and by at most 1);
+    the weight s(a, M) = a^2 / (a^2 + c^2 M^2) by at most e (max |ds/da| + max |ds/dM|) over
+    a in [a_i - e, a_i + e] (M, the largest amplitude, moves by at most e too):
+    ds/da = 2 a c^2 M^2 / (a^2 + c^2 M^2)^2, at most 0.65 / (c M) (at a = c M / sqrt 3) and
+    falling above it, and |ds/dM| = 2 s (1 - s) / M <= 2 (1 - s(a_i - e)) / M. So
+
+        |dGamma| <= (sum_i s_i min(1, 4 e / a_i) + sum_i min(1, ds_i)) / (sum_i s_i - sum_i ds_i),
+
+    a bound in which a node far below c M counts with weight (a / c M)^2: its direction, which
+    round-off decides, cannot move Gamma by more than about e / (c M) per node. The weighted
+    non-affinity is the same ratio for the whole field: at most 4 e sqrt(N) / ||U||.
+    """
+    e_w = np.asarray(e_w, float)
+    tot, _ = _amplitudes(np.asarray(U_wd), dim)
+    a = np.sqrt(tot)
+    top = a.max(axis=1, keepdims=True) if a.size else np.zeros((a.shape[0], 1))
+    e = e_w[:, None]
+    s = _weights(tot, top)
+    c = NONAFFINITY_FLOOR
+    with np.errstate(invalid="ignore", divide="ignore"):
+        drho = np.where(a > 0, np.minimum(1.0, 4 * e / a), 1.0)
+        low = np.maximum(a - e, 0.0)
+        cm = c * top
+        dsda = np.where(low > cm / np.sqrt(3), 2 * low * cm**2 / (low**2 + cm**2) ** 2, 0.65 / cm)
+        dsdm = 2 * (1 - low**2 / (low**2 + cm**2)) / top
+        ds = np.where(top > 0, np.minimum(1.0, e * (dsda + dsdm)), 1.0)
+        num = (s * drho).sum(axis=1) + ds.sum(axis=1)
+        den = s.sum(axis=1) - ds.sum(axis=1)
+        mean = np.where(den > 0, np.minimum(1.0, num / den), 1.0)
+        norm = np.sqrt(tot.sum(axis=1))
+        weighted = np.where(norm > 0, np.minimum(1.0, 4 * e_w * np.sqrt(a.shape[1]) / norm), 1.0)
+    uncertain = (np.abs(a - c * top) <= e * (1 + c)).sum(axis=1)
+    return NonAffinityError(mean_w=mean, weighted_w=weighted, n_uncertain_w=uncertain)
+
+
+def nonaffinity_field_check(dim: int):
+    """The callable a solver's ``field_error`` option takes (:func:`nonaffine.solvers.krylov.solve_arrays`):
+    (U (n_omega, dN), e (n_omega,)) -> the worst error bound of the non-affinity columns per frequency."""
+
+    def check(U_wd, e_w):
+        return nonaffinity_error(U_wd, e_w, dim).worst()
+
+    return check
 
 
 # ------------------------------------------------------------------------------------- modes

@@ -34,7 +34,12 @@ def boundary_spectra(
     _say(report, f"response at {omega_w.size} frequencies by the {route.solver} solver")
     t = time.perf_counter()
     reuse = basis if route.solver in ("modal", "pencil") else None
-    res = SOLVERS[route.solver](problem, omega_all, rtol=rtol, progress=progress, basis=reuse)
+    # krylov's subspace gives the field only an absolute accuracy: asked for Gamma, it also
+    # converges (or solves exactly) what the per-node non-affinity reads off it (issue 21)
+    opts = (
+        {"field_error": obs.nonaffinity_field_check(net.dimension)} if nonaffinity and route.solver == "krylov" else {}
+    )
+    res = SOLVERS[route.solver](problem, omega_all, rtol=rtol, progress=progress, basis=reuse, **opts)
     t_solve = time.perf_counter() - t
     _say(
         report,

@@ -58,10 +58,11 @@ import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
 from ..util.threads import in_stage
+from . import direct
 from . import factorization as fz
 from .base import Response, SolveInfo, scalar_drag
 from .floppy import roundoff_level
-from .krylov_space import Basis, Projection, ritz_lambda_max
+from .krylov_space import RHO_MAX, RHO_MIN, SAFETY, Basis, FieldWatch, Projection, ritz_lambda_max
 from .modal import (
     NEGLIGIBLE_FLOPPY_FORCE,  # below it ||P_floppy f|| / ||f|| is round-off
 )
@@ -71,14 +72,11 @@ _log = logging.getLogger("nonaffine.krylov")  # progress lines (the CLI's handle
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the Ritz values (.floppy.floppy_threshold)
 POLE_RATIO = 1e4  # each initial pole serves up to four decades of w zeta (measured: fewer
 # factorisations and more solves per pole are the cheaper trade; one solve is ~1/40 of a factorisation)
-SAFETY = 0.5  # stop when the error estimate is below SAFETY * rtol
-RHO_MAX = 0.9  # the contraction per step assumed at most (error estimate <= 9 x the change)
-RHO_MIN = 0.75  # and at least (estimate >= 3 x the change: at 1/2 it was 1.5x below the true
-# error at some frequencies, tests/test_defaults_extremes.py)
 SERIES_RATIO = 1.2  # the high-frequency series serves w zeta >= SERIES_RATIO lambda_max
 SERIES_TOL = 1e-20  # its last term, relative to |f| (with the 1 / (w zeta) the amplitudes get)
 SERIES_ERROR = 20 * np.finfo(float).eps  # the series' error estimate of G', G'': round-off of
 # its sums (measured: up to 4 eps against direct, tests/test_defaults_extremes.py)
+FIELD_STEPS = 20  # growth steps for the field (``field_error``) after G', G'' converged; then exact solves
 N_POLY = 5  # H^i [f, r], i = 1..N_POLY: the high-frequency expansion to (lambda / w zeta)^5
 
 
@@ -235,6 +233,7 @@ def solve_arrays(
     progress: bool = False,
     factorization: str | None = None,
     dimension: int | None = None,
+    field_error=None,
 ):
     """U_wd for all frequencies from one rational Krylov subspace, on loose arrays. Returns (U_wd, SolveInfo).
 
@@ -261,6 +260,14 @@ def solve_arrays(
     factorization : "auto", "superlu", "pardiso" or None (:data:`.factorization.DEFAULT_BACKEND`)
         the backend of the poles' factorisations (:func:`.factorization.factorize_spd`);
         ``dimension`` (2, 3 or None) sets auto's size threshold.
+    field_error : callable or None
+        What the caller reads off the whole field besides the strain (the per-node non-affinity):
+        ``field_error(U_sd, e_s)`` -> (n,) the error of those numbers per frequency if no
+        component block of U is off by more than e_s. Given, the subspace also grows until that
+        error is below rtol, with e_s the field's error estimate (the 2-norm change of U between
+        the last two subspaces, corrected for slow convergence as G' and G'' are, over SAFETY;
+        where the series serves, the rigorous ||residual|| / (w zeta)), and it is part of
+        ``error_estimate`` (``extra["field_error_w"]``, ``extra["field_abs_error_w"]``).
 
     The returned SolveInfo has ``error_estimate`` the largest estimated relative error of G' or
     G'' (the change between the last two subspaces times rho / (1 - rho), plus what counting
@@ -279,9 +286,10 @@ def solve_arrays(
     unconverged frequencies was cheaper but stalled unseen: 1.5e-5 against an estimate of 1e-8,
     tests); when every pole has had ``max_power`` powers, a new pole at the worst frequency.
 
-    The guarantee covers G' and G'' (the strain read-out). The whole field U is as accurate as
-    ``residual`` says, absolutely; the per-node non-affinity between the slowest and the fastest
-    relaxation rates, where deep nodes hardly move, is only as good as that (tests: 1e-4).
+    The guarantee covers G' and G'' (the strain read-out), and with ``field_error`` what that
+    callable reads off the field. Without it the whole field U is only as accurate as
+    ``residual`` says, absolutely (the per-node non-affinity was off by 5.8e-3 on a 24 x 24
+    lattice, issue 21).
     """
     t0 = time.perf_counter()
     H = sp.csc_matrix(H, dtype=float)
@@ -319,7 +327,7 @@ def solve_arrays(
         lus.append(fz.factorize_spd(H + s * eye, backend=factorization, dimension=dimension))
         last.append(start)
         powers.append(0)
-        grow(len(lus) - 1)
+        return grow(len(lus) - 1)
 
     def grow(k):
         Y = lus[k].solve(np.asfortranarray(last[k]))
@@ -335,6 +343,7 @@ def solve_arrays(
     prev, history, invariant = None, [], False
     est_s = np.full(omega_sub.size, np.inf)  # the error estimate per frequency
     change_s = np.full(omega_sub.size, np.nan)  # the change of the step before
+    field = FieldWatch(field_error, omega_sub.size, FIELD_STEPS)
     while True:
         proj = Projection(basis, f_d, r_d, floppy_tol, lam_bound)
         drop_floppy = proj.floppy_force(norm_f) < NEGLIGIBLE_FLOPPY_FORCE
@@ -352,10 +361,12 @@ def solve_arrays(
                 rho = np.where(np.isfinite(rho), rho, RHO_MAX)
             est_s = ch * rho / (1 - rho)
             change_s = ch
+        field.step(proj, C_sj)
+        if prev is not None:
             history.append(float(est_s.max()))
             if progress:
                 _log.info("krylov: dim %d, poles %d, estimate %.2e", basis.m, len(lus), est_s.max())
-            if est_s.max() <= target:
+            if est_s.max() <= target and field.done(proj, C_sj, rtol, basis.m >= max_dim):
                 break
             if basis.m >= max_dim:
                 raise SolverError(
@@ -366,16 +377,18 @@ def solve_arrays(
         prev = (G1, G2)
         if not first and min(powers) >= max_power and len(lus) < max_poles:
             # every pole has had its powers: a new one at the worst frequency
-            worst = int(np.argmax(est_s))
+            worst = int(np.argmax(est_s if field.est_s is None else field.est_s))
             s = max(omega_sub[worst] * drag, pole_floor * lam_top)
             poles.append(s)
-            add_pole(s)
+            if not add_pole(s):  # all its directions deflated: the subspace cannot grow here, and
+                break  # an unchanged subspace's zero change is no estimate (the last one stands)
             change_s[:] = np.nan  # a new pole: a new sequence
             continue
         added = sum(grow(k) for k in range(len(lus)))
         if not added:  # every direction deflated: the subspace is invariant, U exact
             invariant = True
             est_s = np.full(omega_sub.size, 10 * np.finfo(float).eps)  # round-off only
+            field.invariant(proj, C_sj, n)
             break
     n_terms = 0
     if series_ratio is not None and lam_bound > 0:
@@ -405,6 +418,25 @@ def solve_arrays(
         # bare est was 1.06x below the true error on a lattice at bending 1e-10)
         err_w[loop_w] = est_s / SAFETY + floor_s
     err_w[series_w] = SERIES_ERROR
+    field_w = e_field_w = None
+    n_exact = 0
+    if field.on:
+        field_w, e_field_w = np.zeros(omega_w.size), np.zeros(omega_w.size)
+        e_field_w[loop_w] = field.e_s
+        # rigorous where the series serves: ||(H + i w zeta)^-1|| <= 1 / (w zeta) for H >= 0
+        e_field_w[series_w] = res_w[series_w] * norm_f / wz_w[series_w]
+        field_w[:] = field_error(U_wd, e_field_w)
+        redo = np.flatnonzero(field_w > rtol)
+        if redo.size:  # the subspace's field is not good enough there: one exact solve each
+            U_wd[redo], _ = direct.solve_arrays(H, f_d, omega_w[redo], drag=drag, factorization=factorization)
+            res_w[redo] = true_residuals(H.tocsr(), f_d, omega_w[redo], drag, U_wd[redo]) / norm_f
+            # an exact solve is the reference: its field carries round-off only (the residual
+            # over w zeta would be a bound, a useless one at low w)
+            e_field_w[redo] = 16 * np.finfo(float).eps * np.linalg.norm(U_wd[redo], axis=1)
+            field_w[redo] = field_error(U_wd[redo], e_field_w[redo])
+            err_w[redo] = np.maximum(res_w[redo], 10 * np.finfo(float).eps)
+            n_exact = redo.size
+        err_w = np.maximum(err_w, field_w)
     floppy_frac = proj.floppy_force(norm_f)
     if not drop_floppy:
         warnings.warn(
@@ -423,7 +455,7 @@ def solve_arrays(
     info = SolveInfo(
         solver="krylov",
         error_estimate=float(err_w.max()),
-        n_factorizations=len(lus),
+        n_factorizations=len(lus) + n_exact,
         n_floppy=int(proj.floppy_j.sum()),
         floppy_tol=proj.floppy_tol,
         floppy_force_fraction=floppy_frac,
@@ -441,6 +473,9 @@ def solve_arrays(
             series_terms=n_terms,
             lambda_top=lam_top,
             backends=[lu.backend for lu in lus],
+            field_error_w=field_w,
+            field_abs_error_w=e_field_w,
+            field_exact_solves=n_exact,
             factorization="real SPD factorisation of H + s, one per pole: "
             + ", ".join(sorted(set(lu.backend for lu in lus))),
         ),

@@ -12,6 +12,11 @@ import scipy.linalg as sla
 from .floppy import resolve as resolve_floppy_tol
 from .modal import floppy_bound, floppy_error, moduli_error
 
+SAFETY = 0.5  # stop when the error estimate is below SAFETY * rtol
+RHO_MAX = 0.9  # the contraction per step assumed at most (error estimate <= 9 x the change)
+RHO_MIN = 0.75  # and at least (estimate >= 3 x the change: at 1/2 it was 1.5x below the true
+# error at some frequencies, tests/test_defaults_extremes.py)
+
 
 class Basis:
     """An orthonormal basis V and H V, grown by blocks: block Gram-Schmidt twice, dependent
@@ -139,3 +144,51 @@ class Projection:
         outside2 = max(float(f_d @ f_d - self.g_j @ self.g_j), 0.0)
         er = C_wj @ R_E.T
         return np.sqrt(np.sum(np.abs(er) ** 2, axis=1) + np.sum(np.abs(inside) ** 2, axis=1) + outside2)
+
+
+class FieldWatch:
+    """The field's absolute error estimate for ``field_error`` (:func:`solve_arrays`): the 2-norm
+    change of U between the last two subspaces (in the basis' coordinates, V orthonormal and
+    nested), times rho / (1 - rho) as for G' and G'', over SAFETY. It bounds every node's error
+    as the change of G* bounds G*'s; a few (n_omega, m) products per step."""
+
+    def __init__(self, field_error, n_omega: int, max_steps: int):
+        self.on = field_error is not None
+        self.check = field_error
+        self.e_s = np.full(n_omega, np.inf)
+        self.est_s = None  # field_error with e_s, once G' and G'' have converged
+        self.prev = None
+        self.change = np.full(n_omega, np.nan)
+        self.steps = 0
+        self.max_steps = max_steps
+
+    def done(self, proj, C_sj, rtol: float, full: bool) -> bool:
+        """Whether the subspace may stop (G' and G'' have converged): the field's read-out is
+        within ``rtol`` at every frequency, or ``max_steps`` more steps did not get it there (the
+        remaining frequencies are then solved exactly), or the subspace is full."""
+        if not self.on:
+            return True
+        self.est_s = np.asarray(self.check(proj.displacements(C_sj), self.e_s), float)
+        self.steps += 1
+        return bool(self.est_s.max() <= rtol) or self.steps > self.max_steps or full
+
+    def step(self, proj, C_sj):
+        if not self.on:
+            return
+        y = C_sj @ proj.Q.T  # U = V y: coordinates in the basis
+        if self.prev is not None:
+            old = np.zeros_like(y)
+            old[:, : self.prev.shape[1]] = self.prev
+            ch = np.linalg.norm(y - old, axis=1)
+            if ch.max() > 0:  # an unchanged subspace (a pole whose directions all deflated) says nothing
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    rho = np.clip(ch / self.change, RHO_MIN, RHO_MAX)
+                    rho = np.where(np.isfinite(rho), rho, RHO_MAX)
+                self.e_s = ch * rho / (1 - rho) / SAFETY
+                self.change = ch
+        self.prev = y
+
+    def invariant(self, proj, C_sj, n: int):
+        """Every direction deflated: exact up to round-off only when the subspace is the whole space."""
+        if self.on and proj.Q.shape[0] >= n:
+            self.e_s = 10 * np.finfo(float).eps * n * np.linalg.norm(C_sj @ proj.Q.T, axis=1)

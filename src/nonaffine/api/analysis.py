@@ -47,8 +47,9 @@ def nonaffinity(U_wd, dimension: int = 2):
     Returns
     -------
     NonAffinity
-        ``mean_w`` (n_omega,) the paper's Gamma, ``weighted_w`` (n_omega,) sum |U_perp|^2 /
-        sum |U|^2, ``n_excluded_w`` (n_omega,) nodes left out as round-off; dimensionless.
+        ``mean_w`` (n_omega,) the paper's Gamma (nodes weighted by |U_i|^2 / (|U_i|^2 +
+        (1e-6 max |U|)^2), docs/conventions.md), ``weighted_w`` (n_omega,) sum |U_perp|^2 /
+        sum |U|^2, ``n_excluded_w`` (n_omega,) nodes below 1e-6 max |U|; dimensionless.
     """
     from ..observables.moduli import nonaffinity as _nonaffinity
 

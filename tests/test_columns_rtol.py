@@ -147,10 +147,11 @@ def test_rpy_peptide_gel_translation_free_read_out_is_the_static_modulus(peptide
     assert (drift > 1e-3 * np.abs(U).max()).all()  # the translation is real, not round-off
 
 
-@pytest.mark.xfail(
-    strict=True, reason="issue 21 s3: the read-out r sees the RPY drift when n_top != n_bottom; not fixed"
-)
-def test_rpy_peptide_gel_reported_static_modulus_is_free_draining(peptide_rpy):
-    _, H, drive, U = peptide_rpy
-    G1, _ = obs.moduli(drive, obs.complex_strain(drive, U))
-    np.testing.assert_allclose(G1, _static_modulus(H, drive), rtol=1e-6)
+def test_rpy_peptide_gel_reported_static_modulus_is_free_draining():
+    """What the pipeline reports (na.spectra, the drift removed before the read-out) at w -> 0
+    under RPY equals the free-draining G'(0) (issue 21 §3: it was 1.1 % below)."""
+    net = na.build_network(na.load_scene())
+    w = np.array([1e-12, 1e-11])
+    rpy = na.spectra(net, w, balance=True, hydrodynamics="rpy", bead_radius=0.5, nonaffinity=False)
+    free = na.spectra(net, w, balance=True, nonaffinity=False)
+    np.testing.assert_allclose(rpy.G_storage_w, free.G_storage_w, rtol=1e-6)

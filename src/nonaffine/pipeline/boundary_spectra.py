@@ -50,6 +50,8 @@ def boundary_spectra(
         f"{res.info.solver} solver: achieved error estimate {res.info.error_estimate:.2e} (requested rtol {rtol:g})",
     )
     U_wd = res.U_wd  # scaled units
+    if not problem.friction.is_scalar:  # hydrodynamics: the rigid drift is no strain (conventions)
+        U_wd = without_translation(U_wd, net.dimension)
     unit = scaling.drive(drive)
     gamma_w = obs.complex_strain(unit, U_wd)
     G1, G2 = (scaling.modulus(G) for G in obs.moduli(unit, gamma_w))
@@ -103,3 +105,12 @@ def drop_last(s: Spectra) -> Spectra:
         G_loss_per_node_w=cut(s.G_loss_per_node_w),
         U_wd=None,
     )
+
+
+def without_translation(U_wd: np.ndarray, d: int) -> np.ndarray:
+    """U with each frequency's rigid translation (the mean displacement of all nodes, per
+    direction) removed. Under a friction operator (RPY) the exact response to a balanced drive
+    translates rigidly (M f has a mean velocity; H sees no translation), and the boundary
+    read-out would count it as strain when n_top != n_bottom (docs/conventions.md, "Strain")."""
+    U = U_wd.reshape(U_wd.shape[0], -1, d)
+    return (U - U.mean(axis=1, keepdims=True)).reshape(U_wd.shape)

@@ -13,13 +13,16 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..interop.routes import ROUTES
-from ..model.network import Network
 
-#: The Hessian routes, "analytic" first (:mod:`nonaffine.interop.routes`).
-HESSIAN_ROUTES: tuple[str, ...] = tuple(ROUTES)
+if TYPE_CHECKING:  # annotations only: importing this module loads no numpy (nonaffine --help)
+    from ..model.network import Network
+
+#: The Hessian routes, "analytic" first: a copy of :data:`nonaffine.interop.routes.ROUTES`, written
+#: out so that naming them loads no scipy (tests/test_startup.py checks that the two agree).
+HESSIAN_ROUTES: tuple[str, ...] = ("analytic", "lammps", "lammps-colored", "ase", "phonopy")
 
 
 def check_out_file(path) -> Path:

@@ -9,11 +9,33 @@ a missing optional dependency is an ``ImportError`` of the command that needs it
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
-from ..model.network import Network
 from ..util.strict_numbers import strict_float, strict_int  # noqa: F401  (the options' number syntax)
-from ..util.version import __version__  # noqa: F401  (nonaffine --version)
+
+if TYPE_CHECKING:  # annotations only: importing this module loads no numpy (nonaffine --help)
+    from ..model.network import Network
+
+
+def __getattr__(name: str):
+    """``__version__`` on first use (importlib.metadata costs ~70 ms: only ``--version`` pays it)."""
+    if name == "__version__":
+        from ..util.version import __version__
+
+        return __version__
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+#: The response routes ``solver=`` accepts, "auto" first: a copy of the keys of
+#: :data:`nonaffine.solvers.SOLVERS`, written out so that naming them loads no solver
+#: (tests/test_startup.py checks that the two agree).
+SOLVER_NAMES: tuple[str, ...] = ("auto", "modal", "direct", "krylov", "pencil", "hydro-krylov")
+
+#: The peptide model's Monte Carlo kernels (default first) and smallest lattice side, copied from
+#: :mod:`nonaffine.model.generators.peptide_lattice` (which needs numpy; tests/test_startup.py
+#: checks the copy).
+PEPTIDE_KERNELS: tuple[str, ...] = ("rejection-free", "metropolis")
+PEPTIDE_MIN_SIZE = 3
 
 
 # ---------------------------------------------------------------------- names for the options
@@ -24,9 +46,7 @@ def solver_names() -> tuple[str, ...]:
     -------
     tuple of str, e.g. ``("auto", "modal", "direct", "krylov", "pencil", "hydro-krylov")``.
     """
-    from ..solvers import SOLVERS
-
-    return tuple(SOLVERS)
+    return SOLVER_NAMES
 
 
 class PeptideChoices(NamedTuple):
@@ -39,10 +59,8 @@ class PeptideChoices(NamedTuple):
 
 def peptide_choices() -> PeptideChoices:
     """The peptide model's kernel names, its default kernel and its smallest lattice side L
-    (:mod:`nonaffine.model.generators.peptide_lattice`; no numba needed)."""
-    from ..model.generators.peptide_lattice import DEFAULT_KERNEL, KERNELS, MIN_SIZE
-
-    return PeptideChoices(tuple(KERNELS), DEFAULT_KERNEL, MIN_SIZE)
+    (:mod:`nonaffine.model.generators.peptide_lattice`; no numpy or numba loaded)."""
+    return PeptideChoices(PEPTIDE_KERNELS, PEPTIDE_KERNELS[0], PEPTIDE_MIN_SIZE)
 
 
 def will_decompose_densely(solver: str, n_dof: int, rtol: float, hydrodynamics: str = "none") -> bool:

@@ -39,13 +39,27 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import sys
 
-from ..api.tools import __version__
 from ..errors import InputError, LammpsError, NonaffineError, SolverError, missing_extra
 from .common import Parser, global_options, log, logging_to_stderr, set_level
 
 #: the command groups, in the order of ``nonaffine --help``
 COMMAND_MODULES = ("network", "generate", "run", "prestrain", "lammps")
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the installed version, looked up only when asked (importlib.metadata costs
+    ~70 ms of every start-up otherwise)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from ..api.tools import __version__
+
+        parser._print_message(f"nonaffine {__version__}\n", sys.stdout)
+        parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
         "'nonaffine COMMAND --help' shows a command's options, defaults and an example.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--version", action="version", version=f"nonaffine {__version__}")
+    p.add_argument("--version", action=_VersionAction, help="show program's version number and exit")
     global_options(p, leaf=False)
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")
     for name in COMMAND_MODULES:

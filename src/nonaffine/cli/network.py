@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..errors import InputError
 from .common import (
     add_command,
@@ -136,7 +134,10 @@ def _load_network(args):
     return net.largest_component() if args.prune else net
 
 
-def _omega(args) -> np.ndarray:
+def _omega(args):
+    """The frequencies of the command line, a (n_omega,) float array."""
+    import numpy as np  # here, not at the top: nonaffine --help loads no numpy
+
     from ..api.tools import strict_float, strict_int
 
     if args.omega is not None:

@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # numpy is imported by the column readers only: the options' syntax loads none
+    import numpy as np
 
 _REAL = r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[iI][nN][fF](?:[iI][nN][iI][tT][yY])?|[nN][aA][nN])"
 #: The real-number syntax (C ``strtod``'s decimal form, ``inf`` / ``nan`` included), ASCII only.
@@ -79,6 +81,8 @@ def _first_bad(words: Sequence[str], rx, kind: str) -> NumberSyntaxError:
 def strict_floats(words: Sequence[str]) -> np.ndarray:
     """Blank-free words as a float64 array (inf and nan allowed: the caller checks finiteness);
     :class:`NumberSyntaxError` naming the first word that is not a number."""
+    import numpy as np
+
     try:
         v = np.array(list(map(float, words)), dtype=float)
     except ValueError:
@@ -91,6 +95,8 @@ def strict_floats(words: Sequence[str]) -> np.ndarray:
 def strict_ints(words: Sequence[str]) -> np.ndarray:
     """Blank-free words as an int64 array; :class:`NumberSyntaxError` naming the first word that
     is not an integer (OverflowError past int64)."""
+    import numpy as np
+
     try:
         v = np.array(list(map(int, words)), dtype=np.int64)
     except ValueError:

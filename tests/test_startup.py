@@ -8,20 +8,9 @@ against the modules they copy.
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
+from test_api import _python  # python -c CODE on this tree's src, its stdout
 
-ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("numpy", "scipy", "h5py", "matplotlib", "numba", "lammps")
-
-
-def _python(code: str) -> str:
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
-    ).stdout.strip()
 
 
 def test_building_the_parser_loads_no_numerics():

@@ -6,7 +6,7 @@ from the repository root; a line ending in ``# long: <cost>`` takes more than tw
 installs software) and is not run here, every other line is quick (two minutes or less) and
 is run here, in order, in one temporary copy (later lines use the files earlier ones wrote).
 The docs' ```sh blocks follow the same convention and run after the README's, in the same copy.
-The README's ```python blocks are run too. The copy is a fresh git repository of the tracked files, so
+The README's and docs/tutorial.md's ```python blocks are run too. The copy is a fresh git repository of the tracked files, so
 ``git status`` afterwards shows exactly what the commands left behind that .gitignore misses.
 """
 
@@ -110,6 +110,10 @@ def ran(tmp_path_factory):
     done = {}
     jobs = [(cmd, ["bash", "-c", cmd]) for cmd in quick]
     jobs += [(f"python block {k}", [sys.executable, "-c", code]) for k, code in enumerate(blocks(text, "python"))]
+    tutorial = (ROOT / "docs" / "tutorial.md").read_text()  # its Python blocks, after its sh block
+    jobs += [
+        (f"tutorial python block {k}", [sys.executable, "-c", c]) for k, c in enumerate(blocks(tutorial, "python"))
+    ]
     for name, argv in jobs:
         t0 = time.perf_counter()
         done[name] = subprocess.run(

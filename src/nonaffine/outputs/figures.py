@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..observables.moduli import NONAFFINITY_FLOOR
 from ..util.atomic import atomic_path
 
 GAFF = r"$G_\mathrm{aff}$"
 MAX_MARKERS = 4000  # network.png: above this many nodes the bonds carry the colour, no markers
 MAX_ARROWS = 1200  # network.png: at most this many arrows (a regular subsample of the nodes)
-ARROW_CLIP = 3.0  # network.png: arrows longer than this many key lengths are drawn at that length
+MIN_BIN_MODES = 5  # ipr_vs_tau.png: the mean line only through bins holding at least this many modes
+ARROW_CLIP = 1.5  # network.png: arrows longer than this many key lengths are drawn at that length
 
 
 def _figure(**kw):
@@ -43,6 +45,12 @@ def _scaled_axis(ax, which, factor, label):
     return sec
 
 
+def _power_of_ten(x: float) -> str:
+    """``10^{k}`` (TeX) for an exact power of ten, else the number."""
+    k = np.log10(x)
+    return f"10^{{{int(round(k))}}}" if abs(k - round(k)) < 1e-12 else f"{x:g}"
+
+
 def _omega_label(units):
     return r"$\omega$ (simulation units, $k/\zeta$)" if units is not None else r"$\omega$ (simulation units)"
 
@@ -53,31 +61,38 @@ def plot_moduli(path, spectra, fit=None, title="", units=None):
     fit over its own window; right and top axes in Pa and rad/s when ``units`` are given."""
     fig, ax = _figure(figsize=(5.6, 4.3))
     w, Ga = spectra.omega_w, spectra.G_aff
-    ax.loglog(w, spectra.G_storage_w / Ga, "o-", ms=3, label=r"$G'/G_\mathrm{aff}$")
-    ax.loglog(w, spectra.G_loss_w / Ga, "s--", ms=3, mfc="none", label=r"$G''/G_\mathrm{aff}$")
-    ax.axhline(1.0, color="grey", lw=0.8, label=GAFF + " (affine modulus)")
+    bulk = getattr(spectra, "nonaffinity_bulk_w", None) is not None  # the affine-solvent protocol's G_A
+    name, sub = (r"$G_A$", "A") if bulk else (GAFF, r"\mathrm{aff}")
+    ax.loglog(w, spectra.G_storage_w / Ga, "o-", ms=3, zorder=3, label=rf"$G'/G_{sub}$")
+    ax.loglog(w, spectra.G_loss_w / Ga, "s--", ms=3, mfc="none", zorder=3, label=rf"$G''/G_{sub}$")
+    ax.axhline(
+        1.0,
+        color="grey",
+        lw=0.8,
+        label=name + (" (affine modulus of the bulk protocol)" if bulk else " (affine modulus)"),
+    )
     if fit is not None and np.isfinite(fit.delta):
         ws = np.logspace(np.log10(fit.fit_omega_min), np.log10(fit.fit_omega_max), 30)
         ax.loglog(
             ws,
             fit.G0 / Ga * (ws / fit.omega_star) ** fit.delta,
             "k-",
-            lw=2.2,
-            alpha=0.55,
+            lw=0.9,
+            zorder=4,  # a thin line over the markers, which stay visible around it
             label=rf"fit $\propto\omega^{{{fit.delta:.2f}}}$ (over its window)",
         )
         ax.hlines(
-            fit.G0 / Ga, w.min(), fit.omega_star, color="k", ls=":", lw=1, label=rf"$G_0$ = {fit.G0 / Ga:.2g} {GAFF}"
+            fit.G0 / Ga, w.min(), fit.omega_star, color="k", ls=":", lw=1, label=rf"$G_0$ = {fit.G0 / Ga:.2g} {name}"
         )
         ax.axvline(fit.omega_star, color="grey", lw=0.8, ls=":")
         ax.annotate(r" $\omega^*$", (fit.omega_star, 0.05), xycoords=("data", "axes fraction"), color="0.3")
     ax.set_xlabel(_omega_label(units))
-    ax.set_ylabel(r"$G/G_\mathrm{aff}$")
+    ax.set_ylabel(rf"$G/G_{sub}$")
     if units is not None:
         _scaled_axis(ax, "x", 1 / units.time_unit, r"$\omega$ (rad/s)")
         _scaled_axis(ax, "y", Ga * units.modulus_unit, r"$G$ (Pa)")
     ax.set_title(title or "storage and loss moduli", pad=26 if units is not None else 6)
-    ax.legend(frameon=False, fontsize=7)
+    ax.legend(frameon=False, fontsize=8.5)
     _save(fig, path)
 
 
@@ -122,12 +137,21 @@ def plot_nonaffinity(path, spectra, title="", units=None, n_nodes=None):
         bx.semilogx(w, excl, "o-", ms=3, color="C3")
         bx.set_ylim(0, n * 1.05)
         bx.axhline(n, color="grey", lw=0.6)
-        bx.set_ylabel(f"nodes left out\n(of {n})", fontsize=8)
+        bx.annotate(
+            f"all {n} nodes",
+            (0.6, n),
+            xycoords=("axes fraction", "data"),
+            ha="center",
+            va="top",
+            fontsize=7,
+            color="0.4",
+        )
+        bx.set_ylabel(f"nodes below\nthe cut (of {n})", fontsize=8)
         bx.set_xlabel(_omega_label(units))
         bx.text(
             0.02,
             0.9,
-            r"$|U_i| < 10^{-12}\,\max_j |U_j|$: not in the mean",
+            rf"$|U_i| < {_power_of_ten(NONAFFINITY_FLOOR)}\,\max_j |U_j|$: weight below 1/2 in $\Gamma$",
             transform=bx.transAxes,
             fontsize=7,
             va="top",
@@ -171,10 +195,12 @@ def plot_ipr(path, modes, binned, title="", units=None):
     fig, ax = _figure(figsize=(5.6, 4.3))
     ok = np.isfinite(modes.tau_a)
     ax.loglog(modes.tau_a[ok], modes.ipr_a[ok], ".", ms=2, alpha=0.4, label="modes", rasterized=True)
-    ax.loglog(binned.centres, binned.values, "k-", label="mean per bin")
+    counts = np.histogram(modes.tau_a[ok], bins=binned.edges)[0]
+    mean = np.where(counts >= MIN_BIN_MODES, binned.values, np.nan)  # a mean of 1-4 modes is noise
+    ax.loglog(binned.centres, mean, "k-", label=f"mean per bin (bins of at least {MIN_BIN_MODES} modes)")
     ax.axhline(1.0 / modes.n_nodes, color="grey", lw=0.6, ls=":", label=r"$1/N$ (uniform)")
     ax.set_xlabel(r"relaxation time $\tau$ (simulation units)")
-    ax.set_ylabel(r"IPR $= \sum_i |h_i|^4$ (1: one node)")
+    ax.set_ylabel(r"IPR $= \sum_i |h_i|^4$, $\sum_i |h_i|^2 = 1$ ($h_i$: node $i$'s part)", fontsize=8)
     if units is not None:
         _scaled_axis(ax, "x", units.time_unit, r"$\tau$ (s)")
     ax.set_title(title or "localisation of modes", pad=26 if units is not None else 6)
@@ -268,7 +294,7 @@ def plot_network(path, net, U_d, omega, title="", max_markers=MAX_MARKERS, max_a
         0.80,
         1.015,
         key,
-        f"{key:g} (Re U minus affine, length units)",
+        f"key: {key:g} length units",
         labelpos="W",
         coordinates="axes",
         fontproperties={"size": 7},
@@ -287,10 +313,12 @@ def plot_network(path, net, U_d, omega, title="", max_markers=MAX_MARKERS, max_a
     ax.set_xlabel(r"$x$ (length units)")
     ax.set_ylabel(r"$y$ (length units)")
     proj = ", projected onto x-y" if np.asarray(net.r_nc).shape[1] == 3 else ""
-    arrows = f"arrows on {sel.size} of the nodes (one per cell)" if sel.size < n else "arrows"
+    arrows = f"on {sel.size} of the nodes (one per cell)" if sel.size < n else "on every node"
+    arrows = "Re U minus the affine shear, " + arrows
     if n_clipped:
-        arrows += f" ({n_clipped} capped at {ARROW_CLIP:g} x key)"
-    ax.set_title(title or rf"$\omega$ = {omega:.3g}: {n} nodes{proj}; {arrows}", fontsize=9, pad=18)
+        arrows += f", {n_clipped} longer than {ARROW_CLIP:g} keys drawn at that length"
+    head = rf"in-phase displacement at $\omega$ = {omega:.3g} ({n} nodes{proj})"
+    ax.set_title(title or f"{head}\narrows: {arrows}", fontsize=9, pad=22)
     _save(fig, path)
 
 

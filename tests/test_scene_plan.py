@@ -37,7 +37,7 @@ INPUTS = sorted((ROOT / "inputs").glob("*.toml"))
 #: the modules that may hold a Scene: the pipeline (its entry points) and the layers above it
 ABOVE = ("pipeline", "cli", "api")
 #: the pipeline modules that read a Scene's fields
-READERS = ("resolve.py", "scene.py", "scene_specs.py")
+READERS = ("resolve.py", "scene.py", "scene_specs.py", "scene_prestrain.py")  # the last: [prestrain] checks
 
 
 # ------------------------------------------------------------------------- (i) the AST walk
@@ -104,6 +104,8 @@ RESOLVERS = {
     "member_plan",
     "member_request",
     "needs_of_scene",
+    "resolve_prestrain",
+    "resolve_prestrain_ensemble",
 }
 
 

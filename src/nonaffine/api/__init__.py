@@ -34,6 +34,8 @@ EXPORTS: dict[str, tuple[str, str | None]] = {
     # strained networks
     "prestrain": ("nonaffine.api.prestrain", "prestrain"),
     "PrestrainResult": ("nonaffine.observables.results", "PrestrainResult"),
+    "critical_strain": ("nonaffine.api.stiffening", "critical_strain"),
+    "stiffening_slope": ("nonaffine.api.stiffening", "stiffening_slope"),
     # scenes
     "Scene": ("nonaffine.pipeline.scene", "Scene"),
     "load_scene": ("nonaffine.api.scenes", "load_scene"),

@@ -113,9 +113,10 @@ def run(scene, out, *, report=None, progress: bool = False):
 
     Returns
     -------
-    RunResult
+    RunResult or PrestrainResult
         ``network``, ``spectra`` (:class:`Spectra` or :class:`BulkSpectra`), ``modes``,
-        ``fit``, ``files`` (the paths written) and ``timings``.
+        ``fit``, ``files`` (the paths written) and ``timings``; for a scene with ``[prestrain]``
+        the sweep's :class:`PrestrainResult` (its output set as ``nonaffine prestrain`` writes it).
     """
     from ..pipeline.run import run_scene
 
@@ -158,7 +159,8 @@ def ensemble(
     -------
     EnsembleRun
         ``results`` (one MemberResult per member, grid order), ``computed`` and ``reused``
-        (member keys), ``files`` (the aggregates written) and ``seconds``.
+        (member keys), ``files`` (the aggregates written) and ``seconds``; for a scene with
+        ``[prestrain]`` the same fields with one static sweep per member (docs/prestrain.md).
     """
     from ..pipeline.ensemble import run_ensemble
 

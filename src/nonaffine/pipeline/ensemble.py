@@ -67,6 +67,7 @@ from .resolve import (  # noqa: F401  (re-exported: fingerprint, member_scene, m
     member_scene,
     members_of,
     resolve_ensemble,
+    resolve_prestrain_ensemble,
     tau_edges,
 )
 from .scene_specs import Scene
@@ -330,8 +331,14 @@ def run_ensemble(
 
     ``out_dir`` is locked for the whole run; members go to ``out_dir/members/`` as they finish
     (the resumable store), ``scene.toml`` and the aggregates are an output set, committed whole
-    at the end (:class:`nonaffine.outputs.outputset.OutputSet`).
+    at the end (:class:`nonaffine.outputs.outputset.OutputSet`). A scene with ``[prestrain]``
+    runs that sweep per member instead (:mod:`.prestrain_scene`).
     """
+    sweeps = resolve_prestrain_ensemble(scene)
+    if sweeps is not None:
+        from .prestrain_scene import run_sweep_ensemble
+
+        return run_sweep_ensemble(sweeps, out_dir, scheduler=scheduler, workers=workers, serial=serial, report=report)
     return run_ensemble_plan(
         resolve_ensemble(scene),
         out_dir,

@@ -233,3 +233,33 @@ class EnsemblePlan:
             if mp.member == m:
                 return mp
         raise KeyError(m.key)
+
+
+# ----------------------------------------------------------------------------- prestrain sweeps
+@dataclass(frozen=True)
+class SweepPlan:
+    """A scene's ``[prestrain]`` sweep (``nonaffine run``): make ``network``, then
+    :class:`nonaffine.pipeline.prestrain.PrestrainPlan` of it with ``sweep`` (its keyword
+    arguments but the network, ``omega`` a tuple or None), written with ``figures``."""
+
+    network: NetworkRecipe
+    sweep: Params
+    figures: bool
+    source: str
+    inputs: tuple[str, ...]
+
+    def kwargs(self) -> dict:
+        return dict(self.sweep)
+
+
+@dataclass(frozen=True)
+class SweepEnsemblePlan:
+    """A scene's ``[prestrain]`` sweep per member of its ``[ensemble]`` (``nonaffine ensemble``):
+    the members' network recipes and fingerprints, the one sweep they share (static: no spectra)."""
+
+    source: str
+    text: str
+    members: tuple[MemberPlan, ...]
+    sweep: Params
+    inputs: tuple[str, ...]
+    scene_sha256: str

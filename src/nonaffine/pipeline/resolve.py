@@ -32,6 +32,8 @@ from .plan import (
     NetworkRecipe,
     OutputPlan,
     RunPlan,
+    SweepEnsemblePlan,
+    SweepPlan,
 )
 from .scene_specs import Scene
 
@@ -43,6 +45,68 @@ def resolve(scene: Scene) -> RunPlan:
     w_net = o.network_omega if o.network_omega > 0 else float(omega.min())
     request = analysis_request(scene, omega_w=omega, picture_omega=w_net if "network" in o.figures else None)
     return RunPlan(network=network_recipe(scene), analysis=request, outputs=output_plan(scene, w_net))
+
+
+# ---------------------------------------------------------------------------------- prestrain
+def sweep_parameters(scene: Scene, *, spectra: bool | None = None) -> tuple:
+    """The ``[prestrain]`` table with ``[physics]``, ``[solver]`` and ``[frequencies]`` as the
+    keyword arguments of :class:`~nonaffine.pipeline.prestrain.PrestrainPlan` but the network
+    (``omega`` None when the table's ``spectra`` is false, or ``spectra`` says so)."""
+    ps, ph, so = scene.prestrain, scene.physics, scene.solver
+    with_spectra = ps.spectra if spectra is None else spectra
+    omega = tuple(float(w) for w in scene.frequencies.values()) if with_spectra else None
+    return (
+        ("strains", tuple(float(g) for g in ps.strains)),
+        ("protocol", scene.drive.protocol),
+        ("minimiser", ps.minimiser),
+        ("gtol", ps.gtol),
+        ("max_iter", ps.max_iter),
+        ("jump_rtol", ps.jump_rtol),
+        ("min_step", ps.min_step),
+        ("predictor", ps.predictor),
+        ("perturbation", ps.perturbation),
+        ("seed", ps.seed),
+        ("omega", omega),
+        ("drag", ph.drag),
+        ("solvent_viscosity", ph.solvent_viscosity),
+        ("solver", so.name),
+        ("rtol", so.rtol),
+    )
+
+
+def resolve_prestrain(scene: Scene) -> SweepPlan | None:
+    """The ``[prestrain]`` sweep of ``scene`` (``nonaffine run``), or None without that table."""
+    if not scene.prestrain.strains:
+        return None
+    return SweepPlan(
+        network=network_recipe(scene),
+        sweep=sweep_parameters(scene),
+        figures=bool(scene.outputs.figures),
+        source=scene.source,
+        inputs=tuple(scene_inputs(scene)),
+    )
+
+
+def resolve_prestrain_ensemble(scene: Scene) -> SweepEnsemblePlan | None:
+    """The ``[prestrain]`` sweep per member of ``scene``'s ensemble (static quantities only:
+    the members' sweeps compute no spectra), or None without that table."""
+    if not scene.prestrain.strains:
+        return None
+    sweep = sweep_parameters(scene, spectra=False)
+    members = []
+    for m in members_of(scene):
+        ms = member_scene(scene, m)
+        what = repr((ms.network, sweep, "prestrain-member", FORMAT_VERSION))
+        fp = hashlib.sha256(what.encode()).hexdigest()
+        members.append(MemberPlan(member=m, network=network_recipe(ms), fingerprint=fp))
+    return SweepEnsemblePlan(
+        source=scene.source,
+        text=scene.text,
+        members=tuple(members),
+        sweep=sweep,
+        inputs=tuple(scene_inputs(scene)),
+        scene_sha256=scene_sha256(scene),
+    )
 
 
 # ------------------------------------------------------------------------------------ network

@@ -27,7 +27,7 @@ from ..outputs.tables import write_modes_csv, write_spectra_csv
 from .analysis import analyse_request
 from .build import make_network, source_network
 from .plan import FIGURE_FILES, OutputPlan, RunPlan
-from .resolve import network_recipe, planned_files, resolve, scene_inputs  # noqa: F401  (re-exported)
+from .resolve import network_recipe, planned_files, resolve, resolve_prestrain, scene_inputs  # noqa: F401  (re-exported)
 from .scene_specs import Scene
 
 
@@ -46,9 +46,16 @@ class RunResult:
     timings: dict = field(default_factory=dict)
 
 
-def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False) -> RunResult:
+def run_scene(scene: Scene, out_dir, *, report=None, progress: bool = False):
     """Run ``scene`` and write its outputs into ``out_dir``, whole or not at all (:func:`run_plan`
-    of :func:`~nonaffine.pipeline.resolve.resolve`)."""
+    of :func:`~nonaffine.pipeline.resolve.resolve`; a RunResult). A scene with ``[prestrain]``
+    runs that sweep instead (:func:`~nonaffine.pipeline.prestrain_scene.run_sweep_plan` of
+    :func:`~nonaffine.pipeline.resolve.resolve_prestrain`; a PrestrainResult)."""
+    sweep = resolve_prestrain(scene)
+    if sweep is not None:
+        from .prestrain_scene import run_sweep_plan
+
+        return run_sweep_plan(sweep, out_dir, report=report)
     return run_plan(resolve(scene), out_dir, report=report, progress=progress)
 
 

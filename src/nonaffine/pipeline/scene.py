@@ -106,6 +106,20 @@ memory (a lower estimate, :mod:`nonaffine.util.limits`) exceeds the machine's.
     tau_min = 1e-2            # common log bins of the relaxation-time histograms      [1e-2]
     tau_max = 1e8             #                                                        [1e8]
     bins = 50                 #                                                        [50]
+
+    [prestrain]               # a quasi-static shear sweep instead of one response (docs/prestrain.md);
+                              # needs drive.protocol = "affine-solvent"; run and ensemble read it
+    strains = [0.01, 0.1]     # required: non-negative, strictly increasing (0 prepended)
+    minimiser = "newton"      # "newton" | "lammps"                                    [newton]
+    gtol = 1e-10              # converged when max |grad| <= gtol k l0                 [1e-10]
+    max_iter = 200            # minimiser iterations per state                         [200]
+    predictor = "tangent"     # "tangent" | "affine": the start of each state          [tangent]
+    perturbation = 1e-6       # rms random displacement of each start (l0)             [1e-6]
+    seed = 0                  # seed of the random starts                              [0]
+    jump_rtol = 1e-2          # the jump rule's tolerance                              [1e-2]
+    min_step = 1e-5           # smallest strain step of the jump refinement            [1e-5]
+    spectra = true            # the response about each state at [frequencies] (run only) [true]
+    prestresses = []          # the strip under prestress: refused (not run by scenes yet)
 """
 
 from __future__ import annotations
@@ -128,6 +142,7 @@ from ..util.limits import (
     seeds_bytes,
     slow_modes_bytes,
 )
+from .scene_prestrain import validate_prestrain
 from .scene_specs import (  # noqa: F401  (re-exported: ``from nonaffine.pipeline.scene import Scene, ...``)
     FIGURES,
     DriveSpec,
@@ -136,6 +151,7 @@ from .scene_specs import (  # noqa: F401  (re-exported: ``from nonaffine.pipelin
     NetworkSpec,
     OutputSpec,
     PhysicsSpec,
+    PrestrainSpec,
     Scene,
     SolverSpec,
     UnitSpec,
@@ -438,7 +454,8 @@ def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Sce
         kwargs[table] = _build(source, table, cls, value)
     _frequency_keys(source, data.get("frequencies"))
     scene = _protocol(Scene(**kwargs, source=source, text=text, base_dir=base_dir), data)
-    return _validate_mapping(_validate(scene), frozenset(data.get("network", {})))
+    scene = _validate_mapping(_validate(scene), frozenset(data.get("network", {})))
+    return validate_prestrain(scene, data)
 
 
 #: Keys of the boundary drive: refused under the affine-solvent protocol when a scene names them.

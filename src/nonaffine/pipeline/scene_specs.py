@@ -141,6 +141,25 @@ class EnsembleSpec:
 
 
 @dataclass(frozen=True)
+class PrestrainSpec:
+    """``[prestrain]``: a quasi-static shear sweep instead of one response (docs/prestrain.md).
+    ``strains`` empty: no sweep (the table was not given); the keys are
+    :class:`nonaffine.pipeline.prestrain.PrestrainPlan`'s."""
+
+    strains: tuple[float, ...] = ()
+    prestresses: tuple[float, ...] = ()  # the strip under prestress: not run by scenes yet
+    minimiser: str = "newton"
+    gtol: float = 1e-10
+    max_iter: int = 200
+    predictor: str = "tangent"
+    perturbation: float = 1e-6
+    seed: int = 0
+    jump_rtol: float = 1e-2
+    min_step: float = 1e-5
+    spectra: bool = True  # the response about each state at [frequencies] (false: static only)
+
+
+@dataclass(frozen=True)
 class Scene:
     """A validated scene: the tables of a TOML scene file as frozen specs.
 
@@ -152,9 +171,10 @@ class Scene:
 
     Attributes
     ----------
-    network, physics, drive, frequencies, solver, outputs, units, ensemble : specs
+    network, physics, drive, frequencies, solver, outputs, units, ensemble, prestrain : specs
         The tables ``[network]``, ``[physics]``, ``[drive]``, ``[frequencies]``, ``[solver]``,
-        ``[outputs]``, ``[units]`` and ``[ensemble]``, each with its defaults filled in.
+        ``[outputs]``, ``[units]``, ``[ensemble]`` and ``[prestrain]``, each with its defaults
+        filled in (``prestrain.strains`` empty: no sweep).
     source : str
         Where the scene came from (a path, or ``"<default>"`` for the embedded default).
     text : str
@@ -171,6 +191,7 @@ class Scene:
     outputs: OutputSpec = field(default_factory=OutputSpec)
     units: UnitSpec = field(default_factory=UnitSpec)
     ensemble: EnsembleSpec = field(default_factory=EnsembleSpec)
+    prestrain: PrestrainSpec = field(default_factory=PrestrainSpec)
     source: str = "<default>"
     text: str = ""
     base_dir: str = "."

@@ -4,7 +4,8 @@ only when asked (``out=``).
 - :func:`triangular`, :func:`fcc`, :func:`mikado3d`: thin wrappers of
   :func:`nonaffine.model.generators.triangular.diluted_triangular`,
   :func:`nonaffine.model.generators.fcc.diluted_fcc` and
-  :func:`nonaffine.model.generators.mikado3d.mikado3d`;
+  :func:`nonaffine.model.generators.mikado3d.mikado3d`; :func:`connectivity` counts the mean
+  connectivity z of a network two ways;
 - :func:`peptide`: the peptide self-assembly Monte Carlo and the mapping of its snapshots to
   networks, as ``nonaffine generate peptide`` (:func:`nonaffine.pipeline.generate.generate_peptide`
   composes the same steps and writes the files); :func:`peptide_snapshots` and
@@ -82,15 +83,41 @@ triangular = _with_out(
         Never dilute the top and bottom rows.
     periodic : bool
         Periodic in y too (the Lees-Edwards cell of the affine-solvent protocol).
+    phantom : bool
+        Phantomise first: at every node where three whole fibres cross, one of them (chosen at
+        random) is detached and passes through on a new node at the same position (crosslinks
+        of 4 bonds, z = 4), then cut and dilute as usual (docs/prestrain.md, "Phantom lattices").
     out : str or Path, optional
         Also write the network there as a LAMMPS data file.
 
     Returns
     -------
     Network
-        Positions (nx ny, 2), spacing 1.
+        Positions (nx ny, 2), spacing 1 (with ``phantom``, the phantom points after them).
     """,
 )
+
+
+def connectivity(net: Network) -> dict:
+    """The mean connectivity z of ``net``, counted as it is (after pruning if it was pruned).
+
+    Parameters
+    ----------
+    net : Network
+        Any network.
+
+    Returns
+    -------
+    dict
+        ``z_nodes`` = 2 N_b / N over every node; ``z_crosslinks`` = 2 (N_b - N_2) / (N - N_2),
+        the N_2 degree-2 nodes that are the centre of a bending triplet (points inside one fibre,
+        phantom points among them) not counted as crosslinks and their two bonds as one
+        segment; ``n_nodes``, ``n_bonds``, ``n_fibre_points`` (N_2). A whole phantom triangular
+        lattice has z_nodes = 3, z_crosslinks = 4.
+    """
+    from ..model.generators.triangular import connectivity as _connectivity
+
+    return _connectivity(net)
 
 
 fcc = _with_out(
@@ -388,6 +415,7 @@ __all__ = [
     "KERNELS",
     "fcc",
     "map_snapshot",
+    "connectivity",
     "mikado3d",
     "peptide",
     "peptide_snapshots",

@@ -359,7 +359,7 @@ def compute_slow_modes_with_density(
 # ----------------------------------------------------------------------------- generators
 def generate_triangular(nx: int, ny: int, p: float, **options) -> Network:
     """A diluted triangular lattice (:func:`nonaffine.model.generators.diluted_triangular`;
-    ``options``: mu, kappa, seed, cut_fibres, prune, intact_boundary, periodic)."""
+    ``options``: mu, kappa, seed, cut_fibres, prune, intact_boundary, periodic, phantom)."""
     from ..model.generators import diluted_triangular
 
     return diluted_triangular(nx, ny, p, **options)

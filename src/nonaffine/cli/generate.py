@@ -47,6 +47,12 @@ def register(sub) -> None:
         action="store_true",
         help="periodic in y too (Lees-Edwards cell for the affine-solvent protocol; --ny even)",
     )
+    t.add_argument(
+        "--phantom",
+        action="store_true",
+        help="phantomise first: at each node of three crossing fibres one random fibre passes through "
+        "unconnected (z = 4 at the crosslinks), then cut and dilute",
+    )
     t.add_argument("--out", required=True, help="output LAMMPS data file")
 
     f = add_command(
@@ -227,7 +233,7 @@ def cmd_generate_triangular(args) -> int:
         raise InputError(f"--nx {args.nx} --ny {args.ny}: {problem}")
     if args.periodic and args.intact_boundary:
         raise InputError("--intact-boundary means nothing for a --periodic lattice (it has no boundary rows)")
-    keywords = ("mu", "kappa", "seed", "cut_fibres", "prune", "intact_boundary", "periodic")
+    keywords = ("mu", "kappa", "seed", "cut_fibres", "prune", "intact_boundary", "periodic", "phantom")
     check = partial(_check_bonds, p=args.p, n_sites=3 * args.nx * args.ny)
     net = _generated(args, generate_triangular, ("nx", "ny", "p"), keywords, check)
     say(f"{args.out}: {net.n_nodes} nodes, {net.n_bonds} bonds, {net.n_triplets} triplets")

@@ -10,6 +10,15 @@ connected component. The top and bottom rows are the boundary; with ``intact_bou
 horizontal bonds are never removed, so that they act as shear plates and no single boundary node
 hangs on a floppy bond (cut_fibres still cuts them once).
 
+With ``phantom=True`` the lattice is phantomised before any bond is cut or diluted: at every
+node where three whole fibres cross (every node of a periodic lattice; interior nodes of a strip),
+one of the three, chosen uniformly at random, is detached: its two bonds there are moved to a
+new node at the same position, which carries that fibre's bending triplet and nothing else (the
+fibre passes through the crossing without a crosslink), so the crosslinks have 4 bonds (z = 4)
+and the phantom points 2. This is the phantom triangular network as the Broedersz / Sharma /
+MacKintosh papers describe it (docs/prestrain.md, "Phantom lattices" says what was and was not
+checked against their Methods). :func:`connectivity` counts z both ways.
+
 With ``periodic=True`` the lattice is periodic in y too (box ``nx`` x ``ny sqrt(3)/2``, an even
 number of rows so that the row offsets match across y): the bulk protocol's network
 (docs/conventions.md "Bulk protocol"). It has no top and bottom rows, so ``intact_boundary``
@@ -65,6 +74,49 @@ def _fibre_labels(n_bonds: int, b_in: np.ndarray, b_out: np.ndarray) -> np.ndarr
     return connected_components(g, directed=False)[1]
 
 
+def _phantomise(n: int, ends: np.ndarray, dir_b: np.ndarray, rng) -> tuple[np.ndarray, np.ndarray]:
+    """(ends with the detached fibres' bonds moved to the new nodes, the old node of each new
+    node n + k): at every node where all three fibres pass (module docstring) one random
+    direction is detached."""
+    b_in = -np.ones((n, 3), int)
+    b_out = -np.ones((n, 3), int)
+    b = np.arange(len(dir_b))
+    b_out[ends[:, 0], dir_b] = b
+    b_in[ends[:, 1], dir_b] = b
+    through = (b_in >= 0) & (b_out >= 0)  # (n, 3): that fibre passes through the node
+    pick = rng.integers(0, 3, size=n)
+    nodes = np.flatnonzero(through.all(axis=1))
+    d = pick[nodes]
+    copy = n + np.arange(nodes.size)
+    ends = ends.copy()
+    ends[b_in[nodes, d], 1] = copy
+    ends[b_out[nodes, d], 0] = copy
+    return ends, nodes
+
+
+def connectivity(net: Network) -> dict:
+    """The mean connectivity of a network two ways (counted on ``net`` as it is: after pruning
+    when it was pruned).
+
+    ``z_nodes`` = 2 N_b / N over every node; ``z_crosslinks`` = 2 (N_b - N_2) / (N - N_2), where
+    the N_2 nodes of degree 2 that are the centre of a bending triplet (points inside one fibre,
+    phantom points among them) are not crosslinks and their two bonds count as one segment. A
+    whole phantom lattice has z_nodes = 3 and z_crosslinks = 4; a whole plain one 6 and 6.
+    Also ``n_nodes``, ``n_bonds``, ``n_fibre_points`` (N_2)."""
+    n, nb = net.n_nodes, net.n_bonds
+    degree = np.bincount(np.concatenate([net.i_b, net.j_b]), minlength=n)
+    centre = np.zeros(n, bool)
+    centre[net.j_t] = True
+    n2 = int(np.count_nonzero((degree == 2) & centre))
+    return dict(
+        n_nodes=n,
+        n_bonds=nb,
+        n_fibre_points=n2,
+        z_nodes=2.0 * nb / n if n else float("nan"),
+        z_crosslinks=2.0 * (nb - n2) / (n - n2) if n > n2 else float("nan"),
+    )
+
+
 def diluted_triangular(
     nx: int,
     ny: int,
@@ -77,11 +129,13 @@ def diluted_triangular(
     prune: bool = False,
     intact_boundary: bool = False,
     periodic: bool = False,
+    phantom: bool = False,
 ) -> Network:
     """A diluted triangular network (see the module docstring). Lengths in lattice spacings.
 
     ``periodic``: periodic in x and y (``box_y = ny sqrt(3)/2``, tilt 0; ``ny`` even, at least
-    4 so that no bond meets its own image), without boundary sets.
+    4 so that no bond meets its own image), without boundary sets. ``phantom``: phantomised
+    first (module docstring), then cut and diluted as a plain lattice.
     """
     if nx < 3 or ny < 2:
         raise InputError(f"triangular lattice needs nx >= 3 and ny >= 2, got nx={nx}, ny={ny}")
@@ -98,6 +152,9 @@ def diluted_triangular(
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     rng = np.random.default_rng(seed)
     r_nc, ends, dir_b = _lattice(nx, ny, periodic)
+    if phantom:
+        ends, of = _phantomise(r_nc.shape[0], ends, dir_b, rng)
+        r_nc = np.concatenate([r_nc, r_nc[of]])
     n = r_nc.shape[0]
     keep = rng.random(len(dir_b)) < p
     rows = np.round(r_nc[:, 1] / ROW_HEIGHT).astype(int)
@@ -139,6 +196,7 @@ def diluted_triangular(
             prune=prune,
             intact_boundary=intact_boundary,
             **(dict(periodic=True) if periodic else {}),
+            **(dict(phantom=True) if phantom else {}),
         ),
         box_y=ny * ROW_HEIGHT if periodic else None,
     )

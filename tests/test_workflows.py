@@ -56,3 +56,35 @@ def test_fig4_reuses_the_fig3_ensemble(tmp_path):
     assert (tmp_path / "fig4_plateau_vs_threshold.png").stat().st_size > 0
     cols, rows = _csv_columns(tmp_path / "fig4_fit.csv")
     assert "exponent_groups" in cols and rows == 1
+
+
+def test_strain_stiffening_smoke(tmp_path):
+    """workflows/strain_stiffening.py: each member's gamma_c is na.critical_strain of its own
+    cached sweep on the grid, and the tables and both figures are written."""
+    import json
+
+    import numpy as np
+
+    import nonaffine as na
+
+    _run("strain_stiffening.py", tmp_path)
+    for name in ("strain_stiffening.png", "strain_dynamics.png", "stiffening_summary.csv"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    cols, rows = _csv_columns(tmp_path / "stiffening_members.csv")
+    lines = [ln for ln in (tmp_path / "stiffening_members.csv").read_text().splitlines() if not ln.startswith("#")]
+    table = {c: np.array([float(x) for x in col]) for c, col in zip(cols, zip(*(ln.split(",") for ln in lines[1:])))}
+    cached = sorted((tmp_path / "cache").glob("*.json"))
+    assert rows == len(cached) == 2 and {"gamma_c", "f", "z_crosslinks", "gamma_eta_peak"} <= set(cols)
+    for path in cached:
+        m = json.loads(path.read_text())
+        grid = np.array(sorted({g for g, s in zip(m["strain"], m["status"]) if "inserted" not in s}))
+        K = np.array(
+            [
+                k if s == "ok" else np.nan
+                for g, k, s in zip(m["strain"], m["differential_modulus"], m["status"])
+                if "inserted" not in s
+            ]
+        )
+        want = na.critical_strain(grid, K)
+        got = table["gamma_c"][table["seed"] == m["seed"]][0]
+        assert (np.isnan(want) and np.isnan(got)) or got == want

@@ -296,8 +296,8 @@ def main(argv=None) -> int:
     grid = np.concatenate([[0.0], np.logspace(np.log10(STRAIN_MIN), np.log10(STRAIN_MAX), n_strains)])
     jobs = {
         f"{a.lattice}_L{L}_p{p:g}_k{kappa:g}_s{seed}_n{n_strains}": (a.lattice, L, p, kappa, seed, tuple(grid[1:]))
+        for seed in range(1, n_seeds + 1)  # seed-major: an interrupted run has every kappa
         for kappa in kappas
-        for seed in range(1, n_seeds + 1)
     }
     if a.workers > 1:  # the uncached members in parallel processes, each cached as it finishes
         from concurrent.futures import ProcessPoolExecutor, as_completed

@@ -59,6 +59,19 @@ class SolverError(NonaffineError):
     """A solver could not reach the requested accuracy or was asked for something it cannot do."""
 
 
+class AccuracyError(SolverError):
+    """A result whose achieved error estimate is above the requested rtol, refused (the
+    contract of :func:`nonaffine.pipeline.analysis.analyse`): ``estimate``, ``rtol`` and the
+    ``route`` that gave it. Kept instead with ``accept_inaccurate=True`` (CLI
+    ``--accept-inaccurate``, scene ``[solver] accept_inaccurate = true``)."""
+
+    def __init__(self, message: str, *, estimate: float, rtol: float, route: str):
+        self.estimate = float(estimate)
+        self.rtol = float(rtol)
+        self.route = route
+        super().__init__(message)
+
+
 #: The optional dependencies and the extra of ``pyproject.toml`` that installs each.
 EXTRAS = {
     "dask": "dask",

@@ -37,6 +37,7 @@ def spectra(
     per_node: bool = False,
     keep_displacements: bool = False,
     progress: bool = False,
+    accept_inaccurate: bool = False,
 ) -> Spectra | BulkSpectra:
     """G'(w), G''(w) and the non-affinity of ``net`` under one protocol.
 
@@ -80,6 +81,10 @@ def spectra(
         What the spectra keep: Gamma(w), the paper's per-node moduli (boundary only), U_wd.
     progress : bool
         A progress bar on stderr.
+    accept_inaccurate : bool
+        Keep spectra whose achieved error estimate is above ``rtol``, marked
+        (``info.extra["accept_inaccurate"]``, written to the CSV header and results.h5); False:
+        such a result is refused with AccuracyError.
 
     Returns
     -------
@@ -92,6 +97,9 @@ def spectra(
     ------
     InputError
         For an argument the protocol cannot mean (e.g. ``balance`` under the affine solvent).
+    AccuracyError
+        A SolverError: the achieved error estimate is above ``rtol`` (and ``accept_inaccurate``
+        is False); its ``estimate``, ``rtol`` and ``route`` say by how much, on which route.
     """
     params = dict(locals())  # the parameters, as given: forwarded to analyse by name
     a = _analysed(net, omega_w, Needs(spectra=True), params)
@@ -327,6 +335,7 @@ def compute_spectra(
     basis: modal.ModalBasis | None = None,
     progress: bool = False,
     rtol: float = 1e-6,
+    accept_inaccurate: bool = False,
 ) -> tuple[Spectra, modal.ModalBasis | None]:
     """G'(w), G''(w), Gamma(w) of ``net`` driven by the boundary shear force.
 
@@ -361,6 +370,10 @@ def compute_spectra(
     rtol : float
         Requested relative accuracy of G' and G'' (each, at every frequency); ``spectra.info``
         reports the route taken and its achieved error estimate.
+    accept_inaccurate : bool
+        Keep spectra whose achieved error estimate is above ``rtol``, marked
+        (``info.extra["accept_inaccurate"]``, written to the CSV header and results.h5); False:
+        such a result is refused with AccuracyError.
 
     Returns
     -------
@@ -390,6 +403,7 @@ def compute_bulk_spectra(
     basis: modal.ModalBasis | None = None,
     keep_displacements: bool = False,
     progress: bool = False,
+    accept_inaccurate: bool = False,
 ) -> tuple[BulkSpectra, modal.ModalBasis | None]:
     """G*(w) and Gamma_bulk(w) of a fully periodic ``net`` in an affinely flowing solvent.
 
@@ -410,6 +424,7 @@ def compute_bulk_spectra(
         group blocks, so it must be the analytic Hessian's equal)
     keep_displacements : keep U_wd, (n_omega, d N) complex, in the spectra
     progress : a progress bar on stderr
+    accept_inaccurate : keep spectra above ``rtol``, marked (False: AccuracyError), as in :func:`spectra`
 
     Returns
     -------

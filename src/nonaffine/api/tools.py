@@ -237,6 +237,7 @@ def compute_spectra_general(
     per_node: bool = False,
     solvent_viscosity: float = 0.0,
     progress: bool = False,
+    accept_inaccurate: bool = False,
 ):
     """G'(w), G''(w), Gamma(w) under either protocol and either friction.
 
@@ -257,6 +258,7 @@ def compute_spectra_general(
     solver, rtol, floppy_tol, hessian, per_node : as in :func:`nonaffine.api.compute_spectra`
     solvent_viscosity : eta_s of the affine solvent (modulus x time; 0: off)
     progress : progress bars (not with hydrodynamics)
+    accept_inaccurate : keep spectra above ``rtol``, marked (False: AccuracyError; :func:`nonaffine.api.spectra`)
 
     Returns
     -------
@@ -265,7 +267,9 @@ def compute_spectra_general(
     from .response import spectra
 
     # each branch passes what its route reads (the rest are analyse's defaults, which spectra shares)
-    common = dict(drag=drag, solver=solver, rtol=rtol, floppy_tol=floppy_tol, hessian=hessian)
+    common = dict(
+        drag=drag, solver=solver, rtol=rtol, floppy_tol=floppy_tol, hessian=hessian, accept_inaccurate=accept_inaccurate
+    )
     if protocol == "affine-solvent":
         return spectra(
             net, omega_w, protocol=protocol, solvent_viscosity=solvent_viscosity, progress=progress, **common
@@ -397,9 +401,11 @@ def generate_peptide_files(
 
 
 # --------------------------------------------------------------------------------- scenes
-def run_scene_file(path, out_dir, *, report=None, progress: bool = False):
+def run_scene_file(path, out_dir, *, report=None, progress: bool = False, accept_inaccurate: bool = False):
     """Run the TOML scene at ``path`` (None: the embedded default) into the folder ``out_dir``
     (:func:`nonaffine.pipeline.run.run_scene`; ``report`` receives one line per step).
+    ``accept_inaccurate`` sets the scene's ``[solver] accept_inaccurate`` (a result above rtol
+    kept and marked, not refused with AccuracyError).
 
     Returns
     -------
@@ -408,8 +414,17 @@ def run_scene_file(path, out_dir, *, report=None, progress: bool = False):
     from ..pipeline.run import run_scene
     from ..pipeline.scene import load_scene
 
-    scene = load_scene(path)
+    scene = _accepting(load_scene(path), accept_inaccurate)
     return run_scene(scene, out_dir, report=report, progress=progress)
+
+
+def _accepting(scene, accept_inaccurate: bool):
+    """``scene`` with ``[solver] accept_inaccurate = true`` when asked (else as it is)."""
+    from dataclasses import replace
+
+    if not accept_inaccurate:
+        return scene
+    return replace(scene, solver=replace(scene.solver, accept_inaccurate=True))
 
 
 def run_ensemble_file(
@@ -421,10 +436,12 @@ def run_ensemble_file(
     serial: bool = False,
     report=None,
     progress: bool = False,
+    accept_inaccurate: bool = False,
 ):
     """Run the ``[ensemble]`` of the TOML scene at ``path`` into ``out_dir``, on dask unless
     ``serial`` (:func:`nonaffine.pipeline.ensemble.run_ensemble`); an empty scene is refused
-    (SceneError).
+    (SceneError). A member whose error estimate is above rtol is a failed member unless
+    ``accept_inaccurate`` (or the scene's ``[solver] accept_inaccurate``).
 
     Returns
     -------
@@ -434,7 +451,7 @@ def run_ensemble_file(
     from ..pipeline.ensemble import run_ensemble
     from ..pipeline.scene import load_scene
 
-    scene = load_scene(path)
+    scene = _accepting(load_scene(path), accept_inaccurate)
     if not scene.text.strip():
         raise SceneError(path, None, "empty scene")
     return run_ensemble(

@@ -297,3 +297,13 @@ def spinner(desc: str, enabled: bool):
         stop.set()
         t.join()
         bar.close()
+
+
+def add_accept_inaccurate(p) -> None:
+    """``--accept-inaccurate``: keep a result whose error estimate is above rtol, marked (else exit 2)."""
+    p.add_argument(
+        "--accept-inaccurate",
+        action="store_true",
+        help="keep a result whose achieved error estimate is above rtol, marked so in the CSV header "
+        "and results.h5 (default: refused, exit 2, nothing written)",
+    )

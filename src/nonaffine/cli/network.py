@@ -6,6 +6,7 @@ import numpy as np
 
 from ..errors import InputError
 from .common import (
+    add_accept_inaccurate,
     add_command,
     add_data_file_args,
     add_protocol_arg,
@@ -49,6 +50,7 @@ def register(sub) -> None:
         default=1e-6,
         help="requested relative accuracy of G' and G'' at every frequency, 0 < rtol < 1",
     )
+    add_accept_inaccurate(s)
     s.add_argument(
         "--f0", type=positive, default=None, help="force on each boundary node (default: 1; boundary protocol only)"
     )
@@ -223,6 +225,7 @@ def cmd_spectra(args) -> int:
             per_node=args.per_node,
             solvent_viscosity=args.solvent_viscosity or 0.0,
             progress=progress and not dense,
+            accept_inaccurate=args.accept_inaccurate,
         )
     write_spectra_csv(args.out, spectra, args.network, experimental_units=args.experimental_units, rtol=args.rtol)
     i = spectra.info

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 
-from .common import add_command, progress_enabled, report_line, spinner
+from .common import add_accept_inaccurate, add_command, progress_enabled, report_line, spinner
 from .numbers import integer
 
 
@@ -18,6 +18,7 @@ def register(sub) -> None:
     )
     r.add_argument("scene", nargs="?", help="scene file (default: the embedded default scene)")
     r.add_argument("-o", "--out", "--output", dest="output", required=True, help="output folder")
+    add_accept_inaccurate(r)
 
     e = add_command(
         sub,
@@ -42,6 +43,7 @@ def register(sub) -> None:
         "--workers", type=integer(), metavar="N", help="LocalCluster worker processes (default: one per core)"
     )
     e.add_argument("--serial", action="store_true", help="compute in this process, without dask")
+    add_accept_inaccurate(e)  # per member: one above rtol is a failed member unless accepted
 
 
 class _StepReport:
@@ -67,7 +69,13 @@ def cmd_run(args) -> int:
 
     report = _StepReport(progress_enabled(args))
     try:
-        run_scene_file(args.scene, args.output, report=report, progress=progress_enabled(args))
+        run_scene_file(
+            args.scene,
+            args.output,
+            report=report,
+            progress=progress_enabled(args),
+            accept_inaccurate=args.accept_inaccurate,
+        )
     finally:
         report.close()
     return 0
@@ -84,5 +92,6 @@ def cmd_ensemble(args) -> int:
         serial=args.serial,
         report=report_line,
         progress=progress_enabled(args),
+        accept_inaccurate=args.accept_inaccurate,
     )
     return 0

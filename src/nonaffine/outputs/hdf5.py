@@ -237,6 +237,8 @@ def _info_attrs(i) -> dict:
         "floppy_tol": i.floppy_tol,
         "floppy_force_fraction": i.floppy_force_fraction,
         "seconds": float(i.seconds),
+        # True: the estimate is above the requested rtol and the result was kept on request
+        "accept_inaccurate": bool(i.extra.get("accept_inaccurate", False)),
     }
     info["n_floppy_reached" if i.solver == "krylov" else "n_floppy"] = int(i.n_floppy) if i.n_floppy >= 0 else None
     return {f"info_{k}": v for k, v in info.items()}

@@ -117,11 +117,24 @@ def _bulk_comments(s, source: str, units, rtol, extra) -> list[str]:
         + f"; solver_error_estimate = {i.error_estimate:.3e} (on u* . dU); "
         f"n_factorizations = {i.n_factorizations}; {floppy_count_text(i)}; floppy_tol = {i.floppy_tol:g}; "
         f"floppy_force_fraction = {i.floppy_force_fraction:.3e}",
+        *accept_lines(s, rtol),
     ]
     lines.extend(extra)
     if units is not None:
         lines.append(units.describe())
     return lines
+
+
+def accept_lines(spectra, rtol: float | None) -> list[str]:
+    """The header line of spectra kept above their rtol on request (none otherwise)."""
+    if not spectra.info.extra.get("accept_inaccurate", False):
+        return []
+    est = spectra.info.error_estimate if protocol_of(spectra) == "boundary" else float(np.max(spectra.error_w))
+    asked = f" is above the requested rtol = {rtol:g}" if rtol is not None else " is above the requested rtol"
+    return [
+        f"accept_inaccurate = true: the achieved error estimate {est:.3e}{asked}; kept on request "
+        "(--accept-inaccurate or [solver] accept_inaccurate = true), not to the accuracy asked for"
+    ]
 
 
 def spectra_comments(
@@ -148,6 +161,7 @@ def spectra_comments(
         + "; "
         f"n_factorizations = {i.n_factorizations}; {floppy_count_text(i)}; "
         f"floppy_tol = {i.floppy_tol:g}; floppy_force_fraction = {i.floppy_force_fraction:.3e}",
+        *accept_lines(s, rtol),
     ]
     lines.extend(extra)
     if units is not None:

@@ -31,6 +31,7 @@ from ..solvers.policy import Needs, Route, choose_route
 from ..solvers.spectral_density import Density, count_floppy, relaxation_time_density
 from ..util.checks import check_frequencies, check_positive
 from ..util.limits import memory_problem, response_bytes
+from . import contract
 from .boundary_spectra import boundary_spectra
 
 PENCIL_NOTE = "pencil (H, Z), eigenvalue = zeta / tau"
@@ -188,6 +189,7 @@ def analyse(
     protocol: str = "boundary",
     solvent_viscosity: float = 0.0,
     floppy_space=None,
+    accept_inaccurate: bool = False,
 ) -> Analysis:
     """Compute what ``needs`` asks for ``net`` under ``protocol``, by the policy's route.
 
@@ -221,6 +223,9 @@ def analyse(
     floppy_space : the rigid part's floppy space (``RigidityReport.floppy_space``): the slowest
         modes take it where it is that of this very H (:func:`partial.slowest_modes` checks;
         never the kappa = 0 control's, whose H differs), instead of finding it again.
+    accept_inaccurate : keep spectra whose achieved error estimate is above ``rtol``, marked
+        (``info.extra["accept_inaccurate"]``); False (default): :class:`~nonaffine.errors.AccuracyError`
+        (:mod:`.contract`, checked once, right after the solve).
 
     The CLI calls it as e.g. ``analyse(net, omega, needs=Needs(spectra=True), rtol=args.rtol,
     solver=args.solver, drag=args.drag, hydrodynamics=args.hydrodynamics,
@@ -295,50 +300,52 @@ def analyse(
         basis = scaling.basis(_decompose(scaled, scaled.H, route, balanced))
         timings["eigen"] = time.perf_counter() - t
     spectra = U_picture = None
-    if needs.spectra and bulk_:
-        _say(report, f"affine-solvent response at {omega_w.size} frequencies by the {route.solver} solver")
-        from .bulk_sweep import sweep
+    with contract.watching() as caught:  # the solvers' warnings, settled by the contract below
+        if needs.spectra and bulk_:
+            _say(report, f"affine-solvent response at {omega_w.size} frequencies by the {route.solver} solver")
+            from .bulk_sweep import sweep
 
-        spectra, problem = sweep(
-            net,
-            H,
-            aff,
-            omega_w,
-            solver=route.solver,
-            drag=drag,
-            solvent_viscosity=solvent_viscosity,
-            rtol=rtol,
-            floppy_tol=floppy_tol,
-            bending_scale=bending_scale,
-            basis=basis,
-            keep_displacements=keep_displacements,
-            progress=progress,
-        )
-        spectra = replace(spectra, timings={"hessian": t_hessian, **spectra.timings})
-        _say(
-            report,
-            f"{spectra.info.solver} solver: achieved error estimate {spectra.error_w.max():.2e} of "
-            f"|G*| (requested rtol {rtol:g})",
-        )
-        timings["spectra"] = spectra.timings["static"] + spectra.timings["solve"]
-    elif needs.spectra:
-        kept = (nonaffinity, per_node, keep_displacements)
-        spectra, U_picture = boundary_spectra(
-            net,
-            scaled,
-            drive,
-            omega_w,
-            route,
-            scaling.basis(basis, to_user=False),
-            rtol,
-            kept,
-            picture_omega,
-            progress,
-            report,
-            t_hessian,
-            scaling,
-        )
-        timings["spectra"] = spectra.timings["solve"]
+            spectra, problem = sweep(
+                net,
+                H,
+                aff,
+                omega_w,
+                solver=route.solver,
+                drag=drag,
+                solvent_viscosity=solvent_viscosity,
+                rtol=rtol,
+                floppy_tol=floppy_tol,
+                bending_scale=bending_scale,
+                basis=basis,
+                keep_displacements=keep_displacements,
+                progress=progress,
+            )
+            spectra = replace(spectra, timings={"hessian": t_hessian, **spectra.timings})
+            _say(
+                report,
+                f"{spectra.info.solver} solver: achieved error estimate {spectra.error_w.max():.2e} of "
+                f"|G*| (requested rtol {rtol:g})",
+            )
+            timings["spectra"] = spectra.timings["static"] + spectra.timings["solve"]
+        elif needs.spectra:
+            kept = (nonaffinity, per_node, keep_displacements)
+            spectra, U_picture = boundary_spectra(
+                net,
+                scaled,
+                drive,
+                omega_w,
+                route,
+                scaling.basis(basis, to_user=False),
+                rtol,
+                kept,
+                picture_omega,
+                progress,
+                report,
+                t_hessian,
+                scaling,
+            )
+            timings["spectra"] = spectra.timings["solve"]
+    spectra = contract.settle(spectra, rtol, accept_inaccurate, caught)  # AccuracyError above rtol
     modes, complete, slow, dens = None, False, None, None
     uses_basis = route.solver in ("modal", "pencil") or route.modes in ("dense", "pencil")
     if route.modes in ("dense", "pencil") and basis is not None:

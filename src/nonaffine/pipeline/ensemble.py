@@ -291,7 +291,7 @@ def finished_members(plan: EnsemblePlan, out_dir) -> dict[str, MemberResult]:
                 )
             raise InputError(
                 f"{p}: computed for a different scene (network, physics, drive, "
-                "frequencies, solver or bins changed, or an older member format); "
+                "frequencies, solver (accept_inaccurate included) or bins changed, or an older member format); "
                 "use a fresh output folder"
             )
         done[m.key] = r

@@ -118,6 +118,7 @@ class AnalysisRequest:
     distribution: bool
     picture_omega: float | None = None
     tau_edges: tuple[float, ...] | None = None
+    accept_inaccurate: bool = False
 
     def kwargs(self) -> dict:
         """``analyse(net, **request.kwargs(), report=..., progress=..., floppy_space=...)``."""

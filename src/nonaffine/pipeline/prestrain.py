@@ -174,6 +174,7 @@ def _boundary_response(plan: PrestrainPlan, net: Network) -> Spectra:
             drag=plan.drag,
             solver=plan.solver,
             rtol=plan.rtol,
+            accept_inaccurate=True,  # flagged "response-error" in the state's status, never refused
         )
     assert isinstance(a.spectra, Spectra)
     return a.spectra
@@ -193,6 +194,7 @@ def _response(plan: PrestrainPlan, net: Network) -> BulkSpectra:
             solvent_viscosity=plan.solvent_viscosity,
             solver=plan.solver,
             rtol=plan.rtol,
+            accept_inaccurate=True,  # flagged "response-error" in the state's status, never refused
         )
     assert isinstance(a.spectra, BulkSpectra)
     return a.spectra

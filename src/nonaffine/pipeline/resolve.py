@@ -136,6 +136,7 @@ def analysis_request(scene: Scene, *, omega_w=None, needs: Needs | None = None, 
         per_node=o.per_node,
         n_bins=o.relaxation_bins,
         distribution=distribution,
+        accept_inaccurate=so.accept_inaccurate,
     )
     return replace(request, **fields) if fields else request
 
@@ -240,6 +241,8 @@ def fingerprint(scene: Scene, m: Member) -> str:
             e.bins,
             FORMAT_VERSION,
         )
+        # a member above rtol is failed unless accepted: the opt-in is part of what it holds
+        + ((True,) if s.solver.accept_inaccurate else ())
     )
     return hashlib.sha256(what.encode()).hexdigest()
 

@@ -83,6 +83,8 @@ memory (a lower estimate, :mod:`nonaffine.util.limits`) exceeds the machine's.
     slowest_modes = 0         # 0: modes by the dense decomposition (up to 20,000 dof); K > 0: [0]
                               # the K slowest by shift-invert Krylov and the relaxation-time
                               # distribution by KPM with them exact (paper-size networks)
+    accept_inaccurate = false # keep a result whose error estimate is above rtol, marked [false]
+                              # in its CSV header and results.h5 (else refused, exit 2)
 
     [outputs]
     spectra = true            # spectra.csv                                            [true]

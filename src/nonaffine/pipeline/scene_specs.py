@@ -119,6 +119,9 @@ class SolverSpec:
     floppy_tol: float | None = None  # None: chosen from the spectrum (solvers.floppy)
     rtol: float = 1e-6
     slowest_modes: int = 0
+    # keep a result whose error estimate is above rtol, marked (pipeline/contract.py); out of the
+    # repr so that the ensemble fingerprints of existing stores stay (resolve.fingerprint adds it)
+    accept_inaccurate: bool = field(default=False, repr=False)
 
 
 @dataclass(frozen=True)

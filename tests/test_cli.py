@@ -377,6 +377,8 @@ def test_scene_with_peptide_network(tmp_path):
         seed = 3
         [frequencies]
         n = 5
+        [solver]
+        accept_inaccurate = true  # the raw gel flows: its G' at w = 1e-6 is above rtol (9e-4)
         [outputs]
         figures = []
         modes = false

@@ -13,6 +13,7 @@ import scipy.sparse as sp
 from extreme_networks import FLOWING, NETWORKS, lattice, sweep
 
 from nonaffine.api import compute_modes, compute_spectra
+from nonaffine.errors import AccuracyError
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.physics.drive import shear_drive
 from nonaffine.physics.hessian import assemble_hessian
@@ -68,14 +69,16 @@ def test_a_flowing_network_g_loss_agrees_and_the_estimate_covers_g_storage(route
     omega = sweep(net)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        ref, _ = compute_spectra(net, omega, solver="direct", nonaffinity=False)
-        s, _ = compute_spectra(net, omega, solver=route, nonaffinity=False)
+        ref, _ = compute_spectra(net, omega, solver="direct", nonaffinity=False, accept_inaccurate=True)
+        s, _ = compute_spectra(net, omega, solver=route, nonaffinity=False, accept_inaccurate=True)
     e1, e2 = rel(s.G_storage_w, ref.G_storage_w), rel(s.G_loss_w, ref.G_loss_w)
     assert e2.max() <= RTOL
     assert s.info.error_estimate >= max(e1.max(), e2.max())
     assert e1.max() > RTOL  # the case is real: G' does differ, and the estimate covers it
-    with pytest.warns(RuntimeWarning, match="above the requested rtol"):
+    with pytest.raises(AccuracyError):  # the contract: refused unless accepted
         compute_spectra(net, omega, solver=route, nonaffinity=False)
+    with pytest.warns(RuntimeWarning, match="above the requested rtol"):
+        compute_spectra(net, omega, solver=route, nonaffinity=False, accept_inaccurate=True)
 
 
 def test_the_fixed_old_threshold_was_wrong_and_an_explicit_one_still_works():
@@ -87,7 +90,9 @@ def test_the_fixed_old_threshold_was_wrong_and_an_explicit_one_still_works():
     ref, _ = compute_spectra(net, omega, solver="direct", nonaffinity=False)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        old, _ = compute_spectra(net, omega, solver="modal", floppy_tol=1e-10, nonaffinity=False)
+        old, _ = compute_spectra(
+            net, omega, solver="modal", floppy_tol=1e-10, nonaffinity=False, accept_inaccurate=True
+        )
     assert old.info.floppy_tol == 1e-10 and old.info.n_floppy > 2
     true = max(rel(old.G_storage_w, ref.G_storage_w).max(), rel(old.G_loss_w, ref.G_loss_w).max())
     assert true > 10 and old.info.error_estimate >= true

@@ -7,7 +7,7 @@ import scipy.sparse as sp
 
 from nonaffine import solvers
 from nonaffine.api import compute_spectra
-from nonaffine.errors import InputError, SolverError
+from nonaffine.errors import AccuracyError, InputError, SolverError
 from nonaffine.model.generators import diluted_triangular
 from nonaffine.physics.drive import shear_drive
 from nonaffine.physics.hessian import assemble_hessian
@@ -99,7 +99,8 @@ def test_krylov_matches_modal_with_floppy_parts(floppy_network):
     net = floppy_network
     omega = np.logspace(-9, 5, 57)
     m, _ = compute_spectra(net, omega, solver="modal")
-    k, _ = compute_spectra(net, omega, solver="krylov", rtol=1e-8)
+    # krylov ends a hair above rtol here (1.0e-8): kept on request, checked against modal below
+    k, _ = compute_spectra(net, omega, solver="krylov", rtol=1e-8, accept_inaccurate=True)
     assert m.info.n_floppy > 0
     assert k.info.floppy_force_fraction < 1e-9
     np.testing.assert_allclose(k.G_storage_w, m.G_storage_w, rtol=1e-8)
@@ -123,7 +124,7 @@ def test_krylov_warns_when_the_drive_has_floppy_modes(flowing_network):
     with pytest.warns(RuntimeWarning, match="flows"):
         m, _ = compute_spectra(net, omega, solver="modal")
     with pytest.warns(RuntimeWarning, match="flows"):
-        k, _ = compute_spectra(net, omega, solver="krylov", rtol=1e-8)
+        k, _ = compute_spectra(net, omega, solver="krylov", rtol=1e-8, accept_inaccurate=True)
     assert k.info.floppy_force_fraction > 1e-3
     np.testing.assert_allclose(k.G_storage_w, m.G_storage_w, rtol=1e-6)
     np.testing.assert_allclose(k.G_loss_w, m.G_loss_w, rtol=1e-6)
@@ -192,8 +193,10 @@ def test_every_route_takes_rtol_and_the_exact_ones_warn_below_their_round_off(fl
     omega = np.logspace(-3, 2, 5)
     s, _ = compute_spectra(floppy_network, omega, solver=solver, rtol=1e-6)
     assert s.info.solver == solver and s.info.error_estimate < 1e-6
-    with pytest.warns(RuntimeWarning, match="above the requested rtol"):
+    with pytest.raises(AccuracyError):  # the contract: refused unless accepted
         compute_spectra(floppy_network, omega, solver=solver, rtol=1e-30)
+    with pytest.warns(RuntimeWarning, match="above the requested rtol"):
+        compute_spectra(floppy_network, omega, solver=solver, rtol=1e-30, accept_inaccurate=True)
 
 
 def test_high_frequency_series_is_exact_node_by_node_and_the_guard_catches_divergence(medium):

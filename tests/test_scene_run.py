@@ -51,7 +51,11 @@ def test_rigid_key_removes_floppy_parts(tmp_path):
     from nonaffine.pipeline.run import run_scene
 
     with pytest.warns(RuntimeWarning, match="floppy"):
-        plain = run_scene(parse_scene(SCENE.format(extra="", solver="modal", rtol="1e-6")), tmp_path / "a")
+        # the raw network flows: its G' at the lowest w is above rtol, kept on request
+        flowing = SCENE.format(extra="", solver="modal", rtol="1e-6").replace(
+            "[solver]\n", "[solver]\naccept_inaccurate = true\n"
+        )
+        plain = run_scene(parse_scene(flowing), tmp_path / "a")
     rigid = run_scene(parse_scene(SCENE.format(extra="rigid = true", solver="modal", rtol="1e-6")), tmp_path / "b")
     assert plain.spectra.info.floppy_force_fraction > 1e-3
     assert rigid.spectra.info.floppy_force_fraction < 1e-10

@@ -31,7 +31,9 @@
   kill -9, loads the finished ones and computes only the others. A member file whose fingerprint
   differs from the scene's is an error (use a fresh DIR). A member that fails with a
   :class:`~nonaffine.errors.NonaffineError` (e.g. no spanning cluster at a small size) is stored
-  as failed, reported, and left out of the aggregate.
+  as failed, reported, and left out of the aggregate; so is a member whose error estimate is
+  above rtol (:class:`~nonaffine.errors.AccuracyError`), unless the scene's ``[solver]
+  accept_inaccurate`` (or ``ensemble --accept-inaccurate``, which enters the fingerprint) keeps it.
 - Parallel: a ``LocalCluster`` with one worker process per core and one thread each (dask's
   nanny sets OMP/MKL/OpenBLAS threads to 1), or an existing scheduler (``--scheduler``); the
   results travel back to this process, which writes them, so workers need no shared file system.

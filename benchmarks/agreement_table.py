@@ -7,7 +7,9 @@ in G' and in G'', its reported error estimate, and the floppy threshold it repor
 networks are those of tests/test_defaults_extremes.py (tests/extreme_networks.py). The last,
 a network that flows, has G' at the lowest frequencies set by floppy eigenvalues at round-off
 level (about 1e-16 lambda_max), which ``direct`` keeps and the others set to zero: there the
-deviation is ``direct``'s error as much as theirs, and only the estimates are checked.
+deviation is ``direct``'s error as much as theirs, and only the estimates are checked. That row is
+above rtol on every route, so the script keeps it with ``accept_inaccurate=True`` (a table of
+estimates, not a result: the command line would refuse it, exit 2, without --accept-inaccurate).
 
     PYTHONPATH=src OPENBLAS_NUM_THREADS=1 python benchmarks/agreement_table.py
 
@@ -42,9 +44,9 @@ def main() -> None:
         omega = sweep(net)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            ref, _ = compute_spectra(net, omega, solver="direct", nonaffinity=False)
+            ref, _ = compute_spectra(net, omega, solver="direct", nonaffinity=False, accept_inaccurate=True)
             for route in ROUTES:
-                s, _ = compute_spectra(net, omega, solver=route, nonaffinity=False)
+                s, _ = compute_spectra(net, omega, solver=route, nonaffinity=False, accept_inaccurate=True)
                 e1, e2 = max_rel(s.G_storage_w, ref.G_storage_w), max_rel(s.G_loss_w, ref.G_loss_w)
                 i = s.info
                 label = route if route != "auto" else f"auto ({i.solver})"

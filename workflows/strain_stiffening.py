@@ -26,6 +26,7 @@ K / |dgamma|^f against kappa / |dgamma|^phi with the measured f and phi.
     python workflows/strain_stiffening.py --quick --out OUT   # L = 16, 3 seeds, kappa 1e-4, 1e-5 (< 2 min)
     python workflows/strain_stiffening.py --out OUT           # L = 64, 10 seeds, kappa 1e-4, 1e-5, 1e-6
     python workflows/strain_stiffening.py --size 32 --seeds 4 --out OUT   # a reduced set
+    python workflows/strain_stiffening.py --gels 3 --out OUT              # the peptide gels only
 
 Writes OUT/stiffening_members.csv (one row per member), OUT/stiffening_curves.csv (per kappa and
 strain: mean and std of sigma, K, the excess viscosity, tau_max), OUT/stiffening_summary.csv
@@ -97,6 +98,42 @@ def member(lattice: str, L: int, p: float, kappa: float, seed: int, strains) -> 
         lowest_eigenvalue=t["lowest_eigenvalue"].tolist(),
         status=t["status"].tolist(),
     )
+
+
+def gels(out: Path, seeds: int) -> None:
+    """The contact mapping's periodic peptide gels (L = 24, coverage 0.525, xi = 10, t = 4^6) under
+    the same static sweep (12 strains 1e-2 .. 1; the snapshot at t): K(0), the lowest K / K(0), K(1) / K(0) per seed
+    -> OUT/stiffening_gels.csv."""
+    strains = np.logspace(-2, 0, 12)
+    cols: dict[str, list] = {}
+    for seed in range(1, seeds + 1):
+        net = na.generate.peptide(24, 0.525, 10.0, 4096, seed=seed, periodic=True, prune=True)
+        z = na.generate.connectivity(net)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            t = na.prestrain(net, strains, seed=seed, min_step=MIN_STEP).to_pandas()
+        ok = t[t["status"] == "ok"]
+        K0, i = float(ok["differential_modulus"].iloc[0]), int(np.argmin(ok["differential_modulus"].to_numpy()))
+        row = dict(
+            seed=seed,
+            n_nodes=net.n_nodes,
+            z_crosslinks=z["z_crosslinks"],
+            z_nodes=z["z_nodes"],
+            K_0=K0,
+            K_min_over_K_0=float(ok["differential_modulus"].iloc[i]) / K0,
+            strain_of_K_min=float(ok["strain"].iloc[i]),
+            K_1_over_K_0=float(t["differential_modulus"].iloc[-1]) / K0,
+            states=len(t),
+            flagged=int((t["status"] != "ok").sum()),
+        )
+        for k, v in row.items():
+            cols.setdefault(k, []).append(v)
+        print(f"gel seed {seed}: " + ", ".join(f"{k} {v:.4g}" for k, v in row.items()), flush=True)
+    head = [
+        "nonaffine strain_stiffening --gels: contact-mapped periodic peptide gels L = 24, coverage 0.525, xi = 10, "
+        "t = 4096 MCS, pruned; static newton sweeps, 12 strains 1e-2..1; K(1) the last state's K"
+    ]
+    atomic_write_text(out / "stiffening_gels.csv", format_csv(cols, head))
 
 
 def on_grid(row: dict, grid: np.ndarray) -> dict:
@@ -259,7 +296,8 @@ def figures(out: Path, grid, curves, summary, f_over_phi, lattice, members_K):
         for ax, q in ((a, "eta"), (b, "tau")):
             y = curves[f"{q}_median"][sel]
             keep = (g > 0) & np.isfinite(y) & (y > 0)
-            ax.loglog(x[keep], y[keep], "o-", ms=3, color=f"C{i}", label=rf"$\kappa$ = {kappa:g}")
+            lab = rf"$\kappa$ = {kappa:g}" + ("" if np.isfinite(gc) else r" (no $\gamma_c$: against $\gamma$)")
+            ax.loglog(x[keep], y[keep], "o-", ms=3, color=f"C{i}", label=lab)
     for ax, lab in (
         (a, r"excess viscosity $(\zeta/V)|u^*|^2$ (median)"),
         (b, r"longest relaxation time $\zeta/\lambda_{min}$ (median)"),
@@ -284,6 +322,7 @@ def main(argv=None) -> int:
     ap.add_argument("--lattice", choices=tuple(P), default="plain", help="plain diluted or phantomised [plain]")
     ap.add_argument("--p", type=float, help="bond probability (default: plain 0.6, phantom 0.9)")
     ap.add_argument("--workers", type=int, default=1, help="member processes in parallel [1]")
+    ap.add_argument("--gels", type=int, metavar="N", help="only the peptide gels, seeds 1..N (stiffening_gels.csv)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "out_stiffening"), help="output folder")
     ap.add_argument("--no-figures", action="store_true", help="CSV files only")
     a = ap.parse_args(argv)
@@ -293,6 +332,9 @@ def main(argv=None) -> int:
     p = a.p or P[a.lattice]
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
+    if a.gels:
+        gels(out, a.gels)
+        return 0
     grid = np.concatenate([[0.0], np.logspace(np.log10(STRAIN_MIN), np.log10(STRAIN_MAX), n_strains)])
     jobs = {
         f"{a.lattice}_L{L}_p{p:g}_k{kappa:g}_s{seed}_n{n_strains}": (a.lattice, L, p, kappa, seed, tuple(grid[1:]))

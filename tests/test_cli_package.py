@@ -164,26 +164,28 @@ def _floppy_lines(err: str) -> list[str]:
 
 
 def test_run_warns_once_per_problem_and_quiet_silences(floppy_net, tmp_path, capsys):
+    """(The flowing network's estimate is above rtol: without the opt-in the run is refused,
+    tests/test_error_contract.py; with it, its warnings are said once and -q silences them.)"""
     scene = tmp_path / "s.toml"
     scene.write_text(f'[network]\nsource = "file"\npath = "{floppy_net}"\n[outputs]\nfigures = []\n')
     capsys.readouterr()
-    assert main(["run", str(scene), "-o", str(tmp_path / "a")]) == 0
+    assert main(["run", str(scene), "-o", str(tmp_path / "a"), "--accept-inaccurate"]) == 0
     err = capsys.readouterr().err
     lines = _floppy_lines(err)
     assert len(lines) == 1, err  # the solver's warning and the run's report said it twice before
     assert lines[0].startswith("nonaffine: warning: ") and lines[0].count("warning") == 1
-    assert main(["run", str(scene), "-o", str(tmp_path / "b"), "-q"]) == 0
+    assert main(["run", str(scene), "-o", str(tmp_path / "b"), "-q", "--accept-inaccurate"]) == 0
     assert capsys.readouterr().err == ""
 
 
 def test_spectra_warns_once_and_quiet_silences(floppy_net, tmp_path, capsys):
     capsys.readouterr()
-    assert main(["spectra", str(floppy_net), "--out", str(tmp_path / "s.csv")]) == 0
+    assert main(["spectra", str(floppy_net), "--out", str(tmp_path / "s.csv"), "--accept-inaccurate"]) == 0
     err = capsys.readouterr().err
     assert len(_floppy_lines(err)) == 1, err
-    assert main(["spectra", str(floppy_net), "--out", str(tmp_path / "s.csv"), "-q"]) == 0
+    assert main(["spectra", str(floppy_net), "--out", str(tmp_path / "s.csv"), "-q", "--accept-inaccurate"]) == 0
     assert capsys.readouterr().err == ""
-    assert main(["-v", "spectra", str(floppy_net), "--out", str(tmp_path / "s.csv")]) == 0
+    assert main(["-v", "spectra", str(floppy_net), "--out", str(tmp_path / "s.csv"), "--accept-inaccurate"]) == 0
     assert len(_floppy_lines(capsys.readouterr().err)) == 1
 
 

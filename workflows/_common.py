@@ -41,7 +41,7 @@ def parser(description: str) -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--quick", action="store_true", help="small lattices, few seeds (minutes here)")
     g.add_argument("--smoke", action="store_true", help="smallest sizes, for the test suite")
-    p.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder")
+    p.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder (default: %(default)s)")
     p.add_argument("--workers", type=int, help="dask LocalCluster workers (default: one per core)")
     p.add_argument("--scheduler", help="address of a running dask scheduler")
     p.add_argument("--serial", action="store_true", help="no dask: compute in this process")

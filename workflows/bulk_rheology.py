@@ -295,7 +295,7 @@ def main(argv=None) -> int:
     g.add_argument("--quick", action="store_true", help="L = 32, 64, 4 seeds; G(0) at L = 32 (minutes here)")
     g.add_argument("--smoke", action="store_true", help="L = 16, 2 seeds; two G(0) points (the test suite)")
     g.add_argument("--full", action="store_true", help="the default: L = 32, 64, 128; G(0) at L = 64")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder (default: %(default)s)")
     ap.add_argument("--no-figures", action="store_true", help="CSV files only")
     args = ap.parse_args(argv)
     mode = "smoke" if args.smoke else "quick" if args.quick else "full"

@@ -159,7 +159,7 @@ def plot(res, labels, control, path: Path) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder (default: %(default)s)")
     ap.add_argument("--smoke", action="store_true", help="16 x 16 versions (the test suite)")
     args = ap.parse_args(argv)
     out = Path(args.out)

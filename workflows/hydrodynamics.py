@@ -303,7 +303,7 @@ def main(argv=None) -> int:
     g.add_argument("--quick", action="store_true")
     g.add_argument("--smoke", action="store_true")
     g.add_argument("--paper", action="store_true", help="only the paper-size lattice (33,856 nodes)")
-    p.add_argument("--out", default=str(Path(__file__).parent / "out"))
+    p.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder (default: %(default)s)")
     args = p.parse_args(argv)
     mode = "smoke" if args.smoke else "quick" if args.quick else "full"
     out = Path(args.out)

@@ -519,7 +519,7 @@ def _plot(path, done, size):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="L = 40, 2 members, with the dense check")
-    p.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder")
+    p.add_argument("--out", default=str(Path(__file__).parent / "out"), help="output folder (default: %(default)s)")
     p.add_argument("--seeds", type=int, nargs="+", help="seeds (default: the mode's)")
     p.add_argument("--times", type=int, nargs="+", help="ages in MCS (default: the mode's)")
     p.add_argument(

@@ -133,7 +133,7 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="L = 40, 10 seeds")
     p.add_argument("--size", type=int, help="lattice side (default 40 with --quick, else 64)")
     p.add_argument("--seeds", type=int, help="seeds 1..S (default 10)")
-    p.add_argument("--out", default="peptide_mappings_out", help="output folder")
+    p.add_argument("--out", default="peptide_mappings_out", help="output folder (default: %(default)s)")
     p.add_argument(
         "--mappings",
         default=",".join(DEFAULT_MAPPINGS),

@@ -183,8 +183,46 @@ def write_network_file(net: Network, path) -> None:
     write_lammps_data(net, path)
 
 
+def response_provenance(**options):
+    """The provenance of a command's outputs: every option that changes a number
+    (:func:`nonaffine.outputs.provenance.provenance_of`, whose ``KEYS`` are the options; keys that do
+    not apply to the protocol or the friction are left out). Pass it to the writers below."""
+    from ..outputs.provenance import provenance_of
+
+    return provenance_of(**options)
+
+
+def describe_output_file(path) -> list[str]:
+    """``nonaffine info FILE``: the first header line and the ``KEY = VALUE`` provenance of a CSV
+    table or results.h5 this tool wrote (InputError, one line, for any other file)."""
+    from ..outputs.provenance import describe
+
+    return describe(path)
+
+
+def default_scene_text() -> str:
+    """The embedded default scene of ``nonaffine run``, as TOML text (``nonaffine scene show``)."""
+    from importlib import resources
+
+    return resources.files("nonaffine").joinpath("data/default_scene.toml").read_text()
+
+
+def scene_keys_text() -> str:
+    """Every scene key with its type, default, units and meaning (``nonaffine scene keys``;
+    :mod:`nonaffine.pipeline.scene_keys`, the table docs/scene.md is generated from)."""
+    from ..pipeline.scene_keys import keys_text
+
+    return keys_text()
+
+
 def write_spectra_csv(
-    path, spectra, source: str, *, experimental_units: bool = False, rtol: float | None = None
+    path,
+    spectra,
+    source: str,
+    *,
+    experimental_units: bool = False,
+    rtol: float | None = None,
+    provenance=None,
 ) -> None:
     """spectra.csv of a :class:`Spectra` or :class:`BulkSpectra` (atomically).
 
@@ -196,27 +234,29 @@ def write_spectra_csv(
     experimental_units : also omega in rad/s and G in Pa (the default unit scales,
         :class:`nonaffine.outputs.common.ExperimentalUnits`)
     rtol : the requested accuracy, named in the header
+    provenance : :func:`response_provenance` of the command's options (None: what the value knows)
     """
     from ..outputs.common import ExperimentalUnits
     from ..outputs.tables import write_spectra_csv as _write
 
-    _write(path, spectra, source, ExperimentalUnits() if experimental_units else None, rtol=rtol)
+    units = ExperimentalUnits() if experimental_units else None
+    _write(path, spectra, source, units, rtol=rtol, provenance=provenance)
 
 
-def write_modes_csv(path, modes, source: str, *, protocol: str = "boundary") -> None:
+def write_modes_csv(path, modes, source: str, *, protocol: str = "boundary", provenance=None) -> None:
     """modes.csv: eigenvalue (energy / length^2), tau (time), IPR, participation and floppy flag
-    of each of the (n_modes,) modes; ``protocol`` is named in the header."""
+    of each of the (n_modes,) modes; ``protocol`` and ``provenance`` are named in the header."""
     from ..outputs.tables import write_modes_csv as _write
 
-    _write(path, modes, source, protocol=protocol)
+    _write(path, modes, source, protocol=protocol, provenance=provenance)
 
 
-def write_distribution_csv(path, histogram, source: str, notes=()) -> None:
+def write_distribution_csv(path, histogram, source: str, notes=(), provenance=None) -> None:
     """A relaxation-time histogram (tau in time units; fraction of modes per decade) as CSV;
-    ``notes`` are further header lines."""
+    ``notes`` are further header lines, then ``provenance``."""
     from ..outputs.tables import write_distribution_csv as _write
 
-    _write(path, histogram, source, notes)
+    _write(path, histogram, source, notes, provenance)
 
 
 # ------------------------------------------------------------------------------- response

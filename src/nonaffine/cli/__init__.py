@@ -21,6 +21,7 @@ Layout: one module per command group, each with ``register(subparsers)``:
 - :mod:`.run`       ``run``, ``ensemble``
 - :mod:`.prestrain` ``prestrain``
 - :mod:`.lammps`    ``relax``, ``hessian``, ``crossval``, ``renumber``
+- :mod:`.info`      ``info`` (an output's provenance), ``scene show | keys``
 - :mod:`.numbers`   the one style of number parsing (argparse types: finite floats in an
   interval, integers, comma-separated lists; NaN/inf refused, the option named in the error)
 - :mod:`.common`    parser class, help formatter (defaults shown), global options, logging
@@ -45,7 +46,7 @@ from ..errors import InputError, LammpsError, NonaffineError, SolverError, missi
 from .common import Parser, global_options, log, logging_to_stderr, set_level
 
 #: the command groups, in the order of ``nonaffine --help``
-COMMAND_MODULES = ("network", "generate", "run", "prestrain", "lammps")
+COMMAND_MODULES = ("network", "generate", "run", "prestrain", "lammps", "info")
 
 
 def build_parser() -> argparse.ArgumentParser:

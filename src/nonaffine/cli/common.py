@@ -36,21 +36,28 @@ class Parser(argparse.ArgumentParser):
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
-    """Help with every option's default (unless None, False, or already in the help text)."""
+    """Help with every option's default: the value, or "none" for an option that is off unless
+    given (None, an empty list); a flag (False) and a help text that names its default (the word
+    "default", or a trailing ``[value]``) are left as they are. tests/test_cli_package.py walks every
+    option of every command."""
 
     def _get_help_string(self, action):
         text = action.help or ""
         d = action.default
         if (
-            d is None
-            or d is False
+            d is False
             or d is argparse.SUPPRESS
             or "default" in text
+            or re.search(r"\[[^\]]+\]$", text)
             or action.option_strings == []
-            or isinstance(action, argparse._HelpAction)
+            or action.required
+            or isinstance(action, (argparse._HelpAction, argparse._VersionAction))
         ):
             return text
-        shown = " ".join(map(str, d)) if isinstance(d, (list, tuple)) else d
+        if d is None or (isinstance(d, (list, tuple)) and not d):
+            shown = "none"
+        else:
+            shown = " ".join(map(str, d)) if isinstance(d, (list, tuple)) else d
         return f"{text} (default: {shown})".strip()
 
 
@@ -91,21 +98,25 @@ def add_data_file_args(p) -> None:
     """The data file and where its coefficients come from when it has no Coeffs sections."""
     p.add_argument("network", help="LAMMPS data file of the network")
     p.add_argument(
-        "--coeffs", help="potentials file with bond_coeff / angle_coeff lines, for data files without Coeffs sections"
+        "--coeffs",
+        help="potentials file with bond_coeff / angle_coeff lines, for data files without Coeffs sections "
+        "(default: the data file's own Coeffs sections)",
     )
     p.add_argument(
         "--bond-coeff",
         action="append",
         default=[],
         metavar="'TYPE K R0'",
-        help="bond_style harmonic coefficients of one bond type (repeatable)",
+        help="bond_style harmonic coefficients of one bond type (repeatable; default: none, the data "
+        "file's or --coeffs')",
     )
     p.add_argument(
         "--angle-coeff",
         action="append",
         default=[],
         metavar="'TYPE K'",
-        help="angle_style cosine coefficients of one angle type (repeatable)",
+        help="angle_style cosine coefficients of one angle type (repeatable; default: none, the data "
+        "file's or --coeffs')",
     )
     p.add_argument(
         "--dimension",

@@ -124,7 +124,7 @@ def _register_peptide(gsub) -> None:
         "--snapshots",
         type=integer_list(0, what="snapshot times"),
         metavar="T1,T2,...",
-        help="further snapshot times (each <= T); files get a _t{T} suffix",
+        help="further snapshot times (each <= T); files get a _t{T} suffix (default: none, T only)",
     )
     p.add_argument("--seed", type=integer(0, 2**63 - 1), default=0, metavar="S", help="random seed")
     p.add_argument("-o", "--out", required=True, metavar="FILE.data", help="output LAMMPS data file")

@@ -60,14 +60,20 @@ def register(subparsers) -> None:
         example="nonaffine hessian net.data --source lammps-colored --out H.npz",
     )
     add_data_file_args(h)
-    h.add_argument("--boundary-tol", type=finite, help="boundary height tolerance (reader)")
+    h.add_argument(
+        "--boundary-tol",
+        type=finite,
+        help="boundary height tolerance (reader; default: 1e-3 of the median bond length)",
+    )
     h.add_argument("--source", choices=ROUTES, default="analytic", help="Hessian route")
     h.add_argument("-o", "--out", required=True, help="output .npz (scipy.sparse.save_npz)")
     h.add_argument("--delta", type=positive, help="finite-difference displacement (default 1e-5 x median bond length)")
     h.add_argument(
         "--np", type=count, default=1, dest="nprocs", help="MPI ranks for lammps (the dynmat deck) or lammps-colored"
     )
-    h.add_argument("--max-nodes", type=integer(), help="size limit of the dense routes (0: none)")
+    h.add_argument(
+        "--max-nodes", type=integer(), help="size limit of the dense routes (0: none; default: each route's own)"
+    )
 
     c = add_command(
         subparsers,
@@ -77,11 +83,17 @@ def register(subparsers) -> None:
         example="nonaffine crossval net.data --routes analytic,lammps,ase",
     )
     add_data_file_args(c)
-    c.add_argument("--boundary-tol", type=finite, help="boundary height tolerance (reader)")
+    c.add_argument(
+        "--boundary-tol",
+        type=finite,
+        help="boundary height tolerance (reader; default: 1e-3 of the median bond length)",
+    )
     c.add_argument("--routes", default=",".join(ROUTES), help="comma-separated routes")
     c.add_argument("--delta", type=positive, help="finite-difference displacement (default 1e-5 x median bond length)")
     c.add_argument("--np", type=count, default=1, dest="nprocs", help="MPI ranks for the lammps route's deck")
-    c.add_argument("--max-nodes", type=integer(), help="size limit of the dense routes (0: none)")
+    c.add_argument(
+        "--max-nodes", type=integer(), help="size limit of the dense routes (0: none; default: each route's own)"
+    )
 
     n = add_command(
         subparsers,

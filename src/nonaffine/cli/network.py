@@ -31,7 +31,9 @@ def register(sub) -> None:
     _add_network_args(s)
     g = s.add_mutually_exclusive_group()
     g.add_argument(
-        "--omega", type=real_list(0.0, what="frequencies"), help="frequencies W1,W2,... (kept in this order)"
+        "--omega",
+        type=real_list(0.0, what="frequencies"),
+        help="frequencies W1,W2,... (kept in this order; default: the --omega-range sweep)",
     )
     g.add_argument(
         "--omega-range",
@@ -54,7 +56,10 @@ def register(sub) -> None:
     )
     s.add_argument("--balance", action="store_true", help="bottom nodes get -f0 n_top/n_bottom (no net force)")
     s.add_argument("--per-node", action="store_true", help="also the paper's literal per-node moduli")
-    s.add_argument("--hessian", help="use this Hessian (LAMMPS dynamical matrix, binary or text, or .npz)")
+    s.add_argument(
+        "--hessian",
+        help="use this Hessian (LAMMPS dynamical matrix, binary or text, or .npz; default: assembled analytically)",
+    )
     s.add_argument("--experimental-units", action="store_true", help="add omega in rad/s and G in Pa")
     _add_friction_args(s)
     s.add_argument(
@@ -82,13 +87,13 @@ def register(sub) -> None:
         type=integer(1),
         metavar="K",
         help="only the K slowest modes (and the floppy ones), by shift-invert Krylov: "
-        "for networks too large for the dense decomposition",
+        "for networks too large for the dense decomposition (default: all modes, dense)",
     )
     m.add_argument(
         "--distribution",
         metavar="CSV",
         help="also the relaxation-time distribution P(log10 tau) of all modes (with "
-        "--slowest: the slow ones exact, the rest by the kernel polynomial method)",
+        "--slowest: the slow ones exact, the rest by the kernel polynomial method; default: not written)",
     )
     m.add_argument("-o", "--out", required=True, help="output CSV")
 
@@ -104,9 +109,13 @@ def _add_network_args(p):
     )
     p.add_argument("--prune", action="store_true", help="keep only the largest connected component")
     p.add_argument(
-        "--top", type=integer_list(what="atom IDs"), help="atom IDs of the top boundary (instead of the height rule)"
+        "--top", type=integer_list(what="atom IDs"), help="atom IDs of the top boundary (default: the height rule)"
     )
-    p.add_argument("--bottom", type=integer_list(what="atom IDs"), help="atom IDs of the bottom boundary")
+    p.add_argument(
+        "--bottom",
+        type=integer_list(what="atom IDs"),
+        help="atom IDs of the bottom boundary (default: the height rule)",
+    )
     p.add_argument(
         "--floppy-tol",
         type=floppy_tol_type,
@@ -154,6 +163,42 @@ def _omega(args) -> np.ndarray:
     if problem:
         raise InputError(f"--omega-range: {problem}")
     return np.logspace(np.log10(lo), np.log10(hi), n)
+
+
+def _provenance(args, **more):
+    """The provenance of the command's outputs: its network and friction options and ``more``
+    (:func:`nonaffine.api.tools.response_provenance` keeps the keys that apply)."""
+    from ..api.tools import response_provenance
+
+    if args.coeffs:
+        coefficients = f"the potentials file {args.coeffs}"
+    elif args.bond_coeff or args.angle_coeff:
+        lines = [f"bond_coeff {c}" for c in args.bond_coeff] + [f"angle_coeff {c}" for c in args.angle_coeff]
+        coefficients = "options: " + "; ".join(lines)
+    else:
+        coefficients = "the data file's Coeffs sections"
+    if args.protocol != "boundary":
+        boundary = None
+    elif args.top is not None:
+        boundary = f"atom IDs: top {','.join(map(str, args.top))}; bottom {','.join(map(str, args.bottom))}"
+    elif args.boundary_tol is not None:
+        boundary = f"the height rule, tolerance {args.boundary_tol!r}"
+    else:
+        boundary = "the height rule, tolerance 1e-3 of the median bond length"
+    return response_provenance(
+        source=args.network,
+        protocol=args.protocol,
+        hydrodynamics=args.hydrodynamics,
+        drag=args.drag,
+        bead_radius=args.bead_radius,
+        bending_scale=1.0,
+        floppy_tol=args.floppy_tol,
+        coefficients=coefficients,
+        dimension=args.dimension or "from the data",
+        prune=args.prune,
+        boundary=boundary,
+        **more,
+    )
 
 
 # ---------------------------------------------------------------------------------- commands
@@ -224,7 +269,23 @@ def cmd_spectra(args) -> int:
             solvent_viscosity=args.solvent_viscosity or 0.0,
             progress=progress and not dense,
         )
-    write_spectra_csv(args.out, spectra, args.network, experimental_units=args.experimental_units, rtol=args.rtol)
+    prov = _provenance(
+        args,
+        f0=1.0 if args.f0 is None else args.f0,
+        balance=args.balance,
+        solvent_viscosity=args.solvent_viscosity or 0.0,
+        solver=args.solver,
+        rtol=args.rtol,
+        hessian=args.hessian or "analytic",
+    )
+    write_spectra_csv(
+        args.out,
+        spectra,
+        args.network,
+        experimental_units=args.experimental_units,
+        rtol=args.rtol,
+        provenance=prov,
+    )
     i = spectra.info
     floppy = (
         f"drive share on floppy modes {i.floppy_force_fraction:.1e}"
@@ -251,8 +312,11 @@ def cmd_modes(args) -> int:
     protocol_refusals(args)
     _hydro_refusals(args)
     net = _load_network(args)
+    rpy = args.hydrodynamics != "none"
+    which = f"the {args.slowest} slowest" if args.slowest is not None else "all"
+    prov = _provenance(args, modes=which + (", of the pencil (H, Z)" if rpy else ""), vectors=not args.no_vectors)
     if args.slowest is not None:
-        modes, what = _slowest(args, net)
+        modes, what = _slowest(args, net, prov)
     else:
         with spinner(f"dense eigen-decomposition ({net.n_dof} dof)", progress_enabled(args)):
             modes = compute_modes_general(
@@ -274,13 +338,14 @@ def cmd_modes(args) -> int:
                     f"all {modes.lambda_a.size - modes.n_floppy} non-floppy modes, exact (dense decomposition)",
                     f"{modes.n_floppy} floppy modes (tau = inf) left out",
                 ],
+                prov,
             )
-    write_modes_csv(args.out, modes, args.network, protocol=args.protocol)
+    write_modes_csv(args.out, modes, args.network, protocol=args.protocol, provenance=prov)
     say(f"{args.out}: {what}" + (f"; distribution in {args.distribution}" if args.distribution else ""))
     return 0
 
 
-def _slowest(args, net):
+def _slowest(args, net, prov):
     """``modes --slowest K``: the K slowest modes (and, with --distribution, the KPM density)."""
     from ..api.tools import compute_slow_modes_with_density, slow_modes_memory_problem, write_distribution_csv
     from ..errors import SolverError
@@ -318,5 +383,6 @@ def _slowest(args, net):
                 f"{dens.moments.n_vectors} random vectors)",
                 f"{pm.n_floppy} floppy modes (tau = inf) left out",
             ],
+            prov,
         )
     return modes, f"the {pm.n_modes} slowest modes and {pm.n_floppy} floppy"

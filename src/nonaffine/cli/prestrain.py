@@ -36,14 +36,15 @@ def register(sub) -> None:
         "--strain",
         type=real_list(0.0, low_open=False, what="strains"),
         metavar="G1,G2,...",
-        help="strains of the states: non-negative, strictly increasing (0 is prepended if absent)",
+        help="strains of the states: non-negative, strictly increasing (0 is prepended if absent; "
+        "required with --protocol affine-solvent)",
     )
     p.add_argument(
         "--prestress",
         type=real_list(0.0, low_open=False, what="prestresses"),
         metavar="S1,S2,...",
         help="static shear stresses of the boundary protocol's states (the stress-controlled strip): "
-        "non-negative, strictly increasing (0 is prepended if absent)",
+        "non-negative, strictly increasing (0 is prepended if absent; required with --protocol boundary)",
     )
     p.add_argument(
         "--protocol",
@@ -59,7 +60,11 @@ def register(sub) -> None:
         help="newton: the in-process Newton; lammps: the in-process LAMMPS session (change_box, minimize) [newton]",
     )
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--omega", type=real_list(0.0, what="frequencies"), help="frequencies W1,W2,... of each response")
+    g.add_argument(
+        "--omega",
+        type=real_list(0.0, what="frequencies"),
+        help="frequencies W1,W2,... of each response (default: the --omega-range sweep)",
+    )
     g.add_argument(
         "--omega-range",
         nargs=3,

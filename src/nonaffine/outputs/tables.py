@@ -17,6 +17,7 @@ from ..observables.columns import modes_columns, spectra_columns
 from ..util.atomic import atomic_write_text
 from ..util.version import __version__
 from .common import ExperimentalUnits, protocol_of
+from .provenance import Provenance, provenance_of, units_text
 
 CONVENTION_LINES = (
     "conventions: docs/conventions.md of nonaffine; (H + i w zeta) U = f, u(t) = Re[U exp(i w t)]",
@@ -124,11 +125,35 @@ def _bulk_comments(s, source: str, units, rtol, extra) -> list[str]:
     return lines
 
 
+def result_provenance(result, source: str, rtol: float | None = None) -> Provenance:
+    """What a result value knows of its options (protocol, drag, route): the provenance of a table
+    written without one from the request (a user's own call of the writers)."""
+    info = getattr(result, "info", None)
+    return provenance_of(
+        source=source,
+        protocol=protocol_of(result),
+        drag=float(result.drag),
+        route=info.solver if info is not None else None,
+        rtol=rtol,
+    )
+
+
 def spectra_comments(
-    spectra, source: str, units: ExperimentalUnits | None = None, *, rtol: float | None = None, extra=()
+    spectra,
+    source: str,
+    units: ExperimentalUnits | None = None,
+    *,
+    rtol: float | None = None,
+    extra=(),
+    provenance: Provenance | None = None,
 ) -> list[str]:
+    """The header of spectra.csv (docs/outputs.md); ``provenance`` (outputs.provenance) closes it,
+    by default what the value itself knows (:func:`result_provenance`)."""
+    prov = result_provenance(spectra, source, rtol) if provenance is None else provenance
+    # the route taken is the value's to say, the unit scales the writer's
+    prov = prov.merged(route=spectra.info.solver, experimental_units=units_text(units))
     if protocol_of(spectra) == "affine-solvent":
-        return _bulk_comments(spectra, source, units, rtol, extra)
+        return [*_bulk_comments(spectra, source, units, rtol, extra), *prov.lines()]
     s, i = spectra, spectra.info
     three = getattr(s.drive, "dimension", 2) == 3
     lines = [
@@ -152,19 +177,35 @@ def spectra_comments(
     lines.extend(extra)
     if units is not None:
         lines.append(units.describe())
-    return lines
+    return [*lines, *prov.lines()]
 
 
 def write_spectra_csv(
-    path, spectra, source: str, units: ExperimentalUnits | None = None, *, rtol: float | None = None, extra=()
+    path,
+    spectra,
+    source: str,
+    units: ExperimentalUnits | None = None,
+    *,
+    rtol: float | None = None,
+    extra=(),
+    provenance: Provenance | None = None,
 ) -> None:
-    comments = spectra_comments(spectra, source, units, rtol=rtol, extra=extra)
+    comments = spectra_comments(spectra, source, units, rtol=rtol, extra=extra, provenance=provenance)
     atomic_write_text(path, format_csv(spectra_columns(spectra, units), comments))
 
 
-def write_modes_csv(path, modes, source: str, *, dimension: int | None = None, protocol: str = "boundary") -> None:
+def write_modes_csv(
+    path,
+    modes,
+    source: str,
+    *,
+    dimension: int | None = None,
+    protocol: str = "boundary",
+    provenance: Provenance | None = None,
+) -> None:
     """modes.csv: the modes of H (the same under either protocol; ``protocol`` is named in the
-    header because it decides how the network was read: fully periodic for "affine-solvent")."""
+    header because it decides how the network was read: fully periodic for "affine-solvent"), or,
+    for a non-scalar friction (``modes.note``), those of the pencil (H, Z)."""
     n = modes.lambda_a.size
     cols = modes_columns(modes)  # the one definition of the names (observables/columns.py)
     comments = [
@@ -175,18 +216,23 @@ def write_modes_csv(path, modes, source: str, *, dimension: int | None = None, p
         "participation = 1 / (N ipr) (high for delocalised modes)",
         f"drag zeta = {modes.drag!r}; n_floppy = {modes.n_floppy}; floppy_tol = {modes.floppy_tol:g} "
         "(relative to the largest eigenvalue); floppy eigenvalues are reported as 0",
-        f"protocol = {protocol}: the modes are those of H, the same under either protocol"
+        (
+            f"protocol = {protocol}: the modes are those of the {modes.note}, not of H alone"
+            if getattr(modes, "note", "")
+            else f"protocol = {protocol}: the modes are those of H, the same under either protocol"
+        )
         + ("; the network is fully periodic (its bonds across y in H)" if protocol == "affine-solvent" else ""),
     ]
     d = dimension or (n // modes.n_nodes if modes.n_nodes and n % modes.n_nodes == 0 else None)
     if d in (2, 3):  # known when given, or when every one of the d N modes is listed
         comments.append(f"dimension = {d}: {d} displacement components per node, {d} x {modes.n_nodes} modes in all")
-    if getattr(modes, "note", ""):  # a non-scalar friction: the modes are those of the pencil (H, Z)
-        comments.append(f"modes of the {modes.note}")
+    comments += (
+        result_provenance(modes, source).merged(protocol=protocol) if provenance is None else provenance
+    ).lines()
     atomic_write_text(path, format_csv(cols, comments))
 
 
-def write_distribution_csv(path, hist, source: str, notes=()) -> None:
+def write_distribution_csv(path, hist, source: str, notes=(), provenance: Provenance | None = None) -> None:
     """A relaxation-time histogram: bin edges, centre, and the fraction of modes per decade."""
     cols = {
         "tau_lo": hist.edges[:-1],
@@ -199,5 +245,6 @@ def write_distribution_csv(path, hist, source: str, notes=()) -> None:
         "units: tau = zeta / eigenvalue in simulation time units; fraction_per_decade: "
         "fraction of the non-floppy modes per decade of tau (sums to 1 with the log10 bin widths)",
         *notes,
+        *(provenance_of(source=source) if provenance is None else provenance).lines(),
     ]
     atomic_write_text(path, format_csv(cols, comments))

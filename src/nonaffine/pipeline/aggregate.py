@@ -135,6 +135,7 @@ def _header(plan: AggregatePlan, what):
         ),
         *([plan.mapping_summary] if plan.mapping_summary else []),
         plan.units.describe(),
+        *plan.provenance.lines(),
     ]
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..outputs.common import ExperimentalUnits
+from ..outputs.provenance import Provenance, provenance_of
 from ..solvers.policy import Needs
 
 #: (name, value) pairs in call order: keyword arguments as a hashable value (``dict(params)``).
@@ -119,6 +120,25 @@ class AnalysisRequest:
     picture_omega: float | None = None
     tau_edges: tuple[float, ...] | None = None
 
+    def provenance(self, **more) -> Provenance:
+        """Every option of this request that changes a number (:mod:`nonaffine.outputs.provenance`:
+        the keys that apply to its protocol and friction), and ``more`` (source, scene_sha256, ...)."""
+        boundary = self.protocol == "boundary"
+        return provenance_of(
+            protocol=self.protocol,
+            hydrodynamics=self.hydrodynamics,
+            drag=self.drag,
+            bead_radius=self.bead_radius,
+            solvent_viscosity=self.solvent_viscosity,
+            f0=(1.0 if self.f0 is None else self.f0) if boundary else None,
+            balance=self.balance if boundary else None,
+            bending_scale=self.bending_scale,
+            floppy_tol=self.floppy_tol,
+            solver=self.solver,
+            rtol=self.rtol,
+            **more,
+        )
+
     def kwargs(self) -> dict:
         """``analyse(net, **request.kwargs(), report=..., progress=..., floppy_space=...)``."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -145,6 +165,7 @@ class OutputPlan:
     files : tuple of str             every file the outputs may write (a superset of those written)
     inputs : tuple of str            the files the scene reads (its own file, data, potentials)
     scene_sha256 : str               sha256 of ``text`` (the output set's provenance)
+    provenance : Provenance          every option that changes a number: each CSV header, results.h5
     """
 
     spectra: bool
@@ -164,6 +185,7 @@ class OutputPlan:
     files: tuple[str, ...]
     inputs: tuple[str, ...]
     scene_sha256: str
+    provenance: Provenance = Provenance()
 
 
 @dataclass(frozen=True)
@@ -211,6 +233,7 @@ class AggregatePlan:
     rigid: bool
     bending_scale: float
     mapping_summary: str
+    provenance: Provenance = Provenance()
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from ..outputs import figures_prestrain as figs
 from ..outputs.hdf5 import provenance
 from ..outputs.outputset import OutputSet
 from ..outputs.prestrain import write_long_spectra_csv, write_prestrain_h5, write_sweep_csv
+from ..outputs.provenance import Provenance, provenance_of
 from ..util.version import __version__
 
 SWEEP_CSV = "strain_sweep.csv"
@@ -44,6 +45,37 @@ def _provenance(plan, source: str) -> dict:
         "strains": [float(g) for g in plan.strains],
         **({"prestresses": [float(v) for v in plan.prestresses]} if plan.protocol == "boundary" else {}),
     }
+
+
+def sweep_provenance(plan, source: str, result=None) -> Provenance:
+    """Every option of the sweep that changes a number (:mod:`nonaffine.outputs.provenance`), and
+    the states it reached (``result``)."""
+    boundary = plan.protocol == "boundary"
+    return provenance_of(
+        source=str(source),
+        protocol=plan.protocol,
+        hydrodynamics="none",
+        drag=plan.drag,
+        solvent_viscosity=plan.solvent_viscosity,
+        f0=1.0 if boundary else None,
+        balance=True if boundary else None,  # the response about each state: the balanced drive
+        floppy_tol=None,
+        solver=plan.solver,
+        rtol=plan.rtol,
+        minimiser=plan.minimiser,
+        gtol=plan.gtol,
+        max_iter=int(plan.max_iter),
+        predictor=plan.predictor,
+        perturbation=plan.perturbation,
+        seed=int(plan.seed),
+        jump_rtol=plan.jump_rtol,
+        min_step=plan.min_step,
+        strains=None if boundary else tuple(plan.strains),
+        prestresses=tuple(plan.prestresses) if boundary else None,
+        states=None
+        if result is None
+        else f"{len(result.states)} reached; complete = {str(bool(result.complete)).lower()}",
+    )
 
 
 def settings_lines(plan) -> list[str]:
@@ -78,13 +110,14 @@ def write_into(sets, result, plan, *, source: str, figures: bool = True, report=
     names = [state_file(k) for k in range(len(result.networks))]
     for name, net in zip(names, result.networks):
         write_lammps_data(net, states.path(name))
-    extra = settings_lines(plan)
+    prov_ = sweep_provenance(plan, source, result)
+    extra = [*settings_lines(plan), *prov_.lines()]
     write_sweep_csv(top.path(SWEEP_CSV), result, source, extra)
     out = [SWEEP_CSV]
     if any(sp is not None for sp in result.spectra):
         write_long_spectra_csv(top.path(SPECTRA_CSV), result, source, extra)
         out.append(SPECTRA_CSV)
-    prov = provenance("", {**_provenance(plan, source), "settings": extra[0]})
+    prov = provenance("", {**_provenance(plan, source), "settings": extra[0], "provenance": prov_.attrs()})
     write_prestrain_h5(top.path(RESULTS_H5), result, prov, [f"{STATES}/{n}" for n in names])
     out.append(RESULTS_H5)
     if figures:

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..model.generators.peptide_lattice import KERNELS
 from ..outputs.common import ExperimentalUnits
+from ..outputs.provenance import units_text
 from ..solvers.policy import Needs
 from .plan import (
     FIGURE_FILES,
@@ -42,7 +43,19 @@ def resolve(scene: Scene) -> RunPlan:
     omega = scene.frequencies.values()
     w_net = o.network_omega if o.network_omega > 0 else float(omega.min())
     request = analysis_request(scene, omega_w=omega, picture_omega=w_net if "network" in o.figures else None)
-    return RunPlan(network=network_recipe(scene), analysis=request, outputs=output_plan(scene, w_net))
+    outputs = replace(output_plan(scene, w_net), provenance=scene_provenance(scene, request))
+    return RunPlan(network=network_recipe(scene), analysis=request, outputs=outputs)
+
+
+def scene_provenance(scene: Scene, request: AnalysisRequest):
+    """The provenance of a scene's outputs (:mod:`nonaffine.outputs.provenance`): the request's
+    options, the scene's name and digest, the experimental units."""
+    u = scene.units
+    return request.provenance(
+        source=scene.source,
+        scene_sha256=scene_sha256(scene),
+        experimental_units=units_text(units_of(scene) if u.experimental else None),
+    )
 
 
 # ------------------------------------------------------------------------------------ network
@@ -282,4 +295,8 @@ def aggregate_plan(scene: Scene) -> AggregatePlan:
         rigid=n.rigid,
         bending_scale=ph.bending_scale,
         mapping_summary=n.mapping_summary(),
+        # the ensemble tables give the experimental columns always (units_of, not [units] experimental)
+        provenance=scene_provenance(scene, member_request(scene)).merged(
+            experimental_units=units_text(units_of(scene))
+        ),
     )

@@ -179,6 +179,13 @@ def _write_outputs(
 
     files, units, source, w_net = [], o.units, o.source, o.network_omega
     ipr_binned = None
+    prov = o.provenance.merged(
+        route=solver,
+        modes=("all" if complete else f"the {modes.lambda_a.size} slowest")
+        + (f", of the {modes.note.split(',')[0]}" if modes.note else "")
+        if modes is not None
+        else "not computed",
+    )
     if modes is not None and np.isfinite(modes.tau_a).any() and dist is not None:
         if modes.ipr_a is not None:
             ipr_binned = obs.binned_mean(modes.tau_a, modes.ipr_a, dist.edges)
@@ -191,10 +198,11 @@ def _write_outputs(
             units,
             rtol=o.rtol,
             extra=[x for x in (o.mapping_summary, rigidity.summary() if rigidity is not None else "") if x],
+            provenance=prov,
         )
     if o.modes and modes is not None:
         files.append(out_dir / "modes.csv")
-        write_modes_csv(files[-1], modes, source, protocol=o.protocol)
+        write_modes_csv(files[-1], modes, source, protocol=o.protocol, provenance=prov)
     figs = set(o.figures)
     if "moduli" in figs:
         files.append(out_dir / FIGURE_FILES["moduli"])
@@ -226,6 +234,7 @@ def _write_outputs(
             "solvent_viscosity": o.solvent_viscosity,
             "rigid_part": rigidity.summary() if rigidity is not None else "not asked for",
             **({"network_mapping": dict(o.mapping)} if o.mapping else {}),
+            "provenance": prov.attrs(),  # the CSV headers' provenance lines, key for key
             "modes": ("all modes" if complete else f"the {modes.lambda_a.size} slowest modes")
             if modes is not None
             else "not computed: no mode output asked for (outputs.modes, "

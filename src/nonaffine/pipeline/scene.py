@@ -3,110 +3,11 @@
 What a scene asks for, resolved once into plain values (the network recipe, the analysis
 request, the output plan), is :func:`nonaffine.pipeline.resolve.resolve`'s.
 
-Size: over 500 lines because a fifth of them is the schema below, the reference of every key
-next to the checks that enforce it; the specs themselves are in :mod:`.scene_specs`.
-
-Schema (every table and key optional; defaults in brackets). Unknown or ill-typed keys are
-errors naming the key; so are numbers that are not finite or out of range, and sizes whose
-memory (a lower estimate, :mod:`nonaffine.util.limits`) exceeds the machine's.
-
-.. code-block:: toml
-
-    [network]
-    source = "triangular"     # "triangular" | "peptide" | "fcc" | "file"              [triangular]
-    dimension = 3             # 2 | 3: how a data file is read (source = "file"; checked
-                              # against the generators' own); absent: the file's z extent rule
-    path = "net.data"         # LAMMPS data file, for source = "file" (relative to the scene)
-    coeffs = "pot.lmp"        # optional potentials file with bond_coeff / angle_coeff lines
-    boundary_tol = 1e-3       # boundary detection tolerance in y (length units)       [1e-3 l_med]
-    prune = false             # keep only the largest connected component              [false]
-    nx = 24                   # triangular: nodes per row                              [24]
-    ny = 24                   # triangular: rows                                       [24]
-    p = 0.75                  # triangular: bond probability                           [0.75]
-    mu = 1.0                  # triangular: stretching modulus, k = mu / l0            [1]
-    kappa = 1e-3              # triangular: bending rigidity, c = kappa / l0           [1e-3]
-    seed = 1                  # triangular: random seed                                [1]
-    cut_fibres = false        # triangular: remove one random bond per fibre           [false]
-    intact_boundary = true    # triangular: keep the boundary rows whole               [true]
-    nz = 4                    # fcc: cubic cells along z (nx cells along x, ny (010) layers) [4]
-    size = 48                 # peptide: lattice side L (L x L triangular, periodic)   [48]
-    coverage = 0.525          # peptide: fraction of occupied sites                    [0.525]
-    xi = 10.0                 # peptide: anisotropy psi / psi_h                        [10]
-    mcs = 4096                # peptide: Monte Carlo steps before the snapshot         [4096]
-    psi_h = 1.0               # peptide: hydrophobic bond strength, kT                 [1]
-    fibre_modulus = 1.0       # peptide: E_f in simulation units (k = E_f l0)          [1]
-    lateral_ratio = 1.0       # peptide, contact mapping: hydrophobic-contact spring / hydrogen bond [1]
-    mapping = "contact"       # peptide: "contact" (every contact a spring) | "fibre" (bundles
-                              # as beams, crosslinks as shared nodes; docs/peptide_model.md) [contact]
-    crosslink = "hinged"      # fibre mapping: "hinged" | "welded" | "elastic"          [hinged]
-    crosslink_bending = 0.1   # fibre mapping, crosslink = "elastic" only (required there):
-                              # c_x, energy of an arm-angle change (c_x / 2) dphi^2
-    bundle = "coupled"        # fibre mapping: bending of n layers n^3 E_f / 12 ("coupled") or
-                              # n E_f / 12 ("decoupled")                                [coupled]
-    dangling = "keep"         # fibre mapping: "keep" | "trim" the ends beyond the outer crosslinks [keep]
-    brace_scale = 1.0         # fibre mapping, welded / elastic: multiplier of the braces' k [1]
-    kernel = "rejection-free" # peptide: Monte Carlo kernel, or "metropolis"           [rejection-free]
-    rigid = false             # keep only the rigid part: drop every node that moves in a
-                              # non-trivial floppy mode (nonaffine.physics.rigidity)           [false]
-    top = [37, 38, 39]        # atom IDs of the top boundary, instead of the height rule  [rule]
-    bottom = [1, 2, 3]        # atom IDs of the bottom boundary (both or neither)      [rule]
-
-    [physics]
-    drag = 1.0                # zeta = 6 pi a nu, in simulation units                  [1]
-    bending_scale = 1.0       # multiplies every bending constant (0: kappa = 0)       [1]
-                              # (1 is the physical ratio c/k the network or mapping gives;
-                              # other values are a sensitivity study around it, not a fit knob)
-    hydrodynamics = "none"    # "none" (free-draining) | "rpy" (needs drive.balance)   [none]
-    bead_radius = 0.5         # RPY bead radius a, simulation length units             [0.5]
-    solvent_viscosity = 0.0   # eta_s (modulus x time), affine-solvent only: adds i w eta_s [0: off]
-
-    [drive]
-    protocol = "boundary"     # "boundary" (the paper's drive of the top and bottom rows) |  [boundary]
-                              # "affine-solvent" (a fully periodic network in an affinely
-                              # flowing solvent, Lees-Edwards; docs/bulk.md): the network is
-                              # generated / read periodic, and the boundary keys (drive.f0,
-                              # drive.balance, network.top/bottom/boundary_tol/intact_boundary,
-                              # outputs.per_node, the network figure) are refused
-    f0 = 1.0                  # force on each boundary node                            [1]
-    balance = false           # bottom nodes get -f0 n_top / n_bot (no net force)      [false]
-
-    [frequencies]
-    omega = [1e-3, 1e-2]      # explicit list, in the order given, or a log range:
-    min = 1e-6                #                                                        [1e-6]
-    max = 1e2                 #                                                        [1e2]
-    n = 81                    #                                                        [81]
-
-    [solver]
-    name = "auto"             # "auto" | "modal" | "direct"                            [auto]
-    floppy_tol = 1e-12        # floppy if |lambda| <= floppy_tol * lambda_max   [from the spectrum]
-    rtol = 1e-6               # requested relative accuracy of G', G'', 0 < rtol < 1 (auto picks the route) [1e-6]
-    slowest_modes = 0         # 0: modes by the dense decomposition (up to 20,000 dof); K > 0: [0]
-                              # the K slowest by shift-invert Krylov and the relaxation-time
-                              # distribution by KPM with them exact (paper-size networks)
-
-    [outputs]
-    spectra = true            # spectra.csv                                            [true]
-    modes = true              # modes.csv (needs eigenvectors)                         [true]
-    results = true            # results.h5 with everything and its provenance          [true]
-    figures = ["moduli", "nonaffinity", "relaxation", "ipr", "network"]               [all]
-    network_omega = 1e-4      # frequency of the network picture                       [lowest]
-    per_node = false          # also the paper's literal per-node moduli               [false]
-    relaxation_bins = 40      # bins of the relaxation-time distribution               [40]
-
-    [units]
-    experimental = false      # also write omega in rad/s and moduli in Pa             [false]
-    young_modulus = 1e9       # E_f, Pa                                                [1e9]
-    bead_radius = 1e-8        # a, m                                                   [1e-8]
-    viscosity = 1e-3          # nu, Pa s                                               [1e-3]
-
-    [ensemble]                # only read by `nonaffine ensemble` (nonaffine.pipeline.ensemble)
-    seeds = 25                # a count (seeds 1..n) or an explicit list [1, 2, 7]    [[network.seed]]
-    xi = [5.0, 10.0]          # grid of peptide anisotropies (each x each mcs x seeds)   [[network.xi]]
-    mcs = [4096, 262144]      # grid of peptide snapshot times                        [[network.mcs]]
-    kappa0 = false            # also the relaxation-time distribution with bending off [false]
-    tau_min = 1e-2            # common log bins of the relaxation-time histograms      [1e-2]
-    tau_max = 1e8             #                                                        [1e8]
-    bins = 50                 #                                                        [50]
+Every table and key is optional. Unknown or ill-typed keys are errors naming the key; so are
+numbers that are not finite or out of range, and sizes whose memory (a lower estimate,
+:mod:`nonaffine.util.limits`) exceeds the machine's. The keys themselves (type, default, units,
+meaning) are ONE table, :mod:`nonaffine.pipeline.scene_keys`, derived from the specs' fields:
+``nonaffine scene keys`` prints it and docs/scene.md is generated from it.
 """
 
 from __future__ import annotations

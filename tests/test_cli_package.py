@@ -308,3 +308,39 @@ def test_dead_code_is_gone():
 
     assert not hasattr(Network, "with_bending")
     assert not hasattr(nonaffine.pipeline.run, "build_network")
+
+
+@pytest.mark.parametrize("path,parser", LEAVES, ids=NAMES)
+def test_every_option_with_a_value_shows_its_default(path, parser):
+    """Issue 23 item 3: every option that takes a value says its default in --help, "none" for
+    one that is off unless given (--bond-coeff, --coeffs, ...), and never an empty one."""
+    fmt = HelpFormatter(parser.prog)
+    for a in parser._actions:
+        if not a.option_strings or a.nargs == 0 or a.required or a.dest == "help":
+            continue
+        text = fmt._get_help_string(a)
+        assert "default" in text, (path, a.option_strings, text)
+        assert "(default: )" not in text, (path, a.option_strings)
+    assert "(default: )" not in parser.format_help()
+
+
+def test_an_empty_list_default_shows_none():
+    p = argparse.ArgumentParser(formatter_class=HelpFormatter)
+    a = p.add_argument("--x", action="append", default=[], help="repeatable")
+    b = p.add_argument("--y", help="off unless given")
+    fmt = HelpFormatter("p")
+    assert fmt._get_help_string(a) == "repeatable (default: none)"
+    assert fmt._get_help_string(b) == "off unless given (default: none)"
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in (SRC.parents[1] / "workflows").glob("[a-z]*.py")))
+def test_workflow_help_shows_the_default_output_folder(script):
+    r = subprocess.run(
+        [sys.executable, str(SRC.parents[1] / "workflows" / script), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    flat = " ".join(r.stdout.split())
+    assert "--out" in flat and "(default: " in flat.split("--out", 1)[1], r.stdout

@@ -38,8 +38,7 @@ class Parser(argparse.ArgumentParser):
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
     """Help with every option's default: the value, or "none" for an option that is off unless
     given (None, an empty list); a flag (False) and a help text that names its default (the word
-    "default", or a trailing ``[value]``) are left as they are. tests/test_cli_package.py walks every
-    option of every command."""
+    "default") are left as they are. tests/test_cli_package.py walks every option of every command."""
 
     def _get_help_string(self, action):
         text = action.help or ""
@@ -48,7 +47,6 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
             d is False
             or d is argparse.SUPPRESS
             or "default" in text
-            or re.search(r"\[[^\]]+\]$", text)
             or action.option_strings == []
             or action.required
             or isinstance(action, (argparse._HelpAction, argparse._VersionAction))

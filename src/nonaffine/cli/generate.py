@@ -156,7 +156,7 @@ def _register_peptide(gsub) -> None:
         choices=KERNELS,
         help="Monte Carlo kernel: the rejection-free n-fold way (faster once few moves are "
         "accepted), or Metropolis attempts throughout (the default before): the same "
-        f"process in distribution, other snapshots for one seed [{DEFAULT_KERNEL}]",
+        "process in distribution, other snapshots for one seed",
     )
     p.add_argument(
         "--mapping",
@@ -168,29 +168,29 @@ def _register_peptide(gsub) -> None:
     p.add_argument(
         "--crosslink",
         choices=("hinged", "welded", "elastic"),
-        help="fibre mapping: angular constraint at a crosslink [hinged]",
+        help="fibre mapping: angular constraint at a crosslink (default: hinged with --mapping fibre)",
     )
     p.add_argument(
         "--crosslink-bending",
         type=non_negative,
         metavar="C_X",
-        help="fibre mapping, --crosslink elastic (required there): crosslink bending c_x",
+        help="fibre mapping, --crosslink elastic (required there): crosslink bending c_x (default: none)",
     )
     p.add_argument(
         "--bundle",
         choices=("coupled", "decoupled"),
-        help="fibre mapping: bundle bending n^3 E_f / 12 (coupled) or n E_f / 12 [coupled]",
+        help="fibre mapping: bundle bending n^3 E_f / 12 (coupled) or n E_f / 12 (default: coupled with --mapping fibre)",
     )
     p.add_argument(
         "--dangling",
         choices=("keep", "trim"),
-        help="fibre mapping: keep or trim the fibre ends beyond the outer crosslinks [keep]",
+        help="fibre mapping: keep or trim the fibre ends beyond the outer crosslinks (default: keep with --mapping fibre)",
     )
     p.add_argument(
         "--brace-scale",
         type=positive,
         metavar="S",
-        help="fibre mapping, welded or elastic crosslinks: multiplier of the braces' stiffness [1]",
+        help="fibre mapping, welded or elastic crosslinks: multiplier of the braces' stiffness (default: 1)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 

@@ -25,7 +25,7 @@ def register(sub) -> None:
         "scene",
         help="the embedded default scene as TOML (show), or every scene key (keys)",
         func=cmd_scene,
-        example="nonaffine scene show > my_scene.toml && nonaffine run my_scene.toml -o out",
+        example="nonaffine scene show",
         description="show: print the embedded default scene as TOML (nonaffine run FILE of it reproduces "
         "nonaffine run); keys: every scene key with its type, default, units and meaning (docs/scene.md).",
     )

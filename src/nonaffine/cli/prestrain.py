@@ -57,7 +57,7 @@ def register(sub) -> None:
         "--minimiser",
         default="newton",
         choices=("newton", "lammps"),
-        help="newton: the in-process Newton; lammps: the in-process LAMMPS session (change_box, minimize) [newton]",
+        help="newton: the in-process Newton; lammps: the in-process LAMMPS session (change_box, minimize)",
     )
     g = p.add_mutually_exclusive_group()
     g.add_argument(

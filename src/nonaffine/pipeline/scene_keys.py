@@ -152,10 +152,11 @@ class Key:
         return f"{self.table}.{self.name}"
 
 
-def tables() -> dict[str, type]:
-    """The scene's tables, in file order: name -> spec dataclass (the fields of :class:`Scene`)."""
+def tables(scene_cls: type = Scene) -> dict[str, type]:
+    """The scene's tables, in file order: name -> spec dataclass (the fields of :class:`Scene`
+    made by a default factory; ``scene_cls`` another such class, for tests)."""
     out = {}
-    for f in fields(Scene):
+    for f in fields(scene_cls):
         if f.default_factory is not MISSING:  # the tables; source, text, base_dir are plain values
             out[f.name] = f.default_factory
     return out
@@ -191,7 +192,7 @@ def _doc_of(table: str, f) -> KeyDoc | None:
     return DOCS.get(table, {}).get(f.name)
 
 
-def keys() -> list[Key]:
+def keys(scene_cls: type = Scene) -> list[Key]:
     """Every key of every table, in the order of the specs' fields.
 
     Raises
@@ -199,7 +200,7 @@ def keys() -> list[Key]:
     KeyError : a field without a row (:func:`missing` lists them all).
     """
     out = []
-    for table, cls in tables().items():
+    for table, cls in tables(scene_cls).items():
         hints = get_type_hints(cls)
         for f in fields(cls):
             doc = _doc_of(table, f)
@@ -211,14 +212,15 @@ def keys() -> list[Key]:
     return out
 
 
-def missing() -> list[str]:
+def missing(scene_cls: type = Scene) -> list[str]:
     """``table.key`` of every spec field without a row."""
-    return [f"{table}.{f.name}" for table, cls in tables().items() for f in fields(cls) if _doc_of(table, f) is None]
+    specs = tables(scene_cls).items()
+    return [f"{table}.{f.name}" for table, cls in specs for f in fields(cls) if _doc_of(table, f) is None]
 
 
-def stale() -> list[str]:
+def stale(scene_cls: type = Scene) -> list[str]:
     """``table.key`` of every row without a spec field (a renamed or removed key)."""
-    known = {table: {f.name for f in fields(cls)} for table, cls in tables().items()}
+    known = {table: {f.name for f in fields(cls)} for table, cls in tables(scene_cls).items()}
     return [f"{t}.{k}" for t, rows in DOCS.items() for k in rows if k not in known.get(t, set())]
 
 

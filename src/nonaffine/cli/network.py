@@ -314,7 +314,12 @@ def cmd_modes(args) -> int:
     net = _load_network(args)
     rpy = args.hydrodynamics != "none"
     which = f"the {args.slowest} slowest" if args.slowest is not None else "all"
-    prov = _provenance(args, modes=which + (", of the pencil (H, Z)" if rpy else ""), vectors=not args.no_vectors)
+    prov = _provenance(
+        args,
+        modes=which + (", of the pencil (H, Z)" if rpy else ""),
+        vectors=not args.no_vectors,
+        balance=True if rpy else None,  # the pencil of the balanced drive's friction
+    )
     if args.slowest is not None:
         modes, what = _slowest(args, net, prov)
     else:

@@ -202,45 +202,37 @@ def write_network_file(net: Network, path) -> None:
 
 
 def response_provenance(**options):
-    """The provenance of a command's outputs: every option that changes a number
-    (:func:`nonaffine.outputs.provenance.provenance_of`, whose ``KEYS`` are the options; keys that do
-    not apply to the protocol or the friction are left out). Pass it to the writers below."""
+    """A command's provenance: every option that changes a number, for the writers below
+    (:func:`nonaffine.outputs.provenance.provenance_of`; keys that do not apply are left out)."""
     from ..outputs.provenance import provenance_of
 
     return provenance_of(**options)
 
 
 def describe_output_file(path) -> list[str]:
-    """``nonaffine info FILE``: the first header line and the ``KEY = VALUE`` provenance of a CSV
-    table or results.h5 this tool wrote (InputError, one line, for any other file)."""
+    """``nonaffine info FILE``: the provenance lines of a CSV or results.h5 this tool wrote
+    (:func:`nonaffine.outputs.provenance.describe`; InputError, one line, for any other file)."""
     from ..outputs.provenance import describe
 
     return describe(path)
 
 
 def default_scene_text() -> str:
-    """The embedded default scene of ``nonaffine run``, as TOML text (``nonaffine scene show``)."""
-    from importlib import resources
+    """The embedded default scene of ``nonaffine run`` as TOML (``nonaffine scene show``)."""
+    from ..pipeline.scene import load_scene
 
-    return resources.files("nonaffine").joinpath("data/default_scene.toml").read_text()
+    return load_scene().text
 
 
 def scene_keys_text() -> str:
-    """Every scene key with its type, default, units and meaning (``nonaffine scene keys``;
-    :mod:`nonaffine.pipeline.scene_keys`, the table docs/scene.md is generated from)."""
+    """Every scene key, type, default, units, meaning (:mod:`nonaffine.pipeline.scene_keys`)."""
     from ..pipeline.scene_keys import keys_text
 
     return keys_text()
 
 
 def write_spectra_csv(
-    path,
-    spectra,
-    source: str,
-    *,
-    experimental_units: bool = False,
-    rtol: float | None = None,
-    provenance=None,
+    path, spectra, source: str, *, experimental_units: bool = False, rtol: float | None = None, provenance=None
 ) -> None:
     """spectra.csv of a :class:`Spectra` or :class:`BulkSpectra` (atomically).
 
@@ -257,8 +249,7 @@ def write_spectra_csv(
     from ..outputs.common import ExperimentalUnits
     from ..outputs.tables import write_spectra_csv as _write
 
-    units = ExperimentalUnits() if experimental_units else None
-    _write(path, spectra, source, units, rtol=rtol, provenance=provenance)
+    _write(path, spectra, source, ExperimentalUnits() if experimental_units else None, rtol=rtol, provenance=provenance)
 
 
 def write_modes_csv(path, modes, source: str, *, protocol: str = "boundary", provenance=None) -> None:

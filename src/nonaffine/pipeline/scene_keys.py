@@ -253,7 +253,12 @@ def markdown() -> str:
         "the default shown. Unknown or ill-typed keys are errors naming the key; so are numbers that",
         "are not finite or out of range, and sizes whose memory exceeds the machine's.",
         "`nonaffine scene keys` prints the same table, `nonaffine scene show` the embedded default",
-        "scene (that of `nonaffine run` without a file).",
+        "scene (that of `nonaffine run` without a file), as TOML that runs:",
+        "",
+        "```sh",
+        "nonaffine scene keys",
+        "nonaffine scene show   # saved to a file F: nonaffine run F -o DIR gives the numbers of nonaffine run -o DIR",
+        "```",
     ]
     table = None
     for k in keys():

@@ -351,3 +351,38 @@ def test_docs_outputs_lists_every_provenance_key():
     text = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
     section = text.split("## Provenance", 1)[1].split("\n## ", 1)[0]
     assert [k for k in KEYS if f"`{k}`" not in section] == []
+
+
+# --------------------------------------------------------------- a scene's [prestrain] sweep
+SWEEP_SCENE = {
+    "network": {"nx": "6", "ny": "6", "p": "1.0"},
+    "drive": {"protocol": '"affine-solvent"'},
+    "frequencies": {"omega": "[1e-3, 1e-1]"},
+    "outputs": {"figures": "[]"},
+    "prestrain": {"strains": "[0.01]"},
+}
+SWEEP_CASES = [
+    (("prestrain", "gtol", "1e-9"), "gtol"),
+    (("prestrain", "predictor", '"affine"'), "predictor"),
+    (("physics", "drag", "2.0"), "drag"),
+    (("solver", "rtol", "1e-4"), "rtol"),
+]
+
+
+@pytest.mark.parametrize("change, key", SWEEP_CASES, ids=[c[1] for c in SWEEP_CASES])
+def test_a_scene_sweep_names_its_prestrain_options(tmp_path, change, key):
+    a = _run(tmp_path, SWEEP_SCENE, "a")
+    b = _run(tmp_path, _with(SWEEP_SCENE, *change), "b")
+    for f in ("strain_sweep.csv", "spectra.csv"):
+        assert key in _changed(_prov(a / f), _prov(b / f)), (f, key)
+    assert _h5_provenance(a / "results.h5") == _prov(a / "strain_sweep.csv")
+
+
+def test_a_sweep_ensemble_names_its_prestrain_options(tmp_path):
+    a = _ensemble(tmp_path, SWEEP_SCENE, "a")
+    b = _ensemble(tmp_path, _with(SWEEP_SCENE, "prestrain", "gtol", "1e-9"), "b")
+    tables = sorted(p.name for p in a.glob("prestrain_*.csv"))
+    assert tables
+    for name in tables:
+        pa, pb = _prov(a / name), _prov(b / name)
+        assert "gtol" in _changed(pa, pb) and pa["minimiser"] == "newton" and "scene_sha256" in pa, name

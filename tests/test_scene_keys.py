@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -61,21 +62,25 @@ def test_the_shown_defaults_are_those_the_parser_fills_in():
     empty = parse_scene("")
     checked = 0
     for k in scene_keys.keys():
-        if not (k.default.startswith(("[", '"')) or k.default in ("true", "false") or _number(k.default)):
-            continue
-        if k.default.startswith("[network."):  # the ensemble's "[network.seed]": words
+        if not _toml_value(k.default):  # words: "the height rule", "[network.seed]", "[] (no sweep)"
             continue
         context = CONTEXT.get(k.name, "") if k.table == "network" else ""
-        got = getattr(getattr(parse_scene(f"[{k.table}]\n{context}{k.name} = {k.default}\n"), k.table), k.name)
-        assert got == getattr(getattr(empty, k.table), k.name), k.path
+        text = f"[{k.table}]\n{context}{k.name} = {k.default}\n"
+        if k.table == "prestrain":  # a [prestrain] table needs its strains and the periodic protocol
+            text = '[drive]\nprotocol = "affine-solvent"\n[prestrain]\nstrains = [0.1]\n' + text.split("\n", 1)[1]
+            empty_ = parse_scene('[drive]\nprotocol = "affine-solvent"\n[prestrain]\nstrains = [0.1]\n')
+        else:
+            empty_ = empty
+        got = getattr(getattr(parse_scene(text), k.table), k.name)
+        assert got == getattr(getattr(empty_, k.table), k.name), k.path
         checked += 1
     assert checked > 40
 
 
-def _number(s: str) -> bool:
+def _toml_value(s: str) -> bool:
     try:
-        float(s)
-    except ValueError:
+        tomllib.loads(f"x = {s}")
+    except tomllib.TOMLDecodeError:
         return False
     return True
 

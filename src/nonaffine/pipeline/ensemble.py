@@ -31,7 +31,9 @@
   kill -9, loads the finished ones and computes only the others. A member file whose fingerprint
   differs from the scene's is an error (use a fresh DIR). A member that fails with a
   :class:`~nonaffine.errors.NonaffineError` (e.g. no spanning cluster at a small size) is stored
-  as failed, reported, and left out of the aggregate.
+  as failed, reported, and left out of the aggregate; so is a member whose error estimate is
+  above rtol (:class:`~nonaffine.errors.AccuracyError`), unless the scene's ``[solver]
+  accept_inaccurate`` (or ``ensemble --accept-inaccurate``, which enters the fingerprint) keeps it.
 - Parallel: a ``LocalCluster`` with one worker process per core and one thread each (dask's
   nanny sets OMP/MKL/OpenBLAS threads to 1), or an existing scheduler (``--scheduler``); the
   results travel back to this process, which writes them, so workers need no shared file system.
@@ -67,6 +69,7 @@ from .resolve import (  # noqa: F401  (re-exported: fingerprint, member_scene, m
     member_scene,
     members_of,
     resolve_ensemble,
+    resolve_prestrain_ensemble,
     tau_edges,
 )
 from .scene_specs import Scene
@@ -291,7 +294,7 @@ def finished_members(plan: EnsemblePlan, out_dir) -> dict[str, MemberResult]:
                 )
             raise InputError(
                 f"{p}: computed for a different scene (network, physics, drive, "
-                "frequencies, solver or bins changed, or an older member format); "
+                "frequencies, solver (accept_inaccurate included) or bins changed, or an older member format); "
                 "use a fresh output folder"
             )
         done[m.key] = r
@@ -330,8 +333,14 @@ def run_ensemble(
 
     ``out_dir`` is locked for the whole run; members go to ``out_dir/members/`` as they finish
     (the resumable store), ``scene.toml`` and the aggregates are an output set, committed whole
-    at the end (:class:`nonaffine.outputs.outputset.OutputSet`).
+    at the end (:class:`nonaffine.outputs.outputset.OutputSet`). A scene with ``[prestrain]``
+    runs that sweep per member instead (:mod:`.prestrain_scene`).
     """
+    sweeps = resolve_prestrain_ensemble(scene)
+    if sweeps is not None:
+        from .prestrain_scene import run_sweep_ensemble
+
+        return run_sweep_ensemble(sweeps, out_dir, scheduler=scheduler, workers=workers, serial=serial, report=report)
     return run_ensemble_plan(
         resolve_ensemble(scene),
         out_dir,

@@ -47,31 +47,52 @@ def _provenance(plan, source: str) -> dict:
     }
 
 
+_SWEEP_KEYS = (
+    "protocol",
+    "drag",
+    "solvent_viscosity",
+    "solver",
+    "rtol",
+    "minimiser",
+    "gtol",
+    "max_iter",
+    "predictor",
+    "perturbation",
+    "seed",
+    "jump_rtol",
+    "min_step",
+    "strains",
+    "prestresses",
+)
+
+
 def sweep_provenance(plan, source: str, result=None) -> Provenance:
     """Every option of the sweep that changes a number (:mod:`nonaffine.outputs.provenance`), and
-    the states it reached (``result``)."""
-    boundary = plan.protocol == "boundary"
+    the states it reached (``result``). ``plan``: a PrestrainPlan, or its keyword arguments (a
+    scene's ``SweepPlan.sweep``)."""
+    p = dict(plan) if isinstance(plan, (dict, tuple)) else {k: getattr(plan, k) for k in _SWEEP_KEYS}
+    boundary = p.get("protocol", "affine-solvent") == "boundary"
     return provenance_of(
         source=str(source),
-        protocol=plan.protocol,
+        protocol=p.get("protocol", "affine-solvent"),
         hydrodynamics="none",
-        drag=plan.drag,
-        solvent_viscosity=plan.solvent_viscosity,
+        drag=p.get("drag"),
+        solvent_viscosity=p.get("solvent_viscosity"),
         f0=1.0 if boundary else None,
         balance=True if boundary else None,  # the response about each state: the balanced drive
         floppy_tol=None,
-        solver=plan.solver,
-        rtol=plan.rtol,
-        minimiser=plan.minimiser,
-        gtol=plan.gtol,
-        max_iter=int(plan.max_iter),
-        predictor=plan.predictor,
-        perturbation=plan.perturbation,
-        seed=int(plan.seed),
-        jump_rtol=plan.jump_rtol,
-        min_step=plan.min_step,
-        strains=None if boundary else tuple(plan.strains),
-        prestresses=tuple(plan.prestresses) if boundary else None,
+        solver=p.get("solver"),
+        rtol=p.get("rtol"),
+        minimiser=p.get("minimiser"),
+        gtol=p.get("gtol"),
+        max_iter=p.get("max_iter"),
+        predictor=p.get("predictor"),
+        perturbation=p.get("perturbation"),
+        seed=p.get("seed"),
+        jump_rtol=p.get("jump_rtol"),
+        min_step=p.get("min_step"),
+        strains=None if boundary else tuple(p.get("strains", ())),
+        prestresses=tuple(p.get("prestresses", ())) if boundary else None,
         states=None
         if result is None
         else f"{len(result.states)} reached; complete = {str(bool(result.complete)).lower()}",

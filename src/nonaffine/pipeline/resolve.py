@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,8 @@ from .plan import (
     NetworkRecipe,
     OutputPlan,
     RunPlan,
+    SweepEnsemblePlan,
+    SweepPlan,
 )
 from .scene_specs import Scene
 
@@ -55,6 +57,68 @@ def scene_provenance(scene: Scene, request: AnalysisRequest):
         source=scene.source,
         scene_sha256=scene_sha256(scene),
         experimental_units=units_text(units_of(scene) if u.experimental else None),
+    )
+
+
+# ---------------------------------------------------------------------------------- prestrain
+def sweep_parameters(scene: Scene, *, spectra: bool | None = None) -> tuple:
+    """The ``[prestrain]`` table with ``[physics]``, ``[solver]`` and ``[frequencies]`` as the
+    keyword arguments of :class:`~nonaffine.pipeline.prestrain.PrestrainPlan` but the network
+    (``omega`` None when the table's ``spectra`` is false, or ``spectra`` says so)."""
+    ps, ph, so = scene.prestrain, scene.physics, scene.solver
+    with_spectra = ps.spectra if spectra is None else spectra
+    omega = tuple(float(w) for w in scene.frequencies.values()) if with_spectra else None
+    return (
+        ("strains", tuple(float(g) for g in ps.strains)),
+        ("protocol", scene.drive.protocol),
+        ("minimiser", ps.minimiser),
+        ("gtol", ps.gtol),
+        ("max_iter", ps.max_iter),
+        ("jump_rtol", ps.jump_rtol),
+        ("min_step", ps.min_step),
+        ("predictor", ps.predictor),
+        ("perturbation", ps.perturbation),
+        ("seed", ps.seed),
+        ("omega", omega),
+        ("drag", ph.drag),
+        ("solvent_viscosity", ph.solvent_viscosity),
+        ("solver", so.name),
+        ("rtol", so.rtol),
+    )
+
+
+def resolve_prestrain(scene: Scene) -> SweepPlan | None:
+    """The ``[prestrain]`` sweep of ``scene`` (``nonaffine run``), or None without that table."""
+    if not scene.prestrain.strains:
+        return None
+    return SweepPlan(
+        network=network_recipe(scene),
+        sweep=sweep_parameters(scene),
+        figures=bool(scene.outputs.figures),
+        source=scene.source,
+        inputs=tuple(scene_inputs(scene)),
+    )
+
+
+def resolve_prestrain_ensemble(scene: Scene) -> SweepEnsemblePlan | None:
+    """The ``[prestrain]`` sweep per member of ``scene``'s ensemble (static quantities only:
+    the members' sweeps compute no spectra), or None without that table."""
+    if not scene.prestrain.strains:
+        return None
+    sweep = sweep_parameters(scene, spectra=False)
+    members = []
+    for m in members_of(scene):
+        ms = member_scene(scene, m)
+        what = repr((ms.network, sweep, "prestrain-member", FORMAT_VERSION))
+        fp = hashlib.sha256(what.encode()).hexdigest()
+        members.append(MemberPlan(member=m, network=network_recipe(ms), fingerprint=fp))
+    return SweepEnsemblePlan(
+        source=scene.source,
+        text=scene.text,
+        members=tuple(members),
+        sweep=sweep,
+        inputs=tuple(scene_inputs(scene)),
+        scene_sha256=scene_sha256(scene),
     )
 
 
@@ -149,6 +213,7 @@ def analysis_request(scene: Scene, *, omega_w=None, needs: Needs | None = None, 
         per_node=o.per_node,
         n_bins=o.relaxation_bins,
         distribution=distribution,
+        accept_inaccurate=so.accept_inaccurate,
     )
     return replace(request, **fields) if fields else request
 
@@ -242,7 +307,7 @@ def fingerprint(scene: Scene, m: Member) -> str:
     e = s.ensemble
     what = repr(
         (
-            s.network,
+            _StableRepr(s.network),
             s.physics,
             s.drive,
             s.frequencies.values().tolist(),
@@ -253,8 +318,32 @@ def fingerprint(scene: Scene, m: Member) -> str:
             e.bins,
             FORMAT_VERSION,
         )
+        # a member above rtol is failed unless accepted: the opt-in is part of what it holds
+        + ((True,) if s.solver.accept_inaccurate else ())
     )
     return hashlib.sha256(what.encode()).hexdigest()
+
+
+#: [network] keys added after the member store's format 4, and the value that leaves a member's
+#: numbers as before: at that value they are left out of the fingerprint, so stores grown
+#: before they existed still resume (tests/test_scene_plan.py pins the old recipe)
+ADDED_NETWORK_KEYS = {"brace_scale": 1.0}
+
+
+class _StableRepr:
+    """The dataclass repr of a spec without the :data:`ADDED_NETWORK_KEYS` at their neutral value
+    (the text the store's format-4 code hashed)."""
+
+    def __init__(self, spec):
+        self.spec = spec
+
+    def __repr__(self) -> str:
+        kept = [
+            f"{f.name}={getattr(self.spec, f.name)!r}"
+            for f in fields(self.spec)
+            if not (f.name in ADDED_NETWORK_KEYS and getattr(self.spec, f.name) == ADDED_NETWORK_KEYS[f.name])
+        ]
+        return f"{type(self.spec).__name__}({', '.join(kept)})"
 
 
 def tau_edges(scene: Scene) -> np.ndarray:

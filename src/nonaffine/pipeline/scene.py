@@ -30,6 +30,7 @@ from ..util.limits import (
     seeds_bytes,
     slow_modes_bytes,
 )
+from .scene_prestrain import validate_prestrain
 from .scene_specs import (  # noqa: F401  (re-exported: ``from nonaffine.pipeline.scene import Scene, ...``)
     FIGURES,
     DriveSpec,
@@ -38,6 +39,7 @@ from .scene_specs import (  # noqa: F401  (re-exported: ``from nonaffine.pipelin
     NetworkSpec,
     OutputSpec,
     PhysicsSpec,
+    PrestrainSpec,
     Scene,
     SolverSpec,
     UnitSpec,
@@ -343,7 +345,8 @@ def parse_scene(text: str, source: str = "<string>", base_dir: str = ".") -> Sce
         kwargs[table] = _build(source, table, cls, value)
     _frequency_keys(source, data.get("frequencies"))
     scene = _protocol(Scene(**kwargs, source=source, text=text, base_dir=base_dir), data)
-    return _validate_mapping(_validate(scene), frozenset(data.get("network", {})))
+    scene = _validate_mapping(_validate(scene), frozenset(data.get("network", {})))
+    return validate_prestrain(scene, data)
 
 
 #: Keys of the boundary drive: refused under the affine-solvent protocol when a scene names them.

@@ -102,6 +102,10 @@ DOCS: dict[str, dict[str, KeyDoc]] = {
         "slowest_modes": _d(
             "-", "0: modes by the dense decomposition; K > 0: the K slowest by shift-invert Krylov, the rest by KPM"
         ),
+        "accept_inaccurate": _d(
+            "-",
+            "keep a result whose error estimate is above rtol, marked in its CSV header and results.h5 (else refused)",
+        ),
     },
     "outputs": {
         "spectra": _d("-", "write spectra.csv"),
@@ -126,6 +130,24 @@ DOCS: dict[str, dict[str, KeyDoc]] = {
         "tau_min": _d("time", "lowest edge of the common log bins of the relaxation-time histograms"),
         "tau_max": _d("time", "highest edge of the common log bins"),
         "bins": _d("-", "number of common bins"),
+    },
+    "prestrain": {  # a quasi-static shear sweep instead of one response (docs/prestrain.md)
+        "strains": _d(
+            "-",
+            "the sweep's strains: non-negative, strictly increasing (0 prepended); needs drive.protocol = "
+            '"affine-solvent"; run and ensemble read it',
+            "[] (no sweep)",
+        ),
+        "prestresses": _d("modulus", "the strip under prestress: refused (not run by scenes yet)", "[]"),
+        "minimiser": _d("-", '"newton" | "lammps"'),
+        "gtol": _d("k l0", "converged when max |grad| <= gtol k l0"),
+        "max_iter": _d("-", "minimiser iterations per state"),
+        "predictor": _d("-", '"tangent" | "affine": the start of each state'),
+        "perturbation": _d("l0", "rms random displacement of each start, in median rest lengths"),
+        "seed": _d("-", "seed of the random starts"),
+        "jump_rtol": _d("-", "the jump rule's tolerance"),
+        "min_step": _d("-", "smallest strain step of the jump refinement"),
+        "spectra": _d("-", "the response about each state at [frequencies] (run only)"),
     },
 }
 

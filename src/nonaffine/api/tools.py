@@ -201,8 +201,38 @@ def write_network_file(net: Network, path) -> None:
     write_lammps_data(net, path)
 
 
+def response_provenance(**options):
+    """A command's provenance: every option that changes a number, for the writers below
+    (:func:`nonaffine.outputs.provenance.provenance_of`; keys that do not apply are left out)."""
+    from ..outputs.provenance import provenance_of
+
+    return provenance_of(**options)
+
+
+def describe_output_file(path) -> list[str]:
+    """``nonaffine info FILE``: the provenance lines of a CSV or results.h5 this tool wrote
+    (:func:`nonaffine.outputs.provenance.describe`; InputError, one line, for any other file)."""
+    from ..outputs.provenance import describe
+
+    return describe(path)
+
+
+def default_scene_text() -> str:
+    """The embedded default scene of ``nonaffine run`` as TOML (``nonaffine scene show``)."""
+    from ..pipeline.scene import load_scene
+
+    return load_scene().text
+
+
+def scene_keys_text() -> str:
+    """Every scene key, type, default, units, meaning (:mod:`nonaffine.pipeline.scene_keys`)."""
+    from ..pipeline.scene_keys import keys_text
+
+    return keys_text()
+
+
 def write_spectra_csv(
-    path, spectra, source: str, *, experimental_units: bool = False, rtol: float | None = None
+    path, spectra, source: str, *, experimental_units: bool = False, rtol: float | None = None, provenance=None
 ) -> None:
     """spectra.csv of a :class:`Spectra` or :class:`BulkSpectra` (atomically).
 
@@ -214,27 +244,28 @@ def write_spectra_csv(
     experimental_units : also omega in rad/s and G in Pa (the default unit scales,
         :class:`nonaffine.outputs.common.ExperimentalUnits`)
     rtol : the requested accuracy, named in the header
+    provenance : :func:`response_provenance` of the command's options (None: what the value knows)
     """
     from ..outputs.common import ExperimentalUnits
     from ..outputs.tables import write_spectra_csv as _write
 
-    _write(path, spectra, source, ExperimentalUnits() if experimental_units else None, rtol=rtol)
+    _write(path, spectra, source, ExperimentalUnits() if experimental_units else None, rtol=rtol, provenance=provenance)
 
 
-def write_modes_csv(path, modes, source: str, *, protocol: str = "boundary") -> None:
+def write_modes_csv(path, modes, source: str, *, protocol: str = "boundary", provenance=None) -> None:
     """modes.csv: eigenvalue (energy / length^2), tau (time), IPR, participation and floppy flag
-    of each of the (n_modes,) modes; ``protocol`` is named in the header."""
+    of each of the (n_modes,) modes; ``protocol`` and ``provenance`` are named in the header."""
     from ..outputs.tables import write_modes_csv as _write
 
-    _write(path, modes, source, protocol=protocol)
+    _write(path, modes, source, protocol=protocol, provenance=provenance)
 
 
-def write_distribution_csv(path, histogram, source: str, notes=()) -> None:
+def write_distribution_csv(path, histogram, source: str, notes=(), provenance=None) -> None:
     """A relaxation-time histogram (tau in time units; fraction of modes per decade) as CSV;
-    ``notes`` are further header lines."""
+    ``notes`` are further header lines, then ``provenance``."""
     from ..outputs.tables import write_distribution_csv as _write
 
-    _write(path, histogram, source, notes)
+    _write(path, histogram, source, notes, provenance)
 
 
 # ------------------------------------------------------------------------------- response

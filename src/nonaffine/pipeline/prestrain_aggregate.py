@@ -78,6 +78,7 @@ def _stats(a):
 def write_sweep_aggregate(plan, results, out_dir) -> list[Path]:
     """The tables and the figure of the module docstring; returns the files written."""
     from ..outputs.figures_sweeps import plot_sweep_ensemble
+    from .prestrain_write import sweep_provenance
 
     out_dir = Path(out_dir)
     sweep = dict(plan.sweep)
@@ -87,6 +88,7 @@ def write_sweep_aggregate(plan, results, out_dir) -> list[Path]:
         f"nonaffine {__version__} prestrain ensemble of {plan.source}",
         f"the static sweep of each member (minimiser {sweep['minimiser']}, gtol {sweep['gtol']:g}, predictor "
         f"{sweep['predictor']}), simulation units (moduli and stresses force / length in 2D); docs/prestrain.md",
+        *sweep_provenance(plan.sweep, plan.source).merged(scene_sha256=plan.scene_sha256).lines(),
     ]
     per = [on_grid(r, grid, drag) for r in results]
     gamma_c = np.array([critical_strain(grid, p["differential_modulus"]) for p in per])

@@ -10,9 +10,11 @@ inverse-iteration block, which holds the floppy modes and the softest real ones 
 with the same factors (or taken from a :class:`.floppy.FloppySpace` found before for the same
 H: the rigid part's); they are counted, returned with lambda = 0, and projected out of the
 Krylov space. The Krylov blocks are made a few at a time between Gram-Schmidt passes against
-the whole basis (s-step groups, :func:`block_krylov_slowest`), as many as a bound on the growth
-of round-off along the basis allows. Memory is the factor (PARDISO where available, else
-SuperLU: :func:`.factorization.factorize_spd`) plus the (2N, ~2.2K) basis and H times it, never
+the whole basis (s-step groups, :func:`.slow_krylov.block_krylov_slowest`), as many as a bound
+on the growth of round-off along the basis allows; a group measured nearly orthonormal against
+the basis is orthogonalised once, else twice (``kernel="one-pass"``, the default; ``"reference"``:
+always twice, as before issue 24). Memory is the factor (PARDISO where available, else
+SuperLU: :func:`.factorization.factorize_spd`) plus the (2N, ~2.2K) basis, never
 (2N)^2.
 
 Letters: d degree of freedom (2N), a mode.
@@ -27,7 +29,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from tqdm.auto import tqdm
 
 from ..errors import SolverError
 from ..util.threads import in_stage
@@ -35,25 +36,23 @@ from . import factorization as fz
 from .floppy import FloppySpace, hessian_digest
 from .floppy import resolve as resolve_floppy_tol
 from .krylov import factorize_spd
-from .orthogonal import cholesky_qr as _cholesky_qr
 from .orthogonal import orth as _orth
-from .orthogonal import qr_keep as _qr_keep
+from .slow_krylov import (  # noqa: F401 (DEFAULT_STEPS, GROWTH_MAX: re-exported for the callers of before)
+    DEFAULT_BLOCK,
+    DEFAULT_STEPS,
+    GROWTH_MAX,
+    ONE_PASS_MAX,
+    block_krylov_slowest,
+    residual_norms,
+)
 
 DEFAULT_FLOPPY_TOL = None  # None: chosen from the spectrum (.floppy.floppy_threshold)
 DEFAULT_SHIFT_REL = 1e-7
 FLOPPY_SHIFT_REL = 1e-9  # floppy_modes alone: H + 1e-9 lambda_max I is still safely definite
 DEFAULT_RES_TOL = 1e-11  # residual of every pair, relative to lambda_max
-DEFAULT_STEPS = 8  # at most this many blocks made per Gram-Schmidt against the basis, while
-GROWTH_MAX = 1e-5  # the bound on a basis component they can have grown stays below this
-# (block_krylov_slowest; on the L = 256 member 3-6 blocks per group, mostly 3: 8 blocks in every
-# group, without the bound, did not converge in 1,800 vectors)
-DEFAULT_BLOCK = 8  # solves per block (measured at 50,000 dof: 6 ms per column at 8, 16 ms alone;
-# larger blocks need a larger basis: 200 modes took 1,128 vectors at 24, 1,008 at 8)
+KERNELS = ("one-pass", "reference")  # slowest_modes: the s-step groups' Gram-Schmidt once where
+# it suffices (.slow_krylov.ONE_PASS_MAX), or twice always (the reference, as before issue 24)
 CLUSTER_REL = 1e-9  # modes below this (x lambda_max, 1/100 of the shift) converge with the floppy ones
-CHECK_GROWTH = 1.03  # check the Ritz pairs each time the basis has grown by 3 % (cheap: see
-# block_krylov_slowest; at 15 % with full checks the basis overshot and two full checks of
-# 300 pairs at 64,618 dof cost as much as the Gram-Schmidt)
-PRECHECK = 16  # the slowest-converging wanted pairs (the highest) tested first
 
 
 @dataclass(frozen=True)
@@ -251,147 +250,6 @@ def floppy_space(
     raise SolverError(f"floppy space not converged in {max_iter} block iterations")
 
 
-def block_krylov_slowest(
-    H,
-    solve,
-    k: int,
-    F,
-    *,
-    res_tol: float,
-    block: int = DEFAULT_BLOCK,
-    steps: int = DEFAULT_STEPS,
-    solve_norm: float | None = None,
-    seed: int = 1,
-    max_dim: int | None = None,
-    progress: bool = False,
-    with_hx: bool = False,
-):
-    """The k smallest eigenpairs of H on the complement of the floppy space F, from the block
-    Krylov space of the shift-inverted operator ``solve`` = (H - sigma)^-1, by Rayleigh-Ritz
-    with H itself. Returns (theta (k,), X (n, k), residual norms (k,), basis size).
-
-    No restarts: the basis grows by blocks of ``block`` solves (one multi-column triangular
-    solve each, 2.5x cheaper per column than one at a time), kept orthonormal by block
-    Gram-Schmidt twice (matrix products, not ARPACK's vector-by-vector restarts, which took 80 %
-    of its 140 s for 200 modes at 50,000 dof), and T = V^T H V is grown with it.
-
-    s-step grouping (``steps`` = s): s blocks are made in a row, each from the one before by a
-    solve and a local orthogonalisation against the two blocks before it only (the three-term
-    recurrence of block Lanczos, exact for a symmetric operator), and the group of s x block
-    columns is then orthogonalised against the whole basis at once, twice. The space is the
-    same block Krylov space as with s = 1 (every solve still acts on the newest ``block``
-    directions), and the Gram-Schmidt and T are matrix products with s x block columns instead
-    of block (BLAS at 8 columns: 9 Gflop/s, at 32: 19, measured at 62,862 dof). A larger
-    ``block`` instead would build a different, slower-converging space (block 24: 816 vectors
-    for 300 modes against 648). Without the Gram-Schmidt, a component along the basis (round-off
-    at first; the floppy and converged directions, which the solves amplify most) can grow by
-    ||solve|| / s_min(R) per solve, R the new directions' triangle of the local QR; the group
-    ends before eps times the product of these factors could exceed ``GROWTH_MAX``.
-    ``solve_norm`` is an upper bound of ||solve|| (1 / -sigma for H >= 0); without it, one block
-    per group. ``steps`` caps the blocks per group.
-
-    From 2k vectors on, each time the basis has grown by 3 %, the lowest k Ritz pairs are
-    checked: done when every residual ||H x - theta x|| is at most ``res_tol``. A check first
-    forms the highest ``PRECHECK`` wanted pairs only (they converge last) and all k only when
-    these pass; residuals use the sparse H (H x, not (H V) y: n m k flops saved). Memory: the
-    basis and H times it, 2 x 2N x max_dim (max_dim = 6k by default). ``with_hx``: also H X
-    (n, k), the product the last check made, as a fifth item.
-    """
-    n = H.shape[0]
-    n_free = n - F.shape[1]
-    max_dim = min(n_free, max(6 * k, k + 20 * block)) if max_dim is None else min(max_dim, n_free)
-    s_max = max(int(steps), 1) if solve_norm is not None else 1
-    group = block * s_max
-    cap = max_dim + group  # allocated once: growing by copies cost 10 % of the run
-    V = np.empty((n, cap), order="F")
-    HV = np.empty((n, cap), order="F")
-    T = np.empty((cap, cap))
-    m = 0
-
-    def deflate(X):
-        return X - F @ (F.T @ X) if F.shape[1] else X
-
-    def add(X):
-        """Append X's new directions (twice orthogonalised against V and F); returns them."""
-        nonlocal m
-        norm0 = max(float(np.linalg.norm(X, axis=0).max()), np.finfo(float).tiny)
-        for again in (False, True):
-            X = deflate(X)  # in each pass: round-off must not bring floppy directions back
-            if m:
-                X -= V[:, :m] @ (V[:, :m].T @ X)
-            # the first pass may leave nearly dependent columns: a rank-revealing Householder
-            # QR drops them; after it the block is orthonormal but for the round-off the
-            # second pass removes, and a Cholesky QR suffices (4x cheaper at 32 columns)
-            X = _cholesky_qr(X) if again else _qr_keep(X, 1e-10 * norm0)
-        b = min(X.shape[1], max_dim - m)
-        X = X[:, :b]
-        V[:, m : m + b] = X
-        HV[:, m : m + b] = H @ X
-        T[: m + b, m : m + b] = V[:, : m + b].T @ HV[:, m : m + b]
-        T[m : m + b, :m] = T[:m, m : m + b].T
-        m += b
-        return X
-
-    def local(Y, blocks):
-        """Y orthogonalised against the given orthonormal blocks (twice) and itself, and the
-        factor by which this step can have grown a component along the basis: ||solve|| over
-        the smallest singular value of the new directions' R."""
-        W = np.column_stack(blocks)
-        norm0 = max(float(np.linalg.norm(Y, axis=0).max()), np.finfo(float).tiny)
-        for _ in range(2):
-            Y -= W @ (W.T @ Y)
-        Q, R = _qr_keep(Y, 1e-10 * norm0, with_r=True)
-        s_min = np.linalg.svd(R, compute_uv=False).min() if R.size else 0.0
-        return Q, (solve_norm / s_min if s_min > 0 else np.inf)
-
-    X = add(np.random.default_rng(seed).standard_normal((n, min(block, n_free))))
-    prev = X[:, :0]
-    next_check = min(max(2 * k, k + 2 * block), max_dim)
-    # the basis typically ends near 2.2k vectors: the bar's total is a guess, its count is exact
-    bar = tqdm(total=min(5 * k, max_dim), desc=f"{k} slowest modes: Krylov basis", unit="vec", disable=not progress)
-    while True:
-        made, Q, P, growth, factor = [], X, prev, np.finfo(float).eps, np.inf
-        for _ in range(s_max if m + group <= max_dim else 1):
-            Y = solve(np.asfortranarray(Q))
-            if s_max > 1:  # the next solve needs orthonormal directions: three-term, locally
-                Y, factor = local(deflate(Y), [Q, P])
-                growth *= factor
-            if Y.shape[1]:
-                made.append(Y)
-            # without a Gram-Schmidt against the basis, a component along it (round-off at
-            # first, the converged and floppy directions the solves amplify most) grows by
-            # ``factor`` per solve: stop the group before it could exceed GROWTH_MAX
-            if Y.shape[1] == 0 or solve_norm is None or growth * factor > GROWTH_MAX:
-                break
-            P, Q = Q, Y
-        X = add(np.column_stack(made)) if made else X[:, :0]
-        bar.update(X.shape[1])
-        # the next solves act on the newest directions: the last block of the group
-        prev = X[:, max(X.shape[1] - 2 * block, 0) : max(X.shape[1] - block, 0)]
-        X = X[:, max(X.shape[1] - block, 0) :]
-        if m >= next_check or X.shape[1] == 0 or m >= max_dim:
-            theta, Y = np.linalg.eigh(0.5 * (T[:m, :m] + T[:m, :m].T))
-            last = X.shape[1] == 0 or m >= max_dim
-            # the highest wanted pairs converge last (smallest 1/(lambda - sigma)): test them
-            # first, with a few columns, and form all k pairs only once they pass
-            q = min(k, PRECHECK)
-            Xq = V[:, :m] @ Y[:, k - q : k]
-            res_q = np.linalg.norm(H @ Xq - Xq * theta[None, k - q : k], axis=0)
-            if res_q.max() <= res_tol or last:
-                Xk = V[:, :m] @ Y[:, :k]
-                HXk = H @ Xk
-                res = np.linalg.norm(HXk - Xk * theta[None, :k], axis=0)  # sparse H: cheap
-                if res.max() <= res_tol or last:
-                    bar.close()
-                    if res.max() > res_tol and X.shape[1] != 0 and m < n_free:
-                        raise SolverError(
-                            f"slowest modes: not converged with {m} vectors (largest "
-                            f"residual {res.max():.1e}, wanted {res_tol:.1e})"
-                        )
-                    return (theta[:k], Xk, res, m) + ((HXk,) if with_hx else ())
-            next_check = min(max(int(CHECK_GROWTH * m), m + block), max_dim)
-
-
 @in_stage("sparse")
 def slowest_modes(
     H,
@@ -405,6 +263,7 @@ def slowest_modes(
     block: int = DEFAULT_BLOCK,
     progress: bool = False,
     floppy: FloppySpace | None = None,
+    kernel: str = "one-pass",
 ) -> PartialModes:
     """The k slowest non-floppy eigenpairs of H, and every floppy mode.
 
@@ -454,17 +313,36 @@ def slowest_modes(
     if not 0 < k < n - n_floppy - 2:
         raise SolverError(f"need 0 < k < {n - n_floppy - 2} modes ({n_floppy} floppy), got k={k}: use the modal route")
     Hr = H.tocsr()
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
     _, h, _, dim, Hh = block_krylov_slowest(
-        Hr, lu.solve, k, F, res_tol=tol * lam_max, block=block, solve_norm=-1.0 / sigma, progress=progress, with_hx=True
+        Hr,
+        lu.solve,
+        k,
+        F,
+        res_tol=tol * lam_max,
+        block=block,
+        solve_norm=-1.0 / sigma,
+        progress=progress,
+        with_hx=True,
+        one_pass=ONE_PASS_MAX if kernel == "one-pass" else None,
     )
-    h = np.column_stack([F, h])
-    floppy = np.arange(h.shape[1]) < n_floppy
     # H h: the slow columns' product from the last check (the CSR kernel makes every column on
-    # its own, so it is H @ h's to the bit), the floppy ones' here
-    Hh = np.column_stack([Hr @ F, Hh])
-    lam = np.einsum("da,da->a", h, Hh)  # Rayleigh quotients (h normalised)
+    # its own, so it is H @ h's to the bit), the floppy ones' here. Rayleigh quotients (h
+    # normalised) and residuals column by column: no (2N, M) temporaries (each costs its first
+    # touch, about 0.1 s here for 90 MB)
+    HF = Hr @ F
+    lam = np.concatenate([np.einsum("da,da->a", F, HF), np.einsum("da,da->a", h, Hh)])
+    res_a = np.concatenate([residual_norms(HF, F, lam[:n_floppy]), residual_norms(Hh, h, lam[n_floppy:])])
     order = np.argsort(lam)
-    lam, h, Hh, floppy = lam[order], h[:, order], Hh[:, order], floppy[order]
+    lam, res_a = lam[order], res_a[order]
+    floppy = order < n_floppy
+    where = np.empty_like(order)
+    where[order] = np.arange(order.size)  # the sorted position of each computed column
+    h_all = np.empty((n, order.size))
+    h_all[:, where[:n_floppy]] = F
+    h_all[:, where[n_floppy:]] = h
+    h = h_all
     if (lam < -floppy_tol * lam_max).any():
         warnings.warn(
             f"negative eigenvalues below -{floppy_tol:g} lambda_max (most negative "
@@ -472,7 +350,7 @@ def slowest_modes(
             RuntimeWarning,
             stacklevel=2,
         )
-    res = float(np.max(np.linalg.norm(Hh - h * lam[None, :], axis=0)) / lam_max)
+    res = float(res_a.max() / lam_max)
     return PartialModes(
         lambda_a=np.where(floppy, 0.0, lam),
         lambda_raw_a=lam,

@@ -16,7 +16,7 @@ from __future__ import annotations
 import types
 import typing
 from dataclasses import MISSING, dataclass, fields
-from typing import get_type_hints
+from typing import cast, get_type_hints
 
 from .scene_specs import Scene
 
@@ -177,10 +177,10 @@ class Key:
 def tables(scene_cls: type = Scene) -> dict[str, type]:
     """The scene's tables, in file order: name -> spec dataclass (the fields of :class:`Scene`
     made by a default factory; ``scene_cls`` another such class, for tests)."""
-    out = {}
+    out: dict[str, type] = {}
     for f in fields(scene_cls):
         if f.default_factory is not MISSING:  # the tables; source, text, base_dir are plain values
-            out[f.name] = f.default_factory
+            out[f.name] = cast(type, f.default_factory)  # each table's factory is its spec class
     return out
 
 
@@ -228,7 +228,8 @@ def keys(scene_cls: type = Scene) -> list[Key]:
             doc = _doc_of(table, f)
             if doc is None:
                 raise KeyError(f"{table}.{f.name}: no row in nonaffine.pipeline.scene_keys.DOCS")
-            default = f.default if f.default is not MISSING else f.default_factory()
+            factory = f.default_factory
+            default = f.default if f.default is not MISSING else (factory() if callable(factory) else None)
             shown = doc.default if doc.default is not None else toml_value(default)
             out.append(Key(table, f.name, _type_name(hints[f.name]), shown, doc.units, doc.meaning))
     return out

@@ -145,7 +145,7 @@ def test_xi_is_zero_without_the_image_shift_it_would_not_be():
 @pytest.mark.parametrize("solver", ["modal", "direct", "krylov"])
 def test_perfect_lattice_is_affine(solver, mu, kappa):
     net = diluted_triangular(8, 6, mu=mu, kappa=kappa, periodic=True)
-    s, _ = compute_bulk_spectra(net, W24, solver=solver)
+    s, _ = compute_bulk_spectra(net, W24, solver=solver, accept_inaccurate=True)  # 24 decades: compared below
     assert np.abs(s.affine.xi_d).max() <= 1e-13 * mu
     ga = np.sqrt(3) / 4 * mu
     assert s.G_aff == pytest.approx(ga, rel=1e-14)
@@ -165,7 +165,10 @@ def sweeps():
             warnings.simplefilter("ignore", RuntimeWarning)
             out[key] = (
                 net,
-                {s: compute_bulk_spectra(net, W24, solver=s, rtol=1e-8)[0] for s in ("modal", "direct", "krylov")},
+                {
+                    s: compute_bulk_spectra(net, W24, solver=s, rtol=1e-8, accept_inaccurate=True)[0]
+                    for s in ("modal", "direct", "krylov")
+                },
             )
     return out
 
@@ -234,7 +237,7 @@ def test_static_modulus_is_second_order_in_the_solve():
 
 def test_solvent_viscosity_and_error_estimates(sweeps):
     net, s = sweeps["p0.8"]
-    with_eta, _ = compute_bulk_spectra(net, W24, solver="direct", solvent_viscosity=0.5)
+    with_eta, _ = compute_bulk_spectra(net, W24, solver="direct", solvent_viscosity=0.5, accept_inaccurate=True)
     assert np.allclose(with_eta.G_storage_w, s["direct"].G_storage_w, rtol=1e-12)
     assert np.allclose(with_eta.G_loss_w - s["direct"].G_loss_w, 0.5 * W24, rtol=1e-9)
     assert with_eta.solvent_viscosity == 0.5 and s["direct"].solvent_viscosity == 0.0

@@ -49,7 +49,7 @@ def test_dangling_node_is_removed_exactly():
 @pytest.mark.parametrize("method", ["dense", "shift-invert"])
 def test_flowing_network_gets_a_plateau(flowing_network, method):
     with pytest.warns(RuntimeWarning, match="floppy"):
-        before, _ = compute_spectra(flowing_network, OMEGA, balance=True, solver="modal")
+        before, _ = compute_spectra(flowing_network, OMEGA, balance=True, solver="modal", accept_inaccurate=True)
     assert before.info.floppy_force_fraction > 1e-3  # the drive pushes floppy parts
     assert before.G_storage_w[0] / before.G_aff < 1e-6  # so G' -> 0 as w -> 0
     net, rep = rigid_part(flowing_network, method=method)
@@ -71,7 +71,7 @@ def test_peptide_network_rigid_part_has_plateau():
     raw = snapshot_to_network(snap)  # dangling peptides, n_top != n_bottom
     assert raw.top_n.size != raw.bottom_n.size
     with pytest.warns(RuntimeWarning, match="floppy"):
-        plain, _ = compute_spectra(raw, OMEGA, solver="modal")
+        plain, _ = compute_spectra(raw, OMEGA, solver="modal", accept_inaccurate=True)
     assert plain.info.floppy_force_fraction > 1e-3 and plain.G_storage_w[0] / plain.G_aff < 1e-6
     net, rep = rigid_part(raw)
     assert rep.n_nodes_out < rep.n_nodes_in and rep.n_floppy_final == 2

@@ -191,7 +191,7 @@ def test_modes_are_covariant(lattice, modes_ref, eb, ec, es):
 # ----------------------------------------------------------------- bulk (affine solvent)
 @pytest.fixture(scope="module")
 def bulk_ref(periodic):
-    kw = dict(needs=Needs(spectra=True), solver="direct", rtol=RTOL, protocol="affine-solvent")
+    kw = dict(needs=Needs(spectra=True), solver="direct", rtol=RTOL, protocol="affine-solvent", accept_inaccurate=True)
     return quiet(analyse, periodic, OMEGA, **kw).spectra
 
 
@@ -202,7 +202,9 @@ def test_bulk_spectra_are_covariant(periodic, bulk_ref, solver, eb, ec, es):
     ref = bulk_ref
     expect = outcome(logs(ref.G_storage_w, ec) + logs(ref.G_loss_w, ec) + logs([ref.G_static, ref.G_aff], ec))
     net = transformed(periodic, c, s)
-    kw = dict(needs=Needs(spectra=True), solver=solver, rtol=RTOL, drag=b, protocol="affine-solvent")
+    kw = dict(
+        needs=Needs(spectra=True), solver=solver, rtol=RTOL, drag=b, protocol="affine-solvent", accept_inaccurate=True
+    )
     a_ = run(analyse, expect, net, OMEGA * c / b, **kw)
     if a_ is None:
         return

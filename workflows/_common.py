@@ -260,6 +260,16 @@ def uniform_strip_control(nx: int, ny: int, omega_w, *, drag: float = 1.0) -> di
     }
 
 
+def binned_taus(edges_e, density_b, n_dof: int) -> np.ndarray:
+    """Pseudo relaxation times from a stored histogram (modes per decade / 2N on ``edges_e``):
+    each bin's modes at the bin centre (the ensembles keep the 0.1-decade histogram, not the
+    times; the bimodality verdict's kernel is 0.2 decades wide, so the binning shifts no peak by
+    more than half a bin)."""
+    e = np.asarray(edges_e, float)
+    counts = np.rint(np.nan_to_num(np.asarray(density_b, float)) * np.diff(np.log10(e)) * n_dof).astype(int)
+    return np.repeat(np.sqrt(e[1:] * e[:-1]), np.maximum(counts, 0))
+
+
 def loglog_slope(x, y):
     x, y = np.asarray(x, float), np.asarray(y, float)
     ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)

@@ -229,13 +229,8 @@ def _write_csvs(out, curves, strip, results, L):
 
 
 def _binned_taus(r, kappa0=False):
-    """Pseudo relaxation times of one member from its stored histogram: each bin's modes at the
-    bin centre (the ensemble keeps the 0.1-decade histogram, not the times; the verdict's kernel
-    is 0.2 decades wide, so the binning shifts no peak by more than half a bin)."""
-    e = r.tau_edges_e
-    h = r.relaxation_kappa0_b if kappa0 else r.relaxation_b
-    counts = np.rint(np.nan_to_num(np.asarray(h, float)) * np.diff(np.log10(e)) * r.n_dof).astype(int)
-    return np.repeat(np.sqrt(e[1:] * e[:-1]), np.maximum(counts, 0))
+    """Pseudo relaxation times of one member from its stored histogram (:func:`_common.binned_taus`)."""
+    return C.binned_taus(r.tau_edges_e, r.relaxation_kappa0_b if kappa0 else r.relaxation_b, r.n_dof)
 
 
 def verdict_rows(results, scene):

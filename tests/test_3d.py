@@ -104,7 +104,9 @@ def test_modal_direct_krylov_agree_over_24_decades_in_3d(diluted):
     m, _ = compute_spectra(net, OMEGA_24, solver="modal")
     assert m.info.floppy_force_fraction < 1e-10
     for solver in ("direct", "krylov"):
-        s, _ = compute_spectra(net, OMEGA_24, solver=solver, rtol=1e-8)
+        # 24 decades at rtol 1e-8: krylov's estimate is above it (1e-7; refused without the
+        # opt-in), what is checked here is the agreement with modal
+        s, _ = compute_spectra(net, OMEGA_24, solver=solver, rtol=1e-8, accept_inaccurate=True)
         assert np.max(np.abs(s.G_storage_w / m.G_storage_w - 1)) < 1e-6, solver
         assert np.max(np.abs(s.G_loss_w / m.G_loss_w - 1)) < 1e-6, solver
         dG = np.abs(s.nonaffinity_w - m.nonaffinity_w)
@@ -447,8 +449,9 @@ def test_mikado3d_with_bending_modal_equals_direct_at_low_frequency():
     lam = np.linalg.eigvalsh(assemble_hessian(net).toarray())
     assert lam[0] > -1e-12 * lam[-1]  # no negative curvature: not a saddle
     omega = np.logspace(-8, 2, 11)
-    m, _ = compute_spectra(net, omega, solver="modal")
-    d, _ = compute_spectra(net, omega, solver="direct")
+    # the network flows (its estimate is inf: refused without the opt-in); compared here
+    m, _ = compute_spectra(net, omega, solver="modal", accept_inaccurate=True)
+    d, _ = compute_spectra(net, omega, solver="direct", accept_inaccurate=True)
     np.testing.assert_allclose(d.G_loss_w, m.G_loss_w, rtol=1e-7)
     big = m.G_storage_w > 1e-8 * m.G_storage_w.max()  # G' above the round-off of the floppy part
     assert big.sum() >= 6

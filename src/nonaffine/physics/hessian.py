@@ -8,8 +8,6 @@ beside it: central differences of the analytic gradient.
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -39,111 +37,35 @@ def gradient(net: Network, r_nc=None, *, terms=TERMS) -> np.ndarray:
     return g_nc
 
 
-class _Pattern:
-    """The sparsity pattern of the Hessian of one network's terms, and where each block entry goes.
-
-    Every node pair (i, j) that shares a group is one dense d x d block of H (explicit zeros
-    kept, as a COO sum of the blocks would give). The pairs are found once (one ``np.unique`` of
-    the node-pair keys); the CSR arrays of H follow from the block rows by arithmetic, and
-    ``pos[term]`` is, for every entry of that term's (G, d m, d m) blocks, its place in
-    ``H.data`` (laid out as the terms lay out their blocks): assembling is then one
-    ``np.bincount`` per term.
-    """
-
-    def __init__(self, net: Network, terms, d: int):
-        n = net.n_nodes
-        idx = [term.nodes(net) for term in terms]
-        self.nnz = 0
-        self.pos: list = [None] * len(idx)
-        keys = [(i[:, :, None] * n + i[:, None, :]).reshape(-1) for i in idx if i.size]
-        if not keys:
-            return
-        ukey, inv = np.unique(np.concatenate(keys), return_inverse=True)
-        bi, bj = np.divmod(ukey, n)  # block row and column of each block, sorted row-major
-        n_blk = ukey.size
-        self.nnz = d * d * n_blk
-        itype = np.int32 if max(self.nnz, d * n) < 2**31 - 1 else np.int64  # half the index traffic
-        bptr = np.concatenate(([0], np.cumsum(np.bincount(bi, minlength=n))))
-        # the CSR layout from scipy's BSR -> CSR of the blocks numbered 1, 2, ... (none is zero)
-        numbered = np.arange(1, self.nnz + 1, dtype=float).reshape(n_blk, d, d)
-        csr = sp.bsr_matrix((numbered, bj, bptr), shape=(d * n, d * n)).tocsr()
-        self.indptr, self.indices = csr.indptr.astype(itype), csr.indices.astype(itype)
-        where = np.empty(self.nnz, dtype=itype)  # block entry (block, alpha, beta) -> place in H.data
-        where[csr.data.astype(np.intp) - 1] = np.arange(self.nnz, dtype=itype)
-        where = np.ascontiguousarray(where.reshape(n_blk, d, d).transpose(1, 2, 0))  # (d, d, blocks)
-        off = 0
-        for t, i in enumerate(idx):
-            if not i.size:
-                continue
-            g, m = i.shape
-            blk = inv[off : off + g * m * m].reshape(g, m, m)
-            off += g * m * m
-            # laid out component-major, (m, d, m, d, g), as the terms lay out their blocks
-            p = np.empty((m, d, m, d, g), dtype=itype)
-            for a in range(m):
-                for b in range(m):
-                    p[a, :, b] = where[:, :, blk[:, a, b]]
-            self.pos[t] = p.transpose(4, 0, 1, 2, 3).reshape(g, m * d, m * d)  # (G, d m, d m)
-        self._ordered: dict = {}
-
-    def scatter(self, t: int, H_gkk: np.ndarray) -> np.ndarray:
-        """``H.data`` of term ``t``'s blocks alone: one bincount, read in the blocks' memory order
-        (the terms lay them out component-major) so that neither array is copied per call."""
-        order = tuple(int(a) for a in np.argsort([-s for s in H_gkk.strides], kind="stable"))
-        w = H_gkk.transpose(order).reshape(-1)  # a view when the blocks are dense in some order
-        key = (t, order)
-        if key not in self._ordered:  # a view for the terms' own layout, a copy for another
-            self._ordered[key] = self.pos[t].transpose(order).reshape(-1)
-        return np.bincount(self._ordered[key], weights=w, minlength=self.nnz)
-
-
-#: id(network) -> {(terms, d): _Pattern}, each entry dropped when its network is collected
-_PATTERNS: dict[int, dict] = {}
-
-
-def _pattern(net: Network, terms, d: int) -> _Pattern:
-    """The pattern of ``net`` under ``terms``, built once per network (networks are frozen:
-    their arrays are read-only) and kept while the network lives."""
-    key = (tuple(terms), d)
-    cache = _PATTERNS.get(id(net))
-    if cache is None:
-        try:
-            weakref.finalize(net, _PATTERNS.pop, id(net), None)
-        except TypeError:  # not weakly referable: nothing kept
-            return _Pattern(net, terms, d)
-        cache = _PATTERNS[id(net)] = {}
-    if key not in cache:
-        cache[key] = _Pattern(net, terms, d)
-    return cache[key]
-
-
 def assemble_hessian(net: Network, r_nc=None, *, terms=TERMS, bending_scale: float = 1.0) -> sp.csr_matrix:
     """The analytic Hessian, a symmetric ``scipy.sparse.csr_matrix`` of shape (dN, dN).
 
     ``bending_scale`` multiplies every bending block (0 switches bending off, as the paper's
-    kappa = 0 spectra do) without building a new network. The sparsity pattern is built once per
-    network and term set (:class:`_Pattern`, kept while the network lives); each call computes
-    the terms' blocks and scatters them into it. Canonical CSR (sorted indices, no duplicates;
-    the zeros inside the blocks are stored).
+    kappa = 0 spectra do) without building a new network.
     """
     r = _positions(net, r_nc)
     d = r.shape[1]
-    n = net.n_dof
-    pat = _pattern(net, terms, d)
-    if pat.nnz == 0:
-        return sp.csr_matrix((n, n))
-    data = None
-    for t, term in enumerate(terms):
-        if pat.pos[t] is None:
+    rows, cols, vals = [], [], []
+    itype = np.int32 if net.n_dof < 2**31 - 1 else np.int64  # half the index traffic
+    for term in terms:
+        idx_gm = term.nodes(net)
+        if idx_gm.size == 0:
             continue
         H_gkk = term.hessian_blocks(net, r)
         if term.NAME == "bend" and bending_scale != 1.0:
             H_gkk = H_gkk * bending_scale
-        part = pat.scatter(t, H_gkk)
-        data = part if data is None else np.add(data, part, out=data)
-    H = sp.csr_matrix((data, pat.indices, pat.indptr), shape=(n, n))
-    H.has_sorted_indices = True
-    H.has_canonical_format = True
+        m = idx_gm.shape[1]
+        dof_gk = (d * idx_gm[:, :, None] + np.arange(d)).reshape(-1, d * m).astype(itype)
+        shape = (dof_gk.shape[0], d * m, d * m)
+        rows.append(np.broadcast_to(dof_gk[:, :, None], shape).reshape(-1))
+        cols.append(np.broadcast_to(dof_gk[:, None, :], shape).reshape(-1))
+        vals.append(H_gkk.reshape(-1))
+    n = net.n_dof
+    if not rows:
+        return sp.csr_matrix((n, n))
+    H = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    H = H.tocsr()
+    H.sum_duplicates()
     return H
 
 

@@ -15,6 +15,9 @@ import numpy as np
 
 NAME = "bend"
 
+# d(a, b) / d(r_i, r_j, r_k): a = r_i - r_j, b = r_k - r_j
+_J = np.array([[1.0, -1.0, 0.0], [0.0, -1.0, 1.0]])
+
 
 def nodes(net) -> np.ndarray:
     return np.stack([net.i_t, net.j_t, net.k_t], axis=1)
@@ -50,36 +53,24 @@ def gradient(net, r_nc) -> np.ndarray:
 
 
 def hessian_blocks(net, r_nc) -> np.ndarray:
-    """(T, 3 d, 3 d) blocks: a view of an array laid out component-major, (3, d, 3, d, T), so that
-    every operation below runs over the T triplets at once (the assembly reads it in that order)."""
     ah, bh, la, lb, cos = _geometry(net, r_nc)
     g_a, g_b = _first(ah, bh, la, lb, cos)
-    d, n_t = ah.shape[1], net.n_triplets
-    ah, bh, g_a, g_b = ah.T, bh.T, g_a.T, g_b.T  # (d, T)
-    c_t = net.c_t
-    cos_aa, cos_bb = cos / la**2, cos / lb**2
-    H = np.empty((3, d, 3, d, n_t))  # (node, alpha, node, beta, t)
-    for x in range(d):
-        for y in range(d):
-            p_a = (x == y) - ah[x] * ah[y]
-            p_b = (x == y) - bh[x] * bh[y]
-            # c times the second derivatives of cos(theta) with respect to a and b: aa, bb are
-            # symmetric in (x, y) bit for bit, ab's mirror is ba
-            aa = c_t * (-(ah[x] * g_a[y] + g_a[x] * ah[y]) / la - cos_aa * p_a)
-            bb = c_t * (-(bh[x] * g_b[y] + g_b[x] * bh[y]) / lb - cos_bb * p_b)
-            ab = c_t * ((p_b / lb - ah[x] * g_b[y]) / la)
-            H[0, x, 0, y] = aa
-            H[2, x, 2, y] = bb
-            H[0, x, 2, y] = ab
-            H[2, y, 0, x] = ab
-    # the chain rule to the nodes (i: +a, j: -a - b, k: +b), written out: each block is the
-    # transpose of its mirror bit for bit, so the assembled H is exactly symmetric
-    aa, bb, ab, ba = H[0, :, 0], H[2, :, 2], H[0, :, 2], H[2, :, 0]  # (d, d, T)
-    ij = -(aa + ab)
-    kj = -(ba + bb)
-    H[0, :, 1] = ij
-    H[1, :, 0] = ij.swapaxes(0, 1)
-    H[2, :, 1] = kj
-    H[1, :, 2] = kj.swapaxes(0, 1)
-    H[1, :, 1] = (aa + bb) + (ab + ba)
-    return H.transpose(4, 0, 1, 2, 3).reshape(n_t, 3 * d, 3 * d)
+    d = ah.shape[1]
+    eye = np.eye(d)
+    P_a = eye - ah[:, :, None] * ah[:, None, :]
+    P_b = eye - bh[:, :, None] * bh[:, None, :]
+    outer = lambda u, v: u[:, :, None] * v[:, None, :]  # noqa: E731
+    c3 = cos[:, None, None]
+    la3, lb3 = la[:, None, None], lb[:, None, None]
+    # second derivatives of cos(theta) with respect to a and b
+    d_aa = -(outer(ah, g_a) + outer(g_a, ah)) / la3 - c3 * P_a / la3**2
+    d_bb = -(outer(bh, g_b) + outer(g_b, bh)) / lb3 - c3 * P_b / lb3**2
+    d_ab = (P_b / lb3 - outer(ah, g_b)) / la3
+    n_t = net.n_triplets
+    H_ab = np.empty((n_t, 2, d, 2, d))  # (t, p, alpha, q, beta), p, q in {a, b}
+    H_ab[:, 0, :, 0, :] = d_aa
+    H_ab[:, 1, :, 1, :] = d_bb
+    H_ab[:, 0, :, 1, :] = d_ab
+    H_ab[:, 1, :, 0, :] = np.swapaxes(d_ab, 1, 2)
+    H = np.einsum("pi,tpaqb,qj->tiajb", _J, H_ab, _J) * net.c_t[:, None, None, None, None]
+    return H.reshape(n_t, 3 * d, 3 * d)

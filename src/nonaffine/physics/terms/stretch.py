@@ -35,20 +35,17 @@ def gradient(net, r_nc) -> np.ndarray:
 
 
 def hessian_blocks(net, r_nc) -> np.ndarray:
-    """(B, 2 d, 2 d) blocks: a view of an array laid out component-major, (2, d, 2, d, B), so that
-    every operation runs over the B bonds at once (the assembly reads it in that order)."""
     d_bc, l_b = _geometry(net, r_nc)
-    n_cb = (d_bc / l_b[:, None]).T  # (d, B)
-    d = n_cb.shape[0]
-    k = net.k_b
-    tension = k * (l_b - net.l0_b) / l_b
-    H = np.empty((2, d, 2, d, net.n_bonds))  # (node, alpha, node, beta, b)
-    for x in range(d):
-        for y in range(d):
-            nn = n_cb[x] * n_cb[y]
-            K = k * nn + tension * ((x == y) - nn)  # k n n^T + tension (I - n n^T)
-            H[0, x, 0, y] = K
-            H[1, x, 1, y] = K
-            np.negative(K, out=H[0, x, 1, y])
-            np.negative(K, out=H[1, x, 0, y])
-    return H.transpose(4, 0, 1, 2, 3).reshape(net.n_bonds, 2 * d, 2 * d)
+    n_bc = d_bc / l_b[:, None]
+    nn_bcc = n_bc[:, :, None] * n_bc[:, None, :]
+    d = d_bc.shape[1]
+    eye = np.eye(d)
+    k = net.k_b[:, None, None]
+    tension = (net.k_b * (l_b - net.l0_b) / l_b)[:, None, None]
+    K_bcc = k * nn_bcc + tension * (eye - nn_bcc)
+    H = np.empty((net.n_bonds, 2 * d, 2 * d))
+    H[:, :d, :d] = K_bcc
+    H[:, d:, d:] = K_bcc
+    H[:, :d, d:] = -K_bcc
+    H[:, d:, :d] = -K_bcc
+    return H

@@ -126,3 +126,18 @@ def test_grid_label_bootstrap_and_points():
     assert MS.parse_points("coupled:0.3,decoupled:1") == (("decoupled", 1.0), ("coupled", 0.3))
     with pytest.raises(MS.na.InputError):
         MS.parse_points("decoupled:0.5")
+
+
+def test_l256_rule_skips_points_without_a_verdict():
+    from types import SimpleNamespace as NS
+
+    def point(verdict):
+        return {"softening": NS(verdict=verdict), 4096: {"bimodal_pure": NS(holds=False)}}
+
+    out = {("coupled", 1.0): point("undecided"), ("coupled", 0.3): point("too few seeds")}
+    out[("coupled", 0.1)] = point("softens")
+    assert MR.select_l256(out)[0] == ("coupled", 0.1)  # rule 3: the largest brace_scale with a verdict that differs
+    out[("coupled", 0.1)] = point("too few seeds")
+    assert MR.select_l256(out) == (("decoupled", 0.03), "rule 4 (no earlier rule selects)")
+    out[("coupled", 0.03)] = {**point("softens"), 4096: {"bimodal_pure": NS(holds=True)}}
+    assert MR.select_l256(out)[0] == ("coupled", 0.03)  # rule 1 before rule 3

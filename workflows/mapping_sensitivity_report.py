@@ -24,6 +24,8 @@ A = na.analysis
 PAPER_RATIO = 0.57  # the paper's softening factor G0(4^9) / G0(4^6) (section 5)
 MAGNITUDE = (PAPER_RATIO / 2, PAPER_RATIO * 2)  # within a factor 2 of it
 BOOT, BOOT_SEED = 10_000, 25
+GRID_SCALES = (0.03, 0.1, 0.3, 1.0)
+NO_VERDICT = "too few seeds"  # softening_verdict's word for fewer than 10 paired seeds
 MIN_SIGNIFICANCE = 5.0  # below: a verdict that holds is read as unresolved (verdicts.py)
 COLUMNS = (
     "crosslink",
@@ -157,9 +159,10 @@ def select_l256(out: dict) -> tuple:
     one = [p for p in out if ages(p)]
     if one:
         return max(one, key=key), "rule 2 (bimodal, pure control, at one age)"
-    flip = [
-        p for p in out if (p[0], 1.0) in out and out[p]["softening"].verdict != out[(p[0], 1.0)]["softening"].verdict
-    ]
+    verdict = lambda p: out[p]["softening"].verdict if p in out else NO_VERDICT  # noqa: E731
+    # "too few seeds" is no verdict (section 2): it differs from none, and none differs from it
+    ref = lambda p: verdict((p[0], 1.0))  # noqa: E731
+    flip = [p for p in out if NO_VERDICT not in (verdict(p), ref(p)) and verdict(p) != ref(p)]
     if flip:
         return max(flip, key=key), "rule 3 (softening verdict differs from brace_scale = 1)"
     return ("decoupled", 0.03), "rule 4 (no earlier rule selects)"
@@ -177,7 +180,7 @@ def study_words(out: dict, order, label: str) -> list[tuple[str, str]]:
         n = len(soft)
         per_law = any(all((b, s) in soft for bb, s in order if bb == b) for b in ("coupled", "decoupled"))
         word = "reproduced" if n == len(order) else "partly" if (n >= 4 or per_law) else "not reproduced"
-        none = sum(out[p]["softening"].verdict == "too few seeds" for p in out)
+        none = sum(out[p]["softening"].verdict == NO_VERDICT for p in out)
         rows.append(("softening, study", f"{word}: {n} of {len(order)} points soften ({none} without a verdict)"))
         both = [p for p in out if all(out[p][t]["bimodal_pure"].holds for t in out[p] if isinstance(t, int))]
         strong = [
@@ -344,8 +347,18 @@ def _plot(path, out, order, times, label, size) -> Path:
         R = np.array([x["softening"].ratio for x in o])
         boot = np.array([x["bootstrap"] for x in o])
         tint = np.array([(x["softening"].low, x["softening"].high) for x in o])
-        ax[0].errorbar(pts, R, yerr=np.abs(boot.T - R), fmt="o-", color=col, capsize=3, label=f"{b} (bootstrap 95 %)")
-        ax[0].errorbar(np.array(pts) * 1.06, R, yerr=np.abs(tint.T - R), fmt="none", color=col, alpha=0.5, lw=3)
+        ax[0].errorbar(
+            np.array(pts) * (1.04 if i else 0.97),
+            R,
+            yerr=np.abs(boot.T - R),
+            fmt="o-",
+            color=col,
+            capsize=3,
+            label=f"{b} (bootstrap 95 %)",
+        )
+        ax[0].errorbar(
+            np.array(pts) * (1.08 if i else 0.93), R, yerr=np.abs(tint.T - R), fmt="none", color=col, alpha=0.5, lw=3
+        )
         for t in times:
             lab = f"{b}, {C.age_label(t)}"
             y = lambda k: [x[t][k] for x in o]  # noqa: E731
@@ -376,9 +389,9 @@ def _plot(path, out, order, times, label, size) -> Path:
     ax[0].axhspan(*MAGNITUDE, color="grey", alpha=0.12, label="within x2 of the paper")
     titles = (
         (r"softening $R = G_0(4^9)/G_0(4^6)$ (thick: t interval)", "R", True),
-        (r"slow fraction ($\tau > 10\,\zeta/k$)", "fraction of 2N modes", True),
+        (r"slow fraction ($\tau > 10\,\zeta/k$)", "fraction of 2N modes", False),
         (
-            r"slow fraction at $\kappa = 0$: pure (dashed), braces kept (dotted); bundles alike",
+            r"slow fraction at $\kappa = 0$: pure (--), braces kept (:)",
             "fraction of 2N modes",
             True,
         ),
@@ -388,6 +401,9 @@ def _plot(path, out, order, times, label, size) -> Path:
     )
     for i, (a, (title, ylab, logy)) in enumerate(zip(ax, titles)):
         a.set_xscale("log")
+        a.set_xlim(0.02, 1.6)  # the whole grid, whatever has been run
+        a.set_xticks(GRID_SCALES, [f"{x:g}" for x in GRID_SCALES])
+        a.tick_params(axis="x", which="minor", bottom=False, labelbottom=False)
         if logy:
             a.set_yscale("log")
         a.set(xlabel="brace_scale", ylabel=ylab)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflows"))
+import _mapping_sensitivity_report as MR  # noqa: E402
 import mapping_sensitivity as MS  # noqa: E402
-import mapping_sensitivity_report as MR  # noqa: E402
 
 COLUMNS = (
     "crosslink,brace_scale,bundle,t,n_seeds,G0_ratio,G0_ratio_lo,G0_ratio_hi,slow_fraction,"

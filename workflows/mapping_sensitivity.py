@@ -47,7 +47,7 @@ import numpy as np
 import nonaffine as na
 
 sys.path.insert(0, str(Path(__file__).parent))
-from mapping_sensitivity_report import write_outputs  # noqa: E402
+from _mapping_sensitivity_report import write_outputs  # noqa: E402
 
 A, N = na.analysis, na.numerics
 THETA, XI, KERNEL = 0.525, 10.0, "rejection-free"

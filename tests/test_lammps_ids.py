@@ -212,8 +212,11 @@ def _spectra_csv(path):
 
 def _spectra_match(data, dm, tmp_path):
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
-    assert main(["spectra", str(data), "--out", str(a), "-q"]) == 0
-    assert main(["spectra", str(data), "--hessian", str(dm), "--out", str(b), "-q"]) == 0
+    # the "stable" network has floppy parts the drive pushes (its estimate is above rtol: refused
+    # without the opt-in); what is checked is that both Hessians give the same numbers
+    opt = ["-q", "--accept-inaccurate"]
+    assert main(["spectra", str(data), "--out", str(a), *opt]) == 0
+    assert main(["spectra", str(data), "--hessian", str(dm), "--out", str(b), *opt]) == 0
     ra, rb = _spectra_csv(a), _spectra_csv(b)
     cols = [c for c in ra if c.startswith("G_")]
     assert cols

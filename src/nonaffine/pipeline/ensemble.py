@@ -49,7 +49,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -57,7 +57,8 @@ import numpy as np
 
 from ..errors import InputError, NonaffineError, SceneError
 from ..model.generators.peptide_lattice import DEFAULT_KERNEL
-from ..util.atomic import atomic_path, atomic_write_text
+from ..util.atomic import atomic_write_text
+from ..util.npz_record import read_record, write_record
 from .analysis import analyse_request
 from .build import make_network
 from .ensemble_dask import check_scheduler_address, need_dask, run_dask
@@ -132,40 +133,26 @@ class MemberResult:
 
     def to_npz(self, path) -> None:
         """Write atomically (temporary file beside ``path``, then rename)."""
-        data: dict[str, Any] = {}  # field name -> its value as an array (numbers, strings, NaN for None)
-        for f in fields(self):
-            v = getattr(self, f.name)
-            data[f.name] = np.asarray(np.nan if v is None else v)
-        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **data)
+        write_record(self, path)
 
     @classmethod
     def from_npz(cls, path) -> MemberResult:
-        # the file opened here, not by np.load: numpy leaks its own handle when the zip is corrupt
-        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-            kw: dict[str, Any] = {}  # field name -> its value (numbers, strings, arrays)
-            for f in fields(cls):
-                if f.name not in z.files and f.name in _ADDED_FIELDS:
-                    continue  # a member of an older format: its fingerprint will not match
-                v = z[f.name]
-                kw[f.name] = v.item() if v.ndim == 0 else v
-        for name in (
-            "omega_w",
-            "G_storage_w",
-            "G_loss_w",
-            "nonaffinity_w",
-            "tau_edges_e",
-            "relaxation_b",
-            "relaxation_kappa0_b",
-            "ipr_b",
-            "participation_b",
-        ):
-            if not isinstance(kw.get(name), np.ndarray):
-                kw[name] = None
-        kw["ok"] = bool(kw["ok"])
+        # a member of an older format may lack the _ADDED_FIELDS: its fingerprint will not match
+        kw = read_record(cls, path, arrays=MEMBER_ARRAYS, flags=("ok",), optional=_ADDED_FIELDS)
         return cls(**kw)
 
 
+MEMBER_ARRAYS = (
+    "omega_w",
+    "G_storage_w",
+    "G_loss_w",
+    "nonaffinity_w",
+    "tau_edges_e",
+    "relaxation_b",
+    "relaxation_kappa0_b",
+    "ipr_b",
+    "participation_b",
+)
 _ADDED_FIELDS = ("omega_star_rise", "mapping", "n_dof", "n_floppy", "n_floppy_kappa0")  # format 3
 
 

@@ -14,14 +14,15 @@ from __future__ import annotations
 import os
 import sys
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError, NonaffineError
-from ..util.atomic import atomic_path, atomic_write_text
+from ..util.atomic import atomic_write_text
+from ..util.npz_record import read_record, write_record
 from .build import make_network
 from .plan import MemberPlan, SweepEnsemblePlan, SweepPlan
 
@@ -73,20 +74,11 @@ class SweepMember:
     n_floppy_s: np.ndarray | None = None
 
     def to_npz(self, path) -> None:
-        data: dict[str, Any] = {
-            f.name: np.asarray(np.nan if getattr(self, f.name) is None else getattr(self, f.name)) for f in fields(self)
-        }
-        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **data)
+        write_record(self, path)
 
     @classmethod
     def from_npz(cls, path) -> SweepMember:
-        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-            kw: dict[str, Any] = {f.name: (z[f.name].item() if z[f.name].ndim == 0 else z[f.name]) for f in fields(cls)}
-        for name in STATE_ARRAYS:
-            if not isinstance(kw[name], np.ndarray):
-                kw[name] = None
-        kw["ok"], kw["complete"] = bool(kw["ok"]), bool(kw["complete"])
+        kw = read_record(cls, path, arrays=STATE_ARRAYS, flags=("ok", "complete"))
         return cls(**kw)
 
 
